@@ -1,0 +1,124 @@
+"""ROS ``camera_info`` YAML files (the camera_calibration_parsers format)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ..errors import InputError
+from ..geometry import Camera
+
+__all__ = ["read_camera_info", "write_camera_info", "load_yaml"]
+
+_DIST_SIZES = {"plumb_bob": (5,), "rational_polynomial": (8,), "equidistant": (4,)}
+
+
+def load_yaml(path) -> dict:
+    """Read a YAML mapping; errors name the file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise InputError(f"cannot read file ({exc.strerror or exc})", source=str(path)) from exc
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise InputError(f"not valid YAML: {str(exc).splitlines()[0]}", source=str(path)) from exc
+    if not isinstance(data, dict):
+        raise InputError(f"expected a mapping at the top level, got {type(data).__name__}",
+                         source=str(path))
+    return data
+
+
+def _matrix(data: dict, key: str, shape: tuple[int, int], source: str) -> np.ndarray:
+    if key not in data:
+        raise InputError("missing key", source=source, field=key)
+    m = data[key]
+    if not isinstance(m, dict) or "data" not in m:
+        raise InputError("expected a mapping with rows, cols and data", source=source, field=key)
+    rows, cols = m.get("rows"), m.get("cols")
+    values = m["data"]
+    try:
+        arr = np.array(values, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"expected numbers in data, got {values!r:.60}",
+                         source=source, field=f"{key}.data") from exc
+    if (rows, cols) != shape:
+        raise InputError(f"expected rows: {shape[0]}, cols: {shape[1]}, got rows: {rows}, "
+                         f"cols: {cols}", source=source, field=key)
+    if arr.size != shape[0] * shape[1]:
+        raise InputError(f"expected {shape[0] * shape[1]} values, got {arr.size}",
+                         source=source, field=f"{key}.data")
+    if not np.all(np.isfinite(arr)):
+        raise InputError("contains NaN or infinity", source=source, field=f"{key}.data")
+    return arr.reshape(shape)
+
+
+def read_camera_info(path) -> Camera:
+    """Read a ROS ``camera_info`` YAML file into a :class:`~bpcsp.geometry.Camera`.
+
+    Errors name the file and the key and say what was expected.
+    """
+    source = str(path)
+    data = load_yaml(path)
+    for key in ("image_width", "image_height", "camera_matrix"):
+        if key not in data:
+            raise InputError("missing key", source=source, field=key)
+    w, h = data["image_width"], data["image_height"]
+    for key, v in (("image_width", w), ("image_height", h)):
+        if not isinstance(v, int) or isinstance(v, bool) or v <= 0:
+            raise InputError(f"expected a positive integer, got {v!r}", source=source, field=key)
+    K = _matrix(data, "camera_matrix", (3, 3), source)
+    model = data.get("distortion_model", "plumb_bob")
+    if "distortion_coefficients" in data:
+        dc = data["distortion_coefficients"]
+        if not isinstance(dc, dict) or "data" not in dc:
+            raise InputError("expected a mapping with rows, cols and data",
+                             source=source, field="distortion_coefficients")
+        n = len(dc["data"]) if isinstance(dc["data"], list) else -1
+        dist = _matrix(data, "distortion_coefficients", (1, max(n, 0)), source).reshape(-1) \
+            if n > 0 else np.zeros(5)
+    else:
+        dist = np.zeros(5)
+    if model == "equidistant":
+        raise InputError("the equidistant (fisheye) model is not supported; expected "
+                         "plumb_bob or rational_polynomial", source=source,
+                         field="distortion_model")
+    if model not in _DIST_SIZES:
+        raise InputError(f"unknown distortion model {model!r}; expected plumb_bob or "
+                         "rational_polynomial", source=source, field="distortion_model")
+    rect = _matrix(data, "rectification_matrix", (3, 3), source) \
+        if "rectification_matrix" in data else None
+    proj = _matrix(data, "projection_matrix", (3, 4), source) \
+        if "projection_matrix" in data else None
+    try:
+        return Camera(K, w, h, dist, name=str(data.get("camera_name", "camera")),
+                      distortion_model=model, rectification=rect, projection=proj)
+    except InputError as exc:
+        raise InputError(str(exc), source=source) from exc
+
+
+def _block(m: np.ndarray) -> dict:
+    m = np.atleast_2d(m)
+    return {"rows": int(m.shape[0]), "cols": int(m.shape[1]),
+            "data": [float(v) for v in m.reshape(-1)]}
+
+
+def camera_info_dict(camera: Camera) -> dict:
+    return {
+        "image_width": camera.width,
+        "image_height": camera.height,
+        "camera_name": camera.name,
+        "camera_matrix": _block(camera.K),
+        "distortion_model": camera.distortion_model,
+        "distortion_coefficients": _block(camera.dist.reshape(1, -1)),
+        "rectification_matrix": _block(camera.rectification),
+        "projection_matrix": _block(camera.projection),
+    }
+
+
+def write_camera_info(camera: Camera, path) -> None:
+    """Write ``camera`` as a ROS ``camera_info`` YAML file (same keys as read)."""
+    Path(path).write_text(yaml.safe_dump(camera_info_dict(camera), sort_keys=False))

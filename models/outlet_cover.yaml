@@ -1,0 +1,12 @@
+# Duplex receptacle cover plate, as the thesis models it (4.1): a rectangle of four
+# points and four edges, 3 in wide and 4.75 in tall. Frame: origin at the centre of the
+# front face, X out of the wall into the room, Z up (DESIGN.md section 2).
+name: outlet_cover
+description: Single-gang duplex outlet cover plate (thesis model, 3 in x 4.75 in)
+rectangle: {width: 3 in, height: 4.75 in}
+thickness: 6 mm          # how far the plate stands out of the wall
+appearance:              # rendering hints for bpcsp.synth; the engine ignores them
+  bevel: 4 mm            # width of the bevelled rim around the flat face
+  sockets:               # two duplex sockets, centres relative to the plate centre
+    - {y: 0 in, z: 0.78 in, width: 1.35 in, height: 1.15 in}
+    - {y: 0 in, z: -0.78 in, width: 1.35 in, height: 1.15 in}
