@@ -187,7 +187,14 @@ class Camera:
         shape = uv.shape[:-1]
         flat = uv.reshape(-1, 1, 2)
         if self.has_distortion:
-            xy = cv2.undistortPoints(flat, self.K, self.dist).reshape(-1, 2)
+            # OpenCV's default runs a fixed 5 iterations, which leaves ~1e-5 errors in
+            # the corners under strong distortion: iterate until convergence instead.
+            criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-10)
+            if hasattr(cv2, "undistortPointsIter"):  # OpenCV 4.x
+                xy = cv2.undistortPointsIter(flat, self.K, self.dist, None, None, criteria)
+            else:  # OpenCV 5: undistortPoints takes the criteria
+                xy = cv2.undistortPoints(flat, self.K, self.dist, None, None, None, criteria)
+            xy = xy.reshape(-1, 2)
         else:
             y = (flat[:, 0, 1] - self.K[1, 2]) / self.K[1, 1]
             x = (flat[:, 0, 0] - self.K[0, 2] - self.K[0, 1] * y) / self.K[0, 0]

@@ -137,8 +137,9 @@ class FrameTree:
         tree._utm = utm
         tree._urdf_path = str(path)
         # joint name -> (child, parent)
-        for name, (child, parent, *_rest) in utm._joints.items():
-            tree._joints[name] = {"child": child, "parent": parent}
+        for name, (child, parent, _c2p, _axis, limits, joint_type) in utm._joints.items():
+            tree._joints[name] = {"child": child, "parent": parent, "type": joint_type,
+                                  "limits": limits}
         tree._joint_values = {name: 0.0 for name in tree._joints}
         for name, value in (joints or {}).items():
             tree.set_joint(name, value)
@@ -157,6 +158,10 @@ class FrameTree:
         value = float(value)
         if not np.isfinite(value):
             raise InputError(f"joint {name!r} value must be finite", field="joint")
+        if self._joints[name]["type"] == "fixed":
+            raise InputError(f"joint {name!r} is fixed and has no position", field="joint")
+        lower, upper = self._joints[name]["limits"]
+        value = min(max(value, lower), upper)  # as pytransform3d clips it
         self._utm.set_joint(name, value)
         self._joint_values[name] = value
         self._refresh_urdf()

@@ -55,7 +55,9 @@ def check_quaternion(quat, name: str = "quat_xyzw") -> np.ndarray:
             f"expected a unit quaternion (x, y, z, w), got one of norm {worst:.6g}",
             field=name,
         )
-    return q / norm[..., None]
+    # leave already-unit quaternions bit-identical, so that Pose(p.xyz, p.quat_xyzw) == p
+    scale = np.where(np.abs(norm - 1.0) <= 1e-12, 1.0, norm)
+    return q / scale[..., None]
 
 
 @dataclass(frozen=True, eq=False)

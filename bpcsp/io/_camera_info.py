@@ -77,7 +77,10 @@ def read_camera_info(path) -> Camera:
         if not isinstance(dc, dict) or "data" not in dc:
             raise InputError("expected a mapping with rows, cols and data",
                              source=source, field="distortion_coefficients")
-        n = len(dc["data"]) if isinstance(dc["data"], list) else -1
+        if not isinstance(dc["data"], list):
+            raise InputError(f"expected a list of numbers, got {dc['data']!r:.60}",
+                             source=source, field="distortion_coefficients.data")
+        n = len(dc["data"])
         dist = _matrix(data, "distortion_coefficients", (1, max(n, 0)), source).reshape(-1) \
             if n > 0 else np.zeros(5)
     else:

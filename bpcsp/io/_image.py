@@ -32,6 +32,14 @@ def to_gray(image, name: str = "image") -> np.ndarray:
         raise InputError(f"expected a numpy array, got {type(image).__name__}", field=name)
     if image.size == 0:
         raise InputError(f"image is empty (shape {image.shape})", field=name)
+    if not (image.dtype in (np.uint8, np.uint16) or np.issubdtype(image.dtype, np.floating)):
+        raise InputError(f"unsupported pixel type {image.dtype}; expected uint8, uint16 or "
+                         "float", field=name)
+    if np.issubdtype(image.dtype, np.floating):
+        if not np.all(np.isfinite(image)):
+            raise InputError("float image contains NaN or infinity", field=name)
+        # cv2.cvtColor takes 8U, 16U and 32F only
+        image = np.clip(image, 0.0, 1.0).astype(np.float32)
     if image.ndim == 3 and image.shape[2] == 1:
         image = image[:, :, 0]
     if image.ndim == 3:
@@ -48,8 +56,6 @@ def to_gray(image, name: str = "image") -> np.ndarray:
     if image.dtype == np.uint16:
         return (image.astype(np.float32) / 257.0 + 0.5).astype(np.uint8)
     if np.issubdtype(image.dtype, np.floating):
-        if not np.all(np.isfinite(image)):
-            raise InputError("float image contains NaN or infinity", field=name)
         return np.clip(image * 255.0 + 0.5, 0, 255).astype(np.uint8)
     raise InputError(f"unsupported pixel type {image.dtype}; expected uint8, uint16 or float",
                      field=name)

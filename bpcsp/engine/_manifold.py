@@ -1,0 +1,216 @@
+"""Pose estimation on the constraint manifold of an upright object (DESIGN.md 8.3).
+
+An object on a wall that stands on a level floor has roll = pitch = 0 in base_link;
+its pose has four components, (x, y, z, yaw), of which the constraints may hold some
+(z at the building-code height).  Estimating only the free components from image
+evidence is far better conditioned than a free 6-DoF PnP followed by a ±5° check on
+a 20-30 px rectangle.
+
+``solve_upright`` fits model points to target pixels for many candidates at once
+(batched Levenberg-Marquardt); ``refine_on_edges`` fits projected model edges to
+image edge segments for one candidate (scipy.optimize.least_squares).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from ..geometry import Camera, Pose, PoseArray
+
+__all__ = ["UPRIGHT_COMPONENTS", "params_from_poses", "poses_from_params", "project_params",
+           "solve_upright", "refine_on_edges"]
+
+#: Names of the components of an upright pose, in parameter order.
+UPRIGHT_COMPONENTS = ("x", "y", "z", "yaw")
+
+
+def params_from_poses(poses: PoseArray) -> np.ndarray:
+    """(N, 4) of (x, y, z, yaw) in base_link (roll and pitch are dropped)."""
+    return np.c_[poses.xyz, poses.euler[:, 0]]
+
+
+def poses_from_params(theta: np.ndarray) -> PoseArray:
+    theta = np.atleast_2d(theta)
+    return PoseArray.from_euler(theta[:, :3], theta[:, 3])
+
+
+def project_params(camera: Camera, camera_in_base: Pose, points: np.ndarray,
+                   theta: np.ndarray) -> np.ndarray:
+    """Project model ``points`` (P, 3) for upright poses ``theta`` (F, 4): (F, P, 2)."""
+    theta = np.atleast_2d(theta)
+    c, s = np.cos(theta[:, 3]), np.sin(theta[:, 3])
+    px, py, pz = points[:, 0], points[:, 1], points[:, 2]
+    xb = c[:, None] * px - s[:, None] * py + theta[:, 0:1]
+    yb = s[:, None] * px + c[:, None] * py + theta[:, 1:2]
+    zb = np.broadcast_to(pz, xb.shape) + theta[:, 2:3]
+    p_base = np.stack([xb, yb, zb], -1)
+    r = camera_in_base.rotation.as_matrix()
+    p_cam = (p_base - camera_in_base.xyz) @ r            # R^T (p - t), row-vector form
+    return camera.project_points(p_cam)
+
+
+def solve_upright(camera: Camera, camera_in_base: Pose, points: np.ndarray,
+                  targets: np.ndarray, init: np.ndarray, *, free=(True, True, True, True),
+                  iterations: int = 12, eps: np.ndarray | None = None):
+    """Batched Levenberg-Marquardt fit of upright poses to target pixels.
+
+    Parameters
+    ----------
+    points : (P, 3)
+        Model points.
+    targets : (F, P, 2)
+        Target pixels for each candidate.
+    init : (F, 4)
+        Initial (x, y, z, yaw).
+    free : 4 bools
+        Which of (x, y, z, yaw) are estimated; the others stay at ``init``.
+
+    Returns
+    -------
+    theta : (F, 4)
+    rms : (F,) root-mean-square pixel residual.
+    """
+    theta = np.array(init, float).reshape(-1, 4)
+    f = len(theta)
+    free_idx = np.flatnonzero(np.asarray(free, bool))
+    k = len(free_idx)
+    if f == 0:
+        return theta, np.zeros(0)
+    targets = np.asarray(targets, float).reshape(f, -1)
+    if eps is None:
+        eps = np.array([1e-4, 1e-4, 1e-4, 1e-4])
+    lam = np.full(f, 1e-3)
+
+    def resid(th):
+        r = project_params(camera, camera_in_base, points, th).reshape(f, -1) - targets
+        return np.where(np.isfinite(r), r, 1e3)
+
+    r = resid(theta)
+    cost = np.sum(r * r, 1)
+    for _ in range(iterations):
+        jac = np.empty((f, r.shape[1], k))
+        for j, comp in enumerate(free_idx):
+            th = theta.copy()
+            th[:, comp] += eps[comp]
+            jac[:, :, j] = (resid(th) - r) / eps[comp]
+        jtj = np.einsum("fri,frj->fij", jac, jac)
+        jtr = np.einsum("fri,fr->fi", jac, r)
+        diag = np.einsum("fii->fi", jtj)
+        a = jtj + (lam[:, None] * (diag + 1e-9))[:, :, None] * np.eye(k)[None]
+        try:
+            step = -np.linalg.solve(a, jtr[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            step = -np.linalg.lstsq(a.reshape(-1, k), jtr.reshape(-1), rcond=None)[0].reshape(f, k)
+        trial = theta.copy()
+        trial[:, free_idx] += step
+        r_new = resid(trial)
+        cost_new = np.sum(r_new * r_new, 1)
+        better = cost_new < cost
+        theta = np.where(better[:, None], trial, theta)
+        r = np.where(better[:, None], r_new, r)
+        cost = np.where(better, cost_new, cost)
+        lam = np.where(better, lam * 0.3, lam * 10.0)
+    rms = np.sqrt(cost / (r.shape[1] / 2))
+    return theta, rms
+
+
+def _point_line_residuals(uv_model: np.ndarray, edges: np.ndarray, assoc_edge: np.ndarray,
+                          seg_pts: np.ndarray) -> np.ndarray:
+    """Signed distances of image segment sample points to their projected model lines."""
+    a = uv_model[edges[assoc_edge, 0]]
+    b = uv_model[edges[assoc_edge, 1]]
+    d = b - a
+    n = np.stack([-d[:, 1], d[:, 0]], 1) / np.maximum(np.linalg.norm(d, axis=1), 1e-9)[:, None]
+    return np.einsum("qsi,qi->qs", seg_pts - a[:, None, :], n)
+
+
+def associate_edges(uv_model: np.ndarray, edges: np.ndarray, p1: np.ndarray, p2: np.ndarray,
+                    *, max_dist_px: float, max_angle: float, min_overlap: float = 0.3):
+    """Image segments lying on each projected model edge.
+
+    Returns
+    -------
+    seg : (Q,) image segment indices
+    edge : (Q,) model edge indices
+    """
+    a = uv_model[edges[:, 0]]                           # (E, 2)
+    b = uv_model[edges[:, 1]]
+    d = b - a
+    le = np.maximum(np.linalg.norm(d, axis=1), 1e-9)
+    u = d / le[:, None]
+    n = np.stack([-u[:, 1], u[:, 0]], 1)
+    sd = p2 - p1
+    ls = np.maximum(np.linalg.norm(sd, axis=1), 1e-9)
+    us = sd / ls[:, None]
+    cosang = np.abs(us @ u.T)                           # (M, E)
+    ang_ok = cosang >= np.cos(max_angle)
+    d1 = np.abs(np.einsum("mei,ei->me", p1[:, None, :] - a[None], n))
+    d2 = np.abs(np.einsum("mei,ei->me", p2[:, None, :] - a[None], n))
+    dist_ok = (d1 <= max_dist_px) & (d2 <= max_dist_px)
+    t1 = np.einsum("mei,ei->me", p1[:, None, :] - a[None], u)
+    t2 = np.einsum("mei,ei->me", p2[:, None, :] - a[None], u)
+    lo, hi = np.minimum(t1, t2), np.maximum(t1, t2)
+    overlap = np.clip(np.minimum(hi, le[None]) - np.maximum(lo, 0), 0, None)
+    ov_ok = overlap >= min_overlap * np.minimum(ls[:, None], le[None])
+    ok = ang_ok & dist_ok & ov_ok
+    seg, edge = np.nonzero(ok)
+    return seg, edge
+
+
+def refine_on_edges(camera: Camera, camera_in_base: Pose, points: np.ndarray,
+                    edges: np.ndarray, theta0: np.ndarray, p1: np.ndarray, p2: np.ndarray,
+                    *, free=(True, True, False, True), rounds: int = 3,
+                    max_dist_px: float = 3.0, max_angle: float = np.radians(6.0),
+                    prior_sigma=(0.05, 0.05, 0.01, 0.2), samples: int = 5):
+    """Refine one upright pose by least squares of model edges to image edge segments.
+
+    The residual of an image segment is the distance of ``samples`` points along it to
+    the infinite projected model line it is associated with, so partial (occluded)
+    edges pull only across, never along.  Association is redone each round.  A weak
+    prior on each free component (``prior_sigma``, metres/radians) keeps
+    under-determined cases (two parallel edges) at the initial value along the
+    unobserved direction.
+
+    Returns
+    -------
+    theta : (4,) refined (x, y, z, yaw)
+    info : dict with ``rms_px``, ``n_segments``, ``edges_supported`` (per model edge
+        total supporting length in px) and ``segments`` (indices).
+    """
+    theta = np.array(theta0, float).copy()
+    free_idx = np.flatnonzero(np.asarray(free, bool))
+    prior_sigma = np.asarray(prior_sigma, float)
+    t = np.linspace(0.0, 1.0, samples)
+    info = {"rms_px": np.inf, "n_segments": 0, "edges_supported": np.zeros(len(edges)),
+            "segments": np.zeros(0, int)}
+    for rnd in range(rounds):
+        uv = project_params(camera, camera_in_base, points, theta)[0]
+        if not np.all(np.isfinite(uv)):
+            break
+        dist = max_dist_px if rnd == 0 else max(1.5, max_dist_px / 2)
+        seg, edge = associate_edges(uv, edges, p1, p2, max_dist_px=dist, max_angle=max_angle)
+        if len(seg) == 0:
+            break
+        seg_pts = p1[seg, None, :] + t[None, :, None] * (p2[seg] - p1[seg])[:, None, :]
+        w = np.sqrt(np.linalg.norm(p2[seg] - p1[seg], axis=1) / samples)[:, None]
+        base = theta.copy()
+
+        def fun(x):
+            th = base.copy()
+            th[free_idx] = x
+            uvm = project_params(camera, camera_in_base, points, th)[0]
+            r = _point_line_residuals(uvm, edges, edge, seg_pts) * w
+            prior = (x - base[free_idx]) / prior_sigma[free_idx] * 0.05
+            return np.concatenate([r.ravel(), prior])
+
+        sol = least_squares(fun, base[free_idx], method="lm", x_scale=prior_sigma[free_idx])
+        theta[free_idx] = sol.x
+        uvm = project_params(camera, camera_in_base, points, theta)[0]
+        r = _point_line_residuals(uvm, edges, edge, seg_pts)
+        lengths = np.linalg.norm(p2[seg] - p1[seg], axis=1)
+        support = np.zeros(len(edges))
+        np.add.at(support, edge, lengths)
+        info = {"rms_px": float(np.sqrt(np.mean(r ** 2))), "n_segments": int(len(seg)),
+                "edges_supported": support, "segments": seg}
+    return theta, info

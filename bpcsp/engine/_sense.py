@@ -1,0 +1,520 @@
+"""sense(image): fit primed back-projections to image features (thesis 4.3, steps 1-7)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from ..features import (EdgeParams, OrientedEdges, edges_from_projection,
+                        extract_oriented_edges)
+from ..features._matching import WAVE1, WAVE2, Tolerances, match_fitted, match_wave1
+from ..geometry import Pose, PoseArray
+from ._manifold import (params_from_poses, poses_from_params, project_params,
+                        refine_on_edges, solve_upright)
+from ._prime import BackProjections
+
+__all__ = ["SenseParams", "Detection", "SenseResult", "sense", "NoValidator"]
+
+
+@dataclass(frozen=True)
+class SenseParams:
+    """Every tolerance and threshold of sense(); defaults are the thesis's values
+    where it gives one (4.3.2-4.3.7), ours (documented) where it does not.
+
+    Attributes
+    ----------
+    wave1, wave2 : Tolerances
+        Matching tolerances: thesis wave 1 (0.20, 0.50, 10°), wave 2 (0.008, 0.08, 10°).
+    max_matches_per_feature : int or None
+        k of the thesis's k-NN pre-selection in wave 1 (ours: 10, its example).
+    pairing : {"second-order", "exhaustive"}
+        Thesis 4.3.3 heuristic (L*N - 1 pairs examined per back-projection) or all
+        C(L,2)*N^2 pairs.
+    pair_angle_deg : float
+        Angle-similarity filter of match pairs (thesis: 10°).
+    pair_scale_tol : float
+        Scale-similarity filter: allowed relative difference of the two matches'
+        length ratios (ours: 0.15; the thesis gives no figure).
+    min_translation : float
+        Translations shorter than this (image widths) have no meaningful direction
+        and pass the angle filter (ours).
+    min_pair_separation_px : float
+        Below this midpoint separation (in the back-projection) the two-midpoint scale
+        is ill-conditioned and the length ratios give the scale (DESIGN.md 8.1).
+    min_matched_features : int
+        Wave 2 must match at least this many features (thesis: 2).
+    pose_method : {"manifold", "pnp"}
+        "manifold": fit (x, y, z, yaw) of an upright model to the fitted outline
+        (DESIGN.md 8.3); "pnp": the thesis's free solvePnP on the fitted points.
+    max_fit_rms_px : float
+        A fitted outline that no upright pose reproduces within this RMS (and 4% of
+        its size) is rejected as not an upright object.
+    validate_before_clustering : bool
+        DESIGN.md 8.4 (True) or the thesis's order (False).
+    refine : bool
+        Constrained pose refinement against the image edges (issue 3, item 7).
+    refine_free : tuple of str
+        Components refined; the others are held (z at the nominal height).
+    nms_distance : float
+        Detections closer than this (metres) are one object; the stronger is kept.
+    min_score : float
+        Final score (wave-2 strength at the refined pose) below which a detection is
+        dropped (ours; 0 keeps the thesis's behaviour).
+    edges : EdgeParams
+        Image feature extraction.
+    """
+
+    wave1: Tolerances = WAVE1
+    wave2: Tolerances = WAVE2
+    max_matches_per_feature: int | None = 10
+    pairing: str = "second-order"
+    pair_angle_deg: float = 10.0
+    pair_scale_tol: float = 0.15
+    min_translation: float = 0.005
+    min_pair_separation_px: float = 6.0
+    min_matched_features: int = 2
+    pose_method: str = "manifold"
+    max_fit_rms_px: float = 1.5
+    validate_before_clustering: bool = True
+    refine: bool = True
+    refine_free: tuple = ("x", "y", "yaw")
+    nms_distance: float = 0.10
+    min_score: float = 0.0
+    edges: EdgeParams = field(default_factory=EdgeParams)
+
+    def __post_init__(self):
+        if self.pairing not in ("second-order", "exhaustive"):
+            raise ValueError(f"pairing: expected 'second-order' or 'exhaustive', got "
+                             f"{self.pairing!r}")
+        if self.pose_method not in ("manifold", "pnp"):
+            raise ValueError(f"pose_method: expected 'manifold' or 'pnp', got "
+                             f"{self.pose_method!r}")
+        bad = set(self.refine_free) - {"x", "y", "z", "yaw"}
+        if bad:
+            raise ValueError(f"refine_free: unknown components {sorted(bad)}")
+
+    def with_(self, **changes) -> "SenseParams":
+        return replace(self, **changes)
+
+
+class NoValidator:
+    """Accept every pose (post-validation switched off)."""
+
+    nominal_height = None
+
+    def check(self, poses, camera_in_base=None):
+        from types import SimpleNamespace
+
+        n = len(poses)
+        return SimpleNamespace(ok=np.ones(n, bool), failed=np.full(n, "", object),
+                               amount=np.zeros(n), reasons=[""] * n)
+
+
+@dataclass(eq=False)
+class Detection:
+    """One found object.
+
+    Attributes
+    ----------
+    entity : str
+    pose_base : Pose
+        Model frame in base_link.
+    pose_cam : Pose
+        Model frame in camera_optical_frame.
+    score : float
+        Wave-2 strength at the final pose (thesis 4.3.5), 0..1.
+    strength : float
+        Wave-2 strength of the winning fit.
+    corners_px : (P, 2) ndarray
+        Model points projected at the final pose.
+    fitted_px : (P, 2) ndarray
+        The winning fit's outline (scaled and translated back-projection).
+    support : ndarray of int
+        Image features supporting the detection.
+    backprojection : int
+        Index of the back-projection the fit came from.
+    bp_pose_base : Pose
+    pose_before_refinement : Pose or None
+    refine_rms_px : float
+    valid : bool
+    reason : str
+        Why it was rejected ('' when valid).
+    """
+
+    entity: str
+    pose_base: Pose
+    pose_cam: Pose
+    score: float
+    strength: float
+    corners_px: np.ndarray
+    fitted_px: np.ndarray
+    support: np.ndarray
+    backprojection: int
+    bp_pose_base: Pose
+    pose_before_refinement: Pose | None = None
+    refine_rms_px: float = float("nan")
+    valid: bool = True
+    reason: str = ""
+
+    @property
+    def n_features(self) -> int:
+        return int(len(self.support))
+
+    def to_dict(self) -> dict:
+        """The detection in the interchange format (DESIGN.md section 6)."""
+        return {
+            "entity": self.entity, "frame": "base_link",
+            "xyz": [round(float(v), 6) for v in self.pose_base.xyz],
+            "quat_xyzw": [round(float(v), 8) for v in self.pose_base.quat_xyzw],
+            "rpy": [round(float(v), 6) for v in self.pose_base.rpy],
+            "score": round(float(self.score), 6),
+            "corners_px": [[round(float(u), 3), round(float(v), 3)] for u, v in self.corners_px],
+            "n_features": self.n_features,
+        }
+
+
+@dataclass(eq=False)
+class SenseResult:
+    """Detections of one sense() call and the record of every step."""
+
+    detections: list
+    rejected: list
+    counts: dict
+    times_ms: dict
+    image_features: OrientedEdges
+    refinements: list = field(default_factory=list)
+
+    def __iter__(self):
+        return iter(self.detections)
+
+    def __len__(self):
+        return len(self.detections)
+
+    def record(self) -> dict:
+        return {"counts": dict(self.counts), "times_ms": {k: round(v, 3) for k, v in
+                                                          self.times_ms.items()},
+                "rejected": [{"reason": r.reason, "xyz": [round(float(v), 4) for v in
+                                                          r.pose_base.xyz],
+                              "strength": round(float(r.strength), 4)} for r in self.rejected],
+                "refinements": self.refinements}
+
+
+class _Timer:
+    def __init__(self):
+        self.times = {}
+        self._t = time.perf_counter()
+
+    def lap(self, name):
+        now = time.perf_counter()
+        self.times[name] = self.times.get(name, 0.0) + (now - self._t) * 1e3
+        self._t = now
+
+
+def _pairs(owner, edge, sim, mode):
+    """Match pairs per back-projection; returns (a, b, examined) over match indices."""
+    n = len(owner)
+    if n < 2:
+        return np.zeros(0, int), np.zeros(0, int), 0
+    order = np.lexsort((-sim, owner))
+    o, e = owner[order], edge[order]
+    if mode == "second-order":
+        same = o[:-1] == o[1:]
+        examined = int(same.sum())
+        good = same & (e[:-1] != e[1:])
+        return order[:-1][good], order[1:][good], examined
+    # exhaustive: every pair of matches from different lists of one back-projection
+    uniq, start, counts = np.unique(o, return_index=True, return_counts=True)
+    kmax = int(counts.max())
+    slot = np.arange(n) - np.repeat(start, counts)
+    grid = np.full((len(uniq), kmax), -1)
+    grid[np.repeat(np.arange(len(uniq)), counts), slot] = order
+    ia, ib = np.triu_indices(kmax, 1)
+    a, b = grid[:, ia].ravel(), grid[:, ib].ravel()
+    ok = (a >= 0) & (b >= 0)
+    a, b = a[ok], b[ok]
+    diff = edge[a] != edge[b]
+    return a[diff], b[diff], int(diff.sum())
+
+
+def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
+          validator=None, entity: str = "object", image_features: OrientedEdges | None = None
+          ) -> SenseResult:
+    """Find the primed model in ``image``.
+
+    Parameters
+    ----------
+    image : ndarray
+        Gray or BGR image of the primed camera.
+    primed : BackProjections
+        Output of :func:`prime`.
+    params : SenseParams, optional
+    validator : object with ``check(poses_base, camera_in_base)``, optional
+        The post-validator (``PoseSpace.check`` / a ConstraintSet); its optional
+        attribute ``nominal_height`` is where refinement holds z.
+    entity : str
+        Name given to the detections.
+    image_features : OrientedEdges, optional
+        Precomputed step 1.
+
+    Returns
+    -------
+    SenseResult
+
+    Notes
+    -----
+    1. image features: oriented edges.
+    2. wave-1 matching (lax tolerances, k best per bp_feature).
+    3. match pairs per back-projection by second-order similarity, then the angle-
+       and scale-similarity filters.
+    4. a fit (2-D scale + translation of the back-projection) per surviving pair.
+    5. wave-2 matching of each fit (tight tolerances); >= 2 features; strength.
+    6. pose of each fit and post-validation, then fit clustering among valid fits.
+    7. constrained refinement of each cluster's winner against the image edges.
+
+    References: thesis 4.3; DESIGN.md 4 and 8.
+    """
+    p = params or SenseParams()
+    validator = validator or NoValidator()
+    timer = _Timer()
+    cam = primed.camera
+    width = float(cam.width)
+    model = primed.model
+    n_edges = len(model.edges)
+    counts = {"backprojections": len(primed), "bp_features": len(primed.bp_features)}
+
+    # 1. image features ---------------------------------------------------------
+    if image_features is None:
+        image_features = extract_oriented_edges(image, p.edges)
+    if image is not None:
+        h, w = np.shape(image)[:2]
+        if (w, h) != (cam.width, cam.height):
+            raise ValueError(f"image is {w}x{h} but the camera is {cam.width}x{cam.height}")
+    imf = image_features
+    counts["image_features"] = len(imf)
+    timer.lap("features")
+    empty = SenseResult([], [], counts, timer.times, imf)
+    if len(imf) == 0 or len(primed) == 0:
+        for k in ("matches", "pairs_examined", "pairs", "fits", "fits_wave2", "valid",
+                  "clusters", "accepted", "rejected"):
+            counts[k] = 0
+        return empty
+
+    # 2. wave-1 matching ---------------------------------------------------------
+    bp = primed.bp_features
+    m = match_wave1(bp, imf, p.wave1, max_per_feature=p.max_matches_per_feature)
+    counts["matches"] = len(m)
+    timer.lap("wave1")
+
+    # 3. match pairs + filters ----------------------------------------------------
+    owner = bp.owner[m.bp]
+    medge = bp.model_edge[m.bp]
+    a, b, examined = _pairs(owner, medge, m.similarity, p.pairing)
+    counts["pairs_examined"] = examined
+    counts["pairs_examined_max_per_bp"] = int(np.bincount(owner).max() - 1) if len(owner) else 0
+    ba, bb, ia, ib = m.bp[a], m.bp[b], m.image[a], m.image[b]
+    ta = np.stack([imf.x[ia] - bp.x[ba], imf.y[ia] - bp.y[ba]], 1)
+    tb = np.stack([imf.x[ib] - bp.x[bb], imf.y[ib] - bp.y[bb]], 1)
+    na, nb = np.linalg.norm(ta, axis=1), np.linalg.norm(tb, axis=1)
+    cosang = np.einsum("ij,ij->i", ta, tb) / np.maximum(na * nb, 1e-12)
+    angle_ok = (cosang >= np.cos(np.radians(p.pair_angle_deg))) | \
+        ((na < p.min_translation) & (nb < p.min_translation))
+    ra = imf.length[ia] / bp.length[ba]
+    rb = imf.length[ib] / bp.length[bb]
+    scale_ok = np.abs(ra / rb - 1.0) <= p.pair_scale_tol
+    keep = angle_ok & scale_ok
+    ba, bb, ia, ib, ra, rb = ba[keep], bb[keep], ia[keep], ib[keep], ra[keep], rb[keep]
+    counts["pairs"] = int(len(ba))
+    timer.lap("pairing")
+
+    # 4. fits: 2-D scale + translation -------------------------------------------
+    d_im = np.stack([imf.x[ia] - imf.x[ib], imf.y[ia] - imf.y[ib]], 1)
+    d_bp = np.stack([bp.x[ba] - bp.x[bb], bp.y[ba] - bp.y[bb]], 1)
+    sep = np.linalg.norm(d_bp, axis=1)
+    s_mid = np.einsum("ij,ij->i", d_im, d_bp) / np.maximum(sep ** 2, 1e-12)
+    s_len = np.sqrt(ra * rb)
+    well = sep * width >= p.min_pair_separation_px
+    scale = np.where(well & (s_mid > 0), s_mid, s_len)
+    tx = 0.5 * ((imf.x[ia] - scale * bp.x[ba]) + (imf.x[ib] - scale * bp.x[bb]))
+    ty = 0.5 * ((imf.y[ia] - scale * bp.y[ba]) + (imf.y[ib] - scale * bp.y[bb]))
+    fit_owner = bp.owner[ba]
+    ok = (scale > 0.2) & (scale < 5.0)
+    fit_owner, scale, tx, ty = fit_owner[ok], scale[ok], tx[ok], ty[ok]
+    counts["fits"] = int(len(fit_owner))
+    timer.lap("fits")
+
+    # 5. wave 2 --------------------------------------------------------------------
+    # bp_features are back-projection-major with n_edges each (prime keeps only
+    # fully visible back-projections)
+    fi = fit_owner[:, None] * n_edges + np.arange(n_edges)[None, :]
+    fx = scale[:, None] * bp.x[fi] + tx[:, None]
+    fy = scale[:, None] * bp.y[fi] + ty[:, None]
+    fl = scale[:, None] * bp.length[fi]
+    fa = bp.angle[fi]
+    tree = cKDTree(np.stack([imf.x, imf.y], 1))
+    best, bsim = match_fitted(fx.ravel(), fy.ravel(), fl.ravel(), fa.ravel(), imf, p.wave2,
+                              tree=tree)
+    best = best.reshape(-1, n_edges)
+    bsim = bsim.reshape(-1, n_edges)
+    n_matched = (best >= 0).sum(1)
+    strength = bsim.sum(1) / n_edges
+    good = n_matched >= p.min_matched_features
+    best, strength, fit_owner = best[good], strength[good], fit_owner[good]
+    scale, tx, ty = scale[good], tx[good], ty[good]
+    # identical fits (same back-projection, same image features) are one fit
+    if len(best):
+        key = np.c_[fit_owner, best]
+        order = np.argsort(-strength, kind="stable")
+        _, first = np.unique(key[order], axis=0, return_index=True)
+        sel = order[np.sort(first)]
+        best, strength, fit_owner = best[sel], strength[sel], fit_owner[sel]
+        scale, tx, ty = scale[sel], tx[sel], ty[sel]
+    counts["fits_wave2"] = int(len(best))
+    timer.lap("wave2")
+
+    # 6. pose of each fit and validation ------------------------------------------------
+    fitted_px = scale[:, None, None] * primed.uv[fit_owner] + \
+        np.stack([tx, ty], -1)[:, None, :] * width
+    init = params_from_poses(primed.poses_base[fit_owner]) if len(fit_owner) else np.zeros((0, 4))
+    if p.pose_method == "manifold":
+        theta, rms = solve_upright(cam, primed.camera_in_base, model.points, fitted_px, init)
+        poses_base = poses_from_params(theta) if len(theta) else PoseArray.empty()
+        size_px = np.linalg.norm(fitted_px.max(1) - fitted_px.min(1), axis=1)
+        shape_ok = rms <= np.maximum(p.max_fit_rms_px, 0.04 * size_px)
+    else:
+        poses_base, rms = _pnp_poses(cam, primed.camera_in_base, model.points, fitted_px)
+        theta = params_from_poses(poses_base) if len(poses_base) else np.zeros((0, 4))
+        shape_ok = np.isfinite(rms)
+    chk = validator.check(poses_base, primed.camera_in_base)
+    valid = chk.ok & shape_ok
+    reasons = np.array([r if r else ("" if s else "shape: fitted outline is not the projection "
+                                     "of an upright model") for r, s in zip(chk.reasons,
+                                                                            shape_ok)],
+                       dtype=object) if len(valid) else np.zeros(0, object)
+    counts["valid"] = int(valid.sum())
+    timer.lap("pose")
+
+    # 6b. fit clustering --------------------------------------------------------------
+    def clusters_of(mask):
+        idx = np.flatnonzero(mask)
+        if len(idx) == 0:
+            return []
+        rows = np.repeat(np.arange(len(idx)), n_edges)
+        cols = best[idx].ravel()
+        okc = cols >= 0
+        g = coo_matrix((np.ones(okc.sum()), (rows[okc], cols[okc] + len(idx))),
+                       shape=(len(idx) + len(imf), len(idx) + len(imf)))
+        _, lab = connected_components(g, directed=False)
+        lab = lab[:len(idx)]
+        winners = []
+        for c in np.unique(lab):
+            members = idx[lab == c]
+            winners.append(members[np.argmax(strength[members])])
+        return sorted(winners, key=lambda i: -strength[i])
+
+    if p.validate_before_clustering:
+        winners = clusters_of(valid)
+        rejected_idx = clusters_of(~valid)
+    else:
+        all_w = clusters_of(np.ones(len(valid), bool))
+        winners = [i for i in all_w if valid[i]]
+        rejected_idx = [i for i in all_w if not valid[i]]
+    counts["clusters"] = len(winners) + len(rejected_idx)
+    timer.lap("clustering")
+
+    # 7. refinement ---------------------------------------------------------------
+    nominal = getattr(validator, "nominal_height", None)
+    comps = ("x", "y", "z", "yaw")
+    free = tuple(c in p.refine_free or (c == "z" and nominal is None) for c in comps)
+    detections, refinements = [], []
+    for i in winners:
+        th0 = theta[i].copy()
+        before = poses_base[i]
+        th = th0.copy()
+        rms_px = float("nan")
+        if p.refine and p.pose_method == "manifold":
+            if nominal is not None and not free[2]:
+                th[2] = nominal
+            th, info = refine_on_edges(cam, primed.camera_in_base, model.points, model.edges,
+                                       th, imf.p1, imf.p2, free=free)
+            rms_px = info["rms_px"]
+        pose_b = poses_from_params(th)[0] if p.pose_method == "manifold" else before
+        det = _make_detection(entity, pose_b, primed, i, fit_owner, strength, fitted_px, best,
+                              imf, p, before if p.refine else None, rms_px)
+        if p.refine and p.pose_method == "manifold":
+            refinements.append({"before": before.to_dict(), "after": pose_b.to_dict(),
+                                "rms_px": round(rms_px, 4)})
+        detections.append(det)
+    # re-validate refined poses (refinement moves x, y, yaw only)
+    if detections:
+        chk2 = validator.check(PoseArray.from_poses([d.pose_base for d in detections]),
+                               primed.camera_in_base)
+        kept = []
+        for d, ok_, r in zip(detections, chk2.ok, chk2.reasons):
+            if ok_ and d.score >= p.min_score:
+                kept.append(d)
+            else:
+                d.valid, d.reason = False, r or f"score {d.score:.3f} < {p.min_score}"
+                rejected_idx.append(d)
+        detections = kept
+    detections = _nms(detections, p.nms_distance)
+    timer.lap("refinement")
+
+    rejected = []
+    for i in rejected_idx:
+        if isinstance(i, Detection):
+            rejected.append(i)
+            continue
+        d = _make_detection(entity, poses_base[i], primed, i, fit_owner, strength, fitted_px,
+                            best, imf, p, None, float("nan"), rescore=False)
+        d.valid, d.reason = False, str(reasons[i])
+        rejected.append(d)
+    counts["accepted"] = len(detections)
+    counts["rejected"] = len(rejected)
+    return SenseResult(detections, rejected, counts, timer.times, imf, refinements)
+
+
+def _make_detection(entity, pose_b, primed, i, fit_owner, strength, fitted_px, best, imf, p,
+                    before, rms_px, rescore=True):
+    cam = primed.camera
+    pose_c = primed.camera_in_base.inverse().compose(pose_b)
+    corners = cam.project(primed.model.points, pose_c)
+    score = float(strength[i])
+    support = best[i][best[i] >= 0]
+    if rescore and np.all(np.isfinite(corners)):
+        f = edges_from_projection(corners[None], primed.model.edges, cam.width)
+        bi, bs = match_fitted(f.x, f.y, f.length, f.angle, imf, p.wave2)
+        score = float(bs.sum() / len(primed.model.edges))
+        support = np.union1d(support, bi[bi >= 0])
+    j = int(fit_owner[i])
+    return Detection(entity=entity, pose_base=pose_b, pose_cam=pose_c, score=score,
+                     strength=float(strength[i]), corners_px=corners, fitted_px=fitted_px[i],
+                     support=np.asarray(support, int), backprojection=j,
+                     bp_pose_base=primed.poses_base[j], pose_before_refinement=before,
+                     refine_rms_px=rms_px)
+
+
+def _nms(dets, distance):
+    out = []
+    for d in sorted(dets, key=lambda d: -d.score):
+        if all(d.pose_base.distance_to(o.pose_base) >= distance for o in out):
+            out.append(d)
+    return out
+
+
+def _pnp_poses(cam, camera_in_base, points, fitted_px):
+    """The thesis's step 7 input: free solvePnP on each fit's points, in base_link."""
+    poses, rms = [], []
+    for uv in fitted_px:
+        res = cam.solve_pnp(points, uv, method="iterative")
+        if res:
+            poses.append(camera_in_base.compose(res.pose))
+            rms.append(res.reprojection_error_px)
+        else:
+            poses.append(Pose.identity())
+            rms.append(np.inf)
+    return (PoseArray.from_poses(poses) if poses else PoseArray.empty()), np.array(rms)

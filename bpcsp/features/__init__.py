@@ -1,0 +1,5 @@
+"""Oriented edges (image features and bp_features), their similarity and matching."""
+
+from ._edges import EdgeParams, OrientedEdges, edges_from_projection, extract_oriented_edges
+
+__all__ = ["OrientedEdges", "EdgeParams", "extract_oriented_edges", "edges_from_projection"]

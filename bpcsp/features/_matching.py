@@ -1,0 +1,167 @@
+"""Similarity of oriented edges and the two matching waves (thesis 4.3.2).
+
+``similarity(f1, f2) = 1 - mean_attr(normDist_attr / tolerance_attr)`` over the three
+attributes position, length and angle.  Position distance is the Euclidean distance
+of midpoints in image-width units; length distance the relative difference (capped at
+1); angle distance the modular difference mapped 0..90 deg -> 0..1.  A pair is a match
+only if every attribute is within its tolerance.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ._edges import OrientedEdges
+
+__all__ = ["Tolerances", "WAVE1", "WAVE2", "Matches", "similarity", "match_wave1",
+           "match_fitted"]
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Per-attribute tolerances of a matching wave.
+
+    Attributes
+    ----------
+    position : float
+        Midpoint distance, fraction of the image width.
+    length : float
+        Relative length difference.
+    angle_deg : float
+        Orientation difference, degrees (modulo 180).
+    """
+
+    position: float
+    length: float
+    angle_deg: float
+
+    @property
+    def angle(self) -> float:
+        return np.radians(self.angle_deg)
+
+
+#: Wave 1 (thesis 4.3.2): lax position and length, tight angle.
+WAVE1 = Tolerances(position=0.20, length=0.50, angle_deg=10.0)
+#: Wave 2 (thesis 4.3.2): tight position (0.8%) and length (8%); angle as wave 1.
+WAVE2 = Tolerances(position=0.008, length=0.08, angle_deg=10.0)
+
+
+def _angle_diff(a, b):
+    d = np.abs(a - b) % np.pi
+    return np.minimum(d, np.pi - d)
+
+
+def similarity(bp_x, bp_y, bp_len, bp_ang, im_x, im_y, im_len, im_ang, tol: Tolerances):
+    """Similarity and in-tolerance mask for broadcastable attribute arrays.
+
+    Lengths are relative to the bp_feature's (the reference) length.
+    """
+    d_pos = np.hypot(im_x - bp_x, im_y - bp_y) / tol.position
+    d_len = np.minimum(np.abs(im_len - bp_len) / np.maximum(bp_len, 1e-12), 1.0) / tol.length
+    d_ang = _angle_diff(im_ang, bp_ang) / tol.angle
+    ok = (d_pos <= 1.0) & (d_len <= 1.0) & (d_ang <= 1.0)
+    return 1.0 - (d_pos + d_len + d_ang) / 3.0, ok
+
+
+@dataclass(frozen=True, eq=False)
+class Matches:
+    """Matches between bp_features and image features, struct-of-arrays.
+
+    Attributes
+    ----------
+    bp : (K,) int
+        Index into the bp_features.
+    image : (K,) int
+        Index into the image features.
+    similarity : (K,) float
+    """
+
+    bp: np.ndarray
+    image: np.ndarray
+    similarity: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.bp)
+
+
+def match_wave1(bp: OrientedEdges, image: OrientedEdges, tol: Tolerances = WAVE1, *,
+                max_per_feature: int | None = 10, chunk: int = 4096) -> Matches:
+    """Wave-1 matching of every bp_feature against every image feature, vectorised.
+
+    Parameters
+    ----------
+    max_per_feature : int or None
+        Keep the best ``max_per_feature`` matches of each bp_feature (the thesis's
+        k-NN); None keeps all.
+
+    Returns
+    -------
+    Matches
+        Ordered by bp_feature, then by descending similarity.
+    """
+    nb, ni = len(bp), len(image)
+    if nb == 0 or ni == 0:
+        z = np.zeros(0, np.int64)
+        return Matches(z, z, np.zeros(0))
+    out_b, out_i, out_s = [], [], []
+    im = (image.x[None], image.y[None], image.length[None], image.angle[None])
+    for start in range(0, nb, chunk):
+        sl = slice(start, min(nb, start + chunk))
+        s, ok = similarity(bp.x[sl, None], bp.y[sl, None], bp.length[sl, None],
+                           bp.angle[sl, None], *im, tol)
+        s = np.where(ok, s, -np.inf)
+        if max_per_feature is not None and max_per_feature < ni:
+            k = max_per_feature
+            idx = np.argpartition(-s, k - 1, axis=1)[:, :k]
+            sk = np.take_along_axis(s, idx, 1)
+        else:
+            idx = np.broadcast_to(np.arange(ni), s.shape)
+            sk = s
+        order = np.argsort(-sk, axis=1, kind="stable")
+        idx = np.take_along_axis(idx, order, 1)
+        sk = np.take_along_axis(sk, order, 1)
+        rows = np.broadcast_to(np.arange(sl.start, sl.stop)[:, None], idx.shape)
+        keep = np.isfinite(sk)
+        out_b.append(rows[keep])
+        out_i.append(idx[keep])
+        out_s.append(sk[keep])
+    return Matches(np.concatenate(out_b), np.concatenate(out_i), np.concatenate(out_s))
+
+
+def match_fitted(x, y, length, angle, image: OrientedEdges, tol: Tolerances = WAVE2, *,
+                 tree: cKDTree | None = None, k: int = 8):
+    """Best image match of each fitted bp_feature (wave 2), vectorised with a k-d tree.
+
+    Parameters
+    ----------
+    x, y, length, angle : (Q,) arrays
+        Fitted bp_features in normalised image coordinates.
+
+    Returns
+    -------
+    best : (Q,) int
+        Index of the most similar image feature within tolerance, -1 if none.
+    sim : (Q,) float
+        Its similarity (0 where none).
+    """
+    q = len(x)
+    if q == 0 or len(image) == 0:
+        return np.full(q, -1), np.zeros(q)
+    if tree is None:
+        tree = cKDTree(np.stack([image.x, image.y], 1))
+    k = min(k, len(image))
+    dist, idx = tree.query(np.stack([x, y], 1), k=k, distance_upper_bound=tol.position)
+    dist = dist.reshape(q, k)
+    idx = idx.reshape(q, k)
+    valid = idx < len(image)
+    safe = np.where(valid, idx, 0)
+    s, ok = similarity(x[:, None], y[:, None], length[:, None], angle[:, None],
+                       image.x[safe], image.y[safe], image.length[safe], image.angle[safe], tol)
+    s = np.where(valid & ok, s, -np.inf)
+    j = np.argmax(s, axis=1)
+    best_s = s[np.arange(q), j]
+    found = np.isfinite(best_s)
+    return np.where(found, safe[np.arange(q), j], -1), np.where(found, best_s, 0.0)

@@ -1,0 +1,56 @@
+"""A minimal, exact renderer for engine tests: flat polygons on a wall, supersampled.
+
+It draws projected 3-D quadrilaterals (wall, cover, cards) with 8x supersampling and
+area downsampling, then adds Gaussian noise; enough to test the engine against exact
+ground truth without the full synthesizer.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from bpcsp.geometry import Camera, FrameTree, Pose
+
+INCH = 0.0254
+SS = 8
+
+
+def thesis_camera():
+    return Camera.from_fov(640, 480, 60.0)
+
+
+def camera_pose():
+    return FrameTree.from_urdf().lookup("base_link", "camera_optical_frame")
+
+
+def outlet_pose(distance, angle_deg, camera_in_base, height=12 * INCH, lateral=0.0):
+    """Outlet `distance` m ahead of the camera (horizontally), wall normal at angle_deg."""
+    c = camera_in_base.xyz
+    yaw_face = np.pi  # normal pointing back at the robot (-X of base)
+    x = c[0] + distance
+    y = c[1] + lateral
+    return Pose.from_euler([x, y, height], yaw=yaw_face + np.radians(angle_deg))
+
+
+def draw_quads(camera, camera_in_base, quads, *, background=110, noise=2.0, seed=0,
+               erase_edges=()):
+    """Render quads [(pose_in_base, (w, h), gray)] onto a uniform background."""
+    img = np.full((camera.height * SS, camera.width * SS), float(background), np.float32)
+    base2cam = camera_in_base.inverse()
+    for pose, (w, h), gray in quads:
+        pts = np.array([[0, -w / 2, h / 2], [0, w / 2, h / 2], [0, w / 2, -h / 2],
+                        [0, -w / 2, -h / 2]])
+        uv = camera.project(pts, base2cam.compose(pose))
+        ph = (uv + 0.5) * SS - 0.5
+        cv2.fillPoly(img, [np.round(ph * 16).astype(np.int32)], float(gray),
+                     lineType=cv2.LINE_8, shift=4)
+    for (a, b, gray, width_px) in erase_edges:
+        pa = (np.asarray(a) + 0.5) * SS - 0.5
+        pb = (np.asarray(b) + 0.5) * SS - 0.5
+        cv2.line(img, tuple(np.round(pa).astype(int)), tuple(np.round(pb).astype(int)),
+                 float(gray), int(width_px * SS))
+    small = cv2.resize(img, (camera.width, camera.height), interpolation=cv2.INTER_AREA)
+    rng = np.random.default_rng(seed)
+    small = small + rng.normal(0, noise, small.shape)
+    return np.clip(small + 0.5, 0, 255).astype(np.uint8)
