@@ -34,8 +34,11 @@ def outlet_pose(distance, angle_deg, camera_in_base, height=12 * INCH, lateral=0
 
 
 def draw_quads(camera, camera_in_base, quads, *, background=110, noise=2.0, seed=0,
-               erase_edges=()):
-    """Render quads [(pose_in_base, (w, h), gray)] onto a uniform background."""
+               tape=()):
+    """Render quads [(pose_in_base, (w, h), gray)] onto a uniform background.
+
+    ``tape`` is a list of (pixel polygon, gray) painted on top (occluders).
+    """
     img = np.full((camera.height * SS, camera.width * SS), float(background), np.float32)
     base2cam = camera_in_base.inverse()
     for pose, (w, h), gray in quads:
@@ -45,12 +48,26 @@ def draw_quads(camera, camera_in_base, quads, *, background=110, noise=2.0, seed
         ph = (uv + 0.5) * SS - 0.5
         cv2.fillPoly(img, [np.round(ph * 16).astype(np.int32)], float(gray),
                      lineType=cv2.LINE_8, shift=4)
-    for (a, b, gray, width_px) in erase_edges:
-        pa = (np.asarray(a) + 0.5) * SS - 0.5
-        pb = (np.asarray(b) + 0.5) * SS - 0.5
-        cv2.line(img, tuple(np.round(pa).astype(int)), tuple(np.round(pb).astype(int)),
-                 float(gray), int(width_px * SS))
+    for poly, gray in tape:
+        ph = (np.asarray(poly, float) + 0.5) * SS - 0.5
+        cv2.fillPoly(img, [np.round(ph * 16).astype(np.int32)], float(gray),
+                     lineType=cv2.LINE_8, shift=4)
     small = cv2.resize(img, (camera.width, camera.height), interpolation=cv2.INTER_AREA)
     rng = np.random.default_rng(seed)
     small = small + rng.normal(0, noise, small.shape)
     return np.clip(small + 0.5, 0, 255).astype(np.uint8)
+
+
+def tape_over_top_right(corners_px, margin=6.0):
+    """A pixel polygon hiding the top and right edges of a projected rectangle.
+
+    Its border runs just inside the diagonal from the top-left to the bottom-right
+    corner, so the left and bottom edges stay fully visible.
+    """
+    tl, tr, br, bl = np.asarray(corners_px, float)
+    centre = (tl + br) / 2
+    push = (tr - centre) / np.linalg.norm(tr - centre) * 1.5
+    out = (tr - centre) / np.linalg.norm(tr - centre) * (margin + np.linalg.norm(tr - centre))
+    a = tl + push + (tl - br) / np.linalg.norm(tl - br) * margin
+    b = br + push + (br - tl) / np.linalg.norm(br - tl) * margin
+    return np.array([a, centre + out + (tl - br) * 0.5, centre + out + (br - tl) * 0.5, b])

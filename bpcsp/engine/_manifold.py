@@ -161,13 +161,15 @@ def associate_edges(uv_model: np.ndarray, edges: np.ndarray, p1: np.ndarray, p2:
 def refine_on_edges(camera: Camera, camera_in_base: Pose, points: np.ndarray,
                     edges: np.ndarray, theta0: np.ndarray, p1: np.ndarray, p2: np.ndarray,
                     *, free=(True, True, False, True), rounds: int = 3,
-                    max_dist_px: float = 3.0, max_angle: float = np.radians(6.0),
-                    prior_sigma=(0.05, 0.05, 0.01, 0.2), samples: int = 5):
+                    max_dist_px: float = 5.0, max_angle: float = np.radians(6.0),
+                    prior_sigma=(0.05, 0.05, 0.01, 0.2), samples: int = 5,
+                    corner_px: float = 2.5, corner_weight: float = 0.5):
     """Refine one upright pose by least squares of model edges to image edge segments.
 
     The residual of an image segment is the distance of ``samples`` points along it to
     the infinite projected model line it is associated with, so partial (occluded)
-    edges pull only across, never along.  Association is redone each round.  A weak
+    edges pull only across, never along; a segment end within ``corner_px`` of a
+    projected model corner also pulls that corner onto it (``corner_weight``).  Association is redone each round.  A weak
     prior on each free component (``prior_sigma``, metres/radians) keeps
     under-determined cases (two parallel edges) at the initial value along the
     unobserved direction.
@@ -188,12 +190,21 @@ def refine_on_edges(camera: Camera, camera_in_base: Pose, points: np.ndarray,
         uv = project_params(camera, camera_in_base, points, theta)[0]
         if not np.all(np.isfinite(uv)):
             break
-        dist = max_dist_px if rnd == 0 else max(1.5, max_dist_px / 2)
+        dist = max(1.5, max_dist_px / (2 ** rnd))
         seg, edge = associate_edges(uv, edges, p1, p2, max_dist_px=dist, max_angle=max_angle)
         if len(seg) == 0:
             break
         seg_pts = p1[seg, None, :] + t[None, :, None] * (p2[seg] - p1[seg])[:, None, :]
         w = np.sqrt(np.linalg.norm(p2[seg] - p1[seg], axis=1) / samples)[:, None]
+        # segment ends that sit on a model corner also pin the position along the edge
+        ends = np.concatenate([p1[seg], p2[seg]])                     # (2Q, 2)
+        end_edge = np.concatenate([edge, edge])
+        cand = np.stack([uv[edges[end_edge, 0]], uv[edges[end_edge, 1]]], 1)   # (2Q, 2, 2)
+        dd = np.linalg.norm(cand - ends[:, None, :], axis=2)
+        which = np.argmin(dd, 1)
+        at_corner = dd[np.arange(len(ends)), which] <= corner_px
+        c_pt = ends[at_corner]
+        c_idx = edges[end_edge[at_corner], which[at_corner]]
         base = theta.copy()
 
         def fun(x):
@@ -201,8 +212,9 @@ def refine_on_edges(camera: Camera, camera_in_base: Pose, points: np.ndarray,
             th[free_idx] = x
             uvm = project_params(camera, camera_in_base, points, th)[0]
             r = _point_line_residuals(uvm, edges, edge, seg_pts) * w
+            rc = (uvm[c_idx] - c_pt).ravel() * corner_weight
             prior = (x - base[free_idx]) / prior_sigma[free_idx] * 0.05
-            return np.concatenate([r.ravel(), prior])
+            return np.concatenate([r.ravel(), rc, prior])
 
         sol = least_squares(fun, base[free_idx], method="lm", x_scale=prior_sigma[free_idx])
         theta[free_idx] = sol.x

@@ -326,7 +326,9 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
     ra = imf.length[ia] / bp.length[ba]
     rb = imf.length[ib] / bp.length[bb]
     scale_ok = np.abs(ra / rb - 1.0) <= p.pair_scale_tol
-    keep = angle_ok & scale_ok
+    # a match pair is two different image features: one feature matched by two model
+    # edges carries no scale and lets an edge-on back-projection "match" twice
+    keep = angle_ok & scale_ok & (ia != ib)
     ba, bb, ia, ib, ra, rb = ba[keep], bb[keep], ia[keep], ib[keep], ra[keep], rb[keep]
     counts["pairs"] = int(len(ba))
     timer.lap("pairing")
@@ -360,7 +362,10 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
                               tree=tree)
     best = best.reshape(-1, n_edges)
     bsim = bsim.reshape(-1, n_edges)
-    n_matched = (best >= 0).sum(1)
+    # count distinct image features (one image edge matched by two model edges is one)
+    srt = np.sort(np.where(best >= 0, best, -1), axis=1)
+    n_matched = ((srt >= 0) & np.concatenate([np.ones((len(srt), 1), bool),
+                                              srt[:, 1:] != srt[:, :-1]], 1)).sum(1)
     strength = bsim.sum(1) / n_edges
     good = n_matched >= p.min_matched_features
     best, strength, fit_owner = best[good], strength[good], fit_owner[good]
@@ -389,6 +394,16 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
         poses_base, rms = _pnp_poses(cam, primed.camera_in_base, model.points, fitted_px)
         theta = params_from_poses(poses_base) if len(poses_base) else np.zeros((0, 4))
         shape_ok = np.isfinite(rms)
+    nominal = getattr(validator, "nominal_height", None)
+    if p.pose_method == "manifold" and nominal is not None and len(theta):
+        # the output pose holds z where the constraint puts it; the z-free estimate
+        # above is what the height check judges
+        init_held = theta.copy()
+        init_held[:, 2] = nominal
+        theta_held, _ = solve_upright(cam, primed.camera_in_base, model.points, fitted_px,
+                                      init_held, free=(True, True, False, True))
+    else:
+        theta_held = theta
     chk = validator.check(poses_base, primed.camera_in_base)
     valid = chk.ok & shape_ok
     reasons = np.array([r if r else ("" if s else "shape: fitted outline is not the projection "
@@ -427,21 +442,16 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
     timer.lap("clustering")
 
     # 7. refinement ---------------------------------------------------------------
-    nominal = getattr(validator, "nominal_height", None)
     comps = ("x", "y", "z", "yaw")
     free = tuple(c in p.refine_free or (c == "z" and nominal is None) for c in comps)
     detections, refinements = [], []
     for i in winners:
-        th0 = theta[i].copy()
-        before = poses_base[i]
-        th = th0.copy()
+        th = theta_held[i].copy()
+        before = poses_from_params(th)[0] if p.pose_method == "manifold" else poses_base[i]
         rms_px = float("nan")
         if p.refine and p.pose_method == "manifold":
-            if nominal is not None and not free[2]:
-                th[2] = nominal
-            th, info = refine_on_edges(cam, primed.camera_in_base, model.points, model.edges,
-                                       th, imf.p1, imf.p2, free=free)
-            rms_px = info["rms_px"]
+            th, rms_px = _refine_with_mirror(cam, primed.camera_in_base, model, th, imf,
+                                             free, p.wave2)
         pose_b = poses_from_params(th)[0] if p.pose_method == "manifold" else before
         det = _make_detection(entity, pose_b, primed, i, fit_owner, strength, fitted_px, best,
                               imf, p, before if p.refine else None, rms_px)
@@ -496,6 +506,34 @@ def _make_detection(entity, pose_b, primed, i, fit_owner, strength, fitted_px, b
                      support=np.asarray(support, int), backprojection=j,
                      bp_pose_base=primed.poses_base[j], pose_before_refinement=before,
                      refine_rms_px=rms_px)
+
+
+def _refine_with_mirror(cam, camera_in_base, model, th, imf, free, tol):
+    """Refine from the fit's yaw and from its mirror image about the line of sight.
+
+    A small planar object seen from one side projects almost the same at relative yaw
+    +a and -a; only perspective tells them apart, and a local refinement cannot cross
+    from one to the other.  Both starts are refined; the one whose projected edges
+    match the image best (wave-2 strength, then edge RMS) wins.
+    """
+    los = np.arctan2(camera_in_base.xyz[1] - th[1], camera_in_base.xyz[0] - th[0])
+    mirrored = th.copy()
+    mirrored[3] = 2 * los - th[3]
+    best = None
+    for start in (th, mirrored):
+        t, info = refine_on_edges(cam, camera_in_base, model.points, model.edges, start,
+                                  imf.p1, imf.p2, free=free)
+        uv = project_params(cam, camera_in_base, model.points, t)[0]
+        if not np.all(np.isfinite(uv)):
+            continue
+        f = edges_from_projection(uv[None], model.edges, cam.width)
+        _, bs = match_fitted(f.x, f.y, f.length, f.angle, imf, tol)
+        key = (round(float(bs.sum()), 3), -info["rms_px"])
+        if best is None or key > best[0]:
+            best = (key, t, info["rms_px"])
+    if best is None:
+        return th, float("nan")
+    return best[1], best[2]
 
 
 def _nms(dets, distance):

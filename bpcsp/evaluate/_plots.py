@@ -8,7 +8,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from ._scoring import STRICT_ROTATION_RAD, STRICT_TRANSLATION_M, RunResult
 
@@ -39,6 +38,8 @@ def plot_tp_rates(tables: Mapping[str, Any], path: str | Path, *, dpi: int = 120
     Path
         ``path``.
     """
+    from matplotlib.figure import Figure
+
     path = Path(path)
     t = tables["tables"]["6.3"]
     methods = list(tables["methods"])
@@ -68,7 +69,7 @@ def plot_tp_rates(tables: Mapping[str, Any], path: str | Path, *, dpi: int = 120
         ax.set_ylim(0, 105)
         ax.grid(axis="y", alpha=0.3)
     axes[0].set_ylabel("true-positive rate (%)")
-    if series:
+    if series and angles:
         fig.legend(loc="outside lower center", ncols=min(4, len(series)), frameon=False)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi)
@@ -92,6 +93,8 @@ def plot_errors(results: Mapping[str, RunResult], path: str | Path, *, dpi: int 
     Path
         ``path``.
     """
+    from matplotlib.figure import Figure
+
     path = Path(path)
     methods = list(results)
     panels = [

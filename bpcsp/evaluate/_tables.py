@@ -295,6 +295,21 @@ def tables(results: Mapping[str, RunResult], *,
 
     add("summary", "Summary", "", 1, "method_major", "", [_ALL], summary_cols, summary,
         column_decimals=[0, 0, 1, 1, 1, 3, 2, 2, 1])
+    # the thesis's overall TP and FP rates: the All/All cells of tables 6.1 and 6.2
+    summ = out_tables["summary"]
+    for m in methods:
+        tm = mapping.get(m)
+        overall = [thesis["tables"][tid]["data"].get(tm) if tm else None for tid in ("6.1", "6.2")]
+        if all(o is None for o in overall):
+            continue
+        values: list[float | None] = [None] * len(summary_cols)
+        printed: list[str | None] = [None] * len(summary_cols)
+        for tid, col, data in (("6.1", "TP %", overall[0]), ("6.2", "FP %", overall[1])):
+            if data is not None:
+                v = data[-1][-1]
+                values[summary_cols.index(col)] = v
+                printed[summary_cols.index(col)] = f"{v:.{thesis['tables'][tid]['decimals']}f}"
+        summ["thesis"][m], summ["thesis_printed"][m] = [values], [printed]
 
     return {"methods": methods,
             "thesis_methods": {m: mapping.get(m) for m in methods},
@@ -323,15 +338,19 @@ def _table_markdown(t: Mapping[str, Any], methods: list[str]) -> list[str]:
         return lines + ["(no data)", ""]
     decs = t.get("column_decimals") or [t["decimals"]] * len(t["columns"])
     error_table = t["unit"] in ("m", "°")
-    row_header = t["row_header"] or " "
-    if t["layout"] == "row_major":
+    row_header = t["row_header"]
+    single = t["rows"] == [_ALL] and not row_header  # one row per method: no row label
+    if single:
+        head = ["Method"]
+        order = [(0, m) for m in methods]
+    elif t["layout"] == "row_major":
         head = [row_header, "Method"]
         order = [(i, m) for i in range(len(t["rows"])) for m in methods]
     else:
         head = ["Method", row_header]
         order = [(i, m) for m in methods for i in range(len(t["rows"]))]
     lines.append("| " + " | ".join(head + [str(c) for c in t["columns"]]) + " |")
-    lines.append("|" + "|".join([":---", ":---"] + ["---:"] * len(t["columns"])) + "|")
+    lines.append("|" + "|".join([":---"] * len(head) + ["---:"] * len(t["columns"])) + "|")
     for i, m in order:
         cells = []
         printed = t["thesis_printed"].get(m)
@@ -343,9 +362,11 @@ def _table_markdown(t: Mapping[str, Any], methods: list[str]) -> list[str]:
             if printed is not None and printed[i][j] is not None:
                 text += f" ({printed[i][j]})"
             cells.append(text)
-        label = [t["rows"][i], m] if t["layout"] == "row_major" else [m, t["rows"][i]]
-        if label == ["All", m] or label == [m, "All"]:
-            label = [f"**{x}**" if x == "All" else x for x in label]
+        if single:
+            label = [m]
+        else:
+            row = f"**{_ALL}**" if t["rows"][i] == _ALL else t["rows"][i]
+            label = [row, m] if t["layout"] == "row_major" else [m, row]
         lines.append("| " + " | ".join(label + cells) + " |")
     return lines + [""]
 
@@ -366,7 +387,7 @@ def to_markdown(tables: Mapping[str, Any]) -> str:
         out += [f"Run: {params}.", ""]
     mapped = [f"`{m}` ↔ {mapping[m]}" for m in methods if mapping.get(m)]
     note = ("Each cell: ours, then in parentheses the thesis figure as printed "
-            f"({tables.get('thesis_source', 'thesis')}). ")
+            f"(source: {tables.get('thesis_source', 'the thesis')}). ")
     note += ("Thesis methods: " + ", ".join(mapped) + ". ") if mapped else "No method maps to a thesis method. "
     note += ("Rates in percent of images (TP: at least one detection within 0.3 m of ground truth; "
              "FP: at least one detection outside it, or a second one inside); errors are over the "

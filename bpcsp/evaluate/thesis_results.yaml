@@ -9,7 +9,7 @@
 # Known inconsistency kept as printed: BP-Priming, 85 deg, decoy reads 52.0 % in
 # Table 6.3 but 52.5 % in Table 6.7 (with 40 images per cell only multiples of 2.5 %
 # are possible, so 6.3's figure is presumably a typo).
-source: "Back-Projective Priming (thesis), chapter 6"
+source: "Back-Projective Priming (thesis), chapter 6, tables 6.1-6.7"
 methods: [Baseline, BP-Priming]
 tables:
   "6.1":

@@ -1,0 +1,124 @@
+"""The thesis's bottom-up baseline (5.6): quadrilateral contours -> solvePnP -> validation.
+
+No priming: every convex quadrilateral contour is a candidate cover.  Its four
+vertices are paired with the model's points in left-to-right / top-down order, the
+pose comes from ``solvePnP``, and the same post-validator as sense() step 7 accepts
+or rejects it (roll and pitch 0 ± 5°, height 11-13 in for an outlet).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from .engine import Detection, NoValidator, SenseResult
+from .features import EdgeParams, OrientedEdges
+from .geometry import Camera, Pose, PoseArray
+from .io import to_gray
+from .model import ObjectModel
+
+__all__ = ["BaselineParams", "detect_baseline", "order_corners"]
+
+
+@dataclass(frozen=True)
+class BaselineParams:
+    """Parameters of the baseline.
+
+    Attributes
+    ----------
+    edges : EdgeParams
+        Canny thresholds, pre-blur and dilation, shared with the priming detector so
+        both see the same edge map.
+    approx_fraction : float
+        approxPolyDP tolerance as a fraction of the contour perimeter (ours: 0.03).
+    min_area_px : float
+        Smaller quadrilaterals are ignored.
+    pnp_method : str
+        ``Camera.solve_pnp`` method (the thesis used cv2.solvePnP's default).
+    """
+
+    edges: EdgeParams = field(default_factory=EdgeParams)
+    approx_fraction: float = 0.03
+    min_area_px: float = 30.0
+    pnp_method: str = "iterative"
+
+
+def order_corners(quad: np.ndarray) -> np.ndarray:
+    """Order four image points top-left, top-right, bottom-right, bottom-left.
+
+    The two upper points (smaller y) are the top, each pair is sorted left to right,
+    matching the model's ``top_left, top_right, bottom_right, bottom_left`` order
+    (thesis 5.6: "left-to-right, top-down").
+    """
+    q = np.asarray(quad, float).reshape(4, 2)
+    by_y = q[np.argsort(q[:, 1], kind="stable")]
+    top = by_y[:2][np.argsort(by_y[:2, 0], kind="stable")]
+    bottom = by_y[2:][np.argsort(by_y[2:, 0], kind="stable")]
+    return np.array([top[0], top[1], bottom[1], bottom[0]])
+
+
+def detect_baseline(image, model: ObjectModel, camera: Camera, camera_in_base: Pose, *,
+                    validator=None, params: BaselineParams | None = None,
+                    entity: str = "object") -> SenseResult:
+    """Bottom-up detection of a rectangular model (thesis 5.6).
+
+    Returns a :class:`~bpcsp.engine.SenseResult` like sense(): accepted detections,
+    rejected candidates with the failed constraint, counts and per-step times.
+    """
+    p = params or BaselineParams()
+    validator = validator or NoValidator()
+    if len(model.points) != 4:
+        raise ValueError(f"the baseline needs a 4-point model; {model.name} has "
+                         f"{len(model.points)}")
+    times = {}
+    t0 = time.perf_counter()
+    gray = to_gray(image)
+    if gray.shape[::-1] != (camera.width, camera.height):
+        raise ValueError(f"image is {gray.shape[1]}x{gray.shape[0]} but the camera is "
+                         f"{camera.width}x{camera.height}")
+    e = p.edges
+    smooth = cv2.GaussianBlur(gray, (0, 0), e.blur_sigma) if e.blur_sigma > 0 else gray
+    edges = cv2.Canny(smooth, e.canny_low, e.canny_high, L2gradient=True)
+    if e.dilate_px > 1:
+        edges = cv2.dilate(edges, np.ones((e.dilate_px, e.dilate_px), np.uint8))
+    contours, _ = cv2.findContours(edges, cv2.RETR_LIST, cv2.CHAIN_APPROX_SIMPLE)
+    quads = []
+    for c in contours:
+        peri = cv2.arcLength(c, True)
+        poly = cv2.approxPolyDP(c, p.approx_fraction * peri, True)
+        if len(poly) == 4 and cv2.isContourConvex(poly) and cv2.contourArea(poly) >= p.min_area_px:
+            quads.append(order_corners(poly.reshape(4, 2)))
+    # inner and outer contour of one dilated outline: keep one of near-identical quads
+    uniq = []
+    for q in quads:
+        if all(np.abs(q - u).max() > 3.0 for u in uniq):
+            uniq.append(q)
+    times["features"] = (time.perf_counter() - t0) * 1e3
+    t1 = time.perf_counter()
+    poses, cands = [], []
+    for q in uniq:
+        res = camera.solve_pnp(model.points, q, method=p.pnp_method)
+        if res:
+            poses.append(camera_in_base.compose(res.pose))
+            cands.append((q, res))
+    pa = PoseArray.from_poses(poses) if poses else PoseArray.empty()
+    chk = validator.check(pa, camera_in_base)
+    dets, rejected = [], []
+    for k, (q, res) in enumerate(cands):
+        pose_b = pa[k]
+        d = Detection(entity=entity, pose_base=pose_b, pose_cam=res.pose, score=1.0,
+                      strength=1.0, corners_px=camera.project(model.points, res.pose),
+                      fitted_px=q, support=np.arange(4), backprojection=-1,
+                      bp_pose_base=pose_b)
+        if chk.ok[k]:
+            dets.append(d)
+        else:
+            d.valid, d.reason = False, chk.reasons[k]
+            rejected.append(d)
+    times["pose"] = (time.perf_counter() - t1) * 1e3
+    counts = {"contours": len(contours), "quadrilaterals": len(uniq), "candidates": len(cands),
+              "accepted": len(dets), "rejected": len(rejected)}
+    return SenseResult(dets, rejected, counts, times, OrientedEdges.empty(camera.width))

@@ -1,0 +1,227 @@
+"""The ``bpcsp`` command line: detect | synth | experiment | show.
+
+User mistakes print one line ``bpcsp: error: ...`` and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from .errors import BpcspError
+
+__all__ = ["main"]
+
+_EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "data"
+
+
+def _camera_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--camera", metavar="CAMERA_INFO.yaml", help="ROS camera_info YAML file")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--camera-pose", metavar='"x y z qx qy qz qw"',
+                   help="pose of the camera frame in base_link")
+    g.add_argument("--urdf", metavar="ROBOT.urdf",
+                   help="robot URDF; the camera pose is base_link -> camera_optical_frame")
+    p.add_argument("--camera-frame", default="camera_optical_frame",
+                   choices=["camera_optical_frame", "camera_link"],
+                   help="which frame --camera-pose gives (default camera_optical_frame)")
+    p.add_argument("--joint", action="append", default=[], metavar="NAME=VALUE",
+                   help="URDF joint position (m or rad); repeatable")
+
+
+def _camera_from_args(args):
+    from .geometry import FrameTree
+    from .io import read_camera_info
+    from .pipeline import parse_camera_pose
+
+    if not args.camera:
+        raise BpcspError("--camera CAMERA_INFO.yaml is required")
+    camera = read_camera_info(args.camera)
+    if args.camera_pose:
+        pose = parse_camera_pose(args.camera_pose, frame=args.camera_frame, source="--camera-pose")
+    else:
+        joints = {}
+        for j in args.joint:
+            name, sep, value = j.partition("=")
+            try:
+                joints[name] = float(value)
+            except ValueError:
+                sep = ""
+            if not sep:
+                raise BpcspError(f"--joint: expected NAME=VALUE, got {j!r}")
+        tree = FrameTree.from_urdf(args.urdf) if args.urdf else FrameTree.from_urdf()
+        for name, value in joints.items():
+            tree.set_joint(name, value)
+        pose = tree.lookup("base_link", "camera_optical_frame")
+    return camera, pose
+
+
+def _cmd_detect(args) -> int:
+    from .io import read_image
+    from .pipeline import BatchDetector, Detector, output_line, read_manifest
+
+    if args.batch:
+        if args.image or not args.out:
+            raise BpcspError("--batch MANIFEST.jsonl needs --out DETECTIONS.jsonl and no IMAGE")
+        lines = read_manifest(args.batch)
+        base = Path(args.batch).resolve().parent
+        runner = BatchDetector(method=args.method)
+        n_err = 0
+        with open(args.out, "w") as out:
+            for line in _progress(lines, args.progress, "detect"):
+                if "_error" in line:
+                    rec = {"image": None, "error": line["_error"]}
+                else:
+                    rec = runner.process(line, base)
+                n_err += "error" in rec
+                out.write(json.dumps(rec) + "\n")
+                out.flush()
+        print(f"{len(lines)} images, {n_err} errors -> {args.out}")
+        return 0
+    if not args.image:
+        raise BpcspError("give an IMAGE or --batch MANIFEST.jsonl")
+    camera, pose = _camera_from_args(args)
+    image = read_image(args.image)
+    det = Detector(args.target, camera, pose, method=args.method)
+    if args.method == "priming":
+        det.prime()
+    result = det.detect(image)
+    rec = output_line(args.image, result, timing={"prime": det.prime_ms})
+    if args.json:
+        rec["record"] = result.record()
+        print(json.dumps(rec, indent=2))
+    else:
+        print(f"{args.image}: {len(result.detections)} detection(s) "
+              f"[{args.method}, {rec['timing_ms']['total']:.0f} ms]")
+        for d in result.detections:
+            x, y, z = d.pose_base.xyz
+            r, p_, yw = d.pose_base.rpy
+            import math
+            print(f"  {d.entity}: xyz=({x:.3f}, {y:.3f}, {z:.3f}) m in base_link, "
+                  f"rpy=({math.degrees(r):.1f}, {math.degrees(p_):.1f}, {math.degrees(yw):.1f}) deg, "
+                  f"score={d.score:.2f}, {d.n_features} features")
+        for d in result.rejected[:5]:
+            print(f"  rejected: {d.reason}")
+    if args.draw:
+        import cv2
+
+        from .draw import draw_result
+
+        cv2.imwrite(args.draw, draw_result(image, result, camera=camera, primed=det.primed))
+    return 0
+
+
+def _progress(items, enabled, desc):
+    if not enabled:
+        return items
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover
+        return items
+    return tqdm(items, desc=desc, unit="img", file=sys.stderr)
+
+
+def _cmd_synth(args) -> int:
+    from .synth import write_dataset
+
+    kwargs = {"seed": args.seed, "per_position": args.per_position}
+    if args.scenarios:
+        kwargs["scenarios"] = tuple(args.scenarios.split(","))
+    out = write_dataset(args.out, **kwargs)
+    print(f"wrote {out}")
+    return 0
+
+
+def _cmd_experiment(args) -> int:
+    from .evaluate import run_experiment
+
+    tables = run_experiment(out_dir=args.out, methods=tuple(args.methods.split(",")),
+                            quick=args.quick, jobs=args.jobs, seed=args.seed,
+                            progress=not args.no_progress)
+    md = Path(args.out) / "tables.md"
+    if md.exists():
+        print(md.read_text())
+    return 0
+
+
+def _cmd_show(args) -> int:
+    import cv2
+    import numpy as np
+
+    from .draw import draw_backprojections
+    from .engine import prime, thesis_pose_samples
+    from .model import ObjectModel
+
+    camera, pose = _camera_from_args(args)
+    model = ObjectModel.load(args.model)
+    image = cv2.imread(args.image) if args.image else None
+    if args.image and image is None:
+        raise BpcspError(f"{args.image}: cannot read image")
+    primed = prime(model, camera, pose, thesis_pose_samples(pose))
+    cv2.imwrite(args.out, draw_backprojections(image, primed))
+    print(f"{len(primed)} back-projections of {model.name} -> {args.out}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="bpcsp", description=(
+        "Back-projective priming: find objects and their 3-D pose from one calibrated "
+        "camera, guided by scene constraints."))
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    d = sub.add_parser("detect", help="detect a target in an image (or a batch manifest)")
+    d.add_argument("image", nargs="?", help="image file")
+    _camera_args(d)
+    d.add_argument("--target", default="outlet")
+    d.add_argument("--method", default="priming", choices=["priming", "baseline"])
+    d.add_argument("--json", action="store_true", help="print JSON with the step record")
+    d.add_argument("--draw", metavar="OUT.png", help="write an annotated picture")
+    d.add_argument("--batch", metavar="MANIFEST.jsonl", help="run every line of a manifest")
+    d.add_argument("--out", metavar="DETECTIONS.jsonl", help="batch output")
+    d.add_argument("--progress", action="store_true", help="progress bar in batch mode")
+    d.set_defaults(func=_cmd_detect)
+
+    s = sub.add_parser("synth", help="render the thesis test protocol with ground truth")
+    s.add_argument("--out", required=True)
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--scenarios", help="comma-separated: easy,decoy,low-contrast,occlusion,"
+                                       "challenge,switch")
+    s.add_argument("--per-position", type=int, default=10)
+    s.set_defaults(func=_cmd_synth)
+
+    e = sub.add_parser("experiment", help="reproduce the thesis experiment (tables 6.1-6.7)")
+    e.add_argument("--quick", action="store_true", help="a tenth of the data set")
+    e.add_argument("--methods", default="priming,baseline")
+    e.add_argument("--out", default="runs/experiment")
+    e.add_argument("--jobs", type=int, default=1)
+    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--no-progress", action="store_true")
+    e.set_defaults(func=_cmd_experiment)
+
+    sh = sub.add_parser("show", help="draw the back-projections of a model (thesis fig. 4.1)")
+    sh.add_argument("what", choices=["backprojections"])
+    sh.add_argument("--model", default="outlet_cover")
+    sh.add_argument("--image")
+    sh.add_argument("--out", default="backprojections.png")
+    _camera_args(sh)
+    sh.set_defaults(func=_cmd_show)
+    return ap
+
+
+def main(argv=None) -> int:
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    try:
+        return args.func(args)
+    except (BpcspError, ValueError, OSError) as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        print(f"bpcsp: error: {msg}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:  # pragma: no cover
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

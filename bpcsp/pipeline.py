@@ -1,0 +1,242 @@
+"""Detectors behind the CLI: one image (:class:`Detector`) or a manifest (:class:`BatchDetector`).
+
+A detector binds a target (model + constraints), a camera and a camera pose; it primes
+once and senses many images.  Batch mode primes once per distinct camera pose and
+target and reads each camera_info file once.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .baseline import BaselineParams, detect_baseline
+from .constraints import ConstraintSet, thesis_outlet_constraints
+from .engine import SenseParams, prime, sense, thesis_pose_samples
+from .errors import BpcspError, InputError
+from .geometry import CAMERA_OPTICAL_IN_LINK, Camera, Pose, PoseArray
+from .io import read_camera_info, read_image, to_gray
+from .model import ObjectModel
+
+__all__ = ["Target", "TARGETS", "get_target", "Detector", "BatchDetector", "METHODS",
+           "parse_camera_pose", "output_line"]
+
+METHODS = ("priming", "baseline")
+INCH = 0.0254
+
+
+@dataclass(frozen=True)
+class Target:
+    """What to look for: an entity name, its model and its post-validation constraints."""
+
+    entity: str
+    model: ObjectModel
+    constraints: ConstraintSet
+
+
+def _outlet() -> Target:
+    return Target("outlet", ObjectModel.load("outlet_cover"), thesis_outlet_constraints())
+
+
+TARGETS = {"outlet": _outlet}
+
+
+def get_target(name: str) -> Target:
+    if isinstance(name, Target):
+        return name
+    if name not in TARGETS:
+        raise InputError(f"unknown target {name!r}; known targets: {', '.join(sorted(TARGETS))}",
+                         field="target")
+    return TARGETS[name]()
+
+
+def parse_camera_pose(data, *, frame: str = "camera_optical_frame", source: str | None = None
+                      ) -> Pose:
+    """Pose of camera_optical_frame in base_link from "x y z qx qy qz qw", a list, or
+    a manifest mapping ``{"parent", "child", "xyz", "quat_xyzw"}``.
+
+    A ``camera_link`` pose is converted with the REP 103 link -> optical rotation.
+    """
+    if isinstance(data, dict):
+        parent = data.get("parent", "base_link")
+        frame = data.get("child", frame)
+        if parent != "base_link":
+            raise InputError(f"expected parent 'base_link', got {parent!r}", source=source,
+                             field="camera_pose.parent")
+        for k in ("xyz", "quat_xyzw"):
+            if k not in data:
+                raise InputError("missing key", source=source, field=f"camera_pose.{k}")
+        values = list(data["xyz"]) + list(data["quat_xyzw"])
+    elif isinstance(data, str):
+        try:
+            values = [float(v) for v in data.replace(",", " ").split()]
+        except ValueError as exc:
+            raise InputError(f"expected 7 numbers 'x y z qx qy qz qw', got {data!r}",
+                             source=source, field="camera_pose") from exc
+    else:
+        values = list(data)
+    if len(values) != 7:
+        raise InputError(f"expected 7 numbers (x y z qx qy qz qw), got {len(values)}",
+                         source=source, field="camera_pose")
+    try:
+        pose = Pose(values[:3], values[3:])
+    except InputError as exc:
+        raise InputError(str(exc), source=source, field="camera_pose") from exc
+    if frame == "camera_link":
+        return pose.compose(CAMERA_OPTICAL_IN_LINK)
+    if frame != "camera_optical_frame":
+        raise InputError(f"expected camera_optical_frame or camera_link, got {frame!r}",
+                         source=source, field="camera_frame")
+    return pose
+
+
+class Detector:
+    """Find one target in images of one camera at one pose.
+
+    Parameters
+    ----------
+    target : str or Target
+        ``"outlet"`` (more with the ontology).
+    camera : Camera
+    camera_in_base : Pose
+        Pose of camera_optical_frame in base_link.
+    method : {"priming", "baseline"}
+    samples : PoseArray, optional
+        Pose-space samples in base_link; the thesis's 110-pose disc by default.
+    params : SenseParams or BaselineParams, optional
+    validator : optional
+        Post-validator; the target's constraints by default.
+    """
+
+    def __init__(self, target, camera: Camera, camera_in_base: Pose, *, method: str = "priming",
+                 samples: PoseArray | None = None, params=None, validator=None):
+        if method not in METHODS:
+            raise InputError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}",
+                             field="method")
+        self.target = get_target(target)
+        self.camera = camera
+        self.camera_in_base = camera_in_base
+        self.method = method
+        self.validator = validator or self.target.constraints
+        self.params = params or (SenseParams() if method == "priming" else BaselineParams())
+        self._samples = samples
+        self.primed = None
+        self.prime_ms = 0.0
+
+    def prime(self):
+        t = time.perf_counter()
+        samples = self._samples
+        if samples is None:
+            samples = thesis_pose_samples(self.camera_in_base,
+                                          height=self.validator.nominal_height or 12 * INCH)
+        self.primed = prime(self.target.model, self.camera, self.camera_in_base, samples)
+        self.prime_ms = (time.perf_counter() - t) * 1e3
+        return self.primed
+
+    def detect(self, image):
+        """Detections in ``image`` (a :class:`~bpcsp.engine.SenseResult`)."""
+        gray = to_gray(image)
+        if gray.shape[::-1] != (self.camera.width, self.camera.height):
+            raise InputError(f"image is {gray.shape[1]}x{gray.shape[0]} but the camera file "
+                             f"says {self.camera.width}x{self.camera.height}", field="image")
+        if self.method == "baseline":
+            return detect_baseline(gray, self.target.model, self.camera, self.camera_in_base,
+                                   validator=self.validator, params=self.params,
+                                   entity=self.target.entity)
+        if self.primed is None:
+            self.prime()
+        return sense(gray, self.primed, params=self.params, validator=self.validator,
+                     entity=self.target.entity)
+
+
+def output_line(image_name: str, result, *, timing: dict | None = None) -> dict:
+    """A detect/batch output record (DESIGN.md section 6)."""
+    t = dict(result.times_ms)
+    if timing:
+        t.update(timing)
+    t["total"] = sum(v for k, v in t.items() if k != "total")
+    return {"image": image_name, "detections": [d.to_dict() for d in result.detections],
+            "timing_ms": {k: round(float(v), 3) for k, v in t.items()}}
+
+
+class BatchDetector:
+    """Runs manifest lines; primes once per distinct (camera_info, camera pose, target).
+
+    ``process(line, base_dir)`` returns the output line; a bad line gives a line with an
+    ``"error"`` field instead of raising.
+    """
+
+    def __init__(self, method: str = "priming", *, params=None, samples_fn=None):
+        if method not in METHODS:
+            raise InputError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}",
+                             field="method")
+        self.method = method
+        self.params = params
+        self.samples_fn = samples_fn
+        self._cameras: dict[str, Camera] = {}
+        self._detectors: dict[tuple, Detector] = {}
+
+    def _camera(self, path: Path) -> Camera:
+        key = str(path)
+        if key not in self._cameras:
+            self._cameras[key] = read_camera_info(path)
+        return self._cameras[key]
+
+    def detector_for(self, camera_path: Path, camera_in_base: Pose, target: str) -> Detector:
+        key = (str(camera_path), tuple(np.round(camera_in_base.xyz, 9)),
+               tuple(np.round(camera_in_base.quat_xyzw, 9)), target)
+        det = self._detectors.get(key)
+        if det is None:
+            camera = self._camera(camera_path)
+            samples = self.samples_fn(camera, camera_in_base, target) if self.samples_fn else None
+            det = Detector(target, camera, camera_in_base, method=self.method,
+                           params=self.params, samples=samples)
+            self._detectors[key] = det
+        return det
+
+    def process(self, line: dict, base_dir: Path | str = ".") -> dict:
+        base_dir = Path(base_dir)
+        name = line.get("image") if isinstance(line, dict) else None
+        try:
+            if not isinstance(line, dict):
+                raise InputError("expected a JSON object", field="manifest line")
+            for k in ("image", "camera_info", "camera_pose"):
+                if k not in line:
+                    raise InputError("missing key", field=k)
+            t0 = time.perf_counter()
+            image = read_image(base_dir / line["image"])
+            t_read = (time.perf_counter() - t0) * 1e3
+            cam_in_base = parse_camera_pose(line["camera_pose"])
+            det = self.detector_for(base_dir / line["camera_info"], cam_in_base,
+                                    line.get("target", "outlet"))
+            t1 = time.perf_counter()
+            primed_now = det.primed is None and det.method == "priming"
+            if primed_now:
+                det.prime()
+            t_prime = (time.perf_counter() - t1) * 1e3 if primed_now else 0.0
+            result = det.detect(image)
+            return output_line(name, result, timing={"read": t_read, "prime": t_prime})
+        except (BpcspError, ValueError, OSError) as exc:
+            return {"image": name, "error": str(exc)}
+
+
+def read_manifest(path) -> list:
+    """Lines of a manifest JSONL file; a line that is not JSON becomes an error marker."""
+    out = []
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise InputError(f"cannot read manifest ({exc.strerror})", source=str(path)) from exc
+    for n, raw in enumerate(text.splitlines(), 1):
+        if not raw.strip():
+            continue
+        try:
+            out.append(json.loads(raw))
+        except json.JSONDecodeError as exc:
+            out.append({"_error": f"{path}:{n}: not valid JSON ({exc.msg})"})
+    return out

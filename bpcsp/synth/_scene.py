@@ -1,0 +1,496 @@
+"""Scene description for the synthetic thesis test protocol (thesis 5.3-5.4).
+
+A scene is a prop wall standing on the floor of a room, lit by three overhead lamps,
+with an outlet cover (and, in the ``switch`` family, a light-switch plate), four red
+tracking balls, optional index-card decoys and an optional strip of tape; plus the
+robot's camera pose. Geometry lives in the *wall frame* W (origin on the wall's front
+plane at floor height below the outlet, X the wall normal into the room, Z up,
+Y = Z x X, so +Y is the viewer's right); the ground truth is expressed in the robot's
+``base_link`` (the robot's base is the world of each image).
+
+Every shape is a convex polyhedron (intersection of half-spaces, which covers boxes,
+bevelled plates, thin cards and the tape's tent over the cover) or a sphere; the
+renderer in :mod:`._render` casts rays against them, vectorised over pixels.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ..errors import InputError
+from ..geometry import Camera, FrameTree, Pose
+from ..model import ObjectModel
+from ..units import parse_length
+
+__all__ = ["Scene", "Polyhedron", "Sphere", "make_scene", "image_rng", "SCENARIOS",
+           "FAMILIES", "ALL_SCENARIOS", "default_camera"]
+
+IN = 0.0254
+
+#: The thesis's five wall configurations (thesis 5.3, figure 5.3).
+SCENARIOS = ("easy", "decoy", "low-contrast", "occlusion", "challenge")
+#: Extra families beyond the thesis protocol.
+FAMILIES = ("switch",)
+ALL_SCENARIOS = SCENARIOS + FAMILIES
+
+# --- the set ------------------------------------------------------------------------
+WALL_WIDTH = 2.4             # prop wall, metres
+WALL_HEIGHT = 1.2
+WALL_HEIGHT_SWITCH = 1.6     # the switch family needs room for a plate at 48 in
+WALL_THICKNESS = 0.09
+BASEBOARD_HEIGHT = 3.25 * IN  # a standard 3 1/4 in baseboard (the balls clear it)
+BASEBOARD_DEPTH = 0.015
+BASEBOARD_CHAMFER = 0.005
+OUTLET_HEIGHT = 12 * IN
+SWITCH_HEIGHT = 48 * IN
+SWITCH_OFFSET = 0.30          # switch plate this far to the viewer's right of the outlet
+BALL_RADIUS = 0.02
+BALL_OFFSET = 0.20            # tracking balls at +-0.20 m in wall Y and Z (thesis 5.3)
+CARD_SIZE = (3 * IN, 5 * IN)  # index card, width x height
+CARD_THICKNESS = 0.0003
+TAPE_WIDTH = 0.072            # 72 mm (2.83 in) painter's tape
+TAPE_LENGTH = 0.34
+TAPE_THICKNESS = 0.00015
+TAPE_REACH = 0.030            # the tape tents this far beyond the cover's outline
+ROOM = ((-2.0, 5.5), (-4.5, 4.5), (0.0, 2.6))  # room interior (W), metres
+# three compact-fluorescent lamps hanging just under the ceiling, spread out (W)
+LIGHTS = np.array([[1.3, -1.3, 2.45], [2.0, 0.3, 2.45], [1.0, 1.5, 2.45]])
+LIGHT_COLOUR = np.array([1.0, 0.96, 0.90])
+
+# --- linear RGB albedos -------------------------------------------------------------
+WALL_ALBEDO = np.array([0.80, 0.80, 0.78])
+ALBEDO = {
+    "wall": WALL_ALBEDO,
+    "baseboard": np.array([0.79, 0.79, 0.775]),
+    "green": np.array([0.16, 0.40, 0.20]),
+    # within 2 % of the wall in every channel: it shows only by shading, shadow, sockets
+    "white": WALL_ALBEDO * np.array([0.985, 0.982, 0.99]),
+    "ivory": np.array([0.78, 0.72, 0.58]),
+    "ball": np.array([0.62, 0.045, 0.035]),
+    "card": np.array([0.86, 0.86, 0.85]),
+    "tape": WALL_ALBEDO * np.array([1.015, 1.015, 1.01]),
+    "floor": np.array([0.36, 0.31, 0.25]),
+    "room_wall": np.array([0.30, 0.31, 0.34]),
+    "ceiling": np.array([0.62, 0.62, 0.60]),
+    "slot": np.array([0.025, 0.025, 0.025]),
+}
+
+# decoy cards: (kind, wall y, height z or floor x, yaw on the floor in degrees)
+DECOYS_WALL_ABOVE = ("card_wall", -0.10, 0.60, 0.0)
+DECOYS_WALL_RIGHT = ("card_wall", 0.45, 20 * IN, 0.0)
+DECOYS_WALL_LEFT = ("card_wall", -0.45, 7 * IN, 0.0)
+DECOYS_FLOOR = ("card_floor", 0.12, 0.45, 15.0)   # y, x in front of the wall, yaw
+
+_CONFIGS = {
+    "easy": dict(cover="green", tape=False, decoys=()),
+    "decoy": dict(cover="green", tape=False,
+                  decoys=(DECOYS_WALL_ABOVE, DECOYS_WALL_RIGHT, DECOYS_WALL_LEFT,
+                          DECOYS_FLOOR)),
+    "low-contrast": dict(cover="white", tape=False, decoys=()),
+    "occlusion": dict(cover="green", tape=True, decoys=()),
+    "challenge": dict(cover="white", tape=True,
+                      decoys=(DECOYS_WALL_ABOVE, DECOYS_WALL_LEFT, DECOYS_FLOOR)),
+    "switch": dict(cover="green", tape=False, decoys=(), switch=True),
+}
+
+#: Elevator height of the switch family (metres above the default 0.5 m camera).
+SWITCH_ELEVATOR = 0.40
+
+
+def default_camera() -> Camera:
+    """The protocol's camera: 640 x 480, 60 degree horizontal field of view."""
+    return Camera.from_fov(640, 480, 60.0)
+
+
+# --- primitives ----------------------------------------------------------------------
+@dataclass(eq=False)
+class Polyhedron:
+    """A convex polyhedron ``{p : normals @ p <= offsets}`` in the wall frame.
+
+    ``local`` is the pose of the shape's own frame in W (materials are evaluated in
+    it); ``kind`` names the material (uniform, plate, card, tape_tent).
+    """
+
+    name: str
+    kind: str
+    normals: np.ndarray
+    offsets: np.ndarray
+    local: Pose
+    center: np.ndarray
+    radius: float
+    albedo: np.ndarray
+    params: dict = field(default_factory=dict)
+    shadow: bool = True
+    group: str | None = None
+
+    @classmethod
+    def from_local(cls, name, kind, planes, local: Pose, lo, hi, albedo, *,
+                   params=None, shadow=True, group=None) -> "Polyhedron":
+        """From local half-spaces ``planes (K, 4)`` (n, d: n.p <= d) and a local box."""
+        planes = np.asarray(planes, dtype=float)
+        n = planes[:, :3] / np.linalg.norm(planes[:, :3], axis=1, keepdims=True)
+        d = planes[:, 3] / np.linalg.norm(planes[:, :3], axis=1)
+        r = local.rotation.as_matrix()
+        nw = n @ r.T
+        dw = d + nw @ local.xyz
+        lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                            for z in (lo[2], hi[2])])
+        cw = local.apply(corners)
+        c = cw.mean(0)
+        rad = float(np.linalg.norm(cw - c, axis=1).max()) * 1.001 + 1e-4
+        return cls(name, kind, nw, dw, local, c, rad, np.asarray(albedo, float),
+                   params or {}, shadow, group)
+
+
+@dataclass(eq=False)
+class Sphere:
+    name: str
+    center: np.ndarray
+    radius: float
+    albedo: np.ndarray
+    kind: str = "sphere"
+    shadow: bool = True
+    group: str | None = None
+    params: dict = field(default_factory=dict)
+
+
+def _box_planes(lo, hi):
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    return np.array([[1, 0, 0, hi[0]], [-1, 0, 0, -lo[0]], [0, 1, 0, hi[1]],
+                     [0, -1, 0, -lo[1]], [0, 0, 1, hi[2]], [0, 0, -1, -lo[2]]], float)
+
+
+def _box(name, lo, hi, albedo, *, local=None, kind="uniform", group=None, params=None,
+         shadow=True):
+    local = local or Pose.identity()
+    return Polyhedron.from_local(name, kind, _box_planes(lo, hi), local, lo, hi, albedo,
+                                 params=params, group=group, shadow=shadow)
+
+
+def _plate(name, model: ObjectModel, pose_w: Pose, albedo, openings, screws, group):
+    """A bevelled wall plate: outline of the model at the wall, flat face inset by the
+    bevel, front face on the model frame's x = 0 plane (DESIGN.md section 2).
+
+    Faces: 0 front, 1 back (on the wall), 2 top, 3 bottom, 4 right (+Y), 5 left bevel.
+    """
+    t = float(model.thickness) or 0.006
+    b = parse_length(model.appearance.get("bevel", "4 mm"), default_unit="m")
+    wh, hh = model.size[1] / 2, model.size[2] / 2
+    planes = np.array([
+        [1, 0, 0, 0.0],
+        [-1, 0, 0, t],
+        [b, 0, t, t * (hh - b)],
+        [b, 0, -t, t * (hh - b)],
+        [b, t, 0, t * (wh - b)],
+        [b, -t, 0, t * (wh - b)],
+    ])
+    params = dict(thickness=t, bevel=b, half_width=wh, half_height=hh,
+                  openings=openings, screws=screws)
+    return Polyhedron.from_local(name, "plate", planes, pose_w, (-t, -wh, -hh), (0, wh, hh),
+                                 albedo, params=params, group=group)
+
+
+def _outlet_openings(model: ObjectModel, depth=0.0025):
+    ops = []
+    for s in model.appearance.get("sockets", []):
+        ops.append(dict(shape="duplex", y=parse_length(s["y"]), z=parse_length(s["z"]),
+                        w=parse_length(s["width"]), h=parse_length(s["height"]), depth=depth))
+    return ops
+
+
+def _switch_openings(model: ObjectModel, depth=0.004):
+    tg = model.appearance.get("toggle")
+    if not tg:
+        return []
+    return [dict(shape="rect", y=parse_length(tg["y"]), z=parse_length(tg["z"]),
+                 w=parse_length(tg["width"]), h=parse_length(tg["height"]), depth=depth)]
+
+
+def _tape(cover_pose_w: Pose, model: ObjectModel, group):
+    """A strip of tape across the cover's top-right corner, along the cover's diagonal
+    (top-left to bottom-right), lying flat on the wall and tenting over the cover.
+
+    Returns the tent (over the cover) and the flat strip, both convex polyhedra.
+    """
+    t = float(model.thickness) or 0.006
+    b = parse_length(model.appearance.get("bevel", "4 mm"), default_unit="m")
+    wh, hh = model.size[1] / 2, model.size[2] / 2
+    y0, z0 = cover_pose_w.xyz[1], cover_pose_w.xyz[2]
+    diag = np.array([2 * wh, -2 * hh])
+    e = diag / np.linalg.norm(diag)             # along the strip (TL -> BR)
+    n = np.array([-e[1], e[0]])                  # across it, towards the top-right corner
+    if n @ np.array([wh, hh]) < 0:
+        n = -n
+    # covers n.(y, z) in [c - w/2, c + w/2]; the top-right corner sits at n.(wh, hh)
+    c_lo = 0.004
+    c_hi = c_lo + TAPE_WIDTH
+    tau = TAPE_THICKNESS
+    s = t / (TAPE_REACH + b)                     # ramp slope of the tent
+    off_n = n @ [y0, z0]
+    off_e = e @ [y0, z0]
+    strip = [
+        [0, n[0], n[1], c_hi + off_n],
+        [0, -n[0], -n[1], -(c_lo + off_n)],
+        [0, e[0], e[1], TAPE_LENGTH / 2 + off_e],
+        [0, -e[0], -e[1], TAPE_LENGTH / 2 - off_e],
+    ]
+    tent = np.array([
+        [1, 0, 0, t + tau],                                   # 0 cap over the front face
+        [1, 0, s, tau + s * (hh + TAPE_REACH) + s * z0],      # 1 top ramp
+        [1, 0, -s, tau + s * (hh + TAPE_REACH) - s * z0],     # 2 bottom ramp
+        [1, s, 0, tau + s * (wh + TAPE_REACH) + s * y0],      # 3 right ramp
+        [1, -s, 0, tau + s * (wh + TAPE_REACH) - s * y0],     # 4 left ramp
+        [-1, 0, 0, 0.001],                                    # 5 back (inside the wall)
+        *strip,                                               # 6-9 cut edges
+    ])
+    params = dict(thickness=t, tau=tau, slope=s, y0=y0, z0=z0, half_width=wh,
+                  half_height=hh, reach=TAPE_REACH, n=n, e=e, c_lo=c_lo, c_hi=c_hi)
+    ext = TAPE_LENGTH / 2 + 0.01
+    lo = (-0.001, y0 - ext, z0 - ext)
+    hi = (t + tau, y0 + ext, z0 + ext)
+    tent_p = Polyhedron.from_local("tape_tent", "tape_tent", tent, Pose.identity(),
+                                   (-0.001, y0 - wh - TAPE_REACH, z0 - hh - TAPE_REACH),
+                                   (t + tau, y0 + wh + TAPE_REACH, z0 + hh + TAPE_REACH),
+                                   ALBEDO["tape"], params=params, group=group)
+    flat = np.array([[1, 0, 0, tau], [-1, 0, 0, 0.001], *strip])
+    flat_p = Polyhedron.from_local("tape", "uniform", flat, Pose.identity(), lo, hi,
+                                   ALBEDO["tape"], group=group)
+    return [tent_p, flat_p]
+
+
+def _card(name, pose_w: Pose, print_albedo, model: ObjectModel, group):
+    """An index card; its front face (local x = 0, face 0) carries an outlet print the
+    size of the model, centred on the card."""
+    cw, ch = CARD_SIZE
+    lo, hi = (-CARD_THICKNESS, -cw / 2, -ch / 2), (0.0, cw / 2, ch / 2)
+    params = dict(print_albedo=np.asarray(print_albedo, float),
+                  half_width=model.size[1] / 2, half_height=model.size[2] / 2,
+                  bevel=parse_length(model.appearance.get("bevel", "4 mm"), default_unit="m"),
+                  openings=_outlet_openings(model), screws=[(0.0, 0.0)])
+    return _box(name, lo, hi, ALBEDO["card"], local=pose_w, kind="card", group=group,
+                params=params)
+
+
+# --- the scene -----------------------------------------------------------------------
+@dataclass(eq=False)
+class Scene:
+    """Everything needed to render one image and write its ground truth.
+
+    Geometry (``primitives``, ``lights``, ``room``) is in the wall frame W; poses of
+    the camera and of the wall are in ``base_link``.
+    """
+
+    scenario: str
+    angle_deg: float
+    distance_m: float
+    repeat: int
+    seed: int
+    camera: Camera
+    joints: dict
+    camera_pose: Pose          # camera_optical_frame in base_link
+    wall_pose: Pose            # wall frame W in base_link
+    primitives: list
+    lights: np.ndarray         # (L, 3) in W
+    light_power: float
+    objects: list              # [{"entity", "model", "pose_w", "prim"}]
+    decoys: list               # [{"kind", "pose_w", "prim"}]
+    target: str
+    render: dict               # blur_sigma, noise_sigma, jpeg_quality, noise_seed, ...
+    floor_seed: int
+    room: tuple = ROOM
+
+    @property
+    def base_in_wall(self) -> Pose:
+        return self.wall_pose.inverse()
+
+    @property
+    def camera_in_wall(self) -> Pose:
+        """camera_optical_frame in W."""
+        return self.base_in_wall.compose(self.camera_pose)
+
+
+def image_rng(seed: int, scenario: str, angle_deg: float, distance_m: float,
+              repeat: int) -> np.random.Generator:
+    """The random generator of one image, derived from (seed, scenario, angle, distance,
+    repeat) only, so any subset of a dataset renders identically."""
+    key = f"{scenario}|{float(angle_deg):.6g}|{float(distance_m):.6g}|{int(repeat)}"
+    h = int.from_bytes(hashlib.sha256(key.encode()).digest()[:8], "little")
+    return np.random.default_rng(np.random.SeedSequence([int(seed), h]))
+
+
+def _check_seed(seed) -> int:
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"expected a non-negative integer, got {seed!r}", field="seed")
+    return int(seed)
+
+
+def _camera_link_offset(joints: dict) -> tuple[float, float, float]:
+    tree = FrameTree.from_urdf(joints=joints)
+    p = tree.lookup("base_link", "camera_link")
+    return float(p.xyz[0]), float(p.xyz[2]), float(p.euler[1])
+
+
+def _nominal_joints(aim_w, cam_xy, scenario) -> dict:
+    """Joint positions: zero for the thesis protocol; for the switch family the
+    elevator is raised and the arm pitched so that the aim point is centred vertically."""
+    joints = {"elevator_joint": 0.0, "arm_joint": 0.0}
+    if scenario != "switch":
+        return joints
+    joints["elevator_joint"] = SWITCH_ELEVATOR
+    horiz = float(np.linalg.norm(np.asarray(aim_w[:2]) - cam_xy))
+    for _ in range(4):
+        x_c, z_c, pitch = _camera_link_offset(joints)
+        want = np.arctan2(z_c - aim_w[2], horiz - 0.0)
+        joints["arm_joint"] = float(joints["arm_joint"] + (want - pitch))
+    return joints
+
+
+def make_scene(scenario: str = "easy", angle_deg: float = 0.0, distance_m: float = 2.0,
+               repeat: int = 0, *, seed: int = 0, rng: np.random.Generator | None = None,
+               camera: Camera | None = None, jitter: bool = True) -> Scene:
+    """Build the scene of one image of the protocol.
+
+    Parameters
+    ----------
+    scenario : str
+        One of ``easy, decoy, low-contrast, occlusion, challenge`` (thesis 5.3) or
+        ``switch`` (a light-switch plate at 48 in and an outlet at 12 in on one wall).
+    angle_deg : float
+        Angle between the camera's horizontal viewing direction and the wall's inward
+        normal (0 = facing the wall); the camera sits on the viewer's-right side (+Y).
+    distance_m : float
+        Horizontal distance from the camera (camera_link origin) to the aim point: the
+        outlet cover's front-face centre (the midpoint of outlet and switch for
+        ``switch``). The robot yaws so the optical axis passes through it horizontally.
+    repeat : int
+        Index of the image at this position (jitter and noise differ per repeat).
+    seed : int
+        Dataset seed; with (scenario, angle, distance, repeat) it fixes everything.
+    rng : numpy Generator, optional
+        Overrides the per-image generator derived by :func:`image_rng`.
+    camera : Camera, optional
+        Intrinsics; default :func:`default_camera` (640 x 480, 60 degree HFOV).
+    jitter : bool
+        Perturb the robot pose (+-1 cm, +-1 deg yaw), arm (+-0.5 deg), elevator (+-5 mm).
+    """
+    if scenario not in _CONFIGS:
+        raise InputError(f"unknown scenario {scenario!r}; expected one of "
+                         f"{', '.join(ALL_SCENARIOS)}", field="scenario")
+    seed = _check_seed(seed)
+    angle_deg, distance_m, repeat = float(angle_deg), float(distance_m), int(repeat)
+    if not (0.0 <= angle_deg < 90.0):
+        raise InputError(f"expected an angle in [0, 90) degrees, got {angle_deg:g}",
+                         field="angle_deg")
+    if not (0.3 <= distance_m <= 4.0):
+        raise InputError(f"expected a distance in [0.3, 4] m, got {distance_m:g}",
+                         field="distance_m")
+    rng = rng if rng is not None else image_rng(seed, scenario, angle_deg, distance_m, repeat)
+    camera = camera or default_camera()
+    cfg = _CONFIGS[scenario]
+    switch = cfg.get("switch", False)
+
+    outlet_model = ObjectModel.load("outlet_cover")
+    cover_albedo = ALBEDO[cfg["cover"]]
+    t_out = float(outlet_model.thickness)
+    outlet_w = Pose([t_out, 0.0, OUTLET_HEIGHT])
+    prims: list = []
+    objects: list = []
+    decoys: list = []
+
+    # the prop wall and its baseboard
+    wall_h = WALL_HEIGHT_SWITCH if switch else WALL_HEIGHT
+    yc = SWITCH_OFFSET / 2 if switch else 0.0
+    y_lo, y_hi = yc - WALL_WIDTH / 2, yc + WALL_WIDTH / 2
+    prims.append(_box("wall", (-WALL_THICKNESS, y_lo, 0.0), (0.0, y_hi, wall_h),
+                      ALBEDO["wall"]))
+    bb = np.array([[1, 0, 0, BASEBOARD_DEPTH], [-1, 0, 0, 0.01], [0, 1, 0, y_hi],
+                   [0, -1, 0, -y_lo], [0, 0, 1, BASEBOARD_HEIGHT], [0, 0, -1, 0.0],
+                   [1, 0, 1, BASEBOARD_DEPTH + BASEBOARD_HEIGHT - BASEBOARD_CHAMFER]])
+    prims.append(Polyhedron.from_local("baseboard", "uniform", bb, Pose.identity(),
+                                       (-0.01, y_lo, 0), (BASEBOARD_DEPTH, y_hi,
+                                                          BASEBOARD_HEIGHT),
+                                       ALBEDO["baseboard"]))
+
+    # the outlet cover and the tracking balls
+    cover = _plate("outlet", outlet_model, outlet_w, cover_albedo,
+                   _outlet_openings(outlet_model), [(0.0, 0.0)], group="outlet")
+    prims.append(cover)
+    objects.append(dict(entity="outlet", model=outlet_model, pose_w=outlet_w, prim=cover))
+    for sy in (-1, 1):
+        for sz in (-1, 1):
+            prims.append(Sphere(f"ball_{'l' if sy < 0 else 'r'}{'b' if sz < 0 else 't'}",
+                                np.array([BALL_RADIUS, sy * BALL_OFFSET,
+                                          OUTLET_HEIGHT + sz * BALL_OFFSET]),
+                                BALL_RADIUS, ALBEDO["ball"], group="balls"))
+    if cfg["tape"]:
+        prims.extend(_tape(outlet_w, outlet_model, group="outlet"))
+
+    aim = np.array(outlet_w.xyz)
+    if switch:
+        sw_model = ObjectModel.load("switch_plate")
+        sw_w = Pose([float(sw_model.thickness), SWITCH_OFFSET, SWITCH_HEIGHT])
+        plate = _plate("light_switch", sw_model, sw_w, ALBEDO["ivory"],
+                       _switch_openings(sw_model), [(0.0, 1.1875 * IN), (0.0, -1.1875 * IN)],
+                       group="switch")
+        prims.append(plate)
+        # the toggle lever, pitched up, standing out of the opening
+        lever_pose = sw_w.compose(Pose.from_euler([0.0, 0.0, 0.002], pitch=-0.35))
+        prims.append(_box("toggle", (-0.004, -0.0035, -0.006), (0.011, 0.0035, 0.006),
+                          ALBEDO["ivory"] * 0.97, local=lever_pose, group="switch"))
+        objects.insert(0, dict(entity="light_switch", model=sw_model, pose_w=sw_w,
+                               prim=plate))
+        aim = (np.array(outlet_w.xyz) + np.array(sw_w.xyz)) / 2
+
+    # decoy index cards with an outlet print (the cover's colour)
+    for i, (kind, a, b, yaw) in enumerate(cfg["decoys"]):
+        if kind == "card_wall":
+            pose = Pose([CARD_THICKNESS, a, b])
+        else:  # lying flat on the floor: card X up, print "up" (Z) towards the wall
+            flat = Rotation.from_matrix(np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0],
+                                                  [1.0, 0.0, 0.0]]))
+            r = Rotation.from_euler("z", np.radians(yaw)) * flat
+            pose = Pose.from_rotation([b, a, CARD_THICKNESS], r)
+        card = _card(f"decoy_{i}", pose, cover_albedo, outlet_model, group=f"decoy_{i}")
+        prims.append(card)
+        decoys.append(dict(kind=kind, pose_w=pose, prim=card))
+
+    # the robot: camera at horizontal distance d from the aim point, yawed to face it
+    th = np.radians(angle_deg)
+    cam_xy = aim[:2] + distance_m * np.array([np.cos(th), np.sin(th)])
+    joints = _nominal_joints(aim, cam_xy, scenario)
+    x_c, _, _ = _camera_link_offset(joints)
+    psi = float(np.arctan2(aim[1] - cam_xy[1], aim[0] - cam_xy[0]))
+    base_xy = cam_xy - x_c * np.array([np.cos(psi), np.sin(psi)])
+    jit = dict(dx=0.0, dy=0.0, dyaw=0.0, darm=0.0, delev=0.0)
+    if jitter:
+        u = rng.uniform(-1.0, 1.0, 5)
+        jit = dict(dx=0.01 * u[0], dy=0.01 * u[1], dyaw=np.radians(1.0) * u[2],
+                   darm=np.radians(0.5) * u[3], delev=0.005 * u[4])
+    base_xy = base_xy + [jit["dx"], jit["dy"]]
+    psi += jit["dyaw"]
+    joints = {"elevator_joint": joints["elevator_joint"] + jit["delev"],
+              "arm_joint": joints["arm_joint"] + jit["darm"]}
+    base_in_wall = Pose.from_euler([base_xy[0], base_xy[1], 0.0], yaw=psi)
+    tree = FrameTree.from_urdf(joints=joints)
+    cam_pose = tree.lookup("base_link", "camera_optical_frame")
+    wall_pose = base_in_wall.inverse()
+
+    render = dict(blur_sigma=float(rng.uniform(0.7, 1.0)),
+                  noise_sigma=float(rng.uniform(2.2, 3.0)),
+                  jpeg_quality=90,
+                  noise_seed=int(rng.integers(0, 2**63 - 1)),
+                  supersample=3, ambient=0.10, vignetting=0.18, gamma=2.2)
+    lights = LIGHTS.copy()
+    if switch:
+        lights[:, 1] += SWITCH_OFFSET / 2
+    return Scene(scenario=scenario, angle_deg=angle_deg, distance_m=distance_m,
+                 repeat=repeat, seed=seed, camera=camera, joints=joints,
+                 camera_pose=cam_pose, wall_pose=wall_pose, primitives=prims,
+                 lights=lights, light_power=3.6, objects=objects, decoys=decoys,
+                 target="light_switch" if switch else "outlet", render=render,
+                 floor_seed=seed)
