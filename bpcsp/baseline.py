@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 
 from .engine import Detection, NoValidator, SenseResult
-from .features import EdgeParams, OrientedEdges
+from .features import EdgeParams, OrientedEdges, gradient_magnitude, refine_segments
 from .geometry import Camera, Pose, PoseArray
 from .io import to_gray
 from .model import ObjectModel
@@ -44,6 +44,40 @@ class BaselineParams:
     approx_fraction: float = 0.03
     min_area_px: float = 30.0
     pnp_method: str = "iterative"
+    subpixel: bool = True
+
+
+def _subpixel_corners(mag: np.ndarray, quads: np.ndarray) -> list:
+    """Corners as intersections of the quadrilateral's sides moved onto the gradient ridge.
+
+    The vertices of approxPolyDP on a dilated contour sit 1-3 px off the true corners
+    (rounded corners, band width); each side is refined to sub-pixel (the same
+    refinement as the oriented edges) and adjacent sides are intersected.
+    """
+    q = quads.reshape(-1, 4, 2)
+    p1 = q.reshape(-1, 2)
+    p2 = np.roll(q, -1, axis=1).reshape(-1, 2)
+    r1, r2, _, ok = refine_segments(mag, p1, p2, 3.0)
+    r1, r2, ok = r1.reshape(-1, 4, 2), r2.reshape(-1, 4, 2), ok.reshape(-1, 4)
+    out = []
+    for k in range(len(q)):
+        if not ok[k].all():
+            out.append(q[k])
+            continue
+        corners = []
+        for i in range(4):
+            a1, a2 = r1[k, i - 1], r2[k, i - 1]        # side ending at corner i
+            b1, b2 = r1[k, i], r2[k, i]                # side starting at corner i
+            da, db = a2 - a1, b2 - b1
+            den = da[0] * db[1] - da[1] * db[0]
+            if abs(den) < 1e-9:
+                corners.append(q[k, i])
+                continue
+            t = ((b1[0] - a1[0]) * db[1] - (b1[1] - a1[1]) * db[0]) / den
+            c = a1 + t * da
+            corners.append(c if np.linalg.norm(c - q[k, i]) < 6.0 else q[k, i])
+        out.append(np.array(corners))
+    return out
 
 
 def order_corners(quad: np.ndarray) -> np.ndarray:
@@ -96,6 +130,8 @@ def detect_baseline(image, model: ObjectModel, camera: Camera, camera_in_base: P
     for q in quads:
         if all(np.abs(q - u).max() > 3.0 for u in uniq):
             uniq.append(q)
+    if p.subpixel and uniq:
+        uniq = _subpixel_corners(gradient_magnitude(smooth), np.array(uniq))
     times["features"] = (time.perf_counter() - t0) * 1e3
     t1 = time.perf_counter()
     poses, cands = [], []

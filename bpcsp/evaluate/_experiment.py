@@ -88,7 +88,8 @@ def _file_lock(path: Path, *, blocking: bool, what: str) -> Iterator[None]:
         fh.close()
 
 
-def dataset_fingerprint(manifest_path: str | Path, manifest: Sequence[Mapping[str, Any]] | None = None) -> str:
+def dataset_fingerprint(manifest_path: str | Path,
+                        manifest: Sequence[Mapping[str, Any]] | None = None) -> str:
     """SHA-256 over the manifest and every file it references (image, camera_info,
     ground truth), as ``"sha256:<hex>"``."""
     manifest_path = Path(manifest_path)

@@ -388,7 +388,8 @@ def to_markdown(tables: Mapping[str, Any]) -> str:
     mapped = [f"`{m}` ↔ {mapping[m]}" for m in methods if mapping.get(m)]
     note = ("Each cell: ours, then in parentheses the thesis figure as printed "
             f"(source: {tables.get('thesis_source', 'the thesis')}). ")
-    note += ("Thesis methods: " + ", ".join(mapped) + ". ") if mapped else "No method maps to a thesis method. "
+    note += (("Thesis methods: " + ", ".join(mapped) + ". ") if mapped
+             else "No method maps to a thesis method. ")
     note += ("Rates in percent of images (TP: at least one detection within 0.3 m of ground truth; "
              "FP: at least one detection outside it, or a second one inside); errors are over the "
              "true positives; NA: no true positive; –: no image.")

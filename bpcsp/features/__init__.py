@@ -1,5 +1,7 @@
 """Oriented edges (image features and bp_features), their similarity and matching."""
 
-from ._edges import EdgeParams, OrientedEdges, edges_from_projection, extract_oriented_edges
+from ._edges import (EdgeParams, OrientedEdges, edges_from_projection, extract_oriented_edges,
+                     gradient_magnitude, refine_segments)
 
-__all__ = ["OrientedEdges", "EdgeParams", "extract_oriented_edges", "edges_from_projection"]
+__all__ = ["OrientedEdges", "EdgeParams", "extract_oriented_edges", "edges_from_projection",
+           "gradient_magnitude", "refine_segments"]

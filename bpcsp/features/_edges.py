@@ -17,7 +17,8 @@ from scipy import ndimage
 from ..errors import InputError
 from ..io import to_gray
 
-__all__ = ["OrientedEdges", "EdgeParams", "extract_oriented_edges", "edges_from_projection"]
+__all__ = ["OrientedEdges", "EdgeParams", "extract_oriented_edges", "edges_from_projection",
+           "gradient_magnitude", "refine_segments"]
 
 
 @dataclass(frozen=True)
@@ -234,10 +235,8 @@ def extract_oriented_edges(image, params: EdgeParams | None = None, **overrides
     p1, p2, owner = p1[keep], p2[keep], owner[keep]
     if not params.refine:
         return OrientedEdges(p1, p2, owner, width)
-    gx = cv2.Sobel(smooth.astype(np.float32), cv2.CV_32F, 1, 0, ksize=3)
-    gy = cv2.Sobel(smooth.astype(np.float32), cv2.CV_32F, 0, 1, ksize=3)
-    mag = np.hypot(gx, gy)
-    p1, p2, contrast, ok = _refine_segments(mag, p1, p2, params.search_px)
+    mag = gradient_magnitude(smooth)
+    p1, p2, contrast, ok = refine_segments(mag, p1, p2, params.search_px)
     p1, p2, owner, contrast = p1[ok], p2[ok], owner[ok], contrast[ok]
     p1, p2 = _extend_along_ridge(mag, p1, p2, contrast)
     keep = np.hypot(*(p2 - p1).T) >= params.min_length_px
@@ -246,7 +245,13 @@ def extract_oriented_edges(image, params: EdgeParams | None = None, **overrides
     return OrientedEdges(p1[keep], p2[keep], owner[keep], width, contrast=contrast[keep])
 
 
-def _refine_segments(mag: np.ndarray, p1: np.ndarray, p2: np.ndarray, search_px: float,
+def gradient_magnitude(smooth: np.ndarray) -> np.ndarray:
+    """Sobel gradient magnitude (float32) of an 8-bit image."""
+    f = smooth.astype(np.float32)
+    return np.hypot(cv2.Sobel(f, cv2.CV_32F, 1, 0, ksize=3), cv2.Sobel(f, cv2.CV_32F, 0, 1, ksize=3))
+
+
+def refine_segments(mag: np.ndarray, p1: np.ndarray, p2: np.ndarray, search_px: float,
                      *, samples: int = 12, steps: int = 13):
     """Sub-pixel line fit of each segment to the gradient-magnitude ridge, vectorised.
 

@@ -1,0 +1,18 @@
+"""Scene synthesizer for the thesis test protocol (thesis 5.3-5.4), with exact ground truth.
+
+A flat white prop wall with a baseboard on a textured floor, an outlet cover (green or
+white, bevelled, with duplex sockets) 12 in above the floor, four red tracking balls,
+optional tape and index-card decoys, three overhead lamps with cast shadows; seen by the
+thesis robot's camera (URDF, 0.5 m, 15 deg down) from 0/45/85 degrees and 1.5-2.25 m.
+
+>>> from bpcsp.synth import make_scene, render_scene
+>>> image, gt = render_scene(make_scene("easy", 45, 2.0, 0, seed=0))  # doctest: +SKIP
+"""
+
+from ._dataset import write_dataset
+from ._render import ground_truth, render_linear, render_scene
+from ._scene import (ALL_SCENARIOS, FAMILIES, SCENARIOS, Scene, default_camera, image_rng,
+                     make_scene)
+
+__all__ = ["make_scene", "render_scene", "write_dataset", "ground_truth", "render_linear",
+           "Scene", "image_rng", "default_camera", "SCENARIOS", "FAMILIES", "ALL_SCENARIOS"]

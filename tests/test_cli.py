@@ -1,0 +1,169 @@
+"""`bpcsp detect`: single image, batch mode, and one-line errors with exit status 2."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from _scenes import INCH, camera_pose, draw_quads, outlet_pose, thesis_camera
+from bpcsp.cli import main
+from bpcsp.io import write_camera_info
+
+ROOT = Path(__file__).resolve().parent.parent
+DEFAULT = ROOT / "examples" / "data"
+
+
+@pytest.fixture(scope="module")
+def scene_dir(tmp_path_factory):
+    """Ten rendered images (outlet at varying distance/angle), a camera file, a manifest."""
+    d = tmp_path_factory.mktemp("scene")
+    cam, cib = thesis_camera(), camera_pose()
+    write_camera_info(cam, d / "camera_info.yaml")
+    lines = []
+    rng = np.random.default_rng(1)
+    for k in range(10):
+        gt = outlet_pose(1.5 + 0.25 * (k % 4), [0, 45][k % 2], cib, lateral=0.05 * (k % 3 - 1))
+        img = draw_quads(cam, cib, [(gt, (3 * INCH, 4.75 * INCH), 60)], background=200,
+                         seed=int(rng.integers(1 << 30)))
+        cv2.imwrite(str(d / f"img{k}.png"), img)
+        lines.append({"image": f"img{k}.png", "camera_info": "camera_info.yaml",
+                      "camera_pose": {"parent": "base_link", "child": "camera_optical_frame",
+                                      **cib.to_dict()}, "target": "outlet"})
+    (d / "manifest.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines))
+    pose_str = " ".join(repr(float(v)) for v in list(cib.xyz) + list(cib.quat_xyzw))
+    return d, lines, pose_str
+
+
+def _run(capsys, *argv):
+    code = main(list(argv))
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_detect_single_image_prints_detection(scene_dir, capsys):
+    d, _, pose = scene_dir
+    code, out, err = _run(capsys, "detect", str(d / "img0.png"), "--camera",
+                          str(d / "camera_info.yaml"), "--camera-pose", pose, "--json")
+    assert code == 0, err
+    rec = json.loads(out)
+    assert len(rec["detections"]) == 1
+    det = rec["detections"][0]
+    assert det["entity"] == "outlet" and det["frame"] == "base_link"
+    assert abs(det["xyz"][2] - 12 * INCH) < 0.03
+    assert set(det) == {"entity", "frame", "xyz", "quat_xyzw", "rpy", "score", "corners_px",
+                        "n_features"}
+    assert "record" in rec and rec["record"]["counts"]["accepted"] == 1
+
+
+def test_detect_with_urdf_and_draw(scene_dir, capsys, tmp_path):
+    d, _, _ = scene_dir
+    out_png = tmp_path / "annotated.png"
+    code, out, err = _run(capsys, "detect", str(d / "img0.png"), "--camera",
+                          str(d / "camera_info.yaml"), "--urdf",
+                          str(ROOT / "bpcsp" / "data" / "thesis_robot.urdf"),
+                          "--draw", str(out_png))
+    assert code == 0, err
+    assert "1 detection" in out
+    img = cv2.imread(str(out_png))
+    assert img is not None and img.shape[1] == 2 * 640
+
+
+def test_camera_link_pose_is_converted(scene_dir, capsys):
+    d, _, _ = scene_dir
+    from bpcsp.geometry import CAMERA_OPTICAL_IN_LINK
+
+    link = camera_pose().compose(CAMERA_OPTICAL_IN_LINK.inverse())
+    pose = " ".join(f"{v:.12g}" for v in list(link.xyz) + list(link.quat_xyzw))
+    code, out, err = _run(capsys, "detect", str(d / "img0.png"), "--camera",
+                          str(d / "camera_info.yaml"), "--camera-pose", pose,
+                          "--camera-frame", "camera_link")
+    assert code == 0, err
+    assert "1 detection" in out
+
+
+def test_batch_equals_single_calls(scene_dir, capsys, tmp_path):
+    d, lines, pose = scene_dir
+    # 50 manifest lines: the 10 images five times over
+    big = d / "manifest50.jsonl"
+    big.write_text("".join(json.dumps(lines[k % 10]) + "\n" for k in range(50)))
+    out = tmp_path / "det.jsonl"
+    code, _, err = _run(capsys, "detect", "--batch", str(big), "--out", str(out))
+    assert code == 0, err
+    batch = [json.loads(x) for x in out.read_text().splitlines()]
+    assert len(batch) == 50
+    for k in range(50):
+        code, single, err = _run(capsys, "detect", str(d / lines[k % 10]["image"]), "--camera",
+                                 str(d / "camera_info.yaml"), "--camera-pose", pose, "--json")
+        assert code == 0, err
+        assert json.loads(single)["detections"] == batch[k]["detections"]
+
+
+def test_batch_bad_line_gives_error_line_and_goes_on(scene_dir, capsys, tmp_path):
+    d, lines, _ = scene_dir
+    bad = d / "manifest_bad.jsonl"
+    bad.write_text(json.dumps({"image": "missing.png", "camera_info": "camera_info.yaml",
+                               "camera_pose": lines[0]["camera_pose"]}) + "\n"
+                   + "{not json\n" + json.dumps(lines[0]) + "\n")
+    out = tmp_path / "det.jsonl"
+    code, _, err = _run(capsys, "detect", "--batch", str(bad), "--out", str(out))
+    assert code == 0, err
+    recs = [json.loads(x) for x in out.read_text().splitlines()]
+    assert "missing.png" in recs[0]["error"]
+    assert "not valid JSON" in recs[1]["error"]
+    assert len(recs[2]["detections"]) == 1
+
+
+def test_no_outlet_gives_empty_list(scene_dir, capsys, tmp_path):
+    d, _, pose = scene_dir
+    blank = tmp_path / "blank.png"
+    cv2.imwrite(str(blank), np.full((480, 640, 3), 180, np.uint8))
+    code, out, err = _run(capsys, "detect", str(blank), "--camera", str(d / "camera_info.yaml"),
+                          "--camera-pose", pose, "--json")
+    assert code == 0, err
+    assert json.loads(out)["detections"] == []
+
+
+def _bad_inputs(d, pose, tmp_path):
+    corrupt = tmp_path / "corrupt.png"
+    corrupt.write_bytes(b"\x89PNG not really")
+    small = tmp_path / "small.png"
+    cv2.imwrite(str(small), np.zeros((240, 320), np.uint8))
+    badyaml = tmp_path / "bad.yaml"
+    badyaml.write_text("image_width: [640\n")
+    cam = str(d / "camera_info.yaml")
+    img = str(d / "img0.png")
+    return [
+        (["detect", str(tmp_path / "nope.png"), "--camera", cam, "--camera-pose", pose],
+         "nope.png"),
+        (["detect", str(corrupt), "--camera", cam, "--camera-pose", pose], "cannot decode"),
+        (["detect", str(small), "--camera", cam, "--camera-pose", pose], "320x240"),
+        (["detect", img, "--camera", str(badyaml), "--camera-pose", pose], "not valid YAML"),
+        (["detect", img, "--camera", cam, "--camera-pose", "0 0 0.5 0 0 0 2"], "unit quaternion"),
+        (["detect", img, "--camera", cam, "--camera-pose", pose, "--target", "toaster"],
+         "unknown target"),
+    ]
+
+
+def test_bad_inputs_exit_2_with_one_line(scene_dir, capsys, tmp_path):
+    d, _, pose = scene_dir
+    for argv, needle in _bad_inputs(d, pose, tmp_path):
+        code, out, err = _run(capsys, *argv)
+        assert code == 2, (argv, out, err)
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and needle in lines[0], (argv, err)
+        assert "Traceback" not in err
+
+
+def test_console_script_runs_as_a_process(scene_dir):
+    d, _, pose = scene_dir
+    proc = subprocess.run([sys.executable, "-m", "bpcsp.cli", "detect", str(d / "nope.png"),
+                           "--camera", str(d / "camera_info.yaml"), "--camera-pose", pose],
+                          capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
