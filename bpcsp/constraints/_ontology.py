@@ -1,0 +1,217 @@
+"""The scene ontology: entity kinds, their models and relations, loaded from YAML.
+
+An ontology file (``ontology/residential.yaml``)::
+
+    name: residential
+    entities:
+      outlet:
+        kind: object
+        model: outlet_cover               # a bundled model name or a path
+        relations:
+          - on: wall
+          - height_above: {of: floor, value: 12 in, tolerance: 1 in}
+          - faces: camera
+
+Relations: ``perpendicular_to: E``, ``stands_on: E``, ``on: E`` (lies in the plane of
+and has the orientation of E), ``height_above: {of: E, value, tolerance}`` (units
+allowed), ``faces: camera``, ``same_orientation_as: E``.  Loading validates the schema;
+errors name the file, the entity and the key.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import InputError
+from ..model import ObjectModel, bundled_dir
+from ..units import parse_length
+
+__all__ = ["Relation", "EntityKind", "Ontology", "RELATIONS", "ontology_path"]
+
+#: Relation names and the type of their argument.
+RELATIONS = {"perpendicular_to": "entity", "stands_on": "entity", "on": "entity",
+             "height_above": "height", "faces": "camera", "same_orientation_as": "entity"}
+KINDS = {"plane", "object", "strip", "opening"}
+_ENTITY_KEYS = {"kind", "model", "description", "relations", "known", "sampling"}
+
+
+@dataclass(frozen=True)
+class Relation:
+    """One relation of an entity: ``name`` to ``other``, with a value where it has one."""
+
+    name: str
+    other: str
+    value: float | None = None
+    tolerance: float | None = None
+
+    def __str__(self) -> str:
+        if self.name == "height_above":
+            return (f"height_above({self.other}) = {self.value / 0.0254:.1f} in ± "
+                    f"{self.tolerance / 0.0254:.1f} in")
+        return f"{self.name}({self.other})"
+
+
+@dataclass(frozen=True)
+class EntityKind:
+    name: str
+    kind: str
+    model_name: str | None = None
+    description: str = ""
+    relations: tuple = ()
+    known: bool = False
+    sampling: dict = field(default_factory=dict)
+    source: str | None = None
+
+    def relation(self, name: str) -> Relation | None:
+        for r in self.relations:
+            if r.name == name:
+                return r
+        return None
+
+    def model(self) -> ObjectModel:
+        if self.model_name is None:
+            raise InputError(f"entity {self.name!r} has no model", source=self.source,
+                             field=f"entities.{self.name}.model")
+        path = Path(self.model_name)
+        if self.source and not path.is_absolute() and path.suffix in (".yaml", ".yml"):
+            path = Path(self.source).parent / path
+            return ObjectModel.load(path)
+        return ObjectModel.load(self.model_name)
+
+
+def ontology_path(name_or_path) -> Path:
+    p = Path(name_or_path)
+    if p.suffix in (".yaml", ".yml") or p.exists():
+        return p
+    cand = bundled_dir("ontology") / f"{name_or_path}.yaml"
+    if cand.exists():
+        return cand
+    raise InputError(f"unknown ontology {str(name_or_path)!r}", field="ontology")
+
+
+class Ontology:
+    """Entity kinds by name; ``Ontology.load("residential")`` or a path.
+
+    Several files can be merged (``extend``): a user's own YAML can add an entity
+    (a thermostat, a fire-alarm pull station) without touching the bundled one.
+    """
+
+    def __init__(self, name: str, entities: dict[str, EntityKind]):
+        self.name = name
+        self.entities = dict(entities)
+
+    @classmethod
+    def load(cls, *names_or_paths) -> "Ontology":
+        from ..io import load_yaml
+
+        if not names_or_paths:
+            names_or_paths = ("residential",)
+        onto = None
+        for item in names_or_paths:
+            path = ontology_path(item)
+            data = load_yaml(path)
+            part = cls.from_dict(data, source=str(path), base=onto)
+            onto = part if onto is None else onto.extend(part)
+        onto._validate_references()
+        return onto
+
+    @classmethod
+    def from_dict(cls, data: dict, *, source: str | None = None, base: "Ontology | None" = None
+                  ) -> "Ontology":
+        unknown = set(data) - {"name", "entities", "description"}
+        if unknown:
+            raise InputError(f"unknown key(s) {', '.join(sorted(unknown))}; expected name, "
+                             "entities, description", source=source, field=sorted(unknown)[0])
+        ents = data.get("entities")
+        if not isinstance(ents, dict) or not ents:
+            raise InputError("expected a mapping of entity names", source=source,
+                             field="entities")
+        out = {}
+        for ename, spec in ents.items():
+            where = f"entities.{ename}"
+            if not isinstance(spec, dict):
+                raise InputError("expected a mapping", source=source, field=where)
+            bad = set(spec) - _ENTITY_KEYS
+            if bad:
+                raise InputError(f"unknown key(s) {', '.join(sorted(bad))}; expected one of "
+                                 f"{', '.join(sorted(_ENTITY_KEYS))}", source=source,
+                                 field=f"{where}.{sorted(bad)[0]}")
+            kind = spec.get("kind", "object")
+            if kind not in KINDS:
+                raise InputError(f"unknown kind {kind!r}; expected one of "
+                                 f"{', '.join(sorted(KINDS))}", source=source,
+                                 field=f"{where}.kind")
+            rels = []
+            for i, r in enumerate(spec.get("relations") or []):
+                rw = f"{where}.relations[{i}]"
+                if not isinstance(r, dict) or len(r) != 1:
+                    raise InputError("expected one 'relation: argument' pair", source=source,
+                                     field=rw)
+                (rname, arg), = r.items()
+                if rname is True:      # YAML 1.1 reads a bare `on:` key as boolean true
+                    rname = "on"
+                if rname not in RELATIONS:
+                    raise InputError(f"unknown relation {rname!r}; expected one of "
+                                     f"{', '.join(sorted(RELATIONS))}", source=source,
+                                     field=rw)
+                if RELATIONS[rname] == "height":
+                    if not isinstance(arg, dict) or set(arg) - {"of", "value", "tolerance"} \
+                            or "value" not in arg:
+                        raise InputError("expected {of: <entity>, value: <length>, "
+                                         "tolerance: <length>}", source=source,
+                                         field=f"{rw}.height_above")
+                    value = parse_length(arg["value"], source=source,
+                                         field=f"{rw}.height_above.value")
+                    tol = parse_length(arg.get("tolerance", "0 m"), source=source,
+                                       field=f"{rw}.height_above.tolerance")
+                    if tol < 0:
+                        raise InputError("tolerance must not be negative", source=source,
+                                         field=f"{rw}.height_above.tolerance")
+                    rels.append(Relation(rname, str(arg.get("of", "floor")), value, tol))
+                elif RELATIONS[rname] == "camera":
+                    if arg != "camera":
+                        raise InputError(f"expected 'camera', got {arg!r}", source=source,
+                                         field=f"{rw}.{rname}")
+                    rels.append(Relation(rname, "camera"))
+                else:
+                    if not isinstance(arg, str):
+                        raise InputError(f"expected an entity name, got {arg!r}",
+                                         source=source, field=f"{rw}.{rname}")
+                    rels.append(Relation(rname, arg))
+            model = spec.get("model")
+            if kind == "object" and model is None:
+                raise InputError("an object needs a model", source=source,
+                                 field=f"{where}.model")
+            out[ename] = EntityKind(ename, kind, model, str(spec.get("description", "")).strip(),
+                                    tuple(rels), bool(spec.get("known", False)),
+                                    dict(spec.get("sampling") or {}), source)
+        return cls(str(data.get("name", Path(source).stem if source else "ontology")), out)
+
+    def extend(self, other: "Ontology") -> "Ontology":
+        merged = dict(self.entities)
+        merged.update(other.entities)
+        return Ontology(f"{self.name}+{other.name}", merged)
+
+    def _validate_references(self) -> None:
+        for e in self.entities.values():
+            for r in e.relations:
+                if r.other != "camera" and r.other not in self.entities:
+                    raise InputError(f"relation {r.name} refers to unknown entity {r.other!r}; "
+                                     f"entities: {', '.join(sorted(self.entities))}",
+                                     source=e.source, field=f"entities.{e.name}.relations")
+            if e.model_name is not None:
+                e.model()  # validates the model file now, naming it
+
+    def __getitem__(self, name: str) -> EntityKind:
+        if name not in self.entities:
+            raise InputError(f"unknown entity {name!r}; entities: "
+                             f"{', '.join(sorted(self.entities))}", field="target")
+        return self.entities[name]
+
+    def __contains__(self, name) -> bool:
+        return name in self.entities
+
+    def targets(self) -> list[str]:
+        """Entities that have a model (what sense() can look for)."""
+        return sorted(n for n, e in self.entities.items() if e.model_name)

@@ -1,0 +1,368 @@
+"""PoseSpace: the poses a target may have given the live constraints, and its sampler.
+
+A pose space knows which pose components are fixed (roll = pitch = 0 for anything on
+a wall; z at the height_above value; yaw and the wall plane once the wall is bound)
+and which are free, and the convex domain of the free ones: the relations intersected
+with what the camera can see (image frustum, in front of the camera, range limits),
+as linear and second-order-cone constraints solved with cvxpy (bounds, feasibility,
+an interior point).  An empty domain is an answer with its reason, not an exception.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cvxpy as cp
+import numpy as np
+
+from ..geometry import Camera, Pose, PoseArray
+from ..model import ObjectModel
+from ._checks import (CheckResult, Constraint, ConstraintSet, FacesCamera, HeightAbove,
+                      RangeLimit, Upright)
+
+__all__ = ["PoseSpace", "OnPlane", "InView", "visibility_halfspaces"]
+
+INCH = 0.0254
+
+
+@dataclass(frozen=True)
+class OnPlane(Constraint):
+    """The target lies in a bound plane (its front at ``offset`` along the plane normal)
+    with the plane's orientation: ``on(wall)`` once the wall is known.
+    """
+
+    plane: Pose
+    offset: float = 0.0
+    distance_tol: float = 0.03
+    angle_tol: float = np.radians(5.0)
+    name: str = "on(wall)"
+
+    def residual(self, poses, camera_in_base=None):
+        n = self.plane.rotation.apply([1.0, 0.0, 0.0])
+        d = (poses.xyz - self.plane.xyz) @ n - self.offset
+        yaw_p = self.plane.euler[0]
+        dy = np.angle(np.exp(1j * (poses.euler[:, 0] - yaw_p)))
+        return np.c_[d, dy]
+
+    def violation(self, poses, camera_in_base=None):
+        r = self.residual(poses)
+        return np.maximum(np.abs(r[:, 0]) - self.distance_tol,
+                          (np.abs(r[:, 1]) - self.angle_tol) * (self.distance_tol / self.angle_tol))
+
+    def describe(self, value):
+        return (f"{self.name}: {value + self.distance_tol:.3f} m off the wall plane or turned "
+                f"from it (tolerance {self.distance_tol:.2f} m, "
+                f"{np.degrees(self.angle_tol):.0f}°)")
+
+
+@dataclass(frozen=True)
+class InView(Constraint):
+    """The target's centre projects into the image (with ``margin_px``)."""
+
+    camera: Camera
+    margin_px: float = 20.0
+    name: str = "in_view(camera)"
+
+    def residual(self, poses, camera_in_base=None):
+        cam_pts = camera_in_base.inverse().apply(poses.xyz)
+        uv = self.camera.project_points(cam_pts)
+        return uv
+
+    def violation(self, poses, camera_in_base=None):
+        uv = self.residual(poses, camera_in_base)
+        m = self.margin_px
+        w, h = self.camera.width, self.camera.height
+        out = np.nanmax(np.stack([-m - uv[:, 0], uv[:, 0] - (w - 1 + m), -m - uv[:, 1],
+                                  uv[:, 1] - (h - 1 + m)], 1), axis=1)
+        return np.where(np.isfinite(out), out, 1e6)
+
+    def describe(self, value):
+        return f"{self.name}: {value:.0f} px outside the image"
+
+
+def visibility_halfspaces(camera: Camera, camera_in_base: Pose, *, margin_px: float = 0.0,
+                          near: float = 0.3):
+    """Half-spaces ``n . p >= c`` (base_link) of the points the camera sees.
+
+    Four planes through the camera centre and the image borders (widened by
+    ``margin_px``), and the near plane ``depth >= near``.
+
+    Returns
+    -------
+    normals : (5, 3), offsets : (5,)
+    """
+    w, h = camera.width, camera.height
+    m = margin_px
+    corners = np.array([[-m, -m], [w - 1 + m, -m], [w - 1 + m, h - 1 + m], [-m, h - 1 + m]])
+    rays = camera_in_base.rotation.apply(camera.rays(corners))
+    centre_ray = camera_in_base.rotation.apply([0.0, 0.0, 1.0])
+    c = camera_in_base.xyz
+    normals, offsets = [], []
+    for i in range(4):
+        n = np.cross(rays[i], rays[(i + 1) % 4])
+        if n @ centre_ray < 0:
+            n = -n
+        n /= np.linalg.norm(n)
+        normals.append(n)
+        offsets.append(n @ c)
+    normals.append(centre_ray)
+    offsets.append(centre_ray @ c + near)
+    return np.array(normals), np.array(offsets)
+
+
+@dataclass(eq=False)
+class PoseSpace:
+    """The pose space of one target.
+
+    Attributes
+    ----------
+    target : str
+    model : ObjectModel
+    camera, camera_in_base
+    fixed : dict
+        Fixed components and values (``roll``, ``pitch``, ``z``, and ``yaw`` when a
+        wall is bound).
+    free : tuple of str
+        ``("x", "y", "yaw")`` on an unknown wall, ``("s",)`` (offset along a bound wall).
+    A, b : arrays
+        Linear domain ``A @ v <= b`` of the free position components.
+    far : float
+        Range limit (horizontal distance from the camera).
+    bounds : dict
+        Per free position component (min, max); None when empty.
+    interior : ndarray or None
+        A point well inside the domain (Chebyshev centre).
+    reason : str
+        Why the space is empty ('' otherwise).
+    constraints : ConstraintSet
+        The post-validator (``check``).
+    """
+
+    target: str
+    model: ObjectModel
+    camera: Camera
+    camera_in_base: Pose
+    fixed: dict
+    free: tuple
+    A: np.ndarray
+    b: np.ndarray
+    far: float
+    constraints: ConstraintSet
+    wall: Pose | None = None
+    height: float = 0.0
+    height_tol: float = 0.0
+    max_yaw: float = np.radians(85.0)
+    bounds: dict | None = None
+    interior: np.ndarray | None = None
+    reason: str = ""
+    relations: tuple = ()
+    _solved: bool = field(default=False, repr=False)
+
+    # -- solving ---------------------------------------------------------------
+    @property
+    def position_vars(self) -> tuple:
+        return ("s",) if self.wall is not None else ("x", "y")
+
+    def _line(self):
+        """p(s) = a + s * d on the bound wall at the target's height."""
+        r = self.wall.rotation.as_matrix()
+        a = self.wall.xyz + r @ np.array([self.model.thickness, 0.0, self.height])
+        return a, r[:, 1]
+
+    def solve(self) -> "PoseSpace":
+        """Bounds, feasibility and an interior point of the free position domain (cvxpy)."""
+        if self._solved:
+            return self
+        k = len(self.position_vars)
+        v = cp.Variable(k)
+        r = cp.Variable()
+        c = self.camera_in_base.xyz[:2]
+        if self.wall is None:
+            xy = v
+        else:
+            a, d = self._line()
+            xy = a[:2] + d[:2] * v[0]
+        norms = np.linalg.norm(self.A, axis=1)
+        cons = [self.A @ v + r * norms <= self.b, r >= 0,
+                cp.norm(xy - c) + r <= self.far]
+        prob = cp.Problem(cp.Maximize(r), cons)
+        try:
+            prob.solve(solver=cp.CLARABEL)
+        except cp.SolverError:
+            prob.solve()
+        if prob.status not in ("optimal", "optimal_inaccurate") or r.value is None \
+                or r.value < 1e-6:
+            self.bounds = None
+            self.interior = None
+            if not self.reason:
+                what = f"a wall at {self.height / INCH:.0f} in" if self.wall is not None else \
+                    f"the plane {self.height / INCH:.0f} in above the floor"
+                self.reason = f"the camera sees no point of {what} for {self.target}"
+        else:
+            self.interior = np.array(v.value, float).reshape(k)
+            bounds = {}
+            base = [self.A @ v <= self.b, cp.norm(xy - c) <= self.far]
+            for i, name in enumerate(self.position_vars):
+                lo = cp.Problem(cp.Minimize(v[i]), base)
+                lo.solve(solver=cp.CLARABEL)
+                hi = cp.Problem(cp.Maximize(v[i]), base)
+                hi.solve(solver=cp.CLARABEL)
+                bounds[name] = (float(lo.value), float(hi.value))
+            self.bounds = bounds
+        self._solved = True
+        return self
+
+    @property
+    def empty(self) -> bool:
+        self.solve()
+        return self.bounds is None
+
+    def __bool__(self) -> bool:
+        return not self.empty
+
+    # -- checking ---------------------------------------------------------------
+    @property
+    def nominal_height(self) -> float | None:
+        """Where refinement holds z (None when no height_above relation)."""
+        return self.constraints.nominal_height
+
+    def check(self, poses: PoseArray, camera_in_base: Pose | None = None) -> CheckResult:
+        """Per pose: ok, or which constraint failed and by how much (the post-validator)."""
+        return self.constraints.check(poses, camera_in_base or self.camera_in_base)
+
+    def contains_xy(self, xy: np.ndarray) -> np.ndarray:
+        """(N,) whether (x, y) positions (plane case) lie in the linear + range domain."""
+        xy = np.atleast_2d(xy)
+        lin = np.all(xy @ self.A.T <= self.b + 1e-9, axis=1)
+        rng = np.linalg.norm(xy - self.camera_in_base.xyz[:2], axis=1) <= self.far + 1e-9
+        return lin & rng
+
+    # -- sampling -----------------------------------------------------------------
+    def sample(self, *, fraction: float = 0.5, position_tol: float = 0.20,
+               length_tol: float = 0.50, max_samples: int = 20000) -> PoseArray:
+        """Samples at a density set in image space.
+
+        Neighbouring back-projections are ``fraction`` of the wave-1 tolerances apart:
+        centres ``fraction * position_tol`` image widths apart on an image grid (each
+        pixel of the plane's image is one depth, so the grid covers range too), and
+        yaws (relative to the line of sight) whose apparent widths differ by a factor
+        ``1 + fraction * length_tol``.  With a wall bound, the samples lie on the line
+        along the wall at the target's height, yaw fixed to the wall's.
+
+        Every sample passes :meth:`check`.
+        """
+        if self.empty:
+            return PoseArray.empty()
+        step_px = max(2.0, fraction * position_tol * self.camera.width)
+        if self.wall is None:
+            return self._sample_plane(step_px, 1.0 + fraction * length_tol, max_samples)
+        return self._sample_line(step_px)
+
+    def _yaw_offsets(self, ratio: float) -> np.ndarray:
+        cos_min = np.cos(self.max_yaw)
+        k = int(np.floor(np.log(1.0 / cos_min) / np.log(ratio)))
+        cs = ratio ** -np.arange(k + 1)
+        ang = np.arccos(np.clip(cs, cos_min, 1.0))
+        ang = np.unique(np.concatenate([ang, [self.max_yaw]]))
+        return np.concatenate([-ang[::-1], ang[1:]]) if ang[0] == 0 else \
+            np.concatenate([-ang[::-1], ang])
+
+    def _sample_plane(self, step_px, ratio, max_samples):
+        w, h = self.camera.width, self.camera.height
+        us = np.arange(step_px / 2, w, step_px)
+        vs = np.arange(step_px / 2, h, step_px)
+        uu, vv = np.meshgrid(us, vs)
+        rays = self.camera_in_base.rotation.apply(self.camera.rays(np.c_[uu.ravel(),
+                                                                         vv.ravel()]))
+        c = self.camera_in_base.xyz
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (self.height - c[2]) / rays[:, 2]
+        ok = np.isfinite(t) & (t > 0)
+        pts = c + t[:, None] * rays
+        ok &= self.contains_xy(pts[:, :2]) if len(pts) else ok
+        xy = pts[ok, :2]
+        if len(xy) == 0:
+            return PoseArray.empty()
+        face = np.arctan2(c[1] - xy[:, 1], c[0] - xy[:, 0])
+        rel = self._yaw_offsets(ratio)
+        yaw = (face[:, None] + rel[None, :]).ravel()
+        pos = np.repeat(np.c_[xy, np.full(len(xy), self.height)], len(rel), axis=0)
+        if len(pos) > max_samples:
+            idx = np.linspace(0, len(pos) - 1, max_samples).astype(int)
+            pos, yaw = pos[idx], yaw[idx]
+        samples = PoseArray.from_euler(pos, yaw)
+        return samples[self.check(samples).ok]
+
+    def _sample_line(self, step_px):
+        lo, hi = self.bounds["s"]
+        a, d = self._line()
+        dense = np.linspace(lo, hi, 400)
+        pts = a[None] + dense[:, None] * d[None]
+        uv = self.camera.project_points(self.camera_in_base.inverse().apply(pts))
+        ok = np.all(np.isfinite(uv), 1)
+        if not ok.any():
+            return PoseArray.empty()
+        dense, uv = dense[ok], uv[ok]
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(uv, axis=0), axis=1))])
+        n = max(2, int(np.ceil(arc[-1] / step_px)) + 1)
+        s = np.interp(np.linspace(0, arc[-1], n), arc, dense)
+        pos = a[None] + s[:, None] * d[None]
+        yaw = np.full(len(s), self.wall.euler[0])
+        samples = PoseArray.from_euler(pos, yaw)
+        return samples[self.check(samples).ok]
+
+    def __repr__(self):
+        state = "empty: " + self.reason if self.empty else f"bounds {self.bounds}"
+        return (f"PoseSpace({self.target}, free={self.free}, fixed="
+                f"{ {k: round(v, 4) for k, v in self.fixed.items()} }, {state})")
+
+
+def build_pose_space(target: str, model: ObjectModel, relations, camera: Camera,
+                     camera_in_base: Pose, *, wall: Pose | None = None, far: float = 5.0,
+                     near: float = 0.3, margin_px: float = 10.0,
+                     max_yaw: float = np.radians(85.0), wall_distance_tol: float = 0.03
+                     ) -> PoseSpace:
+    """Derive the pose space of ``target`` from its relations and what is bound."""
+    height_rel = next((r for r in relations if r.name == "height_above"), None)
+    on_rel = next((r for r in relations if r.name == "on"), None)
+    upright = on_rel is not None or any(r.name in ("perpendicular_to", "stands_on")
+                                        for r in relations)
+    height = height_rel.value if height_rel else 0.0
+    tol = height_rel.tolerance if height_rel else 0.0
+    cons: list[Constraint] = []
+    if height_rel:
+        cons.append(HeightAbove(height, tol, name=f"height_above({height_rel.other})"))
+    if upright:
+        cons.append(Upright(np.radians(5.0)))
+    if any(r.name == "faces" for r in relations):
+        cons.append(FacesCamera(max_angle=np.radians(89.0)))
+    cons.append(RangeLimit(near=near, far=far))
+    cons.append(InView(camera, margin_px=max(margin_px, 20.0)))
+    normals, offsets = visibility_halfspaces(camera, camera_in_base, margin_px=margin_px,
+                                             near=near)
+    fixed = {"roll": 0.0, "pitch": 0.0} if upright else {}
+    if height_rel:
+        fixed["z"] = height
+    if wall is not None and on_rel is not None:
+        cons.append(OnPlane(wall, offset=model.thickness, distance_tol=wall_distance_tol))
+        fixed["yaw"] = float(wall.euler[0])
+        r = wall.rotation.as_matrix()
+        a = wall.xyz + r @ np.array([model.thickness, 0.0, height])
+        d = r[:, 1]
+        # n . (a + s d) >= c   ->   -(n . d) s <= n . a - c
+        A = -(normals @ d)[:, None]
+        b = normals @ a - offsets
+        free = ("s",)
+    else:
+        # n . (x, y, h) >= c   ->   -(n_x x + n_y y) <= n_z h - c
+        A = -normals[:, :2]
+        b = normals[:, 2] * height - offsets
+        free = ("x", "y", "yaw")
+        wall = None
+    space = PoseSpace(target=target, model=model, camera=camera, camera_in_base=camera_in_base,
+                      fixed=fixed, free=free, A=A, b=b, far=far,
+                      constraints=ConstraintSet(cons, nominal_height=height if height_rel
+                                                else None),
+                      wall=wall, height=height, height_tol=tol, max_yaw=max_yaw,
+                      relations=tuple(relations))
+    return space.solve()
