@@ -9,7 +9,7 @@ A model YAML file::
 
     name: outlet_cover
     units: in                         # unit of bare numbers (optional)
-    rectangle: {width: 3 in, height: 4.75 in}
+    rectangle: {width: 3 in, height: 4.75 in, at: back}   # at: front (default) | back
     # or explicit points and edges:
     # points: {top_left: [0, -1.5, 2.375], ...}
     # edges: [[top_left, top_right], ...]   # names or 0-based indices
@@ -145,9 +145,14 @@ class ObjectModel:
                              field="rectangle" if has_rect else "points")
         if has_rect:
             rect = data["rectangle"]
-            if not isinstance(rect, dict) or set(rect) != {"width", "height"}:
-                raise InputError("expected {width: <length>, height: <length>}",
+            if not isinstance(rect, dict) or not {"width", "height"} <= set(rect) or \
+                    set(rect) - {"width", "height", "at"}:
+                raise InputError("expected {width: <length>, height: <length>, at: front|back}",
                                  source=source, field="rectangle")
+            at = rect.get("at", "front")
+            if at not in ("front", "back"):
+                raise InputError(f"expected 'front' or 'back', got {at!r}", source=source,
+                                 field="rectangle.at")
             w = parse_length(rect["width"], default_unit=unit, source=source,
                              field="rectangle.width")
             h = parse_length(rect["height"], default_unit=unit, source=source,
@@ -158,8 +163,12 @@ class ObjectModel:
                                  field="rectangle")
             names = ("top_left", "top_right", "bottom_right", "bottom_left")
             # seen from the room (looking along -X), the viewer's right is +Y
-            pts = np.array([[0, -w / 2, h / 2], [0, w / 2, h / 2],
-                            [0, w / 2, -h / 2], [0, -w / 2, -h / 2]])
+            # "back": the outline where the object meets its wall, `thickness` behind
+            # the front face (what a plate's nominal size measures)
+            x0 = -parse_length(data.get("thickness", 0.0), default_unit=unit or "m",
+                               source=source, field="thickness") if at == "back" else 0.0
+            pts = np.array([[x0, -w / 2, h / 2], [x0, w / 2, h / 2],
+                            [x0, w / 2, -h / 2], [x0, -w / 2, -h / 2]])
             edges = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
             if "edges" in data:
                 raise InputError("'edges' is implied by 'rectangle'", source=source,

@@ -22,6 +22,8 @@ def parse_quantity(value, units: dict[str, float], *, default_unit: str | None,
         raise InputError(f"expected a quantity, got {value!r}", source=source, field=field)
     if isinstance(value, (int, float)):
         unit, number = default_unit, float(value)
+        if unit is None and number == 0.0:
+            return 0.0          # zero is zero in any unit
         if unit is None:
             raise InputError(f"{value!r} has no unit; write it as e.g. '{value} "
                              f"{next(iter(units))}'", source=source, field=field)

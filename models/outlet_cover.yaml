@@ -1,9 +1,10 @@
 # Duplex receptacle cover plate, as the thesis models it (4.1): a rectangle of four
-# points and four edges, 3 in wide and 4.75 in tall. Frame: origin at the centre of the
-# front face, X out of the wall into the room, Z up (DESIGN.md section 2).
+# points and four edges, 3 in wide and 4.75 in tall: the plate's outline where it meets
+# the wall (its nominal size), 6 mm behind the front face. Frame: origin at the centre of
+# the front face, X out of the wall into the room, Z up (DESIGN.md section 2).
 name: outlet_cover
 description: Single-gang duplex outlet cover plate (thesis model, 3 in x 4.75 in)
-rectangle: {width: 3 in, height: 4.75 in}
+rectangle: {width: 3 in, height: 4.75 in, at: back}   # outline at the wall
 thickness: 6 mm          # how far the plate stands out of the wall
 appearance:              # rendering hints for bpcsp.synth; the engine ignores them
   bevel: 4 mm            # width of the bevelled rim around the flat face

@@ -14,6 +14,7 @@ from bpcsp.geometry import Camera, FrameTree, Pose
 
 INCH = 0.0254
 SS = 8
+COVER_THICKNESS = 0.006
 
 
 def thesis_camera():
@@ -35,15 +36,20 @@ def outlet_pose(distance, angle_deg, camera_in_base, height=12 * INCH, lateral=0
 
 def draw_quads(camera, camera_in_base, quads, *, background=110, noise=2.0, seed=0,
                tape=()):
-    """Render quads [(pose_in_base, (w, h), gray)] onto a uniform background.
+    """Render quads [(pose_in_base, (w, h), gray[, x0])] onto a uniform background.
+
+    A quad lies in the plane x = x0 of its pose's frame; by default the outline plane
+    of the outlet cover model (its back, ``COVER_THICKNESS`` behind the front face).
 
     ``tape`` is a list of (pixel polygon, gray) painted on top (occluders).
     """
     img = np.full((camera.height * SS, camera.width * SS), float(background), np.float32)
     base2cam = camera_in_base.inverse()
-    for pose, (w, h), gray in quads:
-        pts = np.array([[0, -w / 2, h / 2], [0, w / 2, h / 2], [0, w / 2, -h / 2],
-                        [0, -w / 2, -h / 2]])
+    for quad in quads:
+        pose, (w, h), gray = quad[:3]
+        x0 = quad[3] if len(quad) > 3 else -COVER_THICKNESS
+        pts = np.array([[x0, -w / 2, h / 2], [x0, w / 2, h / 2], [x0, w / 2, -h / 2],
+                        [x0, -w / 2, -h / 2]])
         uv = camera.project(pts, base2cam.compose(pose))
         ph = (uv + 0.5) * SS - 0.5
         cv2.fillPoly(img, [np.round(ph * 16).astype(np.int32)], float(gray),

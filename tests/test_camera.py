@@ -164,12 +164,15 @@ def test_project_batch_with_a_pose_behind(camera, outlet):
 
 def test_projected_outlet_orientation(camera, outlet):
     """Facing the camera, top_left is up-left in the image (model -Y, +Z)."""
-    uv = camera.project(outlet.points, facing_pose([0, 0, 1]))
+    pose = facing_pose([0, 0, 1])
+    uv = camera.project(outlet.points, pose)
     names = outlet.point_names
     tl, br = uv[names.index("top_left")], uv[names.index("bottom_right")]
     assert tl[0] < br[0] and tl[1] < br[1]
-    width_px = 600 * 0.0762
-    height_px = 610 * 0.12065
+    depth = pose.apply(outlet.points)[:, 2]
+    np.testing.assert_allclose(depth, depth[0])  # the plate is parallel to the image
+    width_px = 600 * 0.0762 / depth[0]
+    height_px = 610 * 0.12065 / depth[0]
     np.testing.assert_allclose(br - tl, [width_px, height_px], rtol=1e-12)
 
 
@@ -249,7 +252,7 @@ def test_rays_project_property(x, y, z):
 # ---------------------------------------------------------------------------------------
 
 PNP_POSES = [
-    dict(xyz=[0.0, 0.0, 1.0]),
+    dict(xyz=[0.0, 0.0, 1.0], yaw=0.02, pitch=-0.01),
     dict(xyz=[0.1, -0.05, 0.8], yaw=0.3, pitch=-0.2, roll=0.1),
     dict(xyz=[-0.2, 0.1, 1.5], yaw=-0.5, pitch=0.25, roll=-0.3),
     dict(xyz=[0.05, 0.15, 0.6], yaw=0.6, pitch=0.4, roll=1.0),
@@ -271,6 +274,25 @@ def test_solve_pnp_recovers_pose(outlet, request, which, method, pose_kw):
     assert result.pose.distance_to(truth) < 1e-6
     assert result.pose.angle_to(truth) < 1e-6
     assert result.reprojection_error_px < 1e-4  # pixels
+
+
+@pytest.mark.parametrize("method", ["iterative", "ippe", "sqpnp", "epnp"])
+@pytest.mark.parametrize("x0", [0.0, -0.006])
+def test_solve_pnp_fronto_parallel(camera, method, x0):
+    """A plate exactly facing the camera: the pose, or a falsy result, never garbage.
+
+    ``x0`` puts the plate's plane at or behind the model origin."""
+    w, h = 0.0762, 0.12065
+    points = np.array([[x0, -w / 2, h / 2], [x0, w / 2, h / 2], [x0, w / 2, -h / 2],
+                       [x0, -w / 2, -h / 2]])
+    truth = facing_pose([0.0, 0.0, 1.0])
+    result = camera.solve_pnp(points, camera.project(points, truth), method=method)
+    if method in ("iterative", "sqpnp") or x0 == 0.0:
+        assert result, result.message
+    if result:
+        assert result.pose.distance_to(truth) < 1e-6 and result.pose.angle_to(truth) < 1e-6
+    else:  # OpenCV 5's IPPE returns NaN here for a plane off the model origin
+        assert result.pose is None and result.message == "solvePnP returned a non-finite pose"
 
 
 def test_solve_pnp_with_guess(camera, outlet):

@@ -22,6 +22,24 @@ def write(tmp_path, text, name="model.yaml"):
 # bundled models
 # ---------------------------------------------------------------------------------------
 
+def assert_in_wall_parallel_plane(m):
+    """All points share one x: the front face (x = 0) or, for a rectangle given
+    ``at: back``, the outline on the wall (x = -thickness)."""
+    x = m.points[:, 0]
+    np.testing.assert_array_equal(x, x[0])
+    assert x[0] == 0.0 or x[0] == pytest.approx(-m.thickness, abs=1e-15)
+
+
+def test_rectangle_lies_in_x0_plane():
+    m = ObjectModel.from_dict({"name": "r", "rectangle": {"width": "3 in",
+                                                          "height": "4.75 in"}})
+    np.testing.assert_array_equal(m.points[:, 0], 0.0)
+    np.testing.assert_allclose(m.points, [[0, -1.5 * INCH, 2.375 * INCH],
+                                          [0, 1.5 * INCH, 2.375 * INCH],
+                                          [0, 1.5 * INCH, -2.375 * INCH],
+                                          [0, -1.5 * INCH, -2.375 * INCH]], atol=1e-15)
+
+
 def test_bundled_models_listed():
     assert {"outlet_cover", "switch_plate"} <= set(list_models())
 
@@ -33,18 +51,18 @@ def test_outlet_cover():
     assert m.points.shape == (4, 3)
     np.testing.assert_allclose(m.size, [0.0, 0.0762, 0.12065], atol=1e-12)
     np.testing.assert_allclose(m.size[1:], [3 * INCH, 4.75 * INCH], atol=1e-12)
-    np.testing.assert_array_equal(m.points[:, 0], 0.0)  # the front face is the x=0 plane
-    np.testing.assert_allclose(m.points.mean(0), 0.0, atol=1e-15)  # centred
+    assert_in_wall_parallel_plane(m)
+    np.testing.assert_allclose(m.points.mean(0)[1:], 0.0, atol=1e-15)  # centred in Y, Z
     tl = m.points[m.point_names.index("top_left")]
     assert tl[1] < 0 and tl[2] > 0  # top_left at -Y, +Z
-    np.testing.assert_allclose(tl, [0, -0.0381, 0.060325], atol=1e-12)
+    np.testing.assert_allclose(tl[1:], [-0.0381, 0.060325], atol=1e-12)
     br = m.points[m.point_names.index("bottom_right")]
     assert br[1] > 0 and br[2] < 0
     # a closed loop of four edges: two widths, two heights
     assert m.edges.shape == (4, 2)
     np.testing.assert_allclose(sorted(m.edge_lengths), [0.0762, 0.0762, 0.12065, 0.12065])
     assert m.thickness == pytest.approx(0.006)
-    assert m.radius == pytest.approx(np.hypot(0.0381, 0.060325))
+    assert m.radius == pytest.approx(np.sqrt(0.0381 ** 2 + 0.060325 ** 2 + tl[0] ** 2))
     assert "sockets" in m.appearance
     assert m.source.endswith("outlet_cover.yaml")
     assert "3.00 in x 4.75 in" in repr(m)
@@ -54,7 +72,7 @@ def test_switch_plate():
     m = ObjectModel.load("switch_plate")
     np.testing.assert_allclose(m.size[1:], [2.75 * INCH, 4.5 * INCH], atol=1e-12)
     np.testing.assert_allclose(m.size[1:], [0.06985, 0.1143], atol=1e-12)
-    np.testing.assert_array_equal(m.points[:, 0], 0.0)
+    assert_in_wall_parallel_plane(m)
 
 
 def test_load_by_path_equals_load_by_name():
@@ -206,7 +224,7 @@ BAD_MODELS = [
     pytest.param("rectangle: {width: 3 in, height: -4 in}\n",
                  r"rectangle: degenerate shape", id="negative-height"),
     pytest.param("rectangle: {width: 3 in}\n",
-                 r"rectangle: expected \{width: <length>, height: <length>\}",
+                 r"rectangle: expected \{width: <length>, height: <length>",
                  id="rectangle-missing-height"),
     pytest.param("rectangle: {width: 3 in, height: 4 in}\ncolour: white\n",
                  r"colour: unknown key\(s\) colour; expected appearance", id="unknown-key"),
@@ -218,7 +236,7 @@ BAD_MODELS = [
     pytest.param("points:\n  a: [0, 1 in]\nedges: []\n",
                  r"points\.a: expected \[x, y, z\], got \[0, '1 in'\]", id="point-two-coords"),
     pytest.param("points:\n  a: [0, 0, 1]\n  b: [0, 1 in, 0]\nedges: [[a, b]]\n",
-                 r"points\.a: 0 has no unit", id="bare-number-no-unit"),
+                 r"points\.a: 1 has no unit", id="bare-number-no-unit"),
     pytest.param("points: 5\nedges: []\n",
                  r"points: expected a mapping name: \[x, y, z\] or a list", id="points-scalar"),
     pytest.param("name: 7\nrectangle: {width: 3 in, height: 4 in}\n",

@@ -185,8 +185,11 @@ def test_rvec_agrees_with_cv2_rodrigues(rvec, tvec):
     r_cv, _ = cv2.Rodrigues(rvec.reshape(3, 1))
     np.testing.assert_allclose(p.matrix[:3, :3], r_cv, atol=1e-9)
     # matrix -> rvec through OpenCV and through Pose give the same rotation
+    # (OpenCV's matrix -> rvec returns zero for angles below 1e-5 rad)
     rvec_cv, _ = cv2.Rodrigues(p.matrix[:3, :3])
-    assert_pose_close(Pose.from_rvec_tvec(rvec_cv, tvec), p, atol=1e-7)
+    angle = p.angle_to(Pose.identity())
+    assert_pose_close(Pose.from_rvec_tvec(rvec_cv, tvec), p,
+                      atol=1e-7 if angle > 1e-4 else 1.1e-5)
     r_from_pose_rvec, _ = cv2.Rodrigues(p.rvec.reshape(3, 1))
     np.testing.assert_allclose(r_from_pose_rvec, p.matrix[:3, :3], atol=1e-9)
     np.testing.assert_array_equal(p.tvec, tvec)

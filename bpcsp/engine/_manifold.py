@@ -162,8 +162,9 @@ def refine_on_edges(camera: Camera, camera_in_base: Pose, points: np.ndarray,
                     edges: np.ndarray, theta0: np.ndarray, p1: np.ndarray, p2: np.ndarray,
                     *, free=(True, True, False, True), rounds: int = 3,
                     max_dist_px: float = 5.0, max_angle: float = np.radians(6.0),
-                    prior_sigma=(0.05, 0.05, 0.01, 0.2), samples: int = 5,
-                    corner_px: float = 2.5, corner_weight: float = 0.5):
+                    prior_sigma=(0.05, 0.05, 0.01, np.radians(10.0)), samples: int = 5,
+                    corner_px: float = 2.5, corner_weight: float = 0.5,
+                    prior_weight: float = 0.3):
     """Refine one upright pose by least squares of model edges to image edge segments.
 
     The residual of an image segment is the distance of ``samples`` points along it to
@@ -172,7 +173,8 @@ def refine_on_edges(camera: Camera, camera_in_base: Pose, points: np.ndarray,
     projected model corner also pulls that corner onto it (``corner_weight``).  Association is redone each round.  A weak
     prior on each free component (``prior_sigma``, metres/radians) keeps
     under-determined cases (two parallel edges) at the initial value along the
-    unobserved direction.
+    unobserved direction and stops the outline from collapsing edge-on onto a single
+    image edge (a degenerate zero-residual solution).
 
     Returns
     -------
@@ -181,6 +183,7 @@ def refine_on_edges(camera: Camera, camera_in_base: Pose, points: np.ndarray,
         total supporting length in px) and ``segments`` (indices).
     """
     theta = np.array(theta0, float).copy()
+    start = theta.copy()
     free_idx = np.flatnonzero(np.asarray(free, bool))
     prior_sigma = np.asarray(prior_sigma, float)
     t = np.linspace(0.0, 1.0, samples)
@@ -213,7 +216,7 @@ def refine_on_edges(camera: Camera, camera_in_base: Pose, points: np.ndarray,
             uvm = project_params(camera, camera_in_base, points, th)[0]
             r = _point_line_residuals(uvm, edges, edge, seg_pts) * w
             rc = (uvm[c_idx] - c_pt).ravel() * corner_weight
-            prior = (x - base[free_idx]) / prior_sigma[free_idx] * 0.05
+            prior = (x - start[free_idx]) / prior_sigma[free_idx] * prior_weight
             return np.concatenate([r.ravel(), rc, prior])
 
         sol = least_squares(fun, base[free_idx], method="lm", x_scale=prior_sigma[free_idx])

@@ -520,7 +520,18 @@ def _refine_with_mirror(cam, camera_in_base, model, th, imf, free, tol):
     mirrored = th.copy()
     mirrored[3] = 2 * los - th[3]
     best = None
-    for start in (th, mirrored):
+    for start in (th, mirrored, None):
+        if start is None:      # the unrefined pose competes too
+            t, info = th, {"rms_px": float("nan")}
+            uv = project_params(cam, camera_in_base, model.points, t)[0]
+            if not np.all(np.isfinite(uv)):
+                continue
+            f = edges_from_projection(uv[None], model.edges, cam.width)
+            _, bs = match_fitted(f.x, f.y, f.length, f.angle, imf, tol)
+            key = (round(float(bs.sum()), 3) - 0.05, -np.inf)
+            if best is None or key > best[0]:
+                best = (key, t, info["rms_px"])
+            continue
         t, info = refine_on_edges(cam, camera_in_base, model.points, model.edges, start,
                                   imf.p1, imf.p2, free=free)
         uv = project_params(cam, camera_in_base, model.points, t)[0]

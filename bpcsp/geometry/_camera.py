@@ -248,6 +248,9 @@ class Camera:
             return PnPResult(None, np.inf, f"solvePnP failed: {exc.msg if hasattr(exc, 'msg') else exc}")
         if not ok:
             return PnPResult(None, np.inf, "solvePnP found no solution")
+        if not (np.all(np.isfinite(rvec)) and np.all(np.isfinite(tvec))):
+            # e.g. IPPE on an exactly fronto-parallel plane off the model origin
+            return PnPResult(None, np.inf, "solvePnP returned a non-finite pose")
         pose = Pose.from_rvec_tvec(rvec, tvec)
         err = float(np.sqrt(np.mean(np.sum((self.project(obj, pose) - img) ** 2, -1))))
         return PnPResult(pose, err, "")

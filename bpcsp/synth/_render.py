@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 
 from ..geometry import Pose
-from ._scene import ALBEDO, Polyhedron, Scene, Sphere
+from ._scene import ALBEDO, LIGHT_COLOUR, Polyhedron, Scene, Sphere
 
 __all__ = ["render_scene", "ground_truth", "render_linear"]
 
@@ -29,69 +29,94 @@ _ROOM_NORMALS = np.array([[0, 0, 1], [0, 0, -1], [1, 0, 0], [-1, 0, 0], [0, 1, 0
 
 
 # --- intersection ------------------------------------------------------------------
-def _dot(a, b):
-    return np.einsum("ij,ij->i", a, b) if a.ndim == 2 else b @ a
+# Hot paths keep rays and points as (3, M) arrays ("T" layout): per-component 1-D
+# arithmetic is far faster than (M, 3) @ (3, K) products through BLAS.
+
+def _ndot(n, XT):
+    """n . X for one 3-vector n and points/directions XT (3, M) (or a 3-vector)."""
+    if XT.ndim == 1:
+        return float(n @ XT)
+    out = None
+    for a in range(3):
+        if n[a] == 0.0:
+            continue
+        term = XT[a] if n[a] == 1.0 else (-XT[a] if n[a] == -1.0 else n[a] * XT[a])
+        out = term if out is None else out + term
+    return np.zeros(XT.shape[1]) if out is None else out
 
 
-def _poly_hit(prim: Polyhedron, O, D, seg=False):
-    """Entry distance (inf on a miss) and the entered face for rays O + t D."""
-    den = D @ prim.normals.T
-    num = prim.offsets - O @ prim.normals.T
+def _poly_hit(prim: Polyhedron, OT, DT, seg=False):
+    """Entry distance (inf on a miss) and entered face for rays O + t D, O (3,) or
+    (3, M), D (3, M); with ``seg`` only hits with t < 1 count."""
+    m = DT.shape[1]
+    t_in = np.full(m, -np.inf)
+    t_out = np.full(m, np.inf)
+    face = np.zeros(m, np.int64)
+    miss = np.zeros(m, bool)
     with np.errstate(divide="ignore", invalid="ignore"):
-        tk = num / den
-    t_in = np.where(den < 0, tk, -np.inf)
-    face = t_in.argmax(1)
-    t_in = np.take_along_axis(t_in, face[:, None], 1)[:, 0]
-    t_out = np.where(den > 0, tk, np.inf).min(1)
-    par_out = ((den == 0) & (np.broadcast_to(num, den.shape) < 0)).any(1)
-    hit = (t_in <= t_out) & ~par_out & (t_in > EPS)
+        for k in range(len(prim.offsets)):
+            n = prim.normals[k]
+            den = _ndot(n, DT)
+            num = prim.offsets[k] - _ndot(n, OT)
+            tk = num / den
+            upd = (den < 0) & (tk > t_in)
+            t_in = np.where(upd, tk, t_in)
+            face[upd] = k
+            np.minimum(t_out, np.where(den > 0, tk, np.inf), out=t_out)
+            par = den == 0
+            if np.any(par):
+                miss |= par & (num < 0)
+    hit = (t_in <= t_out) & ~miss & (t_in > EPS)
     if seg:
         hit &= t_in < 1.0
     return np.where(hit, t_in, np.inf), face
 
 
-def _sphere_hit(s: Sphere, O, D, seg=False):
-    oc = O - s.center
-    a = np.einsum("ij,ij->i", D, D)
-    b = _dot(oc, D) if oc.ndim == 2 else D @ oc
-    c = (np.einsum("ij,ij->i", oc, oc) if oc.ndim == 2 else oc @ oc) - s.radius ** 2
+def _sphere_hit(s: Sphere, OT, DT, seg=False):
+    ocT = OT - s.center if OT.ndim == 1 else OT - s.center[:, None]
+    a = DT[0] * DT[0] + DT[1] * DT[1] + DT[2] * DT[2]
+    if ocT.ndim == 1:
+        b = _ndot(ocT, DT)
+        c = float(ocT @ ocT) - s.radius ** 2
+    else:
+        b = ocT[0] * DT[0] + ocT[1] * DT[1] + ocT[2] * DT[2]
+        c = ocT[0] ** 2 + ocT[1] ** 2 + ocT[2] ** 2 - s.radius ** 2
     disc = b * b - a * c
-    with np.errstate(invalid="ignore"):
-        t = (-b - np.sqrt(np.maximum(disc, 0.0))) / a
+    t = (-b - np.sqrt(np.maximum(disc, 0.0))) / a
     hit = (disc >= 0) & (t > EPS)
     if seg:
         hit &= t < 1.0
-    return np.where(hit, t, np.inf), np.zeros(len(D), int)
+    return np.where(hit, t, np.inf), np.zeros(DT.shape[1], np.int64)
 
 
-def _hit(prim, O, D, seg=False):
-    return _sphere_hit(prim, O, D, seg) if isinstance(prim, Sphere) else \
-        _poly_hit(prim, O, D, seg)
+def _hit(prim, OT, DT, seg=False):
+    return _sphere_hit(prim, OT, DT, seg) if isinstance(prim, Sphere) else \
+        _poly_hit(prim, OT, DT, seg)
 
 
-def _cone_cull(W, dist, origin, c, r):
-    """Of rays from ``origin`` along unit ``W`` reaching as far as ``dist``: those that
-    may pass within ``r`` of ``c`` (a cone test, one dot product per ray)."""
+def _cone_cull(WT, dist, origin, c, r):
+    """Of rays from ``origin`` along unit ``WT (3, M)`` reaching as far as ``dist``:
+    those that may pass within ``r`` of ``c`` (one dot product per ray)."""
     oc = c - origin
     lc = float(np.linalg.norm(oc))
     if lc <= r:
-        return np.ones(len(W), bool)
+        return np.ones(WT.shape[1], bool)
     cos_min = np.sqrt(1.0 - (r / lc) ** 2)
-    ok = W @ (oc / lc) >= cos_min - 1e-9
+    ok = _ndot(oc / lc, WT) >= cos_min - 1e-9
     if dist is not None:
         ok &= dist >= lc - r
     return ok
 
 
-def _plane_cull(prim, origin, points=None, D=None):
+def _plane_cull(prim, origin, PT=None, DT=None):
     """Rays that cannot hit ``prim`` because they start outside one of its planes and
-    stay outside it: segments from ``points`` to ``origin`` with both ends outside, or
-    rays from ``origin`` along ``D`` moving away from a plane ``origin`` is outside of."""
+    stay outside it: segments from ``PT`` to ``origin`` with both ends outside, or rays
+    from ``origin`` along ``DT`` moving away from a plane ``origin`` is outside of."""
     side = prim.normals @ origin - prim.offsets
     miss = None
     for k in np.flatnonzero(side > 0):
         n, d = prim.normals[k], prim.offsets[k]
-        m = (points @ n > d) if points is not None else (D @ n >= 0)
+        m = (_ndot(n, PT) > d) if PT is not None else (_ndot(n, DT) >= 0)
         miss = m if miss is None else (miss | m)
     return miss
 
@@ -114,75 +139,152 @@ class _Geometry:
             c = cs.mean(0)
             r = max(float(np.linalg.norm(prims[k].center - c)) + prims[k].radius
                     for k in members)
-            self.groups.append((c, r, members))
+            lo = np.min([prims[k].lo for k in members], 0)
+            hi = np.max([prims[k].hi for k in members], 0)
+            self.groups.append((c, r, members, lo, hi))
+        # shadow casters: big ones alone, small ones under one box (the wall-mounted
+        # props and the floor card are all near the wall's foot)
+        self.big_casters, self.small_casters = [], []
+        for c, r, members, lo, hi in self.groups:
+            members = [k for k in members if prims[k].shadow]
+            if members:
+                (self.big_casters if r > 1.0 else self.small_casters).append(
+                    (c, r, members, lo, hi))
+        if self.small_casters:
+            self.small_lo = np.min([g[3] for g in self.small_casters], 0)
+            self.small_hi = np.max([g[4] for g in self.small_casters], 0)
 
-    def closest(self, O, D, t, pid, face, only=None):
-        """Rays from the common origin ``O (3,)`` along unit ``D``: update (t, pid,
-        face) in place with closer hits."""
-        for c, r, members in self.groups:
+    @staticmethod
+    def _box_cull_segments(PT, L, lo, hi):
+        """Segments P -> L with both ends beyond one face of the box [lo, hi]."""
+        miss = None
+        for a in range(3):
+            if L[a] > hi[a]:
+                m = PT[a] > hi[a]
+            elif L[a] < lo[a]:
+                m = PT[a] < lo[a]
+            else:
+                continue
+            miss = m if miss is None else (miss | m)
+        return miss
+
+    @staticmethod
+    def _box_cull_rays(O, DT, lo, hi):
+        miss = None
+        for a in range(3):
+            if O[a] > hi[a]:
+                m = DT[a] >= 0
+            elif O[a] < lo[a]:
+                m = DT[a] <= 0
+            else:
+                continue
+            miss = m if miss is None else (miss | m)
+        return miss
+
+    def closest(self, O, DT, t, pid, face, only=None):
+        """Rays from the common origin ``O (3,)`` along unit ``DT (3, M)``: update
+        (t, pid, face) in place with closer hits."""
+        for c, r, members, lo, hi in self.groups:
             if only is not None:
                 members = [k for k in members if k in only]
                 if not members:
                     continue
-            idx = np.flatnonzero(_cone_cull(D, None, O, c, r))
+            keep = _cone_cull(DT, None, O, c, r)
+            miss = self._box_cull_rays(O, DT, lo, hi)
+            idx = np.flatnonzero(keep if miss is None else keep & ~miss)
             for k in members:
                 if idx.size == 0:
                     break
                 prim = self.prims[k]
                 sub = idx
                 if len(members) > 1:
-                    sub = idx[_cone_cull(D[idx], None, O, prim.center, prim.radius)]
+                    sub = idx[_cone_cull(DT[:, idx], None, O, prim.center, prim.radius)]
                 if isinstance(prim, Polyhedron) and sub.size:
-                    miss = _plane_cull(prim, O, D=D[sub])
+                    miss = _plane_cull(prim, O, DT=DT[:, sub])
                     if miss is not None:
                         sub = sub[~miss]
                 if sub.size == 0:
                     continue
-                tk, fk = _hit(prim, O, D[sub])
+                tk, fk = _hit(prim, O, DT[:, sub])
                 better = tk < t[sub]
                 s2 = sub[better]
                 t[s2], pid[s2], face[s2] = tk[better], k, fk[better]
 
-    def occluded(self, P, L):
-        """Segments from the points ``P (M, 3)`` to the light ``L (3,)`` blocked by a
-        shadow-casting primitive."""
-        occ = np.zeros(len(P), bool)
-        V = P - L
-        dist = np.sqrt(np.einsum("ij,ij->i", V, V))
-        W = V / dist[:, None]
-        for c, r, members in self.groups:
-            members = [k for k in members if self.prims[k].shadow]
-            if not members:
-                continue
-            idx = np.flatnonzero(~occ & _cone_cull(W, dist, L, c, r))
-            for k in members:
-                if idx.size == 0:
-                    break
+    def occluded(self, PT, L, dist):
+        """Segments from the points ``PT (3, M)`` (``dist`` from the light) to the light
+        ``L (3,)`` blocked by a shadow-casting primitive."""
+        m = PT.shape[1]
+        occ = np.zeros(m, bool)
+        for _, _, members, _, _ in self.big_casters:
+            for k in members:     # big boxes: cull by their planes, no gathers
                 prim = self.prims[k]
-                sub = idx
-                if len(members) > 1:
-                    sub = idx[_cone_cull(W[idx], dist[idx], L, prim.center, prim.radius)]
-                if isinstance(prim, Polyhedron) and sub.size:
-                    miss = _plane_cull(prim, L, points=P[sub])
-                    if miss is not None:
-                        sub = sub[~miss]
+                miss = _plane_cull(prim, L, PT=PT) if isinstance(prim, Polyhedron) else None
+                sub = np.flatnonzero(~occ if miss is None else ~(occ | miss))
                 if sub.size == 0:
                     continue
-                tk, _ = _hit(prim, P[sub], L - P[sub], seg=True)
+                P = PT[:, sub]
+                tk, _ = _hit(prim, P, L[:, None] - P, seg=True)
                 occ[sub[np.isfinite(tk)]] = True
-                idx = idx[~occ[idx]]
+        if self.small_casters:
+            miss = self._box_cull_segments(PT, L, self.small_lo, self.small_hi)
+            base = np.flatnonzero(~occ if miss is None else ~(occ | miss))
+            for group in self.small_casters:
+                if base.size == 0:
+                    break
+                self._occlude_group(PT, L, dist, base, group, occ)
+                base = base[~occ[base]]
         return occ
 
+    def _occlude_group(self, PT, L, dist, idx, group, occ):
+        c, r, members, lo, hi = group
+        miss = self._box_cull_segments(PT[:, idx], L, lo, hi)
+        idx = idx[~(occ[idx] | miss)] if miss is not None else idx[~occ[idx]]
+        if idx.size == 0:
+            return
+        oc = c - L
+        lc = float(np.linalg.norm(oc))
+        if lc > r:  # cone test: (P - L) . (c - L) >= cos_min |P - L| |c - L|
+            cos_min = np.sqrt(1.0 - (r / lc) ** 2)
+            P = PT[:, idx]
+            dd = dist[idx]
+            proj = oc[0] * (P[0] - L[0]) + oc[1] * (P[1] - L[1]) + oc[2] * (P[2] - L[2])
+            idx = idx[(proj >= (cos_min - 1e-9) * lc * dd) & (dd >= lc - r)]
+        for k in members:
+            if idx.size == 0:
+                break
+            prim = self.prims[k]
+            sub = idx
+            if len(members) > 1:
+                P = PT[:, sub]
+                ok = _cone_cull((P - L[:, None]) / dist[sub], dist[sub], L, prim.center,
+                                prim.radius)
+                sub = sub[ok]
+            if isinstance(prim, Polyhedron) and sub.size:
+                miss = _plane_cull(prim, L, PT=PT[:, sub])
+                if miss is not None:
+                    sub = sub[~miss]
+            if sub.size == 0:
+                continue
+            P = PT[:, sub]
+            tk, _ = _hit(prim, P, L[:, None] - P, seg=True)
+            occ[sub[np.isfinite(tk)]] = True
+            idx = idx[~occ[idx]]
 
-def _room_exit(room, O, D):
-    lo = np.array([r[0] for r in room])
-    hi = np.array([r[1] for r in room])
+
+def _room_exit(room, O, DT):
+    """Distance to the room's interior boundary and the face left through."""
+    m = DT.shape[1]
+    tmin = np.full(m, np.inf)
+    face = np.zeros(m, np.int64)
+    faces = ((2, 3), (4, 5), (0, 1))
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(D > 0, (hi - O) / D, np.where(D < 0, (lo - O) / D, np.inf))
-    axis = t.argmin(1)
-    tmin = np.take_along_axis(t, axis[:, None], 1)[:, 0]
-    neg = np.take_along_axis(D, axis[:, None], 1)[:, 0] < 0
-    face = np.choose(axis, [np.where(neg, 2, 3), np.where(neg, 4, 5), np.where(neg, 0, 1)])
+        for a in range(3):
+            d = DT[a]
+            ta = np.where(d > 0, (room[a][1] - O[a]) / d,
+                          np.where(d < 0, (room[a][0] - O[a]) / d, np.inf))
+            better = ta < tmin
+            tmin = np.where(better, ta, tmin)
+            face = np.where(better, np.where(d < 0, faces[a][0], faces[a][1]), face)
     return tmin, face
 
 
@@ -382,10 +484,9 @@ def _tent_surface(prim, P, D, face, out, sel):
     out["region"][sel] = np.where(cut, 1, 0)
 
 
-def _surfaces(scene: Scene, tex: _Textures, O, D, t, pid, face):
+def _surfaces(scene: Scene, tex: _Textures, P, D, pid, face):
     m = len(D)
-    P = O + t[:, None] * D
-    out = dict(P=P.copy(), albedo=np.empty((m, 3)), normal=np.empty((m, 3)),
+    out = dict(P=np.array(P), albedo=np.empty((m, 3)), normal=np.empty((m, 3)),
                region=np.zeros(m, np.int64), opening=np.full(m, -1))
     room = np.flatnonzero(pid < 0)
     if room.size:
@@ -401,7 +502,7 @@ def _surfaces(scene: Scene, tex: _Textures, O, D, t, pid, face):
         a = np.where(f[wl] < 4, pr[wl, 1], pr[wl, 0])
         alb[wl] = tex.room(a, pr[wl, 2], ALBEDO["room_wall"])
         out["albedo"][room] = alb
-    order = np.argsort(pid, kind="stable")
+    order = np.argsort(pid.astype(np.int16), kind="stable")   # radix sort
     ps = pid[order]
     bounds = np.searchsorted(ps, np.arange(len(scene.primitives) + 1))
     for k, prim in enumerate(scene.primitives):
@@ -449,55 +550,75 @@ def _recess_shadow(scene: Scene, pid, opening, P, light, idx):
     return shadowed
 
 
-def _radiance(scene: Scene, geo: _Geometry, tex: _Textures, O, D):
-    """Linear RGB radiance and a surface key per ray (for the anti-aliasing test)."""
-    m = len(D)
-    t, face = _room_exit(scene.room, O, D)
+def _radiance(scene: Scene, geo: _Geometry, tex: _Textures, O, DT):
+    """Linear RGB radiance (3, M) and a surface key per ray (for anti-aliasing)."""
+    m = DT.shape[1]
+    t, face = _room_exit(scene.room, O, DT)
     pid = np.full(m, -1)
-    geo.closest(O, D, t, pid, face)
-    s = _surfaces(scene, tex, O, D, t, pid, face)
-    P, n, alb = s["P"], s["normal"], s["albedo"]
-    amb = scene.render["ambient"]
-    rad = alb * amb
+    geo.closest(O, DT, t, pid, face)
+    PT = O[:, None] + t * DT
+    s = _surfaces(scene, tex, PT.T, DT.T, pid, face)
+    P = s["P"]
+    nT = np.ascontiguousarray(s["normal"].T)
+    albT = np.ascontiguousarray(s["albedo"].T)
+    PsT = np.ascontiguousarray(P.T) + SHADOW_OFFSET * nT
+    rad = albT * scene.render["ambient"]
     bits = np.zeros(m, np.int64)
-    Ps = P + SHADOW_OFFSET * n
     for j, L in enumerate(scene.lights):
-        V = L - Ps
-        d2 = np.einsum("ij,ij->i", V, V)
-        ndl = np.einsum("ij,ij->i", n, V) / np.sqrt(d2)
+        VT = L[:, None] - PsT
+        d2 = VT[0] ** 2 + VT[1] ** 2 + VT[2] ** 2
+        dist = np.sqrt(d2)
+        ndl = (nT[0] * VT[0] + nT[1] * VT[1] + nT[2] * VT[2]) / dist
         idx = np.flatnonzero(ndl > 0)
-        occ = geo.occluded(Ps[idx], L)
-        occ |= _recess_shadow(scene, pid, s["opening"], Ps, L, idx)
-        lit = idx[~occ]
-        e = scene.light_power * ndl[lit] / d2[lit]
-        rad[lit] += alb[lit] * e[:, None] * scene_light_colour(scene)[None, :]
-        bits[lit] |= 1 << j
+        occ = geo.occluded(PsT[:, idx], L, dist[idx])
+        occ |= _recess_shadow(scene, pid, s["opening"], PsT.T, L, idx)
+        lit = np.zeros(m, bool)
+        lit[idx[~occ]] = True
+        e = np.where(lit, ndl / d2, 0.0) * scene.light_power
+        rad += albT * (e * LIGHT_COLOUR[:, None])
+        bits |= lit.astype(np.int64) << j
     key = ((((pid + 1) * 16 + face) * 16 + s["region"]) * 16 + bits)
-    return rad, key, pid, t
+    return rad, key, pid
 
 
-def scene_light_colour(scene: Scene) -> np.ndarray:
-    from ._scene import LIGHT_COLOUR
-    return LIGHT_COLOUR
+_RAY_CACHE: dict = {}
 
 
-def _rays_w(scene: Scene, pixels):
+def _optical_rays(camera, pixels=None):
+    """Unit rays (3, M) in camera_optical_frame for all pixel centres (cached) or for
+    the given pixels (M, 2)."""
+    if pixels is not None:
+        return np.ascontiguousarray(camera.rays(pixels).T)
+    key = (camera.K.tobytes(), camera.dist.tobytes(), camera.width, camera.height)
+    if key not in _RAY_CACHE:
+        vv, uu = np.mgrid[0:camera.height, 0:camera.width]
+        pix = np.stack([uu.ravel(), vv.ravel()], 1).astype(float)
+        rays = np.ascontiguousarray(camera.rays(pix).T)
+        rays.setflags(write=False)
+        if len(_RAY_CACHE) > 4:
+            _RAY_CACHE.clear()
+        _RAY_CACHE[key] = rays
+    return _RAY_CACHE[key]
+
+
+def _rays_w(scene: Scene, pixels=None):
+    """Camera centre (3,) and unit rays (3, M) in the wall frame."""
     cam = scene.camera_in_wall
-    d = scene.camera.rays(pixels) @ cam.rotation.as_matrix().T
-    return np.array(cam.xyz), d
+    r = cam.rotation.as_matrix()
+    ro = _optical_rays(scene.camera, pixels)
+    DT = np.stack([r[a, 0] * ro[0] + r[a, 1] * ro[1] + r[a, 2] * ro[2] for a in range(3)])
+    return np.array(cam.xyz), DT
 
 
 def render_linear(scene: Scene, *, supersample: int | None = None):
-    """Linear radiance image (H, W, 3) RGB before camera effects, and the per-pixel
-    primitive index of the pixel centre (-1 = room)."""
+    """Linear RGB radiance image (H, W, 3) before camera effects, and the index of the
+    primitive seen at each pixel centre (-1 = the room: floor, walls, ceiling)."""
     cam = scene.camera
     h, w = cam.height, cam.width
-    vv, uu = np.mgrid[0:h, 0:w]
-    pix = np.stack([uu.ravel(), vv.ravel()], 1).astype(float)
     geo = _Geometry(scene.primitives)
     tex = _Textures(scene.floor_seed)
-    O, D = _rays_w(scene, pix)
-    rad, key, pid, _ = _radiance(scene, geo, tex, O, D)
+    O, DT = _rays_w(scene)
+    rad, key, pid = _radiance(scene, geo, tex, O, DT)
     ss = scene.render.get("supersample", 3) if supersample is None else supersample
     if ss > 1:
         k = key.reshape(h, w)
@@ -512,11 +633,23 @@ def render_linear(scene: Scene, *, supersample: int | None = None):
         if fi.size:
             offs = (np.arange(ss) + 0.5) / ss - 0.5
             oy, ox = np.meshgrid(offs, offs, indexing="ij")
-            sub = (pix[fi][:, None, :] + np.stack([ox.ravel(), oy.ravel()], 1)[None]).reshape(-1, 2)
-            _, Ds = _rays_w(scene, sub)
-            rs, _, _, _ = _radiance(scene, geo, tex, O, Ds)
-            rad[fi] = rs.reshape(fi.size, ss * ss, 3).mean(1)
-    return rad.reshape(h, w, 3), pid.reshape(h, w)
+            pix = np.stack([fi % w, fi // w], 1).astype(float)
+            sub = (pix[:, None, :] + np.stack([ox.ravel(), oy.ravel()], 1)[None]).reshape(-1, 2)
+            _, DTs = _rays_w(scene, sub)
+            rs, _, _ = _radiance(scene, geo, tex, O, DTs)
+            rad[:, fi] = rs.reshape(3, fi.size, ss * ss).mean(2)
+    return np.ascontiguousarray(rad.T).reshape(h, w, 3), pid.reshape(h, w)
+
+
+def exposure(scene: Scene, rad: np.ndarray) -> float:
+    """Auto-exposure: 1 unless the brightest 0.5 % of the image would clip, then
+    scaled down so they sit just below white (a camera's highlight protection)."""
+    if "exposure" in scene.render:
+        return float(scene.render["exposure"])
+    lum = rad.reshape(-1, 3) @ np.array([0.2126, 0.7152, 0.0722])
+    k = int(0.995 * (lum.size - 1))
+    p = float(np.partition(lum, k)[k])
+    return float(min(1.0, 0.92 / max(p, 1e-6)))
 
 
 def _camera_effects(scene: Scene, rad: np.ndarray) -> np.ndarray:
@@ -527,7 +660,7 @@ def _camera_effects(scene: Scene, rad: np.ndarray) -> np.ndarray:
     vv, uu = np.mgrid[0:h, 0:w]
     rr = ((uu - cam.K[0, 2]) ** 2 + (vv - cam.K[1, 2]) ** 2) / (cam.K[0, 2] ** 2
                                                                  + cam.K[1, 2] ** 2)
-    img = rad * (scene.render.get("exposure", 1.0) * (1.0 - r["vignetting"] * rr))[..., None]
+    img = rad * (exposure(scene, rad) * (1.0 - r["vignetting"] * rr))[..., None]
     img = cv2.GaussianBlur(img.astype(np.float32), (0, 0), r["blur_sigma"],
                            borderType=cv2.BORDER_REFLECT)
     enc = 255.0 * np.clip(img, 0.0, 1.0) ** (1.0 / r["gamma"])
@@ -572,13 +705,27 @@ def _edge_visibility(scene, geo, obj, samples=41):
                 (uv[:, 0] <= scene.camera.width - 1) & (uv[:, 1] <= scene.camera.height - 1)
         O = np.array(cam_w.xyz)
         D = qw - O
-        D /= np.linalg.norm(D, axis=1, keepdims=True)
-        tt, ff = _room_exit(scene.room, O, D)
+        DT = np.ascontiguousarray((D / np.linalg.norm(D, axis=1, keepdims=True)).T)
+        tt, ff = _room_exit(scene.room, O, DT)
         pid = np.full(len(D), -1)
-        geo.closest(O, D, tt, pid, ff)
+        geo.closest(O, DT, tt, pid, ff)
         k = scene.primitives.index(prim)
         fr.append(float(np.mean(inside & (pid == k))))
     return fr
+
+
+def _outline(scene, obj, optical_inv, pose, which):
+    """Corners (top_left, top_right, bottom_right, bottom_left) of the plate's physical
+    outline where it meets the wall (``outline``: full size, ``thickness`` behind the
+    front face) or of its flat front face (``face``: inset by the bevel, x = 0)."""
+    pr = obj["prim"].params
+    wh, hh, t, b = pr["half_width"], pr["half_height"], pr["thickness"], pr["bevel"]
+    if which == "outline":
+        x, y, z = -t, wh, hh
+    else:
+        x, y, z = 0.0, wh - b, hh - b
+    q = np.array([[x, -y, z], [x, y, z], [x, y, -z], [x, -y, -z]])
+    return scene.camera.project(q, optical_inv.compose(pose)).tolist()
 
 
 def ground_truth(scene: Scene, pid_image: np.ndarray | None = None) -> dict:
@@ -603,17 +750,14 @@ def ground_truth(scene: Scene, pid_image: np.ndarray | None = None) -> dict:
     if pid_image is None:
         _, pid_image = render_linear(scene, supersample=1)
     pid_flat = pid_image.ravel()
-    h, w = cam.height, cam.width
-    vv, uu = np.mgrid[0:h, 0:w]
-    pix = np.stack([uu.ravel(), vv.ravel()], 1).astype(float)
-    O, D = _rays_w(scene, pix)
+    O, DT = _rays_w(scene)
     for obj in scene.objects:
         pose = scene.wall_pose.compose(obj["pose_w"])
         corners = cam.project(obj["model"].points, optical_inv.compose(pose))
         k = scene.primitives.index(obj["prim"])
-        tt, ff = _room_exit(scene.room, O, D)
-        alone = np.full(len(D), -1)
-        geo.closest(O, D, tt, alone, ff, only={k})
+        m = DT.shape[1]
+        alone = np.full(m, -1)
+        geo.closest(O, DT, np.full(m, np.inf), alone, np.zeros(m, np.int64), only={k})
         n_alone = int(np.sum(alone == k))
         n_vis = int(np.sum(pid_flat == k))
         cam_xyz = scene.camera_in_wall.xyz
@@ -621,6 +765,8 @@ def ground_truth(scene: Scene, pid_image: np.ndarray | None = None) -> dict:
             "entity": obj["entity"], "frame": "base_link", **_pose_dict(pose),
             "rpy": [float(v) for v in pose.rpy],
             "corners_px": corners.tolist(),
+            "outline_corners_px": _outline(scene, obj, optical_inv, pose, "outline"),
+            "face_corners_px": _outline(scene, obj, optical_inv, pose, "face"),
             "visible_fraction": n_vis / n_alone if n_alone else 0.0,
             "edges_visible_fraction": _edge_visibility(scene, geo, obj),
             "horizontal_distance_m": float(np.linalg.norm(cam_xyz[:2] - obj["pose_w"].xyz[:2])),
@@ -640,7 +786,22 @@ def ground_truth(scene: Scene, pid_image: np.ndarray | None = None) -> dict:
 
 def render_scene(scene: Scene) -> tuple[np.ndarray, dict]:
     """Render ``scene``: a 640 x 480 (camera size) BGR uint8 image after the JPEG round
-    trip, and its ground-truth dict (paths are filled in by :func:`write_dataset`)."""
+    trip, and its exact ground truth (from the scene, not the image).
+
+    Ground truth keys: ``scenario, angle_deg, distance_m, repeat, seed, target,
+    camera_pose`` (``{parent: base_link, child: camera_optical_frame, xyz,
+    quat_xyzw}``), ``joints``, ``wall`` (pose of the wall frame in base_link: origin on
+    the wall's front plane at floor height below the outlet, X into the room, Z up),
+    ``objects`` (per plate: ``entity, frame, xyz, quat_xyzw, rpy`` of the model frame,
+    ``corners_px`` = the model's points projected, in model order; ``outline_corners_px``
+    / ``face_corners_px`` of the physical outline on the wall and of the flat front
+    face; ``visible_fraction`` of its pixels not hidden; ``edges_visible_fraction``
+    per model edge; ``horizontal_distance_m`` from the camera), ``decoys`` (``kind``
+    card_wall / card_floor, pose of the printed outlet, its ``corners_px``),
+    ``baseboard_visible`` and ``render`` (blur, noise, exposure ...).
+    :func:`write_dataset` adds ``image`` and ``camera_info`` paths."""
     rad, pid = render_linear(scene)
     image = _camera_effects(scene, rad)
-    return image, ground_truth(scene, pid)
+    gt = ground_truth(scene, pid)
+    gt["render"]["exposure"] = exposure(scene, rad)
+    return image, gt

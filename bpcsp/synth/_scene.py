@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -126,6 +127,8 @@ class Polyhedron:
     params: dict = field(default_factory=dict)
     shadow: bool = True
     group: str | None = None
+    lo: np.ndarray | None = None     # axis-aligned bounding box in W
+    hi: np.ndarray | None = None
 
     @classmethod
     def from_local(cls, name, kind, planes, local: Pose, lo, hi, albedo, *,
@@ -144,7 +147,7 @@ class Polyhedron:
         c = cw.mean(0)
         rad = float(np.linalg.norm(cw - c, axis=1).max()) * 1.001 + 1e-4
         return cls(name, kind, nw, dw, local, c, rad, np.asarray(albedo, float),
-                   params or {}, shadow, group)
+                   params or {}, shadow, group, cw.min(0) - 1e-6, cw.max(0) + 1e-6)
 
 
 @dataclass(eq=False)
@@ -157,6 +160,14 @@ class Sphere:
     shadow: bool = True
     group: str | None = None
     params: dict = field(default_factory=dict)
+
+    @property
+    def lo(self):
+        return self.center - self.radius
+
+    @property
+    def hi(self):
+        return self.center + self.radius
 
 
 def _box_planes(lo, hi):
@@ -259,7 +270,7 @@ def _tape(cover_pose_w: Pose, model: ObjectModel, group):
                                    ALBEDO["tape"], params=params, group=group)
     flat = np.array([[1, 0, 0, tau], [-1, 0, 0, 0.001], *strip])
     flat_p = Polyhedron.from_local("tape", "uniform", flat, Pose.identity(), lo, hi,
-                                   ALBEDO["tape"], group=group)
+                                   ALBEDO["tape"], group=group, shadow=False)
     return [tent_p, flat_p]
 
 
@@ -272,8 +283,9 @@ def _card(name, pose_w: Pose, print_albedo, model: ObjectModel, group):
                   half_width=model.size[1] / 2, half_height=model.size[2] / 2,
                   bevel=parse_length(model.appearance.get("bevel", "4 mm"), default_unit="m"),
                   openings=_outlet_openings(model), screws=[(0.0, 0.0)])
+    # 0.3 mm thin: its shadow is far below a pixel, so it casts none
     return _box(name, lo, hi, ALBEDO["card"], local=pose_w, kind="card", group=group,
-                params=params)
+                params=params, shadow=False)
 
 
 # --- the scene -----------------------------------------------------------------------
@@ -329,23 +341,46 @@ def _check_seed(seed) -> int:
     return int(seed)
 
 
+_TREE: list = []
+
+
+def _robot(joints: dict) -> FrameTree:
+    """The thesis robot's kinematic tree with ``joints`` set (one tree, reused)."""
+    if not _TREE:
+        _TREE.append(FrameTree.from_urdf())
+    tree = _TREE[0]
+    for name in ("elevator_joint", "arm_joint"):
+        tree.set_joint(name, float(joints.get(name, 0.0)))
+    return tree
+
+
+@lru_cache(maxsize=8)
+def _model(name: str) -> ObjectModel:
+    return ObjectModel.load(name)
+
+
 def _camera_link_offset(joints: dict) -> tuple[float, float, float]:
-    tree = FrameTree.from_urdf(joints=joints)
-    p = tree.lookup("base_link", "camera_link")
+    p = _robot(joints).lookup("base_link", "camera_link")
     return float(p.xyz[0]), float(p.xyz[2]), float(p.euler[1])
 
 
-def _nominal_joints(aim_w, cam_xy, scenario) -> dict:
+def _nominal_joints(targets_w, cam_xy, scenario) -> dict:
     """Joint positions: zero for the thesis protocol; for the switch family the
-    elevator is raised and the arm pitched so that the aim point is centred vertically."""
+    elevator is raised and the arm pitched so that the span from the bottom of the
+    lowest to the top of the highest target is centred vertically in the view.
+
+    ``targets_w``: [(centre (3,), half height)] in W."""
     joints = {"elevator_joint": 0.0, "arm_joint": 0.0}
     if scenario != "switch":
         return joints
     joints["elevator_joint"] = SWITCH_ELEVATOR
-    horiz = float(np.linalg.norm(np.asarray(aim_w[:2]) - cam_xy))
     for _ in range(4):
         x_c, z_c, pitch = _camera_link_offset(joints)
-        want = np.arctan2(z_c - aim_w[2], horiz - 0.0)
+        elev = []
+        for c, hh in targets_w:
+            horiz = float(np.linalg.norm(np.asarray(c[:2]) - cam_xy))
+            elev += [np.arctan2(c[2] + hh - z_c, horiz), np.arctan2(c[2] - hh - z_c, horiz)]
+        want = -0.5 * (max(elev) + min(elev))       # pitch down is positive
         joints["arm_joint"] = float(joints["arm_joint"] + (want - pitch))
     return joints
 
@@ -394,7 +429,7 @@ def make_scene(scenario: str = "easy", angle_deg: float = 0.0, distance_m: float
     cfg = _CONFIGS[scenario]
     switch = cfg.get("switch", False)
 
-    outlet_model = ObjectModel.load("outlet_cover")
+    outlet_model = _model("outlet_cover")
     cover_albedo = ALBEDO[cfg["cover"]]
     t_out = float(outlet_model.thickness)
     outlet_w = Pose([t_out, 0.0, OUTLET_HEIGHT])
@@ -432,7 +467,7 @@ def make_scene(scenario: str = "easy", angle_deg: float = 0.0, distance_m: float
 
     aim = np.array(outlet_w.xyz)
     if switch:
-        sw_model = ObjectModel.load("switch_plate")
+        sw_model = _model("switch_plate")
         sw_w = Pose([float(sw_model.thickness), SWITCH_OFFSET, SWITCH_HEIGHT])
         plate = _plate("light_switch", sw_model, sw_w, ALBEDO["ivory"],
                        _switch_openings(sw_model), [(0.0, 1.1875 * IN), (0.0, -1.1875 * IN)],
@@ -462,7 +497,8 @@ def make_scene(scenario: str = "easy", angle_deg: float = 0.0, distance_m: float
     # the robot: camera at horizontal distance d from the aim point, yawed to face it
     th = np.radians(angle_deg)
     cam_xy = aim[:2] + distance_m * np.array([np.cos(th), np.sin(th)])
-    joints = _nominal_joints(aim, cam_xy, scenario)
+    joints = _nominal_joints([(o["pose_w"].xyz, o["model"].size[2] / 2) for o in objects],
+                             cam_xy, scenario)
     x_c, _, _ = _camera_link_offset(joints)
     psi = float(np.arctan2(aim[1] - cam_xy[1], aim[0] - cam_xy[0]))
     base_xy = cam_xy - x_c * np.array([np.cos(psi), np.sin(psi)])
@@ -476,12 +512,13 @@ def make_scene(scenario: str = "easy", angle_deg: float = 0.0, distance_m: float
     joints = {"elevator_joint": joints["elevator_joint"] + jit["delev"],
               "arm_joint": joints["arm_joint"] + jit["darm"]}
     base_in_wall = Pose.from_euler([base_xy[0], base_xy[1], 0.0], yaw=psi)
-    tree = FrameTree.from_urdf(joints=joints)
-    cam_pose = tree.lookup("base_link", "camera_optical_frame")
+    cam_pose = _robot(joints).lookup("base_link", "camera_optical_frame")
     wall_pose = base_in_wall.inverse()
 
     render = dict(blur_sigma=float(rng.uniform(0.7, 1.0)),
-                  noise_sigma=float(rng.uniform(2.2, 3.0)),
+                  # added before the JPEG round trip, which removes about 45 % of it:
+                  # the saved images keep 2.1-2.6 gray levels of noise per channel
+                  noise_sigma=float(rng.uniform(3.8, 4.6)),
                   jpeg_quality=90,
                   noise_seed=int(rng.integers(0, 2**63 - 1)),
                   supersample=3, ambient=0.10, vignetting=0.18, gamma=2.2)
