@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from .engine import Detection, NoValidator, SenseResult
+from .engine import (Detection, NoValidator, SenseResult, params_from_poses, poses_from_params,
+                     solve_upright)
 from .features import EdgeParams, OrientedEdges, gradient_magnitude, refine_segments
 from .geometry import Camera, Pose, PoseArray
 from .io import to_gray
@@ -38,13 +39,26 @@ class BaselineParams:
         Smaller quadrilaterals are ignored.
     pnp_method : str
         ``Camera.solve_pnp`` method (the thesis used cv2.solvePnP's default).
+    subpixel : bool
+        Move the corners to the intersections of sub-pixel refined sides (off by
+        default: on bevelled, shadowed covers it follows the shadow).
+    prefer : {"inner", "outer"}
+        Of the inner and outer contour of one dilated outline, which quad is kept.
+    upright_test : {"residual", "angle"}
+        "angle": the thesis's check of the free PnP's roll/pitch (±5°), at PnP's
+        resolution limit for a 25-40 px plate; "residual": the quadrilateral passes as
+        upright when an upright pose reproduces its corners within
+        ``corner_noise_px`` (or 3% of its size), and that pose is the estimate.
     """
 
     edges: EdgeParams = field(default_factory=EdgeParams)
     approx_fraction: float = 0.03
     min_area_px: float = 30.0
     pnp_method: str = "iterative"
-    subpixel: bool = True
+    subpixel: bool = False
+    prefer: str = "outer"
+    upright_test: str = "residual"
+    corner_noise_px: float = 1.0
 
 
 def _subpixel_corners(mag: np.ndarray, quads: np.ndarray) -> list:
@@ -127,7 +141,8 @@ def detect_baseline(image, model: ObjectModel, camera: Camera, camera_in_base: P
             quads.append(order_corners(poly.reshape(4, 2)))
     # inner and outer contour of one dilated outline: keep one of near-identical quads
     uniq = []
-    for q in quads:
+    for q in sorted(quads, key=lambda q: cv2.contourArea(q.astype(np.float32))
+                    * (1 if p.prefer == "inner" else -1)):
         if all(np.abs(q - u).max() > 3.0 for u in uniq):
             uniq.append(q)
     if p.subpixel and uniq:
@@ -141,6 +156,21 @@ def detect_baseline(image, model: ObjectModel, camera: Camera, camera_in_base: P
             poses.append(camera_in_base.compose(res.pose))
             cands.append((q, res))
     pa = PoseArray.from_poses(poses) if poses else PoseArray.empty()
+    if p.upright_test == "residual" and len(pa):
+        # is the quadrilateral the projection of an upright plate?  Fit the upright
+        # manifold (x, y, z, yaw) to its corners; within the corner noise, the upright
+        # pose is the estimate and the free PnP's tilt was noise (DESIGN.md 8.3)
+        quads = np.array([c[0] for c in cands])
+        theta, rms = solve_upright(camera, camera_in_base, model.points, quads,
+                                   params_from_poses(pa))
+        size = np.linalg.norm(quads.max(1) - quads.min(1), axis=1)
+        upright = rms <= np.maximum(p.corner_noise_px, 0.03 * size)
+        up = poses_from_params(theta)
+        pa = PoseArray(np.where(upright[:, None], up.xyz, pa.xyz),
+                       np.where(upright[:, None], up.quat_xyzw, pa.quat_xyzw))
+        cands = [(q, res if not u else res._replace(
+            pose=camera_in_base.inverse().compose(pa[k])))
+            for k, ((q, res), u) in enumerate(zip(cands, upright))]
     chk = validator.check(pa, camera_in_base)
     dets, rejected = [], []
     for k, (q, res) in enumerate(cands):

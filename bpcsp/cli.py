@@ -85,7 +85,7 @@ def _cmd_detect(args) -> int:
     camera, pose = _camera_from_args(args)
     image = read_image(args.image)
     det = Detector(args.target, camera, pose, method=args.method)
-    if args.method == "priming":
+    if args.method != "baseline":
         det.prime()
     result = det.detect(image)
     rec = output_line(args.image, result, timing={"prime": det.prime_ms})
@@ -175,7 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("image", nargs="?", help="image file")
     _camera_args(d)
     d.add_argument("--target", default="outlet")
-    d.add_argument("--method", default="priming", choices=["priming", "baseline"])
+    d.add_argument("--method", default="priming", choices=["priming", "priming-thesis", "baseline"])
     d.add_argument("--json", action="store_true", help="print JSON with the step record")
     d.add_argument("--draw", metavar="OUT.png", help="write an annotated picture")
     d.add_argument("--batch", metavar="MANIFEST.jsonl", help="run every line of a manifest")

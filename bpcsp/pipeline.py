@@ -15,43 +15,56 @@ from pathlib import Path
 import numpy as np
 
 from .baseline import BaselineParams, detect_baseline
-from .constraints import ConstraintSet, thesis_outlet_constraints
+from .constraints import thesis_outlet_constraints
 from .engine import SenseParams, prime, sense, thesis_pose_samples
 from .errors import BpcspError, InputError
 from .geometry import CAMERA_OPTICAL_IN_LINK, Camera, Pose, PoseArray
 from .io import read_camera_info, read_image, to_gray
 from .model import ObjectModel
 
-__all__ = ["Target", "TARGETS", "get_target", "Detector", "BatchDetector", "METHODS",
-           "parse_camera_pose", "output_line"]
+__all__ = ["Target", "get_target", "Detector", "BatchDetector", "METHODS",
+           "parse_camera_pose", "output_line", "read_manifest"]
 
-METHODS = ("priming", "baseline")
+#: Detection methods.
+#:  priming         back-projective priming on the ontology's pose space (the sampler)
+#:  priming-thesis  the thesis taken literally: the hard-coded 110-pose disc, free
+#:                  solvePnP on the fit, the fixed roll/pitch/height check after
+#:                  clustering, no refinement (DESIGN.md 8)
+#:  baseline        the bottom-up quadrilateral detector (thesis 5.6)
+METHODS = ("priming", "priming-thesis", "baseline")
 INCH = 0.0254
 
 
 @dataclass(frozen=True)
 class Target:
-    """What to look for: an entity name, its model and its post-validation constraints."""
+    """What to look for: an ontology entity and its model."""
 
     entity: str
     model: ObjectModel
-    constraints: ConstraintSet
+    kind: object = None
 
 
-def _outlet() -> Target:
-    return Target("outlet", ObjectModel.load("outlet_cover"), thesis_outlet_constraints())
+_ONTOLOGY_CACHE: dict = {}
 
 
-TARGETS = {"outlet": _outlet}
+def load_ontology(*names) -> "Ontology":
+    from .constraints import Ontology
+
+    key = tuple(str(n) for n in names) or ("residential",)
+    if key not in _ONTOLOGY_CACHE:
+        _ONTOLOGY_CACHE[key] = Ontology.load(*key)
+    return _ONTOLOGY_CACHE[key]
 
 
-def get_target(name: str) -> Target:
+def get_target(name, ontology=None) -> Target:
     if isinstance(name, Target):
         return name
-    if name not in TARGETS:
-        raise InputError(f"unknown target {name!r}; known targets: {', '.join(sorted(TARGETS))}",
+    onto = ontology or load_ontology()
+    if name not in onto or onto[name].model_name is None:
+        raise InputError(f"unknown target {name!r}; known targets: {', '.join(onto.targets())}",
                          field="target")
-    return TARGETS[name]()
+    kind = onto[name]
+    return Target(name, kind.model(), kind)
 
 
 def parse_camera_pose(data, *, frame: str = "camera_optical_frame", source: str | None = None
@@ -100,45 +113,79 @@ class Detector:
     Parameters
     ----------
     target : str or Target
-        ``"outlet"`` (more with the ontology).
+        An ontology entity with a model (``outlet``, ``light_switch``, ...).
     camera : Camera
     camera_in_base : Pose
         Pose of camera_optical_frame in base_link.
-    method : {"priming", "baseline"}
+    method : {"priming", "priming-thesis", "baseline"}
+    scene : SceneGraph, optional
+        The live constraints (bound walls); a fresh one from the ontology by default.
     samples : PoseArray, optional
-        Pose-space samples in base_link; the thesis's 110-pose disc by default.
+        Override the pose-space samples (base_link).
     params : SenseParams or BaselineParams, optional
-    validator : optional
-        Post-validator; the target's constraints by default.
+    fraction : float
+        Sampler density: neighbouring back-projections this fraction of the wave-1
+        tolerances apart (DESIGN.md 5).
     """
 
     def __init__(self, target, camera: Camera, camera_in_base: Pose, *, method: str = "priming",
-                 samples: PoseArray | None = None, params=None, validator=None):
+                 scene=None, samples: PoseArray | None = None, params=None, validator=None,
+                 ontology=None, fraction: float = 0.5):
         if method not in METHODS:
             raise InputError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}",
                              field="method")
-        self.target = get_target(target)
+        from .constraints import SceneGraph
+
+        self.ontology = ontology or load_ontology()
+        self.target = get_target(target, self.ontology)
         self.camera = camera
         self.camera_in_base = camera_in_base
         self.method = method
-        self.validator = validator or self.target.constraints
-        self.params = params or (SenseParams() if method == "priming" else BaselineParams())
+        self.scene = scene or SceneGraph(self.ontology, camera, camera_in_base)
+        self.fraction = fraction
+        self.pose_space = self.scene.pose_space(self.target.entity)
+        if validator is not None:
+            self.validator = validator
+        elif method == "priming-thesis":
+            h = self.target.kind.relation("height_above") if self.target.kind else None
+            self.validator = thesis_outlet_constraints(*((h.value, h.tolerance) if h else ()))
+        else:
+            self.validator = self.pose_space
+        if params is None:
+            if method == "baseline":
+                params = BaselineParams()
+            elif method == "priming-thesis":
+                params = SenseParams(pose_method="pnp", validate_before_clustering=False,
+                                     refine=False)
+            else:
+                params = SenseParams()
+        self.params = params
         self._samples = samples
         self.primed = None
         self.prime_ms = 0.0
 
+    def samples(self) -> PoseArray:
+        if self._samples is not None:
+            return self._samples
+        if self.method == "priming-thesis":
+            h = self.target.kind.relation("height_above") if self.target.kind else None
+            return thesis_pose_samples(self.camera_in_base,
+                                       height=h.value if h else 12 * INCH)
+        return self.pose_space.sample(fraction=self.fraction)
+
     def prime(self):
         t = time.perf_counter()
-        samples = self._samples
-        if samples is None:
-            samples = thesis_pose_samples(self.camera_in_base,
-                                          height=self.validator.nominal_height or 12 * INCH)
-        self.primed = prime(self.target.model, self.camera, self.camera_in_base, samples)
+        self.primed = prime(self.target.model, self.camera, self.camera_in_base,
+                            self.samples())
         self.prime_ms = (time.perf_counter() - t) * 1e3
         return self.primed
 
     def detect(self, image):
-        """Detections in ``image`` (a :class:`~bpcsp.engine.SenseResult`)."""
+        """Detections in ``image`` (a :class:`~bpcsp.engine.SenseResult`).
+
+        An empty pose space (the camera cannot see where the target may be) gives an
+        empty result whose ``counts["empty_pose_space"]`` holds the reason.
+        """
         gray = to_gray(image)
         if gray.shape[::-1] != (self.camera.width, self.camera.height):
             raise InputError(f"image is {gray.shape[1]}x{gray.shape[0]} but the camera file "
@@ -149,8 +196,11 @@ class Detector:
                                    entity=self.target.entity)
         if self.primed is None:
             self.prime()
-        return sense(gray, self.primed, params=self.params, validator=self.validator,
-                     entity=self.target.entity)
+        result = sense(gray, self.primed, params=self.params, validator=self.validator,
+                       entity=self.target.entity)
+        if self.pose_space.empty:
+            result.counts["empty_pose_space"] = self.pose_space.reason
+        return result
 
 
 def output_line(image_name: str, result, *, timing: dict | None = None) -> dict:
@@ -170,13 +220,15 @@ class BatchDetector:
     ``"error"`` field instead of raising.
     """
 
-    def __init__(self, method: str = "priming", *, params=None, samples_fn=None):
+    def __init__(self, method: str = "priming", *, params=None, samples_fn=None,
+                 fraction: float = 0.5):
         if method not in METHODS:
             raise InputError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}",
                              field="method")
         self.method = method
         self.params = params
         self.samples_fn = samples_fn
+        self.fraction = fraction
         self._cameras: dict[str, Camera] = {}
         self._detectors: dict[tuple, Detector] = {}
 
@@ -194,7 +246,7 @@ class BatchDetector:
             camera = self._camera(camera_path)
             samples = self.samples_fn(camera, camera_in_base, target) if self.samples_fn else None
             det = Detector(target, camera, camera_in_base, method=self.method,
-                           params=self.params, samples=samples)
+                           params=self.params, samples=samples, fraction=self.fraction)
             self._detectors[key] = det
         return det
 

@@ -26,8 +26,12 @@ class Constraint:
     def residual(self, poses: PoseArray, camera_in_base=None) -> np.ndarray:  # pragma: no cover
         raise NotImplementedError
 
-    def violation(self, poses: PoseArray, camera_in_base=None) -> np.ndarray:
-        """(N,) how far beyond the tolerance each pose is (<= 0: satisfied)."""
+    def violation(self, poses: PoseArray, camera_in_base=None, relax: float = 1.0
+                  ) -> np.ndarray:
+        """(N,) how far beyond the tolerance each pose is (<= 0: satisfied).
+
+        ``relax`` widens value ± tolerance constraints (a pre-check before refinement).
+        """
         raise NotImplementedError  # pragma: no cover
 
     def describe(self, value: float) -> str:
@@ -49,7 +53,7 @@ class Upright(Constraint):
         rpy = poses.rpy
         return rpy[:, :2]
 
-    def violation(self, poses, camera_in_base=None):
+    def violation(self, poses, camera_in_base=None, relax=1.0):
         return np.abs(self.residual(poses)).max(1) - self.tolerance
 
     def describe(self, value):
@@ -68,8 +72,8 @@ class HeightAbove(Constraint):
     def residual(self, poses, camera_in_base=None):
         return (poses.xyz[:, 2] - self.value)[:, None]
 
-    def violation(self, poses, camera_in_base=None):
-        return np.abs(self.residual(poses)[:, 0]) - self.tolerance
+    def violation(self, poses, camera_in_base=None, relax=1.0):
+        return np.abs(self.residual(poses)[:, 0]) - self.tolerance * relax
 
     def describe(self, value):
         return (f"{self.name}: off by {value + self.tolerance:.3f} m, expected "
@@ -89,7 +93,7 @@ class RangeLimit(Constraint):
         d = np.hypot(poses.xyz[:, 0] - c[0], poses.xyz[:, 1] - c[1])
         return d[:, None]
 
-    def violation(self, poses, camera_in_base=None):
+    def violation(self, poses, camera_in_base=None, relax=1.0):
         d = self.residual(poses, camera_in_base)[:, 0]
         return np.maximum(self.near - d, d - self.far)
 
@@ -115,7 +119,7 @@ class FacesCamera(Constraint):
             np.linalg.norm(normal, axis=1) * np.linalg.norm(to_cam, axis=1), 1e-12)
         return np.arccos(np.clip(cosang, -1, 1))[:, None]
 
-    def violation(self, poses, camera_in_base=None):
+    def violation(self, poses, camera_in_base=None, relax=1.0):
         return self.residual(poses, camera_in_base)[:, 0] - self.max_angle
 
     def describe(self, value):
@@ -153,7 +157,8 @@ class ConstraintSet:
         self.constraints = list(constraints)
         self.nominal_height = nominal_height
 
-    def check(self, poses: PoseArray, camera_in_base=None) -> CheckResult:
+    def check(self, poses: PoseArray, camera_in_base=None, *, relax: float = 1.0) -> CheckResult:
+        """Per pose: ok, or the first broken constraint, by how much, and why."""
         n = len(poses)
         ok = np.ones(n, bool)
         failed = np.full(n, "", dtype=object)
@@ -162,7 +167,7 @@ class ConstraintSet:
         if n == 0:
             return CheckResult(ok, failed, amount, reasons)
         for c in self.constraints:
-            v = c.violation(poses, camera_in_base)
+            v = c.violation(poses, camera_in_base, relax=relax)
             newly = ok & (v > 0)
             for i in np.flatnonzero(newly):
                 failed[i] = c.name

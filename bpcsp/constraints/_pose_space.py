@@ -44,9 +44,9 @@ class OnPlane(Constraint):
         dy = np.angle(np.exp(1j * (poses.euler[:, 0] - yaw_p)))
         return np.c_[d, dy]
 
-    def violation(self, poses, camera_in_base=None):
+    def violation(self, poses, camera_in_base=None, relax=1.0):
         r = self.residual(poses)
-        return np.maximum(np.abs(r[:, 0]) - self.distance_tol,
+        return np.maximum(np.abs(r[:, 0]) - self.distance_tol * relax,
                           (np.abs(r[:, 1]) - self.angle_tol) * (self.distance_tol / self.angle_tol))
 
     def describe(self, value):
@@ -68,7 +68,7 @@ class InView(Constraint):
         uv = self.camera.project_points(cam_pts)
         return uv
 
-    def violation(self, poses, camera_in_base=None):
+    def violation(self, poses, camera_in_base=None, relax=1.0):
         uv = self.residual(poses, camera_in_base)
         m = self.margin_px
         w, h = self.camera.width, self.camera.height
@@ -226,9 +226,11 @@ class PoseSpace:
         """Where refinement holds z (None when no height_above relation)."""
         return self.constraints.nominal_height
 
-    def check(self, poses: PoseArray, camera_in_base: Pose | None = None) -> CheckResult:
+    def check(self, poses: PoseArray, camera_in_base: Pose | None = None, *,
+              relax: float = 1.0) -> CheckResult:
         """Per pose: ok, or which constraint failed and by how much (the post-validator)."""
-        return self.constraints.check(poses, camera_in_base or self.camera_in_base)
+        return self.constraints.check(poses, camera_in_base or self.camera_in_base,
+                                      relax=relax)
 
     def contains_xy(self, xy: np.ndarray) -> np.ndarray:
         """(N,) whether (x, y) positions (plane case) lie in the linear + range domain."""

@@ -60,6 +60,10 @@ class SenseParams:
         Constrained pose refinement against the image edges (issue 3, item 7).
     refine_free : tuple of str
         Components refined; the others are held (z at the nominal height).
+    height_relax : float
+        Before refinement, value ± tolerance constraints (height) are checked with the
+        tolerance widened by this factor on the z of the fitted outline; the strict
+        check runs after refinement on a z-free fit to the image edges.
     nms_distance : float
         Detections closer than this (metres) are one object; the stronger is kept.
     min_score : float
@@ -83,6 +87,7 @@ class SenseParams:
     validate_before_clustering: bool = True
     refine: bool = True
     refine_free: tuple = ("x", "y", "yaw")
+    height_relax: float = 2.0
     nms_distance: float = 0.10
     min_score: float = 0.0
     edges: EdgeParams = field(default_factory=EdgeParams)
@@ -107,7 +112,7 @@ class NoValidator:
 
     nominal_height = None
 
-    def check(self, poses, camera_in_base=None):
+    def check(self, poses, camera_in_base=None, *, relax=1.0):
         from types import SimpleNamespace
 
         n = len(poses)
@@ -160,6 +165,7 @@ class Detection:
     refine_rms_px: float = float("nan")
     valid: bool = True
     reason: str = ""
+    pose_checked: Pose | None = None
 
     @property
     def n_features(self) -> int:
@@ -404,7 +410,8 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
                                       init_held, free=(True, True, False, True))
     else:
         theta_held = theta
-    chk = validator.check(poses_base, primed.camera_in_base)
+    relax = p.height_relax if (p.refine and p.pose_method == "manifold") else 1.0
+    chk = validator.check(poses_base, primed.camera_in_base, relax=relax)
     valid = chk.ok & shape_ok
     reasons = np.array([r if r else ("" if s else "shape: fitted outline is not the projection "
                                      "of an upright model") for r, s in zip(chk.reasons,
@@ -453,15 +460,25 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
             th, rms_px = _refine_with_mirror(cam, primed.camera_in_base, model, th, imf,
                                              free, p.wave2)
         pose_b = poses_from_params(th)[0] if p.pose_method == "manifold" else before
+        pose_check = pose_b
+        if p.refine and p.pose_method == "manifold" and not free[2]:
+            # the height is judged on a z-free refinement against the image edges,
+            # far better determined than the z of the fitted outline
+            th_free, _ = refine_on_edges(cam, primed.camera_in_base, model.points,
+                                         model.edges, th, imf.p1, imf.p2,
+                                         free=(True, True, True, True), rounds=2,
+                                         max_dist_px=2.0)
+            pose_check = poses_from_params(th_free)[0]
         det = _make_detection(entity, pose_b, primed, i, fit_owner, strength, fitted_px, best,
                               imf, p, before if p.refine else None, rms_px)
+        det.pose_checked = pose_check
         if p.refine and p.pose_method == "manifold":
             refinements.append({"before": before.to_dict(), "after": pose_b.to_dict(),
                                 "rms_px": round(rms_px, 4)})
         detections.append(det)
     # re-validate refined poses (refinement moves x, y, yaw only)
     if detections:
-        chk2 = validator.check(PoseArray.from_poses([d.pose_base for d in detections]),
+        chk2 = validator.check(PoseArray.from_poses([d.pose_checked for d in detections]),
                                primed.camera_in_base)
         kept = []
         for d, ok_, r in zip(detections, chk2.ok, chk2.reasons):
