@@ -8,6 +8,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+
+import numpy as np
 from pathlib import Path
 
 from .errors import BpcspError
@@ -82,6 +84,9 @@ def _cmd_detect(args) -> int:
         return 0
     if not args.image:
         raise BpcspError("give an IMAGE or --batch MANIFEST.jsonl")
+    if args.method == "priming+wall":
+        args.targets = f"wall,{args.target}"
+        return _cmd_search(args)
     camera, pose = _camera_from_args(args)
     image = read_image(args.image)
     det = Detector(args.target, camera, pose, method=args.method)
@@ -110,6 +115,59 @@ def _cmd_detect(args) -> int:
         from .draw import draw_result
 
         cv2.imwrite(args.draw, draw_result(image, result, camera=camera, primed=det.primed))
+    return 0
+
+
+def _cmd_search(args) -> int:
+    from .io import read_image
+    from .search import search
+
+    camera, pose = _camera_from_args(args)
+    image = read_image(args.image)
+    targets = [t.strip() for t in args.targets.split(",") if t.strip()]
+    res = search(image, camera, pose, targets=targets)
+    if args.json:
+        print(json.dumps({"image": args.image, "detections": res.to_dicts(),
+                          "backprojections": res.backprojections,
+                          "timing_ms": {k: round(v, 3) for k, v in res.times_ms.items()}},
+                         indent=2))
+    else:
+        import math
+        if "wall" in targets:
+            if res.wall:
+                x, y, _ = res.wall.pose.xyz
+                print(f"wall: through ({x:.3f}, {y:.3f}) m, yaw "
+                      f"{math.degrees(res.wall.pose.euler[0]):.1f} deg")
+            else:
+                print(f"wall: not found ({getattr(res.wall, 'reason', '')})")
+        for t, r in res.results.items():
+            ps = res.pose_spaces[t]
+            extra = f" (pose space empty: {ps.reason})" if ps.empty else ""
+            print(f"{t}: {len(r.detections)} detection(s) from {res.backprojections[t]} "
+                  f"back-projections{extra}")
+            for d in r.detections:
+                x, y, z = d.pose_base.xyz
+                print(f"  xyz=({x:.3f}, {y:.3f}, {z:.3f}) m, yaw "
+                      f"{math.degrees(d.pose_base.euler[0]):.1f} deg, score={d.score:.2f}")
+            for d in r.rejected[:3]:
+                print(f"  rejected: {d.reason}")
+    if args.draw:
+        import cv2
+
+        from .draw import draw_result
+        from .engine import SenseResult
+
+        dets = res.detections
+        rej = [d for r in res.results.values() for d in r.rejected]
+        feats = next(iter(res.results.values())).image_features if res.results else None
+        merged = SenseResult(dets, rej, {}, {}, feats)
+        img = draw_result(image, merged, camera=camera)
+        if res.wall is not None and getattr(res.wall, "image_line", None) is not None:
+            line = np.asarray(res.wall.image_line, float).reshape(-1, 2) * 2
+            for a, b in zip(line[::2], line[1::2]):
+                cv2.line(img, tuple(int(v) for v in a), tuple(int(v) for v in b),
+                         (255, 160, 0), 2, cv2.LINE_AA)
+        cv2.imwrite(args.draw, img)
     return 0
 
 
@@ -155,13 +213,40 @@ def _cmd_show(args) -> int:
     from .model import ObjectModel
 
     camera, pose = _camera_from_args(args)
-    model = ObjectModel.load(args.model)
     image = cv2.imread(args.image) if args.image else None
     if args.image and image is None:
         raise BpcspError(f"{args.image}: cannot read image")
-    primed = prime(model, camera, pose, thesis_pose_samples(pose))
-    cv2.imwrite(args.out, draw_backprojections(image, primed))
-    print(f"{len(primed)} back-projections of {model.name} -> {args.out}")
+    if args.what == "backprojections":
+        model = ObjectModel.load(args.model)
+        primed = prime(model, camera, pose, thesis_pose_samples(pose))
+        cv2.imwrite(args.out, draw_backprojections(image, primed))
+        print(f"{len(primed)} back-projections of {model.name} -> {args.out}")
+        return 0
+    # pose-space: the target's live pose space, optionally after binding a detected wall
+    from .constraints import SceneGraph
+    from .draw import plot_pose_space
+    from .pipeline import load_ontology
+
+    onto = load_ontology()
+    scene = SceneGraph(onto, camera, pose)
+    if args.wall:
+        if image is None:
+            raise BpcspError("--wall needs --image to detect the wall in")
+        from .wall import detect_wall
+
+        wall = detect_wall(image, camera, pose)
+        if not wall:
+            raise BpcspError(f"no wall found: {getattr(wall, 'reason', '')}")
+        scene.bind("wall", wall.pose)
+    ps = scene.pose_space(args.target)
+    if ps.empty:
+        print(f"{args.target}: pose space empty: {ps.reason}")
+        return 0
+    samples = ps.sample(fraction=args.fraction)
+    primed = prime(ps.model, camera, pose, samples)
+    plot_pose_space(ps, primed, args.out, image=image)
+    print(f"{args.target}: free {ps.free}, bounds {ps.bounds}, {len(samples)} samples, "
+          f"{len(primed)} back-projections -> {args.out}")
     return 0
 
 
@@ -175,13 +260,23 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("image", nargs="?", help="image file")
     _camera_args(d)
     d.add_argument("--target", default="outlet")
-    d.add_argument("--method", default="priming", choices=["priming", "priming-thesis", "baseline"])
+    d.add_argument("--method", default="priming",
+                   choices=["priming", "priming-thesis", "baseline", "priming+wall"],
+                   help="priming+wall: batch mode only (hierarchical search)")
     d.add_argument("--json", action="store_true", help="print JSON with the step record")
     d.add_argument("--draw", metavar="OUT.png", help="write an annotated picture")
     d.add_argument("--batch", metavar="MANIFEST.jsonl", help="run every line of a manifest")
     d.add_argument("--out", metavar="DETECTIONS.jsonl", help="batch output")
     d.add_argument("--progress", action="store_true", help="progress bar in batch mode")
     d.set_defaults(func=_cmd_detect)
+
+    se = sub.add_parser("search", help="hierarchical search: wall first, then its objects")
+    se.add_argument("image")
+    _camera_args(se)
+    se.add_argument("--targets", default="wall,outlet")
+    se.add_argument("--json", action="store_true")
+    se.add_argument("--draw", metavar="OUT.png")
+    se.set_defaults(func=_cmd_search)
 
     s = sub.add_parser("synth", help="render the thesis test protocol with ground truth")
     s.add_argument("--out", required=True)
@@ -200,9 +295,14 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--no-progress", action="store_true")
     e.set_defaults(func=_cmd_experiment)
 
-    sh = sub.add_parser("show", help="draw the back-projections of a model (thesis fig. 4.1)")
-    sh.add_argument("what", choices=["backprojections"])
-    sh.add_argument("--model", default="outlet_cover")
+    sh = sub.add_parser("show", help="draw back-projections or a target's pose space "
+                                     "(thesis fig. 4.1)")
+    sh.add_argument("what", choices=["backprojections", "pose-space"])
+    sh.add_argument("--model", default="outlet_cover", help="(backprojections)")
+    sh.add_argument("--target", default="outlet", help="(pose-space)")
+    sh.add_argument("--wall", action="store_true",
+                    help="(pose-space) detect the wall in --image and bind it first")
+    sh.add_argument("--fraction", type=float, default=0.5, help="(pose-space) sampler density")
     sh.add_argument("--image")
     sh.add_argument("--out", default="backprojections.png")
     _camera_args(sh)

@@ -84,3 +84,58 @@ def draw_backprojections(image, primed, *, scale: int = 1, every: int = 1) -> np
     for uv in primed.uv[::every]:
         _poly(img, uv, MAGENTA, scale, 1)
     return img
+
+
+def plot_pose_space(pose_space, primed, path, *, image=None, title: str | None = None) -> None:
+    """Thesis figure 4.1 grown up: a top view of the pose-space samples (right) and the
+    image with their back-projections (left), written as a PNG.
+
+    The top view shows the camera, the visible region of the target's plane (the
+    cvxpy domain's half-planes clipped to the range limit), every sample as an arrow
+    along its visible-side normal and, if bound, the wall line.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(13, 5.2), dpi=100)
+    ax_img = fig.add_subplot(1, 2, 1)
+    ax_top = fig.add_subplot(1, 2, 2)
+    bp_img = draw_backprojections(image, primed, every=max(1, len(primed) // 400))
+    ax_img.imshow(bp_img[:, :, ::-1])
+    ax_img.set_title(f"{len(primed)} back-projections of {primed.model.name}")
+    ax_img.axis("off")
+    cam = pose_space.camera_in_base.xyz
+    xy = primed.poses_base.xyz[:, :2]
+    yaw = primed.poses_base.euler[:, 0]
+    if len(xy):
+        ax_top.quiver(xy[:, 0], xy[:, 1], np.cos(yaw), np.sin(yaw), angles="xy",
+                      scale_units="xy", scale=12, width=0.003, color="tab:purple",
+                      alpha=0.6)
+        ax_top.plot(xy[:, 0], xy[:, 1], ".", ms=3, color="tab:purple")
+    ax_top.plot([cam[0]], [cam[1]], "k^", ms=9, label="camera")
+    # visible region of the plane: sample a grid and keep what the domain admits
+    if pose_space.wall is None and not pose_space.empty:
+        b = pose_space.bounds
+        gx, gy = np.meshgrid(np.linspace(b["x"][0], b["x"][1], 200),
+                             np.linspace(b["y"][0], b["y"][1], 200))
+        inside = pose_space.contains_xy(np.c_[gx.ravel(), gy.ravel()]).reshape(gx.shape)
+        ax_top.contourf(gx, gy, inside.astype(float), levels=[0.5, 1.5], colors=["#cfe8cf"],
+                        alpha=0.6)
+    if pose_space.wall is not None:
+        w = pose_space.wall
+        d = w.rotation.apply([0.0, 1.0, 0.0])
+        pts = w.xyz[None, :2] + np.linspace(-2, 2, 2)[:, None] * d[None, :2]
+        ax_top.plot(pts[:, 0], pts[:, 1], "-", color="tab:brown", lw=3, label="wall (bound)")
+    free = ", ".join(pose_space.free)
+    fixed = ", ".join(f"{k}={v:.3f}" for k, v in pose_space.fixed.items())
+    ax_top.set_title(title or f"{pose_space.target}: free ({free}); fixed {fixed}",
+                     fontsize=9)
+    ax_top.set_xlabel("x in base_link (m)")
+    ax_top.set_ylabel("y in base_link (m)")
+    ax_top.set_aspect("equal")
+    ax_top.grid(True, alpha=0.3)
+    ax_top.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)

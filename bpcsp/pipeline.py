@@ -31,7 +31,11 @@ __all__ = ["Target", "get_target", "Detector", "BatchDetector", "METHODS",
 #:                  solvePnP on the fit, the fixed roll/pitch/height check after
 #:                  clustering, no refinement (DESIGN.md 8)
 #:  baseline        the bottom-up quadrilateral detector (thesis 5.6)
+#:  priming+wall    hierarchical: detect the wall, bind it, prime the target on the
+#:                  collapsed pose space (bpcsp.search); batch mode only reports the
+#:                  target's detections
 METHODS = ("priming", "priming-thesis", "baseline")
+BATCH_METHODS = METHODS + ("priming+wall",)
 INCH = 0.0254
 
 
@@ -222,9 +226,9 @@ class BatchDetector:
 
     def __init__(self, method: str = "priming", *, params=None, samples_fn=None,
                  fraction: float = 0.5):
-        if method not in METHODS:
-            raise InputError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}",
-                             field="method")
+        if method not in BATCH_METHODS:
+            raise InputError(f"unknown method {method!r}; expected one of "
+                             f"{', '.join(BATCH_METHODS)}", field="method")
         self.method = method
         self.params = params
         self.samples_fn = samples_fn
@@ -263,17 +267,38 @@ class BatchDetector:
             image = read_image(base_dir / line["image"])
             t_read = (time.perf_counter() - t0) * 1e3
             cam_in_base = parse_camera_pose(line["camera_pose"])
-            det = self.detector_for(base_dir / line["camera_info"], cam_in_base,
-                                    line.get("target", "outlet"))
+            target = line.get("target", "outlet")
+            if self.method == "priming+wall":
+                return self._search(name, image, base_dir / line["camera_info"], cam_in_base,
+                                    target, t_read)
+            det = self.detector_for(base_dir / line["camera_info"], cam_in_base, target)
             t1 = time.perf_counter()
             primed_now = det.primed is None and det.method == "priming"
             if primed_now:
                 det.prime()
             t_prime = (time.perf_counter() - t1) * 1e3 if primed_now else 0.0
             result = det.detect(image)
-            return output_line(name, result, timing={"read": t_read, "prime": t_prime})
+            rec = output_line(name, result, timing={"read": t_read, "prime": t_prime})
+            if det.primed is not None:
+                rec["backprojections"] = len(det.primed)
+            return rec
         except (BpcspError, ValueError, OSError) as exc:
             return {"image": name, "error": str(exc)}
+
+
+    def _search(self, name, image, camera_path, cam_in_base, target, t_read):
+        from .search import search
+
+        camera = self._camera(camera_path)
+        res = search(image, camera, cam_in_base, targets=("wall", target), params=self.params,
+                     fraction=self.fraction)
+        result = res.results[target]
+        timing = {"read": t_read, "wall": res.times_ms.get("wall", 0.0),
+                  "prime": res.times_ms.get(target, 0.0) - sum(result.times_ms.values())}
+        rec = output_line(name, result, timing=timing)
+        rec["backprojections"] = res.backprojections[target]
+        rec["wall_found"] = bool(res.wall)
+        return rec
 
 
 def read_manifest(path) -> list:

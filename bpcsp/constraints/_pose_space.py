@@ -270,19 +270,43 @@ class PoseSpace:
             np.concatenate([-ang[::-1], ang])
 
     def _sample_plane(self, step_px, ratio, max_samples):
-        w, h = self.camera.width, self.camera.height
-        us = np.arange(step_px / 2, w, step_px)
-        vs = np.arange(step_px / 2, h, step_px)
-        uu, vv = np.meshgrid(us, vs)
-        rays = self.camera_in_base.rotation.apply(self.camera.rays(np.c_[uu.ravel(),
-                                                                         vv.ravel()]))
-        c = self.camera_in_base.xyz
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = (self.height - c[2]) / rays[:, 2]
-        ok = np.isfinite(t) & (t > 0)
-        pts = c + t[:, None] * rays
-        ok &= self.contains_xy(pts[:, :2]) if len(pts) else ok
-        xy = pts[ok, :2]
+        """Rows of constant range from the camera, neighbouring rows at most ``ratio``
+        apart in scale and ``step_px`` apart in the image; along each row, samples
+        ``step_px`` apart in the image.
+        """
+        cam = self.camera_in_base
+        c = cam.xyz
+        fwd = cam.rotation.apply([0.0, 0.0, 1.0])
+        heading = np.arctan2(fwd[1], fwd[0])
+        h_axis = np.array([np.cos(heading), np.sin(heading)])
+        lat_axis = np.array([-h_axis[1], h_axis[0]])
+        base2cam = cam.inverse()
+        lo = max(0.05, float(self.constraints_range()[0]))
+        hi = float(self.far)
+        # candidate ranges on a fine geometric grid; walk outward keeping rows apart by
+        # at most `ratio` in scale and `step_px` in image rows
+        fine = lo * np.exp(np.arange(0, np.log(hi / lo) + 1e-9, 0.005))
+        centre_pts = np.c_[c[0] + fine * h_axis[0], c[1] + fine * h_axis[1],
+                           np.full(len(fine), self.height)]
+        v = self.camera.project_points(base2cam.apply(centre_pts))[:, 1]
+        rows = [0]
+        for k in range(1, len(fine)):
+            r0 = rows[-1]
+            if fine[k] / fine[r0] >= ratio or (np.isfinite(v[k]) and np.isfinite(v[r0])
+                                                and abs(v[k] - v[r0]) >= step_px):
+                rows.append(k)
+        xy_all = []
+        f = self.camera.fx
+        for k in rows:
+            d = fine[k]
+            lat_step = step_px * np.hypot(d, c[2] - self.height) / f
+            half = d * 2.0
+            n = int(half / lat_step)
+            lat = np.arange(-n, n + 1) * lat_step
+            pts = c[:2] + d * h_axis + lat[:, None] * lat_axis
+            xy_all.append(pts)
+        xy = np.concatenate(xy_all) if xy_all else np.zeros((0, 2))
+        xy = xy[self.contains_xy(xy)] if len(xy) else xy
         if len(xy) == 0:
             return PoseArray.empty()
         face = np.arctan2(c[1] - xy[:, 1], c[0] - xy[:, 0])
@@ -294,6 +318,12 @@ class PoseSpace:
             pos, yaw = pos[idx], yaw[idx]
         samples = PoseArray.from_euler(pos, yaw)
         return samples[self.check(samples).ok]
+
+    def constraints_range(self):
+        for c in self.constraints:
+            if isinstance(c, RangeLimit):
+                return c.near, c.far
+        return 0.3, self.far
 
     def _sample_line(self, step_px):
         lo, hi = self.bounds["s"]

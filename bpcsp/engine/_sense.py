@@ -60,15 +60,20 @@ class SenseParams:
         Constrained pose refinement against the image edges (issue 3, item 7).
     refine_free : tuple of str
         Components refined; the others are held (z at the nominal height).
+    refine_alternatives : int
+        Besides a cluster's strongest fit, refine up to this many of its fits whose
+        yaw differs by more than 10° and keep the one that passes with the best score.
     height_relax : float
         Before refinement, value ± tolerance constraints (height) are checked with the
         tolerance widened by this factor on the z of the fitted outline; the strict
         check runs after refinement on a z-free fit to the image edges.
     nms_distance : float
-        Detections closer than this (metres) are one object; the stronger is kept.
+        Detections closer than this (metres) are one object; the stronger is kept
+        (ours: 0.15 m, closer than two wall plates can sit side by side).
     min_score : float
-        Final score (wave-2 strength at the refined pose) below which a detection is
-        dropped (ours; 0 keeps the thesis's behaviour).
+        Final score (wave-2 strength at the refined pose, one image edge per model
+        edge) below which a detection is dropped (ours: 0.1, i.e. the final outline
+        must still lie on image edges; 0 keeps the thesis's behaviour).
     edges : EdgeParams
         Image feature extraction.
     """
@@ -88,8 +93,9 @@ class SenseParams:
     refine: bool = True
     refine_free: tuple = ("x", "y", "yaw")
     height_relax: float = 2.0
-    nms_distance: float = 0.10
-    min_score: float = 0.0
+    refine_alternatives: int = 2
+    nms_distance: float = 0.15
+    min_score: float = 0.1
     edges: EdgeParams = field(default_factory=EdgeParams)
 
     def __post_init__(self):
@@ -436,7 +442,10 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
         for c in np.unique(lab):
             members = idx[lab == c]
             winners.append(members[np.argmax(strength[members])])
+            cluster_members[winners[-1]] = members
         return sorted(winners, key=lambda i: -strength[i])
+
+    cluster_members = {}
 
     if p.validate_before_clustering:
         winners = clusters_of(valid)
@@ -452,30 +461,51 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
     comps = ("x", "y", "z", "yaw")
     free = tuple(c in p.refine_free or (c == "z" and nominal is None) for c in comps)
     detections, refinements = [], []
-    for i in winners:
+    yaw_fit = theta_held[:, 3] if len(theta_held) else np.zeros(0)
+    manifold = p.pose_method == "manifold"
+
+    def refined(i):
         th = theta_held[i].copy()
-        before = poses_from_params(th)[0] if p.pose_method == "manifold" else poses_base[i]
+        before = poses_from_params(th)[0] if manifold else poses_base[i]
         rms_px = float("nan")
-        if p.refine and p.pose_method == "manifold":
+        if p.refine and manifold:
             th, rms_px = _refine_with_mirror(cam, primed.camera_in_base, model, th, imf,
                                              free, p.wave2)
-        pose_b = poses_from_params(th)[0] if p.pose_method == "manifold" else before
+        pose_b = poses_from_params(th)[0] if manifold else before
         pose_check = pose_b
-        if p.refine and p.pose_method == "manifold" and not free[2]:
-            # the height is judged on a z-free refinement against the image edges,
-            # far better determined than the z of the fitted outline
+        if p.refine and manifold and not free[2]:
+            # the height is judged on a z-free refinement against the image edges, far
+            # better determined than the z of the fitted outline; only its z is used
             th_free, _ = refine_on_edges(cam, primed.camera_in_base, model.points,
                                          model.edges, th, imf.p1, imf.p2,
                                          free=(True, True, True, True), rounds=2,
                                          max_dist_px=2.0)
-            pose_check = poses_from_params(th_free)[0]
+            th_check = th.copy()
+            th_check[2] = th_free[2]
+            pose_check = poses_from_params(th_check)[0]
         det = _make_detection(entity, pose_b, primed, i, fit_owner, strength, fitted_px, best,
                               imf, p, before if p.refine else None, rms_px)
         det.pose_checked = pose_check
-        if p.refine and p.pose_method == "manifold":
+        if p.refine and manifold:
             refinements.append({"before": before.to_dict(), "after": pose_b.to_dict(),
                                 "rms_px": round(rms_px, 4)})
-        detections.append(det)
+        return det
+
+    for w in winners:
+        # the strongest fit of a cluster and up to `refine_alternatives` others of
+        # clearly different yaw: a wrong-yaw back-projection can out-score the right
+        # one on two edges and only refinement tells them apart
+        members = cluster_members.get(w, np.array([w]))
+        order = members[np.argsort(-strength[members], kind="stable")]
+        chosen = [w]
+        for j in order:
+            if len(chosen) > p.refine_alternatives:
+                break
+            if all(abs(np.angle(np.exp(1j * (yaw_fit[j] - yaw_fit[c])))) > np.radians(10)
+                   for c in chosen):
+                chosen.append(j)
+        detections.append(_best_of([refined(i) for i in chosen], validator,
+                                   primed.camera_in_base))
     # re-validate refined poses (refinement moves x, y, yaw only)
     if detections:
         chk2 = validator.check(PoseArray.from_poses([d.pose_checked for d in detections]),
@@ -513,16 +543,29 @@ def _make_detection(entity, pose_b, primed, i, fit_owner, strength, fitted_px, b
     score = float(strength[i])
     support = best[i][best[i] >= 0]
     if rescore and np.all(np.isfinite(corners)):
-        f = edges_from_projection(corners[None], primed.model.edges, cam.width)
-        bi, bs = match_fitted(f.x, f.y, f.length, f.angle, imf, p.wave2)
-        score = float(bs.sum() / len(primed.model.edges))
-        support = np.union1d(support, bi[bi >= 0])
+        score, sup = _edge_score(corners, primed.model.edges, imf, p.wave2, cam.width)
+        support = np.union1d(support, sup)
     j = int(fit_owner[i])
     return Detection(entity=entity, pose_base=pose_b, pose_cam=pose_c, score=score,
                      strength=float(strength[i]), corners_px=corners, fitted_px=fitted_px[i],
                      support=np.asarray(support, int), backprojection=j,
                      bp_pose_base=primed.poses_base[j], pose_before_refinement=before,
                      refine_rms_px=rms_px)
+
+
+def _edge_score(uv, edges, imf, tol, width):
+    """Wave-2 strength of a projected outline, each image feature used at most once.
+
+    Returns (strength, supporting image feature indices).  One image edge cannot
+    support two model edges (an outline collapsed edge-on would otherwise score).
+    """
+    f = edges_from_projection(uv[None], edges, width)
+    bi, bs = match_fitted(f.x, f.y, f.length, f.angle, imf, tol)
+    used = {}
+    for k in np.argsort(-bs):
+        if bi[k] >= 0 and bi[k] not in used:
+            used[int(bi[k])] = float(bs[k])
+    return sum(used.values()) / len(edges), np.array(sorted(used), int)
 
 
 def _refine_with_mirror(cam, camera_in_base, model, th, imf, free, tol):
@@ -543,9 +586,8 @@ def _refine_with_mirror(cam, camera_in_base, model, th, imf, free, tol):
             uv = project_params(cam, camera_in_base, model.points, t)[0]
             if not np.all(np.isfinite(uv)):
                 continue
-            f = edges_from_projection(uv[None], model.edges, cam.width)
-            _, bs = match_fitted(f.x, f.y, f.length, f.angle, imf, tol)
-            key = (round(float(bs.sum()), 3) - 0.05, -np.inf)
+            sc, _ = _edge_score(uv, model.edges, imf, tol, cam.width)
+            key = (round(sc, 3) - 0.0125, -np.inf)
             if best is None or key > best[0]:
                 best = (key, t, info["rms_px"])
             continue
@@ -554,14 +596,22 @@ def _refine_with_mirror(cam, camera_in_base, model, th, imf, free, tol):
         uv = project_params(cam, camera_in_base, model.points, t)[0]
         if not np.all(np.isfinite(uv)):
             continue
-        f = edges_from_projection(uv[None], model.edges, cam.width)
-        _, bs = match_fitted(f.x, f.y, f.length, f.angle, imf, tol)
-        key = (round(float(bs.sum()), 3), -info["rms_px"])
+        sc, _ = _edge_score(uv, model.edges, imf, tol, cam.width)
+        key = (round(sc, 3), -info["rms_px"])
         if best is None or key > best[0]:
             best = (key, t, info["rms_px"])
     if best is None:
         return th, float("nan")
     return best[1], best[2]
+
+
+def _best_of(group, validator, camera_in_base):
+    """The alternative that passes the constraints with the highest score."""
+    if len(group) == 1:
+        return group[0]
+    chk = validator.check(PoseArray.from_poses([d.pose_checked or d.pose_base for d in group]),
+                          camera_in_base)
+    return max(zip(group, chk.ok), key=lambda t: (bool(t[1]), t[0].score))[0]
 
 
 def _nms(dets, distance):

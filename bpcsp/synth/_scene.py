@@ -374,6 +374,13 @@ def _nominal_joints(targets_w, cam_xy, scenario) -> dict:
     if scenario != "switch":
         return joints
     joints["elevator_joint"] = SWITCH_ELEVATOR
+    return _centre_arm(joints, targets_w, cam_xy)
+
+
+def _centre_arm(joints, targets_w, cam_xy) -> dict:
+    """Set ``joints["arm_joint"]`` (in place, from its current value) so that the span
+    from the bottom of the lowest to the top of the highest of ``targets_w``
+    [(centre (3,), half height)] is centred vertically in the view."""
     for _ in range(4):
         x_c, z_c, pitch = _camera_link_offset(joints)
         elev = []
@@ -385,9 +392,112 @@ def _nominal_joints(targets_w, cam_xy, scenario) -> dict:
     return joints
 
 
+#: Keys of an ``extra_objects`` entry of :func:`make_scene`.
+EXTRA_KEYS = {"model", "entity", "height", "offset", "albedo", "decoy"}
+#: Joints :func:`make_scene` accepts in ``joints``.
+JOINTS = ("elevator_joint", "arm_joint")
+
+
+def _joint(value, name) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not np.isfinite(value):
+        raise InputError(f"expected a number{' or \'centre\'' if name == 'arm_joint' else ''}"
+                         f", got {value!r}", field=f"joints.{name}")
+    return float(value)
+
+
+def _length(value, where) -> float:
+    """Metres from a number (metres) or a string with a unit (``"60 in"``)."""
+    if isinstance(value, bool):
+        raise InputError(f"expected a length, got {value!r}", field=where)
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return float(value)
+    return float(parse_length(value, default_unit="m", field=where))
+
+
+def _albedo(value, where) -> np.ndarray:
+    """Linear RGB albedo from a name of :data:`ALBEDO` or three numbers in [0, 1]."""
+    if isinstance(value, str):
+        if value not in ALBEDO:
+            raise InputError(f"unknown albedo {value!r}; expected three numbers (linear "
+                             f"RGB, 0-1) or one of {', '.join(sorted(ALBEDO))}", field=where)
+        return np.array(ALBEDO[value], float)
+    try:
+        a = np.array(value, float).reshape(-1)
+    except (TypeError, ValueError):
+        a = np.zeros(0)
+    if a.shape != (3,) or not np.all(np.isfinite(a)) or np.any(a < 0) or np.any(a > 1):
+        raise InputError(f"expected three numbers in [0, 1] (linear RGB), got {value!r}",
+                         field=where)
+    return a
+
+
+def _plate_panels(model: ObjectModel, where) -> list:
+    """Flat painted regions of a plate's front face (``appearance.panels``: a display
+    window, a label), each ``{y, z, width, height, albedo}`` relative to the centre."""
+    out = []
+    for i, pn in enumerate(model.appearance.get("panels") or []):
+        w = f"{where}.appearance.panels[{i}]"
+        if not isinstance(pn, dict) or not {"width", "height", "albedo"} <= set(pn):
+            raise InputError("expected {y, z, width, height, albedo}", source=model.source,
+                             field=w)
+        out.append(dict(y=_length(pn.get("y", 0.0), w + ".y"),
+                        z=_length(pn.get("z", 0.0), w + ".z"),
+                        w=_length(pn["width"], w + ".width"),
+                        h=_length(pn["height"], w + ".height"),
+                        albedo=_albedo(pn["albedo"], w + ".albedo")))
+    return out
+
+
+def _extra_object(i: int, spec) -> dict:
+    """Validate one ``extra_objects`` entry and build its plate (wall frame)."""
+    where = f"extra_objects[{i}]"
+    if not isinstance(spec, dict):
+        raise InputError(f"expected a mapping, got {type(spec).__name__}", field=where)
+    bad = set(spec) - EXTRA_KEYS
+    if bad:
+        raise InputError(f"unknown key(s) {', '.join(sorted(bad))}; expected "
+                         f"{', '.join(sorted(EXTRA_KEYS))}", field=f"{where}.{sorted(bad)[0]}")
+    for k in ("model", "height"):
+        if k not in spec:
+            raise InputError("missing key", field=f"{where}.{k}")
+    model = spec["model"]
+    if not isinstance(model, ObjectModel):
+        model = _model(str(model))
+    entity = spec.get("entity", model.name)
+    if not isinstance(entity, str) or not entity:
+        raise InputError(f"expected a non-empty string, got {entity!r}", field=f"{where}.entity")
+    height = _length(spec["height"], f"{where}.height")
+    offset = _length(spec.get("offset", 0.0), f"{where}.offset")
+    hh = model.size[2] / 2
+    if height - hh < BASEBOARD_HEIGHT or height + hh > ROOM[2][1] - 0.3:
+        raise InputError(f"expected a centre height that keeps the object between the "
+                         f"baseboard and {ROOM[2][1] - 0.3:.1f} m, got {height:g} m",
+                         field=f"{where}.height")
+    if abs(offset) > 3.0:
+        raise InputError(f"expected an offset along the wall within +-3 m, got {offset:g} m",
+                         field=f"{where}.offset")
+    default = model.appearance.get("albedo", "ivory")
+    albedo = _albedo(spec.get("albedo", default), f"{where}.albedo")
+    screws = [(_length(sc.get("y", 0.0), f"{where}.appearance.screws"),
+               _length(sc.get("z", 0.0), f"{where}.appearance.screws"))
+              for sc in model.appearance.get("screws") or []]
+    pose_w = Pose([float(model.thickness), offset, height])
+    group = f"extra_{i}"
+    plate = _plate(f"{group}_{entity}", model, pose_w, albedo,
+                   _outlet_openings(model) + _switch_openings(model), screws, group=group)
+    panels = _plate_panels(model, where)
+    if panels:
+        plate.params["panels"] = panels
+    return dict(entity=entity, model=model, pose_w=pose_w, prim=plate,
+                decoy=bool(spec.get("decoy", False)))
+
+
 def make_scene(scenario: str = "easy", angle_deg: float = 0.0, distance_m: float = 2.0,
                repeat: int = 0, *, seed: int = 0, rng: np.random.Generator | None = None,
-               camera: Camera | None = None, jitter: bool = True) -> Scene:
+               camera: Camera | None = None, jitter: bool = True,
+               extra_objects=None, joints: dict | None = None,
+               aim: str | None = None) -> Scene:
     """Build the scene of one image of the protocol.
 
     Parameters
@@ -412,6 +522,27 @@ def make_scene(scenario: str = "easy", angle_deg: float = 0.0, distance_m: float
         Intrinsics; default :func:`default_camera` (640 x 480, 60 degree HFOV).
     jitter : bool
         Perturb the robot pose (+-1 cm, +-1 deg yaw), arm (+-0.5 deg), elevator (+-5 mm).
+    extra_objects : list of dict, optional
+        More wall-mounted objects on the prop wall, each rendered as a bevelled plate of
+        its model's extent (``thickness`` out of the wall, ``appearance.bevel``,
+        ``sockets`` / ``toggle`` openings, ``screws`` and flat ``panels`` such as a
+        display window). Keys: ``model`` (an :class:`~bpcsp.model.ObjectModel`, a
+        bundled model name or a YAML path), ``height`` (centre above the floor: metres
+        or ``"60 in"``), ``offset`` (along the wall, + to the viewer's right of the
+        outlet; default 0), ``entity`` (ground-truth name; default the model's name),
+        ``albedo`` (linear RGB in [0, 1] or an :data:`ALBEDO` name; default the
+        model's ``appearance.albedo``, else ivory) and ``decoy`` (True: listed in the
+        ground truth's ``decoys`` with ``kind: "object"``, not in ``objects``). The
+        wall grows to hold them.
+    joints : dict, optional
+        ``elevator_joint`` / ``arm_joint`` positions (metres / radians, URDF) replacing
+        the scenario's nominal ones before jitter; a missing joint keeps its nominal
+        value, and ``arm_joint: "centre"`` pitches the arm so that the aim object and
+        the extra objects are centred vertically in the view.
+    aim : str, optional
+        Entity whose front-face centre the camera is placed ``distance_m`` from and
+        faces (default the outlet, the outlet/switch midpoint for ``switch``); it
+        becomes the ground truth's ``target``.
     """
     if scenario not in _CONFIGS:
         raise InputError(f"unknown scenario {scenario!r}; expected one of "
@@ -428,6 +559,15 @@ def make_scene(scenario: str = "easy", angle_deg: float = 0.0, distance_m: float
     camera = camera or default_camera()
     cfg = _CONFIGS[scenario]
     switch = cfg.get("switch", False)
+    aim_entity = aim
+    if joints is not None:
+        if not isinstance(joints, dict):
+            raise InputError(f"expected a mapping of joint positions, got "
+                             f"{type(joints).__name__}", field="joints")
+        bad = set(joints) - set(JOINTS)
+        if bad:
+            raise InputError(f"unknown joint(s) {', '.join(sorted(bad))}; expected "
+                             f"{', '.join(JOINTS)}", field=f"joints.{sorted(bad)[0]}")
 
     outlet_model = _model("outlet_cover")
     cover_albedo = ALBEDO[cfg["cover"]]
@@ -436,11 +576,20 @@ def make_scene(scenario: str = "easy", angle_deg: float = 0.0, distance_m: float
     prims: list = []
     objects: list = []
     decoys: list = []
+    if extra_objects is not None and not isinstance(extra_objects, (list, tuple)):
+        raise InputError(f"expected a list of mappings, got {type(extra_objects).__name__}",
+                         field="extra_objects")
+    extras = [_extra_object(i, spec) for i, spec in enumerate(extra_objects or ())]
 
     # the prop wall and its baseboard
     wall_h = WALL_HEIGHT_SWITCH if switch else WALL_HEIGHT
     yc = SWITCH_OFFSET / 2 if switch else 0.0
     y_lo, y_hi = yc - WALL_WIDTH / 2, yc + WALL_WIDTH / 2
+    for ex in extras:   # the wall holds every extra object with 0.3 m to spare
+        half = ex["model"].size[1:] / 2
+        wall_h = max(wall_h, ex["pose_w"].xyz[2] + half[1] + 0.3)
+        y_lo = min(y_lo, ex["pose_w"].xyz[1] - half[0] - 0.3)
+        y_hi = max(y_hi, ex["pose_w"].xyz[1] + half[0] + 0.3)
     prims.append(_box("wall", (-WALL_THICKNESS, y_lo, 0.0), (0.0, y_hi, wall_h),
                       ALBEDO["wall"]))
     bb = np.array([[1, 0, 0, BASEBOARD_DEPTH], [-1, 0, 0, 0.01], [0, 1, 0, y_hi],
@@ -481,6 +630,28 @@ def make_scene(scenario: str = "easy", angle_deg: float = 0.0, distance_m: float
                                prim=plate))
         aim = (np.array(outlet_w.xyz) + np.array(sw_w.xyz)) / 2
 
+    # extra wall-mounted objects (and model decoys)
+    protocol_objects = list(objects)
+    for ex in extras:
+        prims.append(ex["prim"])
+        if ex["decoy"]:
+            decoys.append(dict(kind="object", entity=ex["entity"], model=ex["model"],
+                               pose_w=ex["pose_w"], prim=ex["prim"]))
+        else:
+            objects.append(dict(entity=ex["entity"], model=ex["model"], pose_w=ex["pose_w"],
+                                prim=ex["prim"]))
+    target = "light_switch" if switch else "outlet"
+    aimed = protocol_objects
+    if aim_entity is not None:
+        named = {o["entity"]: o for o in objects}
+        named.update({d["entity"]: d for d in decoys if "entity" in d})
+        if aim_entity not in named:
+            raise InputError(f"unknown aim {aim_entity!r}; objects: "
+                             f"{', '.join(sorted(named))}", field="aim")
+        target = aim_entity
+        aimed = [named[aim_entity]]
+        aim = np.array(aimed[0]["pose_w"].xyz)
+
     # decoy index cards with an outlet print (the cover's colour)
     for i, (kind, a, b, yaw) in enumerate(cfg["decoys"]):
         if kind == "card_wall":
@@ -497,8 +668,17 @@ def make_scene(scenario: str = "easy", angle_deg: float = 0.0, distance_m: float
     # the robot: camera at horizontal distance d from the aim point, yawed to face it
     th = np.radians(angle_deg)
     cam_xy = aim[:2] + distance_m * np.array([np.cos(th), np.sin(th)])
-    joints = _nominal_joints([(o["pose_w"].xyz, o["model"].size[2] / 2) for o in objects],
-                             cam_xy, scenario)
+    joints_in = joints
+    joints = _nominal_joints([(o["pose_w"].xyz, o["model"].size[2] / 2)
+                              for o in protocol_objects], cam_xy, scenario)
+    if joints_in is not None:
+        centre = joints_in.get("arm_joint") == "centre"
+        for name in JOINTS:
+            if name in joints_in and not (name == "arm_joint" and centre):
+                joints[name] = _joint(joints_in[name], name)
+        if centre:
+            joints = _centre_arm(joints, [(o["pose_w"].xyz, o["model"].size[2] / 2)
+                                          for o in aimed + extras], cam_xy)
     x_c, _, _ = _camera_link_offset(joints)
     psi = float(np.arctan2(aim[1] - cam_xy[1], aim[0] - cam_xy[0]))
     base_xy = cam_xy - x_c * np.array([np.cos(psi), np.sin(psi)])
@@ -529,5 +709,5 @@ def make_scene(scenario: str = "easy", angle_deg: float = 0.0, distance_m: float
                  repeat=repeat, seed=seed, camera=camera, joints=joints,
                  camera_pose=cam_pose, wall_pose=wall_pose, primitives=prims,
                  lights=lights, light_power=3.6, objects=objects, decoys=decoys,
-                 target="light_switch" if switch else "outlet", render=render,
+                 target=target, render=render,
                  floor_seed=seed)

@@ -1,0 +1,1302 @@
+"""``bpcsp bench``: time per stage of sense() and prime() against a floor, the pairing
+scaling study, and the peers (baseline, LINE-2D) on the same synthesized frames.
+
+Every figure is a ratio to *the floor*: grayscale + Gaussian pre-blur + Canny +
+``findContours`` of the same 640x480 protocol frames with the pipeline's own edge
+parameters, measured in the same run, interleaved with the stages.  Ratios are
+comparable across machines and loads where milliseconds are not.  Nothing here is
+asserted in tests; the benchmark is the place for numbers.
+
+Frames are rendered by :mod:`bpcsp.synth` once and cached (``~/.cache/bpcsp/
+bench-seed<seed>`` by default; rendering takes about a second per frame).  Frame i is
+scenario ``i mod 5``, viewing angle ``i mod 3``, distance ``i mod 4`` of the thesis
+protocol, so the default 12 frames cover every angle x distance pair.
+
+Example
+-------
+>>> from bpcsp.evaluate import run_bench, bench_markdown      # doctest: +SKIP
+>>> print(bench_markdown(run_bench(frames=12)))                # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import contextlib
+import cProfile
+import datetime as _dt
+import io
+import json
+import math
+import os
+import platform
+import pstats
+import sys
+import time
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+__all__ = ["run_bench", "bench_markdown", "run_scaling", "scaling_markdown", "run_peers",
+           "peers_markdown", "add_bench_parser", "bench_main", "protocol_frames",
+           "controlled_features", "floor_ms", "machine_info", "BENCH_STAGES", "BENCH_TARGETS",
+           "FLOOR_DEFINITION", "default_bench_dir"]
+
+#: sense() stages in execution order, with the names the issue uses.
+BENCH_STAGES: tuple[tuple[str, str], ...] = (
+    ("features", "image features"),
+    ("wave1", "wave-1 matching"),
+    ("pairing", "pairing"),
+    ("fits", "fits"),
+    ("wave2", "wave-2"),
+    ("pose", "PnP + validation"),
+    ("clustering", "clustering"),
+    ("refinement", "refinement"),
+)
+
+#: Targets (single process, one core) as ratios to the floor.
+BENCH_TARGETS: tuple[dict, ...] = (
+    {"id": "sense-110", "what": "sense(), 110 back-projections", "max_ratio": 4.0},
+    {"id": "sense-2000", "what": "sense(), 2000 back-projections", "max_ratio": 15.0},
+    {"id": "prime-2000", "what": "prime() of 2000 poses", "max_ratio": 10.0},
+    {"id": "end-to-end", "what": "detect --batch per image (read, prime, sense, refine, write)",
+     "max_ratio": 10.0},
+)
+
+FLOOR_DEFINITION = ("cv2.cvtColor(BGR->gray) + GaussianBlur(sigma=EdgeParams.blur_sigma) + "
+                    "Canny(EdgeParams.canny_low/high, L2gradient) + findContours(RETR_LIST, "
+                    "CHAIN_APPROX_NONE) of the same 640x480 frame; without the pre-blur Canny "
+                    "at the pipeline's low thresholds returns thousands of noise contours")
+
+#: Protocol cycle of the bench frames (thesis 5.3-5.4).
+_SCENARIOS = ("easy", "decoy", "low-contrast", "occlusion", "challenge")
+_ANGLES = (0, 45, 85)
+_DISTANCES = (1.5, 1.75, 2.0, 2.25)
+
+#: What makes each stage cost what it does (from cProfile of this implementation);
+#: quoted in the note of a missed target next to the measured hot spots.
+_STAGE_WHY = {
+    "features": ("the floor is only Canny + contours; on top of it come approxPolyDP of every "
+                 "contour in a Python loop, the Sobel magnitude, the sub-pixel ridge "
+                 "refinement of every segment (refine_segments, _extend_along_ridge: "
+                 "map_coordinates sampling along the normals) and the duplicate merge"),
+    "wave1": ("dense similarity of every bp_feature against every image feature (B x M "
+              "float64 arrays for three attributes), then argpartition + argsort per row: "
+              "linear in back-projections x image features"),
+    "pairing": "lexsort of the matches and the angle/scale filters over the pairs (numpy)",
+    "fits": "vectorised 2-D scale + translation per pair",
+    "wave2": "k-d tree queries (k=8) for every fitted feature of every fit",
+    "pose": ("batched Levenberg-Marquardt (solve_upright) over every wave-2 fit, run twice "
+             "(z free for the height check, z held for the output pose), plus the "
+             "validator's vectorised checks"),
+    "clustering": "sparse connected components over fits and their image features",
+    "refinement": ("per cluster winner, in Python: refine_on_edges from the fit and from its "
+                   "mirror yaw (several association rounds of a least-squares solve each), "
+                   "wave-2 rescoring of three candidates, re-projection, re-validation"),
+    "prime": ("pose composition, projection of every model point and the edges of every "
+              "back-projection: numpy over (N, P) arrays, dominated by per-call overhead "
+              "at these sizes"),
+    "read": "PNG decode (cv2.imread) of a 640x480 BGR frame",
+    "setup": ("a new camera pose builds a Detector: SceneGraph, the pose space and its convex "
+              "domain (cvxpy) and the sampler"),
+    "write": "json.dumps of the output line and the file write",
+}
+
+#: Functions that start each stage inside sense() (for the per-stage hot spots).
+_STAGE_ROOTS = {
+    "features": ("extract_oriented_edges", "to_gray"),
+    "wave1": ("match_wave1",),
+    "pairing": ("_pairs",),
+    "wave2": ("match_fitted",),
+    "pose": ("solve_upright", "check", "params_from_poses", "poses_from_params"),
+    "clustering": ("connected_components",),
+    "refinement": ("_refine_with_mirror", "_make_detection", "_nms"),
+    "prime": ("prime",),
+    "setup": ("detector_for",),
+    "read": ("read_image",),
+}
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def default_bench_dir(seed: int = 0) -> Path:
+    """Frame cache of the benchmark: ``$BPCSP_CACHE`` or ``~/.cache/bpcsp``, then
+    ``bench-seed<seed>``."""
+    root = os.environ.get("BPCSP_CACHE") or os.path.join(os.path.expanduser("~"), ".cache",
+                                                         "bpcsp")
+    return Path(root) / f"bench-seed{int(seed)}"
+
+
+def _version(mod: str) -> str | None:
+    try:
+        from importlib.metadata import version
+
+        return version(mod)
+    except Exception:  # noqa: BLE001 - not installed / not a distribution
+        return None
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.lower().startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def machine_info(threads: dict | None = None) -> dict:
+    """CPU, OS, Python and library versions, and the thread settings of the run."""
+    import scipy
+
+    import bpcsp
+
+    try:
+        affinity = sorted(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        affinity = None
+    return {
+        "cpu": _cpu_model(), "logical_cpus": os.cpu_count(), "cpu_affinity": affinity,
+        "platform": platform.platform(), "python": platform.python_version(),
+        "libraries": {"bpcsp": bpcsp.__version__, "numpy": np.__version__,
+                      "scipy": scipy.__version__, "opencv": cv2.__version__,
+                      "opencv-python-headless": _version("opencv-python-headless"),
+                      "opencv-contrib-python-headless": _version("opencv-contrib-python-headless"),
+                      "cvxpy": _version("cvxpy"), "matplotlib": _version("matplotlib")},
+        "cv2_linemod": hasattr(cv2, "linemod"),
+        "threads": dict(threads or {}),
+        "env": {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                                                "MKL_NUM_THREADS") if os.environ.get(k)},
+    }
+
+
+@contextlib.contextmanager
+def single_core(pin: bool = True):
+    """One OpenCV thread and (``pin``) the process pinned to one CPU; restored after.
+
+    Yields the settings as a dict for the report.
+    """
+    old_threads = cv2.getNumThreads()
+    old_aff = None
+    info = {"cv2_threads": 1}
+    cv2.setNumThreads(1)
+    if pin and hasattr(os, "sched_setaffinity"):
+        try:
+            old_aff = os.sched_getaffinity(0)
+            cpu = max(old_aff)
+            os.sched_setaffinity(0, {cpu})
+            info["pinned_cpu"] = cpu
+        except OSError:  # pragma: no cover - not permitted
+            old_aff = None
+    info.setdefault("pinned_cpu", None)
+    try:
+        yield info
+    finally:
+        cv2.setNumThreads(old_threads)
+        if old_aff is not None:
+            os.sched_setaffinity(0, old_aff)
+
+
+def protocol_frames(frames: int = 12, *, data_dir=None, seed: int = 0,
+                    progress: bool = False) -> tuple[Path, list]:
+    """Render (or reuse) ``frames`` protocol frames; returns (folder, manifest lines).
+
+    Frame i is scenario ``i mod 5``, angle ``i mod 3``, distance ``i mod 4``,
+    repeat ``i // 60``; images already in the folder are not rendered again.
+    """
+    from ..errors import InputError
+    from ..synth import write_dataset
+
+    if isinstance(frames, bool) or not isinstance(frames, int) or frames < 1:
+        raise InputError(f"expected a positive number of frames, got {frames!r}",
+                         field="frames")
+    out = Path(data_dir) if data_dir is not None else default_bench_dir(seed)
+    lines = []
+    it: Iterable = range(frames)
+    if progress:
+        try:
+            from tqdm import tqdm
+            it = tqdm(it, desc="bench frames", unit="img", file=sys.stderr)
+        except ImportError:  # pragma: no cover
+            pass
+    for i in it:
+        s, a, d = _SCENARIOS[i % 5], _ANGLES[i % 3], _DISTANCES[i % 4]
+        rep = i // 60
+        manifest = write_dataset(out, seed=seed, scenarios=(s,), angles=(a,), distances=(d,),
+                                 per_position=rep + 1, progress=False)
+        text = manifest.read_text().splitlines()
+        lines.append(json.loads(text[rep]))
+    (out / "bench-manifest.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines))
+    return out, lines
+
+
+def _edge_params():
+    from ..engine import SenseParams
+
+    return SenseParams().edges
+
+
+def floor_ms(image, edges=None) -> float:
+    """One measurement of the floor on ``image`` (milliseconds); see FLOOR_DEFINITION."""
+    e = edges or _edge_params()
+    t0 = time.perf_counter()
+    gray = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.ndim == 3 else image
+    if e.blur_sigma > 0:
+        gray = cv2.GaussianBlur(gray, (0, 0), e.blur_sigma)
+    canny = cv2.Canny(gray, e.canny_low, e.canny_high, L2gradient=True)
+    cv2.findContours(canny, cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
+    return (time.perf_counter() - t0) * 1e3
+
+
+def _median(values) -> float | None:
+    v = [float(x) for x in values if x is not None and np.isfinite(x)]
+    return float(np.median(v)) if v else None
+
+
+def _ratio(ms, floor) -> float | None:
+    if ms is None or not floor:
+        return None
+    return float(ms) / float(floor)
+
+
+def _plain(obj):
+    """JSON-safe copy: numpy scalars/arrays to Python, NaN/inf to None, tuples to lists."""
+    if isinstance(obj, dict):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return [_plain(v) for v in obj.tolist()]
+    if isinstance(obj, (np.bool_, bool)):
+        return bool(obj)
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        f = float(obj)
+        return f if math.isfinite(f) else None
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def _write_json(result: dict, path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(_plain(result), indent=1, allow_nan=False) + "\n")
+    return path
+
+
+class _Frame:
+    """One bench frame: image, ground truth, camera, pose and the priming Detector."""
+
+    def __init__(self, base: Path, line: dict, cameras: dict):
+        from ..io import read_camera_info, read_image
+        from ..pipeline import Detector, parse_camera_pose
+
+        self.base, self.line = base, line
+        self.name = line["image"]
+        self.image = read_image(base / line["image"])
+        gt_rel = line.get("ground_truth")
+        self.ground_truth = json.loads((base / gt_rel).read_text()) if gt_rel else {}
+        key = str(base / line["camera_info"])
+        if key not in cameras:
+            cameras[key] = read_camera_info(base / line["camera_info"])
+        self.camera = cameras[key]
+        self.camera_in_base = parse_camera_pose(line["camera_pose"])
+        self.target = line.get("target", "outlet")
+        self.detector = Detector(self.target, self.camera, self.camera_in_base, method="priming")
+
+
+def samples_of_size(detector, size: int, *, rng=None):
+    """Exactly ``size`` visible pose samples of the detector's pose space.
+
+    The pose space is sampled ever denser (fraction 0.5, 0.35, ...) until at least
+    ``size`` samples are visible, then ``size`` of them are drawn without replacement
+    (``rng``). Returns (PoseArray, info) where info says the fraction used and whether
+    the pose space had to be tiled (fewer visible samples than ``size``).
+    """
+    from ..engine import prime
+
+    rng = rng if rng is not None else np.random.default_rng(0)
+    det = detector
+    fraction, visible = 0.5, None
+    for _ in range(10):
+        s = det.pose_space.sample(fraction=fraction)
+        primed = prime(det.target.model, det.camera, det.camera_in_base, s)
+        visible = primed.poses_base
+        if len(visible) >= size:
+            break
+        fraction *= 0.7
+    n = len(visible)
+    if n == 0:
+        return visible, {"fraction": fraction, "available": 0, "tiled": False}
+    if n >= size:
+        idx = np.sort(rng.choice(n, size, replace=False))
+    else:
+        idx = np.resize(np.arange(n), size)
+    return visible[idx], {"fraction": round(fraction, 4), "available": n, "tiled": n < size}
+
+
+# --------------------------------------------------------------------------- profiling
+
+
+def _func_label(key) -> str:
+    file, line, name = key
+    if file == "~":
+        return name
+    parts = Path(file).parts
+    if "bpcsp" in parts:
+        i = len(parts) - 1 - parts[::-1].index("bpcsp")
+        file = "/".join(parts[i:])
+    elif "site-packages" in parts:
+        i = parts.index("site-packages")
+        file = "/".join(parts[i + 1:])
+    else:
+        file = Path(file).name
+    return f"{file}:{line}({name})"
+
+
+def _profile(fn, calls: int = 1):
+    prof = cProfile.Profile()
+    for _ in range(calls):
+        prof.enable()
+        fn()
+        prof.disable()
+    return pstats.Stats(prof, stream=io.StringIO())
+
+
+def _hotspots(stats: pstats.Stats, *, calls: int = 1, top: int = 8, roots=None) -> list:
+    """Top functions by self time (ms per call of the profiled code).
+
+    With ``roots`` (function names) only those functions and what they call
+    (transitively) are ranked: the hot spots of one stage.
+    """
+    raw = stats.stats  # {func: (cc, nc, tt, ct, callers)}
+    keys = list(raw)
+    if roots:
+        callees: dict = {}
+        for f, (_, _, _, _, callers) in raw.items():
+            for c in callers:
+                callees.setdefault(c, set()).add(f)
+        todo = [k for k in keys if k[2] in roots]
+        seen = set(todo)
+        while todo:
+            f = todo.pop()
+            for g in callees.get(f, ()):
+                if g not in seen:
+                    seen.add(g)
+                    todo.append(g)
+        keys = [k for k in keys if k in seen]
+    rows = []
+    for k in sorted(keys, key=lambda k: -raw[k][2])[:top]:
+        cc, nc, tt, ct, _ = raw[k]
+        rows.append({"function": _func_label(k), "calls": int(nc) // max(1, calls),
+                     "self_ms": tt * 1e3 / calls, "cumulative_ms": ct * 1e3 / calls})
+    return rows
+
+
+# --------------------------------------------------------------------------- stage bench
+
+
+def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500, 2000), *,
+              data_dir=None, seed: int = 0, repeats: int = 3, warmup: int = 1,
+              end_to_end: bool = True, profile: bool = True, pin: bool = True,
+              progress: bool = False) -> dict:
+    """Median time per sense() stage and of prime() for each number of back-projections,
+    and of ``detect --batch`` per image, each as a ratio to the floor.
+
+    Parameters
+    ----------
+    frames : int
+        Protocol frames (rendered once into ``data_dir`` and reused).
+    json_out : path, optional
+        Also write the result there as JSON.
+    sizes : sequence of int
+        Numbers of back-projections; each is drawn from the frame's pose space.
+    data_dir : path, optional
+        Frame cache; :func:`default_bench_dir` by default.
+    repeats, warmup : int
+        Timed and untimed runs per frame and size; the median over repeats is taken
+        per frame, then the median over frames.
+    end_to_end : bool
+        Also time ``BatchDetector("priming").process`` + writing the output line.
+    profile : bool
+        cProfile one sense() per size (and one batch line) after the timing, for the
+        hot spots named in the notes.
+    pin : bool
+        Pin the process to one CPU (and cv2 to one thread) while measuring.
+
+    Returns
+    -------
+    dict
+        ``machine``, ``floor``, ``sizes`` (per size: stages with median ms and ratio,
+        sense and prime totals, median counts), ``end_to_end``, ``targets`` (met or
+        not, with a note naming the stage that holds a missed one back), ``hotspots``.
+
+    Notes
+    -----
+    1. Render/reuse the frames; for each frame and size draw the pose samples and
+       prime once (untimed).
+    2. For every repeat, frame and size (size order rotated per repeat): one floor
+       measurement, prime() timed, sense() timed (wall clock and its own stage
+       timer).
+    3. End to end: a fresh BatchDetector per repeat processes every frame (each frame
+       has its own camera pose, so each primes), the line is written to a file.
+    4. Ratios = median ms / median floor ms of the same run.
+    """
+    from ..engine import prime, sense
+    from ..io import to_gray  # noqa: F401 - imported for the profile's warm state
+    from ..pipeline import BatchDetector
+
+    sizes = [int(s) for s in sizes]
+    base, lines = protocol_frames(frames, data_dir=data_dir, seed=seed, progress=progress)
+    cameras: dict = {}
+    edges = _edge_params()
+    floors: list[float] = []
+    started = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    t_start = time.perf_counter()
+    with single_core(pin) as threads:
+        fr = [_Frame(base, ln, cameras) for ln in lines]
+        primed: dict = {}
+        info: dict = {}
+        samples: dict = {}
+        for k, f in enumerate(fr):
+            for s in sizes:
+                rng = np.random.default_rng([seed, k, s])
+                smp, inf = samples_of_size(f.detector, s, rng=rng)
+                samples[k, s] = smp
+                info[k, s] = inf
+                primed[k, s] = prime(f.detector.target.model, f.camera, f.camera_in_base, smp)
+        per = {(k, s): {"sense": [], "prime": [], "stages": [], "counts": []}
+               for k in range(len(fr)) for s in sizes}
+        for rep in range(warmup + repeats):
+            order = sizes[rep % len(sizes):] + sizes[:rep % len(sizes)]
+            for k, f in enumerate(fr):
+                det = f.detector
+                for s in order:
+                    fl = floor_ms(f.image, edges)
+                    t0 = time.perf_counter()
+                    prime(det.target.model, f.camera, f.camera_in_base, samples[k, s])
+                    t1 = time.perf_counter()
+                    r = sense(f.image, primed[k, s], params=det.params, validator=det.validator,
+                              entity=det.target.entity)
+                    t2 = time.perf_counter()
+                    if rep < warmup:
+                        continue
+                    floors.append(fl)
+                    rec = per[k, s]
+                    rec["prime"].append((t1 - t0) * 1e3)
+                    rec["sense"].append((t2 - t1) * 1e3)
+                    rec["stages"].append(dict(r.times_ms))
+                    rec["counts"].append(dict(r.counts))
+        e2e = None
+        if end_to_end:
+            e2e_rows: list[list] = [[] for _ in fr]
+            out_path = base / ".bench-detections.jsonl"
+            for rep in range(warmup + repeats):
+                runner = BatchDetector("priming")
+                with open(out_path, "w") as fh:
+                    for k, f in enumerate(fr):
+                        fl = floor_ms(f.image, edges)
+                        t0 = time.perf_counter()
+                        rec = runner.process(f.line, base)
+                        t1 = time.perf_counter()
+                        fh.write(json.dumps(rec) + "\n")
+                        fh.flush()
+                        t2 = time.perf_counter()
+                        if rep < warmup:
+                            continue
+                        floors.append(fl)
+                        tm = dict(rec.get("timing_ms", {}))
+                        tm.pop("total", None)
+                        sense_ms = sum(v for kk, v in tm.items() if kk not in ("read", "prime"))
+                        e2e_rows[k].append({
+                            "total": (t2 - t0) * 1e3, "read": tm.get("read", 0.0),
+                            "prime": tm.get("prime", 0.0), "sense": sense_ms,
+                            "write": (t2 - t1) * 1e3,
+                            "setup": max(0.0, (t1 - t0) * 1e3 - sense_ms - tm.get("read", 0.0)
+                                         - tm.get("prime", 0.0)),
+                            "error": rec.get("error"),
+                            "stages": {kk: v for kk, v in tm.items() if kk not in ("read", "prime")},
+                        })
+            with contextlib.suppress(OSError):
+                out_path.unlink()
+            e2e = e2e_rows
+        hot = {}
+        if profile:
+            f0 = fr[0]
+            det = f0.detector
+            for s in sizes:
+                p = primed[0, s]
+                st = _profile(lambda p=p: sense(f0.image, p, params=det.params,
+                                                validator=det.validator,
+                                                entity=det.target.entity), calls=3)
+                hot[f"sense-{s}"] = {"stats": st, "calls": 3}
+            s_max = max(sizes)
+            st = _profile(lambda: prime(det.target.model, f0.camera, f0.camera_in_base,
+                                        samples[0, s_max]), calls=5)
+            hot[f"prime-{s_max}"] = {"stats": st, "calls": 5}
+            if end_to_end:
+                def one_line():
+                    BatchDetector("priming").process(f0.line, base)
+                st = _profile(one_line, calls=3)
+                hot["end-to-end"] = {"stats": st, "calls": 3}
+    floor_med = _median(floors)
+    result: dict[str, Any] = {
+        "schema": "bpcsp-bench/1",
+        "created": started,
+        "wall_s": round(time.perf_counter() - t_start, 2),
+        "machine": machine_info(threads),
+        "data_dir": str(base), "seed": seed,
+        "frames": [f.name for f in fr], "repeats": repeats, "warmup": warmup,
+        "floor": {"definition": FLOOR_DEFINITION, "median_ms": floor_med,
+                  "min_ms": float(min(floors)) if floors else None,
+                  "p90_ms": float(np.percentile(floors, 90)) if floors else None,
+                  "n": len(floors)},
+        "stage_names": dict(BENCH_STAGES),
+    }
+    size_rows = []
+    for s in sizes:
+        stage_frame_meds = {name: [] for name, _ in BENCH_STAGES}
+        sense_meds, prime_meds = [], []
+        counts_all: dict[str, list] = {}
+        for k in range(len(fr)):
+            rec = per[k, s]
+            sense_meds.append(_median(rec["sense"]))
+            prime_meds.append(_median(rec["prime"]))
+            for name, _ in BENCH_STAGES:
+                stage_frame_meds[name].append(_median([t.get(name, 0.0) for t in rec["stages"]]))
+            for c in rec["counts"]:
+                for key, v in c.items():
+                    if isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool):
+                        counts_all.setdefault(key, []).append(float(v))
+        stages = {}
+        for name, label in BENCH_STAGES:
+            ms = _median(stage_frame_meds[name])
+            stages[name] = {"label": label, "median_ms": ms, "ratio": _ratio(ms, floor_med)}
+        sense_ms = _median(sense_meds)
+        prime_ms = _median(prime_meds)
+        size_rows.append({
+            "requested": s,
+            "backprojections": _median([len(primed[k, s]) for k in range(len(fr))]),
+            "sampling": [info[k, s] for k in range(len(fr))],
+            "stages": stages,
+            "sense": {"median_ms": sense_ms, "ratio": _ratio(sense_ms, floor_med),
+                      "min_frame_ms": min((v for v in sense_meds if v is not None), default=None),
+                      "max_frame_ms": max((v for v in sense_meds if v is not None), default=None)},
+            "prime": {"median_ms": prime_ms, "ratio": _ratio(prime_ms, floor_med)},
+            "counts": {key: _median(v) for key, v in counts_all.items()},
+        })
+    result["sizes"] = size_rows
+    if e2e is not None:
+        comp = {}
+        for key in ("total", "read", "setup", "prime", "sense", "write"):
+            ms = _median([_median([r[key] for r in rows]) for rows in e2e if rows])
+            comp[key] = {"median_ms": ms, "ratio": _ratio(ms, floor_med)}
+        st = {}
+        for name, label in BENCH_STAGES:
+            ms = _median([_median([r["stages"].get(name, 0.0) for r in rows])
+                          for rows in e2e if rows])
+            st[name] = {"label": label, "median_ms": ms, "ratio": _ratio(ms, floor_med)}
+        errors = sorted({r["error"] for rows in e2e for r in rows if r["error"]})
+        result["end_to_end"] = {
+            "what": ("BatchDetector('priming').process(line) + json line write, fresh "
+                     "BatchDetector per repeat; every protocol frame has its own camera "
+                     "pose, so every line builds a Detector and primes"),
+            "components": comp, "stages": st, "errors": errors,
+        }
+    result["hotspots"] = {k: {"top": _hotspots(v["stats"], calls=v["calls"]),
+                              "by_stage": {stage: _hotspots(v["stats"], calls=v["calls"],
+                                                            top=5, roots=roots)
+                                           for stage, roots in _STAGE_ROOTS.items()}}
+                          for k, v in hot.items()}
+    result["targets"] = _targets(result)
+    result = _plain(result)
+    if json_out is not None:
+        _write_json(result, json_out)
+    return result
+
+
+def _row_of(result, size):
+    for r in result.get("sizes", []):
+        if r["requested"] == size:
+            return r
+    return None
+
+
+def _holdback(parts: dict, floor: float | None, hot: dict | None, *, limit: float) -> str:
+    """Note naming the part that holds a missed target back, why, and its hot spots."""
+    items = [(k, v["median_ms"]) for k, v in parts.items() if v.get("median_ms") is not None]
+    total = sum(ms for _, ms in items) or 1.0
+    items.sort(key=lambda kv: -kv[1])
+    if not items:
+        return "no stage times"
+    bits = []
+    for name, ms in items[:2]:
+        r = _ratio(ms, floor)
+        bits.append(f"{name} {ms:.1f} ms = {r:.1f}x floor ({100 * ms / total:.0f}%)")
+    top = items[0][0]
+    note = "held back by " + "; then ".join(bits)
+    if items[0][1] / (floor or 1.0) > limit:
+        note += f" -- {top} alone exceeds the target"
+    why = _STAGE_WHY.get(top)
+    if why:
+        note += f". Why: {why}"
+    if hot:
+        spots = hot.get("by_stage", {}).get(top) or []
+        spots = [h for h in spots if h["self_ms"] >= 0.05][:3]
+        if spots:
+            note += ". Hot spots (self ms/call): " + ", ".join(
+                f"{h['function']} {h['self_ms']:.2f}" for h in spots)
+    return note
+
+
+def _targets(result: dict) -> list:
+    floor = result["floor"]["median_ms"]
+    hot = result.get("hotspots", {})
+    out = []
+    for t in BENCH_TARGETS:
+        row = dict(t)
+        measured, parts, hk = None, None, None
+        if t["id"].startswith("sense-"):
+            r = _row_of(result, int(t["id"].split("-")[1]))
+            if r:
+                measured = r["sense"]["ratio"]
+                parts = r["stages"]
+                hk = hot.get(t["id"])
+        elif t["id"] == "prime-2000":
+            r = _row_of(result, 2000)
+            if r:
+                measured = r["prime"]["ratio"]
+                parts = {"prime": r["prime"]}
+                hk = hot.get("prime-2000")
+        elif t["id"] == "end-to-end" and "end_to_end" in result:
+            c = result["end_to_end"]["components"]
+            measured = c["total"]["ratio"]
+            parts = {k: c[k] for k in ("read", "setup", "prime", "write")}
+            parts.update({name: v for name, v in result["end_to_end"]["stages"].items()})
+            hk = hot.get("end-to-end")
+            if hk:  # per-stage hot spots of the batch line come from its sense()
+                hk = {"by_stage": {**(hot.get("sense-110", {}).get("by_stage", {})),
+                                   **{k: v for k, v in hk["by_stage"].items()
+                                      if k in ("setup", "read", "prime")}}}
+        row["measured_ratio"] = measured
+        if measured is None:
+            row["met"] = None
+            row["note"] = "not measured in this run"
+        else:
+            row["met"] = bool(measured <= t["max_ratio"])
+            row["note"] = "" if row["met"] else _holdback(parts, floor, hk,
+                                                          limit=t["max_ratio"])
+        out.append(row)
+    return out
+
+
+def _fmt(v, spec=".1f", none="–"):
+    if v is None:
+        return none
+    return format(v, spec)
+
+
+def bench_markdown(result: dict) -> str:
+    """The benchmark (and scaling / peers sections when present) as Markdown."""
+    out = []
+    m = result.get("machine", {})
+    out.append("# bpcsp bench")
+    out.append("")
+    if m:
+        libs = ", ".join(f"{k} {v}" for k, v in m.get("libraries", {}).items() if v)
+        thr = m.get("threads", {})
+        out.append(f"- CPU: {m.get('cpu')} ({m.get('logical_cpus')} logical CPUs); "
+                   f"pinned to CPU {thr.get('pinned_cpu')}, cv2 threads "
+                   f"{thr.get('cv2_threads')}")
+        out.append(f"- {m.get('platform')}, Python {m.get('python')}; {libs}")
+        if m.get("env"):
+            out.append(f"- thread env: {m['env']}")
+    if "floor" in result:
+        f = result["floor"]
+        out.append(f"- floor: {_fmt(f['median_ms'], '.3f')} ms median (min "
+                   f"{_fmt(f['min_ms'], '.3f')}, p90 {_fmt(f['p90_ms'], '.3f')}, n={f['n']}) = "
+                   f"{f['definition']}")
+        out.append(f"- {len(result['frames'])} frames ({result['data_dir']}), {result['repeats']}"
+                   f" repeats after {result['warmup']} warm-up; medians per frame, then over "
+                   f"frames; every figure is x floor")
+    if result.get("sizes"):
+        sizes = result["sizes"]
+        out.append("")
+        out.append("## sense() stages and prime(), x floor")
+        out.append("")
+        out.append("| stage | " + " | ".join(f"{int(r['requested'])} bp" for r in sizes) + " |")
+        out.append("|---|" + "---:|" * len(sizes))
+        for name, label in BENCH_STAGES:
+            out.append(f"| {label} | " + " | ".join(
+                _fmt(r["stages"][name]["ratio"], ".2f") for r in sizes) + " |")
+        out.append("| **sense() total** | " + " | ".join(
+            f"**{_fmt(r['sense']['ratio'], '.1f')}**" for r in sizes) + " |")
+        out.append("| **prime()** | " + " | ".join(
+            f"**{_fmt(r['prime']['ratio'], '.2f')}**" for r in sizes) + " |")
+        out.append("| sense() ms | " + " | ".join(
+            _fmt(r["sense"]["median_ms"], ".1f") for r in sizes) + " |")
+        out.append("| prime() ms | " + " | ".join(
+            _fmt(r["prime"]["median_ms"], ".2f") for r in sizes) + " |")
+        for key in ("image_features", "matches", "pairs_examined", "pairs", "fits_wave2",
+                    "valid", "clusters", "accepted"):
+            out.append(f"| {key} (median) | " + " | ".join(
+                _fmt(r["counts"].get(key), ".0f") for r in sizes) + " |")
+    if result.get("end_to_end"):
+        e = result["end_to_end"]
+        c = e["components"]
+        out.append("")
+        out.append("## detect --batch, per image, x floor")
+        out.append("")
+        out.append("| total | read | setup (Detector, pose space) | prime | sense | write |")
+        out.append("|---:|---:|---:|---:|---:|---:|")
+        out.append("| " + " | ".join(f"{_fmt(c[k]['ratio'], '.1f')} ({_fmt(c[k]['median_ms'], '.1f')} ms)"
+                                     for k in ("total", "read", "setup", "prime", "sense",
+                                               "write")) + " |")
+        out.append("")
+        out.append("sense() stages inside: " + ", ".join(
+            f"{v['label']} {_fmt(v['ratio'], '.1f')}" for v in e["stages"].values()))
+        if e.get("errors"):
+            out.append(f"errors: {e['errors']}")
+    if result.get("targets"):
+        out.append("")
+        out.append("## Targets (single process, one core)")
+        out.append("")
+        out.append("| target | limit | measured | met | note |")
+        out.append("|---|---:|---:|:---:|---|")
+        for t in result["targets"]:
+            met = "–" if t["met"] is None else ("yes" if t["met"] else "**no**")
+            out.append(f"| {t['what']} | {t['max_ratio']:.0f}x | "
+                       f"{_fmt(t['measured_ratio'], '.1f')}x | {met} | {t['note']} |")
+    if result.get("hotspots"):
+        out.append("")
+        out.append("## Hot spots (cProfile, frame 0; self time per call)")
+        for key, h in result["hotspots"].items():
+            out.append("")
+            out.append(f"**{key}**: " + "; ".join(
+                f"{x['function']} {x['self_ms']:.2f} ms ({x['calls']} calls)"
+                for x in h["top"][:6]))
+    if result.get("scaling"):
+        out.append("")
+        out.append(scaling_markdown(result["scaling"]))
+    if result.get("peers"):
+        out.append("")
+        out.append(peers_markdown(result["peers"]))
+    return "\n".join(out) + "\n"
+
+
+# --------------------------------------------------------------------------- scaling
+
+
+def controlled_features(primed, n: int, *, base=None, tol=None, rng=None, spread: float = 0.05,
+                        max_rounds: int = 40):
+    """Image features under which every bp_feature has at least ``n`` wave-1 candidates.
+
+    Starting from ``base`` (e.g. a frame's image features; none by default), jittered
+    copies of the bp_features short of ``n`` candidates are added (midpoint within
+    ``spread`` image widths, angle within 2 deg, length within 10%: all well inside the
+    wave-1 tolerances) until none is short.  With ``max_matches_per_feature = N <= n``
+    every bp_feature then keeps exactly N matches, so the pairs examined are exactly
+    ``L*N - 1`` (second-order) and ``C(L,2)*N^2`` (exhaustive) per back-projection.
+
+    Returns
+    -------
+    OrientedEdges
+    """
+    from ..features import OrientedEdges
+    from ..features._matching import WAVE1, similarity
+
+    tol = tol or WAVE1
+    rng = rng if rng is not None else np.random.default_rng(0)
+    bp = primed.bp_features
+    width = float(bp.image_width)
+    if base is None:
+        base = OrientedEdges.empty(width)
+    p1, p2, owner = [base.p1], [base.p2], [base.owner]
+    next_owner = int(base.owner.max()) + 1 if len(base) else 0
+    mid_bp = bp.midpoints_px
+    len_bp = bp.lengths_px
+    for _ in range(max_rounds):
+        cur1, cur2 = np.concatenate(p1), np.concatenate(p2)
+        cur = OrientedEdges(cur1, cur2, np.zeros(len(cur1), int), width)
+        counts = np.zeros(len(bp), int)
+        if len(cur):
+            for start in range(0, len(bp), 2048):
+                sl = slice(start, start + 2048)
+                _, ok = similarity(bp.x[sl, None], bp.y[sl, None], bp.length[sl, None],
+                                   bp.angle[sl, None], cur.x[None], cur.y[None],
+                                   cur.length[None], cur.angle[None], tol)
+                counts[sl] = ok.sum(1)
+        short = np.flatnonzero(counts < n)
+        if len(short) == 0:
+            break
+        # add a quarter of the deficit (at least one) per short feature: copies also
+        # serve the feature's neighbours, so the set stays near the minimum
+        k = np.maximum(1, (n - counts[short] + 3) // 4)
+        src = np.repeat(short, k)
+        r = spread * width * np.sqrt(rng.uniform(0, 1, len(src)))
+        phi = rng.uniform(0, 2 * np.pi, len(src))
+        mid = mid_bp[src] + np.c_[r * np.cos(phi), r * np.sin(phi)]
+        ang = bp.angle[src] + np.radians(rng.uniform(-2, 2, len(src)))
+        half = 0.5 * len_bp[src] * rng.uniform(0.9, 1.1, len(src))
+        d = np.c_[np.cos(ang), np.sin(ang)] * half[:, None]
+        p1.append(mid - d)
+        p2.append(mid + d)
+        owner.append(np.arange(next_owner, next_owner + len(src)))
+        next_owner += len(src)
+    else:  # pragma: no cover - only with absurd n
+        raise RuntimeError(f"could not give every bp_feature {n} candidates")
+    return OrientedEdges(np.concatenate(p1), np.concatenate(p2), np.concatenate(owner), width)
+
+
+def _loglog_slope(x, y) -> float | None:
+    x = np.asarray(x, float)
+    y = np.asarray(y, float)
+    ok = (x > 0) & (y > 0) & np.isfinite(y)
+    if ok.sum() < 2:
+        return None
+    return float(np.polyfit(np.log(x[ok]), np.log(y[ok]), 1)[0])
+
+
+def run_scaling(ns: Sequence[int] = (5, 10, 20, 40, 80), *, frame: int = 0, data_dir=None,
+                seed: int = 0, backprojections: int = 110, repeats: int = 5, warmup: int = 1,
+                modes: Sequence[str] = ("second-order", "exhaustive"), out_dir=None,
+                pin: bool = True, primed=None, image_features=None, floor_image=None,
+                progress: bool = False) -> dict:
+    """Pairs examined and time against the matches per feature N, for both pairings.
+
+    Parameters
+    ----------
+    ns : sequence of int
+        Matches kept per bp_feature (``SenseParams.max_matches_per_feature``).
+    frame : int
+        Protocol frame whose image features and camera pose are used.
+    backprojections : int
+        Back-projections (drawn from the frame's pose space).
+    out_dir : path, optional
+        Where to write ``scaling.png`` (the log-log plot).
+    primed, image_features, floor_image : optional
+        Controlled inputs instead of a protocol frame (tests): a BackProjections, the
+        base image features, an image for the floor.
+
+    Returns
+    -------
+    dict
+        ``rows`` (per mode and N: pairs examined in total and per back-projection, the
+        closed form ``L*N-1`` / ``C(L,2)*N^2``, exact or not, pairs kept, stage ms and
+        ratios), ``exponents`` (least-squares slopes on log-log), ``pair_ratio`` at
+        N=10 against the thesis's 39 vs 600, ``plot``.
+
+    Notes
+    -----
+    The image features are the frame's own plus jittered clutter copies of the
+    bp_features (:func:`controlled_features`), enough that every bp_feature has at least
+    max(ns) wave-1 candidates: N is then controlled exactly.  Wave 2 is asked for more
+    distinct features than the model has, so no fit reaches pose estimation: the study
+    times the stages that the pairing drives (pairing, fits, wave 2) and nothing else.
+    """
+    from ..engine import NoValidator, SenseParams, prime, sense
+    from ..features import extract_oriented_edges
+
+    ns = sorted({int(n) for n in ns})
+    edges = _edge_params()
+    src = {}
+    with single_core(pin) as threads:
+        if primed is None:
+            base, lines = protocol_frames(frame + 1, data_dir=data_dir, seed=seed,
+                                          progress=progress)
+            f = _Frame(base, lines[frame], {})
+            smp, _ = samples_of_size(f.detector, backprojections,
+                                     rng=np.random.default_rng([seed, frame, backprojections]))
+            primed = prime(f.detector.target.model, f.camera, f.camera_in_base, smp)
+            image_features = extract_oriented_edges(f.image, edges)
+            floor_image = f.image
+            src = {"frame": f.name}
+        n_edges = len(primed.model.edges)
+        imf = controlled_features(primed, max(ns), base=image_features,
+                                  rng=np.random.default_rng(seed))
+        floors = []
+        rows = []
+        params0 = SenseParams(refine=False, min_matched_features=n_edges + 1)
+        for mode in modes:
+            for n in ns:
+                p = params0.with_(pairing=mode, max_matches_per_feature=n)
+                times = []
+                counts = None
+                for rep in range(warmup + repeats):
+                    fl = floor_ms(floor_image, edges) if floor_image is not None else None
+                    r = sense(None, primed, params=p, validator=NoValidator(),
+                              image_features=imf)
+                    if rep < warmup:
+                        continue
+                    if fl is not None:
+                        floors.append(fl)
+                    times.append(dict(r.times_ms))
+                    counts = dict(r.counts)
+                nb = int(counts["backprojections"])
+                expect = nb * (n_edges * n - 1) if mode == "second-order" else \
+                    nb * (n_edges * (n_edges - 1) // 2) * n * n
+                med = {k: _median([t.get(k, 0.0) for t in times])
+                       for k in ("wave1", "pairing", "fits", "wave2")}
+                rows.append({
+                    "mode": mode, "N": n, "backprojections": nb, "L": n_edges,
+                    "matches": int(counts["matches"]),
+                    "pairs_examined": int(counts["pairs_examined"]),
+                    "pairs_examined_per_bp": counts["pairs_examined"] / max(1, nb),
+                    "expected": int(expect),
+                    "expected_per_bp": expect / max(1, nb),
+                    "exact": int(counts["pairs_examined"]) == int(expect),
+                    "pairs": int(counts["pairs"]), "fits": int(counts["fits"]),
+                    "ms": med,
+                    "pairing_ms": med["pairing"],
+                    "downstream_ms": sum(med[k] for k in ("pairing", "fits", "wave2")),
+                })
+    floor_med = _median(floors)
+    for r in rows:
+        r["pairing_ratio"] = _ratio(r["pairing_ms"], floor_med)
+        r["downstream_ratio"] = _ratio(r["downstream_ms"], floor_med)
+    exps = {}
+    for mode in modes:
+        rr = [r for r in rows if r["mode"] == mode]
+        x = [r["N"] for r in rr]
+        exps[mode] = {
+            "pairs_examined": _loglog_slope(x, [r["pairs_examined_per_bp"] for r in rr]),
+            "pairing_time": _loglog_slope(x, [r["pairing_ms"] for r in rr]),
+            "pairing_fits_wave2_time": _loglog_slope(x, [r["downstream_ms"] for r in rr]),
+        }
+    # the thesis's example: L = 4 features, N = 10 matches each
+    def per_bp(mode, n):
+        for r in rows:
+            if r["mode"] == mode and r["N"] == n:
+                return r["pairs_examined_per_bp"]
+        return (n_edges * n - 1) if mode == "second-order" else \
+            n_edges * (n_edges - 1) / 2 * n * n
+    so, ex = per_bp("second-order", 10), per_bp("exhaustive", 10)
+    result = {
+        "schema": "bpcsp-bench-scaling/1",
+        "machine": machine_info(threads), **src,
+        "backprojections": int(len(primed)), "L": n_edges,
+        "image_features": int(len(imf)),
+        "image_features_base": int(len(image_features)) if image_features is not None else 0,
+        "floor_ms": floor_med, "ns": ns, "modes": list(modes), "rows": rows,
+        "exponents": exps,
+        "pair_ratio": {"N": 10, "second_order_per_bp": so, "exhaustive_per_bp": ex,
+                       "ratio": ex / so if so else None,
+                       "thesis": {"second_order_per_bp": 39, "exhaustive_per_bp": 600,
+                                  "ratio": 600 / 39}},
+        "notes": ("N controlled exactly by clutter copies of the bp_features (every "
+                  "bp_feature has >= max(N) wave-1 candidates); wave 2 is asked for more "
+                  "distinct features than the model has, so no fit reaches pose "
+                  "estimation. N log N has a local log-log slope of 1 + 1/ln N "
+                  "(1.6 at N=5, 1.2 at N=80); N^2 has 2."),
+    }
+    if out_dir is not None:
+        result["plot"] = str(plot_scaling(result, Path(out_dir) / "scaling.png"))
+    return _plain(result)
+
+
+def plot_scaling(scaling: dict, path) -> Path:
+    """Log-log plot of pairs examined per back-projection and pairing time against N."""
+    from matplotlib.figure import Figure
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig = Figure(figsize=(10, 4.2), layout="constrained")
+    ax1, ax2 = fig.subplots(1, 2)
+    colors = {"second-order": "#1f77b4", "exhaustive": "#d62728"}
+    for mode in scaling["modes"]:
+        rr = [r for r in scaling["rows"] if r["mode"] == mode]
+        x = np.array([r["N"] for r in rr], float)
+        e = scaling["exponents"][mode]
+        c = colors.get(mode, "k")
+        ax1.plot(x, [r["pairs_examined_per_bp"] for r in rr], "o-", color=c,
+                 label=f"{mode} (slope {_fmt(e['pairs_examined'], '.2f')})")
+        ax1.plot(x, [r["expected_per_bp"] for r in rr], ":", color=c, lw=1)
+        ax2.plot(x, [r["pairing_ms"] for r in rr], "o-", color=c,
+                 label=f"{mode} pairing (slope {_fmt(e['pairing_time'], '.2f')})")
+        ax2.plot(x, [r["downstream_ms"] for r in rr], "s--", color=c, alpha=0.6,
+                 label=f"{mode} pairing+fits+wave 2 "
+                       f"(slope {_fmt(e['pairing_fits_wave2_time'], '.2f')})")
+    pr = scaling["pair_ratio"]
+    ax1.plot([10, 10], [39, 600], "k*", ms=9, label="thesis example (39 vs 600)")
+    for ax in (ax1, ax2):
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("matches per feature N")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    ax1.set_ylabel("pairs examined per back-projection")
+    ax1.set_title(f"L = {scaling['L']}; at N=10: {_fmt(pr['second_order_per_bp'], '.0f')} vs "
+                  f"{_fmt(pr['exhaustive_per_bp'], '.0f')}")
+    ax2.set_ylabel("ms (median)")
+    ax2.set_title(f"{scaling['backprojections']} back-projections, "
+                  f"{scaling['image_features']} image features")
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def scaling_markdown(scaling: dict) -> str:
+    out = ["## Scaling of the pairing (pairs examined and time against N)", ""]
+    out.append(f"{scaling['backprojections']} back-projections of L = {scaling['L']} features, "
+               f"{scaling['image_features']} image features ({scaling['image_features_base']} "
+               f"of the frame + clutter); floor {_fmt(scaling['floor_ms'], '.3f')} ms.")
+    out.append("")
+    out.append("| pairing | N | pairs examined / bp | closed form | exact | pairs kept | "
+               "pairing ms | x floor | pairing+fits+wave 2 ms | x floor |")
+    out.append("|---|---:|---:|---:|:---:|---:|---:|---:|---:|---:|")
+    for r in scaling["rows"]:
+        form = "L·N−1" if r["mode"] == "second-order" else "C(L,2)·N²"
+        out.append(f"| {r['mode']} | {r['N']} | {r['pairs_examined_per_bp']:.1f} | "
+                   f"{form} = {r['expected_per_bp']:.0f} | {'yes' if r['exact'] else 'no'} | "
+                   f"{r['pairs']} | {_fmt(r['pairing_ms'], '.2f')} | "
+                   f"{_fmt(r['pairing_ratio'], '.2f')} | {_fmt(r['downstream_ms'], '.2f')} | "
+                   f"{_fmt(r['downstream_ratio'], '.2f')} |")
+    out.append("")
+    out.append("Fitted log-log exponents (least squares):")
+    out.append("")
+    out.append("| pairing | pairs examined | pairing time | pairing+fits+wave 2 time |")
+    out.append("|---|---:|---:|---:|")
+    for mode, e in scaling["exponents"].items():
+        out.append(f"| {mode} | {_fmt(e['pairs_examined'], '.2f')} | "
+                   f"{_fmt(e['pairing_time'], '.2f')} | "
+                   f"{_fmt(e['pairing_fits_wave2_time'], '.2f')} |")
+    pr = scaling["pair_ratio"]
+    out.append("")
+    out.append(f"Pairs per back-projection at N = 10: {_fmt(pr['second_order_per_bp'], '.0f')} "
+               f"(second-order) vs {_fmt(pr['exhaustive_per_bp'], '.0f')} (exhaustive), "
+               f"{_fmt(pr['ratio'], '.1f')}x fewer; thesis: 39 vs 600 "
+               f"({pr['thesis']['ratio']:.1f}x). Thesis claim: ~N log N vs N².")
+    out.append("")
+    out.append(scaling["notes"])
+    if scaling.get("plot"):
+        out.append("")
+        out.append(f"![scaling]({Path(scaling['plot']).name})")
+    return "\n".join(out)
+
+
+# --------------------------------------------------------------------------- peers
+
+
+def run_peers(frames: int = 12, *, data_dir=None, seed: int = 0, methods=None,
+              linemod: bool = True, linemod_params=None, pin: bool = True,
+              progress: bool = False) -> dict:
+    """Priming, its peers (baseline, LINE-2D) on the same frames: TP/FP, strict, time.
+
+    Parameters
+    ----------
+    methods : sequence of str, optional
+        Detector methods (``bpcsp.pipeline.METHODS``); all by default.
+    linemod : bool
+        Run OpenCV's LINE-2D (skipped with a note when cv2.linemod is absent).
+    linemod_params : Line2DParams, optional
+
+    Returns
+    -------
+    dict
+        ``methods``: per method, TP rate, FP rate (frames with a false positive), mean
+        false positives per frame, strict rate, median translation error of the TPs,
+        median time per frame (ms and x floor), split into preparation (Detector +
+        prime, or LINE-2D training) and detection; ``skipped`` notes.
+
+    Notes
+    -----
+    Every frame has its own camera pose, so each method prepares per frame as
+    ``detect --batch`` does: priming builds a Detector and primes, LINE-2D renders and
+    adds its templates (from the same pose samples priming uses).  The first frame is
+    run once untimed per method to warm up.  LINE-2D is reported twice: every match
+    above the threshold after pose NMS, and the single best match.
+    """
+    from ..pipeline import METHODS, Detector
+    from ._linemod import LINEMOD_MISSING, Line2D, Line2DParams, linemod_available
+    from ._scoring import score_image
+
+    methods = list(methods or METHODS)
+    base, lines = protocol_frames(frames, data_dir=data_dir, seed=seed, progress=progress)
+    edges = _edge_params()
+    cameras: dict = {}
+    floors = []
+    skipped = []
+    use_lm = bool(linemod)
+    if use_lm and not linemod_available():
+        skipped.append(LINEMOD_MISSING)
+        use_lm = False
+    names = list(methods) + (["line2d", "line2d-top1"] if use_lm else [])
+    per = {m: [] for m in names}
+    lm_params = linemod_params or Line2DParams()
+    with single_core(pin) as threads:
+        fr = [_Frame(base, ln, cameras) for ln in lines]
+        for it, k in enumerate([0] + list(range(len(fr)))):
+            warm = it == 0
+            f = fr[k]
+            for m in methods:
+                fl = floor_ms(f.image, edges)
+                if not warm:
+                    floors.append(fl)
+                t0 = time.perf_counter()
+                det = Detector(f.target, f.camera, f.camera_in_base, method=m)
+                if m != "baseline":
+                    det.prime()
+                t1 = time.perf_counter()
+                res = det.detect(f.image)
+                t2 = time.perf_counter()
+                if warm:
+                    continue
+                dets = [d.to_dict() for d in res.detections]
+                per[m].append(_score(score_image, dets, f, (t1 - t0) * 1e3, (t2 - t1) * 1e3))
+            if use_lm:
+                fl = floor_ms(f.image, edges)
+                if not warm:
+                    floors.append(fl)
+                t0 = time.perf_counter()
+                samples = Detector(f.target, f.camera, f.camera_in_base,
+                                   method="priming").samples()
+                lm = Line2D(f.detector.target.model, f.camera, f.camera_in_base, samples,
+                            params=lm_params, entity=f.detector.target.entity).train()
+                t1 = time.perf_counter()
+                dets, _ = lm.detect(f.image)
+                t2 = time.perf_counter()
+                if warm:
+                    continue
+                per["line2d"].append(_score(score_image, dets, f, (t1 - t0) * 1e3,
+                                            (t2 - t1) * 1e3, n_templates=lm.n_templates))
+                per["line2d-top1"].append(_score(score_image, dets[:1], f, (t1 - t0) * 1e3,
+                                                 (t2 - t1) * 1e3, n_templates=lm.n_templates))
+    floor_med = _median(floors)
+    summary = {}
+    for m in names:
+        rows = per[m]
+        n = len(rows)
+        tp = [r["tp"] for r in rows]
+        errs = [r["trans_err"] for r in rows if r["trans_err"] is not None]
+        rot = [r["rot_err_deg"] for r in rows if r["rot_err_deg"] is not None]
+        prep = _median([r["prepare_ms"] for r in rows])
+        dt = _median([r["detect_ms"] for r in rows])
+        tot = _median([r["prepare_ms"] + r["detect_ms"] for r in rows])
+        summary[m] = {
+            "frames": n, "tp_rate": sum(tp) / n if n else None,
+            "fp_rate": sum(r["n_fp"] > 0 for r in rows) / n if n else None,
+            "fp_per_frame": sum(r["n_fp"] for r in rows) / n if n else None,
+            "strict_rate": sum(r["strict"] for r in rows) / n if n else None,
+            "median_trans_err_m": _median(errs), "median_rot_err_deg": _median(rot),
+            "prepare_ms": prep, "detect_ms": dt, "total_ms": tot,
+            "total_ratio": _ratio(tot, floor_med), "detect_ratio": _ratio(dt, floor_med),
+            "prepare_ratio": _ratio(prep, floor_med),
+            "n_templates": _median([r.get("n_templates") for r in rows
+                                    if r.get("n_templates") is not None]),
+            "per_frame": rows,
+        }
+    result = {
+        "schema": "bpcsp-bench-peers/1", "machine": machine_info(threads),
+        "data_dir": str(base), "frames": [f.name for f in fr], "floor_ms": floor_med,
+        "methods": summary, "skipped": skipped,
+        "linemod_params": dict(lm_params.__dict__) if use_lm else None,
+        "notes": ("per frame, as detect --batch: each frame has its own camera pose, so "
+                  "'prepare' is Detector + prime() (priming), LINE-2D template rendering + "
+                  "addTemplate (same pose samples as priming); TP within 0.3 m, strict "
+                  "<= 2 cm and <= 2 deg (thesis 5.5). LINE-2D poses: template pose moved "
+                  "on its height plane by the match's pixel shift."),
+    }
+    return _plain(result)
+
+
+def _score(score_image, dets, f, prep_ms, det_ms, **extra) -> dict:
+    s = score_image(dets, f.ground_truth, entity=f.detector.target.entity)
+    return {"image": f.name, "tp": bool(s.tp), "n_fp": int(s.n_fp), "strict": bool(s.strict),
+            "n_det": len(dets), "trans_err": s.trans_err,
+            "rot_err_deg": (math.degrees(s.rot_err_geodesic_rad)
+                            if s.rot_err_geodesic_rad is not None else None),
+            "prepare_ms": prep_ms, "detect_ms": det_ms, **extra}
+
+
+def peers_markdown(peers: dict) -> str:
+    out = ["## Peers on the same frames", ""]
+    out.append(f"{len(peers['frames'])} frames; floor {_fmt(peers['floor_ms'], '.3f')} ms.")
+    out.append("")
+    out.append("| method | TP | FP | FP/frame | strict | median err (m / deg) | "
+               "time/frame x floor (ms) | prepare x | detect x |")
+    out.append("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for m, s in peers["methods"].items():
+        out.append(f"| {m} | {_fmt(s['tp_rate'], '.2f')} | {_fmt(s['fp_rate'], '.2f')} | "
+                   f"{_fmt(s['fp_per_frame'], '.1f')} | {_fmt(s['strict_rate'], '.2f')} | "
+                   f"{_fmt(s['median_trans_err_m'], '.3f')} / {_fmt(s['median_rot_err_deg'], '.1f')} | "
+                   f"{_fmt(s['total_ratio'], '.1f')} ({_fmt(s['total_ms'], '.1f')}) | "
+                   f"{_fmt(s['prepare_ratio'], '.1f')} | {_fmt(s['detect_ratio'], '.1f')} |")
+    for note in peers.get("skipped", []):
+        out.append("")
+        out.append(f"- {note}")
+    out.append("")
+    out.append(peers["notes"])
+    return "\n".join(out)
+
+
+# --------------------------------------------------------------------------- CLI
+
+
+def add_bench_parser(subparsers):
+    """Add ``bench`` to an argparse subparsers object; its ``func`` is :func:`bench_main`."""
+    b = subparsers.add_parser("bench", help="time per stage against the floor; scaling "
+                                            "study; peers")
+    b.add_argument("--json", metavar="OUT.json", help="also write the result as JSON here")
+    b.add_argument("--frames", type=int, default=12, help="protocol frames (default 12)")
+    b.add_argument("--scaling", action="store_true",
+                   help="pairing scaling study (pairs and time against N; log-log plot)")
+    b.add_argument("--peers", action="store_true",
+                   help="baseline and OpenCV LINE-2D beside priming on the same frames")
+    b.add_argument("--out", default="runs/bench", metavar="DIR",
+                   help="bench.md, bench.json, scaling.png (default runs/bench)")
+    b.add_argument("--data", metavar="DIR", help="frame cache (default ~/.cache/bpcsp/"
+                                                 "bench-seed<seed>)")
+    b.add_argument("--seed", type=int, default=0)
+    b.add_argument("--repeats", type=int, default=3, help="timed runs per frame (default 3)")
+    b.add_argument("--sizes", default="110,500,2000",
+                   help="back-projection counts, comma-separated (default 110,500,2000)")
+    b.add_argument("--no-stages", action="store_true",
+                   help="skip the stage benchmark (only --scaling / --peers)")
+    b.add_argument("--no-pin", action="store_true", help="do not pin to one CPU")
+    b.set_defaults(func=bench_main)
+    return b
+
+
+def bench_main(args) -> int:
+    """Run ``bpcsp bench`` from an argparse Namespace (attributes as add_bench_parser;
+    missing ones take their defaults). Prints the Markdown; returns 0."""
+    from ..errors import InputError
+
+    g = lambda name, default=None: getattr(args, name, default)  # noqa: E731
+    frames = g("frames", 12) or 12
+    out_dir = Path(g("out", None) or "runs/bench")
+    data = g("data", None)
+    seed = g("seed", 0) or 0
+    pin = not g("no_pin", False)
+    repeats = g("repeats", 3) or 3
+    try:
+        sizes = tuple(int(s) for s in str(g("sizes", "110,500,2000")).split(",") if s.strip())
+    except ValueError as exc:
+        raise InputError(f"--sizes: expected comma-separated integers ({exc})") from None
+    if not sizes or min(sizes) < 1:
+        raise InputError("--sizes: expected positive integers")
+    progress = sys.stderr.isatty()
+    result: dict = {}
+    if not g("no_stages", False):
+        result = run_bench(frames=frames, sizes=sizes, data_dir=data, seed=seed,
+                           repeats=repeats, pin=pin, progress=progress)
+    else:
+        result = {"schema": "bpcsp-bench/1", "machine": machine_info()}
+    if g("scaling", False):
+        result["scaling"] = run_scaling(data_dir=data, seed=seed, out_dir=out_dir, pin=pin,
+                                        progress=progress)
+    if g("peers", False):
+        result["peers"] = run_peers(frames=frames, data_dir=data, seed=seed, pin=pin,
+                                    progress=progress)
+    md = bench_markdown(result)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "bench.md").write_text(md)
+    _write_json(result, out_dir / "bench.json")
+    if g("json", None):
+        _write_json(result, g("json"))
+    print(md)
+    return 0
