@@ -73,6 +73,7 @@ from .features import extract_oriented_edges
 from .geometry import Camera, Pose
 from .io import to_gray
 
+_DEBUG = False
 __all__ = ["WallParams", "WallResult", "detect_wall", "wall_errors", "measure", "main"]
 
 
@@ -128,6 +129,10 @@ class WallParams:
         Shortest supported run of the bottom line on the floor (0.25 m).
     min_bottom_fraction : float
         Fraction of the run's samples that must support it (0.6).
+    min_step_ratio : float
+        The bottom line must be a step edge: the mean intensity 3–5 px either side of it
+        differs by at least this many times its peak gradient (1.0 px; a blurred step
+        gives ~3.5, a thin seam or grout line ~0).
     min_top_fraction : float
         Fraction of the extent that must support the best top-edge height (0.5).
     min_separation_px : float
@@ -145,6 +150,16 @@ class WallParams:
         Scale of the robust (soft-L1) loss of the line fit (0.5 px).
     refine_iterations : int
         Ridge-collection / fit rounds (2).
+    fit_top_edge : bool
+        Fit the plane to the bottom and top lines jointly (they share a vanishing
+        point).  Off by default: the top edge is a composite of chamfer, cap and caulk
+        lines whose mix changes along the wall, and on the synthesized protocol it
+        biased the yaw (median 0.04° joint vs 0.01° bottom-only); the top edge still
+        verifies the wall and gives the height.
+    merge_px : float
+        When the baseboard's face is narrower than this in the image (5 px) its bottom
+        and top edges blur together; the result says so (``details["merged"]``) and
+        ``distance_sigma`` includes half the bottom/top ambiguity.
     """
 
     baseboard_depth: float = 0.015
@@ -167,6 +182,7 @@ class WallParams:
     min_run_px: float = 60.0
     min_run_m: float = 0.25
     min_bottom_fraction: float = 0.6
+    min_step_ratio: float = 1.0
     min_top_fraction: float = 0.5
     min_separation_px: float = 2.5
     floor_peak_ratio: float = 0.4
@@ -174,11 +190,13 @@ class WallParams:
     refine_search_px: float = 2.0
     loss_scale_px: float = 0.5
     refine_iterations: int = 2
+    fit_top_edge: bool = False
+    merge_px: float = 5.0
 
     def __post_init__(self):
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.name == "require_top_edge":
+            if f.name in ("require_top_edge", "fit_top_edge"):
                 if not isinstance(v, bool):
                     raise InputError(f"expected true or false, got {v!r}", field=f.name)
                 continue
@@ -305,7 +323,15 @@ class _View:
 
     def project(self, pts_base: np.ndarray) -> np.ndarray:
         """(..., 3) base_link points -> (..., 2) pixels, NaN behind the camera."""
-        return self.camera.project_points(self.to_cam(pts_base))
+        q = self.to_cam(pts_base)
+        if self.camera.has_distortion:
+            return self.camera.project_points(q)
+        K = self.camera.K
+        z = q[..., 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            zi = np.where(z > 1e-3, 1.0 / z, np.nan)
+        x, y = q[..., 0] * zi, q[..., 1] * zi
+        return np.stack([K[0, 0] * x + K[0, 1] * y + K[0, 2], K[1, 1] * y + K[1, 2]], -1)
 
     def normalized(self, pts_base: np.ndarray) -> np.ndarray:
         """(..., 3) base_link points -> (..., 2) ideal normalised image coordinates."""
@@ -344,8 +370,9 @@ def _line_points(view: _View, phi: float, rho: float, s, h=0.0) -> np.ndarray:
     return np.concatenate([xy, z[..., None]], -1)
 
 
-def _sample2(img2: np.ndarray, xy: np.ndarray):
-    """Bilinear samples of a 2-channel float32 image at pixels ``xy`` (..., 2); 0 outside.
+def _sample(img: np.ndarray, xy: np.ndarray):
+    """Bilinear samples of a multi-channel float32 image at pixels ``xy`` (..., 2), 0
+    outside; returns (..., C).
 
     ``cv2.remap`` (1/32 px interpolation grid) on a padded (rows, 1024) map, since
     remap takes maps of fewer than 32767 columns."""
@@ -356,27 +383,32 @@ def _sample2(img2: np.ndarray, xy: np.ndarray):
     rows = max(1, -(-n // cols))
     m = np.full((rows * cols, 2), -10.0, np.float32)
     m[:n] = flat
-    m = m.reshape(rows, cols, 2)
-    out = cv2.remap(img2, m, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
-                    borderValue=0).reshape(-1, 2)[:n]
-    return out[:, 0].reshape(shape), out[:, 1].reshape(shape)
+    out = cv2.remap(img, m.reshape(rows, cols, 2), None, cv2.INTER_LINEAR,
+                    borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    return out.reshape(rows * cols, -1)[:n].reshape(*shape, -1)
 
 
 class _Gradient:
+    """Sobel gradient (gray levels per pixel) and the smoothed intensity, one image."""
+
     def __init__(self, gray: np.ndarray, sigma: float):
         f = gray.astype(np.float32)
         if sigma > 0:
             f = cv2.GaussianBlur(f, (0, 0), sigma)
-        # Sobel 3x3 / 8: gray levels per pixel
         gx = cv2.Sobel(f, cv2.CV_32F, 1, 0, ksize=3) / 8.0
         gy = cv2.Sobel(f, cv2.CV_32F, 0, 1, ksize=3) / 8.0
-        self.g2 = np.ascontiguousarray(np.dstack([gx, gy]))
-        self.mag = np.hypot(gx, gy)
+        self.g2 = cv2.merge([gx, gy])
+        self.f = f[..., None]
+        # robust noise level: median gradient magnitude on a 1/16 subsample
+        self.noise = float(np.median(np.hypot(gx[::4, ::4], gy[::4, ::4])))
 
     def aligned(self, xy: np.ndarray, nrm: np.ndarray):
         """Signed gradient along ``nrm`` (..., 2) at ``xy`` (..., 2), and |gradient|."""
-        gx, gy = _sample2(self.g2, xy)
-        return gx * nrm[..., 0] + gy * nrm[..., 1], np.hypot(gx, gy)
+        g = _sample(self.g2, xy)
+        return g[..., 0] * nrm[..., 0] + g[..., 1] * nrm[..., 1], np.hypot(g[..., 0], g[..., 1])
+
+    def intensity(self, xy: np.ndarray) -> np.ndarray:
+        return _sample(self.f, xy)[..., 0]
 
 
 def _visible_samples(view: _View, phi: float, rho: float, h: float, max_range: float,
@@ -519,22 +551,33 @@ def _candidates(edges, view: _View, p: WallParams):
             continue
         cands.append((float(np.arctan2(n2[1], n2[0])), rho, support))
     cands.sort(key=lambda c: -c[2])
-    return cands[: p.max_candidates]
+    out = []
+    for c in cands:      # drop near-duplicates (the two contours of one edge)
+        if any(abs(np.angle(np.exp(1j * (c[0] - o[0])))) < np.radians(0.5)
+               and abs(c[1] - o[1]) < 0.005 for o in out):
+            continue
+        out.append(c)
+        if len(out) == p.max_candidates:
+            break
+    return out
 
 
 def _sense_bottom(view, grad, thr, phi, rho, p: WallParams):
-    """Primed line search of one floor line; dict or None."""
-    smp = _visible_samples(view, phi, rho, 0.0, p.max_range)
+    """Primed line search of one floor line over its whole visible length.
+
+    Returns a dict (gradient ``sign``, supported run ``s0``..``s1`` along the line,
+    ``n_sup`` supported samples, ``frac`` of the run, ``step_ratio``) or None."""
+    smp = _visible_samples(view, phi, rho, 0.0, p.max_range, n_coarse=800)
     if smp is None:
         return None
     s, uv, nrm = smp
-    offs, a, m = _across_peaks(grad, uv, nrm, p.search_px, step=0.5)
+    offs, a, m = _across_peaks(grad, uv, nrm, p.search_px, step=1.0)
     cos_al = np.cos(np.radians(p.alignment_deg))
+    rows = np.arange(len(a))
     best = None
     for sign in (1.0, -1.0):
         v = sign * a
         k = np.argmax(v, axis=1)
-        rows = np.arange(len(v))
         val = v[rows, k]
         sup = (val >= thr) & (val >= cos_al * m[rows, k])
         run = _longest_run(sup, int(round(p.gap_px)))
@@ -543,21 +586,35 @@ def _sense_bottom(view, grad, thr, phi, rho, p: WallParams):
         i0, i1 = run
         n_sup = int(sup[i0:i1 + 1].sum())
         if best is None or n_sup > best["n_sup"]:
-            best = dict(sign=sign, i0=i0, i1=i1, n_sup=n_sup,
+            best = dict(sign=sign, i0=i0, i1=i1, n_sup=n_sup, k=k, val=val, sup=sup,
                         frac=n_sup / (i1 - i0 + 1), s0=float(s[i0]), s1=float(s[i1]),
-                        run_px=float(i1 - i0 + 1), strength=float(np.median(val[i0:i1 + 1][sup[i0:i1 + 1]])))
+                        run_px=float(i1 - i0 + 1))
+    if best is None:
+        return None
+    # a step edge (floor | baseboard) and not a thin line (a seam, a grout line, a
+    # cable): the mean intensity differs across it by several times its gradient
+    i0, i1, k, sup = best["i0"], best["i1"], best["k"], best["sup"]
+    idx = np.flatnonzero(sup[i0:i1 + 1]) + i0
+    centre = uv[idx] + offs[k[idx], None] * nrm[idx]
+    band = np.array([3.0, 4.0, 5.0])
+    side = centre[:, None, :] + band[None, :, None] * nrm[idx, None, :]
+    other = centre[:, None, :] - band[None, :, None] * nrm[idx, None, :]
+    step = grad.intensity(side).mean(1) - grad.intensity(other).mean(1)
+    best["step_ratio"] = float(abs(np.median(step)) / max(np.median(best["val"][idx]), 1e-9))
+    for key in ("k", "val", "sup"):
+        del best[key]
     return best
 
 
 def _sense_top(view, grad, thr, phi, rho, s0, s1, p: WallParams):
     """Vote over baseboard heights on the extent [s0, s1] of the floor line (phi, rho).
 
-    Each of up to 120 samples along the extent votes for the heights h at which the
+    Each of up to 80 samples along the extent votes for the heights h at which the
     image has a supporting edge parallel to the hypothesised top line (within 1 px);
     heights whose line lies closer than ``min_separation_px`` to the bottom line in the
     image cannot be told from it and get no vote.  Returns a dict with the best height
     ``h``, its supported fraction ``frac`` and the gradient ``sign``, or None."""
-    n_s = int(np.clip(abs(s1 - s0) / 0.01, 30, 120))
+    n_s = int(np.clip(abs(s1 - s0) / 0.01, 30, 80))
     s = np.linspace(s0, s1, n_s)
     h_hi = p.max_baseboard_height
     # step in h so that the line moves <= 0.7 px per step where it moves fastest
@@ -569,7 +626,7 @@ def _sense_top(view, grad, thr, phi, rho, s0, s1, p: WallParams):
     rate = np.abs(np.sum((probe[1] - probe[0]) * nrm_mid, -1)) / 1e-3        # px per metre
     if not np.all(np.isfinite(rate)) or rate.max() <= 0:
         return None
-    dh = float(np.clip(0.7 / rate.max(), 1e-4, p.height_step))
+    dh = float(np.clip(0.7 / rate.max(), 5e-4, p.height_step))
     hs = np.arange(0.0, h_hi + 0.5 * dh, dh)
     uv = view.project(_line_points(view, phi, rho, s[None, :], hs[:, None]))   # (H, S, 2)
     finite = np.all(np.isfinite(uv), -1)
@@ -644,71 +701,94 @@ def _ridge_points(view, grad, thr, phi, rho, h, s0, s1, sign, p: WallParams,
     return (uv + off[:, None] * nrm)[ok]
 
 
-def _line_residuals(view, phi, rho, h, s0, s1, xn, f):
-    """Signed distances (px, scaled by ``f``) of normalised points ``xn`` (N, 2) to the
-    image of the line (phi, rho, h) through its points at s0, s1."""
-    ends = _line_points(view, phi, rho, np.array([s0, s1]), h)
-    a, b = view.normalized(ends)
-    line = np.cross(np.append(a, 1.0), np.append(b, 1.0))
-    line = line / max(np.hypot(line[0], line[1]), 1e-15)
-    return f * (xn @ line[:2] + line[2])
+def _line_normalized(view, phi, rho, h, s0, s1) -> np.ndarray:
+    """Unit-normal homogeneous line (3,) on the normalised image plane of the line
+    (phi, rho, h), through the images of its points at s0 and s1."""
+    n0, n1 = np.cos(phi), np.sin(phi)
+    bx, by = view.c2[0] - rho * n0, view.c2[1] - rho * n1
+    pts = np.array([[bx - s0 * n1, by + s0 * n0, h], [bx - s1 * n1, by + s1 * n0, h]])
+    q = (pts - view.C) @ view.R
+    a0, a1 = q[0, 0] / q[0, 2], q[0, 1] / q[0, 2]
+    b0, b1 = q[1, 0] / q[1, 2], q[1, 1] / q[1, 2]
+    line = np.array([a1 - b1, b0 - a0, a0 * b1 - a1 * b0])
+    return line / max(np.hypot(line[0], line[1]), 1e-15)
 
 
-def _fit(view, x0, s0, s1, bottom_n, top_n, f, p: WallParams, iterations: int = 20):
-    """Joint robust fit of (phi, rho, h) to bottom and top ridge points (normalised).
-
-    Iteratively reweighted Gauss–Newton with soft-L1 weights of scale ``loss_scale_px``;
-    h is held within the baseboard height range.  Returns (x, sigmas, rms of inliers,
-    number of inliers)."""
-    use_top = len(top_n) >= 5
-    c = p.loss_scale_px
-
-    def fun(x):
-        r = [_line_residuals(view, x[0], x[1], 0.0, s0, s1, bottom_n, f)]
-        if use_top:
-            r.append(_line_residuals(view, x[0], x[1], x[2], s0, s1, top_n, f))
-        return np.concatenate(r)
-
+def _irls(fun, x0, free, c, bounds=None, iterations=15, steps=1e-6):
+    """Minimise a soft-L1 robust cost of ``fun(x)`` (residuals, px) over the components
+    ``free`` of x by iteratively reweighted Gauss–Newton with a forward-difference
+    Jacobian.  Returns (x, sigmas of the free components, rms of inliers, n inliers)."""
     x = np.array(x0, float)
-    npar = 3 if use_top else 2
-    steps = np.array([1e-6, 1e-6, 1e-6])
+    free = list(free)
+
+    def jac(x, r):
+        J = np.empty((len(r), len(free)))
+        for col, i in enumerate(free):
+            xe = x.copy()
+            xe[i] += steps
+            J[:, col] = (fun(xe) - r) / steps
+        return J
+
     for _ in range(iterations):
         r = fun(x)
-        J = np.empty((len(r), npar))
-        for i in range(npar):
-            xe = x.copy()
-            xe[i] += steps[i]
-            J[:, i] = (fun(xe) - r) / steps[i]
+        J = jac(x, r)
         w = 1.0 / np.sqrt(1.0 + (r / c) ** 2)
         A = J.T @ (w[:, None] * J)
         g = J.T @ (w * r)
         try:
-            dx = -np.linalg.solve(A + 1e-9 * np.trace(A) * np.eye(npar), g)
+            dx = -np.linalg.solve(A + 1e-12 * np.trace(A) * np.eye(len(free)), g)
         except np.linalg.LinAlgError:
             break
-        x[:npar] += dx
-        if use_top:
-            x[2] = float(np.clip(x[2], p.min_baseboard_height, p.max_baseboard_height))
-        if np.all(np.abs(dx) < np.array([1e-7, 1e-6, 1e-6])[:npar]):
+        x[free] += dx
+        if bounds is not None:
+            x = np.clip(x, bounds[0], bounds[1])
+        if np.all(np.abs(dx) < 1e-8):
             break
     r = fun(x)
     inl = np.abs(r) <= 3 * c
-    sig = np.full(3, np.nan)
+    sig = np.full(len(free), np.nan)
     rms = float("nan")
-    if inl.sum() > npar:
-        J = np.empty((len(r), npar))
-        for i in range(npar):
-            xe = x.copy()
-            xe[i] += steps[i]
-            J[:, i] = (fun(xe) - r) / steps[i]
-        Ji = J[inl]
-        s2 = float(np.sum(r[inl] ** 2) / (inl.sum() - npar))
+    if inl.sum() > len(free):
+        Ji = jac(x, r)[inl]
+        s2 = float(np.sum(r[inl] ** 2) / (inl.sum() - len(free)))
         try:
-            sig[:npar] = np.sqrt(np.maximum(np.diag(np.linalg.inv(Ji.T @ Ji)) * s2, 0))
+            sig = np.sqrt(np.maximum(np.diag(np.linalg.inv(Ji.T @ Ji)) * s2, 0))
         except np.linalg.LinAlgError:
             pass
         rms = float(np.sqrt(np.mean(r[inl] ** 2)))
     return x, sig, rms, int(inl.sum())
+
+
+def _fit(view, x0, s0, s1, bottom_n, top_n, f, p: WallParams):
+    """Robust fit of x = (phi, rho, h) to bottom and top ridge points (normalised coords).
+
+    With ``fit_top_edge`` the three are fitted jointly (the lines share a vanishing
+    point); otherwise (phi, rho) come from the bottom line alone and h from the top
+    points with the plane held.  Returns (x, sigmas (3,), rms px, n inliers)."""
+    use_top = len(top_n) >= 5
+    bx, tx = np.c_[bottom_n, np.ones(len(bottom_n))], np.c_[top_n, np.ones(len(top_n))]
+
+    def fun_bottom(x):
+        return f * (bx @ _line_normalized(view, x[0], x[1], 0.0, s0, s1))
+
+    def fun_top(x):
+        return f * (tx @ _line_normalized(view, x[0], x[1], x[2], s0, s1))
+
+    lo = np.array([-np.inf, 0.0, p.min_baseboard_height])
+    hi = np.array([np.inf, np.inf, p.max_baseboard_height])
+    c = p.loss_scale_px
+    sig = np.full(3, np.nan)
+    if use_top and p.fit_top_edge:
+        x, sg, rms, n_in = _irls(lambda x: np.concatenate([fun_bottom(x), fun_top(x)]), x0,
+                                 (0, 1, 2), c, (lo, hi))
+        sig[:] = sg
+        return x, sig, rms, n_in
+    x, sg, rms, n_in = _irls(fun_bottom, x0, (0, 1), c, (lo, hi))
+    sig[:2] = sg
+    if use_top:
+        x, sg, _, _ = _irls(fun_top, x, (2,), c, (lo, hi))
+        sig[2] = sg[0]
+    return x, sig, rms, n_in
 
 
 def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
@@ -763,14 +843,14 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
         return _fail("no floor–wall boundary below the horizon (no long edge on the floor)",
                      t0)
     grad = _Gradient(gray, p.blur_sigma)
-    thr = max(p.min_gradient, p.noise_factor * float(np.median(grad.mag)))
+    thr = max(p.min_gradient, p.noise_factor * grad.noise)
 
     # 2. primed line search of every candidate's bottom line
     bottoms = []
     for phi, rho, _support in cands:
         b = _sense_bottom(view, grad, thr, phi, rho, p)
         if b is None or b["run_px"] < p.min_run_px or b["frac"] < p.min_bottom_fraction \
-                or abs(b["s1"] - b["s0"]) < p.min_run_m:
+                or abs(b["s1"] - b["s0"]) < p.min_run_m or b["step_ratio"] < p.min_step_ratio:
             continue
         bottoms.append((phi, rho, b))
     if not bottoms:
@@ -781,6 +861,8 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     # 3. verification by the baseboard's top edge, strongest bottoms first
     scored = []
     for phi, rho, b in bottoms[: p.max_verify]:
+        if scored and 2 * b["n_sup"] <= max(c["evidence"] for c in scored):
+            break           # cannot beat the best even with a perfect top edge
         t = _sense_top(view, grad, thr, phi, rho, b["s0"], b["s1"], p)
         ok_top = t is not None and t["frac"] >= p.min_top_fraction
         if p.require_top_edge and not ok_top:
@@ -793,6 +875,9 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
         return _fail("no baseboard top edge above any floor–wall boundary candidate", t0,
                      len(cands))
     best = max(scored, key=lambda c: c["evidence"])
+    if _DEBUG:
+        for c in scored:
+            print("  cand phi %.4f rho %.4f n_sup %d bfrac %.2f step %.2f top %s" % (c["phi"], c["rho"], c["bottom"]["n_sup"], c["bottom"]["frac"], c["bottom"]["step_ratio"], c["top"] and (round(c["top"]["h"], 4), round(c["top"]["frac"], 2))))
 
     # 4. refinement: joint sub-pixel fit of the bottom and top lines
     phi, rho = best["phi"], best["rho"]
@@ -813,11 +898,11 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
             break
         bn = _undistort(camera, bot_px)
         tn = _undistort(camera, top_px) if len(top_px) else np.zeros((0, 2))
-        x, sig, rms, n_in = _fit(view, (phi, rho, h), s0, s1, bn, tn, f, p)
+        x, sig, rms, n_in = _fit(view, np.array([phi, rho, h]), s0, s1, bn, tn, f, p)
         if not np.all(np.isfinite(x)) or x[1] <= 0:
             return _fail("the line fit did not converge", t0, len(cands))
         phi, rho = float(x[0]), float(x[1])
-        if t is not None:
+        if t is not None and len(tn) >= 5:
             h = float(x[2])
         half = p.refine_search_px
     if len(bot_px) < 10:
@@ -841,16 +926,36 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     ends_wall = ends - np.append(p.baseboard_depth * n, 0.0)
     top_line = view.project(_line_points(view, phi, rho, np.array([s0, s1]), h)) \
         if t is not None else None
+    # resolution limit: where the baseboard's face is only a few pixels wide in the
+    # image (a high camera looking along the wall) the floor-side edge blurs into the
+    # top edge and the line found may sit anywhere between them; mistaking one for
+    # the other moves the floor line by rho * h / (H - h).  Report it in the sigma.
+    face_px = float("nan")
+    merged = False
+    dist_sigma = float(sig[1])
+    if t is not None:
+        ss = np.linspace(s0, s1, 16)
+        ub = view.project(_line_points(view, phi, rho, ss, 0.0))
+        ut = view.project(_line_points(view, phi, rho, ss, h))
+        d = np.gradient(ub, axis=0)
+        nb = np.stack([-d[:, 1], d[:, 0]], 1) / np.maximum(
+            np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
+        face_px = float(np.nanmedian(np.abs(np.sum((ut - ub) * nb, 1))))
+        if face_px < p.merge_px:
+            merged = True
+            ambiguity = rho * h / max(view.C[2] - h, 1e-6)
+            dist_sigma = float(np.hypot(dist_sigma, 0.5 * ambiguity))
     return WallResult(
         pose=pose, score=float(best["score"]), reason="", distance=float(dist),
         baseboard_height=float(h) if t is not None else float("nan"),
         bottom_line_px=view.project(ends), top_line_px=top_line, extent_base=ends_wall,
-        yaw_sigma=float(sig[0]), distance_sigma=float(sig[1]), rms_px=rms,
+        yaw_sigma=float(sig[0]), distance_sigma=dist_sigma, rms_px=rms,
         n_points=int(len(bot_px) + len(top_px)), n_candidates=len(cands),
         timing_ms=(time.perf_counter() - t0) * 1e3,
         details=dict(n_verified=len(scored), threshold=thr, n_inliers=n_in,
                      bottom_fraction=b["frac"], top_fraction=t["frac"] if t else 0.0,
-                     top_eligible=t["eligible"] if t else 0.0))
+                     top_eligible=t["eligible"] if t else 0.0, face_px=face_px,
+                     merged=merged))
 
 
 def _undistort(camera: Camera, px: np.ndarray) -> np.ndarray:

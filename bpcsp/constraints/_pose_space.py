@@ -258,7 +258,7 @@ class PoseSpace:
         step_px = max(2.0, fraction * position_tol * self.camera.width)
         if self.wall is None:
             return self._sample_plane(step_px, 1.0 + fraction * length_tol, max_samples)
-        return self._sample_line(step_px)
+        return self._sample_line(step_px, 1.0 + fraction * length_tol)
 
     def _yaw_offsets(self, ratio: float) -> np.ndarray:
         cos_min = np.cos(self.max_yaw)
@@ -325,10 +325,10 @@ class PoseSpace:
                 return c.near, c.far
         return 0.3, self.far
 
-    def _sample_line(self, step_px):
+    def _sample_line(self, step_px, ratio):
         lo, hi = self.bounds["s"]
         a, d = self._line()
-        dense = np.linspace(lo, hi, 400)
+        dense = np.linspace(lo, hi, 2000)
         pts = a[None] + dense[:, None] * d[None]
         uv = self.camera.project_points(self.camera_in_base.inverse().apply(pts))
         ok = np.all(np.isfinite(uv), 1)
@@ -336,8 +336,18 @@ class PoseSpace:
             return PoseArray.empty()
         dense, uv = dense[ok], uv[ok]
         arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(uv, axis=0), axis=1))])
-        n = max(2, int(np.ceil(arc[-1] / step_px)) + 1)
-        s = np.interp(np.linspace(0, arc[-1], n), arc, dense)
+        rng = np.linalg.norm(a[None] + dense[:, None] * d[None] - self.camera_in_base.xyz,
+                             axis=1)
+        # walk along the line: a new sample once the image moved step_px or the range
+        # (scale) changed by the ratio
+        keep = [0]
+        for k in range(1, len(dense)):
+            j = keep[-1]
+            if arc[k] - arc[j] >= step_px or max(rng[k] / rng[j], rng[j] / rng[k]) >= ratio:
+                keep.append(k)
+        if keep[-1] != len(dense) - 1:
+            keep.append(len(dense) - 1)
+        s = dense[keep]
         pos = a[None] + s[:, None] * d[None]
         yaw = np.full(len(s), self.wall.euler[0])
         samples = PoseArray.from_euler(pos, yaw)

@@ -164,7 +164,7 @@ def refine_on_edges(camera: Camera, camera_in_base: Pose, points: np.ndarray,
                     max_dist_px: float = 5.0, max_angle: float = np.radians(6.0),
                     prior_sigma=(0.05, 0.05, 0.01, np.radians(10.0)), samples: int = 5,
                     corner_px: float = 2.5, corner_weight: float = 0.5,
-                    prior_weight: float = 0.3):
+                    prior_weight: float = 0.3, basis: np.ndarray | None = None):
     """Refine one upright pose by least squares of model edges to image edge segments.
 
     The residual of an image segment is the distance of ``samples`` points along it to
@@ -176,6 +176,11 @@ def refine_on_edges(camera: Camera, camera_in_base: Pose, points: np.ndarray,
     unobserved direction and stops the outline from collapsing edge-on onto a single
     image edge (a degenerate zero-residual solution).
 
+    ``basis`` (4, k) replaces ``free`` by k directions in (x, y, z, yaw) space along
+    which theta may move (``theta = theta0 + basis @ q``), e.g. the direction of a
+    bound wall, so the refinement stays on the pose space's manifold; the prior then
+    applies to q with ``prior_sigma[:k]``.
+
     Returns
     -------
     theta : (4,) refined (x, y, z, yaw)
@@ -184,8 +189,15 @@ def refine_on_edges(camera: Camera, camera_in_base: Pose, points: np.ndarray,
     """
     theta = np.array(theta0, float).copy()
     start = theta.copy()
-    free_idx = np.flatnonzero(np.asarray(free, bool))
     prior_sigma = np.asarray(prior_sigma, float)
+    if basis is None:
+        free_idx = np.flatnonzero(np.asarray(free, bool))
+        basis = np.eye(4)[:, free_idx]
+        q_sigma = prior_sigma[free_idx]
+    else:
+        basis = np.asarray(basis, float).reshape(4, -1)
+        q_sigma = prior_sigma[:basis.shape[1]]
+    q_total = np.zeros(basis.shape[1])
     t = np.linspace(0.0, 1.0, samples)
     info = {"rms_px": np.inf, "n_segments": 0, "edges_supported": np.zeros(len(edges)),
             "segments": np.zeros(0, int)}
@@ -208,19 +220,17 @@ def refine_on_edges(camera: Camera, camera_in_base: Pose, points: np.ndarray,
         at_corner = dd[np.arange(len(ends)), which] <= corner_px
         c_pt = ends[at_corner]
         c_idx = edges[end_edge[at_corner], which[at_corner]]
-        base = theta.copy()
-
-        def fun(x):
-            th = base.copy()
-            th[free_idx] = x
+        def fun(q):
+            th = start + basis @ q
             uvm = project_params(camera, camera_in_base, points, th)[0]
             r = _point_line_residuals(uvm, edges, edge, seg_pts) * w
             rc = (uvm[c_idx] - c_pt).ravel() * corner_weight
-            prior = (x - start[free_idx]) / prior_sigma[free_idx] * prior_weight
+            prior = q / q_sigma * prior_weight
             return np.concatenate([r.ravel(), rc, prior])
 
-        sol = least_squares(fun, base[free_idx], method="lm", x_scale=prior_sigma[free_idx])
-        theta[free_idx] = sol.x
+        sol = least_squares(fun, q_total, method="lm", x_scale=q_sigma)
+        q_total = sol.x
+        theta = start + basis @ q_total
         uvm = project_params(camera, camera_in_base, points, theta)[0]
         r = _point_line_residuals(uvm, edges, edge, seg_pts)
         lengths = np.linalg.norm(p2[seg] - p1[seg], axis=1)

@@ -416,7 +416,26 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
                                       init_held, free=(True, True, False, True))
     else:
         theta_held = theta
+    wall = getattr(validator, "wall", None)
+    line = getattr(validator, "_line", None)
+    if p.pose_method == "manifold" and wall is not None and line is not None and len(theta):
+        # on a bound wall the pose space is a line: start every fit from its nearest
+        # point on it, with the wall's yaw
+        a, d = line()
+        s_par = (theta_held[:, :2] - a[:2]) @ d[:2] / (d[:2] @ d[:2])
+        theta_held = theta_held.copy()
+        theta_held[:, :2] = a[:2] + s_par[:, None] * d[:2]
+        theta_held[:, 3] = wall.euler[0]
+        on_wall_basis = np.array([[d[0]], [d[1]], [0.0], [0.0]])
+    else:
+        on_wall_basis = None
     relax = p.height_relax if (p.refine and p.pose_method == "manifold") else 1.0
+    if p.pose_method == "manifold" and len(theta):
+        # judge the z-held pose (on the wall line when one is bound) at the z the
+        # fitted outline implies
+        th_c = theta_held.copy()
+        th_c[:, 2] = theta[:, 2]
+        poses_base = poses_from_params(th_c)
     chk = validator.check(poses_base, primed.camera_in_base, relax=relax)
     valid = chk.ok & shape_ok
     reasons = np.array([r if r else ("" if s else "shape: fitted outline is not the projection "
@@ -468,7 +487,12 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
         th = theta_held[i].copy()
         before = poses_from_params(th)[0] if manifold else poses_base[i]
         rms_px = float("nan")
-        if p.refine and manifold:
+        if p.refine and manifold and on_wall_basis is not None:
+            th, info = refine_on_edges(cam, primed.camera_in_base, model.points,
+                                       model.edges, th, imf.p1, imf.p2, basis=on_wall_basis,
+                                       prior_sigma=(0.05,))
+            rms_px = info["rms_px"]
+        elif p.refine and manifold:
             th, rms_px = _refine_with_mirror(cam, primed.camera_in_base, model, th, imf,
                                              free, p.wave2)
         pose_b = poses_from_params(th)[0] if manifold else before
@@ -476,10 +500,12 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
         if p.refine and manifold and not free[2]:
             # the height is judged on a z-free refinement against the image edges, far
             # better determined than the z of the fitted outline; only its z is used
-            th_free, _ = refine_on_edges(cam, primed.camera_in_base, model.points,
-                                         model.edges, th, imf.p1, imf.p2,
-                                         free=(True, True, True, True), rounds=2,
-                                         max_dist_px=2.0)
+            th_free, _ = refine_on_edges(
+                cam, primed.camera_in_base, model.points, model.edges, th, imf.p1, imf.p2,
+                free=(True, True, True, True), rounds=2, max_dist_px=2.0,
+                basis=None if on_wall_basis is None else np.c_[on_wall_basis, [0, 0, 1, 0]],
+                prior_sigma=(0.05, 0.05, 0.01, np.radians(10.0)) if on_wall_basis is None
+                else (0.05, 0.05))
             th_check = th.copy()
             th_check[2] = th_free[2]
             pose_check = poses_from_params(th_check)[0]

@@ -37,3 +37,16 @@ __all__ = [
     "run_experiment", "ExperimentError", "default_data_dir", "dataset_fingerprint",
     "THESIS_SCENARIOS", "THESIS_ANGLES_DEG", "THESIS_DISTANCES_M", "THESIS_REPEATS",
 ]
+
+# benchmark: ``bpcsp bench`` (stage times against the floor, pairing scaling, peers)
+from ._bench import (BENCH_STAGES, BENCH_TARGETS, FLOOR_DEFINITION, add_bench_parser,  # noqa: E402
+                     bench_main, bench_markdown, controlled_features, floor_ms, peers_markdown,
+                     protocol_frames, run_bench, run_peers, run_scaling, scaling_markdown)
+from ._linemod import Line2D, Line2DParams, LinemodUnavailable, linemod_available  # noqa: E402
+
+__all__ += [
+    "run_bench", "bench_markdown", "run_scaling", "scaling_markdown", "run_peers",
+    "peers_markdown", "add_bench_parser", "bench_main", "protocol_frames", "controlled_features",
+    "floor_ms", "BENCH_STAGES", "BENCH_TARGETS", "FLOOR_DEFINITION",
+    "Line2D", "Line2DParams", "LinemodUnavailable", "linemod_available",
+]

@@ -109,9 +109,9 @@ _STAGE_ROOTS = {
     "wave1": ("match_wave1",),
     "pairing": ("_pairs",),
     "wave2": ("match_fitted",),
-    "pose": ("solve_upright", "check", "params_from_poses", "poses_from_params"),
-    "clustering": ("connected_components",),
-    "refinement": ("_refine_with_mirror", "_make_detection", "_nms"),
+    "pose": ("solve_upright", "check", "_pnp_poses"),
+    "clustering": ("connected_components", "clusters_of"),
+    "refinement": ("refined", "_refine_with_mirror", "refine_on_edges", "_best_of", "_nms"),
     "prime": ("prime",),
     "setup": ("detector_for",),
     "read": ("read_image",),
@@ -368,33 +368,66 @@ def _profile(fn, calls: int = 1):
     return pstats.Stats(prof, stream=io.StringIO())
 
 
-def _hotspots(stats: pstats.Stats, *, calls: int = 1, top: int = 8, roots=None) -> list:
+def _hotspots(stats: pstats.Stats, *, calls: int = 1, top: int = 8, roots=None,
+              entry: str = "sense") -> list:
     """Top functions by self time (ms per call of the profiled code).
 
-    With ``roots`` (function names) only those functions and what they call
-    (transitively) are ranked: the hot spots of one stage.
+    With ``roots`` (function names) only the time spent under those functions is
+    ranked: each function's self time is weighted by the share of its cumulative time
+    that comes from calls inside the roots' subtrees (propagated along the profile's
+    caller -> callee edges, gprof style).  A root that ``entry`` calls counts only its
+    calls from ``entry`` (match_fitted is wave 2 when sense() calls it, refinement when
+    the refinement does).
     """
-    raw = stats.stats  # {func: (cc, nc, tt, ct, callers)}
-    keys = list(raw)
+    raw = stats.stats  # {func: (cc, nc, tt, ct, callers{caller: (cc, nc, tt, ct)})}
+    weight: dict = {}
     if roots:
         callees: dict = {}
         for f, (_, _, _, _, callers) in raw.items():
-            for c in callers:
-                callees.setdefault(c, set()).add(f)
-        todo = [k for k in keys if k[2] in roots]
-        seen = set(todo)
-        while todo:
-            f = todo.pop()
-            for g in callees.get(f, ()):
+            for c, edge in callers.items():
+                callees.setdefault(c, []).append((f, edge[3] if isinstance(edge, tuple)
+                                                  else 0.0))
+        root_w = {}
+        for k, (_, _, _, ct, callers) in raw.items():
+            if k[2] not in roots:
+                continue
+            from_entry = [e for c, e in callers.items() if c[2] == entry]
+            if from_entry and ct > 0:
+                root_w[k] = min(1.0, sum(e[3] for e in from_entry) / ct)
+            else:
+                root_w[k] = 1.0
+        order, seen = list(root_w), set(root_w)
+        i = 0
+        while i < len(order):
+            for g, _ in callees.get(order[i], ()):
                 if g not in seen:
                     seen.add(g)
-                    todo.append(g)
-        keys = [k for k in keys if k in seen]
+                    order.append(g)
+            i += 1
+        weight = dict(root_w)
+        for _ in range(3):
+            new = dict(root_w)
+            for f in order:
+                wf = weight.get(f, 0.0)
+                if wf <= 0:
+                    continue
+                for g, ect in callees.get(f, ()):
+                    if g in root_w:
+                        continue
+                    ct_g = raw[g][3]
+                    if ct_g > 0:
+                        new[g] = new.get(g, 0.0) + wf * ect / ct_g
+            weight = {k: min(1.0, v) for k, v in new.items()}
+        keys = [k for k in weight if weight[k] > 0]
+    else:
+        keys = list(raw)
+        weight = {k: 1.0 for k in keys}
     rows = []
-    for k in sorted(keys, key=lambda k: -raw[k][2])[:top]:
+    for k in sorted(keys, key=lambda k: -raw[k][2] * weight[k])[:top]:
         cc, nc, tt, ct, _ = raw[k]
-        rows.append({"function": _func_label(k), "calls": int(nc) // max(1, calls),
-                     "self_ms": tt * 1e3 / calls, "cumulative_ms": ct * 1e3 / calls})
+        w = weight[k]
+        rows.append({"function": _func_label(k), "calls": round(nc * w / max(1, calls), 1),
+                     "self_ms": tt * w * 1e3 / calls, "cumulative_ms": ct * w * 1e3 / calls})
     return rows
 
 
@@ -448,7 +481,6 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
     4. Ratios = median ms / median floor ms of the same run.
     """
     from ..engine import prime, sense
-    from ..io import to_gray  # noqa: F401 - imported for the profile's warm state
     from ..pipeline import BatchDetector
 
     sizes = [int(s) for s in sizes]
@@ -510,6 +542,9 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
                         if rep < warmup:
                             continue
                         floors.append(fl)
+                        used = runner.detector_for(base / f.line["camera_info"],
+                                                   f.camera_in_base, f.target)
+                        n_bp = len(used.primed) if used.primed is not None else 0
                         tm = dict(rec.get("timing_ms", {}))
                         tm.pop("total", None)
                         sense_ms = sum(v for kk, v in tm.items() if kk not in ("read", "prime"))
@@ -519,7 +554,7 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
                             "write": (t2 - t1) * 1e3,
                             "setup": max(0.0, (t1 - t0) * 1e3 - sense_ms - tm.get("read", 0.0)
                                          - tm.get("prime", 0.0)),
-                            "error": rec.get("error"),
+                            "error": rec.get("error"), "backprojections": n_bp,
                             "stages": {kk: v for kk, v in tm.items() if kk not in ("read", "prime")},
                         })
             with contextlib.suppress(OSError):
@@ -578,6 +613,13 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
             ms = _median(stage_frame_meds[name])
             stages[name] = {"label": label, "median_ms": ms, "ratio": _ratio(ms, floor_med)}
         sense_ms = _median(sense_meds)
+        # sense() work outside its own stage timer (building the rejected detections)
+        other = _median([_median([w - sum(t.values()) for w, t in zip(per[k, s]["sense"],
+                                                                      per[k, s]["stages"])])
+                         for k in range(len(fr))])
+        stages["other"] = {"label": "other (rejected detections, untimed by sense)",
+                           "median_ms": max(0.0, other or 0.0),
+                           "ratio": _ratio(max(0.0, other or 0.0), floor_med)}
         prime_ms = _median(prime_meds)
         size_rows.append({
             "requested": s,
@@ -603,6 +645,11 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
             st[name] = {"label": label, "median_ms": ms, "ratio": _ratio(ms, floor_med)}
         errors = sorted({r["error"] for rows in e2e for r in rows if r["error"]})
         result["end_to_end"] = {
+            "backprojections": _median([r["backprojections"] for rows in e2e for r in rows]),
+            "backprojections_range": [min((r["backprojections"] for rows in e2e for r in rows),
+                                          default=None),
+                                      max((r["backprojections"] for rows in e2e for r in rows),
+                                          default=None)],
             "what": ("BatchDetector('priming').process(line) + json line write, fresh "
                      "BatchDetector per repeat; every protocol frame has its own camera "
                      "pose, so every line builds a Detector and primes"),
@@ -679,10 +726,6 @@ def _targets(result: dict) -> list:
             parts = {k: c[k] for k in ("read", "setup", "prime", "write")}
             parts.update({name: v for name, v in result["end_to_end"]["stages"].items()})
             hk = hot.get("end-to-end")
-            if hk:  # per-stage hot spots of the batch line come from its sense()
-                hk = {"by_stage": {**(hot.get("sense-110", {}).get("by_stage", {})),
-                                   **{k: v for k, v in hk["by_stage"].items()
-                                      if k in ("setup", "read", "prime")}}}
         row["measured_ratio"] = measured
         if measured is None:
             row["met"] = None
@@ -731,9 +774,9 @@ def bench_markdown(result: dict) -> str:
         out.append("")
         out.append("| stage | " + " | ".join(f"{int(r['requested'])} bp" for r in sizes) + " |")
         out.append("|---|" + "---:|" * len(sizes))
-        for name, label in BENCH_STAGES:
+        for name, label in BENCH_STAGES + (("other", "other (outside sense's timer)"),):
             out.append(f"| {label} | " + " | ".join(
-                _fmt(r["stages"][name]["ratio"], ".2f") for r in sizes) + " |")
+                _fmt(r["stages"].get(name, {}).get("ratio"), ".2f") for r in sizes) + " |")
         out.append("| **sense() total** | " + " | ".join(
             f"**{_fmt(r['sense']['ratio'], '.1f')}**" for r in sizes) + " |")
         out.append("| **prime()** | " + " | ".join(
@@ -751,6 +794,11 @@ def bench_markdown(result: dict) -> str:
         c = e["components"]
         out.append("")
         out.append("## detect --batch, per image, x floor")
+        out.append("")
+        rng_ = e.get("backprojections_range") or [None, None]
+        out.append(f"The priming method's own pose-space samples: median "
+                   f"{_fmt(e.get('backprojections'), '.0f')} back-projections per frame "
+                   f"({_fmt(rng_[0], '.0f')}-{_fmt(rng_[1], '.0f')}).")
         out.append("")
         out.append("| total | read | setup (Detector, pose space) | prime | sense | write |")
         out.append("|---:|---:|---:|---:|---:|---:|")
@@ -927,12 +975,17 @@ def run_scaling(ns: Sequence[int] = (5, 10, 20, 40, 80), *, frame: int = 0, data
                 p = params0.with_(pairing=mode, max_matches_per_feature=n)
                 times = []
                 counts = None
-                for rep in range(warmup + repeats):
+                rep, spent = 0, 0.0
+                # at least `repeats` timed runs; cheap calls repeat up to 0.3 s / 15 runs
+                while rep < warmup + repeats or (spent < 0.3 and rep < warmup + 15):
                     fl = floor_ms(floor_image, edges) if floor_image is not None else None
+                    t0 = time.perf_counter()
                     r = sense(None, primed, params=p, validator=NoValidator(),
                               image_features=imf)
-                    if rep < warmup:
+                    rep += 1
+                    if rep <= warmup:
                         continue
+                    spent += time.perf_counter() - t0
                     if fl is not None:
                         floors.append(fl)
                     times.append(dict(r.times_ms))
@@ -963,10 +1016,16 @@ def run_scaling(ns: Sequence[int] = (5, 10, 20, 40, 80), *, frame: int = 0, data
     for mode in modes:
         rr = [r for r in rows if r["mode"] == mode]
         x = [r["N"] for r in rr]
+        hi = [r for r in rr if r["N"] >= 20]
+        xh = [r["N"] for r in hi]
         exps[mode] = {
             "pairs_examined": _loglog_slope(x, [r["pairs_examined_per_bp"] for r in rr]),
             "pairing_time": _loglog_slope(x, [r["pairing_ms"] for r in rr]),
             "pairing_fits_wave2_time": _loglog_slope(x, [r["downstream_ms"] for r in rr]),
+            # without the fixed per-call overhead that flattens the small-N end
+            "pairing_time_n_ge_20": _loglog_slope(xh, [r["pairing_ms"] for r in hi]),
+            "pairing_fits_wave2_time_n_ge_20": _loglog_slope(xh, [r["downstream_ms"]
+                                                                  for r in hi]),
         }
     # the thesis's example: L = 4 features, N = 10 matches each
     def per_bp(mode, n):
@@ -1023,9 +1082,16 @@ def plot_scaling(scaling: dict, path) -> Path:
                        f"(slope {_fmt(e['pairing_fits_wave2_time'], '.2f')})")
     pr = scaling["pair_ratio"]
     ax1.plot([10, 10], [39, 600], "k*", ms=9, label="thesis example (39 vs 600)")
+    from matplotlib.ticker import FixedLocator, NullFormatter, NullLocator
+
+    ns = sorted({r["N"] for r in scaling["rows"]})
     for ax in (ax1, ax2):
         ax.set_xscale("log")
         ax.set_yscale("log")
+        ax.xaxis.set_major_locator(FixedLocator(ns))
+        ax.xaxis.set_minor_locator(NullLocator())
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_xticklabels([str(n) for n in ns])
         ax.set_xlabel("matches per feature N")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
@@ -1058,12 +1124,15 @@ def scaling_markdown(scaling: dict) -> str:
     out.append("")
     out.append("Fitted log-log exponents (least squares):")
     out.append("")
-    out.append("| pairing | pairs examined | pairing time | pairing+fits+wave 2 time |")
+    out.append("| pairing | pairs examined | pairing time (all N / N ≥ 20) | "
+               "pairing+fits+wave 2 time (all N / N ≥ 20) |")
     out.append("|---|---:|---:|---:|")
     for mode, e in scaling["exponents"].items():
         out.append(f"| {mode} | {_fmt(e['pairs_examined'], '.2f')} | "
-                   f"{_fmt(e['pairing_time'], '.2f')} | "
-                   f"{_fmt(e['pairing_fits_wave2_time'], '.2f')} |")
+                   f"{_fmt(e['pairing_time'], '.2f')} / "
+                   f"{_fmt(e.get('pairing_time_n_ge_20'), '.2f')} | "
+                   f"{_fmt(e['pairing_fits_wave2_time'], '.2f')} / "
+                   f"{_fmt(e.get('pairing_fits_wave2_time_n_ge_20'), '.2f')} |")
     pr = scaling["pair_ratio"]
     out.append("")
     out.append(f"Pairs per back-projection at N = 10: {_fmt(pr['second_order_per_bp'], '.0f')} "

@@ -368,6 +368,11 @@ def _plate_surface(prim, P, D, face, out, sel):
     reg = np.zeros(m, np.int64)
     op_id = np.full(m, -1)
     front = face == 0
+    for pi, pn in enumerate(pr.get("panels", ())):   # flat painted regions (a display)
+        inside = front & (np.abs(Pl[:, 1] - pn["y"]) <= pn["w"] / 2) & \
+            (np.abs(Pl[:, 2] - pn["z"]) <= pn["h"] / 2)
+        alb[inside] = pn["albedo"]
+        reg[inside] = 6 + pi
     for si, (ys, zs) in enumerate(pr["screws"]):
         dy, dz = Pl[:, 1] - ys, Pl[:, 2] - zs
         rad = 0.14 * _IN
@@ -775,9 +780,12 @@ def ground_truth(scene: Scene, pid_image: np.ndarray | None = None) -> dict:
     outlet_model = next(o["model"] for o in scene.objects if o["entity"] == "outlet")
     for dc in scene.decoys:
         pose = scene.wall_pose.compose(dc["pose_w"])
-        corners = cam.project(outlet_model.points, optical_inv.compose(pose))
+        corners = cam.project(dc.get("model", outlet_model).points, optical_inv.compose(pose))
         gt["decoys"].append({"kind": dc["kind"], "frame": "base_link", **_pose_dict(pose),
                              "corners_px": corners.tolist()})
+        if "entity" in dc:     # an extra object placed as a decoy (make_scene extra_objects)
+            gt["decoys"][-1].update(entity=dc["entity"], model=dc["model"].name,
+                                    rpy=[float(v) for v in pose.rpy])
     bb = next(i for i, p in enumerate(scene.primitives) if p.name == "baseboard")
     gt["baseboard_visible"] = bool(np.sum(pid_flat == bb) >= 30)
     gt["render"] = {k: v for k, v in scene.render.items() if k != "noise_seed"}

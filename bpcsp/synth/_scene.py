@@ -401,8 +401,13 @@ JOINTS = ("elevator_joint", "arm_joint")
 def _joint(value, name) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
             or not np.isfinite(value):
-        raise InputError(f"expected a number{' or \'centre\'' if name == 'arm_joint' else ''}"
-                         f", got {value!r}", field=f"joints.{name}")
+        what = "a number or 'centre'" if name == "arm_joint" else "a number"
+        raise InputError(f"expected {what}, got {value!r}", field=f"joints.{name}")
+    _robot({})
+    lower, upper = _TREE[0]._joints[name]["limits"]
+    if not lower <= value <= upper:
+        raise InputError(f"expected a position within the URDF limits [{lower:g}, {upper:g}], "
+                         f"got {value:g}", field=f"joints.{name}")
     return float(value)
 
 
@@ -511,7 +516,8 @@ def make_scene(scenario: str = "easy", angle_deg: float = 0.0, distance_m: float
     distance_m : float
         Horizontal distance from the camera (camera_link origin) to the aim point: the
         outlet cover's front-face centre (the midpoint of outlet and switch for
-        ``switch``). The robot yaws so the optical axis passes through it horizontally.
+        ``switch``; the ``aim`` entity's when given). The robot yaws so the optical
+        axis passes through it horizontally.
     repeat : int
         Index of the image at this position (jitter and noise differ per repeat).
     seed : int
@@ -643,8 +649,8 @@ def make_scene(scenario: str = "easy", angle_deg: float = 0.0, distance_m: float
     target = "light_switch" if switch else "outlet"
     aimed = protocol_objects
     if aim_entity is not None:
-        named = {o["entity"]: o for o in objects}
-        named.update({d["entity"]: d for d in decoys if "entity" in d})
+        named = {d["entity"]: d for d in decoys if "entity" in d}
+        named.update({o["entity"]: o for o in objects})     # an object before a decoy
         if aim_entity not in named:
             raise InputError(f"unknown aim {aim_entity!r}; objects: "
                              f"{', '.join(sorted(named))}", field="aim")
