@@ -197,7 +197,9 @@ def _cmd_experiment(args) -> int:
 
     tables = run_experiment(out_dir=args.out, methods=tuple(args.methods.split(",")),
                             quick=args.quick, jobs=args.jobs, seed=args.seed,
-                            progress=not args.no_progress)
+                            progress=not args.no_progress,
+                            scenarios=tuple(args.scenarios.split(",")) if args.scenarios
+                            else None)
     md = Path(args.out) / "tables.md"
     if md.exists():
         print(md.read_text())
@@ -293,6 +295,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--jobs", type=int, default=1)
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--no-progress", action="store_true")
+    e.add_argument("--scenarios", help="comma-separated scenario families (default: the "
+                                       "thesis's five; 'switch' for light switches)")
     e.set_defaults(func=_cmd_experiment)
 
     sh = sub.add_parser("show", help="draw back-projections or a target's pose space "

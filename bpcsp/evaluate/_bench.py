@@ -359,15 +359,6 @@ def _func_label(key) -> str:
     return f"{file}:{line}({name})"
 
 
-def _profile(fn, calls: int = 1):
-    prof = cProfile.Profile()
-    for _ in range(calls):
-        prof.enable()
-        fn()
-        prof.disable()
-    return pstats.Stats(prof, stream=io.StringIO())
-
-
 def _hotspots(stats: pstats.Stats, *, calls: int = 1, top: int = 8, roots=None,
               entry: str = "sense") -> list:
     """Top functions by self time (ms per call of the profiled code).
@@ -562,23 +553,31 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
             e2e = e2e_rows
         hot = {}
         if profile:
-            f0 = fr[0]
-            det = f0.detector
+            # one call per frame (frames differ in what reaches refinement); per call
+            n_fr = len(fr)
+
+            def run_all(fn):
+                prof = cProfile.Profile()
+                for k in range(n_fr):
+                    prof.enable()
+                    fn(k)
+                    prof.disable()
+                return pstats.Stats(prof, stream=io.StringIO())
+
             for s in sizes:
-                p = primed[0, s]
-                st = _profile(lambda p=p: sense(f0.image, p, params=det.params,
-                                                validator=det.validator,
-                                                entity=det.target.entity), calls=3)
-                hot[f"sense-{s}"] = {"stats": st, "calls": 3}
+                st = run_all(lambda k, s=s: sense(fr[k].image, primed[k, s],
+                                                  params=fr[k].detector.params,
+                                                  validator=fr[k].detector.validator,
+                                                  entity=fr[k].detector.target.entity))
+                hot[f"sense-{s}"] = {"stats": st, "calls": n_fr}
             s_max = max(sizes)
-            st = _profile(lambda: prime(det.target.model, f0.camera, f0.camera_in_base,
-                                        samples[0, s_max]), calls=5)
-            hot[f"prime-{s_max}"] = {"stats": st, "calls": 5}
+            st = run_all(lambda k: prime(fr[k].detector.target.model, fr[k].camera,
+                                         fr[k].camera_in_base, samples[k, s_max]))
+            hot[f"prime-{s_max}"] = {"stats": st, "calls": n_fr}
             if end_to_end:
-                def one_line():
-                    BatchDetector("priming").process(f0.line, base)
-                st = _profile(one_line, calls=3)
-                hot["end-to-end"] = {"stats": st, "calls": 3}
+                runner = BatchDetector("priming")
+                st = run_all(lambda k: runner.process(fr[k].line, base))
+                hot["end-to-end"] = {"stats": st, "calls": n_fr}
     floor_med = _median(floors)
     result: dict[str, Any] = {
         "schema": "bpcsp-bench/1",
@@ -822,12 +821,19 @@ def bench_markdown(result: dict) -> str:
                        f"{_fmt(t['measured_ratio'], '.1f')}x | {met} | {t['note']} |")
     if result.get("hotspots"):
         out.append("")
-        out.append("## Hot spots (cProfile, frame 0; self time per call)")
+        out.append("## Hot spots (cProfile, one call per frame; self ms per call)")
         for key, h in result["hotspots"].items():
             out.append("")
             out.append(f"**{key}**: " + "; ".join(
-                f"{x['function']} {x['self_ms']:.2f} ms ({x['calls']} calls)"
+                f"{x['function']} {x['self_ms']:.2f} ({x['calls']:g} calls)"
                 for x in h["top"][:6]))
+            by = h.get("by_stage", {})
+            tot = {st: sum(x["self_ms"] for x in rows) for st, rows in by.items()}
+            for st in sorted(tot, key=lambda k: -tot[k])[:3]:
+                if not by[st] or tot[st] <= 0:
+                    continue
+                out.append(f"  - {st}: " + "; ".join(
+                    f"{x['function']} {x['self_ms']:.2f}" for x in by[st][:4]))
     if result.get("scaling"):
         out.append("")
         out.append(scaling_markdown(result["scaling"]))

@@ -57,10 +57,15 @@ class ExperimentError(BpcspError, RuntimeError):
 # --------------------------------------------------------------------------- helpers
 
 
-def default_data_dir(out_dir: str | Path, *, seed: int = 0, quick: bool = False) -> Path:
+def default_data_dir(out_dir: str | Path, *, seed: int = 0, quick: bool = False,
+                     scenarios: Sequence[str] | None = None) -> Path:
     """Where :func:`run_experiment` caches the synthetic data set by default:
     ``<parent of out_dir>/data-seed<seed>[-quick]``."""
-    return Path(out_dir).resolve().parent / (f"data-seed{seed}" + ("-quick" if quick else ""))
+    extra = ""
+    if scenarios is not None and tuple(scenarios) != THESIS_SCENARIOS:
+        extra = "-" + "+".join(scenarios)
+    return Path(out_dir).resolve().parent / (f"data-seed{seed}" + ("-quick" if quick else "")
+                                             + extra)
 
 
 @contextlib.contextmanager
@@ -222,8 +227,12 @@ def run_experiment(*, out_dir: str | Path, methods: Sequence[str] = ("priming", 
                    quick: bool = False, jobs: int = 1, seed: int = 0,
                    data_dir: str | Path | None = None,
                    detector_factory: Callable[[str], Any] | None = None, progress: bool = True,
-                   synthesize: Callable[..., Any] | None = None) -> dict[str, Any]:
+                   synthesize: Callable[..., Any] | None = None,
+                   scenarios: Sequence[str] | None = None) -> dict[str, Any]:
     """Run the thesis experiment (chapter 5) and write its tables and plots.
+
+    ``scenarios`` selects other scenario families than the thesis's five (e.g.
+    ``("switch",)``, the light-switch family); they get their own data folder.
 
     Parameters
     ----------
@@ -300,11 +309,15 @@ def run_experiment(*, out_dir: str | Path, methods: Sequence[str] = ("priming", 
                              f"module-level function or class): {exc}", field="detector_factory") from None
     if synthesize is None:
         from bpcsp.synth import write_dataset as synthesize
-    data_dir = Path(data_dir) if data_dir is not None else default_data_dir(out_dir, seed=seed, quick=quick)
+    scenarios = tuple(scenarios) if scenarios is not None else THESIS_SCENARIOS
+    data_dir = Path(data_dir) if data_dir is not None else default_data_dir(
+        out_dir, seed=seed, quick=quick, scenarios=scenarios)
 
     out_dir.mkdir(parents=True, exist_ok=True)
     with _file_lock(out_dir / ".lock", blocking=False, what=str(out_dir)):
         params: dict[str, Any] = {"methods": list(methods), "quick": bool(quick), "seed": int(seed)}
+        if scenarios != THESIS_SCENARIOS:
+            params["scenarios"] = list(scenarios)
         run_path = out_dir / _RUN_JSON
         previous = None
         if run_path.exists():
@@ -320,7 +333,7 @@ def run_experiment(*, out_dir: str | Path, methods: Sequence[str] = ("priming", 
         # data set (shared between runs: synthesize under its own, waiting, lock)
         data_dir.mkdir(parents=True, exist_ok=True)
         with _file_lock(data_dir / ".lock", blocking=True, what=str(data_dir)):
-            made = synthesize(data_dir, seed=int(seed), scenarios=THESIS_SCENARIOS,
+            made = synthesize(data_dir, seed=int(seed), scenarios=scenarios,
                               angles=THESIS_ANGLES_DEG, distances=THESIS_DISTANCES_M,
                               per_position=1 if quick else THESIS_REPEATS, progress=progress)
             manifest_path = _manifest_from(made, data_dir)

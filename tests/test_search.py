@@ -1,0 +1,99 @@
+"""Hierarchical search on synthesized scenes: wall first, then switch and outlet."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from bpcsp.cli import main
+from bpcsp.geometry import Pose
+from bpcsp.pipeline import BatchDetector, Detector, parse_camera_pose
+from bpcsp.search import search
+from bpcsp.synth import default_camera, make_scene, render_scene
+
+
+@pytest.fixture(scope="module")
+def switch_scene():
+    img, gt = render_scene(make_scene("switch", 45, 1.75, 0, seed=11))
+    objs = {o["entity"]: Pose(o["xyz"], o["quat_xyzw"]) for o in gt["objects"]}
+    return img, gt, objs, parse_camera_pose(gt["camera_pose"])
+
+
+def test_search_binds_wall_and_finds_switch_and_outlet(switch_scene):
+    img, gt, objs, cib = switch_scene
+    cam = default_camera()
+    res = search(img, cam, cib, targets=("wall", "light_switch", "outlet"))
+    assert res.wall, getattr(res.wall, "reason", "")
+    wall_gt = Pose(gt["wall"]["xyz"], gt["wall"]["quat_xyzw"])
+    n = wall_gt.rotation.apply([1, 0, 0])
+    assert abs((res.wall.pose.xyz - wall_gt.xyz) @ n) < 0.02
+    assert np.degrees(res.wall.pose.angle_to(wall_gt)) < 1.0
+    for target in ("light_switch", "outlet"):
+        dets = res.results[target].detections
+        assert len(dets) == 1, target
+        assert dets[0].pose_base.distance_to(objs[target]) < 0.02, target
+        assert res.pose_spaces[target].free == ("s",)
+    out = res.to_dicts()
+    assert [d["entity"] for d in out].count("wall") == 1
+
+
+def test_wall_collapses_the_pose_space(switch_scene):
+    img, _, objs, cib = switch_scene
+    cam = default_camera()
+    alone = Detector("outlet", cam, cib)
+    alone.prime()
+    res = search(img, cam, cib, targets=("wall", "outlet"))
+    assert len(alone.primed) >= 5 * res.backprojections["outlet"]
+
+
+def test_outlet_is_never_reported_as_a_switch(switch_scene):
+    img, _, objs, cib = switch_scene
+    res = Detector("light_switch", default_camera(), cib).detect(img)
+    for d in res.detections:
+        assert d.pose_base.distance_to(objs["outlet"]) > 0.3
+    # the same plate shape at 12 in is rejected by the switch's height rule
+    near_outlet = [d for d in res.rejected if d.pose_base.distance_to(objs["outlet"]) < 0.3]
+    assert all("height_above" in d.reason for d in near_outlet)
+
+
+def test_batch_priming_plus_wall_reports_target_and_counts(tmp_path, switch_scene):
+    import cv2
+
+    from bpcsp.io import write_camera_info
+
+    img, gt, _, cib = switch_scene
+    cv2.imwrite(str(tmp_path / "s.png"), img)
+    write_camera_info(default_camera(), tmp_path / "cam.yaml")
+    line = {"image": "s.png", "camera_info": "cam.yaml", "camera_pose": gt["camera_pose"],
+            "target": "light_switch"}
+    rec = BatchDetector("priming+wall").process(line, tmp_path)
+    assert rec["wall_found"] and len(rec["detections"]) == 1
+    assert rec["detections"][0]["entity"] == "light_switch"
+    assert rec["backprojections"] < 30
+
+
+def test_search_cli_json(tmp_path, switch_scene, capsys):
+    import cv2
+
+    from bpcsp.io import write_camera_info
+
+    img, gt, _, _ = switch_scene
+    cv2.imwrite(str(tmp_path / "s.png"), img)
+    write_camera_info(default_camera(), tmp_path / "cam.yaml")
+    pose = " ".join(repr(float(v)) for v in gt["camera_pose"]["xyz"] + gt["camera_pose"]["quat_xyzw"])
+    code = main(["search", str(tmp_path / "s.png"), "--camera", str(tmp_path / "cam.yaml"),
+                 "--camera-pose", pose, "--targets", "wall,outlet,light_switch", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0
+    assert sorted(d["entity"] for d in out["detections"]) == ["light_switch", "outlet", "wall"]
+
+
+def test_search_unknown_target_is_an_input_error(switch_scene, capsys):
+    img, gt, _, _ = switch_scene
+    from bpcsp.errors import InputError
+
+    with pytest.raises(InputError, match="unknown target 'toaster'"):
+        search(img, default_camera(), parse_camera_pose(gt["camera_pose"]),
+               targets=("wall", "toaster"))
