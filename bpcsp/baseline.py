@@ -31,8 +31,10 @@ class BaselineParams:
     Attributes
     ----------
     edges : EdgeParams
-        Canny thresholds, pre-blur and dilation, shared with the priming detector so
-        both see the same edge map.
+        Canny thresholds, pre-blur and dilation.  A bottom-up detector has nothing to
+        tell a weak edge from clutter, so it runs Canny at the customary 50/150; the
+        priming detector can afford lower thresholds because features that fit no
+        back-projection are ignored.
     approx_fraction : float
         approxPolyDP tolerance as a fraction of the contour perimeter (ours: 0.03).
     min_area_px : float
@@ -51,14 +53,15 @@ class BaselineParams:
         ``corner_noise_px`` (or 3% of its size), and that pose is the estimate.
     """
 
-    edges: EdgeParams = field(default_factory=EdgeParams)
+    edges: EdgeParams = field(default_factory=lambda: EdgeParams(canny_low=50.0,
+                                                                 canny_high=150.0))
     approx_fraction: float = 0.03
     min_area_px: float = 30.0
     pnp_method: str = "iterative"
     subpixel: bool = False
     prefer: str = "outer"
     upright_test: str = "residual"
-    corner_noise_px: float = 1.0
+    corner_noise_px: float = 1.5
 
 
 def _subpixel_corners(mag: np.ndarray, quads: np.ndarray) -> list:

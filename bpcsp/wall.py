@@ -73,7 +73,6 @@ from .features import extract_oriented_edges
 from .geometry import Camera, Pose
 from .io import to_gray
 
-_DEBUG = False
 __all__ = ["WallParams", "WallResult", "detect_wall", "wall_errors", "measure", "main"]
 
 
@@ -112,10 +111,14 @@ class WallParams:
     blur_sigma : float
         Gaussian pre-blur (px) before the Sobel gradient (1.0).
     min_gradient : float
-        Absolute floor of the support threshold, gray levels per pixel (2.0).
+        Absolute floor of the support threshold, gray levels per pixel (1.0).
     noise_factor : float
-        The support threshold is at least this many times the image's median gradient
-        magnitude, a robust noise level (5.0).
+        The support threshold is this many times the image's median gradient magnitude,
+        a robust noise level (5.0), but at least ``min_gradient``.
+    canny_noise_factor : float
+        Canny's high threshold for the candidate edges is this many times the median
+        gradient magnitude (8.0; the low threshold a third of it), at least
+        ``min_gradient``: thresholds follow the image's exposure and noise.
     alignment_deg : float
         A supporting gradient points within this angle of the line normal (30°).
     search_px : float
@@ -174,8 +177,9 @@ class WallParams:
     max_candidates: int = 16
     max_verify: int = 6
     blur_sigma: float = 1.0
-    min_gradient: float = 2.0
+    min_gradient: float = 1.0
     noise_factor: float = 5.0
+    canny_noise_factor: float = 8.0
     alignment_deg: float = 30.0
     search_px: float = 3.0
     gap_px: float = 30.0
@@ -333,12 +337,6 @@ class _View:
         x, y = q[..., 0] * zi, q[..., 1] * zi
         return np.stack([K[0, 0] * x + K[0, 1] * y + K[0, 2], K[1, 1] * y + K[1, 2]], -1)
 
-    def normalized(self, pts_base: np.ndarray) -> np.ndarray:
-        """(..., 3) base_link points -> (..., 2) ideal normalised image coordinates."""
-        q = self.to_cam(pts_base)
-        z = q[..., 2:3]
-        return q[..., :2] / np.where(np.abs(z) < 1e-12, 1e-12, z)
-
     def rays_base(self, pixels: np.ndarray) -> np.ndarray:
         return self.camera.rays(pixels) @ self.R.T
 
@@ -370,9 +368,8 @@ def _line_points(view: _View, phi: float, rho: float, s, h=0.0) -> np.ndarray:
     return np.concatenate([xy, z[..., None]], -1)
 
 
-def _sample(img: np.ndarray, xy: np.ndarray):
-    """Bilinear samples of a multi-channel float32 image at pixels ``xy`` (..., 2), 0
-    outside; returns (..., C).
+def _sample(img: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """Bilinear samples of a float32 image at pixels ``xy`` (..., 2); 0 outside.
 
     ``cv2.remap`` (1/32 px interpolation grid) on a padded (rows, 1024) map, since
     remap takes maps of fewer than 32767 columns."""
@@ -385,7 +382,7 @@ def _sample(img: np.ndarray, xy: np.ndarray):
     m[:n] = flat
     out = cv2.remap(img, m.reshape(rows, cols, 2), None, cv2.INTER_LINEAR,
                     borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-    return out.reshape(rows * cols, -1)[:n].reshape(*shape, -1)
+    return out.reshape(-1)[:n].reshape(shape)
 
 
 class _Gradient:
@@ -397,18 +394,17 @@ class _Gradient:
             f = cv2.GaussianBlur(f, (0, 0), sigma)
         gx = cv2.Sobel(f, cv2.CV_32F, 1, 0, ksize=3) / 8.0
         gy = cv2.Sobel(f, cv2.CV_32F, 0, 1, ksize=3) / 8.0
-        self.g2 = cv2.merge([gx, gy])
-        self.f = f[..., None]
+        self.gx, self.gy, self.f = gx, gy, f
         # robust noise level: median gradient magnitude on a 1/16 subsample
         self.noise = float(np.median(np.hypot(gx[::4, ::4], gy[::4, ::4])))
 
     def aligned(self, xy: np.ndarray, nrm: np.ndarray):
         """Signed gradient along ``nrm`` (..., 2) at ``xy`` (..., 2), and |gradient|."""
-        g = _sample(self.g2, xy)
-        return g[..., 0] * nrm[..., 0] + g[..., 1] * nrm[..., 1], np.hypot(g[..., 0], g[..., 1])
+        gx, gy = _sample(self.gx, xy), _sample(self.gy, xy)
+        return gx * nrm[..., 0] + gy * nrm[..., 1], np.hypot(gx, gy)
 
     def intensity(self, xy: np.ndarray) -> np.ndarray:
-        return _sample(self.f, xy)[..., 0]
+        return _sample(self.f, xy)
 
 
 def _visible_samples(view: _View, phi: float, rho: float, h: float, max_range: float,
@@ -470,20 +466,6 @@ def _across_peaks(grad: _Gradient, uv: np.ndarray, nrm: np.ndarray, half: float,
     pts = uv[:, None, :] + offs[None, :, None] * nrm[:, None, :]
     a, m = grad.aligned(pts, np.broadcast_to(nrm[:, None, :], pts.shape))
     return offs, a, m
-
-
-def _peak(offs, vals):
-    """Sub-pixel argmax along axis 1 (parabolic); (offset (S,), value (S,), interior (S,))."""
-    k = np.argmax(vals, axis=1)
-    kk = np.clip(k, 1, len(offs) - 2)
-    rows = np.arange(len(vals))
-    a, b, c = vals[rows, kk - 1], vals[rows, kk], vals[rows, kk + 1]
-    den = a - 2 * b + c
-    frac = np.where(np.abs(den) > 1e-12, 0.5 * (a - c) / np.where(den == 0, 1.0, den), 0.0)
-    frac = np.clip(frac, -0.5, 0.5)
-    interior = (k > 0) & (k < len(offs) - 1)
-    step = offs[1] - offs[0]
-    return offs[kk] + frac * step, vals[rows, k], interior
 
 
 # --- the detector ----------------------------------------------------------------------
@@ -566,8 +548,9 @@ def _sense_bottom(view, grad, thr, phi, rho, p: WallParams):
     """Primed line search of one floor line over its whole visible length.
 
     Returns a dict (gradient ``sign``, supported run ``s0``..``s1`` along the line,
-    ``n_sup`` supported samples, ``frac`` of the run, ``step_ratio``) or None."""
-    smp = _visible_samples(view, phi, rho, 0.0, p.max_range, n_coarse=800)
+    ``n_sup`` supported length in px, ``frac`` of the run, ``step_ratio``) or None."""
+    step = 2.0                                            # px between samples
+    smp = _visible_samples(view, phi, rho, 0.0, p.max_range, step_px=step, n_coarse=800)
     if smp is None:
         return None
     s, uv, nrm = smp
@@ -580,15 +563,15 @@ def _sense_bottom(view, grad, thr, phi, rho, p: WallParams):
         k = np.argmax(v, axis=1)
         val = v[rows, k]
         sup = (val >= thr) & (val >= cos_al * m[rows, k])
-        run = _longest_run(sup, int(round(p.gap_px)))
+        run = _longest_run(sup, int(round(p.gap_px / step)))
         if run is None:
             continue
         i0, i1 = run
-        n_sup = int(sup[i0:i1 + 1].sum())
+        n_sup = float(step * sup[i0:i1 + 1].sum())            # supported length, px
         if best is None or n_sup > best["n_sup"]:
             best = dict(sign=sign, i0=i0, i1=i1, n_sup=n_sup, k=k, val=val, sup=sup,
-                        frac=n_sup / (i1 - i0 + 1), s0=float(s[i0]), s1=float(s[i1]),
-                        run_px=float(i1 - i0 + 1))
+                        frac=n_sup / (step * (i1 - i0 + 1)), s0=float(s[i0]),
+                        s1=float(s[i1]), run_px=float(step * (i1 - i0 + 1)))
     if best is None:
         return None
     # a step edge (floor | baseboard) and not a thin line (a seam, a grout line, a
@@ -609,15 +592,15 @@ def _sense_bottom(view, grad, thr, phi, rho, p: WallParams):
 def _sense_top(view, grad, thr, phi, rho, s0, s1, p: WallParams):
     """Vote over baseboard heights on the extent [s0, s1] of the floor line (phi, rho).
 
-    Each of up to 80 samples along the extent votes for the heights h at which the
+    Each of up to 60 samples along the extent votes for the heights h at which the
     image has a supporting edge parallel to the hypothesised top line (within 1 px);
     heights whose line lies closer than ``min_separation_px`` to the bottom line in the
     image cannot be told from it and get no vote.  Returns a dict with the best height
     ``h``, its supported fraction ``frac`` and the gradient ``sign``, or None."""
-    n_s = int(np.clip(abs(s1 - s0) / 0.01, 30, 80))
+    n_s = int(np.clip(abs(s1 - s0) / 0.01, 30, 60))
     s = np.linspace(s0, s1, n_s)
     h_hi = p.max_baseboard_height
-    # step in h so that the line moves <= 0.7 px per step where it moves fastest
+    # step in h so that the line moves <= 1 px per step where it moves fastest
     probe = view.project(_line_points(view, phi, rho, s, np.array([[0.5 * h_hi],
                                                                     [0.5 * h_hi + 1e-3]])))
     d = np.gradient(probe[0], axis=0)
@@ -626,7 +609,7 @@ def _sense_top(view, grad, thr, phi, rho, s0, s1, p: WallParams):
     rate = np.abs(np.sum((probe[1] - probe[0]) * nrm_mid, -1)) / 1e-3        # px per metre
     if not np.all(np.isfinite(rate)) or rate.max() <= 0:
         return None
-    dh = float(np.clip(0.7 / rate.max(), 5e-4, p.height_step))
+    dh = float(np.clip(1.0 / rate.max(), 5e-4, p.height_step))
     hs = np.arange(0.0, h_hi + 0.5 * dh, dh)
     uv = view.project(_line_points(view, phi, rho, s[None, :], hs[:, None]))   # (H, S, 2)
     finite = np.all(np.isfinite(uv), -1)
@@ -650,7 +633,12 @@ def _sense_top(view, grad, thr, phi, rho, s0, s1, p: WallParams):
     best = None
     for sign in (1.0, -1.0):
         v = sign * a
-        sup = (v >= thr) & (v >= cos_al * m) & eligible
+        # a ridge across the line (a local maximum along h), not the flank of the
+        # bottom edge or of any other blurred edge
+        ridge = np.ones_like(eligible)
+        ridge[1:] &= v[1:] >= v[:-1]
+        ridge[:-1] &= v[:-1] >= v[1:]
+        sup = (v >= thr) & (v >= cos_al * m) & eligible & ridge
         c = np.concatenate([np.zeros((1, n_s)), np.cumsum(sup, 0)], 0)
         tol = (c[hi + 1, cols] - c[lo, cols]) > 0
         frac = (tol & eligible).mean(1)
@@ -662,30 +650,39 @@ def _sense_top(view, grad, thr, phi, rho, s0, s1, p: WallParams):
     return best
 
 
+_OUTSIDE = -1e30      # gradient value of search offsets outside the allowed window
+
+
 def _ridge_points(view, grad, thr, phi, rho, h, s0, s1, sign, p: WallParams,
-                  half: float, floor_most: bool = False):
+                  half: float, floor_most: bool = False, floor_half: float | None = None):
     """Sub-pixel ridge points (pixels) along the line (phi, rho, h) over [s0, s1].
 
     At each ~1 px sample the signed gradient across the line is searched within
-    ±``half`` px; the peak is refined by a parabola.  With ``floor_most`` the peak taken
-    is the significant local maximum nearest the floor side (the floor–baseboard
-    boundary, not the brighter chamfer above it when both are in the window)."""
+    ±``half`` px; the peak is refined by a parabola.  With ``floor_most`` the window
+    reaches ``floor_half`` px to the floor side and the peak taken is the significant
+    local maximum nearest the floor (the floor–baseboard boundary, not the brighter
+    chamfer above it when both are in the window)."""
     smp = _visible_samples(view, phi, rho, h, p.max_range, step_px=1.0, s_range=(s0, s1),
                            n_coarse=400)
     if smp is None:
         return np.zeros((0, 2))
     s, uv, nrm = smp
-    offs, a, m = _across_peaks(grad, uv, nrm, half, step=0.25)
+    floor_half = half if floor_half is None else max(half, floor_half)
+    reach = floor_half if floor_most else half
+    offs, a, m = _across_peaks(grad, uv, nrm, reach, step=0.25)
     v = sign * a
     rows = np.arange(len(v))
     if floor_most:
         uvf = view.project(_line_points(view, phi, rho - 0.01, s, h))
-        fs = np.sign(np.sum((uvf - uv) * nrm, 1))
+        fs = np.sign(np.sum((uvf - uv) * nrm, 1))                       # floor side: +1/-1
+        toward_floor = fs[:, None] * offs[None, :]
+        allowed = (toward_floor <= floor_half + 1e-9) & (-toward_floor <= half + 1e-9)
+        v = np.where(allowed, v, _OUTSIDE)
         vmax = v.max(1)
         inner = v[:, 1:-1]
-        lm = (inner >= v[:, :-2]) & (inner > v[:, 2:]) & \
+        lm = (inner >= v[:, :-2]) & (inner > v[:, 2:]) & allowed[:, :-2] & allowed[:, 2:] & \
             (inner >= np.maximum(thr, p.floor_peak_ratio * vmax)[:, None])
-        key = np.where(lm, fs[:, None] * offs[None, 1:-1], -np.inf)
+        key = np.where(lm, toward_floor[:, 1:-1], -np.inf)
         k = np.argmax(key, 1) + 1
         interior = lm.any(1)
     else:
@@ -693,11 +690,14 @@ def _ridge_points(view, grad, thr, phi, rho, h, s0, s1, sign, p: WallParams,
         interior = (k > 0) & (k < len(offs) - 1)
     kk = np.clip(k, 1, len(offs) - 2)
     va, vb, vc = v[rows, kk - 1], v[rows, kk], v[rows, kk + 1]
+    ok = interior & (va > _OUTSIDE) & (vc > _OUTSIDE)
+    va, vc = np.where(ok, va, 0.0), np.where(ok, vc, 0.0)
+    vb = np.where(ok, vb, 0.0)
     den = va - 2 * vb + vc
     frac = np.where(np.abs(den) > 1e-12, 0.5 * (va - vc) / np.where(den == 0, 1.0, den), 0.0)
     off = offs[kk] + np.clip(frac, -0.5, 0.5) * (offs[1] - offs[0])
     cos_al = np.cos(np.radians(p.alignment_deg))
-    ok = interior & (vb >= thr) & (vb >= cos_al * m[rows, kk])
+    ok &= (vb >= thr) & (vb >= cos_al * m[rows, kk])
     return (uv + off[:, None] * nrm)[ok]
 
 
@@ -837,13 +837,17 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
         return _fail("the floor is not in view (the image lies above the horizon or "
                      "beyond max_range)", t0)
 
-    edges = extract_oriented_edges(gray)
+    grad = _Gradient(gray, p.blur_sigma)
+    thr = max(p.min_gradient, p.noise_factor * grad.noise)
+    # Canny thresholds relative to the image's own gradient noise (Canny sees the Sobel
+    # magnitude unnormalised, 8x gray levels per pixel), so a dim or low-contrast image
+    # still yields its long edges
+    high = max(8.0 * p.canny_noise_factor * grad.noise, 8.0 * p.min_gradient)
+    edges = extract_oriented_edges(gray, canny_high=high, canny_low=high / 3.0)
     cands = _candidates(edges, view, p)
     if not cands:
         return _fail("no floor–wall boundary below the horizon (no long edge on the floor)",
                      t0)
-    grad = _Gradient(gray, p.blur_sigma)
-    thr = max(p.min_gradient, p.noise_factor * grad.noise)
 
     # 2. primed line search of every candidate's bottom line
     bottoms = []
@@ -875,9 +879,6 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
         return _fail("no baseboard top edge above any floor–wall boundary candidate", t0,
                      len(cands))
     best = max(scored, key=lambda c: c["evidence"])
-    if _DEBUG:
-        for c in scored:
-            print("  cand phi %.4f rho %.4f n_sup %d bfrac %.2f step %.2f top %s" % (c["phi"], c["rho"], c["bottom"]["n_sup"], c["bottom"]["frac"], c["bottom"]["step_ratio"], c["top"] and (round(c["top"]["h"], 4), round(c["top"]["frac"], 2))))
 
     # 4. refinement: joint sub-pixel fit of the bottom and top lines
     phi, rho = best["phi"], best["rho"]
@@ -885,13 +886,13 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     s0, s1 = sorted((b["s0"], b["s1"]))
     h = t["h"] if t is not None else 0.5 * (p.min_baseboard_height + p.max_baseboard_height)
     f = 0.5 * (camera.fx + camera.fy)
-    half = p.search_px
+    half, floor_half = p.search_px, 2 * p.search_px
     sig = np.full(3, np.nan)
     rms, n_in = float("nan"), 0
     bot_px = top_px = np.zeros((0, 2))
     for _ in range(max(1, p.refine_iterations)):
         bot_px = _ridge_points(view, grad, thr, phi, rho, 0.0, s0, s1, b["sign"], p, half,
-                               floor_most=True)
+                               floor_most=True, floor_half=floor_half)
         top_px = (_ridge_points(view, grad, thr, phi, rho, h, s0, s1, t["sign"], p,
                                 p.refine_search_px) if t is not None else np.zeros((0, 2)))
         if len(bot_px) < 10:
@@ -904,7 +905,7 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
         phi, rho = float(x[0]), float(x[1])
         if t is not None and len(tn) >= 5:
             h = float(x[2])
-        half = p.refine_search_px
+        half = floor_half = p.refine_search_px
     if len(bot_px) < 10:
         return _fail("too few ridge points on the floor–wall boundary", t0, len(cands))
 

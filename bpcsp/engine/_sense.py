@@ -14,8 +14,8 @@ from ..features import (EdgeParams, OrientedEdges, edges_from_projection,
                         extract_oriented_edges)
 from ..features._matching import WAVE1, WAVE2, Tolerances, match_fitted, match_wave1
 from ..geometry import Pose, PoseArray
-from ._manifold import (params_from_poses, poses_from_params, project_params,
-                        refine_on_edges, solve_upright)
+from ._manifold import (associate_edges, params_from_poses, poses_from_params,
+                        project_params, refine_on_edges, solve_upright)
 from ._prime import BackProjections
 
 __all__ = ["SenseParams", "Detection", "SenseResult", "sense", "NoValidator"]
@@ -504,8 +504,8 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
                 cam, primed.camera_in_base, model.points, model.edges, th, imf.p1, imf.p2,
                 free=(True, True, True, True), rounds=2, max_dist_px=2.0,
                 basis=None if on_wall_basis is None else np.c_[on_wall_basis, [0, 0, 1, 0]],
-                prior_sigma=(0.05, 0.05, 0.01, np.radians(10.0)) if on_wall_basis is None
-                else (0.05, 0.05))
+                prior_sigma=(0.05, 0.05, 0.15, np.radians(10.0)) if on_wall_basis is None
+                else (0.05, 0.15))
             th_check = th.copy()
             th_check[2] = th_free[2]
             pose_check = poses_from_params(th_check)[0]
@@ -579,19 +579,54 @@ def _make_detection(entity, pose_b, primed, i, fit_owner, strength, fitted_px, b
                      refine_rms_px=rms_px)
 
 
-def _edge_score(uv, edges, imf, tol, width):
-    """Wave-2 strength of a projected outline, each image feature used at most once.
+def _edge_score(uv, edges, imf, tol=None, width=None, *, max_dist_px: float = 1.5,
+                max_angle: float = np.radians(6.0)):
+    """Outline coverage of a projected model: the fraction of its edges' length that
+    image edges lie on (within ``max_dist_px`` and ``max_angle``), averaged over the
+    model's edges; each image edge supports one model edge only (the nearest), so an
+    outline collapsed edge-on onto one image edge cannot score.
 
-    Returns (strength, supporting image feature indices).  One image edge cannot
-    support two model edges (an outline collapsed edge-on would otherwise score).
+    Partial (occluded) edges count for the part that is seen, unlike wave-2
+    similarity, which penalises their length.
+
+    Returns (coverage in 0..1, supporting image feature indices).
     """
-    f = edges_from_projection(uv[None], edges, width)
-    bi, bs = match_fitted(f.x, f.y, f.length, f.angle, imf, tol)
-    used = {}
-    for k in np.argsort(-bs):
-        if bi[k] >= 0 and bi[k] not in used:
-            used[int(bi[k])] = float(bs[k])
-    return sum(used.values()) / len(edges), np.array(sorted(used), int)
+    if len(imf) == 0 or not np.all(np.isfinite(uv)):
+        return 0.0, np.zeros(0, int)
+    seg, edge = associate_edges(uv, edges, imf.p1, imf.p2, max_dist_px=max_dist_px,
+                                max_angle=max_angle, min_overlap=0.0)
+    if len(seg) == 0:
+        return 0.0, np.zeros(0, int)
+    a = uv[edges[:, 0]]
+    d = uv[edges[:, 1]] - a
+    le = np.maximum(np.linalg.norm(d, axis=1), 1e-9)
+    u = d / le[:, None]
+    n = np.stack([-u[:, 1], u[:, 0]], 1)
+    mid = 0.5 * (imf.p1[seg] + imf.p2[seg])
+    perp = np.abs(np.einsum("qi,qi->q", mid - a[edge], n[edge]))
+    order = np.lexsort((perp, seg))
+    first = np.ones(len(order), bool)
+    first[1:] = seg[order][1:] != seg[order][:-1]
+    seg, edge = seg[order][first], edge[order][first]
+    t1 = np.einsum("qi,qi->q", imf.p1[seg] - a[edge], u[edge])
+    t2 = np.einsum("qi,qi->q", imf.p2[seg] - a[edge], u[edge])
+    lo = np.clip(np.minimum(t1, t2), 0, le[edge])
+    hi = np.clip(np.maximum(t1, t2), 0, le[edge])
+    cover = np.zeros(len(edges))
+    for e in np.unique(edge):
+        m = edge == e
+        iv = np.sort(np.stack([lo[m], hi[m]], 1), axis=0)
+        iv = iv[np.argsort(iv[:, 0])]
+        total, cur_lo, cur_hi = 0.0, iv[0, 0], iv[0, 1]
+        for x0, x1 in iv[1:]:
+            if x0 > cur_hi:
+                total += cur_hi - cur_lo
+                cur_lo, cur_hi = x0, x1
+            else:
+                cur_hi = max(cur_hi, x1)
+        total += cur_hi - cur_lo
+        cover[e] = min(1.0, total / le[e])
+    return float(cover.mean()), np.unique(seg)
 
 
 def _refine_with_mirror(cam, camera_in_base, model, th, imf, free, tol):
@@ -640,10 +675,21 @@ def _best_of(group, validator, camera_in_base):
     return max(zip(group, chk.ok), key=lambda t: (bool(t[1]), t[0].score))[0]
 
 
-def _nms(dets, distance):
+def _nms(dets, distance, max_iou: float = 0.3):
+    """One detection per object: the higher score wins over one that is closer than
+    ``distance`` in 3-D or whose image outline overlaps it (bounding-box IoU above
+    ``max_iou``) -- two plates on an opaque wall cannot cover each other."""
+    def iou(a, b):
+        lo = np.maximum(a.min(0), b.min(0))
+        hi = np.minimum(a.max(0), b.max(0))
+        inter = np.prod(np.clip(hi - lo, 0, None))
+        area = lambda c: np.prod(c.max(0) - c.min(0))  # noqa: E731
+        return inter / max(area(a) + area(b) - inter, 1e-9)
+
     out = []
     for d in sorted(dets, key=lambda d: -d.score):
-        if all(d.pose_base.distance_to(o.pose_base) >= distance for o in out):
+        if all(d.pose_base.distance_to(o.pose_base) >= distance
+               and iou(d.corners_px, o.corners_px) <= max_iou for o in out):
             out.append(d)
     return out
 

@@ -123,10 +123,14 @@ _STAGE_ROOTS = {
 
 def default_bench_dir(seed: int = 0) -> Path:
     """Frame cache of the benchmark: ``$BPCSP_CACHE`` or ``~/.cache/bpcsp``, then
-    ``bench-seed<seed>``."""
+    ``bench-seed<seed>`` (``-r<renderer version>`` after the first renderer change, so a
+    new renderer never meets a stale cache)."""
+    from ..synth._dataset import RENDERER_VERSION
+
     root = os.environ.get("BPCSP_CACHE") or os.path.join(os.path.expanduser("~"), ".cache",
                                                          "bpcsp")
-    return Path(root) / f"bench-seed{int(seed)}"
+    suffix = "" if RENDERER_VERSION == 1 else f"-r{RENDERER_VERSION}"
+    return Path(root) / f"bench-seed{int(seed)}{suffix}"
 
 
 def _version(mod: str) -> str | None:
@@ -395,20 +399,27 @@ def _hotspots(stats: pstats.Stats, *, calls: int = 1, top: int = 8, roots=None,
                     seen.add(g)
                     order.append(g)
             i += 1
+        # w(g) = sum over callers c of w(c) * ct(c -> g) / ct(g), solved by sweeps in
+        # breadth-first order (callers mostly before callees) until it settles
+        callers_of: dict = {}
+        for f in order:
+            for g, ect in callees.get(f, ()):
+                callers_of.setdefault(g, []).append((f, ect))
         weight = dict(root_w)
-        for _ in range(3):
-            new = dict(root_w)
-            for f in order:
-                wf = weight.get(f, 0.0)
-                if wf <= 0:
+        for _ in range(50):
+            change = 0.0
+            for g in order:
+                if g in root_w:
                     continue
-                for g, ect in callees.get(f, ()):
-                    if g in root_w:
-                        continue
-                    ct_g = raw[g][3]
-                    if ct_g > 0:
-                        new[g] = new.get(g, 0.0) + wf * ect / ct_g
-            weight = {k: min(1.0, v) for k, v in new.items()}
+                ct_g = raw[g][3]
+                if ct_g <= 0:
+                    continue
+                wg = min(1.0, sum(weight.get(c, 0.0) * ect for c, ect in callers_of.get(g, ()))
+                         / ct_g)
+                change = max(change, abs(wg - weight.get(g, 0.0)))
+                weight[g] = wg
+            if change < 1e-6:
+                break
         keys = [k for k in weight if weight[k] > 0]
     else:
         keys = list(raw)
@@ -546,7 +557,8 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
                             "setup": max(0.0, (t1 - t0) * 1e3 - sense_ms - tm.get("read", 0.0)
                                          - tm.get("prime", 0.0)),
                             "error": rec.get("error"), "backprojections": n_bp,
-                            "stages": {kk: v for kk, v in tm.items() if kk not in ("read", "prime")},
+                            "stages": {kk: v for kk, v in tm.items()
+                                       if kk not in ("read", "prime")},
                         })
             with contextlib.suppress(OSError):
                 out_path.unlink()
@@ -605,7 +617,8 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
                 stage_frame_meds[name].append(_median([t.get(name, 0.0) for t in rec["stages"]]))
             for c in rec["counts"]:
                 for key, v in c.items():
-                    if isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool):
+                    numeric = isinstance(v, (int, float, np.integer, np.floating))
+                    if numeric and not isinstance(v, bool):
                         counts_all.setdefault(key, []).append(float(v))
         stages = {}
         for name, label in BENCH_STAGES:
@@ -801,7 +814,8 @@ def bench_markdown(result: dict) -> str:
         out.append("")
         out.append("| total | read | setup (Detector, pose space) | prime | sense | write |")
         out.append("|---:|---:|---:|---:|---:|---:|")
-        out.append("| " + " | ".join(f"{_fmt(c[k]['ratio'], '.1f')} ({_fmt(c[k]['median_ms'], '.1f')} ms)"
+        out.append("| " + " | ".join(f"{_fmt(c[k]['ratio'], '.1f')} "
+                                     f"({_fmt(c[k]['median_ms'], '.1f')} ms)"
                                      for k in ("total", "read", "setup", "prime", "sense",
                                                "write")) + " |")
         out.append("")
@@ -1297,7 +1311,8 @@ def peers_markdown(peers: dict) -> str:
     for m, s in peers["methods"].items():
         out.append(f"| {m} | {_fmt(s['tp_rate'], '.2f')} | {_fmt(s['fp_rate'], '.2f')} | "
                    f"{_fmt(s['fp_per_frame'], '.1f')} | {_fmt(s['strict_rate'], '.2f')} | "
-                   f"{_fmt(s['median_trans_err_m'], '.3f')} / {_fmt(s['median_rot_err_deg'], '.1f')} | "
+                   f"{_fmt(s['median_trans_err_m'], '.3f')} / "
+                   f"{_fmt(s['median_rot_err_deg'], '.1f')} | "
                    f"{_fmt(s['total_ratio'], '.1f')} ({_fmt(s['total_ms'], '.1f')}) | "
                    f"{_fmt(s['prepare_ratio'], '.1f')} | {_fmt(s['detect_ratio'], '.1f')} |")
     for note in peers.get("skipped", []):

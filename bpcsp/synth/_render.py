@@ -804,8 +804,11 @@ def render_scene(scene: Scene) -> tuple[np.ndarray, dict]:
     ``corners_px`` = the model's points projected, in model order; ``outline_corners_px``
     / ``face_corners_px`` of the physical outline on the wall and of the flat front
     face; ``visible_fraction`` of its pixels not hidden; ``edges_visible_fraction``
-    per model edge; ``horizontal_distance_m`` from the camera), ``decoys`` (``kind``
-    card_wall / card_floor, pose of the printed outlet, its ``corners_px``),
+    per model edge; ``horizontal_distance_m`` from the camera; the outlet, the switch
+    and any ``extra_objects`` of :func:`make_scene`), ``decoys`` (``kind`` card_wall /
+    card_floor: pose of the printed outlet, its ``corners_px``; ``kind`` object: an
+    extra object placed as a decoy, with ``entity``, ``model``, ``rpy`` and its model's
+    ``corners_px``),
     ``baseboard_visible`` and ``render`` (blur, noise, exposure ...).
     :func:`write_dataset` adds ``image`` and ``camera_info`` paths."""
     rad, pid = render_linear(scene)

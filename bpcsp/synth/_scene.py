@@ -310,7 +310,7 @@ class Scene:
     lights: np.ndarray         # (L, 3) in W
     light_power: float
     objects: list              # [{"entity", "model", "pose_w", "prim"}]
-    decoys: list               # [{"kind", "pose_w", "prim"}]
+    decoys: list               # [{"kind", "pose_w", "prim"[, "entity", "model"]}]
     target: str
     render: dict               # blur_sigma, noise_sigma, jpeg_quality, noise_seed, ...
     floor_seed: int
