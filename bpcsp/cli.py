@@ -299,6 +299,10 @@ def build_parser() -> argparse.ArgumentParser:
                                        "thesis's five; 'switch' for light switches)")
     e.set_defaults(func=_cmd_experiment)
 
+    from .evaluate._bench import add_bench_parser
+
+    add_bench_parser(sub)
+
     sh = sub.add_parser("show", help="draw back-projections or a target's pose space "
                                      "(thesis fig. 4.1)")
     sh.add_argument("what", choices=["backprojections", "pose-space"])

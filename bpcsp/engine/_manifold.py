@@ -44,10 +44,37 @@ def project_params(camera: Camera, camera_in_base: Pose, points: np.ndarray,
     xb = c[:, None] * px - s[:, None] * py + theta[:, 0:1]
     yb = s[:, None] * px + c[:, None] * py + theta[:, 1:2]
     zb = np.broadcast_to(pz, xb.shape) + theta[:, 2:3]
-    p_base = np.stack([xb, yb, zb], -1)
+    r, t = _camera_frame(camera_in_base)
+    # R^T (p - t) in row-vector form, per component (no (F, P, 3) stack)
+    dx, dy, dz = xb - t[0], yb - t[1], zb - t[2]
+    xc = dx * r[0, 0] + dy * r[1, 0] + dz * r[2, 0]
+    yc = dx * r[0, 1] + dy * r[1, 1] + dz * r[2, 1]
+    zc = dx * r[0, 2] + dy * r[1, 2] + dz * r[2, 2]
+    if camera.has_distortion:
+        return camera.project_points(np.stack([xc, yc, zc], -1))
+    k = camera.K
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = np.where(zc > 1e-3, 1.0 / zc, np.nan)
+    u = k[0, 0] * xc * inv + k[0, 1] * yc * inv + k[0, 2]
+    v = k[1, 1] * yc * inv + k[1, 2]
+    return np.stack([u, v], -1)
+
+
+_FRAME_CACHE: dict = {}
+
+
+def _camera_frame(camera_in_base: Pose):
+    """(R, t) of a camera pose, cached: refinement projects thousands of times."""
+    key = id(camera_in_base)
+    hit = _FRAME_CACHE.get(key)
+    if hit is not None and hit[0] is camera_in_base:
+        return hit[1], hit[2]
+    if len(_FRAME_CACHE) > 64:
+        _FRAME_CACHE.clear()
     r = camera_in_base.rotation.as_matrix()
-    p_cam = (p_base - camera_in_base.xyz) @ r            # R^T (p - t), row-vector form
-    return camera.project_points(p_cam)
+    t = np.array(camera_in_base.xyz)
+    _FRAME_CACHE[key] = (camera_in_base, r, t)
+    return r, t
 
 
 def solve_upright(camera: Camera, camera_in_base: Pose, points: np.ndarray,
