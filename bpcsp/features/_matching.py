@@ -89,7 +89,12 @@ class Matches:
 
 def match_wave1(bp: OrientedEdges, image: OrientedEdges, tol: Tolerances = WAVE1, *,
                 max_per_feature: int | None = 10, chunk: int = 4096) -> Matches:
-    """Wave-1 matching of every bp_feature against every image feature, vectorised.
+    """Wave-1 matching of every bp_feature against the image features, vectorised.
+
+    Candidates are preselected by angle: image features are binned by orientation
+    (bins as wide as the angle tolerance, modulo pi) and each bp_feature is compared
+    with its own and the two neighbouring bins only -- the modular analogue of the
+    thesis's k-NN preselection, exact for the angle tolerance.
 
     Parameters
     ----------
@@ -106,27 +111,45 @@ def match_wave1(bp: OrientedEdges, image: OrientedEdges, tol: Tolerances = WAVE1
     if nb == 0 or ni == 0:
         z = np.zeros(0, np.int64)
         return Matches(z, z, np.zeros(0))
+    n_bins = max(1, int(np.floor(np.pi / tol.angle)))
+    width = np.pi / n_bins
+    ib = np.minimum((image.angle / width).astype(int), n_bins - 1)
+    counts = np.bincount(ib, minlength=n_bins)
+    order = np.argsort(ib, kind="stable")
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    table = np.full((n_bins, max(1, counts.max())), -1, np.int64)
+    table[ib[order], np.arange(ni) - np.repeat(starts, counts)] = order
+    if n_bins >= 3:
+        neigh = np.concatenate([np.roll(table, 1, axis=0), table, np.roll(table, -1, axis=0)],
+                               axis=1)
+    else:
+        neigh = np.tile(table.reshape(1, -1), (n_bins, 1))
     out_b, out_i, out_s = [], [], []
-    im = (image.x[None], image.y[None], image.length[None], image.angle[None])
+    bb_all = np.minimum((bp.angle / width).astype(int), n_bins - 1)
     for start in range(0, nb, chunk):
         sl = slice(start, min(nb, start + chunk))
+        cand = neigh[bb_all[sl]]                                   # (b, K)
+        valid = cand >= 0
+        c = np.where(valid, cand, 0)
         s, ok = similarity(bp.x[sl, None], bp.y[sl, None], bp.length[sl, None],
-                           bp.angle[sl, None], *im, tol)
-        s = np.where(ok, s, -np.inf)
-        if max_per_feature is not None and max_per_feature < ni:
+                           bp.angle[sl, None], image.x[c], image.y[c], image.length[c],
+                           image.angle[c], tol)
+        s = np.where(ok & valid, s, -np.inf)
+        kk = s.shape[1]
+        if max_per_feature is not None and max_per_feature < kk:
             k = max_per_feature
             idx = np.argpartition(-s, k - 1, axis=1)[:, :k]
             sk = np.take_along_axis(s, idx, 1)
         else:
-            idx = np.broadcast_to(np.arange(ni), s.shape)
+            idx = np.broadcast_to(np.arange(kk), s.shape)
             sk = s
-        order = np.argsort(-sk, axis=1, kind="stable")
-        idx = np.take_along_axis(idx, order, 1)
-        sk = np.take_along_axis(sk, order, 1)
+        srt = np.argsort(-sk, axis=1, kind="stable")
+        idx = np.take_along_axis(idx, srt, 1)
+        sk = np.take_along_axis(sk, srt, 1)
         rows = np.broadcast_to(np.arange(sl.start, sl.stop)[:, None], idx.shape)
         keep = np.isfinite(sk)
         out_b.append(rows[keep])
-        out_i.append(idx[keep])
+        out_i.append(np.take_along_axis(c, idx, 1)[keep])
         out_s.append(sk[keep])
     return Matches(np.concatenate(out_b), np.concatenate(out_i), np.concatenate(out_s))
 
