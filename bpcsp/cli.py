@@ -62,21 +62,20 @@ def _camera_from_args(args):
 
 def _cmd_detect(args) -> int:
     from .io import read_image
-    from .pipeline import BatchDetector, Detector, output_line, read_manifest
+    from .pipeline import Detector, output_line, read_manifest
 
     if args.batch:
         if args.image or not args.out:
             raise BpcspError("--batch MANIFEST.jsonl needs --out DETECTIONS.jsonl and no IMAGE")
+        from .pipeline import run_batch
+
         lines = read_manifest(args.batch)
         base = Path(args.batch).resolve().parent
-        runner = BatchDetector(method=args.method)
         n_err = 0
+        records = run_batch(lines, base, method=args.method, jobs=args.jobs,
+                            scheduler=args.scheduler, timing=not args.no_timing)
         with open(args.out, "w") as out:
-            for line in _progress(lines, args.progress, "detect"):
-                if "_error" in line:
-                    rec = {"image": None, "error": line["_error"]}
-                else:
-                    rec = runner.process(line, base)
+            for rec in _progress(records, args.progress, "detect"):
                 n_err += "error" in rec
                 out.write(json.dumps(rec) + "\n")
                 out.flush()
@@ -270,6 +269,11 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--batch", metavar="MANIFEST.jsonl", help="run every line of a manifest")
     d.add_argument("--out", metavar="DETECTIONS.jsonl", help="batch output")
     d.add_argument("--progress", action="store_true", help="progress bar in batch mode")
+    d.add_argument("--jobs", type=int, default=1, help="batch: local worker processes")
+    d.add_argument("--scheduler", metavar="ADDRESS",
+                   help="batch: run on a Dask distributed scheduler (tcp://host:port)")
+    d.add_argument("--no-timing", action="store_true",
+                   help="batch: leave timing_ms out (byte-reproducible output)")
     d.set_defaults(func=_cmd_detect)
 
     se = sub.add_parser("search", help="hierarchical search: wall first, then its objects")

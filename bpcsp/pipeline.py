@@ -23,7 +23,7 @@ from .io import read_camera_info, read_image, to_gray
 from .model import ObjectModel
 
 __all__ = ["Target", "get_target", "Detector", "BatchDetector", "METHODS",
-           "parse_camera_pose", "output_line", "read_manifest"]
+           "parse_camera_pose", "output_line", "read_manifest", "run_batch"]
 
 #: Detection methods.
 #:  priming         back-projective priming on the ontology's pose space (the sampler)
@@ -317,3 +317,63 @@ def read_manifest(path) -> list:
         except json.JSONDecodeError as exc:
             out.append({"_error": f"{path}:{n}: not valid JSON ({exc.msg})"})
     return out
+
+
+_WORKER_DETECTORS: dict = {}
+
+
+def _process_chunk(method: str, base_dir: str, lines: list, timing: bool) -> list:
+    """Worker entry point: one BatchDetector per process and method (primes reused)."""
+    det = _WORKER_DETECTORS.get(method)
+    if det is None:
+        det = _WORKER_DETECTORS[method] = BatchDetector(method=method)
+    out = []
+    for line in lines:
+        rec = ({"image": None, "error": line["_error"]} if "_error" in line
+               else det.process(line, Path(base_dir)))
+        if not timing:
+            rec.pop("timing_ms", None)
+        out.append(rec)
+    return out
+
+
+def run_batch(lines: list, base_dir, *, method: str = "priming", jobs: int = 1,
+              scheduler: str | None = None, chunk: int = 8, timing: bool = True):
+    """Process manifest lines in order, yielding one output record per line.
+
+    ``jobs > 1`` runs chunks on a local process pool; ``scheduler`` ("tcp://host:port"
+    or a ``dask.distributed.Client``) runs them on a Dask cluster.  Results come back
+    in manifest order and equal a single process's (timing aside; ``timing=False``
+    drops ``timing_ms`` for byte-identical files).
+    """
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise InputError(f"expected a positive integer, got {jobs!r}", field="jobs")
+    chunks = [lines[i:i + chunk] for i in range(0, len(lines), chunk)]
+    base = str(Path(base_dir))
+    if scheduler is not None:
+        try:
+            from dask.distributed import Client
+        except ImportError as exc:
+            raise InputError("--scheduler needs dask.distributed: pip install "
+                             "'bpcsp[dask]'", field="scheduler") from exc
+        client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+        try:
+            futures = client.map(_process_chunk, [method] * len(chunks), [base] * len(chunks),
+                                 chunks, [timing] * len(chunks), pure=False)
+            for fut in futures:
+                yield from fut.result()
+        finally:
+            if client is not scheduler:
+                client.close()
+        return
+    if jobs == 1:
+        for c in chunks:
+            yield from _process_chunk(method, base, c, timing)
+        return
+    import concurrent.futures as cf
+    import multiprocessing
+
+    with cf.ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        for recs in pool.map(_process_chunk, [method] * len(chunks), [base] * len(chunks),
+                             chunks, [timing] * len(chunks)):
+            yield from recs

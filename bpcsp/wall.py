@@ -130,6 +130,11 @@ class WallParams:
         Shortest supported run of the bottom line (60 px).
     min_run_m : float
         Shortest supported run of the bottom line on the floor (0.25 m).
+    occlusion_overlap : float
+        A wall hides the floor behind it: when a verified line parallel to the chosen
+        one lies farther away and the two overlap in the image over this fraction of
+        the shorter one (0.3), the farther one is the wall (the nearer is a plank joint,
+        a rug edge or a shadow on the floor in front of it).
     min_bottom_fraction : float
         Fraction of the run's samples that must support it (0.6).
     min_step_ratio : float
@@ -176,6 +181,7 @@ class WallParams:
     collinear_deg: float = 3.0
     max_candidates: int = 16
     max_verify: int = 6
+    occlusion_overlap: float = 0.3
     blur_sigma: float = 1.0
     min_gradient: float = 1.0
     noise_factor: float = 5.0
@@ -589,6 +595,30 @@ def _sense_bottom(view, grad, thr, phi, rho, p: WallParams):
     return best
 
 
+def _behind(view, bottoms, best, p: WallParams) -> list:
+    """Indices of bottom candidates that a wall standing on ``best`` would hide.
+
+    Parallel to ``best`` (within ``collinear_deg``), farther from the camera (by more
+    than 1 cm) and seen in the same directions: in the top view the sight lines from the
+    camera to at least ``occlusion_overlap`` of the shorter stretch cross ``best``'s
+    seen extent.  For parallel lines at distances rho_a < rho_b the sight line to the
+    point s of b crosses a at s * rho_a / rho_b."""
+    a0, a1 = sorted((best["bottom"]["s0"], best["bottom"]["s1"]))
+    out = []
+    for i, (phi, rho, b) in enumerate(bottoms):
+        dphi = abs(np.angle(np.exp(1j * (phi - best["phi"]))))
+        if dphi > np.radians(p.collinear_deg) or rho <= best["rho"] + 0.01:
+            continue
+        # b's extent in best's coordinates along the wall (same origin: the foot of the
+        # perpendicular from the camera, same direction u for parallel lines)
+        lam = best["rho"] / rho
+        b0, b1 = sorted((lam * b["s0"], lam * b["s1"]))
+        ov = min(a1, b1) - max(a0, b0)
+        if ov > 0 and ov >= p.occlusion_overlap * min(a1 - a0, b1 - b0):
+            out.append(i)
+    return out
+
+
 def _sense_top(view, grad, thr, phi, rho, s0, s1, p: WallParams):
     """Vote over baseboard heights on the extent [s0, s1] of the floor line (phi, rho).
 
@@ -630,6 +660,8 @@ def _sense_top(view, grad, thr, phi, rho, s0, s1, p: WallParams):
     hi = np.clip(j + k[None, :], 0, len(hs) - 1)
     cols = np.arange(n_s)[None, :]
     sel = hs >= p.min_baseboard_height - 1e-12
+    ds = abs(s1 - s0) / max(n_s - 1, 1)                       # metres per sample
+    gap = max(1, int(round(0.1 * n_s)))
     best = None
     for sign in (1.0, -1.0):
         v = sign * a
@@ -640,14 +672,46 @@ def _sense_top(view, grad, thr, phi, rho, s0, s1, p: WallParams):
         ridge[:-1] &= v[:-1] >= v[1:]
         sup = (v >= thr) & (v >= cos_al * m) & eligible & ridge
         c = np.concatenate([np.zeros((1, n_s)), np.cumsum(sup, 0)], 0)
-        tol = (c[hi + 1, cols] - c[lo, cols]) > 0
-        frac = (tol & eligible).mean(1)
-        jj = int(np.flatnonzero(sel)[np.argmax(frac[sel])])
+        tol = ((c[hi + 1, cols] - c[lo, cols]) > 0) & eligible
+        run0, run1, count = _row_runs(tol, gap)
+        length = run1 - run0 + 1
+        frac = count / np.maximum(length, 1)
+        long_enough = (length - 1) * ds >= p.min_run_m
+        score = np.where(sel & long_enough & (frac >= p.min_top_fraction), count, -1)
+        if score.max() < 0:          # nothing acceptable: report the best fraction
+            score = np.where(sel, count * frac, -1.0)
+        jj = int(np.argmax(score))
         cand = dict(h=float(hs[jj]), frac=float(frac[jj]), sign=sign,
-                    eligible=float(eligible[jj].mean()))
-        if best is None or cand["frac"] > best["frac"]:
+                    ok=bool(long_enough[jj] and frac[jj] >= p.min_top_fraction),
+                    count=int(count[jj]), s0=float(s[run0[jj]]), s1=float(s[run1[jj]]),
+                    cover=float(length[jj] / n_s), eligible=float(eligible[jj].mean()))
+        if best is None or (cand["ok"], cand["count"]) > (best["ok"], best["count"]):
             best = cand
     return best
+
+
+def _row_runs(sup: np.ndarray, gap: int):
+    """Per row of ``sup`` (R, S): the run with most True samples when gaps of up to
+    ``gap`` samples are bridged.  Returns (start (R,), end (R,), count (R,))."""
+    r, n = sup.shape
+    idx = np.arange(n)
+    prev = np.maximum.accumulate(np.where(sup, idx, -10 ** 9), axis=1)
+    nxt = np.minimum.accumulate(np.where(sup, idx, 10 ** 9)[:, ::-1], axis=1)[:, ::-1]
+    filled = sup | ((nxt - prev) <= gap + 1)
+    # label the filled runs, count support per run, keep the best run per row
+    start = filled & ~np.concatenate([np.zeros((r, 1), bool), filled[:, :-1]], 1)
+    label = np.cumsum(start, 1) * filled                     # 1.. per row, 0 = none
+    n_lab = int(label.max()) + 1
+    flat = (label + n_lab * np.arange(r)[:, None]).ravel()
+    counts = np.bincount(flat, weights=sup.ravel(), minlength=r * n_lab).reshape(r, n_lab)
+    counts[:, 0] = -1
+    best = np.argmax(counts, 1)
+    count = counts[np.arange(r), best]
+    member = label == best[:, None]
+    has = member.any(1) & (count > 0)
+    first = np.where(has, np.argmax(member, 1), 0)
+    last = np.where(has, n - 1 - np.argmax(member[:, ::-1], 1), -1)
+    return first, last, np.where(has, count, 0).astype(int)
 
 
 _OUTSIDE = -1e30      # gradient value of search offsets outside the allowed window
@@ -863,22 +927,38 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     bottoms.sort(key=lambda x: -x[2]["n_sup"])
 
     # 3. verification by the baseboard's top edge, strongest bottoms first
-    scored = []
-    for phi, rho, b in bottoms[: p.max_verify]:
-        if scored and 2 * b["n_sup"] <= max(c["evidence"] for c in scored):
+    verified: dict = {}
+
+    def verify(i):
+        if i not in verified:
+            phi, rho, b = bottoms[i]
+            t = _sense_top(view, grad, thr, phi, rho, b["s0"], b["s1"], p)
+            ok_top = t is not None and t["frac"] >= p.min_top_fraction
+            top_frac = t["frac"] if ok_top else 0.0
+            verified[i] = None if (p.require_top_edge and not ok_top) else dict(
+                index=i, phi=phi, rho=rho, bottom=b, top=t if ok_top else None,
+                evidence=b["n_sup"] * (1.0 + top_frac), score=0.5 * (b["frac"] + top_frac))
+        return verified[i]
+
+    for i in range(min(p.max_verify, len(bottoms))):
+        done = [c for c in verified.values() if c is not None]
+        if done and 2 * bottoms[i][2]["n_sup"] <= max(c["evidence"] for c in done):
             break           # cannot beat the best even with a perfect top edge
-        t = _sense_top(view, grad, thr, phi, rho, b["s0"], b["s1"], p)
-        ok_top = t is not None and t["frac"] >= p.min_top_fraction
-        if p.require_top_edge and not ok_top:
-            continue
-        top_frac = t["frac"] if ok_top else 0.0
-        scored.append(dict(phi=phi, rho=rho, bottom=b, top=t if ok_top else None,
-                           evidence=b["n_sup"] * (1.0 + top_frac),
-                           score=0.5 * (b["frac"] + top_frac)))
+        verify(i)
+    scored = [c for c in verified.values() if c is not None]
     if not scored:
         return _fail("no baseboard top edge above any floor–wall boundary candidate", t0,
                      len(cands))
     best = max(scored, key=lambda c: c["evidence"])
+    # a wall hides the floor behind it: a verified line farther away in the same
+    # direction, seen over the same stretch of the image, means the chosen one lies on
+    # the floor in front of the wall (a plank joint, a rug's edge, a shadow)
+    while True:
+        behind = [i for i in _behind(view, bottoms, best, p) if verify(i) is not None]
+        if not behind:
+            break
+        best = max((verified[i] for i in behind), key=lambda c: c["evidence"])
+    scored = [c for c in verified.values() if c is not None]
 
     # 4. refinement: joint sub-pixel fit of the bottom and top lines
     phi, rho = best["phi"], best["rho"]
