@@ -19,8 +19,18 @@ __all__ = ["main"]
 _EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "data"
 
 
+def _ontology(args):
+    from .pipeline import load_ontology
+
+    extra = getattr(args, "ontology", None) or []
+    return load_ontology("residential", *extra)
+
+
 def _camera_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--camera", metavar="CAMERA_INFO.yaml", help="ROS camera_info YAML file")
+    p.add_argument("--ontology", action="append", metavar="FILE.yaml",
+                   help="extra ontology file merged onto the bundled residential one "
+                        "(new entities defined in YAML); repeatable")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--camera-pose", metavar='"x y z qx qy qz qw"',
                    help="pose of the camera frame in base_link")
@@ -73,7 +83,8 @@ def _cmd_detect(args) -> int:
         base = Path(args.batch).resolve().parent
         n_err = 0
         records = run_batch(lines, base, method=args.method, jobs=args.jobs,
-                            scheduler=args.scheduler, timing=not args.no_timing)
+                            scheduler=args.scheduler, timing=not args.no_timing,
+                            ontology=tuple(args.ontology or ()))
         with open(args.out, "w") as out:
             for rec in _progress(records, args.progress, "detect"):
                 n_err += "error" in rec
@@ -88,7 +99,7 @@ def _cmd_detect(args) -> int:
         return _cmd_search(args)
     camera, pose = _camera_from_args(args)
     image = read_image(args.image)
-    det = Detector(args.target, camera, pose, method=args.method)
+    det = Detector(args.target, camera, pose, method=args.method, ontology=_ontology(args))
     if args.method != "baseline":
         det.prime()
     result = det.detect(image)
@@ -124,7 +135,7 @@ def _cmd_search(args) -> int:
     camera, pose = _camera_from_args(args)
     image = read_image(args.image)
     targets = [t.strip() for t in args.targets.split(",") if t.strip()]
-    res = search(image, camera, pose, targets=targets)
+    res = search(image, camera, pose, targets=targets, ontology=_ontology(args))
     if args.json:
         print(json.dumps({"image": args.image, "detections": res.to_dicts(),
                           "backprojections": res.backprojections,

@@ -225,7 +225,7 @@ class BatchDetector:
     """
 
     def __init__(self, method: str = "priming", *, params=None, samples_fn=None,
-                 fraction: float = 0.5):
+                 fraction: float = 0.5, ontology=None):
         if method not in BATCH_METHODS:
             raise InputError(f"unknown method {method!r}; expected one of "
                              f"{', '.join(BATCH_METHODS)}", field="method")
@@ -233,6 +233,7 @@ class BatchDetector:
         self.params = params
         self.samples_fn = samples_fn
         self.fraction = fraction
+        self.ontology = ontology
         self._cameras: dict[str, Camera] = {}
         self._detectors: dict[tuple, Detector] = {}
 
@@ -250,7 +251,8 @@ class BatchDetector:
             camera = self._camera(camera_path)
             samples = self.samples_fn(camera, camera_in_base, target) if self.samples_fn else None
             det = Detector(target, camera, camera_in_base, method=self.method,
-                           params=self.params, samples=samples, fraction=self.fraction)
+                           params=self.params, samples=samples, fraction=self.fraction,
+                           ontology=self.ontology)
             self._detectors[key] = det
         return det
 
@@ -291,7 +293,7 @@ class BatchDetector:
 
         camera = self._camera(camera_path)
         res = search(image, camera, cam_in_base, targets=("wall", target), params=self.params,
-                     fraction=self.fraction)
+                     fraction=self.fraction, ontology=self.ontology)
         result = res.results[target]
         timing = {"read": t_read, "wall": res.times_ms.get("wall", 0.0),
                   "prime": res.times_ms.get(target, 0.0) - sum(result.times_ms.values())}
@@ -322,11 +324,14 @@ def read_manifest(path) -> list:
 _WORKER_DETECTORS: dict = {}
 
 
-def _process_chunk(method: str, base_dir: str, lines: list, timing: bool) -> list:
+def _process_chunk(method: str, base_dir: str, lines: list, timing: bool,
+                   ontology: tuple = ()) -> list:
     """Worker entry point: one BatchDetector per process and method (primes reused)."""
-    det = _WORKER_DETECTORS.get(method)
+    det = _WORKER_DETECTORS.get((method, ontology))
     if det is None:
-        det = _WORKER_DETECTORS[method] = BatchDetector(method=method)
+        det = _WORKER_DETECTORS[(method, ontology)] = BatchDetector(
+            method=method, ontology=load_ontology("residential", *ontology) if ontology
+            else None)
     out = []
     for line in lines:
         rec = ({"image": None, "error": line["_error"]} if "_error" in line
@@ -338,7 +343,8 @@ def _process_chunk(method: str, base_dir: str, lines: list, timing: bool) -> lis
 
 
 def run_batch(lines: list, base_dir, *, method: str = "priming", jobs: int = 1,
-              scheduler: str | None = None, chunk: int = 8, timing: bool = True):
+              scheduler: str | None = None, chunk: int = 8, timing: bool = True,
+              ontology: tuple = ()):
     """Process manifest lines in order, yielding one output record per line.
 
     ``jobs > 1`` runs chunks on a local process pool; ``scheduler`` ("tcp://host:port"
@@ -359,7 +365,8 @@ def run_batch(lines: list, base_dir, *, method: str = "priming", jobs: int = 1,
         client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
         try:
             futures = client.map(_process_chunk, [method] * len(chunks), [base] * len(chunks),
-                                 chunks, [timing] * len(chunks), pure=False)
+                                 chunks, [timing] * len(chunks), [ontology] * len(chunks),
+                                 pure=False)
             for fut in futures:
                 yield from fut.result()
         finally:
@@ -368,12 +375,12 @@ def run_batch(lines: list, base_dir, *, method: str = "priming", jobs: int = 1,
         return
     if jobs == 1:
         for c in chunks:
-            yield from _process_chunk(method, base, c, timing)
+            yield from _process_chunk(method, base, c, timing, ontology)
         return
     import concurrent.futures as cf
     import multiprocessing
 
     with cf.ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
         for recs in pool.map(_process_chunk, [method] * len(chunks), [base] * len(chunks),
-                             chunks, [timing] * len(chunks)):
+                             chunks, [timing] * len(chunks), [ontology] * len(chunks)):
             yield from recs

@@ -142,7 +142,12 @@ class WallParams:
         differs by at least this many times its peak gradient (1.0 px; a blurred step
         gives ~3.5, a thin seam or grout line ~0).
     min_top_fraction : float
-        Fraction of the extent that must support the best top-edge height (0.5).
+        Fraction of its run that must support the best top-edge height (0.5); the run
+        must be at least ``min_run_m`` long, and where both edges are seen is the
+        wall's seen extent.
+    top_gap : float
+        Gaps in the top edge's support up to this long along the wall are bridged
+        (0.10 m: balls, the shadow of a plate).
     min_separation_px : float
         A hypothesised top edge closer than this to the bottom line in the image cannot
         be told from it and gets no vote (2.5 px).
@@ -150,6 +155,10 @@ class WallParams:
         In refinement the bottom line takes, at each sample, the gradient peak nearest the
         floor among those at least this fraction of the strongest one in the search
         window (0.4): the floor–baseboard boundary, not the chamfer above it.
+    floor_valley_ratio : float
+        ... provided the profile between it and the strongest peak stays above this
+        fraction of the strongest (0.25): one blurred edge structure, not a separate
+        seam or shadow on the floor in front of the baseboard.
     height_step : float
         Height step of the top-edge vote (0.001 m).
     refine_search_px : float
@@ -195,7 +204,9 @@ class WallParams:
     min_step_ratio: float = 1.0
     min_top_fraction: float = 0.5
     min_separation_px: float = 2.5
+    top_gap: float = 0.10
     floor_peak_ratio: float = 0.4
+    floor_valley_ratio: float = 0.25
     height_step: float = 0.001
     refine_search_px: float = 2.0
     loss_scale_px: float = 0.5
@@ -603,7 +614,7 @@ def _behind(view, bottoms, best, p: WallParams) -> list:
     camera to at least ``occlusion_overlap`` of the shorter stretch cross ``best``'s
     seen extent.  For parallel lines at distances rho_a < rho_b the sight line to the
     point s of b crosses a at s * rho_a / rho_b."""
-    a0, a1 = sorted((best["bottom"]["s0"], best["bottom"]["s1"]))
+    a0, a1 = sorted(best["extent"])
     out = []
     for i, (phi, rho, b) in enumerate(bottoms):
         dphi = abs(np.angle(np.exp(1j * (phi - best["phi"]))))
@@ -623,10 +634,13 @@ def _sense_top(view, grad, thr, phi, rho, s0, s1, p: WallParams):
     """Vote over baseboard heights on the extent [s0, s1] of the floor line (phi, rho).
 
     Each of up to 60 samples along the extent votes for the heights h at which the
-    image has a supporting edge parallel to the hypothesised top line (within 1 px);
-    heights whose line lies closer than ``min_separation_px`` to the bottom line in the
-    image cannot be told from it and get no vote.  Returns a dict with the best height
-    ``h``, its supported fraction ``frac`` and the gradient ``sign``, or None."""
+    image has a ridge of the gradient across the hypothesised top line (within 1 px, one
+    sign).  Heights whose line lies closer than ``min_separation_px`` to the bottom line
+    in the image cannot be told from it and get no vote.  For each height the votes
+    must form a run (gaps up to ``top_gap`` bridged) at least ``min_run_m`` long and
+    ``min_top_fraction`` full; the height with most votes in its run wins.  Returns a
+    dict: ``h``, ``ok``, ``frac`` (of the run), ``count``, the run ``s0``..``s1``,
+    ``cover`` (run / extent), ``sign``; None if the line cannot be primed."""
     n_s = int(np.clip(abs(s1 - s0) / 0.01, 30, 60))
     s = np.linspace(s0, s1, n_s)
     h_hi = p.max_baseboard_height
@@ -661,7 +675,7 @@ def _sense_top(view, grad, thr, phi, rho, s0, s1, p: WallParams):
     cols = np.arange(n_s)[None, :]
     sel = hs >= p.min_baseboard_height - 1e-12
     ds = abs(s1 - s0) / max(n_s - 1, 1)                       # metres per sample
-    gap = max(1, int(round(0.1 * n_s)))
+    gap = max(1, int(round(p.top_gap / max(ds, 1e-9))))
     best = None
     for sign in (1.0, -1.0):
         v = sign * a
@@ -743,9 +757,18 @@ def _ridge_points(view, grad, thr, phi, rho, h, s0, s1, sign, p: WallParams,
         allowed = (toward_floor <= floor_half + 1e-9) & (-toward_floor <= half + 1e-9)
         v = np.where(allowed, v, _OUTSIDE)
         vmax = v.max(1)
+        # only peaks joined to the strongest one without a valley below
+        # floor_valley_ratio of it: one edge structure (face and chamfer blurred
+        # together), not a separate floor feature (a seam, a shadow) in front of it
+        kg = np.argmax(v, 1)
+        high = v >= (p.floor_valley_ratio * vmax)[:, None]
+        pos = np.arange(len(offs))[None, :]
+        low_left = np.where(~high & (pos < kg[:, None]), pos, -1).max(1)
+        low_right = np.where(~high & (pos > kg[:, None]), pos, len(offs)).min(1)
+        joined = (pos > low_left[:, None]) & (pos < low_right[:, None])
         inner = v[:, 1:-1]
         lm = (inner >= v[:, :-2]) & (inner > v[:, 2:]) & allowed[:, :-2] & allowed[:, 2:] & \
-            (inner >= np.maximum(thr, p.floor_peak_ratio * vmax)[:, None])
+            joined[:, 1:-1] & (inner >= np.maximum(thr, p.floor_peak_ratio * vmax)[:, None])
         key = np.where(lm, toward_floor[:, 1:-1], -np.inf)
         k = np.argmax(key, 1) + 1
         interior = lm.any(1)
@@ -933,11 +956,18 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
         if i not in verified:
             phi, rho, b = bottoms[i]
             t = _sense_top(view, grad, thr, phi, rho, b["s0"], b["s1"], p)
-            ok_top = t is not None and t["frac"] >= p.min_top_fraction
-            top_frac = t["frac"] if ok_top else 0.0
-            verified[i] = None if (p.require_top_edge and not ok_top) else dict(
-                index=i, phi=phi, rho=rho, bottom=b, top=t if ok_top else None,
-                evidence=b["n_sup"] * (1.0 + top_frac), score=0.5 * (b["frac"] + top_frac))
+            ok_top = t is not None and t["ok"]
+            if p.require_top_edge and not ok_top:
+                verified[i] = None
+            else:
+                top_frac = t["frac"] if ok_top else 0.0
+                cover = t["cover"] if ok_top else 1.0
+                # the wall's seen extent: where the bottom and the top edge are both seen
+                ext = (t["s0"], t["s1"]) if ok_top else (b["s0"], b["s1"])
+                verified[i] = dict(index=i, phi=phi, rho=rho, bottom=b,
+                                   top=t if ok_top else None, extent=ext,
+                                   evidence=b["n_sup"] * cover * (1.0 + top_frac),
+                                   score=0.5 * (b["frac"] + top_frac) * cover)
         return verified[i]
 
     for i in range(min(p.max_verify, len(bottoms))):
@@ -963,7 +993,7 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     # 4. refinement: joint sub-pixel fit of the bottom and top lines
     phi, rho = best["phi"], best["rho"]
     b, t = best["bottom"], best["top"]
-    s0, s1 = sorted((b["s0"], b["s1"]))
+    s0, s1 = sorted(best["extent"])
     h = t["h"] if t is not None else 0.5 * (p.min_baseboard_height + p.max_baseboard_height)
     f = 0.5 * (camera.fx + camera.fy)
     half, floor_half = p.search_px, 2 * p.search_px
