@@ -7,33 +7,38 @@ meets it in such a line; a baseboard along the wall's foot makes that line visib
 and adds a second one, its top edge, which is a horizontal line at an unknown height
 h on the same vertical plane.  The detector is prime/sense applied to lines:
 
-1. **Candidates.**  Long oriented edges (:func:`~bpcsp.features.extract_oriented_edges`)
-   whose endpoints lie on the floor within ``max_range`` are grouped into collinear
-   image lines; each group back-projects to a candidate floor line.  Its normal is
-   oriented toward the camera (a wall faces the robot that sees it) and lines that pass
-   within ``min_distance`` of the camera's foot (vertical edges back-project to such
-   radial lines) are dropped.
+1. **Candidates.**  Long oriented edges (:func:`~bpcsp.features.extract_oriented_edges`,
+   Canny thresholds set from the image's own gradient noise) whose endpoints lie on the
+   floor within ``max_range`` are grouped into collinear image lines; each group
+   back-projects to a candidate floor line.  Its normal is oriented toward the camera
+   (a wall faces the robot that sees it) and lines that pass within ``min_distance`` of
+   the camera's foot (vertical edges back-project to such radial lines) are dropped.
 2. **Primed line search (bottom).**  The candidate floor line is projected into the
-   image at ~1 px steps over all of its visible length and sensed in the image
+   image at 2 px steps over all of its visible length and sensed in the image
    gradient: at each sample the strongest gradient across the line (within
    ``search_px``, one consistent sign) counts as support when it is above the noise
    threshold and aligned with the line's normal.  Supported samples separated by
    gaps of at most ``gap_px`` (balls, cable, shadows) form runs; the longest run is the
-   seen extent of the wall's foot.
+   seen extent of the wall's foot.  It must be a step edge (the intensity differs
+   across it), not a thin seam or grout line.
 3. **Verification (top edge).**  Over that extent, horizontal lines at every height h
    in [``min_baseboard_height``, ``max_baseboard_height``] on the candidate's vertical
-   plane are primed (h in 1 mm steps) and sensed the same way; the fraction of the
-   extent that supports a height is a vote, and the best height must win at least
-   ``min_top_fraction`` of it.  A line without a parallel edge at a baseboard's height
-   above it on the same vertical plane (a floor seam, a shadow, a far room wall without
-   trim) is rejected.
+   plane are primed (h in steps of at most 1 mm and 1 px) and sensed the same way; a
+   sample votes for h where the gradient across that line is a ridge (not the flank
+   of the bottom edge), and the best height must win at least ``min_top_fraction`` of
+   the extent.  A line without a parallel edge at a baseboard's height above it on the
+   same vertical plane (a floor seam, a shadow, a far room wall without trim) is
+   rejected.  Of the verified candidates the one with most support wins.
 4. **Refinement.**  Sub-pixel ridge points (parabolic peak of the aligned gradient
-   along the line normal) are collected along the whole bottom and top lines, and the
-   wall's floor line (normal angle, distance) and the baseboard height are fitted
-   jointly to both point sets by robust least squares on the undistorted image
-   plane.  Both lines are horizontal and parallel to the wall, so they share a
-   vanishing point: the top edge sharpens the yaw, while its own depth offset (a
-   chamfer, a cap) only moves the height estimate.
+   along the line normal) are collected along the whole bottom line, taking at each
+   sample the peak nearest the floor among those of one blurred edge structure (the
+   floor–baseboard boundary, not the brighter chamfer that blurs into it when the
+   baseboard is seen edge-on), and the wall's floor line (normal angle, distance) is
+   fitted to them by robust (soft-L1, iteratively reweighted Gauss–Newton) least
+   squares of the point-to-line distances on the undistorted image plane; the
+   baseboard height is then fitted to the top edge's ridge points.  Two rounds.
+   (``fit_top_edge=True`` fits both lines jointly: they share a vanishing point; see
+   :class:`WallParams` for why it is off.)
 
 Which edge is measured
     The floor–baseboard boundary, i.e. the bottom of the baseboard's *front face*.  The
@@ -122,7 +127,8 @@ class WallParams:
     alignment_deg : float
         A supporting gradient points within this angle of the line normal (30°).
     search_px : float
-        Half-width of the across-line search in the primed line search (3 px).
+        Half-width of the across-line search in the primed line search (3 px); the
+        first refinement round reaches twice as far to the floor side.
     gap_px : float
         Gaps in the support along a line up to this long are bridged (30 px: a
         tracking ball, a cable, a chair leg).
@@ -130,11 +136,6 @@ class WallParams:
         Shortest supported run of the bottom line (60 px).
     min_run_m : float
         Shortest supported run of the bottom line on the floor (0.25 m).
-    occlusion_overlap : float
-        A wall hides the floor behind it: when a verified line parallel to the chosen
-        one lies farther away and the two overlap in the image over this fraction of
-        the shorter one (0.3), the farther one is the wall (the nearer is a plank joint,
-        a rug edge or a shadow on the floor in front of it).
     min_bottom_fraction : float
         Fraction of the run's samples that must support it (0.6).
     min_step_ratio : float
@@ -142,12 +143,7 @@ class WallParams:
         differs by at least this many times its peak gradient (1.0 px; a blurred step
         gives ~3.5, a thin seam or grout line ~0).
     min_top_fraction : float
-        Fraction of its run that must support the best top-edge height (0.5); the run
-        must be at least ``min_run_m`` long, and where both edges are seen is the
-        wall's seen extent.
-    top_gap : float
-        Gaps in the top edge's support up to this long along the wall are bridged
-        (0.10 m: balls, the shadow of a plate).
+        Fraction of the extent that must support the best top-edge height (0.5).
     min_separation_px : float
         A hypothesised top edge closer than this to the bottom line in the image cannot
         be told from it and gets no vote (2.5 px).
@@ -190,7 +186,6 @@ class WallParams:
     collinear_deg: float = 3.0
     max_candidates: int = 16
     max_verify: int = 6
-    occlusion_overlap: float = 0.3
     blur_sigma: float = 1.0
     min_gradient: float = 1.0
     noise_factor: float = 5.0
@@ -204,7 +199,6 @@ class WallParams:
     min_step_ratio: float = 1.0
     min_top_fraction: float = 0.5
     min_separation_px: float = 2.5
-    top_gap: float = 0.10
     floor_peak_ratio: float = 0.4
     floor_valley_ratio: float = 0.25
     height_step: float = 0.001
@@ -326,6 +320,7 @@ class WallResult:
                 "yaw_sigma_deg": float(np.degrees(self.yaw_sigma)),
                 "distance_sigma_m": float(self.distance_sigma),
                 "rms_px": float(self.rms_px), "n_points": int(self.n_points),
+                "merged_edges": bool(self.details.get("merged", False)),
                 "timing_ms": float(self.timing_ms)}
 
 
@@ -606,41 +601,17 @@ def _sense_bottom(view, grad, thr, phi, rho, p: WallParams):
     return best
 
 
-def _behind(view, bottoms, best, p: WallParams) -> list:
-    """Indices of bottom candidates that a wall standing on ``best`` would hide.
-
-    Parallel to ``best`` (within ``collinear_deg``), farther from the camera (by more
-    than 1 cm) and seen in the same directions: in the top view the sight lines from the
-    camera to at least ``occlusion_overlap`` of the shorter stretch cross ``best``'s
-    seen extent.  For parallel lines at distances rho_a < rho_b the sight line to the
-    point s of b crosses a at s * rho_a / rho_b."""
-    a0, a1 = sorted(best["extent"])
-    out = []
-    for i, (phi, rho, b) in enumerate(bottoms):
-        dphi = abs(np.angle(np.exp(1j * (phi - best["phi"]))))
-        if dphi > np.radians(p.collinear_deg) or rho <= best["rho"] + 0.01:
-            continue
-        # b's extent in best's coordinates along the wall (same origin: the foot of the
-        # perpendicular from the camera, same direction u for parallel lines)
-        lam = best["rho"] / rho
-        b0, b1 = sorted((lam * b["s0"], lam * b["s1"]))
-        ov = min(a1, b1) - max(a0, b0)
-        if ov > 0 and ov >= p.occlusion_overlap * min(a1 - a0, b1 - b0):
-            out.append(i)
-    return out
-
-
 def _sense_top(view, grad, thr, phi, rho, s0, s1, p: WallParams):
     """Vote over baseboard heights on the extent [s0, s1] of the floor line (phi, rho).
 
     Each of up to 60 samples along the extent votes for the heights h at which the
     image has a ridge of the gradient across the hypothesised top line (within 1 px, one
-    sign).  Heights whose line lies closer than ``min_separation_px`` to the bottom line
-    in the image cannot be told from it and get no vote.  For each height the votes
-    must form a run (gaps up to ``top_gap`` bridged) at least ``min_run_m`` long and
-    ``min_top_fraction`` full; the height with most votes in its run wins.  Returns a
-    dict: ``h``, ``ok``, ``frac`` (of the run), ``count``, the run ``s0``..``s1``,
-    ``cover`` (run / extent), ``sign``; None if the line cannot be primed."""
+    sign): a local maximum along h, not the flank of the bottom edge or of another
+    blurred edge.  Heights whose line lies closer than ``min_separation_px`` to the
+    bottom line in the image cannot be told from it and get no vote.  The height with
+    the largest fraction of votes wins; ``ok`` when it reaches ``min_top_fraction``.
+    Returns a dict (``h, ok, frac, sign, eligible``) or None if the line cannot be
+    primed."""
     n_s = int(np.clip(abs(s1 - s0) / 0.01, 30, 60))
     s = np.linspace(s0, s1, n_s)
     h_hi = p.max_baseboard_height
@@ -674,8 +645,6 @@ def _sense_top(view, grad, thr, phi, rho, s0, s1, p: WallParams):
     hi = np.clip(j + k[None, :], 0, len(hs) - 1)
     cols = np.arange(n_s)[None, :]
     sel = hs >= p.min_baseboard_height - 1e-12
-    ds = abs(s1 - s0) / max(n_s - 1, 1)                       # metres per sample
-    gap = max(1, int(round(p.top_gap / max(ds, 1e-9))))
     best = None
     for sign in (1.0, -1.0):
         v = sign * a
@@ -687,45 +656,14 @@ def _sense_top(view, grad, thr, phi, rho, s0, s1, p: WallParams):
         sup = (v >= thr) & (v >= cos_al * m) & eligible & ridge
         c = np.concatenate([np.zeros((1, n_s)), np.cumsum(sup, 0)], 0)
         tol = ((c[hi + 1, cols] - c[lo, cols]) > 0) & eligible
-        run0, run1, count = _row_runs(tol, gap)
-        length = run1 - run0 + 1
-        frac = count / np.maximum(length, 1)
-        long_enough = (length - 1) * ds >= p.min_run_m
-        score = np.where(sel & long_enough & (frac >= p.min_top_fraction), count, -1)
-        if score.max() < 0:          # nothing acceptable: report the best fraction
-            score = np.where(sel, count * frac, -1.0)
-        jj = int(np.argmax(score))
+        frac = tol.mean(1)
+        jj = int(np.flatnonzero(sel)[np.argmax(frac[sel])])
         cand = dict(h=float(hs[jj]), frac=float(frac[jj]), sign=sign,
-                    ok=bool(long_enough[jj] and frac[jj] >= p.min_top_fraction),
-                    count=int(count[jj]), s0=float(s[run0[jj]]), s1=float(s[run1[jj]]),
-                    cover=float(length[jj] / n_s), eligible=float(eligible[jj].mean()))
-        if best is None or (cand["ok"], cand["count"]) > (best["ok"], best["count"]):
+                    ok=bool(frac[jj] >= p.min_top_fraction),
+                    eligible=float(eligible[jj].mean()))
+        if best is None or cand["frac"] > best["frac"]:
             best = cand
     return best
-
-
-def _row_runs(sup: np.ndarray, gap: int):
-    """Per row of ``sup`` (R, S): the run with most True samples when gaps of up to
-    ``gap`` samples are bridged.  Returns (start (R,), end (R,), count (R,))."""
-    r, n = sup.shape
-    idx = np.arange(n)
-    prev = np.maximum.accumulate(np.where(sup, idx, -10 ** 9), axis=1)
-    nxt = np.minimum.accumulate(np.where(sup, idx, 10 ** 9)[:, ::-1], axis=1)[:, ::-1]
-    filled = sup | ((nxt - prev) <= gap + 1)
-    # label the filled runs, count support per run, keep the best run per row
-    start = filled & ~np.concatenate([np.zeros((r, 1), bool), filled[:, :-1]], 1)
-    label = np.cumsum(start, 1) * filled                     # 1.. per row, 0 = none
-    n_lab = int(label.max()) + 1
-    flat = (label + n_lab * np.arange(r)[:, None]).ravel()
-    counts = np.bincount(flat, weights=sup.ravel(), minlength=r * n_lab).reshape(r, n_lab)
-    counts[:, 0] = -1
-    best = np.argmax(counts, 1)
-    count = counts[np.arange(r), best]
-    member = label == best[:, None]
-    has = member.any(1) & (count > 0)
-    first = np.where(has, np.argmax(member, 1), 0)
-    last = np.where(has, n - 1 - np.argmax(member[:, ::-1], 1), -1)
-    return first, last, np.where(has, count, 0).astype(int)
 
 
 _OUTSIDE = -1e30      # gradient value of search offsets outside the allowed window
@@ -961,13 +899,10 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
                 verified[i] = None
             else:
                 top_frac = t["frac"] if ok_top else 0.0
-                cover = t["cover"] if ok_top else 1.0
-                # the wall's seen extent: where the bottom and the top edge are both seen
-                ext = (t["s0"], t["s1"]) if ok_top else (b["s0"], b["s1"])
                 verified[i] = dict(index=i, phi=phi, rho=rho, bottom=b,
-                                   top=t if ok_top else None, extent=ext,
-                                   evidence=b["n_sup"] * cover * (1.0 + top_frac),
-                                   score=0.5 * (b["frac"] + top_frac) * cover)
+                                   top=t if ok_top else None,
+                                   evidence=b["n_sup"] * (1.0 + top_frac),
+                                   score=0.5 * (b["frac"] + top_frac))
         return verified[i]
 
     for i in range(min(p.max_verify, len(bottoms))):
@@ -980,20 +915,11 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
         return _fail("no baseboard top edge above any floor–wall boundary candidate", t0,
                      len(cands))
     best = max(scored, key=lambda c: c["evidence"])
-    # a wall hides the floor behind it: a verified line farther away in the same
-    # direction, seen over the same stretch of the image, means the chosen one lies on
-    # the floor in front of the wall (a plank joint, a rug's edge, a shadow)
-    while True:
-        behind = [i for i in _behind(view, bottoms, best, p) if verify(i) is not None]
-        if not behind:
-            break
-        best = max((verified[i] for i in behind), key=lambda c: c["evidence"])
-    scored = [c for c in verified.values() if c is not None]
 
-    # 4. refinement: joint sub-pixel fit of the bottom and top lines
+    # 4. refinement: sub-pixel ridge points, robust line fits
     phi, rho = best["phi"], best["rho"]
     b, t = best["bottom"], best["top"]
-    s0, s1 = sorted(best["extent"])
+    s0, s1 = sorted((b["s0"], b["s1"]))
     h = t["h"] if t is not None else 0.5 * (p.min_baseboard_height + p.max_baseboard_height)
     f = 0.5 * (camera.fx + camera.fy)
     half, floor_half = p.search_px, 2 * p.search_px

@@ -74,6 +74,12 @@ class SenseParams:
         Final score (wave-2 strength at the refined pose, one image edge per model
         edge) below which a detection is dropped (ours: 0.1, i.e. the final outline
         must still lie on image edges; 0 keeps the thesis's behaviour).
+    border_px : float
+        A detection's whole outline must lie this far inside the image: a plate cut by
+        the image border has too little outline to be localised (ours).
+    min_area_px : float
+        Smallest projected outline area accepted (ours: 40 px², e.g. 2 px x 20 px);
+        an edge-on or distant outline of a pixel's width is any two parallel lines.
     edges : EdgeParams
         Image feature extraction.
     """
@@ -96,6 +102,8 @@ class SenseParams:
     refine_alternatives: int = 2
     nms_distance: float = 0.15
     min_score: float = 0.1
+    border_px: float = 1.0
+    min_area_px: float = 40.0
     edges: EdgeParams = field(default_factory=EdgeParams)
 
     def __post_init__(self):
@@ -537,12 +545,28 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
         chk2 = validator.check(PoseArray.from_poses([d.pose_checked for d in detections]),
                                primed.camera_in_base)
         kept = []
+        w, h = cam.width, cam.height
         for d, ok_, r in zip(detections, chk2.ok, chk2.reasons):
-            if ok_ and d.score >= p.min_score:
-                kept.append(d)
+            c = d.corners_px
+            inside = bool(np.all(np.isfinite(c)) and c[:, 0].min() >= p.border_px
+                          and c[:, 1].min() >= p.border_px
+                          and c[:, 0].max() <= w - 1 - p.border_px
+                          and c[:, 1].max() <= h - 1 - p.border_px)
+            area = 0.5 * abs(np.dot(c[:, 0], np.roll(c[:, 1], 1))
+                             - np.dot(c[:, 1], np.roll(c[:, 0], 1))) if inside else 0.0
+            if not ok_:
+                reason = r
+            elif not inside:
+                reason = "in_view(camera): the outline leaves the image"
+            elif area < p.min_area_px:
+                reason = f"size: outline of {area:.0f} px² < {p.min_area_px:.0f} px²"
+            elif d.score < p.min_score:
+                reason = f"score {d.score:.3f} < {p.min_score}"
             else:
-                d.valid, d.reason = False, r or f"score {d.score:.3f} < {p.min_score}"
-                rejected_idx.append(d)
+                kept.append(d)
+                continue
+            d.valid, d.reason = False, reason
+            rejected_idx.append(d)
         detections = kept
     detections = _nms(detections, p.nms_distance)
     timer.lap("refinement")
