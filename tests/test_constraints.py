@@ -88,8 +88,12 @@ def test_empty_pose_space_is_an_answer_with_reason(onto, view):
 
 
 def test_camera_looking_at_the_ceiling_sees_no_outlet(onto):
+    from bpcsp.geometry import CAMERA_OPTICAL_IN_LINK
+
     cam = thesis_camera()
-    up = Pose.from_euler([0, 0, 0.5], yaw=-np.pi / 2, roll=-np.pi / 2 - np.radians(80))
+    link = Pose.from_euler([0, 0, 0.5], pitch=-np.radians(80))      # nose 80° up
+    up = link.compose(CAMERA_OPTICAL_IN_LINK)
+    assert up.rotation.apply([0, 0, 1])[2] > 0.98                    # optical axis up
     ps = SceneGraph(onto, cam, up).pose_space("outlet")
     assert ps.empty and "12 in" in ps.reason
 

@@ -241,7 +241,8 @@ class PoseSpace:
 
     # -- sampling -----------------------------------------------------------------
     def sample(self, *, fraction: float = 0.5, position_tol: float = 0.20,
-               length_tol: float = 0.50, max_samples: int = 20000) -> PoseArray:
+               length_tol: float = 0.50, max_samples: int = 20000,
+               line_density: float = 4.0) -> PoseArray:
         """Samples at a density set in image space.
 
         Neighbouring back-projections are ``fraction`` of the wave-1 tolerances apart:
@@ -258,7 +259,10 @@ class PoseSpace:
         step_px = max(2.0, fraction * position_tol * self.camera.width)
         if self.wall is None:
             return self._sample_plane(step_px, 1.0 + fraction * length_tol, max_samples)
-        return self._sample_line(step_px, 1.0 + fraction * length_tol)
+        # a line is one-dimensional: sample it `line_density` times denser, which
+        # costs a few back-projections and lets more match pairs through
+        return self._sample_line(step_px / line_density,
+                                 1.0 + fraction * length_tol / line_density)
 
     def _yaw_offsets(self, ratio: float) -> np.ndarray:
         cos_min = np.cos(self.max_yaw)
