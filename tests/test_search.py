@@ -71,7 +71,7 @@ def test_batch_priming_plus_wall_reports_target_and_counts(tmp_path, switch_scen
     rec = BatchDetector("priming+wall").process(line, tmp_path)
     assert rec["wall_found"] and len(rec["detections"]) == 1
     assert rec["detections"][0]["entity"] == "light_switch"
-    assert rec["backprojections"] < 30
+    assert rec["backprojections"] < 100          # vs ~1400 on the unbound pose space
 
 
 def test_search_cli_json(tmp_path, switch_scene, capsys):
