@@ -4,7 +4,8 @@
 SceneGraph, re-primes every other target on its collapsed pose space (a line along the
 wall at the target's height, yaw fixed to the wall's) and senses.  A target whose pose
 space is empty (the camera cannot see where it may be) is reported as such, not as an
-error.  Without a wall the targets are searched on their unbound pose spaces.
+error.  Without a wall the targets are searched on their unbound pose spaces; with a
+wall, a target not found on it is searched again without it (``fallback``).
 """
 
 from __future__ import annotations
@@ -77,8 +78,8 @@ def wall_detection_dict(wall) -> dict:
 
 
 def search(image, camera: Camera, camera_in_base: Pose, targets=("wall", "outlet"), *,
-           ontology=None, params=None, fraction: float = 0.5, wall_params=None
-           ) -> SearchResult:
+           ontology=None, params=None, fraction: float = 0.5, wall_params=None,
+           fallback: bool = True) -> SearchResult:
     """Wall first, bind it, re-prime the other targets on the collapsed pose space, sense.
 
     Parameters
@@ -93,6 +94,9 @@ def search(image, camera: Camera, camera_in_base: Pose, targets=("wall", "outlet
     params : SenseParams, optional
     fraction : float
         Sampler density (see :meth:`PoseSpace.sample`).
+    fallback : bool
+        When a wall was bound but a target is not found on it, search that target
+        again on its unbound pose space.
     """
     from .wall import detect_wall
 
@@ -123,5 +127,17 @@ def search(image, camera: Camera, camera_in_base: Pose, targets=("wall", "outlet
         results[t] = det.detect(gray)
         spaces[t] = det.pose_space
         nbp[t] = len(det.primed)
+        if fallback and wall and not results[t].detections:
+            # nothing on the wall we found: widen the search to the unbound pose space
+            # (the wall may be a different one, or the target's edges too weak for
+            # the few back-projections of the line)
+            free_scene = SceneGraph(onto, camera, camera_in_base)
+            det2 = Detector(t, camera, camera_in_base, scene=free_scene, params=params,
+                            ontology=onto, fraction=fraction)
+            det2.prime()
+            results[t] = det2.detect(gray)
+            results[t].counts["fallback"] = "unbound pose space"
+            spaces[t] = det2.pose_space
+            nbp[t] += len(det2.primed)
         times[t] = (time.perf_counter() - t0) * 1e3
     return SearchResult(wall, results, spaces, nbp, scene, times)

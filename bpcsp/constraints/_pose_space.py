@@ -72,9 +72,9 @@ class InView(Constraint):
         uv = self.residual(poses, camera_in_base)
         m = self.margin_px
         w, h = self.camera.width, self.camera.height
-        out = np.nanmax(np.stack([-m - uv[:, 0], uv[:, 0] - (w - 1 + m), -m - uv[:, 1],
-                                  uv[:, 1] - (h - 1 + m)], 1), axis=1)
-        return np.where(np.isfinite(out), out, 1e6)
+        out = np.stack([-m - uv[:, 0], uv[:, 0] - (w - 1 + m), -m - uv[:, 1],
+                        uv[:, 1] - (h - 1 + m)], 1)
+        return np.where(np.isfinite(out), out, 1e6).max(axis=1)   # behind: far outside
 
     def describe(self, value):
         return f"{self.name}: {value:.0f} px outside the image"

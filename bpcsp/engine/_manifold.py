@@ -79,7 +79,8 @@ def _camera_frame(camera_in_base: Pose):
 
 def solve_upright(camera: Camera, camera_in_base: Pose, points: np.ndarray,
                   targets: np.ndarray, init: np.ndarray, *, free=(True, True, True, True),
-                  iterations: int = 12, eps: np.ndarray | None = None):
+                  iterations: int = 12, eps: np.ndarray | None = None,
+                  basis: np.ndarray | None = None):
     """Batched Levenberg-Marquardt fit of upright poses to target pixels.
 
     Parameters
@@ -92,6 +93,9 @@ def solve_upright(camera: Camera, camera_in_base: Pose, points: np.ndarray,
         Initial (x, y, z, yaw).
     free : 4 bools
         Which of (x, y, z, yaw) are estimated; the others stay at ``init``.
+    basis : (4, k), optional
+        Instead of ``free``: directions in (x, y, z, yaw) along which theta moves
+        (e.g. along a bound wall and up it).
 
     Returns
     -------
@@ -100,13 +104,14 @@ def solve_upright(camera: Camera, camera_in_base: Pose, points: np.ndarray,
     """
     theta = np.array(init, float).reshape(-1, 4)
     f = len(theta)
-    free_idx = np.flatnonzero(np.asarray(free, bool))
-    k = len(free_idx)
+    if basis is None:
+        basis = np.eye(4)[:, np.flatnonzero(np.asarray(free, bool))]
+    basis = np.asarray(basis, float).reshape(4, -1)
+    k = basis.shape[1]
     if f == 0:
         return theta, np.zeros(0)
     targets = np.asarray(targets, float).reshape(f, -1)
-    if eps is None:
-        eps = np.array([1e-4, 1e-4, 1e-4, 1e-4])
+    step_eps = 1e-4
     lam = np.full(f, 1e-3)
 
     def resid(th):
@@ -117,10 +122,9 @@ def solve_upright(camera: Camera, camera_in_base: Pose, points: np.ndarray,
     cost = np.sum(r * r, 1)
     for _ in range(iterations):
         jac = np.empty((f, r.shape[1], k))
-        for j, comp in enumerate(free_idx):
-            th = theta.copy()
-            th[:, comp] += eps[comp]
-            jac[:, :, j] = (resid(th) - r) / eps[comp]
+        for j in range(k):
+            th = theta + step_eps * basis[:, j]
+            jac[:, :, j] = (resid(th) - r) / step_eps
         jtj = np.einsum("fri,frj->fij", jac, jac)
         jtr = np.einsum("fri,fr->fi", jac, r)
         diag = np.einsum("fii->fi", jtj)
@@ -129,11 +133,13 @@ def solve_upright(camera: Camera, camera_in_base: Pose, points: np.ndarray,
             step = -np.linalg.solve(a, jtr[..., None])[..., 0]
         except np.linalg.LinAlgError:
             step = -np.linalg.lstsq(a.reshape(-1, k), jtr.reshape(-1), rcond=None)[0].reshape(f, k)
-        trial = theta.copy()
-        trial[:, free_idx] += step
+        delta = step @ basis.T
+        # a trust region: no jump of more than 0.25 m or 0.35 rad in one iteration
+        big = (np.abs(delta[:, :3]).max(1) > 0.25) | (np.abs(delta[:, 3]) > 0.35)
+        trial = theta + delta
         r_new = resid(trial)
         cost_new = np.sum(r_new * r_new, 1)
-        better = cost_new < cost
+        better = (cost_new < cost) & ~big
         theta = np.where(better[:, None], trial, theta)
         r = np.where(better[:, None], r_new, r)
         cost = np.where(better, cost_new, cost)

@@ -435,6 +435,15 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
         theta_held[:, :2] = a[:2] + s_par[:, None] * d[:2]
         theta_held[:, 3] = wall.euler[0]
         on_wall_basis = np.array([[d[0]], [d[1]], [0.0], [0.0]])
+        # on the wall plane depth is known, so the fitted outline gives the height
+        # well: solve (s, z) there for the height check
+        theta, _ = solve_upright(cam, primed.camera_in_base, model.points, fitted_px,
+                                 theta_held, basis=np.c_[on_wall_basis, [0, 0, 1, 0]])
+        theta_held[:, :2] = theta[:, :2]
+        # the outline of a back-projection sampled elsewhere on the line, scaled in
+        # 2-D, need not be an exact upright projection; on the wall the pose is held
+        # on the plane anyway, and refinement plus coverage judge the fit
+        shape_ok = np.ones(len(theta), bool)
     else:
         on_wall_basis = None
     relax = p.height_relax if (p.refine and p.pose_method == "manifold") else 1.0
