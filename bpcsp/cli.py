@@ -152,7 +152,9 @@ def _cmd_search(args) -> int:
                 print(f"wall: not found ({getattr(res.wall, 'reason', '')})")
         for t, r in res.results.items():
             ps = res.pose_spaces[t]
-            extra = f" (pose space empty: {ps.reason})" if ps.empty else ""
+            extra = (f" (pose space empty: {ps.reason})" if ps.empty else
+                     " (no back-projection of it is in view)" if not res.backprojections[t]
+                     else "")
             print(f"{t}: {len(r.detections)} detection(s) from {res.backprojections[t]} "
                   f"back-projections{extra}")
             for d in r.detections:

@@ -135,8 +135,11 @@ def search(image, camera: Camera, camera_in_base: Pose, targets=("wall", "outlet
             det2 = Detector(t, camera, camera_in_base, scene=free_scene, params=params,
                             ontology=onto, fraction=fraction)
             det2.prime()
+            first = results[t]
             results[t] = det2.detect(gray)
             results[t].counts["fallback"] = "unbound pose space"
+            for k, v in first.times_ms.items():      # the time of both attempts counts
+                results[t].times_ms[k] = results[t].times_ms.get(k, 0.0) + v
             spaces[t] = det2.pose_space
             nbp[t] += len(det2.primed)
         times[t] = (time.perf_counter() - t0) * 1e3
