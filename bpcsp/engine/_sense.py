@@ -74,6 +74,13 @@ class SenseParams:
         Final score (wave-2 strength at the refined pose, one image edge per model
         edge) below which a detection is dropped (ours: 0.1, i.e. the final outline
         must still lie on image edges; 0 keeps the thesis's behaviour).
+    min_edge_coverage, min_edges_seen : float, int
+        At the final pose, a model edge counts as seen when image edges cover this
+        fraction of it, and at least ``min_edges_seen`` edges must be seen.  Ours: one.
+        Two would remove hypotheses resting on a single long line (the end of a wall
+        covers one edge of a plate on it) but also the taped white covers of which
+        only the shadowed bottom edge shows: on the protocol's challenge scenario at
+        45° it costs 12 of 19 true positives.
     border_px : float
         A detection's whole outline must lie this far inside the image: a plate cut by
         the image border has too little outline to be localised (ours).
@@ -103,6 +110,8 @@ class SenseParams:
     nms_distance: float = 0.15
     min_score: float = 0.1
     border_px: float = 1.0
+    min_edge_coverage: float = 0.3
+    min_edges_seen: int = 1
     min_area_px: float = 40.0
     edges: EdgeParams = field(default_factory=EdgeParams)
 
@@ -180,6 +189,7 @@ class Detection:
     valid: bool = True
     reason: str = ""
     pose_checked: Pose | None = None
+    edges_seen: int = 0
 
     @property
     def n_features(self) -> int:
@@ -571,6 +581,9 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
                 reason = f"size: outline of {area:.0f} px² < {p.min_area_px:.0f} px²"
             elif d.score < p.min_score:
                 reason = f"score {d.score:.3f} < {p.min_score}"
+            elif d.edges_seen < p.min_edges_seen:
+                reason = (f"support: {d.edges_seen} model edge(s) seen at the final pose, "
+                          f"need {p.min_edges_seen}")
             else:
                 kept.append(d)
                 continue
@@ -601,15 +614,18 @@ def _make_detection(entity, pose_b, primed, i, fit_owner, strength, fitted_px, b
     corners = cam.project(primed.model.points, pose_c)
     score = float(strength[i])
     support = best[i][best[i] >= 0]
+    edges_seen = 0
     if rescore and np.all(np.isfinite(corners)):
         score, sup = _edge_score(corners, primed.model.edges, imf, p.wave2, cam.width)
         support = np.union1d(support, sup)
+        edges_seen = int((getattr(_edge_score, "last_cover", np.zeros(0))
+                          >= p.min_edge_coverage).sum()) if len(sup) else 0
     j = int(fit_owner[i])
     return Detection(entity=entity, pose_base=pose_b, pose_cam=pose_c, score=score,
                      strength=float(strength[i]), corners_px=corners, fitted_px=fitted_px[i],
                      support=np.asarray(support, int), backprojection=j,
                      bp_pose_base=primed.poses_base[j], pose_before_refinement=before,
-                     refine_rms_px=rms_px)
+                     refine_rms_px=rms_px, edges_seen=edges_seen)
 
 
 def _edge_score(uv, edges, imf, tol=None, width=None, *, max_dist_px: float = 1.5,
@@ -659,6 +675,7 @@ def _edge_score(uv, edges, imf, tol=None, width=None, *, max_dist_px: float = 1.
                 cur_hi = max(cur_hi, x1)
         total += cur_hi - cur_lo
         cover[e] = min(1.0, total / le[e])
+    _edge_score.last_cover = cover
     return float(cover.mean()), np.unique(seg)
 
 
