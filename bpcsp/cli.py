@@ -211,7 +211,7 @@ def _cmd_experiment(args) -> int:
                             quick=args.quick, jobs=args.jobs, seed=args.seed,
                             progress=not args.no_progress,
                             scenarios=tuple(args.scenarios.split(",")) if args.scenarios
-                            else None)
+                            else None, scheduler=args.scheduler)
     md = Path(args.out) / "tables.md"
     if md.exists():
         print(md.read_text())
@@ -312,6 +312,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--jobs", type=int, default=1)
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--no-progress", action="store_true")
+    e.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run the detections on a Dask distributed scheduler")
     e.add_argument("--scenarios", help="comma-separated scenario families (default: the "
                                        "thesis's five; 'switch' for light switches)")
     e.set_defaults(func=_cmd_experiment)

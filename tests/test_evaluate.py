@@ -496,3 +496,16 @@ def test_run_experiment_jobs2_identical(tmp_path):
         b = (tmp_path / "two" / m / "detections.jsonl").read_bytes()
         assert a == b and len(a.splitlines()) == 6
     assert (tmp_path / "one" / "tables.json").read_bytes() == (tmp_path / "two" / "tables.json").read_bytes()
+
+
+def test_run_experiment_on_dask_equals_local(tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    local = _run(tmp_path / "local", methods=("priming",))
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        _run(tmp_path / "dask", methods=("priming",), scheduler=client)
+    a = (tmp_path / "local" / "priming" / "detections.jsonl").read_text()
+    b = (tmp_path / "dask" / "priming" / "detections.jsonl").read_text()
+    assert a == b and a.count("\n") == len(FAKE_POSITIONS)
+    assert local["tables"]

@@ -54,3 +54,4 @@ def test_dask_local_cluster_equals_single_process(manifest):
             distributed.Client(cluster) as client:
         via_dask = _dump(run_batch(lines, d, timing=False, chunk=3, scheduler=client))
     assert via_dask == one
+

@@ -228,8 +228,12 @@ def run_experiment(*, out_dir: str | Path, methods: Sequence[str] = ("priming", 
                    data_dir: str | Path | None = None,
                    detector_factory: Callable[[str], Any] | None = None, progress: bool = True,
                    synthesize: Callable[..., Any] | None = None,
-                   scenarios: Sequence[str] | None = None) -> dict[str, Any]:
+                   scenarios: Sequence[str] | None = None,
+                   scheduler: Any = None) -> dict[str, Any]:
     """Run the thesis experiment (chapter 5) and write its tables and plots.
+
+    ``scheduler`` (an address or a ``dask.distributed.Client``) runs the detections on
+    a Dask cluster instead of local processes; results are still written in order.
 
     ``scenarios`` selects other scenario families than the thesis's five (e.g.
     ``("switch",)``, the light-switch family); they get their own data folder.
@@ -368,7 +372,9 @@ def run_experiment(*, out_dir: str | Path, methods: Sequence[str] = ("priming", 
                 bar.set_postfix_str(method, refresh=False)
                 bar.update(1)
 
-            if jobs == 1 or not todo:
+            if scheduler is not None and todo:
+                _run_dask(todo, factory, base_dir, scheduler, write)
+            elif jobs == 1 or not todo:
                 detectors: dict[str, Any] = {}
                 for m, line in todo:
                     if m not in detectors:
@@ -388,6 +394,32 @@ def run_experiment(*, out_dir: str | Path, methods: Sequence[str] = ("priming", 
         plot_tp_rates(report, out_dir / "tp_rates.png")
         plot_errors(results, out_dir / "errors.png")
         return report
+
+
+def _dask_detect(factory: Callable[[str], Any], method: str, line: Mapping[str, Any],
+                 base_dir: Path) -> str:
+    if _WORKER["factory"] is not factory:
+        _init_worker(factory)
+    return _worker_detect(method, line, base_dir)
+
+
+def _run_dask(todo, factory, base_dir: Path, scheduler: Any,
+              write: Callable[[str, str], None]) -> None:
+    """Detect on a Dask cluster; hand results to ``write`` in ``todo`` order."""
+    try:
+        from dask.distributed import Client
+    except ImportError as exc:
+        raise InputError("--scheduler needs dask.distributed: pip install 'bpcsp[dask]'",
+                         field="scheduler") from exc
+    client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+    try:
+        futures = client.map(_dask_detect, [factory] * len(todo), [m for m, _ in todo],
+                             [line for _, line in todo], [base_dir] * len(todo), pure=False)
+        for (m, _), fut in zip(todo, futures):
+            write(m, fut.result())
+    finally:
+        if client is not scheduler:
+            client.close()
 
 
 def _run_pool(todo: Sequence[tuple[str, dict[str, Any]]], factory: Callable[[str], Any],
