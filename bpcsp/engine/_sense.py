@@ -80,7 +80,10 @@ class SenseParams:
         Two would remove hypotheses resting on a single long line (the end of a wall
         covers one edge of a plate on it) but also the taped white covers of which
         only the shadowed bottom edge shows: on the protocol's challenge scenario at
-        45° it costs 12 of 19 true positives.
+        45° it costs 12 of 19 true positives.  ``min_edges_seen_on_wall`` (ours: two)
+        applies on a bound wall, where a hypothesis has one free component and any
+        single image line crossing the wall line "explains" one; a search that finds
+        nothing there falls back to the unbound pose space (bpcsp.search).
     border_px : float
         A detection's whole outline must lie this far inside the image: a plate cut by
         the image border has too little outline to be localised (ours).
@@ -112,6 +115,7 @@ class SenseParams:
     border_px: float = 1.0
     min_edge_coverage: float = 0.3
     min_edges_seen: int = 1
+    min_edges_seen_on_wall: int = 2
     min_area_px: float = 40.0
     edges: EdgeParams = field(default_factory=EdgeParams)
 
@@ -565,6 +569,7 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
                                primed.camera_in_base)
         kept = []
         w, h = cam.width, cam.height
+        need_edges = p.min_edges_seen if on_wall_basis is None else p.min_edges_seen_on_wall
         for d, ok_, r in zip(detections, chk2.ok, chk2.reasons):
             c = d.corners_px
             inside = bool(np.all(np.isfinite(c)) and c[:, 0].min() >= p.border_px
@@ -581,9 +586,9 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
                 reason = f"size: outline of {area:.0f} px² < {p.min_area_px:.0f} px²"
             elif d.score < p.min_score:
                 reason = f"score {d.score:.3f} < {p.min_score}"
-            elif d.edges_seen < p.min_edges_seen:
+            elif d.edges_seen < need_edges:
                 reason = (f"support: {d.edges_seen} model edge(s) seen at the final pose, "
-                          f"need {p.min_edges_seen}")
+                          f"need {need_edges}")
             else:
                 kept.append(d)
                 continue
