@@ -44,20 +44,31 @@ def bundled_dir(kind: str) -> Path:
                      field="bundled")
 
 
+def list_bundled(kind: str) -> list[str]:
+    """Names of the bundled ``models`` or ``ontology`` files."""
+    return sorted(p.stem for p in bundled_dir(kind).glob("*.yaml"))
+
+
 def list_models() -> list[str]:
-    return sorted(p.stem for p in bundled_dir("models").glob("*.yaml"))
+    return list_bundled("models")
+
+
+def resolve_bundled(kind: str, name_or_path) -> Path:
+    """A path to a YAML file, or the bundled file of that name in ``kind``."""
+    p = Path(name_or_path)
+    if p.suffix in (".yaml", ".yml") or p.exists():
+        return p
+    candidate = bundled_dir(kind) / f"{name_or_path}.yaml"
+    if candidate.exists():
+        return candidate
+    what = "model" if kind == "models" else kind
+    raise InputError(f"unknown {what} {str(name_or_path)!r}; bundled {kind}: "
+                     f"{', '.join(list_bundled(kind))}", field=what)
 
 
 def model_path(name_or_path) -> Path:
     """Resolve a bundled model name (``outlet_cover``) or a path to a YAML file."""
-    p = Path(name_or_path)
-    if p.suffix in (".yaml", ".yml") or p.exists():
-        return p
-    candidate = bundled_dir("models") / f"{name_or_path}.yaml"
-    if candidate.exists():
-        return candidate
-    raise InputError(f"unknown model {str(name_or_path)!r}; bundled models: "
-                     f"{', '.join(list_models())}", field="model")
+    return resolve_bundled("models", name_or_path)
 
 
 @dataclass(frozen=True, eq=False)

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import InputError
-from ..model import ObjectModel, bundled_dir
+from ..model import ObjectModel, resolve_bundled
 from ..units import parse_length
 
 __all__ = ["Relation", "EntityKind", "Ontology", "RELATIONS", "ontology_path"]
@@ -81,13 +81,8 @@ class EntityKind:
 
 
 def ontology_path(name_or_path) -> Path:
-    p = Path(name_or_path)
-    if p.suffix in (".yaml", ".yml") or p.exists():
-        return p
-    cand = bundled_dir("ontology") / f"{name_or_path}.yaml"
-    if cand.exists():
-        return cand
-    raise InputError(f"unknown ontology {str(name_or_path)!r}", field="ontology")
+    """Resolve a bundled ontology name (``residential``) or a path to a YAML file."""
+    return resolve_bundled("ontology", name_or_path)
 
 
 class Ontology:
