@@ -117,6 +117,8 @@ def _cmd_detect(args) -> int:
             print(f"  {d.entity}: xyz=({x:.3f}, {y:.3f}, {z:.3f}) m in base_link, "
                   f"rpy=({math.degrees(r):.1f}, {math.degrees(p_):.1f}, {math.degrees(yw):.1f}) deg, "
                   f"score={d.score:.2f}, {d.n_features} features")
+        if result.counts.get("empty_pose_space"):
+            print(f"  pose space empty: {result.counts['empty_pose_space']}")
         for d in result.rejected[:5]:
             print(f"  rejected: {d.reason}")
     if args.draw:
