@@ -209,7 +209,7 @@ def _cmd_synth(args) -> int:
 def _cmd_experiment(args) -> int:
     from .evaluate import run_experiment
 
-    tables = run_experiment(out_dir=args.out, methods=tuple(args.methods.split(",")),
+    run_experiment(out_dir=args.out, methods=tuple(args.methods.split(",")),
                             quick=args.quick, jobs=args.jobs, seed=args.seed,
                             progress=not args.no_progress,
                             scenarios=tuple(args.scenarios.split(",")) if args.scenarios
@@ -222,7 +222,6 @@ def _cmd_experiment(args) -> int:
 
 def _cmd_show(args) -> int:
     import cv2
-    import numpy as np
 
     from .draw import draw_backprojections
     from .engine import prime, thesis_pose_samples

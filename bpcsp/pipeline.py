@@ -51,7 +51,8 @@ class Target:
 _ONTOLOGY_CACHE: dict = {}
 
 
-def load_ontology(*names) -> "Ontology":
+def load_ontology(*names):
+    """The merged ontology of ``names`` (bundled names or paths), cached per process."""
     from .constraints import Ontology
 
     key = tuple(str(n) for n in names) or ("residential",)

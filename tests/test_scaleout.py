@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 
 import cv2
-import numpy as np
 import pytest
 
 from _scenes import INCH, camera_pose, draw_quads, outlet_pose, thesis_camera

@@ -134,12 +134,14 @@ def solve_upright(camera: Camera, camera_in_base: Pose, points: np.ndarray,
         except np.linalg.LinAlgError:
             step = -np.linalg.lstsq(a.reshape(-1, k), jtr.reshape(-1), rcond=None)[0].reshape(f, k)
         delta = step @ basis.T
-        # a trust region: no jump of more than 0.25 m or 0.35 rad in one iteration
-        big = (np.abs(delta[:, :3]).max(1) > 0.25) | (np.abs(delta[:, 3]) > 0.35)
-        trial = theta + delta
+        # a trust region: steps are shortened to at most 0.25 m and 0.35 rad, so a
+        # far-off candidate cannot jump to a spurious minimum behind the camera
+        shrink = np.minimum(1.0, np.minimum(0.25 / np.maximum(np.abs(delta[:, :3]).max(1), 1e-12),
+                                            0.35 / np.maximum(np.abs(delta[:, 3]), 1e-12)))
+        trial = theta + delta * shrink[:, None]
         r_new = resid(trial)
         cost_new = np.sum(r_new * r_new, 1)
-        better = (cost_new < cost) & ~big
+        better = cost_new < cost
         theta = np.where(better[:, None], trial, theta)
         r = np.where(better[:, None], r_new, r)
         cost = np.where(better, cost_new, cost)

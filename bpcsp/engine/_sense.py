@@ -10,8 +10,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from ..features import (EdgeParams, OrientedEdges, edges_from_projection,
-                        extract_oriented_edges)
+from ..features import (EdgeParams, OrientedEdges, extract_oriented_edges)
 from ..features._matching import WAVE1, WAVE2, Tolerances, match_fitted, match_wave1
 from ..geometry import Pose, PoseArray
 from ._manifold import (associate_edges, params_from_poses, poses_from_params,
@@ -525,7 +524,7 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
             rms_px = info["rms_px"]
         elif p.refine and manifold:
             th, rms_px = _refine_with_mirror(cam, primed.camera_in_base, model, th, imf,
-                                             free, p.wave2)
+                                             free)
         pose_b = poses_from_params(th)[0] if manifold else before
         pose_check = pose_b
         if p.refine and manifold and not free[2]:
@@ -621,10 +620,9 @@ def _make_detection(entity, pose_b, primed, i, fit_owner, strength, fitted_px, b
     support = best[i][best[i] >= 0]
     edges_seen = 0
     if rescore and np.all(np.isfinite(corners)):
-        score, sup = _edge_score(corners, primed.model.edges, imf, p.wave2, cam.width)
+        score, sup, cover = _edge_score(corners, primed.model.edges, imf)
         support = np.union1d(support, sup)
-        edges_seen = int((getattr(_edge_score, "last_cover", np.zeros(0))
-                          >= p.min_edge_coverage).sum()) if len(sup) else 0
+        edges_seen = int((cover >= p.min_edge_coverage).sum())
     j = int(fit_owner[i])
     return Detection(entity=entity, pose_base=pose_b, pose_cam=pose_c, score=score,
                      strength=float(strength[i]), corners_px=corners, fitted_px=fitted_px[i],
@@ -633,7 +631,7 @@ def _make_detection(entity, pose_b, primed, i, fit_owner, strength, fitted_px, b
                      refine_rms_px=rms_px, edges_seen=edges_seen)
 
 
-def _edge_score(uv, edges, imf, tol=None, width=None, *, max_dist_px: float = 1.5,
+def _edge_score(uv, edges, imf, *, max_dist_px: float = 1.5,
                 max_angle: float = np.radians(6.0)):
     """Outline coverage of a projected model: the fraction of its edges' length that
     image edges lie on (within ``max_dist_px`` and ``max_angle``), averaged over the
@@ -643,14 +641,16 @@ def _edge_score(uv, edges, imf, tol=None, width=None, *, max_dist_px: float = 1.
     Partial (occluded) edges count for the part that is seen, unlike wave-2
     similarity, which penalises their length.
 
-    Returns (coverage in 0..1, supporting image feature indices).
+    Returns (mean coverage in 0..1, supporting image feature indices, (E,) coverage
+    per model edge).
     """
+    none = (0.0, np.zeros(0, int), np.zeros(len(edges)))
     if len(imf) == 0 or not np.all(np.isfinite(uv)):
-        return 0.0, np.zeros(0, int)
+        return none
     seg, edge = associate_edges(uv, edges, imf.p1, imf.p2, max_dist_px=max_dist_px,
                                 max_angle=max_angle, min_overlap=0.0)
     if len(seg) == 0:
-        return 0.0, np.zeros(0, int)
+        return none
     a = uv[edges[:, 0]]
     d = uv[edges[:, 1]] - a
     le = np.maximum(np.linalg.norm(d, axis=1), 1e-9)
@@ -680,17 +680,17 @@ def _edge_score(uv, edges, imf, tol=None, width=None, *, max_dist_px: float = 1.
                 cur_hi = max(cur_hi, x1)
         total += cur_hi - cur_lo
         cover[e] = min(1.0, total / le[e])
-    _edge_score.last_cover = cover
-    return float(cover.mean()), np.unique(seg)
+    return float(cover.mean()), np.unique(seg), cover
 
 
-def _refine_with_mirror(cam, camera_in_base, model, th, imf, free, tol):
+def _refine_with_mirror(cam, camera_in_base, model, th, imf, free):
     """Refine from the fit's yaw and from its mirror image about the line of sight.
 
     A small planar object seen from one side projects almost the same at relative yaw
     +a and -a; only perspective tells them apart, and a local refinement cannot cross
     from one to the other.  Both starts are refined; the one whose projected edges
-    match the image best (wave-2 strength, then edge RMS) wins.
+    match the image best (outline coverage, then edge RMS) wins; the unrefined pose
+    competes too, with a small handicap.
     """
     los = np.arctan2(camera_in_base.xyz[1] - th[1], camera_in_base.xyz[0] - th[0])
     mirrored = th.copy()
@@ -702,7 +702,7 @@ def _refine_with_mirror(cam, camera_in_base, model, th, imf, free, tol):
             uv = project_params(cam, camera_in_base, model.points, t)[0]
             if not np.all(np.isfinite(uv)):
                 continue
-            sc, _ = _edge_score(uv, model.edges, imf, tol, cam.width)
+            sc, _, _ = _edge_score(uv, model.edges, imf)
             key = (round(sc, 3) - 0.0125, -np.inf)
             if best is None or key > best[0]:
                 best = (key, t, info["rms_px"])
@@ -712,7 +712,7 @@ def _refine_with_mirror(cam, camera_in_base, model, th, imf, free, tol):
         uv = project_params(cam, camera_in_base, model.points, t)[0]
         if not np.all(np.isfinite(uv)):
             continue
-        sc, _ = _edge_score(uv, model.edges, imf, tol, cam.width)
+        sc, _, _ = _edge_score(uv, model.edges, imf)
         key = (round(sc, 3), -info["rms_px"])
         if best is None or key > best[0]:
             best = (key, t, info["rms_px"])
