@@ -532,7 +532,7 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
             # better determined than the z of the fitted outline; only its z is used
             th_free, _ = refine_on_edges(
                 cam, primed.camera_in_base, model.points, model.edges, th, imf.p1, imf.p2,
-                free=(True, True, True, True), rounds=2, max_dist_px=2.0,
+                free=(True, True, True, True), rounds=3, max_dist_px=4.0,
                 basis=None if on_wall_basis is None else np.c_[on_wall_basis, [0, 0, 1, 0]],
                 prior_sigma=(0.05, 0.05, 0.15, np.radians(10.0)) if on_wall_basis is None
                 else (0.05, 0.15))
