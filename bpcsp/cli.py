@@ -16,8 +16,6 @@ from .errors import BpcspError
 
 __all__ = ["main"]
 
-_EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "data"
-
 
 def _ontology(args):
     from .pipeline import load_ontology

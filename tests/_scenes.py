@@ -77,3 +77,27 @@ def tape_over_top_right(corners_px, margin=6.0):
     a = tl + push + (tl - br) / np.linalg.norm(tl - br) * margin
     b = br + push + (br - tl) / np.linalg.norm(br - tl) * margin
     return np.array([a, centre + out + (tl - br) * 0.5, centre + out + (br - tl) * 0.5, b])
+
+
+def write_scene_set(folder, outlet_poses, seeds, *, prefix="img", target=None):
+    """Render one cover per image (thesis camera, URDF pose) into ``folder`` with its
+    ``camera_info.yaml``; return the manifest lines (``detect --batch`` format)."""
+    from pathlib import Path
+
+    from bpcsp.io import write_camera_info
+
+    folder = Path(folder)
+    cam, cib = thesis_camera(), camera_pose()
+    write_camera_info(cam, folder / "camera_info.yaml")
+    camera_pose_rec = {"parent": "base_link", "child": "camera_optical_frame", **cib.to_dict()}
+    lines = []
+    for k, (gt, seed) in enumerate(zip(outlet_poses, seeds)):
+        img = draw_quads(cam, cib, [(gt, (3 * INCH, 4.75 * INCH), 60)], background=200,
+                         seed=seed)
+        cv2.imwrite(str(folder / f"{prefix}{k}.png"), img)
+        line = {"image": f"{prefix}{k}.png", "camera_info": "camera_info.yaml",
+                "camera_pose": dict(camera_pose_rec)}
+        if target is not None:
+            line["target"] = target
+        lines.append(line)
+    return lines

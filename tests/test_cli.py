@@ -11,30 +11,22 @@ import cv2
 import numpy as np
 import pytest
 
-from _scenes import INCH, camera_pose, draw_quads, outlet_pose, thesis_camera
+from _scenes import INCH, camera_pose, outlet_pose, write_scene_set
 from bpcsp.cli import main
-from bpcsp.io import write_camera_info
 
 ROOT = Path(__file__).resolve().parent.parent
-DEFAULT = ROOT / "examples" / "data"
 
 
 @pytest.fixture(scope="module")
 def scene_dir(tmp_path_factory):
     """Ten rendered images (outlet at varying distance/angle), a camera file, a manifest."""
     d = tmp_path_factory.mktemp("scene")
-    cam, cib = thesis_camera(), camera_pose()
-    write_camera_info(cam, d / "camera_info.yaml")
-    lines = []
+    cib = camera_pose()
     rng = np.random.default_rng(1)
-    for k in range(10):
-        gt = outlet_pose(1.5 + 0.25 * (k % 4), [0, 45][k % 2], cib, lateral=0.05 * (k % 3 - 1))
-        img = draw_quads(cam, cib, [(gt, (3 * INCH, 4.75 * INCH), 60)], background=200,
-                         seed=int(rng.integers(1 << 30)))
-        cv2.imwrite(str(d / f"img{k}.png"), img)
-        lines.append({"image": f"img{k}.png", "camera_info": "camera_info.yaml",
-                      "camera_pose": {"parent": "base_link", "child": "camera_optical_frame",
-                                      **cib.to_dict()}, "target": "outlet"})
+    poses = [outlet_pose(1.5 + 0.25 * (k % 4), [0, 45][k % 2], cib, lateral=0.05 * (k % 3 - 1))
+             for k in range(10)]
+    lines = write_scene_set(d, poses, [int(rng.integers(1 << 30)) for _ in poses],
+                            target="outlet")
     (d / "manifest.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines))
     pose_str = " ".join(repr(float(v)) for v in list(cib.xyz) + list(cib.quat_xyzw))
     return d, lines, pose_str

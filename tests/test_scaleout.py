@@ -4,27 +4,18 @@ from __future__ import annotations
 
 import json
 
-import cv2
 import pytest
 
-from _scenes import INCH, camera_pose, draw_quads, outlet_pose, thesis_camera
-from bpcsp.io import write_camera_info
+from _scenes import camera_pose, outlet_pose, write_scene_set
 from bpcsp.pipeline import run_batch
 
 
 @pytest.fixture(scope="module")
 def manifest(tmp_path_factory):
     d = tmp_path_factory.mktemp("batch")
-    cam, cib = thesis_camera(), camera_pose()
-    write_camera_info(cam, d / "camera_info.yaml")
-    lines = []
-    for k in range(6):
-        gt = outlet_pose(1.4 + 0.2 * k, [0, 30, -30][k % 3], cib)
-        cv2.imwrite(str(d / f"i{k}.png"), draw_quads(cam, cib, [(gt, (3 * INCH, 4.75 * INCH),
-                                                                  60)], background=200, seed=k))
-        lines.append({"image": f"i{k}.png", "camera_info": "camera_info.yaml",
-                      "camera_pose": {"parent": "base_link", "child": "camera_optical_frame",
-                                      **cib.to_dict()}})
+    cib = camera_pose()
+    poses = [outlet_pose(1.4 + 0.2 * k, [0, 30, -30][k % 3], cib) for k in range(6)]
+    lines = write_scene_set(d, poses, range(6), prefix="i")
     lines.insert(3, {"image": "missing.png", "camera_info": "camera_info.yaml",
                      "camera_pose": lines[0]["camera_pose"]})
     return d, lines
