@@ -135,7 +135,8 @@ def _cmd_search(args) -> int:
     camera, pose = _camera_from_args(args)
     image = read_image(args.image)
     targets = [t.strip() for t in args.targets.split(",") if t.strip()]
-    res = search(image, camera, pose, targets=targets, ontology=_ontology(args))
+    res = search(image, camera, pose, targets=targets, ontology=_ontology(args),
+                 fallback=args.fallback)
     if args.json:
         print(json.dumps({"image": args.image, "detections": res.to_dicts(),
                           "backprojections": res.backprojections,
@@ -292,6 +293,10 @@ def build_parser() -> argparse.ArgumentParser:
     se.add_argument("image")
     _camera_args(se)
     se.add_argument("--targets", default="wall,outlet")
+    se.add_argument("--fallback", choices=("no-wall", "always", "never"), default="no-wall",
+                    help="when to search a target on its unbound pose space: only when no "
+                         "wall is found (default), also when it is not found on the wall, "
+                         "or never")
     se.add_argument("--json", action="store_true")
     se.add_argument("--draw", metavar="OUT.png")
     se.set_defaults(func=_cmd_search)

@@ -5,7 +5,7 @@ SceneGraph, re-primes every other target on its collapsed pose space (a line alo
 wall at the target's height, yaw fixed to the wall's) and senses.  A target whose pose
 space is empty (the camera cannot see where it may be) is reported as such, not as an
 error.  Without a wall the targets are searched on their unbound pose spaces; with a
-wall, a target not found on it is searched again without it (``fallback``).
+wall, a target not found on it may be searched again without it (``fallback``).
 """
 
 from __future__ import annotations
@@ -79,7 +79,7 @@ def wall_detection_dict(wall) -> dict:
 
 def search(image, camera: Camera, camera_in_base: Pose, targets=("wall", "outlet"), *,
            ontology=None, params=None, fraction: float = 0.5, wall_params=None,
-           fallback: bool = True) -> SearchResult:
+           fallback: str | bool = "no-wall") -> SearchResult:
     """Wall first, bind it, re-prime the other targets on the collapsed pose space, sense.
 
     Parameters
@@ -94,12 +94,19 @@ def search(image, camera: Camera, camera_in_base: Pose, targets=("wall", "outlet
     params : SenseParams, optional
     fraction : float
         Sampler density (see :meth:`PoseSpace.sample`).
-    fallback : bool
-        When a wall was bound but a target is not found on it, search that target
-        again on its unbound pose space.
+    fallback : {"no-wall", "always", "never"}
+        "no-wall" (default): a target is searched on its unbound pose space only when
+        no wall was found.  "always" (or True): also when a wall was bound but the
+        target is not found on it (the outlet may be on another wall than the one
+        found); it costs the unbound search on every image without the target.
+        "never" (or False): only on the wall.
     """
     from .wall import detect_wall
 
+    fallback = {True: "always", False: "never"}.get(fallback, fallback)
+    if fallback not in ("no-wall", "always", "never"):
+        raise InputError(f"expected 'no-wall', 'always' or 'never', got "
+                         f"{fallback!r}", field="fallback")
     onto = ontology or load_ontology()
     targets = list(targets)
     for t in targets:
@@ -127,7 +134,7 @@ def search(image, camera: Camera, camera_in_base: Pose, targets=("wall", "outlet
         results[t] = det.detect(gray)
         spaces[t] = det.pose_space
         nbp[t] = len(det.primed)
-        if fallback and wall and not results[t].detections:
+        if fallback == "always" and wall and not results[t].detections:
             # nothing on the wall we found: widen the search to the unbound pose space
             # (the wall may be a different one, or the target's edges too weak for
             # the few back-projections of the line)

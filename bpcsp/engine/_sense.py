@@ -79,10 +79,27 @@ class SenseParams:
         Two would remove hypotheses resting on a single long line (the end of a wall
         covers one edge of a plate on it) but also the taped white covers of which
         only the shadowed bottom edge shows: on the protocol's challenge scenario at
-        45° it costs 12 of 19 true positives.  ``min_edges_seen_on_wall`` (ours: two)
-        applies on a bound wall, where a hypothesis has one free component and any
-        single image line crossing the wall line "explains" one; a search that finds
-        nothing there falls back to the unbound pose space (bpcsp.search).
+        45° it costs 12 of 19 true positives.  ``min_edges_seen_on_wall`` (ours: one)
+        applies on a bound wall.  Two was tried there (a hypothesis on the line has
+        one free component, so one image line crossing the wall line "explains" it);
+        with the height check on a z-free refinement it removed no false positive on
+        the decoy and challenge scenarios, but it cost 17 of 40 taped covers at 45°.
+    score_dist_px : float
+        Image edges within this distance of a projected model edge cover it (final
+        score and ``min_edge_coverage``).  Ours: 2.5 px.  A plate 6 mm thick with a
+        bevelled rim shows its outline as up to three parallel edges: where the rim
+        meets the wall (the model's outline), where it meets the flat face (a bevel's
+        width inside) and the shadow line below; at the protocol's ranges those lie
+        1-2.5 px apart, and on a white cover often only the face edge shows.  With
+        1.5 px a cover held at the right place on a bound wall scored 0.
+    line_pairing : {"both", "first-order", "pairs"}
+        How fits are made on a bound wall, where the pose space is a line and each
+        back-projection's scale is known: "first-order" makes one fit per wave-1
+        match (a translation), "pairs" pairs matches exhaustively (few
+        back-projections, so C(L,2)*N^2 is affordable) with the scale filter
+        ``line_pair_scale_tol`` (ours: 0.3, as occlusion shortens edges), "both"
+        (ours) takes the union.  Second-order lists of a line's few back-projections
+        rarely put two weak edges of a taped cover next to each other.
     border_px : float
         A detection's whole outline must lie this far inside the image: a plate cut by
         the image border has too little outline to be localised (ours).
@@ -114,14 +131,20 @@ class SenseParams:
     border_px: float = 1.0
     min_edge_coverage: float = 0.3
     min_edges_seen: int = 1
-    min_edges_seen_on_wall: int = 2
+    min_edges_seen_on_wall: int = 1
+    line_pairing: str = "both"
+    line_pair_scale_tol: float = 0.3
     min_area_px: float = 40.0
+    score_dist_px: float = 2.5
     edges: EdgeParams = field(default_factory=EdgeParams)
 
     def __post_init__(self):
         if self.pairing not in ("second-order", "exhaustive"):
             raise ValueError(f"pairing: expected 'second-order' or 'exhaustive', got "
                              f"{self.pairing!r}")
+        if self.line_pairing not in ("first-order", "pairs", "both"):
+            raise ValueError(f"line_pairing: expected 'both', 'first-order' or 'pairs', got "
+                             f"{self.line_pairing!r}")
         if self.pose_method not in ("manifold", "pnp"):
             raise ValueError(f"pose_method: expected 'manifold' or 'pnp', got "
                              f"{self.pose_method!r}")
@@ -343,42 +366,31 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
     counts["matches"] = len(m)
     timer.lap("wave1")
 
-    # 3. match pairs + filters ----------------------------------------------------
-    owner = bp.owner[m.bp]
-    medge = bp.model_edge[m.bp]
-    a, b, examined = _pairs(owner, medge, m.similarity, p.pairing)
-    counts["pairs_examined"] = examined
-    counts["pairs_examined_max_per_bp"] = int(np.bincount(owner).max() - 1) if len(owner) else 0
-    ba, bb, ia, ib = m.bp[a], m.bp[b], m.image[a], m.image[b]
-    ta = np.stack([imf.x[ia] - bp.x[ba], imf.y[ia] - bp.y[ba]], 1)
-    tb = np.stack([imf.x[ib] - bp.x[bb], imf.y[ib] - bp.y[bb]], 1)
-    na, nb = np.linalg.norm(ta, axis=1), np.linalg.norm(tb, axis=1)
-    cosang = np.einsum("ij,ij->i", ta, tb) / np.maximum(na * nb, 1e-12)
-    angle_ok = (cosang >= np.cos(np.radians(p.pair_angle_deg))) | \
-        ((na < p.min_translation) & (nb < p.min_translation))
-    ra = imf.length[ia] / bp.length[ba]
-    rb = imf.length[ib] / bp.length[bb]
-    scale_ok = np.abs(ra / rb - 1.0) <= p.pair_scale_tol
-    # a match pair is two different image features: one feature matched by two model
-    # edges carries no scale and lets an edge-on back-projection "match" twice
-    keep = angle_ok & scale_ok & (ia != ib)
-    ba, bb, ia, ib, ra, rb = ba[keep], bb[keep], ia[keep], ib[keep], ra[keep], rb[keep]
-    counts["pairs"] = int(len(ba))
-    timer.lap("pairing")
-
-    # 4. fits: 2-D scale + translation -------------------------------------------
-    d_im = np.stack([imf.x[ia] - imf.x[ib], imf.y[ia] - imf.y[ib]], 1)
-    d_bp = np.stack([bp.x[ba] - bp.x[bb], bp.y[ba] - bp.y[bb]], 1)
-    sep = np.linalg.norm(d_bp, axis=1)
-    s_mid = np.einsum("ij,ij->i", d_im, d_bp) / np.maximum(sep ** 2, 1e-12)
-    s_len = np.sqrt(ra * rb)
-    well = sep * width >= p.min_pair_separation_px
-    scale = np.where(well & (s_mid > 0), s_mid, s_len)
-    tx = 0.5 * ((imf.x[ia] - scale * bp.x[ba]) + (imf.x[ib] - scale * bp.x[bb]))
-    ty = 0.5 * ((imf.y[ia] - scale * bp.y[ba]) + (imf.y[ib] - scale * bp.y[bb]))
-    fit_owner = bp.owner[ba]
-    ok = (scale > 0.2) & (scale < 5.0)
-    fit_owner, scale, tx, ty = fit_owner[ok], scale[ok], tx[ok], ty[ok]
+    wall = getattr(validator, "wall", None)
+    line = getattr(validator, "_line", None)
+    on_line = p.pose_method == "manifold" and wall is not None and line is not None
+    if on_line and p.line_pairing == "both":
+        fo = bp.owner[m.bp], np.ones(len(m)), imf.x[m.image] - bp.x[m.bp], imf.y[m.image] - bp.y[m.bp]
+        pf = _pair_fits(bp, imf, m, p.with_(pairing="exhaustive",
+                                            pair_scale_tol=p.line_pair_scale_tol),
+                        counts, width, timer)
+        fit_owner, scale, tx, ty = (np.concatenate([x, y]) for x, y in zip(fo, pf))
+    elif on_line and p.line_pairing == "first-order":
+        # 3'-4'. on a bound wall every back-projection is the model at a known depth,
+        # so its scale is known and one match fixes the fit (a translation); pairs,
+        # which exist to estimate the scale, are not needed -- and the few
+        # back-projections of a line rarely put two weak edges of a taped cover next
+        # to each other in a second-order list
+        counts["pairs_examined"] = 0
+        counts["pairs_examined_max_per_bp"] = 0
+        counts["pairs"] = int(len(m))
+        timer.lap("pairing")
+        fit_owner = bp.owner[m.bp]
+        scale = np.ones(len(m))
+        tx = imf.x[m.image] - bp.x[m.bp]
+        ty = imf.y[m.image] - bp.y[m.bp]
+    else:
+        fit_owner, scale, tx, ty = _pair_fits(bp, imf, m, p, counts, width, timer)
     counts["fits"] = int(len(fit_owner))
     timer.lap("fits")
 
@@ -418,47 +430,49 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
     fitted_px = scale[:, None, None] * primed.uv[fit_owner] + \
         np.stack([tx, ty], -1)[:, None, :] * width
     init = params_from_poses(primed.poses_base[fit_owner]) if len(fit_owner) else np.zeros((0, 4))
-    if p.pose_method == "manifold":
+    nominal = getattr(validator, "nominal_height", None)
+    on_wall_basis = None
+    if on_line:
+        # on a bound wall the pose space is a line: start every fit from its
+        # back-projection (on the line, with the wall's yaw) and solve (s, z) there --
+        # depth is known on the wall plane, so the fitted outline gives the height well
+        a, d = line()
+        on_wall_basis = np.array([[d[0]], [d[1]], [0.0], [0.0]])
+        theta_held = init.copy()
+        s_par = (theta_held[:, :2] - a[:2]) @ d[:2] / (d[:2] @ d[:2])
+        theta_held[:, :2] = a[:2] + s_par[:, None] * d[:2]
+        theta_held[:, 3] = wall.euler[0]
+        if nominal is not None:
+            theta_held[:, 2] = nominal
+        theta, _ = solve_upright(cam, primed.camera_in_base, model.points, fitted_px,
+                                 theta_held, basis=np.c_[on_wall_basis, [0, 0, 1, 0]])
+        theta_held[:, :2] = theta[:, :2]
+        if nominal is None:
+            theta_held = theta.copy()
+        poses_base = poses_from_params(theta) if len(theta) else PoseArray.empty()
+        # the outline of a back-projection sampled elsewhere on the line, moved in
+        # 2-D, need not be an exact upright projection; on the wall the pose is held
+        # on the plane anyway, and refinement plus coverage judge the fit
+        shape_ok = np.ones(len(theta), bool)
+    elif p.pose_method == "manifold":
         theta, rms = solve_upright(cam, primed.camera_in_base, model.points, fitted_px, init)
         poses_base = poses_from_params(theta) if len(theta) else PoseArray.empty()
         size_px = np.linalg.norm(fitted_px.max(1) - fitted_px.min(1), axis=1)
         shape_ok = rms <= np.maximum(p.max_fit_rms_px, 0.04 * size_px)
+        if nominal is not None and len(theta):
+            # the output pose holds z where the constraint puts it; the z-free
+            # estimate above is what the height check judges
+            init_held = theta.copy()
+            init_held[:, 2] = nominal
+            theta_held, _ = solve_upright(cam, primed.camera_in_base, model.points,
+                                          fitted_px, init_held, free=(True, True, False, True))
+        else:
+            theta_held = theta
     else:
         poses_base, rms = _pnp_poses(cam, primed.camera_in_base, model.points, fitted_px)
         theta = params_from_poses(poses_base) if len(poses_base) else np.zeros((0, 4))
         shape_ok = np.isfinite(rms)
-    nominal = getattr(validator, "nominal_height", None)
-    if p.pose_method == "manifold" and nominal is not None and len(theta):
-        # the output pose holds z where the constraint puts it; the z-free estimate
-        # above is what the height check judges
-        init_held = theta.copy()
-        init_held[:, 2] = nominal
-        theta_held, _ = solve_upright(cam, primed.camera_in_base, model.points, fitted_px,
-                                      init_held, free=(True, True, False, True))
-    else:
         theta_held = theta
-    wall = getattr(validator, "wall", None)
-    line = getattr(validator, "_line", None)
-    if p.pose_method == "manifold" and wall is not None and line is not None and len(theta):
-        # on a bound wall the pose space is a line: start every fit from its nearest
-        # point on it, with the wall's yaw
-        a, d = line()
-        s_par = (theta_held[:, :2] - a[:2]) @ d[:2] / (d[:2] @ d[:2])
-        theta_held = theta_held.copy()
-        theta_held[:, :2] = a[:2] + s_par[:, None] * d[:2]
-        theta_held[:, 3] = wall.euler[0]
-        on_wall_basis = np.array([[d[0]], [d[1]], [0.0], [0.0]])
-        # on the wall plane depth is known, so the fitted outline gives the height
-        # well: solve (s, z) there for the height check
-        theta, _ = solve_upright(cam, primed.camera_in_base, model.points, fitted_px,
-                                 theta_held, basis=np.c_[on_wall_basis, [0, 0, 1, 0]])
-        theta_held[:, :2] = theta[:, :2]
-        # the outline of a back-projection sampled elsewhere on the line, scaled in
-        # 2-D, need not be an exact upright projection; on the wall the pose is held
-        # on the plane anyway, and refinement plus coverage judge the fit
-        shape_ok = np.ones(len(theta), bool)
-    else:
-        on_wall_basis = None
     relax = p.height_relax if (p.refine and p.pose_method == "manifold") else 1.0
     if p.pose_method == "manifold" and len(theta):
         # judge the z-held pose (on the wall line when one is bound) at the z the
@@ -611,6 +625,47 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
     return SenseResult(detections, rejected, counts, timer.times, imf, refinements)
 
 
+def _pair_fits(bp, imf, m, p, counts, width, timer):
+    """Steps 3-4: match pairs per back-projection, the angle and scale filters, and a
+    2-D scale + translation fit per surviving pair."""
+    owner = bp.owner[m.bp]
+    medge = bp.model_edge[m.bp]
+    a, b, examined = _pairs(owner, medge, m.similarity, p.pairing)
+    counts["pairs_examined"] = examined
+    counts["pairs_examined_max_per_bp"] = int(np.bincount(owner).max() - 1) if len(owner) else 0
+    ba, bb, ia, ib = m.bp[a], m.bp[b], m.image[a], m.image[b]
+    ta = np.stack([imf.x[ia] - bp.x[ba], imf.y[ia] - bp.y[ba]], 1)
+    tb = np.stack([imf.x[ib] - bp.x[bb], imf.y[ib] - bp.y[bb]], 1)
+    na, nb = np.linalg.norm(ta, axis=1), np.linalg.norm(tb, axis=1)
+    cosang = np.einsum("ij,ij->i", ta, tb) / np.maximum(na * nb, 1e-12)
+    angle_ok = (cosang >= np.cos(np.radians(p.pair_angle_deg))) | \
+        ((na < p.min_translation) & (nb < p.min_translation))
+    ra = imf.length[ia] / bp.length[ba]
+    rb = imf.length[ib] / bp.length[bb]
+    scale_ok = np.abs(ra / rb - 1.0) <= p.pair_scale_tol
+    # a match pair is two different image features: one feature matched by two model
+    # edges carries no scale and lets an edge-on back-projection "match" twice
+    keep = angle_ok & scale_ok & (ia != ib)
+    ba, bb, ia, ib, ra, rb = ba[keep], bb[keep], ia[keep], ib[keep], ra[keep], rb[keep]
+    counts["pairs"] = int(len(ba))
+    timer.lap("pairing")
+
+    # 4. fits: 2-D scale + translation -------------------------------------------
+    d_im = np.stack([imf.x[ia] - imf.x[ib], imf.y[ia] - imf.y[ib]], 1)
+    d_bp = np.stack([bp.x[ba] - bp.x[bb], bp.y[ba] - bp.y[bb]], 1)
+    sep = np.linalg.norm(d_bp, axis=1)
+    s_mid = np.einsum("ij,ij->i", d_im, d_bp) / np.maximum(sep ** 2, 1e-12)
+    s_len = np.sqrt(ra * rb)
+    well = sep * width >= p.min_pair_separation_px
+    scale = np.where(well & (s_mid > 0), s_mid, s_len)
+    tx = 0.5 * ((imf.x[ia] - scale * bp.x[ba]) + (imf.x[ib] - scale * bp.x[bb]))
+    ty = 0.5 * ((imf.y[ia] - scale * bp.y[ba]) + (imf.y[ib] - scale * bp.y[bb]))
+    fit_owner = bp.owner[ba]
+    ok = (scale > 0.2) & (scale < 5.0)
+    fit_owner, scale, tx, ty = fit_owner[ok], scale[ok], tx[ok], ty[ok]
+    return fit_owner, scale, tx, ty
+
+
 def _make_detection(entity, pose_b, primed, i, fit_owner, strength, fitted_px, best, imf, p,
                     before, rms_px, rescore=True):
     cam = primed.camera
@@ -620,7 +675,8 @@ def _make_detection(entity, pose_b, primed, i, fit_owner, strength, fitted_px, b
     support = best[i][best[i] >= 0]
     edges_seen = 0
     if rescore and np.all(np.isfinite(corners)):
-        score, sup, cover = _edge_score(corners, primed.model.edges, imf)
+        score, sup, cover = _edge_score(corners, primed.model.edges, imf,
+                                        max_dist_px=p.score_dist_px)
         support = np.union1d(support, sup)
         edges_seen = int((cover >= p.min_edge_coverage).sum())
     j = int(fit_owner[i])
