@@ -8,13 +8,13 @@ a 20-30 px rectangle.
 
 ``solve_upright`` fits model points to target pixels for many candidates at once
 (batched Levenberg-Marquardt); ``refine_on_edges`` fits projected model edges to
-image edge segments for one candidate (scipy.optimize.least_squares).
+image edge segments for one candidate (a small Levenberg-Marquardt whose Jacobian is
+one batched projection).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from ..geometry import Camera, Pose, PoseArray
 
@@ -39,25 +39,26 @@ def project_params(camera: Camera, camera_in_base: Pose, points: np.ndarray,
                    theta: np.ndarray) -> np.ndarray:
     """Project model ``points`` (P, 3) for upright poses ``theta`` (F, 4): (F, P, 2)."""
     theta = np.atleast_2d(theta)
-    c, s = np.cos(theta[:, 3]), np.sin(theta[:, 3])
-    px, py, pz = points[:, 0], points[:, 1], points[:, 2]
-    xb = c[:, None] * px - s[:, None] * py + theta[:, 0:1]
-    yb = s[:, None] * px + c[:, None] * py + theta[:, 1:2]
-    zb = np.broadcast_to(pz, xb.shape) + theta[:, 2:3]
     r, t = _camera_frame(camera_in_base)
-    # R^T (p - t) in row-vector form, per component (no (F, P, 3) stack)
-    dx, dy, dz = xb - t[0], yb - t[1], zb - t[2]
-    xc = dx * r[0, 0] + dy * r[1, 0] + dz * r[2, 0]
-    yc = dx * r[0, 1] + dy * r[1, 1] + dz * r[2, 1]
-    zc = dx * r[0, 2] + dy * r[1, 2] + dz * r[2, 2]
+    c, s = np.cos(theta[:, 3]), np.sin(theta[:, 3])
+    # camera coordinates = R^T (Rz(yaw) p + xyz - t) = M p + b, with M = R^T Rz(yaw)
+    rt = r.T
+    m = np.empty((len(theta), 3, 3))
+    m[:, :, 0] = c[:, None] * rt[None, :, 0] + s[:, None] * rt[None, :, 1]
+    m[:, :, 1] = -s[:, None] * rt[None, :, 0] + c[:, None] * rt[None, :, 1]
+    m[:, :, 2] = rt[None, :, 2]
+    b = (theta[:, :3] - t) @ r                                        # (F, 3)
+    pc = np.einsum("fij,pj->fpi", m, points) + b[:, None, :]          # (F, P, 3)
     if camera.has_distortion:
-        return camera.project_points(np.stack([xc, yc, zc], -1))
+        return camera.project_points(pc)
     k = camera.K
+    zc = pc[..., 2]
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = np.where(zc > 1e-3, 1.0 / zc, np.nan)
-    u = k[0, 0] * xc * inv + k[0, 1] * yc * inv + k[0, 2]
-    v = k[1, 1] * yc * inv + k[1, 2]
-    return np.stack([u, v], -1)
+    out = np.empty(pc.shape[:2] + (2,))
+    out[..., 0] = (k[0, 0] * pc[..., 0] + k[0, 1] * pc[..., 1]) * inv + k[0, 2]
+    out[..., 1] = k[1, 1] * pc[..., 1] * inv + k[1, 2]
+    return out
 
 
 _FRAME_CACHE: dict = {}
@@ -120,6 +121,7 @@ def solve_upright(camera: Camera, camera_in_base: Pose, points: np.ndarray,
 
     r = resid(theta)
     cost = np.sum(r * r, 1)
+    done = np.zeros(f, bool)
     for _ in range(iterations):
         jac = np.empty((f, r.shape[1], k))
         for j in range(k):
@@ -142,10 +144,16 @@ def solve_upright(camera: Camera, camera_in_base: Pose, points: np.ndarray,
         r_new = resid(trial)
         cost_new = np.sum(r_new * r_new, 1)
         better = cost_new < cost
+        gain = np.where(better, cost - cost_new, 0.0)
         theta = np.where(better[:, None], trial, theta)
         r = np.where(better[:, None], r_new, r)
         cost = np.where(better, cost_new, cost)
         lam = np.where(better, lam * 0.3, lam * 10.0)
+        # stop once every candidate has converged: an accepted step gained < 1e-6 px²
+        # per residual, or steps keep failing (damping grown to >= 1)
+        done |= (better & (gain < 1e-6 * r.shape[1])) | (~better & (lam >= 1.0))
+        if done.all():
+            break
     rms = np.sqrt(cost / (r.shape[1] / 2))
     return theta, rms
 
@@ -191,6 +199,45 @@ def associate_edges(uv_model: np.ndarray, edges: np.ndarray, p1: np.ndarray, p2:
     ok = ang_ok & dist_ok & ov_ok
     seg, edge = np.nonzero(ok)
     return seg, edge
+
+
+def _lm(fun, q0: np.ndarray, scale: np.ndarray, *, iterations: int = 20,
+        tol: float = 1e-6) -> np.ndarray:
+    """Levenberg-Marquardt for a handful of parameters; ``fun`` maps (F, k) parameter
+    vectors to (F, R) residuals, so the forward-difference Jacobian is one call."""
+    q = np.array(q0, float)
+    k = len(q)
+    scale = np.asarray(scale, float)
+    r = fun(q[None])[0]
+    cost = r @ r
+    lam = 1e-3
+    eye = np.eye(k)
+    h = 1e-6 * scale
+    for _ in range(iterations):
+        jr = fun(q[None] + eye * h[:, None])                       # (k, R)
+        jac = ((jr - r[None]) / h[:, None]).T                        # (R, k)
+        jtj = jac.T @ jac
+        g = jac.T @ r
+        for _inner in range(8):
+            a = jtj + lam * np.diag(np.diag(jtj) + 1e-12)
+            try:
+                step = -np.linalg.solve(a, g)
+            except np.linalg.LinAlgError:
+                step = -np.linalg.lstsq(a, g, rcond=None)[0]
+            r_new = fun((q + step)[None])[0]
+            cost_new = r_new @ r_new
+            if cost_new < cost:
+                break
+            lam *= 10.0
+        else:
+            return q
+        q = q + step
+        done = np.all(np.abs(step) <= tol * scale) or cost - cost_new <= 1e-10 * max(cost, 1e-12)
+        r, cost = r_new, cost_new
+        lam = max(lam * 0.3, 1e-9)
+        if done:
+            break
+    return q
 
 
 def refine_on_edges(camera: Camera, camera_in_base: Pose, points: np.ndarray,
@@ -255,16 +302,26 @@ def refine_on_edges(camera: Camera, camera_in_base: Pose, points: np.ndarray,
         at_corner = dd[np.arange(len(ends)), which] <= corner_px
         c_pt = ends[at_corner]
         c_idx = edges[end_edge[at_corner], which[at_corner]]
-        def fun(q):
-            th = start + basis @ q
-            uvm = project_params(camera, camera_in_base, points, th)[0]
-            r = _point_line_residuals(uvm, edges, edge, seg_pts) * w
-            rc = (uvm[c_idx] - c_pt).ravel() * corner_weight
-            prior = q / q_sigma * prior_weight
-            return np.concatenate([r.ravel(), rc, prior])
+        seg_rel = seg_pts                                              # (Q, S, 2)
+        ia, ib = edges[edge, 0], edges[edge, 1]
 
-        sol = least_squares(fun, q_total, method="lm", x_scale=q_sigma)
-        q_total = sol.x
+        def fun(qs):
+            """Residuals (F, R) for F parameter vectors at once."""
+            th = start + qs @ basis.T
+            uvm = project_params(camera, camera_in_base, points, th)       # (F, P, 2)
+            a = uvm[:, ia]                                                  # (F, Q, 2)
+            d = uvm[:, ib] - a
+            nrm = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2)
+            nrm = np.maximum(nrm, 1e-9)
+            nx, ny = -d[..., 1] / nrm, d[..., 0] / nrm
+            r = ((seg_rel[None, :, :, 0] - a[:, :, None, 0]) * nx[:, :, None]
+                 + (seg_rel[None, :, :, 1] - a[:, :, None, 1]) * ny[:, :, None]) * w[None]
+            rc = (uvm[:, c_idx] - c_pt[None]).reshape(len(qs), -1) * corner_weight
+            prior = qs / q_sigma * prior_weight
+            out = np.concatenate([r.reshape(len(qs), -1), rc, prior], 1)
+            return np.where(np.isfinite(out), out, 1e3)
+
+        q_total = _lm(fun, q_total, q_sigma)
         theta = start + basis @ q_total
         uvm = project_params(camera, camera_in_base, points, theta)[0]
         r = _point_line_residuals(uvm, edges, edge, seg_pts)

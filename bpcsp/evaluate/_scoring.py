@@ -342,6 +342,7 @@ class ImageRecord:
     status: str = "ok"
     error: str | None = None
     timing_ms: Mapping[str, float] = field(default_factory=dict)
+    backprojections: float | None = None
 
 
 def _median(values: Iterable[float]) -> float | None:
@@ -504,7 +505,7 @@ def evaluate_run(manifest_path: str | Path, detections_jsonl_path: str | Path, *
             raise InputError(f"cannot read ground truth ({exc})", source=str(gt_path)) from None
         ground_truth.setdefault("camera_pose", line.get("camera_pose"))
         ground_truth.setdefault("image", line["image"])
-        status, error, timing = "ok", None, {}
+        status, error, timing, n_bp = "ok", None, {}, None
         if i not in outputs:
             if missing == "skip":
                 continue
@@ -513,6 +514,8 @@ def evaluate_run(manifest_path: str | Path, detections_jsonl_path: str | Path, *
             n, obj = outputs[i]
             timing = {str(k): float(v) for k, v in (obj.get("timing_ms") or {}).items()
                       if isinstance(v, (int, float))}
+            if isinstance(obj.get("backprojections"), (int, float)):
+                n_bp = float(obj["backprojections"])
             if obj.get("error") is not None:
                 status, error, dets = "error", str(obj["error"]), []
             else:
@@ -528,7 +531,8 @@ def evaluate_run(manifest_path: str | Path, detections_jsonl_path: str | Path, *
         records.append(ImageRecord(image=line["image"], scenario=scenario,
                                    angle_deg=_number(angle), distance_m=_number(distance),
                                    repeat=None if repeat is None else int(repeat), target=target,
-                                   score=score, status=status, error=error, timing_ms=timing))
+                                   score=score, status=status, error=error, timing_ms=timing,
+                                   backprojections=n_bp))
     return RunResult(method_name=method_name, records=tuple(records),
                      manifest_path=str(manifest_path), detections_path=str(detections_jsonl_path),
                      n_unmatched_lines=unmatched)

@@ -278,6 +278,39 @@ def tables(results: Mapping[str, RunResult], *,
     add("timing", "Time per image by stage", "ms", 1, "row_major", "Stage", list(stages),
         timing_cols, timing)
 
+    # work per image: back-projections primed and sense() time, and their ratios to the
+    # first method of the run (measured in the same run on the same images)
+    work_rows = ["back-projections (mean)", "sense ms (median)", "total ms (median)",
+                 "back-projections: first method / this", "sense: first method / this"]
+    ref = results[methods[0]] if methods else None
+
+    def _work(recs: Sequence[ImageRecord]) -> list[float | None]:
+        bps = [r.backprojections for r in recs if r.backprojections is not None]
+        sense = [sum(v for k, v in r.timing_ms.items() if k not in _NOT_SENSE)
+                 for r in recs if r.timing_ms]
+        total = [r.timing_ms["total"] for r in recs if "total" in r.timing_ms]
+        return [float(np.mean(bps)) if bps else None,
+                float(np.median(sense)) if sense else None,
+                float(np.median(total)) if total else None]
+
+    def work(res: RunResult) -> tuple[Any, Any]:
+        values, counts = [[None] * len(ext_cols) for _ in work_rows], []
+        for j, col in enumerate(ext_cols):
+            recs = [r for r in res.records if col == _ALL or scenario_of(r) == col]
+            refs = [r for r in ref.records if col == _ALL or scenario_of(r) == col]
+            mine, theirs = _work(recs), _work(refs)
+            for i in range(3):
+                values[i][j] = _clean(mine[i])
+            for i, k in ((3, 0), (4, 1)):
+                if mine[k] and theirs[k] is not None:
+                    values[i][j] = _clean(theirs[k] / mine[k])
+        counts = [[len([r for r in res.records if c == _ALL or scenario_of(r) == c])
+                   for c in ext_cols] for _ in work_rows]
+        return values, counts
+
+    add("work", "Work per image by scenario (ratios: the first method of the run / this one)",
+        "", 1, "method_major", "", work_rows, ext_cols, work)
+
     summary_cols = ["images", "errors", "TP %", "FP %", "strict %", "median trans. err (m)",
                     "median rot. err (°)", "median geodesic err (°)", "median total (ms)"]
 
@@ -320,13 +353,17 @@ def tables(results: Mapping[str, RunResult], *,
 # --------------------------------------------------------------------------- output
 
 
+#: timing keys outside sense(): everything else a record times is a sense() stage
+_NOT_SENSE = frozenset({"read", "prime", "wall", "total", "setup", "write"})
+
+
 def _fmt(value: float | None, decimals: int, *, undefined: str) -> str:
     return undefined if value is None else f"{value:.{decimals}f}"
 
 
 _ORDER = ("summary", "6.1", "6.2", "6.3", "6.4", "6.5", "6.6", "6.7", "strict",
           "median_translation", "median_rotation", "mean_geodesic_rotation",
-          "median_geodesic_rotation", "timing")
+          "median_geodesic_rotation", "work", "timing")
 
 
 def _table_markdown(t: Mapping[str, Any], methods: list[str]) -> list[str]:

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
-from scipy import ndimage
+from scipy.spatial import cKDTree
 
 from ..errors import InputError
 from ..io import to_gray
@@ -213,22 +213,19 @@ def extract_oriented_edges(image, params: EdgeParams | None = None, **overrides
     if params.dilate_px > 1:
         canny = cv2.dilate(canny, np.ones((params.dilate_px, params.dilate_px), np.uint8))
     contours, _ = cv2.findContours(canny, cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
-    p1s, p2s, owners = [], [], []
-    for ci, c in enumerate(contours):
-        if len(c) < 4:
-            continue
-        poly = cv2.approxPolyDP(c, params.epsilon_px, True).reshape(-1, 2).astype(float)
-        if len(poly) < 2:
-            continue
-        q = np.roll(poly, -1, axis=0)
-        p1s.append(poly)
-        p2s.append(q)
-        owners.append(np.full(len(poly), ci))
-    if not p1s:
+    polys = [(ci, cv2.approxPolyDP(c, params.epsilon_px, True)) for ci, c in enumerate(contours)
+             if len(c) >= 4]
+    polys = [(ci, q) for ci, q in polys if len(q) >= 2]
+    if not polys:
         return OrientedEdges.empty(width)
-    p1 = np.concatenate(p1s)
-    p2 = np.concatenate(p2s)
-    owner = np.concatenate(owners)
+    sizes = np.array([len(q) for _, q in polys])
+    p1 = np.concatenate([q for _, q in polys]).reshape(-1, 2).astype(float)
+    owner = np.repeat([ci for ci, _ in polys], sizes)
+    # each polygon is closed: a vertex's edge runs to the next vertex of its polygon
+    start = np.repeat(np.cumsum(sizes) - sizes, sizes)
+    nxt = np.arange(len(p1)) + 1
+    nxt = np.where(nxt - start >= np.repeat(sizes, sizes), start, nxt)
+    p2 = p1[nxt]
     # contour pixels are the outer/inner boundary of the dilated band: shift by the
     # half-pixel convention of findContours (pixel centres)
     keep = np.hypot(*(p2 - p1).T) >= params.min_length_px
@@ -246,9 +243,42 @@ def extract_oriented_edges(image, params: EdgeParams | None = None, **overrides
 
 
 def gradient_magnitude(smooth: np.ndarray) -> np.ndarray:
-    """Sobel gradient magnitude (float32) of an 8-bit image."""
-    f = smooth.astype(np.float32)
-    return np.hypot(cv2.Sobel(f, cv2.CV_32F, 1, 0, ksize=3), cv2.Sobel(f, cv2.CV_32F, 0, 1, ksize=3))
+    """Sobel gradient magnitude of an image as the L1 norm |gx| + |gy| (int16 for an 8-bit
+    image, else float32).
+
+    Across a straight edge of any orientation the L1 norm is the L2 norm times a
+    constant (|cos a| + |sin a|), so the ridge the refinement looks for lies in the
+    same place; it is an order of magnitude cheaper (int16 Sobel, no square root).
+    """
+    if smooth.dtype != np.uint8:
+        f = smooth.astype(np.float32)
+        return (np.abs(cv2.Sobel(f, cv2.CV_32F, 1, 0, ksize=3))
+                + np.abs(cv2.Sobel(f, cv2.CV_32F, 0, 1, ksize=3)))
+    # int16 in place: fresh image-sized buffers cost more than the arithmetic
+    gx, gy = cv2.spatialGradient(smooth)
+    np.abs(gx, out=gx)
+    np.abs(gy, out=gy)
+    np.add(gx, gy, out=gx)
+    return gx
+
+
+def _sample(img: np.ndarray, x: np.ndarray, y: np.ndarray, *, replicate: bool) -> np.ndarray:
+    """Bilinear samples (float) of an image at pixel coordinates (cv2.remap; outside the
+    image: the nearest border pixel, or 0)."""
+    shape = np.shape(x)
+    n = int(np.prod(shape))
+    if n == 0:
+        return np.zeros(shape, np.float32)
+    cols = 4096                                   # remap wants both sides < 32767
+    rows = -(-n // cols)
+    mx = np.zeros(rows * cols, np.float32)
+    my = np.zeros(rows * cols, np.float32)
+    mx[:n] = np.ravel(x)
+    my[:n] = np.ravel(y)
+    out = cv2.remap(img, mx.reshape(rows, cols), my.reshape(rows, cols), cv2.INTER_LINEAR,
+                    borderMode=cv2.BORDER_REPLICATE if replicate else cv2.BORDER_CONSTANT,
+                    borderValue=0).ravel()[:n].astype(float)
+    return out.reshape(shape)
 
 
 def refine_segments(mag: np.ndarray, p1: np.ndarray, p2: np.ndarray, search_px: float,
@@ -269,8 +299,7 @@ def refine_segments(mag: np.ndarray, p1: np.ndarray, p2: np.ndarray, search_px: 
     base = p1[:, None, :] + t[None, :, None] * d[:, None, :]          # (m, S, 2)
     offs = np.linspace(-search_px, search_px, steps)                    # (K,)
     pts = base[:, :, None, :] + offs[None, None, :, None] * nrm[:, None, None, :]  # (m,S,K,2)
-    vals = ndimage.map_coordinates(mag, [pts[..., 1].ravel(), pts[..., 0].ravel()], order=1,
-                                   mode="nearest").reshape(m, samples, steps)
+    vals = _sample(mag, pts[..., 0], pts[..., 1], replicate=True)
     k = np.argmax(vals, axis=2)
     kk = np.clip(k, 1, steps - 2)
     take = lambda j: np.take_along_axis(vals, j[..., None], 2)[..., 0]  # noqa: E731
@@ -325,8 +354,7 @@ def _extend_along_ridge(mag: np.ndarray, p1: np.ndarray, p2: np.ndarray, contras
     out = []
     for end, sign in ((p1, -1.0), (p2, 1.0)):
         pts = end[:, None, :] + sign * steps[None, :, None] * u[:, None, :]   # (m, K, 2)
-        vals = ndimage.map_coordinates(mag, [pts[..., 1].ravel(), pts[..., 0].ravel()],
-                                       order=1, mode="constant").reshape(len(end), -1)
+        vals = _sample(mag, pts[..., 0], pts[..., 1], replicate=False)
         good = (vals >= keep_ratio * contrast[:, None]) & (steps[None, :] <= limit[:, None])
         # number of consecutive good steps from the start
         run = np.argmin(np.concatenate([good, np.zeros((len(end), 1), bool)], 1), axis=1)
@@ -346,22 +374,21 @@ def _merge_duplicates(p1: np.ndarray, p2: np.ndarray, dist_px: float, angle_deg:
     u = d / np.maximum(length, 1e-9)[:, None]
     ang = np.mod(np.arctan2(d[:, 1], d[:, 0]), np.pi)
     mid = 0.5 * (p1 + p2)
-    order = np.argsort(-length)
-    keep = np.ones(m, bool)
-    # pairwise in blocks; M is a few hundred so an (M, M) comparison is cheap
-    da = np.abs(ang[:, None] - ang[None, :])
+    # candidate pairs (i covers j): j's midpoint within i's half-length (+ slack) of i's
+    tree = cKDTree(mid)
+    near = tree.query_ball_point(mid, 0.5 * length + 2 * dist_px + 1e-6)
+    counts = np.fromiter((len(n) for n in near), int, m)
+    i = np.repeat(np.arange(m), counts)
+    j = np.fromiter((k for n in near for k in n), int, int(counts.sum()))
+    da = np.abs(ang[i] - ang[j])
     da = np.minimum(da, np.pi - da)
-    rel = mid[None, :, :] - mid[:, None, :]                             # j relative to i
-    perp = np.abs(rel[..., 0] * (-u[:, None, 1]) + rel[..., 1] * u[:, None, 0])
-    along = np.abs(rel[..., 0] * u[:, None, 0] + rel[..., 1] * u[:, None, 1])
-    covered = (da < np.radians(angle_deg)) & (perp < dist_px) & \
-        (along + 0.5 * length[None, :] <= 0.5 * length[:, None] + 2 * dist_px)
-    np.fill_diagonal(covered, False)
-    rank = np.empty(m, int)
-    rank[order] = np.arange(m)
-    for i in order:
-        if not keep[i]:
-            continue
-        dup = covered[i] & keep & (rank > rank[i])
-        keep[dup] = False
+    rel = mid[j] - mid[i]
+    perp = np.abs(rel[:, 0] * -u[i, 1] + rel[:, 1] * u[i, 0])
+    along = np.abs(rel[:, 0] * u[i, 0] + rel[:, 1] * u[i, 1])
+    covered = (i != j) & (da < np.radians(angle_deg)) & (perp < dist_px) & \
+        (along + 0.5 * length[j] <= 0.5 * length[i] + 2 * dist_px)
+    # an edge is dropped when it lies on a longer one (ties: the lower index stays)
+    longer = (length[i] > length[j]) | ((length[i] == length[j]) & (i < j))
+    keep = np.ones(m, bool)
+    keep[j[covered & longer]] = False
     return keep

@@ -100,6 +100,8 @@ class Camera:
             object.__setattr__(self, attr, val)
         object.__setattr__(self, "width", int(self.width))
         object.__setattr__(self, "height", int(self.height))
+        # read in the hot path (thousands of projections per image): computed once
+        object.__setattr__(self, "_has_distortion", bool(np.any(self.dist != 0)))
 
     # construction -------------------------------------------------------------
     @classmethod
@@ -131,7 +133,7 @@ class Camera:
 
     @property
     def has_distortion(self) -> bool:
-        return bool(np.any(self.dist != 0))
+        return self._has_distortion
 
     # projection ---------------------------------------------------------------
     def project_points(self, points_cam) -> np.ndarray:
