@@ -509,3 +509,25 @@ def test_run_experiment_on_dask_equals_local(tmp_path):
     b = (tmp_path / "dask" / "priming" / "detections.jsonl").read_text()
     assert a == b and a.count("\n") == len(FAKE_POSITIONS)
     assert local["tables"]
+
+
+def test_work_table_ratios_against_the_first_method():
+    def rec(scen, bp, sense_ms):
+        r = _rec(scen, 0, 1.5, tp=True, timing={"features": sense_ms / 2, "wave1": sense_ms / 2,
+                                                "prime": 7.0, "wall": 30.0,
+                                                "total": sense_ms + 40})
+        return ImageRecord(**{**r.__dict__, "backprojections": float(bp)})
+
+    flat = RunResult("priming", (rec("decoy", 2700, 120), rec("decoy", 2700, 100),
+                                 rec("challenge", 2700, 80)))
+    wall = RunResult("priming+wall", (rec("decoy", 40, 20), rec("decoy", 40, 30),
+                                      rec("challenge", 45, 20)))
+    w = tables({"priming": flat, "priming+wall": wall})["tables"]["work"]
+    assert w["columns"] == ["decoy", "challenge", "All"]
+    v = w["values"]["priming+wall"]
+    assert v[0] == [40.0, 45.0, pytest.approx(125 / 3)]      # mean back-projections
+    assert v[1] == [25.0, 20.0, 20.0]                           # median sense (no prime, wall)
+    assert v[3][0] == pytest.approx(2700 / 40)                 # back-projection ratio
+    assert v[4] == [pytest.approx(110 / 25), pytest.approx(4.0), pytest.approx(100 / 20)]
+    assert w["values"]["priming"][4] == [1.0, 1.0, 1.0]
+    assert "Work per image" in to_markdown(tables({"priming": flat, "priming+wall": wall}))

@@ -97,3 +97,52 @@ def test_search_unknown_target_is_an_input_error(switch_scene, capsys):
     with pytest.raises(InputError, match="unknown target 'toaster'"):
         search(img, default_camera(), parse_camera_pose(gt["camera_pose"]),
                targets=("wall", "toaster"))
+
+
+@pytest.fixture(scope="module")
+def bare_wall_scene():
+    # the protocol's wall and baseboard, the cover removed (its tracking balls stay)
+    scene = make_scene("easy", 0, 1.5, 0, seed=5)
+    prims = [o["prim"] for o in scene.objects]
+    scene.primitives = [p for p in scene.primitives if not any(p is q for q in prims)]
+    scene.objects = []
+    img, gt = render_scene(scene)
+    return img, gt, parse_camera_pose(gt["camera_pose"])
+
+
+def test_fallback_modes(bare_wall_scene):
+    # an outlet is searched on a wall that has none: by default the search stays on the
+    # wall's line; "always" pays for the unbound pose space as well
+    img, gt, cib = bare_wall_scene
+    cam = default_camera()
+    line = search(img, cam, cib, targets=("wall", "outlet"))
+    assert line.wall and not line.detections
+    assert "fallback" not in line.results["outlet"].counts
+    assert 0 < line.backprojections["outlet"] < 100
+    wide = search(img, cam, cib, targets=("wall", "outlet"), fallback="always")
+    assert wide.results["outlet"].counts["fallback"] == "unbound pose space"
+    assert wide.backprojections["outlet"] > 5 * line.backprojections["outlet"]
+    assert not wide.detections
+    assert search(img, cam, cib, targets=("wall", "outlet"),
+                  fallback=False).backprojections == line.backprojections
+    from bpcsp.errors import InputError
+
+    with pytest.raises(InputError, match="fallback: expected 'no-wall'"):
+        search(img, cam, cib, targets=("wall", "outlet"), fallback="sometimes")
+
+
+@pytest.mark.parametrize("angle,seed", [(0, 21), (0, 22), (45, 25)])
+def test_taped_white_cover_on_the_wall_line(angle, seed):
+    # challenge: white cover on a white wall, tape across two edges; on the wall's line
+    # each back-projection's scale is known, so single matches make fits and one seen
+    # edge suffices; the pose along the wall then comes out within 2 cm.  (On the
+    # protocol set the wall-first search finds 100% of these at 0° and about 60% at 45°;
+    # seed 25 is one of those found at 45°.)
+    img, gt = render_scene(make_scene("challenge", angle, 1.75, 0, seed=seed))
+    outlet = [Pose(o["xyz"], o["quat_xyzw"]) for o in gt["objects"] if o["entity"] == "outlet"][0]
+    res = search(img, default_camera(), parse_camera_pose(gt["camera_pose"]),
+                 targets=("wall", "outlet"))
+    dets = res.results["outlet"].detections
+    assert res.backprojections["outlet"] < 100
+    assert len(dets) == 1
+    assert dets[0].pose_base.distance_to(outlet) < 0.02

@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 
 from ..geometry import Pose
+from ..model import ObjectModel
 from ._scene import ALBEDO, LIGHT_COLOUR, Polyhedron, Scene, Sphere
 
 __all__ = ["render_scene", "ground_truth", "render_linear"]
@@ -777,10 +778,13 @@ def ground_truth(scene: Scene, pid_image: np.ndarray | None = None) -> dict:
             "horizontal_distance_m": float(np.linalg.norm(cam_xyz[:2] - obj["pose_w"].xyz[:2])),
             "model": obj["model"].name,
         })
-    outlet_model = next(o["model"] for o in scene.objects if o["entity"] == "outlet")
+    # decoys are printed outlets unless they carry their own model (a scene may have
+    # no outlet object at all: a bare wall)
+    outlet_model = next((o["model"] for o in scene.objects if o["entity"] == "outlet"), None)
     for dc in scene.decoys:
         pose = scene.wall_pose.compose(dc["pose_w"])
-        corners = cam.project(dc.get("model", outlet_model).points, optical_inv.compose(pose))
+        model = dc.get("model") or outlet_model or ObjectModel.load("outlet_cover")
+        corners = cam.project(model.points, optical_inv.compose(pose))
         gt["decoys"].append({"kind": dc["kind"], "frame": "base_link", **_pose_dict(pose),
                              "corners_px": corners.tolist()})
         if "entity" in dc:     # an extra object placed as a decoy (make_scene extra_objects)
