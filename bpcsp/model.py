@@ -35,6 +35,10 @@ _KNOWN_KEYS = {"name", "description", "units", "rectangle", "points", "edges", "
                "thickness"}
 
 
+#: ObjectModel.load cache: (resolved path, mtime, size) -> model
+_LOADED: dict = {}
+
+
 def bundled_dir(kind: str) -> Path:
     """Folder of bundled ``models`` or ``ontology`` files (installed or source tree)."""
     for candidate in (_PACKAGE / "_bundled" / kind, _PACKAGE.parent / kind):
@@ -130,11 +134,23 @@ class ObjectModel:
     @classmethod
     def load(cls, name_or_path) -> "ObjectModel":
         """Load a bundled model by name or a model YAML file by path."""
+        path = model_path(name_or_path)
+        try:
+            st = path.stat()
+            key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+        except OSError:
+            key = None
+        hit = _LOADED.get(key) if key else None
+        if hit is not None and isinstance(hit, cls):
+            return hit                   # models are immutable: one parse per file version
         from .io import load_yaml
 
-        path = model_path(name_or_path)
-        data = load_yaml(path)
-        return cls.from_dict(data, source=str(path))
+        model = cls.from_dict(load_yaml(path), source=str(path))
+        if key:
+            if len(_LOADED) > 256:
+                _LOADED.clear()
+            _LOADED[key] = model
+        return model
 
     @classmethod
     def from_dict(cls, data: dict, *, source: str | None = None) -> "ObjectModel":

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import threading
+
 import cvxpy as cp
 import numpy as np
 
@@ -110,6 +112,63 @@ def visibility_halfspaces(camera: Camera, camera_in_base: Pose, *, margin_px: fl
     return np.array(normals), np.array(offsets)
 
 
+class _Programs:
+    """The pose space's convex programs for one (dimension, number of half-spaces),
+    built once with cvxpy Parameters (DPP) so that a new camera pose or wall only
+    re-stuffs the numbers instead of recompiling: the Chebyshev centre of
+    {v : A v <= b, |a + d v - c| <= far} and the bounds of each component."""
+
+    def __init__(self, k: int, n: int):
+        self.params = {"A": cp.Parameter((n, k)), "b": cp.Parameter(n),
+                       "norms": cp.Parameter(n, nonneg=True), "a": cp.Parameter(2),
+                       "d": cp.Parameter((2, k)), "c": cp.Parameter(2),
+                       "far": cp.Parameter(nonneg=True)}
+        p = self.params
+        self.v = cp.Variable(k)
+        self.r = cp.Variable()
+        xy = p["a"] + p["d"] @ self.v
+        centre = cp.Problem(cp.Maximize(self.r),
+                            [p["A"] @ self.v + cp.multiply(self.r, p["norms"]) <= p["b"],
+                             self.r >= 0, cp.norm(xy - p["c"]) + self.r <= p["far"]])
+        base = [p["A"] @ self.v <= p["b"], cp.norm(xy - p["c"]) <= p["far"]]
+        self.problems = {"centre": centre}
+        for i in range(k):
+            self.problems[("min", i)] = cp.Problem(cp.Minimize(self.v[i]), base)
+            self.problems[("max", i)] = cp.Problem(cp.Maximize(self.v[i]), base)
+
+    def set(self, **values):
+        for name, value in values.items():
+            self.params[name].value = np.asarray(value, float).reshape(self.params[name].shape)
+
+    def solve(self, which):
+        """(v, r) at the optimum of one program, or None when it has none."""
+        prob = self.problems[which]
+        try:
+            prob.solve(solver=cp.CLARABEL)
+        except cp.SolverError:
+            try:
+                prob.solve()
+            except cp.SolverError:
+                return None
+        if prob.status not in ("optimal", "optimal_inaccurate") or self.v.value is None:
+            return None
+        r = self.r.value if which == "centre" else 0.0
+        return np.array(self.v.value, float), float(0.0 if r is None else r)
+
+
+_PROGRAMS = threading.local()
+
+
+def _programs(k: int, n: int) -> _Programs:
+    """Compiled programs per thread (cvxpy problems are not thread-safe)."""
+    cache = getattr(_PROGRAMS, "cache", None)
+    if cache is None:
+        cache = _PROGRAMS.cache = {}
+    if (k, n) not in cache:
+        cache[(k, n)] = _Programs(k, n)
+    return cache[(k, n)]
+
+
 @dataclass(eq=False)
 class PoseSpace:
     """The pose space of one target.
@@ -174,24 +233,17 @@ class PoseSpace:
         if self._solved:
             return self
         k = len(self.position_vars)
-        v = cp.Variable(k)
-        r = cp.Variable()
         c = self.camera_in_base.xyz[:2]
         if self.wall is None:
-            xy = v
+            a, d = np.zeros(2), np.eye(2)
         else:
-            a, d = self._line()
-            xy = a[:2] + d[:2] * v[0]
-        norms = np.linalg.norm(self.A, axis=1)
-        cons = [self.A @ v + r * norms <= self.b, r >= 0,
-                cp.norm(xy - c) + r <= self.far]
-        prob = cp.Problem(cp.Maximize(r), cons)
-        try:
-            prob.solve(solver=cp.CLARABEL)
-        except cp.SolverError:
-            prob.solve()
-        if prob.status not in ("optimal", "optimal_inaccurate") or r.value is None \
-                or r.value < 1e-6:
+            a3, d3 = self._line()
+            a, d = a3[:2], d3[:2].reshape(2, 1)
+        progs = _programs(k, len(self.b))
+        progs.set(A=self.A, b=self.b, norms=np.linalg.norm(self.A, axis=1), a=a, d=d, c=c,
+                  far=self.far)
+        r = progs.solve("centre")
+        if r is None or r[1] < 1e-6:
             self.bounds = None
             self.interior = None
             if not self.reason:
@@ -199,15 +251,13 @@ class PoseSpace:
                     f"the plane {self.height / INCH:.0f} in above the floor"
                 self.reason = f"the camera sees no point of {what} for {self.target}"
         else:
-            self.interior = np.array(v.value, float).reshape(k)
+            self.interior = np.array(r[0], float).reshape(k)
             bounds = {}
-            base = [self.A @ v <= self.b, cp.norm(xy - c) <= self.far]
             for i, name in enumerate(self.position_vars):
-                lo = cp.Problem(cp.Minimize(v[i]), base)
-                lo.solve(solver=cp.CLARABEL)
-                hi = cp.Problem(cp.Maximize(v[i]), base)
-                hi.solve(solver=cp.CLARABEL)
-                bounds[name] = (float(lo.value), float(hi.value))
+                lo, hi = progs.solve(("min", i)), progs.solve(("max", i))
+                if lo is None or hi is None:       # numerically marginal: the centre only
+                    lo = hi = (self.interior, 0.0)
+                bounds[name] = (float(lo[0][i]), float(hi[0][i]))
             self.bounds = bounds
         self._solved = True
         return self

@@ -369,28 +369,29 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
     wall = getattr(validator, "wall", None)
     line = getattr(validator, "_line", None)
     on_line = p.pose_method == "manifold" and wall is not None and line is not None
-    if on_line and p.line_pairing == "both":
-        fo = bp.owner[m.bp], np.ones(len(m)), imf.x[m.image] - bp.x[m.bp], imf.y[m.image] - bp.y[m.bp]
-        pf = _pair_fits(bp, imf, m, p.with_(pairing="exhaustive",
-                                            pair_scale_tol=p.line_pair_scale_tol),
-                        counts, width, timer)
-        fit_owner, scale, tx, ty = (np.concatenate([x, y]) for x, y in zip(fo, pf))
-    elif on_line and p.line_pairing == "first-order":
-        # 3'-4'. on a bound wall every back-projection is the model at a known depth,
-        # so its scale is known and one match fixes the fit (a translation); pairs,
-        # which exist to estimate the scale, are not needed -- and the few
-        # back-projections of a line rarely put two weak edges of a taped cover next
-        # to each other in a second-order list
-        counts["pairs_examined"] = 0
-        counts["pairs_examined_max_per_bp"] = 0
-        counts["pairs"] = int(len(m))
-        timer.lap("pairing")
-        fit_owner = bp.owner[m.bp]
-        scale = np.ones(len(m))
-        tx = imf.x[m.image] - bp.x[m.bp]
-        ty = imf.y[m.image] - bp.y[m.bp]
+    # 3'-4'. on a bound wall every back-projection is the model at a known depth, so
+    # its scale is known and one match fixes a fit (a translation): "first-order"
+    # fits need no pairs, which exist to estimate the scale; the few back-projections
+    # of a line rarely put two weak edges of a taped cover next to each other in a
+    # second-order list, and exhaustive pairs are affordable there
+    first_order = on_line and p.line_pairing in ("both", "first-order")
+    if not on_line:
+        pair_p = p
+    elif p.line_pairing in ("both", "pairs"):
+        pair_p = p.with_(pairing="exhaustive", pair_scale_tol=p.line_pair_scale_tol)
     else:
-        fit_owner, scale, tx, ty = _pair_fits(bp, imf, m, p, counts, width, timer)
+        pair_p = None
+    fits = []
+    if first_order:
+        fits.append((bp.owner[m.bp], np.ones(len(m)), imf.x[m.image] - bp.x[m.bp],
+                     imf.y[m.image] - bp.y[m.bp]))
+    if pair_p is not None:
+        fits.append(_pair_fits(bp, imf, m, pair_p, counts, width, timer))
+    else:
+        counts["pairs_examined"] = counts["pairs_examined_max_per_bp"] = 0
+        counts["pairs"] = 0
+        timer.lap("pairing")
+    fit_owner, scale, tx, ty = (np.concatenate(parts) for parts in zip(*fits))
     counts["fits"] = int(len(fit_owner))
     timer.lap("fits")
 
