@@ -59,11 +59,20 @@ def similarity(bp_x, bp_y, bp_len, bp_ang, im_x, im_y, im_len, im_ang, tol: Tole
 
     Lengths are relative to the bp_feature's (the reference) length.
     """
-    d_pos = np.hypot(im_x - bp_x, im_y - bp_y) / tol.position
-    d_len = np.minimum(np.abs(im_len - bp_len) / np.maximum(bp_len, 1e-12), 1.0) / tol.length
-    d_ang = _angle_diff(im_ang, bp_ang) / tol.angle
+    dx = im_x - bp_x
+    dy = im_y - bp_y
+    d_pos = np.sqrt(dx * dx + dy * dy)
+    d_pos *= 1.0 / tol.position
+    # per-bp_feature factors first (the broadcast arrays are the large ones)
+    inv_len = 1.0 / (np.maximum(bp_len, 1e-12) * tol.length)
+    d_len = np.minimum(np.abs(im_len - bp_len) * inv_len, 1.0 / tol.length)
+    d_ang = np.abs(im_ang - bp_ang)
+    if np.max(d_ang, initial=0.0) >= np.pi:      # angles outside [0, pi): reduce first
+        d_ang %= np.pi
+    d_ang = np.minimum(d_ang, np.pi - d_ang)
+    d_ang *= 1.0 / tol.angle
     ok = (d_pos <= 1.0) & (d_len <= 1.0) & (d_ang <= 1.0)
-    return 1.0 - (d_pos + d_len + d_ang) / 3.0, ok
+    return 1.0 - (d_pos + d_len + d_ang) * (1.0 / 3.0), ok
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,44 +123,43 @@ def match_wave1(bp: OrientedEdges, image: OrientedEdges, tol: Tolerances = WAVE1
     n_bins = max(1, int(np.floor(np.pi / tol.angle)))
     width = np.pi / n_bins
     ib = np.minimum((image.angle / width).astype(int), n_bins - 1)
-    counts = np.bincount(ib, minlength=n_bins)
-    order = np.argsort(ib, kind="stable")
-    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    table = np.full((n_bins, max(1, counts.max())), -1, np.int64)
-    table[ib[order], np.arange(ni) - np.repeat(starts, counts)] = order
-    if n_bins >= 3:
-        neigh = np.concatenate([np.roll(table, 1, axis=0), table, np.roll(table, -1, axis=0)],
-                               axis=1)
-    else:
-        neigh = np.tile(table.reshape(1, -1), (n_bins, 1))
+    bb = np.minimum((bp.angle / width).astype(int), n_bins - 1)
+    im_by_bin = [np.flatnonzero(ib == b) for b in range(n_bins)]
+    bp_order = np.argsort(bb, kind="stable")
+    bp_starts = np.searchsorted(bb[bp_order], np.arange(n_bins + 1))
     out_b, out_i, out_s = [], [], []
-    bb_all = np.minimum((bp.angle / width).astype(int), n_bins - 1)
-    for start in range(0, nb, chunk):
-        sl = slice(start, min(nb, start + chunk))
-        cand = neigh[bb_all[sl]]                                   # (b, K)
-        valid = cand >= 0
-        c = np.where(valid, cand, 0)
-        s, ok = similarity(bp.x[sl, None], bp.y[sl, None], bp.length[sl, None],
-                           bp.angle[sl, None], image.x[c], image.y[c], image.length[c],
-                           image.angle[c], tol)
-        s = np.where(ok & valid, s, -np.inf)
-        kk = s.shape[1]
-        if max_per_feature is not None and max_per_feature < kk:
-            k = max_per_feature
-            idx = np.argpartition(-s, k - 1, axis=1)[:, :k]
-            sk = np.take_along_axis(s, idx, 1)
-        else:
-            idx = np.broadcast_to(np.arange(kk), s.shape)
-            sk = s
-        srt = np.argsort(-sk, axis=1, kind="stable")
-        idx = np.take_along_axis(idx, srt, 1)
-        sk = np.take_along_axis(sk, srt, 1)
-        rows = np.broadcast_to(np.arange(sl.start, sl.stop)[:, None], idx.shape)
-        keep = np.isfinite(sk)
-        out_b.append(rows[keep])
-        out_i.append(np.take_along_axis(c, idx, 1)[keep])
-        out_s.append(sk[keep])
-    return Matches(np.concatenate(out_b), np.concatenate(out_i), np.concatenate(out_s))
+    for b in range(n_bins):
+        rows_all = bp_order[bp_starts[b]:bp_starts[b + 1]]
+        if len(rows_all) == 0:
+            continue
+        # candidates: this bin and its two neighbours (modulo pi), each exactly once
+        near = sorted({(b - 1) % n_bins, b, (b + 1) % n_bins})
+        cand = np.concatenate([im_by_bin[n] for n in near])
+        if len(cand) == 0:
+            continue
+        cx, cy, cl, ca = image.x[cand], image.y[cand], image.length[cand], image.angle[cand]
+        for start in range(0, len(rows_all), chunk):
+            rows = rows_all[start:start + chunk]
+            s, ok = similarity(bp.x[rows, None], bp.y[rows, None], bp.length[rows, None],
+                               bp.angle[rows, None], cx, cy, cl, ca, tol)
+            s = np.where(ok, s, -np.inf)
+            kk = s.shape[1]
+            if max_per_feature is not None and max_per_feature < kk:
+                idx = np.argpartition(-s, max_per_feature - 1, axis=1)[:, :max_per_feature]
+                sk = np.take_along_axis(s, idx, 1)
+            else:
+                idx = np.broadcast_to(np.arange(kk), s.shape)
+                sk = s
+            keep = np.isfinite(sk)
+            out_b.append(np.broadcast_to(rows[:, None], idx.shape)[keep])
+            out_i.append(cand[idx[keep]])
+            out_s.append(sk[keep])
+    if not out_b:
+        z = np.zeros(0, np.int64)
+        return Matches(z, z, np.zeros(0))
+    mb, mi, ms = np.concatenate(out_b), np.concatenate(out_i), np.concatenate(out_s)
+    order = np.lexsort((mi, -ms, mb))        # by bp_feature, then best first
+    return Matches(mb[order], mi[order], ms[order])
 
 
 def match_fitted(x, y, length, angle, image: OrientedEdges, tol: Tolerances = WAVE2, *,
