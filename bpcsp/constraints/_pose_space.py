@@ -310,7 +310,8 @@ class PoseSpace:
         if self.wall is None:
             return self._sample_plane(step_px, 1.0 + fraction * length_tol, max_samples)
         # a line is one-dimensional: sample it `line_density` times denser, which
-        # costs a few back-projections and lets more match pairs through
+        # costs a few back-projections and keeps one close to the object's perspective
+        # (2x instead of 4x found 7 instead of 11 of 20 taped white covers at 45°)
         return self._sample_line(step_px / line_density,
                                  1.0 + fraction * length_tol / line_density)
 

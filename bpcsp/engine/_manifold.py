@@ -19,7 +19,7 @@ import numpy as np
 from ..geometry import Camera, Pose, PoseArray
 
 __all__ = ["UPRIGHT_COMPONENTS", "params_from_poses", "poses_from_params", "project_params",
-           "solve_upright", "refine_on_edges"]
+           "solve_upright", "refine_on_edges", "refine_on_edges_batch"]
 
 #: Names of the components of an upright pose, in parameter order.
 UPRIGHT_COMPONENTS = ("x", "y", "z", "yaw")
@@ -31,8 +31,13 @@ def params_from_poses(poses: PoseArray) -> np.ndarray:
 
 
 def poses_from_params(theta: np.ndarray) -> PoseArray:
-    theta = np.atleast_2d(theta)
-    return PoseArray.from_euler(theta[:, :3], theta[:, 3])
+    """Upright poses from (N, 4) (x, y, z, yaw); the quaternion of a rotation about Z
+    is written directly (no Euler conversion: this runs for every candidate)."""
+    theta = np.atleast_2d(np.asarray(theta, float))
+    half = 0.5 * theta[:, 3]
+    q = np.zeros((len(theta), 4))
+    q[:, 2], q[:, 3] = np.sin(half), np.cos(half)
+    return PoseArray(theta[:, :3], q)
 
 
 def project_params(camera: Camera, camera_in_base: Pose, points: np.ndarray,
@@ -115,43 +120,47 @@ def solve_upright(camera: Camera, camera_in_base: Pose, points: np.ndarray,
     step_eps = 1e-4
     lam = np.full(f, 1e-3)
 
-    def resid(th):
-        r = project_params(camera, camera_in_base, points, th).reshape(f, -1) - targets
+    def resid(th, tg):
+        r = project_params(camera, camera_in_base, points, th).reshape(len(th), -1) - tg
         return np.where(np.isfinite(r), r, 1e3)
 
-    r = resid(theta)
+    r = resid(theta, targets)
     cost = np.sum(r * r, 1)
     done = np.zeros(f, bool)
+    eye = np.eye(k)
     for _ in range(iterations):
-        jac = np.empty((f, r.shape[1], k))
-        for j in range(k):
-            th = theta + step_eps * basis[:, j]
-            jac[:, :, j] = (resid(th) - r) / step_eps
+        # only the candidates still moving are evaluated (the active set shrinks fast)
+        act = np.flatnonzero(~done)
+        th_a, tg_a, r_a = theta[act], targets[act], r[act]
+        n_a = len(act)
+        shifted = th_a[None] + step_eps * basis.T[:, None, :]             # (k, n, 4)
+        rj = resid(shifted.reshape(-1, 4), np.tile(tg_a, (k, 1))).reshape(k, n_a, -1)
+        jac = np.moveaxis((rj - r_a[None]) / step_eps, 0, -1)              # (n, R, k)
         jtj = np.einsum("fri,frj->fij", jac, jac)
-        jtr = np.einsum("fri,fr->fi", jac, r)
+        jtr = np.einsum("fri,fr->fi", jac, r_a)
         diag = np.einsum("fii->fi", jtj)
-        a = jtj + (lam[:, None] * (diag + 1e-9))[:, :, None] * np.eye(k)[None]
+        a = jtj + (lam[act, None] * (diag + 1e-9))[:, :, None] * eye[None]
         try:
             step = -np.linalg.solve(a, jtr[..., None])[..., 0]
         except np.linalg.LinAlgError:
-            step = -np.linalg.lstsq(a.reshape(-1, k), jtr.reshape(-1), rcond=None)[0].reshape(f, k)
+            step = -np.stack([np.linalg.lstsq(a_, g_, rcond=None)[0] for a_, g_ in zip(a, jtr)])
         delta = step @ basis.T
         # a trust region: steps are shortened to at most 0.25 m and 0.35 rad, so a
         # far-off candidate cannot jump to a spurious minimum behind the camera
         shrink = np.minimum(1.0, np.minimum(0.25 / np.maximum(np.abs(delta[:, :3]).max(1), 1e-12),
                                             0.35 / np.maximum(np.abs(delta[:, 3]), 1e-12)))
-        trial = theta + delta * shrink[:, None]
-        r_new = resid(trial)
+        trial = th_a + delta * shrink[:, None]
+        r_new = resid(trial, tg_a)
         cost_new = np.sum(r_new * r_new, 1)
-        better = cost_new < cost
-        gain = np.where(better, cost - cost_new, 0.0)
-        theta = np.where(better[:, None], trial, theta)
-        r = np.where(better[:, None], r_new, r)
-        cost = np.where(better, cost_new, cost)
-        lam = np.where(better, lam * 0.3, lam * 10.0)
-        # stop once every candidate has converged: an accepted step gained < 1e-6 px²
-        # per residual, or steps keep failing (damping grown to >= 1)
-        done |= (better & (gain < 1e-6 * r.shape[1])) | (~better & (lam >= 1.0))
+        better = cost_new < cost[act]
+        gain = np.where(better, cost[act] - cost_new, 0.0)
+        theta[act] = np.where(better[:, None], trial, th_a)
+        r[act] = np.where(better[:, None], r_new, r_a)
+        cost[act] = np.where(better, cost_new, cost[act])
+        lam[act] = np.where(better, lam[act] * 0.3, lam[act] * 10.0)
+        # a candidate has converged when an accepted step gained < 1e-6 px² per
+        # residual, or when steps keep failing (damping grown to >= 1)
+        done[act] = (better & (gain < 1e-6 * r.shape[1])) | (~better & (lam[act] >= 1.0))
         if done.all():
             break
     rms = np.sqrt(cost / (r.shape[1] / 2))
@@ -201,67 +210,11 @@ def associate_edges(uv_model: np.ndarray, edges: np.ndarray, p1: np.ndarray, p2:
     return seg, edge
 
 
-def _lm(fun, q0: np.ndarray, scale: np.ndarray, *, iterations: int = 20,
-        tol: float = 1e-6) -> np.ndarray:
-    """Levenberg-Marquardt for a handful of parameters; ``fun`` maps (F, k) parameter
-    vectors to (F, R) residuals, so the forward-difference Jacobian is one call."""
-    q = np.array(q0, float)
-    k = len(q)
-    scale = np.asarray(scale, float)
-    r = fun(q[None])[0]
-    cost = r @ r
-    lam = 1e-3
-    eye = np.eye(k)
-    h = 1e-6 * scale
-    for _ in range(iterations):
-        jr = fun(q[None] + eye * h[:, None])                       # (k, R)
-        jac = ((jr - r[None]) / h[:, None]).T                        # (R, k)
-        jtj = jac.T @ jac
-        g = jac.T @ r
-        for _inner in range(8):
-            a = jtj + lam * np.diag(np.diag(jtj) + 1e-12)
-            try:
-                step = -np.linalg.solve(a, g)
-            except np.linalg.LinAlgError:
-                step = -np.linalg.lstsq(a, g, rcond=None)[0]
-            r_new = fun((q + step)[None])[0]
-            cost_new = r_new @ r_new
-            if cost_new < cost:
-                break
-            lam *= 10.0
-        else:
-            return q
-        q = q + step
-        done = np.all(np.abs(step) <= tol * scale) or cost - cost_new <= 1e-10 * max(cost, 1e-12)
-        r, cost = r_new, cost_new
-        lam = max(lam * 0.3, 1e-9)
-        if done:
-            break
-    return q
-
-
 def refine_on_edges(camera: Camera, camera_in_base: Pose, points: np.ndarray,
                     edges: np.ndarray, theta0: np.ndarray, p1: np.ndarray, p2: np.ndarray,
-                    *, free=(True, True, False, True), rounds: int = 3,
-                    max_dist_px: float = 5.0, max_angle: float = np.radians(6.0),
-                    prior_sigma=(0.05, 0.05, 0.01, np.radians(10.0)), samples: int = 5,
-                    corner_px: float = 2.5, corner_weight: float = 0.5,
-                    prior_weight: float = 0.3, basis: np.ndarray | None = None):
-    """Refine one upright pose by least squares of model edges to image edge segments.
-
-    The residual of an image segment is the distance of ``samples`` points along it to
-    the infinite projected model line it is associated with, so partial (occluded)
-    edges pull only across, never along; a segment end within ``corner_px`` of a
-    projected model corner also pulls that corner onto it (``corner_weight``).  Association is redone each round.  A weak
-    prior on each free component (``prior_sigma``, metres/radians) keeps
-    under-determined cases (two parallel edges) at the initial value along the
-    unobserved direction and stops the outline from collapsing edge-on onto a single
-    image edge (a degenerate zero-residual solution).
-
-    ``basis`` (4, k) replaces ``free`` by k directions in (x, y, z, yaw) space along
-    which theta may move (``theta = theta0 + basis @ q``), e.g. the direction of a
-    bound wall, so the refinement stays on the pose space's manifold; the prior then
-    applies to q with ``prior_sigma[:k]``.
+                    **options):
+    """Refine one upright pose (4,) by least squares of model edges to image edge
+    segments; see :func:`refine_on_edges_batch` for the options.
 
     Returns
     -------
@@ -269,8 +222,83 @@ def refine_on_edges(camera: Camera, camera_in_base: Pose, points: np.ndarray,
     info : dict with ``rms_px``, ``n_segments``, ``edges_supported`` (per model edge
         total supporting length in px) and ``segments`` (indices).
     """
-    theta = np.array(theta0, float).copy()
-    start = theta.copy()
+    theta, infos = refine_on_edges_batch(camera, camera_in_base, points, edges,
+                                         np.reshape(theta0, (1, 4)), p1, p2, **options)
+    return theta[0], infos[0]
+
+
+def _associate_batch(uv: np.ndarray, edges: np.ndarray, p1: np.ndarray, p2: np.ndarray,
+                     *, max_dist_px: float, max_angle: float, min_overlap: float = 0.3):
+    """:func:`associate_edges` for C projected outlines (C, P, 2) at once.
+
+    Returns (cand, seg, edge) index arrays, sorted by candidate.
+    """
+    a = uv[:, edges[:, 0]]                                # (C, E, 2)
+    d = uv[:, edges[:, 1]] - a
+    le = np.maximum(np.linalg.norm(d, axis=2), 1e-9)      # (C, E)
+    u = d / le[..., None]
+    sd = p2 - p1
+    ls = np.maximum(np.linalg.norm(sd, axis=1), 1e-9)     # (M,)
+    us = sd / ls[:, None]
+    cosang = np.abs(np.einsum("mi,cei->cme", us, u))      # (C, M, E)
+    r1 = p1[None, :, None, :] - a[:, None]                # (C, M, E, 2)
+    r2 = p2[None, :, None, :] - a[:, None]
+    n0, n1 = -u[..., 1][:, None], u[..., 0][:, None]      # (C, 1, E)
+    d1 = np.abs(r1[..., 0] * n0 + r1[..., 1] * n1)
+    d2 = np.abs(r2[..., 0] * n0 + r2[..., 1] * n1)
+    ux, uy = u[..., 0][:, None], u[..., 1][:, None]
+    t1 = r1[..., 0] * ux + r1[..., 1] * uy
+    t2 = r2[..., 0] * ux + r2[..., 1] * uy
+    lo, hi = np.minimum(t1, t2), np.maximum(t1, t2)
+    overlap = np.clip(np.minimum(hi, le[:, None]) - np.maximum(lo, 0), 0, None)
+    ok = (cosang >= np.cos(max_angle)) & (d1 <= max_dist_px) & (d2 <= max_dist_px) & \
+        (overlap >= min_overlap * np.minimum(ls[None, :, None], le[:, None]))
+    return np.nonzero(ok)
+
+
+def refine_on_edges_batch(camera: Camera, camera_in_base: Pose, points: np.ndarray,
+                          edges: np.ndarray, theta0: np.ndarray, p1: np.ndarray,
+                          p2: np.ndarray, *, free=(True, True, False, True), rounds: int = 3,
+                          max_dist_px: float = 5.0, max_angle: float = np.radians(6.0),
+                          prior_sigma=(0.05, 0.05, 0.01, np.radians(10.0)), samples: int = 5,
+                          corner_px: float = 2.5, corner_weight: float = 0.5,
+                          prior_weight: float = 0.3, basis: np.ndarray | None = None,
+                          iterations: int = 20, tol: float = 1e-4):
+    """Refine C upright poses at once by least squares of model edges to image edges.
+
+    The residual of an image segment is the distance of ``samples`` points along it to
+    the infinite projected model line it is associated with, so partial (occluded)
+    edges pull only across, never along; a segment end within ``corner_px`` of a
+    projected model corner also pulls that corner onto it (``corner_weight``).
+    Association is redone each round with a shrinking window.  A weak prior on each
+    free component (``prior_sigma``, metres/radians) keeps under-determined cases (two
+    parallel edges) at the initial value along the unobserved direction and stops the
+    outline from collapsing edge-on onto a single image edge (a degenerate
+    zero-residual solution).
+
+    ``basis`` (4, k) replaces ``free`` by k directions in (x, y, z, yaw) space along
+    which theta may move (``theta = theta0 + basis @ q``), e.g. the direction of a
+    bound wall, so the refinement stays on the pose space's manifold; the prior then
+    applies to q with ``prior_sigma[:k]``.
+
+    Every candidate has its own associations and its own Levenberg-Marquardt damping;
+    the residuals of all candidates, and the forward-difference Jacobian (k shifted
+    copies of every candidate), are each one batched projection, so the cost grows with
+    the number of residuals, not with Python calls per candidate.
+
+    Parameters
+    ----------
+    theta0 : (C, 4)
+        Initial (x, y, z, yaw) of each candidate.
+
+    Returns
+    -------
+    theta : (C, 4) refined poses
+    infos : list of C dicts with ``rms_px``, ``n_segments``, ``edges_supported`` (per
+        model edge total supporting length in px) and ``segments`` (indices).
+    """
+    start = np.array(theta0, float).reshape(-1, 4)
+    n_c = len(start)
     prior_sigma = np.asarray(prior_sigma, float)
     if basis is None:
         free_idx = np.flatnonzero(np.asarray(free, bool))
@@ -279,55 +307,118 @@ def refine_on_edges(camera: Camera, camera_in_base: Pose, points: np.ndarray,
     else:
         basis = np.asarray(basis, float).reshape(4, -1)
         q_sigma = prior_sigma[:basis.shape[1]]
-    q_total = np.zeros(basis.shape[1])
+    k = basis.shape[1]
+    n_e = len(edges)
+    q = np.zeros((n_c, k))
+    theta = start.copy()
     t = np.linspace(0.0, 1.0, samples)
-    info = {"rms_px": np.inf, "n_segments": 0, "edges_supported": np.zeros(len(edges)),
-            "segments": np.zeros(0, int)}
+    seg_len = np.linalg.norm(p2 - p1, axis=1)
+    infos = [{"rms_px": np.inf, "n_segments": 0, "edges_supported": np.zeros(n_e),
+              "segments": np.zeros(0, int)} for _ in range(n_c)]
+    active = np.ones(n_c, bool)
+    h = 1e-6 * q_sigma
+    prev_assoc = None
     for rnd in range(rounds):
-        uv = project_params(camera, camera_in_base, points, theta)[0]
-        if not np.all(np.isfinite(uv)):
+        uv = project_params(camera, camera_in_base, points, theta)
+        active &= np.all(np.isfinite(uv), axis=(1, 2))
+        if not active.any():
             break
         dist = max(1.5, max_dist_px / (2 ** rnd))
-        seg, edge = associate_edges(uv, edges, p1, p2, max_dist_px=dist, max_angle=max_angle)
-        if len(seg) == 0:
+        cc, seg, edge = _associate_batch(uv, edges, p1, p2, max_dist_px=dist,
+                                         max_angle=max_angle)
+        keep = active[cc]
+        cc, seg, edge = cc[keep], seg[keep], edge[keep]
+        active &= np.bincount(cc, minlength=n_c) > 0      # nothing to fit: stays as is
+        if not active.any():
             break
+        assoc = np.stack([cc, seg, edge])
+        if prev_assoc is not None and prev_assoc.shape == assoc.shape and \
+                np.array_equal(prev_assoc, assoc):
+            break                     # the same associations: the same least-squares optimum
+        prev_assoc = assoc
+        act = np.flatnonzero(active)
         seg_pts = p1[seg, None, :] + t[None, :, None] * (p2[seg] - p1[seg])[:, None, :]
-        w = np.sqrt(np.linalg.norm(p2[seg] - p1[seg], axis=1) / samples)[:, None]
+        w = np.sqrt(seg_len[seg] / samples)[:, None]                   # (Q, 1)
         # segment ends that sit on a model corner also pin the position along the edge
-        ends = np.concatenate([p1[seg], p2[seg]])                     # (2Q, 2)
+        ends = np.concatenate([p1[seg], p2[seg]])                       # (2Q, 2)
         end_edge = np.concatenate([edge, edge])
-        cand = np.stack([uv[edges[end_edge, 0]], uv[edges[end_edge, 1]]], 1)   # (2Q, 2, 2)
+        end_c = np.concatenate([cc, cc])
+        cand = np.stack([uv[end_c, edges[end_edge, 0]], uv[end_c, edges[end_edge, 1]]], 1)
         dd = np.linalg.norm(cand - ends[:, None, :], axis=2)
         which = np.argmin(dd, 1)
         at_corner = dd[np.arange(len(ends)), which] <= corner_px
-        c_pt = ends[at_corner]
+        c_pt, c_c = ends[at_corner], end_c[at_corner]
         c_idx = edges[end_edge[at_corner], which[at_corner]]
-        seg_rel = seg_pts                                              # (Q, S, 2)
         ia, ib = edges[edge, 0], edges[edge, 1]
+        owner = np.concatenate([np.repeat(cc, samples), np.repeat(c_c, 2),
+                                np.repeat(np.arange(n_c), k)])
 
         def fun(qs):
-            """Residuals (F, R) for F parameter vectors at once."""
-            th = start + qs @ basis.T
-            uvm = project_params(camera, camera_in_base, points, th)       # (F, P, 2)
-            a = uvm[:, ia]                                                  # (F, Q, 2)
-            d = uvm[:, ib] - a
-            nrm = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2)
-            nrm = np.maximum(nrm, 1e-9)
+            """Residual vectors (F, R) for F stacked (C, k) parameter sets."""
+            f = len(qs)
+            th = start[None] + qs @ basis.T                             # (F, C, 4)
+            uvm = project_params(camera, camera_in_base, points,
+                                 th.reshape(-1, 4)).reshape(f, n_c, -1, 2)
+            a = uvm[:, cc, ia]                                          # (F, Q, 2)
+            d = uvm[:, cc, ib] - a
+            nrm = np.maximum(np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2), 1e-9)
             nx, ny = -d[..., 1] / nrm, d[..., 0] / nrm
-            r = ((seg_rel[None, :, :, 0] - a[:, :, None, 0]) * nx[:, :, None]
-                 + (seg_rel[None, :, :, 1] - a[:, :, None, 1]) * ny[:, :, None]) * w[None]
-            rc = (uvm[:, c_idx] - c_pt[None]).reshape(len(qs), -1) * corner_weight
-            prior = qs / q_sigma * prior_weight
-            out = np.concatenate([r.reshape(len(qs), -1), rc, prior], 1)
+            r = ((seg_pts[None, :, :, 0] - a[:, :, None, 0]) * nx[:, :, None]
+                 + (seg_pts[None, :, :, 1] - a[:, :, None, 1]) * ny[:, :, None]) * w[None]
+            rc = (uvm[:, c_c, c_idx] - c_pt[None]) * corner_weight        # (F, Nc, 2)
+            prior = qs / q_sigma * prior_weight                         # (F, C, k)
+            out = np.concatenate([r.reshape(f, -1), rc.reshape(f, -1),
+                                  prior.reshape(f, -1)], 1)
             return np.where(np.isfinite(out), out, 1e3)
 
-        q_total = _lm(fun, q_total, q_sigma)
-        theta = start + basis @ q_total
-        uvm = project_params(camera, camera_in_base, points, theta)[0]
-        r = _point_line_residuals(uvm, edges, edge, seg_pts)
-        lengths = np.linalg.norm(p2[seg] - p1[seg], axis=1)
-        support = np.zeros(len(edges))
-        np.add.at(support, edge, lengths)
-        info = {"rms_px": float(np.sqrt(np.mean(r ** 2))), "n_segments": int(len(seg)),
-                "edges_supported": support, "segments": seg}
-    return theta, info
+        def per_cand(v):
+            return np.bincount(owner, weights=v, minlength=n_c)
+
+        r = fun(q[None])[0]
+        cost = per_cand(r * r)
+        lam = np.full(n_c, 1e-3)
+        done = ~active
+        eye = np.eye(k)
+        for _ in range(iterations):
+            shifted = q[None] + (eye * h[:, None])[:, None, :]          # (k, C, k)
+            jac = (fun(shifted) - r[None]) / h[:, None]                  # (k, R)
+            jtj = np.empty((n_c, k, k))
+            for a_ in range(k):
+                for b_ in range(a_, k):
+                    jtj[:, a_, b_] = jtj[:, b_, a_] = per_cand(jac[a_] * jac[b_])
+            g = np.stack([per_cand(jac[a_] * r) for a_ in range(k)], 1)   # (C, k)
+            diag = np.einsum("cii->ci", jtj)
+            amat = jtj + (lam[:, None] * (diag + 1e-12))[:, :, None] * eye[None]
+            step = -np.linalg.solve(amat, g[..., None])[..., 0]
+            step[done] = 0.0
+            r_new = fun((q + step)[None])[0]
+            cost_new = per_cand(r_new * r_new)
+            better = (cost_new < cost) & ~done
+            gain = cost - cost_new
+            q = np.where(better[:, None], q + step, q)
+            rows = better[owner]
+            r = np.where(rows, r_new, r)
+            cost = np.where(better, cost_new, cost)
+            lam = np.where(better, np.maximum(lam * 0.3, 1e-9), np.where(done, lam, lam * 10))
+            small = np.all(np.abs(step) <= tol * q_sigma, axis=1) | \
+                (gain <= 1e-10 * np.maximum(cost, 1e-12))
+            done |= (better & small) | (lam > 1e8)
+            if done.all():
+                break
+        theta = start + q @ basis.T
+        uvm = project_params(camera, camera_in_base, points, theta)      # (C, P, 2)
+        a = uvm[cc, ia]
+        de = uvm[cc, ib] - a
+        le = np.maximum(np.linalg.norm(de, axis=1), 1e-9)
+        nvec = np.stack([-de[:, 1], de[:, 0]], 1) / le[:, None]
+        res = np.einsum("qsi,qi->qs", seg_pts - a[:, None, :], nvec)
+        sq = np.bincount(cc, weights=np.sum(res ** 2, 1), minlength=n_c)
+        nq = np.bincount(cc, minlength=n_c)
+        sup = np.zeros((n_c, n_e))
+        np.add.at(sup, (cc, edge), seg_len[seg])
+        for c in act:
+            sel = cc == c
+            infos[c] = {"rms_px": float(np.sqrt(sq[c] / (nq[c] * samples))),
+                        "n_segments": int(nq[c]), "edges_supported": sup[c],
+                        "segments": seg[sel]}
+    return theta, infos

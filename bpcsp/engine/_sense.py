@@ -14,7 +14,7 @@ from ..features import (EdgeParams, OrientedEdges, extract_oriented_edges)
 from ..features._matching import WAVE1, WAVE2, Tolerances, match_fitted, match_wave1
 from ..geometry import Pose, PoseArray
 from ._manifold import (associate_edges, params_from_poses, poses_from_params,
-                        project_params, refine_on_edges, solve_upright)
+                        project_params, refine_on_edges_batch, solve_upright)
 from ._prime import BackProjections
 
 __all__ = ["SenseParams", "Detection", "SenseResult", "sense", "NoValidator"]
@@ -392,6 +392,41 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
         counts["pairs"] = 0
         timer.lap("pairing")
     fit_owner, scale, tx, ty = (np.concatenate(parts) for parts in zip(*fits))
+    if on_line and len(fit_owner):
+        # the pose space is a line: a fit may move its back-projection along the wall
+        # and, within the height tolerance, up or down, no further.  The image
+        # displacement of each fit's centre, expressed in the back-projection's local
+        # (s, z) image basis, gives its height offset; fits far off the band are
+        # dropped before wave 2 (step 6 would reject them anyway, at a higher cost)
+        a_line, d_line = line()
+        tol_z = getattr(validator, "height_tol", 0.0) or 0.0
+        if tol_z > 0:
+            owners, inv = np.unique(fit_owner, return_inverse=True)
+            th_bp = params_from_poses(primed.poses_base[owners])
+            eps = 1e-3
+            shifted = np.concatenate([th_bp, th_bp + eps * np.r_[d_line[:2], 0, 0],
+                                      th_bp + eps * np.array([0, 0, 1.0, 0])])
+            centre = project_params(cam, primed.camera_in_base, model.points.mean(0)[None],
+                                    shifted)[:, 0].reshape(3, len(owners), 2)
+            jac = np.stack([centre[1] - centre[0], centre[2] - centre[0]], -1) / eps  # (B,2,2)
+            c_bp = primed.uv[fit_owner].mean(1)                           # (F, 2) px
+            disp = (scale[:, None] - 1.0) * c_bp + np.stack([tx, ty], 1) * width
+            with np.errstate(invalid="ignore"):
+                sz = np.linalg.solve(jac[inv], disp[..., None])[..., 0]
+            # where the wall recedes steeply (seen nearly edge-on) moving along it
+            # looks like moving up: the centre then cannot tell s from z and only
+            # the (s, z) solve on the whole outline (its scale) can
+            js, jz = jac[inv][..., 0], jac[inv][..., 1]
+            sin_sz = np.abs(js[:, 0] * jz[:, 1] - js[:, 1] * jz[:, 0]) / np.maximum(
+                np.linalg.norm(js, axis=1) * np.linalg.norm(jz, axis=1), 1e-12)
+            # the band: the relaxed height tolerance plus the object's own height, as a
+            # fit made from one partly hidden edge can put the outline's centre off by
+            # up to that much
+            extent = float(np.ptp(model.points[:, 2]))
+            band = np.abs(sz[:, 1]) <= p.height_relax * tol_z + extent
+            band = (band & np.all(np.isfinite(sz), axis=1)) | (sin_sz < np.sin(np.radians(30)))
+            counts["fits_off_line"] = int((~band).sum())
+            fit_owner, scale, tx, ty = fit_owner[band], scale[band], tx[band], ty[band]
     counts["fits"] = int(len(fit_owner))
     timer.lap("fits")
 
@@ -528,40 +563,7 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
     yaw_fit = theta_held[:, 3] if len(theta_held) else np.zeros(0)
     manifold = p.pose_method == "manifold"
 
-    def refined(i):
-        th = theta_held[i].copy()
-        before = poses_from_params(th)[0] if manifold else poses_base[i]
-        rms_px = float("nan")
-        if p.refine and manifold and on_wall_basis is not None:
-            th, info = refine_on_edges(cam, primed.camera_in_base, model.points,
-                                       model.edges, th, imf.p1, imf.p2, basis=on_wall_basis,
-                                       prior_sigma=(0.05,))
-            rms_px = info["rms_px"]
-        elif p.refine and manifold:
-            th, rms_px = _refine_with_mirror(cam, primed.camera_in_base, model, th, imf,
-                                             free)
-        pose_b = poses_from_params(th)[0] if manifold else before
-        pose_check = pose_b
-        if p.refine and manifold and not free[2]:
-            # the height is judged on a z-free refinement against the image edges, far
-            # better determined than the z of the fitted outline; only its z is used
-            th_free, _ = refine_on_edges(
-                cam, primed.camera_in_base, model.points, model.edges, th, imf.p1, imf.p2,
-                free=(True, True, True, True), rounds=3, max_dist_px=4.0,
-                basis=None if on_wall_basis is None else np.c_[on_wall_basis, [0, 0, 1, 0]],
-                prior_sigma=(0.05, 0.05, 0.15, np.radians(10.0)) if on_wall_basis is None
-                else (0.05, 0.15))
-            th_check = th.copy()
-            th_check[2] = th_free[2]
-            pose_check = poses_from_params(th_check)[0]
-        det = _make_detection(entity, pose_b, primed, i, fit_owner, strength, fitted_px, best,
-                              imf, p, before if p.refine else None, rms_px)
-        det.pose_checked = pose_check
-        if p.refine and manifold:
-            refinements.append({"before": before.to_dict(), "after": pose_b.to_dict(),
-                                "rms_px": round(rms_px, 4)})
-        return det
-
+    groups = []
     for w in winners:
         # the strongest fit of a cluster and up to `refine_alternatives` others of
         # clearly different yaw: a wrong-yaw back-projection can out-score the right
@@ -575,8 +577,46 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
             if all(abs(np.angle(np.exp(1j * (yaw_fit[j] - yaw_fit[c])))) > np.radians(10)
                    for c in chosen):
                 chosen.append(j)
-        detections.append(_best_of([refined(i) for i in chosen], validator,
+        groups.append(chosen)
+    flat = [i for g in groups for i in g]
+    th0 = theta_held[flat].copy() if flat else np.zeros((0, 4))
+    th_ref, rms_ref = th0.copy(), np.full(len(flat), np.nan)
+    do_refine = p.refine and manifold and len(flat) > 0
+    if do_refine and on_wall_basis is not None:
+        th_ref, infos = refine_on_edges_batch(cam, primed.camera_in_base, model.points,
+                                              model.edges, th0, imf.p1, imf.p2,
+                                              basis=on_wall_basis, prior_sigma=(0.05,))
+        rms_ref = np.array([inf["rms_px"] for inf in infos])
+    elif do_refine:
+        th_ref, rms_ref = _refine_with_mirror(cam, primed.camera_in_base, model, th0, imf,
+                                              free)
+    th_check = th_ref.copy()
+    if do_refine and not free[2]:
+        # the height is judged on a z-free refinement against the image edges, far
+        # better determined than the z of the fitted outline; only its z is used
+        th_free, _ = refine_on_edges_batch(
+            cam, primed.camera_in_base, model.points, model.edges, th_ref, imf.p1, imf.p2,
+            free=(True, True, True, True), rounds=3, max_dist_px=4.0,
+            basis=None if on_wall_basis is None else np.c_[on_wall_basis, [0, 0, 1, 0]],
+            prior_sigma=(0.05, 0.05, 0.15, np.radians(10.0)) if on_wall_basis is None
+            else (0.05, 0.15))
+        th_check[:, 2] = th_free[:, 2]
+    by_index = {}
+    for n, i in enumerate(flat):
+        before = poses_from_params(th0[n])[0] if manifold else poses_base[i]
+        pose_b = poses_from_params(th_ref[n])[0] if manifold else before
+        det = _make_detection(entity, pose_b, primed, i, fit_owner, strength, fitted_px, best,
+                              imf, p, before if p.refine else None, float(rms_ref[n]))
+        det.pose_checked = poses_from_params(th_check[n])[0] if manifold else pose_b
+        if p.refine and manifold:
+            refinements.append({"before": before.to_dict(), "after": pose_b.to_dict(),
+                                "rms_px": round(float(rms_ref[n]), 4)})
+        by_index[n] = det
+    pos = 0
+    for g in groups:
+        detections.append(_best_of([by_index[pos + n] for n in range(len(g))], validator,
                                    primed.camera_in_base))
+        pos += len(g)
     # re-validate refined poses (refinement moves x, y, yaw only)
     if detections:
         chk2 = validator.check(PoseArray.from_poses([d.pose_checked for d in detections]),
@@ -741,41 +781,44 @@ def _edge_score(uv, edges, imf, *, max_dist_px: float = 1.5,
 
 
 def _refine_with_mirror(cam, camera_in_base, model, th, imf, free):
-    """Refine from the fit's yaw and from its mirror image about the line of sight.
+    """Refine (C, 4) poses from the fit's yaw and from its mirror image about the line
+    of sight, all in one batch.
 
     A small planar object seen from one side projects almost the same at relative yaw
     +a and -a; only perspective tells them apart, and a local refinement cannot cross
     from one to the other.  Both starts are refined; the one whose projected edges
     match the image best (outline coverage, then edge RMS) wins; the unrefined pose
     competes too, with a small handicap.
+
+    Returns (theta (C, 4), rms_px (C,)).
     """
-    los = np.arctan2(camera_in_base.xyz[1] - th[1], camera_in_base.xyz[0] - th[0])
+    th = np.asarray(th, float).reshape(-1, 4)
+    n = len(th)
+    los = np.arctan2(camera_in_base.xyz[1] - th[:, 1], camera_in_base.xyz[0] - th[:, 0])
     mirrored = th.copy()
-    mirrored[3] = 2 * los - th[3]
-    best = None
-    for start in (th, mirrored, None):
-        if start is None:      # the unrefined pose competes too
-            t, info = th, {"rms_px": float("nan")}
-            uv = project_params(cam, camera_in_base, model.points, t)[0]
-            if not np.all(np.isfinite(uv)):
+    mirrored[:, 3] = 2 * los - th[:, 3]
+    refined, infos = refine_on_edges_batch(cam, camera_in_base, model.points, model.edges,
+                                           np.concatenate([th, mirrored]), imf.p1, imf.p2,
+                                           free=free)
+    cands = np.stack([refined[:n], refined[n:], th], 1)                # (C, 3, 4)
+    rms = np.stack([[inf["rms_px"] for inf in infos[:n]], [inf["rms_px"] for inf in infos[n:]],
+                    np.full(n, np.nan)], 1)
+    uv = project_params(cam, camera_in_base, model.points, cands.reshape(-1, 4))
+    uv = uv.reshape(n, 3, -1, 2)
+    out_t, out_r = th.copy(), np.full(n, np.nan)
+    for c in range(n):
+        best = None
+        for j in range(3):
+            if not np.all(np.isfinite(uv[c, j])):
                 continue
-            sc, _, _ = _edge_score(uv, model.edges, imf)
-            key = (round(sc, 3) - 0.0125, -np.inf)
+            sc, _, _ = _edge_score(uv[c, j], model.edges, imf)
+            # the unrefined pose competes with a small handicap
+            key = (round(sc, 3) - 0.0125, -np.inf) if j == 2 else (round(sc, 3), -rms[c, j])
             if best is None or key > best[0]:
-                best = (key, t, info["rms_px"])
-            continue
-        t, info = refine_on_edges(cam, camera_in_base, model.points, model.edges, start,
-                                  imf.p1, imf.p2, free=free)
-        uv = project_params(cam, camera_in_base, model.points, t)[0]
-        if not np.all(np.isfinite(uv)):
-            continue
-        sc, _, _ = _edge_score(uv, model.edges, imf)
-        key = (round(sc, 3), -info["rms_px"])
-        if best is None or key > best[0]:
-            best = (key, t, info["rms_px"])
-    if best is None:
-        return th, float("nan")
-    return best[1], best[2]
+                best = (key, j)
+        if best is not None:
+            out_t[c], out_r[c] = cands[c, best[1]], rms[c, best[1]]
+    return out_t, out_r
 
 
 def _best_of(group, validator, camera_in_base):

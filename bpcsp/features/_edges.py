@@ -302,26 +302,33 @@ def refine_segments(mag: np.ndarray, p1: np.ndarray, p2: np.ndarray, search_px: 
     vals = _sample(mag, pts[..., 0], pts[..., 1], replicate=True)
     k = np.argmax(vals, axis=2)
     kk = np.clip(k, 1, steps - 2)
-    take = lambda j: np.take_along_axis(vals, j[..., None], 2)[..., 0]  # noqa: E731
-    a, b, c = take(kk - 1), take(kk), take(kk + 1)
+    flat = vals.reshape(-1, steps)
+    rows = np.arange(flat.shape[0])
+    kf = kk.ravel()
+    a = flat[rows, kf - 1].reshape(kk.shape)
+    b = flat[rows, kf].reshape(kk.shape)
+    c = flat[rows, kf + 1].reshape(kk.shape)
     denom = a - 2 * b + c
     frac = np.where(np.abs(denom) > 1e-9, 0.5 * (a - c) / np.where(denom == 0, 1, denom), 0.0)
     frac = np.clip(frac, -1, 1)
     interior = (k > 0) & (k < steps - 1)
     step = offs[1] - offs[0]
     off = (offs[kk] + frac * step)
-    peak = b
-    w = np.where(interior, peak, 0.0)                                   # (m, S)
+    w = np.where(interior, b, 0.0)                                      # (m, S)
     q = base + off[..., None] * nrm[:, None, :]                         # (m, S, 2)
     wsum = w.sum(1)
     ok = (interior.sum(1) >= max(3, samples // 3)) & (wsum > 0)
     wn = w / np.maximum(wsum, 1e-12)[:, None]
     centre = np.einsum("ms,msj->mj", wn, q)
-    r = q - centre[:, None, :]
-    cov = np.einsum("ms,msi,msj->mij", wn, r, r)
-    evals, evecs = np.linalg.eigh(cov)
-    direction = evecs[:, :, 1]                                          # largest eigenvalue
-    direction *= np.sign(np.einsum("mi,mi->m", direction, u))[:, None]
+    rx = q[..., 0] - centre[:, None, 0]
+    ry = q[..., 1] - centre[:, None, 1]
+    cxx = np.einsum("ms,ms->m", wn, rx * rx)
+    cyy = np.einsum("ms,ms->m", wn, ry * ry)
+    cxy = np.einsum("ms,ms->m", wn, rx * ry)
+    # principal axis of the 2x2 weighted covariance, in closed form
+    phi = 0.5 * np.arctan2(2 * cxy, cxx - cyy)
+    direction = np.stack([np.cos(phi), np.sin(phi)], 1)
+    direction *= np.where(np.einsum("mi,mi->m", direction, u) < 0, -1.0, 1.0)[:, None]
     # project the original endpoints onto the fitted line
     new_p1 = centre + np.einsum("mi,mi->m", p1 - centre, direction)[:, None] * direction
     new_p2 = centre + np.einsum("mi,mi->m", p2 - centre, direction)[:, None] * direction
