@@ -298,8 +298,20 @@ def refine_segments(mag: np.ndarray, p1: np.ndarray, p2: np.ndarray, search_px: 
     t = np.linspace(0.1, 0.9, samples)
     base = p1[:, None, :] + t[None, :, None] * d[:, None, :]          # (m, S, 2)
     offs = np.linspace(-search_px, search_px, steps)                    # (K,)
-    pts = base[:, :, None, :] + offs[None, None, :, None] * nrm[:, None, None, :]  # (m,S,K,2)
-    vals = _sample(mag, pts[..., 0], pts[..., 1], replicate=True)
+    if m == 0:
+        return p1.copy(), p2.copy(), np.zeros(0), np.zeros(0, bool)
+    # sample points along the normals, as float32 (m*S, K) maps for cv2.remap
+    off32 = offs.astype(np.float32)
+    bx = base[..., 0].astype(np.float32).reshape(-1, 1)
+    by = base[..., 1].astype(np.float32).reshape(-1, 1)
+    nx = np.repeat(nrm[:, 0].astype(np.float32), samples)[:, None]
+    ny = np.repeat(nrm[:, 1].astype(np.float32), samples)[:, None]
+    mx, my = bx + off32 * nx, by + off32 * ny
+    if len(mx) < 32000:                         # remap wants both sides < 32767
+        vals = cv2.remap(mag, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        vals = vals.reshape(m, samples, steps).astype(float)
+    else:
+        vals = _sample(mag, mx, my, replicate=True).reshape(m, samples, steps)
     k = np.argmax(vals, axis=2)
     kk = np.clip(k, 1, steps - 2)
     flat = vals.reshape(-1, steps)
