@@ -328,6 +328,9 @@ _WORKER_DETECTORS: dict = {}
 def _process_chunk(method: str, base_dir: str, lines: list, timing: bool,
                    ontology: tuple = ()) -> list:
     """Worker entry point: one BatchDetector per process and method (primes reused)."""
+    import cv2
+
+    cv2.setNumThreads(1)      # one process per core: OpenCV threads would only compete
     det = _WORKER_DETECTORS.get((method, ontology))
     if det is None:
         det = _WORKER_DETECTORS[(method, ontology)] = BatchDetector(

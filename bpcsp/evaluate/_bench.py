@@ -80,8 +80,8 @@ _STAGE_WHY = {
     "features": ("the floor is only Canny + contours; on top of it come approxPolyDP of every "
                  "contour (one cv2 call each), the L1 Sobel magnitude, the sub-pixel ridge "
                  "refinement of every segment (refine_segments, _extend_along_ridge: "
-                 "cv2.remap sampling along the normals, an eigen-fit per segment) and the "
-                 "k-d-tree duplicate merge"),
+                 "one float32 cv2.remap along the normals, a closed-form principal axis per "
+                 "segment) and the k-d-tree duplicate merge"),
     "wave1": ("dense similarity of every bp_feature against every image feature (B x M "
               "float64 arrays for three attributes), then argpartition + argsort per row: "
               "linear in back-projections x image features"),
@@ -92,12 +92,12 @@ _STAGE_WHY = {
              "(z free for the height check, z held for the output pose), plus the "
              "validator's vectorised checks"),
     "clustering": "sparse connected components over fits and their image features",
-    "refinement": ("per cluster winner and up to two yaw alternatives, one at a time: "
-                   "refine_on_edges from the fit and from its mirror yaw, then a z-free "
-                   "refinement for the height check (3 association rounds of a small "
-                   "Levenberg-Marquardt each, its Jacobian one batched projection), outline "
-                   "coverage of each, re-projection, re-validation; per-call numpy overhead "
-                   "on (Q x 5) residuals dominates"),
+    "refinement": ("every cluster winner and up to two yaw alternatives, each from its fit "
+                   "and from its mirror yaw, in one batched Levenberg-Marquardt "
+                   "(refine_on_edges_batch: up to 3 association rounds, a forward-difference "
+                   "Jacobian of all candidates per iteration), then a second batch z-free "
+                   "for the height check; outline coverage of every start (a Python loop "
+                   "per model edge), re-projection, re-validation"),
     "prime": ("pose composition, projection of every model point and the edges of every "
               "back-projection: numpy over (N, P) arrays, dominated by per-call overhead "
               "at these sizes"),

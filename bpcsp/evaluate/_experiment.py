@@ -150,6 +150,10 @@ _WORKER: dict[str, Any] = {"factory": None, "detectors": {}}
 
 
 def _init_worker(factory: Callable[[str], Any]) -> None:
+    import cv2
+
+    # one process per core: OpenCV's own threads would only compete with the others
+    cv2.setNumThreads(1)
     _WORKER["factory"] = factory
     _WORKER["detectors"] = {}
 

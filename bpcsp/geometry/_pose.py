@@ -276,6 +276,12 @@ class PoseArray:
         ypr = np.broadcast_to(ypr.reshape(-1, 3), (n, 3))
         if n == 0:
             return cls.empty()
+        if not np.any(ypr[:, 1:]):
+            # yaw only (upright poses, the common case): the quaternion directly
+            half = 0.5 * ypr[:, 0]
+            q = np.zeros((n, 4))
+            q[:, 2], q[:, 3] = np.sin(half), np.cos(half)
+            return cls(xyz, q)
         return cls(xyz, Rotation.from_euler("ZYX", ypr).as_quat().reshape(-1, 4))
 
     @classmethod
