@@ -13,7 +13,7 @@ from scipy.spatial import cKDTree
 from ..features import (EdgeParams, OrientedEdges, extract_oriented_edges)
 from ..features._matching import WAVE1, WAVE2, Tolerances, match_fitted, match_wave1
 from ..geometry import Pose, PoseArray
-from ._manifold import (associate_edges, params_from_poses, poses_from_params,
+from ._manifold import (_associate_batch, params_from_poses, poses_from_params,
                         project_params, refine_on_edges_batch, solve_upright)
 from ._prime import BackProjections
 
@@ -602,12 +602,28 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
             else (0.05, 0.15))
         th_check[:, 2] = th_free[:, 2]
     by_index = {}
+    if manifold and flat:
+        # poses, corners and outline coverage of every candidate in one batch
+        befores, afters = poses_from_params(th0), poses_from_params(th_ref)
+        checks = poses_from_params(th_check)
+        cams = primed.camera_in_base.inverse().compose(afters)
+        corners_all = project_params(cam, primed.camera_in_base, model.points, th_ref)
+        sc_all, sup_all, cov_all = _edge_scores(corners_all, model.edges, imf,
+                                                max_dist_px=p.score_dist_px)
     for n, i in enumerate(flat):
-        before = poses_from_params(th0[n])[0] if manifold else poses_base[i]
-        pose_b = poses_from_params(th_ref[n])[0] if manifold else before
-        det = _make_detection(entity, pose_b, primed, i, fit_owner, strength, fitted_px, best,
-                              imf, p, before if p.refine else None, float(rms_ref[n]))
-        det.pose_checked = poses_from_params(th_check[n])[0] if manifold else pose_b
+        if manifold:
+            before, pose_b = befores[n], afters[n]
+            det = _make_detection(entity, pose_b, primed, i, fit_owner, strength, fitted_px,
+                                  best, imf, p, before if p.refine else None,
+                                  float(rms_ref[n]), pose_c=cams[n], corners=corners_all[n],
+                                  scored=(sc_all[n], sup_all[n], cov_all[n]))
+            det.pose_checked = checks[n]
+        else:
+            before = pose_b = poses_base[i]
+            det = _make_detection(entity, pose_b, primed, i, fit_owner, strength, fitted_px,
+                                  best, imf, p, before if p.refine else None,
+                                  float(rms_ref[n]))
+            det.pose_checked = pose_b
         if p.refine and manifold:
             refinements.append({"before": before.to_dict(), "after": pose_b.to_dict(),
                                 "rms_px": round(float(rms_ref[n]), 4)})
@@ -708,16 +724,22 @@ def _pair_fits(bp, imf, m, p, counts, width, timer):
 
 
 def _make_detection(entity, pose_b, primed, i, fit_owner, strength, fitted_px, best, imf, p,
-                    before, rms_px, rescore=True):
+                    before, rms_px, rescore=True, pose_c=None, corners=None, scored=None):
+    """A Detection of fit ``i`` at ``pose_b``; ``pose_c``, ``corners`` and ``scored``
+    (score, support, coverage from :func:`_edge_scores`) may come precomputed."""
     cam = primed.camera
-    pose_c = primed.camera_in_base.inverse().compose(pose_b)
-    corners = cam.project(primed.model.points, pose_c)
+    if pose_c is None:
+        pose_c = primed.camera_in_base.inverse().compose(pose_b)
+    if corners is None:
+        corners = cam.project(primed.model.points, pose_c)
     score = float(strength[i])
     support = best[i][best[i] >= 0]
     edges_seen = 0
     if rescore and np.all(np.isfinite(corners)):
-        score, sup, cover = _edge_score(corners, primed.model.edges, imf,
-                                        max_dist_px=p.score_dist_px)
+        if scored is None:
+            scored = _edge_score(corners, primed.model.edges, imf, max_dist_px=p.score_dist_px)
+        score, sup, cover = scored
+        score = float(score)
         support = np.union1d(support, sup)
         edges_seen = int((cover >= p.min_edge_coverage).sum())
     j = int(fit_owner[i])
@@ -730,54 +752,82 @@ def _make_detection(entity, pose_b, primed, i, fit_owner, strength, fitted_px, b
 
 def _edge_score(uv, edges, imf, *, max_dist_px: float = 1.5,
                 max_angle: float = np.radians(6.0)):
-    """Outline coverage of a projected model: the fraction of its edges' length that
-    image edges lie on (within ``max_dist_px`` and ``max_angle``), averaged over the
-    model's edges; each image edge supports one model edge only (the nearest), so an
-    outline collapsed edge-on onto one image edge cannot score.
-
-    Partial (occluded) edges count for the part that is seen, unlike wave-2
-    similarity, which penalises their length.
+    """Outline coverage of one projected model (see :func:`_edge_scores`).
 
     Returns (mean coverage in 0..1, supporting image feature indices, (E,) coverage
     per model edge).
     """
-    none = (0.0, np.zeros(0, int), np.zeros(len(edges)))
-    if len(imf) == 0 or not np.all(np.isfinite(uv)):
-        return none
-    seg, edge = associate_edges(uv, edges, imf.p1, imf.p2, max_dist_px=max_dist_px,
-                                max_angle=max_angle, min_overlap=0.0)
-    if len(seg) == 0:
-        return none
-    a = uv[edges[:, 0]]
-    d = uv[edges[:, 1]] - a
+    score, support, cover = _edge_scores(np.asarray(uv, float)[None], edges, imf,
+                                         max_dist_px=max_dist_px, max_angle=max_angle)
+    return float(score[0]), support[0], cover[0]
+
+
+def _edge_scores(uvs, edges, imf, *, max_dist_px: float = 1.5,
+                 max_angle: float = np.radians(6.0)):
+    """Outline coverage of C projected models (C, P, 2) at once: the fraction of each
+    model edge's length that image edges lie on (within ``max_dist_px`` and
+    ``max_angle``), averaged over the model's edges; each image edge supports one model
+    edge only (the nearest), so an outline collapsed edge-on onto one image edge cannot
+    score.
+
+    Partial (occluded) edges count for the part that is seen, unlike wave-2
+    similarity, which penalises their length.
+
+    Returns (scores (C,), list of C supporting image feature index arrays, (C, E)
+    coverage per model edge).
+    """
+    uvs = np.asarray(uvs, float)
+    n_c, n_e = len(uvs), len(edges)
+    cover = np.zeros((n_c, n_e))
+    supports = [np.zeros(0, int) for _ in range(n_c)]
+    finite = np.flatnonzero(np.all(np.isfinite(uvs), axis=(1, 2))) if n_c else np.zeros(0, int)
+    if len(imf) == 0 or len(finite) == 0:
+        return cover.mean(1) if n_e else np.zeros(n_c), supports, cover
+    cc, seg, edge = _associate_batch(uvs[finite], edges, imf.p1, imf.p2,
+                                     max_dist_px=max_dist_px, max_angle=max_angle,
+                                     min_overlap=0.0)
+    if len(cc) == 0:
+        return cover.mean(1), supports, cover
+    cc = finite[cc]
+    a = uvs[cc, edges[edge, 0]]
+    d = uvs[cc, edges[edge, 1]] - a
     le = np.maximum(np.linalg.norm(d, axis=1), 1e-9)
     u = d / le[:, None]
-    n = np.stack([-u[:, 1], u[:, 0]], 1)
     mid = 0.5 * (imf.p1[seg] + imf.p2[seg])
-    perp = np.abs(np.einsum("qi,qi->q", mid - a[edge], n[edge]))
-    order = np.lexsort((perp, seg))
+    perp = np.abs((mid[:, 0] - a[:, 0]) * -u[:, 1] + (mid[:, 1] - a[:, 1]) * u[:, 0])
+    # each image edge supports the nearest model edge of its candidate only
+    order = np.lexsort((perp, seg, cc))
+    key_c, key_s = cc[order], seg[order]
     first = np.ones(len(order), bool)
-    first[1:] = seg[order][1:] != seg[order][:-1]
-    seg, edge = seg[order][first], edge[order][first]
-    t1 = np.einsum("qi,qi->q", imf.p1[seg] - a[edge], u[edge])
-    t2 = np.einsum("qi,qi->q", imf.p2[seg] - a[edge], u[edge])
-    lo = np.clip(np.minimum(t1, t2), 0, le[edge])
-    hi = np.clip(np.maximum(t1, t2), 0, le[edge])
-    cover = np.zeros(len(edges))
-    for e in np.unique(edge):
-        m = edge == e
-        iv = np.sort(np.stack([lo[m], hi[m]], 1), axis=0)
-        iv = iv[np.argsort(iv[:, 0])]
-        total, cur_lo, cur_hi = 0.0, iv[0, 0], iv[0, 1]
-        for x0, x1 in iv[1:]:
-            if x0 > cur_hi:
-                total += cur_hi - cur_lo
-                cur_lo, cur_hi = x0, x1
-            else:
-                cur_hi = max(cur_hi, x1)
-        total += cur_hi - cur_lo
-        cover[e] = min(1.0, total / le[e])
-    return float(cover.mean()), np.unique(seg), cover
+    first[1:] = (key_c[1:] != key_c[:-1]) | (key_s[1:] != key_s[:-1])
+    sel = order[first]
+    cc, seg, edge, a, u, le = cc[sel], seg[sel], edge[sel], a[sel], u[sel], le[sel]
+    t1 = np.einsum("qi,qi->q", imf.p1[seg] - a, u)
+    t2 = np.einsum("qi,qi->q", imf.p2[seg] - a, u)
+    lo = np.clip(np.minimum(t1, t2), 0, le)
+    hi = np.clip(np.maximum(t1, t2), 0, le)
+    # union length of the intervals of each (candidate, edge): sorted by start, each
+    # interval adds what reaches beyond the furthest end before it in its group
+    g = cc * n_e + edge
+    order = np.lexsort((lo, g))
+    g, lo, hi = g[order], lo[order], hi[order]
+    big = float(np.max(le)) * 4.0 + 1.0
+    run = np.maximum.accumulate(hi + g * big) - g * big
+    prev = np.empty_like(run)
+    prev[0] = -np.inf
+    prev[1:] = run[:-1]
+    prev[np.r_[True, g[1:] != g[:-1]]] = -np.inf
+    total = np.bincount(g, weights=np.clip(hi - np.maximum(lo, prev), 0, None),
+                        minlength=n_c * n_e).reshape(n_c, n_e)
+    edge_len = np.linalg.norm(uvs[:, edges[:, 1]] - uvs[:, edges[:, 0]], axis=2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cover = np.where(np.isfinite(edge_len), np.minimum(1.0, total / np.maximum(edge_len, 1e-9)), 0.0)
+    seg_sorted = np.lexsort((seg, cc))
+    cs, ss = cc[seg_sorted], seg[seg_sorted]
+    bounds = np.searchsorted(cs, np.arange(n_c + 1))
+    for c in np.unique(cs):
+        supports[c] = np.unique(ss[bounds[c]:bounds[c + 1]])
+    return cover.mean(1), supports, cover
 
 
 def _refine_with_mirror(cam, camera_in_base, model, th, imf, free):
@@ -804,14 +854,15 @@ def _refine_with_mirror(cam, camera_in_base, model, th, imf, free):
     rms = np.stack([[inf["rms_px"] for inf in infos[:n]], [inf["rms_px"] for inf in infos[n:]],
                     np.full(n, np.nan)], 1)
     uv = project_params(cam, camera_in_base, model.points, cands.reshape(-1, 4))
-    uv = uv.reshape(n, 3, -1, 2)
+    scores = _edge_scores(uv, model.edges, imf)[0].reshape(n, 3)
+    finite = np.all(np.isfinite(uv), axis=(1, 2)).reshape(n, 3)
     out_t, out_r = th.copy(), np.full(n, np.nan)
     for c in range(n):
         best = None
         for j in range(3):
-            if not np.all(np.isfinite(uv[c, j])):
+            if not finite[c, j]:
                 continue
-            sc, _, _ = _edge_score(uv[c, j], model.edges, imf)
+            sc = float(scores[c, j])
             # the unrefined pose competes with a small handicap
             key = (round(sc, 3) - 0.0125, -np.inf) if j == 2 else (round(sc, 3), -rms[c, j])
             if best is None or key > best[0]:
