@@ -19,6 +19,7 @@ import numpy as np
 from ..geometry import Camera, Pose, PoseArray
 
 __all__ = ["UPRIGHT_COMPONENTS", "params_from_poses", "poses_from_params", "project_params",
+           "project_params_jac",
            "solve_upright", "refine_on_edges", "refine_on_edges_batch"]
 
 #: Names of the components of an upright pose, in parameter order.
@@ -64,6 +65,46 @@ def project_params(camera: Camera, camera_in_base: Pose, points: np.ndarray,
     out[..., 0] = (k[0, 0] * pc[..., 0] + k[0, 1] * pc[..., 1]) * inv + k[0, 2]
     out[..., 1] = k[1, 1] * pc[..., 1] * inv + k[1, 2]
     return out
+
+
+def project_params_jac(camera: Camera, camera_in_base: Pose, points: np.ndarray,
+                       theta: np.ndarray):
+    """:func:`project_params` and its exact Jacobian with respect to (x, y, z, yaw).
+
+    Returns uv (F, P, 2) and jac (F, P, 2, 4); None for jac when the camera has lens
+    distortion (callers then difference numerically).
+    """
+    theta = np.atleast_2d(theta)
+    if camera.has_distortion:
+        return project_params(camera, camera_in_base, points, theta), None
+    r, t = _camera_frame(camera_in_base)
+    c, s = np.cos(theta[:, 3]), np.sin(theta[:, 3])
+    rt = r.T
+    m0 = c[:, None] * rt[None, :, 0] + s[:, None] * rt[None, :, 1]      # (F, 3)
+    m1 = -s[:, None] * rt[None, :, 0] + c[:, None] * rt[None, :, 1]
+    m2 = np.broadcast_to(rt[:, 2], m0.shape)
+    b = (theta[:, :3] - t) @ r
+    px, py, pz = points[:, 0], points[:, 1], points[:, 2]
+    pc = (m0[:, None, :] * px[None, :, None] + m1[:, None, :] * py[None, :, None]
+          + m2[:, None, :] * pz[None, :, None] + b[:, None, :])            # (F, P, 3)
+    k = camera.K
+    zc = pc[..., 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = np.where(zc > 1e-3, 1.0 / zc, np.nan)
+    uv = np.empty(pc.shape[:2] + (2,))
+    uv[..., 0] = (k[0, 0] * pc[..., 0] + k[0, 1] * pc[..., 1]) * inv + k[0, 2]
+    uv[..., 1] = k[1, 1] * pc[..., 1] * inv + k[1, 2]
+    # d pc / d theta: the rows of R for x, y, z; d(Rz(yaw) p)/d yaw for the yaw
+    dpc = np.empty(pc.shape[:2] + (3, 4))
+    dpc[..., :, 0:3] = r.T[None, None]                  # column j: d pc / d theta_j = r[j]
+    dpc[..., :, 3] = m1[:, None, :] * px[None, :, None] - m0[:, None, :] * py[None, :, None]
+    # d uv / d pc
+    du = np.stack([k[0, 0] * inv, k[0, 1] * inv,
+                   -(k[0, 0] * pc[..., 0] + k[0, 1] * pc[..., 1]) * inv * inv], -1)
+    dv = np.stack([np.zeros_like(inv), k[1, 1] * inv, -k[1, 1] * pc[..., 1] * inv * inv], -1)
+    jac = np.stack([np.einsum("fpi,fpij->fpj", du, dpc), np.einsum("fpi,fpij->fpj", dv, dpc)],
+                   2)                                                  # (F, P, 2, 4)
+    return uv, jac
 
 
 _FRAME_CACHE: dict = {}
@@ -133,9 +174,15 @@ def solve_upright(camera: Camera, camera_in_base: Pose, points: np.ndarray,
         act = np.flatnonzero(~done)
         th_a, tg_a, r_a = theta[act], targets[act], r[act]
         n_a = len(act)
-        shifted = th_a[None] + step_eps * basis.T[:, None, :]             # (k, n, 4)
-        rj = resid(shifted.reshape(-1, 4), np.tile(tg_a, (k, 1))).reshape(k, n_a, -1)
-        jac = np.moveaxis((rj - r_a[None]) / step_eps, 0, -1)              # (n, R, k)
+        uv_a, jac4 = project_params_jac(camera, camera_in_base, points, th_a)
+        if jac4 is not None:
+            # exact Jacobian; residuals of points behind the camera are a constant
+            jac = jac4.reshape(n_a, -1, 4) @ basis                         # (n, R, k)
+            jac = np.where(np.isfinite(jac), jac, 0.0)
+        else:
+            shifted = th_a[None] + step_eps * basis.T[:, None, :]         # (k, n, 4)
+            rj = resid(shifted.reshape(-1, 4), np.tile(tg_a, (k, 1))).reshape(k, n_a, -1)
+            jac = np.moveaxis((rj - r_a[None]) / step_eps, 0, -1)          # (n, R, k)
         jtj = np.einsum("fri,frj->fij", jac, jac)
         jtr = np.einsum("fri,fr->fi", jac, r_a)
         diag = np.einsum("fii->fi", jtj)
@@ -158,9 +205,11 @@ def solve_upright(camera: Camera, camera_in_base: Pose, points: np.ndarray,
         r[act] = np.where(better[:, None], r_new, r_a)
         cost[act] = np.where(better, cost_new, cost[act])
         lam[act] = np.where(better, lam[act] * 0.3, lam[act] * 10.0)
-        # a candidate has converged when an accepted step gained < 1e-6 px² per
-        # residual, or when steps keep failing (damping grown to >= 1)
-        done[act] = (better & (gain < 1e-6 * r.shape[1])) | (~better & (lam[act] >= 1.0))
+        # a candidate has converged when an accepted step gained < 1e-4 px² per
+        # residual (it moved the outline by ~0.01 px) or 0.1% of its cost, or when
+        # steps keep failing (damping grown to >= 1)
+        done[act] = (better & ((gain < 1e-4 * r.shape[1]) | (gain < 1e-3 * cost[act]))) | \
+            (~better & (lam[act] >= 1.0))
         if done.all():
             break
     rms = np.sqrt(cost / (r.shape[1] / 2))
