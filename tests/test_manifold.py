@@ -1,0 +1,89 @@
+"""The upright-pose manifold: projection Jacobian, batched refinement, outline coverage."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from _scenes import INCH, camera_pose, draw_quads, outlet_pose, thesis_camera
+from bpcsp.engine._manifold import (params_from_poses, project_params, project_params_jac,
+                                    refine_on_edges, refine_on_edges_batch)
+from bpcsp.engine._sense import _edge_score, _edge_scores
+from bpcsp.features import OrientedEdges, extract_oriented_edges
+from bpcsp.geometry import PoseArray
+from bpcsp.model import ObjectModel
+
+MODEL = ObjectModel.load("outlet_cover")
+CAM = thesis_camera()
+CIB = camera_pose()
+
+
+@settings(max_examples=40, deadline=None)
+@given(x=st.floats(1.0, 3.0), y=st.floats(-0.8, 0.8), z=st.floats(0.1, 0.6),
+       yaw=st.floats(np.pi - 1.2, np.pi + 1.2))
+def test_projection_jacobian_matches_central_differences(x, y, z, yaw):
+    theta = np.array([[x, y, z, yaw]])
+    uv, jac = project_params_jac(CAM, CIB, MODEL.points, theta)
+    assert np.allclose(uv, project_params(CAM, CIB, MODEL.points, theta))
+    eps = 1e-6
+    num = np.stack([(project_params(CAM, CIB, MODEL.points, theta + eps * e)
+                     - project_params(CAM, CIB, MODEL.points, theta - eps * e)) / (2 * eps)
+                    for e in np.eye(4)], -1)
+    assert np.allclose(jac, num, rtol=1e-5, atol=1e-4)
+
+
+@pytest.fixture(scope="module")
+def scene():
+    gt = outlet_pose(1.5, 30.0, CIB)
+    img = draw_quads(CAM, CIB, [(gt, (3 * INCH, 4.75 * INCH), 60)], background=200, seed=3)
+    return gt, extract_oriented_edges(img)
+
+
+def test_batched_refinement_equals_one_at_a_time(scene):
+    gt, imf = scene
+    th_gt = params_from_poses(PoseArray.from_poses([gt]))[0]
+    # starts a few pixels off, as a wave-2 fit leaves them
+    starts = th_gt + np.array([[0.01, -0.005, 0.0, 0.03], [-0.01, 0.005, 0.0, -0.04],
+                               [0.008, 0.004, 0.0, 0.0]])
+    batch, infos = refine_on_edges_batch(CAM, CIB, MODEL.points, MODEL.edges, starts,
+                                         imf.p1, imf.p2)
+    for k, s in enumerate(starts):
+        one, info = refine_on_edges(CAM, CIB, MODEL.points, MODEL.edges, s, imf.p1, imf.p2)
+        assert np.allclose(batch[k], one, atol=1e-9)
+        assert info["n_segments"] == infos[k]["n_segments"]
+        # and the refinement lands on the rendered cover
+        assert np.linalg.norm(one[:2] - th_gt[:2]) < 0.01
+        assert abs(one[3] - th_gt[3]) < np.radians(2)
+
+
+def test_batched_coverage_equals_one_at_a_time(scene):
+    gt, imf = scene
+    uv = CAM.project(MODEL.points, CIB.inverse().compose(gt))
+    rng = np.random.default_rng(1)
+    outlines = uv[None] + rng.normal(0, 1.5, (12, 4, 2))
+    outlines[3] = np.nan                                   # a candidate behind the camera
+    scores, supports, covers = _edge_scores(outlines, MODEL.edges, imf, max_dist_px=2.5)
+    for k, o in enumerate(outlines):
+        sc, sup, cov = _edge_score(o, MODEL.edges, imf, max_dist_px=2.5)
+        assert scores[k] == pytest.approx(sc)
+        assert np.array_equal(supports[k], sup)
+        assert np.allclose(covers[k], cov)
+    assert scores[3] == 0.0
+    # the true outline of an unoccluded cover is covered on every edge
+    sc, _, cov = _edge_score(uv, MODEL.edges, imf, max_dist_px=2.5)
+    assert np.all(cov > 0.8) and sc > 0.8
+
+
+def test_coverage_counts_overlapping_segments_once():
+    # a 100 px edge covered by [0, 60] and [40, 90]: 90% seen, not 110%
+    uv = np.array([[0.0, 0.0], [100.0, 0.0], [100.0, 50.0], [0.0, 50.0]])
+    p1 = np.array([[0.0, 0.5], [40.0, -0.5]])
+    p2 = np.array([[60.0, 0.5], [90.0, -0.5]])
+    imf = OrientedEdges(p1, p2, np.zeros(2, int), 640.0)
+    sc, sup, cov = _edge_score(uv, np.array([[0, 1], [1, 2], [2, 3], [3, 0]]), imf)
+    assert cov[0] == pytest.approx(0.9)
+    assert np.all(cov[1:] == 0)
+    assert sc == pytest.approx(0.9 / 4)
+    assert list(sup) == [0, 1]
