@@ -128,6 +128,11 @@ def match_wave1(bp: OrientedEdges, image: OrientedEdges, tol: Tolerances = WAVE1
     bp_order = np.argsort(bb, kind="stable")
     bp_starts = np.searchsorted(bb[bp_order], np.arange(n_bins + 1))
     out_b, out_i, out_s = [], [], []
+    # float32 attributes: the (rows x candidates) arithmetic is memory-bound, and
+    # similarities need no more than 7 digits
+    f32 = np.float32
+    bx, by, bl, ba = (v.astype(f32) for v in (bp.x, bp.y, bp.length, bp.angle))
+    ix, iy, il, ia = (v.astype(f32) for v in (image.x, image.y, image.length, image.angle))
     for b in range(n_bins):
         rows_all = bp_order[bp_starts[b]:bp_starts[b + 1]]
         if len(rows_all) == 0:
@@ -137,11 +142,11 @@ def match_wave1(bp: OrientedEdges, image: OrientedEdges, tol: Tolerances = WAVE1
         cand = np.concatenate([im_by_bin[n] for n in near])
         if len(cand) == 0:
             continue
-        cx, cy, cl, ca = image.x[cand], image.y[cand], image.length[cand], image.angle[cand]
+        cx, cy, cl, ca = ix[cand], iy[cand], il[cand], ia[cand]
         for start in range(0, len(rows_all), chunk):
             rows = rows_all[start:start + chunk]
-            s, ok = similarity(bp.x[rows, None], bp.y[rows, None], bp.length[rows, None],
-                               bp.angle[rows, None], cx, cy, cl, ca, tol)
+            s, ok = similarity(bx[rows, None], by[rows, None], bl[rows, None], ba[rows, None],
+                               cx, cy, cl, ca, tol)
             s = np.where(ok, s, -np.inf)
             kk = s.shape[1]
             if max_per_feature is not None and max_per_feature < kk:
@@ -157,7 +162,8 @@ def match_wave1(bp: OrientedEdges, image: OrientedEdges, tol: Tolerances = WAVE1
     if not out_b:
         z = np.zeros(0, np.int64)
         return Matches(z, z, np.zeros(0))
-    mb, mi, ms = np.concatenate(out_b), np.concatenate(out_i), np.concatenate(out_s)
+    mb, mi = np.concatenate(out_b), np.concatenate(out_i)
+    ms = np.concatenate(out_s).astype(float)
     order = np.lexsort((mi, -ms, mb))        # by bp_feature, then best first
     return Matches(mb[order], mi[order], ms[order])
 
