@@ -78,7 +78,8 @@ def test_wave1_with_angle_bins_equals_brute_force():
                        im.x[None], im.y[None], im.length[None], im.angle[None], WAVE1)
     rows, cols = np.nonzero(ok)
     assert set(zip(m.bp.tolist(), m.image.tolist())) == set(zip(rows.tolist(), cols.tolist()))
-    np.testing.assert_allclose(np.sort(m.similarity), np.sort(s[ok]))
+    # wave 1 computes in float32
+    np.testing.assert_allclose(np.sort(m.similarity), np.sort(s[ok]), atol=1e-6)
     top = match_wave1(bp, im, max_per_feature=3)
     assert np.bincount(top.bp, minlength=len(bp)).max() <= 3
 
