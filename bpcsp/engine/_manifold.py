@@ -420,8 +420,39 @@ def refine_on_edges_batch(camera: Camera, camera_in_base: Pose, points: np.ndarr
                                   prior.reshape(f, -1)], 1)
             return np.where(np.isfinite(out), out, 1e3)
 
+        def jac_at(qv):
+            """Exact Jacobian (k, R) of the residuals at (C, k) parameters, or None with
+            lens distortion.  A line residual moves with the normal displacement of the
+            model edge at the point's foot: d r = -n . ((1 - l) d a + l d b) w, with
+            l the foot's fraction along the edge."""
+            th = start + qv @ basis.T
+            uvm, juv = project_params_jac(camera, camera_in_base, points, th)
+            if juv is None:
+                return None
+            juv = juv @ basis                                           # (C, P, 2, k)
+            a = uvm[cc, ia]                                             # (Q, 2)
+            d = uvm[cc, ib] - a
+            ln = np.maximum(np.linalg.norm(d, axis=1), 1e-9)
+            tx_, ty_ = d[:, 0] / ln, d[:, 1] / ln
+            nx, ny = -ty_, tx_
+            lam_ = ((seg_pts[..., 0] - a[:, None, 0]) * tx_[:, None]
+                    + (seg_pts[..., 1] - a[:, None, 1]) * ty_[:, None]) / ln[:, None]  # (Q, S)
+            ja, jb = juv[cc, ia], juv[cc, ib]                            # (Q, 2, k)
+            na = nx[:, None] * ja[:, 0] + ny[:, None] * ja[:, 1]       # (Q, k)
+            nb = nx[:, None] * jb[:, 0] + ny[:, None] * jb[:, 1]
+            jl = -((1 - lam_)[..., None] * na[:, None] + lam_[..., None] * nb[:, None]) * \
+                w[..., None]                                            # (Q, S, k)
+            jc = juv[c_c, c_idx] * corner_weight                        # (Nc, 2, k)
+            jp = np.zeros((n_c, k, k))
+            jp[:, np.arange(k), np.arange(k)] = prior_weight / q_sigma
+            out = np.concatenate([jl.reshape(-1, k), jc.reshape(-1, k), jp.reshape(-1, k)])
+            return np.where(np.isfinite(out), out, 0.0).T
+
+        onehot = np.zeros((n_c, len(owner)))
+        onehot[owner, np.arange(len(owner))] = 1.0
+
         def per_cand(v):
-            return np.bincount(owner, weights=v, minlength=n_c)
+            return onehot @ v
 
         r = fun(q[None])[0]
         cost = per_cand(r * r)
@@ -429,13 +460,12 @@ def refine_on_edges_batch(camera: Camera, camera_in_base: Pose, points: np.ndarr
         done = ~active
         eye = np.eye(k)
         for _ in range(iterations):
-            shifted = q[None] + (eye * h[:, None])[:, None, :]          # (k, C, k)
-            jac = (fun(shifted) - r[None]) / h[:, None]                  # (k, R)
-            jtj = np.empty((n_c, k, k))
-            for a_ in range(k):
-                for b_ in range(a_, k):
-                    jtj[:, a_, b_] = jtj[:, b_, a_] = per_cand(jac[a_] * jac[b_])
-            g = np.stack([per_cand(jac[a_] * r) for a_ in range(k)], 1)   # (C, k)
+            jac = jac_at(q)
+            if jac is None:
+                shifted = q[None] + (eye * h[:, None])[:, None, :]      # (k, C, k)
+                jac = (fun(shifted) - r[None]) / h[:, None]              # (k, R)
+            jtj = np.einsum("cr,ar,br->cab", onehot, jac, jac)           # (C, k, k)
+            g = onehot @ (jac * r[None]).T                              # (C, k)
             diag = np.einsum("cii->ci", jtj)
             amat = jtj + (lam[:, None] * (diag + 1e-12))[:, :, None] * eye[None]
             step = -np.linalg.solve(amat, g[..., None])[..., 0]
@@ -450,8 +480,10 @@ def refine_on_edges_batch(camera: Camera, camera_in_base: Pose, points: np.ndarr
             cost = np.where(better, cost_new, cost)
             lam = np.where(better, np.maximum(lam * 0.3, 1e-9), np.where(done, lam, lam * 10))
             small = np.all(np.abs(step) <= tol * q_sigma, axis=1) | \
-                (gain <= 1e-10 * np.maximum(cost, 1e-12))
-            done |= (better & small) | (lam > 1e8)
+                (gain <= 1e-8 * np.maximum(cost, 1e-12))
+            # converged: a tiny accepted step, or steps failing until the damping has
+            # shrunk them ~10^4-fold (at the optimum every step fails)
+            done |= (better & small) | (~better & (lam > 10.0))
             if done.all():
                 break
         theta = start + q @ basis.T
