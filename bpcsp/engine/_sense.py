@@ -92,6 +92,12 @@ class SenseParams:
         width inside) and the shadow line below; at the protocol's ranges those lie
         1-2.5 px apart, and on a white cover often only the face edge shows.  With
         1.5 px a cover held at the right place on a bound wall scored 0.
+    feature_roi, roi_margin_px : bool, float
+        Step 1 looks for image edges only where the primed model can be: the bounding
+        box of every back-projection's outline, widened by ``roi_margin_px`` plus half
+        the largest outline (a fit may move its back-projection that far and stay in
+        the pose space).  An edge outside it can support no detection; with a wall
+        bound the box is a band along the wall.  False: the whole image (thesis).
     line_pairing : {"both", "first-order", "pairs"}
         How fits are made on a bound wall, where the pose space is a line and each
         back-projection's scale is known: "first-order" makes one fit per wave-1
@@ -136,6 +142,8 @@ class SenseParams:
     line_pair_scale_tol: float = 0.3
     min_area_px: float = 40.0
     score_dist_px: float = 2.5
+    feature_roi: bool = True
+    roi_margin_px: float = 24.0
     edges: EdgeParams = field(default_factory=EdgeParams)
 
     def __post_init__(self):
@@ -345,7 +353,7 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
 
     # 1. image features ---------------------------------------------------------
     if image_features is None:
-        image_features = extract_oriented_edges(image, p.edges)
+        image_features = extract_oriented_edges(image, p.edges, roi=_primed_roi(primed, p))
     if image is not None:
         h, w = np.shape(image)[:2]
         if (w, h) != (cam.width, cam.height):
@@ -583,7 +591,20 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
     th0 = theta_held[flat].copy() if flat else np.zeros((0, 4))
     th_ref, rms_ref = th0.copy(), np.full(len(flat), np.nan)
     do_refine = p.refine and manifold and len(flat) > 0
-    if do_refine and on_wall_basis is not None:
+    on_wall_z = do_refine and on_wall_basis is not None and not free[2]
+    if on_wall_z:
+        # on a bound wall the along-wall offset and the height are nearly independent
+        # in the image: one refinement in (s, z) gives the output's s (z held at the
+        # nominal height) and the height check's z
+        th_sz, infos = refine_on_edges_batch(
+            cam, primed.camera_in_base, model.points, model.edges, th0, imf.p1, imf.p2,
+            basis=np.c_[on_wall_basis, [0, 0, 1, 0]], prior_sigma=(0.05, 0.15))
+        rms_ref = np.array([inf["rms_px"] for inf in infos])
+        th_ref = th_sz.copy()
+        th_ref[:, 2] = th0[:, 2]
+        th_check = th_ref.copy()
+        th_check[:, 2] = th_sz[:, 2]
+    elif do_refine and on_wall_basis is not None:
         th_ref, infos = refine_on_edges_batch(cam, primed.camera_in_base, model.points,
                                               model.edges, th0, imf.p1, imf.p2,
                                               basis=on_wall_basis, prior_sigma=(0.05,))
@@ -591,8 +612,9 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
     elif do_refine:
         th_ref, rms_ref = _refine_with_mirror(cam, primed.camera_in_base, model, th0, imf,
                                               free)
-    th_check = th_ref.copy()
-    if do_refine and not free[2]:
+    if not on_wall_z:
+        th_check = th_ref.copy()
+    if do_refine and not free[2] and not on_wall_z:
         # the height is judged on a z-free refinement against the image edges, far
         # better determined than the z of the fitted outline; only its z is used
         th_free, _ = refine_on_edges_batch(
@@ -681,6 +703,21 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
     counts["accepted"] = len(detections)
     counts["rejected"] = len(rejected)
     return SenseResult(detections, rejected, counts, timer.times, imf, refinements)
+
+
+def _primed_roi(primed: BackProjections, p: SenseParams):
+    """(x0, y0, x1, y1) where the primed model can appear, or None for the whole image."""
+    if not p.feature_roi or len(primed) == 0:
+        return None
+    uv = primed.uv.reshape(-1, len(primed.model.points), 2)
+    ok = np.all(np.isfinite(uv), axis=(1, 2))
+    if not ok.any():
+        return None
+    uv = uv[ok]
+    lo, hi = uv.min(axis=(0, 1)), uv.max(axis=(0, 1))
+    extent = float(np.max(uv.max(1) - uv.min(1)))
+    margin = p.roi_margin_px + 0.5 * extent
+    return (lo[0] - margin, lo[1] - margin, hi[0] + margin + 1, hi[1] + margin + 1)
 
 
 def _pair_fits(bp, imf, m, p, counts, width, timer):

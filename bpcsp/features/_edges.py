@@ -168,8 +168,8 @@ def edges_from_projection(uv: np.ndarray, edges: np.ndarray, image_width: float
     return OrientedEdges(p1[ok], p2[ok], owner[ok], image_width, model_edge[ok])
 
 
-def extract_oriented_edges(image, params: EdgeParams | None = None, **overrides
-                           ) -> OrientedEdges:
+def extract_oriented_edges(image, params: EdgeParams | None = None, *, roi=None,
+                           **overrides) -> OrientedEdges:
     """Oriented edges of an image (thesis 3.4).
 
     Parameters
@@ -177,6 +177,9 @@ def extract_oriented_edges(image, params: EdgeParams | None = None, **overrides
     image : ndarray
         Gray or BGR image, 8/16-bit or float in [0, 1].
     params : EdgeParams, optional
+    roi : (x0, y0, x1, y1), optional
+        Only this pixel rectangle is searched (priming knows where the object can be);
+        positions stay in full-image pixels and are normalised by the full width.
     **overrides
         Fields of :class:`EdgeParams` to override.
 
@@ -206,6 +209,15 @@ def extract_oriented_edges(image, params: EdgeParams | None = None, **overrides
         params = EdgeParams(**{**params.__dict__, **overrides})
     gray = to_gray(image)
     width = gray.shape[1]
+    x0 = y0 = 0
+    if roi is not None:
+        h_img, w_img = gray.shape[:2]
+        x0, y0 = max(0, int(np.floor(roi[0]))), max(0, int(np.floor(roi[1])))
+        x1, y1 = min(w_img, int(np.ceil(roi[2]))), min(h_img, int(np.ceil(roi[3])))
+        if x1 - x0 < 8 or y1 - y0 < 8:
+            return OrientedEdges.empty(width)
+        if (x0, y0, x1, y1) != (0, 0, w_img, h_img):
+            gray = np.ascontiguousarray(gray[y0:y1, x0:x1])
     smooth = gray
     if params.blur_sigma > 0:
         smooth = cv2.GaussianBlur(gray, (0, 0), params.blur_sigma)
@@ -230,8 +242,9 @@ def extract_oriented_edges(image, params: EdgeParams | None = None, **overrides
     # half-pixel convention of findContours (pixel centres)
     keep = np.hypot(*(p2 - p1).T) >= params.min_length_px
     p1, p2, owner = p1[keep], p2[keep], owner[keep]
+    shift = np.array([x0, y0], float)
     if not params.refine:
-        return OrientedEdges(p1, p2, owner, width)
+        return OrientedEdges(p1 + shift, p2 + shift, owner, width)
     mag = gradient_magnitude(smooth)
     p1, p2, contrast, ok = refine_segments(mag, p1, p2, params.search_px)
     p1, p2, owner, contrast = p1[ok], p2[ok], owner[ok], contrast[ok]
@@ -239,7 +252,8 @@ def extract_oriented_edges(image, params: EdgeParams | None = None, **overrides
     keep = np.hypot(*(p2 - p1).T) >= params.min_length_px
     p1, p2, owner, contrast = p1[keep], p2[keep], owner[keep], contrast[keep]
     keep = _merge_duplicates(p1, p2, params.merge_distance_px, params.merge_angle_deg)
-    return OrientedEdges(p1[keep], p2[keep], owner[keep], width, contrast=contrast[keep])
+    return OrientedEdges(p1[keep] + shift, p2[keep] + shift, owner[keep], width,
+                         contrast=contrast[keep])
 
 
 def gradient_magnitude(smooth: np.ndarray) -> np.ndarray:
