@@ -144,7 +144,8 @@ class _Programs:
         """(v, r) at the optimum of one program, or None when it has none."""
         prob = self.problems[which]
         try:
-            prob.solve(solver=cp.CLARABEL)
+            # no warm start: the answer must not depend on what was solved before
+            prob.solve(solver=cp.CLARABEL, warm_start=False)
         except cp.SolverError:
             try:
                 prob.solve()

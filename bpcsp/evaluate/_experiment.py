@@ -358,11 +358,17 @@ def run_experiment(*, out_dir: str | Path, methods: Sequence[str] = ("priming", 
         images = {line["image"] for line in manifest}
         todo: list[tuple[str, dict[str, Any]]] = []
         n_done = 0
+        done_by = {}
         for m in methods:
             (out_dir / m).mkdir(exist_ok=True)
-            done = _resume_state(out_dir / m / _DETECTIONS, images)
-            n_done += len(done)
-            todo += [(m, line) for line in manifest if line["image"] not in done]
+            done_by[m] = _resume_state(out_dir / m / _DETECTIONS, images)
+            n_done += len(done_by[m])
+        # image by image, every method in turn: the machine's load drifts over a run,
+        # and interleaving lets it weigh on every method alike (timing ratios between
+        # methods are then measured under the same conditions); each method's file
+        # still gets its images in manifest order
+        for line in manifest:
+            todo += [(m, line) for m in methods if line["image"] not in done_by[m]]
 
         with contextlib.ExitStack() as stack:
             files = {m: stack.enter_context((out_dir / m / _DETECTIONS).open("a", encoding="utf-8"))
