@@ -138,3 +138,21 @@ def test_wrong_height_copy_is_rejected_by_the_height_constraint(outcomes, key):
     assert o.decoy_rejections, "no fit on the decoy reached post-validation"
     assert any("height_above" in r for r in o.decoy_rejections), o.decoy_rejections
     assert "height_above" in o.decoy_pose_check
+
+
+def test_thermostat_over_several_seeds_has_few_extra_detections():
+    # a regression guard for the whole pipeline on an object outside the outlet
+    # protocol: 12 scenes (3 seeds x the example's 4 views).  Measured: all 12 found,
+    # median error 0.8 cm, two extra detections (z-held manifold solve cut to 6
+    # iterations: 4 extra; an L2 instead of L1 gradient magnitude: 0.7 cm, one extra)
+    onto = ex.load_ontology()
+    errors, extra = [], 0
+    for seed in range(3):
+        for angle, dist, rep in ex.SCENES:
+            image, gt = ex.render(angle, dist, rep, seed=seed)
+            o = ex.detect(image, gt, onto)
+            assert o.found is not None, (seed, angle, dist)
+            errors.append(o.position_error_m)
+            extra += len(o.result.detections) - 1
+    assert np.median(errors) <= 0.012
+    assert extra <= 3

@@ -509,8 +509,7 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
             init_held = theta.copy()
             init_held[:, 2] = nominal
             theta_held, _ = solve_upright(cam, primed.camera_in_base, model.points,
-                                          fitted_px, init_held, free=(True, True, False, True),
-                                          iterations=6)
+                                          fitted_px, init_held, free=(True, True, False, True))
         else:
             theta_held = theta
     else:
