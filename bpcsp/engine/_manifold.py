@@ -41,30 +41,41 @@ def poses_from_params(theta: np.ndarray) -> PoseArray:
     return PoseArray(theta[:, :3], q)
 
 
-def project_params(camera: Camera, camera_in_base: Pose, points: np.ndarray,
-                   theta: np.ndarray) -> np.ndarray:
-    """Project model ``points`` (P, 3) for upright poses ``theta`` (F, 4): (F, P, 2)."""
-    theta = np.atleast_2d(theta)
+def _camera_coords(camera_in_base: Pose, points: np.ndarray, theta: np.ndarray):
+    """Model points in camera_optical_frame for upright poses: R^T (Rz(yaw) p + xyz - t)
+    = m0 px + m1 py + m2 pz + b.  Returns pc (F, P, 3), m0, m1 (F, 3) and R."""
     r, t = _camera_frame(camera_in_base)
     c, s = np.cos(theta[:, 3]), np.sin(theta[:, 3])
-    # camera coordinates = R^T (Rz(yaw) p + xyz - t) = M p + b, with M = R^T Rz(yaw)
     rt = r.T
-    m = np.empty((len(theta), 3, 3))
-    m[:, :, 0] = c[:, None] * rt[None, :, 0] + s[:, None] * rt[None, :, 1]
-    m[:, :, 1] = -s[:, None] * rt[None, :, 0] + c[:, None] * rt[None, :, 1]
-    m[:, :, 2] = rt[None, :, 2]
+    m0 = c[:, None] * rt[None, :, 0] + s[:, None] * rt[None, :, 1]      # (F, 3)
+    m1 = -s[:, None] * rt[None, :, 0] + c[:, None] * rt[None, :, 1]
     b = (theta[:, :3] - t) @ r                                        # (F, 3)
-    pc = np.einsum("fij,pj->fpi", m, points) + b[:, None, :]          # (F, P, 3)
-    if camera.has_distortion:
-        return camera.project_points(pc)
+    pc = (m0[:, None, :] * points[None, :, 0, None] + m1[:, None, :] * points[None, :, 1, None]
+          + rt[None, None, :, 2] * points[None, :, 2, None] + b[:, None, :])
+    return pc, m0, m1, r
+
+
+def _pinhole(camera: Camera, pc: np.ndarray):
+    """Pixels (F, P, 2) of camera-frame points without distortion, and 1/z (NaN behind
+    the camera)."""
     k = camera.K
     zc = pc[..., 2]
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = np.where(zc > 1e-3, 1.0 / zc, np.nan)
-    out = np.empty(pc.shape[:2] + (2,))
-    out[..., 0] = (k[0, 0] * pc[..., 0] + k[0, 1] * pc[..., 1]) * inv + k[0, 2]
-    out[..., 1] = k[1, 1] * pc[..., 1] * inv + k[1, 2]
-    return out
+    uv = np.empty(pc.shape[:2] + (2,))
+    uv[..., 0] = (k[0, 0] * pc[..., 0] + k[0, 1] * pc[..., 1]) * inv + k[0, 2]
+    uv[..., 1] = k[1, 1] * pc[..., 1] * inv + k[1, 2]
+    return uv, inv
+
+
+def project_params(camera: Camera, camera_in_base: Pose, points: np.ndarray,
+                   theta: np.ndarray) -> np.ndarray:
+    """Project model ``points`` (P, 3) for upright poses ``theta`` (F, 4): (F, P, 2)."""
+    theta = np.atleast_2d(theta)
+    pc = _camera_coords(camera_in_base, points, theta)[0]
+    if camera.has_distortion:
+        return camera.project_points(pc)
+    return _pinhole(camera, pc)[0]
 
 
 def project_params_jac(camera: Camera, camera_in_base: Pose, points: np.ndarray,
@@ -77,23 +88,10 @@ def project_params_jac(camera: Camera, camera_in_base: Pose, points: np.ndarray,
     theta = np.atleast_2d(theta)
     if camera.has_distortion:
         return project_params(camera, camera_in_base, points, theta), None
-    r, t = _camera_frame(camera_in_base)
-    c, s = np.cos(theta[:, 3]), np.sin(theta[:, 3])
-    rt = r.T
-    m0 = c[:, None] * rt[None, :, 0] + s[:, None] * rt[None, :, 1]      # (F, 3)
-    m1 = -s[:, None] * rt[None, :, 0] + c[:, None] * rt[None, :, 1]
-    m2 = np.broadcast_to(rt[:, 2], m0.shape)
-    b = (theta[:, :3] - t) @ r
-    px, py, pz = points[:, 0], points[:, 1], points[:, 2]
-    pc = (m0[:, None, :] * px[None, :, None] + m1[:, None, :] * py[None, :, None]
-          + m2[:, None, :] * pz[None, :, None] + b[:, None, :])            # (F, P, 3)
+    pc, m0, m1, r = _camera_coords(camera_in_base, points, theta)
+    uv, inv = _pinhole(camera, pc)
     k = camera.K
-    zc = pc[..., 2]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv = np.where(zc > 1e-3, 1.0 / zc, np.nan)
-    uv = np.empty(pc.shape[:2] + (2,))
-    uv[..., 0] = (k[0, 0] * pc[..., 0] + k[0, 1] * pc[..., 1]) * inv + k[0, 2]
-    uv[..., 1] = k[1, 1] * pc[..., 1] * inv + k[1, 2]
+    px, py = points[:, 0], points[:, 1]
     # d pc / d theta: the rows of R for x, y, z; d(Rz(yaw) p)/d yaw for the yaw
     dpc = np.empty(pc.shape[:2] + (3, 4))
     dpc[..., :, 0:3] = r.T[None, None]                  # column j: d pc / d theta_j = r[j]
