@@ -147,15 +147,13 @@ class SenseParams:
     edges: EdgeParams = field(default_factory=EdgeParams)
 
     def __post_init__(self):
-        if self.pairing not in ("second-order", "exhaustive"):
-            raise ValueError(f"pairing: expected 'second-order' or 'exhaustive', got "
-                             f"{self.pairing!r}")
-        if self.line_pairing not in ("first-order", "pairs", "both"):
-            raise ValueError(f"line_pairing: expected 'both', 'first-order' or 'pairs', got "
-                             f"{self.line_pairing!r}")
-        if self.pose_method not in ("manifold", "pnp"):
-            raise ValueError(f"pose_method: expected 'manifold' or 'pnp', got "
-                             f"{self.pose_method!r}")
+        for name, allowed in (("pairing", ("second-order", "exhaustive")),
+                              ("line_pairing", ("both", "first-order", "pairs")),
+                              ("pose_method", ("manifold", "pnp"))):
+            value = getattr(self, name)
+            if value not in allowed:
+                raise ValueError(f"{name}: expected one of {', '.join(map(repr, allowed))}, "
+                                 f"got {value!r}")
         bad = set(self.refine_free) - {"x", "y", "z", "yaw"}
         if bad:
             raise ValueError(f"refine_free: unknown components {sorted(bad)}")
