@@ -6,10 +6,10 @@ its pose has four components, (x, y, z, yaw), of which the constraints may hold 
 evidence is far better conditioned than a free 6-DoF PnP followed by a ±5° check on
 a 20-30 px rectangle.
 
-``solve_upright`` fits model points to target pixels for many candidates at once
-(batched Levenberg-Marquardt); ``refine_on_edges`` fits projected model edges to
-image edge segments for one candidate (a small Levenberg-Marquardt whose Jacobian is
-one batched projection).
+``solve_upright`` fits model points to target pixels for many candidates at once;
+``refine_on_edges_batch`` fits projected model edges to image edge segments for many
+candidates at once (``refine_on_edges``: one).  Both are batched Levenberg-Marquardt
+with the exact Jacobian of the upright projection (``project_params_jac``).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from ..geometry import Camera, Pose, PoseArray
 
 __all__ = ["UPRIGHT_COMPONENTS", "params_from_poses", "poses_from_params", "project_params",
            "project_params_jac",
-           "solve_upright", "refine_on_edges", "refine_on_edges_batch"]
+           "solve_upright", "associate_edges", "refine_on_edges", "refine_on_edges_batch"]
 
 #: Names of the components of an upright pose, in parameter order.
 UPRIGHT_COMPONENTS = ("x", "y", "z", "yaw")
@@ -214,49 +214,6 @@ def solve_upright(camera: Camera, camera_in_base: Pose, points: np.ndarray,
     return theta, rms
 
 
-def _point_line_residuals(uv_model: np.ndarray, edges: np.ndarray, assoc_edge: np.ndarray,
-                          seg_pts: np.ndarray) -> np.ndarray:
-    """Signed distances of image segment sample points to their projected model lines."""
-    a = uv_model[edges[assoc_edge, 0]]
-    b = uv_model[edges[assoc_edge, 1]]
-    d = b - a
-    n = np.stack([-d[:, 1], d[:, 0]], 1) / np.maximum(np.linalg.norm(d, axis=1), 1e-9)[:, None]
-    return np.einsum("qsi,qi->qs", seg_pts - a[:, None, :], n)
-
-
-def associate_edges(uv_model: np.ndarray, edges: np.ndarray, p1: np.ndarray, p2: np.ndarray,
-                    *, max_dist_px: float, max_angle: float, min_overlap: float = 0.3):
-    """Image segments lying on each projected model edge.
-
-    Returns
-    -------
-    seg : (Q,) image segment indices
-    edge : (Q,) model edge indices
-    """
-    a = uv_model[edges[:, 0]]                           # (E, 2)
-    b = uv_model[edges[:, 1]]
-    d = b - a
-    le = np.maximum(np.linalg.norm(d, axis=1), 1e-9)
-    u = d / le[:, None]
-    n = np.stack([-u[:, 1], u[:, 0]], 1)
-    sd = p2 - p1
-    ls = np.maximum(np.linalg.norm(sd, axis=1), 1e-9)
-    us = sd / ls[:, None]
-    cosang = np.abs(us @ u.T)                           # (M, E)
-    ang_ok = cosang >= np.cos(max_angle)
-    d1 = np.abs(np.einsum("mei,ei->me", p1[:, None, :] - a[None], n))
-    d2 = np.abs(np.einsum("mei,ei->me", p2[:, None, :] - a[None], n))
-    dist_ok = (d1 <= max_dist_px) & (d2 <= max_dist_px)
-    t1 = np.einsum("mei,ei->me", p1[:, None, :] - a[None], u)
-    t2 = np.einsum("mei,ei->me", p2[:, None, :] - a[None], u)
-    lo, hi = np.minimum(t1, t2), np.maximum(t1, t2)
-    overlap = np.clip(np.minimum(hi, le[None]) - np.maximum(lo, 0), 0, None)
-    ov_ok = overlap >= min_overlap * np.minimum(ls[:, None], le[None])
-    ok = ang_ok & dist_ok & ov_ok
-    seg, edge = np.nonzero(ok)
-    return seg, edge
-
-
 def refine_on_edges(camera: Camera, camera_in_base: Pose, points: np.ndarray,
                     edges: np.ndarray, theta0: np.ndarray, p1: np.ndarray, p2: np.ndarray,
                     **options):
@@ -274,9 +231,11 @@ def refine_on_edges(camera: Camera, camera_in_base: Pose, points: np.ndarray,
     return theta[0], infos[0]
 
 
-def _associate_batch(uv: np.ndarray, edges: np.ndarray, p1: np.ndarray, p2: np.ndarray,
+def associate_edges(uv: np.ndarray, edges: np.ndarray, p1: np.ndarray, p2: np.ndarray,
                      *, max_dist_px: float, max_angle: float, min_overlap: float = 0.3):
-    """:func:`associate_edges` for C projected outlines (C, P, 2) at once.
+    """Image segments lying on the projected model edges of C outlines (C, P, 2):
+    within ``max_angle`` of an edge's direction, both ends within ``max_dist_px`` of its
+    line, and overlapping it by ``min_overlap`` of the shorter of the two.
 
     Returns (cand, seg, edge) index arrays, sorted by candidate.
     """
@@ -371,7 +330,7 @@ def refine_on_edges_batch(camera: Camera, camera_in_base: Pose, points: np.ndarr
         if not active.any():
             break
         dist = max(1.5, max_dist_px / (2 ** rnd))
-        cc, seg, edge = _associate_batch(uv, edges, p1, p2, max_dist_px=dist,
+        cc, seg, edge = associate_edges(uv, edges, p1, p2, max_dist_px=dist,
                                          max_angle=max_angle)
         keep = active[cc]
         cc, seg, edge = cc[keep], seg[keep], edge[keep]

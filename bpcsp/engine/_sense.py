@@ -13,7 +13,7 @@ from scipy.spatial import cKDTree
 from ..features import (EdgeParams, OrientedEdges, extract_oriented_edges)
 from ..features._matching import WAVE1, WAVE2, Tolerances, match_fitted, match_wave1
 from ..geometry import Pose, PoseArray
-from ._manifold import (_associate_batch, params_from_poses, poses_from_params,
+from ._manifold import (associate_edges, params_from_poses, poses_from_params,
                         project_params, refine_on_edges_batch, solve_upright)
 from ._prime import BackProjections
 
@@ -818,7 +818,7 @@ def _edge_scores(uvs, edges, imf, *, max_dist_px: float = 1.5,
     finite = np.flatnonzero(np.all(np.isfinite(uvs), axis=(1, 2))) if n_c else np.zeros(0, int)
     if len(imf) == 0 or len(finite) == 0:
         return cover.mean(1) if n_e else np.zeros(n_c), supports, cover
-    cc, seg, edge = _associate_batch(uvs[finite], edges, imf.p1, imf.p2,
+    cc, seg, edge = associate_edges(uvs[finite], edges, imf.p1, imf.p2,
                                      max_dist_px=max_dist_px, max_angle=max_angle,
                                      min_overlap=0.0)
     if len(cc) == 0:
