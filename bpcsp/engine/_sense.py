@@ -577,12 +577,17 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
         members = cluster_members.get(w, np.array([w]))
         order = members[np.argsort(-strength[members], kind="stable")]
         chosen = [w]
-        for j in order:
-            if len(chosen) > p.refine_alternatives:
+        rest = order
+        while len(chosen) <= p.refine_alternatives and len(rest):
+            # the next member (by strength) more than 10° in yaw from every chosen one;
+            # members skipped here stay too close, as the chosen set only grows
+            dyaw = np.abs(np.angle(np.exp(1j * (yaw_fit[rest][:, None]
+                                                - yaw_fit[chosen][None, :]))))
+            far = np.flatnonzero(np.all(dyaw > np.radians(10), axis=1))
+            if len(far) == 0:
                 break
-            if all(abs(np.angle(np.exp(1j * (yaw_fit[j] - yaw_fit[c])))) > np.radians(10)
-                   for c in chosen):
-                chosen.append(j)
+            chosen.append(int(rest[far[0]]))
+            rest = rest[far[0] + 1:]
         groups.append(chosen)
     flat = [i for g in groups for i in g]
     th0 = theta_held[flat].copy() if flat else np.zeros((0, 4))
