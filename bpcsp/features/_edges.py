@@ -283,6 +283,10 @@ def _sample(img: np.ndarray, x: np.ndarray, y: np.ndarray, *, replicate: bool) -
     n = int(np.prod(shape))
     if n == 0:
         return np.zeros(shape, np.float32)
+    border = cv2.BORDER_REPLICATE if replicate else cv2.BORDER_CONSTANT
+    if len(shape) == 2 and max(shape) < 32767:    # already a map cv2.remap takes
+        return cv2.remap(img, np.asarray(x, np.float32), np.asarray(y, np.float32),
+                         cv2.INTER_LINEAR, borderMode=border, borderValue=0).astype(float)
     cols = 4096                                   # remap wants both sides < 32767
     rows = -(-n // cols)
     mx = np.zeros(rows * cols, np.float32)
@@ -290,8 +294,7 @@ def _sample(img: np.ndarray, x: np.ndarray, y: np.ndarray, *, replicate: bool) -
     mx[:n] = np.ravel(x)
     my[:n] = np.ravel(y)
     out = cv2.remap(img, mx.reshape(rows, cols), my.reshape(rows, cols), cv2.INTER_LINEAR,
-                    borderMode=cv2.BORDER_REPLICATE if replicate else cv2.BORDER_CONSTANT,
-                    borderValue=0).ravel()[:n].astype(float)
+                    borderMode=border, borderValue=0).ravel()[:n].astype(float)
     return out.reshape(shape)
 
 
@@ -320,12 +323,8 @@ def refine_segments(mag: np.ndarray, p1: np.ndarray, p2: np.ndarray, search_px: 
     by = base[..., 1].astype(np.float32).reshape(-1, 1)
     nx = np.repeat(nrm[:, 0].astype(np.float32), samples)[:, None]
     ny = np.repeat(nrm[:, 1].astype(np.float32), samples)[:, None]
-    mx, my = bx + off32 * nx, by + off32 * ny
-    if len(mx) < 32000:                         # remap wants both sides < 32767
-        vals = cv2.remap(mag, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        vals = vals.reshape(m, samples, steps).astype(float)
-    else:
-        vals = _sample(mag, mx, my, replicate=True).reshape(m, samples, steps)
+    vals = _sample(mag, bx + off32 * nx, by + off32 * ny,
+                   replicate=True).reshape(m, samples, steps)
     k = np.argmax(vals, axis=2)
     kk = np.clip(k, 1, steps - 2)
     flat = vals.reshape(-1, steps)
