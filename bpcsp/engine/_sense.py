@@ -375,6 +375,7 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
     wall = getattr(validator, "wall", None)
     line = getattr(validator, "_line", None)
     on_line = p.pose_method == "manifold" and wall is not None and line is not None
+    a_line, d_line = line() if on_line else (None, None)   # p(s) = a + s d
     # 3'-4'. on a bound wall every back-projection is the model at a known depth, so
     # its scale is known and one match fixes a fit (a translation): "first-order"
     # fits need no pairs, which exist to estimate the scale; the few back-projections
@@ -404,7 +405,6 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
         # displacement of each fit's centre, expressed in the back-projection's local
         # (s, z) image basis, gives its height offset; fits far off the band are
         # dropped before wave 2 (step 6 would reject them anyway, at a higher cost)
-        a_line, d_line = line()
         tol_z = getattr(validator, "height_tol", 0.0) or 0.0
         if tol_z > 0:
             owners, inv = np.unique(fit_owner, return_inverse=True)
@@ -478,7 +478,7 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
         # on a bound wall the pose space is a line: start every fit from its
         # back-projection (on the line, with the wall's yaw) and solve (s, z) there --
         # depth is known on the wall plane, so the fitted outline gives the height well
-        a, d = line()
+        a, d = a_line, d_line
         on_wall_basis = np.array([[d[0]], [d[1]], [0.0], [0.0]])
         theta_held = init.copy()
         s_par = (theta_held[:, :2] - a[:2]) @ d[:2] / (d[:2] @ d[:2])
