@@ -8,8 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from _scenes import INCH, camera_pose, draw_quads, outlet_pose, thesis_camera
-from bpcsp.engine._manifold import (params_from_poses, project_params, project_params_jac,
-                                    refine_on_edges, refine_on_edges_batch)
+from bpcsp.engine._manifold import (params_from_poses, params_from_similarity, project_params,
+                                    project_params_jac, refine_on_edges, refine_on_edges_batch,
+                                    poses_from_params, slide_to_height, solve_upright)
 from bpcsp.engine._sense import _edge_score, _edge_scores
 from bpcsp.features import OrientedEdges, extract_oriented_edges
 from bpcsp.geometry import PoseArray
@@ -32,6 +33,48 @@ def test_projection_jacobian_matches_central_differences(x, y, z, yaw):
                      - project_params(CAM, CIB, MODEL.points, theta - eps * e)) / (2 * eps)
                     for e in np.eye(4)], -1)
     assert np.allclose(jac, num, rtol=1e-5, atol=1e-4)
+
+
+@settings(max_examples=40, deadline=None)
+@given(x=st.floats(1.0, 3.0), y=st.floats(-0.8, 0.8), z=st.floats(0.1, 0.6),
+       yaw=st.floats(np.pi - 1.0, np.pi + 1.0), scale=st.floats(0.8, 1.25),
+       du=st.floats(-40, 40), dv=st.floats(-40, 40))
+def test_similarity_start_reproduces_the_2d_fit(x, y, z, yaw, scale, du, dv):
+    """A back-projection scaled and shifted in 2-D, turned back into 3-D: the centroid
+    lands on its fitted pixel at depth z / scale, and the outline is close enough to
+    the fitted one that solve_upright converges to it in a few iterations."""
+    theta = np.array([[x, y, z, yaw]])
+    uv = project_params(CAM, CIB, MODEL.points, theta)
+    shift = np.array([[du, dv]])
+    start = params_from_similarity(CAM, CIB, MODEL.points, theta, np.array([scale]), shift)
+    cen = MODEL.points.mean(0)[None]
+    assert np.allclose(project_params(CAM, CIB, cen, start)[0, 0],
+                       scale * project_params(CAM, CIB, cen, theta)[0, 0] + shift[0], atol=1e-6)
+    def depth(th):
+        return (CIB.inverse().compose(poses_from_params(th)).xyz)[0, 2]
+
+    assert depth(start) == pytest.approx(depth(theta) / scale, rel=2e-2)
+    # the identity fit is the back-projection itself
+    same = params_from_similarity(CAM, CIB, MODEL.points, theta, np.ones(1), np.zeros((1, 2)))
+    assert np.allclose(same, theta, atol=1e-9)
+    # from there, the fitted outline (a similarity of a projection) is fitted well
+    target = scale * uv + shift[:, None, :]
+    fitted, rms = solve_upright(CAM, CIB, MODEL.points, target, start, iterations=4)
+    assert rms[0] < 0.05 * np.ptp(target[0], axis=0).max() + 0.5
+
+
+@settings(max_examples=40, deadline=None)
+@given(x=st.floats(1.0, 3.0), y=st.floats(-0.8, 0.8), z=st.floats(0.1, 0.6),
+       yaw=st.floats(0, 2 * np.pi), z_new=st.floats(0.2, 0.4))
+def test_slide_to_height_keeps_the_viewing_ray(x, y, z, yaw, z_new):
+    theta = np.array([[x, y, z, yaw]])
+    out = slide_to_height(CIB, MODEL.points, theta, z_new)
+    assert out[0, 2] == pytest.approx(z_new)
+    assert out[0, 3] == theta[0, 3]
+    cen = MODEL.points.mean(0)[None]
+    u0, u1 = (project_params(CAM, CIB, cen, th)[0, 0] for th in (theta, out))
+    if not np.allclose(out[0, :2], theta[0, :2]):          # slid, not set
+        assert np.allclose(u0, u1, atol=1e-6)
 
 
 @pytest.fixture(scope="module")

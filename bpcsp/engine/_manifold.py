@@ -19,7 +19,7 @@ import numpy as np
 from ..geometry import Camera, Pose, PoseArray
 
 __all__ = ["UPRIGHT_COMPONENTS", "params_from_poses", "poses_from_params", "project_params",
-           "project_params_jac",
+           "project_params_jac", "params_from_similarity", "slide_to_height",
            "solve_upright", "associate_edges", "refine_on_edges", "refine_on_edges_batch"]
 
 #: Names of the components of an upright pose, in parameter order.
@@ -103,6 +103,79 @@ def project_params_jac(camera: Camera, camera_in_base: Pose, points: np.ndarray,
     jac = np.stack([np.einsum("fpi,fpij->fpj", du, dpc), np.einsum("fpi,fpij->fpj", dv, dpc)],
                    2)                                                  # (F, P, 2, 4)
     return uv, jac
+
+
+def params_from_similarity(camera: Camera, camera_in_base: Pose, points: np.ndarray,
+                           theta: np.ndarray, scale: np.ndarray, shift_px: np.ndarray
+                           ) -> np.ndarray:
+    """Upright poses whose projection is, to first order, the projection of ``theta``
+    (F, 4) scaled by ``scale`` (F,) about the image origin and shifted by ``shift_px``
+    (F, 2): a 2-D fit of a back-projection turned back into 3-D.
+
+    The model's centroid moves to the depth ``z / scale`` on the ray of its fitted pixel
+    (a scale is a change of depth, a shift a change of direction), and the yaw turns
+    with the ray's azimuth in base_link so the object is seen from the same side as in
+    the back-projection.  A starting point for :func:`solve_upright`, which then needs
+    a few iterations instead of a dozen.
+    """
+    theta = np.atleast_2d(np.asarray(theta, float))
+    if len(theta) == 0:
+        return theta.copy()
+    r, t = _camera_frame(camera_in_base)
+    centroid = np.asarray(points, float).mean(0)[None]
+    pc = _camera_coords(camera_in_base, centroid, theta)[0][:, 0]          # (F, 3)
+    uv = camera.project_points(pc)
+    uv_new = np.asarray(scale, float)[:, None] * uv + shift_px
+    ok = np.all(np.isfinite(uv_new), axis=1) & (pc[:, 2] > 1e-3) & (np.asarray(scale) > 0)
+    out = theta.copy()
+    if not ok.any():
+        return out
+    ray = camera.rays(uv_new[ok])                                          # unit, camera
+    depth = pc[ok, 2] / np.asarray(scale, float)[ok]
+    pc_new = ray * (depth / ray[:, 2])[:, None]
+    # azimuths of the centroid's viewing direction (from the camera) in base_link
+    before, after = pc[ok] @ r.T, pc_new @ r.T
+    turn = np.arctan2(after[:, 1], after[:, 0]) - np.arctan2(before[:, 1], before[:, 0])
+    yaw = theta[ok, 3] + np.angle(np.exp(1j * turn))
+    # the model turns about its centroid, which lands at t + R pc'
+    c, s = np.cos(yaw), np.sin(yaw)
+    m = centroid[0]
+    out[ok, 0] = t[0] + after[:, 0] - (c * m[0] - s * m[1])
+    out[ok, 1] = t[1] + after[:, 1] - (s * m[0] + c * m[1])
+    out[ok, 2] = t[2] + after[:, 2] - m[2]
+    out[ok, 3] = yaw
+    return out
+
+
+def slide_to_height(camera_in_base: Pose, points: np.ndarray, theta: np.ndarray,
+                    z: float, *, max_depth_ratio: float = 2.0) -> np.ndarray:
+    """Upright poses (F, 4) moved along the viewing ray of the model's centroid until
+    their z is ``z``: the outline keeps its place in the image and changes only in
+    size, a starting point for a z-held :func:`solve_upright`.  Where the ray is too
+    flat for that (the depth would change by more than ``max_depth_ratio``), z is
+    set directly instead."""
+    theta = np.atleast_2d(np.asarray(theta, float))
+    out = theta.copy()
+    out[:, 2] = z
+    if len(theta) == 0:
+        return out
+    _, t = _camera_frame(camera_in_base)
+    m = np.asarray(points, float).mean(0)
+    c, s = np.cos(theta[:, 3]), np.sin(theta[:, 3])
+    rm = np.stack([c * m[0] - s * m[1], s * m[0] + c * m[1], np.full(len(c), m[2])], 1)
+    d = theta[:, :3] + rm - t                     # camera to the centroid, base_link
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam = (z + m[2] - t[2]) / d[:, 2]         # camera-to-centroid scale along the ray
+    ok = np.isfinite(lam) & (lam > 1.0 / max_depth_ratio) & (lam < max_depth_ratio)
+    out[ok, :3] = t + lam[ok, None] * d[ok] - rm[ok]
+    return out
+    _, t = _camera_frame(camera_in_base)
+    d = theta[:, :3] - t                          # origin and centroid share the ray's
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam = (z - t[2]) / d[:, 2]                # camera-to-pose scale along the ray
+    ok = np.isfinite(lam) & (lam > 1.0 / max_depth_ratio) & (lam < max_depth_ratio)
+    out[ok, :3] = t + lam[ok, None] * d[ok]
+    return out
 
 
 _FRAME_CACHE: dict = {}

@@ -13,7 +13,8 @@ from scipy.spatial import cKDTree
 from ..features import (EdgeParams, OrientedEdges, extract_oriented_edges)
 from ..features._matching import WAVE1, WAVE2, Tolerances, match_fitted, match_wave1
 from ..geometry import Pose, PoseArray
-from ._manifold import (associate_edges, params_from_poses, poses_from_params,
+from ._manifold import (associate_edges, params_from_poses, params_from_similarity,
+                        poses_from_params, slide_to_height,
                         project_params, refine_on_edges_batch, solve_upright)
 from ._prime import BackProjections
 
@@ -497,17 +498,29 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
         # on the plane anyway, and refinement plus coverage judge the fit
         shape_ok = np.ones(len(theta), bool)
     elif p.pose_method == "manifold":
+        # start from the 2-D fit turned into 3-D (its scale a depth, its shift a
+        # direction): a few iterations instead of a dozen from the back-projection
+        init = params_from_similarity(cam, primed.camera_in_base, model.points, init, scale,
+                                      np.stack([tx, ty], 1) * width)
         theta, rms = solve_upright(cam, primed.camera_in_base, model.points, fitted_px, init)
         poses_base = poses_from_params(theta) if len(theta) else PoseArray.empty()
         size_px = np.linalg.norm(fitted_px.max(1) - fitted_px.min(1), axis=1)
         shape_ok = rms <= np.maximum(p.max_fit_rms_px, 0.04 * size_px)
         if nominal is not None and len(theta):
             # the output pose holds z where the constraint puts it; the z-free
-            # estimate above is what the height check judges
-            init_held = theta.copy()
-            init_held[:, 2] = nominal
-            theta_held, _ = solve_upright(cam, primed.camera_in_base, model.points,
-                                          fitted_px, init_held, free=(True, True, False, True))
+            # estimate above is what the height check judges.  The z-held solve starts
+            # from the z-free pose slid along its viewing ray to the nominal height and
+            # runs only for fits that can pass that check and the shape test: a fit far
+            # off the height converges slowly to a pose nothing uses
+            theta_held = slide_to_height(primed.camera_in_base, model.points, theta, nominal)
+            tol_z = getattr(validator, "height_tol", None)
+            relax_z = p.height_relax if p.refine else 1.0
+            held = shape_ok & (np.abs(theta[:, 2] - nominal) <= relax_z * tol_z + 1e-6) \
+                if tol_z else shape_ok
+            if held.any():
+                theta_held[held], _ = solve_upright(
+                    cam, primed.camera_in_base, model.points, fitted_px[held],
+                    theta_held[held], free=(True, True, False, True))
         else:
             theta_held = theta
     else:
