@@ -42,17 +42,16 @@ def poses_from_params(theta: np.ndarray) -> PoseArray:
 
 
 def _camera_coords(camera_in_base: Pose, points: np.ndarray, theta: np.ndarray):
-    """Model points in camera_optical_frame for upright poses: R^T (Rz(yaw) p + xyz - t)
-    = m0 px + m1 py + m2 pz + b.  Returns pc (F, P, 3), m0, m1 (F, 3) and R."""
+    """Model points in camera_optical_frame for upright poses: R^T (Rz(yaw) p + xyz - t).
+    Returns pc (F, P, 3), cos and sin of the yaws (F, 1) and R."""
     r, t = _camera_frame(camera_in_base)
-    c, s = np.cos(theta[:, 3]), np.sin(theta[:, 3])
-    rt = r.T
-    m0 = c[:, None] * rt[None, :, 0] + s[:, None] * rt[None, :, 1]      # (F, 3)
-    m1 = -s[:, None] * rt[None, :, 0] + c[:, None] * rt[None, :, 1]
-    b = (theta[:, :3] - t) @ r                                        # (F, 3)
-    pc = (m0[:, None, :] * points[None, :, 0, None] + m1[:, None, :] * points[None, :, 1, None]
-          + rt[None, None, :, 2] * points[None, :, 2, None] + b[:, None, :])
-    return pc, m0, m1, r
+    c, s = np.cos(theta[:, 3:4]), np.sin(theta[:, 3:4])
+    px, py = points[:, 0], points[:, 1]
+    w = np.empty((len(theta), len(points), 3))
+    w[..., 0] = c * px - s * py + (theta[:, 0:1] - t[0])
+    w[..., 1] = s * px + c * py + (theta[:, 1:2] - t[1])
+    w[..., 2] = points[:, 2] + (theta[:, 2:3] - t[2])
+    return w @ r, c, s, r
 
 
 def _pinhole(camera: Camera, pc: np.ndarray):
@@ -60,8 +59,10 @@ def _pinhole(camera: Camera, pc: np.ndarray):
     the camera)."""
     k = camera.K
     zc = pc[..., 2]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv = np.where(zc > 1e-3, 1.0 / zc, np.nan)
+    behind = zc <= 1e-3
+    inv = 1.0 / np.where(behind, 1.0, zc)
+    if behind.any():
+        inv[behind] = np.nan
     uv = np.empty(pc.shape[:2] + (2,))
     uv[..., 0] = (k[0, 0] * pc[..., 0] + k[0, 1] * pc[..., 1]) * inv + k[0, 2]
     uv[..., 1] = k[1, 1] * pc[..., 1] * inv + k[1, 2]
@@ -88,20 +89,22 @@ def project_params_jac(camera: Camera, camera_in_base: Pose, points: np.ndarray,
     theta = np.atleast_2d(theta)
     if camera.has_distortion:
         return project_params(camera, camera_in_base, points, theta), None
-    pc, m0, m1, r = _camera_coords(camera_in_base, points, theta)
+    pc, c, s, r = _camera_coords(camera_in_base, points, theta)
     uv, inv = _pinhole(camera, pc)
     k = camera.K
+    fx, skew, fy = k[0, 0], k[0, 1], k[1, 1]
+    u0 = (uv[..., 0] - k[0, 2])[..., None]                    # (F, P, 1): (fx X + skew Y) / Z
+    v0 = (uv[..., 1] - k[1, 2])[..., None]
+    iz = inv[..., None]
+    # d pc / d(x, y, z) is row j of R; d pc / d yaw = R^T d(Rz(yaw) p)/d yaw
     px, py = points[:, 0], points[:, 1]
-    # d pc / d theta: the rows of R for x, y, z; d(Rz(yaw) p)/d yaw for the yaw
-    dpc = np.empty(pc.shape[:2] + (3, 4))
-    dpc[..., :, 0:3] = r.T[None, None]                  # column j: d pc / d theta_j = r[j]
-    dpc[..., :, 3] = m1[:, None, :] * px[None, :, None] - m0[:, None, :] * py[None, :, None]
-    # d uv / d pc
-    du = np.stack([k[0, 0] * inv, k[0, 1] * inv,
-                   -(k[0, 0] * pc[..., 0] + k[0, 1] * pc[..., 1]) * inv * inv], -1)
-    dv = np.stack([np.zeros_like(inv), k[1, 1] * inv, -k[1, 1] * pc[..., 1] * inv * inv], -1)
-    jac = np.stack([np.einsum("fpi,fpij->fpj", du, dpc), np.einsum("fpi,fpij->fpj", dv, dpc)],
-                   2)                                                  # (F, P, 2, 4)
+    dyaw = (-s * px - c * py)[..., None] * r[0] + (c * px - s * py)[..., None] * r[1]
+    # d u / d pc = (fx, skew, -u0) / Z, d v / d pc = (0, fy, -v0) / Z
+    jac = np.empty(pc.shape[:2] + (2, 4))
+    jac[..., 0, :3] = iz * (fx * r[:, 0] + skew * r[:, 1] - u0 * r[:, 2])
+    jac[..., 1, :3] = iz * (fy * r[:, 1] - v0 * r[:, 2])
+    jac[..., 0, 3] = inv * (fx * dyaw[..., 0] + skew * dyaw[..., 1] - u0[..., 0] * dyaw[..., 2])
+    jac[..., 1, 3] = inv * (fy * dyaw[..., 1] - v0[..., 0] * dyaw[..., 2])
     return uv, jac
 
 
@@ -342,7 +345,7 @@ def refine_on_edges_batch(camera: Camera, camera_in_base: Pose, points: np.ndarr
                           prior_sigma=(0.05, 0.05, 0.01, np.radians(10.0)), samples: int = 5,
                           corner_px: float = 2.5, corner_weight: float = 0.5,
                           prior_weight: float = 0.3, basis: np.ndarray | None = None,
-                          iterations: int = 20, tol: float = 1e-4):
+                          iterations: int = 8, tol: float = 1e-3):
     """Refine C upright poses at once by least squares of model edges to image edges.
 
     The residual of an image segment is the distance of ``samples`` points along it to
@@ -510,10 +513,10 @@ def refine_on_edges_batch(camera: Camera, camera_in_base: Pose, points: np.ndarr
             cost = np.where(better, cost_new, cost)
             lam = np.where(better, np.maximum(lam * 0.3, 1e-9), np.where(done, lam, lam * 10))
             small = np.all(np.abs(step) <= tol * q_sigma, axis=1) | \
-                (gain <= 1e-8 * np.maximum(cost, 1e-12))
+                (gain <= 1e-5 * np.maximum(cost, 1e-12))
             # converged: a tiny accepted step, or steps failing until the damping has
             # shrunk them ~10^4-fold (at the optimum every step fails)
-            done |= (better & small) | (~better & (lam > 10.0))
+            done |= (better & small) | (~better & (lam > 1.0))
             if done.all():
                 break
         theta = start + q @ basis.T
