@@ -453,33 +453,42 @@ def refine_on_edges_batch(camera: Camera, camera_in_base: Pose, points: np.ndarr
                                   prior.reshape(f, -1)], 1)
             return np.where(np.isfinite(out), out, 1e3)
 
-        def jac_at(qv):
-            """Exact Jacobian (k, R) of the residuals at (C, k) parameters, or None with
-            lens distortion.  A line residual moves with the normal displacement of the
-            model edge at the point's foot: d r = -n . ((1 - l) d a + l d b) w, with
-            l the foot's fraction along the edge."""
+        def eval_at(qv):
+            """Residuals (R,) and their exact Jacobian (k, R) at (C, k) parameters, from
+            one projection; the Jacobian is None with lens distortion.  A line residual
+            moves with the normal displacement of the model edge at the point's foot:
+            d r = -n . ((1 - l) d a + l d b) w, with l the foot's fraction along the
+            edge."""
             th = start + qv @ basis.T
             uvm, juv = project_params_jac(camera, camera_in_base, points, th)
             if juv is None:
-                return None
+                return fun(qv[None])[0], None
             juv = juv @ basis                                           # (C, P, 2, k)
             a = uvm[cc, ia]                                             # (Q, 2)
             d = uvm[cc, ib] - a
-            ln = np.maximum(np.linalg.norm(d, axis=1), 1e-9)
+            ln = np.maximum(np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2), 1e-9)
             tx_, ty_ = d[:, 0] / ln, d[:, 1] / ln
             nx, ny = -ty_, tx_
-            lam_ = ((seg_pts[..., 0] - a[:, None, 0]) * tx_[:, None]
-                    + (seg_pts[..., 1] - a[:, None, 1]) * ty_[:, None]) / ln[:, None]  # (Q, S)
+            rx = seg_pts[..., 0] - a[:, None, 0]                        # (Q, S)
+            ry = seg_pts[..., 1] - a[:, None, 1]
+            r_line = (rx * nx[:, None] + ry * ny[:, None]) * w
+            rc = (uvm[c_c, c_idx] - c_pt) * corner_weight               # (Nc, 2)
+            res = np.concatenate([r_line.ravel(), rc.ravel(),
+                                  (qv / q_sigma * prior_weight).ravel()])
+            lam_ = (rx * tx_[:, None] + ry * ty_[:, None]) / ln[:, None]  # (Q, S)
             ja, jb = juv[cc, ia], juv[cc, ib]                            # (Q, 2, k)
             na = nx[:, None] * ja[:, 0] + ny[:, None] * ja[:, 1]       # (Q, k)
             nb = nx[:, None] * jb[:, 0] + ny[:, None] * jb[:, 1]
             jl = -((1 - lam_)[..., None] * na[:, None] + lam_[..., None] * nb[:, None]) * \
                 w[..., None]                                            # (Q, S, k)
             jc = juv[c_c, c_idx] * corner_weight                        # (Nc, 2, k)
-            jp = np.zeros((n_c, k, k))
-            jp[:, np.arange(k), np.arange(k)] = prior_weight / q_sigma
-            out = np.concatenate([jl.reshape(-1, k), jc.reshape(-1, k), jp.reshape(-1, k)])
-            return np.where(np.isfinite(out), out, 0.0).T
+            out = np.concatenate([jl.reshape(-1, k), jc.reshape(-1, k), jp])
+            return (np.where(np.isfinite(res), res, 1e3),
+                    np.where(np.isfinite(out), out, 0.0).T)
+
+        jp = np.zeros((n_c, k, k))
+        jp[:, np.arange(k), np.arange(k)] = prior_weight / q_sigma
+        jp = jp.reshape(-1, k)
 
         onehot = np.zeros((n_c, len(owner)))
         onehot[owner, np.arange(len(owner))] = 1.0
@@ -487,14 +496,16 @@ def refine_on_edges_batch(camera: Camera, camera_in_base: Pose, points: np.ndarr
         def per_cand(v):
             return onehot @ v
 
-        r = fun(q[None])[0]
+        # residuals and Jacobian come from one projection; an accepted step's are
+        # the next iteration's
+        r, jac = eval_at(q)
+        exact = jac is not None
         cost = per_cand(r * r)
         lam = np.full(n_c, 1e-3)
         done = ~active
         eye = np.eye(k)
         for _ in range(iterations):
-            jac = jac_at(q)
-            if jac is None:
+            if not exact:
                 shifted = q[None] + (eye * h[:, None])[:, None, :]      # (k, C, k)
                 jac = (fun(shifted) - r[None]) / h[:, None]              # (k, R)
             jtj = np.einsum("cr,ar,br->cab", onehot, jac, jac)           # (C, k, k)
@@ -503,13 +514,15 @@ def refine_on_edges_batch(camera: Camera, camera_in_base: Pose, points: np.ndarr
             amat = jtj + (lam[:, None] * (diag + 1e-12))[:, :, None] * eye[None]
             step = -np.linalg.solve(amat, g[..., None])[..., 0]
             step[done] = 0.0
-            r_new = fun((q + step)[None])[0]
+            r_new, jac_new = eval_at(q + step)
             cost_new = per_cand(r_new * r_new)
             better = (cost_new < cost) & ~done
             gain = cost - cost_new
             q = np.where(better[:, None], q + step, q)
             rows = better[owner]
             r = np.where(rows, r_new, r)
+            if exact:
+                jac = np.where(rows[None, :], jac_new, jac)
             cost = np.where(better, cost_new, cost)
             lam = np.where(better, np.maximum(lam * 0.3, 1e-9), np.where(done, lam, lam * 10))
             small = np.all(np.abs(step) <= tol * q_sigma, axis=1) | \

@@ -207,7 +207,10 @@ def extract_oriented_edges(image, params: EdgeParams | None = None, *, roi=None,
         if unknown:
             raise InputError(f"unknown edge parameter(s) {sorted(unknown)}", field="params")
         params = EdgeParams(**{**params.__dict__, **overrides})
-    gray = to_gray(image)
+    if not isinstance(image, np.ndarray) or image.ndim not in (2, 3):
+        gray = to_gray(image)                     # its error names what is wrong
+    else:
+        gray = image                              # cropped first, converted after
     width = gray.shape[1]
     x0 = y0 = 0
     if roi is not None:
@@ -217,7 +220,8 @@ def extract_oriented_edges(image, params: EdgeParams | None = None, *, roi=None,
         if x1 - x0 < 8 or y1 - y0 < 8:
             return OrientedEdges.empty(width)
         if (x0, y0, x1, y1) != (0, 0, w_img, h_img):
-            gray = np.ascontiguousarray(gray[y0:y1, x0:x1])
+            gray = gray[y0:y1, x0:x1]
+    gray = np.ascontiguousarray(to_gray(gray))
     smooth = gray
     if params.blur_sigma > 0:
         smooth = cv2.GaussianBlur(gray, (0, 0), params.blur_sigma)
