@@ -8,7 +8,7 @@ residual whose magnitude exceeds the tolerance means the constraint is broken.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -138,16 +138,25 @@ class CheckResult:
     amount : (N,) float
         By how much it is broken (units of that constraint).
     reasons : list of str
-        Human-readable reason per pose ('' where ok).
+        Human-readable reason per pose ('' where ok); written when asked for
+        (:meth:`reason` writes one), as sense() checks thousands of fits and reports few.
     """
 
     ok: np.ndarray
     failed: np.ndarray
     amount: np.ndarray
-    reasons: list
+    describe: dict = field(default_factory=dict, repr=False)   # name -> describe(amount)
 
     def __len__(self):
         return len(self.ok)
+
+    def reason(self, i: int) -> str:
+        name = self.failed[i]
+        return self.describe[name](float(self.amount[i])) if name else ""
+
+    @property
+    def reasons(self) -> list:
+        return [self.reason(i) for i in range(len(self.ok))]
 
 
 class ConstraintSet:
@@ -163,18 +172,16 @@ class ConstraintSet:
         ok = np.ones(n, bool)
         failed = np.full(n, "", dtype=object)
         amount = np.zeros(n)
-        reasons = [""] * n
+        describe = {c.name: c.describe for c in self.constraints}
         if n == 0:
-            return CheckResult(ok, failed, amount, reasons)
+            return CheckResult(ok, failed, amount, describe)
         for c in self.constraints:
             v = c.violation(poses, camera_in_base, relax=relax)
             newly = ok & (v > 0)
-            for i in np.flatnonzero(newly):
-                failed[i] = c.name
-                amount[i] = v[i]
-                reasons[i] = c.describe(float(v[i]))
+            failed[newly] = c.name
+            amount[newly] = v[newly]
             ok &= ~newly
-        return CheckResult(ok, failed, amount, reasons)
+        return CheckResult(ok, failed, amount, describe)
 
     def __iter__(self):
         return iter(self.constraints)

@@ -537,10 +537,11 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
         poses_base = poses_from_params(th_c)
     chk = validator.check(poses_base, primed.camera_in_base, relax=relax)
     valid = chk.ok & shape_ok
-    reasons = np.array([r if r else ("" if s else "shape: fitted outline is not the projection "
-                                     "of an upright model") for r, s in zip(chk.reasons,
-                                                                            shape_ok)],
-                       dtype=object) if len(valid) else np.zeros(0, object)
+
+    def reason_of(i):
+        """Why fit i was rejected (written only for the fits reported)."""
+        return _reason(chk, i) or ("" if shape_ok[i] else
+                                 "shape: fitted outline is not the projection of an upright model")
     counts["valid"] = int(valid.sum())
     timer.lap("pose")
 
@@ -678,7 +679,7 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
         kept = []
         w, h = cam.width, cam.height
         need_edges = p.min_edges_seen if on_wall_basis is None else p.min_edges_seen_on_wall
-        for d, ok_, r in zip(detections, chk2.ok, chk2.reasons):
+        for k_d, (d, ok_) in enumerate(zip(detections, chk2.ok)):
             c = d.corners_px
             inside = bool(np.all(np.isfinite(c)) and c[:, 0].min() >= p.border_px
                           and c[:, 1].min() >= p.border_px
@@ -687,7 +688,7 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
             area = 0.5 * abs(np.dot(c[:, 0], np.roll(c[:, 1], 1))
                              - np.dot(c[:, 1], np.roll(c[:, 0], 1))) if inside else 0.0
             if not ok_:
-                reason = r
+                reason = _reason(chk2, k_d)
             elif not inside:
                 reason = "in_view(camera): the outline leaves the image"
             elif area < p.min_area_px:
@@ -713,11 +714,18 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
             continue
         d = _make_detection(entity, poses_base[i], primed, i, fit_owner, strength, fitted_px,
                             best, imf, p, None, float("nan"), rescore=False)
-        d.valid, d.reason = False, str(reasons[i])
+        d.valid, d.reason = False, reason_of(i)
         rejected.append(d)
     counts["accepted"] = len(detections)
     counts["rejected"] = len(rejected)
     return SenseResult(detections, rejected, counts, timer.times, imf, refinements)
+
+
+def _reason(check_result, i: int) -> str:
+    """Reason i of a validator's verdict: written on demand where the verdict can (a
+    ConstraintSet's), else taken from its list."""
+    one = getattr(check_result, "reason", None)
+    return one(i) if callable(one) else check_result.reasons[i]
 
 
 def _primed_roi(primed: BackProjections, p: SenseParams):
