@@ -149,12 +149,12 @@ def match_wave1(bp: OrientedEdges, image: OrientedEdges, tol: Tolerances = WAVE1
                                cx, cy, cl, ca, tol)
             s = np.where(ok, s, -np.inf)
             kk = s.shape[1]
+            # each row best first, so that the rows need only be put in bp_feature
+            # order at the end (an integer sort, not a three-key lexsort)
+            idx = np.argsort(-s, axis=1)
             if max_per_feature is not None and max_per_feature < kk:
-                idx = np.argpartition(-s, max_per_feature - 1, axis=1)[:, :max_per_feature]
-                sk = np.take_along_axis(s, idx, 1)
-            else:
-                idx = np.broadcast_to(np.arange(kk), s.shape)
-                sk = s
+                idx = idx[:, :max_per_feature]
+            sk = np.take_along_axis(s, idx, 1)
             keep = np.isfinite(sk)
             out_b.append(np.broadcast_to(rows[:, None], idx.shape)[keep])
             out_i.append(cand[idx[keep]])
@@ -164,7 +164,7 @@ def match_wave1(bp: OrientedEdges, image: OrientedEdges, tol: Tolerances = WAVE1
         return Matches(z, z, np.zeros(0))
     mb, mi = np.concatenate(out_b), np.concatenate(out_i)
     ms = np.concatenate(out_s).astype(float)
-    order = np.lexsort((mi, -ms, mb))        # by bp_feature, then best first
+    order = np.argsort(mb, kind="stable")    # by bp_feature; within one, best first
     return Matches(mb[order], mi[order], ms[order])
 
 
