@@ -82,6 +82,14 @@ def test_wave1_with_angle_bins_equals_brute_force():
     np.testing.assert_allclose(np.sort(m.similarity), np.sort(s[ok]), atol=1e-6)
     top = match_wave1(bp, im, max_per_feature=3)
     assert np.bincount(top.bp, minlength=len(bp)).max() <= 3
+    # ordered by bp_feature, best first within one; the k kept are the k best
+    assert np.all(np.diff(top.bp) >= 0)
+    same = np.diff(top.bp) == 0
+    assert np.all(np.diff(top.similarity)[same] <= 0)
+    for b in np.unique(top.bp)[:50]:
+        best = np.sort(np.where(ok[b], s[b], -np.inf))[::-1][:3]
+        np.testing.assert_allclose(top.similarity[top.bp == b], best[np.isfinite(best)],
+                                   atol=1e-6)
 
 
 def test_wave2_finds_the_exact_feature_and_rejects_offsets():

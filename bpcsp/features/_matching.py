@@ -75,6 +75,37 @@ def similarity(bp_x, bp_y, bp_len, bp_ang, im_x, im_y, im_len, im_ang, tol: Tole
     return 1.0 - (d_pos + d_len + d_ang) * (1.0 / 3.0), ok
 
 
+def _wave1_similarity(bp_x, bp_y, bp_len, bp_ang, im_x, im_y, im_len, im_ang,
+                      tol: Tolerances) -> np.ndarray:
+    """:func:`similarity` of (R, 1) bp_features against (C,) image features, -inf out of
+    tolerance, for angles in [0, pi) (OrientedEdges').  The same arithmetic in place on
+    (R, C) buffers, as wave 1 is the largest elementwise job of sense()."""
+    shape = np.broadcast_shapes(np.shape(bp_x), np.shape(im_x))
+    d_pos = np.subtract(im_x, bp_x, out=np.empty(shape, np.result_type(im_x, bp_x)))
+    np.multiply(d_pos, d_pos, out=d_pos)
+    tmp = np.subtract(im_y, bp_y, out=np.empty_like(d_pos))
+    np.multiply(tmp, tmp, out=tmp)
+    d_pos += tmp
+    np.sqrt(d_pos, out=d_pos)
+    d_pos *= 1.0 / tol.position                               # position, in tolerances
+    bad = d_pos > 1.0
+    np.subtract(im_len, bp_len, out=tmp)
+    np.abs(tmp, out=tmp)
+    tmp *= 1.0 / (np.maximum(bp_len, 1e-12) * tol.length)     # length, in tolerances
+    bad |= tmp > 1.0
+    d_pos += tmp
+    np.subtract(im_ang, bp_ang, out=tmp)
+    np.abs(tmp, out=tmp)                                      # < pi for angles in [0, pi)
+    np.minimum(tmp, np.pi - tmp, out=tmp)
+    tmp *= 1.0 / tol.angle                                    # angle, in tolerances
+    bad |= tmp > 1.0
+    d_pos += tmp
+    d_pos *= -1.0 / 3.0
+    d_pos += 1.0
+    d_pos[bad] = -np.inf
+    return d_pos
+
+
 @dataclass(frozen=True, eq=False)
 class Matches:
     """Matches between bp_features and image features, struct-of-arrays.
@@ -145,9 +176,8 @@ def match_wave1(bp: OrientedEdges, image: OrientedEdges, tol: Tolerances = WAVE1
         cx, cy, cl, ca = ix[cand], iy[cand], il[cand], ia[cand]
         for start in range(0, len(rows_all), chunk):
             rows = rows_all[start:start + chunk]
-            s, ok = similarity(bx[rows, None], by[rows, None], bl[rows, None], ba[rows, None],
-                               cx, cy, cl, ca, tol)
-            s = np.where(ok, s, -np.inf)
+            s = _wave1_similarity(bx[rows, None], by[rows, None], bl[rows, None],
+                                  ba[rows, None], cx, cy, cl, ca, tol)
             kk = s.shape[1]
             # each row best first, so that the rows need only be put in bp_feature
             # order at the end (an integer sort, not a three-key lexsort)
