@@ -120,7 +120,7 @@ def detect_baseline(image, model: ObjectModel, camera: Camera, camera_in_base: P
     rejected candidates with the failed constraint, counts and per-step times.
     """
     p = params or BaselineParams()
-    validator = validator or NoValidator()
+    validator = NoValidator() if validator is None else validator
     if len(model.points) != 4:
         raise ValueError(f"the baseline needs a 4-point model; {model.name} has "
                          f"{len(model.points)}")

@@ -342,7 +342,7 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
     References: thesis 4.3; DESIGN.md 4 and 8.
     """
     p = params or SenseParams()
-    validator = validator or NoValidator()
+    validator = NoValidator() if validator is None else validator
     timer = _Timer()
     cam = primed.camera
     width = float(cam.width)
@@ -733,12 +733,18 @@ def _primed_roi(primed: BackProjections, p: SenseParams):
     if not p.feature_roi or len(primed) == 0:
         return None
     uv = primed.uv.reshape(-1, len(primed.model.points), 2)
-    ok = np.all(np.isfinite(uv), axis=(1, 2))
-    if not ok.any():
-        return None
-    uv = uv[ok]
-    lo, hi = uv.min(axis=(0, 1)), uv.max(axis=(0, 1))
-    extent = float(np.max(uv.max(1) - uv.min(1)))
+    if not np.isfinite(uv).all():                     # prime keeps visible ones only
+        uv = uv[np.all(np.isfinite(uv), axis=(1, 2))]
+        if len(uv) == 0:
+            return None
+    # 1-D reductions per coordinate and point: numpy's reductions over a short inner
+    # axis ((N, 2) along 0, (N, 4) along 1) cost ~20x more
+    x, y = uv[..., 0], uv[..., 1]
+    lo, hi = np.array([x.min(), y.min()]), np.array([x.max(), y.max()])
+    extent = 0.0
+    for c in (x, y):
+        cols = [c[:, k] for k in range(c.shape[1])]
+        extent = max(extent, float((np.maximum.reduce(cols) - np.minimum.reduce(cols)).max()))
     margin = p.roi_margin_px + 0.5 * extent
     return (lo[0] - margin, lo[1] - margin, hi[0] + margin + 1, hi[1] + margin + 1)
 

@@ -9,6 +9,7 @@ endpoints are also kept in pixels for refinement and drawing.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from itertools import chain
 
 import cv2
 import numpy as np
@@ -413,9 +414,9 @@ def _merge_duplicates(p1: np.ndarray, p2: np.ndarray, dist_px: float, angle_deg:
     # candidate pairs (i covers j): j's midpoint within i's half-length (+ slack) of i's
     tree = cKDTree(mid)
     near = tree.query_ball_point(mid, 0.5 * length + 2 * dist_px + 1e-6)
-    counts = np.fromiter((len(n) for n in near), int, m)
+    counts = np.fromiter(map(len, near), int, m)
     i = np.repeat(np.arange(m), counts)
-    j = np.fromiter((k for n in near for k in n), int, int(counts.sum()))
+    j = np.fromiter(chain.from_iterable(near), int, int(counts.sum()))
     da = np.abs(ang[i] - ang[j])
     da = np.minimum(da, np.pi - da)
     rel = mid[j] - mid[i]
