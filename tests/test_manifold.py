@@ -57,10 +57,12 @@ def test_similarity_start_reproduces_the_2d_fit(x, y, z, yaw, scale, du, dv):
     # the identity fit is the back-projection itself
     same = params_from_similarity(CAM, CIB, MODEL.points, theta, np.ones(1), np.zeros((1, 2)))
     assert np.allclose(same, theta, atol=1e-9)
-    # from there, the fitted outline (a similarity of a projection) is fitted well
+    # from there, the fitted outline (a similarity of a projection, not always an
+    # upright projection itself) is fitted in a few iterations as well as in many
     target = scale * uv + shift[:, None, :]
-    fitted, rms = solve_upright(CAM, CIB, MODEL.points, target, start, iterations=4)
-    assert rms[0] < 0.05 * np.ptp(target[0], axis=0).max() + 0.5
+    _, rms4 = solve_upright(CAM, CIB, MODEL.points, target, start, iterations=4)
+    _, rms40 = solve_upright(CAM, CIB, MODEL.points, target, start, iterations=40)
+    assert rms4[0] <= rms40[0] + 0.05
 
 
 @settings(max_examples=40, deadline=None)

@@ -710,12 +710,21 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
     timer.lap("refinement")
 
     rejected = []
+    # rejected fits: camera-frame poses and corners in one batch
+    fit_idx = [i for i in rejected_idx if not isinstance(i, Detection)]
+    if fit_idx:
+        rej_poses = poses_base[np.asarray(fit_idx)]
+        rej_cam = primed.camera_in_base.inverse().compose(rej_poses)
+        rej_corners = cam.project_points(rej_cam.apply(model.points))
+    k = 0
     for i in rejected_idx:
         if isinstance(i, Detection):
             rejected.append(i)
             continue
-        d = _make_detection(entity, poses_base[i], primed, i, fit_owner, strength, fitted_px,
-                            best, imf, p, None, float("nan"), rescore=False)
+        d = _make_detection(entity, rej_poses[k], primed, i, fit_owner, strength, fitted_px,
+                            best, imf, p, None, float("nan"), rescore=False,
+                            pose_c=rej_cam[k], corners=rej_corners[k])
+        k += 1
         d.valid, d.reason = False, reason_of(i)
         rejected.append(d)
     counts["accepted"] = len(detections)
