@@ -400,6 +400,8 @@ def refine_on_edges_batch(camera: Camera, camera_in_base: Pose, points: np.ndarr
     active = np.ones(n_c, bool)
     h = 1e-6 * q_sigma
     prev_assoc = None
+    converged = False
+    last = None
     for rnd in range(rounds):
         uv = project_params(camera, camera_in_base, points, theta)
         active &= np.all(np.isfinite(uv), axis=(1, 2))
@@ -414,8 +416,9 @@ def refine_on_edges_batch(camera: Camera, camera_in_base: Pose, points: np.ndarr
         if not active.any():
             break
         assoc = np.stack([cc, seg, edge])
-        if prev_assoc is not None and prev_assoc.shape == assoc.shape and \
-                np.array_equal(prev_assoc, assoc):
+        same = prev_assoc is not None and prev_assoc.shape == assoc.shape and \
+            np.array_equal(prev_assoc, assoc)
+        if same and converged:
             break                     # the same associations: the same least-squares optimum
         prev_assoc = assoc
         act = np.flatnonzero(active)
@@ -532,8 +535,16 @@ def refine_on_edges_batch(camera: Camera, camera_in_base: Pose, points: np.ndarr
             done |= (better & small) | (~better & (lam > 1.0))
             if done.all():
                 break
+        converged = bool(done.all())
         theta = start + q @ basis.T
+        last = (theta, cc, seg, edge, seg_pts, act)
+        if same:
+            break
+    if last is not None:
+        # fit statistics of the last round's associations
+        theta, cc, seg, edge, seg_pts, act = last
         uvm = project_params(camera, camera_in_base, points, theta)      # (C, P, 2)
+        ia, ib = edges[edge, 0], edges[edge, 1]
         a = uvm[cc, ia]
         de = uvm[cc, ib] - a
         le = np.maximum(np.linalg.norm(de, axis=1), 1e-9)
