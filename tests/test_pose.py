@@ -369,6 +369,12 @@ def test_batch_indexing_and_concatenate():
     np.testing.assert_array_equal(cat.xyz, batch.xyz)
     np.testing.assert_array_equal(cat.quat_xyzw, batch.quat_xyzw)
     assert_batch_close(PoseArray.from_pose(batch[0], 3), [batch[0]] * 3)
+    # elements and sub-batches are read-only copies (they skip the second check)
+    one, part = batch[1], batch[[0, 3]]
+    for arr in (one.xyz, one.quat_xyzw, part.xyz, part.quat_xyzw):
+        assert not arr.flags.writeable
+    assert part.xyz.shape == (2, 3) and part.quat_xyzw.shape == (2, 4)
+    assert batch[[]].xyz.shape == (0, 3)
 
 
 def test_empty_batch():

@@ -92,6 +92,15 @@ class Pose:
         object.__setattr__(self, "xyz", _readonly(xyz))
         object.__setattr__(self, "quat_xyzw", _readonly(q))
 
+    @classmethod
+    def _trusted(cls, xyz: np.ndarray, quat: np.ndarray) -> "Pose":
+        """A Pose of values that are already checked (an element of a PoseArray):
+        no validation, only read-only copies."""
+        p = object.__new__(cls)
+        object.__setattr__(p, "xyz", _readonly(xyz))
+        object.__setattr__(p, "quat_xyzw", _readonly(quat))
+        return p
+
     # construction -------------------------------------------------------------
     @classmethod
     def identity(cls) -> "Pose":
@@ -240,6 +249,13 @@ class PoseArray:
         self._quat = _readonly(q)
         self._rot = None
 
+    @classmethod
+    def _trusted(cls, xyz: np.ndarray, quat: np.ndarray) -> "PoseArray":
+        """A PoseArray of (N, 3) and (N, 4) values that are already checked."""
+        p = object.__new__(cls)
+        p._xyz, p._quat, p._rot = _readonly(xyz), _readonly(quat), None
+        return p
+
     # construction -------------------------------------------------------------
     @classmethod
     def empty(cls) -> "PoseArray":
@@ -342,9 +358,11 @@ class PoseArray:
         return np.array(self._xyz)
 
     def __getitem__(self, index) -> "Pose | PoseArray":
+        # elements of a checked batch need no second check
         if isinstance(index, (int, np.integer)):
-            return Pose(self._xyz[index], self._quat[index])
-        return PoseArray(self._xyz[index], self._quat[index])
+            return Pose._trusted(self._xyz[index], self._quat[index])
+        return PoseArray._trusted(self._xyz[index].reshape(-1, 3),
+                                  self._quat[index].reshape(-1, 4))
 
     def __iter__(self) -> Iterator[Pose]:
         for i in range(len(self)):
