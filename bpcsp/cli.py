@@ -68,6 +68,13 @@ def _camera_from_args(args):
     return camera, pose
 
 
+def _fallback_arg(parser, scope: str = "") -> None:
+    parser.add_argument("--fallback", choices=("no-wall", "always", "never"), default="no-wall",
+                        help="when to search a target on its unbound pose space" + scope +
+                             ": only when no wall is found (default), also when it is not "
+                             "found on the wall, or never")
+
+
 def _cmd_detect(args) -> int:
     from .io import read_image
     from .pipeline import Detector, output_line, read_manifest
@@ -82,7 +89,7 @@ def _cmd_detect(args) -> int:
         n_err = 0
         records = run_batch(lines, base, method=args.method, jobs=args.jobs,
                             scheduler=args.scheduler, timing=not args.no_timing,
-                            ontology=tuple(args.ontology or ()))
+                            ontology=tuple(args.ontology or ()), fallback=args.fallback)
         with open(args.out, "w") as out:
             for rec in _progress(records, args.progress, "detect"):
                 n_err += "error" in rec
@@ -276,7 +283,8 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--target", default="outlet")
     d.add_argument("--method", default="priming",
                    choices=["priming", "priming-thesis", "baseline", "priming+wall"],
-                   help="priming+wall: batch mode only (hierarchical search)")
+                   help="priming+wall: the hierarchical search, wall first (as bpcsp search "
+                        "with --targets wall,TARGET)")
     d.add_argument("--json", action="store_true", help="print JSON with the step record")
     d.add_argument("--draw", metavar="OUT.png", help="write an annotated picture")
     d.add_argument("--batch", metavar="MANIFEST.jsonl", help="run every line of a manifest")
@@ -287,16 +295,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="batch: run on a Dask distributed scheduler (tcp://host:port)")
     d.add_argument("--no-timing", action="store_true",
                    help="batch: leave timing_ms out (byte-reproducible output)")
+    _fallback_arg(d, " (with --method priming+wall)")
     d.set_defaults(func=_cmd_detect)
 
     se = sub.add_parser("search", help="hierarchical search: wall first, then its objects")
     se.add_argument("image")
     _camera_args(se)
     se.add_argument("--targets", default="wall,outlet")
-    se.add_argument("--fallback", choices=("no-wall", "always", "never"), default="no-wall",
-                    help="when to search a target on its unbound pose space: only when no "
-                         "wall is found (default), also when it is not found on the wall, "
-                         "or never")
+    _fallback_arg(se)
     se.add_argument("--json", action="store_true")
     se.add_argument("--draw", metavar="OUT.png")
     se.set_defaults(func=_cmd_search)

@@ -226,7 +226,7 @@ class BatchDetector:
     """
 
     def __init__(self, method: str = "priming", *, params=None, samples_fn=None,
-                 fraction: float = 0.5, ontology=None):
+                 fraction: float = 0.5, ontology=None, fallback: str = "no-wall"):
         if method not in BATCH_METHODS:
             raise InputError(f"unknown method {method!r}; expected one of "
                              f"{', '.join(BATCH_METHODS)}", field="method")
@@ -235,6 +235,7 @@ class BatchDetector:
         self.samples_fn = samples_fn
         self.fraction = fraction
         self.ontology = ontology
+        self.fallback = fallback          # priming+wall: see bpcsp.search.search
         self._cameras: dict[str, Camera] = {}
         self._detectors: dict[tuple, Detector] = {}
 
@@ -294,7 +295,7 @@ class BatchDetector:
 
         camera = self._camera(camera_path)
         res = search(image, camera, cam_in_base, targets=("wall", target), params=self.params,
-                     fraction=self.fraction, ontology=self.ontology)
+                     fraction=self.fraction, ontology=self.ontology, fallback=self.fallback)
         result = res.results[target]
         timing = {"read": t_read, "wall": res.times_ms.get("wall", 0.0),
                   "prime": res.times_ms.get(target, 0.0) - sum(result.times_ms.values())}
@@ -326,16 +327,16 @@ _WORKER_DETECTORS: dict = {}
 
 
 def _process_chunk(method: str, base_dir: str, lines: list, timing: bool,
-                   ontology: tuple = ()) -> list:
+                   ontology: tuple = (), fallback: str = "no-wall") -> list:
     """Worker entry point: one BatchDetector per process and method (primes reused)."""
     import cv2
 
     cv2.setNumThreads(1)      # one process per core: OpenCV threads would only compete
-    det = _WORKER_DETECTORS.get((method, ontology))
+    det = _WORKER_DETECTORS.get((method, ontology, fallback))
     if det is None:
-        det = _WORKER_DETECTORS[(method, ontology)] = BatchDetector(
+        det = _WORKER_DETECTORS[(method, ontology, fallback)] = BatchDetector(
             method=method, ontology=load_ontology("residential", *ontology) if ontology
-            else None)
+            else None, fallback=fallback)
     out = []
     for line in lines:
         rec = ({"image": None, "error": line["_error"]} if "_error" in line
@@ -348,7 +349,7 @@ def _process_chunk(method: str, base_dir: str, lines: list, timing: bool,
 
 def run_batch(lines: list, base_dir, *, method: str = "priming", jobs: int = 1,
               scheduler: str | None = None, chunk: int = 8, timing: bool = True,
-              ontology: tuple = ()):
+              ontology: tuple = (), fallback: str = "no-wall"):
     """Process manifest lines in order, yielding one output record per line.
 
     ``jobs > 1`` runs chunks on a local process pool; ``scheduler`` ("tcp://host:port"
@@ -370,7 +371,7 @@ def run_batch(lines: list, base_dir, *, method: str = "priming", jobs: int = 1,
         try:
             futures = client.map(_process_chunk, [method] * len(chunks), [base] * len(chunks),
                                  chunks, [timing] * len(chunks), [ontology] * len(chunks),
-                                 pure=False)
+                                 [fallback] * len(chunks), pure=False)
             for fut in futures:
                 yield from fut.result()
         finally:
@@ -379,12 +380,13 @@ def run_batch(lines: list, base_dir, *, method: str = "priming", jobs: int = 1,
         return
     if jobs == 1:
         for c in chunks:
-            yield from _process_chunk(method, base, c, timing, ontology)
+            yield from _process_chunk(method, base, c, timing, ontology, fallback)
         return
     import concurrent.futures as cf
     import multiprocessing
 
     with cf.ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
         for recs in pool.map(_process_chunk, [method] * len(chunks), [base] * len(chunks),
-                             chunks, [timing] * len(chunks), [ontology] * len(chunks)):
+                             chunks, [timing] * len(chunks), [ontology] * len(chunks),
+                             [fallback] * len(chunks)):
             yield from recs

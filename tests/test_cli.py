@@ -159,3 +159,20 @@ def test_console_script_runs_as_a_process(scene_dir):
                           capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+
+
+def test_detect_method_priming_wall_runs_the_hierarchical_search(capsys):
+    """`detect --method priming+wall` on the bundled scene: the wall first, then the
+    outlet on it, at the ground truth (1.898, 0.000, 0.305) m within 1 cm."""
+    data = ROOT / "examples" / "data"
+    code, out, err = _run(capsys, "detect", str(data / "outlet_decoys.png"), "--camera",
+                          str(data / "camera_info.yaml"), "--urdf",
+                          str(ROOT / "bpcsp" / "data" / "thesis_robot.urdf"),
+                          "--method", "priming+wall", "--fallback", "always", "--json")
+    assert code == 0, err
+    rec = json.loads(out)
+    by_entity = {}
+    for d in rec["detections"]:
+        by_entity.setdefault(d["entity"], []).append(d)
+    assert len(by_entity["wall"]) == 1 and len(by_entity["outlet"]) == 1
+    assert np.linalg.norm(np.subtract(by_entity["outlet"][0]["xyz"], [1.898, 0.0, 0.305])) < 0.01
