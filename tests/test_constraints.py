@@ -147,3 +147,30 @@ def test_pose_breaking_one_relation_fails_naming_it(onto, view, change, relation
     res = ps.check(PoseArray.from_poses([bad]))
     assert not res.ok[0]
     assert relation in res.failed[0] and relation in res.reasons[0]
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2 ** 31 - 1), far=st.floats(0.5, 4.0))
+def test_line_space_in_closed_form_equals_the_convex_programs(seed, far):
+    """A bound wall's pose space is an interval: its closed-form bounds and Chebyshev
+    centre equal cvxpy's (the programs the plane case still solves)."""
+    from bpcsp.constraints._pose_space import _Interval, _Programs
+
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(5, 1))
+    ang = rng.uniform(0, 2 * np.pi)
+    vals = dict(A=A, b=rng.normal(size=5) + 1.0, norms=np.abs(A[:, 0]), a=rng.normal(size=2),
+                d=np.array([[np.cos(ang)], [np.sin(ang)]]), c=rng.normal(size=2), far=far)
+    ref, fast = _Programs(1, 5), _Interval()
+    ref.set(**vals)
+    fast.set(**vals)
+    for which in ("centre", ("min", 0), ("max", 0)):
+        r, f = ref.solve(which), fast.solve(which)
+        if r is None or f is None:
+            # both empty, or the solver's marginal case: a radius of ~0
+            assert (r is None or r[1] < 1e-6) and (f is None or f[1] < 1e-6)
+            continue
+        if which == "centre":
+            assert f[1] == pytest.approx(r[1], abs=1e-5)
+        else:
+            assert f[0][0] == pytest.approx(r[0][0], abs=1e-6)

@@ -157,6 +157,75 @@ class _Programs:
         return np.array(self.v.value, float), float(0.0 if r is None else r)
 
 
+class _Interval:
+    """The same programs for a one-dimensional space (the line along a bound wall), in
+    closed form: {s : A s <= b} is an interval, |a + d s - c| <= far a quadratic
+    inequality in s, so the bounds are the ends of their intersection and the Chebyshev
+    centre maximises a concave function of one variable.  No solver, ~50 us instead of
+    three cvxpy solves (~7 ms) per bound wall."""
+
+    def set(self, **values):
+        v = {k: np.asarray(x, float) for k, x in values.items()}
+        self.A, self.b = v["A"].reshape(-1), v["b"].reshape(-1)
+        self.a, self.d, self.c = v["a"].reshape(2), v["d"].reshape(2), v["c"].reshape(2)
+        self.far = float(v["far"])
+
+    def _interval(self):
+        """(lo, hi) of the feasible s, or None when empty; +-inf where unbounded."""
+        A, b = self.A, self.b
+        eps = 1e-12
+        if np.any((np.abs(A) <= eps) & (b < 0)):
+            return None
+        with np.errstate(divide="ignore"):
+            ratio = b / np.where(np.abs(A) > eps, A, np.nan)
+        lo = float(np.max(ratio[A < -eps], initial=-np.inf))
+        hi = float(np.min(ratio[A > eps], initial=np.inf))
+        e = self.a - self.c
+        dd, ed, ee = float(self.d @ self.d), float(e @ self.d), float(e @ e)
+        if dd > eps:
+            disc = ed * ed - dd * (ee - self.far ** 2)
+            if disc < 0:
+                return None
+            root = np.sqrt(disc)
+            lo, hi = max(lo, (-ed - root) / dd), min(hi, (-ed + root) / dd)
+        elif ee > self.far ** 2:
+            return None
+        return (lo, hi) if lo <= hi else None
+
+    def _radius(self, s):
+        """Chebyshev radius at s (...): distance to the nearest linear bound (in the
+        constraints' own norms) or to the range circle."""
+        s = np.asarray(s, float)[..., None]
+        nrm = np.maximum(np.abs(self.A), 1e-300)
+        lin = np.min((self.b - self.A * s) / nrm, axis=-1)
+        xy = self.a + self.d * s
+        disc = self.far - np.hypot(xy[..., 0] - self.c[0], xy[..., 1] - self.c[1])
+        return np.minimum(lin, disc)
+
+    def solve(self, which):
+        iv = self._interval()
+        if iv is None:
+            return None
+        lo, hi = iv
+        if which == ("min", 0):
+            return (np.array([lo]), 0.0) if np.isfinite(lo) else None
+        if which == ("max", 0):
+            return (np.array([hi]), 0.0) if np.isfinite(hi) else None
+        if not (np.isfinite(lo) and np.isfinite(hi)):
+            return None                   # unbounded: as the solver reports it
+        # the radius is concave in s: a grid, then a finer grid around its best point
+        s = np.linspace(lo, hi, 201)
+        for _ in range(3):
+            r = self._radius(s)
+            j = int(np.argmax(r))
+            step = s[1] - s[0]
+            best = (float(s[j]), float(r[j]))
+            s = np.linspace(max(lo, s[j] - step), min(hi, s[j] + step), 201)
+        if best[1] < 0:
+            return None
+        return np.array([best[0]]), best[1]
+
+
 _PROGRAMS = threading.local()
 
 
@@ -166,7 +235,7 @@ def _programs(k: int, n: int) -> _Programs:
     if cache is None:
         cache = _PROGRAMS.cache = {}
     if (k, n) not in cache:
-        cache[(k, n)] = _Programs(k, n)
+        cache[(k, n)] = _Interval() if k == 1 else _Programs(k, n)
     return cache[(k, n)]
 
 
@@ -395,14 +464,23 @@ class PoseSpace:
         rng = np.linalg.norm(a[None] + dense[:, None] * d[None] - self.camera_in_base.xyz,
                              axis=1)
         # walk along the line: a new sample once the image moved step_px or the range
-        # (scale) changed by the ratio
+        # (scale) changed by the ratio -- a jump per kept sample, not a Python step per
+        # dense point (the arc length only grows: the first index past step_px is a
+        # searchsorted; the range is not monotone along a line: the first index whose
+        # log-range left the band)
+        log_r, log_q = np.log(rng), np.log(ratio)
         keep = [0]
-        for k in range(1, len(dense)):
+        n = len(dense)
+        while True:
             j = keep[-1]
-            if arc[k] - arc[j] >= step_px or max(rng[k] / rng[j], rng[j] / rng[k]) >= ratio:
-                keep.append(k)
-        if keep[-1] != len(dense) - 1:
-            keep.append(len(dense) - 1)
+            k_arc = int(np.searchsorted(arc, arc[j] + step_px, side="left"))
+            tail = np.flatnonzero(np.abs(log_r[j + 1:min(k_arc, n)] - log_r[j]) >= log_q)
+            k = j + 1 + int(tail[0]) if len(tail) else k_arc
+            if k >= n:
+                break
+            keep.append(k)
+        if keep[-1] != n - 1:
+            keep.append(n - 1)
         s = dense[keep]
         pos = a[None] + s[:, None] * d[None]
         yaw = np.full(len(s), self.wall.euler[0])
