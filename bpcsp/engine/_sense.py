@@ -410,24 +410,7 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
         # dropped before wave 2 (step 6 would reject them anyway, at a higher cost)
         tol_z = getattr(validator, "height_tol", 0.0) or 0.0
         if tol_z > 0:
-            owners, inv = np.unique(fit_owner, return_inverse=True)
-            th_bp = params_from_poses(primed.poses_base[owners])
-            eps = 1e-3
-            shifted = np.concatenate([th_bp, th_bp + eps * np.r_[d_line[:2], 0, 0],
-                                      th_bp + eps * np.array([0, 0, 1.0, 0])])
-            centre = project_params(cam, primed.camera_in_base, model.points.mean(0)[None],
-                                    shifted)[:, 0].reshape(3, len(owners), 2)
-            jac = np.stack([centre[1] - centre[0], centre[2] - centre[0]], -1) / eps  # (B,2,2)
-            c_bp = primed.uv[fit_owner].mean(1)                           # (F, 2) px
-            disp = (scale[:, None] - 1.0) * c_bp + np.stack([tx, ty], 1) * width
-            with np.errstate(invalid="ignore"):
-                sz = np.linalg.solve(jac[inv], disp[..., None])[..., 0]
-            # where the wall recedes steeply (seen nearly edge-on) moving along it
-            # looks like moving up: the centre then cannot tell s from z and only
-            # the (s, z) solve on the whole outline (its scale) can
-            js, jz = jac[inv][..., 0], jac[inv][..., 1]
-            sin_sz = np.abs(js[:, 0] * jz[:, 1] - js[:, 1] * jz[:, 0]) / np.maximum(
-                np.linalg.norm(js, axis=1) * np.linalg.norm(jz, axis=1), 1e-12)
+            sz, sin_sz = _line_offsets(primed, d_line, fit_owner, scale, tx, ty, width)
             # the band: the relaxed height tolerance plus the object's own height, as a
             # fit made from one partly hidden edge can put the outline's centre off by
             # up to that much
@@ -489,8 +472,16 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
         theta_held[:, 3] = wall.euler[0]
         if nominal is not None:
             theta_held[:, 2] = nominal
+        start = theta_held.copy()
+        if len(fit_owner):
+            # the solve starts moved by the fit's own (s, z) offset, where the image
+            # tells s from z: two or three iterations instead of five
+            sz, sin_sz = _line_offsets(primed, d_line, fit_owner, scale, tx, ty, width)
+            use = np.all(np.isfinite(sz), axis=1) & (sin_sz >= np.sin(np.radians(30)))
+            start[:, :2] += np.where(use, sz[:, 0], 0.0)[:, None] * d[:2]
+            start[:, 2] += np.where(use, sz[:, 1], 0.0)
         theta, _ = solve_upright(cam, primed.camera_in_base, model.points, fitted_px,
-                                 theta_held, basis=np.c_[on_wall_basis, [0, 0, 1, 0]])
+                                 start, basis=np.c_[on_wall_basis, [0, 0, 1, 0]])
         theta_held[:, :2] = theta[:, :2]
         if nominal is None:
             theta_held = theta.copy()
@@ -730,6 +721,30 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
     counts["accepted"] = len(detections)
     counts["rejected"] = len(rejected)
     return SenseResult(detections, rejected, counts, timer.times, imf, refinements)
+
+
+def _line_offsets(primed: BackProjections, d_line, fit_owner, scale, tx, ty, width):
+    """(s, z) offsets (F, 2) on a bound wall's plane that move each fit's back-projection
+    to the fit (its centre's image displacement in the local (s, z) image basis), and
+    the sine of the angle between the s and z image directions (F,): near 0 where the
+    wall recedes steeply and moving along it looks like moving up."""
+    cam, model = primed.camera, primed.model
+    owners, inv = np.unique(fit_owner, return_inverse=True)
+    th_bp = params_from_poses(primed.poses_base[owners])
+    eps = 1e-3
+    shifted = np.concatenate([th_bp, th_bp + eps * np.r_[d_line[:2], 0, 0],
+                              th_bp + eps * np.array([0, 0, 1.0, 0])])
+    centre = project_params(cam, primed.camera_in_base, model.points.mean(0)[None],
+                            shifted)[:, 0].reshape(3, len(owners), 2)
+    jac = np.stack([centre[1] - centre[0], centre[2] - centre[0]], -1)[inv] / eps  # (F,2,2)
+    c_bp = primed.uv[fit_owner].mean(1)                                   # (F, 2) px
+    disp = (scale[:, None] - 1.0) * c_bp + np.stack([tx, ty], 1) * width
+    with np.errstate(invalid="ignore"):
+        sz = np.linalg.solve(jac, disp[..., None])[..., 0]
+    js, jz = jac[..., 0], jac[..., 1]
+    sin_sz = np.abs(js[:, 0] * jz[:, 1] - js[:, 1] * jz[:, 0]) / np.maximum(
+        np.linalg.norm(js, axis=1) * np.linalg.norm(jz, axis=1), 1e-12)
+    return sz, sin_sz
 
 
 def _reason(check_result, i: int) -> str:
