@@ -66,7 +66,8 @@ class InView(Constraint):
     name: str = "in_view(camera)"
 
     def residual(self, poses, camera_in_base=None):
-        cam_pts = camera_in_base.inverse().apply(poses.xyz)
+        # R^T (p - t): the camera frame of base_link points without building the inverse
+        cam_pts = (poses.xyz - camera_in_base.xyz) @ camera_in_base.rotation.as_matrix()
         uv = self.camera.project_points(cam_pts)
         return uv
 

@@ -12,6 +12,7 @@ References: thesis section 3.1.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Iterator
 
 import numpy as np
@@ -135,8 +136,9 @@ class Pose:
         return cls(tvec, Rotation.from_rotvec(rvec).as_quat())
 
     # views --------------------------------------------------------------------
-    @property
+    @cached_property
     def rotation(self) -> Rotation:
+        # a Pose is immutable: its Rotation is built once (scipy objects cost ~10 us)
         return Rotation.from_quat(self.quat_xyzw)
 
     @property
@@ -171,13 +173,14 @@ class Pose:
         if isinstance(other, PoseArray):
             return PoseArray.from_pose(self, len(other)).compose(other)
         r = self.rotation
-        return Pose(self.xyz + r.apply(np.array(other.xyz)), (r * other.rotation).as_quat())
+        return Pose._trusted(self.xyz + r.apply(np.array(other.xyz)),
+                             (r * other.rotation).as_quat())
 
     __matmul__ = compose
 
     def inverse(self) -> "Pose":
         r_inv = self.rotation.inv()
-        return Pose(-r_inv.apply(np.array(self.xyz)), r_inv.as_quat())
+        return Pose._trusted(-r_inv.apply(np.array(self.xyz)), r_inv.as_quat())
 
     def between(self, other: "Pose") -> "Pose":
         """The pose of ``other`` expressed in ``self``'s frame: ``self⁻¹ ∘ other``."""
@@ -376,13 +379,13 @@ class PoseArray:
         if isinstance(other, Pose):
             t = self._xyz + self.rotations.apply(np.array(other.xyz)).reshape(-1, 3)
             q = (self.rotations * other.rotation).as_quat().reshape(-1, 4)
-            return PoseArray(t, q)
+            return PoseArray._trusted(t, q)
         if len(other) != len(self):
             raise InputError(f"cannot compose {len(self)} poses with {len(other)}",
                              field="PoseArray.compose")
         t = self._xyz + self.rotations.apply(np.array(other.xyz)).reshape(-1, 3)
         q = (self.rotations * other.rotations).as_quat().reshape(-1, 4)
-        return PoseArray(t, q)
+        return PoseArray._trusted(t, q)
 
     def __matmul__(self, other):
         return self.compose(other)
@@ -396,8 +399,8 @@ class PoseArray:
         if len(self) == 0:
             return PoseArray.empty()
         r_inv = self.rotations.inv()
-        return PoseArray(-r_inv.apply(np.array(self._xyz)).reshape(-1, 3),
-                         r_inv.as_quat().reshape(-1, 4))
+        return PoseArray._trusted(-r_inv.apply(np.array(self._xyz)).reshape(-1, 3),
+                                  r_inv.as_quat().reshape(-1, 4))
 
     def apply(self, points) -> np.ndarray:
         """Map model points ``(P, 3)`` through every pose: returns ``(N, P, 3)``.
