@@ -98,7 +98,11 @@ class SenseParams:
         box of every back-projection's outline, widened by ``roi_margin_px`` plus half
         the largest outline (a fit may move its back-projection that far and stay in
         the pose space).  An edge outside it can support no detection; with a wall
-        bound the box is a band along the wall.  False: the whole image (thesis).
+        bound the box is a band along the wall.  It also keeps only image edges whose
+        direction some bp_feature has (within the wave tolerances, the 8 degrees the
+        sub-pixel fit may turn an edge and ``orientation_margin_deg`` for the pose
+        refinement): on a bound wall the outline's edges run in a few directions.
+        False: the whole image, every direction (thesis).
     line_pairing : {"both", "first-order", "pairs"}
         How fits are made on a bound wall, where the pose space is a line and each
         back-projection's scale is known: "first-order" makes one fit per wave-1
@@ -145,6 +149,7 @@ class SenseParams:
     score_dist_px: float = 2.5
     feature_roi: bool = True
     roi_margin_px: float = 24.0
+    orientation_margin_deg: float = 5.0
     edges: EdgeParams = field(default_factory=EdgeParams)
 
     def __post_init__(self):
@@ -354,7 +359,8 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
 
     # 1. image features ---------------------------------------------------------
     if image_features is None:
-        image_features = extract_oriented_edges(image, p.edges, roi=_primed_roi(primed, p))
+        image_features = extract_oriented_edges(image, p.edges, roi=_primed_roi(primed, p),
+                                                orientations=_primed_orientations(primed, p))
     if image is not None:
         h, w = np.shape(image)[:2]
         if (w, h) != (cam.width, cam.height):
@@ -752,6 +758,25 @@ def _reason(check_result, i: int) -> str:
     ConstraintSet's), else taken from its list."""
     one = getattr(check_result, "reason", None)
     return one(i) if callable(one) else check_result.reasons[i]
+
+
+def _primed_orientations(primed: BackProjections, p: SenseParams):
+    """(180,) bool: the 1-degree direction bins image edges need to match a
+    bp_feature -- within the wave tolerances, plus the 8 degrees the sub-pixel
+    refinement may turn an edge and ``orientation_margin_deg`` for the pose refinement
+    -- or None for all (``feature_roi`` off, or every direction wanted anyway)."""
+    if not p.feature_roi or len(primed) == 0:
+        return None
+    ang = np.degrees(np.asarray(primed.bp_features.angle)) % 180.0
+    hist = np.bincount(np.minimum(ang.astype(int), 179), minlength=180) > 0
+    reach = int(np.ceil(max(p.wave1.angle_deg, p.wave2.angle_deg) + 8.0
+                        + p.orientation_margin_deg))
+    if reach >= 90:
+        return None
+    want = np.zeros(180, bool)
+    for k in np.flatnonzero(hist):
+        want[np.arange(k - reach, k + reach + 1) % 180] = True
+    return None if want.all() else want
 
 
 def _primed_roi(primed: BackProjections, p: SenseParams):

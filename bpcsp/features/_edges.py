@@ -170,7 +170,7 @@ def edges_from_projection(uv: np.ndarray, edges: np.ndarray, image_width: float
 
 
 def extract_oriented_edges(image, params: EdgeParams | None = None, *, roi=None,
-                           **overrides) -> OrientedEdges:
+                           orientations=None, **overrides) -> OrientedEdges:
     """Oriented edges of an image (thesis 3.4).
 
     Parameters
@@ -181,6 +181,11 @@ def extract_oriented_edges(image, params: EdgeParams | None = None, *, roi=None,
     roi : (x0, y0, x1, y1), optional
         Only this pixel rectangle is searched (priming knows where the object can be);
         positions stay in full-image pixels and are normalised by the full width.
+    orientations : (180,) bool array, optional
+        Which 1-degree bins of edge direction (modulo 180 degrees) are wanted (priming
+        also knows how the object's edges can run); polygon edges in other bins are
+        dropped before the sub-pixel refinement, which turns an edge by at most 8
+        degrees (so a caller widens its bins by that much).
     **overrides
         Fields of :class:`EdgeParams` to override.
 
@@ -247,6 +252,11 @@ def extract_oriented_edges(image, params: EdgeParams | None = None, *, roi=None,
     # half-pixel convention of findContours (pixel centres)
     keep = np.hypot(*(p2 - p1).T) >= params.min_length_px
     p1, p2, owner = p1[keep], p2[keep], owner[keep]
+    if orientations is not None:
+        d = p2 - p1
+        deg = np.degrees(np.arctan2(d[:, 1], d[:, 0])) % 180.0
+        keep = np.asarray(orientations, bool)[np.minimum(deg.astype(int), 179)]
+        p1, p2, owner = p1[keep], p2[keep], owner[keep]
     shift = np.array([x0, y0], float)
     if not params.refine:
         return OrientedEdges(p1 + shift, p2 + shift, owner, width)
