@@ -132,3 +132,26 @@ def test_coverage_counts_overlapping_segments_once():
     assert np.all(cov[1:] == 0)
     assert sc == pytest.approx(0.9 / 4)
     assert list(sup) == [0, 1]
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2 ** 31 - 1), n=st.integers(1, 60), m=st.integers(1, 40))
+def test_fit_clusters_are_the_components_of_the_shared_feature_graph(seed, n, m):
+    """Fits linked by a shared image feature: the same partition as scipy's connected
+    components, each labelled by its smallest fit index."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    from bpcsp.engine._sense import _shared_feature_components
+
+    rng = np.random.default_rng(seed)
+    best = rng.integers(-1, m, size=(n, 4))
+    lab = _shared_feature_components(best)
+    rows, cols = np.nonzero(best >= 0)
+    g = coo_matrix((np.ones(len(rows)), (rows, best[rows, cols] + n)), shape=(n + m, n + m))
+    _, ref = connected_components(g, directed=False)
+    ref = ref[:n]
+    for c in np.unique(ref):
+        members = np.flatnonzero(ref == c)
+        assert np.all(lab[members] == members.min())
+    assert len(np.unique(lab)) == len(np.unique(ref))

@@ -6,8 +6,6 @@ import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from ..features import (EdgeParams, OrientedEdges, extract_oriented_edges)
@@ -408,6 +406,7 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
         counts["pairs"] = 0
         timer.lap("pairing")
     fit_owner, scale, tx, ty = (np.concatenate(parts) for parts in zip(*fits))
+    line_sz = None                  # per fit: (s, z) offset on a bound wall, sin(s, z)
     if on_line and len(fit_owner):
         # the pose space is a line: a fit may move its back-projection along the wall
         # and, within the height tolerance, up or down, no further.  The image
@@ -425,6 +424,7 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
             band = (band & np.all(np.isfinite(sz), axis=1)) | (sin_sz < np.sin(np.radians(30)))
             counts["fits_off_line"] = int((~band).sum())
             fit_owner, scale, tx, ty = fit_owner[band], scale[band], tx[band], ty[band]
+            line_sz = np.c_[sz, sin_sz][band]
     counts["fits"] = int(len(fit_owner))
     timer.lap("fits")
 
@@ -449,6 +449,7 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
     good = n_matched >= p.min_matched_features
     best, strength, fit_owner = best[good], strength[good], fit_owner[good]
     scale, tx, ty = scale[good], tx[good], ty[good]
+    line_sz = None if line_sz is None else line_sz[good]
     # identical fits (same back-projection, same image features) are one fit
     if len(best):
         key = np.c_[fit_owner, best]
@@ -457,6 +458,7 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
         sel = order[np.sort(first)]
         best, strength, fit_owner = best[sel], strength[sel], fit_owner[sel]
         scale, tx, ty = scale[sel], tx[sel], ty[sel]
+        line_sz = None if line_sz is None else line_sz[sel]
     counts["fits_wave2"] = int(len(best))
     timer.lap("wave2")
 
@@ -482,7 +484,10 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
         if len(fit_owner):
             # the solve starts moved by the fit's own (s, z) offset, where the image
             # tells s from z: two or three iterations instead of five
-            sz, sin_sz = _line_offsets(primed, d_line, fit_owner, scale, tx, ty, width)
+            if line_sz is None:
+                sz, sin_sz = _line_offsets(primed, d_line, fit_owner, scale, tx, ty, width)
+            else:                                   # from the height band, step 4
+                sz, sin_sz = line_sz[:, :2], line_sz[:, 2]
             use = np.all(np.isfinite(sz), axis=1) & (sin_sz >= np.sin(np.radians(30)))
             start[:, :2] += np.where(use, sz[:, 0], 0.0)[:, None] * d[:2]
             start[:, 2] += np.where(use, sz[:, 1], 0.0)
@@ -549,13 +554,7 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
         idx = np.flatnonzero(mask)
         if len(idx) == 0:
             return []
-        rows = np.repeat(np.arange(len(idx)), n_edges)
-        cols = best[idx].ravel()
-        okc = cols >= 0
-        g = coo_matrix((np.ones(okc.sum()), (rows[okc], cols[okc] + len(idx))),
-                       shape=(len(idx) + len(imf), len(idx) + len(imf)))
-        _, lab = connected_components(g, directed=False)
-        lab = lab[:len(idx)]
+        lab = _shared_feature_components(best[idx])
         winners = []
         for c in np.unique(lab):
             members = idx[lab == c]
@@ -727,6 +726,28 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
     counts["accepted"] = len(detections)
     counts["rejected"] = len(rejected)
     return SenseResult(detections, rejected, counts, timer.times, imf, refinements)
+
+
+def _shared_feature_components(best: np.ndarray) -> np.ndarray:
+    """Connected components of fits (rows of ``best``, image feature per model edge,
+    -1 for none) linked by a shared image feature: each fit's label is the smallest fit
+    index of its component (min-label propagation over the fit-feature graph, a few
+    array passes; a scipy sparse graph costs more to build for a few hundred fits)."""
+    n = len(best)
+    lab = np.arange(n)
+    rows, cols = np.nonzero(best >= 0)
+    if len(rows) == 0:
+        return lab
+    _, feat = np.unique(best[rows, cols], return_inverse=True)
+    n_feat = int(feat.max()) + 1
+    while True:
+        flab = np.full(n_feat, n)
+        np.minimum.at(flab, feat, lab[rows])
+        new = lab.copy()
+        np.minimum.at(new, rows, flab[feat])
+        if np.array_equal(new, lab):
+            return lab
+        lab = new
 
 
 def _line_offsets(primed: BackProjections, d_line, fit_owner, scale, tx, ty, width):
