@@ -452,7 +452,7 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
     line_sz = None if line_sz is None else line_sz[good]
     # identical fits (same back-projection, same image features) are one fit
     if len(best):
-        key = np.c_[fit_owner, best]
+        key = _row_keys(np.c_[fit_owner, best + 1])
         order = np.argsort(-strength, kind="stable")
         _, first = np.unique(key[order], axis=0, return_index=True)
         sel = order[np.sort(first)]
@@ -728,6 +728,21 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
     return SenseResult(detections, rejected, counts, timer.times, imf, refinements)
 
 
+def _row_keys(rows: np.ndarray) -> np.ndarray:
+    """One int64 per row of non-negative ints (mixed radix) where that fits in 63 bits,
+    so that np.unique sorts numbers instead of rows; else the rows themselves."""
+    rows = np.asarray(rows, np.int64)
+    if rows.size == 0:
+        return rows
+    radix = rows.max(0) + 1
+    if np.sum(np.log2(radix.astype(float))) >= 62:
+        return rows
+    key = np.zeros(len(rows), np.int64)
+    for j in range(rows.shape[1]):
+        key = key * radix[j] + rows[:, j]
+    return key
+
+
 def _shared_feature_components(best: np.ndarray) -> np.ndarray:
     """Connected components of fits (rows of ``best``, image feature per model edge,
     -1 for none) linked by a shared image feature: each fit's label is the smallest fit
@@ -763,14 +778,20 @@ def _line_offsets(primed: BackProjections, d_line, fit_owner, scale, tx, ty, wid
                               th_bp + eps * np.array([0, 0, 1.0, 0])])
     centre = project_params(cam, primed.camera_in_base, model.points.mean(0)[None],
                             shifted)[:, 0].reshape(3, len(owners), 2)
-    jac = np.stack([centre[1] - centre[0], centre[2] - centre[0]], -1)[inv] / eps  # (F,2,2)
-    c_bp = primed.uv[fit_owner].mean(1)                                   # (F, 2) px
-    disp = (scale[:, None] - 1.0) * c_bp + np.stack([tx, ty], 1) * width
-    with np.errstate(invalid="ignore"):
-        sz = np.linalg.solve(jac, disp[..., None])[..., 0]
-    js, jz = jac[..., 0], jac[..., 1]
-    sin_sz = np.abs(js[:, 0] * jz[:, 1] - js[:, 1] * jz[:, 0]) / np.maximum(
-        np.linalg.norm(js, axis=1) * np.linalg.norm(jz, axis=1), 1e-12)
+    # per back-projection: the 2x2 image Jacobian of its centre in (s, z), inverted in
+    # closed form, and the sine between its columns; then per fit
+    js, jz = (centre[1] - centre[0]) / eps, (centre[2] - centre[0]) / eps       # (B, 2)
+    det = js[:, 0] * jz[:, 1] - js[:, 1] * jz[:, 0]
+    sin_b = np.abs(det) / np.maximum(np.sqrt((js * js).sum(1) * (jz * jz).sum(1)), 1e-12)
+    c_bp = primed.uv[owners].mean(1)[inv]                                  # (F, 2) px
+    dx = (scale - 1.0) * c_bp[:, 0] + tx * width
+    dy = (scale - 1.0) * c_bp[:, 1] + ty * width
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv_det = 1.0 / det[inv]
+        s_off = (jz[inv, 1] * dx - jz[inv, 0] * dy) * inv_det
+        z_off = (js[inv, 0] * dy - js[inv, 1] * dx) * inv_det
+    sz = np.stack([s_off, z_off], 1)
+    sin_sz = sin_b[inv]
     return sz, sin_sz
 
 
