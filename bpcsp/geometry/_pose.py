@@ -179,8 +179,12 @@ class Pose:
     __matmul__ = compose
 
     def inverse(self) -> "Pose":
-        r_inv = self.rotation.inv()
-        return Pose._trusted(-r_inv.apply(np.array(self.xyz)), r_inv.as_quat())
+        inv = self.__dict__.get("_inverse")        # immutable: computed once
+        if inv is None:
+            r_inv = self.rotation.inv()
+            inv = Pose._trusted(-r_inv.apply(np.array(self.xyz)), r_inv.as_quat())
+            self.__dict__["_inverse"] = inv
+        return inv
 
     def between(self, other: "Pose") -> "Pose":
         """The pose of ``other`` expressed in ``self``'s frame: ``self⁻¹ ∘ other``."""
