@@ -404,8 +404,9 @@ class _Gradient:
         f = gray.astype(np.float32)
         if sigma > 0:
             f = cv2.GaussianBlur(f, (0, 0), sigma)
-        gx = cv2.Sobel(f, cv2.CV_32F, 1, 0, ksize=3) / 8.0
-        gy = cv2.Sobel(f, cv2.CV_32F, 0, 1, ksize=3) / 8.0
+        # scale=1/8 inside Sobel (a power of two: the same values as dividing after)
+        gx = cv2.Sobel(f, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
+        gy = cv2.Sobel(f, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
         self.gx, self.gy, self.f = gx, gy, f
         # robust noise level: median gradient magnitude on a 1/16 subsample
         self.noise = float(np.median(np.hypot(gx[::4, ::4], gy[::4, ::4])))
@@ -433,15 +434,16 @@ def _visible_samples(view: _View, phi: float, rho: float, h: float, max_range: f
     uv = view.project(pts)
     horiz = np.hypot(*(pts[:, :2] - view.c2).T)
     with np.errstate(invalid="ignore"):
-        ok = (np.all(np.isfinite(uv), 1) & (uv[:, 0] >= 1) & (uv[:, 0] <= cam.width - 2)
-              & (uv[:, 1] >= 1) & (uv[:, 1] <= cam.height - 2) & (horiz <= max_range))
+        ok = (np.isfinite(uv[:, 0]) & np.isfinite(uv[:, 1]) & (uv[:, 0] >= 1)
+              & (uv[:, 0] <= cam.width - 2) & (uv[:, 1] >= 1) & (uv[:, 1] <= cam.height - 2)
+              & (horiz <= max_range))
     if ok.sum() < 2:
         return None
-    # longest run of valid coarse samples
+    # longest run of valid coarse samples (the first of equal ones)
     idx = np.flatnonzero(ok)
-    splits = np.flatnonzero(np.diff(idx) > 1) + 1
-    runs = np.split(idx, splits)
-    run = max(runs, key=len)
+    bounds = np.r_[0, np.flatnonzero(np.diff(idx) > 1) + 1, len(idx)]
+    longest = int(np.argmax(np.diff(bounds)))
+    run = idx[bounds[longest]:bounds[longest + 1]]
     s_run, uv_run = s[run], uv[run]
     seg = np.hypot(*np.diff(uv_run, axis=0).T)
     arc = np.concatenate([[0.0], np.cumsum(seg)])
@@ -452,9 +454,9 @@ def _visible_samples(view: _View, phi: float, rho: float, h: float, max_range: f
     pts = _line_points(view, phi, rho, s_new, h)
     uv = view.project(pts)
     d = np.gradient(uv, axis=0)
-    d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
+    d /= np.maximum(np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]), 1e-12)[:, None]
     nrm = np.stack([-d[:, 1], d[:, 0]], 1)
-    good = np.all(np.isfinite(uv), 1)
+    good = np.isfinite(uv[:, 0]) & np.isfinite(uv[:, 1])
     return s_new[good], uv[good], nrm[good]
 
 
