@@ -172,13 +172,6 @@ def slide_to_height(camera_in_base: Pose, points: np.ndarray, theta: np.ndarray,
     ok = np.isfinite(lam) & (lam > 1.0 / max_depth_ratio) & (lam < max_depth_ratio)
     out[ok, :3] = t + lam[ok, None] * d[ok] - rm[ok]
     return out
-    _, t = _camera_frame(camera_in_base)
-    d = theta[:, :3] - t                          # origin and centroid share the ray's
-    with np.errstate(divide="ignore", invalid="ignore"):
-        lam = (z - t[2]) / d[:, 2]                # camera-to-pose scale along the ray
-    ok = np.isfinite(lam) & (lam > 1.0 / max_depth_ratio) & (lam < max_depth_ratio)
-    out[ok, :3] = t + lam[ok, None] * d[ok]
-    return out
 
 
 _FRAME_CACHE: dict = {}
@@ -531,7 +524,7 @@ def refine_on_edges_batch(camera: Camera, camera_in_base: Pose, points: np.ndarr
             small = np.all(np.abs(step) <= tol * q_sigma, axis=1) | \
                 (gain <= 1e-5 * np.maximum(cost, 1e-12))
             # converged: a tiny accepted step, or steps failing until the damping has
-            # shrunk them ~10^4-fold (at the optimum every step fails)
+            # shrunk them ~10^3-fold (at the optimum every step fails)
             done |= (better & small) | (~better & (lam > 1.0))
             if done.all():
                 break

@@ -816,8 +816,7 @@ def _primed_orientations(primed: BackProjections, p: SenseParams):
     if reach >= 90:
         return None
     want = np.zeros(180, bool)
-    for k in np.flatnonzero(hist):
-        want[np.arange(k - reach, k + reach + 1) % 180] = True
+    want[(np.flatnonzero(hist)[:, None] + np.arange(-reach, reach + 1)[None, :]) % 180] = True
     return None if want.all() else want
 
 

@@ -82,22 +82,24 @@ _STAGE_WHY = {
                  "refinement of every segment (refine_segments, _extend_along_ridge: "
                  "one float32 cv2.remap along the normals, a closed-form principal axis per "
                  "segment) and the k-d-tree duplicate merge"),
-    "wave1": ("dense similarity of every bp_feature against every image feature (B x M "
-              "float64 arrays for three attributes), then argpartition + argsort per row: "
-              "linear in back-projections x image features"),
-    "pairing": "lexsort of the matches and the angle/scale filters over the pairs (numpy)",
+    "wave1": ("similarity of every bp_feature against the image features of its own and "
+              "the two neighbouring orientation bins (float32, in place), then a per-row "
+              "sort cut to k and one integer sort by bp_feature: linear in "
+              "back-projections x image features per bin"),
+    "pairing": "one float-key sort of the matches and the angle/scale filters over the pairs",
     "fits": "vectorised 2-D scale + translation per pair",
     "wave2": "k-d tree queries (k=8) for every fitted feature of every fit",
-    "pose": ("batched Levenberg-Marquardt (solve_upright) over every wave-2 fit, run twice "
-             "(z free for the height check, z held for the output pose), plus the "
-             "validator's vectorised checks"),
-    "clustering": "sparse connected components over fits and their image features",
+    "pose": ("batched Levenberg-Marquardt (solve_upright) over every wave-2 fit from its 2-D "
+             "similarity turned into 3-D (2-3 iterations), a z-held solve for the fits that "
+             "can pass the height check, plus the validator's vectorised checks"),
+    "clustering": "min-label propagation over fits and their shared image features",
     "refinement": ("every cluster winner and up to two yaw alternatives, each from its fit "
                    "and from its mirror yaw, in one batched Levenberg-Marquardt "
-                   "(refine_on_edges_batch: up to 3 association rounds, a forward-difference "
-                   "Jacobian of all candidates per iteration), then a second batch z-free "
-                   "for the height check; outline coverage of every start (a Python loop "
-                   "per model edge), re-projection, re-validation"),
+                   "(refine_on_edges_batch: up to 3 association rounds, the exact Jacobian, "
+                   "residuals and Jacobian from one projection), then a second batch z-free "
+                   "for the height check; outline coverage of every start in one pass, "
+                   "re-projection, re-validation: per-call numpy overhead at a few "
+                   "candidates"),
     "prime": ("pose composition, projection of every model point and the edges of every "
               "back-projection: numpy over (N, P) arrays, dominated by per-call overhead "
               "at these sizes"),
