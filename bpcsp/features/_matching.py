@@ -49,61 +49,53 @@ WAVE1 = Tolerances(position=0.20, length=0.50, angle_deg=10.0)
 WAVE2 = Tolerances(position=0.008, length=0.08, angle_deg=10.0)
 
 
-def _angle_diff(a, b):
-    d = np.abs(a - b) % np.pi
-    return np.minimum(d, np.pi - d)
-
-
 def similarity(bp_x, bp_y, bp_len, bp_ang, im_x, im_y, im_len, im_ang, tol: Tolerances):
     """Similarity and in-tolerance mask for broadcastable attribute arrays.
 
     Lengths are relative to the bp_feature's (the reference) length.
     """
-    dx = im_x - bp_x
-    dy = im_y - bp_y
-    d_pos = np.sqrt(dx * dx + dy * dy)
-    d_pos *= 1.0 / tol.position
-    # per-bp_feature factors first (the broadcast arrays are the large ones)
-    inv_len = 1.0 / (np.maximum(bp_len, 1e-12) * tol.length)
-    d_len = np.minimum(np.abs(im_len - bp_len) * inv_len, 1.0 / tol.length)
-    d_ang = np.abs(im_ang - bp_ang)
-    if np.max(d_ang, initial=0.0) >= np.pi:      # angles outside [0, pi): reduce first
-        d_ang %= np.pi
-    d_ang = np.minimum(d_ang, np.pi - d_ang)
-    d_ang *= 1.0 / tol.angle
-    ok = (d_pos <= 1.0) & (d_len <= 1.0) & (d_ang <= 1.0)
-    return 1.0 - (d_pos + d_len + d_ang) * (1.0 / 3.0), ok
+    s, bad = _similarity(bp_x, bp_y, bp_len, bp_ang, im_x, im_y, im_len, im_ang, tol)
+    return s, ~bad
 
 
-def _wave1_similarity(bp_x, bp_y, bp_len, bp_ang, im_x, im_y, im_len, im_ang,
-                      tol: Tolerances) -> np.ndarray:
-    """:func:`similarity` of (R, 1) bp_features against (C,) image features, -inf out of
-    tolerance, for angles in [0, pi) (OrientedEdges').  The same arithmetic in place on
-    (R, C) buffers, as wave 1 is the largest elementwise job of sense()."""
+def _similarity(bp_x, bp_y, bp_len, bp_ang, im_x, im_y, im_len, im_ang, tol: Tolerances, *,
+                exact_outside: bool = True):
+    """:func:`similarity` and the out-of-tolerance mask, computed in place on buffers of
+    the broadcast shape (wave 1 is the largest elementwise job of sense()).
+
+    ``exact_outside=False`` skips what only changes values out of tolerance (the cap on
+    the length term, reducing angles outside [0, pi)): for OrientedEdges' angles, in
+    [0, pi), the values in tolerance are the same."""
     shape = np.broadcast_shapes(np.shape(bp_x), np.shape(im_x))
-    d_pos = np.subtract(im_x, bp_x, out=np.empty(shape, np.result_type(im_x, bp_x)))
-    np.multiply(d_pos, d_pos, out=d_pos)
-    tmp = np.subtract(im_y, bp_y, out=np.empty_like(d_pos))
+    dtype = np.result_type(np.asarray(im_x), np.asarray(bp_x), np.float32)
+    d = np.subtract(im_x, bp_x, out=np.empty(shape, dtype))
+    np.multiply(d, d, out=d)
+    tmp = np.subtract(im_y, bp_y, out=np.empty_like(d))
     np.multiply(tmp, tmp, out=tmp)
-    d_pos += tmp
-    np.sqrt(d_pos, out=d_pos)
-    d_pos *= 1.0 / tol.position                               # position, in tolerances
-    bad = d_pos > 1.0
+    d += tmp
+    np.sqrt(d, out=d)
+    d *= 1.0 / tol.position                                   # position, in tolerances
+    bad = d > 1.0
+    # per-bp_feature factor first (the broadcast arrays are the large ones)
+    inv_len = 1.0 / (np.maximum(bp_len, 1e-12) * tol.length)
     np.subtract(im_len, bp_len, out=tmp)
     np.abs(tmp, out=tmp)
-    tmp *= 1.0 / (np.maximum(bp_len, 1e-12) * tol.length)     # length, in tolerances
+    tmp *= inv_len                                            # length, in tolerances
     bad |= tmp > 1.0
-    d_pos += tmp
+    if exact_outside:
+        np.minimum(tmp, 1.0 / tol.length, out=tmp)
+    d += tmp
     np.subtract(im_ang, bp_ang, out=tmp)
-    np.abs(tmp, out=tmp)                                      # < pi for angles in [0, pi)
+    np.abs(tmp, out=tmp)
+    if exact_outside and np.max(tmp, initial=0.0) >= np.pi:  # angles outside [0, pi)
+        tmp %= np.pi
     np.minimum(tmp, np.pi - tmp, out=tmp)
     tmp *= 1.0 / tol.angle                                    # angle, in tolerances
     bad |= tmp > 1.0
-    d_pos += tmp
-    d_pos *= -1.0 / 3.0
-    d_pos += 1.0
-    d_pos[bad] = -np.inf
-    return d_pos
+    d += tmp
+    d *= -1.0 / 3.0
+    d += 1.0
+    return d, bad
 
 
 @dataclass(frozen=True, eq=False)
@@ -176,8 +168,9 @@ def match_wave1(bp: OrientedEdges, image: OrientedEdges, tol: Tolerances = WAVE1
         cx, cy, cl, ca = ix[cand], iy[cand], il[cand], ia[cand]
         for start in range(0, len(rows_all), chunk):
             rows = rows_all[start:start + chunk]
-            s = _wave1_similarity(bx[rows, None], by[rows, None], bl[rows, None],
-                                  ba[rows, None], cx, cy, cl, ca, tol)
+            s, bad = _similarity(bx[rows, None], by[rows, None], bl[rows, None],
+                                 ba[rows, None], cx, cy, cl, ca, tol, exact_outside=False)
+            s[bad] = -np.inf
             kk = s.shape[1]
             # each row best first, so that the rows need only be put in bp_feature
             # order at the end (an integer sort, not a three-key lexsort)
