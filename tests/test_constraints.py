@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -165,7 +167,12 @@ def test_line_space_in_closed_form_equals_the_convex_programs(seed, far):
     ref.set(**vals)
     fast.set(**vals)
     for which in ("centre", ("min", 0), ("max", 0)):
-        r, f = ref.solve(which), fast.solve(which)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            r = ref.solve(which)
+        if any("inaccurate" in str(w.message) for w in caught):
+            continue                      # the reference itself is unsure here
+        f = fast.solve(which)
         if r is None or f is None:
             # both empty, or the solver's marginal case: a radius of ~0
             assert (r is None or r[1] < 1e-6) and (f is None or f[1] < 1e-6)
