@@ -5,7 +5,8 @@ a wall; z at the height_above value; yaw and the wall plane once the wall is bou
 and which are free, and the convex domain of the free ones: the relations intersected
 with what the camera can see (image frustum, in front of the camera, range limits),
 as linear and second-order-cone constraints solved with cvxpy (bounds, feasibility,
-an interior point).  An empty domain is an answer with its reason, not an exception.
+an interior point) -- on a bound wall the domain is an interval of the offset along it,
+solved in closed form.  An empty domain is an answer with its reason, not an exception.
 """
 
 from __future__ import annotations
