@@ -181,3 +181,37 @@ def test_line_space_in_closed_form_equals_the_convex_programs(seed, far):
             assert f[1] == pytest.approx(r[1], abs=1e-5)
         else:
             assert f[0][0] == pytest.approx(r[0][0], abs=1e-6)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2 ** 31 - 1), far=st.floats(0.5, 4.0))
+def test_plane_space_in_closed_form_equals_the_convex_programs(seed, far):
+    """The unbound plane's domain (half-planes and the range circle): the closed-form
+    bounds and Chebyshev centre equal cvxpy's."""
+    from bpcsp.constraints._pose_space import _Polygon, _Programs
+
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(5, 2))
+    vals = dict(A=A, b=rng.normal(size=5) + 1.0, norms=np.linalg.norm(A, axis=1),
+                a=np.zeros(2), d=np.eye(2), c=rng.normal(size=2), far=far)
+    ref, fast = _Programs(2, 5), _Polygon(5)
+    ref.set(**vals)
+    fast.set(**vals)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        rc = ref.solve("centre")
+    fc = fast.solve("centre")
+    if any("inaccurate" in str(w.message) for w in caught):
+        return                            # the reference itself is unsure here
+    ref_empty, fast_empty = rc is None or rc[1] < 1e-6, fc is None or fc[1] < 1e-6
+    if ref_empty or fast_empty:
+        # both empty, or the marginal case of a sliver
+        assert ref_empty == fast_empty or min(x[1] for x in (rc, fc) if x) < 1e-4
+        return
+    assert fc[1] == pytest.approx(rc[1], abs=1e-6)
+    for which in (("min", 0), ("max", 0), ("min", 1), ("max", 1)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            r = ref.solve(which)
+        f = fast.solve(which)
+        assert f[0][which[1]] == pytest.approx(r[0][which[1]], abs=1e-6)

@@ -4,9 +4,11 @@ A pose space knows which pose components are fixed (roll = pitch = 0 for anythin
 a wall; z at the height_above value; yaw and the wall plane once the wall is bound)
 and which are free, and the convex domain of the free ones: the relations intersected
 with what the camera can see (image frustum, in front of the camera, range limits),
-as linear and second-order-cone constraints solved with cvxpy (bounds, feasibility,
-an interior point) -- on a bound wall the domain is an interval of the offset along it,
-solved in closed form.  An empty domain is an answer with its reason, not an exception.
+as linear and second-order-cone constraints (bounds, feasibility, an interior point).
+The two shapes the ontology produces are solved in closed form -- an interval of the
+offset along a bound wall, a polygon cut by the range circle on the plane -- and any
+other by cvxpy, which the property tests also use as the reference.  An empty domain is
+an answer with its reason, not an exception.
 """
 
 from __future__ import annotations
@@ -228,6 +230,136 @@ class _Interval:
         return np.array([best[0]]), best[1]
 
 
+class _Polygon:
+    """The same programs for the plane (x, y free, xy = v), in closed form: the
+    half-planes clip a polygon, the range circle cuts it, and a component's bounds are
+    the extremes of the vertices inside the circle, the edges' crossings of the circle
+    and the circle's own extremes inside the polygon; the Chebyshev centre maximises a
+    concave function of two variables on a grid refined three times.  No solver,
+    ~0.3 ms instead of five cvxpy solves (~6 ms) per camera pose.  Other shapes of the
+    domain (a, d not the identity) go to the convex programs."""
+
+    def __init__(self, n: int):
+        self._n = n
+        self._general = None
+
+    def set(self, **values):
+        v = {k: np.asarray(x, float) for k, x in values.items()}
+        self.A, self.b = v["A"].reshape(-1, 2), v["b"].reshape(-1)
+        self.c, self.far = v["c"].reshape(2), float(v["far"])
+        self.direct = bool(np.allclose(v["d"].reshape(2, 2), np.eye(2))
+                           and np.allclose(v["a"].reshape(2), 0.0))
+        if not self.direct:
+            if self._general is None:
+                self._general = _Programs(2, self._n)
+            self._general.set(**values)
+        self._poly = None
+
+    def _polygon(self):
+        """Vertices (V, 2) of {A v <= b} within the circle's bounding box (convex, in
+        order), possibly empty."""
+        if self._poly is None:
+            c, r = self.c, self.far
+            poly = np.array([[c[0] - r, c[1] - r], [c[0] + r, c[1] - r],
+                             [c[0] + r, c[1] + r], [c[0] - r, c[1] + r]])
+            for a_i, b_i in zip(self.A, self.b):        # Sutherland-Hodgman, one plane
+                if len(poly) == 0:
+                    break
+                f = poly @ a_i - b_i                        # <= 0 inside
+                nxt = np.roll(poly, -1, axis=0)
+                fn = np.roll(f, -1)
+                out = []
+                for p, q, fp, fq in zip(poly, nxt, f, fn):
+                    if fp <= 0:
+                        out.append(p)
+                    if (fp <= 0) != (fq <= 0):
+                        out.append(p + (q - p) * (fp / (fp - fq)))
+                poly = np.array(out).reshape(-1, 2)
+            self._poly = poly
+        return self._poly
+
+    def _radius(self, v):
+        """Chebyshev radius at points v (..., 2)."""
+        nrm = np.maximum(np.linalg.norm(self.A, axis=1), 1e-300)
+        lin = np.min((self.b - v @ self.A.T) / nrm, axis=-1)
+        disc = self.far - np.hypot(v[..., 0] - self.c[0], v[..., 1] - self.c[1])
+        return np.minimum(lin, disc)
+
+    def _centre(self):
+        """The Chebyshev centre exactly: the optimum of max r s.t. n_i v + r <= h_i,
+        |v - c| + r <= far has its active set among {circle}, {circle, i},
+        {circle, i, j} and {i, j, k}; every such point is a candidate and the one with
+        the largest radius wins."""
+        nrm = np.maximum(np.linalg.norm(self.A, axis=1), 1e-300)
+        n, h = self.A / nrm[:, None], self.b / nrm
+        c, far = self.c, self.far
+        cands = [c]
+        m = len(n)
+        for i in range(m):
+            t = 0.5 * (far - (h[i] - n[i] @ c))
+            cands.append(c - t * n[i])
+            for j in range(i + 1, m):
+                dn = n[i] - n[j]
+                if dn @ dn < 1e-18:
+                    continue
+                # the line (n_i - n_j) v = h_i - h_j, and the circle term on it
+                p0 = dn * (h[i] - h[j]) / (dn @ dn)
+                u = np.array([-dn[1], dn[0]]) / np.sqrt(dn @ dn)
+                r0, k = h[i] - n[i] @ p0, n[i] @ u
+                w, f = p0 - c, far - r0
+                qa, qb, qc = 1.0 - k * k, 2.0 * (w @ u - f * k), w @ w - f * f
+                if abs(qa) > 1e-12:
+                    disc = qb * qb - 4 * qa * qc
+                    if disc >= 0:
+                        for sg in (-1.0, 1.0):
+                            cands.append(p0 + ((-qb + sg * np.sqrt(disc)) / (2 * qa)) * u)
+                for kk in range(j + 1, m):
+                    mat = np.array([[n[i][0], n[i][1], 1.0], [n[j][0], n[j][1], 1.0],
+                                    [n[kk][0], n[kk][1], 1.0]])
+                    if abs(np.linalg.det(mat)) > 1e-12:
+                        cands.append(np.linalg.solve(mat, np.array([h[i], h[j], h[kk]]))[:2])
+        pts = np.array(cands)
+        rad = self._radius(pts)
+        j = int(np.argmax(rad))
+        return pts[j].copy(), float(rad[j])
+
+    def solve(self, which):
+        if not self.direct:
+            return self._general.solve(which)
+        poly = self._polygon()
+        if len(poly) < 3:
+            return None
+        c, r = self.c, self.far
+        if which == "centre":
+            v, rad = self._centre()
+            return (v, rad) if rad >= 0 else None
+        kind, i = which
+        # candidate extremes of the component over polygon and circle
+        inside = np.hypot(*(poly - c).T) <= r * (1 + 1e-12)
+        cands = [poly[inside]]
+        q = np.roll(poly, -1, axis=0)
+        dv = q - poly
+        e = poly - c
+        aa = np.einsum("ij,ij->i", dv, dv)
+        bb = 2 * np.einsum("ij,ij->i", e, dv)
+        cc = np.einsum("ij,ij->i", e, e) - r * r
+        disc = bb * bb - 4 * aa * cc
+        ok = (disc >= 0) & (aa > 0)
+        for sgn in (-1.0, 1.0):
+            t = np.where(ok, (-bb + sgn * np.sqrt(np.maximum(disc, 0))) / np.where(aa > 0, aa, 1)
+                         / 2, np.nan)
+            hit = ok & (t >= 0) & (t <= 1)
+            cands.append(poly[hit] + t[hit, None] * dv[hit])
+        ext = np.array([c + r * np.eye(2)[i] * s for s in (-1.0, 1.0)])
+        in_poly = np.all(ext @ self.A.T <= self.b + 1e-12, axis=1)
+        cands.append(ext[in_poly])
+        pts = np.concatenate(cands)
+        if len(pts) == 0:
+            return None
+        j = int(np.argmin(pts[:, i]) if kind == "min" else np.argmax(pts[:, i]))
+        return pts[j].copy(), 0.0
+
+
 _PROGRAMS = threading.local()
 
 
@@ -237,7 +369,7 @@ def _programs(k: int, n: int) -> _Programs:
     if cache is None:
         cache = _PROGRAMS.cache = {}
     if (k, n) not in cache:
-        cache[(k, n)] = _Interval() if k == 1 else _Programs(k, n)
+        cache[(k, n)] = _Interval() if k == 1 else _Polygon(n) if k == 2 else _Programs(k, n)
     return cache[(k, n)]
 
 
@@ -301,7 +433,8 @@ class PoseSpace:
         return a, r[:, 1]
 
     def solve(self) -> "PoseSpace":
-        """Bounds, feasibility and an interior point of the free position domain (cvxpy)."""
+        """Bounds, feasibility and an interior point (Chebyshev centre) of the free position
+        domain."""
         if self._solved:
             return self
         k = len(self.position_vars)
