@@ -253,7 +253,7 @@ class _Polygon:
             if self._general is None:
                 self._general = _Programs(2, self._n)
             self._general.set(**values)
-        self._poly = None
+        self._poly = self._extremes = None
 
     def _polygon(self):
         """Vertices (V, 2) of {A v <= b} within the circle's bounding box (convex, in
@@ -334,30 +334,36 @@ class _Polygon:
             v, rad = self._centre()
             return (v, rad) if rad >= 0 else None
         kind, i = which
-        # candidate extremes of the component over polygon and circle
-        inside = np.hypot(*(poly - c).T) <= r * (1 + 1e-12)
-        cands = [poly[inside]]
-        q = np.roll(poly, -1, axis=0)
-        dv = q - poly
-        e = poly - c
-        aa = np.einsum("ij,ij->i", dv, dv)
-        bb = 2 * np.einsum("ij,ij->i", e, dv)
-        cc = np.einsum("ij,ij->i", e, e) - r * r
-        disc = bb * bb - 4 * aa * cc
-        ok = (disc >= 0) & (aa > 0)
-        for sgn in (-1.0, 1.0):
-            t = np.where(ok, (-bb + sgn * np.sqrt(np.maximum(disc, 0))) / np.where(aa > 0, aa, 1)
-                         / 2, np.nan)
-            hit = ok & (t >= 0) & (t <= 1)
-            cands.append(poly[hit] + t[hit, None] * dv[hit])
-        ext = np.array([c + r * np.eye(2)[i] * s for s in (-1.0, 1.0)])
-        in_poly = np.all(ext @ self.A.T <= self.b + 1e-12, axis=1)
-        cands.append(ext[in_poly])
-        pts = np.concatenate(cands)
+        pts = self._boundary_points()
         if len(pts) == 0:
             return None
         j = int(np.argmin(pts[:, i]) if kind == "min" else np.argmax(pts[:, i]))
         return pts[j].copy(), 0.0
+
+    def _boundary_points(self):
+        """Points of the region among which every component's extremes are: polygon
+        vertices inside the circle, the polygon edges' crossings of the circle, and the
+        circle's own extremes inside the polygon (computed once per program)."""
+        if self._extremes is None:
+            poly, c, r = self._polygon(), self.c, self.far
+            inside = np.hypot(*(poly - c).T) <= r * (1 + 1e-12)
+            cands = [poly[inside]]
+            dv = np.roll(poly, -1, axis=0) - poly
+            e = poly - c
+            aa = np.einsum("ij,ij->i", dv, dv)
+            bb = 2 * np.einsum("ij,ij->i", e, dv)
+            cc = np.einsum("ij,ij->i", e, e) - r * r
+            disc = bb * bb - 4 * aa * cc
+            ok = (disc >= 0) & (aa > 0)
+            for sgn in (-1.0, 1.0):
+                t = np.where(ok, (-bb + sgn * np.sqrt(np.maximum(disc, 0)))
+                             / (2 * np.where(aa > 0, aa, 1)), np.nan)
+                hit = ok & (t >= 0) & (t <= 1)
+                cands.append(poly[hit] + t[hit, None] * dv[hit])
+            ext = c + r * np.array([[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]])
+            cands.append(ext[np.all(ext @ self.A.T <= self.b + 1e-12, axis=1)])
+            self._extremes = np.concatenate(cands)
+        return self._extremes
 
 
 _PROGRAMS = threading.local()
