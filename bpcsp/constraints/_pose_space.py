@@ -329,7 +329,6 @@ class _Polygon:
         poly = self._polygon()
         if len(poly) < 3:
             return None
-        c, r = self.c, self.far
         if which == "centre":
             v, rad = self._centre()
             return (v, rad) if rad >= 0 else None
