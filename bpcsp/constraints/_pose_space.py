@@ -161,6 +161,14 @@ class _Programs:
         return np.array(self.v.value, float), float(0.0 if r is None else r)
 
 
+def _chebyshev_radius(A, b, v, xy, c, far):
+    """Radius of the largest ball about v (..., k) inside {A v <= b} (each half-space in
+    its own norm) and inside the range circle |xy - c| <= far, xy (..., 2) the floor
+    position of v: negative outside.  The objective of the Chebyshev centre."""
+    lin = np.min((b - v @ A.T) / np.maximum(np.linalg.norm(A, axis=1), 1e-300), axis=-1)
+    return np.minimum(lin, far - np.hypot(xy[..., 0] - c[0], xy[..., 1] - c[1]))
+
+
 class _Interval:
     """The same programs for a one-dimensional space (the line along a bound wall), in
     closed form: {s : A s <= b} is an interval, |a + d s - c| <= far a quadratic
@@ -197,14 +205,10 @@ class _Interval:
         return (lo, hi) if lo <= hi else None
 
     def _radius(self, s):
-        """Chebyshev radius at s (...): distance to the nearest linear bound (in the
-        constraints' own norms) or to the range circle."""
+        """Chebyshev radius at offsets s (...) along the line."""
         s = np.asarray(s, float)[..., None]
-        nrm = np.maximum(np.abs(self.A), 1e-300)
-        lin = np.min((self.b - self.A * s) / nrm, axis=-1)
-        xy = self.a + self.d * s
-        disc = self.far - np.hypot(xy[..., 0] - self.c[0], xy[..., 1] - self.c[1])
-        return np.minimum(lin, disc)
+        return _chebyshev_radius(self.A[:, None], self.b, s, self.a + self.d * s, self.c,
+                                 self.far)
 
     def solve(self, which):
         iv = self._interval()
@@ -279,11 +283,8 @@ class _Polygon:
         return self._poly
 
     def _radius(self, v):
-        """Chebyshev radius at points v (..., 2)."""
-        nrm = np.maximum(np.linalg.norm(self.A, axis=1), 1e-300)
-        lin = np.min((self.b - v @ self.A.T) / nrm, axis=-1)
-        disc = self.far - np.hypot(v[..., 0] - self.c[0], v[..., 1] - self.c[1])
-        return np.minimum(lin, disc)
+        """Chebyshev radius at points v (..., 2) of the plane."""
+        return _chebyshev_radius(self.A, self.b, v, v, self.c, self.far)
 
     def _centre(self):
         """The Chebyshev centre exactly: the optimum of max r s.t. n_i v + r <= h_i,
