@@ -7,9 +7,11 @@ import re
 
 from .errors import InputError
 
-__all__ = ["LENGTH_UNITS", "ANGLE_UNITS", "parse_length", "parse_angle", "parse_quantity"]
+__all__ = ["INCH", "LENGTH_UNITS", "ANGLE_UNITS", "parse_length", "parse_angle", "parse_quantity"]
 
-LENGTH_UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
+#: One inch in metres (the thesis and the building code measure in inches).
+INCH = 0.0254
+LENGTH_UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": INCH, "ft": 12 * INCH}
 ANGLE_UNITS = {"rad": 1.0, "deg": math.pi / 180.0}
 
 _QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([A-Za-z]*)\s*$")

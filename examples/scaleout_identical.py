@@ -14,7 +14,7 @@ import sys
 import time
 from pathlib import Path
 
-from bpcsp.pipeline import read_manifest, run_batch
+from bpcsp.search import read_manifest, run_batch
 from bpcsp.synth import write_dataset
 
 

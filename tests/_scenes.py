@@ -12,7 +12,7 @@ import numpy as np
 
 from bpcsp.geometry import Camera, FrameTree, Pose
 
-INCH = 0.0254
+from bpcsp.units import INCH
 SS = 8
 COVER_THICKNESS = 0.006
 

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from bpcsp.geometry import Camera
-from bpcsp.pipeline import Detector, parse_camera_pose
+from bpcsp.detectors import Detector
+from bpcsp.io import parse_camera_pose
 from bpcsp.search import search
 from bpcsp.synth import make_scene, render_scene
 

@@ -14,7 +14,7 @@ from bpcsp.constraints import Ontology, SceneGraph
 from bpcsp.errors import InputError
 from bpcsp.geometry import Pose, PoseArray
 
-INCH = 0.0254
+from bpcsp.units import INCH
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,7 @@ from bpcsp.constraints import thesis_outlet_constraints
 from bpcsp.engine import SenseParams, prime, sense, thesis_pose_samples
 from bpcsp.features._matching import match_wave1
 from bpcsp.model import ObjectModel
-from bpcsp.pipeline import Detector
+from bpcsp.detectors import Detector
 
 COVER = (3 * INCH, 4.75 * INCH)
 

@@ -14,7 +14,8 @@ from bpcsp.geometry import Camera, Pose
 from bpcsp.model import ObjectModel
 from bpcsp.synth import ground_truth, make_scene
 
-IN = 0.0254
+from bpcsp.units import INCH
+IN = INCH
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "thermostat"
 
 

@@ -9,8 +9,8 @@ import yaml
 
 from bpcsp.errors import InputError
 from bpcsp.geometry import Camera
-from bpcsp.io import camera_info_dict, load_yaml, read_camera_info, read_image, to_gray, \
-    write_camera_info
+from bpcsp.features import to_gray
+from bpcsp.io import camera_info_dict, load_yaml, read_camera_info, read_image, write_camera_info
 
 # A camera_info file as camera_calibration writes it (ROS camera_calibration_parsers keys)
 ROS_CAMERA_INFO = """\
@@ -83,10 +83,10 @@ def test_ros_camera_info_round_trip(tmp_path):
 def test_camera_round_trip(tmp_path, dist, model):
     cam = Camera(K, 1280, 720, dist=dist, name="head_camera", distortion_model=model)
     first, second = tmp_path / "a.yaml", tmp_path / "b.yaml"
-    cam.to_camera_info(first)
+    write_camera_info(cam, first)
     text = first.read_text()
-    back = Camera.from_camera_info(first)
-    back.to_camera_info(second)
+    back = read_camera_info(first)
+    write_camera_info(back, second)
     assert second.read_text() == text
     np.testing.assert_array_equal(back.K, cam.K)
     np.testing.assert_array_equal(back.dist, cam.dist)
@@ -190,7 +190,7 @@ def test_bad_camera_info(tmp_path, text, match):
 
 def test_missing_camera_info_file(tmp_path):
     with pytest.raises(InputError, match=r"absent\.yaml: cannot read file"):
-        Camera.from_camera_info(tmp_path / "absent.yaml")
+        read_camera_info(tmp_path / "absent.yaml")
 
 
 def test_load_yaml_names_file(tmp_path):

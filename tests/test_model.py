@@ -9,7 +9,7 @@ from bpcsp.errors import InputError
 from bpcsp.model import ObjectModel, list_models, model_path
 from bpcsp.units import parse_angle, parse_length
 
-INCH = 0.0254
+from bpcsp.units import INCH
 
 
 def write(tmp_path, text, name="model.yaml"):

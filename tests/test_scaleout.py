@@ -7,7 +7,7 @@ import json
 import pytest
 
 from _scenes import camera_pose, outlet_pose, write_scene_set
-from bpcsp.pipeline import run_batch
+from bpcsp.search import run_batch
 
 
 @pytest.fixture(scope="module")

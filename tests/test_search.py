@@ -9,7 +9,9 @@ import pytest
 
 from bpcsp.cli import main
 from bpcsp.geometry import Pose
-from bpcsp.pipeline import BatchDetector, Detector, parse_camera_pose
+from bpcsp.detectors import Detector
+from bpcsp.io import parse_camera_pose
+from bpcsp.search import BatchDetector
 from bpcsp.search import search
 from bpcsp.synth import default_camera, make_scene, render_scene
 

@@ -4,6 +4,8 @@ import json
 
 import cv2
 import numpy as np
+
+from bpcsp.io import read_camera_info
 import pytest
 
 from bpcsp.errors import InputError
@@ -12,7 +14,8 @@ from bpcsp.model import ObjectModel
 from bpcsp.synth import ground_truth, make_scene, render_scene, write_dataset
 from bpcsp.synth._render import _camera_effects, render_linear
 
-IN = 0.0254
+from bpcsp.units import INCH
+IN = INCH
 
 
 def _pose(d):
@@ -147,7 +150,7 @@ def test_write_dataset_manifest_resolves_and_reruns_identically(tmp_path):
     assert [x["scenario"] for x in lines] == ["easy", "challenge", "switch"]
     assert [x["target"] for x in lines] == ["outlet", "outlet", "light_switch"]
     assert (out / "camera_info.yaml").is_file() and (out / "dataset.json").is_file()
-    cam = Camera.from_camera_info(out / "camera_info.yaml")
+    cam = read_camera_info(out / "camera_info.yaml")
     assert cam.width == 640 and cam.height == 480
     before = {}
     for x in lines:

@@ -12,7 +12,7 @@ import pytest
 from bpcsp.errors import InputError
 from bpcsp.geometry import Pose
 from bpcsp.synth import default_camera, make_scene, render_scene
-from bpcsp.wall import WallParams, WallResult, detect_wall, main, measure, wall_errors
+from bpcsp.detectors.wall import WallParams, WallResult, detect_wall, main, measure, wall_errors
 
 # (scenario, angle, distance): every viewing angle, near and far, clutter and the
 # raised camera of the switch family

@@ -8,11 +8,11 @@ density and post-validates poses (``check``).
 
 from ._checks import (CheckResult, Constraint, ConstraintSet, FacesCamera, HeightAbove,
                       RangeLimit, Upright, thesis_outlet_constraints)
-from ._ontology import EntityKind, Ontology, Relation
+from ._ontology import EntityKind, Ontology, Relation, load_ontology
 from ._pose_space import InView, OnPlane, PoseSpace, build_pose_space, visibility_halfspaces
 from ._scene_graph import SceneGraph
 
 __all__ = ["Constraint", "Upright", "HeightAbove", "RangeLimit", "FacesCamera", "OnPlane",
            "InView", "ConstraintSet", "CheckResult", "thesis_outlet_constraints", "Ontology",
-           "EntityKind", "Relation", "SceneGraph", "PoseSpace", "build_pose_space",
+           "EntityKind", "Relation", "load_ontology", "SceneGraph", "PoseSpace", "build_pose_space",
            "visibility_halfspaces"]

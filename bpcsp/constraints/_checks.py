@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..geometry import PoseArray
+from ..units import INCH
 
 __all__ = ["Constraint", "Upright", "HeightAbove", "RangeLimit", "FacesCamera",
            "ConstraintSet", "CheckResult", "thesis_outlet_constraints"]
@@ -190,7 +191,7 @@ class ConstraintSet:
         return f"ConstraintSet({', '.join(c.name for c in self.constraints)})"
 
 
-def thesis_outlet_constraints(height: float = 12 * 0.0254, tolerance: float = 0.0254
+def thesis_outlet_constraints(height: float = 12 * INCH, tolerance: float = INCH
                               ) -> ConstraintSet:
     """The thesis's post-validation (4.3.7): roll, pitch 0 ± 5°, height 11-13 in."""
     return ConstraintSet([HeightAbove(height, tolerance), Upright(np.radians(5.0)),

@@ -27,7 +27,7 @@ from ..errors import InputError
 from ..model import ObjectModel, resolve_bundled
 from ..units import parse_length
 
-__all__ = ["Relation", "EntityKind", "Ontology", "RELATIONS", "ontology_path"]
+__all__ = ["Relation", "EntityKind", "Ontology", "RELATIONS", "ontology_path", "load_ontology"]
 
 #: Relation names and the type of their argument.
 RELATIONS = {"perpendicular_to": "entity", "stands_on": "entity", "on": "entity",
@@ -210,3 +210,14 @@ class Ontology:
     def targets(self) -> list[str]:
         """Entities that have a model (what sense() can look for)."""
         return sorted(n for n, e in self.entities.items() if e.model_name)
+
+
+_ONTOLOGY_CACHE: dict = {}
+
+
+def load_ontology(*names):
+    """The merged ontology of ``names`` (bundled names or paths), cached per process."""
+    key = tuple(str(n) for n in names) or ("residential",)
+    if key not in _ONTOLOGY_CACHE:
+        _ONTOLOGY_CACHE[key] = Ontology.load(*key)
+    return _ONTOLOGY_CACHE[key]

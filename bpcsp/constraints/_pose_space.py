@@ -22,12 +22,12 @@ import numpy as np
 
 from ..geometry import Camera, Pose, PoseArray
 from ..model import ObjectModel
+from ..units import INCH
 from ._checks import (CheckResult, Constraint, ConstraintSet, FacesCamera, HeightAbove,
                       RangeLimit, Upright)
 
 __all__ = ["PoseSpace", "OnPlane", "InView", "visibility_halfspaces"]
 
-INCH = 0.0254
 
 
 @dataclass(frozen=True)

@@ -10,10 +10,10 @@ from ..errors import InputError
 from ..features import OrientedEdges, edges_from_projection
 from ..geometry import Camera, Pose, PoseArray
 from ..model import ObjectModel
+from ..units import INCH
 
 __all__ = ["BackProjections", "prime", "thesis_pose_samples"]
 
-INCH = 0.0254
 
 
 @dataclass(frozen=True, eq=False)

@@ -305,7 +305,8 @@ class _Frame:
 
     def __init__(self, base: Path, line: dict, cameras: dict):
         from ..io import read_camera_info, read_image
-        from ..pipeline import Detector, parse_camera_pose
+        from ..detectors import Detector
+        from ..io import parse_camera_pose
 
         self.base, self.line = base, line
         self.name = line["image"]
@@ -490,7 +491,7 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
     4. Ratios = median ms / median floor ms of the same run.
     """
     from ..engine import prime, sense
-    from ..pipeline import BatchDetector
+    from ..search import BatchDetector
 
     sizes = [int(s) for s in sizes]
     base, lines = protocol_frames(frames, data_dir=data_dir, seed=seed, progress=progress)
@@ -1185,7 +1186,7 @@ def run_peers(frames: int = 12, *, data_dir=None, seed: int = 0, methods=None,
     Parameters
     ----------
     methods : sequence of str, optional
-        Detector methods (``bpcsp.pipeline.METHODS``); all by default.
+        Detector methods (``bpcsp.detectors.METHODS``); all by default.
     linemod : bool
         Run OpenCV's LINE-2D (skipped with a note when cv2.linemod is absent).
     linemod_params : Line2DParams, optional
@@ -1206,7 +1207,7 @@ def run_peers(frames: int = 12, *, data_dir=None, seed: int = 0, methods=None,
     run once untimed per method to warm up.  LINE-2D is reported twice: every match
     above the threshold after pose NMS, and the single best match.
     """
-    from ..pipeline import METHODS, Detector
+    from ..detectors import METHODS, Detector
     from ._linemod import LINEMOD_MISSING, Line2D, Line2DParams, linemod_available
     from ._scoring import score_image
 

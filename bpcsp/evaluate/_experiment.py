@@ -141,7 +141,7 @@ def _detect_line(detector: Any, line: Mapping[str, Any], base_dir: Path) -> str:
 
 
 def _default_detector_factory(method: str) -> Any:
-    from bpcsp.pipeline import BatchDetector  # written elsewhere; imported only when used
+    from ..search import BatchDetector  # imported only when used
 
     return BatchDetector(method=method)
 
@@ -259,7 +259,7 @@ def run_experiment(*, out_dir: str | Path, methods: Sequence[str] = ("priming", 
         Data set folder; default :func:`default_data_dir` (beside ``out_dir``).
     detector_factory : callable, optional
         ``factory(method) -> detector`` with ``detector.process(line, base_dir) -> dict``
-        (one detection output line). Default: ``bpcsp.pipeline.BatchDetector(method=m)``.
+        (one detection output line). Default: ``bpcsp.search.BatchDetector(method=m)``.
         With ``jobs > 1`` it must be picklable (a module-level function or class).
     progress : bool
         Show tqdm progress bars.

@@ -190,7 +190,7 @@ class Line2D:
         elif img.shape[2] == 4:
             img = cv2.cvtColor(img, cv2.COLOR_BGRA2BGR)
         if img.dtype != np.uint8:
-            from ..io import to_gray
+            from ..features import to_gray
 
             img = cv2.cvtColor(to_gray(img), cv2.COLOR_GRAY2BGR)
         if self.n_templates == 0:

@@ -16,7 +16,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
-from ..io import to_gray
+from ._gray import to_gray
 
 __all__ = ["OrientedEdges", "EdgeParams", "extract_oriented_edges", "edges_from_projection",
            "gradient_magnitude", "refine_segments"]

@@ -105,18 +105,6 @@ class Camera:
 
     # construction -------------------------------------------------------------
     @classmethod
-    def from_camera_info(cls, path) -> "Camera":
-        """Read a ROS ``camera_info`` YAML file (camera_calibration_parsers keys)."""
-        from ..io import read_camera_info
-
-        return read_camera_info(path)
-
-    def to_camera_info(self, path) -> None:
-        from ..io import write_camera_info
-
-        write_camera_info(self, path)
-
-    @classmethod
     def from_fov(cls, width: int, height: int, hfov_deg: float) -> "Camera":
         """An ideal camera with square pixels and the given horizontal field of view."""
         f = 0.5 * width / np.tan(np.radians(hfov_deg) / 2)

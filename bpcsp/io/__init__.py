@@ -1,7 +1,9 @@
-"""File formats: camera_info YAML, images, detections JSON/JSONL."""
+"""File formats: YAML, camera_info, images, camera poses, manifests, the detection record."""
 
 from ._camera_info import camera_info_dict, load_yaml, read_camera_info, write_camera_info
-from ._image import read_image, to_gray
+from ._camera_pose import parse_camera_pose
+from ._image import read_image
+from ._record import output_line
 
 __all__ = ["read_camera_info", "write_camera_info", "camera_info_dict", "load_yaml",
-           "read_image", "to_gray"]
+           "read_image", "parse_camera_pose", "output_line"]

@@ -8,7 +8,7 @@ synthesizer (``make_scene(extra_objects=...)``): the thermostat at 60 in, and th
 model 10 in too low (50 in, 0.35 m to its right) as a decoy. The robot's elevator is
 raised 0.9 m (camera 1.4 m above the floor) and the arm pitched to centre both
 in view (the camera looks about level). It then loads the bundled ontology merged with
-the thermostat's, detects ``thermostat`` with :class:`bpcsp.pipeline.Detector` and
+the thermostat's, detects ``thermostat`` with :class:`bpcsp.detectors.Detector` and
 prints the pose error against the ground truth and what became of the decoy.
 
 Run::
@@ -31,7 +31,8 @@ import numpy as np
 
 from bpcsp.constraints import Ontology
 from bpcsp.geometry import Pose, PoseArray
-from bpcsp.pipeline import Detector, parse_camera_pose
+from bpcsp.detectors import Detector
+from bpcsp.io import parse_camera_pose
 from bpcsp.synth import default_camera, make_scene, render_scene
 
 HERE = Path(__file__).resolve().parent
@@ -180,7 +181,7 @@ def main(argv=None) -> int:
         if args.draw:
             import cv2
 
-            from bpcsp.draw import draw_result
+            from bpcsp.cli._draw import draw_result
 
             args.draw.mkdir(parents=True, exist_ok=True)
             cv2.imwrite(str(args.draw / f"{name}.png"), image)

@@ -15,11 +15,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .constraints import SceneGraph
-from .errors import InputError
-from .geometry import Camera, Pose
-from .io import to_gray
-from .pipeline import Detector, load_ontology
+from ..constraints import SceneGraph, load_ontology
+from ..detectors import Detector, detect_wall
+from ..errors import InputError
+from ..features import to_gray
+from ..geometry import Camera, Pose
 
 __all__ = ["SearchResult", "search", "wall_detection_dict"]
 
@@ -31,7 +31,7 @@ class SearchResult:
     Attributes
     ----------
     wall : object or None
-        The wall detection (:class:`bpcsp.wall.WallResult`), falsy if none.
+        The wall detection (:class:`bpcsp.detectors.WallResult`), falsy if none.
     results : dict
         target -> :class:`~bpcsp.engine.SenseResult`.
     pose_spaces : dict
@@ -101,7 +101,6 @@ def search(image, camera: Camera, camera_in_base: Pose, targets=("wall", "outlet
         found); it costs the unbound search on every image without the target.
         "never" (or False): only on the wall.
     """
-    from .wall import detect_wall
 
     fallback = {True: "always", False: "never"}.get(fallback, fallback)
     if fallback not in ("no-wall", "always", "never"):

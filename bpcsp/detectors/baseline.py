@@ -14,12 +14,11 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from .engine import (Detection, NoValidator, SenseResult, params_from_poses, poses_from_params,
+from ..engine import (Detection, NoValidator, SenseResult, params_from_poses, poses_from_params,
                      solve_upright)
-from .features import EdgeParams, OrientedEdges, gradient_magnitude, refine_segments
-from .geometry import Camera, Pose, PoseArray
-from .io import to_gray
-from .model import ObjectModel
+from ..features import EdgeParams, OrientedEdges, gradient_magnitude, refine_segments, to_gray
+from ..geometry import Camera, Pose, PoseArray
+from ..model import ObjectModel
 
 __all__ = ["BaselineParams", "detect_baseline", "order_corners"]
 

@@ -25,12 +25,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
-from .units import LENGTH_UNITS, parse_length
+from ..errors import InputError
+from ..units import LENGTH_UNITS, parse_length
 
 __all__ = ["ObjectModel", "model_path", "bundled_dir", "list_models"]
 
-_PACKAGE = Path(__file__).resolve().parent
+_PACKAGE = Path(__file__).resolve().parent.parent
 _KNOWN_KEYS = {"name", "description", "units", "rectangle", "points", "edges", "appearance",
                "thickness"}
 
@@ -143,7 +143,7 @@ class ObjectModel:
         hit = _LOADED.get(key) if key else None
         if hit is not None and isinstance(hit, cls):
             return hit                   # models are immutable: one parse per file version
-        from .io import load_yaml
+        from ..io import load_yaml
 
         model = cls.from_dict(load_yaml(path), source=str(path))
         if key:

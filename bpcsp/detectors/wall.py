@@ -73,10 +73,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .errors import InputError
-from .features import extract_oriented_edges
-from .geometry import Camera, Pose
-from .io import to_gray
+from ..errors import InputError
+from ..features import extract_oriented_edges, to_gray
+from ..geometry import Camera, Pose
 
 __all__ = ["WallParams", "WallResult", "detect_wall", "wall_errors", "measure", "main"]
 
@@ -1041,7 +1040,7 @@ def measure(manifest_path, *, params: WallParams | None = None, yaw_tol_deg: flo
         ``n, n_found, n_ok, fraction`` overall, ``per_angle`` {angle: same},
         ``median_yaw_deg, median_dist_m`` (over detections) and ``rows`` per image.
     """
-    from .io import read_camera_info, read_image
+    from ..io import read_camera_info, read_image
 
     out = out or sys.stdout
     path = Path(manifest_path)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from .io import to_gray
+from ..features import to_gray
 
 __all__ = ["draw_result", "draw_backprojections"]
 

@@ -12,13 +12,13 @@ import sys
 import numpy as np
 from pathlib import Path
 
-from .errors import BpcspError
+from ..errors import BpcspError
 
 __all__ = ["main"]
 
 
 def _ontology(args):
-    from .pipeline import load_ontology
+    from ..constraints import load_ontology
 
     extra = getattr(args, "ontology", None) or []
     return load_ontology("residential", *extra)
@@ -42,9 +42,9 @@ def _camera_args(p: argparse.ArgumentParser) -> None:
 
 
 def _camera_from_args(args):
-    from .geometry import FrameTree
-    from .io import read_camera_info
-    from .pipeline import parse_camera_pose
+    from ..geometry import FrameTree
+    from ..io import read_camera_info
+    from ..io import parse_camera_pose
 
     if not args.camera:
         raise BpcspError("--camera CAMERA_INFO.yaml is required")
@@ -76,13 +76,15 @@ def _fallback_arg(parser, scope: str = "") -> None:
 
 
 def _cmd_detect(args) -> int:
-    from .io import read_image
-    from .pipeline import Detector, output_line, read_manifest
+    from ..io import read_image
+    from ..detectors import Detector
+    from ..io import output_line
+    from ..search import read_manifest
 
     if args.batch:
         if args.image or not args.out:
             raise BpcspError("--batch MANIFEST.jsonl needs --out DETECTIONS.jsonl and no IMAGE")
-        from .pipeline import run_batch
+        from ..search import run_batch
 
         lines = read_manifest(args.batch)
         base = Path(args.batch).resolve().parent
@@ -129,15 +131,15 @@ def _cmd_detect(args) -> int:
     if args.draw:
         import cv2
 
-        from .draw import draw_result
+        from ._draw import draw_result
 
         cv2.imwrite(args.draw, draw_result(image, result, camera=camera, primed=det.primed))
     return 0
 
 
 def _cmd_search(args) -> int:
-    from .io import read_image
-    from .search import search
+    from ..io import read_image
+    from ..search import search
 
     camera, pose = _camera_from_args(args)
     image = read_image(args.image)
@@ -174,8 +176,8 @@ def _cmd_search(args) -> int:
     if args.draw:
         import cv2
 
-        from .draw import draw_result
-        from .engine import SenseResult
+        from ._draw import draw_result
+        from ..engine import SenseResult
 
         dets = res.detections
         rej = [d for r in res.results.values() for d in r.rejected]
@@ -202,7 +204,7 @@ def _progress(items, enabled, desc):
 
 
 def _cmd_synth(args) -> int:
-    from .synth import write_dataset
+    from ..synth import write_dataset
 
     kwargs = {"seed": args.seed, "per_position": args.per_position}
     if args.scenarios:
@@ -213,7 +215,7 @@ def _cmd_synth(args) -> int:
 
 
 def _cmd_experiment(args) -> int:
-    from .evaluate import run_experiment
+    from ..evaluate import run_experiment
 
     run_experiment(out_dir=args.out, methods=tuple(args.methods.split(",")),
                             quick=args.quick, jobs=args.jobs, seed=args.seed,
@@ -229,9 +231,9 @@ def _cmd_experiment(args) -> int:
 def _cmd_show(args) -> int:
     import cv2
 
-    from .draw import draw_backprojections
-    from .engine import prime, thesis_pose_samples
-    from .model import ObjectModel
+    from ._draw import draw_backprojections
+    from ..engine import prime, thesis_pose_samples
+    from ..model import ObjectModel
 
     camera, pose = _camera_from_args(args)
     image = cv2.imread(args.image) if args.image else None
@@ -244,16 +246,16 @@ def _cmd_show(args) -> int:
         print(f"{len(primed)} back-projections of {model.name} -> {args.out}")
         return 0
     # pose-space: the target's live pose space, optionally after binding a detected wall
-    from .constraints import SceneGraph
-    from .draw import plot_pose_space
-    from .pipeline import load_ontology
+    from ..constraints import SceneGraph
+    from ._draw import plot_pose_space
+    from ..constraints import load_ontology
 
     onto = load_ontology()
     scene = SceneGraph(onto, camera, pose)
     if args.wall:
         if image is None:
             raise BpcspError("--wall needs --image to detect the wall in")
-        from .wall import detect_wall
+        from ..detectors import detect_wall
 
         wall = detect_wall(image, camera, pose)
         if not wall:
@@ -328,7 +330,7 @@ def build_parser() -> argparse.ArgumentParser:
                                        "thesis's five; 'switch' for light switches)")
     e.set_defaults(func=_cmd_experiment)
 
-    from .evaluate._bench import add_bench_parser
+    from ..evaluate._bench import add_bench_parser
 
     add_bench_parser(sub)
 

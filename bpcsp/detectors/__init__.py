@@ -1,0 +1,9 @@
+"""Detectors: the priming Detector (one target, one camera pose), the wall detector,
+and the bottom-up baseline (thesis 5.6)."""
+
+from .baseline import BaselineParams, detect_baseline
+from .priming import BATCH_METHODS, METHODS, Detector, Target, get_target
+from .wall import WallParams, WallResult, detect_wall
+
+__all__ = ["Detector", "Target", "get_target", "METHODS", "BATCH_METHODS", "detect_wall",
+           "WallParams", "WallResult", "detect_baseline", "BaselineParams"]

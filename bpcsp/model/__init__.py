@@ -1,0 +1,6 @@
+"""3-D object models (named points, edges) loaded from ``models/*.yaml``."""
+
+from ._object_model import (ObjectModel, bundled_dir, list_bundled, list_models, model_path,
+                            resolve_bundled)
+
+__all__ = ["ObjectModel", "model_path", "bundled_dir", "list_models", "list_bundled", "resolve_bundled"]

@@ -1,0 +1,8 @@
+"""Searches over scenes: the hierarchical search (the wall first, then the objects on it)
+and the batch runner over a manifest."""
+
+from ._batch import BatchDetector, read_manifest, run_batch
+from ._hierarchical import SearchResult, search, wall_detection_dict
+
+__all__ = ["search", "SearchResult", "wall_detection_dict", "BatchDetector", "read_manifest",
+           "run_batch"]
