@@ -20,7 +20,9 @@ import pytest
 from bpcsp import InputError
 from bpcsp.engine import prime, thesis_pose_samples
 from bpcsp.evaluate import _bench, _linemod
-from bpcsp.evaluate._bench import (BENCH_STAGES, BENCH_TARGETS, add_bench_parser, bench_main,
+from bpcsp.cli.bench import register as add_bench_parser
+from bpcsp.cli.bench import run as bench_main
+from bpcsp.evaluate._bench import (BENCH_STAGES, BENCH_TARGETS,
                                    bench_markdown, controlled_features, floor_ms,
                                    protocol_frames, run_bench, run_peers, run_scaling)
 from bpcsp.model import ObjectModel

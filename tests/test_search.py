@@ -60,10 +60,24 @@ def test_outlet_is_never_reported_as_a_switch(switch_scene):
     assert all("height_above" in d.reason for d in near_outlet)
 
 
-def test_batch_priming_plus_wall_reports_target_and_counts(tmp_path, switch_scene):
+def _floor_line_error_px(corners_px, wall_gt: Pose, camera_in_base: Pose) -> float:
+    """Largest distance (px) of the reported floor line's ends from the true foot of the
+    baseboard (where the floor meets the wall's front, BASEBOARD_DEPTH in front of the
+    wall plane) projected into the image."""
+    from bpcsp.synth._scene import BASEBOARD_DEPTH
+
+    cam = default_camera()
+    s = np.linspace(-3, 3, 3001)
+    foot = wall_gt.apply(np.c_[np.full_like(s, BASEBOARD_DEPTH), s, np.zeros_like(s)])
+    uv = cam.project_points(camera_in_base.inverse().apply(foot))
+    uv = uv[np.all(np.isfinite(uv), axis=1)]
+    return max(float(np.min(np.linalg.norm(uv - c, axis=1))) for c in np.asarray(corners_px))
+
+
+def test_batch_priming_plus_wall_reports_the_wall_and_its_objects(tmp_path, switch_scene):
     import cv2
 
-    from bpcsp.io import write_camera_info
+    from bpcsp.io import RECORD_KEYS, write_camera_info
 
     img, gt, _, cib = switch_scene
     cv2.imwrite(str(tmp_path / "s.png"), img)
@@ -71,9 +85,20 @@ def test_batch_priming_plus_wall_reports_target_and_counts(tmp_path, switch_scen
     line = {"image": "s.png", "camera_info": "cam.yaml", "camera_pose": gt["camera_pose"],
             "target": "light_switch"}
     rec = BatchDetector("priming+wall").process(line, tmp_path)
-    assert rec["wall_found"] and len(rec["detections"]) == 1
-    assert rec["detections"][0]["entity"] == "light_switch"
+    walls = [d for d in rec["detections"] if d["entity"] == "wall"]
+    switches = [d for d in rec["detections"] if d["entity"] == "light_switch"]
+    assert len(walls) == 1 and len(switches) == 1 and len(rec["detections"]) == 2
     assert rec["backprojections"] < 100          # vs ~1400 on the unbound pose space
+    wall, wall_gt = walls[0], Pose(gt["wall"]["xyz"], gt["wall"]["quat_xyzw"])
+    assert tuple(wall)[:len(RECORD_KEYS)] == RECORD_KEYS
+    # the wall's pose against the renderer's: plane within 2 cm, normal within 1 degree
+    n = wall_gt.rotation.apply([1, 0, 0])
+    assert abs((np.array(wall["xyz"]) - wall_gt.xyz) @ n) < 0.02
+    assert np.degrees(Pose(wall["xyz"], wall["quat_xyzw"]).angle_to(wall_gt)) < 1.0
+    # its floor line: two image points on the true wall's foot
+    assert len(wall["corners_px"]) == 2 and wall["n_features"] > 10
+    assert _floor_line_error_px(wall["corners_px"], wall_gt, cib) < 2.0
+    assert switches[0]["parent"] == "wall"
 
 
 def test_search_cli_json(tmp_path, switch_scene, capsys):

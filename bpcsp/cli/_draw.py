@@ -15,6 +15,7 @@ CYAN = (230, 200, 40)
 YELLOW = (40, 220, 240)
 MAGENTA = (220, 60, 220)
 GREY = (150, 150, 150)
+ORANGE = (0, 160, 255)
 
 
 def _canvas(image, scale):
@@ -39,11 +40,18 @@ def _poly(img, pts, color, s, thickness=1, closed=True):
 
 
 def draw_result(image, result, *, camera=None, primed=None, scale: int = 2,
-                max_rejected: int = 6) -> np.ndarray:
+                max_rejected: int = 6, walls=()) -> np.ndarray:
     """Image features (grey), each detection's back-projection (cyan), its fit (yellow),
-    its outline (green) and axes; rejected candidates in red with the failed constraint.
+    its outline (green) and axes; rejected candidates in red with the failed constraint;
+    the floor line of each wall found (orange).
     """
     img = _canvas(image, scale)
+    for w in walls:
+        line = np.asarray(w.bottom_line_px, float).reshape(-1, 2)
+        for a, b in zip(line[:-1], line[1:]):
+            cv2.line(img, _pt(a, scale), _pt(b, scale), ORANGE, 2, cv2.LINE_AA)
+        cv2.putText(img, f"wall {w.score:.2f}", _pt(line[0] + [4, -6], scale),
+                    cv2.FONT_HERSHEY_SIMPLEX, 0.5, ORANGE, 1, cv2.LINE_AA)
     f = result.image_features
     for a, b in zip(f.p1, f.p2):
         cv2.line(img, _pt(a, scale), _pt(b, scale), GREY, 1, cv2.LINE_AA)

@@ -76,6 +76,7 @@ import numpy as np
 from ..errors import InputError
 from ..features import extract_oriented_edges, to_gray
 from ..geometry import Camera, Pose
+from ..io import wall_record
 
 __all__ = ["WallParams", "WallResult", "detect_wall", "wall_errors", "measure", "main"]
 
@@ -306,20 +307,18 @@ class WallResult:
         graph.bind(entity, self.pose)
 
     def to_dict(self) -> dict:
-        """A detection record (DESIGN.md §6) plus the wall-specific fields."""
+        """The detection record (:func:`bpcsp.io.wall_record`: entity ``wall``, its floor
+        line in ``corners_px``) plus the fit's diagnostics; ``found: false`` and the
+        ``reason`` when no wall was found."""
         if self.pose is None:
             return {"entity": "wall", "found": False, "reason": self.reason,
                     "timing_ms": self.timing_ms}
-        return {"entity": "wall", "found": True, "frame": "base_link",
-                **self.pose.to_dict(), "rpy": [float(v) for v in self.pose.rpy],
-                "score": float(self.score), "distance_m": float(self.distance),
+        return {**wall_record(self), "found": True,
                 "baseboard_height_m": float(self.baseboard_height),
-                "bottom_line_px": np.asarray(self.bottom_line_px).tolist(),
                 "top_line_px": np.asarray(self.top_line_px).tolist(),
                 "yaw_sigma_deg": float(np.degrees(self.yaw_sigma)),
                 "distance_sigma_m": float(self.distance_sigma),
-                "rms_px": float(self.rms_px), "n_points": int(self.n_points),
-                "merged_edges": bool(self.details.get("merged", False)),
+                "rms_px": float(self.rms_px), "merged_edges": bool(self.details.get("merged", False)),
                 "timing_ms": float(self.timing_ms)}
 
 

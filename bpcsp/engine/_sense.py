@@ -11,6 +11,7 @@ from scipy.spatial import cKDTree
 from ..features import (EdgeParams, OrientedEdges, extract_oriented_edges)
 from ..features._matching import WAVE1, WAVE2, Tolerances, match_fitted, match_wave1
 from ..geometry import Pose, PoseArray
+from ..io import detection_record, rejected_record
 from ._manifold import (associate_edges, params_from_poses, params_from_similarity,
                         poses_from_params, slide_to_height,
                         project_params, refine_on_edges_batch, solve_upright)
@@ -231,17 +232,12 @@ class Detection:
     def n_features(self) -> int:
         return int(len(self.support))
 
-    def to_dict(self) -> dict:
-        """The detection in the interchange format (DESIGN.md section 6)."""
-        return {
-            "entity": self.entity, "frame": "base_link",
-            "xyz": [round(float(v), 6) for v in self.pose_base.xyz],
-            "quat_xyzw": [round(float(v), 8) for v in self.pose_base.quat_xyzw],
-            "rpy": [round(float(v), 6) for v in self.pose_base.rpy],
-            "score": round(float(self.score), 6),
-            "corners_px": [[round(float(u), 3), round(float(v), 3)] for u, v in self.corners_px],
-            "n_features": self.n_features,
-        }
+    def to_dict(self, *, parent: str | None = None) -> dict:
+        """The detection record (:mod:`bpcsp.io`, DESIGN.md section 6); ``parent``
+        names the wall it was found on."""
+        return detection_record(self.entity, self.pose_base, score=self.score,
+                                corners_px=self.corners_px, n_features=self.n_features,
+                                parent=parent)
 
 
 @dataclass(eq=False)
@@ -262,11 +258,11 @@ class SenseResult:
         return len(self.detections)
 
     def record(self) -> dict:
+        """Every step's counts and times, the rejected candidates (records with their
+        reason) and the refinements."""
         return {"counts": dict(self.counts), "times_ms": {k: round(v, 3) for k, v in
                                                           self.times_ms.items()},
-                "rejected": [{"reason": r.reason, "xyz": [round(float(v), 4) for v in
-                                                          r.pose_base.xyz],
-                              "strength": round(float(r.strength), 4)} for r in self.rejected],
+                "rejected": [rejected_record(r) for r in self.rejected],
                 "refinements": self.refinements}
 
 

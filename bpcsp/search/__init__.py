@@ -2,7 +2,7 @@
 and the batch runner over a manifest."""
 
 from ._batch import BatchDetector, read_manifest, run_batch
-from ._hierarchical import SearchResult, search, wall_detection_dict
+from ._hierarchical import SearchResult, search
 
-__all__ = ["search", "SearchResult", "wall_detection_dict", "BatchDetector", "read_manifest",
+__all__ = ["search", "SearchResult", "BatchDetector", "read_manifest",
            "run_batch"]

@@ -103,9 +103,8 @@ class BatchDetector:
         result = res.results[target]
         timing = {"read": t_read, "wall": res.times_ms.get("wall", 0.0),
                   "prime": res.times_ms.get(target, 0.0) - sum(result.times_ms.values())}
-        rec = output_line(name, result, timing=timing)
+        rec = res.output_line(name, target, timing=timing)
         rec["backprojections"] = res.backprojections[target]
-        rec["wall_found"] = bool(res.wall)
         return rec
 
 

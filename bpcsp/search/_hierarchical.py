@@ -20,8 +20,9 @@ from ..detectors import Detector, detect_wall
 from ..errors import InputError
 from ..features import to_gray
 from ..geometry import Camera, Pose
+from ..io import output_line, wall_record
 
-__all__ = ["SearchResult", "search", "wall_detection_dict"]
+__all__ = ["SearchResult", "search"]
 
 
 @dataclass(eq=False)
@@ -56,25 +57,24 @@ class SearchResult:
         return out
 
     def to_dicts(self) -> list:
-        out = []
-        if self.wall:
-            out.append(wall_detection_dict(self.wall))
-        out.extend(d.to_dict() for d in self.detections)
+        """Detection records: the wall found (entity ``wall``, its floor line in
+        ``corners_px``), then the objects, with ``parent: "wall"`` for those found on it."""
+        out = [wall_record(self.wall)] if self.wall else []
+        for t, r in self.results.items():
+            out.extend(d.to_dict(parent=self.parent_of(t)) for d in r.detections)
         return out
 
+    def parent_of(self, target: str) -> str | None:
+        """The wall ``target`` was found on (``"wall"``), None if searched unbound."""
+        if not self.wall or target not in self.results:
+            return None
+        return None if self.results[target].counts.get("fallback") else "wall"
 
-def wall_detection_dict(wall) -> dict:
-    """A wall in the detection interchange format (entity "wall")."""
-    p: Pose = wall.pose
-    corners = getattr(wall, "image_line", None)
-    corners = [] if corners is None else np.asarray(corners, float).reshape(-1, 2)
-    return {"entity": "wall", "frame": "base_link",
-            "xyz": [round(float(v), 6) for v in p.xyz],
-            "quat_xyzw": [round(float(v), 8) for v in p.quat_xyzw],
-            "rpy": [round(float(v), 6) for v in p.rpy],
-            "score": round(float(getattr(wall, "score", 1.0)), 6),
-            "corners_px": [[round(float(u), 3), round(float(v), 3)] for u, v in corners],
-            "n_features": int(getattr(wall, "n_features", len(corners) // 2 or 1))}
+    def output_line(self, image_name: str, target: str, *, timing: dict | None = None) -> dict:
+        """The batch output line of ``target``: the wall bound, then its detections."""
+        return output_line(image_name, self.results[target], timing=timing,
+                           walls=[self.wall] if self.wall else (),
+                           parent=self.parent_of(target))
 
 
 def search(image, camera: Camera, camera_in_base: Pose, targets=("wall", "outlet"), *,

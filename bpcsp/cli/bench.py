@@ -1,0 +1,76 @@
+"""``bpcsp bench``: every stage's time as a ratio to the floor; the scaling study; peers."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ..errors import InputError
+from ..evaluate import bench_markdown, machine_info, run_bench, run_peers, run_scaling
+from ..evaluate._bench import _write_json
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers):
+    """Add ``bench`` to an argparse subparsers object."""
+    b = subparsers.add_parser("bench", help="time per stage against the floor; scaling "
+                                            "study; peers")
+    b.add_argument("--json", metavar="OUT.json", help="also write the result as JSON here")
+    b.add_argument("--frames", type=int, default=12, help="protocol frames (default 12)")
+    b.add_argument("--scaling", action="store_true",
+                   help="pairing scaling study (pairs and time against N; log-log plot)")
+    b.add_argument("--peers", action="store_true",
+                   help="baseline and OpenCV LINE-2D beside priming on the same frames")
+    b.add_argument("--out", default="runs/bench", metavar="DIR",
+                   help="bench.md, bench.json, scaling.png (default runs/bench)")
+    b.add_argument("--data", metavar="DIR", help="frame cache (default ~/.cache/bpcsp/"
+                                                 "bench-seed<seed>)")
+    b.add_argument("--seed", type=int, default=0)
+    b.add_argument("--repeats", type=int, default=3, help="timed runs per frame (default 3)")
+    b.add_argument("--sizes", default="110,500,2000",
+                   help="back-projection counts, comma-separated (default 110,500,2000)")
+    b.add_argument("--no-stages", action="store_true",
+                   help="skip the stage benchmark (only --scaling / --peers)")
+    b.add_argument("--no-pin", action="store_true", help="do not pin to one CPU")
+    b.set_defaults(func=run)
+    return b
+
+
+def run(args) -> int:
+    """Run ``bpcsp bench`` from an argparse Namespace (attributes as register;
+    missing ones take their defaults). Prints the Markdown; returns 0."""
+    g = lambda name, default=None: getattr(args, name, default)  # noqa: E731
+    frames = g("frames", 12) or 12
+    out_dir = Path(g("out", None) or "runs/bench")
+    data = g("data", None)
+    seed = g("seed", 0) or 0
+    pin = not g("no_pin", False)
+    repeats = g("repeats", 3) or 3
+    try:
+        sizes = tuple(int(s) for s in str(g("sizes", "110,500,2000")).split(",") if s.strip())
+    except ValueError as exc:
+        raise InputError(f"--sizes: expected comma-separated integers ({exc})") from None
+    if not sizes or min(sizes) < 1:
+        raise InputError("--sizes: expected positive integers")
+    progress = sys.stderr.isatty()
+    result: dict = {}
+    if not g("no_stages", False):
+        result = run_bench(frames=frames, sizes=sizes, data_dir=data, seed=seed,
+                           repeats=repeats, pin=pin, progress=progress)
+    else:
+        result = {"schema": "bpcsp-bench/1", "machine": machine_info()}
+    if g("scaling", False):
+        result["scaling"] = run_scaling(data_dir=data, seed=seed, out_dir=out_dir, pin=pin,
+                                        progress=progress)
+    if g("peers", False):
+        result["peers"] = run_peers(frames=frames, data_dir=data, seed=seed, pin=pin,
+                                    progress=progress)
+    md = bench_markdown(result)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "bench.md").write_text(md)
+    _write_json(result, out_dir / "bench.json")
+    if g("json", None):
+        _write_json(result, g("json"))
+    print(md)
+    return 0
