@@ -11,7 +11,8 @@ from _scenes import INCH, camera_pose, draw_quads, outlet_pose, thesis_camera
 from bpcsp.engine._manifold import (params_from_poses, params_from_similarity, project_params,
                                     project_params_jac, refine_on_edges, refine_on_edges_batch,
                                     poses_from_params, slide_to_height, solve_upright)
-from bpcsp.engine._sense import _edge_score, _edge_scores
+from bpcsp.engine._coverage import outline_coverage as _edge_score
+from bpcsp.engine._coverage import outline_coverages as _edge_scores
 from bpcsp.features import OrientedEdges, extract_oriented_edges
 from bpcsp.geometry import PoseArray
 from bpcsp.model import ObjectModel
@@ -143,7 +144,7 @@ def test_fit_clusters_are_the_components_of_the_shared_feature_graph(seed, n, m)
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
-    from bpcsp.engine._sense import _shared_feature_components
+    from bpcsp.engine._clustering import shared_feature_components as _shared_feature_components
 
     rng = np.random.default_rng(seed)
     best = rng.integers(-1, m, size=(n, 4))

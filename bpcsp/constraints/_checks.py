@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..engine import CheckResult
 from ..geometry import PoseArray
 from ..units import INCH
 
@@ -127,45 +128,19 @@ class FacesCamera(Constraint):
         return f"{self.name}: turned {np.degrees(value + self.max_angle):.0f}° away"
 
 
-@dataclass(frozen=True, eq=False)
-class CheckResult:
-    """Per-pose verdict of :meth:`ConstraintSet.check`.
-
-    Attributes
-    ----------
-    ok : (N,) bool
-    failed : (N,) object
-        Name of the first broken constraint, '' where ok.
-    amount : (N,) float
-        By how much it is broken (units of that constraint).
-    reasons : list of str
-        Human-readable reason per pose ('' where ok); written when asked for
-        (:meth:`reason` writes one), as sense() checks thousands of fits and reports few.
-    """
-
-    ok: np.ndarray
-    failed: np.ndarray
-    amount: np.ndarray
-    describe: dict = field(default_factory=dict, repr=False)   # name -> describe(amount)
-
-    def __len__(self):
-        return len(self.ok)
-
-    def reason(self, i: int) -> str:
-        name = self.failed[i]
-        return self.describe[name](float(self.amount[i])) if name else ""
-
-    @property
-    def reasons(self) -> list:
-        return [self.reason(i) for i in range(len(self.ok))]
-
-
 class ConstraintSet:
     """The live constraints on one target; ``check`` is the post-validator."""
+
+    #: A constraint set knows no bound wall nor a height band (:class:`Validator`).
+    height_tol = None
 
     def __init__(self, constraints, *, nominal_height: float | None = None):
         self.constraints = list(constraints)
         self.nominal_height = nominal_height
+
+    def bound_line(self):
+        """None: a constraint set alone binds no wall (:class:`~bpcsp.engine.Validator`)."""
+        return None
 
     def check(self, poses: PoseArray, camera_in_base=None, *, relax: float = 1.0) -> CheckResult:
         """Per pose: ok, or the first broken constraint, by how much, and why."""

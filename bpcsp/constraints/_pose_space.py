@@ -20,6 +20,7 @@ import threading
 import cvxpy as cp
 import numpy as np
 
+from ..engine import BoundLine
 from ..geometry import Camera, Pose, PoseArray
 from ..model import ObjectModel
 from ..units import INCH
@@ -437,6 +438,14 @@ class PoseSpace:
         r = self.wall.rotation.as_matrix()
         a = self.wall.xyz + r @ np.array([self.model.thickness, 0.0, self.height])
         return a, r[:, 1]
+
+    def bound_line(self) -> BoundLine | None:
+        """The line along the bound wall at the target's height and the wall's yaw
+        (:class:`~bpcsp.engine.Validator`); None when no wall is bound."""
+        if self.wall is None:
+            return None
+        a, d = self._line()
+        return BoundLine(a, d, float(self.wall.euler[0]))
 
     def solve(self) -> "PoseSpace":
         """Bounds, feasibility and an interior point (Chebyshev centre) of the free position

@@ -179,8 +179,7 @@ def detect_baseline(image, model: ObjectModel, camera: Camera, camera_in_base: P
         pose_b = pa[k]
         d = Detection(entity=entity, pose_base=pose_b, pose_cam=res.pose, score=1.0,
                       strength=1.0, corners_px=camera.project(model.points, res.pose),
-                      fitted_px=q, support=np.arange(4), backprojection=-1,
-                      bp_pose_base=pose_b)
+                      fitted_px=q, support=np.arange(4), backprojection=-1)
         if chk.ok[k]:
             dets.append(d)
         else:

@@ -134,10 +134,8 @@ class Detector:
         An empty pose space (the camera cannot see where the target may be) gives an
         empty result whose ``counts["empty_pose_space"]`` holds the reason.
         """
+        self.camera.check_image_size(image)
         gray = to_gray(image)
-        if gray.shape[::-1] != (self.camera.width, self.camera.height):
-            raise InputError(f"image is {gray.shape[1]}x{gray.shape[0]} but the camera file "
-                             f"says {self.camera.width}x{self.camera.height}", field="image")
         if self.method == "baseline":
             return detect_baseline(gray, self.target.model, self.camera, self.camera_in_base,
                                    validator=self.validator, params=self.params,

@@ -1,10 +1,18 @@
-"""The back-projective priming engine: prime() and sense() (thesis chapter 4)."""
+"""The back-projective priming engine: prime() and sense() (thesis chapter 4).
+
+``sense`` is a driver over one function per thesis step (``_fits``, ``_pose_step``,
+``_clustering``, ``_refine_step``); ``Validator`` is what it asks of the constraints.
+"""
 
 from ._manifold import (params_from_poses, poses_from_params, project_params, refine_on_edges,
                         solve_upright)
+from ._params import SenseParams
 from ._prime import BackProjections, prime, thesis_pose_samples
-from ._sense import Detection, NoValidator, SenseParams, SenseResult, sense
+from ._results import Detection, SenseResult
+from ._sense import sense
+from ._validator import BoundLine, CheckResult, NoValidator, Validator
 
 __all__ = ["prime", "sense", "BackProjections", "SenseParams", "SenseResult", "Detection",
-           "NoValidator", "thesis_pose_samples", "solve_upright", "refine_on_edges",
-           "params_from_poses", "poses_from_params", "project_params"]
+           "NoValidator", "Validator", "CheckResult", "BoundLine", "thesis_pose_samples",
+           "solve_upright", "refine_on_edges", "params_from_poses", "poses_from_params",
+           "project_params"]

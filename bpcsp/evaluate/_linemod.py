@@ -102,8 +102,6 @@ class Line2D:
 
     Attributes
     ----------
-    train_ms : float
-        Time of :meth:`train` (projection, rendering and ``addTemplate``).
     n_templates : int
         Templates OpenCV accepted (it rejects outlines with too few features).
 
@@ -124,7 +122,6 @@ class Line2D:
         self.samples = samples
         self.params = params or Line2DParams()
         self.entity = entity
-        self.train_ms = 0.0
         self.n_templates = 0
         self._detector = None
         self._info: dict[int, tuple[int, np.ndarray]] = {}
@@ -135,7 +132,6 @@ class Line2D:
         from ..engine import prime
 
         p = self.params
-        t0 = time.perf_counter()
         primed = prime(self.model, self.camera, self.camera_in_base, self.samples)
         self._poses = primed.poses_base
         det = cv2.linemod.Detector(
@@ -166,7 +162,6 @@ class Line2D:
         self._centre_base = self._poses.apply(centre[None])[:, 0] if len(self._poses) \
             else np.zeros((0, 3))
         self._centre_px = primed.uv.mean(1)
-        self.train_ms = (time.perf_counter() - t0) * 1e3
         return self
 
     # ------------------------------------------------------------------ matching

@@ -104,6 +104,13 @@ class Camera:
         object.__setattr__(self, "_has_distortion", bool(np.any(self.dist != 0)))
 
     # construction -------------------------------------------------------------
+    def check_image_size(self, image) -> None:
+        """Raise InputError unless ``image`` (an array, H x W [x C]) is this camera's size."""
+        h, w = np.shape(image)[:2]
+        if (w, h) != (self.width, self.height):
+            raise InputError(f"image is {w}x{h} but the camera file says "
+                             f"{self.width}x{self.height}", field="image")
+
     @classmethod
     def from_fov(cls, width: int, height: int, hfov_deg: float) -> "Camera":
         """An ideal camera with square pixels and the given horizontal field of view."""

@@ -135,7 +135,6 @@ class FrameTree:
             raise InputError(f"not a valid URDF: {exc}", source=str(path)) from exc
         tree = cls()
         tree._utm = utm
-        tree._urdf_path = str(path)
         # joint name -> (child, parent)
         for name, (child, parent, _c2p, _axis, limits, joint_type) in utm._joints.items():
             tree._joints[name] = {"child": child, "parent": parent, "type": joint_type,

@@ -1,0 +1,99 @@
+"""What sense() returns: a :class:`Detection` per found object, a :class:`SenseResult`
+per call."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..features import OrientedEdges
+from ..geometry import Pose
+from ..io import detection_record, rejected_record
+
+__all__ = ["Detection", "SenseResult"]
+
+
+@dataclass(eq=False)
+class Detection:
+    """One found object.
+
+    Attributes
+    ----------
+    entity : str
+    pose_base : Pose
+        Model frame in base_link.
+    pose_cam : Pose
+        Model frame in camera_optical_frame.
+    score : float
+        Wave-2 strength at the final pose (thesis 4.3.5), 0..1.
+    strength : float
+        Wave-2 strength of the winning fit.
+    corners_px : (P, 2) ndarray
+        Model points projected at the final pose.
+    fitted_px : (P, 2) ndarray
+        The winning fit's outline (scaled and translated back-projection).
+    support : ndarray of int
+        Image features supporting the detection.
+    backprojection : int
+        Index of the back-projection the fit came from.
+    valid : bool
+    reason : str
+        Why it was rejected ('' when valid).
+    pose_checked : Pose or None
+        The pose the final constraint check judged (z from a z-free refinement where
+        z is held in the output).
+    edges_seen : int
+        Model edges covered by image edges at the final pose.
+    """
+
+    entity: str
+    pose_base: Pose
+    pose_cam: Pose
+    score: float
+    strength: float
+    corners_px: np.ndarray
+    fitted_px: np.ndarray
+    support: np.ndarray
+    backprojection: int
+    valid: bool = True
+    reason: str = ""
+    pose_checked: Pose | None = None
+    edges_seen: int = 0
+
+    @property
+    def n_features(self) -> int:
+        return int(len(self.support))
+
+    def to_dict(self, *, parent: str | None = None) -> dict:
+        """The detection record (:mod:`bpcsp.io`, DESIGN.md section 6); ``parent``
+        names the wall it was found on."""
+        return detection_record(self.entity, self.pose_base, score=self.score,
+                                corners_px=self.corners_px, n_features=self.n_features,
+                                parent=parent)
+
+
+@dataclass(eq=False)
+class SenseResult:
+    """Detections of one sense() call and the record of every step."""
+
+    detections: list
+    rejected: list
+    counts: dict
+    times_ms: dict
+    image_features: OrientedEdges
+    refinements: list = field(default_factory=list)
+
+    def __iter__(self):
+        return iter(self.detections)
+
+    def __len__(self):
+        return len(self.detections)
+
+    def record(self) -> dict:
+        """Every step's counts and times, the rejected candidates (records with their
+        reason) and the refinements."""
+        return {"counts": dict(self.counts), "times_ms": {k: round(v, 3) for k, v in
+                                                          self.times_ms.items()},
+                "rejected": [rejected_record(r) for r in self.rejected],
+                "refinements": self.refinements}
