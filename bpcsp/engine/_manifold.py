@@ -54,21 +54,6 @@ def _camera_coords(camera_in_base: Pose, points: np.ndarray, theta: np.ndarray):
     return w @ r, c, s, r
 
 
-def _pinhole(camera: Camera, pc: np.ndarray):
-    """Pixels (F, P, 2) of camera-frame points without distortion, and 1/z (NaN behind
-    the camera)."""
-    k = camera.K
-    zc = pc[..., 2]
-    behind = zc <= 1e-3
-    inv = 1.0 / np.where(behind, 1.0, zc)
-    if behind.any():
-        inv[behind] = np.nan
-    uv = np.empty(pc.shape[:2] + (2,))
-    uv[..., 0] = (k[0, 0] * pc[..., 0] + k[0, 1] * pc[..., 1]) * inv + k[0, 2]
-    uv[..., 1] = k[1, 1] * pc[..., 1] * inv + k[1, 2]
-    return uv, inv
-
-
 def project_params(camera: Camera, camera_in_base: Pose, points: np.ndarray,
                    theta: np.ndarray) -> np.ndarray:
     """Project model ``points`` (P, 3) for upright poses ``theta`` (F, 4): (F, P, 2)."""
@@ -76,7 +61,7 @@ def project_params(camera: Camera, camera_in_base: Pose, points: np.ndarray,
     pc = _camera_coords(camera_in_base, points, theta)[0]
     if camera.has_distortion:
         return camera.project_points(pc)
-    return _pinhole(camera, pc)[0]
+    return camera.pinhole(pc)[0]
 
 
 def project_params_jac(camera: Camera, camera_in_base: Pose, points: np.ndarray,
@@ -90,7 +75,7 @@ def project_params_jac(camera: Camera, camera_in_base: Pose, points: np.ndarray,
     if camera.has_distortion:
         return project_params(camera, camera_in_base, points, theta), None
     pc, c, s, r = _camera_coords(camera_in_base, points, theta)
-    uv, inv = _pinhole(camera, pc)
+    uv, inv = camera.pinhole(pc)
     k = camera.K
     fx, skew, fy = k[0, 0], k[0, 1], k[1, 1]
     u0 = (uv[..., 0] - k[0, 2])[..., None]                    # (F, P, 1): (fx X + skew Y) / Z
@@ -356,10 +341,10 @@ def refine_on_edges_batch(camera: Camera, camera_in_base: Pose, points: np.ndarr
     bound wall, so the refinement stays on the pose space's manifold; the prior then
     applies to q with ``prior_sigma[:k]``.
 
-    Every candidate has its own associations and its own Levenberg-Marquardt damping;
-    the residuals of all candidates, and the forward-difference Jacobian (k shifted
-    copies of every candidate), are each one batched projection, so the cost grows with
-    the number of residuals, not with Python calls per candidate.
+    Every candidate has its own associations and its own Levenberg-Marquardt damping
+    (:func:`_levenberg_marquardt`); the residuals of all candidates and their exact
+    Jacobian are one batched projection (:class:`_EdgeResiduals`), so the cost grows
+    with the number of residuals, not with Python calls per candidate.
 
     Parameters
     ----------
@@ -382,26 +367,19 @@ def refine_on_edges_batch(camera: Camera, camera_in_base: Pose, points: np.ndarr
     else:
         basis = np.asarray(basis, float).reshape(4, -1)
         q_sigma = prior_sigma[:basis.shape[1]]
-    k = basis.shape[1]
-    n_e = len(edges)
-    q = np.zeros((n_c, k))
+    q = np.zeros((n_c, basis.shape[1]))
     theta = start.copy()
-    t = np.linspace(0.0, 1.0, samples)
-    seg_len = np.linalg.norm(p2 - p1, axis=1)
-    infos = [{"rms_px": np.inf, "n_segments": 0, "edges_supported": np.zeros(n_e),
+    infos = [{"rms_px": np.inf, "n_segments": 0, "edges_supported": np.zeros(len(edges)),
               "segments": np.zeros(0, int)} for _ in range(n_c)]
     active = np.ones(n_c, bool)
-    h = 1e-6 * q_sigma
-    prev_assoc = None
-    converged = False
-    last = None
+    prev_assoc, converged, last = None, False, None
     for rnd in range(rounds):
         uv = project_params(camera, camera_in_base, points, theta)
         active &= np.all(np.isfinite(uv), axis=(1, 2))
         if not active.any():
             break
-        dist = max(1.5, max_dist_px / (2 ** rnd))
-        cc, seg, edge = associate_edges(uv, edges, p1, p2, max_dist_px=dist,
+        cc, seg, edge = associate_edges(uv, edges, p1, p2,
+                                         max_dist_px=max(1.5, max_dist_px / (2 ** rnd)),
                                          max_angle=max_angle)
         keep = active[cc]
         cc, seg, edge = cc[keep], seg[keep], edge[keep]
@@ -414,142 +392,182 @@ def refine_on_edges_batch(camera: Camera, camera_in_base: Pose, points: np.ndarr
         if same and converged:
             break                     # the same associations: the same least-squares optimum
         prev_assoc = assoc
-        act = np.flatnonzero(active)
-        seg_pts = p1[seg, None, :] + t[None, :, None] * (p2[seg] - p1[seg])[:, None, :]
-        w = np.sqrt(seg_len[seg] / samples)[:, None]                   # (Q, 1)
+        problem = _EdgeResiduals(camera, camera_in_base, points, edges, start, basis, q_sigma,
+                                 uv, (cc, seg, edge), p1, p2, samples=samples,
+                                 corner_px=corner_px, corner_weight=corner_weight,
+                                 prior_weight=prior_weight)
+        q, converged = _levenberg_marquardt(problem, q, active, q_sigma,
+                                            iterations=iterations, tol=tol)
+        theta = start + q @ basis.T
+        last = (theta, problem, np.flatnonzero(active))
+        if same:
+            break
+    if last is not None:
+        theta, problem, act = last
+        _fit_statistics(problem, theta, act, infos)
+    return theta, infos
+
+
+class _EdgeResiduals:
+    """One round's associations (candidate ``cc``, image segment ``seg``, model edge
+    ``edge``) as a least-squares problem in the (C, k) parameters q.
+
+    Residuals: ``samples`` points along each segment to the projected model line,
+    weighted by sqrt(segment length / samples); segment ends near a model corner to
+    that corner; the prior q / sigma.  ``owner`` maps each residual to its candidate.
+    """
+
+    def __init__(self, camera, camera_in_base, points, edges, start, basis, q_sigma, uv,
+                 assoc, p1, p2, *, samples, corner_px, corner_weight, prior_weight):
+        cc, seg, edge = assoc
+        n_c, k = len(start), basis.shape[1]
+        self.camera, self.camera_in_base, self.points = camera, camera_in_base, points
+        self.start, self.basis, self.q_sigma = start, basis, q_sigma
+        self.cc, self.seg, self.edge, self.edges = cc, seg, edge, edges
+        self.samples, self.corner_weight, self.prior_weight = samples, corner_weight, prior_weight
+        t = np.linspace(0.0, 1.0, samples)
+        self.seg_len = np.linalg.norm(p2 - p1, axis=1)
+        self.seg_pts = p1[seg, None, :] + t[None, :, None] * (p2[seg] - p1[seg])[:, None, :]
+        self.w = np.sqrt(self.seg_len[seg] / samples)[:, None]                 # (Q, 1)
         # segment ends that sit on a model corner also pin the position along the edge
-        ends = np.concatenate([p1[seg], p2[seg]])                       # (2Q, 2)
+        ends = np.concatenate([p1[seg], p2[seg]])                               # (2Q, 2)
         end_edge = np.concatenate([edge, edge])
         end_c = np.concatenate([cc, cc])
         cand = np.stack([uv[end_c, edges[end_edge, 0]], uv[end_c, edges[end_edge, 1]]], 1)
         dd = np.linalg.norm(cand - ends[:, None, :], axis=2)
         which = np.argmin(dd, 1)
         at_corner = dd[np.arange(len(ends)), which] <= corner_px
-        c_pt, c_c = ends[at_corner], end_c[at_corner]
-        c_idx = edges[end_edge[at_corner], which[at_corner]]
-        ia, ib = edges[edge, 0], edges[edge, 1]
-        owner = np.concatenate([np.repeat(cc, samples), np.repeat(c_c, 2),
-                                np.repeat(np.arange(n_c), k)])
-
-        def fun(qs):
-            """Residual vectors (F, R) for F stacked (C, k) parameter sets."""
-            f = len(qs)
-            th = start[None] + qs @ basis.T                             # (F, C, 4)
-            uvm = project_params(camera, camera_in_base, points,
-                                 th.reshape(-1, 4)).reshape(f, n_c, -1, 2)
-            a = uvm[:, cc, ia]                                          # (F, Q, 2)
-            d = uvm[:, cc, ib] - a
-            nrm = np.maximum(np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2), 1e-9)
-            nx, ny = -d[..., 1] / nrm, d[..., 0] / nrm
-            r = ((seg_pts[None, :, :, 0] - a[:, :, None, 0]) * nx[:, :, None]
-                 + (seg_pts[None, :, :, 1] - a[:, :, None, 1]) * ny[:, :, None]) * w[None]
-            rc = (uvm[:, c_c, c_idx] - c_pt[None]) * corner_weight        # (F, Nc, 2)
-            prior = qs / q_sigma * prior_weight                         # (F, C, k)
-            out = np.concatenate([r.reshape(f, -1), rc.reshape(f, -1),
-                                  prior.reshape(f, -1)], 1)
-            return np.where(np.isfinite(out), out, 1e3)
-
-        def eval_at(qv):
-            """Residuals (R,) and their exact Jacobian (k, R) at (C, k) parameters, from
-            one projection; the Jacobian is None with lens distortion.  A line residual
-            moves with the normal displacement of the model edge at the point's foot:
-            d r = -n . ((1 - l) d a + l d b) w, with l the foot's fraction along the
-            edge."""
-            th = start + qv @ basis.T
-            uvm, juv = project_params_jac(camera, camera_in_base, points, th)
-            if juv is None:
-                return fun(qv[None])[0], None
-            juv = juv @ basis                                           # (C, P, 2, k)
-            a = uvm[cc, ia]                                             # (Q, 2)
-            d = uvm[cc, ib] - a
-            ln = np.maximum(np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2), 1e-9)
-            tx_, ty_ = d[:, 0] / ln, d[:, 1] / ln
-            nx, ny = -ty_, tx_
-            rx = seg_pts[..., 0] - a[:, None, 0]                        # (Q, S)
-            ry = seg_pts[..., 1] - a[:, None, 1]
-            r_line = (rx * nx[:, None] + ry * ny[:, None]) * w
-            rc = (uvm[c_c, c_idx] - c_pt) * corner_weight               # (Nc, 2)
-            res = np.concatenate([r_line.ravel(), rc.ravel(),
-                                  (qv / q_sigma * prior_weight).ravel()])
-            lam_ = (rx * tx_[:, None] + ry * ty_[:, None]) / ln[:, None]  # (Q, S)
-            ja, jb = juv[cc, ia], juv[cc, ib]                            # (Q, 2, k)
-            na = nx[:, None] * ja[:, 0] + ny[:, None] * ja[:, 1]       # (Q, k)
-            nb = nx[:, None] * jb[:, 0] + ny[:, None] * jb[:, 1]
-            jl = -((1 - lam_)[..., None] * na[:, None] + lam_[..., None] * nb[:, None]) * \
-                w[..., None]                                            # (Q, S, k)
-            jc = juv[c_c, c_idx] * corner_weight                        # (Nc, 2, k)
-            out = np.concatenate([jl.reshape(-1, k), jc.reshape(-1, k), jp])
-            return (np.where(np.isfinite(res), res, 1e3),
-                    np.where(np.isfinite(out), out, 0.0).T)
-
+        self.c_pt, self.c_c = ends[at_corner], end_c[at_corner]
+        self.c_idx = edges[end_edge[at_corner], which[at_corner]]
+        self.ia, self.ib = edges[edge, 0], edges[edge, 1]
+        self.owner = np.concatenate([np.repeat(cc, samples), np.repeat(self.c_c, 2),
+                                     np.repeat(np.arange(n_c), k)])
         jp = np.zeros((n_c, k, k))
         jp[:, np.arange(k), np.arange(k)] = prior_weight / q_sigma
-        jp = jp.reshape(-1, k)
+        self.jp = jp.reshape(-1, k)
+        self.onehot = np.zeros((n_c, len(self.owner)))
+        self.onehot[self.owner, np.arange(len(self.owner))] = 1.0
 
-        onehot = np.zeros((n_c, len(owner)))
-        onehot[owner, np.arange(len(owner))] = 1.0
+    def per_candidate(self, v):
+        """Sums of per-residual values ``v`` (..., R) per candidate."""
+        return self.onehot @ v
 
-        def per_cand(v):
-            return onehot @ v
+    def stacked(self, qs):
+        """Residual vectors (F, R) for F stacked (C, k) parameter sets."""
+        f = len(qs)
+        cc, ia, ib, seg_pts, w = self.cc, self.ia, self.ib, self.seg_pts, self.w
+        th = self.start[None] + qs @ self.basis.T                               # (F, C, 4)
+        uvm = project_params(self.camera, self.camera_in_base, self.points,
+                             th.reshape(-1, 4)).reshape(f, len(self.start), -1, 2)
+        a = uvm[:, cc, ia]                                                      # (F, Q, 2)
+        d = uvm[:, cc, ib] - a
+        nrm = np.maximum(np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2), 1e-9)
+        nx, ny = -d[..., 1] / nrm, d[..., 0] / nrm
+        r = ((seg_pts[None, :, :, 0] - a[:, :, None, 0]) * nx[:, :, None]
+             + (seg_pts[None, :, :, 1] - a[:, :, None, 1]) * ny[:, :, None]) * w[None]
+        rc = (uvm[:, self.c_c, self.c_idx] - self.c_pt[None]) * self.corner_weight
+        prior = qs / self.q_sigma * self.prior_weight                           # (F, C, k)
+        out = np.concatenate([r.reshape(f, -1), rc.reshape(f, -1), prior.reshape(f, -1)], 1)
+        return np.where(np.isfinite(out), out, 1e3)
 
-        # residuals and Jacobian come from one projection; an accepted step's are
-        # the next iteration's
-        r, jac = eval_at(q)
-        exact = jac is not None
-        cost = per_cand(r * r)
-        lam = np.full(n_c, 1e-3)
-        done = ~active
-        eye = np.eye(k)
-        for _ in range(iterations):
-            if not exact:
-                shifted = q[None] + (eye * h[:, None])[:, None, :]      # (k, C, k)
-                jac = (fun(shifted) - r[None]) / h[:, None]              # (k, R)
-            jtj = np.einsum("cr,ar,br->cab", onehot, jac, jac)           # (C, k, k)
-            g = onehot @ (jac * r[None]).T                              # (C, k)
-            diag = np.einsum("cii->ci", jtj)
-            amat = jtj + (lam[:, None] * (diag + 1e-12))[:, :, None] * eye[None]
-            step = -np.linalg.solve(amat, g[..., None])[..., 0]
-            step[done] = 0.0
-            r_new, jac_new = eval_at(q + step)
-            cost_new = per_cand(r_new * r_new)
-            better = (cost_new < cost) & ~done
-            gain = cost - cost_new
-            q = np.where(better[:, None], q + step, q)
-            rows = better[owner]
-            r = np.where(rows, r_new, r)
-            if exact:
-                jac = np.where(rows[None, :], jac_new, jac)
-            cost = np.where(better, cost_new, cost)
-            lam = np.where(better, np.maximum(lam * 0.3, 1e-9), np.where(done, lam, lam * 10))
-            small = np.all(np.abs(step) <= tol * q_sigma, axis=1) | \
-                (gain <= 1e-5 * np.maximum(cost, 1e-12))
-            # converged: a tiny accepted step, or steps failing until the damping has
-            # shrunk them ~10^3-fold (at the optimum every step fails)
-            done |= (better & small) | (~better & (lam > 1.0))
-            if done.all():
-                break
-        converged = bool(done.all())
-        theta = start + q @ basis.T
-        last = (theta, cc, seg, edge, seg_pts, act)
-        if same:
+    def at(self, qv):
+        """Residuals (R,) and their exact Jacobian (k, R) at (C, k) parameters, from one
+        projection; the Jacobian is None with lens distortion.  A line residual moves
+        with the normal displacement of the model edge at the point's foot:
+        d r = -n . ((1 - l) d a + l d b) w, with l the foot's fraction along the edge."""
+        cc, ia, ib, seg_pts, w, k = (self.cc, self.ia, self.ib, self.seg_pts, self.w,
+                                     self.basis.shape[1])
+        th = self.start + qv @ self.basis.T
+        uvm, juv = project_params_jac(self.camera, self.camera_in_base, self.points, th)
+        if juv is None:
+            return self.stacked(qv[None])[0], None
+        juv = juv @ self.basis                                                  # (C, P, 2, k)
+        a = uvm[cc, ia]                                                         # (Q, 2)
+        d = uvm[cc, ib] - a
+        ln = np.maximum(np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2), 1e-9)
+        tx_, ty_ = d[:, 0] / ln, d[:, 1] / ln
+        nx, ny = -ty_, tx_
+        rx = seg_pts[..., 0] - a[:, None, 0]                                    # (Q, S)
+        ry = seg_pts[..., 1] - a[:, None, 1]
+        r_line = (rx * nx[:, None] + ry * ny[:, None]) * w
+        rc = (uvm[self.c_c, self.c_idx] - self.c_pt) * self.corner_weight       # (Nc, 2)
+        res = np.concatenate([r_line.ravel(), rc.ravel(),
+                              (qv / self.q_sigma * self.prior_weight).ravel()])
+        lam_ = (rx * tx_[:, None] + ry * ty_[:, None]) / ln[:, None]            # (Q, S)
+        ja, jb = juv[cc, ia], juv[cc, ib]                                       # (Q, 2, k)
+        na = nx[:, None] * ja[:, 0] + ny[:, None] * ja[:, 1]                  # (Q, k)
+        nb = nx[:, None] * jb[:, 0] + ny[:, None] * jb[:, 1]
+        jl = -((1 - lam_)[..., None] * na[:, None] + lam_[..., None] * nb[:, None]) * \
+            w[..., None]                                                        # (Q, S, k)
+        jc = juv[self.c_c, self.c_idx] * self.corner_weight                     # (Nc, 2, k)
+        out = np.concatenate([jl.reshape(-1, k), jc.reshape(-1, k), self.jp])
+        return (np.where(np.isfinite(res), res, 1e3),
+                np.where(np.isfinite(out), out, 0.0).T)
+
+
+def _levenberg_marquardt(problem: _EdgeResiduals, q, active, q_sigma, *, iterations: int,
+                         tol: float):
+    """Batched Levenberg-Marquardt: every candidate its own damping and convergence.
+    Residuals and Jacobian come from one projection; an accepted step's are the next
+    iteration's (forward differences where the Jacobian is not exact).  Returns (q,
+    whether every candidate converged)."""
+    n_c, k = q.shape
+    h = 1e-6 * q_sigma
+    owner = problem.owner
+    r, jac = problem.at(q)
+    exact = jac is not None
+    cost = problem.per_candidate(r * r)
+    lam = np.full(n_c, 1e-3)
+    done = ~active
+    eye = np.eye(k)
+    for _ in range(iterations):
+        if not exact:
+            shifted = q[None] + (eye * h[:, None])[:, None, :]      # (k, C, k)
+            jac = (problem.stacked(shifted) - r[None]) / h[:, None]  # (k, R)
+        jtj = np.einsum("cr,ar,br->cab", problem.onehot, jac, jac)   # (C, k, k)
+        g = problem.onehot @ (jac * r[None]).T                      # (C, k)
+        diag = np.einsum("cii->ci", jtj)
+        amat = jtj + (lam[:, None] * (diag + 1e-12))[:, :, None] * eye[None]
+        step = -np.linalg.solve(amat, g[..., None])[..., 0]
+        step[done] = 0.0
+        r_new, jac_new = problem.at(q + step)
+        cost_new = problem.per_candidate(r_new * r_new)
+        better = (cost_new < cost) & ~done
+        gain = cost - cost_new
+        q = np.where(better[:, None], q + step, q)
+        rows = better[owner]
+        r = np.where(rows, r_new, r)
+        if exact:
+            jac = np.where(rows[None, :], jac_new, jac)
+        cost = np.where(better, cost_new, cost)
+        lam = np.where(better, np.maximum(lam * 0.3, 1e-9), np.where(done, lam, lam * 10))
+        small = np.all(np.abs(step) <= tol * q_sigma, axis=1) | \
+            (gain <= 1e-5 * np.maximum(cost, 1e-12))
+        # converged: a tiny accepted step, or steps failing until the damping has
+        # shrunk them ~10^3-fold (at the optimum every step fails)
+        done |= (better & small) | (~better & (lam > 1.0))
+        if done.all():
             break
-    if last is not None:
-        # fit statistics of the last round's associations
-        theta, cc, seg, edge, seg_pts, act = last
-        uvm = project_params(camera, camera_in_base, points, theta)      # (C, P, 2)
-        ia, ib = edges[edge, 0], edges[edge, 1]
-        a = uvm[cc, ia]
-        de = uvm[cc, ib] - a
-        le = np.maximum(np.linalg.norm(de, axis=1), 1e-9)
-        nvec = np.stack([-de[:, 1], de[:, 0]], 1) / le[:, None]
-        res = np.einsum("qsi,qi->qs", seg_pts - a[:, None, :], nvec)
-        sq = np.bincount(cc, weights=np.sum(res ** 2, 1), minlength=n_c)
-        nq = np.bincount(cc, minlength=n_c)
-        sup = np.zeros((n_c, n_e))
-        np.add.at(sup, (cc, edge), seg_len[seg])
-        for c in act:
-            sel = cc == c
-            infos[c] = {"rms_px": float(np.sqrt(sq[c] / (nq[c] * samples))),
-                        "n_segments": int(nq[c]), "edges_supported": sup[c],
-                        "segments": seg[sel]}
-    return theta, infos
+    return q, bool(done.all())
+
+
+def _fit_statistics(problem: _EdgeResiduals, theta, act, infos) -> None:
+    """RMS, segments and per-edge support of the last round's associations at
+    ``theta``, written into ``infos`` for the active candidates."""
+    cc, seg, edge, seg_pts = problem.cc, problem.seg, problem.edge, problem.seg_pts
+    n_c, n_e = len(theta), len(problem.edges)
+    uvm = project_params(problem.camera, problem.camera_in_base, problem.points, theta)
+    ia, ib = problem.ia, problem.ib
+    a = uvm[cc, ia]
+    de = uvm[cc, ib] - a
+    le = np.maximum(np.linalg.norm(de, axis=1), 1e-9)
+    nvec = np.stack([-de[:, 1], de[:, 0]], 1) / le[:, None]
+    res = np.einsum("qsi,qi->qs", seg_pts - a[:, None, :], nvec)
+    sq = np.bincount(cc, weights=np.sum(res ** 2, 1), minlength=n_c)
+    nq = np.bincount(cc, minlength=n_c)
+    sup = np.zeros((n_c, n_e))
+    np.add.at(sup, (cc, edge), problem.seg_len[seg])
+    for c in act:
+        sel = cc == c
+        infos[c] = {"rms_px": float(np.sqrt(sq[c] / (nq[c] * problem.samples))),
+                    "n_segments": int(nq[c]), "edges_supported": sup[c], "segments": seg[sel]}

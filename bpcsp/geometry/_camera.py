@@ -137,22 +137,36 @@ class Camera:
         Points behind the camera give NaN.
         """
         p = check_points(points_cam)
+        if not self.has_distortion:
+            return self.pinhole(p)[0]
         shape = p.shape[:-1]
         flat = p.reshape(-1, 3)
-        z = flat[:, 2]
-        front = z > MIN_DEPTH
+        front = flat[:, 2] > MIN_DEPTH
         out = np.full((len(flat), 2), np.nan)
         if np.any(front):
-            if self.has_distortion:
-                uv, _ = cv2.projectPoints(flat[front].reshape(-1, 1, 3), np.zeros(3), np.zeros(3),
-                                          self.K, self.dist)
-                out[front] = uv.reshape(-1, 2)
-            else:
-                q = flat[front]
-                out[front, 0] = self.K[0, 0] * q[:, 0] / q[:, 2] + self.K[0, 1] * q[:, 1] / q[:, 2] \
-                    + self.K[0, 2]
-                out[front, 1] = self.K[1, 1] * q[:, 1] / q[:, 2] + self.K[1, 2]
+            uv, _ = cv2.projectPoints(flat[front].reshape(-1, 1, 3), np.zeros(3), np.zeros(3),
+                                      self.K, self.dist)
+            out[front] = uv.reshape(-1, 2)
         return out.reshape(*shape, 2)
+
+    def pinhole(self, points_cam: np.ndarray):
+        """The pinhole model alone (no lens distortion): pixels ``(..., 2)`` of
+        camera-frame points ``(..., 3)`` and their inverse depth ``(...)``, both NaN
+        behind the camera.  The one projection every batch path uses (the engine's
+        upright poses and their Jacobian build on it)."""
+        k = self.K
+        zc = points_cam[..., 2]
+        behind = zc <= MIN_DEPTH
+        inv = 1.0 / np.where(behind, 1.0, zc)
+        if behind.any():
+            inv[behind] = np.nan
+        uv = np.empty(points_cam.shape[:-1] + (2,))
+        z = np.where(behind, 1.0, zc)
+        uv[..., 0] = k[0, 0] * points_cam[..., 0] / z + k[0, 1] * points_cam[..., 1] / z + k[0, 2]
+        uv[..., 1] = k[1, 1] * points_cam[..., 1] / z + k[1, 2]
+        if behind.any():
+            uv[behind] = np.nan
+        return uv, inv
 
     def project(self, points, poses: "Pose | PoseArray") -> np.ndarray:
         """Project model points ``(P, 3)`` for one pose or a batch of N poses at once.
