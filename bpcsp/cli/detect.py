@@ -18,10 +18,11 @@ def register(sub) -> None:
     d.add_argument("image", nargs="?", help="image file")
     add_camera_args(d)
     d.add_argument("--target", default="outlet")
-    d.add_argument("--method", default="priming",
-                   choices=["priming", "priming-thesis", "baseline", "priming+wall"],
-                   help="priming+wall: the hierarchical search, wall first (as bpcsp search "
-                        "with --targets wall,TARGET)")
+    d.add_argument("--method", default=None,
+                   choices=["priming+wall", "priming", "priming-thesis", "baseline"],
+                   help="priming+wall (the default for targets on a wall): the hierarchical "
+                        "search, the wall first, then the target on the wall's line; "
+                        "priming: the unbound pose space")
     d.add_argument("--json", action="store_true", help="print JSON with the step record")
     d.add_argument("--draw", metavar="OUT.png", help="write an annotated picture")
     d.add_argument("--batch", metavar="MANIFEST.jsonl", help="run every line of a manifest")
@@ -87,30 +88,22 @@ def run(args) -> int:
         raise BpcspError("give an IMAGE or --batch MANIFEST.jsonl")
     camera, pose = camera_from_args(args)
     image = read_image(args.image)
-    note = ""
-    if args.method == "priming+wall":
-        from ..search import search
-
-        res = search(image, camera, pose, targets=("wall", args.target),
-                     ontology=ontology_from_args(args), fallback=args.fallback)
-        result, primed = res.results[args.target], None
-        rec = res.output_line(args.image, args.target, timing={"wall": res.times_ms.get(
-            "wall", 0.0)})
-        walls = [res.wall] if res.wall else []
-        if not res.wall:
-            note = f" (no wall: {res.wall.reason})" if res.wall is not None else ""
-    else:
-        det = Detector(args.target, camera, pose, method=args.method,
-                       ontology=ontology_from_args(args))
-        if args.method != "baseline":
-            det.prime()
-        result, primed, walls = det.detect(image), det.primed, []
-        rec = output_line(args.image, result, timing={"prime": det.prime_ms})
+    det = Detector(args.target, camera, pose, method=args.method,
+                   ontology=ontology_from_args(args), fallback=args.fallback)
+    timing = {}
+    if det.method in ("priming", "priming-thesis"):
+        det.prime()
+        timing["prime"] = det.prime_ms
+    result = det.detect(image)
+    primed = det.primed if det.method != "priming+wall" else getattr(
+        det, "line_detector", det).primed
+    rec = output_line(args.image, result, timing=timing)
+    note = f" (no wall: {result.counts['no_wall']})" if result.counts.get("no_wall") else ""
     if args.json:
         rec["record"] = result.record()
         print(json.dumps(rec, indent=2))
     else:
-        print_summary(rec, result.rejected, method=args.method, note=note)
+        print_summary(rec, result.rejected, method=det.method, note=note)
         if result.counts.get("empty_pose_space"):
             print(f"  pose space empty: {result.counts['empty_pose_space']}")
     if args.draw:
@@ -119,5 +112,5 @@ def run(args) -> int:
         from ._draw import draw_result
 
         cv2.imwrite(args.draw, draw_result(image, result, camera=camera, primed=primed,
-                                           walls=walls))
+                                           walls=[result.wall] if result.wall else []))
     return 0

@@ -12,15 +12,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from .baseline import BaselineParams, detect_baseline
+from .wall import detect_wall
 from ..constraints import load_ontology, thesis_outlet_constraints
-from ..engine import SenseParams, prime, sense, thesis_pose_samples
+from ..engine import SenseResult, SenseParams, prime, sense, thesis_pose_samples
 from ..errors import InputError
-from ..features import to_gray
+from ..features import OrientedEdges, to_gray
 from ..geometry import Camera, Pose, PoseArray
 from ..model import ObjectModel
 from ..units import INCH
 
-__all__ = ["Target", "get_target", "Detector", "METHODS", "BATCH_METHODS"]
+__all__ = ["Target", "get_target", "Detector", "METHODS", "BATCH_METHODS", "FALLBACKS",
+           "default_method"]
 
 #: Detection methods.
 #:  priming         back-projective priming on the ontology's pose space (the sampler)
@@ -28,11 +30,20 @@ __all__ = ["Target", "get_target", "Detector", "METHODS", "BATCH_METHODS"]
 #:                  solvePnP on the fit, the fixed roll/pitch/height check after
 #:                  clustering, no refinement (DESIGN.md 8)
 #:  baseline        the bottom-up quadrilateral detector (thesis 5.6)
-#:  priming+wall    hierarchical: detect the wall, bind it, prime the target on the
-#:                  collapsed pose space (bpcsp.search); batch mode only reports the
-#:                  target's detections
-METHODS = ("priming", "priming-thesis", "baseline")
-BATCH_METHODS = METHODS + ("priming+wall",)
+#:  priming+wall    hierarchical (the default for targets that lie on a wall): detect
+#:                  the wall, bind it, prime the target on the collapsed pose space (a
+#:                  line along the wall); the unbound space when no wall is found
+METHODS = ("priming+wall", "priming", "priming-thesis", "baseline")
+BATCH_METHODS = METHODS
+#: When the hierarchical search also searches the unbound pose space.
+FALLBACKS = ("no-wall", "always", "never")
+
+
+def default_method(target: "Target") -> str:
+    """``priming+wall`` for a target whose ontology entry puts it on a wall (the wall
+    first is what makes the search precise and cheap), ``priming`` otherwise."""
+    on = target.kind.relation("on") if target.kind is not None else None
+    return "priming+wall" if on is not None and on.other == "wall" else "priming"
 
 
 @dataclass(frozen=True)
@@ -76,19 +87,29 @@ class Detector:
         tolerances apart (DESIGN.md 5).
     """
 
-    def __init__(self, target, camera: Camera, camera_in_base: Pose, *, method: str = "priming",
-                 scene=None, samples: PoseArray | None = None, params=None, validator=None,
-                 ontology=None, fraction: float = 0.5):
-        if method not in METHODS:
-            raise InputError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}",
-                             field="method")
+    def __init__(self, target, camera: Camera, camera_in_base: Pose, *,
+                 method: str | None = None, scene=None, samples: PoseArray | None = None,
+                 params=None, validator=None, ontology=None, fraction: float = 0.5,
+                 fallback: str = "no-wall", wall_params=None):
         from ..constraints import SceneGraph
 
         self.ontology = ontology or load_ontology()
         self.target = get_target(target, self.ontology)
+        if method is None:
+            custom = scene is not None or samples is not None or validator is not None
+            method = "priming" if custom else default_method(self.target)
+        if method not in METHODS:
+            raise InputError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}",
+                             field="method")
+        fallback = {True: "always", False: "never"}.get(fallback, fallback)
+        if fallback not in FALLBACKS:
+            raise InputError(f"expected {', '.join(map(repr, FALLBACKS))}, got {fallback!r}",
+                             field="fallback")
         self.camera = camera
         self.camera_in_base = camera_in_base
         self.method = method
+        self.fallback = fallback
+        self.wall_params = wall_params
         self.scene = scene or SceneGraph(self.ontology, camera, camera_in_base)
         self.fraction = fraction
         self.pose_space = self.scene.pose_space(self.target.entity)
@@ -122,17 +143,22 @@ class Detector:
         return self.pose_space.sample(fraction=self.fraction)
 
     def prime(self):
+        """Back-project the model at the pose-space samples (once per camera pose; the
+        hierarchical method primes its unbound fallback here and each wall's line per
+        image)."""
         t = time.perf_counter()
         self.primed = prime(self.target.model, self.camera, self.camera_in_base,
                             self.samples())
         self.prime_ms = (time.perf_counter() - t) * 1e3
         return self.primed
 
-    def detect(self, image):
+    def detect(self, image, *, wall=None):
         """Detections in ``image`` (a :class:`~bpcsp.engine.SenseResult`).
 
         An empty pose space (the camera cannot see where the target may be) gives an
-        empty result whose ``counts["empty_pose_space"]`` holds the reason.
+        empty result whose ``counts["empty_pose_space"]`` holds the reason.  With the
+        hierarchical method, ``wall`` (a :class:`~bpcsp.detectors.WallResult`) may be
+        given when it was already detected in this image.
         """
         self.camera.check_image_size(image)
         gray = to_gray(image)
@@ -140,10 +166,63 @@ class Detector:
             return detect_baseline(gray, self.target.model, self.camera, self.camera_in_base,
                                    validator=self.validator, params=self.params,
                                    entity=self.target.entity)
+        if self.method == "priming+wall":
+            return self._detect_wall_first(gray, wall)
         if self.primed is None:
             self.prime()
         result = sense(gray, self.primed, params=self.params, validator=self.validator,
                        entity=self.target.entity)
         if self.pose_space.empty:
             result.counts["empty_pose_space"] = self.pose_space.reason
+        return result
+
+    def _detect_wall_first(self, gray, wall=None):
+        """The hierarchical search for this target: the wall, then the target on the
+        wall's line (bound in a copy of the scene), the unbound space by ``fallback``.
+        ``times_ms`` includes the wall ("wall") and the line's priming ("prime")."""
+        from ..constraints import SceneGraph
+
+        times = {}
+        if wall is None:
+            t0 = time.perf_counter()
+            wall = detect_wall(gray, self.camera, self.camera_in_base, params=self.wall_params)
+            times["wall"] = (time.perf_counter() - t0) * 1e3
+        result = None
+        if wall:
+            scene = SceneGraph(self.ontology, self.camera, self.camera_in_base)
+            scene.bind("wall", wall.pose)
+            on_line = Detector(self.target, self.camera, self.camera_in_base, scene=scene,
+                               params=self.params, ontology=self.ontology,
+                               fraction=self.fraction)
+            on_line.prime()
+            result = on_line.detect(gray)
+            result.wall, result.parent = wall, "wall"
+            result.counts["backprojections_on_wall"] = len(on_line.primed)
+            times["prime"] = on_line.prime_ms
+            self.line_detector = on_line
+        if result is None and self.fallback != "never" or \
+                result is not None and self.fallback == "always" and not result.detections:
+            # no wall (or, with "always", nothing on it): the unbound pose space, primed
+            # once for this camera pose and reused for every image
+            first = result
+            if self.primed is None:
+                self.prime()
+                times["prime"] = times.get("prime", 0.0) + self.prime_ms
+            result = sense(gray, self.primed, params=self.params, validator=self.validator,
+                           entity=self.target.entity)
+            if self.pose_space.empty:
+                result.counts["empty_pose_space"] = self.pose_space.reason
+            result.wall = wall if wall else None
+            if first is not None:
+                result.counts["fallback"] = "unbound pose space"
+                result.counts["backprojections_on_wall"] = first.counts["backprojections_on_wall"]
+                for k, v in first.times_ms.items():      # the time of both attempts counts
+                    result.times_ms[k] = result.times_ms.get(k, 0.0) + v
+        elif result is None:
+            result = SenseResult([], [], {"no_wall": getattr(wall, "reason", "")}, {},
+                                 OrientedEdges.empty(self.camera.width))
+        if wall is not None and not wall:
+            result.counts["no_wall"] = wall.reason
+        for k, v in times.items():
+            result.times_ms[k] = result.times_ms.get(k, 0.0) + v
         return result

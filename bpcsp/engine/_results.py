@@ -83,6 +83,10 @@ class SenseResult:
     times_ms: dict
     image_features: OrientedEdges
     refinements: list = field(default_factory=list)
+    #: the wall the detections were searched on (hierarchical search), None if unbound
+    wall: object = None
+    #: the entity id of that wall in the scene graph (a detection's ``parent``)
+    parent: str | None = None
 
     def __iter__(self):
         return iter(self.detections)

@@ -83,15 +83,16 @@ def wall_record(wall, *, entity: str = "wall") -> dict:
                             extra=extra)
 
 
-def output_line(image_name: str, result, *, timing: dict | None = None,
-                walls=(), parent: str | None = None) -> dict:
-    """A detect / batch / search output line: the image's detections (found walls
-    first) and the time of each step."""
+def output_line(image_name: str, result, *, timing: dict | None = None) -> dict:
+    """A detect / batch output line: the image's detections (the wall they were
+    searched on first, when there is one) and the time of each step."""
     t = dict(result.times_ms)
     if timing:
         t.update(timing)
     t["total"] = sum(v for k, v in t.items() if k != "total")
-    detections = [wall_record(w) for w in walls if w]
+    wall = getattr(result, "wall", None)
+    detections = [wall_record(wall)] if wall else []
+    parent = getattr(result, "parent", None)
     detections += [d.to_dict(parent=parent) for d in result.detections]
     return {"image": image_name, "detections": detections,
             "timing_ms": {k: round(float(v), 3) for k, v in t.items()}}

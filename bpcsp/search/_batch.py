@@ -18,7 +18,6 @@ from ..detectors import BATCH_METHODS, Detector
 from ..errors import BpcspError, InputError
 from ..geometry import Camera, Pose
 from ..io import output_line, parse_camera_pose, read_camera_info, read_image
-from ._hierarchical import search
 
 __all__ = ["BatchDetector", "read_manifest", "run_batch"]
 
@@ -30,9 +29,10 @@ class BatchDetector:
     ``"error"`` field instead of raising.
     """
 
-    def __init__(self, method: str = "priming", *, params=None, samples_fn=None,
+    def __init__(self, method: str | None = None, *, params=None, samples_fn=None,
                  fraction: float = 0.5, ontology=None, fallback: str = "no-wall"):
-        if method not in BATCH_METHODS:
+        # None: each target's default method (bpcsp.detectors.default_method)
+        if method is not None and method not in BATCH_METHODS:
             raise InputError(f"unknown method {method!r}; expected one of "
                              f"{', '.join(BATCH_METHODS)}", field="method")
         self.method = method
@@ -40,7 +40,7 @@ class BatchDetector:
         self.samples_fn = samples_fn
         self.fraction = fraction
         self.ontology = ontology
-        self.fallback = fallback          # priming+wall: see bpcsp.search.search
+        self.fallback = fallback          # priming+wall: see bpcsp.detectors.Detector
         self._cameras: dict[str, Camera] = {}
         self._detectors: dict[tuple, Detector] = {}
 
@@ -51,6 +51,8 @@ class BatchDetector:
         return self._cameras[key]
 
     def detector_for(self, camera_path: Path, camera_in_base: Pose, target: str) -> Detector:
+        """The Detector of this camera, camera pose and target (primed once, reused by
+        every line with the same ones)."""
         key = (str(camera_path), tuple(np.round(camera_in_base.xyz, 9)),
                tuple(np.round(camera_in_base.quat_xyzw, 9)), target)
         det = self._detectors.get(key)
@@ -59,7 +61,7 @@ class BatchDetector:
             samples = self.samples_fn(camera, camera_in_base, target) if self.samples_fn else None
             det = Detector(target, camera, camera_in_base, method=self.method,
                            params=self.params, samples=samples, fraction=self.fraction,
-                           ontology=self.ontology)
+                           ontology=self.ontology, fallback=self.fallback)
             self._detectors[key] = det
         return det
 
@@ -74,38 +76,27 @@ class BatchDetector:
                     raise InputError("missing key", field=k)
             t0 = time.perf_counter()
             image = read_image(base_dir / line["image"])
-            t_read = (time.perf_counter() - t0) * 1e3
+            timing = {"read": (time.perf_counter() - t0) * 1e3}
             cam_in_base = parse_camera_pose(line["camera_pose"])
-            target = line.get("target", "outlet")
-            if self.method == "priming+wall":
-                return self._search(name, image, base_dir / line["camera_info"], cam_in_base,
-                                    target, t_read)
-            det = self.detector_for(base_dir / line["camera_info"], cam_in_base, target)
-            t1 = time.perf_counter()
-            primed_now = det.primed is None and det.method == "priming"
-            if primed_now:
-                det.prime()
-            t_prime = (time.perf_counter() - t1) * 1e3 if primed_now else 0.0
+            det = self.detector_for(base_dir / line["camera_info"], cam_in_base,
+                                    line.get("target", "outlet"))
+            if det.method in ("priming", "priming-thesis"):
+                t1 = time.perf_counter()
+                primed_now = det.primed is None and det.method == "priming"
+                if primed_now:
+                    det.prime()
+                timing["prime"] = (time.perf_counter() - t1) * 1e3 if primed_now else 0.0
             result = det.detect(image)
-            rec = output_line(name, result, timing={"read": t_read, "prime": t_prime})
-            if det.primed is not None:
+            rec = output_line(name, result, timing=timing)
+            if det.method == "priming+wall":
+                rec["backprojections"] = int(result.counts.get("backprojections", 0)
+                                             + result.counts.get("backprojections_on_wall", 0)
+                                             * bool(result.counts.get("fallback")))
+            elif det.primed is not None:
                 rec["backprojections"] = len(det.primed)
             return rec
         except (BpcspError, ValueError, OSError) as exc:
             return {"image": name, "error": str(exc)}
-
-
-    def _search(self, name, image, camera_path, cam_in_base, target, t_read):
-
-        camera = self._camera(camera_path)
-        res = search(image, camera, cam_in_base, targets=("wall", target), params=self.params,
-                     fraction=self.fraction, ontology=self.ontology, fallback=self.fallback)
-        result = res.results[target]
-        timing = {"read": t_read, "wall": res.times_ms.get("wall", 0.0),
-                  "prime": res.times_ms.get(target, 0.0) - sum(result.times_ms.values())}
-        rec = res.output_line(name, target, timing=timing)
-        rec["backprojections"] = res.backprojections[target]
-        return rec
 
 
 def read_manifest(path) -> list:
@@ -150,7 +141,7 @@ def _process_chunk(method: str, base_dir: str, lines: list, timing: bool,
     return out
 
 
-def run_batch(lines: list, base_dir, *, method: str = "priming", jobs: int = 1,
+def run_batch(lines: list, base_dir, *, method: str | None = None, jobs: int = 1,
               scheduler: str | None = None, chunk: int = 8, timing: bool = True,
               ontology: tuple = (), fallback: str = "no-wall"):
     """Process manifest lines in order, yielding one output record per line.

@@ -20,7 +20,7 @@ from ..detectors import Detector, detect_wall
 from ..errors import InputError
 from ..features import to_gray
 from ..geometry import Camera, Pose
-from ..io import output_line, wall_record
+from ..io import wall_record
 
 __all__ = ["SearchResult", "search"]
 
@@ -60,27 +60,18 @@ class SearchResult:
         """Detection records: the wall found (entity ``wall``, its floor line in
         ``corners_px``), then the objects, with ``parent: "wall"`` for those found on it."""
         out = [wall_record(self.wall)] if self.wall else []
-        for t, r in self.results.items():
-            out.extend(d.to_dict(parent=self.parent_of(t)) for d in r.detections)
+        for r in self.results.values():
+            out.extend(d.to_dict(parent=r.parent) for d in r.detections)
         return out
-
-    def parent_of(self, target: str) -> str | None:
-        """The wall ``target`` was found on (``"wall"``), None if searched unbound."""
-        if not self.wall or target not in self.results:
-            return None
-        return None if self.results[target].counts.get("fallback") else "wall"
-
-    def output_line(self, image_name: str, target: str, *, timing: dict | None = None) -> dict:
-        """The batch output line of ``target``: the wall bound, then its detections."""
-        return output_line(image_name, self.results[target], timing=timing,
-                           walls=[self.wall] if self.wall else (),
-                           parent=self.parent_of(target))
 
 
 def search(image, camera: Camera, camera_in_base: Pose, targets=("wall", "outlet"), *,
            ontology=None, params=None, fraction: float = 0.5, wall_params=None,
            fallback: str | bool = "no-wall") -> SearchResult:
     """Wall first, bind it, re-prime the other targets on the collapsed pose space, sense.
+
+    One wall detection serves every target; each target is then searched by
+    :class:`~bpcsp.detectors.Detector` with the hierarchical method.
 
     Parameters
     ----------
@@ -89,7 +80,8 @@ def search(image, camera: Camera, camera_in_base: Pose, targets=("wall", "outlet
     camera_in_base : Pose
         Pose of camera_optical_frame in base_link.
     targets : sequence of str
-        ``"wall"`` and ontology entities with models (``outlet``, ``light_switch``...).
+        ``"wall"`` and ontology entities with models (``outlet``, ``light_switch``...);
+        without ``"wall"`` the targets are searched on their unbound pose spaces.
     ontology : Ontology, optional
     params : SenseParams, optional
     fraction : float
@@ -101,21 +93,16 @@ def search(image, camera: Camera, camera_in_base: Pose, targets=("wall", "outlet
         found); it costs the unbound search on every image without the target.
         "never" (or False): only on the wall.
     """
-
-    fallback = {True: "always", False: "never"}.get(fallback, fallback)
-    if fallback not in ("no-wall", "always", "never"):
-        raise InputError(f"expected 'no-wall', 'always' or 'never', got "
-                         f"{fallback!r}", field="fallback")
     onto = ontology or load_ontology()
     targets = list(targets)
     for t in targets:
         if t != "wall" and (t not in onto or onto[t].model_name is None):
             raise InputError(f"unknown target {t!r}; known targets: wall, "
                              f"{', '.join(onto.targets())}", field="targets")
+    camera.check_image_size(image)
     gray = to_gray(image)
     scene = SceneGraph(onto, camera, camera_in_base)
-    times = {}
-    wall = None
+    times, wall = {}, None
     if "wall" in targets:
         t0 = time.perf_counter()
         wall = detect_wall(gray, camera, camera_in_base, params=wall_params)
@@ -127,26 +114,19 @@ def search(image, camera: Camera, camera_in_base: Pose, targets=("wall", "outlet
         if t == "wall":
             continue
         t0 = time.perf_counter()
-        det = Detector(t, camera, camera_in_base, scene=scene, params=params, ontology=onto,
-                       fraction=fraction)
-        det.prime()
-        results[t] = det.detect(gray)
-        spaces[t] = det.pose_space
-        nbp[t] = len(det.primed)
-        if fallback == "always" and wall and not results[t].detections:
-            # nothing on the wall we found: widen the search to the unbound pose space
-            # (the wall may be a different one, or the target's edges too weak for
-            # the few back-projections of the line)
-            free_scene = SceneGraph(onto, camera, camera_in_base)
-            det2 = Detector(t, camera, camera_in_base, scene=free_scene, params=params,
-                            ontology=onto, fraction=fraction)
-            det2.prime()
-            first = results[t]
-            results[t] = det2.detect(gray)
-            results[t].counts["fallback"] = "unbound pose space"
-            for k, v in first.times_ms.items():      # the time of both attempts counts
-                results[t].times_ms[k] = results[t].times_ms.get(k, 0.0) + v
-            spaces[t] = det2.pose_space
-            nbp[t] += len(det2.primed)
+        det = Detector(t, camera, camera_in_base, params=params, ontology=onto,
+                       fraction=fraction, fallback=fallback,
+                       method="priming+wall" if "wall" in targets else "priming")
+        if det.method == "priming+wall":
+            results[t] = det.detect(gray, wall=wall)
+            line = getattr(det, "line_detector", None)
+            unbound = det.primed is not None
+            spaces[t] = det.pose_space if unbound or line is None else line.pose_space
+            nbp[t] = (len(line.primed) if line is not None else 0) + \
+                (len(det.primed) if unbound else 0)
+        else:
+            det.prime()
+            results[t] = det.detect(gray)
+            spaces[t], nbp[t] = det.pose_space, len(det.primed)
         times[t] = (time.perf_counter() - t0) * 1e3
     return SearchResult(wall, results, spaces, nbp, scene, times)
