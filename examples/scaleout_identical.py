@@ -14,7 +14,8 @@ import sys
 import time
 from pathlib import Path
 
-from bpcsp.search import read_manifest, run_batch
+from bpcsp.io import read_manifest
+from bpcsp.search import run_batch
 from bpcsp.synth import write_dataset
 
 

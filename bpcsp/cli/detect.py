@@ -37,7 +37,8 @@ def register(sub) -> None:
 
 
 def _run_batch(args) -> int:
-    from ..search import read_manifest, run_batch
+    from ..io import read_manifest
+    from ..search import run_batch
 
     if args.image or not args.out:
         raise BpcspError("--batch MANIFEST.jsonl needs --out DETECTIONS.jsonl and no IMAGE")

@@ -17,7 +17,7 @@ from ._experiment import (THESIS_ANGLES_DEG, THESIS_DISTANCES_M, THESIS_REPEATS,
                           ExperimentError, dataset_fingerprint, default_data_dir, run_experiment)
 from ._plots import plot_errors, plot_tp_rates
 from ._scoring import (ACCEPTANCE_RADIUS_M, STRICT_ROTATION_RAD, STRICT_TRANSLATION_M, ImageRecord,
-                       ImageScore, Match, RunResult, evaluate_run, read_jsonl, read_manifest,
+                       ImageScore, Match, RunResult, evaluate_run, read_jsonl,
                        rotation_errors, score_image)
 from ._tables import SCENARIO_ORDER, tables, to_json, to_markdown
 from ._thesis import THESIS_METHOD_OF, THESIS_TABLE_IDS, load_thesis_results, thesis_value
@@ -25,7 +25,7 @@ from ._thesis import THESIS_METHOD_OF, THESIS_TABLE_IDS, load_thesis_results, th
 __all__ = [
     # scoring
     "score_image", "evaluate_run", "rotation_errors", "ImageScore", "Match", "ImageRecord",
-    "RunResult", "read_jsonl", "read_manifest", "ACCEPTANCE_RADIUS_M", "STRICT_TRANSLATION_M",
+    "RunResult", "read_jsonl", "ACCEPTANCE_RADIUS_M", "STRICT_TRANSLATION_M",
     "STRICT_ROTATION_RAD",
     # tables
     "tables", "to_markdown", "to_json", "SCENARIO_ORDER",

@@ -29,8 +29,9 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import BpcspError, InputError
+from ..io import read_manifest
 from ._plots import plot_errors, plot_tp_rates
-from ._scoring import evaluate_run, read_manifest
+from ._scoring import MANIFEST_KEYS, evaluate_run
 from ._tables import tables as make_tables
 from ._tables import to_json, to_markdown
 
@@ -99,7 +100,7 @@ def dataset_fingerprint(manifest_path: str | Path,
     ground truth), as ``"sha256:<hex>"``."""
     manifest_path = Path(manifest_path)
     if manifest is None:
-        manifest = read_manifest(manifest_path)
+        manifest = read_manifest(manifest_path, strict=True, require=MANIFEST_KEYS)
     h = hashlib.sha256()
     h.update(manifest_path.read_bytes())
     base = manifest_path.parent
@@ -345,7 +346,7 @@ def run_experiment(*, out_dir: str | Path, methods: Sequence[str] = ("priming", 
                               angles=THESIS_ANGLES_DEG, distances=THESIS_DISTANCES_M,
                               per_position=1 if quick else THESIS_REPEATS, progress=progress)
             manifest_path = _manifest_from(made, data_dir)
-            manifest = read_manifest(manifest_path)
+            manifest = read_manifest(manifest_path, strict=True, require=MANIFEST_KEYS)
             params["dataset"] = dataset_fingerprint(manifest_path, manifest)
         if previous is not None:
             _check_same_run(previous, params, out_dir, ("methods", "quick", "seed", "dataset"))

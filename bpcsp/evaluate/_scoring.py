@@ -20,9 +20,10 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..errors import InputError
+from ..io import read_jsonl, read_manifest
 
 __all__ = ["ImageScore", "Match", "ImageRecord", "RunResult", "score_image", "evaluate_run",
-           "rotation_errors", "read_jsonl", "read_manifest", "ACCEPTANCE_RADIUS_M",
+           "rotation_errors", "read_jsonl", "MANIFEST_KEYS", "ACCEPTANCE_RADIUS_M",
            "STRICT_TRANSLATION_M", "STRICT_ROTATION_RAD"]
 
 #: Thesis 5.5: a detection within this 3-D distance of ground truth is a true positive.
@@ -281,44 +282,8 @@ def score_image(detections: Sequence[Mapping[str, Any]], ground_truth: Mapping[s
 
 # --------------------------------------------------------------------------- files
 
-
-def read_jsonl(path: str | Path) -> Iterator[tuple[int, dict[str, Any]]]:
-    """Yield ``(line_number, object)`` for each non-blank line of a JSONL file.
-
-    Raises
-    ------
-    InputError
-        A line is not a JSON object (the message names the file and line).
-    """
-    path = Path(path)
-    with path.open("r", encoding="utf-8") as fh:
-        for n, text in enumerate(fh, start=1):
-            if not text.strip():
-                continue
-            try:
-                obj = json.loads(text)
-            except json.JSONDecodeError as exc:
-                raise InputError(f"line {n} is not valid JSON ({exc.msg})", source=str(path)) from None
-            if not isinstance(obj, dict):
-                raise InputError(f"line {n} is not a JSON object", source=str(path))
-            yield n, obj
-
-
-def read_manifest(path: str | Path) -> list[dict[str, Any]]:
-    """The lines of a manifest JSONL, checked for the keys the evaluation needs."""
-    path = Path(path)
-    lines = []
-    seen: set[str] = set()
-    for n, obj in read_jsonl(path):
-        for key in ("image", "ground_truth"):
-            if not isinstance(obj.get(key), str):
-                raise InputError(f"line {n}: expected a string", source=str(path), field=key)
-        if obj["image"] in seen:
-            raise InputError(f"line {n}: image {obj['image']!r} listed twice", source=str(path),
-                             field="image")
-        seen.add(obj["image"])
-        lines.append(obj)
-    return lines
+#: Keys every manifest line must map to a string to be scored (``read_manifest(require=)``).
+MANIFEST_KEYS = ("image", "ground_truth")
 
 
 # --------------------------------------------------------------------------- one run
@@ -468,7 +433,7 @@ def evaluate_run(manifest_path: str | Path, detections_jsonl_path: str | Path, *
     manifest_path = Path(manifest_path)
     detections_jsonl_path = Path(detections_jsonl_path)
     base = manifest_path.parent
-    manifest = read_manifest(manifest_path)
+    manifest = read_manifest(manifest_path, strict=True, require=MANIFEST_KEYS)
 
     by_key: dict[str, int] = {}
     for i, line in enumerate(manifest):

@@ -7,7 +7,6 @@ pool or a Dask cluster and returns the lines in manifest order.
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
@@ -17,7 +16,7 @@ from ..constraints import load_ontology
 from ..detectors import BATCH_METHODS, Detector
 from ..errors import BpcspError, InputError
 from ..geometry import Camera, Pose
-from ..io import output_line, parse_camera_pose, read_camera_info, read_image
+from ..io import output_line, parse_camera_pose, read_camera_info, read_image, read_manifest
 from ._hierarchical import search
 
 __all__ = ["BatchDetector", "read_manifest", "run_batch"]
@@ -106,24 +105,6 @@ class BatchDetector:
         rec = res.output_line(name, target, timing=timing)
         rec["backprojections"] = res.backprojections[target]
         return rec
-
-
-def read_manifest(path) -> list:
-    """Lines of a manifest JSONL file; a line that is not JSON becomes an error marker."""
-    out = []
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise InputError(f"cannot read manifest ({exc.strerror})", source=str(path)) from exc
-    for n, raw in enumerate(text.splitlines(), 1):
-        if not raw.strip():
-            continue
-        try:
-            out.append(json.loads(raw))
-        except json.JSONDecodeError as exc:
-            out.append({"_error": f"{path}:{n}: not valid JSON ({exc.msg})"})
-    return out
 
 
 _WORKER_DETECTORS: dict = {}
