@@ -38,6 +38,8 @@ from typing import Any
 import cv2
 import numpy as np
 
+from ..synth.protocol import THESIS_ANGLES_DEG, THESIS_DISTANCES_M, THESIS_SCENARIOS
+
 __all__ = ["run_bench", "bench_markdown", "run_scaling", "scaling_markdown", "run_peers",
            "peers_markdown", "add_bench_parser", "bench_main", "protocol_frames",
            "controlled_features", "floor_ms", "machine_info", "BENCH_STAGES", "BENCH_TARGETS",
@@ -70,9 +72,7 @@ FLOOR_DEFINITION = ("cv2.cvtColor(BGR->gray) + GaussianBlur(sigma=EdgeParams.blu
                     "at the pipeline's low thresholds returns thousands of noise contours")
 
 #: Protocol cycle of the bench frames (thesis 5.3-5.4).
-_SCENARIOS = ("easy", "decoy", "low-contrast", "occlusion", "challenge")
-_ANGLES = (0, 45, 85)
-_DISTANCES = (1.5, 1.75, 2.0, 2.25)
+_SCENARIOS, _ANGLES, _DISTANCES = THESIS_SCENARIOS, THESIS_ANGLES_DEG, THESIS_DISTANCES_M
 
 #: What makes each stage cost what it does (from cProfile of this implementation);
 #: quoted in the note of a missed target next to the measured hot spots.
@@ -234,8 +234,9 @@ def protocol_frames(frames: int = 12, *, data_dir=None, seed: int = 0,
         except ImportError:  # pragma: no cover
             pass
     for i in it:
-        s, a, d = _SCENARIOS[i % 5], _ANGLES[i % 3], _DISTANCES[i % 4]
-        rep = i // 60
+        s = _SCENARIOS[i % len(_SCENARIOS)]
+        a, d = _ANGLES[i % len(_ANGLES)], _DISTANCES[i % len(_DISTANCES)]
+        rep = i // (len(_SCENARIOS) * len(_ANGLES) * len(_DISTANCES))
         manifest = write_dataset(out, seed=seed, scenarios=(s,), angles=(a,), distances=(d,),
                                  per_position=rep + 1, progress=False)
         text = manifest.read_text().splitlines()

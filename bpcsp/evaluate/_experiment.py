@@ -30,6 +30,8 @@ from typing import Any
 
 from ..errors import BpcspError, InputError
 from ..io import read_manifest
+from ..synth.protocol import (THESIS_ANGLES_DEG, THESIS_DISTANCES_M, THESIS_REPEATS,
+                              THESIS_SCENARIOS)
 from ._plots import plot_errors, plot_tp_rates
 from ._scoring import MANIFEST_KEYS, evaluate_run
 from ._tables import tables as make_tables
@@ -38,13 +40,6 @@ from ._tables import to_json, to_markdown
 __all__ = ["run_experiment", "ExperimentError", "default_data_dir", "dataset_fingerprint",
            "THESIS_SCENARIOS", "THESIS_ANGLES_DEG", "THESIS_DISTANCES_M", "THESIS_REPEATS"]
 
-#: The five wall configurations of thesis 5.3.
-THESIS_SCENARIOS: tuple[str, ...] = ("easy", "decoy", "low-contrast", "occlusion", "challenge")
-#: Viewing angles (degrees) and distances (metres) of thesis 5.4.
-THESIS_ANGLES_DEG: tuple[int, ...] = (0, 45, 85)
-THESIS_DISTANCES_M: tuple[float, ...] = (1.5, 1.75, 2.0, 2.25)
-#: Images per position in the thesis (the quick data set takes one).
-THESIS_REPEATS = 10
 
 _RUN_JSON = "run.json"
 _DETECTIONS = "detections.jsonl"

@@ -9,13 +9,15 @@ from typing import Any
 
 import numpy as np
 
+from ..synth.protocol import ALL_SCENARIOS
 from ._scoring import ImageRecord, RunResult
 from ._thesis import THESIS_METHOD_OF, load_thesis_results
 
 __all__ = ["tables", "to_markdown", "to_json", "SCENARIO_ORDER"]
 
 #: Column order of the scenarios (the thesis's, then the extra ``switch`` scenario).
-SCENARIO_ORDER: tuple[str, ...] = ("easy", "decoy", "low-contrast", "occlusion", "challenge", "switch")
+#: Order of the scenario columns (the renderer's, thesis scenarios first).
+SCENARIO_ORDER: tuple[str, ...] = ALL_SCENARIOS
 
 _ALL = "All"
 _UNKNOWN = "n/a"

@@ -26,17 +26,13 @@ from ..errors import InputError
 from ..geometry import Camera, FrameTree, Pose
 from ..model import ObjectModel
 from ..units import parse_length
+from .protocol import ALL_SCENARIOS, FAMILIES
+from .protocol import THESIS_SCENARIOS as SCENARIOS
 
 __all__ = ["Scene", "Polyhedron", "Sphere", "make_scene", "image_rng", "SCENARIOS",
            "FAMILIES", "ALL_SCENARIOS", "default_camera"]
 
 IN = 0.0254
-
-#: The thesis's five wall configurations (thesis 5.3, figure 5.3).
-SCENARIOS = ("easy", "decoy", "low-contrast", "occlusion", "challenge")
-#: Extra families beyond the thesis protocol.
-FAMILIES = ("switch",)
-ALL_SCENARIOS = SCENARIOS + FAMILIES
 
 # --- the set ------------------------------------------------------------------------
 WALL_WIDTH = 2.4             # prop wall, metres
