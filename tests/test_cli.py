@@ -11,10 +11,16 @@ import cv2
 import numpy as np
 import pytest
 
-from _scenes import INCH, camera_pose, outlet_pose, write_scene_set
+from _scenes import camera_pose, outlet_pose, write_scene_set
 from bpcsp.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
+
+
+def _outlet_poses(cib):
+    """The rendered outlets' poses (ground truth of img0..img9)."""
+    return [outlet_pose(1.5 + 0.25 * (k % 4), [0, 45][k % 2], cib, lateral=0.05 * (k % 3 - 1))
+            for k in range(10)]
 
 
 @pytest.fixture(scope="module")
@@ -23,8 +29,7 @@ def scene_dir(tmp_path_factory):
     d = tmp_path_factory.mktemp("scene")
     cib = camera_pose()
     rng = np.random.default_rng(1)
-    poses = [outlet_pose(1.5 + 0.25 * (k % 4), [0, 45][k % 2], cib, lateral=0.05 * (k % 3 - 1))
-             for k in range(10)]
+    poses = _outlet_poses(cib)
     lines = write_scene_set(d, poses, [int(rng.integers(1 << 30)) for _ in poses],
                             target="outlet")
     (d / "manifest.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines))
@@ -47,7 +52,11 @@ def test_detect_single_image_prints_detection(scene_dir, capsys):
     assert len(rec["detections"]) == 1
     det = rec["detections"][0]
     assert det["entity"] == "outlet" and det["frame"] == "base_link"
-    assert abs(det["xyz"][2] - 12 * INCH) < 0.03
+    from bpcsp.geometry import Pose
+
+    truth = _outlet_poses(camera_pose())[0]
+    assert Pose(det["xyz"], det["quat_xyzw"]).distance_to(truth) < 0.03
+    assert np.degrees(Pose(det["xyz"], det["quat_xyzw"]).angle_to(truth)) < 5.0
     assert set(det) == {"entity", "frame", "xyz", "quat_xyzw", "rpy", "score", "corners_px",
                         "n_features"}
     assert "record" in rec and rec["record"]["counts"]["accepted"] == 1

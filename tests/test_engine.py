@@ -84,7 +84,6 @@ def test_two_adjacent_edges_hidden_priming_finds_baseline_does_not(setup, angle)
     t, r = _errors(primed.detections[0], gt)
     assert t < 0.03 and r < 5.0
     base = Detector("outlet", cam, cib, method="baseline").detect(img)
-    assert all(d.pose_base.distance_to(gt) > 0.3 for d in base.detections)
     assert not base.detections
 
 
@@ -129,18 +128,41 @@ def test_pairs_examined_second_order_vs_exhaustive(setup):
     assert len(ex.detections) == len(so.detections) == 1
 
 
-def test_step_record_has_counts_and_times(setup):
-    gt, img = _scene(setup, 0)
+@pytest.mark.parametrize("angle, tape", [(0, False), (45, True)])
+def test_step_record_has_counts_and_times(setup, angle, tape):
+    import time
+
+    from bpcsp.evaluate import BENCH_STAGES
+
+    gt, img = _scene(setup, angle, tape=tape)
     cam, cib, _ = setup
-    res = Detector("outlet", cam, cib).detect(img)
+    det = Detector("outlet", cam, cib)
+    det.prime()
+    t0 = time.perf_counter()
+    res = det.detect(img)
+    elapsed_ms = (time.perf_counter() - t0) * 1e3
     rec = res.record()
-    for k in ("image_features", "matches", "pairs_examined", "fits", "fits_wave2", "clusters",
-              "accepted", "rejected"):
-        assert k in rec["counts"]
-    for k in ("features", "wave1", "pairing", "fits", "wave2", "pose", "clustering",
-              "refinement"):
-        assert rec["times_ms"][k] >= 0
+    c = rec["counts"]
+    # the funnel: every step keeps at most what the one before it gave, and the last
+    # counts are what was reported
+    assert c["backprojections"] == len(det.primed) > 0
+    assert c["bp_features"] == 4 * c["backprojections"]
+    assert c["image_features"] == len(res.image_features) > 0
+    assert 0 < c["matches"] <= c["bp_features"] * c["image_features"]
+    assert 0 < c["pairs"] <= c["pairs_examined"]
+    assert 0 < c["fits_wave2"] <= c["fits"]
+    assert 0 < c["valid"] <= c["fits_wave2"] and 0 < c["clusters"] <= c["fits_wave2"]
+    assert c["accepted"] == len(res.detections) == 1
+    assert c["rejected"] == len(res.rejected)
+    assert c["accepted"] + c["rejected"] <= c["clusters"]
+    # one time per thesis step (the bench's stages), each real, together within the call
+    times = rec["times_ms"]
+    assert list(times) == [k for k, _ in BENCH_STAGES]
+    assert all(np.isfinite(v) and v >= 0 for v in times.values())
+    assert times["features"] > 0 and times["wave1"] > 0
+    assert sum(times.values()) <= elapsed_ms + 0.01 * len(times)   # rounding to 1 us
     d = res.detections[0]
+    assert d.pose_base.distance_to(gt) < 0.03
     assert d.n_features >= 2 and d.backprojection >= 0
     assert d.pose_cam.allclose(cib.inverse().compose(d.pose_base), atol=1e-9)
 

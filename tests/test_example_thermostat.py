@@ -123,7 +123,8 @@ def test_thermostat_found_within_5_cm(outcomes, key):
     o = outcomes[key]
     assert o.found is not None, o.result.record()
     assert o.position_error_m <= 0.05, (o.position_error_m, o.result.record())
-    assert o.height_m == pytest.approx(60 * IN, abs=4 * IN)
+    assert o.height_m == pytest.approx(o.truth["xyz"][2], abs=0.05)   # the renderer's
+    assert o.height_m == pytest.approx(60 * IN, abs=4 * IN)            # the ontology's rule
     # the best-scoring detection is the thermostat
     top = max(o.result.detections, key=lambda d: d.score)
     assert np.linalg.norm(top.pose_base.xyz - np.array(o.truth["xyz"])) <= 0.05
@@ -135,6 +136,7 @@ def test_wrong_height_copy_is_rejected_by_the_height_constraint(outcomes, key):
     assert o.decoy is not None and o.decoy["xyz"][2] == pytest.approx(50 * IN)
     assert not o.decoy_reported
     dec = np.array(o.decoy["xyz"])
+    assert o.result.detections, "the thermostat itself is found (test_thermostat_found...)"
     assert all(np.linalg.norm(d.pose_base.xyz - dec) > 0.3 for d in o.result.detections)
     assert o.decoy_rejections, "no fit on the decoy reached post-validation"
     assert any("height_above" in r for r in o.decoy_rejections), o.decoy_rejections

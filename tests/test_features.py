@@ -81,7 +81,7 @@ def test_wave1_with_angle_bins_equals_brute_force():
     # wave 1 computes in float32
     np.testing.assert_allclose(np.sort(m.similarity), np.sort(s[ok]), atol=1e-6)
     top = match_wave1(bp, im, max_per_feature=3)
-    assert np.bincount(top.bp, minlength=len(bp)).max() <= 3
+    assert len(top.bp) > 50 and np.bincount(top.bp, minlength=len(bp)).max() <= 3
     # ordered by bp_feature, best first within one; the k kept are the k best
     assert np.all(np.diff(top.bp) >= 0)
     same = np.diff(top.bp) == 0

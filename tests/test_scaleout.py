@@ -32,7 +32,8 @@ def test_process_pool_equals_single_process(manifest):
     assert one == two
     recs = [json.loads(x) for x in one.splitlines()]
     assert [r["image"] for r in recs] == [x["image"] for x in lines]
-    assert "error" in recs[3] and all(len(r["detections"]) == 1 for r in recs if "error" not in r)
+    ok = [r for r in recs if "error" not in r]
+    assert "error" in recs[3] and len(ok) == 6 and all(len(r["detections"]) == 1 for r in ok)
 
 
 def test_dask_local_cluster_equals_single_process(manifest):

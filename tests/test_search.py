@@ -52,12 +52,21 @@ def test_wall_collapses_the_pose_space(switch_scene):
 
 def test_outlet_is_never_reported_as_a_switch(switch_scene):
     img, _, objs, cib = switch_scene
-    res = Detector("light_switch", default_camera(), cib).detect(img)
-    for d in res.detections:
-        assert d.pose_base.distance_to(objs["outlet"]) > 0.3
-    # the same plate shape at 12 in is rejected by the switch's height rule
-    near_outlet = [d for d in res.rejected if d.pose_base.distance_to(objs["outlet"]) < 0.3]
-    assert all("height_above" in d.reason for d in near_outlet)
+    outlet = objs["outlet"]
+    det = Detector("light_switch", default_camera(), cib)
+    res = det.detect(img)
+    assert len(res.detections) == 1
+    assert res.detections[0].pose_base.distance_to(objs["light_switch"]) < 0.03
+    assert not any(d.pose_base.distance_to(outlet) < 0.3 for d in res.rejected)
+    # priming never looks at the outlet's height: the switch's pose space stays at 48 in
+    z = det.primed.poses_base.xyz[:, 2]
+    assert len(z) and np.all(np.abs(z - outlet.xyz[2]) > 0.3)
+    # the baseline sees every quadrilateral: the same plate shape at 12 in reaches
+    # validation and is rejected by the switch's height rule
+    base = Detector("light_switch", default_camera(), cib, method="baseline").detect(img)
+    assert not any(d.pose_base.distance_to(outlet) < 0.3 for d in base.detections)
+    near_outlet = [d for d in base.rejected if d.pose_base.distance_to(outlet) < 0.3]
+    assert near_outlet and all("height_above" in d.reason for d in near_outlet)
 
 
 def _floor_line_error_px(corners_px, wall_gt: Pose, camera_in_base: Pose) -> float:
@@ -158,18 +167,26 @@ def test_fallback_modes(bare_wall_scene):
         search(img, cam, cib, targets=("wall", "outlet"), fallback="sometimes")
 
 
-@pytest.mark.parametrize("angle,seed", [(0, 21), (0, 22), (45, 28)])
-def test_taped_white_cover_on_the_wall_line(angle, seed):
+@pytest.mark.parametrize("angle, n_seeds, min_found", [(0, 5, 4), (45, 10, 5)])
+def test_taped_white_cover_on_the_wall_line(angle, n_seeds, min_found):
     # challenge: white cover on a white wall, tape across two edges; on the wall's line
     # each back-projection's scale is known, so single matches make fits and one seen
-    # edge suffices; the pose along the wall then comes out within 2 cm.  (On the
-    # protocol set the wall-first search finds 100% of these at 0° and about 60% at 45°;
-    # seed 28 is one of those found at 45°.)
-    img, gt = render_scene(make_scene("challenge", angle, 1.75, 0, seed=seed))
-    outlet = [Pose(o["xyz"], o["quat_xyzw"]) for o in gt["objects"] if o["entity"] == "outlet"][0]
-    res = search(img, default_camera(), parse_camera_pose(gt["camera_pose"]),
-                 targets=("wall", "outlet"))
-    dets = res.results["outlet"].detections
-    assert res.backprojections["outlet"] < 100
-    assert len(dets) == 1
-    assert dets[0].pose_base.distance_to(outlet) < 0.02
+    # edge suffices; the pose along the wall then comes out within 2 cm.  A seeded
+    # sweep (seeds 0..n-1): measured 12/12 found at 0° (seeds 0-11) and 7/10 at 45°
+    # (on the protocol set about 60%), no detection off the outlet at either angle.
+    found, wrong = [], []
+    for seed in range(n_seeds):
+        img, gt = render_scene(make_scene("challenge", angle, 1.75, 0, seed=seed))
+        outlet = [Pose(o["xyz"], o["quat_xyzw"]) for o in gt["objects"]
+                  if o["entity"] == "outlet"][0]
+        res = search(img, default_camera(), parse_camera_pose(gt["camera_pose"]),
+                     targets=("wall", "outlet"))
+        assert res.wall and res.backprojections["outlet"] < 100, seed
+        dets = res.results["outlet"].detections
+        assert len(dets) <= 1, seed
+        if dets and dets[0].pose_base.distance_to(outlet) < 0.02:
+            found.append(seed)
+        elif dets:
+            wrong.append(seed)
+    assert not wrong, f"detections off the outlet for seeds {wrong}"
+    assert len(found) >= min_found, f"found for seeds {found} of {n_seeds}"
