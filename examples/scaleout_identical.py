@@ -3,11 +3,15 @@
 Synthesizes (or reuses) the quick protocol set (60 images), runs the batch three ways
 with timing left out, and prints the SHA-256 of each output.
 
-    python examples/scaleout_identical.py [DATA_DIR]
+    python examples/scaleout_identical.py [DATA_DIR] [--scenario NAME] [--angle DEG]
+
+``--scenario`` / ``--angle`` keep one scenario / one viewing angle of the protocol (a
+smaller set: ``--scenario easy --angle 0`` is 4 images); use a DATA_DIR of its own.
 """
 
 from __future__ import annotations
 
+import argparse
 import hashlib
 import json
 import sys
@@ -17,10 +21,14 @@ from pathlib import Path
 from bpcsp.io import read_manifest
 from bpcsp.search import run_batch
 from bpcsp.synth import write_dataset
+from bpcsp.synth.protocol import THESIS_ANGLES_DEG, THESIS_SCENARIOS
 
 
-def main(data_dir: str = "runs/data-seed0-quick") -> int:
-    manifest = write_dataset(data_dir, per_position=1, progress=False)
+def main(data_dir: str = "runs/data-seed0-quick", scenario: str | None = None,
+         angle: float | None = None) -> int:
+    manifest = write_dataset(data_dir, per_position=1, progress=False,
+                             scenarios=(scenario,) if scenario else THESIS_SCENARIOS,
+                             angles=(angle,) if angle is not None else THESIS_ANGLES_DEG)
     lines = read_manifest(manifest)
     base = Path(manifest).parent
 
@@ -48,4 +56,9 @@ def main(data_dir: str = "runs/data-seed0-quick") -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(*sys.argv[1:]))
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("data_dir", nargs="?", default="runs/data-seed0-quick")
+    ap.add_argument("--scenario", choices=THESIS_SCENARIOS)
+    ap.add_argument("--angle", type=float)
+    a = ap.parse_args()
+    sys.exit(main(a.data_dir, a.scenario, a.angle))

@@ -13,7 +13,7 @@ prints the pose error against the ground truth and what became of the decoy.
 
 Run::
 
-    PYTHONPATH=. python examples/thermostat/detect_thermostat.py [--draw OUT_DIR]
+    PYTHONPATH=. python examples/thermostat/detect_thermostat.py [--draw OUT_DIR] [--scenes N]
 
 A copy far below the pose space (``--decoy-height "30 in"``) is never primed: the
 sampler only places back-projections 56-64 in above the floor, so nothing is fitted to
@@ -163,6 +163,8 @@ def main(argv=None) -> int:
                     help="height of the wrong-height copy, e.g. '50 in' or '30 in'; "
                          "'none' for no decoy")
     ap.add_argument("--draw", type=Path, help="folder for the images and annotated results")
+    ap.add_argument("--scenes", type=int, default=len(SCENES),
+                    help=f"render the first N of the {len(SCENES)} scenes")
     args = ap.parse_args(argv)
     decoy_h = None if args.decoy_height.lower() == "none" else args.decoy_height
     onto = load_ontology()
@@ -171,7 +173,7 @@ def main(argv=None) -> int:
           + ", ".join(str(r) for r in kind.relations))
     t_all = time.perf_counter()
     errors, ok = [], True
-    for angle, dist, rep in SCENES:
+    for angle, dist, rep in SCENES[:max(args.scenes, 1)]:
         image, gt = render(angle, dist, rep, seed=args.seed, decoy_height=decoy_h)
         out = detect(image, gt, onto)
         name = f"a{angle:02d}_d{dist:.2f}_r{rep}"
