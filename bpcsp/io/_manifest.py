@@ -38,6 +38,15 @@ def _lines(path: Path, what: str) -> Iterator[tuple[int, Any]]:
             yield n, exc
 
 
+def _object(path: Path, n: int, obj: Any) -> dict:
+    """``obj`` if line ``n`` held a JSON object, else the InputError naming the line."""
+    if isinstance(obj, json.JSONDecodeError):
+        raise InputError(f"line {n} is not valid JSON ({obj.msg})", source=str(path))
+    if not isinstance(obj, dict):
+        raise InputError(f"line {n} is not a JSON object", source=str(path))
+    return obj
+
+
 def read_jsonl(path: str | Path) -> Iterator[tuple[int, dict[str, Any]]]:
     """Yield ``(line_number, object)`` for each non-blank line of a JSONL file.
 
@@ -49,11 +58,7 @@ def read_jsonl(path: str | Path) -> Iterator[tuple[int, dict[str, Any]]]:
     """
     path = Path(path)
     for n, obj in _lines(path, "file"):
-        if isinstance(obj, json.JSONDecodeError):
-            raise InputError(f"line {n} is not valid JSON ({obj.msg})", source=str(path))
-        if not isinstance(obj, dict):
-            raise InputError(f"line {n} is not a JSON object", source=str(path))
-        yield n, obj
+        yield n, _object(path, n, obj)
 
 
 def read_manifest(path: str | Path, *, strict: bool = False,
@@ -91,10 +96,7 @@ def read_manifest(path: str | Path, *, strict: bool = False,
                 obj = {MANIFEST_ERROR_KEY: f"{path}:{n}: not valid JSON ({obj.msg})", "_line": n}
             out.append(obj)
             continue
-        if isinstance(obj, json.JSONDecodeError):
-            raise InputError(f"line {n} is not valid JSON ({obj.msg})", source=str(path))
-        if not isinstance(obj, dict):
-            raise InputError(f"line {n} is not a JSON object", source=str(path))
+        obj = _object(path, n, obj)
         for key in require:
             if not isinstance(obj.get(key), str):
                 raise InputError(f"line {n}: expected a string", source=str(path), field=key)
