@@ -149,6 +149,22 @@ def test_no_import_cycle_between_parts():
     assert _cycle(g) is None, " -> ".join(_cycle(g))
 
 
+#: Layers (DESIGN.md §1, docs/architecture.md): a part imports only parts of a lower rank.
+RANK = {"errors": 0, "units": 1, "geometry": 2, "io": 3, "model": 4, "features": 4,
+        "engine": 5, "synth": 5, "constraints": 6, "detectors": 7, "search": 8, "stream": 9,
+        "evaluate": 10, "cli": 11}
+
+
+def test_imports_only_go_down():
+    g = _graph()
+    # a new part that imports no other part (a standard-library helper) sits at the bottom
+    rank = {**{p: -1 for p in g if not g[p]}, **RANK}
+    unknown = sorted(set(g) - set(rank))
+    assert not unknown, f"new part(s) {unknown}: give them a layer in RANK and the docs"
+    up = [f"{a} -> {b}" for a in sorted(g) for b in sorted(g[a]) if rank[b] >= rank[a]]
+    assert not up, up
+
+
 def test_the_cycle_finder_finds_cycles():
     assert _cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert _cycle({"a": {"b"}, "b": set(), "c": {"a", "b"}}) is None
