@@ -207,6 +207,8 @@ def _cmd_synth(args) -> int:
     kwargs = {"seed": args.seed, "per_position": args.per_position}
     if args.scenarios:
         kwargs["scenarios"] = tuple(args.scenarios.split(","))
+    if args.lens != "default":
+        kwargs["lens"] = args.lens
     out = write_dataset(args.out, **kwargs)
     print(f"wrote {out}")
     return 0
@@ -311,7 +313,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", required=True)
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--scenarios", help="comma-separated: easy,decoy,low-contrast,occlusion,"
-                                       "challenge,switch")
+                                       "challenge,switch,switch-high; rooms: room,"
+                                       "room-furniture,room-clutter,room-plates; walls: "
+                                       "wall-nobase,wall-samecolour,wall-darkfloor,"
+                                       "wall-darkwall; no wall: nowall-floor,nowall-card")
+    s.add_argument("--lens", default="default", choices=["default", "wide"],
+                   help="wide: f = 470 px, k1 = -0.1 (640 x 480)")
     s.add_argument("--per-position", type=int, default=10)
     s.set_defaults(func=_cmd_synth)
 

@@ -22,7 +22,7 @@ import cv2
 from ..errors import InputError
 from ..io import write_camera_info
 from ._render import render_scene
-from ._scene import ALL_SCENARIOS, SCENARIOS, _check_seed, default_camera, make_scene
+from ._scene import ALL_SCENARIOS, LENSES, SCENARIOS, _check_seed, lens_camera, make_scene
 
 __all__ = ["write_dataset", "image_name", "RENDERER_VERSION"]
 
@@ -48,7 +48,7 @@ def _dumps(obj) -> str:
 
 def write_dataset(out_dir, *, seed: int = 0, scenarios=SCENARIOS, angles=(0, 45, 85),
                   distances=(1.5, 1.75, 2.0, 2.25), per_position: int = 10, families=None,
-                  progress: bool = True) -> Path:
+                  progress: bool = True, lens: str = "default") -> Path:
     """Render the test protocol into ``out_dir`` and return the manifest's path.
 
     Parameters
@@ -61,7 +61,9 @@ def write_dataset(out_dir, *, seed: int = 0, scenarios=SCENARIOS, angles=(0, 45,
         seed: writing another seed into it raises :class:`~bpcsp.errors.InputError`.
     scenarios : iterable of str
         Wall configurations (``easy, decoy, low-contrast, occlusion, challenge``; also
-        ``switch``).
+        ``switch``, ``switch-high``, the rooms ``room, room-furniture, room-clutter,
+        room-plates``, the walls ``wall-nobase, wall-samecolour, wall-darkfloor,
+        wall-darkwall`` and the floors ``nowall-floor, nowall-card``).
     angles, distances : iterables of float
         Viewing angles (degrees) and camera distances (metres).
     per_position : int
@@ -70,6 +72,10 @@ def write_dataset(out_dir, *, seed: int = 0, scenarios=SCENARIOS, angles=(0, 45,
         Extra families rendered after ``scenarios`` (``("switch",)``).
     progress : bool
         Show a progress bar on stderr.
+    lens : str
+        ``default`` (the protocol's 60 degree camera) or ``wide`` (f = 470 px,
+        k1 = -0.1). The scenes (robot poses, jitter, noise) do not depend on the lens. A
+        folder holds one lens.
 
     Images already present with their ground truth (same seed) are not rendered again.
     The manifest lists every image of this call, one JSON object per line:
@@ -77,6 +83,9 @@ def write_dataset(out_dir, *, seed: int = 0, scenarios=SCENARIOS, angles=(0, 45,
     distance_m, repeat``.
     """
     seed = _check_seed(seed)
+    if lens not in LENSES:
+        raise InputError(f"unknown lens {lens!r}; expected one of {', '.join(LENSES)}",
+                         field="lens")
     scen = list(scenarios) + list(families or ())
     for s in scen:
         if s not in ALL_SCENARIOS:
@@ -108,11 +117,17 @@ def write_dataset(out_dir, *, seed: int = 0, scenarios=SCENARIOS, angles=(0, 45,
             raise InputError(f"this folder was rendered by renderer version "
                              f"{meta.get('renderer_version')!r}, this is version "
                              f"{RENDERER_VERSION}; use a fresh folder", source=str(meta_path))
-    camera = default_camera()
+        if meta.get("lens", "default") != lens:
+            raise InputError(f"this folder holds images of the {meta.get('lens', 'default')!r} "
+                             f"lens; refusing to mix in {lens!r}. Use another folder.",
+                             source=str(meta_path))
+    camera = lens_camera(lens)
     meta = {"seed": seed, "renderer_version": RENDERER_VERSION, "scenarios": scen,
             "angles_deg": angles, "distances_m": distances, "per_position": per_position,
             "camera_info": "camera_info.yaml",
             "frames": "poses in base_link; wall frame: X wall normal into the room, Z up"}
+    if lens != "default":
+        meta["lens"] = lens
     _atomic_write(meta_path, (_dumps(meta) + "\n").encode())
     write_camera_info(camera, out / "camera_info.yaml")
 

@@ -12,6 +12,8 @@ JPEG round trip (cv2).
 
 from __future__ import annotations
 
+import warnings
+
 import cv2
 import numpy as np
 
@@ -272,6 +274,155 @@ class _Geometry:
             idx = idx[~occ[idx]]
 
 
+class _RoomGeometry(_Geometry):
+    """Room scenes: many shadow casters spread over the room. A shadow segment P -> L
+    can only hit a caster if P's central projection from the light L falls inside the
+    projection of the caster's bounding box and P is not above the box: points are
+    sorted by one projected coordinate once per light, so each caster tests only the
+    points in its slab (exact: the same hit test, on fewer points)."""
+
+    def __init__(self, prims):
+        super().__init__(prims)
+        self.casters = []
+        for c, r, members, lo, hi in self.groups:
+            members = [k for k in members if prims[k].shadow]
+            if members:
+                self.casters.append((lo, hi, members))
+
+    @staticmethod
+    def _corners(lo, hi):
+        return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                         for z in (lo[2], hi[2])])
+
+    def occluded(self, PT, L, dist):
+        if len(self.casters) <= 3:          # a bare wall: the sort does not pay
+            return super().occluded(PT, L, dist)
+        m = PT.shape[1]
+        occ = np.zeros(m, bool)
+        V = PT - L[:, None]
+        below = np.flatnonzero(V[2] < -1e-9)
+        above = np.flatnonzero(V[2] >= -1e-9)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = V[0, below] / -V[2, below]
+            w = V[1, below] / -V[2, below]
+        order = np.argsort(u, kind="stable")
+        us, ws, bs = u[order], w[order], below[order]
+        zs = PT[2, bs]
+        for lo, hi, members in self.casters:
+            vc = self._corners(lo, hi) - L
+            if above.size:                   # points above a lamp: tested one by one
+                self._test(PT, L, above, members, occ)
+            if np.any(vc[:, 2] >= -1e-9):
+                cand = below                 # a caster reaching above a lamp
+                cu = cw = cz = None
+            else:
+                uc, wc = vc[:, 0] / -vc[:, 2], vc[:, 1] / -vc[:, 2]
+                a, b = np.searchsorted(us, uc.min()), np.searchsorted(us, uc.max(), "right")
+                sel = slice(a, b)
+                ok = (ws[sel] >= wc.min()) & (ws[sel] <= wc.max()) & (zs[sel] <= hi[2])
+                cand, cu, cw, cz = bs[sel][ok], us[sel][ok], ws[sel][ok], zs[sel][ok]
+                keep = ~occ[cand]
+                cand, cu, cw, cz = cand[keep], cu[keep], cw[keep], cz[keep]
+            for k in members:
+                if cand.size == 0:
+                    break
+                prim = self.prims[k]
+                sub = cand
+                if len(members) > 1 and cu is not None:
+                    vk = self._corners(prim.lo, prim.hi) - L
+                    if np.all(vk[:, 2] < -1e-9):
+                        ku, kw = vk[:, 0] / -vk[:, 2], vk[:, 1] / -vk[:, 2]
+                        sub = cand[(cu >= ku.min()) & (cu <= ku.max()) & (cw >= kw.min())
+                                   & (cw <= kw.max()) & (cz <= prim.hi[2])]
+                sub = sub[~occ[sub]]
+                if isinstance(prim, Polyhedron) and sub.size:
+                    miss = _plane_cull(prim, L, PT=PT[:, sub])
+                    if miss is not None:
+                        sub = sub[~miss]
+                if sub.size == 0:
+                    continue
+                P = PT[:, sub]
+                tk, _ = _hit(prim, P, L[:, None] - P, seg=True)
+                occ[sub[np.isfinite(tk)]] = True
+        return occ
+
+    def _test(self, PT, L, idx, members, occ):
+        for k in members:
+            sub = idx[~occ[idx]]
+            if sub.size == 0:
+                return
+            P = PT[:, sub]
+            tk, _ = _hit(self.prims[k], P, L[:, None] - P, seg=True)
+            occ[sub[np.isfinite(tk)]] = True
+
+    def _pixel_box(self, camera, cam_w_inv, lo, hi, margin=2.0):
+        """Pixel rectangle (u0, u1, v0, v1) holding the image of the box [lo, hi] (W),
+        None when part of it is behind the camera. Edges are sampled (distortion)."""
+        c = self._corners(lo, hi)
+        edges = [(i, j) for i in range(8) for j in range(i + 1, 8)
+                 if bin(i ^ j).count("1") == 1]
+        s = np.linspace(0.0, 1.0, 9)[:, None]
+        pts = np.concatenate([c[i] * (1 - s) + c[j] * s for i, j in edges])
+        q = cam_w_inv.apply(pts)
+        if np.any(q[:, 2] <= 0.02):
+            return None
+        uv = camera.project_points(q)
+        return (uv[:, 0].min() - margin, uv[:, 0].max() + margin,
+                uv[:, 1].min() - margin, uv[:, 1].max() + margin)
+
+    def closest(self, O, DT, t, pid, face, only=None, pix=None, camera=None, cam_w=None):
+        """As :meth:`_Geometry.closest`; with the rays' pixel coordinates ``pix`` (M, 2)
+        (or ``"grid"``: one ray per pixel, row-major) rays are culled by each box's
+        rectangle in the image instead of by cones."""
+        if pix is None or only is not None:
+            return super().closest(O, DT, t, pid, face, only)
+        inv = cam_w.inverse()
+        w, h = camera.width, camera.height
+        for c, r, members, lo, hi in self.groups:
+            box = self._pixel_box(camera, inv, lo, hi)
+            if box is None:
+                super().closest(O, DT, t, pid, face, only=set(members))
+                continue
+            u0, u1, v0, v1 = box
+            if isinstance(pix, str):
+                cu0, cu1 = max(int(np.ceil(u0)), 0), min(int(np.floor(u1)), w - 1)
+                cv0, cv1 = max(int(np.ceil(v0)), 0), min(int(np.floor(v1)), h - 1)
+                if cu0 > cu1 or cv0 > cv1:
+                    continue
+                idx = (np.arange(cv0, cv1 + 1)[:, None] * w
+                       + np.arange(cu0, cu1 + 1)[None, :]).ravel()
+                pu, pv = (idx % w).astype(float), (idx // w).astype(float)
+            else:
+                idx = np.flatnonzero((pix[:, 0] >= u0) & (pix[:, 0] <= u1)
+                                     & (pix[:, 1] >= v0) & (pix[:, 1] <= v1))
+                pu, pv = pix[idx, 0], pix[idx, 1]
+            for k in members:
+                if idx.size == 0:
+                    break
+                prim = self.prims[k]
+                sub = idx
+                if len(members) > 1:
+                    bk = self._pixel_box(camera, inv, prim.lo, prim.hi)
+                    if bk is not None:
+                        sub = idx[(pu >= bk[0]) & (pu <= bk[1]) & (pv >= bk[2])
+                                  & (pv <= bk[3])]
+                if isinstance(prim, Polyhedron) and sub.size:
+                    miss = _plane_cull(prim, O, DT=DT[:, sub])
+                    if miss is not None:
+                        sub = sub[~miss]
+                if sub.size == 0:
+                    continue
+                tk, fk = _hit(prim, O, DT[:, sub])
+                better = tk < t[sub]
+                s2 = sub[better]
+                t[s2], pid[s2], face[s2] = tk[better], k, fk[better]
+
+
+def _geometry(scene):
+    return _Geometry(scene.primitives) if scene.style is None else \
+        _RoomGeometry(scene.primitives)
+
+
 def _room_exit(room, O, DT):
     """Distance to the room's interior boundary and the face left through."""
     m = DT.shape[1]
@@ -330,6 +481,81 @@ class _Textures:
     def room(self, a, b, base):
         m = (self.n[3](a / 0.6, b / 0.6) - 0.5) * 0.06
         return base[None, :] * (1.0 + m)[:, None]
+
+
+class _RoomTextures:
+    """Room scenes: wood planks with seams, tiles with grout, mottled floors; textured
+    paint. Deterministic per ``style["floor"]["texture_seed"]``."""
+
+    def __init__(self, style):
+        self.style = style
+        fl = style["floor"]
+        rng = np.random.default_rng([int(fl["texture_seed"]), 104729])
+        self.n = [_ValueNoise(rng) for _ in range(5)]
+        self.tone = rng.random(4096)
+        ang = np.radians(fl["angle"])
+        self.rot = np.array([[np.cos(ang), np.sin(ang)], [-np.sin(ang), np.cos(ang)]])
+
+    def floor(self, x, y):
+        """Albedo (M, 3) and a region code (M,) (seams: 1, so edges are anti-aliased)."""
+        fl = self.style["floor"]
+        base = np.asarray(fl["albedo"], float)
+        u, v = self.rot @ np.stack([x, y])
+        region = np.zeros(len(x), np.int64)
+        if fl["kind"] == "wood":
+            pw, pl, sw = fl["plank_width"], fl["plank_length"], fl["seam"]
+            row = np.floor(v / pw)
+            shift = self.tone[(row.astype(np.int64) * 7919) % 4096] * pl
+            col = np.floor((u + shift) / pl)
+            key = ((row.astype(np.int64) * 1009 + col.astype(np.int64) * 31) % 4096)
+            tone = (self.tone[key] - 0.5) * 2 * fl["tone"]
+            grain = (self.n[0](u / 0.35, v / 0.006) - 0.5) * 0.16 + \
+                (self.n[1](u / 0.05, v / 0.05) - 0.5) * 0.05
+            f = 1.0 + tone + grain
+            dv = np.abs(v - (row + 0.5) * pw) > pw / 2 - sw / 2
+            du = np.abs((u + shift) - (col + 0.5) * pl) > pl / 2 - sw / 2
+            seam = dv | du
+            f = np.where(seam, fl["seam_gain"], f)
+            region[seam] = 1
+        elif fl["kind"] == "tile":
+            ts, sw = fl["tile"], 0.004
+            iu, iv = np.floor(u / ts), np.floor(v / ts)
+            key = ((iu.astype(np.int64) * 1009 + iv.astype(np.int64) * 31) % 4096)
+            f = 1.0 + (self.tone[key] - 0.5) * 0.08 + (self.n[2](u / 0.08, v / 0.08) - 0.5) * 0.06
+            grout = (np.abs(u - (iu + 0.5) * ts) > ts / 2 - sw / 2) | \
+                (np.abs(v - (iv + 0.5) * ts) > ts / 2 - sw / 2)
+            f = np.where(grout, fl["grout_gain"], f)
+            region[grout] = 1
+        else:
+            m = (self.n[0](u / 0.35, v / 0.35) - 0.5) * 0.10
+            g = (self.n[1](u / 0.25, v / 0.012) - 0.5) * 0.07
+            fi = (self.n[2](u / 0.006, v / 0.006) - 0.5) * 0.04
+            f = 1.0 + m + g + fi
+        return np.clip(base[None, :] * f[:, None], 0.0, 0.95), region
+
+    def paint(self, a, b, base):
+        amp = self.style["paint_texture"]
+        m = (self.n[3](a / 0.5, b / 0.5) - 0.5) * 0.5 * amp
+        peel = (self.n[4](a / 0.004, b / 0.004) - 0.5) * amp
+        return np.asarray(base, float)[None, :] * (1.0 + m + peel)[:, None]
+
+
+def _styled_room(scene: Scene, tex, P, f, out, idx):
+    """Room faces of a room scene (``scene.style``): floor, paint, ceiling."""
+    rt = getattr(tex, "room_textures", None)
+    if rt is None:
+        rt = tex.room_textures = _RoomTextures(scene.style)
+    out["normal"][idx] = _ROOM_NORMALS[f]
+    alb = np.empty((len(idx), 3))
+    fl = f == 0
+    alb[fl], reg = rt.floor(P[fl, 0], P[fl, 1])
+    out["region"][idx[fl]] = reg
+    ce = f == 1
+    alb[ce] = scene.style["ceiling"]
+    wl = f >= 2
+    a = np.where(f[wl] < 4, P[wl, 1], P[wl, 0])
+    alb[wl] = rt.paint(a, P[wl, 2], scene.style["wall"])
+    out["albedo"][idx] = alb
 
 
 # --- materials -----------------------------------------------------------------------
@@ -397,7 +623,7 @@ def _plate_surface(prim, P, D, face, out, sel):
         on_face = _in_opening(op, q[:, 1], q[:, 2])
         op_id[ii] = oi
         Pl[ii] = q
-        a = prim.albedo * (0.85 if op["shape"] == "duplex" else 0.35)
+        a = prim.albedo * op.get("gain", 0.85 if op["shape"] == "duplex" else 0.35)
         alb[ii] = a
         nl[ii] = [1.0, 0.0, 0.0]
         reg[ii] = 1
@@ -495,7 +721,9 @@ def _surfaces(scene: Scene, tex: _Textures, P, D, pid, face):
     out = dict(P=np.array(P), albedo=np.empty((m, 3)), normal=np.empty((m, 3)),
                region=np.zeros(m, np.int64), opening=np.full(m, -1))
     room = np.flatnonzero(pid < 0)
-    if room.size:
+    if room.size and scene.style is not None:
+        _styled_room(scene, tex, P[room], face[room], out, room)
+    elif room.size:
         f = face[room]
         out["normal"][room] = _ROOM_NORMALS[f]
         pr = P[room]
@@ -556,12 +784,17 @@ def _recess_shadow(scene: Scene, pid, opening, P, light, idx):
     return shadowed
 
 
-def _radiance(scene: Scene, geo: _Geometry, tex: _Textures, O, DT):
-    """Linear RGB radiance (3, M) and a surface key per ray (for anti-aliasing)."""
+def _radiance(scene: Scene, geo: _Geometry, tex: _Textures, O, DT, pix=None):
+    """Linear RGB radiance (3, M) and a surface key per ray (for anti-aliasing);
+    ``pix``: the rays' pixel coordinates, for the room scenes' image-space culling."""
     m = DT.shape[1]
     t, face = _room_exit(scene.room, O, DT)
     pid = np.full(m, -1)
-    geo.closest(O, DT, t, pid, face)
+    if pix is not None and isinstance(geo, _RoomGeometry):
+        geo.closest(O, DT, t, pid, face, pix=pix, camera=scene.camera,
+                    cam_w=scene.camera_in_wall)
+    else:
+        geo.closest(O, DT, t, pid, face)
     PT = O[:, None] + t * DT
     s = _surfaces(scene, tex, PT.T, DT.T, pid, face)
     P = s["P"]
@@ -570,6 +803,8 @@ def _radiance(scene: Scene, geo: _Geometry, tex: _Textures, O, DT):
     PsT = np.ascontiguousarray(P.T) + SHADOW_OFFSET * nT
     rad = albT * scene.render["ambient"]
     bits = np.zeros(m, np.int64)
+    light_colour = (LIGHT_COLOUR if "light_colour" not in scene.render
+                    else np.asarray(scene.render["light_colour"], float))
     for j, L in enumerate(scene.lights):
         VT = L[:, None] - PsT
         d2 = VT[0] ** 2 + VT[1] ** 2 + VT[2] ** 2
@@ -581,7 +816,7 @@ def _radiance(scene: Scene, geo: _Geometry, tex: _Textures, O, DT):
         lit = np.zeros(m, bool)
         lit[idx[~occ]] = True
         e = np.where(lit, ndl / d2, 0.0) * scene.light_power
-        rad += albT * (e * LIGHT_COLOUR[:, None])
+        rad += albT * (e * light_colour[:, None])
         bits |= lit.astype(np.int64) << j
     key = ((((pid + 1) * 16 + face) * 16 + s["region"]) * 16 + bits)
     return rad, key, pid
@@ -621,10 +856,10 @@ def render_linear(scene: Scene, *, supersample: int | None = None):
     primitive seen at each pixel centre (-1 = the room: floor, walls, ceiling)."""
     cam = scene.camera
     h, w = cam.height, cam.width
-    geo = _Geometry(scene.primitives)
+    geo = _geometry(scene)
     tex = _Textures(scene.floor_seed)
     O, DT = _rays_w(scene)
-    rad, key, pid = _radiance(scene, geo, tex, O, DT)
+    rad, key, pid = _radiance(scene, geo, tex, O, DT, pix="grid")
     ss = scene.render.get("supersample", 3) if supersample is None else supersample
     if ss > 1:
         k = key.reshape(h, w)
@@ -642,7 +877,7 @@ def render_linear(scene: Scene, *, supersample: int | None = None):
             pix = np.stack([fi % w, fi // w], 1).astype(float)
             sub = (pix[:, None, :] + np.stack([ox.ravel(), oy.ravel()], 1)[None]).reshape(-1, 2)
             _, DTs = _rays_w(scene, sub)
-            rs, _, _ = _radiance(scene, geo, tex, O, DTs)
+            rs, _, _ = _radiance(scene, geo, tex, O, DTs, pix=sub)
             rad[:, fi] = rs.reshape(3, fi.size, ss * ss).mean(2)
     return np.ascontiguousarray(rad.T).reshape(h, w, 3), pid.reshape(h, w)
 
@@ -655,7 +890,28 @@ def exposure(scene: Scene, rad: np.ndarray) -> float:
     lum = rad.reshape(-1, 3) @ np.array([0.2126, 0.7152, 0.0722])
     k = int(0.995 * (lum.size - 1))
     p = float(np.partition(lum, k)[k])
+    if "exposure_scale" in scene.render:     # rooms: over- and under-exposed frames
+        return float(min(1.0, 0.92 / max(p, 1e-6)) * scene.render["exposure_scale"])
     return float(min(1.0, 0.92 / max(p, 1e-6)))
+
+
+def _motion_blur(img: np.ndarray, length_px: float, angle_deg: float) -> np.ndarray:
+    """A straight motion blur of ``length_px`` pixels at ``angle_deg`` (image x to y)."""
+    n = int(np.ceil(length_px)) | 1
+    size = n + 2
+    ker = np.zeros((size, size), np.float32)
+    c = size // 2
+    a = np.radians(angle_deg)
+    for s in np.linspace(-length_px / 2, length_px / 2, 8 * n):
+        x, y = c + s * np.cos(a), c + s * np.sin(a)
+        x0, y0 = int(np.floor(x)), int(np.floor(y))
+        fx, fy = x - x0, y - y0
+        for dx, dy, w in ((0, 0, (1 - fx) * (1 - fy)), (1, 0, fx * (1 - fy)),
+                          (0, 1, (1 - fx) * fy), (1, 1, fx * fy)):
+            if 0 <= x0 + dx < size and 0 <= y0 + dy < size:
+                ker[y0 + dy, x0 + dx] += w
+    ker /= ker.sum()
+    return cv2.filter2D(img, -1, ker, borderType=cv2.BORDER_REFLECT)
 
 
 def _camera_effects(scene: Scene, rad: np.ndarray) -> np.ndarray:
@@ -669,6 +925,8 @@ def _camera_effects(scene: Scene, rad: np.ndarray) -> np.ndarray:
     img = rad * (exposure(scene, rad) * (1.0 - r["vignetting"] * rr))[..., None]
     img = cv2.GaussianBlur(img.astype(np.float32), (0, 0), r["blur_sigma"],
                            borderType=cv2.BORDER_REFLECT)
+    if r.get("motion_blur_px", 0.0) > 0.0:
+        img = _motion_blur(img, r["motion_blur_px"], r["motion_blur_deg"])
     enc = 255.0 * np.clip(img, 0.0, 1.0) ** (1.0 / r["gamma"])
     enc = enc + rng.normal(0.0, r["noise_sigma"], enc.shape)
     u8 = np.clip(np.rint(enc), 0, 255).astype(np.uint8)
@@ -738,7 +996,7 @@ def ground_truth(scene: Scene, pid_image: np.ndarray | None = None) -> dict:
     """The exact ground truth of a scene (not measured from the image)."""
     cam = scene.camera
     optical_inv = scene.camera_pose.inverse()
-    geo = _Geometry(scene.primitives)
+    geo = _geometry(scene)
     gt = {
         "scenario": scene.scenario,
         "angle_deg": scene.angle_deg,
@@ -788,12 +1046,107 @@ def ground_truth(scene: Scene, pid_image: np.ndarray | None = None) -> dict:
         gt["decoys"].append({"kind": dc["kind"], "frame": "base_link", **_pose_dict(pose),
                              "corners_px": corners.tolist()})
         if "entity" in dc:     # an extra object placed as a decoy (make_scene extra_objects)
-            gt["decoys"][-1].update(entity=dc["entity"], model=dc["model"].name,
-                                    rpy=[float(v) for v in pose.rpy])
-    bb = next(i for i, p in enumerate(scene.primitives) if p.name == "baseboard")
-    gt["baseboard_visible"] = bool(np.sum(pid_flat == bb) >= 30)
+            with warnings.catch_warnings():   # a plate lying flat (a power strip) is at
+                warnings.simplefilter("ignore", UserWarning)   # pitch 90 deg: gimbal lock
+                rpy = [float(v) for v in pose.rpy]
+            gt["decoys"][-1].update(entity=dc["entity"], model=dc["model"].name, rpy=rpy)
+    bb = next((i for i, p in enumerate(scene.primitives) if p.name == "baseboard"), None)
+    gt["baseboard_visible"] = bool(bb is not None and np.sum(pid_flat == bb) >= 30)
     gt["render"] = {k: v for k, v in scene.render.items() if k != "noise_seed"}
+    if scene.info is not None:
+        _room_truth(scene, geo, gt)
     return gt
+
+
+def _corner_radius(camera) -> float:
+    """Largest normalised radius (tan of the angle off the axis) in the image."""
+    c = np.array([[0, 0], [camera.width - 1, 0], [0, camera.height - 1],
+                  [camera.width - 1, camera.height - 1]], float)
+    d = camera.rays(c)
+    return float(np.max(np.hypot(d[:, 0], d[:, 1]) / d[:, 2]))
+
+
+def _reaches(scene, geo, pts_w, tol=0.005):
+    """Of points (K, 3) in W: inside the image, and seen (nothing in front of them)."""
+    cam_w = scene.camera_in_wall
+    q = cam_w.inverse().apply(pts_w)
+    uv = scene.camera.project_points(q)
+    w, h = scene.camera.width, scene.camera.height
+    with np.errstate(invalid="ignore", divide="ignore"):
+        inside = np.all(np.isfinite(uv), 1) & (uv[:, 0] >= 0) & (uv[:, 1] >= 0) & \
+            (uv[:, 0] <= w - 1) & (uv[:, 1] <= h - 1)
+        # a distortion polynomial folds points far outside the view back into it:
+        # keep only directions within the image corners' field of view
+        r = np.hypot(q[:, 0], q[:, 1]) / q[:, 2]
+    inside &= (q[:, 2] > 0) & (r <= _corner_radius(scene.camera) * 1.02)
+    O = np.array(cam_w.xyz)
+    D = pts_w - O
+    dist = np.linalg.norm(D, axis=1)
+    DT = np.ascontiguousarray((D / dist[:, None]).T)
+    t, f = _room_exit(scene.room, O, DT)
+    pid = np.full(len(D), -1)
+    geo.closest(O, DT, t, pid, f)
+    return uv, inside, inside & (t >= dist - tol), pid
+
+
+def _room_truth(scene: Scene, geo, gt) -> None:
+    """Ground truth of the room scenarios: every wall (pose, floor line and whether it is
+    seen), what hides each object, which walls are in view; no ``wall`` without one."""
+    info = scene.info
+    # which room faces (or the prop wall) a coarse grid of pixels sees
+    cam = scene.camera
+    vv, uu = np.mgrid[2:cam.height:8, 2:cam.width:8]
+    pix = np.stack([uu.ravel(), vv.ravel()], 1).astype(float)
+    O, DT = _rays_w(scene, pix)
+    t, face = _room_exit(scene.room, O, DT)
+    pid = np.full(DT.shape[1], -1)
+    geo.closest(O, DT, t, pid, face)
+    seen_faces = set(np.unique(face[pid < 0]).tolist())
+    prop = {i for i, p in enumerate(scene.primitives) if p.name == "wall"}
+    face_of = {"main": 2, "back": 3, "left": 4, "right": 5}
+    walls = []
+    for w in info["walls"]:
+        pose = scene.wall_pose.compose(w["pose_w"])
+        lo, hi = w["extent"]
+        s = np.linspace(lo, hi, 600)
+        off = w["boundary_offset"] + 0.003
+        pts = w["pose_w"].apply(np.c_[np.full(s.size, off), s, np.full(s.size, 0.002)])
+        uv, inside, vis, _ = _reaches(scene, geo, pts)
+        ends = w["pose_w"].apply(np.array([[0.0, lo, 0.0], [0.0, hi, 0.0]]))
+        ends_b = scene.wall_pose.apply(ends)
+        in_view = (face_of[w["name"]] in seen_faces and scene.style is not None) or \
+            (w["name"] == "main" and bool(prop & set(np.unique(pid).tolist())))
+        k = np.flatnonzero(vis)
+        walls.append({
+            "name": w["name"], "frame": "base_link", **_pose_dict(pose),
+            "in_view": bool(in_view),
+            "floor_line": {
+                "points": [[float(v) for v in p] for p in ends_b],
+                "boundary_offset_m": float(w["boundary_offset"]),
+                "baseboard_height_m": float(w["baseboard_height"]),
+                "in_image": bool(inside.any()),
+                "visible": bool(vis.sum() >= 3),
+                "visible_fraction": float(vis.sum() / inside.sum()) if inside.any() else 0.0,
+                "image_px": [uv[k[0]].tolist(), uv[k[-1]].tolist()] if k.size >= 2 else None,
+            }})
+    gt["walls"] = walls
+    main = next((w for w in walls if w["name"] == "main"), None)
+    gt["wall_in_view"] = bool(main is not None and main["in_view"])
+    gt["floor_line_visible"] = bool(main is not None and main["floor_line"]["visible"])
+    if main is None:
+        gt.pop("wall", None)        # a floor in a large room: no wall to report
+    # what stands in front of each object (rays to a grid on its face)
+    for obj, rec in zip(scene.objects, gt["objects"]):
+        prim = obj["prim"]
+        pr = prim.params
+        yy, zz = np.meshgrid(np.linspace(-0.9, 0.9, 7) * (pr["half_width"] - pr["bevel"]),
+                             np.linspace(-0.9, 0.9, 7) * (pr["half_height"] - pr["bevel"]))
+        q = prim.local.apply(np.stack([np.full(yy.size, 1e-4), yy.ravel(), zz.ravel()], 1))
+        _, inside, _, hit = _reaches(scene, geo, q)
+        names = sorted({scene.primitives[i].group or scene.primitives[i].name
+                        for i in np.unique(hit[inside & (hit >= 0)])} - {prim.group})
+        rec["occluded_by"] = names
+    gt["room"] = {k: v for k, v in info.items() if k not in ("walls",)}
 
 
 def render_scene(scene: Scene) -> tuple[np.ndarray, dict]:

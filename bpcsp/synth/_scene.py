@@ -28,15 +28,24 @@ from ..model import ObjectModel
 from ..units import parse_length
 
 __all__ = ["Scene", "Polyhedron", "Sphere", "make_scene", "image_rng", "SCENARIOS",
-           "FAMILIES", "ALL_SCENARIOS", "default_camera"]
+           "FAMILIES", "ALL_SCENARIOS", "ROOM_SCENARIOS", "WALL_SCENARIOS", "NOWALL_SCENARIOS",
+           "LENSES", "default_camera", "lens_camera"]
 
 IN = 0.0254
 
 #: The thesis's five wall configurations (thesis 5.3, figure 5.3).
 SCENARIOS = ("easy", "decoy", "low-contrast", "occlusion", "challenge")
-#: Extra families beyond the thesis protocol.
-FAMILIES = ("switch",)
-ALL_SCENARIOS = SCENARIOS + FAMILIES
+#: Extra families beyond the thesis protocol (``switch-high``: the switch family seen by a
+#: camera raised to about 1.1 m and pitched up, the floor line out of view).
+FAMILIES = ("switch", "switch-high")
+#: Rooms instead of the prop wall (issue 16), built by :mod:`._room`: a real room wall
+#: with furniture, clutter, trim and other plates (``room`` mixes them all).
+ROOM_SCENARIOS = ("room", "room-furniture", "room-clutter", "room-plates")
+#: Room walls without the prop wall's baseboard contrast (issue 13).
+WALL_SCENARIOS = ("wall-nobase", "wall-samecolour", "wall-darkfloor", "wall-darkwall")
+#: No wall in view: a bare floor, a floor with a poster board's long edge (issue 13).
+NOWALL_SCENARIOS = ("nowall-floor", "nowall-card")
+ALL_SCENARIOS = SCENARIOS + FAMILIES + ROOM_SCENARIOS + WALL_SCENARIOS + NOWALL_SCENARIOS
 
 # --- the set ------------------------------------------------------------------------
 WALL_WIDTH = 2.4             # prop wall, metres
@@ -96,15 +105,36 @@ _CONFIGS = {
     "challenge": dict(cover="white", tape=True,
                       decoys=(DECOYS_WALL_ABOVE, DECOYS_WALL_LEFT, DECOYS_FLOOR)),
     "switch": dict(cover="green", tape=False, decoys=(), switch=True),
+    "switch-high": dict(cover="green", tape=False, decoys=(), switch=True, high=True),
 }
 
 #: Elevator height of the switch family (metres above the default 0.5 m camera).
 SWITCH_ELEVATOR = 0.40
+#: ``switch-high``: the camera about 1.1 m up, pitched so the switch sits this far down
+#: the image (fraction of its height): the floor line stays below the view.
+SWITCH_HIGH_ELEVATOR = 0.60
+SWITCH_HIGH_ROW = 0.65
 
 
 def default_camera() -> Camera:
     """The protocol's camera: 640 x 480, 60 degree horizontal field of view."""
     return Camera.from_fov(640, 480, 60.0)
+
+
+#: Selectable lenses: ``default`` (the protocol's) and ``wide`` (f = 470 px, k1 = -0.1,
+#: plumb_bob; about 71 degrees across the image's width with the barrel distortion).
+LENSES = ("default", "wide")
+
+
+def lens_camera(lens: str = "default") -> Camera:
+    """The camera of a named lens (:data:`LENSES`), 640 x 480."""
+    if lens == "default":
+        return default_camera()
+    if lens == "wide":
+        return Camera(np.array([[470.0, 0.0, 319.5], [0.0, 470.0, 239.5], [0.0, 0.0, 1.0]]),
+                      640, 480, dist=np.array([-0.1, 0.0, 0.0, 0.0, 0.0]), name="wide")
+    raise InputError(f"unknown lens {lens!r}; expected one of {', '.join(LENSES)}",
+                     field="lens")
 
 
 # --- primitives ----------------------------------------------------------------------
@@ -315,6 +345,11 @@ class Scene:
     render: dict               # blur_sigma, noise_sigma, jpeg_quality, noise_seed, ...
     floor_seed: int
     room: tuple = ROOM
+    #: Room scenes only: materials of the room's faces (floor, walls, ceiling); None
+    #: renders the protocol's room.
+    style: dict | None = None
+    #: Room scenes only: what the ground truth adds (walls, floor line, occluders).
+    info: dict | None = None
 
     @property
     def base_in_wall(self) -> Pose:
@@ -371,6 +406,9 @@ def _nominal_joints(targets_w, cam_xy, scenario) -> dict:
 
     ``targets_w``: [(centre (3,), half height)] in W."""
     joints = {"elevator_joint": 0.0, "arm_joint": 0.0}
+    if scenario == "switch-high":
+        joints["elevator_joint"] = SWITCH_HIGH_ELEVATOR
+        return _aim_arm(joints, targets_w[0][0], cam_xy, SWITCH_HIGH_ROW)
     if scenario != "switch":
         return joints
     joints["elevator_joint"] = SWITCH_ELEVATOR
@@ -388,6 +426,20 @@ def _centre_arm(joints, targets_w, cam_xy) -> dict:
             horiz = float(np.linalg.norm(np.asarray(c[:2]) - cam_xy))
             elev += [np.arctan2(c[2] + hh - z_c, horiz), np.arctan2(c[2] - hh - z_c, horiz)]
         want = -0.5 * (max(elev) + min(elev))       # pitch down is positive
+        joints["arm_joint"] = float(joints["arm_joint"] + (want - pitch))
+    return joints
+
+
+def _aim_arm(joints, target_w, cam_xy, row, camera=None) -> dict:
+    """Set ``joints["arm_joint"]`` so that ``target_w`` (3,) in W appears at ``row``
+    (fraction of the image height from the top) of ``camera`` (default the protocol's)."""
+    cam = camera or default_camera()
+    off = np.arctan2((row - 0.5) * cam.height, cam.fy)   # below the axis: pitch up
+    for _ in range(4):
+        x_c, z_c, pitch = _camera_link_offset(joints)
+        horiz = float(np.linalg.norm(np.asarray(target_w[:2]) - cam_xy))
+        elev = float(np.arctan2(target_w[2] - z_c, horiz))
+        want = -(elev + off)                              # pitch down is positive
         joints["arm_joint"] = float(joints["arm_joint"] + (want - pitch))
     return joints
 
@@ -550,6 +602,14 @@ def make_scene(scenario: str = "easy", angle_deg: float = 0.0, distance_m: float
         faces (default the outlet, the outlet/switch midpoint for ``switch``); it
         becomes the ground truth's ``target``.
     """
+    if scenario in ROOM_SCENARIOS + WALL_SCENARIOS + NOWALL_SCENARIOS:
+        if extra_objects or aim is not None or joints is not None:
+            raise InputError("extra_objects, joints and aim apply to the prop-wall scenarios "
+                             "only", field="scenario")
+        from ._room import make_room_scene
+
+        return make_room_scene(scenario, angle_deg, distance_m, repeat, seed=seed, rng=rng,
+                               camera=camera, jitter=jitter)
     if scenario not in _CONFIGS:
         raise InputError(f"unknown scenario {scenario!r}; expected one of "
                          f"{', '.join(ALL_SCENARIOS)}", field="scenario")
@@ -589,8 +649,12 @@ def make_scene(scenario: str = "easy", angle_deg: float = 0.0, distance_m: float
 
     # the prop wall and its baseboard
     wall_h = WALL_HEIGHT_SWITCH if switch else WALL_HEIGHT
+    if cfg.get("high"):      # seen from 1.1 m, pitched up: a wall up to the ceiling
+        wall_h = ROOM[2][1]
     yc = SWITCH_OFFSET / 2 if switch else 0.0
     y_lo, y_hi = yc - WALL_WIDTH / 2, yc + WALL_WIDTH / 2
+    if cfg.get("high"):      # ... and across the room: no prop edge in the raised view
+        y_lo, y_hi = ROOM[1][0] + 0.01, ROOM[1][1] - 0.01
     for ex in extras:   # the wall holds every extra object with 0.3 m to spare
         half = ex["model"].size[1:] / 2
         wall_h = max(wall_h, ex["pose_w"].xyz[2] + half[1] + 0.3)
@@ -635,6 +699,8 @@ def make_scene(scenario: str = "easy", angle_deg: float = 0.0, distance_m: float
         objects.insert(0, dict(entity="light_switch", model=sw_model, pose_w=sw_w,
                                prim=plate))
         aim = (np.array(outlet_w.xyz) + np.array(sw_w.xyz)) / 2
+        if cfg.get("high"):
+            aim = np.array(sw_w.xyz)
 
     # extra wall-mounted objects (and model decoys)
     protocol_objects = list(objects)
@@ -716,4 +782,8 @@ def make_scene(scenario: str = "easy", angle_deg: float = 0.0, distance_m: float
                  camera_pose=cam_pose, wall_pose=wall_pose, primitives=prims,
                  lights=lights, light_power=3.6, objects=objects, decoys=decoys,
                  target=target, render=render,
-                 floor_seed=seed)
+                 floor_seed=seed,
+                 info=(dict(walls=[dict(name="main", pose_w=Pose.identity(),
+                                        extent=(y_lo, y_hi), boundary_offset=BASEBOARD_DEPTH,
+                                        baseboard_height=BASEBOARD_HEIGHT)])
+                       if cfg.get("high") else None))
