@@ -978,6 +978,15 @@ def _edge_visibility(scene, geo, obj, samples=41):
     return fr
 
 
+def _px_list(uv) -> list:
+    """Pixel points as lists; a point behind the camera (NaN) as None (JSON has no NaN;
+    room scenes have plates behind the camera)."""
+    uv = np.asarray(uv, float)
+    if np.all(np.isfinite(uv)):
+        return uv.tolist()
+    return [p.tolist() if np.all(np.isfinite(p)) else None for p in uv]
+
+
 def _outline(scene, obj, optical_inv, pose, which):
     """Corners (top_left, top_right, bottom_right, bottom_left) of the plate's physical
     outline where it meets the wall (``outline``: full size, ``thickness`` behind the
@@ -1028,9 +1037,9 @@ def ground_truth(scene: Scene, pid_image: np.ndarray | None = None) -> dict:
         gt["objects"].append({
             "entity": obj["entity"], "frame": "base_link", **_pose_dict(pose),
             "rpy": [float(v) for v in pose.rpy],
-            "corners_px": corners.tolist(),
-            "outline_corners_px": _outline(scene, obj, optical_inv, pose, "outline"),
-            "face_corners_px": _outline(scene, obj, optical_inv, pose, "face"),
+            "corners_px": _px_list(corners),
+            "outline_corners_px": _px_list(_outline(scene, obj, optical_inv, pose, "outline")),
+            "face_corners_px": _px_list(_outline(scene, obj, optical_inv, pose, "face")),
             "visible_fraction": n_vis / n_alone if n_alone else 0.0,
             "edges_visible_fraction": _edge_visibility(scene, geo, obj),
             "horizontal_distance_m": float(np.linalg.norm(cam_xyz[:2] - obj["pose_w"].xyz[:2])),
@@ -1044,7 +1053,7 @@ def ground_truth(scene: Scene, pid_image: np.ndarray | None = None) -> dict:
         model = dc.get("model") or outlet_model or ObjectModel.load("outlet_cover")
         corners = cam.project(model.points, optical_inv.compose(pose))
         gt["decoys"].append({"kind": dc["kind"], "frame": "base_link", **_pose_dict(pose),
-                             "corners_px": corners.tolist()})
+                             "corners_px": _px_list(corners)})
         if "entity" in dc:     # an extra object placed as a decoy (make_scene extra_objects)
             with warnings.catch_warnings():   # a plate lying flat (a power strip) is at
                 warnings.simplefilter("ignore", UserWarning)   # pitch 90 deg: gimbal lock

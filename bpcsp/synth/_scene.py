@@ -113,7 +113,7 @@ SWITCH_ELEVATOR = 0.40
 #: ``switch-high``: the camera about 1.1 m up, pitched so the switch sits this far down
 #: the image (fraction of its height): the floor line stays below the view.
 SWITCH_HIGH_ELEVATOR = 0.60
-SWITCH_HIGH_ROW = 0.65
+SWITCH_HIGH_ROW = 0.70
 
 
 def default_camera() -> Camera:
