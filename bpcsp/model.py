@@ -14,6 +14,16 @@ A model YAML file::
     # points: {top_left: [0, -1.5, 2.375], ...}
     # edges: [[top_left, top_right], ...]   # names or 0-based indices
     appearance: {...}                 # free-form, used by the renderer only
+    inner_features:                   # optional: verification after the outline fit
+      - {name: socket_top, kind: duplex, centre: [0 in, 0.78 in],
+         size: [1.35 in, 1.15 in], polarity: darker}
+
+Inner features lie on the front face (model x = 0); ``centre`` is (y, z) and ``size``
+(width along Y, height along Z) or a diameter for ``circle``; ``kind`` is one of
+``rectangle, circle, duplex`` (a circle of diameter ``size[0]`` with flats at
+``+-size[1]/2``, a duplex receptacle's face) or ``segment`` (from ``centre - size/2`` to
+``centre + size/2``); ``polarity`` says whether the feature's inside (a segment: its
+side towards the plate centre) is ``darker``, ``brighter`` or ``either``.
 
 References: thesis sections 3.3 and 4.1.
 """
@@ -28,11 +38,13 @@ import numpy as np
 from .errors import InputError
 from .units import LENGTH_UNITS, parse_length
 
-__all__ = ["ObjectModel", "model_path", "bundled_dir", "list_models"]
+__all__ = ["ObjectModel", "InnerFeature", "model_path", "bundled_dir", "list_models"]
 
 _PACKAGE = Path(__file__).resolve().parent
 _KNOWN_KEYS = {"name", "description", "units", "rectangle", "points", "edges", "appearance",
-               "thickness"}
+               "thickness", "inner_features"}
+_FEATURE_KINDS = ("rectangle", "circle", "duplex", "segment")
+_POLARITIES = {"darker": -1, "brighter": 1, "either": 0}
 
 
 #: ObjectModel.load cache: (resolved path, mtime, size) -> model
@@ -75,6 +87,79 @@ def model_path(name_or_path) -> Path:
     return resolve_bundled("models", name_or_path)
 
 
+@dataclass(frozen=True)
+class InnerFeature:
+    """A feature inside a model's outline (a socket, a screw, a toggle opening).
+
+    Attributes
+    ----------
+    name : str
+    kind : str
+        ``rectangle``, ``circle``, ``duplex`` or ``segment``.
+    centre : (float, float)
+        (y, z) on the front face (model x = 0), metres.
+    size : (float, float)
+        (width along Y, height along Z), metres; a circle's diameter twice.
+    polarity : int
+        -1 the inside is darker than its surround, +1 brighter, 0 either.
+    """
+
+    name: str
+    kind: str
+    centre: tuple
+    size: tuple
+    polarity: int
+
+
+def _inner_features(raw, unit, source) -> tuple:
+    if raw is None:
+        return ()
+    if not isinstance(raw, list):
+        raise InputError("expected a list of {name, kind, centre, size, polarity}",
+                         source=source, field="inner_features")
+    out = []
+    for i, f in enumerate(raw):
+        where = f"inner_features[{i}]"
+        if not isinstance(f, dict):
+            raise InputError(f"expected a mapping, got {f!r}", source=source, field=where)
+        bad = set(f) - {"name", "kind", "centre", "size", "polarity"}
+        if bad:
+            raise InputError(f"unknown key(s) {', '.join(sorted(bad))}; expected name, kind, "
+                             "centre, size, polarity", source=source,
+                             field=f"{where}.{sorted(bad)[0]}")
+        kind = f.get("kind")
+        if kind not in _FEATURE_KINDS:
+            raise InputError(f"expected one of {', '.join(_FEATURE_KINDS)}, got {kind!r}",
+                             source=source, field=f"{where}.kind")
+        pol = f.get("polarity", "either")
+        if pol not in _POLARITIES:
+            raise InputError(f"expected one of {', '.join(_POLARITIES)}, got {pol!r}",
+                             source=source, field=f"{where}.polarity")
+        vals = {}
+        for key in ("centre", "size"):
+            v = f.get(key)
+            if key == "size" and kind == "circle" and not isinstance(v, (list, tuple)):
+                v = [v, v]
+            if not isinstance(v, (list, tuple)) or len(v) != 2:
+                raise InputError(f"expected [y, z], got {v!r}", source=source,
+                                 field=f"{where}.{key}")
+            vals[key] = tuple(parse_length(c, default_unit=unit, source=source,
+                                           field=f"{where}.{key}") for c in v)
+        if kind != "segment" and min(vals["size"]) <= 0:
+            raise InputError(f"expected a positive size, got {vals['size']}", source=source,
+                             field=f"{where}.size")
+        if kind == "segment" and max(abs(c) for c in vals["size"]) <= 0:
+            raise InputError("a segment needs a non-zero size (its extent)", source=source,
+                             field=f"{where}.size")
+        if kind == "duplex" and vals["size"][1] > vals["size"][0]:
+            raise InputError("a duplex face's flats (size[1]) must not exceed its diameter "
+                             "(size[0])", source=source, field=f"{where}.size")
+        out.append(InnerFeature(name=str(f.get("name", f"feature_{i}")), kind=kind,
+                                centre=vals["centre"], size=vals["size"],
+                                polarity=_POLARITIES[pol]))
+    return tuple(out)
+
+
 @dataclass(frozen=True, eq=False)
 class ObjectModel:
     """A rigid object: named 3-D points (metres, model frame) and edges between them.
@@ -91,6 +176,8 @@ class ObjectModel:
         How far the front face stands out of its wall, metres (0 if flat).
     appearance : dict
         Free-form rendering hints (colours, sockets); the engine never reads it.
+    inner_features : tuple of InnerFeature
+        Features inside the outline, for verification after the fit (may be empty).
     """
 
     name: str
@@ -101,6 +188,7 @@ class ObjectModel:
     appearance: dict = field(default_factory=dict)
     source: str | None = None
     description: str = ""
+    inner_features: tuple = ()
 
     def __post_init__(self):
         pts = np.array(self.points, dtype=float)
@@ -251,7 +339,8 @@ class ObjectModel:
             raise InputError("expected a mapping", source=source, field="appearance")
         return cls(name=name, points=pts, point_names=names, edges=edges, thickness=thickness,
                    appearance=appearance, source=source,
-                   description=str(data.get("description", "")))
+                   description=str(data.get("description", "")),
+                   inner_features=_inner_features(data.get("inner_features"), unit, source))
 
     # derived ------------------------------------------------------------------
     @property

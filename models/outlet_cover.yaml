@@ -11,3 +11,11 @@ appearance:              # rendering hints for bpcsp.synth; the engine ignores t
   sockets:               # two duplex sockets, centres relative to the plate centre
     - {y: 0 in, z: 0.78 in, width: 1.35 in, height: 1.15 in}
     - {y: 0 in, z: -0.78 in, width: 1.35 in, height: 1.15 in}
+# Verification after the outline fit (bpcsp.features.verify_inner_features): measured
+# top-down where the fit predicts them, on the front face. They match appearance above
+# and a real NEMA 5-15 duplex cover: two receptacle faces (a 1.35 in circle with flats
+# 1.15 in apart), recessed and darker than the plate, 1.56 in apart, and the centre screw.
+inner_features:
+  - {name: socket_top, kind: duplex, centre: [0 in, 0.78 in], size: [1.35 in, 1.15 in], polarity: darker}
+  - {name: socket_bottom, kind: duplex, centre: [0 in, -0.78 in], size: [1.35 in, 1.15 in], polarity: darker}
+  - {name: screw, kind: circle, centre: [0 in, 0 in], size: 0.28 in, polarity: either}

@@ -1,0 +1,474 @@
+"""Top-down primed edge sensing (thesis chapter 7, the Kanizsa argument; DESIGN.md 10).
+
+Bottom-up, an edge exists only if Canny with fixed thresholds reported it.  Top-down, a
+back-projection says where an edge should be, and the sensor measures there: short
+profiles of the image gradient across each predicted model edge ("correspondence
+lines", as in sparse contour trackers such as SRT3D), with a lower threshold than
+Canny's because the prediction is the prior.  Cost scales with the predicted outline
+length, not with the image area.
+
+>>> grad = FrameGradient.from_gray(gray)                          # doctest: +SKIP
+>>> res = sense_edges(grad, p1, p2, owner=owner, polarity=pol)   # doctest: +SKIP
+>>> res.outline_support                                          # doctest: +SKIP
+
+References: thesis chapter 7 and appendix A; DESIGN.md section 10.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ..errors import InputError
+from ..io import to_gray
+
+__all__ = ["SensingParams", "FrameGradient", "SensingResult", "sense_edges",
+           "polarity_towards", "segments_from_projection", "silhouette_segments"]
+
+#: ``1 / Phi^-1(3/4)``: the median absolute deviation of a zero-mean normal variable
+#: times this is its standard deviation.
+MAD_TO_SIGMA = 1.4826
+
+
+@dataclass(frozen=True)
+class SensingParams:
+    """Parameters of :func:`sense_edges` and :meth:`FrameGradient.from_gray`.
+
+    Attributes
+    ----------
+    blur_sigma : float
+        Gaussian pre-blur of the frame, pixels, before the one 3x3 Sobel pass
+        (``FrameGradient``).  1.0: JPEG blocks and sensor noise are averaged while a
+        2-px sliver (a plate seen edge-on) still shows two separate flanks.
+    step_px : float
+        Spacing of the samples along a predicted edge, pixels (2.0).  Samples sit at
+        the centres of equal bins, so the first one is ``step_px / 2`` from a corner.
+    radius_px : float
+        Half length of each profile across the edge, pixels (4.0): the sensor looks
+        for the edge within +-4 px of the prediction.  Offsets of a 3-px error are
+        still measured (for refinement); larger ones are not seen.
+    profile_step_px : float
+        Spacing of the taps of a profile, pixels (0.5); the strongest tap is refined
+        by a parabola through it and its two neighbours.
+    k_sigma : float
+        A tap counts as an edge when its projected gradient exceeds ``k_sigma`` times
+        the frame's gradient noise sigma (3.0).  Canny's fixed ``high`` threshold of
+        36 (L2 Sobel magnitude of the blurred 8-bit image) is about 4.5 gray levels
+        per pixel, i.e. 6-9 sigma on the protocol's images; with the prediction as the
+        prior a lower bar is enough.  On pure noise a profile of 17 taps (about 5
+        independent values after the blur) exceeds 3 sigma in about 1-2 % of the
+        samples with a known polarity, 3-4 % with ``either`` (tests measure it).
+    support_px : float
+        A sample *supports* its edge when its peak is found and lies within
+        ``support_px`` of the prediction (1.5 px).  Support is the verification
+        measure (is the edge where the fit says?); offsets up to ``radius_px`` are
+        reported for refinement.
+    min_sigma : float
+        Floor of the noise sigma, gray levels per pixel (0.05), for noise-free
+        synthetic frames.
+    """
+
+    blur_sigma: float = 1.0
+    step_px: float = 2.0
+    radius_px: float = 4.0
+    profile_step_px: float = 0.5
+    k_sigma: float = 3.0
+    support_px: float = 1.5
+    min_sigma: float = 0.05
+
+    def __post_init__(self):
+        for name in ("step_px", "radius_px", "profile_step_px", "k_sigma", "support_px",
+                     "min_sigma"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise InputError(f"expected a positive number, got {v!r}", field=name)
+        if not (np.isfinite(self.blur_sigma) and self.blur_sigma >= 0):
+            raise InputError(f"expected a number >= 0, got {self.blur_sigma!r}",
+                             field="blur_sigma")
+        if self.profile_step_px > self.radius_px:
+            raise InputError("profile_step_px must not exceed radius_px",
+                             field="profile_step_px")
+
+
+@dataclass(frozen=True, eq=False)
+class FrameGradient:
+    """The gradient of one frame and its noise, computed once per frame.
+
+    Attributes
+    ----------
+    g : (H', W', 2) float32 ndarray
+        (gx, gy) in gray levels per pixel (8-bit scale) of the blurred frame, over the
+        region ``origin`` .. ``origin + (W', H')`` (the whole frame unless a roi was
+        given).  Image axes: x right, y down.
+    origin : (2,) ndarray
+        Pixel (x, y) of ``g[0, 0]`` in the full frame.
+    shape : (int, int)
+        (height, width) of the full frame.
+    sigma : float
+        Noise of one gradient component, gray levels per pixel.
+
+    Notes
+    -----
+    Noise model: in a frame most pixels lie on flat surfaces, where the gradient is
+    sensor noise (plus JPEG and texture); its components are about zero-mean normal.
+    ``sigma = 1.4826 * median(|gx|, |gy|)`` over the region (every other pixel in each
+    direction) is their standard deviation, robust to the minority of pixels on real
+    edges (the median absolute deviation).  The gradient projected on any unit normal
+    has the same sigma when the noise is isotropic, so a sample's strength is its
+    projected gradient over ``sigma``.  Measured once per frame (or roi).
+    """
+
+    g: np.ndarray
+    origin: np.ndarray
+    shape: tuple
+    sigma: float
+    params: SensingParams
+
+    @classmethod
+    def from_gray(cls, gray, roi=None, params: SensingParams | None = None
+                  ) -> "FrameGradient":
+        """Blur once, Sobel once, measure the noise once.
+
+        Parameters
+        ----------
+        gray : ndarray
+            Gray frame: uint8 (0..255), or float (taken as 0..1, as :func:`bpcsp.io.to_gray`
+            does, and scaled to 0..255 without rounding); BGR is converted.
+        roi : (x0, y0, x1, y1), optional
+            Only this pixel rectangle (plus a margin of the blur and the profile radius)
+            is differentiated; sampling elsewhere reads zero gradient and marks the
+            samples invalid.
+        params : SensingParams, optional
+        """
+        params = params or SensingParams()
+        if not isinstance(gray, np.ndarray):
+            gray = to_gray(gray)                   # its error names what is wrong
+        if gray.ndim == 3:
+            gray = to_gray(gray)
+        if gray.ndim != 2 or gray.size == 0:
+            raise InputError(f"expected a 2-D gray image, got shape {gray.shape}", field="gray")
+        if np.issubdtype(gray.dtype, np.floating):
+            if not np.all(np.isfinite(gray)):
+                raise InputError("float image contains NaN or infinity", field="gray")
+            img = gray.astype(np.float32) * np.float32(255.0)
+        elif gray.dtype == np.uint8:
+            img = gray.astype(np.float32)
+        else:
+            img = to_gray(gray).astype(np.float32)
+        h, w = img.shape
+        x0 = y0 = 0
+        if roi is not None:
+            pad = int(np.ceil(3 * params.blur_sigma + params.radius_px + 2))
+            x0 = max(0, int(np.floor(roi[0])) - pad)
+            y0 = max(0, int(np.floor(roi[1])) - pad)
+            x1 = min(w, int(np.ceil(roi[2])) + pad)
+            y1 = min(h, int(np.ceil(roi[3])) + pad)
+            if x1 - x0 < 3 or y1 - y0 < 3:
+                x1, y1 = x0 + 3, y0 + 3        # empty roi: a dummy region, all invalid
+                img = np.zeros((3, 3), np.float32)
+            else:
+                img = img[y0:y1, x0:x1]
+        if params.blur_sigma > 0:
+            img = cv2.GaussianBlur(img, (0, 0), params.blur_sigma)
+        # 3x3 Sobel has a gain of 8 on a ramp: / 8 gives gray levels per pixel
+        gx = cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
+        gy = cv2.Sobel(img, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
+        sub = np.concatenate([np.abs(gx[1:-1:2, 1:-1:2]).ravel(),
+                              np.abs(gy[1:-1:2, 1:-1:2]).ravel()])
+        sigma = MAD_TO_SIGMA * float(np.median(sub)) if sub.size else 0.0
+        sigma = max(sigma, params.min_sigma)
+        g = cv2.merge([gx, gy])
+        g.setflags(write=False)
+        origin = np.array([x0, y0], float)
+        origin.setflags(write=False)
+        return cls(g=g, origin=origin, shape=(h, w), sigma=sigma, params=params)
+
+
+@dataclass(frozen=True, eq=False)
+class SensingResult:
+    """What :func:`sense_edges` measured, per sample, per edge and per owner.
+
+    Per sample (S,), grouped by edge in edge order:
+        ``sample_edge`` (edge index), ``base`` (S, 2) the predicted point, pixels;
+        ``normal`` (S, 2) the unit normal of its edge; ``valid`` (its whole profile lies
+        in the image / roi); ``strength`` (peak projected gradient / sigma);
+        ``found`` (valid, peak >= k_sigma, a true local peak inside the window);
+        ``offset`` (signed distance of the peak along the normal, pixels; NaN unless
+        found); ``supported`` (found and ``|offset| <= support_px``); ``points`` (S, 2)
+        the measured edge points ``base + offset * normal`` (NaN unless found), for
+        point-to-line refinement.
+    Per edge (M,):
+        ``support`` (supported / valid samples; 0 with no valid sample), ``offset``
+        (mean offset of the found samples; NaN if none), ``n_samples``, ``n_valid``,
+        ``visible`` (valid / all samples).
+    Per owner (B,) (B = owner.max() + 1):
+        ``outline_support`` (supported / valid samples over all its edges, i.e. the
+        supported fraction of its visible predicted outline, by length),
+        ``outline_valid`` (number of valid samples).
+    ``sigma``: the frame's gradient noise (gray levels per pixel).
+    """
+
+    sample_edge: np.ndarray
+    base: np.ndarray
+    normal: np.ndarray
+    valid: np.ndarray
+    strength: np.ndarray
+    found: np.ndarray
+    offset: np.ndarray
+    supported: np.ndarray
+    points: np.ndarray
+    support: np.ndarray
+    edge_offset: np.ndarray
+    n_samples: np.ndarray
+    n_valid: np.ndarray
+    owner: np.ndarray
+    outline_support: np.ndarray
+    outline_valid: np.ndarray
+    sigma: float
+
+    @property
+    def visible(self) -> np.ndarray:
+        return self.n_valid / np.maximum(self.n_samples, 1)
+
+    def edge_lines(self, min_points: int = 3):
+        """Total-least-squares line through each edge's measured points.
+
+        Returns
+        -------
+        centre : (M, 2) ndarray, direction : (M, 2) ndarray (unit), n_points : (M,) int
+            NaN rows for edges with fewer than ``min_points`` found samples.
+        """
+        m = len(self.support)
+        ok = self.found
+        e = self.sample_edge[ok]
+        p = self.points[ok]
+        cnt = np.bincount(e, minlength=m).astype(float)
+        mean = np.stack([np.bincount(e, p[:, 0], m), np.bincount(e, p[:, 1], m)], 1) / \
+            np.maximum(cnt, 1)[:, None]
+        q = p - mean[e]
+        sxx = np.bincount(e, q[:, 0] ** 2, m)
+        syy = np.bincount(e, q[:, 1] ** 2, m)
+        sxy = np.bincount(e, q[:, 0] * q[:, 1], m)
+        ang = 0.5 * np.arctan2(2 * sxy, sxx - syy)
+        direction = np.stack([np.cos(ang), np.sin(ang)], 1)
+        bad = cnt < min_points
+        mean[bad] = np.nan
+        direction[bad] = np.nan
+        return mean, direction, cnt.astype(int)
+
+
+def segments_from_projection(uv: np.ndarray, edges: np.ndarray):
+    """Predicted segments of N projected models: ``p1, p2`` (N*E, 2), ``owner`` (N*E,),
+    ``model_edge`` (N*E,), back-projection-major; segments with a NaN end are dropped.
+
+    ``uv`` is ``(N, P, 2)`` (or ``(P, 2)``) as :meth:`bpcsp.geometry.Camera.project`
+    returns, ``edges`` the model's ``(E, 2)`` point index pairs.
+    """
+    uv = np.asarray(uv, float)
+    if uv.ndim == 2:
+        uv = uv[None]
+    edges = np.asarray(edges, int).reshape(-1, 2)
+    n, e = len(uv), len(edges)
+    p1 = uv[:, edges[:, 0]].reshape(-1, 2)
+    p2 = uv[:, edges[:, 1]].reshape(-1, 2)
+    owner = np.repeat(np.arange(n), e)
+    model_edge = np.tile(np.arange(e), n)
+    ok = np.all(np.isfinite(p1), 1) & np.all(np.isfinite(p2), 1)
+    return p1[ok], p2[ok], owner[ok], model_edge[ok]
+
+
+def polarity_towards(p1, p2, inside, sign) -> np.ndarray:
+    """Polarity of each segment for :func:`sense_edges` from "the side of ``inside``
+    is brighter (``sign`` = +1) / darker (-1) / unknown (0)".
+
+    ``inside`` is (M, 2) or (2,) pixels (e.g. each back-projection's projected
+    centre, indexed by owner); ``sign`` a scalar or (M,).  Returns (M,) in {-1, 0, +1}
+    relative to the segment's normal ``(-dy, dx) / |d|`` (d = p2 - p1).
+    """
+    p1 = np.asarray(p1, float).reshape(-1, 2)
+    p2 = np.asarray(p2, float).reshape(-1, 2)
+    d = p2 - p1
+    nrm = np.stack([-d[:, 1], d[:, 0]], 1)
+    side = np.sign(np.einsum("ij,ij->i", np.asarray(inside, float) - 0.5 * (p1 + p2), nrm))
+    return (side * np.broadcast_to(np.sign(sign), side.shape)).astype(np.int8)
+
+
+def _remap(g: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Bilinear samples of the 2-channel ``g`` at pixel coordinates (any shape), in one
+    ``cv2.remap`` call (maps are reshaped to respect its 32767-per-side limit)."""
+    shape = x.shape
+    n = x.size
+    if n == 0:
+        return np.zeros(shape + (2,), np.float32)
+    cols = shape[-1] if (len(shape) == 2 and shape[0] < 32767 and shape[1] < 32767) \
+        else 4096
+    rows = -(-n // cols)
+    mx = np.zeros(rows * cols, np.float32)
+    my = np.zeros(rows * cols, np.float32)
+    mx[:n] = x.ravel()
+    my[:n] = y.ravel()
+    out = cv2.remap(g, mx.reshape(rows, cols), my.reshape(rows, cols), cv2.INTER_LINEAR,
+                    borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    return out.reshape(-1, 2)[:n].reshape(shape + (2,))
+
+
+def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
+                params: SensingParams | None = None) -> SensingResult:
+    """Measure the frame's gradient across predicted edges.
+
+    Parameters
+    ----------
+    grad : FrameGradient
+        The frame's gradient and noise (:meth:`FrameGradient.from_gray`).
+    p1, p2 : (M, 2) array_like
+        Predicted edge endpoints, pixels (full-frame coordinates).
+    owner : (M,) array_like of int, optional
+        The back-projection each edge belongs to (default: all 0).
+    polarity : scalar or (M,) array_like, optional
+        Expected sign of the intensity change along the edge normal ``(-dy, dx)/|d|``:
+        +1 brighter on the normal's side, -1 darker, 0 either (default).  See
+        :func:`polarity_towards`.
+    params : SensingParams, optional
+        Default: the gradient's own parameters.
+
+    Returns
+    -------
+    SensingResult
+
+    Notes
+    -----
+    1. Samples every ``step_px`` along each edge (bin centres; at least one per edge).
+    2. At each sample a profile of taps ``-radius_px .. +radius_px`` every
+       ``profile_step_px`` along the edge normal; gx, gy at all taps of all samples of
+       all edges come from one bilinear ``cv2.remap`` of the 2-channel gradient.
+    3. The response is the gradient projected on the normal (times the polarity, or
+       its absolute value when the polarity is unknown); the strongest tap, refined by
+       a parabola through its neighbours, gives the sub-pixel offset; strength is the
+       response over ``sigma``.  A peak on the window's border is not a peak.
+    4. Per edge and per owner, counts by ``np.bincount``: no Python loop over edges or
+       back-projections.
+    """
+    params = params or grad.params
+    p1 = np.asarray(p1, float).reshape(-1, 2)
+    p2 = np.asarray(p2, float).reshape(-1, 2)
+    m = len(p1)
+    if p2.shape != p1.shape:
+        raise InputError(f"p1 and p2 differ in shape: {p1.shape} vs {p2.shape}", field="p2")
+    owner = np.zeros(m, np.int64) if owner is None else np.asarray(owner, np.int64).reshape(m)
+    pol = np.zeros(m) if polarity is None else \
+        np.broadcast_to(np.sign(np.asarray(polarity, float)), (m,)).astype(float)
+    d = p2 - p1
+    length = np.hypot(d[:, 0], d[:, 1])
+    ok_seg = np.isfinite(length) & (length > 1e-6)
+    u = np.where(ok_seg[:, None], d / np.where(ok_seg, length, 1.0)[:, None], 0.0)
+    nrm = np.stack([-u[:, 1], u[:, 0]], 1)
+    n_per = np.where(ok_seg, np.maximum(1, np.round(np.nan_to_num(length) /
+                                                    params.step_px)), 0).astype(np.int64)
+    s_total = int(n_per.sum())
+    seg = np.repeat(np.arange(m), n_per)
+    start = np.cumsum(n_per) - n_per
+    t = (np.arange(s_total) - start[seg] + 0.5) / np.maximum(n_per[seg], 1)
+    base = p1[seg] + t[:, None] * d[seg]
+    nr = nrm[seg]
+    k = int(round(params.radius_px / params.profile_step_px))
+    taps = np.arange(-k, k + 1) * params.profile_step_px                  # (T,)
+    loc = base - grad.origin                                               # roi coordinates
+    tx = (loc[:, 0:1] + taps[None, :] * nr[:, 0:1]).astype(np.float32)     # (S, T)
+    ty = (loc[:, 1:2] + taps[None, :] * nr[:, 1:2]).astype(np.float32)
+    gh, gw = grad.g.shape[:2]
+    # valid: the whole profile lies inside the differentiated region (1 px of margin)
+    valid = (np.minimum(tx[:, 0], tx[:, -1]) >= 1) & (np.maximum(tx[:, 0], tx[:, -1]) <= gw - 2) \
+        & (np.minimum(ty[:, 0], ty[:, -1]) >= 1) & (np.maximum(ty[:, 0], ty[:, -1]) <= gh - 2)
+    vals = _remap(grad.g, tx, ty)                                          # (S, T, 2)
+    proj = vals[..., 0] * nr[:, 0:1].astype(np.float32) + vals[..., 1] * nr[:, 1:2].astype(np.float32)
+    sp = pol[seg][:, None]
+    resp = np.where(sp == 0, np.abs(proj), proj * sp)
+    j = np.argmax(resp, axis=1) if s_total else np.zeros(0, int)
+    rows = np.arange(s_total)
+    peak = resp[rows, j] if s_total else np.zeros(0)
+    inner = (j > 0) & (j < 2 * k)
+    jj = np.clip(j, 1, 2 * k - 1)
+    a, b, c = resp[rows, jj - 1], resp[rows, jj], resp[rows, jj + 1]
+    den = a - 2 * b + c
+    frac = np.where(inner & (den < 0), 0.5 * (a - c) / np.where(den < 0, den, -1.0), 0.0)
+    frac = np.clip(frac, -0.5, 0.5)
+    off_all = (j + frac - k) * params.profile_step_px
+    strength = peak / grad.sigma
+    found = valid & inner & (strength >= params.k_sigma)
+    offset = np.where(found, off_all, np.nan)
+    supported = found & (np.abs(off_all) <= params.support_px)
+    points = np.where(found[:, None], base + off_all[:, None] * nr, np.nan)
+
+    n_valid = np.bincount(seg, valid, m)
+    n_sup = np.bincount(seg, supported, m)
+    n_found = np.bincount(seg, found, m)
+    support = n_sup / np.maximum(n_valid, 1)
+    edge_offset = np.bincount(seg, np.where(found, off_all, 0.0), m) / np.maximum(n_found, 1)
+    edge_offset = np.where(n_found > 0, edge_offset, np.nan)
+    nb = int(owner.max()) + 1 if m else 0
+    o_valid = np.bincount(owner, n_valid, nb)
+    o_sup = np.bincount(owner, n_sup, nb)
+    outline = o_sup / np.maximum(o_valid, 1)
+    out = dict(sample_edge=seg, base=base, normal=nr, valid=valid, strength=strength,
+               found=found, offset=offset, supported=supported, points=points,
+               support=support, edge_offset=edge_offset, n_samples=n_per,
+               n_valid=n_valid.astype(np.int64), owner=owner, outline_support=outline,
+               outline_valid=o_valid.astype(np.int64))
+    for v in out.values():
+        v.setflags(write=False)
+    return SensingResult(**out, sigma=grad.sigma)
+
+
+def silhouette_segments(points: np.ndarray, edges: np.ndarray, thickness: float,
+                        uv_of) -> tuple:
+    """Predicted edges of a plate's silhouette: for each outline edge of the model (at
+    the wall), the outer one of it and its copy on the front face (``thickness`` out
+    along the model's +X), seen from the camera.
+
+    Seen square on, the two coincide within a fraction of a pixel; seen edge-on (85
+    degrees) the plate is a sliver about as wide as its thickness, and the back
+    outline's far edge lies *inside* it (no edge there): the silhouette edge is the
+    front face's.
+
+    Parameters
+    ----------
+    points : (P, 3) ndarray
+        Model points (the outline at the wall, model frame).
+    edges : (E, 2) ndarray of int
+    thickness : float
+        Metres the front face stands out of the wall.
+    uv_of : callable
+        ``uv_of(points (Q, 3)) -> (N, Q, 2)`` pixels (e.g. ``lambda q:
+        camera.project(q, poses_in_camera)``).
+
+    Returns
+    -------
+    p1, p2 : (N*E, 2), owner : (N*E,), model_edge : (N*E,), as
+    :func:`segments_from_projection`.
+    """
+    pts = np.asarray(points, float)
+    front = pts.copy()
+    front[:, 0] = pts[:, 0] + float(thickness)
+    uv = np.asarray(uv_of(np.concatenate([pts, front])), float)
+    if uv.ndim == 2:
+        uv = uv[None]
+    p = len(pts)
+    back_uv, front_uv = uv[:, :p], uv[:, p:]
+    centre = np.nanmean(uv, axis=1)                                    # (N, 2)
+    e = np.asarray(edges, int)
+    mb = 0.5 * (back_uv[:, e[:, 0]] + back_uv[:, e[:, 1]])             # (N, E, 2)
+    mf = 0.5 * (front_uv[:, e[:, 0]] + front_uv[:, e[:, 1]])
+    d = back_uv[:, e[:, 1]] - back_uv[:, e[:, 0]]
+    nrm = np.stack([-d[..., 1], d[..., 0]], -1)
+    out = np.sign(np.einsum("nek,nek->ne", mb - centre[:, None], nrm))[..., None] * nrm
+    use_front = np.einsum("nek,nek->ne", mf - mb, out) > 0
+    q1 = np.where(use_front[..., None], front_uv[:, e[:, 0]], back_uv[:, e[:, 0]])
+    q2 = np.where(use_front[..., None], front_uv[:, e[:, 1]], back_uv[:, e[:, 1]])
+    n = len(uv)
+    p1, p2 = q1.reshape(-1, 2), q2.reshape(-1, 2)
+    owner = np.repeat(np.arange(n), len(e))
+    model_edge = np.tile(np.arange(len(e)), n)
+    ok = np.all(np.isfinite(p1), 1) & np.all(np.isfinite(p2), 1)
+    return p1[ok], p2[ok], owner[ok], model_edge[ok]
