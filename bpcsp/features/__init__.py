@@ -1,7 +1,14 @@
-"""Oriented edges (image features and bp_features), their similarity and matching."""
+"""Oriented edges (image features and bp_features), their similarity and matching;
+top-down primed edge sensing and inner-feature verification."""
 
 from ._edges import (EdgeParams, OrientedEdges, edges_from_projection, extract_oriented_edges,
                      gradient_magnitude, refine_segments)
+from ._inner import InnerParams, InnerResult, feature_boundaries, verify_inner_features
+from ._sensing import (FrameGradient, SensingParams, SensingResult, polarity_towards,
+                       segments_from_projection, sense_edges, silhouette_segments)
 
 __all__ = ["OrientedEdges", "EdgeParams", "extract_oriented_edges", "edges_from_projection",
-           "gradient_magnitude", "refine_segments"]
+           "gradient_magnitude", "refine_segments",
+           "FrameGradient", "SensingParams", "SensingResult", "sense_edges", "polarity_towards",
+           "segments_from_projection", "silhouette_segments",
+           "InnerParams", "InnerResult", "verify_inner_features", "feature_boundaries"]
