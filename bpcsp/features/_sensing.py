@@ -30,6 +30,7 @@ __all__ = ["SensingParams", "FrameGradient", "SensingResult", "sense_edges",
 #: ``1 / Phi^-1(3/4)``: the median absolute deviation of a zero-mean normal variable
 #: times this is its standard deviation.
 MAD_TO_SIGMA = 1.4826
+_INTERP = cv2.INTER_CUBIC
 
 
 @dataclass(frozen=True)
@@ -51,7 +52,10 @@ class SensingParams:
         still measured (for refinement); larger ones are not seen.
     profile_step_px : float
         Spacing of the taps of a profile, pixels (0.5); the strongest tap is refined
-        by a parabola through it and its two neighbours.
+        by a parabola through it and its two neighbours.  Taps are read with bicubic
+        interpolation: bilinear makes the profile piecewise linear with its kinks on
+        pixel centres, which pulls parabolic peaks towards them (0.25 px bias at half-
+        pixel taps; 0.05 px with bicubic, measured on exact step edges).
     k_sigma : float
         A tap counts as an edge when its projected gradient exceeds ``k_sigma`` times
         the frame's gradient noise sigma (3.0).  Canny's fixed ``high`` threshold of
@@ -62,9 +66,12 @@ class SensingParams:
         samples with a known polarity, 3-4 % with ``either`` (tests measure it).
     support_px : float
         A sample *supports* its edge when its peak is found and lies within
-        ``support_px`` of the prediction (1.5 px).  Support is the verification
+        ``support_px`` of the prediction (2.0 px).  Support is the verification
         measure (is the edge where the fit says?); offsets up to ``radius_px`` are
-        reported for refinement.
+        reported for refinement.  2 px and not less: what the camera sees of a plate
+        is a band (bevel, rim, cast shadow), and on the protocol's renders the
+        strongest response at a plate's bottom edge is its shadow's border, 1.2-1.6 px
+        below the model's outline at the wall.
     min_sigma : float
         Floor of the noise sigma, gray levels per pixel (0.05), for noise-free
         synthetic frames.
@@ -75,7 +82,7 @@ class SensingParams:
     radius_px: float = 4.0
     profile_step_px: float = 0.5
     k_sigma: float = 3.0
-    support_px: float = 1.5
+    support_px: float = 2.0
     min_sigma: float = 0.05
 
     def __post_init__(self):
@@ -206,7 +213,8 @@ class SensingResult:
     Per owner (B,) (B = owner.max() + 1):
         ``outline_support`` (supported / valid samples over all its edges, i.e. the
         supported fraction of its visible predicted outline, by length),
-        ``outline_valid`` (number of valid samples).
+        ``outline_valid`` (number of valid samples), ``owner_sign`` (+1, or -1 where
+        ``choose_sign`` flipped the given polarity).
     ``sigma``: the frame's gradient noise (gray levels per pixel).
     """
 
@@ -226,6 +234,7 @@ class SensingResult:
     owner: np.ndarray
     outline_support: np.ndarray
     outline_valid: np.ndarray
+    owner_sign: np.ndarray
     sigma: float
 
     @property
@@ -296,7 +305,7 @@ def polarity_towards(p1, p2, inside, sign) -> np.ndarray:
 
 
 def _remap(g: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Bilinear samples of the 2-channel ``g`` at pixel coordinates (any shape), in one
+    """Bicubic samples of the 2-channel ``g`` at pixel coordinates (any shape), in one
     ``cv2.remap`` call (maps are reshaped to respect its 32767-per-side limit)."""
     shape = x.shape
     n = x.size
@@ -309,12 +318,13 @@ def _remap(g: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     my = np.zeros(rows * cols, np.float32)
     mx[:n] = x.ravel()
     my[:n] = y.ravel()
-    out = cv2.remap(g, mx.reshape(rows, cols), my.reshape(rows, cols), cv2.INTER_LINEAR,
+    out = cv2.remap(g, mx.reshape(rows, cols), my.reshape(rows, cols), _INTERP,
                     borderMode=cv2.BORDER_CONSTANT, borderValue=0)
     return out.reshape(-1, 2)[:n].reshape(shape + (2,))
 
 
 def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
+                choose_sign: bool = False,
                 params: SensingParams | None = None) -> SensingResult:
     """Measure the frame's gradient across predicted edges.
 
@@ -330,6 +340,13 @@ def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
         Expected sign of the intensity change along the edge normal ``(-dy, dx)/|d|``:
         +1 brighter on the normal's side, -1 darker, 0 either (default).  See
         :func:`polarity_towards`.
+    choose_sign : bool
+        ``polarity`` is known up to one sign per owner (a plate brighter *or* darker
+        than its wall, the same all round): both signs are measured (from the same
+        samples) and each owner keeps the one with the higher outline support
+        (``SensingResult.owner_sign``).  Stricter than ``polarity=0``, which lets every
+        sample pick its own sign: seen edge-on, a plate is a 2-px sliver and with a
+        free sign each flank's profile grabs the other, stronger flank.
     params : SensingParams, optional
         Default: the gradient's own parameters.
 
@@ -342,7 +359,7 @@ def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
     1. Samples every ``step_px`` along each edge (bin centres; at least one per edge).
     2. At each sample a profile of taps ``-radius_px .. +radius_px`` every
        ``profile_step_px`` along the edge normal; gx, gy at all taps of all samples of
-       all edges come from one bilinear ``cv2.remap`` of the 2-channel gradient.
+       all edges come from one bicubic ``cv2.remap`` of the 2-channel gradient.
     3. The response is the gradient projected on the normal (times the polarity, or
        its absolute value when the polarity is unknown); the strongest tap, refined by
        a parabola through its neighbours, gives the sub-pixel offset; strength is the
@@ -383,22 +400,37 @@ def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
         & (np.minimum(ty[:, 0], ty[:, -1]) >= 1) & (np.maximum(ty[:, 0], ty[:, -1]) <= gh - 2)
     vals = _remap(grad.g, tx, ty)                                          # (S, T, 2)
     proj = vals[..., 0] * nr[:, 0:1].astype(np.float32) + vals[..., 1] * nr[:, 1:2].astype(np.float32)
-    sp = pol[seg][:, None]
-    resp = np.where(sp == 0, np.abs(proj), proj * sp)
-    j = np.argmax(resp, axis=1) if s_total else np.zeros(0, int)
-    rows = np.arange(s_total)
-    peak = resp[rows, j] if s_total else np.zeros(0)
-    inner = (j > 0) & (j < 2 * k)
-    jj = np.clip(j, 1, 2 * k - 1)
-    a, b, c = resp[rows, jj - 1], resp[rows, jj], resp[rows, jj + 1]
-    den = a - 2 * b + c
-    frac = np.where(inner & (den < 0), 0.5 * (a - c) / np.where(den < 0, den, -1.0), 0.0)
-    frac = np.clip(frac, -0.5, 0.5)
-    off_all = (j + frac - k) * params.profile_step_px
-    strength = peak / grad.sigma
-    found = valid & inner & (strength >= params.k_sigma)
+    nb = int(owner.max()) + 1 if m else 0
+
+    def peaks(sign):
+        sp = (pol * sign)[seg][:, None]
+        resp = np.where(sp == 0, np.abs(proj), proj * sp)
+        j = np.argmax(resp, axis=1) if s_total else np.zeros(0, int)
+        rows = np.arange(s_total)
+        peak = resp[rows, j] if s_total else np.zeros(0)
+        inner = (j > 0) & (j < 2 * k)
+        jj = np.clip(j, 1, 2 * k - 1)
+        a, b, c = resp[rows, jj - 1], resp[rows, jj], resp[rows, jj + 1]
+        den = a - 2 * b + c
+        frac = np.where(inner & (den < 0), 0.5 * (a - c) / np.where(den < 0, den, -1.0), 0.0)
+        off = (j + np.clip(frac, -0.5, 0.5) - k) * params.profile_step_px
+        strength = peak / grad.sigma
+        found = valid & inner & (strength >= params.k_sigma)
+        return off, strength, found, found & (np.abs(off) <= params.support_px)
+
+    off_all, strength, found, supported = peaks(1.0)
+    owner_sign = np.ones(nb, np.int8)
+    if choose_sign and s_total:
+        off_n, str_n, found_n, sup_n = peaks(-1.0)
+        so = owner[seg]
+        better = np.bincount(so, sup_n, nb) > np.bincount(so, supported, nb)
+        owner_sign[better] = -1
+        flip = better[so]
+        off_all = np.where(flip, off_n, off_all)
+        strength = np.where(flip, str_n, strength)
+        found = np.where(flip, found_n, found)
+        supported = np.where(flip, sup_n, supported)
     offset = np.where(found, off_all, np.nan)
-    supported = found & (np.abs(off_all) <= params.support_px)
     points = np.where(found[:, None], base + off_all[:, None] * nr, np.nan)
 
     n_valid = np.bincount(seg, valid, m)
@@ -407,7 +439,6 @@ def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
     support = n_sup / np.maximum(n_valid, 1)
     edge_offset = np.bincount(seg, np.where(found, off_all, 0.0), m) / np.maximum(n_found, 1)
     edge_offset = np.where(n_found > 0, edge_offset, np.nan)
-    nb = int(owner.max()) + 1 if m else 0
     o_valid = np.bincount(owner, n_valid, nb)
     o_sup = np.bincount(owner, n_sup, nb)
     outline = o_sup / np.maximum(o_valid, 1)
@@ -415,7 +446,7 @@ def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
                found=found, offset=offset, supported=supported, points=points,
                support=support, edge_offset=edge_offset, n_samples=n_per,
                n_valid=n_valid.astype(np.int64), owner=owner, outline_support=outline,
-               outline_valid=o_valid.astype(np.int64))
+               outline_valid=o_valid.astype(np.int64), owner_sign=owner_sign)
     for v in out.values():
         v.setflags(write=False)
     return SensingResult(**out, sigma=grad.sigma)
