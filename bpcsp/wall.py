@@ -3,82 +3,97 @@
 The floor is base_link's z = 0 plane and the camera pose in base_link is known, so
 every image point below the horizon back-projects to one floor point, and an image
 line below the horizon maps to a line on the floor.  A wall standing on the floor
-meets it in such a line; a baseboard along the wall's foot makes that line visible
-and adds a second one, its top edge, which is a horizontal line at an unknown height
-h on the same vertical plane.  The detector is prime/sense applied to lines:
+meets it in such a line (the floor–wall boundary, or the foot of the baseboard's face);
+a baseboard adds a second line, its top edge, a horizontal line at an unknown height h
+on the same vertical plane.  The boundary alone is enough to find the wall; the top
+edge, when there is one, is supporting evidence.  The detector is prime/sense applied
+to lines, top-down wherever it can be:
 
-1. **Candidates.**  Long oriented edges (:func:`~bpcsp.features.extract_oriented_edges`,
-   Canny thresholds set from the image's own gradient noise) whose endpoints lie on the
-   floor within ``max_range`` are grouped into collinear image lines; each group
-   back-projects to a candidate floor line.  Its normal is oriented toward the camera
-   (a wall faces the robot that sees it) and lines that pass within ``min_distance`` of
-   the camera's foot (vertical edges back-project to such radial lines) are dropped.
-2. **Primed line search (bottom).**  The candidate floor line is projected into the
-   image at 2 px steps over all of its visible length and sensed in the image
-   gradient: at each sample the strongest gradient across the line (within
-   ``search_px``, one consistent sign) counts as support when it is above the noise
-   threshold and aligned with the line's normal.  Supported samples separated by
-   gaps of at most ``gap_px`` (balls, cable, shadows) form runs; the longest run is the
-   seen extent of the wall's foot.  It must be a step edge (the intensity differs
-   across it), not a thin seam or grout line.
-3. **Verification (top edge).**  Over that extent, horizontal lines at every height h
-   in [``min_baseboard_height``, ``max_baseboard_height``] on the candidate's vertical
-   plane are primed (h in steps of at most 1 mm and 1 px) and sensed the same way; a
-   sample votes for h where the gradient across that line is a ridge (not the flank
-   of the bottom edge), and the best height must win at least ``min_top_fraction`` of
-   the extent.  A line without a parallel edge at a baseboard's height above it on the
-   same vertical plane (a floor seam, a shadow, a far room wall without trim) is
-   rejected.  Of the verified candidates the one with most support wins.
-4. **Refinement.**  Sub-pixel ridge points (parabolic peak of the aligned gradient
-   along the line normal) are collected along the whole bottom line, taking at each
-   sample the peak nearest the floor among those of one blurred edge structure (the
-   floor–baseboard boundary, not the brighter chamfer that blurs into it when the
-   baseboard is seen edge-on), and the wall's floor line (normal angle, distance) is
-   fitted to them by robust (soft-L1, iteratively reweighted Gauss–Newton) least
-   squares of the point-to-line distances on the undistorted image plane; the
-   baseboard height is then fitted to the top edge's ridge points.  Two rounds.
-   (``fit_top_edge=True`` fits both lines jointly: they share a vanishing point; see
-   :class:`WallParams` for why it is off.)
+1. **Band.**  The camera pose fixes where the floor within ``max_range`` can appear in
+   the image: rows outside that band (plus the height of a baseboard above its far
+   end) are never looked at.  The gradient (Gaussian pre-blur, Sobel, gray levels per
+   pixel) and the smoothed intensity are computed on the band only, as one 3-channel
+   image so that one ``cv2.remap`` samples all three.
+2. **Candidates.**  Long straight edges of the band downscaled by ``candidate_scale``
+   (:func:`~bpcsp.features.extract_oriented_edges` without refinement, Canny thresholds
+   set from the band's own gradient noise), grouped into collinear image lines whose
+   endpoints lie on the floor; each group back-projects to a candidate floor line
+   (normal toward the camera; lines through the camera's foot, i.e. vertical edges,
+   dropped).
+3. **Primed line search (bottom), all candidates in one batch.**  Every candidate floor
+   line is projected into the image at 2 px steps over its visible length, and the
+   gradient across it (±``search_px``, one sign) is sampled for all candidates in one
+   remap.  A sample supports the line when the across-line gradient is above the
+   noise threshold and aligned with the line's normal; supported samples separated
+   by gaps of at most ``gap_px`` form runs, the longest is the seen extent of the
+   wall's foot.  It must be a step edge, not a thin seam.
+4. **Hypotheses.**  The best-supported candidates are scored by evidence a floor seam,
+   a shadow or a box's edge lacks (see :class:`WallHypothesis`): support along the
+   line, continuity across the frame, a plane above it free of floor texture, and the
+   baseboard's top edge where there is one (horizontal lines on the candidate's
+   vertical plane at every height in [``min_baseboard_height``,
+   ``max_baseboard_height``] are primed and sensed; a sample votes for h where the
+   gradient across that line is a ridge).  They are ranked; the best one is refined
+   and returned, the rest are its ``alternatives``.  :func:`detect_walls` returns them
+   all as a list.
+5. **Refinement.**  Sub-pixel ridge points (parabolic peak of the aligned gradient
+   along the line normal) along the whole bottom line, taking at each sample the peak
+   nearest the floor among those of one blurred edge structure (the floor–baseboard
+   boundary, not the brighter chamfer above it), and the wall's floor line is fitted
+   to them by a robust (soft-L1, iteratively reweighted) total-least-squares line on
+   the undistorted image plane, whose plane through the camera centre meets the
+   floor in the wall's foot (closed form).  The baseboard height is fitted to the top
+   edge's ridge points.  Two rounds.
 
 Which edge is measured
-    The floor–baseboard boundary, i.e. the bottom of the baseboard's *front face*.  The
-    wall plane lies ``baseboard_depth`` behind it (default 15 mm; real baseboards
-    protrude 10–20 mm, so the default costs at most ±5 mm of distance on an unknown
-    one).  Set ``baseboard_depth=0`` for a wall without trim (then a parallel edge at a
-    baseboard's height is still required unless ``require_top_edge=False``).
+    The floor–baseboard boundary, i.e. the bottom of the baseboard's *front face*, or
+    the floor–wall boundary where there is no baseboard.  The wall plane lies
+    ``baseboard_depth`` behind a found baseboard's face (default 15 mm; real
+    baseboards protrude 10–20 mm, so the default costs at most ±5 mm of distance on an
+    unknown one); a wall accepted on its boundary alone is not moved back.
 
 Wall frame (DESIGN.md §2)
     X is the wall normal pointing into the room (toward the camera), Z up, Y = Z × X;
     the origin lies on the wall's front plane at floor height.  Its position *along* the
     wall is a convention, not a measurement: it is the point of the floor–wall line
     below where the camera's optical axis meets the wall plane, clamped to the seen
-    extent of the baseboard (the middle of the extent when the axis does not meet the
+    extent of the boundary (the middle of the extent when the axis does not meet the
     plane in front of the camera).  Compare walls by their plane only (yaw and the
-    distance of the plane from the camera), e.g. with :func:`wall_errors`.
+    distance of the plane from the camera), e.g. with
+    :func:`bpcsp.evaluate._wall_measure.wall_errors`.
 
-``python -m bpcsp.wall --measure DIR`` runs the detector on a data set written by
-:func:`bpcsp.synth.write_dataset` and prints the fraction of images (with a visible
-baseboard) whose wall plane is within 2 cm and 1°.
+``python -m bpcsp.wall --measure DIR`` (implemented in
+:mod:`bpcsp.evaluate._wall_measure`) runs the detector on a data set written by
+:func:`bpcsp.synth.write_dataset` and prints the fraction of images (with the boundary
+in view) whose wall plane is within 2 cm and 1°.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 import time
-from dataclasses import dataclass, field, fields, replace
-from pathlib import Path
+from dataclasses import dataclass, field, fields
 
 import cv2
 import numpy as np
 
 from .errors import InputError
-from .features import extract_oriented_edges
+from .features import extract_oriented_edges, sample_image
 from .geometry import Camera, Pose
 from .io import to_gray
 
-__all__ = ["WallParams", "WallResult", "detect_wall", "wall_errors", "measure", "main"]
+__all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_walls",
+           "wall_errors", "measure", "main"]
+
+_BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge")
+
+
+def __getattr__(name):
+    # the evaluation lives in bpcsp.evaluate; these names stay importable from here
+    if name in ("wall_errors", "measure", "main"):
+        from .evaluate import _wall_measure
+        return getattr(_wall_measure, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @dataclass(frozen=True)
@@ -94,9 +109,22 @@ class WallParams:
     min_baseboard_height, max_baseboard_height : float
         Range of the baseboard's top edge above the floor searched in verification
         (0.04–0.20 m; common trim is 2.5–7 in, 6–18 cm).
+    use_top_edge : bool
+        Look for the baseboard's top edge as supporting evidence (default True); off,
+        walls come from the floor–wall boundary alone.
     require_top_edge : bool
-        Reject floor lines without a verified top edge (default True).  Without it a
-        floor seam or a shadow line passes as a wall.
+        Reject floor lines without a verified top edge (default False: the boundary
+        alone is accepted when its plane above is free of floor texture).
+    candidate_scale : float
+        Candidate lines are found on the band downscaled by this factor (0.5).
+    max_texture_ratio : float
+        A candidate whose plane above the line (wall side) has a median gradient at
+        least this fraction of the floor's in front of it, the floor being textured
+        (median at least twice the sensor noise), is floor continuing past a seam, a
+        card's edge or a shadow, not a wall (0.8): rejected without a baseboard top,
+        down-weighted with one.
+    max_hypotheses : int
+        Wall hypotheses scored and returned, best first (4).
     max_range : float
         Floor points farther than this from the camera (horizontally) are ignored (6 m):
         beyond it a pixel spans several centimetres of floor.
@@ -178,7 +206,11 @@ class WallParams:
     baseboard_depth: float = 0.015
     min_baseboard_height: float = 0.04
     max_baseboard_height: float = 0.20
-    require_top_edge: bool = True
+    use_top_edge: bool = True
+    require_top_edge: bool = False
+    candidate_scale: float = 0.5
+    max_texture_ratio: float = 0.8
+    max_hypotheses: int = 4
     max_range: float = 6.0
     min_distance: float = 0.05
     min_edge_px: float = 15.0
@@ -211,7 +243,7 @@ class WallParams:
     def __post_init__(self):
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.name in ("require_top_edge", "fit_top_edge"):
+            if f.name in _BOOL_FIELDS:
                 if not isinstance(v, bool):
                     raise InputError(f"expected true or false, got {v!r}", field=f.name)
                 continue
@@ -224,10 +256,70 @@ class WallParams:
         if self.min_baseboard_height >= self.max_baseboard_height:
             raise InputError("min_baseboard_height must be below max_baseboard_height",
                              field="min_baseboard_height")
+        if self.candidate_scale > 1:
+            raise InputError(f"expected a factor in (0, 1], got {self.candidate_scale!r}",
+                             field="candidate_scale")
         for name in ("min_bottom_fraction", "min_top_fraction"):
             if getattr(self, name) > 1:
                 raise InputError(f"expected a fraction in [0, 1], got {getattr(self, name)!r}",
                                  field=name)
+
+
+@dataclass(frozen=True, eq=False)
+class WallHypothesis:
+    """One candidate wall, scored by evidence a floor seam or a box's edge lacks.
+
+    Attributes
+    ----------
+    pose : Pose
+        The wall frame in base_link (as :attr:`WallResult.pose`).  Only the best
+        hypothesis (the one :func:`detect_wall` returns) is refined on sub-pixel ridge
+        points; the others carry the pose of their candidate line (edge fit plus
+        the primed line search; typically within 1–2 cm and 0.5°).
+    distance : float
+        Horizontal distance from the camera centre to the wall plane, metres.
+    confidence : float
+        In [0, 1]: ``quality`` times the separation from the strongest *other* wall
+        (``1 - 0.5 * evidence_2 / evidence_1``; the baseboard top edge of the same wall
+        and near-duplicate lines are not other walls).
+    quality : float
+        In [0, 1], the product of the evidence terms: ``bottom_fraction`` (support
+        along the seen extent), ``continuity`` (seen extent over the line's visible
+        length in the image, counted fully from 60 % or when the extent ends at a
+        vertical edge on the wall's plane: a corner, the wall's end, a casing), the
+        texture term (1 when the
+        plane above the line is at most half as textured as the floor in front of it,
+        falling to 0 at ``max_texture_ratio``) and the baseboard term
+        ``0.75 + 0.25 * top_fraction``.
+    evidence : float
+        Ranking key: supported length (px) × continuity × (1 + 2 top_fraction) ×
+        texture term.
+    reason : str
+        "boundary only" or "boundary + baseboard".
+    terms : dict
+        The evidence terms: ``bottom_fraction, continuity, corners (ends of the extent
+        at a vertical edge), texture_ratio, top_fraction,
+        supported_px, run_m, step_ratio`` and ``baseboard_height`` (NaN without one).
+    """
+
+    pose: Pose
+    distance: float
+    confidence: float
+    quality: float
+    evidence: float
+    reason: str
+    terms: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def yaw(self) -> float:
+        """Yaw of the wall frame in base_link, radians."""
+        return float(self.pose.euler[0])
+
+    def to_dict(self) -> dict:
+        return {"frame": "base_link", **self.pose.to_dict(), "distance_m": float(self.distance),
+                "yaw_deg": float(np.degrees(self.yaw)), "confidence": float(self.confidence),
+                "quality": float(self.quality), "reason": self.reason,
+                **{k: float(v) for k, v in self.terms.items()}}
 
 
 @dataclass(frozen=True, eq=False)
@@ -242,15 +334,21 @@ class WallResult:
     score : float
         Mean support of the bottom and top lines over the seen extent, in [0, 1].
     reason : str
-        Why no wall was found (empty on success).
+        Why the wall was accepted ("boundary only", "boundary + baseboard") or why no
+        wall was found.
+    confidence : float
+        In [0, 1] (see :attr:`WallHypothesis.confidence`); 0 when no wall was found.
+    alternatives : tuple of WallHypothesis
+        The other hypotheses considered, best first (the chosen one is
+        ``hypotheses[0]``).
     distance : float
         Horizontal distance from the camera centre to the wall plane, metres.
     baseboard_height : float
-        Estimated height of the baseboard's top edge above the floor, metres (assumes
-        the edge lies on the front face's plane).
+        Estimated height of the baseboard's top edge above the floor, metres (NaN when
+        accepted on the boundary alone).
     bottom_line_px, top_line_px : (2, 2) ndarray
-        Endpoints (pixels) of the measured floor–baseboard line and top edge over the
-        seen extent.
+        Endpoints (pixels) of the measured floor–wall line and top edge over the seen
+        extent (``top_line_px`` None without a top edge).
     extent_base : (2, 3) ndarray
         The two ends of the seen part of the wall's floor line, in base_link.
     yaw_sigma, distance_sigma : float
@@ -267,6 +365,8 @@ class WallResult:
     pose: Pose | None
     score: float = 0.0
     reason: str = ""
+    confidence: float = 0.0
+    alternatives: tuple = ()
     distance: float = float("nan")
     baseboard_height: float = float("nan")
     bottom_line_px: np.ndarray | None = None
@@ -282,6 +382,12 @@ class WallResult:
 
     def __bool__(self) -> bool:
         return self.pose is not None
+
+    @property
+    def hypotheses(self) -> list:
+        """All hypotheses, best first: this result's own, then the alternatives."""
+        own = self.details.get("hypothesis")
+        return ([own] if own is not None else []) + list(self.alternatives)
 
     @property
     def pose_base(self) -> Pose | None:
@@ -313,20 +419,24 @@ class WallResult:
                     "timing_ms": self.timing_ms}
         return {"entity": "wall", "found": True, "frame": "base_link",
                 **self.pose.to_dict(), "rpy": [float(v) for v in self.pose.rpy],
-                "score": float(self.score), "distance_m": float(self.distance),
+                "score": float(self.score), "reason": self.reason,
+                "confidence": float(self.confidence), "distance_m": float(self.distance),
                 "baseboard_height_m": float(self.baseboard_height),
                 "bottom_line_px": np.asarray(self.bottom_line_px).tolist(),
-                "top_line_px": np.asarray(self.top_line_px).tolist(),
+                "top_line_px": (None if self.top_line_px is None
+                                else np.asarray(self.top_line_px).tolist()),
                 "yaw_sigma_deg": float(np.degrees(self.yaw_sigma)),
                 "distance_sigma_m": float(self.distance_sigma),
                 "rms_px": float(self.rms_px), "n_points": int(self.n_points),
                 "merged_edges": bool(self.details.get("merged", False)),
+                "alternatives": [h.to_dict() for h in self.alternatives],
                 "timing_ms": float(self.timing_ms)}
 
 
 # --- geometry helpers ------------------------------------------------------------------
 class _View:
-    """Camera + pose in base_link: projection of base_link points, floor back-projection."""
+    """Camera + pose in base_link: projection of base_link points (through
+    :meth:`Camera.project_points`, distortion included), floor back-projection."""
 
     def __init__(self, camera: Camera, camera_in_base: Pose):
         self.camera = camera
@@ -339,15 +449,7 @@ class _View:
 
     def project(self, pts_base: np.ndarray) -> np.ndarray:
         """(..., 3) base_link points -> (..., 2) pixels, NaN behind the camera."""
-        q = self.to_cam(pts_base)
-        if self.camera.has_distortion:
-            return self.camera.project_points(q)
-        K = self.camera.K
-        z = q[..., 2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            zi = np.where(z > 1e-3, 1.0 / z, np.nan)
-        x, y = q[..., 0] * zi, q[..., 1] * zi
-        return np.stack([K[0, 0] * x + K[0, 1] * y + K[0, 2], K[1, 1] * y + K[1, 2]], -1)
+        return self.camera.project_points(self.to_cam(pts_base))
 
     def rays_base(self, pixels: np.ndarray) -> np.ndarray:
         return self.camera.rays(pixels) @ self.R.T
@@ -360,126 +462,75 @@ class _View:
         with np.errstate(divide="ignore", invalid="ignore"):
             t = np.where(rz < -1e-9, -self.C[2] / rz, np.nan)
         xy = self.c2 + t[..., None] * r[..., :2]
-        ok = np.isfinite(t) & (np.hypot(*(xy - self.c2).T.reshape(2, -1)).reshape(t.shape)
+        ok = np.isfinite(t) & (np.hypot(xy[..., 0] - self.c2[0], xy[..., 1] - self.c2[1])
                                <= max_range)
         return xy, ok
 
 
-def _line_points(view: _View, phi: float, rho: float, s, h=0.0) -> np.ndarray:
+def _line_points(view: _View, phi, rho, s, h=0.0) -> np.ndarray:
     """Points (..., 3) in base_link of the horizontal line at height ``h`` on the vertical
     plane whose floor line has normal angle ``phi`` (toward the camera) and distance
-    ``rho`` from the camera's foot; ``s`` runs along it (Y of the wall frame)."""
-    n = np.array([np.cos(phi), np.sin(phi)])
-    u = np.array([-n[1], n[0]])
-    s = np.asarray(s, float)
-    h = np.asarray(h, float)
-    base = view.c2 - rho * n
-    xy = base + s[..., None] * u
-    z = np.broadcast_to(h, np.broadcast_shapes(s.shape, h.shape))
-    xy = np.broadcast_to(xy, z.shape + (2,))
-    return np.concatenate([xy, z[..., None]], -1)
+    ``rho`` from the camera's foot; ``s`` runs along it (Y of the wall frame).  All
+    arguments broadcast."""
+    phi, rho, s, h = np.broadcast_arrays(*(np.asarray(v, float) for v in (phi, rho, s, h)))
+    c, sn = np.cos(phi), np.sin(phi)
+    return np.stack([view.c2[0] - rho * c - s * sn, view.c2[1] - rho * sn + s * c, h], -1)
 
 
-def _sample(img: np.ndarray, xy: np.ndarray) -> np.ndarray:
-    """Bilinear samples of a float32 image at pixels ``xy`` (..., 2); 0 outside.
+class _Band:
+    """The image rows where the floor within range (and a baseboard on it) can appear:
+    the smoothed intensity and its Sobel gradient (gray levels per pixel) as one
+    3-channel float32 image, so one remap samples all three."""
 
-    ``cv2.remap`` (1/32 px interpolation grid) on a padded (rows, 1024) map, since
-    remap takes maps of fewer than 32767 columns."""
-    shape = xy.shape[:-1]
-    flat = np.asarray(xy, np.float32).reshape(-1, 2)
-    n = len(flat)
-    cols = 1024
-    rows = max(1, -(-n // cols))
-    m = np.full((rows * cols, 2), -10.0, np.float32)
-    m[:n] = flat
-    out = cv2.remap(img, m.reshape(rows, cols, 2), None, cv2.INTER_LINEAR,
-                    borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-    return out.reshape(-1)[:n].reshape(shape)
-
-
-class _Gradient:
-    """Sobel gradient (gray levels per pixel) and the smoothed intensity, one image."""
-
-    def __init__(self, gray: np.ndarray, sigma: float):
-        f = gray.astype(np.float32)
+    def __init__(self, gray: np.ndarray, y0: int, y1: int, sigma: float):
+        self.y0, self.y1 = y0, y1
+        self.gray = gray[y0:y1]
+        f = self.gray.astype(np.float32)
         if sigma > 0:
             f = cv2.GaussianBlur(f, (0, 0), sigma)
         # scale=1/8 inside Sobel (a power of two: the same values as dividing after)
         gx = cv2.Sobel(f, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
         gy = cv2.Sobel(f, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
-        self.gx, self.gy, self.f = gx, gy, f
+        self.img = cv2.merge([gx, gy, f])
         # robust noise level: median gradient magnitude on a 1/16 subsample
-        self.noise = float(np.median(np.hypot(gx[::4, ::4], gy[::4, ::4])))
+        mag = cv2.magnitude(gx[::4, ::4].copy(), gy[::4, ::4].copy())
+        self.noise = float(np.median(mag))
+        # the sensor's own share: in plain regions (a wall) the magnitude of Gaussian
+        # noise is Rayleigh, whose median is 2.5x its 10th percentile
+        self.sensor = 2.5 * float(np.percentile(mag, 10))
+
+    def sample(self, xy: np.ndarray) -> np.ndarray:
+        """(..., 3) [gx, gy, intensity] at full-image pixels ``xy`` (..., 2); 0 outside."""
+        return sample_image(self.img, xy, offset=(0.0, float(self.y0)))
 
     def aligned(self, xy: np.ndarray, nrm: np.ndarray):
-        """Signed gradient along ``nrm`` (..., 2) at ``xy`` (..., 2), and |gradient|."""
-        gx, gy = _sample(self.gx, xy), _sample(self.gy, xy)
-        return gx * nrm[..., 0] + gy * nrm[..., 1], np.hypot(gx, gy)
+        """Signed gradient along ``nrm`` (..., 2) at ``xy`` (..., 2), |gradient|, and the
+        smoothed intensity."""
+        g = self.sample(xy)
+        gx, gy = g[..., 0], g[..., 1]
+        return gx * nrm[..., 0] + gy * nrm[..., 1], np.sqrt(gx * gx + gy * gy), g[..., 2]
 
-    def intensity(self, xy: np.ndarray) -> np.ndarray:
-        return _sample(self.f, xy)
 
-
-def _visible_samples(view: _View, phi: float, rho: float, h: float, max_range: float,
-                     step_px: float = 1.0, s_range=None, n_coarse: int = 1500):
-    """Sample the line (phi, rho, h) at ~``step_px`` image steps over its longest visible
-    stretch (inside the image, in front of the camera, within ``max_range`` of it).
-
-    Returns (s (S,), pixels (S, 2), unit image normals (S, 2)) or None."""
+def _band_rows(view: _View, p: "WallParams"):
+    """(y0, y1) image rows that can show the floor within ``max_range`` or a baseboard
+    on it, or None when no floor is in view."""
     cam = view.camera
-    if s_range is None:
-        s_range = (-max_range, max_range)
-    s = np.linspace(s_range[0], s_range[1], n_coarse)
-    pts = _line_points(view, phi, rho, s, h)
-    uv = view.project(pts)
-    horiz = np.hypot(*(pts[:, :2] - view.c2).T)
+    step = 8.0
+    gx, gy = np.meshgrid(np.arange(0.0, cam.width + step - 1, step).clip(0, cam.width - 1),
+                         np.arange(0.0, cam.height + step - 1, step).clip(0, cam.height - 1))
+    xy, ok = view.floor_points(np.stack([gx, gy], -1), p.max_range)
+    if not ok.any():
+        return None
+    rows = gy[ok]
+    # the top of a baseboard (plus headroom) above the floor points seen
+    up = view.project(np.concatenate([xy[ok], np.full((int(ok.sum()), 1),
+                                                      p.max_baseboard_height + 0.05)], 1))
     with np.errstate(invalid="ignore"):
-        ok = (np.isfinite(uv[:, 0]) & np.isfinite(uv[:, 1]) & (uv[:, 0] >= 1)
-              & (uv[:, 0] <= cam.width - 2) & (uv[:, 1] >= 1) & (uv[:, 1] <= cam.height - 2)
-              & (horiz <= max_range))
-    if ok.sum() < 2:
-        return None
-    # longest run of valid coarse samples (the first of equal ones)
-    idx = np.flatnonzero(ok)
-    bounds = np.r_[0, np.flatnonzero(np.diff(idx) > 1) + 1, len(idx)]
-    longest = int(np.argmax(np.diff(bounds)))
-    run = idx[bounds[longest]:bounds[longest + 1]]
-    s_run, uv_run = s[run], uv[run]
-    seg = np.hypot(*np.diff(uv_run, axis=0).T)
-    arc = np.concatenate([[0.0], np.cumsum(seg)])
-    if arc[-1] < 2 * step_px:
-        return None
-    a = np.arange(0.0, arc[-1], step_px)
-    s_new = np.interp(a, arc, s_run)
-    pts = _line_points(view, phi, rho, s_new, h)
-    uv = view.project(pts)
-    d = np.gradient(uv, axis=0)
-    d /= np.maximum(np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]), 1e-12)[:, None]
-    nrm = np.stack([-d[:, 1], d[:, 0]], 1)
-    good = np.isfinite(uv[:, 0]) & np.isfinite(uv[:, 1])
-    return s_new[good], uv[good], nrm[good]
-
-
-def _longest_run(sup: np.ndarray, gap: int):
-    """(start, end) indices (inclusive) of the run of ``sup`` with most True samples when
-    gaps of up to ``gap`` samples are bridged; None if nothing is supported."""
-    idx = np.flatnonzero(sup)
-    if idx.size == 0:
-        return None
-    splits = np.flatnonzero(np.diff(idx) > gap + 1) + 1
-    groups = np.split(idx, splits)
-    best = max(groups, key=len)
-    return int(best[0]), int(best[-1])
-
-
-def _across_peaks(grad: _Gradient, uv: np.ndarray, nrm: np.ndarray, half: float,
-                  step: float = 0.25):
-    """Aligned gradient across a line: for each sample the signed profile along its normal
-    within ±``half`` px.  Returns (offsets (K,), aligned (S, K), magnitude (S, K))."""
-    offs = np.arange(-half, half + 1e-9, step)
-    pts = uv[:, None, :] + offs[None, :, None] * nrm[:, None, :]
-    a, m = grad.aligned(pts, np.broadcast_to(nrm[:, None, :], pts.shape))
-    return offs, a, m
+        top = np.nanmin(np.r_[up[:, 1], rows.min()])
+    margin = 4 * p.search_px + 8
+    y0 = int(np.clip(np.floor(min(top, rows.min() - step) - margin), 0, cam.height - 1))
+    y1 = int(np.clip(np.ceil(rows.max() + step + margin), y0 + 1, cam.height))
+    return y0, y1
 
 
 # --- the detector ----------------------------------------------------------------------
@@ -488,19 +539,39 @@ def _fail(reason: str, t0: float, n_candidates: int = 0, **details) -> WallResul
                       timing_ms=(time.perf_counter() - t0) * 1e3, details=details)
 
 
-def _candidates(edges, view: _View, p: WallParams):
-    """Candidate floor lines (phi, rho, image support px) from collinear edge groups."""
+def _candidate_edges(band: _Band, p: "WallParams"):
+    """Long straight edges of the downscaled band: (p1, p2, lengths) in full pixels."""
+    sc = p.candidate_scale
+    g = band.gray
+    if sc < 1:
+        k = int(round(1.0 / sc))
+        h, w = g.shape[0] // k, g.shape[1] // k
+        small = cv2.resize(g[:h * k, :w * k], (w, h), interpolation=cv2.INTER_AREA)
+    else:
+        k, small = 1, g
+    # Canny thresholds relative to the band's own gradient noise (Canny sees the Sobel
+    # magnitude unnormalised, 8x gray levels per pixel), so a dim or low-contrast image
+    # still yields its long edges
+    high = max(8.0 * p.canny_noise_factor * band.noise, 8.0 * p.min_gradient)
+    edges = extract_oriented_edges(small, canny_high=high, canny_low=high / 3.0,
+                                   refine=False, blur_sigma=0.7 if k > 1 else 1.0,
+                                   min_length_px=p.min_edge_px / k)
     if len(edges) == 0:
-        return []
-    L = edges.lengths_px
+        return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0)
+    off = np.array([0.5 * (k - 1), 0.5 * (k - 1) + band.y0])
+    p1, p2 = edges.p1 * k + off, edges.p2 * k + off
+    return p1, p2, np.hypot(*(p2 - p1).T)
+
+
+def _candidates(p1, p2, L, view: _View, p: "WallParams"):
+    """Candidate floor lines (phi, rho, image support px) from collinear edge groups."""
     keep = L >= p.min_edge_px
-    p1, p2, L = edges.p1[keep], edges.p2[keep], L[keep]
+    p1, p2, L = p1[keep], p2[keep], L[keep]
     if len(p1) == 0:
         return []
-    f1, ok1 = view.floor_points(p1, p.max_range)
-    f2, ok2 = view.floor_points(p2, p.max_range)
-    ok = ok1 & ok2
-    p1, p2, L, f1, f2 = p1[ok], p2[ok], L[ok], f1[ok], f2[ok]
+    f12, ok12 = view.floor_points(np.stack([p1, p2]), p.max_range)
+    ok = ok12[0] & ok12[1]
+    p1, p2, L, f1, f2 = p1[ok], p2[ok], L[ok], f12[0][ok], f12[1][ok]
     if len(p1) == 0:
         return []
     d = p2 - p1
@@ -558,55 +629,153 @@ def _candidates(edges, view: _View, p: WallParams):
     return out
 
 
-def _sense_bottom(view, grad, thr, phi, rho, p: WallParams):
-    """Primed line search of one floor line over its whole visible length.
+def _visible_stretches(view: _View, phi, rho, h, max_range: float, s_range=None,
+                       n_coarse: int = 400, y_lim=None):
+    """For each line (phi[i], rho[i]) at height h: the longest visible stretch (inside
+    the image or the rows ``y_lim``, in front of the camera, within ``max_range``) as
+    (s coarse samples (n,), uv (n, 2)) or None; one projection for all lines."""
+    cam = view.camera
+    phi = np.atleast_1d(np.asarray(phi, float))
+    rho = np.atleast_1d(np.asarray(rho, float))
+    if s_range is None:
+        s = np.broadcast_to(np.linspace(-max_range, max_range, n_coarse), (len(phi), n_coarse))
+    else:
+        lo, hi = (np.atleast_1d(np.asarray(v, float)) for v in s_range)
+        t = np.linspace(0.0, 1.0, n_coarse)
+        s = lo[:, None] + (hi - lo)[:, None] * t[None, :]
+    pts = _line_points(view, phi[:, None], rho[:, None], s, h)
+    uv = view.project(pts)
+    ya, yb = (1, cam.height - 2) if y_lim is None else y_lim
+    horiz = np.hypot(pts[..., 0] - view.c2[0], pts[..., 1] - view.c2[1])
+    with np.errstate(invalid="ignore"):
+        ok = (np.isfinite(uv[..., 0]) & (uv[..., 0] >= 1) & (uv[..., 0] <= cam.width - 2)
+              & (uv[..., 1] >= ya) & (uv[..., 1] <= yb) & (horiz <= max_range + 1e-9))
+    out = []
+    for i in range(len(phi)):
+        idx = np.flatnonzero(ok[i])
+        if idx.size < 2:
+            out.append(None)
+            continue
+        bounds = np.r_[0, np.flatnonzero(np.diff(idx) > 1) + 1, len(idx)]
+        longest = int(np.argmax(np.diff(bounds)))
+        run = idx[bounds[longest]:bounds[longest + 1]]
+        out.append((s[i, run], uv[i, run]) if run.size >= 2 else None)
+    return out
 
-    Returns a dict (gradient ``sign``, supported run ``s0``..``s1`` along the line,
-    ``n_sup`` supported length in px, ``frac`` of the run, ``step_ratio``) or None."""
+
+def _resample(stretches, step_px: float):
+    """Resample each stretch at ~``step_px`` image steps: (s (N,), line id (N,))."""
+    ss, ids = [], []
+    for i, st in enumerate(stretches):
+        if st is None:
+            continue
+        s_run, uv_run = st
+        seg = np.hypot(*np.diff(uv_run, axis=0).T)
+        arc = np.concatenate([[0.0], np.cumsum(seg)])
+        if not np.isfinite(arc[-1]) or arc[-1] < 2 * step_px:
+            continue
+        a = np.arange(0.0, arc[-1], step_px)
+        ss.append(np.interp(a, arc, s_run))
+        ids.append(np.full(len(a), i))
+    if not ss:
+        return np.zeros(0), np.zeros(0, int)
+    return np.concatenate(ss), np.concatenate(ids)
+
+
+def _image_of(view: _View, phi, rho, s, h):
+    """Pixels (N, 2) of the line points and unit image normals (N, 2) (left of the
+    direction of increasing s); points behind the camera give NaN."""
+    ds = 1e-3
+    both = _line_points(view, phi, rho, np.stack([s, s + ds]), h)
+    uv2 = view.project(both)
+    uv, d = uv2[0], uv2[1] - uv2[0]
+    d = d / np.maximum(np.hypot(d[..., 0], d[..., 1]), 1e-12)[..., None]
+    return uv, np.stack([-d[..., 1], d[..., 0]], -1)
+
+
+def _group_runs(sup: np.ndarray, ids: np.ndarray, n_lines: int, gap: int):
+    """Per line id, the run of ``sup`` with most True samples when gaps of up to ``gap``
+    samples are bridged: arrays (first index, last index, count), count 0 if none."""
+    first = np.zeros(n_lines, int)
+    last = np.zeros(n_lines, int)
+    count = np.zeros(n_lines, int)
+    idx = np.flatnonzero(sup)
+    if idx.size == 0:
+        return first, last, count
+    brk = (np.diff(idx) > gap + 1) | (ids[idx[1:]] != ids[idx[:-1]])
+    grp = np.concatenate([[0], np.cumsum(brk)])
+    cnt = np.bincount(grp)
+    starts = np.flatnonzero(np.r_[True, brk])
+    ends = np.r_[starts[1:] - 1, len(idx) - 1]
+    gid = ids[idx[starts]]
+    # the longest group of each line, the first of equal ones
+    order = np.lexsort((np.arange(len(cnt)), -cnt, gid))
+    firsts = order[np.r_[True, gid[order][1:] != gid[order][:-1]]]
+    line = gid[firsts]
+    first[line], last[line], count[line] = idx[starts[firsts]], idx[ends[firsts]], cnt[firsts]
+    return first, last, count
+
+
+def _sense_bottoms(view, band, thr, cands, p: "WallParams"):
+    """Primed line search of every candidate floor line over its whole visible length,
+    all candidates in one remap.
+
+    Returns one dict per candidate (gradient ``sign``, supported run ``s0``..``s1``
+    along the line, ``n_sup`` supported length in px, ``frac`` of the run, ``run_px``,
+    ``visible_px``, ``step_ratio``) or None."""
     step = 2.0                                            # px between samples
-    smp = _visible_samples(view, phi, rho, 0.0, p.max_range, step_px=step, n_coarse=800)
-    if smp is None:
-        return None
-    s, uv, nrm = smp
-    offs, a, m = _across_peaks(grad, uv, nrm, p.search_px, step=1.0)
+    phi = np.array([c[0] for c in cands])
+    rho = np.array([c[1] for c in cands])
+    st = _visible_stretches(view, phi, rho, 0.0, p.max_range, n_coarse=400)
+    s, ids = _resample(st, step)
+    out = [None] * len(cands)
+    if s.size == 0:
+        return out
+    uv, nrm = _image_of(view, phi[ids], rho[ids], s, 0.0)
+    good = np.isfinite(uv).all(1)
+    s, ids, uv, nrm = s[good], ids[good], uv[good], nrm[good]
+    reach = int(np.ceil(p.search_px))
+    offs = np.arange(-(reach + 5), reach + 6, 1.0)          # gradient ±reach, intensity ±5
+    pts = uv[:, None, :] + offs[None, :, None] * nrm[:, None, :]
+    a, m, inten = band.aligned(pts, np.broadcast_to(nrm[:, None, :], pts.shape))
+    win = slice(5, 5 + 2 * reach + 1)
+    a_w, m_w = a[:, win], m[:, win]
     cos_al = np.cos(np.radians(p.alignment_deg))
-    rows = np.arange(len(a))
-    best = None
+    rows = np.arange(len(a_w))
+    per_sign = []
     for sign in (1.0, -1.0):
-        v = sign * a
+        v = sign * a_w
         k = np.argmax(v, axis=1)
         val = v[rows, k]
-        sup = (val >= thr) & (val >= cos_al * m[rows, k])
-        run = _longest_run(sup, int(round(p.gap_px / step)))
-        if run is None:
+        sup = (val >= thr) & (val >= cos_al * m_w[rows, k])
+        i0, i1, cnt = _group_runs(sup, ids, len(cands), int(round(p.gap_px / step)))
+        per_sign.append((sign, k, val, sup, i0, i1, cnt))
+    counts = np.bincount(ids, minlength=len(cands))
+    for c in range(len(cands)):
+        best = max(per_sign, key=lambda ps: ps[6][c])      # the first sign on ties
+        sign, k, val, sup, i0, i1, cnt = best
+        if cnt[c] == 0:
             continue
-        i0, i1 = run
-        n_sup = float(step * sup[i0:i1 + 1].sum())            # supported length, px
-        if best is None or n_sup > best["n_sup"]:
-            best = dict(sign=sign, i0=i0, i1=i1, n_sup=n_sup, k=k, val=val, sup=sup,
-                        frac=n_sup / (step * (i1 - i0 + 1)), s0=float(s[i0]),
-                        s1=float(s[i1]), run_px=float(step * (i1 - i0 + 1)))
-    if best is None:
-        return None
-    # a step edge (floor | baseboard) and not a thin line (a seam, a grout line, a
-    # cable): the mean intensity differs across it by several times its gradient
-    i0, i1, k, sup = best["i0"], best["i1"], best["k"], best["sup"]
-    idx = np.flatnonzero(sup[i0:i1 + 1]) + i0
-    centre = uv[idx] + offs[k[idx], None] * nrm[idx]
-    band = np.array([3.0, 4.0, 5.0])
-    side = centre[:, None, :] + band[None, :, None] * nrm[idx, None, :]
-    other = centre[:, None, :] - band[None, :, None] * nrm[idx, None, :]
-    step = grad.intensity(side).mean(1) - grad.intensity(other).mean(1)
-    best["step_ratio"] = float(abs(np.median(step)) / max(np.median(best["val"][idx]), 1e-9))
-    for key in ("k", "val", "sup"):
-        del best[key]
-    return best
+        i0, i1 = int(i0[c]), int(i1[c])
+        n_sup = float(step * cnt[c])
+        run_px = float(step * (i1 - i0 + 1))
+        # a step edge (floor | baseboard) and not a thin line (a seam, a grout line, a
+        # cable): the mean intensity differs across it by several times its gradient
+        idx = np.flatnonzero(sup[i0:i1 + 1]) + i0
+        kk = k[idx] + 5
+        side = inten[idx[:, None], kk[:, None] + np.array([3, 4, 5])].mean(1)
+        other = inten[idx[:, None], kk[:, None] - np.array([3, 4, 5])].mean(1)
+        step_ratio = float(abs(np.median(side - other)) / max(np.median(val[idx]), 1e-9))
+        out[c] = dict(sign=sign, n_sup=n_sup, frac=n_sup / run_px, s0=float(s[i0]),
+                      s1=float(s[i1]), run_px=run_px, visible_px=float(step * counts[c]),
+                      step_ratio=step_ratio)
+    return out
 
 
-def _sense_top(view, grad, thr, phi, rho, s0, s1, p: WallParams):
+def _sense_top(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
     """Vote over baseboard heights on the extent [s0, s1] of the floor line (phi, rho).
 
-    Each of up to 60 samples along the extent votes for the heights h at which the
+    Each of up to 40 samples along the extent votes for the heights h at which the
     image has a ridge of the gradient across the hypothesised top line (within 1 px, one
     sign): a local maximum along h, not the flank of the bottom edge or of another
     blurred edge.  Heights whose line lies closer than ``min_separation_px`` to the
@@ -614,27 +783,23 @@ def _sense_top(view, grad, thr, phi, rho, s0, s1, p: WallParams):
     the largest fraction of votes wins; ``ok`` when it reaches ``min_top_fraction``.
     Returns a dict (``h, ok, frac, sign, eligible``) or None if the line cannot be
     primed."""
-    n_s = int(np.clip(abs(s1 - s0) / 0.01, 30, 60))
+    n_s = int(np.clip(abs(s1 - s0) / 0.01, 30, 40))
     s = np.linspace(s0, s1, n_s)
     h_hi = p.max_baseboard_height
     # step in h so that the line moves <= 1 px per step where it moves fastest
     probe = view.project(_line_points(view, phi, rho, s, np.array([[0.5 * h_hi],
                                                                     [0.5 * h_hi + 1e-3]])))
-    d = np.gradient(probe[0], axis=0)
-    d /= np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-12)
-    nrm_mid = np.stack([-d[:, 1], d[:, 0]], -1)
+    _, nrm_mid = _image_of(view, phi, rho, s, 0.5 * h_hi)
     rate = np.abs(np.sum((probe[1] - probe[0]) * nrm_mid, -1)) / 1e-3        # px per metre
     if not np.all(np.isfinite(rate)) or rate.max() <= 0:
         return None
     dh = float(np.clip(1.0 / rate.max(), 5e-4, p.height_step))
     hs = np.arange(0.0, h_hi + 0.5 * dh, dh)
-    uv = view.project(_line_points(view, phi, rho, s[None, :], hs[:, None]))   # (H, S, 2)
-    finite = np.all(np.isfinite(uv), -1)
+    uv, nrm = _image_of(view, phi, rho, s[None, :], hs[:, None])              # (H, S, 2)
+    finite = np.isfinite(uv).all(-1) & np.isfinite(nrm).all(-1)
     uv = np.where(finite[..., None], uv, -10.0)
-    d = np.gradient(uv, axis=1)
-    d /= np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-12)
-    nrm = np.stack([-d[..., 1], d[..., 0]], -1)
-    a, m = grad.aligned(uv, nrm)
+    nrm = np.where(finite[..., None], nrm, 0.0)
+    a, m, _ = band.aligned(uv, nrm)
     w, hgt = view.camera.width, view.camera.height
     inside = finite & (uv[..., 0] >= 1) & (uv[..., 0] <= w - 2) & (uv[..., 1] >= 1) \
         & (uv[..., 1] <= hgt - 2)
@@ -646,20 +811,20 @@ def _sense_top(view, grad, thr, phi, rho, s0, s1, p: WallParams):
     lo = np.clip(j - k[None, :], 0, len(hs) - 1)
     hi = np.clip(j + k[None, :], 0, len(hs) - 1)
     cols = np.arange(n_s)[None, :]
-    sel = hs >= p.min_baseboard_height - 1e-12
+    sel = np.flatnonzero(hs >= p.min_baseboard_height - 1e-12)
+    strong = (np.abs(a) >= thr) & (np.abs(a) >= cos_al * m) & eligible
     best = None
     for sign in (1.0, -1.0):
         v = sign * a
         # a ridge across the line (a local maximum along h), not the flank of the
         # bottom edge or of any other blurred edge
-        ridge = np.ones_like(eligible)
+        ridge = strong & (v > 0)
         ridge[1:] &= v[1:] >= v[:-1]
         ridge[:-1] &= v[:-1] >= v[1:]
-        sup = (v >= thr) & (v >= cos_al * m) & eligible & ridge
-        c = np.concatenate([np.zeros((1, n_s)), np.cumsum(sup, 0)], 0)
+        c = np.concatenate([np.zeros((1, n_s)), np.cumsum(ridge, 0)], 0)
         tol = ((c[hi + 1, cols] - c[lo, cols]) > 0) & eligible
         frac = tol.mean(1)
-        jj = int(np.flatnonzero(sel)[np.argmax(frac[sel])])
+        jj = int(sel[np.argmax(frac[sel])])
         cand = dict(h=float(hs[jj]), frac=float(frac[jj]), sign=sign,
                     ok=bool(frac[jj] >= p.min_top_fraction),
                     eligible=float(eligible[jj].mean()))
@@ -668,10 +833,36 @@ def _sense_top(view, grad, thr, phi, rho, s0, s1, p: WallParams):
     return best
 
 
+def _texture_ratio(view, band, phi, rho, s0, s1, h_top, p: "WallParams"):
+    """(ratio, textured): median gradient magnitude on the candidate's vertical plane
+    above the line (above the baseboard, 0.25–0.55 m) over that on the floor 0.1–0.4 m
+    in front of it, and whether that floor is textured at all (its median at least
+    twice the band's sensor noise, :attr:`_Band.sensor`).  The ratio is about 1 when
+    the floor continues past the line (a seam, a card's edge, a shadow) and well below
+    1 for a plain wall over a textured floor; over a floor as plain as the wall it
+    tells nothing (``textured`` False)."""
+    s = np.linspace(s0, s1, 24)
+    base = max(0.25, (h_top if np.isfinite(h_top) else 0.0) + 0.05)
+    hs = base + np.array([0.0, 0.1, 0.2, 0.3])
+    wall = _line_points(view, phi, rho, s[None, :], hs[:, None])
+    floor = _line_points(view, phi, rho - np.array([0.1, 0.2, 0.3, 0.4])[:, None], s[None, :],
+                         0.0)
+    uv = view.project(np.stack([wall, floor]))
+    cam = view.camera
+    ok = np.isfinite(uv).all(-1) & (uv[..., 0] >= 1) & (uv[..., 0] <= cam.width - 2) & \
+        (uv[..., 1] >= max(1, band.y0)) & (uv[..., 1] <= min(cam.height - 2, band.y1 - 1))
+    g = band.sample(np.where(ok[..., None], uv, -10.0))
+    mag = np.hypot(g[..., 0], g[..., 1])
+    if ok[0].sum() < 8 or ok[1].sum() < 8:
+        return float("nan"), False
+    above, below = float(np.median(mag[0][ok[0]])), float(np.median(mag[1][ok[1]]))
+    return above / max(below, 1e-9), bool(below >= 2.0 * band.sensor)
+
+
 _OUTSIDE = -1e30      # gradient value of search offsets outside the allowed window
 
 
-def _ridge_points(view, grad, thr, phi, rho, h, s0, s1, sign, p: WallParams,
+def _ridge_points(view, band, thr, phi, rho, h, s0, s1, sign, p: "WallParams",
                   half: float, floor_most: bool = False, floor_half: float | None = None):
     """Sub-pixel ridge points (pixels) along the line (phi, rho, h) over [s0, s1].
 
@@ -680,14 +871,18 @@ def _ridge_points(view, grad, thr, phi, rho, h, s0, s1, sign, p: WallParams,
     reaches ``floor_half`` px to the floor side and the peak taken is the significant
     local maximum nearest the floor (the floor–baseboard boundary, not the brighter
     chamfer above it when both are in the window)."""
-    smp = _visible_samples(view, phi, rho, h, p.max_range, step_px=1.0, s_range=(s0, s1),
-                           n_coarse=400)
-    if smp is None:
+    st = _visible_stretches(view, phi, rho, h, p.max_range, s_range=(s0, s1), n_coarse=200)
+    s, _ = _resample(st, 1.0)
+    if s.size == 0:
         return np.zeros((0, 2))
-    s, uv, nrm = smp
+    uv, nrm = _image_of(view, phi, rho, s, h)
+    good = np.isfinite(uv).all(1)
+    s, uv, nrm = s[good], uv[good], nrm[good]
     floor_half = half if floor_half is None else max(half, floor_half)
     reach = floor_half if floor_most else half
-    offs, a, m = _across_peaks(grad, uv, nrm, reach, step=0.25)
+    offs = np.arange(-reach, reach + 1e-9, 0.25)
+    pts = uv[:, None, :] + offs[None, :, None] * nrm[:, None, :]
+    a, m, _ = band.aligned(pts, np.broadcast_to(nrm[:, None, :], pts.shape))
     v = sign * a
     rows = np.arange(len(v))
     if floor_most:
@@ -741,107 +936,197 @@ def _line_normalized(view, phi, rho, h, s0, s1) -> np.ndarray:
     return line / max(np.hypot(line[0], line[1]), 1e-15)
 
 
-def _irls(fun, x0, free, c, bounds=None, iterations=15, steps=1e-6):
-    """Minimise a soft-L1 robust cost of ``fun(x)`` (residuals, px) over the components
-    ``free`` of x by iteratively reweighted Gauss–Newton with a forward-difference
-    Jacobian.  Returns (x, sigmas of the free components, rms of inliers, n inliers)."""
-    x = np.array(x0, float)
-    free = list(free)
+def _floor_line_of(view, line) -> tuple[float, float] | None:
+    """(phi, rho) of the floor line seen as the normalised image line ``line`` (3,): the
+    plane through the camera centre and the line meets the floor in it."""
+    N = view.R @ np.asarray(line, float)            # plane normal in base_link
+    nxy = float(np.hypot(N[0], N[1]))
+    if nxy < 1e-12:
+        return None
+    n2 = N[:2] / nxy
+    rho = -N[2] * view.C[2] / nxy
+    if rho < 0:
+        n2, rho = -n2, -rho
+    return float(np.arctan2(n2[1], n2[0])), float(rho)
 
-    def jac(x, r):
-        J = np.empty((len(r), len(free)))
-        for col, i in enumerate(free):
-            xe = x.copy()
-            xe[i] += steps
-            J[:, col] = (fun(xe) - r) / steps
-        return J
 
+def _fit_bottom(view, pts_n, f, c, phi0, rho0, s0, s1, iterations: int = 12):
+    """Robust (soft-L1) total-least-squares line through undistorted normalised points
+    (the residual is f times the point-to-line distance), mapped to the floor line
+    (phi, rho).  Returns (phi, rho, sigmas (2,), rms px of inliers, n inliers)."""
+    w = np.ones(len(pts_n))
+    line = None
     for _ in range(iterations):
-        r = fun(x)
-        J = jac(x, r)
-        w = 1.0 / np.sqrt(1.0 + (r / c) ** 2)
-        A = J.T @ (w[:, None] * J)
-        g = J.T @ (w * r)
-        try:
-            dx = -np.linalg.solve(A + 1e-12 * np.trace(A) * np.eye(len(free)), g)
-        except np.linalg.LinAlgError:
+        mu = (w @ pts_n) / w.sum()
+        d = pts_n - mu
+        cov = (d * w[:, None]).T @ d
+        nv = np.linalg.eigh(cov)[1][:, 0]
+        r = f * (d @ nv)
+        w_new = 1.0 / np.sqrt(1.0 + (r / c) ** 2)
+        line = np.array([nv[0], nv[1], -nv @ mu])
+        if np.max(np.abs(w_new - w)) < 1e-6:
             break
-        x[free] += dx
-        if bounds is not None:
-            x = np.clip(x, bounds[0], bounds[1])
-        if np.all(np.abs(dx) < 1e-8):
-            break
-    r = fun(x)
+        w = w_new
+    fl = _floor_line_of(view, line)
+    if fl is None:
+        return float("nan"), float("nan"), np.full(2, np.nan), float("nan"), 0
+    phi, rho = fl
+    # the line's own sign convention: keep phi close to the candidate's
+    if abs(np.angle(np.exp(1j * (phi - phi0)))) > np.pi / 2:
+        phi = phi + np.pi if phi < 0 else phi - np.pi
+    bx = np.c_[pts_n, np.ones(len(pts_n))]
+
+    def res(x):
+        return f * (bx @ _line_normalized(view, x[0], x[1], 0.0, s0, s1))
+
+    x = np.array([phi, rho])
+    r = res(x)
     inl = np.abs(r) <= 3 * c
-    sig = np.full(len(free), np.nan)
+    sig = np.full(2, np.nan)
     rms = float("nan")
-    if inl.sum() > len(free):
-        Ji = jac(x, r)[inl]
-        s2 = float(np.sum(r[inl] ** 2) / (inl.sum() - len(free)))
+    if inl.sum() > 2:
+        J = np.empty((len(r), 2))
+        for col in range(2):
+            xe = x.copy()
+            xe[col] += 1e-6
+            J[:, col] = (res(xe) - r) / 1e-6
+        Ji = J[inl]
+        s2 = float(np.sum(r[inl] ** 2) / (inl.sum() - 2))
         try:
             sig = np.sqrt(np.maximum(np.diag(np.linalg.inv(Ji.T @ Ji)) * s2, 0))
         except np.linalg.LinAlgError:
             pass
         rms = float(np.sqrt(np.mean(r[inl] ** 2)))
-    return x, sig, rms, int(inl.sum())
+    return phi, rho, sig, rms, int(inl.sum())
 
 
-def _fit(view, x0, s0, s1, bottom_n, top_n, f, p: WallParams):
-    """Robust fit of x = (phi, rho, h) to bottom and top ridge points (normalised coords).
-
-    With ``fit_top_edge`` the three are fitted jointly (the lines share a vanishing
-    point); otherwise (phi, rho) come from the bottom line alone and h from the top
-    points with the plane held.  Returns (x, sigmas (3,), rms px, n inliers)."""
-    use_top = len(top_n) >= 5
-    bx, tx = np.c_[bottom_n, np.ones(len(bottom_n))], np.c_[top_n, np.ones(len(top_n))]
-
-    def fun_bottom(x):
-        return f * (bx @ _line_normalized(view, x[0], x[1], 0.0, s0, s1))
-
-    def fun_top(x):
-        return f * (tx @ _line_normalized(view, x[0], x[1], x[2], s0, s1))
-
-    lo = np.array([-np.inf, 0.0, p.min_baseboard_height])
-    hi = np.array([np.inf, np.inf, p.max_baseboard_height])
-    c = p.loss_scale_px
-    sig = np.full(3, np.nan)
-    if use_top and p.fit_top_edge:
-        x, sg, rms, n_in = _irls(lambda x: np.concatenate([fun_bottom(x), fun_top(x)]), x0,
-                                 (0, 1, 2), c, (lo, hi))
-        sig[:] = sg
-        return x, sig, rms, n_in
-    x, sg, rms, n_in = _irls(fun_bottom, x0, (0, 1), c, (lo, hi))
-    sig[:2] = sg
-    if use_top:
-        x, sg, _, _ = _irls(fun_top, x, (2,), c, (lo, hi))
-        sig[2] = sg[0]
-    return x, sig, rms, n_in
+def _fit_height(view, top_px, phi, rho, h0, c, p: "WallParams"):
+    """Robust height of the top edge from its ridge points: each point's ray meets the
+    wall plane at one height; a soft-L1 weighted mean of those heights, the weights
+    from the residual in pixels (height error times the local px per metre)."""
+    r = view.rays_base(top_px)
+    n = np.array([np.cos(phi), np.sin(phi)])
+    den = -(r[:, :2] @ n)                       # the ray's approach speed to the plane
+    ok = den > 1e-9
+    if ok.sum() < 5:
+        return h0, float("nan")
+    t = rho / den[ok]                          # ray length to the plane
+    hh = view.C[2] + t * r[ok, 2]
+    k = view.camera.fx / np.maximum(t * np.abs(r[ok] @ view.R[:, 2]), 1e-9)   # px per metre
+    h = float(np.median(hh))
+    for _ in range(8):
+        w = 1.0 / np.sqrt(1.0 + (((hh - h) * k) / c) ** 2) * k * k
+        h = float(np.sum(w * hh) / np.sum(w))
+    h = float(np.clip(h, p.min_baseboard_height, p.max_baseboard_height))
+    inl = np.abs((hh - h) * k) <= 3 * c
+    sig = float(np.std(hh[inl]) / np.sqrt(max(inl.sum(), 1))) if inl.sum() > 1 else float("nan")
+    return h, sig
 
 
-def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
-                params: WallParams | None = None) -> WallResult:
-    """Detect the wall whose baseboard is seen in ``image``.
+def _undistort(camera: Camera, px: np.ndarray) -> np.ndarray:
+    r = camera.rays(px)
+    return r[:, :2] / r[:, 2:3]
 
-    Parameters
-    ----------
-    image : ndarray
-        Gray or BGR image (8/16-bit or float in [0, 1]) of ``camera``'s size.
-    camera : Camera
-        Intrinsics (distortion is handled: lines are fitted on the undistorted plane).
-    camera_in_base : Pose
-        Pose of camera_optical_frame in base_link; the floor is base_link's z = 0.
-    params : WallParams, optional
 
-    Returns
-    -------
-    WallResult
-        Truthy with the wall frame's pose in base_link; falsy with a ``reason`` when the
-        floor is not in view, no floor line below the horizon qualifies, or no candidate
-        has a baseboard top edge above it.  Never raises for an image without a wall;
-        raises :class:`~bpcsp.errors.InputError` for malformed input.
-    """
-    t0 = time.perf_counter()
-    p = params or WallParams()
+def _wall_pose(view, phi, rho, depth, s0, s1):
+    """(pose, distance) of the wall whose floor line is (phi, rho), moved back by
+    ``depth``; the origin below where the optical axis meets the plane, clamped."""
+    n = np.array([np.cos(phi), np.sin(phi)])
+    u = np.array([-n[1], n[0]])
+    dist = rho + depth
+    axis = view.R[:, 2]
+    denom = float(n @ axis[:2])
+    if denom < -1e-9:
+        hit = view.c2 + (dist / -denom) * axis[:2]
+        s_org = float(np.clip((hit - (view.c2 - dist * n)) @ u, s0, s1))
+    else:
+        s_org = 0.5 * (s0 + s1)
+    origin = np.append(view.c2 - dist * n + s_org * u, 0.0)
+    return Pose.from_euler(origin, yaw=float(np.arctan2(n[1], n[0]))), float(dist)
+
+
+def _same_wall(a, b, view, p: "WallParams") -> bool:
+    """Whether hypothesis b is the same wall as a: parallel within 1.5° and its floor
+    line no farther behind than a baseboard top seen as a floor line (or within 3 cm
+    in front)."""
+    if abs(np.angle(np.exp(1j * (a["phi"] - b["phi"])))) > np.radians(1.5):
+        return False
+    H = view.C[2]
+    behind = a["rho"] * p.max_baseboard_height / max(H - p.max_baseboard_height, 1e-3)
+    return -0.03 <= b["rho"] - a["rho"] <= behind + 0.03 or abs(b["rho"] - a["rho"]) <= 0.03
+
+
+def _corner_ends(view, band, thr, c, p: "WallParams") -> int:
+    """How many ends of the candidate's seen extent (0, 1, 2) stand at a vertical edge
+    on its plane (a corner, the wall's end, a door casing): the vertical line at that
+    end from 5 cm to 60 cm above the floor is primed and the gradient across it
+    (±2 px) sensed; an end counts when 3/4 of the line is supported."""
+    b = c["bottom"]
+    hs = np.linspace(0.05, 0.6, 24)
+    ends = np.array([b["s0"], b["s1"]])
+    pts = _line_points(view, c["phi"], c["rho"], ends[:, None], hs[None, :])     # (2, 24, 3)
+    up = pts.copy()
+    up[..., 2] += 1e-3
+    uv2 = view.project(np.stack([pts, up]))
+    uv, d = uv2[0], uv2[1] - uv2[0]
+    d = d / np.maximum(np.hypot(d[..., 0], d[..., 1]), 1e-12)[..., None]
+    nrm = np.stack([-d[..., 1], d[..., 0]], -1)
+    cam = view.camera
+    ok = np.isfinite(uv).all(-1) & np.isfinite(nrm).all(-1)
+    uv, nrm = np.where(ok[..., None], uv, -10.0), np.where(ok[..., None], nrm, 0.0)
+    ok &= (uv[..., 0] >= 2) & (uv[..., 0] <= cam.width - 3) & (uv[..., 1] >= band.y0 + 2) \
+        & (uv[..., 1] <= band.y1 - 3)
+    offs = np.arange(-2.0, 2.5, 1.0)
+    q = uv[..., None, :] + offs[:, None] * nrm[..., None, :]
+    a, m, _ = band.aligned(q, np.broadcast_to(nrm[..., None, :], q.shape))
+    cos_al = np.cos(np.radians(p.alignment_deg))
+    sup = ((np.abs(a) >= thr) & (np.abs(a) >= cos_al * m)).any(-1) & ok
+    n_ok = ok.sum(1)
+    return int(np.sum((n_ok >= 6) & (sup.sum(1) >= 0.75 * np.maximum(n_ok, 1))))
+
+
+def _foot_hidden(view, c, p: "WallParams") -> bool:
+    """Whether the candidate, were it the top edge of the tallest baseboard, would have
+    its foot (the wall's floor line, ``rho (H - h) / H``) below the image over most of
+    its extent: then the foot's absence says nothing (the line may be a baseboard's
+    top as well as a wall's foot)."""
+    H = view.C[2]
+    if H <= p.min_baseboard_height:
+        return False
+    b = c["bottom"]
+    rho_w = c["rho"] * (H - min(p.max_baseboard_height, 0.5 * H)) / H
+    uv = view.project(_line_points(view, c["phi"], rho_w, np.linspace(b["s0"], b["s1"], 16),
+                                   0.0))
+    cam = view.camera
+    with np.errstate(invalid="ignore"):
+        inside = np.isfinite(uv).all(1) & (uv[:, 0] >= 0) & (uv[:, 0] <= cam.width - 1) \
+            & (uv[:, 1] >= 0) & (uv[:, 1] <= cam.height - 3)
+    return bool(inside.mean() < 0.5)
+
+
+def _score(c, p: "WallParams"):
+    """Evidence terms, quality and ranking key of one sensed candidate (in place)."""
+    b, t = c["bottom"], c["top"]
+    top_frac = t["frac"] if t is not None else 0.0
+    cont = c["continuity"]
+    tr = c["texture_ratio"]
+    tex = 1.0                         # uninformative: the floor as plain as the wall
+    if c["textured_floor"] and np.isfinite(tr):
+        # 1 up to half the floor's texture above the line, 0.25 from max_texture_ratio
+        tex = float(np.clip(1.0 - 0.75 * (tr - 0.5) / max(p.max_texture_ratio - 0.5, 1e-6),
+                            0.25, 1.0))
+    c["quality"] = float(b["frac"] * cont * tex * (0.75 + 0.25 * top_frac))
+    c["evidence"] = float(b["n_sup"] * cont * (1.0 + 2.0 * top_frac) * max(tex, 1e-3))
+    c["terms"] = dict(bottom_fraction=b["frac"], continuity=cont, texture_ratio=tr,
+                      top_fraction=top_frac, corners=c["corners"], supported_px=b["n_sup"],
+                      run_m=abs(b["s1"] - b["s0"]), step_ratio=b["step_ratio"],
+                      baseboard_height=t["h"] if t is not None else float("nan"))
+    c["score"] = 0.5 * (b["frac"] + top_frac)
+
+
+def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float):
+    """Sensed, scored, ranked wall candidates (dicts) and the state of the search, or a
+    failure WallResult."""
     if not isinstance(p, WallParams):
         raise InputError(f"expected WallParams, got {type(p).__name__}", field="params")
     if not isinstance(camera, Camera):
@@ -856,113 +1141,183 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     view = _View(camera, camera_in_base)
     if view.C[2] <= 0:
         return _fail(f"the camera is not above the floor (z = {view.C[2]:.3f} m)", t0)
-    # is any floor within range in view?  (a coarse grid of pixels)
-    gx, gy = np.meshgrid(np.linspace(0, camera.width - 1, 17),
-                         np.linspace(0, camera.height - 1, 13))
-    _, on_floor = view.floor_points(np.stack([gx, gy], -1), p.max_range)
-    if not on_floor.any():
+    rows = _band_rows(view, p)
+    if rows is None:
         return _fail("the floor is not in view (the image lies above the horizon or "
                      "beyond max_range)", t0)
-
-    grad = _Gradient(gray, p.blur_sigma)
-    thr = max(p.min_gradient, p.noise_factor * grad.noise)
-    # Canny thresholds relative to the image's own gradient noise (Canny sees the Sobel
-    # magnitude unnormalised, 8x gray levels per pixel), so a dim or low-contrast image
-    # still yields its long edges
-    high = max(8.0 * p.canny_noise_factor * grad.noise, 8.0 * p.min_gradient)
-    edges = extract_oriented_edges(gray, canny_high=high, canny_low=high / 3.0)
-    cands = _candidates(edges, view, p)
+    band = _Band(gray, rows[0], rows[1], p.blur_sigma)
+    thr = max(p.min_gradient, p.noise_factor * band.noise)
+    cands = _candidates(*_candidate_edges(band, p), view, p)
     if not cands:
         return _fail("no floor–wall boundary below the horizon (no long edge on the floor)",
                      t0)
-
-    # 2. primed line search of every candidate's bottom line
     bottoms = []
-    for phi, rho, _support in cands:
-        b = _sense_bottom(view, grad, thr, phi, rho, p)
+    for (phi, rho, _support), b in zip(cands, _sense_bottoms(view, band, thr, cands, p)):
         if b is None or b["run_px"] < p.min_run_px or b["frac"] < p.min_bottom_fraction \
                 or abs(b["s1"] - b["s0"]) < p.min_run_m or b["step_ratio"] < p.min_step_ratio:
             continue
-        bottoms.append((phi, rho, b))
+        bottoms.append(dict(phi=phi, rho=rho, bottom=b))
     if not bottoms:
         return _fail("no floor–wall boundary below the horizon (no candidate line is "
                      "supported along its length)", t0, len(cands))
-    bottoms.sort(key=lambda x: -x[2]["n_sup"])
+    bottoms.sort(key=lambda x: -x["bottom"]["n_sup"])
+    # one line sensed from several candidates (two contours of one edge, edges split
+    # by a ball): keep the best supported
+    kept = []
+    for c in bottoms:
+        if not any(abs(np.angle(np.exp(1j * (c["phi"] - o["phi"])))) < np.radians(1.5)
+                   and abs(c["rho"] - o["rho"]) < 0.03 for o in kept):
+            kept.append(c)
+    bottoms = kept
 
-    # 3. verification by the baseboard's top edge, strongest bottoms first
-    verified: dict = {}
-
-    def verify(i):
-        if i not in verified:
-            phi, rho, b = bottoms[i]
-            t = _sense_top(view, grad, thr, phi, rho, b["s0"], b["s1"], p)
-            ok_top = t is not None and t["ok"]
-            if p.require_top_edge and not ok_top:
-                verified[i] = None
-            else:
-                top_frac = t["frac"] if ok_top else 0.0
-                verified[i] = dict(index=i, phi=phi, rho=rho, bottom=b,
-                                   top=t if ok_top else None,
-                                   evidence=b["n_sup"] * (1.0 + top_frac),
-                                   score=0.5 * (b["frac"] + top_frac))
-        return verified[i]
-
-    for i in range(min(p.max_verify, len(bottoms))):
-        done = [c for c in verified.values() if c is not None]
-        if done and 2 * bottoms[i][2]["n_sup"] <= max(c["evidence"] for c in done):
+    scored = []
+    n_ambiguous = 0
+    for c in bottoms[:p.max_verify]:
+        b = c["bottom"]
+        c["corners"] = _corner_ends(view, band, thr, c, p)
+        cont = 1.0 if c["corners"] else min(1.0, b["run_px"] / max(0.6 * b["visible_px"],
+                                                                     1e-9))
+        c["continuity"] = cont
+        done = [x["evidence"] for x in scored]
+        if done and 3 * b["n_sup"] * cont <= max(done):
             break           # cannot beat the best even with a perfect top edge
-        verify(i)
-    scored = [c for c in verified.values() if c is not None]
+        t = None
+        if p.use_top_edge:
+            t = _sense_top(view, band, thr, c["phi"], c["rho"], b["s0"], b["s1"], p)
+            t = t if (t is not None and t["ok"]) else None
+        if t is None and (p.require_top_edge or _foot_hidden(view, c, p)):
+            # without a top edge above it, a line whose foot (were it a baseboard's
+            # top) would lie below the image is as likely the top of a baseboard
+            n_ambiguous += t is None and not p.require_top_edge
+            continue
+        c["top"] = t
+        c["texture_ratio"], c["textured_floor"] = _texture_ratio(
+            view, band, c["phi"], c["rho"], b["s0"], b["s1"], t["h"] if t else float("nan"), p)
+        floor_above = c["textured_floor"] and c["texture_ratio"] >= p.max_texture_ratio
+        if t is None and floor_above:
+            continue        # floor texture on both sides: a seam, a card's edge, a shadow
+        _score(c, p)
+        scored.append(c)
+    scored.sort(key=lambda c: -c["evidence"])
+    del scored[p.max_hypotheses:]
     if not scored:
-        return _fail("no baseboard top edge above any floor–wall boundary candidate", t0,
-                     len(cands))
-    best = max(scored, key=lambda c: c["evidence"])
+        if p.require_top_edge:
+            reason = "no baseboard top edge above any floor–wall boundary candidate"
+        elif n_ambiguous:
+            reason = ("no floor–wall boundary candidate is unambiguous (without a top edge "
+                      "above it, a line near the image's bottom may be a baseboard's top "
+                      "whose foot is out of view)")
+        else:
+            reason = ("no floor–wall boundary candidate has a wall above it (floor "
+                      "texture on both sides)")
+        return _fail(reason, t0, len(cands))
+    # confidence: quality times the separation from the strongest other wall
+    for i, c in enumerate(scored):
+        others = [o["evidence"] for j, o in enumerate(scored) if j != i
+                  and not _same_wall(c, o, view, p) and not _same_wall(o, c, view, p)]
+        e2 = max(others) if others else 0.0
+        c["confidence"] = float(c["quality"] * (1.0 - 0.5 * min(1.0, e2 / c["evidence"])))
+        c["reason"] = "boundary + baseboard" if c["top"] is not None else "boundary only"
+    return view, band, thr, cands, scored
 
-    # 4. refinement: sub-pixel ridge points, robust line fits
+
+def _as_hypothesis(view, c, p: "WallParams") -> WallHypothesis:
+    b = c["bottom"]
+    depth = p.baseboard_depth if c["top"] is not None else 0.0
+    s0, s1 = sorted((b["s0"], b["s1"]))
+    pose, dist = _wall_pose(view, c["phi"], c["rho"], depth, s0, s1)
+    return WallHypothesis(pose=pose, distance=dist, confidence=c["confidence"],
+                          quality=c["quality"], evidence=c["evidence"], reason=c["reason"],
+                          terms=dict(c["terms"]))
+
+
+def detect_walls(image, camera: Camera, camera_in_base: Pose, *,
+                 params: "WallParams | None" = None) -> list:
+    """All wall hypotheses in ``image``, best first (empty when there is none).
+
+    The first is the wall :func:`detect_wall` refines and returns; the others have the
+    pose of their candidate line (see :class:`WallHypothesis`).  Same arguments as
+    :func:`detect_wall`.
+    """
+    t0 = time.perf_counter()
+    out = _hypotheses(image, camera, camera_in_base, params or WallParams(), t0)
+    if isinstance(out, WallResult):
+        return []
+    view, _, _, _, scored = out
+    return [_as_hypothesis(view, c, params or WallParams()) for c in scored]
+
+
+def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
+                params: "WallParams | None" = None) -> WallResult:
+    """Detect the wall whose floor–wall boundary is seen in ``image``.
+
+    Parameters
+    ----------
+    image : ndarray
+        Gray or BGR image (8/16-bit or float in [0, 1]) of ``camera``'s size.
+    camera : Camera
+        Intrinsics (distortion is handled: lines are fitted on the undistorted plane).
+    camera_in_base : Pose
+        Pose of camera_optical_frame in base_link; the floor is base_link's z = 0.
+    params : WallParams, optional
+
+    Returns
+    -------
+    WallResult
+        Truthy with the best wall hypothesis's pose in base_link (refined), its
+        ``confidence``, ``reason`` ("boundary only" / "boundary + baseboard") and the
+        other hypotheses as ``alternatives``; falsy with a ``reason`` when the floor is
+        not in view or no floor line below the horizon qualifies.  Never raises for an
+        image without a wall; raises :class:`~bpcsp.errors.InputError` for malformed
+        input.
+    """
+    t0 = time.perf_counter()
+    p = params or WallParams()
+    out = _hypotheses(image, camera, camera_in_base, p, t0)
+    if isinstance(out, WallResult):
+        return out
+    view, band, thr, cands, scored = out
+    best = scored[0]
+
+    # refinement: sub-pixel ridge points, robust line fits
     phi, rho = best["phi"], best["rho"]
     b, t = best["bottom"], best["top"]
     s0, s1 = sorted((b["s0"], b["s1"]))
-    h = t["h"] if t is not None else 0.5 * (p.min_baseboard_height + p.max_baseboard_height)
+    h = t["h"] if t is not None else float("nan")
     f = 0.5 * (camera.fx + camera.fy)
     half, floor_half = p.search_px, 2 * p.search_px
-    sig = np.full(3, np.nan)
+    sig = np.full(2, np.nan)
     rms, n_in = float("nan"), 0
     bot_px = top_px = np.zeros((0, 2))
-    for _ in range(max(1, p.refine_iterations)):
-        bot_px = _ridge_points(view, grad, thr, phi, rho, 0.0, s0, s1, b["sign"], p, half,
+    n_rounds = max(1, p.refine_iterations)
+    for it in range(n_rounds):
+        bot_px = _ridge_points(view, band, thr, phi, rho, 0.0, s0, s1, b["sign"], p, half,
                                floor_most=True, floor_half=floor_half)
-        top_px = (_ridge_points(view, grad, thr, phi, rho, h, s0, s1, t["sign"], p,
-                                p.refine_search_px) if t is not None else np.zeros((0, 2)))
         if len(bot_px) < 10:
             break
-        bn = _undistort(camera, bot_px)
-        tn = _undistort(camera, top_px) if len(top_px) else np.zeros((0, 2))
-        x, sig, rms, n_in = _fit(view, np.array([phi, rho, h]), s0, s1, bn, tn, f, p)
-        if not np.all(np.isfinite(x)) or x[1] <= 0:
+        phi2, rho2, sig, rms, n_in = _fit_bottom(view, _undistort(camera, bot_px), f,
+                                                 p.loss_scale_px, phi, rho, s0, s1)
+        if not np.isfinite(phi2) or not np.isfinite(rho2) or rho2 <= 0:
             return _fail("the line fit did not converge", t0, len(cands))
-        phi, rho = float(x[0]), float(x[1])
-        if t is not None and len(tn) >= 5:
-            h = float(x[2])
+        phi, rho = phi2, rho2
         half = floor_half = p.refine_search_px
     if len(bot_px) < 10:
         return _fail("too few ridge points on the floor–wall boundary", t0, len(cands))
+    h_sig = float("nan")
+    if t is not None:
+        # the top edge's height on the refined plane (the plane from the bottom alone)
+        for _ in range(2):
+            top_px = _ridge_points(view, band, thr, phi, rho, h, s0, s1, t["sign"], p,
+                                   p.refine_search_px)
+            if len(top_px) < 5:
+                break
+            h, h_sig = _fit_height(view, top_px, phi, rho, h, p.loss_scale_px, p)
 
+    depth = p.baseboard_depth if t is not None else 0.0
+    pose, dist = _wall_pose(view, phi, rho, depth, s0, s1)
     n = np.array([np.cos(phi), np.sin(phi)])
-    u = np.array([-n[1], n[0]])
-    dist = rho + p.baseboard_depth
-    # origin along the wall: below where the optical axis meets the wall plane,
-    # clamped to the seen extent
-    axis = view.R[:, 2]
-    denom = float(n @ axis[:2])
-    if denom < -1e-9:
-        hit = view.c2 + (dist / -denom) * axis[:2]
-        s_org = float(np.clip((hit - (view.c2 - dist * n)) @ u, s0, s1))
-    else:
-        s_org = 0.5 * (s0 + s1)
-    origin = np.append(view.c2 - dist * n + s_org * u, 0.0)
-    pose = Pose.from_euler(origin, yaw=float(np.arctan2(n[1], n[0])))
     ends = _line_points(view, phi, rho, np.array([s0, s1]), 0.0)
-    ends_wall = ends - np.append(p.baseboard_depth * n, 0.0)
+    ends_wall = ends - np.append(depth * n, 0.0)
     top_line = view.project(_line_points(view, phi, rho, np.array([s0, s1]), h)) \
         if t is not None else None
     # resolution limit: where the baseboard's face is only a few pixels wide in the
@@ -974,18 +1329,20 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     dist_sigma = float(sig[1])
     if t is not None:
         ss = np.linspace(s0, s1, 16)
-        ub = view.project(_line_points(view, phi, rho, ss, 0.0))
+        ub, nb = _image_of(view, phi, rho, ss, 0.0)
         ut = view.project(_line_points(view, phi, rho, ss, h))
-        d = np.gradient(ub, axis=0)
-        nb = np.stack([-d[:, 1], d[:, 0]], 1) / np.maximum(
-            np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
         face_px = float(np.nanmedian(np.abs(np.sum((ut - ub) * nb, 1))))
         if face_px < p.merge_px:
             merged = True
             ambiguity = rho * h / max(view.C[2] - h, 1e-6)
             dist_sigma = float(np.hypot(dist_sigma, 0.5 * ambiguity))
+    own = WallHypothesis(pose=pose, distance=dist, confidence=best["confidence"],
+                         quality=best["quality"], evidence=best["evidence"],
+                         reason=best["reason"], terms=dict(best["terms"]))
+    alts = tuple(_as_hypothesis(view, c, p) for c in scored[1:])
     return WallResult(
-        pose=pose, score=float(best["score"]), reason="", distance=float(dist),
+        pose=pose, score=float(best["score"]), reason=best["reason"],
+        confidence=float(best["confidence"]), alternatives=alts, distance=float(dist),
         baseboard_height=float(h) if t is not None else float("nan"),
         bottom_line_px=view.project(ends), top_line_px=top_line, extent_base=ends_wall,
         yaw_sigma=float(sig[0]), distance_sigma=dist_sigma, rms_px=rms,
@@ -994,150 +1351,10 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
         details=dict(n_verified=len(scored), threshold=thr, n_inliers=n_in,
                      bottom_fraction=b["frac"], top_fraction=t["frac"] if t else 0.0,
                      top_eligible=t["eligible"] if t else 0.0, face_px=face_px,
-                     merged=merged))
-
-
-def _undistort(camera: Camera, px: np.ndarray) -> np.ndarray:
-    r = camera.rays(px)
-    return r[:, :2] / r[:, 2:3]
-
-
-# --- evaluation ------------------------------------------------------------------------
-def wall_errors(estimate: Pose, truth: Pose, camera_in_base: Pose) -> tuple[float, float]:
-    """(yaw error in radians, distance error in metres) between two wall planes.
-
-    The yaw error is the angle between the two horizontal normals; the distance error is
-    the difference of the horizontal distances from the camera centre to the planes.
-    The origins' positions along the wall do not enter.
-    """
-    c = np.array(camera_in_base.xyz[:2])
-    out = []
-    for w in (estimate, truth):
-        nx = w.rotation.as_matrix()[:2, 0]
-        nx = nx / np.linalg.norm(nx)
-        out.append((nx, float(nx @ (c - np.array(w.xyz[:2])))))
-    (n1, d1), (n2, d2) = out
-    ang = float(np.arccos(np.clip(n1 @ n2, -1.0, 1.0)))
-    return ang, abs(d1 - d2)
-
-
-def measure(manifest_path, *, params: WallParams | None = None, yaw_tol_deg: float = 1.0,
-            dist_tol_m: float = 0.02, out=None, verbose: bool = False) -> dict:
-    """Run :func:`detect_wall` over a synthesized data set and print the accuracy.
-
-    Parameters
-    ----------
-    manifest_path : path
-        ``manifest.jsonl`` written by :func:`bpcsp.synth.write_dataset`, or its folder.
-    params : WallParams, optional
-    yaw_tol_deg, dist_tol_m : float
-        A wall is correct when its yaw and plane distance are within these.
-    out : file, optional
-        Where to print (stdout).  ``verbose`` prints one line per image.
-
-    Returns
-    -------
-    dict
-        ``n, n_found, n_ok, fraction`` overall, ``per_angle`` {angle: same},
-        ``median_yaw_deg, median_dist_m`` (over detections) and ``rows`` per image.
-    """
-    from .io import read_camera_info, read_image
-
-    out = out or sys.stdout
-    path = Path(manifest_path)
-    if path.is_dir():
-        path = path / "manifest.jsonl"
-    if not path.is_file():
-        raise InputError("no such manifest", source=str(path))
-    root = path.parent
-    cams: dict = {}
-    rows = []
-    for line in path.read_text().splitlines():
-        if not line.strip():
-            continue
-        m = json.loads(line)
-        gt = json.loads((root / m["ground_truth"]).read_text())
-        if not gt.get("baseboard_visible", True) or "wall" not in gt:
-            continue
-        ci = m.get("camera_info", gt.get("camera_info"))
-        if ci not in cams:
-            cams[ci] = read_camera_info(root / ci)
-        cam = cams[ci]
-        cp = gt["camera_pose"]
-        cam_pose = Pose(cp["xyz"], cp["quat_xyzw"])
-        truth = Pose(gt["wall"]["xyz"], gt["wall"]["quat_xyzw"])
-        res = detect_wall(read_image(root / m["image"]), cam, cam_pose, params=params)
-        row = dict(image=m["image"], scenario=m.get("scenario"), angle=m.get("angle_deg"),
-                   distance=m.get("distance_m"), found=bool(res), reason=res.reason,
-                   ms=res.timing_ms)
-        if res:
-            ang, dd = wall_errors(res.pose, truth, cam_pose)
-            row.update(yaw_deg=float(np.degrees(ang)), dist_m=dd,
-                       ok=bool(np.degrees(ang) <= yaw_tol_deg and dd <= dist_tol_m),
-                       height=res.baseboard_height)
-        else:
-            row.update(yaw_deg=float("nan"), dist_m=float("nan"), ok=False)
-        rows.append(row)
-        if verbose:
-            print(f"{row['image']:45s} {'ok ' if row['ok'] else 'BAD'} "
-                  f"yaw {row['yaw_deg']:6.3f}° dist {100 * row['dist_m']:6.2f} cm "
-                  f"{row['ms']:5.1f} ms {row['reason']}", file=out)
-
-    def summary(sel):
-        n = len(sel)
-        found = [r for r in sel if r["found"]]
-        ok = sum(r["ok"] for r in sel)
-        return dict(n=n, n_found=len(found), n_ok=int(ok), fraction=ok / n if n else float("nan"),
-                    median_yaw_deg=float(np.median([r["yaw_deg"] for r in found])) if found
-                    else float("nan"),
-                    median_dist_m=float(np.median([r["dist_m"] for r in found])) if found
-                    else float("nan"))
-
-    result = summary(rows)
-    result["per_angle"] = {a: summary([r for r in rows if r["angle"] == a])
-                           for a in sorted({r["angle"] for r in rows})}
-    result["per_scenario"] = {s: summary([r for r in rows if r["scenario"] == s])
-                              for s in sorted({str(r["scenario"]) for r in rows})}
-    result["median_ms"] = float(np.median([r["ms"] for r in rows])) if rows else float("nan")
-    result["rows"] = rows
-
-    def fmt(name, s):
-        return (f"{name:>14s}: {s['n_ok']:3d}/{s['n']:3d} within {dist_tol_m * 100:g} cm and "
-                f"{yaw_tol_deg:g}° ({100 * s['fraction']:5.1f} %), found {s['n_found']:3d}, "
-                f"median |yaw| {s['median_yaw_deg']:.3f}°, median |dist| "
-                f"{100 * s['median_dist_m']:.2f} cm")
-
-    print(fmt("all", result), file=out)
-    for a, s in result["per_angle"].items():
-        print(fmt(f"angle {a:g}°", s), file=out)
-    for sc, s in result["per_scenario"].items():
-        print(fmt(sc, s), file=out)
-    print(f"{'median time':>14s}: {result['median_ms']:.1f} ms per image", file=out)
-    failed = [r for r in rows if not r["ok"]]
-    for r in failed:
-        print(f"  miss {r['image']}: " + (r["reason"] if not r["found"] else
-              f"yaw {r['yaw_deg']:.3f}°, dist {100 * r['dist_m']:.2f} cm"), file=out)
-    return result
-
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m bpcsp.wall",
-                                 description="Wall detection from the floor–baseboard line.")
-    ap.add_argument("--measure", metavar="DIR", required=True,
-                    help="data set folder (or manifest.jsonl) from bpcsp.synth.write_dataset")
-    ap.add_argument("--verbose", "-v", action="store_true", help="one line per image")
-    ap.add_argument("--baseboard-depth", type=float, default=None,
-                    help="baseboard protrusion in metres (default 0.015)")
-    args = ap.parse_args(argv)
-    params = WallParams() if args.baseboard_depth is None else \
-        replace(WallParams(), baseboard_depth=args.baseboard_depth)
-    try:
-        measure(args.measure, params=params, verbose=args.verbose)
-    except InputError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    return 0
+                     merged=merged, height_sigma=h_sig, band_rows=(band.y0, band.y1),
+                     hypothesis=own))
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    from .evaluate._wall_measure import main as _main
+    sys.exit(_main())

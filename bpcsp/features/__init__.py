@@ -2,6 +2,7 @@
 
 from ._edges import (EdgeParams, OrientedEdges, edges_from_projection, extract_oriented_edges,
                      gradient_magnitude, refine_segments)
+from ._sampling import sample_image
 
 __all__ = ["OrientedEdges", "EdgeParams", "extract_oriented_edges", "edges_from_projection",
-           "gradient_magnitude", "refine_segments"]
+           "gradient_magnitude", "refine_segments", "sample_image"]

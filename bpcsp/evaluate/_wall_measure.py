@@ -1,0 +1,194 @@
+"""Accuracy of the wall detector on a synthesized data set (``python -m bpcsp.wall --measure``).
+
+:func:`measure` runs :func:`bpcsp.wall.detect_wall` over a data set written by
+:func:`bpcsp.synth.write_dataset` and prints the fraction of images (with the floor–wall
+boundary in view) whose wall plane is within 2 cm and 1° of the renderer's, per angle
+and per scenario, and how many images *without* a wall in view got one anyway.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..geometry import Pose
+
+__all__ = ["wall_errors", "measure", "main", "boundary_in_view"]
+
+
+def wall_errors(estimate: Pose, truth: Pose, camera_in_base: Pose) -> tuple[float, float]:
+    """(yaw error in radians, distance error in metres) between two wall planes.
+
+    The yaw error is the angle between the two horizontal normals; the distance error is
+    the difference of the horizontal distances from the camera centre to the planes.
+    The origins' positions along the wall do not enter.
+    """
+    c = np.array(camera_in_base.xyz[:2])
+    out = []
+    for w in (estimate, truth):
+        nx = w.rotation.as_matrix()[:2, 0]
+        nx = nx / np.linalg.norm(nx)
+        out.append((nx, float(nx @ (c - np.array(w.xyz[:2])))))
+    (n1, d1), (n2, d2) = out
+    ang = float(np.arccos(np.clip(n1 @ n2, -1.0, 1.0)))
+    return ang, abs(d1 - d2)
+
+
+def boundary_in_view(gt: dict) -> bool:
+    """Whether a ground-truth record has a wall whose floor line is in view.
+
+    Reads ``boundary_visible`` when the renderer writes it, else ``baseboard_visible``
+    (the protocol's renderer: the baseboard stands on the floor line)."""
+    if "wall" not in gt:
+        return False
+    return bool(gt.get("boundary_visible", gt.get("baseboard_visible", True)))
+
+
+def measure(manifest_path, *, params=None, yaw_tol_deg: float = 1.0,
+            dist_tol_m: float = 0.02, out=None, verbose: bool = False) -> dict:
+    """Run :func:`~bpcsp.wall.detect_wall` over a synthesized data set and print the accuracy.
+
+    Parameters
+    ----------
+    manifest_path : path
+        ``manifest.jsonl`` written by :func:`bpcsp.synth.write_dataset`, or its folder.
+    params : WallParams, optional
+    yaw_tol_deg, dist_tol_m : float
+        A wall is correct when its yaw and plane distance are within these.
+    out : file, optional
+        Where to print (stdout).  ``verbose`` prints one line per image.
+
+    Returns
+    -------
+    dict
+        ``n, n_found, n_ok, fraction`` overall (images with the boundary in view),
+        ``per_angle`` and ``per_scenario`` {key: same}, ``median_yaw_deg,
+        median_dist_m`` (over detections), ``median_ms``, ``no_wall`` (``n`` images
+        without a wall in view, ``n_false`` of them with a wall reported) and ``rows``.
+    """
+    from ..io import read_camera_info, read_image
+    from ..wall import detect_wall
+
+    out = out or sys.stdout
+    path = Path(manifest_path)
+    if path.is_dir():
+        path = path / "manifest.jsonl"
+    if not path.is_file():
+        raise InputError("no such manifest", source=str(path))
+    root = path.parent
+    cams: dict = {}
+    rows, empty = [], []
+    for line in path.read_text().splitlines():
+        if not line.strip():
+            continue
+        m = json.loads(line)
+        gt = json.loads((root / m["ground_truth"]).read_text())
+        ci = m.get("camera_info", gt.get("camera_info"))
+        if ci not in cams:
+            cams[ci] = read_camera_info(root / ci)
+        cam = cams[ci]
+        cp = gt["camera_pose"]
+        cam_pose = Pose(cp["xyz"], cp["quat_xyzw"])
+        has_wall = boundary_in_view(gt)
+        if not has_wall and "wall" in gt:
+            continue          # a wall, but its foot out of view: neither kind
+        res = detect_wall(read_image(root / m["image"]), cam, cam_pose, params=params)
+        row = dict(image=m["image"], scenario=m.get("scenario"), angle=m.get("angle_deg"),
+                   distance=m.get("distance_m"), found=bool(res), reason=res.reason,
+                   ms=res.timing_ms, confidence=float(res.confidence))
+        if not has_wall:
+            empty.append(row)
+            if verbose:
+                print(f"{row['image']:45s} {'FALSE WALL' if res else 'no wall ok'} "
+                      f"{row['ms']:5.1f} ms {row['reason']}", file=out)
+            continue
+        truth = Pose(gt["wall"]["xyz"], gt["wall"]["quat_xyzw"])
+        if res:
+            ang, dd = wall_errors(res.pose, truth, cam_pose)
+            row.update(yaw_deg=float(np.degrees(ang)), dist_m=dd,
+                       ok=bool(np.degrees(ang) <= yaw_tol_deg and dd <= dist_tol_m),
+                       height=res.baseboard_height)
+        else:
+            row.update(yaw_deg=float("nan"), dist_m=float("nan"), ok=False)
+        rows.append(row)
+        if verbose:
+            print(f"{row['image']:45s} {'ok ' if row['ok'] else 'BAD'} "
+                  f"yaw {row['yaw_deg']:6.3f}° dist {100 * row['dist_m']:6.2f} cm "
+                  f"conf {row['confidence']:.2f} {row['ms']:5.1f} ms {row['reason']}", file=out)
+
+    def summary(sel):
+        n = len(sel)
+        found = [r for r in sel if r["found"]]
+        ok = sum(r["ok"] for r in sel)
+        return dict(n=n, n_found=len(found), n_ok=int(ok), fraction=ok / n if n else float("nan"),
+                    median_yaw_deg=float(np.median([r["yaw_deg"] for r in found])) if found
+                    else float("nan"),
+                    median_dist_m=float(np.median([r["dist_m"] for r in found])) if found
+                    else float("nan"))
+
+    result = summary(rows)
+    result["per_angle"] = {a: summary([r for r in rows if r["angle"] == a])
+                           for a in sorted({r["angle"] for r in rows if r["angle"] is not None})}
+    result["per_scenario"] = {s: summary([r for r in rows if r["scenario"] == s])
+                              for s in sorted({str(r["scenario"]) for r in rows})}
+    times = [r["ms"] for r in rows + empty]
+    result["median_ms"] = float(np.median(times)) if times else float("nan")
+    result["no_wall"] = dict(n=len(empty), n_false=sum(r["found"] for r in empty))
+    result["rows"] = rows
+
+    def fmt(name, s):
+        return (f"{name:>14s}: {s['n_ok']:3d}/{s['n']:3d} within {dist_tol_m * 100:g} cm and "
+                f"{yaw_tol_deg:g}° ({100 * s['fraction']:5.1f} %), found {s['n_found']:3d}, "
+                f"median |yaw| {s['median_yaw_deg']:.3f}°, median |dist| "
+                f"{100 * s['median_dist_m']:.2f} cm")
+
+    print(fmt("all", result), file=out)
+    for a, s in result["per_angle"].items():
+        print(fmt(f"angle {a:g}°", s), file=out)
+    for sc, s in result["per_scenario"].items():
+        print(fmt(sc, s), file=out)
+    if empty:
+        print(f"{'no wall':>14s}: {result['no_wall']['n_false']:3d}/{len(empty):3d} images "
+              f"without a wall in view got one", file=out)
+    print(f"{'median time':>14s}: {result['median_ms']:.1f} ms per image", file=out)
+    for r in rows:
+        if not r["ok"]:
+            print(f"  miss {r['image']}: " + (r["reason"] if not r["found"] else
+                  f"yaw {r['yaw_deg']:.3f}°, dist {100 * r['dist_m']:.2f} cm"), file=out)
+    for r in empty:
+        if r["found"]:
+            print(f"  false wall {r['image']}: {r['reason']}", file=out)
+    return result
+
+
+def main(argv=None) -> int:
+    """``python -m bpcsp.wall --measure DIR``: print the wall detector's accuracy."""
+    from ..wall import WallParams
+
+    ap = argparse.ArgumentParser(prog="python -m bpcsp.wall",
+                                 description="Accuracy of the wall detector on a data set.")
+    ap.add_argument("--measure", metavar="DIR", required=True,
+                    help="data set folder (or manifest.jsonl) from bpcsp.synth.write_dataset")
+    ap.add_argument("--verbose", "-v", action="store_true", help="one line per image")
+    ap.add_argument("--baseboard-depth", type=float, default=None,
+                    help="baseboard protrusion in metres (default 0.015)")
+    ap.add_argument("--no-baseboard", action="store_true",
+                    help="ignore the baseboard's top edge (boundary-only evidence)")
+    args = ap.parse_args(argv)
+    try:
+        params = WallParams()
+        if args.baseboard_depth is not None:
+            params = replace(params, baseboard_depth=args.baseboard_depth)
+        if args.no_baseboard:
+            params = replace(params, use_top_edge=False)
+        measure(args.measure, params=params, verbose=args.verbose)
+    except InputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
