@@ -137,7 +137,7 @@ class WallParams:
         Edges within this distance (px) of a seed's image line and this angle are one
         candidate line (2 px, 3°).
     max_candidates : int
-        Candidate lines sensed, longest first (16).
+        Candidate lines sensed, longest first (12).
     max_verify : int
         Candidates with the best-supported bottom lines that get the top-edge
         verification (6).
@@ -216,7 +216,7 @@ class WallParams:
     min_edge_px: float = 15.0
     collinear_px: float = 2.0
     collinear_deg: float = 3.0
-    max_candidates: int = 16
+    max_candidates: int = 12
     max_verify: int = 6
     blur_sigma: float = 1.0
     min_gradient: float = 1.0
@@ -485,19 +485,22 @@ class _Band:
     def __init__(self, gray: np.ndarray, y0: int, y1: int, sigma: float):
         self.y0, self.y1 = y0, y1
         self.gray = gray[y0:y1]
-        f = self.gray.astype(np.float32)
+        g = self.gray
         if sigma > 0:
-            f = cv2.GaussianBlur(f, (0, 0), sigma)
+            # 8-bit blur (fixed point, 4x less memory traffic than float); the Sobel of
+            # it in float keeps the sub-gray-level slopes the ridge fit needs
+            g = cv2.GaussianBlur(g, (0, 0), sigma) if g.dtype == np.uint8 else \
+                cv2.GaussianBlur(g.astype(np.float32), (0, 0), sigma)
         # scale=1/8 inside Sobel (a power of two: the same values as dividing after)
-        gx = cv2.Sobel(f, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
-        gy = cv2.Sobel(f, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
-        self.img = cv2.merge([gx, gy, f])
+        gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
+        gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
+        self.img = cv2.merge([gx, gy, g.astype(np.float32)])
         # robust noise level: median gradient magnitude on a 1/16 subsample
         mag = cv2.magnitude(gx[::4, ::4].copy(), gy[::4, ::4].copy())
-        self.noise = float(np.median(mag))
         # the sensor's own share: in plain regions (a wall) the magnitude of Gaussian
         # noise is Rayleigh, whose median is 2.5x its 10th percentile
-        self.sensor = 2.5 * float(np.percentile(mag, 10))
+        p10, p50 = np.percentile(mag, [10, 50])
+        self.noise, self.sensor = float(p50), 2.5 * float(p10)
 
     def sample(self, xy: np.ndarray) -> np.ndarray:
         """(..., 3) [gx, gy, intensity] at full-image pixels ``xy`` (..., 2); 0 outside."""
@@ -515,7 +518,7 @@ def _band_rows(view: _View, p: "WallParams"):
     """(y0, y1) image rows that can show the floor within ``max_range`` or a baseboard
     on it, or None when no floor is in view."""
     cam = view.camera
-    step = 8.0
+    step = 16.0
     gx, gy = np.meshgrid(np.arange(0.0, cam.width + step - 1, step).clip(0, cam.width - 1),
                          np.arange(0.0, cam.height + step - 1, step).clip(0, cam.height - 1))
     xy, ok = view.floor_points(np.stack([gx, gy], -1), p.max_range)
@@ -587,7 +590,7 @@ def _candidates(p1, p2, L, view: _View, p: "WallParams"):
         # members: both endpoints near the seed's image line, similar angle
         nrm = np.array([-u[i, 1], u[i, 0]])
         ref = p1[i]
-        for _ in range(2):
+        for _ in range(1):
             e1 = (p1 - ref) @ nrm
             e2 = (p2 - ref) @ nrm
             da = np.abs(ang - ang[i])
@@ -723,23 +726,20 @@ def _sense_bottoms(view, band, thr, cands, p: "WallParams"):
     Returns one dict per candidate (gradient ``sign``, supported run ``s0``..``s1``
     along the line, ``n_sup`` supported length in px, ``frac`` of the run, ``run_px``,
     ``visible_px``, ``step_ratio``) or None."""
-    step = 2.0                                            # px between samples
+    step = 3.0                                            # px between samples
     phi = np.array([c[0] for c in cands])
     rho = np.array([c[1] for c in cands])
-    st = _visible_stretches(view, phi, rho, 0.0, p.max_range, n_coarse=400)
+    st = _visible_stretches(view, phi, rho, 0.0, p.max_range, n_coarse=240)
     s, ids = _resample(st, step)
-    out = [None] * len(cands)
     if s.size == 0:
-        return out
+        return [None] * len(cands)
     uv, nrm = _image_of(view, phi[ids], rho[ids], s, 0.0)
     good = np.isfinite(uv).all(1)
     s, ids, uv, nrm = s[good], ids[good], uv[good], nrm[good]
     reach = int(np.ceil(p.search_px))
-    offs = np.arange(-(reach + 5), reach + 6, 1.0)          # gradient ±reach, intensity ±5
+    offs = np.arange(-reach, reach + 1, 1.0)
     pts = uv[:, None, :] + offs[None, :, None] * nrm[:, None, :]
-    a, m, inten = band.aligned(pts, np.broadcast_to(nrm[:, None, :], pts.shape))
-    win = slice(5, 5 + 2 * reach + 1)
-    a_w, m_w = a[:, win], m[:, win]
+    a_w, m_w, _ = band.aligned(pts, np.broadcast_to(nrm[:, None, :], pts.shape))
     cos_al = np.cos(np.radians(p.alignment_deg))
     rows = np.arange(len(a_w))
     per_sign = []
@@ -751,31 +751,48 @@ def _sense_bottoms(view, band, thr, cands, p: "WallParams"):
         i0, i1, cnt = _group_runs(sup, ids, len(cands), int(round(p.gap_px / step)))
         per_sign.append((sign, k, val, sup, i0, i1, cnt))
     counts = np.bincount(ids, minlength=len(cands))
-    for c in range(len(cands)):
-        best = max(per_sign, key=lambda ps: ps[6][c])      # the first sign on ties
-        sign, k, val, sup, i0, i1, cnt = best
-        if cnt[c] == 0:
-            continue
+    cnt_both = np.stack([per_sign[0][6], per_sign[1][6]])
+    which = np.argmax(cnt_both, 0)                          # the first sign on ties
+    out = [None] * len(cands)
+    probes, owners = [], []
+    for c in np.flatnonzero(cnt_both.max(0) > 0):
+        sign, k, val, sup, i0, i1, cnt = per_sign[which[c]]
         i0, i1 = int(i0[c]), int(i1[c])
         n_sup = float(step * cnt[c])
         run_px = float(step * (i1 - i0 + 1))
-        # a step edge (floor | baseboard) and not a thin line (a seam, a grout line, a
-        # cable): the mean intensity differs across it by several times its gradient
+        b = dict(sign=sign, n_sup=n_sup, frac=n_sup / run_px, s0=float(s[i0]),
+                 s1=float(s[i1]), run_px=run_px, visible_px=float(step * counts[c]))
+        out[c] = b
+        if run_px < p.min_run_px or b["frac"] < p.min_bottom_fraction \
+                or abs(b["s1"] - b["s0"]) < p.min_run_m:
+            b["step_ratio"] = 0.0
+            continue
         idx = np.flatnonzero(sup[i0:i1 + 1]) + i0
-        kk = k[idx] + 5
-        side = inten[idx[:, None], kk[:, None] + np.array([3, 4, 5])].mean(1)
-        other = inten[idx[:, None], kk[:, None] - np.array([3, 4, 5])].mean(1)
-        step_ratio = float(abs(np.median(side - other)) / max(np.median(val[idx]), 1e-9))
-        out[c] = dict(sign=sign, n_sup=n_sup, frac=n_sup / run_px, s0=float(s[i0]),
-                      s1=float(s[i1]), run_px=run_px, visible_px=float(step * counts[c]),
-                      step_ratio=step_ratio)
+        idx = idx[np.linspace(0, len(idx) - 1, min(len(idx), 40)).astype(int)]
+        probes.append((idx, uv[idx] + offs[k[idx], None] * nrm[idx], val[idx]))
+        owners.append(c)
+    if probes:
+        # a step edge (floor | baseboard) and not a thin line (a seam, a grout line, a
+        # cable): the mean intensity 3–5 px either side of the peak differs by several
+        # times its gradient; one remap for all candidates that got this far
+        band_off = np.array([3.0, 4.0, 5.0, -3.0, -4.0, -5.0])
+        centre = np.concatenate([pr[1] for pr in probes])
+        nn = np.concatenate([nrm[pr[0]] for pr in probes])
+        inten = band.sample(centre[:, None, :] + band_off[None, :, None] * nn[:, None, :])[..., 2]
+        step_i = inten[:, :3].mean(1) - inten[:, 3:].mean(1)
+        start = 0
+        for c, pr in zip(owners, probes):
+            n = len(pr[0])
+            sl = step_i[start:start + n]
+            out[c]["step_ratio"] = float(abs(np.median(sl)) / max(np.median(pr[2]), 1e-9))
+            start += n
     return out
 
 
 def _sense_top(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
     """Vote over baseboard heights on the extent [s0, s1] of the floor line (phi, rho).
 
-    Each of up to 40 samples along the extent votes for the heights h at which the
+    Each of up to 24 samples along the extent votes for the heights h at which the
     image has a ridge of the gradient across the hypothesised top line (within 1 px, one
     sign): a local maximum along h, not the flank of the bottom edge or of another
     blurred edge.  Heights whose line lies closer than ``min_separation_px`` to the
@@ -783,19 +800,24 @@ def _sense_top(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
     the largest fraction of votes wins; ``ok`` when it reaches ``min_top_fraction``.
     Returns a dict (``h, ok, frac, sign, eligible``) or None if the line cannot be
     primed."""
-    n_s = int(np.clip(abs(s1 - s0) / 0.01, 30, 40))
+    n_s = int(np.clip(abs(s1 - s0) / 0.01, 16, 24))
     s = np.linspace(s0, s1, n_s)
     h_hi = p.max_baseboard_height
-    # step in h so that the line moves <= 1 px per step where it moves fastest
-    probe = view.project(_line_points(view, phi, rho, s, np.array([[0.5 * h_hi],
-                                                                    [0.5 * h_hi + 1e-3]])))
-    _, nrm_mid = _image_of(view, phi, rho, s, 0.5 * h_hi)
-    rate = np.abs(np.sum((probe[1] - probe[0]) * nrm_mid, -1)) / 1e-3        # px per metre
+    cam = view.camera
+    # the line at height h is the floor line's points moved up: in the camera frame
+    # q(h) = q(0) + h * (base z in the camera frame); one projection for all heights
+    q0 = view.to_cam(_line_points(view, phi, rho, s, 0.0))                      # (S, 3)
+    ez = view.R[2]                                                             # base z
+    probe = cam.project_points(np.stack([q0 + 0.5 * h_hi * ez, q0 + (0.5 * h_hi + 1e-3) * ez]))
+    _, nrm0 = _image_of(view, phi, rho, s, 0.0)
+    rate = np.abs(np.sum((probe[1] - probe[0]) * nrm0, -1)) / 1e-3            # px per metre
     if not np.all(np.isfinite(rate)) or rate.max() <= 0:
         return None
     dh = float(np.clip(1.0 / rate.max(), 5e-4, p.height_step))
     hs = np.arange(0.0, h_hi + 0.5 * dh, dh)
-    uv, nrm = _image_of(view, phi, rho, s[None, :], hs[:, None])              # (H, S, 2)
+    uv = cam.project_points(q0[None, :, :] + hs[:, None, None] * ez)           # (H, S, 2)
+    # the top line runs nearly parallel to the bottom one in the image: its normals
+    nrm = np.broadcast_to(nrm0[None], uv.shape)
     finite = np.isfinite(uv).all(-1) & np.isfinite(nrm).all(-1)
     uv = np.where(finite[..., None], uv, -10.0)
     nrm = np.where(finite[..., None], nrm, 0.0)
@@ -863,16 +885,18 @@ _OUTSIDE = -1e30      # gradient value of search offsets outside the allowed win
 
 
 def _ridge_points(view, band, thr, phi, rho, h, s0, s1, sign, p: "WallParams",
-                  half: float, floor_most: bool = False, floor_half: float | None = None):
+                  half: float, floor_most: bool = False, floor_half: float | None = None,
+                  spacing: float = 1.0, step: float = 0.25):
     """Sub-pixel ridge points (pixels) along the line (phi, rho, h) over [s0, s1].
 
-    At each ~1 px sample the signed gradient across the line is searched within
+    At samples ``spacing`` px apart the signed gradient across the line is searched
+    (at ``step`` px) within
     ±``half`` px; the peak is refined by a parabola.  With ``floor_most`` the window
     reaches ``floor_half`` px to the floor side and the peak taken is the significant
     local maximum nearest the floor (the floor–baseboard boundary, not the brighter
     chamfer above it when both are in the window)."""
-    st = _visible_stretches(view, phi, rho, h, p.max_range, s_range=(s0, s1), n_coarse=200)
-    s, _ = _resample(st, 1.0)
+    st = _visible_stretches(view, phi, rho, h, p.max_range, s_range=(s0, s1), n_coarse=64)
+    s, _ = _resample(st, spacing)
     if s.size == 0:
         return np.zeros((0, 2))
     uv, nrm = _image_of(view, phi, rho, s, h)
@@ -880,15 +904,23 @@ def _ridge_points(view, band, thr, phi, rho, h, s0, s1, sign, p: "WallParams",
     s, uv, nrm = s[good], uv[good], nrm[good]
     floor_half = half if floor_half is None else max(half, floor_half)
     reach = floor_half if floor_most else half
-    offs = np.arange(-reach, reach + 1e-9, 0.25)
+    if floor_most:
+        # which side of the line the floor is on (one side for the whole line: the
+        # floor lies toward the camera)
+        pick = np.linspace(0, len(s) - 1, 5).astype(int)
+        uvf = view.project(_line_points(view, phi, rho - 0.01, s[pick], h))
+        fs = np.sign(np.sum((uvf - uv[pick]) * nrm[pick], 1))
+        side = float(np.sign(np.median(fs))) or 1.0
+        lo, hi = (-half, floor_half) if side > 0 else (-floor_half, half)
+        offs = np.arange(lo - step, hi + step + 1e-9, step)
+    else:
+        offs = np.arange(-reach, reach + 1e-9, step)
     pts = uv[:, None, :] + offs[None, :, None] * nrm[:, None, :]
     a, m, _ = band.aligned(pts, np.broadcast_to(nrm[:, None, :], pts.shape))
     v = sign * a
     rows = np.arange(len(v))
     if floor_most:
-        uvf = view.project(_line_points(view, phi, rho - 0.01, s, h))
-        fs = np.sign(np.sum((uvf - uv) * nrm, 1))                       # floor side: +1/-1
-        toward_floor = fs[:, None] * offs[None, :]
+        toward_floor = np.broadcast_to(side * offs[None, :], v.shape)
         allowed = (toward_floor <= floor_half + 1e-9) & (-toward_floor <= half + 1e-9)
         v = np.where(allowed, v, _OUTSIDE)
         vmax = v.max(1)
@@ -950,7 +982,7 @@ def _floor_line_of(view, line) -> tuple[float, float] | None:
     return float(np.arctan2(n2[1], n2[0])), float(rho)
 
 
-def _fit_bottom(view, pts_n, f, c, phi0, rho0, s0, s1, iterations: int = 12):
+def _fit_bottom(view, pts_n, f, c, phi0, rho0, s0, s1, iterations: int = 8):
     """Robust (soft-L1) total-least-squares line through undistorted normalised points
     (the residual is f times the point-to-line distance), mapped to the floor line
     (phi, rho).  Returns (phi, rho, sigmas (2,), rms px of inliers, n inliers)."""
@@ -1291,8 +1323,11 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     bot_px = top_px = np.zeros((0, 2))
     n_rounds = max(1, p.refine_iterations)
     for it in range(n_rounds):
+        last = it == n_rounds - 1
+        # earlier rounds only move the line: sparser samples, coarser steps
         bot_px = _ridge_points(view, band, thr, phi, rho, 0.0, s0, s1, b["sign"], p, half,
-                               floor_most=True, floor_half=floor_half)
+                               floor_most=True, floor_half=floor_half,
+                               spacing=1.0 if last else 2.0, step=0.25 if last else 0.5)
         if len(bot_px) < 10:
             break
         phi2, rho2, sig, rms, n_in = _fit_bottom(view, _undistort(camera, bot_px), f,
@@ -1306,9 +1341,9 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     h_sig = float("nan")
     if t is not None:
         # the top edge's height on the refined plane (the plane from the bottom alone)
-        for _ in range(2):
+        for _ in range(1):
             top_px = _ridge_points(view, band, thr, phi, rho, h, s0, s1, t["sign"], p,
-                                   p.refine_search_px)
+                                   p.refine_search_px, spacing=2.0)
             if len(top_px) < 5:
                 break
             h, h_sig = _fit_height(view, top_px, phi, rho, h, p.loss_scale_px, p)
