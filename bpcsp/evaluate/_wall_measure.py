@@ -1,6 +1,6 @@
 """Accuracy of the wall detector on a synthesized data set (``python -m bpcsp.wall --measure``).
 
-:func:`measure` runs :func:`bpcsp.wall.detect_wall` over a data set written by
+:func:`measure` runs :func:`bpcsp.detectors.detect_wall` over a data set written by
 :func:`bpcsp.synth.write_dataset` and prints the fraction of images (with the floor–wall
 boundary in view) whose wall plane is within 2 cm and 1° of the renderer's, per angle
 and per scenario, and how many images *without* a wall in view got one anyway.
@@ -52,7 +52,7 @@ def boundary_in_view(gt: dict) -> bool:
 
 def measure(manifest_path, *, params=None, yaw_tol_deg: float = 1.0,
             dist_tol_m: float = 0.02, out=None, verbose: bool = False) -> dict:
-    """Run :func:`~bpcsp.wall.detect_wall` over a synthesized data set and print the accuracy.
+    """Run :func:`~bpcsp.detectors.detect_wall` over a synthesized data set and print the accuracy.
 
     Parameters
     ----------
@@ -73,7 +73,7 @@ def measure(manifest_path, *, params=None, yaw_tol_deg: float = 1.0,
         without a wall in view, ``n_false`` of them with a wall reported) and ``rows``.
     """
     from ..io import read_camera_info, read_image
-    from ..wall import detect_wall
+    from ..detectors.wall import detect_wall
 
     out = out or sys.stdout
     path = Path(manifest_path)
@@ -169,7 +169,7 @@ def measure(manifest_path, *, params=None, yaw_tol_deg: float = 1.0,
 
 def main(argv=None) -> int:
     """``python -m bpcsp.wall --measure DIR``: print the wall detector's accuracy."""
-    from ..wall import WallParams
+    from ..detectors.wall import WallParams
 
     ap = argparse.ArgumentParser(prog="python -m bpcsp.wall",
                                  description="Accuracy of the wall detector on a data set.")

@@ -104,17 +104,12 @@ class Camera:
         object.__setattr__(self, "_has_distortion", bool(np.any(self.dist != 0)))
 
     # construction -------------------------------------------------------------
-    @classmethod
-    def from_camera_info(cls, path) -> "Camera":
-        """Read a ROS ``camera_info`` YAML file (camera_calibration_parsers keys)."""
-        from ..io import read_camera_info
-
-        return read_camera_info(path)
-
-    def to_camera_info(self, path) -> None:
-        from ..io import write_camera_info
-
-        write_camera_info(self, path)
+    def check_image_size(self, image) -> None:
+        """Raise InputError unless ``image`` (an array, H x W [x C]) is this camera's size."""
+        h, w = np.shape(image)[:2]
+        if (w, h) != (self.width, self.height):
+            raise InputError(f"image is {w}x{h} but the camera file says "
+                             f"{self.width}x{self.height}", field="image")
 
     @classmethod
     def from_fov(cls, width: int, height: int, hfov_deg: float) -> "Camera":

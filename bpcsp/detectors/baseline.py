@@ -14,12 +14,11 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from .engine import (Detection, NoValidator, SenseResult, params_from_poses, poses_from_params,
+from ..engine import (Detection, NoValidator, SenseResult, params_from_poses, poses_from_params,
                      solve_upright)
-from .features import EdgeParams, OrientedEdges, gradient_magnitude, refine_segments
-from .geometry import Camera, Pose, PoseArray
-from .io import to_gray
-from .model import ObjectModel
+from ..features import EdgeParams, OrientedEdges, gradient_magnitude, refine_segments, to_gray
+from ..geometry import Camera, Pose, PoseArray
+from ..model import ObjectModel
 
 __all__ = ["BaselineParams", "detect_baseline", "order_corners"]
 
@@ -180,8 +179,7 @@ def detect_baseline(image, model: ObjectModel, camera: Camera, camera_in_base: P
         pose_b = pa[k]
         d = Detection(entity=entity, pose_base=pose_b, pose_cam=res.pose, score=1.0,
                       strength=1.0, corners_px=camera.project(model.points, res.pose),
-                      fitted_px=q, support=np.arange(4), backprojection=-1,
-                      bp_pose_base=pose_b)
+                      fitted_px=q, support=np.arange(4), backprojection=-1)
         if chk.ok[k]:
             dets.append(d)
         else:
