@@ -62,6 +62,8 @@ BENCH_TARGETS: tuple[dict, ...] = (
     {"id": "prime-2000", "what": "prime() of 2000 poses", "max_ratio": 10.0},
     {"id": "end-to-end", "what": "detect --batch per image (read, prime, sense, refine, write)",
      "max_ratio": 10.0},
+    {"id": "wall", "what": "detect_wall per frame (the wall detector, gray frame in)",
+     "max_ratio": 3.0},
 )
 
 FLOOR_DEFINITION = ("cv2.cvtColor(BGR->gray) + GaussianBlur(sigma=EdgeParams.blur_sigma) + "
@@ -107,6 +109,11 @@ _STAGE_WHY = {
     "setup": ("a new camera pose builds a Detector: SceneGraph, the pose space and its convex "
               "domain (cvxpy) and the sampler"),
     "write": "json.dumps of the output line and the file write",
+    "wall": ("detect_wall: the band's blur + Sobel (one 3-channel image), candidate edges on "
+             "the band downscaled 2x, then numpy over (candidates x samples x offsets) "
+             "arrays: the batched bottom line search, the top-edge height vote per "
+             "verified hypothesis, the ridge points and the TLS fit of the best; per-call "
+             "numpy overhead at these sizes"),
 }
 
 #: Functions that start each stage inside sense() (for the per-stage hot spots).
@@ -121,6 +128,7 @@ _STAGE_ROOTS = {
     "prime": ("prime",),
     "setup": ("detector_for",),
     "read": ("read_image",),
+    "wall": ("detect_wall",),
 }
 
 
@@ -489,7 +497,9 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
        has its own camera pose, so each primes), the line is written to a file.
     4. Ratios = median ms / median floor ms of the same run.
     """
+    from ..detectors import detect_wall
     from ..engine import prime, sense
+    from ..features import to_gray
     from ..search import BatchDetector
 
     sizes = [int(s) for s in sizes]
@@ -513,6 +523,9 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
                 primed[k, s] = prime(f.detector.target.model, f.camera, f.camera_in_base, smp)
         per = {(k, s): {"sense": [], "prime": [], "stages": [], "counts": []}
                for k in range(len(fr)) for s in sizes}
+        grays = [to_gray(f.image) for f in fr]
+        wall_ms: list[list] = [[] for _ in fr]
+        wall_found = [False] * len(fr)
         for rep in range(warmup + repeats):
             order = sizes[rep % len(sizes):] + sizes[:rep % len(sizes)]
             for k, f in enumerate(fr):
@@ -533,6 +546,15 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
                     rec["sense"].append((t2 - t1) * 1e3)
                     rec["stages"].append(dict(r.times_ms))
                     rec["counts"].append(dict(r.counts))
+                # the wall detector on the same frame, next to its own floor measurement
+                fl = floor_ms(f.image, edges)
+                t0 = time.perf_counter()
+                w = detect_wall(grays[k], f.camera, f.camera_in_base)
+                t1 = time.perf_counter()
+                if rep >= warmup:
+                    floors.append(fl)
+                    wall_ms[k].append((t1 - t0) * 1e3)
+                    wall_found[k] = bool(w)
         e2e = None
         if end_to_end:
             e2e_rows: list[list] = [[] for _ in fr]
@@ -597,6 +619,8 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
                 runner = BatchDetector("priming")
                 st = run_all(lambda k: runner.process(fr[k].line, base))
                 hot["end-to-end"] = {"stats": st, "calls": n_fr}
+            st = run_all(lambda k: detect_wall(grays[k], fr[k].camera, fr[k].camera_in_base))
+            hot["wall"] = {"stats": st, "calls": n_fr}
     floor_med = _median(floors)
     result: dict[str, Any] = {
         "schema": "bpcsp-bench/1",
@@ -652,6 +676,10 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
             "counts": {key: _median(v) for key, v in counts_all.items()},
         })
     result["sizes"] = size_rows
+    wall_med = _median([_median(v) for v in wall_ms if v])
+    result["wall"] = {"what": "detect_wall(gray, camera, camera_in_base) per frame",
+                      "median_ms": wall_med, "ratio": _ratio(wall_med, floor_med),
+                      "found": int(sum(wall_found)), "frames": len(fr)}
     if e2e is not None:
         comp = {}
         for key in ("total", "read", "setup", "prime", "sense", "write"):
@@ -739,6 +767,10 @@ def _targets(result: dict) -> list:
                 measured = r["prime"]["ratio"]
                 parts = {"prime": r["prime"]}
                 hk = hot.get("prime-2000")
+        elif t["id"] == "wall" and "wall" in result:
+            measured = result["wall"]["ratio"]
+            parts = {"wall": result["wall"]}
+            hk = hot.get("wall")
         elif t["id"] == "end-to-end" and "end_to_end" in result:
             c = result["end_to_end"]["components"]
             measured = c["total"]["ratio"]
@@ -830,6 +862,14 @@ def bench_markdown(result: dict) -> str:
             f"{v['label']} {_fmt(v['ratio'], '.1f')}" for v in e["stages"].values()))
         if e.get("errors"):
             out.append(f"errors: {e['errors']}")
+    if result.get("wall"):
+        w = result["wall"]
+        out.append("")
+        out.append("## wall detector, per frame, x floor")
+        out.append("")
+        out.append(f"`{w['what']}`: {_fmt(w['ratio'], '.1f')}x "
+                   f"({_fmt(w['median_ms'], '.1f')} ms), a wall found on {w['found']} of "
+                   f"{w['frames']} frames")
     if result.get("targets"):
         out.append("")
         out.append("## Targets (single process, one core)")
