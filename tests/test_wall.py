@@ -180,3 +180,112 @@ def test_measure_prints_the_fractions(tmp_path, rendered):
     assert summary["n"] == 2 and summary["n_ok"] == 2 and summary["fraction"] == 1.0
     assert "angle 0°" in text and "angle 45°" in text and "median" in text
     assert main(["--measure", str(tmp_path / "missing")]) == 2
+
+
+# --- walls from the boundary alone, hypotheses, seeded sweeps ---------------------------
+from _wall_scenes import VARIANTS, render_variant, wide_camera  # noqa: E402
+
+from bpcsp.detectors import WallHypothesis, detect_walls  # noqa: E402
+
+
+def _sweep_cases(n, seed, scenarios=("easy", "decoy", "low-contrast", "occlusion", "challenge"),
+                 angles=(0, 45), distances=(1.5, 1.75, 2.0, 2.25)):
+    rng = np.random.default_rng(seed)
+    return [(str(rng.choice(scenarios)), int(rng.choice(angles)), float(rng.choice(distances)),
+             int(rng.integers(0, 5))) for _ in range(n)]
+
+
+def _ok(res, truth, cam_pose, dist_tol=0.02, yaw_tol_deg=1.0):
+    if not res:
+        return False
+    yaw_err, dist_err = wall_errors(res.pose, truth, cam_pose)
+    return bool(np.degrees(yaw_err) <= yaw_tol_deg and dist_err <= dist_tol)
+
+
+def test_seeded_protocol_sweep_finds_the_wall_in_19_of_20():
+    cases = _sweep_cases(20, seed=7, angles=(0, 45, 85))
+    hits = 0
+    for sc, a, d, r in cases:
+        image, gt = render_scene(make_scene(sc, a, d, r, seed=21))
+        cam_pose, truth = _poses(gt)
+        res = detect_wall(image, default_camera(), cam_pose)
+        hits += _ok(res, truth, cam_pose)
+        if res:
+            assert 0.0 <= res.confidence <= 1.0
+            assert res.reason in ("boundary only", "boundary + baseboard")
+    assert hits >= 19, f"{hits}/20"
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_walls_from_the_boundary_in_the_variants(variant):
+    # no baseboard, a baseboard the wall's colour, a dark floor, a dark wall; the
+    # protocol lens and the wide distorting one; 0 and 45 degrees
+    hits = n = 0
+    for k, (sc, a, d, r) in enumerate(_sweep_cases(6, seed=hash(variant) % 1000)):
+        cam = wide_camera() if k % 2 else None
+        image, scene, in_view = render_variant(variant, sc, a, d, r, seed=5, camera=cam)
+        if not in_view:
+            continue
+        res = detect_wall(image, scene.camera, scene.camera_pose)
+        n += 1
+        hits += _ok(res, scene.wall_pose, scene.camera_pose)
+        if variant == "nobase" and res:
+            assert res.reason == "boundary only"
+            assert np.isnan(res.baseboard_height) and res.top_line_px is None
+    assert n >= 5 and hits >= n - 1, f"{hits}/{n}"
+
+
+def test_the_baseboard_top_is_evidence_not_a_requirement(rendered):
+    # ignoring the top edge, the wall is still found from its floor line (the face of
+    # the baseboard, 15 mm in front of the wall: not moved back without a top edge)
+    p = WallParams(use_top_edge=False)
+    hits = 0
+    for case in CASES[:4]:
+        image, gt = rendered[case]
+        cam_pose, truth = _poses(gt)
+        res = detect_wall(image, default_camera(), cam_pose, params=p)
+        assert not res or res.reason == "boundary only"
+        hits += _ok(res, truth, cam_pose, dist_tol=0.025)
+    assert hits >= 3
+    with_top = detect_wall(*_frame(rendered, CASES[0]))
+    assert with_top.reason == "boundary + baseboard"
+    assert with_top.confidence > 0
+
+
+def _frame(rendered, case):
+    image, gt = rendered[case]
+    return image, default_camera(), _poses(gt)[0]
+
+
+def test_hypotheses_are_ranked_and_the_first_is_the_result(rendered):
+    image, cam, cam_pose = _frame(rendered, ("challenge", 45, 2.25))
+    hyps = detect_walls(image, cam, cam_pose)
+    res = detect_wall(image, cam, cam_pose)
+    assert hyps and all(isinstance(h, WallHypothesis) for h in hyps)
+    ev = [h.evidence for h in hyps]
+    assert ev == sorted(ev, reverse=True)
+    assert all(0.0 <= h.confidence <= h.quality <= 1.0 for h in hyps)
+    # the result is the first hypothesis, refined; the rest are its alternatives
+    assert res.hypotheses[0].reason == hyps[0].reason
+    assert len(res.alternatives) == len(hyps) - 1
+    yaw_gap = abs(np.angle(np.exp(1j * (res.yaw - hyps[0].yaw))))
+    assert np.degrees(yaw_gap) < 1.0 and abs(res.distance - hyps[0].distance) < 0.03
+    d = json.loads(json.dumps(res.to_dict()))
+    assert d["accepted_because"] == res.reason and len(d["alternatives"]) == len(hyps) - 1
+    assert 0 <= d["confidence"] <= 1
+
+
+def test_no_wall_on_a_floor_card_seen_without_the_wall():
+    # the decoy scene's card on the floor in view, the camera pitched down until the
+    # wall's foot is out of the image
+    for pitch in (30.0, 35.0, 40.0):
+        scene = make_scene("decoy", 0, 1.5, 0, seed=3)
+        half = np.radians(pitch) / 2
+        down = Pose([0, 0, 0], [-np.sin(half), 0, 0, np.cos(half)])
+        scene = dataclasses.replace(scene, camera_pose=scene.camera_pose.compose(down))
+        image, gt = render_scene(scene)
+        if gt["baseboard_visible"]:
+            continue
+        res = detect_wall(image, scene.camera, scene.camera_pose)
+        assert not res, (pitch, res.reason, res.confidence)
+        assert detect_walls(image, scene.camera, scene.camera_pose) == []

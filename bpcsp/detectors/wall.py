@@ -852,8 +852,11 @@ def _sense_top(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
         tol = ((c[hi + 1, cols] - c[lo, cols]) > 0) & eligible
         frac = tol.mean(1)
         jj = int(sel[np.argmax(frac[sel])])
+        # a vote peaking at the top of the range is a ridge running on past it (a
+        # shadow's edge, a casing), not a baseboard's top
+        at_limit = hs[jj] >= h_hi - 2.5 * dh
         cand = dict(h=float(hs[jj]), frac=float(frac[jj]), sign=sign,
-                    ok=bool(frac[jj] >= p.min_top_fraction),
+                    ok=bool(frac[jj] >= p.min_top_fraction and not at_limit),
                     eligible=float(eligible[jj].mean()))
         if best is None or cand["frac"] > best["frac"]:
             best = cand
@@ -1097,11 +1100,19 @@ def _corner_ends(view, band, thr, c, p: "WallParams") -> int:
     """How many ends of the candidate's seen extent (0, 1, 2) stand at a vertical edge
     on its plane (a corner, the wall's end, a door casing): the vertical line at that
     end from 5 cm to 60 cm above the floor is primed and the gradient across it
-    (±2 px) sensed; an end counts when 3/4 of the line is supported."""
+    (±2 px) sensed at 7 positions 2 px apart around the end; an end counts when 3/4
+    of the line is supported at one of them."""
     b = c["bottom"]
     hs = np.linspace(0.05, 0.6, 24)
     ends = np.array([b["s0"], b["s1"]])
-    pts = _line_points(view, c["phi"], c["rho"], ends[:, None], hs[None, :])     # (2, 24, 3)
+    # the run may stop a few pixels short of the corner: probe 7 positions 2 px apart
+    # around each end
+    e2 = _line_points(view, c["phi"], c["rho"], np.stack([ends, ends + 0.01]), 0.0)
+    uv_e = view.project(e2)
+    px_per_m = np.hypot(*(uv_e[1] - uv_e[0]).T) / 0.01
+    ds = 2.0 / np.maximum(np.nan_to_num(px_per_m, nan=1e3), 1.0)
+    s_probe = (ends[:, None] + np.arange(-3, 4)[None, :] * ds[:, None]).ravel()      # (14,)
+    pts = _line_points(view, c["phi"], c["rho"], s_probe[:, None], hs[None, :])   # (14, 24, 3)
     up = pts.copy()
     up[..., 2] += 1e-3
     uv2 = view.project(np.stack([pts, up]))
@@ -1119,7 +1130,8 @@ def _corner_ends(view, band, thr, c, p: "WallParams") -> int:
     cos_al = np.cos(np.radians(p.alignment_deg))
     sup = ((np.abs(a) >= thr) & (np.abs(a) >= cos_al * m)).any(-1) & ok
     n_ok = ok.sum(1)
-    return int(np.sum((n_ok >= 6) & (sup.sum(1) >= 0.75 * np.maximum(n_ok, 1))))
+    hit = ((n_ok >= 6) & (sup.sum(1) >= 0.75 * np.maximum(n_ok, 1))).reshape(2, -1)
+    return int(hit.any(1).sum())
 
 
 def _foot_hidden(view, c, p: "WallParams") -> bool:
