@@ -289,7 +289,8 @@ class WallHypothesis:
         vertical edge on the wall's plane: a corner, the wall's end, a casing), the
         texture term (1 when the
         plane above the line is at most half as textured as the floor in front of it,
-        falling to 0 at ``max_texture_ratio``) and the baseboard term
+        falling to 0.25 at ``max_texture_ratio``; measured only where no top edge was
+        seen, 1 otherwise) and the baseboard term
         ``0.75 + 0.25 * top_fraction``.
     evidence : float
         Ranking key: supported length (px) × continuity × (1 + 2 top_fraction) ×
@@ -637,57 +638,58 @@ def _candidates(p1, p2, L, view: _View, p: "WallParams"):
     return out
 
 
-def _visible_stretches(view: _View, phi, rho, h, max_range: float, s_range=None,
-                       n_coarse: int = 400, y_lim=None):
-    """For each line (phi[i], rho[i]) at height h: the longest visible stretch (inside
-    the image or the rows ``y_lim``, in front of the camera, within ``max_range``) as
-    (s coarse samples (n,), uv (n, 2)) or None; one projection for all lines."""
+def _line_samples(view: _View, phi, rho, h, max_range: float, step_px: float,
+                  s_range=None, n_coarse: int = 240):
+    """Samples ~``step_px`` image pixels apart along the longest visible stretch (inside
+    the image, in front of the camera, within ``max_range``) of each line (phi[i],
+    rho[i]) at height h, all lines at once: (s (N,), line id (N,)).
+
+    Each line is projected at ``n_coarse`` points over ``s_range`` (default ±max_range);
+    the longest run of visible ones is resampled uniformly in image arc length (one
+    ``np.interp`` over all lines, their arcs offset apart)."""
     cam = view.camera
     phi = np.atleast_1d(np.asarray(phi, float))
     rho = np.atleast_1d(np.asarray(rho, float))
+    C = len(phi)
+    t = np.linspace(0.0, 1.0, n_coarse)
     if s_range is None:
-        s = np.broadcast_to(np.linspace(-max_range, max_range, n_coarse), (len(phi), n_coarse))
+        s = np.broadcast_to(-max_range + 2 * max_range * t, (C, n_coarse))
     else:
         lo, hi = (np.atleast_1d(np.asarray(v, float)) for v in s_range)
-        t = np.linspace(0.0, 1.0, n_coarse)
         s = lo[:, None] + (hi - lo)[:, None] * t[None, :]
     pts = _line_points(view, phi[:, None], rho[:, None], s, h)
     uv = view.project(pts)
-    ya, yb = (1, cam.height - 2) if y_lim is None else y_lim
     horiz = np.hypot(pts[..., 0] - view.c2[0], pts[..., 1] - view.c2[1])
     with np.errstate(invalid="ignore"):
         ok = (np.isfinite(uv[..., 0]) & (uv[..., 0] >= 1) & (uv[..., 0] <= cam.width - 2)
-              & (uv[..., 1] >= ya) & (uv[..., 1] <= yb) & (horiz <= max_range + 1e-9))
-    out = []
-    for i in range(len(phi)):
-        idx = np.flatnonzero(ok[i])
-        if idx.size < 2:
-            out.append(None)
-            continue
-        bounds = np.r_[0, np.flatnonzero(np.diff(idx) > 1) + 1, len(idx)]
-        longest = int(np.argmax(np.diff(bounds)))
-        run = idx[bounds[longest]:bounds[longest + 1]]
-        out.append((s[i, run], uv[i, run]) if run.size >= 2 else None)
-    return out
-
-
-def _resample(stretches, step_px: float):
-    """Resample each stretch at ~``step_px`` image steps: (s (N,), line id (N,))."""
-    ss, ids = [], []
-    for i, st in enumerate(stretches):
-        if st is None:
-            continue
-        s_run, uv_run = st
-        seg = np.hypot(*np.diff(uv_run, axis=0).T)
-        arc = np.concatenate([[0.0], np.cumsum(seg)])
-        if not np.isfinite(arc[-1]) or arc[-1] < 2 * step_px:
-            continue
-        a = np.arange(0.0, arc[-1], step_px)
-        ss.append(np.interp(a, arc, s_run))
-        ids.append(np.full(len(a), i))
-    if not ss:
+              & (uv[..., 1] >= 1) & (uv[..., 1] <= cam.height - 2)
+              & (horiz <= max_range + 1e-9))
+    # the longest run of visible coarse points per line (the first of equal ones)
+    starts = ok.copy()
+    starts[:, 1:] &= ~ok[:, :-1]
+    run_id = np.cumsum(starts, axis=1) * ok
+    rows = np.repeat(np.arange(C), n_coarse)
+    lengths = np.bincount(rows * (n_coarse + 1) + run_id.ravel(),
+                          minlength=C * (n_coarse + 1)).reshape(C, n_coarse + 1)
+    lengths[:, 0] = 0
+    best = np.argmax(lengths, 1)
+    inb = (run_id == best[:, None]) & ok & (lengths[np.arange(C), best] >= 2)[:, None]
+    seg = np.hypot(*(np.diff(uv, axis=1).transpose(2, 0, 1)))
+    seg = np.where(inb[:, 1:] & inb[:, :-1], seg, 0.0)
+    arc = np.concatenate([np.zeros((C, 1)), np.cumsum(seg, 1)], 1)
+    total = arc[:, -1]
+    m = np.where(total >= 2 * step_px, np.floor(total / step_px - 1e-9) + 1, 0).astype(int)
+    if m.sum() == 0:
         return np.zeros(0), np.zeros(0, int)
-    return np.concatenate(ss), np.concatenate(ids)
+    big = float(total.max()) + 10.0 * step_px + 1.0
+    off = np.arange(C) * big
+    xp = (arc + off[:, None])[inb]
+    fp = s[inb]
+    ids = np.repeat(np.arange(C), m)
+    k = np.arange(m.sum()) - np.repeat(np.cumsum(m) - m, m)
+    # the arc at a stretch's first point is that stretch's start
+    first_arc = np.where(inb, arc, np.inf).min(1)
+    return np.interp(first_arc[ids] + k * step_px + off[ids], xp, fp), ids
 
 
 def _image_of(view: _View, phi, rho, s, h):
@@ -734,8 +736,7 @@ def _sense_bottoms(view, band, thr, cands, p: "WallParams"):
     step = 3.0                                            # px between samples
     phi = np.array([c[0] for c in cands])
     rho = np.array([c[1] for c in cands])
-    st = _visible_stretches(view, phi, rho, 0.0, p.max_range, n_coarse=240)
-    s, ids = _resample(st, step)
+    s, ids = _line_samples(view, phi, rho, 0.0, p.max_range, step, n_coarse=240)
     if s.size == 0:
         return [None] * len(cands)
     uv, nrm = _image_of(view, phi[ids], rho[ids], s, 0.0)
@@ -903,8 +904,8 @@ def _ridge_points(view, band, thr, phi, rho, h, s0, s1, sign, p: "WallParams",
     reaches ``floor_half`` px to the floor side and the peak taken is the significant
     local maximum nearest the floor (the floor–baseboard boundary, not the brighter
     chamfer above it when both are in the window)."""
-    st = _visible_stretches(view, phi, rho, h, p.max_range, s_range=(s0, s1), n_coarse=64)
-    s, _ = _resample(st, spacing)
+    s, _ = _line_samples(view, phi, rho, h, p.max_range, spacing, s_range=(s0, s1),
+                         n_coarse=64)
     if s.size == 0:
         return np.zeros((0, 2))
     uv, nrm = _image_of(view, phi, rho, s, h)
@@ -1223,9 +1224,10 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float):
     n_ambiguous = 0
     for c in bottoms[:p.max_verify]:
         b = c["bottom"]
-        c["corners"] = _corner_ends(view, band, thr, c, p)
-        cont = 1.0 if c["corners"] else min(1.0, b["run_px"] / max(0.6 * b["visible_px"],
-                                                                     1e-9))
+        cont = min(1.0, b["run_px"] / max(0.6 * b["visible_px"], 1e-9))
+        # a run that stops short of the line's visible length may end at a corner
+        c["corners"] = _corner_ends(view, band, thr, c, p) if cont < 1.0 else 0
+        cont = 1.0 if c["corners"] else cont
         c["continuity"] = cont
         done = [x["evidence"] for x in scored]
         if done and 3 * b["n_sup"] * cont <= max(done):
@@ -1240,8 +1242,10 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float):
             n_ambiguous += t is None and not p.require_top_edge
             continue
         c["top"] = t
-        c["texture_ratio"], c["textured_floor"] = _texture_ratio(
-            view, band, c["phi"], c["rho"], b["s0"], b["s1"], t["h"] if t else float("nan"), p)
+        # the floor's texture above the line decides only where no top edge was seen
+        c["texture_ratio"], c["textured_floor"] = (float("nan"), False) if t is not None \
+            else _texture_ratio(view, band, c["phi"], c["rho"], b["s0"], b["s1"],
+                                float("nan"), p)
         floor_above = c["textured_floor"] and c["texture_ratio"] >= p.max_texture_ratio
         if t is None and floor_above:
             continue        # floor texture on both sides: a seam, a card's edge, a shadow
