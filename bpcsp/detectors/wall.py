@@ -486,7 +486,8 @@ def _line_points(view: _View, phi, rho, s, h=0.0) -> np.ndarray:
 class _Band:
     """The image rows where the floor within range (and a baseboard on it) can appear:
     the smoothed intensity and its Sobel gradient (gray levels per pixel) as one
-    3-channel float32 image, so one remap samples all three."""
+    3-channel image (int16 fixed point for 8-bit input), so one remap samples all
+    three."""
 
     def __init__(self, gray: np.ndarray, y0: int, y1: int, sigma: float):
         self.y0, self.y1 = y0, y1
@@ -497,12 +498,26 @@ class _Band:
             # it in float keeps the sub-gray-level slopes the ridge fit needs
             g = cv2.GaussianBlur(g, (0, 0), sigma) if g.dtype == np.uint8 else \
                 cv2.GaussianBlur(g.astype(np.float32), (0, 0), sigma)
-        # scale=1/8 inside Sobel (a power of two: the same values as dividing after)
-        gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
-        gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
-        self.img = cv2.merge([gx, gy, g.astype(np.float32)])
+        if g.dtype == np.uint8:
+            # one int16 pass for both Sobel derivatives (8x gray levels per pixel) and the
+            # intensity times 8 beside them: one 3-channel int16 image, half the bytes of
+            # float32, sampled (bilinear, rounded to 1/8 gray level) by one remap
+            gx, gy = cv2.spatialGradient(g)
+            # stored x16 (and the intensity x64: both below 2^15) so that remap's
+            # rounding of the interpolated value costs at most 1/256 gray level
+            self.img = cv2.merge([gx * np.int16(16), gy * np.int16(16),
+                                  g.astype(np.int16) * np.int16(64)])
+            self.scale = np.array([1 / 128, 1 / 128, 1 / 64], np.float32)
+            gx = gx[::4, ::4].astype(np.float32) * 0.125
+            gy = gy[::4, ::4].astype(np.float32) * 0.125
+        else:
+            gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
+            gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
+            self.img = cv2.merge([gx, gy, g])
+            self.scale = None
+            gx, gy = gx[::4, ::4].copy(), gy[::4, ::4].copy()
         # robust noise level: median gradient magnitude on a 1/16 subsample
-        mag = cv2.magnitude(gx[::4, ::4].copy(), gy[::4, ::4].copy())
+        mag = cv2.magnitude(gx, gy)
         # the sensor's own share: in plain regions (a wall) the magnitude of Gaussian
         # noise is Rayleigh, whose median is 2.5x its 10th percentile
         p10, p50 = np.percentile(mag, [10, 50])
@@ -510,7 +525,8 @@ class _Band:
 
     def sample(self, xy: np.ndarray) -> np.ndarray:
         """(..., 3) [gx, gy, intensity] at full-image pixels ``xy`` (..., 2); 0 outside."""
-        return sample_image(self.img, xy, offset=(0.0, float(self.y0)))
+        v = sample_image(self.img, xy, offset=(0.0, float(self.y0)))
+        return v * self.scale if self.scale is not None else v
 
     def aligned(self, xy: np.ndarray, nrm: np.ndarray):
         """Signed gradient along ``nrm`` (..., 2) at ``xy`` (..., 2), |gradient|, and the
@@ -572,6 +588,14 @@ def _candidate_edges(band: _Band, p: "WallParams"):
     return p1, p2, np.hypot(*(p2 - p1).T)
 
 
+def _minor_axis(cov) -> np.ndarray:
+    """Unit eigenvector of the smaller eigenvalue of a symmetric 2x2 matrix (closed
+    form: the normal of a total-least-squares line)."""
+    a, b, c = float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1])
+    th = 0.5 * np.arctan2(2.0 * b, a - c)            # the major axis
+    return np.array([-np.sin(th), np.cos(th)])
+
+
 def _candidates(p1, p2, L, view: _View, p: "WallParams"):
     """Candidate floor lines (phi, rho, image support px) from collinear edge groups."""
     keep = L >= p.min_edge_px
@@ -609,7 +633,7 @@ def _candidates(p1, p2, L, view: _View, p: "WallParams"):
             w = np.concatenate([L[mem], L[mem]])
             c = (w[:, None] * q).sum(0) / w.sum()
             cov = np.einsum("n,ni,nj->ij", w, q - c, q - c)
-            nrm = np.linalg.eigh(cov)[1][:, 0]
+            nrm = _minor_axis(cov)
             ref = c
         used |= mem
         support = float(L[mem].sum())
@@ -618,8 +642,7 @@ def _candidates(p1, p2, L, view: _View, p: "WallParams"):
         fw = np.concatenate([L[mem], L[mem]])
         fc = (fw[:, None] * fq).sum(0) / fw.sum()
         fcov = np.einsum("n,ni,nj->ij", fw, fq - fc, fq - fc)
-        _, fvec = np.linalg.eigh(fcov)
-        n2 = fvec[:, 0]
+        n2 = _minor_axis(fcov)
         rho = float(n2 @ (view.c2 - fc))
         if rho < 0:
             n2, rho = -n2, -rho
@@ -1001,7 +1024,7 @@ def _fit_bottom(view, pts_n, f, c, phi0, rho0, s0, s1, iterations: int = 8):
         mu = (w @ pts_n) / w.sum()
         d = pts_n - mu
         cov = (d * w[:, None]).T @ d
-        nv = np.linalg.eigh(cov)[1][:, 0]
+        nv = _minor_axis(cov)
         r = f * (d @ nv)
         w_new = 1.0 / np.sqrt(1.0 + (r / c) ** 2)
         line = np.array([nv[0], nv[1], -nv @ mu])
