@@ -3,7 +3,8 @@ and the bottom-up baseline (thesis 5.6)."""
 
 from .baseline import BaselineParams, detect_baseline
 from .priming import BATCH_METHODS, METHODS, Detector, Target, get_target
-from .wall import WallParams, WallResult, detect_wall
+from .wall import WallHypothesis, WallParams, WallResult, detect_wall, detect_walls
 
 __all__ = ["Detector", "Target", "get_target", "METHODS", "BATCH_METHODS", "detect_wall",
-           "WallParams", "WallResult", "detect_baseline", "BaselineParams"]
+           "detect_walls", "WallParams", "WallResult", "WallHypothesis", "detect_baseline",
+           "BaselineParams"]
