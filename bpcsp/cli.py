@@ -103,7 +103,7 @@ def _cmd_detect(args) -> int:
         args.targets = f"wall,{args.target}"
         return _cmd_search(args)
     camera, pose = _camera_from_args(args)
-    image = read_image(args.image)
+    image = read_image(args.image, size=(camera.width, camera.height))
     det = Detector(args.target, camera, pose, method=args.method, ontology=_ontology(args))
     if args.method != "baseline":
         det.prime()
@@ -140,7 +140,7 @@ def _cmd_search(args) -> int:
     from .search import search
 
     camera, pose = _camera_from_args(args)
-    image = read_image(args.image)
+    image = read_image(args.image, size=(camera.width, camera.height))
     targets = [t.strip() for t in args.targets.split(",") if t.strip()]
     res = search(image, camera, pose, targets=targets, ontology=_ontology(args),
                  fallback=args.fallback)

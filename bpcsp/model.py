@@ -35,6 +35,9 @@ _KNOWN_KEYS = {"name", "description", "units", "rectangle", "points", "edges", "
                "thickness"}
 
 
+#: Largest model coordinate or thickness, metres (a model is a wall fixture).
+MAX_MODEL_EXTENT = 10.0
+
 #: ObjectModel.load cache: (resolved path, mtime, size) -> model
 _LOADED: dict = {}
 
@@ -109,6 +112,12 @@ class ObjectModel:
         if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 2:
             raise InputError(f"expected at least 2 points of 3 coordinates, got {pts.shape}",
                              source=src, field="points")
+        if not np.all(np.isfinite(pts)) or np.abs(pts).max() > MAX_MODEL_EXTENT:
+            raise InputError(f"absurd size: a point {np.abs(pts).max():g} m from the origin (the "
+                             f"limit is {MAX_MODEL_EXTENT:g} m)", source=src, field="points")
+        if not 0.0 <= self.thickness <= MAX_MODEL_EXTENT:
+            raise InputError(f"expected a thickness from 0 to {MAX_MODEL_EXTENT:g} m, got "
+                             f"{self.thickness:g} m", source=src, field="thickness")
         if len(edges) == 0:
             raise InputError("a model needs at least one edge", source=src, field="edges")
         if edges.min() < 0 or edges.max() >= len(pts):
@@ -145,7 +154,7 @@ class ObjectModel:
             return hit                   # models are immutable: one parse per file version
         from .io import load_yaml
 
-        model = cls.from_dict(load_yaml(path), source=str(path))
+        model = cls.from_dict(load_yaml(path, "model"), source=str(path))
         if key:
             if len(_LOADED) > 256:
                 _LOADED.clear()

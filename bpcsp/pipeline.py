@@ -79,27 +79,9 @@ def parse_camera_pose(data, *, frame: str = "camera_optical_frame", source: str 
 
     A ``camera_link`` pose is converted with the REP 103 link -> optical rotation.
     """
-    if isinstance(data, dict):
-        parent = data.get("parent", "base_link")
-        frame = data.get("child", frame)
-        if parent != "base_link":
-            raise InputError(f"expected parent 'base_link', got {parent!r}", source=source,
-                             field="camera_pose.parent")
-        for k in ("xyz", "quat_xyzw"):
-            if k not in data:
-                raise InputError("missing key", source=source, field=f"camera_pose.{k}")
-        values = list(data["xyz"]) + list(data["quat_xyzw"])
-    elif isinstance(data, str):
-        try:
-            values = [float(v) for v in data.replace(",", " ").split()]
-        except ValueError as exc:
-            raise InputError(f"expected 7 numbers 'x y z qx qy qz qw', got {data!r}",
-                             source=source, field="camera_pose") from exc
-    else:
-        values = list(data)
-    if len(values) != 7:
-        raise InputError(f"expected 7 numbers (x y z qx qy qz qw), got {len(values)}",
-                         source=source, field="camera_pose")
+    from .io._manifest import camera_pose_values
+
+    values, frame = camera_pose_values(data, source=source, frame=frame)
     try:
         pose = Pose(values[:3], values[3:])
     except InputError as exc:
@@ -262,15 +244,15 @@ class BatchDetector:
         base_dir = Path(base_dir)
         name = line.get("image") if isinstance(line, dict) else None
         try:
-            if not isinstance(line, dict):
-                raise InputError("expected a JSON object", field="manifest line")
-            for k in ("image", "camera_info", "camera_pose"):
-                if k not in line:
-                    raise InputError("missing key", field=k)
-            t0 = time.perf_counter()
-            image = read_image(base_dir / line["image"])
-            t_read = (time.perf_counter() - t0) * 1e3
+            from .io._manifest import check_manifest_line
+
+            check_manifest_line(line)
             cam_in_base = parse_camera_pose(line["camera_pose"])
+            camera = self._camera(base_dir / line["camera_info"])
+            t0 = time.perf_counter()
+            # the header is checked against the camera's size before decoding
+            image = read_image(base_dir / line["image"], size=(camera.width, camera.height))
+            t_read = (time.perf_counter() - t0) * 1e3
             target = line.get("target", "outlet")
             if self.method == "priming+wall":
                 return self._search(name, image, base_dir / line["camera_info"], cam_in_base,

@@ -310,7 +310,7 @@ def test_read_image_lossless_round_trip(tmp_path, shape, dtype):
 def test_read_image_missing_file(tmp_path):
     with pytest.raises(InputError, match=r"missing\.png: no such image file"):
         read_image(tmp_path / "missing.png")
-    with pytest.raises(InputError, match=r"no such image file"):
+    with pytest.raises(InputError, match=r"not a regular file \(a directory\)"):
         read_image(tmp_path)  # a directory is not an image file
 
 

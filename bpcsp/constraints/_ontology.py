@@ -105,7 +105,7 @@ class Ontology:
         onto = None
         for item in names_or_paths:
             path = ontology_path(item)
-            data = load_yaml(path)
+            data = load_yaml(path, "ontology")
             part = cls.from_dict(data, source=str(path), base=onto)
             onto = part if onto is None else onto.extend(part)
         onto._validate_references()
@@ -195,8 +195,43 @@ class Ontology:
                     raise InputError(f"relation {r.name} refers to unknown entity {r.other!r}; "
                                      f"entities: {', '.join(sorted(self.entities))}",
                                      source=e.source, field=f"entities.{e.name}.relations")
+                if r.name == "height_above":
+                    of = self.entities[r.other]
+                    if not (of.kind == "plane" and of.known):
+                        raise InputError(f"height_above is measured from a known plane (the "
+                                         f"floor); {r.other!r} is not one (kind: "
+                                         f"{of.kind})", source=e.source,
+                                         field=f"entities.{e.name}.relations")
+        self._check_cycles()
+        for e in self.entities.values():
             if e.model_name is not None:
                 e.model()  # validates the model file now, naming it
+
+    def _check_cycles(self) -> None:
+        """Relations between entities must not form a cycle (a above b above a)."""
+        state: dict[str, int] = {}            # 1 on the path, 2 done
+        for start in self.entities:
+            if start in state:
+                continue
+            path = [start]
+            stack = [iter([r for r in self.entities[start].relations if r.other != "camera"])]
+            state[start] = 1
+            while stack:
+                r = next(stack[-1], None)
+                if r is None:
+                    state[path.pop()] = 2
+                    stack.pop()
+                    continue
+                if state.get(r.other) == 1:
+                    cyc = path[path.index(r.other):] + [r.other]
+                    e = self.entities[path[-1]]
+                    raise InputError(f"relations form a cycle: {' -> '.join(cyc)}",
+                                     source=e.source, field=f"entities.{e.name}.relations")
+                if r.other not in state:
+                    state[r.other] = 1
+                    path.append(r.other)
+                    stack.append(iter([q for q in self.entities[r.other].relations
+                                       if q.other != "camera"]))
 
     def __getitem__(self, name: str) -> EntityKind:
         if name not in self.entities:

@@ -123,11 +123,10 @@ class FrameTree:
         """
         from pytransform3d.urdf import UrdfTransformManager
 
+        from ..io._files import read_text
+
         path = Path(path)
-        try:
-            text = path.read_text()
-        except OSError as exc:
-            raise InputError(f"cannot read URDF ({exc.strerror})", source=str(path)) from exc
+        text = read_text(path, "urdf", what="URDF")   # a regular file of at most 10 MB
         utm = UrdfTransformManager(check=False)
         try:
             utm.load_urdf(text)

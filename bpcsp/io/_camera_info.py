@@ -9,27 +9,15 @@ import yaml
 
 from ..errors import InputError
 from ..geometry import Camera
+from ._yaml import load_yaml
 
 __all__ = ["read_camera_info", "write_camera_info", "load_yaml"]
 
 _DIST_SIZES = {"plumb_bob": (5,), "rational_polynomial": (8,), "equidistant": (4,)}
-
-
-def load_yaml(path) -> dict:
-    """Read a YAML mapping; errors name the file."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise InputError(f"cannot read file ({exc.strerror or exc})", source=str(path)) from exc
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise InputError(f"not valid YAML: {str(exc).splitlines()[0]}", source=str(path)) from exc
-    if not isinstance(data, dict):
-        raise InputError(f"expected a mapping at the top level, got {type(data).__name__}",
-                         source=str(path))
-    return data
+#: Physically meaningful bounds (beyond them a file is a mistake or an attack).
+MAX_IMAGE_SIDE = 100_000            # pixels
+MAX_ABS = {"camera_matrix": 1e7, "distortion_coefficients": 1e6,
+           "rectification_matrix": 1.0 + 1e-3, "projection_matrix": 1e10}
 
 
 def _matrix(data: dict, key: str, shape: tuple[int, int], source: str) -> np.ndarray:
@@ -42,7 +30,7 @@ def _matrix(data: dict, key: str, shape: tuple[int, int], source: str) -> np.nda
     values = m["data"]
     try:
         arr = np.array(values, dtype=float).reshape(-1)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise InputError(f"expected numbers in data, got {values!r:.60}",
                          source=source, field=f"{key}.data") from exc
     if (rows, cols) != shape:
@@ -53,6 +41,10 @@ def _matrix(data: dict, key: str, shape: tuple[int, int], source: str) -> np.nda
                          source=source, field=f"{key}.data")
     if not np.all(np.isfinite(arr)):
         raise InputError("contains NaN or infinity", source=source, field=f"{key}.data")
+    big = np.abs(arr) > MAX_ABS.get(key, 1e10)
+    if np.any(big):
+        raise InputError(f"absurd magnitude {arr[big][0]:g} (the limit is "
+                         f"{MAX_ABS.get(key, 1e10):g})", source=source, field=f"{key}.data")
     return arr.reshape(shape)
 
 
@@ -62,16 +54,23 @@ def read_camera_info(path) -> Camera:
     Errors name the file and the key and say what was expected.
     """
     source = str(path)
-    data = load_yaml(path)
+    data = load_yaml(path, "camera_info")
     for key in ("image_width", "image_height", "camera_matrix"):
         if key not in data:
             raise InputError("missing key", source=source, field=key)
     w, h = data["image_width"], data["image_height"]
     for key, v in (("image_width", w), ("image_height", h)):
         if not isinstance(v, int) or isinstance(v, bool) or v <= 0:
-            raise InputError(f"expected a positive integer, got {v!r}", source=source, field=key)
+            raise InputError(f"expected a positive integer, got {v!r:.40}", source=source,
+                             field=key)
+        if v > MAX_IMAGE_SIDE:
+            raise InputError(f"absurd image size {v} (the limit is {MAX_IMAGE_SIDE} pixels)",
+                             source=source, field=key)
     K = _matrix(data, "camera_matrix", (3, 3), source)
     model = data.get("distortion_model", "plumb_bob")
+    if not isinstance(model, str):
+        raise InputError(f"expected a string, got {model!r:.40}", source=source,
+                         field="distortion_model")
     if "distortion_coefficients" in data:
         dc = data["distortion_coefficients"]
         if not isinstance(dc, dict) or "data" not in dc:
@@ -94,6 +93,12 @@ def read_camera_info(path) -> Camera:
                          "rational_polynomial", source=source, field="distortion_model")
     rect = _matrix(data, "rectification_matrix", (3, 3), source) \
         if "rectification_matrix" in data else None
+    if rect is not None:
+        # a rotation (rectified stereo cameras) or the identity; anything else is a typo
+        if not np.allclose(rect @ rect.T, np.eye(3), atol=1e-3) or np.linalg.det(rect) < 0:
+            raise InputError("expected a rotation matrix (orthonormal, determinant +1), got "
+                             f"determinant {np.linalg.det(rect):.3g}", source=source,
+                             field="rectification_matrix")
     proj = _matrix(data, "projection_matrix", (3, 4), source) \
         if "projection_matrix" in data else None
     try:

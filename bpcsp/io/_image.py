@@ -2,24 +2,127 @@
 
 from __future__ import annotations
 
-from pathlib import Path
+import os
 
 import cv2
 import numpy as np
 
 from ..errors import InputError
+from ._files import LIMITS, MAX_PIXELS, open_regular
+
+# OpenCV's own decoder limit, for the formats whose header is not read here
+os.environ.setdefault("OPENCV_IO_MAX_IMAGE_PIXELS", str(MAX_PIXELS))
 
 __all__ = ["read_image", "to_gray"]
 
 
-def read_image(path) -> np.ndarray:
-    """Read an image file as it is stored (8/16-bit, gray or colour)."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError("no such image file", source=str(path))
-    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+def _jpeg_size(data: bytes):
+    """(width, height) from the first SOF marker of a JPEG, or None."""
+    i = 2
+    n = len(data)
+    while i + 4 <= n:
+        if data[i] != 0xFF:
+            return None
+        marker = data[i + 1]
+        if marker == 0xFF:                      # fill byte
+            i += 1
+            continue
+        if marker in (0x01,) or 0xD0 <= marker <= 0xD7:
+            i += 2
+            continue
+        length = int.from_bytes(data[i + 2:i + 4], "big")
+        if length < 2:
+            return None
+        if 0xC0 <= marker <= 0xCF and marker not in (0xC4, 0xC8, 0xCC):
+            if i + 9 > n:
+                return None
+            h = int.from_bytes(data[i + 5:i + 7], "big")
+            w = int.from_bytes(data[i + 7:i + 9], "big")
+            return w, h
+        if marker == 0xDA:                      # start of scan before any SOF
+            return None
+        i += 2 + length
+    return None
+
+
+def _pnm_size(data: bytes):
+    fields, i = [], 2
+    while len(fields) < 2 and i < len(data):
+        c = data[i:i + 1]
+        if c == b"#":
+            j = data.find(b"\n", i)
+            i = len(data) if j < 0 else j + 1
+        elif c.isspace():
+            i += 1
+        else:
+            j = i
+            while j < len(data) and data[j:j + 1].isdigit():
+                j += 1
+            if j == i:
+                return None
+            fields.append(int(data[i:j]))
+            i = j
+    return tuple(fields) if len(fields) == 2 else None
+
+
+def image_header_size(data: bytes):
+    """(width, height) from the first bytes of a PNG, JPEG, BMP or PNM file; None when
+    the format is not one of these or the header is cut."""
+    if data[:8] == b"\x89PNG\r\n\x1a\n" and data[12:16] == b"IHDR" and len(data) >= 24:
+        return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+    if data[:2] == b"\xff\xd8":
+        return _jpeg_size(data)
+    if data[:2] == b"BM" and len(data) >= 26:
+        w = int.from_bytes(data[18:22], "little", signed=True)
+        h = int.from_bytes(data[22:26], "little", signed=True)
+        return abs(w), abs(h)
+    if len(data) >= 3 and data[:1] == b"P" and data[1:2] in b"123456" and data[2:3].isspace():
+        return _pnm_size(data)
+    return None
+
+
+def read_image(path, size: tuple[int, int] | None = None) -> np.ndarray:
+    """Read an image file as it is stored (8/16-bit, gray or colour).
+
+    The file must be a regular file within ``LIMITS["image"]`` bytes; its width and
+    height are read from the header (PNG, JPEG, BMP, PNM) before decoding and checked
+    against ``size`` (the camera's (width, height), when given) and :data:`MAX_PIXELS`.
+    """
+    source = str(path)
+    f, _n = open_regular(path, "image")
+    with f:
+        try:
+            data = f.read(LIMITS["image"] + 1)
+        except OSError as exc:
+            raise InputError(f"cannot read image ({exc.strerror or exc})", source=source) \
+                from None
+    if len(data) > LIMITS["image"]:
+        raise InputError("image file too large", source=source)
+    dims = image_header_size(data[:1 << 16]) if data else None
+    if dims is None and (data[:4] in (b"II*\x00", b"MM\x00*") or data[:4] == b"RIFF"):
+        dims = None                 # TIFF / WebP: OpenCV's own pixel limit applies
+    elif dims is None:
+        raise InputError("cannot decode image (corrupt or unsupported format)", source=source)
+    if dims is not None:
+        w, h = dims
+        if w <= 0 or h <= 0:
+            raise InputError(f"cannot decode image (header says {w}x{h})", source=source)
+        if size is not None and (w, h) != tuple(size):
+            raise InputError(f"image is {w}x{h} but the camera file says {size[0]}x{size[1]}",
+                             source=source)
+        if w * h > MAX_PIXELS:
+            raise InputError(f"image too large: {w}x{h} pixels (the limit is "
+                             f"{MAX_PIXELS / 1e6:g} megapixels)", source=source)
+    try:
+        image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+    except cv2.error as exc:
+        raise InputError(f"cannot decode image ({str(exc).strip().splitlines()[-1]:.80})",
+                         source=source) from None
     if image is None or image.size == 0:
-        raise InputError("cannot decode image (corrupt or unsupported format)", source=str(path))
+        raise InputError("cannot decode image (corrupt or unsupported format)", source=source)
+    if size is not None and image.shape[1::-1] != tuple(size):
+        raise InputError(f"image is {image.shape[1]}x{image.shape[0]} but the camera file says "
+                         f"{size[0]}x{size[1]}", source=source)
     return image
 
 
