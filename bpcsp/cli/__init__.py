@@ -12,13 +12,13 @@ import sys
 import numpy as np
 from pathlib import Path
 
-from .errors import BpcspError
+from ..errors import BpcspError
 
 __all__ = ["main"]
 
 
 def _ontology(args):
-    from .pipeline import load_ontology
+    from ..constraints import load_ontology
 
     extra = getattr(args, "ontology", None) or []
     return load_ontology("residential", *extra)
@@ -42,9 +42,9 @@ def _camera_args(p: argparse.ArgumentParser) -> None:
 
 
 def _camera_from_args(args):
-    from .geometry import FrameTree
-    from .io import read_camera_info
-    from .pipeline import parse_camera_pose
+    from ..geometry import FrameTree
+    from ..io import read_camera_info
+    from ..io import parse_camera_pose
 
     if not args.camera:
         raise BpcspError("--camera CAMERA_INFO.yaml is required")
@@ -76,27 +76,14 @@ def _fallback_arg(parser, scope: str = "") -> None:
 
 
 def _cmd_detect(args) -> int:
-    from .io import read_image
-    from .pipeline import Detector, output_line, read_manifest
+    from ..io import read_image
+    from ..detectors import Detector
+    from ..io import output_line
 
     if args.batch:
         if args.image or not args.out:
             raise BpcspError("--batch MANIFEST.jsonl needs --out DETECTIONS.jsonl and no IMAGE")
-        from .pipeline import run_batch
-
-        lines = read_manifest(args.batch)
-        base = Path(args.batch).resolve().parent
-        n_err = 0
-        records = run_batch(lines, base, method=args.method, jobs=args.jobs,
-                            scheduler=args.scheduler, timing=not args.no_timing,
-                            ontology=tuple(args.ontology or ()), fallback=args.fallback)
-        with open(args.out, "w") as out:
-            for rec in _progress(records, args.progress, "detect"):
-                n_err += "error" in rec
-                out.write(json.dumps(rec) + "\n")
-                out.flush()
-        print(f"{len(lines)} images, {n_err} errors -> {args.out}")
-        return 0
+        return _batch(args)
     if not args.image:
         raise BpcspError("give an IMAGE or --batch MANIFEST.jsonl")
     if args.method == "priming+wall":
@@ -129,15 +116,59 @@ def _cmd_detect(args) -> int:
     if args.draw:
         import cv2
 
-        from .draw import draw_result
+        from ._draw import draw_result
 
         cv2.imwrite(args.draw, draw_result(image, result, camera=camera, primed=det.primed))
     return 0
 
 
+class _Terminated(BaseException):
+    """SIGTERM, raised in the main thread so the batch stops between two records."""
+
+
+def _batch(args) -> int:
+    """detect --batch: records in manifest order, one complete line each, resumable."""
+    import itertools
+    import signal
+
+    from ..io import BatchOutput, iter_manifest
+    from ..search import run_batch
+
+    if args.resume and args.force:
+        raise BpcspError("--resume and --force exclude each other")
+    out = BatchOutput(args.out, args.batch, resume=args.resume, force=args.force,
+                      inputs=args.ontology or ())
+    done = out.open()
+    base = Path(args.batch).resolve().parent
+    lines = (line for _n, line in itertools.islice(iter_manifest(args.batch), done, None))
+    records = run_batch(lines, base, method=args.method, jobs=args.jobs,
+                        scheduler=args.scheduler, timing=not args.no_timing,
+                        ontology=tuple(args.ontology or ()), fallback=args.fallback)
+
+    def _term(signum, frame):
+        raise _Terminated()
+
+    previous = signal.signal(signal.SIGTERM, _term)
+    try:
+        for rec in _progress(records, args.progress, "detect"):
+            out.write(rec)
+    except _Terminated:
+        print(f"bpcsp: terminated: {out.done + out.written} records in {args.out}; "
+              "--resume continues", file=sys.stderr)
+        return 143
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)   # the cleanup is not interrupted
+        records.close()                                 # stops the workers
+        out.close()
+        signal.signal(signal.SIGTERM, previous)
+    print(f"{out.done + out.written} images, {out.errors} errors -> {args.out}"
+          + (f" ({out.done} kept from the earlier run)" if out.done else ""))
+    return 0
+
+
 def _cmd_search(args) -> int:
-    from .io import read_image
-    from .search import search
+    from ..io import read_image
+    from ..search import search
 
     camera, pose = _camera_from_args(args)
     image = read_image(args.image, size=(camera.width, camera.height))
@@ -174,8 +205,8 @@ def _cmd_search(args) -> int:
     if args.draw:
         import cv2
 
-        from .draw import draw_result
-        from .engine import SenseResult
+        from ._draw import draw_result
+        from ..engine import SenseResult
 
         dets = res.detections
         rej = [d for r in res.results.values() for d in r.rejected]
@@ -202,7 +233,7 @@ def _progress(items, enabled, desc):
 
 
 def _cmd_synth(args) -> int:
-    from .synth import write_dataset
+    from ..synth import write_dataset
 
     kwargs = {"seed": args.seed, "per_position": args.per_position}
     if args.scenarios:
@@ -213,7 +244,7 @@ def _cmd_synth(args) -> int:
 
 
 def _cmd_experiment(args) -> int:
-    from .evaluate import run_experiment
+    from ..evaluate import run_experiment
 
     run_experiment(out_dir=args.out, methods=tuple(args.methods.split(",")),
                             quick=args.quick, jobs=args.jobs, seed=args.seed,
@@ -229,9 +260,9 @@ def _cmd_experiment(args) -> int:
 def _cmd_show(args) -> int:
     import cv2
 
-    from .draw import draw_backprojections
-    from .engine import prime, thesis_pose_samples
-    from .model import ObjectModel
+    from ._draw import draw_backprojections
+    from ..engine import prime, thesis_pose_samples
+    from ..model import ObjectModel
 
     camera, pose = _camera_from_args(args)
     image = cv2.imread(args.image) if args.image else None
@@ -244,16 +275,16 @@ def _cmd_show(args) -> int:
         print(f"{len(primed)} back-projections of {model.name} -> {args.out}")
         return 0
     # pose-space: the target's live pose space, optionally after binding a detected wall
-    from .constraints import SceneGraph
-    from .draw import plot_pose_space
-    from .pipeline import load_ontology
+    from ..constraints import SceneGraph
+    from ._draw import plot_pose_space
+    from ..constraints import load_ontology
 
     onto = load_ontology()
     scene = SceneGraph(onto, camera, pose)
     if args.wall:
         if image is None:
             raise BpcspError("--wall needs --image to detect the wall in")
-        from .wall import detect_wall
+        from ..detectors import detect_wall
 
         wall = detect_wall(image, camera, pose)
         if not wall:
@@ -289,6 +320,11 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--draw", metavar="OUT.png", help="write an annotated picture")
     d.add_argument("--batch", metavar="MANIFEST.jsonl", help="run every line of a manifest")
     d.add_argument("--out", metavar="DETECTIONS.jsonl", help="batch output")
+    d.add_argument("--resume", action="store_true",
+                   help="batch: keep the records already in --out (cutting a torn last "
+                        "line) and run the rest of the manifest")
+    d.add_argument("--force", action="store_true",
+                   help="batch: replace an existing --out (it is refused otherwise)")
     d.add_argument("--progress", action="store_true", help="progress bar in batch mode")
     d.add_argument("--jobs", type=int, default=1, help="batch: local worker processes")
     d.add_argument("--scheduler", metavar="ADDRESS",
@@ -328,7 +364,7 @@ def build_parser() -> argparse.ArgumentParser:
                                        "thesis's five; 'switch' for light switches)")
     e.set_defaults(func=_cmd_experiment)
 
-    from .evaluate._bench import add_bench_parser
+    from ..evaluate._bench import add_bench_parser
 
     add_bench_parser(sub)
 
@@ -355,6 +391,9 @@ def main(argv=None) -> int:
     except (BpcspError, ValueError, OSError) as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         print(f"bpcsp: error: {msg}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print("bpcsp: error: out of memory", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # pragma: no cover
         return 130
