@@ -76,9 +76,7 @@ def _fallback_arg(parser, scope: str = "") -> None:
 
 
 def _cmd_detect(args) -> int:
-    from ..io import read_image
-    from ..detectors import Detector
-    from ..io import output_line
+    from ..io import output_line, read_image
 
     if args.batch:
         if args.image or not args.out:
@@ -91,6 +89,8 @@ def _cmd_detect(args) -> int:
         return _cmd_search(args)
     camera, pose = _camera_from_args(args)
     image = read_image(args.image, size=(camera.width, camera.height))
+    from ..detectors import Detector       # after the inputs are checked (a slow import)
+
     det = Detector(args.target, camera, pose, method=args.method, ontology=_ontology(args))
     if args.method != "baseline":
         det.prime()
@@ -132,13 +132,16 @@ def _batch(args) -> int:
     import signal
 
     from ..io import BatchOutput, iter_manifest
-    from ..search import run_batch
+    from ..io._files import open_regular
 
     if args.resume and args.force:
         raise BpcspError("--resume and --force exclude each other")
+    open_regular(args.batch, "manifest", what="manifest")[0].close()   # before slow imports
     out = BatchOutput(args.out, args.batch, resume=args.resume, force=args.force,
                       inputs=args.ontology or ())
     done = out.open()
+    from ..search import run_batch
+
     base = Path(args.batch).resolve().parent
     lines = (line for _n, line in itertools.islice(iter_manifest(args.batch), done, None))
     records = run_batch(lines, base, method=args.method, jobs=args.jobs,

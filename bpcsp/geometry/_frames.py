@@ -127,6 +127,10 @@ class FrameTree:
 
         path = Path(path)
         text = read_text(path, "urdf", what="URDF")   # a regular file of at most 10 MB
+        if "<!DOCTYPE" in text or "<!ENTITY" in text:
+            # no DTDs: entity expansion ("billion laughs") and external entities
+            raise InputError("not a valid URDF: a DOCTYPE / ENTITY declaration is not "
+                             "allowed", source=str(path))
         utm = UrdfTransformManager(check=False)
         try:
             utm.load_urdf(text)

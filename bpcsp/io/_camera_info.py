@@ -16,8 +16,7 @@ __all__ = ["read_camera_info", "write_camera_info", "load_yaml"]
 _DIST_SIZES = {"plumb_bob": (5,), "rational_polynomial": (8,), "equidistant": (4,)}
 #: Physically meaningful bounds (beyond them a file is a mistake or an attack).
 MAX_IMAGE_SIDE = 100_000            # pixels
-MAX_ABS = {"camera_matrix": 1e7, "distortion_coefficients": 1e6,
-           "rectification_matrix": 1.0 + 1e-3, "projection_matrix": 1e10}
+MAX_ABS = {"camera_matrix": 1e7, "distortion_coefficients": 1e6, "projection_matrix": 1e10}
 
 
 def _matrix(data: dict, key: str, shape: tuple[int, int], source: str) -> np.ndarray:

@@ -26,13 +26,17 @@ from ._files import decode_utf8, read_bytes
 __all__ = ["load_yaml", "parse_yaml", "MAX_DEPTH", "MAX_ITEMS", "MAX_NODES"]
 
 MAX_DEPTH = 64
-MAX_ITEMS = 100_000
-MAX_NODES = 1_000_000
+MAX_ITEMS = 10_000
+MAX_NODES = 20_000
 
 _Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _SEQ, _MAP = "tag:yaml.org,2002:seq", "tag:yaml.org,2002:map"
-_SCALAR_TAGS = {f"tag:yaml.org,2002:{t}" for t in
-                ("str", "int", "float", "bool", "null", "timestamp", "binary")}
+_STR = "tag:yaml.org,2002:str"
+#: the standard scalar tags and SafeConstructor's method for each (called directly: the
+#: generic construct_object's bookkeeping costs more than the parsing)
+_CONSTRUCT = {f"tag:yaml.org,2002:{t}": f"construct_yaml_{t}" for t in
+              ("int", "float", "bool", "null", "timestamp", "binary")}
+_SCALAR_TAGS = set(_CONSTRUCT) | {_STR}
 
 
 def _line(mark) -> int | None:
@@ -117,9 +121,13 @@ def _build(loader, source: str):
                 tag = loader.resolve(yaml.ScalarNode, ev.value, ev.implicit)
             if tag not in _SCALAR_TAGS:
                 raise _err(f"YAML tag {tag!r:.60} is not allowed", source, ev.start_mark)
-            node = yaml.ScalarNode(tag, ev.value, ev.start_mark, ev.end_mark, style=ev.style)
             try:
-                value = loader.construct_object(node, deep=True)
+                if tag == _STR:
+                    value = ev.value
+                else:
+                    node = yaml.ScalarNode(tag, ev.value, ev.start_mark, ev.end_mark,
+                                           style=ev.style)
+                    value = getattr(loader, _CONSTRUCT[tag])(node)
             except (yaml.YAMLError, ValueError, OverflowError) as exc:
                 raise _err(f"bad {tag.rsplit(':', 1)[-1]} value {ev.value!r:.40} "
                                  f"({str(exc).splitlines()[0]:.80})", source, ev.start_mark) from None

@@ -1,0 +1,293 @@
+"""Hostile input (issue 12): every case is one line on stderr, exit 2, no traceback, fast,
+within a memory limit.
+
+The command lines run in ONE child process (``_hostile_runner.py``: the imports are paid
+once) whose address space is limited to 1.5 GB (RLIMIT_AS); each case has a 10 s alarm
+and must finish in under 2 s.  A few cases also run as their own ``bpcsp`` process to
+check the whole path end to end (FIFOs, devices, the decompression bomb under 1 GB).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import resource
+import struct
+import subprocess
+import sys
+import time
+import zlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from _scenes import camera_pose, outlet_pose, write_scene_set
+
+ROOT = Path(__file__).resolve().parent.parent
+GB = 1 << 30
+
+
+def _limit(nbytes):
+    def set_limits():
+        resource.setrlimit(resource.RLIMIT_AS, (nbytes, nbytes))
+    return set_limits
+
+
+def _png_header(w, h):
+    """A PNG that claims w x h pixels (one tiny, truncated IDAT): a decompression bomb's
+    header without its gigabytes."""
+    def chunk(kind, data):
+        return (struct.pack(">I", len(data)) + kind + data
+                + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF))
+    ihdr = struct.pack(">IIBBBBB", w, h, 8, 0, 0, 0, 0)
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr)
+            + chunk(b"IDAT", zlib.compress(b"\x00" * 100000)) + chunk(b"IEND", b""))
+
+
+def _jpeg_header(w, h):
+    sof = b"\xff\xc0" + struct.pack(">HBHHB", 11, 8, h, w, 1) + b"\x01\x11\x00"
+    return b"\xff\xd8" + b"\xff\xe0" + struct.pack(">H", 16) + b"JFIF\x00" + b"\x00" * 9 \
+        + sof + b"\xff\xd9"
+
+
+def _laughs(key_path: str, levels: int = 9) -> str:
+    """A "billion laughs" alias bomb whose last alias is used at ``key_path``."""
+    lines = ['l0: &l0 ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]']
+    for i in range(1, levels):
+        lines.append(f"l{i}: &l{i} [" + ",".join([f"*l{i - 1}"] * 9) + "]")
+    return "\n".join(lines) + "\n" + key_path.replace("BOMB", f"*l{levels - 1}") + "\n"
+
+
+def _dist(n: int) -> str:
+    return f"distortion_coefficients: {{rows: 1, cols: {n}, data: [" + "0, " * (n - 1) + "0]}"
+
+
+@pytest.fixture(scope="module")
+def hostile(tmp_path_factory):
+    """Files for every case, the cases, and the runner's results (run once)."""
+    d = tmp_path_factory.mktemp("hostile")
+    cib = camera_pose()
+    write_scene_set(d, [outlet_pose(1.5, 0, cib)], [3])
+    cam_text = (d / "camera_info.yaml").read_text()
+    cam = yaml.safe_load(cam_text)
+    img, good_cam = str(d / "img0.png"), str(d / "camera_info.yaml")
+    pose = " ".join(repr(float(v)) for v in list(cib.xyz) + list(cib.quat_xyzw))
+
+    def write(name, content):
+        p = d / name
+        (p.write_bytes if isinstance(content, bytes) else p.write_text)(content)
+        return str(p)
+
+    def with_cam(**changes):
+        c = json.loads(json.dumps(cam))
+        for k, v in changes.items():
+            if isinstance(v, dict) and isinstance(c.get(k), dict):
+                c[k].update(v)
+            else:
+                c[k] = v
+        return yaml.safe_dump(c)
+
+    fifo = str(d / "fifo")
+    os.mkfifo(fifo)
+    loop = d / "loop"
+    os.symlink(loop, loop)
+    os.mkdir(d / "adir")
+
+    def detect(camera=good_cam, image=img, *extra, camera_pose=pose):
+        return ["detect", image, "--camera", camera, "--camera-pose", camera_pose, *extra]
+
+    big_unused = cam_text + "junk: [" + "0," * 25_000_000 + "0]\n"         # 50 MB
+    k = np.array(cam["camera_matrix"]["data"], float)
+    cases = {
+        # 1. hostile YAML as the camera file
+        "nested-lists": (detect(write("c1.yaml", "a: " + "[" * 5000)),
+                         r"c1\.yaml: nested deeper than 64 levels"),
+        "nested-flow-maps": (detect(write("c2.yaml", "a: " + "{b: " * 3000)),
+                             r"c2\.yaml: nested deeper than 64 levels"),
+        "nested-block-maps": (detect(write("c3.yaml", "".join(
+            "  " * i + f"k{i}:\n" for i in range(600)))), r"c3\.yaml: nested deeper than 64"),
+        "alias-bomb-K": (detect(write("c4.yaml", _laughs("camera_matrix: {rows: 3, cols: 3, "
+                                                         "data: BOMB}"))),
+                         r"c4\.yaml: YAML anchors \(&name\) are not allowed \(line 1\)"),
+        "alias-bomb-dist": (detect(write("c5.yaml", _laughs(
+            "distortion_coefficients: {rows: 1, cols: 5, data: BOMB}"))),
+            r"c5\.yaml: YAML anchors"),
+        "alias-only": (detect(write("c6.yaml", cam_text + "x: *nothing\n")),
+                       r"c6\.yaml: (YAML aliases|not valid YAML)"),
+        "50MB-unused-list": (detect(write("c7.yaml", big_unused)),
+                             r"c7\.yaml: file too large \(47\.7 MB; the limit is 1 MB\)"),
+        "50MB-comments": (detect(write("c8.yaml", cam_text + "# lol lol lol lol\n"
+                                       * 3_000_000)), r"c8\.yaml: file too large"),
+        "1e6-distortion": (detect(write("c9.yaml", with_cam(distortion_coefficients="D")
+                                        .replace("distortion_coefficients: D", _dist(10 ** 6)))),
+                           r"c9\.yaml: file too large"),
+        "2e5-distortion": (detect(write("c10.yaml", with_cam(distortion_coefficients="D")
+                                        .replace("distortion_coefficients: D", _dist(200000)))),
+                           r"c10\.yaml: a list longer than 10000 items"),
+        "python-tag": (detect(write("c11.yaml", cam_text + "x: !!python/object/apply:os.system "
+                                    "['true']\n")), r"c11\.yaml: YAML tag .* not allowed"),
+        "duplicate-key": (detect(write("c12.yaml", cam_text + "image_width: 1\n")),
+                          r"c12\.yaml: duplicate key 'image_width'"),
+        # 7. nonsense in the camera file
+        "singular-R": (detect(write("c13.yaml", with_cam(rectification_matrix={
+            "rows": 3, "cols": 3, "data": [2, .5, 0, 0, 3, 0, 0, 0, 0]}))),
+            r"c13\.yaml: rectification_matrix: expected a rotation matrix"),
+        "focal-1e300": (detect(write("c14.yaml", with_cam(camera_matrix={
+            "rows": 3, "cols": 3, "data": [1e300, *k.tolist()[1:]]}))),
+            r"c14\.yaml: camera_matrix\.data: absurd magnitude 1e\+300"),
+        "width-1e9": (detect(write("c15.yaml", with_cam(image_width=10 ** 9))),
+                      r"c15\.yaml: image_width: absurd image size"),
+        "non-utf8-camera": (detect(write("c16.yaml", cam_text.encode()
+                                         + "camera_name: caméra\n".encode("latin-1"))),
+                            r"c16\.yaml: not UTF-8 text \(line \d+"),
+        "camera-pose-1e300": (detect(camera_pose="1e300 0 0.5 0.5 -0.5 0.5 -0.5"),
+                              r"--camera-pose: camera_pose: absurd camera position 1e\+300 m"),
+        "camera-pose-nan": (detect(camera_pose="nan 0 0.5 0.5 -0.5 0.5 -0.5"),
+                            r"camera_pose: expected a finite number"),
+        # 2. devices, FIFOs, loops, directories
+        "fifo-camera": (detect(fifo), r"fifo: not a regular file \(a FIFO\)"),
+        "dev-zero-camera": (detect("/dev/zero"),
+                            r"/dev/zero: not a regular file \(a character device\)"),
+        "dir-camera": (detect(str(d / "adir")), r"adir: not a regular file \(a directory\)"),
+        "loop-camera": (detect(str(loop)), r"loop: not a regular file \(a symlink loop\)"),
+        "dev-zero-image": (detect(good_cam, "/dev/zero"),
+                           r"/dev/zero: not a regular file \(a character device\)"),
+        "fifo-image": (detect(good_cam, fifo), r"fifo: not a regular file \(a FIFO\)"),
+        "loop-image": (detect(good_cam, str(loop)), r"loop: not a regular file \(a symlink loop\)"),
+        "missing-image": (detect(good_cam, str(d / "nope.png")), r"nope\.png: no such image file"),
+        "dev-zero-urdf": (["detect", img, "--camera", good_cam, "--urdf", "/dev/zero"],
+                          r"/dev/zero: not a regular file \(a character device\)"),
+        "fifo-urdf": (["detect", img, "--camera", good_cam, "--urdf", fifo],
+                      r"fifo: not a regular file \(a FIFO\)"),
+        "dir-urdf": (["detect", img, "--camera", good_cam, "--urdf", str(d / "adir")],
+                     r"adir: not a regular file \(a directory\)"),
+        "urdf-entities": (["detect", img, "--camera", good_cam, "--urdf", write(
+            "lol.urdf", '<?xml version="1.0"?><!DOCTYPE r [<!ENTITY a "lol">]>'
+            '<robot name="&a;"/>')], r"lol\.urdf: not a valid URDF: a DOCTYPE"),
+        "dev-zero-manifest": (["detect", "--batch", "/dev/zero", "--out", str(d / "o1.jsonl")],
+                              r"/dev/zero: not a regular file \(a character device\)"),
+        "fifo-manifest": (["detect", "--batch", fifo, "--out", str(d / "o2.jsonl")],
+                          r"fifo: not a regular file \(a FIFO\)"),
+        # 3. decompression bombs: refused on the header, before decoding
+        "png-20000": (detect(good_cam, write("bomb.png", _png_header(20000, 20000))),
+                      r"bomb\.png: image is 20000x20000 but the camera file says 640x480"),
+        "png-20000-camera-20000": (detect(write("c17.yaml", with_cam(
+            image_width=20000, image_height=20000)), str(d / "bomb.png")),
+            r"bomb\.png: image too large: 20000x20000 pixels \(the limit is 64 megapixels\)"),
+        "jpeg-60000": (detect(good_cam, write("bomb.jpg", _jpeg_header(60000, 50000))),
+                       r"bomb\.jpg: image is 60000x50000 but the camera file says 640x480"),
+        "png-header-only": (detect(good_cam, write("cut.png", _png_header(640, 480)[:30])),
+                            r"cut\.png: cannot decode image"),
+        "random-bytes-image": (detect(good_cam, write("noise.png", np.random.default_rng(
+            1).integers(0, 256, 5000, dtype=np.uint8).tobytes())),
+            r"noise\.png: cannot decode image"),
+    }
+    # 1 / 7. hostile and nonsensical models and ontologies (--ontology FILE)
+    write("bad_model.yaml", "name: gadget\nrectangle: {width: 3 in, height: 4 in, at: back}\n"
+                            "thickness: -2 m\n")
+    write("huge_model.yaml", "name: huge\nrectangle: {width: 1e300 m, height: 4 in}\n")
+    gadget = ("entities:\n  gadget:\n    kind: object\n    model: {model}\n"
+              "    relations:\n      - on: wall\n")
+    onto_cases = {
+        "model-thickness-negative": (gadget.format(model="bad_model.yaml"),
+                                     r"bad_model\.yaml: thickness: expected a thickness from 0"),
+        "model-absurd-size": (gadget.format(model="huge_model.yaml"),
+                              r"huge_model\.yaml: points: absurd size"),
+        "ontology-alias-bomb": (_laughs("entities: {x: {kind: plane, description: BOMB}}"),
+                                r"o_ontology-alias-bomb\.yaml: YAML anchors"),
+        "ontology-nested": ("entities: " + "[" * 5000, r"nested deeper than 64"),
+        "ontology-cycle": ("entities:\n  gadget_a: {kind: plane, relations: [{on: gadget_b}]}\n"
+                           "  gadget_b: {kind: plane, relations: [{on: gadget_a}]}\n",
+                           r"relations form a cycle: gadget_\w -> gadget_\w -> gadget_\w"),
+        "ontology-height-of-object": (
+            "entities:\n  gadget_b: {kind: plane}\n"
+            "  gadget_a: {kind: plane, relations: [{height_above: {of: gadget_b, value: 1 m}}]}\n",
+            r"height_above is measured from a known plane \(the floor\); 'gadget_b' is not one"),
+        "ontology-unknown-entity": (
+            "entities:\n  gadget_a: {kind: plane, relations: [{on: nowhere}]}\n",
+            r"refers to unknown entity 'nowhere'"),
+        "ontology-non-utf8": ("entities:\n  caf\xe9: {kind: plane}\n".encode("latin-1"),
+                              r"o_ontology-non-utf8\.yaml: not UTF-8 text"),
+        "ontology-negative-tolerance": (
+            "entities:\n  g: {kind: plane, relations: [{height_above: {of: floor, value: 1 m, "
+            "tolerance: -1 in}}]}\n", r"tolerance must not be negative"),
+    }
+    for name, (text, match) in onto_cases.items():
+        cases[name] = (detect(good_cam, img, "--ontology", write(f"o_{name}.yaml", text)),
+                       match)
+    (d / "cases.json").write_text(json.dumps([[n, argv] for n, (argv, _) in cases.items()]))
+    env = dict(os.environ, PYTHONPATH=f"{ROOT}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
+    subprocess.run([sys.executable, str(ROOT / "tests" / "_hostile_runner.py"),
+                    str(d / "cases.json"), str(d / "results.json")], check=True, env=env,
+                   preexec_fn=_limit(int(1.5 * GB)), timeout=600, cwd=d)
+    results = json.loads((d / "results.json").read_text())
+    return d, cases, results, detect
+
+
+CASE_NAMES = [
+    "nested-lists", "nested-flow-maps", "nested-block-maps", "alias-bomb-K", "alias-bomb-dist",
+    "alias-only", "50MB-unused-list", "50MB-comments", "1e6-distortion", "2e5-distortion",
+    "python-tag", "duplicate-key", "singular-R", "focal-1e300", "width-1e9", "non-utf8-camera",
+    "camera-pose-1e300", "camera-pose-nan", "fifo-camera", "dev-zero-camera", "dir-camera",
+    "loop-camera", "dev-zero-image", "fifo-image", "loop-image", "missing-image",
+    "dev-zero-urdf", "fifo-urdf", "dir-urdf", "urdf-entities", "dev-zero-manifest",
+    "fifo-manifest", "png-20000", "png-20000-camera-20000", "jpeg-60000", "png-header-only",
+    "random-bytes-image", "model-thickness-negative", "model-absurd-size",
+    "ontology-alias-bomb", "ontology-nested", "ontology-cycle", "ontology-height-of-object",
+    "ontology-unknown-entity", "ontology-non-utf8", "ontology-negative-tolerance"]
+
+
+@pytest.mark.parametrize("name", CASE_NAMES)
+def test_hostile_case_is_one_line_exit_2(hostile, name):
+    _d, cases, results, _ = hostile
+    _argv, match = cases[name]
+    r = results[name]
+    lines = r["stderr"].strip().splitlines()
+    assert r["rc"] == 2, r["stderr"][-2000:]
+    assert "Traceback" not in r["stderr"] and "Warning" not in r["stderr"]
+    assert len(lines) == 1, lines
+    assert lines[0].startswith("bpcsp: error: ")
+    assert re.search(match, lines[0]), lines[0]
+    assert r["seconds"] < 2.0, f"{name}: {r['seconds']:.2f} s"
+
+
+def test_the_good_files_still_work(hostile):
+    """The same runner on the good camera file and image: exit 0 (the cases above fail for
+    their own reason, not because the fixture is broken)."""
+    d, _cases, _results, detect = hostile
+    (d / "good.json").write_text(json.dumps([["good", detect()]]))
+    env = dict(os.environ, PYTHONPATH=f"{ROOT}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
+    subprocess.run([sys.executable, str(ROOT / "tests" / "_hostile_runner.py"),
+                    str(d / "good.json"), str(d / "good_out.json")], check=True, env=env,
+                   timeout=300)
+    r = json.loads((d / "good_out.json").read_text())["good"]
+    assert r["rc"] == 0, r["stderr"]
+    assert "1 detection" in r["stdout"]
+
+
+def _cli(argv, cwd, limit=int(1.5 * GB), timeout=60):
+    env = dict(os.environ, PYTHONPATH=f"{ROOT}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
+    t = time.perf_counter()
+    p = subprocess.run([sys.executable, "-m", "bpcsp.cli", *argv], capture_output=True,
+                       text=True, env=env, cwd=cwd, preexec_fn=_limit(limit), timeout=timeout)
+    return p, time.perf_counter() - t
+
+
+def test_whole_process_fifo_device_and_bomb(hostile):
+    """As separate processes: a FIFO manifest does not block, /dev/zero as the image is not
+    read, and the 20000x20000 PNG is refused on its header under a 1 GB limit.  Each takes
+    no longer than a trivial error (a missing camera file) plus 1.5 s: the process start
+    alone is several seconds on a loaded machine, so the floor is measured in this run."""
+    d, cases, _results, detect = hostile
+    floor_p, floor = _cli(detect(str(d / "absent.yaml")), d, limit=GB)
+    assert floor_p.returncode == 2, floor_p.stderr
+    for name in ("fifo-manifest", "dev-zero-image", "png-20000", "alias-bomb-K"):
+        argv, match = cases[name]
+        p, seconds = _cli(argv, d, limit=GB)
+        assert p.returncode == 2, p.stderr
+        lines = p.stderr.strip().splitlines()
+        assert len(lines) == 1 and re.search(match, lines[0]), p.stderr
+        assert seconds < floor + 1.5, f"{name}: {seconds:.1f} s (floor {floor:.1f} s)"
