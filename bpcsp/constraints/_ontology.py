@@ -114,7 +114,7 @@ class Ontology:
     @classmethod
     def from_dict(cls, data: dict, *, source: str | None = None, base: "Ontology | None" = None
                   ) -> "Ontology":
-        unknown = set(data) - {"name", "entities", "description"}
+        unknown = {str(k) for k in data} - {"name", "entities", "description"}
         if unknown:
             raise InputError(f"unknown key(s) {', '.join(sorted(unknown))}; expected name, "
                              "entities, description", source=source, field=sorted(unknown)[0])
@@ -125,19 +125,25 @@ class Ontology:
         out = {}
         for ename, spec in ents.items():
             where = f"entities.{ename}"
+            if not isinstance(ename, str) or not ename:
+                raise InputError("an entity name must be a non-empty string", source=source,
+                                 field=where)
             if not isinstance(spec, dict):
                 raise InputError("expected a mapping", source=source, field=where)
-            bad = set(spec) - _ENTITY_KEYS
+            bad = {str(k) for k in spec} - _ENTITY_KEYS
             if bad:
                 raise InputError(f"unknown key(s) {', '.join(sorted(bad))}; expected one of "
                                  f"{', '.join(sorted(_ENTITY_KEYS))}", source=source,
                                  field=f"{where}.{sorted(bad)[0]}")
             kind = spec.get("kind", "object")
-            if kind not in KINDS:
+            if not isinstance(kind, str) or kind not in KINDS:
                 raise InputError(f"unknown kind {kind!r}; expected one of "
                                  f"{', '.join(sorted(KINDS))}", source=source,
                                  field=f"{where}.kind")
             rels = []
+            if not isinstance(spec.get("relations") or [], list):
+                raise InputError("expected a list of relations", source=source,
+                                 field=f"{where}.relations")
             for i, r in enumerate(spec.get("relations") or []):
                 rw = f"{where}.relations[{i}]"
                 if not isinstance(r, dict) or len(r) != 1:
@@ -175,6 +181,11 @@ class Ontology:
                                          source=source, field=f"{rw}.{rname}")
                     rels.append(Relation(rname, arg))
             model = spec.get("model")
+            if model is not None and (not isinstance(model, str) or not model):
+                raise InputError(f"expected a model name or path, got {model!r:.40}",
+                                 source=source, field=f"{where}.model")
+            if not isinstance(spec.get("sampling") or {}, dict):
+                raise InputError("expected a mapping", source=source, field=f"{where}.sampling")
             if kind == "object" and model is None:
                 raise InputError("an object needs a model", source=source,
                                  field=f"{where}.model")

@@ -50,6 +50,8 @@ def open_regular(path, kind: str, *, what: str | None = None):
     what = what or "file"
     flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0) \
         | getattr(os, "O_NOCTTY", 0)
+    if "\x00" in source:
+        raise InputError("not a valid path (contains a NUL byte)", source=repr(source))
     try:
         fd = os.open(source, flags)
     except OSError as exc:

@@ -100,6 +100,10 @@ def camera_pose_values(data, *, source: str | None = None, frame: str = "camera_
     else:
         raise InputError(f"expected an object with xyz and quat_xyzw, got {_show(data)}",
                          source=source, field=f)
+    norm = math.hypot(*values[3:])            # no overflow, whatever the magnitudes
+    if not 0.5 < norm < 2.0:
+        raise InputError(f"expected a unit quaternion (x, y, z, w), got one of norm {norm:.6g}",
+                         source=source, field=f"{f}.quat_xyzw" if isinstance(data, dict) else f)
     far = [v for v in values[:3] if abs(v) > MAX_CAMERA_DISTANCE_M]
     if far:
         raise InputError(f"absurd camera position {far[0]:g} m (the limit is "

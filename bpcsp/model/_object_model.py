@@ -163,7 +163,7 @@ class ObjectModel:
 
     @classmethod
     def from_dict(cls, data: dict, *, source: str | None = None) -> "ObjectModel":
-        unknown = set(data) - _KNOWN_KEYS
+        unknown = {str(k) for k in data} - _KNOWN_KEYS
         if unknown:
             raise InputError(f"unknown key(s) {', '.join(sorted(unknown))}; expected "
                              f"{', '.join(sorted(_KNOWN_KEYS))}", source=source,
@@ -172,7 +172,7 @@ class ObjectModel:
         if not isinstance(name, str) or not name:
             raise InputError("expected a non-empty string", source=source, field="name")
         unit = data.get("units")
-        if unit is not None and unit not in LENGTH_UNITS:
+        if unit is not None and (not isinstance(unit, str) or unit not in LENGTH_UNITS):
             raise InputError(f"unknown unit {unit!r}; expected one of {', '.join(LENGTH_UNITS)}",
                              source=source, field="units")
         has_rect, has_pts = "rectangle" in data, "points" in data
@@ -231,6 +231,8 @@ class ObjectModel:
             if "edges" not in data:
                 raise InputError("missing key", source=source, field="edges")
             edges = []
+            if not isinstance(data["edges"] or [], list):
+                raise InputError("expected a list of point pairs", source=source, field="edges")
             for i, e in enumerate(data["edges"] or []):
                 if not isinstance(e, (list, tuple)) or len(e) != 2:
                     raise InputError(f"expected a pair of points, got {e!r}", source=source,
