@@ -13,7 +13,7 @@ from _scenes import INCH, SS, camera_pose, draw_quads, outlet_pose, thesis_camer
 from bpcsp.errors import InputError
 from bpcsp.features import FrameGradient, InnerParams, feature_boundaries, verify_inner_features
 from bpcsp.geometry import Pose
-from bpcsp.io import to_gray
+from bpcsp.features import to_gray
 from bpcsp.model import ObjectModel
 from bpcsp.synth import make_scene, render_scene
 

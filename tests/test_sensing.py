@@ -14,7 +14,7 @@ from bpcsp.features import (FrameGradient, SensingParams, extract_oriented_edges
                             polarity_towards, segments_from_projection, sense_edges,
                             silhouette_segments)
 from bpcsp.geometry import Pose
-from bpcsp.io import to_gray
+from bpcsp.features import to_gray
 from bpcsp.model import ObjectModel
 from bpcsp.synth import make_scene, render_scene
 

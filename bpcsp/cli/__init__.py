@@ -36,5 +36,8 @@ def main(argv=None) -> int:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         print(f"bpcsp: error: {msg}", file=sys.stderr)
         return 2
+    except MemoryError:
+        print("bpcsp: error: out of memory", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:  # pragma: no cover
         return 130

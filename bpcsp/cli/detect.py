@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from pathlib import Path
 
 from ..errors import BpcspError
@@ -27,6 +28,11 @@ def register(sub) -> None:
     d.add_argument("--draw", metavar="OUT.png", help="write an annotated picture")
     d.add_argument("--batch", metavar="MANIFEST.jsonl", help="run every line of a manifest")
     d.add_argument("--out", metavar="DETECTIONS.jsonl", help="batch output")
+    d.add_argument("--resume", action="store_true",
+                   help="batch: keep the records already in --out (cutting a torn last "
+                        "line) and run the rest of the manifest")
+    d.add_argument("--force", action="store_true",
+                   help="batch: replace an existing --out (it is refused otherwise)")
     d.add_argument("--progress", action="store_true", help="progress bar in batch mode")
     d.add_argument("--jobs", type=int, default=1, help="batch: local worker processes")
     d.add_argument("--scheduler", metavar="ADDRESS",
@@ -37,24 +43,52 @@ def register(sub) -> None:
     d.set_defaults(func=run)
 
 
+class _Terminated(BaseException):
+    """SIGTERM, raised in the main thread so the batch stops between two records."""
+
+
 def _run_batch(args) -> int:
-    from ..io import read_manifest
-    from ..search import run_batch
+    """detect --batch: records in manifest order, one complete line each, resumable."""
+    import itertools
+    import signal
+
+    from ..io import BatchOutput, iter_manifest
+    from ..io._files import open_regular
 
     if args.image or not args.out:
         raise BpcspError("--batch MANIFEST.jsonl needs --out DETECTIONS.jsonl and no IMAGE")
-    lines = read_manifest(args.batch)
+    if args.resume and args.force:
+        raise BpcspError("--resume and --force exclude each other")
+    open_regular(args.batch, "manifest", what="manifest")[0].close()   # before slow imports
+    out = BatchOutput(args.out, args.batch, resume=args.resume, force=args.force,
+                      inputs=args.ontology or ())
+    done = out.open()
+    from ..search import run_batch
+
     base = Path(args.batch).resolve().parent
-    n_err = 0
+    lines = (line for _n, line in itertools.islice(iter_manifest(args.batch), done, None))
     records = run_batch(lines, base, method=args.method, jobs=args.jobs,
                         scheduler=args.scheduler, timing=not args.no_timing,
                         ontology=tuple(args.ontology or ()), fallback=args.fallback)
-    with open(args.out, "w") as out:
+
+    def _term(signum, frame):
+        raise _Terminated()
+
+    previous = signal.signal(signal.SIGTERM, _term)
+    try:
         for rec in progress(records, args.progress, "detect"):
-            n_err += "error" in rec
-            out.write(json.dumps(rec) + "\n")
-            out.flush()
-    print(f"{len(lines)} images, {n_err} errors -> {args.out}")
+            out.write(rec)
+    except _Terminated:
+        print(f"bpcsp: terminated: {out.done + out.written} records in {args.out}; "
+              "--resume continues", file=sys.stderr)
+        return 143
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)   # the cleanup is not interrupted
+        records.close()                                 # stops the workers
+        out.close()
+        signal.signal(signal.SIGTERM, previous)
+    print(f"{out.done + out.written} images, {out.errors} errors -> {args.out}"
+          + (f" ({out.done} kept from the earlier run)" if out.done else ""))
     return 0
 
 
@@ -80,15 +114,16 @@ def print_summary(rec: dict, rejected=(), *, method: str, note: str = "") -> Non
 
 
 def run(args) -> int:
-    from ..detectors import Detector
     from ..io import output_line, read_image
 
     if args.batch:
         return _run_batch(args)
     if not args.image:
         raise BpcspError("give an IMAGE or --batch MANIFEST.jsonl")
+    from ..detectors import Detector       # after the inputs are checked (a slow import)
+
     camera, pose = camera_from_args(args)
-    image = read_image(args.image)
+    image = read_image(args.image, size=(camera.width, camera.height))
     det = Detector(args.target, camera, pose, method=args.method,
                    ontology=ontology_from_args(args), fallback=args.fallback)
     timing = {}

@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 
 from ..errors import InputError
-from ..io import to_gray
+from ._gray import to_gray
 
 __all__ = ["SensingParams", "FrameGradient", "SensingResult", "sense_edges",
            "polarity_towards", "segments_from_projection", "silhouette_segments"]

@@ -123,11 +123,14 @@ class FrameTree:
         """
         from pytransform3d.urdf import UrdfTransformManager
 
+        from ..io._files import read_text
+
         path = Path(path)
-        try:
-            text = path.read_text()
-        except OSError as exc:
-            raise InputError(f"cannot read URDF ({exc.strerror})", source=str(path)) from exc
+        text = read_text(path, "urdf", what="URDF")   # a regular file of at most 10 MB
+        if "<!DOCTYPE" in text or "<!ENTITY" in text:
+            # no DTDs: entity expansion ("billion laughs") and external entities
+            raise InputError("not a valid URDF: a DOCTYPE / ENTITY declaration is not "
+                             "allowed", source=str(path))
         utm = UrdfTransformManager(check=False)
         try:
             utm.load_urdf(text)

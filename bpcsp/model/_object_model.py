@@ -47,6 +47,9 @@ _FEATURE_KINDS = ("rectangle", "circle", "duplex", "segment")
 _POLARITIES = {"darker": -1, "brighter": 1, "either": 0}
 
 
+#: Largest model coordinate or thickness, metres (a model is a wall fixture).
+MAX_MODEL_EXTENT = 10.0
+
 #: ObjectModel.load cache: (resolved path, mtime, size) -> model
 _LOADED: dict = {}
 
@@ -197,6 +200,12 @@ class ObjectModel:
         if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 2:
             raise InputError(f"expected at least 2 points of 3 coordinates, got {pts.shape}",
                              source=src, field="points")
+        if not np.all(np.isfinite(pts)) or np.abs(pts).max() > MAX_MODEL_EXTENT:
+            raise InputError(f"absurd size: a point {np.abs(pts).max():g} m from the origin (the "
+                             f"limit is {MAX_MODEL_EXTENT:g} m)", source=src, field="points")
+        if not 0.0 <= self.thickness <= MAX_MODEL_EXTENT:
+            raise InputError(f"expected a thickness from 0 to {MAX_MODEL_EXTENT:g} m, got "
+                             f"{self.thickness:g} m", source=src, field="thickness")
         if len(edges) == 0:
             raise InputError("a model needs at least one edge", source=src, field="edges")
         if edges.min() < 0 or edges.max() >= len(pts):
@@ -233,7 +242,7 @@ class ObjectModel:
             return hit                   # models are immutable: one parse per file version
         from ..io import load_yaml
 
-        model = cls.from_dict(load_yaml(path), source=str(path))
+        model = cls.from_dict(load_yaml(path, "model"), source=str(path))
         if key:
             if len(_LOADED) > 256:
                 _LOADED.clear()
@@ -242,7 +251,7 @@ class ObjectModel:
 
     @classmethod
     def from_dict(cls, data: dict, *, source: str | None = None) -> "ObjectModel":
-        unknown = set(data) - _KNOWN_KEYS
+        unknown = {str(k) for k in data} - _KNOWN_KEYS
         if unknown:
             raise InputError(f"unknown key(s) {', '.join(sorted(unknown))}; expected "
                              f"{', '.join(sorted(_KNOWN_KEYS))}", source=source,
@@ -251,7 +260,7 @@ class ObjectModel:
         if not isinstance(name, str) or not name:
             raise InputError("expected a non-empty string", source=source, field="name")
         unit = data.get("units")
-        if unit is not None and unit not in LENGTH_UNITS:
+        if unit is not None and (not isinstance(unit, str) or unit not in LENGTH_UNITS):
             raise InputError(f"unknown unit {unit!r}; expected one of {', '.join(LENGTH_UNITS)}",
                              source=source, field="units")
         has_rect, has_pts = "rectangle" in data, "points" in data
@@ -310,6 +319,8 @@ class ObjectModel:
             if "edges" not in data:
                 raise InputError("missing key", source=source, field="edges")
             edges = []
+            if not isinstance(data["edges"] or [], list):
+                raise InputError("expected a list of point pairs", source=source, field="edges")
             for i, e in enumerate(data["edges"] or []):
                 if not isinstance(e, (list, tuple)) or len(e) != 2:
                     raise InputError(f"expected a pair of points, got {e!r}", source=source,
