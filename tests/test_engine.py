@@ -136,7 +136,7 @@ def test_step_record_has_counts_and_times(setup, angle, tape):
 
     gt, img = _scene(setup, angle, tape=tape)
     cam, cib, _ = setup
-    det = Detector("outlet", cam, cib)
+    det = Detector("outlet", cam, cib, method="priming")      # sense() on the unbound space
     det.prime()
     t0 = time.perf_counter()
     res = det.detect(img)
