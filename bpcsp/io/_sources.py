@@ -68,9 +68,15 @@ class Source:
         return next(self._frames)
 
     def close(self) -> None:
-        if self._close is not None:
-            self._close()
-            self._close = None
+        """Release the file (also done when the frames run out or the Source is
+        garbage-collected)."""
+        close, self._close = getattr(self, "_close", None), None
+        if close is not None:
+            self._frames.close()
+            close()
+
+    def __del__(self):
+        self.close()
 
     def __enter__(self):
         return self
@@ -289,13 +295,13 @@ def _open_bag(path: Path, *, fixed_frame, image_topic, camera_info_topic, camera
             _add_fixed_camera(tf, camera_pose, base_frame, src)
         n = sum(c.msgcount for c in img_conns)
     except BaseException:
-        reader.close()
+        _close_reader(reader)
         raise
     frames = _bag_frames(reader, img_conns, tf, cameras, fixed_camera, fixed_frame,
                          base_frame, src)
     return Source(path, "ros1" if ros1 else "ros2", fixed_frame, frames, tf=tf,
                   image_topic=topic, camera_info_topic=info_topic, n_frames=n,
-                  warnings=warnings, close=reader.close)
+                  warnings=warnings, close=lambda: _close_reader(reader))
 
 
 def _same_camera(a: Camera, b: Camera) -> bool:
@@ -325,6 +331,11 @@ def _bag_frames(reader, img_conns, tf, cameras, fixed_camera, fixed, base, src):
         while heap:
             yield heapq.heappop(heap)[2]
     finally:
+        _close_reader(reader)
+
+
+def _close_reader(reader) -> None:
+    if reader.stack is not None:     # AnyReader.close() fails on a closed reader
         reader.close()
 
 
@@ -533,6 +544,10 @@ def _manifest_frame(path: Path, n: int, data, index: int, key: float, fixed: str
     tf = TfBuffer()
     try:
         parent, child, pose = _camera_pose_transform(pose_spec, fixed, where)
+        allowed = (fixed, base_frame) if "base_pose" in data else (fixed,)
+        if parent not in allowed:
+            return bad(f"camera_pose.parent is {parent!r}; expected the fixed frame "
+                       f"{fixed!r} (or {base_frame!r} with a base_pose)", name, image, camera)
         tf.set_transform(parent, child, st, pose, static=True)
         if child == "camera_link":
             tf.set_transform("camera_link", OPTICAL, st, CAMERA_OPTICAL_IN_LINK, static=True)
