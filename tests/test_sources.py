@@ -182,6 +182,30 @@ def test_truncated_bag_is_one_line_error_and_keeps_earlier_frames(tmp_path, kind
     assert all(f.ok for f in got)
 
 
+def test_killed_mcap_recording_yields_its_complete_chunks(tmp_path):
+    # rosbags closes an MCAP chunk every MiB: 30 raw 320x240 frames make 6 or 7 chunks
+    cam = Camera.from_fov(320, 240, 60.0)
+    path = tmp_path / "bag"
+    rng = np.random.default_rng(0)
+    with BagWriter(path) as bag:
+        bag.write_tf(0.0, [("odom", "camera_optical_frame", Pose.identity())], static=True)
+        for i in range(30):
+            bag.write_camera_info("/camera/camera_info", 1.0 + 0.1 * i, cam)
+            bag.write_image("/camera/image_raw", 1.0 + 0.1 * i,
+                            rng.integers(0, 255, (240, 320, 3), dtype=np.uint8))
+    data_file = next(path.glob("*.mcap"))
+    raw = data_file.read_bytes()
+    data_file.write_bytes(raw[:len(raw) * 2 // 3])
+    (path / "metadata.yaml").unlink()          # a killed recorder writes none
+    src = open_source(path)
+    assert src.warnings[0].startswith("rosbags cannot open the bag (FileNotFoundError: ")
+    assert "complete messages of bag.mcap in file order" in src.warnings[0]
+    got = list(src)
+    assert 10 <= len(got) < 30 and all(f.ok for f in got)
+    assert [f.index for f in got] == list(range(len(got)))
+    assert [f.stamp for f in got] == pytest.approx([1.0 + 0.1 * i for i in range(len(got))])
+
+
 def test_default_topics_and_their_errors(tmp_path):
     path = write_bag(tmp_path / "two", extra_topics=("/other/image_raw",))
     with pytest.raises(InputError, match=r"several image topics \(/camera/image_raw, "
@@ -290,3 +314,20 @@ def test_stamped_manifest_in_stamp_order_with_bad_lines(tmp_path):
     assert frames[5].error.endswith("m.jsonl:6: camera_pose.parent is 'map'; expected the "
                                     "fixed frame 'odom' (or 'base_link' with a base_pose)")
     assert frames[6].error.endswith("m.jsonl:7: not valid JSON (Expecting value)")
+
+
+def test_the_bundled_bag_reads_and_matches_its_truth():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent / "examples" / "data"
+    src = open_source(root / "approach_easy")
+    assert (src.kind, src.image_topic, src.camera_info_topic, src.n_frames) == \
+        ("ros2", "/camera/image_raw/compressed", "/camera/camera_info", 40)
+    truth = json.loads((root / "approach_easy_truth.json").read_text())
+    frames = list(src)
+    assert len(frames) == len(truth["frames"]) == 40
+    for f, tr in zip(frames, truth["frames"]):
+        assert f.ok and f.image.shape == (480, 640, 3)
+        want = Pose(tr["camera_in_odom"]["xyz"], tr["camera_in_odom"]["quat_xyzw"])
+        assert f.camera_in_fixed.allclose(want, atol=1e-9)
+        assert all(o["in_view"] for o in tr["objects"].values())

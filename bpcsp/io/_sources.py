@@ -21,7 +21,7 @@ import heapq
 import json
 import math
 from pathlib import Path
-from typing import Iterator
+from typing import Iterator, NamedTuple
 
 import numpy as np
 
@@ -240,11 +240,17 @@ def _open_bag(path: Path, *, fixed_frame, image_topic, camera_info_topic, camera
     src = str(path)
     ros1 = path.suffix.lower() == ".bag"
     store = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
+    warnings: list[str] = []
     try:
         reader = AnyReader([path], default_typestore=store)
         reader.open()
     except Exception as exc:   # rosbags raises its own errors, struct/OS errors on bad files
-        raise InputError(f"cannot read the bag ({_one_line(exc)})", source=src) from exc
+        reader = _salvage_mcap(path, store)
+        if reader is None:
+            raise InputError(f"cannot read the bag ({_one_line(exc)})", source=src) from exc
+        warnings.append(f"rosbags cannot open the bag ({_one_line(exc)}); read the "
+                        f"{reader.n_messages} complete messages of {reader.path.name} "
+                        f"in file order (a recording that was killed?)")
     try:
         conns = list(reader.connections)
         topic = image_topic or _default_image_topic(conns, src)
@@ -257,7 +263,6 @@ def _open_bag(path: Path, *, fixed_frame, image_topic, camera_info_topic, camera
             raise InputError(f"{topic} carries {img_conns[0].msgtype}, not an image",
                              source=src, field="image_topic")
         tf = TfBuffer(cache_s=math.inf)
-        warnings: list[str] = []
         cameras: list[tuple[float, Camera]] = []
         fixed_camera = read_camera_info(camera_info) if camera_info is not None else None
         info_topic = camera_info_topic or (None if fixed_camera else
@@ -302,6 +307,83 @@ def _open_bag(path: Path, *, fixed_frame, image_topic, camera_info_topic, camera
     return Source(path, "ros1" if ros1 else "ros2", fixed_frame, frames, tf=tf,
                   image_topic=topic, camera_info_topic=info_topic, n_frames=n,
                   warnings=warnings, close=lambda: _close_reader(reader))
+
+
+class _SalvagedConnection(NamedTuple):
+    id: int
+    topic: str
+    msgtype: str
+    msgcount: int
+
+
+class _SalvagedMcap:
+    """The complete messages of an MCAP file without its summary (a recording that was
+    killed), read in file order with the mcap package; the reader interface of
+    rosbags' AnyReader that :func:`_open_bag` uses."""
+
+    def __init__(self, path: Path, typestore):
+        self.path, self.typestore, self.stack = path, typestore, True
+        counts: dict[int, int] = {}
+        self._channels: dict[int, tuple[str, str]] = {}
+        self.n_messages = 0
+        for kind, rec in self._records():
+            if kind == "channel":
+                self._channels[rec.id] = (rec.topic, self._schemas.get(rec.schema_id, ""))
+            elif kind == "message":
+                counts[rec.channel_id] = counts.get(rec.channel_id, 0) + 1
+                self.n_messages += 1
+        self.connections = [_SalvagedConnection(cid, t, m, counts.get(cid, 0))
+                            for cid, (t, m) in sorted(self._channels.items())]
+
+    def _records(self):
+        from mcap.records import Channel, Message, Schema
+        from mcap.stream_reader import StreamReader
+
+        self._schemas: dict[int, str] = getattr(self, "_schemas", {})
+        with open(self.path, "rb") as fh:
+            records = StreamReader(fh).records
+            while True:
+                try:
+                    rec = next(records)
+                except StopIteration:
+                    return
+                except Exception:      # the truncated tail: stop at the last whole record
+                    return
+                if isinstance(rec, Schema):
+                    self._schemas[rec.id] = rec.name
+                elif isinstance(rec, Channel):
+                    yield "channel", rec
+                elif isinstance(rec, Message):
+                    yield "message", rec
+
+    def messages(self, connections=()):
+        ids = {c.id: c for c in connections} or {c.id: c for c in self.connections}
+        for kind, rec in self._records():
+            if kind == "message" and rec.channel_id in ids:
+                yield ids[rec.channel_id], rec.log_time, rec.data
+
+    def deserialize(self, raw, msgtype):
+        return self.typestore.deserialize_cdr(raw, msgtype)
+
+    def close(self):
+        self.stack = None
+
+
+def _salvage_mcap(path: Path, typestore):
+    """A :class:`_SalvagedMcap` of a ROS 2 MCAP file (or a bag directory's one .mcap)
+    that rosbags cannot open, or None when there is nothing to salvage."""
+    try:
+        import mcap  # noqa: F401
+    except ImportError:
+        return None
+    files = sorted(path.glob("*.mcap")) if path.is_dir() else [path]
+    if len(files) != 1 or files[0].suffix.lower() != ".mcap":
+        return None
+    try:
+        reader = _SalvagedMcap(files[0], typestore)
+    except Exception:
+        return None
+    return reader if reader.n_messages else None
 
 
 def _same_camera(a: Camera, b: Camera) -> bool:
