@@ -99,3 +99,21 @@ def test_two_recordings_do_not_share_channels(tmp_path):
     b.close()
     assert len(_read(tmp_path / "a.mcap")[1]) == 2    # image + annotations
     assert len(_read(tmp_path / "b.mcap")[1]) == 4
+
+
+def test_example_record_bag_on_the_bundled_bag(tmp_path):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "examples" / "record_bag.py"
+    spec = importlib.util.spec_from_file_location("record_bag", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out = tmp_path / "approach.mcap"
+    assert mod.main(["--out", str(out), "--frames", "4"]) == 0
+    summary, msgs = _read(out)
+    counts = {summary.channels[cid].topic: n
+              for cid, n in summary.statistics.channel_message_counts.items()}
+    assert counts["/camera/image/compressed"] == 4 and counts["/map"] == 4
+    scene = [m[4] for m in msgs if m[0] == "/map"]
+    assert all(b"outlet_1" in s and b"light_switch_0" in s for s in scene)
