@@ -331,3 +331,22 @@ def test_the_bundled_bag_reads_and_matches_its_truth():
         want = Pose(tr["camera_in_odom"]["xyz"], tr["camera_in_odom"]["quat_xyzw"])
         assert f.camera_in_fixed.allclose(want, atol=1e-9)
         assert all(o["in_view"] for o in tr["objects"].values())
+
+
+def test_frames_come_in_header_stamp_order_and_gray_jpeg_stays_gray(tmp_path):
+    path = tmp_path / "bag"
+    stamps = [1.0, 1.2, 1.1, 1.3]          # header stamps; log times in write order
+    with BagWriter(path) as bag:
+        bag.write_tf(0.0, [("odom", "camera_optical_frame", Pose.identity())], static=True)
+        bag.write_camera_info("/camera/camera_info", 0.5, CAM)
+        T = bag.typestore.types["sensor_msgs/msg/CompressedImage"]
+        for i, st in enumerate(stamps):
+            ok, buf = cv2.imencode(".jpg", image_of(i)[:, :, 1])      # a gray JPEG
+            msg = T(header=bag.header(st, "camera_optical_frame"), format="jpeg",
+                    data=np.frombuffer(buf.tobytes(), np.uint8))
+            bag.write_raw("/camera/image_raw/compressed", "sensor_msgs/msg/CompressedImage",
+                          1.0 + 0.1 * i, msg)
+    frames = list(open_source(path))
+    assert [f.stamp for f in frames] == pytest.approx(sorted(stamps))
+    assert [f.index for f in frames] == [0, 2, 1, 3]
+    assert all(f.ok and f.image.ndim == 2 for f in frames)
