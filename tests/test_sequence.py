@@ -167,3 +167,20 @@ def test_cli_hook_writes_bags_and_truth(tmp_path, capsys):
     bad = ap.parse_args(["--out", str(tmp_path), "--sequence", "pan", "--image-size", "big"])
     with pytest.raises(InputError, match="expected WIDTHxHEIGHT"):
         cmd_synth_sequence(bad)
+
+
+def test_video_with_stamped_poses_round_trip(tmp_path):
+    from bpcsp.io import open_source
+    from bpcsp.synth import write_sequence_video
+
+    seq = make_sequence("drive-by", "easy", n_frames=3, camera=TINY)
+    res = write_sequence_video(tmp_path / "drive.avi", seq)
+    frames = list(open_source(res["video"], camera_info=res["camera_info"],
+                              poses=res["poses"]))
+    assert len(frames) == 3 and all(f.ok for f in frames)
+    for i, f in enumerate(frames):
+        assert f.stamp == seq.stamps[i]
+        assert f.camera_in_fixed.allclose(seq.camera_in_odom(seq.stamps[i]), atol=1e-12)
+    assert json.loads((tmp_path / "drive_truth.json").read_text())["kind"] == "drive-by"
+    with pytest.raises(InputError, match="exists already"):
+        write_sequence_video(tmp_path / "drive.avi", seq)

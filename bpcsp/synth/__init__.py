@@ -12,11 +12,13 @@ thesis robot's camera (URDF, 0.5 m, 15 deg down) from 0/45/85 degrees and 1.5-2.
 from ._dataset import write_dataset
 from ._render import ground_truth, render_linear, render_scene
 from ._sequence import (SEQUENCE_KINDS, SEQUENCE_SCENARIOS, Sequence, make_sequence,
-                        render_sequence, sequence_truth, truth_path, write_sequence_bag)
+                        render_sequence, sequence_truth, truth_path, write_sequence_bag,
+                        write_sequence_video)
 from ._scene import (ALL_SCENARIOS, FAMILIES, SCENARIOS, Scene, default_camera, image_rng,
                      make_scene)
 
 __all__ = ["make_scene", "render_scene", "write_dataset", "ground_truth", "render_linear",
            "Scene", "image_rng", "default_camera", "SCENARIOS", "FAMILIES", "ALL_SCENARIOS",
            "Sequence", "make_sequence", "render_sequence", "sequence_truth",
-           "write_sequence_bag", "truth_path", "SEQUENCE_KINDS", "SEQUENCE_SCENARIOS"]
+           "write_sequence_bag", "write_sequence_video", "truth_path", "SEQUENCE_KINDS",
+           "SEQUENCE_SCENARIOS"]

@@ -45,7 +45,8 @@ from ._render import render_scene
 from ._scene import ALBEDO, IN, Scene, _box, _check_seed, default_camera, make_scene
 
 __all__ = ["Sequence", "make_sequence", "render_sequence", "sequence_truth",
-           "write_sequence_bag", "SEQUENCE_KINDS", "SEQUENCE_SCENARIOS", "truth_path"]
+           "write_sequence_bag", "write_sequence_video", "SEQUENCE_KINDS",
+           "SEQUENCE_SCENARIOS", "truth_path"]
 
 SEQUENCE_KINDS = ("approach", "drive-by", "pan")
 #: Scenarios of the thesis protocol a sequence can be built in (DESIGN.md 7).
@@ -386,7 +387,58 @@ def write_sequence_bag(out_path, seq: Sequence, *, storage: str = "mcap",
     truth = sequence_truth(seq, truths)
     truth["topics"]["image"] = image_topic
     tp = truth_path(out_path)
-    tmp = tp.with_name(tp.name + ".tmp")
-    tmp.write_text(json.dumps(truth, indent=1))
-    os.replace(tmp, tp)
+    _write_truth(tp, truth)
     return {"bag": str(out_path), "truth": str(tp), "frames": len(seq), "counts": counts}
+
+
+def _write_truth(path: Path, truth: dict) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(truth, indent=1))
+    os.replace(tmp, path)
+
+
+def write_sequence_video(out_path, seq: Sequence, *, progress=None) -> dict:
+    """Render ``seq`` as a video with what :func:`bpcsp.io.open_source` needs beside it.
+
+    Writes ``out_path`` (Motion-JPEG in an ``.avi``, at the sequence's rate),
+    ``<stem>_poses.jsonl`` (camera_optical_frame in odom at the tf rate, one
+    ``{"stamp", "parent", "child", "xyz", "quat_xyzw"}`` per line),
+    ``<stem>_camera_info.yaml`` and ``<stem>_truth.json``; the video's first frame is
+    at the first pose's stamp, so ``open_source(video, camera_info=..., poses=...)``
+    gives each frame the pose it was rendered from.
+    """
+    import cv2
+
+    from ..io import write_camera_info
+
+    out_path = Path(out_path)
+    if out_path.suffix.lower() != ".avi":
+        raise InputError(f"expected an .avi path, got {out_path.name!r}", field="out_path")
+    if out_path.exists():
+        raise InputError("exists already; not overwriting", source=str(out_path))
+    stem = out_path.with_suffix("")
+    poses = Path(f"{stem}_poses.jsonl")
+    info = Path(f"{stem}_camera_info.yaml")
+    with poses.open("w") as fh:
+        for ts in seq.tf_stamps:
+            fh.write(json.dumps({"stamp": float(ts), "parent": "odom",
+                                 "child": "camera_optical_frame",
+                                 **_pose_dict(seq.camera_in_odom(ts))}) + "\n")
+    write_camera_info(seq.camera, info)
+    vw = cv2.VideoWriter(str(out_path), cv2.VideoWriter_fourcc(*"MJPG"), seq.rate_hz,
+                         (seq.camera.width, seq.camera.height))
+    if not vw.isOpened():  # pragma: no cover - MJPG/avi is built into OpenCV
+        raise InputError("OpenCV cannot write Motion-JPEG video here", source=str(out_path))
+    truths = []
+    try:
+        for _i, image, gt in render_sequence(seq, progress=progress):
+            vw.write(image)
+            truths.append(gt)
+    finally:
+        vw.release()
+    truth = sequence_truth(seq, truths)
+    truth["topics"] = {}
+    tp = Path(f"{stem}_truth.json")
+    _write_truth(tp, truth)
+    return {"video": str(out_path), "poses": str(poses), "camera_info": str(info),
+            "truth": str(tp), "frames": len(seq)}
