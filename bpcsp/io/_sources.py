@@ -105,6 +105,8 @@ def open_source(path, *, fixed_frame: str = "odom", image_topic: str | None = No
         topic and its ``<namespace>/camera_info`` sibling (or the only CameraInfo topic).
     camera_info : path, optional
         A camera_info YAML: a video's intrinsics, or overrides a bag's CameraInfo.
+        Without it a bag frame uses the newest CameraInfo stamped at or before it
+        (the first one for frames before any).
     camera_pose : Pose, str or dict, optional
         A fixed camera pose added as a static transform: a Pose or
         ``"x y z qx qy qz qw"`` is ``camera_optical_frame`` in ``base_frame`` when
