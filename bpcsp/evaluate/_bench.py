@@ -113,12 +113,11 @@ _STAGE_WHY = {
 _STAGE_ROOTS = {
     "features": ("extract_oriented_edges", "to_gray"),
     "wave1": ("match_wave1",),
-    "pairing": ("_pair_fits", "_pairs"),
-    "wave2": ("match_fitted",),
-    "pose": ("solve_upright", "check", "_pnp_poses"),
-    "clustering": ("connected_components", "clusters_of"),
-    "refinement": ("refine_on_edges_batch", "_refine_with_mirror", "refine_on_edges",
-                   "_edge_scores", "_make_detection", "_best_of", "_nms"),
+    "pairing": ("pair_fits", "match_pairs"),
+    "wave2": ("wave2",),
+    "pose": ("fit_poses", "validate"),
+    "clustering": ("cluster_step",),
+    "refinement": ("refine_groups", "final_verdicts", "nms"),
     "prime": ("prime",),
     "setup": ("detector_for",),
     "read": ("read_image",),
@@ -305,7 +304,8 @@ class _Frame:
 
     def __init__(self, base: Path, line: dict, cameras: dict):
         from ..io import read_camera_info, read_image
-        from ..pipeline import Detector, parse_camera_pose
+        from ..detectors import Detector
+        from ..io import parse_camera_pose
 
         self.base, self.line = base, line
         self.name = line["image"]
@@ -490,7 +490,7 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
     4. Ratios = median ms / median floor ms of the same run.
     """
     from ..engine import prime, sense
-    from ..pipeline import BatchDetector
+    from ..search import BatchDetector
 
     sizes = [int(s) for s in sizes]
     base, lines = protocol_frames(frames, data_dir=data_dir, seed=seed, progress=progress)
@@ -1185,7 +1185,7 @@ def run_peers(frames: int = 12, *, data_dir=None, seed: int = 0, methods=None,
     Parameters
     ----------
     methods : sequence of str, optional
-        Detector methods (``bpcsp.pipeline.METHODS``); all by default.
+        Detector methods (``bpcsp.detectors.METHODS``); all by default.
     linemod : bool
         Run OpenCV's LINE-2D (skipped with a note when cv2.linemod is absent).
     linemod_params : Line2DParams, optional
@@ -1206,7 +1206,7 @@ def run_peers(frames: int = 12, *, data_dir=None, seed: int = 0, methods=None,
     run once untimed per method to warm up.  LINE-2D is reported twice: every match
     above the threshold after pose NMS, and the single best match.
     """
-    from ..pipeline import METHODS, Detector
+    from ..detectors import METHODS, Detector
     from ._linemod import LINEMOD_MISSING, Line2D, Line2DParams, linemod_available
     from ._scoring import score_image
 
@@ -1331,69 +1331,3 @@ def peers_markdown(peers: dict) -> str:
 
 
 # --------------------------------------------------------------------------- CLI
-
-
-def add_bench_parser(subparsers):
-    """Add ``bench`` to an argparse subparsers object; its ``func`` is :func:`bench_main`."""
-    b = subparsers.add_parser("bench", help="time per stage against the floor; scaling "
-                                            "study; peers")
-    b.add_argument("--json", metavar="OUT.json", help="also write the result as JSON here")
-    b.add_argument("--frames", type=int, default=12, help="protocol frames (default 12)")
-    b.add_argument("--scaling", action="store_true",
-                   help="pairing scaling study (pairs and time against N; log-log plot)")
-    b.add_argument("--peers", action="store_true",
-                   help="baseline and OpenCV LINE-2D beside priming on the same frames")
-    b.add_argument("--out", default="runs/bench", metavar="DIR",
-                   help="bench.md, bench.json, scaling.png (default runs/bench)")
-    b.add_argument("--data", metavar="DIR", help="frame cache (default ~/.cache/bpcsp/"
-                                                 "bench-seed<seed>)")
-    b.add_argument("--seed", type=int, default=0)
-    b.add_argument("--repeats", type=int, default=3, help="timed runs per frame (default 3)")
-    b.add_argument("--sizes", default="110,500,2000",
-                   help="back-projection counts, comma-separated (default 110,500,2000)")
-    b.add_argument("--no-stages", action="store_true",
-                   help="skip the stage benchmark (only --scaling / --peers)")
-    b.add_argument("--no-pin", action="store_true", help="do not pin to one CPU")
-    b.set_defaults(func=bench_main)
-    return b
-
-
-def bench_main(args) -> int:
-    """Run ``bpcsp bench`` from an argparse Namespace (attributes as add_bench_parser;
-    missing ones take their defaults). Prints the Markdown; returns 0."""
-    from ..errors import InputError
-
-    g = lambda name, default=None: getattr(args, name, default)  # noqa: E731
-    frames = g("frames", 12) or 12
-    out_dir = Path(g("out", None) or "runs/bench")
-    data = g("data", None)
-    seed = g("seed", 0) or 0
-    pin = not g("no_pin", False)
-    repeats = g("repeats", 3) or 3
-    try:
-        sizes = tuple(int(s) for s in str(g("sizes", "110,500,2000")).split(",") if s.strip())
-    except ValueError as exc:
-        raise InputError(f"--sizes: expected comma-separated integers ({exc})") from None
-    if not sizes or min(sizes) < 1:
-        raise InputError("--sizes: expected positive integers")
-    progress = sys.stderr.isatty()
-    result: dict = {}
-    if not g("no_stages", False):
-        result = run_bench(frames=frames, sizes=sizes, data_dir=data, seed=seed,
-                           repeats=repeats, pin=pin, progress=progress)
-    else:
-        result = {"schema": "bpcsp-bench/1", "machine": machine_info()}
-    if g("scaling", False):
-        result["scaling"] = run_scaling(data_dir=data, seed=seed, out_dir=out_dir, pin=pin,
-                                        progress=progress)
-    if g("peers", False):
-        result["peers"] = run_peers(frames=frames, data_dir=data, seed=seed, pin=pin,
-                                    progress=progress)
-    md = bench_markdown(result)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "bench.md").write_text(md)
-    _write_json(result, out_dir / "bench.json")
-    if g("json", None):
-        _write_json(result, g("json"))
-    print(md)
-    return 0
