@@ -184,3 +184,15 @@ def test_video_with_stamped_poses_round_trip(tmp_path):
     assert json.loads((tmp_path / "drive_truth.json").read_text())["kind"] == "drive-by"
     with pytest.raises(InputError, match="exists already"):
         write_sequence_video(tmp_path / "drive.avi", seq)
+
+
+def test_bpcsp_synth_sequence_command(tmp_path, capsys):
+    from bpcsp.cli import main
+
+    out = tmp_path / "seqs"
+    assert main(["synth", "--sequence", "approach", "--frames", "2", "--image-size", "64x48",
+                 "--scenarios", "decoy", "--storage", "ros1", "--out", str(out)]) == 0
+    assert (out / "approach_decoy.bag").is_file() and (out / "approach_decoy_truth.json").exists()
+    assert main(["synth", "--sequence", "spin", "--out", str(tmp_path / "x")]) == 2
+    assert "bpcsp: error: --sequence: unknown sequence 'spin'" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()

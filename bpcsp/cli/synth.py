@@ -1,5 +1,5 @@
 """``bpcsp synth``: render the thesis test protocol (and the extra families) with ground
-truth."""
+truth; ``--sequence KIND`` writes ROS bags of a drive past the wall instead."""
 
 from __future__ import annotations
 
@@ -13,11 +13,19 @@ def register(sub) -> None:
     s.add_argument("--scenarios", help="comma-separated: easy,decoy,low-contrast,occlusion,"
                                        "challenge,switch")
     s.add_argument("--per-position", type=int, default=10)
+    from ..synth._sequence_cli import add_sequence_args
+
+    add_sequence_args(s)
     s.set_defaults(func=run)
 
 
 def run(args) -> int:
     from ..synth import write_dataset
+
+    if args.sequence:
+        from ..synth._sequence_cli import cmd_synth_sequence
+
+        return cmd_synth_sequence(args)
 
     kwargs = {"seed": args.seed, "per_position": args.per_position}
     if args.scenarios:

@@ -50,6 +50,13 @@ def cmd_synth_sequence(args) -> int:
     """Write ``DIR/<kind>_<scenario>`` bags and their ``_truth.json`` files."""
     kinds = [k for k in args.sequence.split(",") if k]
     scenarios = [s for s in (getattr(args, "scenarios", None) or "easy").split(",") if s]
+    bad = [k for k in kinds if k not in SEQUENCE_KINDS]
+    if bad or not kinds:
+        raise InputError(f"unknown sequence {','.join(bad)!r}; expected one of "
+                         f"{', '.join(SEQUENCE_KINDS)}", field="--sequence")
+    if args.storage not in ("mcap", "sqlite3", "ros1"):
+        raise InputError(f"unknown storage {args.storage!r}; expected mcap, sqlite3 or ros1",
+                         field="--storage")
     camera = _size(args.image_size)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
