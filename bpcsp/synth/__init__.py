@@ -17,7 +17,13 @@ from ._render import ground_truth, render_linear, render_scene
 from ._scene import (ALL_SCENARIOS, FAMILIES, LENSES, NOWALL_SCENARIOS, ROOM_SCENARIOS,
                      SCENARIOS, WALL_SCENARIOS, Scene, default_camera, image_rng, lens_camera,
                      make_scene)
+from ._sequence import (SEQUENCE_KINDS, SEQUENCE_SCENARIOS, Sequence, make_sequence,
+                        render_sequence, sequence_truth, truth_path, write_sequence_bag,
+                        write_sequence_video)
 
 __all__ = ["make_scene", "render_scene", "write_dataset", "ground_truth", "render_linear",
            "Scene", "image_rng", "default_camera", "lens_camera", "SCENARIOS", "FAMILIES",
-           "ROOM_SCENARIOS", "WALL_SCENARIOS", "NOWALL_SCENARIOS", "ALL_SCENARIOS", "LENSES"]
+           "ROOM_SCENARIOS", "WALL_SCENARIOS", "NOWALL_SCENARIOS", "ALL_SCENARIOS", "LENSES",
+           "Sequence", "make_sequence", "render_sequence", "sequence_truth",
+           "write_sequence_bag", "write_sequence_video", "truth_path", "SEQUENCE_KINDS",
+           "SEQUENCE_SCENARIOS"]
