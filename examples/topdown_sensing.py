@@ -22,7 +22,7 @@ from bpcsp.features import (EdgeParams, FrameGradient, extract_oriented_edges,
                             polarity_towards, sense_edges, silhouette_segments)
 from bpcsp.features._draw import draw_edges, draw_sensing
 from bpcsp.geometry import Pose
-from bpcsp.io import to_gray
+from bpcsp.features import to_gray
 from bpcsp.model import ObjectModel
 from bpcsp.synth import make_scene, render_scene
 

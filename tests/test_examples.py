@@ -19,6 +19,13 @@ EXAMPLES = ROOT / "examples"
 #: script (relative to examples/) -> (arguments; {tmp} is a fresh folder), and the lines
 #: (regular expressions) its output must contain.
 SMOKE = {
+    "record_bag.py": (
+        ["--out", "{tmp}/run.mcap", "--frames", "5"],
+        [r"^wrote .*run\.mcap: 5 frames, 15 outlines$"]),
+    "topdown_sensing.py": (
+        ["{tmp}/sensing.png"],
+        [r"^wrote .*sensing\.png: Canny covers the long edges \d+% / \d+%, top-down support "
+         r"\d+% / \d+%$"]),
     "scaleout_identical.py": (
         ["{tmp}/data", "--scenario", "easy", "--angle", "0"],
         [r"^one process +[0-9a-f]{16}  4 lines$", r"^--jobs 2 +[0-9a-f]{16}  4 lines$",

@@ -94,5 +94,5 @@ def test_batch_reports_bad_lines_in_place(tmp_path):
     path.write_text('not json\n[1]\n{"image": "x.png"}\n')
     out = list(run_batch(read_manifest(path), tmp_path, timing=False))
     assert out == [{"image": None, "error": f"{path}:1: not valid JSON (Expecting value)"},
-                   {"image": None, "error": "manifest line: expected a JSON object"},
+                   {"image": None, "error": "expected a JSON object, got a list [1]"},
                    {"image": "x.png", "error": "camera_info: missing key"}]

@@ -53,7 +53,7 @@ def test_wall_collapses_the_pose_space(switch_scene):
 def test_outlet_is_never_reported_as_a_switch(switch_scene):
     img, _, objs, cib = switch_scene
     outlet = objs["outlet"]
-    det = Detector("light_switch", default_camera(), cib)
+    det = Detector("light_switch", default_camera(), cib, method="priming")
     res = det.detect(img)
     assert len(res.detections) == 1
     assert res.detections[0].pose_base.distance_to(objs["light_switch"]) < 0.03

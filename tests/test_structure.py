@@ -150,7 +150,7 @@ def test_no_import_cycle_between_parts():
 
 
 #: Layers (DESIGN.md §1, docs/architecture.md): a part imports only parts of a lower rank.
-RANK = {"errors": 0, "units": 1, "geometry": 2, "io": 3, "model": 4, "features": 4,
+RANK = {"errors": 0, "units": 1, "_files": 1, "geometry": 2, "io": 3, "model": 4, "features": 4,
         "engine": 5, "synth": 5, "constraints": 6, "detectors": 7, "search": 8, "stream": 9,
         "evaluate": 10, "cli": 11}
 

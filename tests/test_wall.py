@@ -13,7 +13,8 @@ from bpcsp.errors import InputError
 from bpcsp.geometry import Pose
 from bpcsp.synth import default_camera, make_scene, render_scene
 from bpcsp.detectors.wall import WallParams, WallResult, detect_wall
-from bpcsp.evaluate._wall_measure import main, measure, wall_errors
+from bpcsp.cli import main as cli_main
+from bpcsp.evaluate._wall_measure import measure, wall_errors
 
 # (scenario, angle, distance): every viewing angle, near and far, clutter and the
 # raised camera of the switch family
@@ -179,7 +180,7 @@ def test_measure_prints_the_fractions(tmp_path, rendered):
     text = buf.getvalue()
     assert summary["n"] == 2 and summary["n_ok"] == 2 and summary["fraction"] == 1.0
     assert "angle 0°" in text and "angle 45°" in text and "median" in text
-    assert main(["--measure", str(tmp_path / "missing")]) == 2
+    assert cli_main(["measure-wall", str(tmp_path / "missing")]) == 2
 
 
 # --- walls from the boundary alone, hypotheses, seeded sweeps ---------------------------

@@ -1,4 +1,5 @@
-"""The ``bpcsp`` command line: detect | search | synth | experiment | bench | show.
+"""The ``bpcsp`` command line: detect | search | synth | experiment | bench | show |
+measure-wall.
 
 One module per command, each with ``register(subparsers)`` and ``run(args)``.  User
 mistakes print one line ``bpcsp: error: ...`` and exit with status 2.
@@ -10,11 +11,11 @@ import argparse
 import sys
 
 from ..errors import BpcspError
-from . import bench, detect, experiment, search, show, synth
+from . import bench, detect, experiment, measure_wall, search, show, synth
 
 __all__ = ["main", "build_parser"]
 
-COMMANDS = (detect, search, synth, experiment, bench, show)
+COMMANDS = (detect, search, synth, experiment, bench, show, measure_wall)
 
 
 def build_parser() -> argparse.ArgumentParser:

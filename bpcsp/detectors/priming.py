@@ -110,6 +110,8 @@ class Detector:
         self.method = method
         self.fallback = fallback
         self.wall_params = wall_params
+        #: wall hypotheses besides the best searched when the target is not on it
+        self.max_alternatives = 2
         self.scene = scene or SceneGraph(self.ontology, camera, camera_in_base)
         self.fraction = fraction
         self.pose_space = self.scene.pose_space(self.target.entity)
@@ -188,18 +190,33 @@ class Detector:
             wall = detect_wall(gray, self.camera, self.camera_in_base, params=self.wall_params)
             times["wall"] = (time.perf_counter() - t0) * 1e3
         result = None
-        if wall:
+        # the wall hypotheses, best first: the target's own evidence votes -- the first
+        # wall the target is found on is the one it lies on (issue 16)
+        walls = ([wall] + list(getattr(wall, "alternatives", ()))[:self.max_alternatives]
+                 if wall else [])
+        for k, w in enumerate(walls):
             scene = SceneGraph(self.ontology, self.camera, self.camera_in_base)
-            scene.bind("wall", wall.pose)
+            scene.bind("wall", w.pose)
             on_line = Detector(self.target, self.camera, self.camera_in_base, scene=scene,
                                params=self.params, ontology=self.ontology,
                                fraction=self.fraction)
             on_line.prime()
-            result = on_line.detect(gray)
-            result.wall, result.parent = wall, "wall"
-            result.counts["backprojections_on_wall"] = len(on_line.primed)
-            times["prime"] = on_line.prime_ms
-            self.line_detector = on_line
+            found = on_line.detect(gray)
+            times["prime"] = times.get("prime", 0.0) + on_line.prime_ms
+            if result is not None:               # the time of every attempt counts
+                for key, v in result.times_ms.items():
+                    found.times_ms[key] = found.times_ms.get(key, 0.0) + v
+                found.counts["backprojections_on_wall"] = \
+                    result.counts["backprojections_on_wall"] + len(on_line.primed)
+            else:
+                found.counts["backprojections_on_wall"] = len(on_line.primed)
+            found.wall, found.parent = w, "wall"
+            found.counts["wall_hypothesis"] = k
+            result, self.line_detector = found, on_line
+            if found.detections:
+                break
+        if result is not None and not result.detections and len(walls) > 1:
+            result.wall = wall                   # none holds it: report the best wall
         if result is None and self.fallback != "never" or \
                 result is not None and self.fallback == "always" and not result.detections:
             # no wall (or, with "always", nothing on it): the unbound pose space, primed

@@ -62,8 +62,8 @@ Wall frame (DESIGN.md §2)
     distance of the plane from the camera), e.g. with
     :func:`bpcsp.evaluate._wall_measure.wall_errors`.
 
-``python -m bpcsp.wall --measure DIR`` (implemented in
-:mod:`bpcsp.evaluate._wall_measure`; also ``python -m bpcsp.detectors.wall``) runs the detector on a data set written by
+``bpcsp measure-wall DIR`` (implemented in
+:mod:`bpcsp.evaluate._wall_measure`) runs the detector on a data set written by
 :func:`bpcsp.synth.write_dataset` and prints the fraction of images (with the boundary
 in view) whose wall plane is within 2 cm and 1°.
 """
@@ -82,18 +82,9 @@ from ..features import extract_oriented_edges, sample_image, to_gray
 from ..geometry import Camera, Pose
 from ..io import wall_record
 
-__all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_walls",
-           "wall_errors", "measure", "main"]
+__all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_walls"]
 
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge")
-
-
-def __getattr__(name):
-    # the evaluation lives in bpcsp.evaluate; these names stay importable from here
-    if name in ("wall_errors", "measure", "main"):
-        from ..evaluate import _wall_measure
-        return getattr(_wall_measure, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @dataclass(frozen=True)
@@ -1433,7 +1424,3 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
                      merged=merged, height_sigma=h_sig, band_rows=(band.y0, band.y1),
                      hypothesis=own))
 
-
-if __name__ == "__main__":  # pragma: no cover
-    from ..evaluate._wall_measure import main as _main
-    sys.exit(_main())

@@ -1,4 +1,4 @@
-"""Accuracy of the wall detector on a synthesized data set (``python -m bpcsp.wall --measure``).
+"""Accuracy of the wall detector on a synthesized data set (``bpcsp measure-wall DIR``).
 
 :func:`measure` runs :func:`bpcsp.detectors.detect_wall` over a data set written by
 :func:`bpcsp.synth.write_dataset` and prints the fraction of images (with the floor–wall
@@ -165,30 +165,3 @@ def measure(manifest_path, *, params=None, yaw_tol_deg: float = 1.0,
         if r["found"]:
             print(f"  false wall {r['image']}: {r['reason']}", file=out)
     return result
-
-
-def main(argv=None) -> int:
-    """``python -m bpcsp.wall --measure DIR``: print the wall detector's accuracy."""
-    from ..detectors.wall import WallParams
-
-    ap = argparse.ArgumentParser(prog="python -m bpcsp.wall",
-                                 description="Accuracy of the wall detector on a data set.")
-    ap.add_argument("--measure", metavar="DIR", required=True,
-                    help="data set folder (or manifest.jsonl) from bpcsp.synth.write_dataset")
-    ap.add_argument("--verbose", "-v", action="store_true", help="one line per image")
-    ap.add_argument("--baseboard-depth", type=float, default=None,
-                    help="baseboard protrusion in metres (default 0.015)")
-    ap.add_argument("--no-baseboard", action="store_true",
-                    help="ignore the baseboard's top edge (boundary-only evidence)")
-    args = ap.parse_args(argv)
-    try:
-        params = WallParams()
-        if args.baseboard_depth is not None:
-            params = replace(params, baseboard_depth=args.baseboard_depth)
-        if args.no_baseboard:
-            params = replace(params, use_top_edge=False)
-        measure(args.measure, params=params, verbose=args.verbose)
-    except InputError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    return 0

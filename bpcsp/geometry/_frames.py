@@ -123,7 +123,7 @@ class FrameTree:
         """
         from pytransform3d.urdf import UrdfTransformManager
 
-        from ..io._files import read_text
+        from .._files import read_text
 
         path = Path(path)
         text = read_text(path, "urdf", what="URDF")   # a regular file of at most 10 MB

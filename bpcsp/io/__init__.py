@@ -5,7 +5,7 @@ video, stamped manifests) and a bag writer."""
 from ._bag_writer import BagWriter
 from ._camera_info import camera_info_dict, load_yaml, read_camera_info, write_camera_info
 from ._camera_pose import parse_camera_pose
-from ._files import LIMITS, MAX_PIXELS
+from .._files import LIMITS, MAX_PIXELS
 from ._frame import Frame
 from ._image import read_image
 from ._manifest import (MANIFEST_ERROR_KEY, ManifestError, check_manifest_line, iter_manifest,

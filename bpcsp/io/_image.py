@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 
 from ..errors import InputError
-from ._files import LIMITS, MAX_PIXELS, open_regular
+from .._files import LIMITS, MAX_PIXELS, open_regular
 
 # OpenCV's own decoder limit, for the formats whose header is not read here
 os.environ.setdefault("OPENCV_IO_MAX_IMAGE_PIXELS", str(MAX_PIXELS))

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
-from ._files import MAX_LINE_BYTES, iter_lines
+from .._files import MAX_LINE_BYTES, iter_lines
 
 __all__ = ["MAX_CAMERA_DISTANCE_M", "camera_pose_values", "check_manifest_line",
            "iter_manifest", "ManifestError", "read_manifest", "read_jsonl", "manifest_error",

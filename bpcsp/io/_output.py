@@ -21,7 +21,7 @@ import stat
 from pathlib import Path
 
 from ..errors import InputError
-from ._files import LIMITS, MB, same_file
+from .._files import LIMITS, MB, same_file
 from ._manifest import iter_manifest
 
 __all__ = ["BatchOutput"]

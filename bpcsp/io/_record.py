@@ -71,16 +71,20 @@ def rejected_record(det) -> dict:
 
 
 def wall_record(wall, *, entity: str = "wall") -> dict:
-    """A found wall (:class:`~bpcsp.detectors.WallResult`) as a detection record: its
-    frame in base_link, the measured floor line in ``corners_px``."""
+    """A found wall (:class:`~bpcsp.detectors.WallResult`, or one of its alternative
+    hypotheses) as a detection record: its frame in base_link, the measured floor line
+    in ``corners_px`` (empty for an unrefined hypothesis), its ``confidence`` and why it
+    was accepted."""
     extra = {"distance_m": round(float(wall.distance), 6)}
-    for key, attr in (("confidence", "confidence"), ("accepted_because", "accepted_because")):
-        value = getattr(wall, attr, None)
-        if value is not None:
-            extra[key] = round(float(value), 6) if isinstance(value, float) else value
-    return detection_record(entity, wall.pose, score=wall.score,
-                            corners_px=wall.bottom_line_px, n_features=wall.n_points,
-                            extra=extra)
+    confidence = getattr(wall, "confidence", None)
+    if confidence is not None:
+        extra["confidence"] = round(float(confidence), 6)
+    because = getattr(wall, "accepted_because", None) or getattr(wall, "reason", None)
+    if because:
+        extra["accepted_because"] = because
+    return detection_record(entity, wall.pose, score=getattr(wall, "score", confidence or 0.0),
+                            corners_px=getattr(wall, "bottom_line_px", None),
+                            n_features=getattr(wall, "n_points", 0), extra=extra)
 
 
 def output_line(image_name: str, result, *, timing: dict | None = None) -> dict:

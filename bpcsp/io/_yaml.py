@@ -21,7 +21,7 @@ import os
 import yaml
 
 from ..errors import InputError
-from ._files import decode_utf8, read_bytes
+from .._files import decode_utf8, read_bytes
 
 __all__ = ["load_yaml", "parse_yaml", "MAX_DEPTH", "MAX_ITEMS", "MAX_NODES"]
 

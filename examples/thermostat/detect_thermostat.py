@@ -98,7 +98,10 @@ def detect(image, gt: dict, ontology: Ontology | None = None) -> Outcome:
     t0 = time.perf_counter()
     onto = ontology or load_ontology()
     camera_in_base = parse_camera_pose(gt["camera_pose"])
-    det = Detector(TARGET, default_camera(), camera_in_base, ontology=onto)
+    # the raised camera looks at 60 in: the prop wall's foot is often below the image
+    # while the room's far wall is in view, so a target not found on the wall seen is
+    # also searched on its unbound pose space
+    det = Detector(TARGET, default_camera(), camera_in_base, ontology=onto, fallback="always")
     res = det.detect(image)
     truth = next(o for o in gt["objects"] if o["entity"] == TARGET)
     decoy = next((d for d in gt["decoys"] if d.get("entity") == TARGET), None)

@@ -13,7 +13,7 @@ import errno
 import os
 import stat
 
-from ..errors import InputError
+from .errors import InputError
 
 __all__ = ["LIMITS", "MAX_PIXELS", "MAX_LINE_BYTES", "open_regular", "read_bytes", "read_text",
            "iter_lines", "same_file"]

@@ -1,0 +1,32 @@
+"""``bpcsp measure-wall DIR``: the wall detector's accuracy on a synthesized data set."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+__all__ = ["register", "run"]
+
+
+def register(sub) -> None:
+    m = sub.add_parser("measure-wall", help="accuracy of the wall detector on a data set "
+                                            "written by bpcsp synth")
+    m.add_argument("data", metavar="DIR", help="data set folder (or its manifest.jsonl)")
+    m.add_argument("--verbose", "-v", action="store_true", help="one line per image")
+    m.add_argument("--baseboard-depth", type=float, default=None,
+                   help="baseboard protrusion in metres (default 0.015)")
+    m.add_argument("--no-baseboard", action="store_true",
+                   help="ignore the baseboard's top edge (boundary-only evidence)")
+    m.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..detectors import WallParams
+    from ..evaluate._wall_measure import measure
+
+    params = WallParams()
+    if args.baseboard_depth is not None:
+        params = replace(params, baseboard_depth=args.baseboard_depth)
+    if args.no_baseboard:
+        params = replace(params, use_top_edge=False)
+    measure(args.data, params=params, verbose=args.verbose)
+    return 0
