@@ -110,8 +110,10 @@ class Detector:
         self.method = method
         self.fallback = fallback
         self.wall_params = wall_params
-        #: wall hypotheses besides the best searched when the target is not on it
-        self.max_alternatives = 2
+        #: wall hypotheses besides the best searched when the target is not on it (0: on
+        #: the quick protocol set the second hypothesis put a taped cover on the room's
+        #: far wall, one false positive, and found nothing the best missed)
+        self.max_alternatives = 0
         self.scene = scene or SceneGraph(self.ontology, camera, camera_in_base)
         self.fraction = fraction
         self.pose_space = self.scene.pose_space(self.target.entity)

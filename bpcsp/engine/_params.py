@@ -106,6 +106,15 @@ class SenseParams:
     min_area_px : float
         Smallest projected outline area accepted (ours: 40 px², e.g. 2 px x 20 px);
         an edge-on or distant outline of a pixel's width is any two parallel lines.
+    inner_features : bool
+        After the final tests, the inner features the model declares (receptacle faces,
+        screws, a toggle) are measured top-down where each detection's pose puts them
+        (:func:`bpcsp.features.verify_inner_features`); a detection whose measurable
+        features are mostly missing while its face shows structure (some required
+        feature's boundary supported at least ``inner_structure_support``) is rejected
+        with the count in its reason; a featureless face (a plate under tape, a blank
+        plate) is undetermined and passes.  A model without inner features is not
+        affected.
     edges : EdgeParams
         Image feature extraction.
     """
@@ -139,6 +148,8 @@ class SenseParams:
     feature_roi: bool = True
     roi_margin_px: float = 24.0
     orientation_margin_deg: float = 5.0
+    inner_features: bool = True
+    inner_structure_support: float = 0.5
     edges: EdgeParams = field(default_factory=EdgeParams)
 
     def __post_init__(self):

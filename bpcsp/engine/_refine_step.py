@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..features import OrientedEdges
+from ..features import OrientedEdges, verify_inner_features
 from ..geometry import PoseArray
 from ._coverage import outline_coverage, outline_coverages
 from ._fits import Fits
@@ -109,9 +109,11 @@ def refine_groups(primed: BackProjections, imf: OrientedEdges, fits: Fits, fp: F
 
 
 def final_verdicts(detections: list, primed: BackProjections, p: SenseParams, validator,
-                   on_wall: bool) -> tuple[list, list]:
+                   on_wall: bool, gray=None) -> tuple[list, list]:
     """Re-validate the refined poses and apply the final tests (inside the image, large
-    enough, score, model edges seen); returns (kept, rejected with their reason)."""
+    enough, score, model edges seen) and, with ``gray`` and ``p.inner_features``, the
+    model's inner features measured top-down where the pose puts them (a rectangle of
+    the right size is not yet a plate); returns (kept, rejected with their reason)."""
     if not detections:
         return [], []
     chk = validator.check(PoseArray.from_poses([d.pose_checked for d in detections]),
@@ -143,6 +145,19 @@ def final_verdicts(detections: list, primed: BackProjections, p: SenseParams, va
             continue
         d.valid, d.reason = False, reason
         rejected.append(d)
+    if kept and gray is not None and p.inner_features and primed.model.inner_features:
+        inner = verify_inner_features(gray, primed.model, primed.camera,
+                                      primed.camera_in_base, [d.pose_base for d in kept])
+        # structure inside the outline that is not the model's (a decora opening, a
+        # data jack, a box corner's texture) rejects; a featureless face -- a plate
+        # under tape, a blank plate -- is undetermined and the outline decides
+        structure = np.nanmax(np.where(inner.required, inner.support, 0.0), axis=1,
+                              initial=0.0) >= p.inner_structure_support
+        for d, ok, contradicted, why in zip(list(kept), inner.passed, structure, inner.reason):
+            if not ok and contradicted:
+                kept.remove(d)
+                d.valid, d.reason = False, why
+                rejected.append(d)
     return kept, rejected
 
 

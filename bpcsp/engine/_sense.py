@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from ..features import OrientedEdges, extract_oriented_edges
+from ..features import OrientedEdges, extract_oriented_edges, to_gray
 from ..features._matching import match_wave1
 from ._clustering import cluster_step, yaw_alternatives
 from ._fits import make_fits, wave2
@@ -135,7 +135,8 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
     detections, refinements = refine_groups(primed, imf, fits, fp, fitted_px, groups, p,
                                             validator, entity)
     detections, late = final_verdicts(detections, primed, p, validator,
-                                      on_wall=fp.wall_basis is not None)
+                                      on_wall=fp.wall_basis is not None,
+                                      gray=None if image is None else to_gray(image))
     detections = nms(detections, p.nms_distance)
     timer.lap("refinement")
 
