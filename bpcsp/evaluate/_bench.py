@@ -62,8 +62,10 @@ BENCH_TARGETS: tuple[dict, ...] = (
     {"id": "sense-110", "what": "sense(), 110 back-projections", "max_ratio": 4.0},
     {"id": "sense-2000", "what": "sense(), 2000 back-projections", "max_ratio": 15.0},
     {"id": "prime-2000", "what": "prime() of 2000 poses", "max_ratio": 10.0},
-    {"id": "end-to-end", "what": "detect --batch per image (read, prime, sense, refine, write)",
-     "max_ratio": 10.0},
+    {"id": "end-to-end", "what": "detect --batch per image, the default method (read, wall, "
+     "prime on the line, sense, refine, write)", "max_ratio": 10.0},
+    {"id": "end-to-end-priming", "what": "detect --batch per image, unbound priming (read, "
+     "prime, sense, refine, write)", "max_ratio": 15.0},
     {"id": "wall", "what": "detect_wall per frame (the wall detector, gray frame in)",
      "max_ratio": 3.0},
 )
@@ -556,12 +558,12 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
                     floors.append(fl)
                     wall_ms[k].append((t1 - t0) * 1e3)
                     wall_found[k] = bool(w)
-        e2e = None
-        if end_to_end:
+        e2e = {}
+        for e2e_method in (("default", "priming") if end_to_end else ()):
             e2e_rows: list[list] = [[] for _ in fr]
             out_path = base / ".bench-detections.jsonl"
             for rep in range(warmup + repeats):
-                runner = BatchDetector("priming")
+                runner = BatchDetector(None if e2e_method == "default" else e2e_method)
                 with open(out_path, "w") as fh:
                     for k, f in enumerate(fr):
                         fl = floor_ms(f.image, edges)
@@ -574,25 +576,25 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
                         if rep < warmup:
                             continue
                         floors.append(fl)
-                        used = runner.detector_for(base / f.line["camera_info"],
-                                                   f.camera_in_base, f.target)
-                        n_bp = len(used.primed) if used.primed is not None else 0
+                        n_bp = rec.get("backprojections", 0)
                         tm = dict(rec.get("timing_ms", {}))
                         tm.pop("total", None)
-                        sense_ms = sum(v for kk, v in tm.items() if kk not in ("read", "prime"))
+                        sense_ms = sum(v for kk, v in tm.items()
+                                       if kk not in ("read", "prime", "wall"))
                         e2e_rows[k].append({
                             "total": (t2 - t0) * 1e3, "read": tm.get("read", 0.0),
+                            "wall": tm.get("wall", 0.0),
                             "prime": tm.get("prime", 0.0), "sense": sense_ms,
                             "write": (t2 - t1) * 1e3,
                             "setup": max(0.0, (t1 - t0) * 1e3 - sense_ms - tm.get("read", 0.0)
-                                         - tm.get("prime", 0.0)),
+                                         - tm.get("prime", 0.0) - tm.get("wall", 0.0)),
                             "error": rec.get("error"), "backprojections": n_bp,
                             "stages": {kk: v for kk, v in tm.items()
-                                       if kk not in ("read", "prime")},
+                                       if kk not in ("read", "prime", "wall")},
                         })
             with contextlib.suppress(OSError):
                 out_path.unlink()
-            e2e = e2e_rows
+            e2e[e2e_method] = e2e_rows
         hot = {}
         if profile:
             # one call per frame (frames differ in what reaches refinement); per call
@@ -617,9 +619,10 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
                                          fr[k].camera_in_base, samples[k, s_max]))
             hot[f"prime-{s_max}"] = {"stats": st, "calls": n_fr}
             if end_to_end:
-                runner = BatchDetector("priming")
-                st = run_all(lambda k: runner.process(fr[k].line, base))
-                hot["end-to-end"] = {"stats": st, "calls": n_fr}
+                for key, m in (("end-to-end", None), ("end-to-end-priming", "priming")):
+                    runner = BatchDetector(m)
+                    st = run_all(lambda k, runner=runner: runner.process(fr[k].line, base))
+                    hot[key] = {"stats": st, "calls": n_fr}
             st = run_all(lambda k: detect_wall(grays[k], fr[k].camera, fr[k].camera_in_base))
             hot["wall"] = {"stats": st, "calls": n_fr}
     floor_med = _median(floors)
@@ -681,26 +684,26 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
     result["wall"] = {"what": "detect_wall(gray, camera, camera_in_base) per frame",
                       "median_ms": wall_med, "ratio": _ratio(wall_med, floor_med),
                       "found": int(sum(wall_found)), "frames": len(fr)}
-    if e2e is not None:
+    for e2e_method, e2e_rows in e2e.items():
         comp = {}
-        for key in ("total", "read", "setup", "prime", "sense", "write"):
-            ms = _median([_median([r[key] for r in rows]) for rows in e2e if rows])
+        for key in ("total", "read", "setup", "wall", "prime", "sense", "write"):
+            ms = _median([_median([r[key] for r in rows]) for rows in e2e_rows if rows])
             comp[key] = {"median_ms": ms, "ratio": _ratio(ms, floor_med)}
         st = {}
         for name, label in BENCH_STAGES:
             ms = _median([_median([r["stages"].get(name, 0.0) for r in rows])
-                          for rows in e2e if rows])
+                          for rows in e2e_rows if rows])
             st[name] = {"label": label, "median_ms": ms, "ratio": _ratio(ms, floor_med)}
-        errors = sorted({r["error"] for rows in e2e for r in rows if r["error"]})
-        result["end_to_end"] = {
-            "backprojections": _median([r["backprojections"] for rows in e2e for r in rows]),
-            "backprojections_range": [min((r["backprojections"] for rows in e2e for r in rows),
-                                          default=None),
-                                      max((r["backprojections"] for rows in e2e for r in rows),
-                                          default=None)],
-            "what": ("BatchDetector('priming').process(line) + json line write, fresh "
-                     "BatchDetector per repeat; every protocol frame has its own camera "
-                     "pose, so every line builds a Detector and primes"),
+        errors = sorted({r["error"] for rows in e2e_rows for r in rows if r["error"]})
+        flat = [r["backprojections"] for rows in e2e_rows for r in rows]
+        result["end_to_end" if e2e_method == "default" else "end_to_end_priming"] = {
+            "method": e2e_method,
+            "backprojections": _median(flat),
+            "backprojections_range": [min(flat, default=None), max(flat, default=None)],
+            "what": (f"BatchDetector({'default' if e2e_method == 'default' else e2e_method!r})"
+                     ".process(line) + json line write, fresh BatchDetector per repeat; "
+                     "every protocol frame has its own camera pose, so every line builds a "
+                     "Detector and primes"),
             "components": comp, "stages": st, "errors": errors,
         }
     result["hotspots"] = {k: {"top": _hotspots(v["stats"], calls=v["calls"]),
@@ -772,12 +775,14 @@ def _targets(result: dict) -> list:
             measured = result["wall"]["ratio"]
             parts = {"wall": result["wall"]}
             hk = hot.get("wall")
-        elif t["id"] == "end-to-end" and "end_to_end" in result:
-            c = result["end_to_end"]["components"]
-            measured = c["total"]["ratio"]
-            parts = {k: c[k] for k in ("read", "setup", "prime", "write")}
-            parts.update({name: v for name, v in result["end_to_end"]["stages"].items()})
-            hk = hot.get("end-to-end")
+        elif t["id"] in ("end-to-end", "end-to-end-priming"):
+            key = "end_to_end" if t["id"] == "end-to-end" else "end_to_end_priming"
+            if key in result:
+                c = result[key]["components"]
+                measured = c["total"]["ratio"]
+                parts = {k: c[k] for k in ("read", "setup", "wall", "prime", "write")}
+                parts.update({name: v for name, v in result[key]["stages"].items()})
+                hk = hot.get(t["id"])
         row["measured_ratio"] = measured
         if measured is None:
             row["met"] = None
@@ -841,23 +846,24 @@ def bench_markdown(result: dict) -> str:
                     "valid", "clusters", "accepted"):
             out.append(f"| {key} (median) | " + " | ".join(
                 _fmt(r["counts"].get(key), ".0f") for r in sizes) + " |")
-    if result.get("end_to_end"):
-        e = result["end_to_end"]
+    for key in ("end_to_end", "end_to_end_priming"):
+        if not result.get(key):
+            continue
+        e = result[key]
         c = e["components"]
         out.append("")
-        out.append("## detect --batch, per image, x floor")
+        out.append(f"## detect --batch, per image, x floor ({e.get('method', 'priming')} method)")
         out.append("")
         rng_ = e.get("backprojections_range") or [None, None]
-        out.append(f"The priming method's own pose-space samples: median "
-                   f"{_fmt(e.get('backprojections'), '.0f')} back-projections per frame "
-                   f"({_fmt(rng_[0], '.0f')}-{_fmt(rng_[1], '.0f')}).")
+        out.append(f"Back-projections sensed: median {_fmt(e.get('backprojections'), '.0f')} "
+                   f"per frame ({_fmt(rng_[0], '.0f')}-{_fmt(rng_[1], '.0f')}).")
         out.append("")
-        out.append("| total | read | setup (Detector, pose space) | prime | sense | write |")
-        out.append("|---:|---:|---:|---:|---:|---:|")
+        out.append("| total | read | setup (Detector, pose space) | wall | prime | sense | write |")
+        out.append("|---:|---:|---:|---:|---:|---:|---:|")
         out.append("| " + " | ".join(f"{_fmt(c[k]['ratio'], '.1f')} "
                                      f"({_fmt(c[k]['median_ms'], '.1f')} ms)"
-                                     for k in ("total", "read", "setup", "prime", "sense",
-                                               "write")) + " |")
+                                     for k in ("total", "read", "setup", "wall", "prime",
+                                               "sense", "write")) + " |")
         out.append("")
         out.append("sense() stages inside: " + ", ".join(
             f"{v['label']} {_fmt(v['ratio'], '.1f')}" for v in e["stages"].values()))
