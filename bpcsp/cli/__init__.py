@@ -268,6 +268,10 @@ def _cmd_show(args) -> int:
     from ..model import ObjectModel
 
     camera, pose = _camera_from_args(args)
+    if args.image:
+        from ..io import read_image
+
+        read_image(args.image, size=(camera.width, camera.height))   # checked before decoding
     image = cv2.imread(args.image) if args.image else None
     if args.image and image is None:
         raise BpcspError(f"{args.image}: cannot read image")
