@@ -20,7 +20,9 @@ def _jpeg_size(data: bytes):
     """(width, height) from the first SOF marker of a JPEG, or None."""
     i = 2
     n = len(data)
-    while i + 4 <= n:
+    for _ in range(10000):          # real files have a few dozen segments before the SOF
+        if i + 4 > n:
+            return None
         if data[i] != 0xFF:
             return None
         marker = data[i + 1]
@@ -66,8 +68,8 @@ def _pnm_size(data: bytes):
 
 
 def image_header_size(data: bytes):
-    """(width, height) from the first bytes of a PNG, JPEG, BMP or PNM file; None when
-    the format is not one of these or the header is cut."""
+    """(width, height) from the header of a PNG, JPEG (its first SOF segment), BMP or PNM
+    file; None when the format is not one of these or the header is cut."""
     if data[:8] == b"\x89PNG\r\n\x1a\n" and data[12:16] == b"IHDR" and len(data) >= 24:
         return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
     if data[:2] == b"\xff\xd8":
@@ -77,7 +79,7 @@ def image_header_size(data: bytes):
         h = int.from_bytes(data[22:26], "little", signed=True)
         return abs(w), abs(h)
     if len(data) >= 3 and data[:1] == b"P" and data[1:2] in b"123456" and data[2:3].isspace():
-        return _pnm_size(data)
+        return _pnm_size(data[:4096])
     return None
 
 
@@ -98,7 +100,7 @@ def read_image(path, size: tuple[int, int] | None = None) -> np.ndarray:
                 from None
     if len(data) > LIMITS["image"]:
         raise InputError("image file too large", source=source)
-    dims = image_header_size(data[:1 << 16]) if data else None
+    dims = image_header_size(data) if data else None
     if dims is None and (data[:4] in (b"II*\x00", b"MM\x00*") or data[:4] == b"RIFF"):
         dims = None                 # TIFF / WebP: OpenCV's own pixel limit applies
     elif dims is None:
