@@ -5,7 +5,8 @@
 CASES.json: a list of ``[name, [argv...]]``.  Each case runs ``bpcsp.cli.main(argv)``
 with stderr captured, a 10 s alarm and the address-space limit of the whole process
 (RLIMIT_AS, set by the caller).  RESULTS.json: per case ``rc`` (``"traceback"`` when an
-exception escaped main, ``"timeout"`` on the alarm), ``stderr``, ``seconds``.
+exception escaped main, ``"timeout"`` on the alarm), ``stderr``, ``seconds`` and the
+process's peak resident memory so far (``peak_rss_mb``).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import resource
 import signal
 import sys
 import time
@@ -49,7 +51,9 @@ def main(cases_path: str, results_path: str) -> int:
         finally:
             signal.alarm(0)
         results[name] = {"rc": rc, "stderr": err.getvalue(), "stdout": out.getvalue(),
-                         "seconds": time.perf_counter() - t}
+                         "seconds": time.perf_counter() - t,
+                         # the process's peak resident memory so far, MB
+                         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
     json.dump(results, open(results_path, "w"), indent=1)
     return 0
 

@@ -252,6 +252,7 @@ def test_hostile_case_is_one_line_exit_2(hostile, name):
     assert lines[0].startswith("bpcsp: error: ")
     assert re.search(match, lines[0]), lines[0]
     assert r["seconds"] < 2.0, f"{name}: {r['seconds']:.2f} s"
+    assert r["peak_rss_mb"] < 500, f"{name}: peak RSS {r['peak_rss_mb']:.0f} MB"
 
 
 def test_the_good_files_still_work(hostile):
