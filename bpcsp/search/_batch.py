@@ -7,7 +7,6 @@ pool or a Dask cluster and returns the lines in manifest order.
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
@@ -19,7 +18,7 @@ from ..errors import BpcspError, InputError
 from ..geometry import Camera, Pose
 from ..io import output_line, parse_camera_pose, read_camera_info, read_image
 from .._lifeline import die_with_parent
-from ..io._manifest import ManifestError, check_manifest_line, iter_manifest
+from ..io import ManifestError, check_manifest_line, iter_manifest
 from ._hierarchical import search
 
 __all__ = ["BatchDetector", "read_manifest", "run_batch"]
