@@ -52,18 +52,41 @@ def test_wall_collapses_the_pose_space(switch_scene):
 
 def test_outlet_is_never_reported_as_a_switch(switch_scene):
     img, _, objs, cib = switch_scene
-    res = Detector("light_switch", default_camera(), cib).detect(img)
-    for d in res.detections:
-        assert d.pose_base.distance_to(objs["outlet"]) > 0.3
-    # the same plate shape at 12 in is rejected by the switch's height rule
-    near_outlet = [d for d in res.rejected if d.pose_base.distance_to(objs["outlet"]) < 0.3]
-    assert all("height_above" in d.reason for d in near_outlet)
+    outlet = objs["outlet"]
+    det = Detector("light_switch", default_camera(), cib)
+    res = det.detect(img)
+    assert len(res.detections) == 1
+    assert res.detections[0].pose_base.distance_to(objs["light_switch"]) < 0.03
+    assert not any(d.pose_base.distance_to(outlet) < 0.3 for d in res.rejected)
+    # priming never looks at the outlet's height: the switch's pose space stays at 48 in
+    z = det.primed.poses_base.xyz[:, 2]
+    assert len(z) and np.all(np.abs(z - outlet.xyz[2]) > 0.3)
+    # the baseline sees every quadrilateral: the same plate shape at 12 in reaches
+    # validation and is rejected by the switch's height rule
+    base = Detector("light_switch", default_camera(), cib, method="baseline").detect(img)
+    assert not any(d.pose_base.distance_to(outlet) < 0.3 for d in base.detections)
+    near_outlet = [d for d in base.rejected if d.pose_base.distance_to(outlet) < 0.3]
+    assert near_outlet and all("height_above" in d.reason for d in near_outlet)
 
 
-def test_batch_priming_plus_wall_reports_target_and_counts(tmp_path, switch_scene):
+def _floor_line_error_px(corners_px, wall_gt: Pose, camera_in_base: Pose) -> float:
+    """Largest distance (px) of the reported floor line's ends from the true foot of the
+    baseboard (where the floor meets the wall's front, BASEBOARD_DEPTH in front of the
+    wall plane) projected into the image."""
+    from bpcsp.synth._scene import BASEBOARD_DEPTH
+
+    cam = default_camera()
+    s = np.linspace(-3, 3, 3001)
+    foot = wall_gt.apply(np.c_[np.full_like(s, BASEBOARD_DEPTH), s, np.zeros_like(s)])
+    uv = cam.project_points(camera_in_base.inverse().apply(foot))
+    uv = uv[np.all(np.isfinite(uv), axis=1)]
+    return max(float(np.min(np.linalg.norm(uv - c, axis=1))) for c in np.asarray(corners_px))
+
+
+def test_batch_priming_plus_wall_reports_the_wall_and_its_objects(tmp_path, switch_scene):
     import cv2
 
-    from bpcsp.io import write_camera_info
+    from bpcsp.io import RECORD_KEYS, write_camera_info
 
     img, gt, _, cib = switch_scene
     cv2.imwrite(str(tmp_path / "s.png"), img)
@@ -71,9 +94,20 @@ def test_batch_priming_plus_wall_reports_target_and_counts(tmp_path, switch_scen
     line = {"image": "s.png", "camera_info": "cam.yaml", "camera_pose": gt["camera_pose"],
             "target": "light_switch"}
     rec = BatchDetector("priming+wall").process(line, tmp_path)
-    assert rec["wall_found"] and len(rec["detections"]) == 1
-    assert rec["detections"][0]["entity"] == "light_switch"
+    walls = [d for d in rec["detections"] if d["entity"] == "wall"]
+    switches = [d for d in rec["detections"] if d["entity"] == "light_switch"]
+    assert len(walls) == 1 and len(switches) == 1 and len(rec["detections"]) == 2
     assert rec["backprojections"] < 100          # vs ~1400 on the unbound pose space
+    wall, wall_gt = walls[0], Pose(gt["wall"]["xyz"], gt["wall"]["quat_xyzw"])
+    assert tuple(wall)[:len(RECORD_KEYS)] == RECORD_KEYS
+    # the wall's pose against the renderer's: plane within 2 cm, normal within 1 degree
+    n = wall_gt.rotation.apply([1, 0, 0])
+    assert abs((np.array(wall["xyz"]) - wall_gt.xyz) @ n) < 0.02
+    assert np.degrees(Pose(wall["xyz"], wall["quat_xyzw"]).angle_to(wall_gt)) < 1.0
+    # its floor line: two image points on the true wall's foot
+    assert len(wall["corners_px"]) == 2 and wall["n_features"] > 10
+    assert _floor_line_error_px(wall["corners_px"], wall_gt, cib) < 2.0
+    assert switches[0]["parent"] == "wall"
 
 
 def test_search_cli_json(tmp_path, switch_scene, capsys):
@@ -133,18 +167,26 @@ def test_fallback_modes(bare_wall_scene):
         search(img, cam, cib, targets=("wall", "outlet"), fallback="sometimes")
 
 
-@pytest.mark.parametrize("angle,seed", [(0, 21), (0, 22), (45, 28)])
-def test_taped_white_cover_on_the_wall_line(angle, seed):
+@pytest.mark.parametrize("angle, n_seeds, min_found", [(0, 5, 4), (45, 10, 5)])
+def test_taped_white_cover_on_the_wall_line(angle, n_seeds, min_found):
     # challenge: white cover on a white wall, tape across two edges; on the wall's line
     # each back-projection's scale is known, so single matches make fits and one seen
-    # edge suffices; the pose along the wall then comes out within 2 cm.  (On the
-    # protocol set the wall-first search finds 100% of these at 0° and about 60% at 45°;
-    # seed 28 is one of those found at 45°.)
-    img, gt = render_scene(make_scene("challenge", angle, 1.75, 0, seed=seed))
-    outlet = [Pose(o["xyz"], o["quat_xyzw"]) for o in gt["objects"] if o["entity"] == "outlet"][0]
-    res = search(img, default_camera(), parse_camera_pose(gt["camera_pose"]),
-                 targets=("wall", "outlet"))
-    dets = res.results["outlet"].detections
-    assert res.backprojections["outlet"] < 100
-    assert len(dets) == 1
-    assert dets[0].pose_base.distance_to(outlet) < 0.02
+    # edge suffices; the pose along the wall then comes out within 2 cm.  A seeded
+    # sweep (seeds 0..n-1): measured 12/12 found at 0° (seeds 0-11) and 7/10 at 45°
+    # (on the protocol set about 60%), no detection off the outlet at either angle.
+    found, wrong = [], []
+    for seed in range(n_seeds):
+        img, gt = render_scene(make_scene("challenge", angle, 1.75, 0, seed=seed))
+        outlet = [Pose(o["xyz"], o["quat_xyzw"]) for o in gt["objects"]
+                  if o["entity"] == "outlet"][0]
+        res = search(img, default_camera(), parse_camera_pose(gt["camera_pose"]),
+                     targets=("wall", "outlet"))
+        assert res.wall and res.backprojections["outlet"] < 100, seed
+        dets = res.results["outlet"].detections
+        assert len(dets) <= 1, seed
+        if dets and dets[0].pose_base.distance_to(outlet) < 0.02:
+            found.append(seed)
+        elif dets:
+            wrong.append(seed)
+    assert not wrong, f"detections off the outlet for seeds {wrong}"
+    assert len(found) >= min_found, f"found for seeds {found} of {n_seeds}"

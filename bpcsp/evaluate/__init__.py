@@ -17,7 +17,7 @@ from ._experiment import (THESIS_ANGLES_DEG, THESIS_DISTANCES_M, THESIS_REPEATS,
                           ExperimentError, dataset_fingerprint, default_data_dir, run_experiment)
 from ._plots import plot_errors, plot_tp_rates
 from ._scoring import (ACCEPTANCE_RADIUS_M, STRICT_ROTATION_RAD, STRICT_TRANSLATION_M, ImageRecord,
-                       ImageScore, Match, RunResult, evaluate_run, read_jsonl, read_manifest,
+                       ImageScore, Match, RunResult, evaluate_run, read_jsonl,
                        rotation_errors, score_image)
 from ._tables import SCENARIO_ORDER, tables, to_json, to_markdown
 from ._thesis import THESIS_METHOD_OF, THESIS_TABLE_IDS, load_thesis_results, thesis_value
@@ -25,7 +25,7 @@ from ._thesis import THESIS_METHOD_OF, THESIS_TABLE_IDS, load_thesis_results, th
 __all__ = [
     # scoring
     "score_image", "evaluate_run", "rotation_errors", "ImageScore", "Match", "ImageRecord",
-    "RunResult", "read_jsonl", "read_manifest", "ACCEPTANCE_RADIUS_M", "STRICT_TRANSLATION_M",
+    "RunResult", "read_jsonl", "ACCEPTANCE_RADIUS_M", "STRICT_TRANSLATION_M",
     "STRICT_ROTATION_RAD",
     # tables
     "tables", "to_markdown", "to_json", "SCENARIO_ORDER",
@@ -39,14 +39,14 @@ __all__ = [
 ]
 
 # benchmark: ``bpcsp bench`` (stage times against the floor, pairing scaling, peers)
-from ._bench import (BENCH_STAGES, BENCH_TARGETS, FLOOR_DEFINITION, add_bench_parser,  # noqa: E402
-                     bench_main, bench_markdown, controlled_features, floor_ms, peers_markdown,
+from ._bench import (BENCH_STAGES, BENCH_TARGETS, FLOOR_DEFINITION,  # noqa: E402
+                     bench_markdown, machine_info, controlled_features, floor_ms, peers_markdown,
                      protocol_frames, run_bench, run_peers, run_scaling, scaling_markdown)
 from ._linemod import Line2D, Line2DParams, LinemodUnavailable, linemod_available  # noqa: E402
 
 __all__ += [
     "run_bench", "bench_markdown", "run_scaling", "scaling_markdown", "run_peers",
-    "peers_markdown", "add_bench_parser", "bench_main", "protocol_frames", "controlled_features",
+    "peers_markdown", "machine_info", "protocol_frames", "controlled_features",
     "floor_ms", "BENCH_STAGES", "BENCH_TARGETS", "FLOOR_DEFINITION",
     "Line2D", "Line2DParams", "LinemodUnavailable", "linemod_available",
 ]
