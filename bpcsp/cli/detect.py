@@ -120,10 +120,10 @@ def run(args) -> int:
         return _run_batch(args)
     if not args.image:
         raise BpcspError("give an IMAGE or --batch MANIFEST.jsonl")
-    from ..detectors import Detector       # after the inputs are checked (a slow import)
-
     camera, pose = camera_from_args(args)
     image = read_image(args.image, size=(camera.width, camera.height))
+    from ..detectors import Detector       # after the inputs are checked (a slow import)
+
     det = Detector(args.target, camera, pose, method=args.method,
                    ontology=ontology_from_args(args), fallback=args.fallback)
     timing = {}
