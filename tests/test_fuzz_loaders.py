@@ -269,3 +269,17 @@ def test_image_random_bytes(data):
     img = _ok(read_image, _file(data, ".png"), size=(640, 480))
     if img is not None:
         assert img.shape[:2] == (480, 640)
+
+
+@FUZZ
+@given(st.lists(st.one_of(st.binary(max_size=60), manifest_line.map(
+    lambda v: json.dumps(v).encode()), st.just(b"[" * 50000), st.just(b"9" * 5000)),
+    max_size=5), st.booleans())
+def test_whole_file_manifest_readers(lines, strict):
+    """read_manifest (batch: lenient; scorer: strict) and read_jsonl: entries or
+    BpcspError, on any bytes."""
+    from bpcsp.io._manifest import read_jsonl, read_manifest
+
+    path = _file(b"\n".join(lines) + b"\n", ".jsonl")
+    _ok(read_manifest, path, strict=strict, require=("image",) if strict else ())
+    _ok(lambda p: list(read_jsonl(p)), path)

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
-from ._files import MAX_LINE_BYTES, iter_lines
+from ._files import MAX_LINE_BYTES, decode_utf8, iter_lines, read_bytes
 
 __all__ = ["MAX_CAMERA_DISTANCE_M", "camera_pose_values", "check_manifest_line",
            "iter_manifest", "ManifestError", "read_manifest", "read_jsonl", "manifest_error",
@@ -186,20 +186,19 @@ def iter_manifest(path):
 # --- whole-file readers: the scorer's (strict) and the batch's (lenient) ---------------
 def _lines(path: Path, what: str) -> Iterator[tuple[int, Any]]:
     """``(line_number, parsed JSON or the JSONDecodeError)`` for each non-blank line."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read {what} ({exc.strerror})", source=str(path)) from exc
-    except UnicodeDecodeError as exc:
-        raise InputError(f"cannot read {what} (not UTF-8: {exc.reason})",
-                         source=str(path)) from exc
+    # a regular file within the manifest cap, UTF-8 (messages name the file and line)
+    text = decode_utf8(read_bytes(path, "manifest", what=what), str(path))
     for n, raw in enumerate(text.split("\n"), 1):
         if not raw.strip():
             continue
         try:
-            yield n, json.loads(raw)
+            obj = json.loads(raw)
         except json.JSONDecodeError as exc:
-            yield n, exc
+            obj = exc
+        except (ValueError, RecursionError) as exc:     # 5000-digit ints, deep nesting
+            obj = json.JSONDecodeError(str(exc).splitlines()[0][:80] if isinstance(
+                exc, ValueError) else "nested too deeply", "", 0)
+        yield n, obj
 
 
 def _object(path: Path, n: int, obj: Any) -> dict:
