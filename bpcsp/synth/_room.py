@@ -208,7 +208,8 @@ def _render_params(rng, *, effects):
         r["jpeg_quality"] = int(rng.integers(78, 96))
         r["light_colour"] = [float(v) for v in _pick(rng, CASTS)]
         r["exposure_scale"] = float(np.exp(rng.uniform(np.log(0.6), np.log(1.5))))
-        r["ambient"] = float(rng.uniform(0.06, 0.16))
+        # a room's walls bounce light into every shadow: far more fill than the prop's
+        r["ambient"] = float(rng.uniform(0.18, 0.32))
         if rng.random() < 0.45:
             r["motion_blur_px"] = float(rng.uniform(2.0, 7.0))
             r["motion_blur_deg"] = float(rng.uniform(0.0, 180.0))
@@ -549,22 +550,23 @@ def _wall_scene(scenario, angle_deg, distance_m, repeat, seed, rng, camera, jitt
     if feats["occluder"]:
         chair_alb = furniture_alb
         for _ in range(30):
-            lam = rng.uniform(0.12, 0.45)
+            lam = rng.uniform(0.08, 0.3)
             P = np.array([t_out, 0.0, OUTLET_HEIGHT])
             Q = P + lam * (C - P)
             sight = (C - P)[:2] / np.linalg.norm((C - P)[:2])
             perp = np.array([-sight[1], sight[0]])
-            shift = rng.uniform(-0.8, 0.8) * outlet_model.size[1] / 2 * (1 - lam)
+            shift = rng.choice([-1, 1]) * rng.uniform(0.45, 1.0) * outlet_model.size[1] / 2 \
+                * (1 - lam)
             leg_xy = Q[:2] + shift * perp
             phi = rng.uniform(np.radians(30), np.radians(60)) * rng.choice([-1, 1])
-            heading = np.arctan2(sight[1], sight[0]) + phi
+            heading = np.arctan2(sight[1], sight[0]) + np.pi + phi   # facing the wall
             parts = _chair("chair_occluder", leg_xy, heading, chair_alb, rng,
                            from_leg=True)
             if fits(parts, may_hide=True):
-                hidden = _blocks(parts, C, outlet_pts)
-                pts_hidden = sum(len(_blocks(parts, C, outlet_pts[i:i + 1])) > 0
-                                 for i in range(len(outlet_pts)))
-                if hidden and 0.1 <= pts_hidden / len(outlet_pts) <= 0.6:
+                grid = _plate_points(outlet_w, outlet_model, n=7)
+                pts_hidden = sum(len(_blocks(parts, C, grid[i:i + 1])) > 0
+                                 for i in range(len(grid)))
+                if 0.12 <= pts_hidden / len(grid) <= 0.5:   # a leg across, not a wall
                     prims.extend(parts)
                     occluders.append("chair_occluder")
                     break
@@ -653,8 +655,10 @@ def _wall_scene(scenario, angle_deg, distance_m, repeat, seed, rng, camera, jitt
     # --- lights, render effects -----------------------------------------------------------
     lights = LIGHTS.copy()
     lights[:, :2] += rng.uniform(-0.4, 0.4, (3, 2))
-    lights[:, 2] = ceil - 0.15
-    power = 3.6 * ((ceil - 0.15) / 2.45) ** 2
+    # recessed downlights, flush with the ceiling: they light the room, not the ceiling
+    # (whose hot spots would drive the auto-exposure down to a dark frame)
+    lights[:, 2] = ceil + 0.005
+    power = 3.6 * (ceil / 2.45) ** 2
     render = _render_params(rng, effects=room_family)
     walls = [dict(name="main", pose_w=Pose.identity(), extent=(y0, y1),
                   boundary_offset=bb_d if baseboard else 0.0,
@@ -697,7 +701,7 @@ def _chair(name, pos, heading, albedo, rng, *, from_leg=False):
     seat_h = 0.45
     c, s = np.cos(heading), np.sin(heading)
     fwd, left = np.array([c, s]), np.array([-s, c])
-    centre = np.asarray(pos, float) - (0.5 * w - 0.03) * (fwd - left) if from_leg else \
+    centre = np.asarray(pos, float) - (0.5 * w - 0.03) * (fwd + left) if from_leg else \
         np.asarray(pos, float)
     # the chair's own frame: x forward (front legs at +), y left
     parts = [_yaw_box(f"{name}_seat", centre, (w, w, 0.035), seat_h - 0.035, heading, albedo,
