@@ -209,7 +209,7 @@ def _render_params(rng, *, effects):
         r["light_colour"] = [float(v) for v in _pick(rng, CASTS)]
         r["exposure_scale"] = float(np.exp(rng.uniform(np.log(0.6), np.log(1.5))))
         # a room's walls bounce light into every shadow: far more fill than the prop's
-        r["ambient"] = float(rng.uniform(0.18, 0.32))
+        r["ambient"] = float(rng.uniform(0.30, 0.55))
         if rng.random() < 0.45:
             r["motion_blur_px"] = float(rng.uniform(2.0, 7.0))
             r["motion_blur_deg"] = float(rng.uniform(0.0, 180.0))
