@@ -1176,7 +1176,21 @@ def render_scene(scene: Scene) -> tuple[np.ndarray, dict]:
     extra object placed as a decoy, with ``entity``, ``model``, ``rpy`` and its model's
     ``corners_px``),
     ``baseboard_visible`` and ``render`` (blur, noise, exposure ...).
-    :func:`write_dataset` adds ``image`` and ``camera_info`` paths."""
+    :func:`write_dataset` adds ``image`` and ``camera_info`` paths.
+
+    Room, wall-variant, no-wall and ``switch-high`` scenes add: ``walls`` (per room wall
+    ``main`` / ``left`` / ``right`` / ``back``: ``name``, its wall frame's ``xyz,
+    quat_xyzw`` in base_link, ``in_view``, ``floor_line`` = {``points``: the wall's
+    foot (z = 0) at both ends of the wall, base_link; ``boundary_offset_m``: where the
+    visible floor boundary lies in front of the wall plane (the baseboard's depth, or 0);
+    ``baseboard_height_m`` (0: none); ``in_image``, ``visible`` (not hidden by
+    furniture), ``visible_fraction``, ``image_px``: first and last visible pixel}),
+    ``wall_in_view``, ``floor_line_visible`` (of the main wall, the one ``wall`` is),
+    per object ``occluded_by`` (names of what stands in front of it), decoys of kind
+    ``plate`` / ``power_strip`` / ``board_floor`` (with ``entity`` and ``model``) and
+    ``room`` (``cover``, ``floor``, ``baseboard``, ``features``, ``occluders``). The
+    no-wall scenes have no ``wall`` key, ``walls: []`` and no objects. Points behind the
+    camera are ``null`` in the ``*_px`` lists."""
     rad, pid = render_linear(scene)
     image = _camera_effects(scene, rad)
     gt = ground_truth(scene, pid)
