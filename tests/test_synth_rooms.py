@@ -75,8 +75,12 @@ def _outlet_on_its_pixels(scene, gt):
     inside = cv2.erode(_mask(pid.shape, face).astype(np.uint8),
                        np.ones((3, 3), np.uint8)).astype(bool)   # off the rasterised rim
     full = _mask(pid.shape, np.asarray(rec["outline_corners_px"])).astype(np.uint8)
-    disc = lambda r: cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))  # noqa: E731
-    ring = cv2.dilate(full, disc(6)).astype(bool) & ~cv2.dilate(full, disc(3)).astype(bool)
+
+    def grown(r):
+        disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+        return cv2.dilate(full, disc).astype(bool)
+
+    ring = grown(6) & ~grown(3)
     return float(np.mean(pid[inside] == k)), float(np.mean(pid[ring] != k)), rec
 
 

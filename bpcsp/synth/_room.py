@@ -46,7 +46,7 @@ from ..geometry import Camera, Pose
 from ..model import ObjectModel
 from ._scene import (ALBEDO, CARD_THICKNESS, IN, LIGHTS, NOWALL_SCENARIOS, OUTLET_HEIGHT,
                      ROOM_SCENARIOS, SWITCH_ELEVATOR, SWITCH_HEIGHT, WALL_SCENARIOS, Polyhedron,
-                     Scene, _aim_arm, _box, _camera_link_offset, _card, _centre_arm,
+                     Scene, _box, _camera_link_offset, _card, _centre_arm,
                      _check_seed, _model, _outlet_openings, _plate, _robot, _switch_openings,
                      default_camera, image_rng)
 
