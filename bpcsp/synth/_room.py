@@ -99,7 +99,9 @@ WOODS = np.array([[0.42, 0.27, 0.14], [0.55, 0.40, 0.24], [0.30, 0.18, 0.10],
                   [0.62, 0.50, 0.34], [0.20, 0.13, 0.08], [0.48, 0.42, 0.36]])
 LIGHT_FLOORS = np.array([[0.66, 0.55, 0.40], [0.62, 0.60, 0.56], [0.70, 0.62, 0.50]])
 DARK_FLOORS = np.array([[0.08, 0.06, 0.05], [0.10, 0.09, 0.09], [0.12, 0.08, 0.06]])
-COVERS = {"green": ALBEDO["green"], "white": np.array([0.80, 0.80, 0.78]),
+#: Covers in rooms: the protocol's green and ivory, and a white plastic a little brighter
+#: and bluer than white paint (the protocol's "white" matches its wall within 2 %).
+COVERS = {"green": ALBEDO["green"], "white": np.array([0.86, 0.86, 0.86]),
           "ivory": ALBEDO["ivory"]}
 BOX_COLOURS = np.array([[0.45, 0.33, 0.20], [0.50, 0.38, 0.24], [0.07, 0.07, 0.08],
                         [0.78, 0.78, 0.76], [0.20, 0.26, 0.40], [0.55, 0.10, 0.08]])
@@ -204,14 +206,14 @@ def _render_params(rng, *, effects):
              noise_seed=int(rng.integers(0, 2**63 - 1)),
              supersample=2, ambient=0.10, vignetting=0.18, gamma=2.2)
     if effects:
-        r["noise_sigma"] = float(rng.uniform(3.5, 8.0))
+        r["noise_sigma"] = float(rng.uniform(3.5, 7.0))
         r["jpeg_quality"] = int(rng.integers(78, 96))
         r["light_colour"] = [float(v) for v in _pick(rng, CASTS)]
         r["exposure_scale"] = float(np.exp(rng.uniform(np.log(0.6), np.log(1.5))))
         # a room's walls bounce light into every shadow: far more fill than the prop's
         r["ambient"] = float(rng.uniform(0.30, 0.55))
-        if rng.random() < 0.45:
-            r["motion_blur_px"] = float(rng.uniform(2.0, 7.0))
+        if rng.random() < 0.3:
+            r["motion_blur_px"] = float(rng.uniform(1.5, 5.0))
             r["motion_blur_deg"] = float(rng.uniform(0.0, 180.0))
     return r
 
