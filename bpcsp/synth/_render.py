@@ -283,11 +283,10 @@ class _RoomGeometry(_Geometry):
 
     def __init__(self, prims):
         super().__init__(prims)
-        self.casters = []
-        for c, r, members, lo, hi in self.groups:
-            members = [k for k in members if prims[k].shadow]
-            if members:
-                self.casters.append((lo, hi, members))
+        # one slab per primitive: a chair's thin legs each cover a narrow slab, the chair
+        # as a whole a wide one
+        self.casters = [(prims[k].lo, prims[k].hi, [k]) for _, _, members, _, _ in self.groups
+                        for k in members if prims[k].shadow]
 
     @staticmethod
     def _corners(lo, hi):
