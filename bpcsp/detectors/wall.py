@@ -62,6 +62,24 @@ Wall frame (DESIGN.md §2)
     distance of the plane from the camera), e.g. with
     :func:`bpcsp.evaluate._wall_measure.wall_errors`.
 
+API (for the hierarchical search)
+    ``detect_wall(image, camera, camera_in_base, *, params=None) -> WallResult``: the
+    best hypothesis, refined, truthy with ``pose`` (the wall frame in base_link),
+    ``confidence`` in [0, 1], ``reason`` / ``accepted_because`` ("boundary only",
+    "boundary + baseboard"), ``alternatives`` (the other :class:`WallHypothesis`, best
+    first; ``hypotheses`` = the result's own + the alternatives), ``distance``,
+    ``baseboard_height`` (NaN without a top edge), sigmas and the measured lines; falsy
+    with the ``reason`` when there is no wall.
+    ``detect_walls(...) -> list[WallHypothesis]``: the same ranking without the
+    refinement ([] when there is no wall).  Each hypothesis has ``pose``,
+    ``distance``, ``confidence``, ``quality``, ``evidence`` (the ranking key),
+    ``reason`` and the evidence ``terms``.
+    A search binds ``result.pose`` when ``result.confidence`` is high (on the
+    protocol, walls with a found baseboard score 0.8–1.0, walls from the boundary
+    alone 0.3–0.75, and two comparable walls in view halve it), tries the
+    alternatives next, and falls back to the unbound pose space when no hypothesis is
+    clearly best.
+
 ``python -m bpcsp.wall --measure DIR`` (implemented in
 :mod:`bpcsp.evaluate._wall_measure`; also ``python -m bpcsp.detectors.wall``) runs the detector on a data set written by
 :func:`bpcsp.synth.write_dataset` and prints the fraction of images (with the boundary
