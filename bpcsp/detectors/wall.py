@@ -143,6 +143,10 @@ class WallParams:
         down-weighted with one.
     max_hypotheses : int
         Wall hypotheses scored and returned, best first (4).
+    min_run_boundary_only_m : float
+        A wall accepted on its boundary alone (no top edge) needs a seen extent this
+        long on the floor (1.0 m): a card or a rug on the floor, a plank's edge, are
+        shorter.
     max_range : float
         Floor points farther than this from the camera (horizontally) are ignored (6 m):
         beyond it a pixel spans several centimetres of floor.
@@ -229,6 +233,7 @@ class WallParams:
     candidate_scale: float = 0.5
     max_texture_ratio: float = 0.8
     max_hypotheses: int = 4
+    min_run_boundary_only_m: float = 1.0
     max_range: float = 6.0
     min_distance: float = 0.05
     min_edge_px: float = 15.0
@@ -1288,8 +1293,10 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float):
             else _texture_ratio(view, band, c["phi"], c["rho"], b["s0"], b["s1"],
                                 float("nan"), p)
         floor_above = c["textured_floor"] and c["texture_ratio"] >= p.max_texture_ratio
-        if t is None and floor_above:
-            continue        # floor texture on both sides: a seam, a card's edge, a shadow
+        if t is None and (floor_above or abs(b["s1"] - b["s0"]) < p.min_run_boundary_only_m):
+            # floor texture on both sides (a seam, a card's edge, a shadow), or too short
+            # a run to tell a wall's foot from a card's or a plank's edge on the floor
+            continue
         _score(c, p)
         scored.append(c)
     scored.sort(key=lambda c: -c["evidence"])

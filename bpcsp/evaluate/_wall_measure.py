@@ -43,11 +43,12 @@ def wall_errors(estimate: Pose, truth: Pose, camera_in_base: Pose) -> tuple[floa
 def boundary_in_view(gt: dict) -> bool:
     """Whether a ground-truth record has a wall whose floor line is in view.
 
-    Reads ``boundary_visible`` when the renderer writes it, else ``baseboard_visible``
-    (the protocol's renderer: the baseboard stands on the floor line)."""
+    Reads ``floor_line_visible`` (of the main wall) when the renderer writes it, else
+    ``baseboard_visible`` (the protocol's renderer: the baseboard stands on the floor
+    line)."""
     if "wall" not in gt:
         return False
-    return bool(gt.get("boundary_visible", gt.get("baseboard_visible", True)))
+    return bool(gt.get("floor_line_visible", gt.get("baseboard_visible", True)))
 
 
 def measure(manifest_path, *, params=None, yaw_tol_deg: float = 1.0,
@@ -114,6 +115,12 @@ def measure(manifest_path, *, params=None, yaw_tol_deg: float = 1.0,
             row.update(yaw_deg=float(np.degrees(ang)), dist_m=dd,
                        ok=bool(np.degrees(ang) <= yaw_tol_deg and dd <= dist_tol_m),
                        height=res.baseboard_height)
+            # another real wall of the room (a corner wall) rather than a box's edge
+            others = [Pose(w["xyz"], w["quat_xyzw"]) for w in gt.get("walls", ())
+                      if w.get("name") != "main" and w.get("in_view")]
+            row["other_wall"] = any(
+                np.degrees(e[0]) <= yaw_tol_deg and e[1] <= dist_tol_m
+                for e in (wall_errors(res.pose, o, cam_pose) for o in others))
         else:
             row.update(yaw_deg=float("nan"), dist_m=float("nan"), ok=False)
         rows.append(row)
@@ -153,6 +160,11 @@ def measure(manifest_path, *, params=None, yaw_tol_deg: float = 1.0,
         print(fmt(f"angle {a:g}°", s), file=out)
     for sc, s in result["per_scenario"].items():
         print(fmt(sc, s), file=out)
+    n_other = sum(bool(r.get("other_wall")) and not r["ok"] for r in rows)
+    result["n_other_wall"] = n_other
+    if n_other:
+        print(f"{'other wall':>14s}: {n_other:3d} of the misses are another wall of the "
+              f"room in view (within the same tolerance)", file=out)
     if empty:
         print(f"{'no wall':>14s}: {result['no_wall']['n_false']:3d}/{len(empty):3d} images "
               f"without a wall in view got one", file=out)
