@@ -81,8 +81,8 @@ API (for the hierarchical search)
     clearly best.
 
 ``python -m bpcsp.wall --measure DIR`` (implemented in
-:mod:`bpcsp.evaluate._wall_measure`; also ``python -m bpcsp.detectors.wall``) runs the detector on a data set written by
-:func:`bpcsp.synth.write_dataset` and prints the fraction of images (with the boundary
+:mod:`bpcsp.evaluate._wall_measure`; also ``python -m bpcsp.detectors.wall``) runs the
+detector on a data set written by :func:`bpcsp.synth.write_dataset` and prints the fraction of images (with the boundary
 in view) whose wall plane is within 2 cm and 1°.
 """
 
