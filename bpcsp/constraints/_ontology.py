@@ -105,7 +105,7 @@ class Ontology:
         onto = None
         for item in names_or_paths:
             path = ontology_path(item)
-            data = load_yaml(path)
+            data = load_yaml(path, "ontology")
             part = cls.from_dict(data, source=str(path), base=onto)
             onto = part if onto is None else onto.extend(part)
         onto._validate_references()
@@ -114,7 +114,7 @@ class Ontology:
     @classmethod
     def from_dict(cls, data: dict, *, source: str | None = None, base: "Ontology | None" = None
                   ) -> "Ontology":
-        unknown = set(data) - {"name", "entities", "description"}
+        unknown = {str(k) for k in data} - {"name", "entities", "description"}
         if unknown:
             raise InputError(f"unknown key(s) {', '.join(sorted(unknown))}; expected name, "
                              "entities, description", source=source, field=sorted(unknown)[0])
@@ -125,19 +125,25 @@ class Ontology:
         out = {}
         for ename, spec in ents.items():
             where = f"entities.{ename}"
+            if not isinstance(ename, str) or not ename:
+                raise InputError("an entity name must be a non-empty string", source=source,
+                                 field=where)
             if not isinstance(spec, dict):
                 raise InputError("expected a mapping", source=source, field=where)
-            bad = set(spec) - _ENTITY_KEYS
+            bad = {str(k) for k in spec} - _ENTITY_KEYS
             if bad:
                 raise InputError(f"unknown key(s) {', '.join(sorted(bad))}; expected one of "
                                  f"{', '.join(sorted(_ENTITY_KEYS))}", source=source,
                                  field=f"{where}.{sorted(bad)[0]}")
             kind = spec.get("kind", "object")
-            if kind not in KINDS:
+            if not isinstance(kind, str) or kind not in KINDS:
                 raise InputError(f"unknown kind {kind!r}; expected one of "
                                  f"{', '.join(sorted(KINDS))}", source=source,
                                  field=f"{where}.kind")
             rels = []
+            if not isinstance(spec.get("relations") or [], list):
+                raise InputError("expected a list of relations", source=source,
+                                 field=f"{where}.relations")
             for i, r in enumerate(spec.get("relations") or []):
                 rw = f"{where}.relations[{i}]"
                 if not isinstance(r, dict) or len(r) != 1:
@@ -175,6 +181,11 @@ class Ontology:
                                          source=source, field=f"{rw}.{rname}")
                     rels.append(Relation(rname, arg))
             model = spec.get("model")
+            if model is not None and (not isinstance(model, str) or not model):
+                raise InputError(f"expected a model name or path, got {model!r:.40}",
+                                 source=source, field=f"{where}.model")
+            if not isinstance(spec.get("sampling") or {}, dict):
+                raise InputError("expected a mapping", source=source, field=f"{where}.sampling")
             if kind == "object" and model is None:
                 raise InputError("an object needs a model", source=source,
                                  field=f"{where}.model")
@@ -195,8 +206,43 @@ class Ontology:
                     raise InputError(f"relation {r.name} refers to unknown entity {r.other!r}; "
                                      f"entities: {', '.join(sorted(self.entities))}",
                                      source=e.source, field=f"entities.{e.name}.relations")
+                if r.name == "height_above":
+                    of = self.entities[r.other]
+                    if not (of.kind == "plane" and of.known):
+                        raise InputError(f"height_above is measured from a known plane (the "
+                                         f"floor); {r.other!r} is not one (kind: "
+                                         f"{of.kind})", source=e.source,
+                                         field=f"entities.{e.name}.relations")
+        self._check_cycles()
+        for e in self.entities.values():
             if e.model_name is not None:
                 e.model()  # validates the model file now, naming it
+
+    def _check_cycles(self) -> None:
+        """Relations between entities must not form a cycle (a above b above a)."""
+        state: dict[str, int] = {}            # 1 on the path, 2 done
+        for start in self.entities:
+            if start in state:
+                continue
+            path = [start]
+            stack = [iter([r for r in self.entities[start].relations if r.other != "camera"])]
+            state[start] = 1
+            while stack:
+                r = next(stack[-1], None)
+                if r is None:
+                    state[path.pop()] = 2
+                    stack.pop()
+                    continue
+                if state.get(r.other) == 1:
+                    cyc = path[path.index(r.other):] + [r.other]
+                    e = self.entities[path[-1]]
+                    raise InputError(f"relations form a cycle: {' -> '.join(cyc)}",
+                                     source=e.source, field=f"entities.{e.name}.relations")
+                if r.other not in state:
+                    state[r.other] = 1
+                    path.append(r.other)
+                    stack.append(iter([q for q in self.entities[r.other].relations
+                                       if q.other != "camera"]))
 
     def __getitem__(self, name: str) -> EntityKind:
         if name not in self.entities:

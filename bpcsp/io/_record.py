@@ -71,27 +71,32 @@ def rejected_record(det) -> dict:
 
 
 def wall_record(wall, *, entity: str = "wall") -> dict:
-    """A found wall (:class:`~bpcsp.detectors.WallResult`) as a detection record: its
-    frame in base_link, the measured floor line in ``corners_px``."""
+    """A found wall (:class:`~bpcsp.detectors.WallResult`, or one of its alternative
+    hypotheses) as a detection record: its frame in base_link, the measured floor line
+    in ``corners_px`` (empty for an unrefined hypothesis), its ``confidence`` and why it
+    was accepted."""
     extra = {"distance_m": round(float(wall.distance), 6)}
-    for key, attr in (("confidence", "confidence"), ("accepted_because", "accepted_because")):
-        value = getattr(wall, attr, None)
-        if value is not None:
-            extra[key] = round(float(value), 6) if isinstance(value, float) else value
-    return detection_record(entity, wall.pose, score=wall.score,
-                            corners_px=wall.bottom_line_px, n_features=wall.n_points,
-                            extra=extra)
+    confidence = getattr(wall, "confidence", None)
+    if confidence is not None:
+        extra["confidence"] = round(float(confidence), 6)
+    because = getattr(wall, "accepted_because", None) or getattr(wall, "reason", None)
+    if because:
+        extra["accepted_because"] = because
+    return detection_record(entity, wall.pose, score=getattr(wall, "score", confidence or 0.0),
+                            corners_px=getattr(wall, "bottom_line_px", None),
+                            n_features=getattr(wall, "n_points", 0), extra=extra)
 
 
-def output_line(image_name: str, result, *, timing: dict | None = None,
-                walls=(), parent: str | None = None) -> dict:
-    """A detect / batch / search output line: the image's detections (found walls
-    first) and the time of each step."""
+def output_line(image_name: str, result, *, timing: dict | None = None) -> dict:
+    """A detect / batch output line: the image's detections (the wall they were
+    searched on first, when there is one) and the time of each step."""
     t = dict(result.times_ms)
     if timing:
         t.update(timing)
     t["total"] = sum(v for k, v in t.items() if k != "total")
-    detections = [wall_record(w) for w in walls if w]
+    wall = getattr(result, "wall", None)
+    detections = [wall_record(wall)] if wall else []
+    parent = getattr(result, "parent", None)
     detections += [d.to_dict(parent=parent) for d in result.detections]
     return {"image": image_name, "detections": detections,
             "timing_ms": {k: round(float(v), 3) for k, v in t.items()}}

@@ -26,26 +26,15 @@ from ..errors import InputError
 from ..geometry import Camera, FrameTree, Pose
 from ..model import ObjectModel
 from ..units import parse_length
+from .protocol import (ALL_SCENARIOS, FAMILIES, NOWALL_SCENARIOS, ROOM_SCENARIOS,
+                       WALL_SCENARIOS)
+from .protocol import THESIS_SCENARIOS as SCENARIOS
 
 __all__ = ["Scene", "Polyhedron", "Sphere", "make_scene", "image_rng", "SCENARIOS",
            "FAMILIES", "ALL_SCENARIOS", "ROOM_SCENARIOS", "WALL_SCENARIOS", "NOWALL_SCENARIOS",
            "LENSES", "default_camera", "lens_camera"]
 
 IN = 0.0254
-
-#: The thesis's five wall configurations (thesis 5.3, figure 5.3).
-SCENARIOS = ("easy", "decoy", "low-contrast", "occlusion", "challenge")
-#: Extra families beyond the thesis protocol (``switch-high``: the switch family seen by a
-#: camera raised to about 1.1 m and pitched up, the floor line out of view).
-FAMILIES = ("switch", "switch-high")
-#: Rooms instead of the prop wall (issue 16), built by :mod:`._room`: a real room wall
-#: with furniture, clutter, trim and other plates (``room`` mixes them all).
-ROOM_SCENARIOS = ("room", "room-furniture", "room-clutter", "room-plates")
-#: Room walls without the prop wall's baseboard contrast (issue 13).
-WALL_SCENARIOS = ("wall-nobase", "wall-samecolour", "wall-darkfloor", "wall-darkwall")
-#: No wall in view: a bare floor, a floor with a poster board's long edge (issue 13).
-NOWALL_SCENARIOS = ("nowall-floor", "nowall-card")
-ALL_SCENARIOS = SCENARIOS + FAMILIES + ROOM_SCENARIOS + WALL_SCENARIOS + NOWALL_SCENARIOS
 
 # --- the set ------------------------------------------------------------------------
 WALL_WIDTH = 2.4             # prop wall, metres
