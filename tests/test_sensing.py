@@ -82,7 +82,8 @@ def test_subpixel_offset_of_a_straight_step(offset, angle, contrast, sign):
 def test_noise_model_and_false_alarms_on_pure_noise():
     """On white noise the MAD sigma matches the filter's theoretical gradient noise
     (within 5 %), and random predicted edges are supported at the rate the noise model
-    gives: below 1.5 % of the samples with a known polarity, 3 % with either."""
+    gives (3 sigma, about 3 independent taps per profile: 0.4 %): below 0.6 % of the
+    samples with a known polarity, 1 % with either."""
     rng = np.random.default_rng(7)
     noise = 4.0
     img = np.clip(128 + rng.normal(0, noise, (480, 640)), 0, 255).astype(np.float32) / 255
@@ -100,8 +101,8 @@ def test_noise_model_and_false_alarms_on_pure_noise():
     p2 = p1 + 20 * np.stack([np.cos(ang), np.sin(ang)], 1)
     known = sense_edges(grad, p1, p2, polarity=rng.choice([-1, 1], m))
     either = sense_edges(grad, p1, p2, polarity=0)
-    assert known.supported.mean() < 0.015, known.supported.mean()
-    assert either.supported.mean() < 0.03, either.supported.mean()
+    assert known.supported.mean() < 0.006, known.supported.mean()
+    assert either.supported.mean() < 0.01, either.supported.mean()
     assert np.all(known.support < 0.35)                # no random edge looks half-there
 
 

@@ -30,7 +30,7 @@ __all__ = ["SensingParams", "FrameGradient", "SensingResult", "sense_edges",
 #: ``1 / Phi^-1(3/4)``: the median absolute deviation of a zero-mean normal variable
 #: times this is its standard deviation.
 MAD_TO_SIGMA = 1.4826
-_INTERP = cv2.INTER_CUBIC
+_INTERP = cv2.INTER_LINEAR
 
 
 @dataclass(frozen=True)
@@ -51,19 +51,22 @@ class SensingParams:
         for the edge within +-4 px of the prediction.  Offsets of a 3-px error are
         still measured (for refinement); larger ones are not seen.
     profile_step_px : float
-        Spacing of the taps of a profile, pixels (0.5); the strongest tap is refined
-        by a parabola through it and its two neighbours.  Taps are read with bicubic
-        interpolation: bilinear makes the profile piecewise linear with its kinks on
-        pixel centres, which pulls parabolic peaks towards them (0.25 px bias at half-
-        pixel taps; 0.05 px with bicubic, measured on exact step edges).
+        Spacing of the taps of a profile, pixels (1.0); the strongest tap is refined
+        by a parabola through it and its two neighbours.  Taps are read bilinearly,
+        which makes a profile piecewise linear with its kinks on pixel centres: with
+        taps one pixel apart the parabola's bias is at most 0.05 px (measured on exact
+        step edges at all orientations), with half-pixel taps it would be 0.25 px
+        (bicubic taps remove that too, at 4x the cost of the remap).
     k_sigma : float
         A tap counts as an edge when its projected gradient exceeds ``k_sigma`` times
         the frame's gradient noise sigma (3.0).  Canny's fixed ``high`` threshold of
         36 (L2 Sobel magnitude of the blurred 8-bit image) is about 4.5 gray levels
         per pixel, i.e. 6-9 sigma on the protocol's images; with the prediction as the
-        prior a lower bar is enough.  On pure noise a profile of 17 taps (about 5
-        independent values after the blur) exceeds 3 sigma in about 1-2 % of the
-        samples with a known polarity, 3-4 % with ``either`` (tests measure it).
+        prior a lower bar is enough.  False alarms: one tap exceeds 3 sigma with
+        probability 0.13 % (one-sided); a profile of 9 taps holds about 3 independent
+        values after the blur, so a sample on pure noise finds an "edge" in about 0.4 %
+        of the profiles with a known polarity (measured: 0.43 %, and 0.25 % support;
+        with ``either`` 0.72 % and 0.39 %).
     support_px : float
         A sample *supports* its edge when its peak is found and lies within
         ``support_px`` of the prediction (2.0 px).  Support is the verification
@@ -80,7 +83,7 @@ class SensingParams:
     blur_sigma: float = 1.0
     step_px: float = 2.0
     radius_px: float = 4.0
-    profile_step_px: float = 0.5
+    profile_step_px: float = 1.0
     k_sigma: float = 3.0
     support_px: float = 2.0
     min_sigma: float = 0.05
@@ -120,8 +123,8 @@ class FrameGradient:
     -----
     Noise model: in a frame most pixels lie on flat surfaces, where the gradient is
     sensor noise (plus JPEG and texture); its components are about zero-mean normal.
-    ``sigma = 1.4826 * median(|gx|, |gy|)`` over the region (every other pixel in each
-    direction) is their standard deviation, robust to the minority of pixels on real
+    ``sigma = 1.4826 * median(|gx|, |gy|)`` over the region (every third pixel in each
+    direction on a full frame) is their standard deviation, robust to the minority of pixels on real
     edges (the median absolute deviation).  The gradient projected on any unit normal
     has the same sigma when the noise is isotropic, so a sample's strength is its
     projected gradient over ``sigma``.  Measured once per frame (or roi).
@@ -182,8 +185,11 @@ class FrameGradient:
         # 3x3 Sobel has a gain of 8 on a ramp: / 8 gives gray levels per pixel
         gx = cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
         gy = cv2.Sobel(img, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
-        sub = np.concatenate([np.abs(gx[1:-1:2, 1:-1:2]).ravel(),
-                              np.abs(gy[1:-1:2, 1:-1:2]).ravel()])
+        # every 3rd pixel each way (about 34 000 values on a 640 x 480 frame: the
+        # sigma's relative standard error is under 1 %); every pixel in small rois
+        st = 3 if gx.size >= 90_000 else 1
+        sub = np.abs(np.concatenate([gx[1:-1:st, 1:-1:st].ravel(),
+                                     gy[1:-1:st, 1:-1:st].ravel()]))
         sigma = MAD_TO_SIGMA * float(np.median(sub)) if sub.size else 0.0
         sigma = max(sigma, params.min_sigma)
         g = cv2.merge([gx, gy])
@@ -305,7 +311,7 @@ def polarity_towards(p1, p2, inside, sign) -> np.ndarray:
 
 
 def _remap(g: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Bicubic samples of the 2-channel ``g`` at pixel coordinates (any shape), in one
+    """Bilinear samples of the 2-channel ``g`` at pixel coordinates (any shape), in one
     ``cv2.remap`` call (maps are reshaped to respect its 32767-per-side limit)."""
     shape = x.shape
     n = x.size
@@ -359,7 +365,7 @@ def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
     1. Samples every ``step_px`` along each edge (bin centres; at least one per edge).
     2. At each sample a profile of taps ``-radius_px .. +radius_px`` every
        ``profile_step_px`` along the edge normal; gx, gy at all taps of all samples of
-       all edges come from one bicubic ``cv2.remap`` of the 2-channel gradient.
+       all edges come from one bilinear ``cv2.remap`` of the 2-channel gradient.
     3. The response is the gradient projected on the normal (times the polarity, or
        its absolute value when the polarity is unknown); the strongest tap, refined by
        a parabola through its neighbours, gives the sub-pixel offset; strength is the
@@ -402,9 +408,13 @@ def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
     proj = vals[..., 0] * nr[:, 0:1].astype(np.float32) + vals[..., 1] * nr[:, 1:2].astype(np.float32)
     nb = int(owner.max()) + 1 if m else 0
 
+    sp0 = pol[seg][:, None].astype(np.float32)
+    signed = proj * sp0
+    if np.any(sp0 == 0):
+        signed = np.where(sp0 == 0, np.abs(proj), signed)
+
     def peaks(sign):
-        sp = (pol * sign)[seg][:, None]
-        resp = np.where(sp == 0, np.abs(proj), proj * sp)
+        resp = signed if sign > 0 else np.where(sp0 == 0, signed, -signed)
         j = np.argmax(resp, axis=1) if s_total else np.zeros(0, int)
         rows = np.arange(s_total)
         peak = resp[rows, j] if s_total else np.zeros(0)
