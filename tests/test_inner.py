@@ -11,7 +11,7 @@ import pytest
 
 from _scenes import INCH, SS, camera_pose, draw_quads, outlet_pose, thesis_camera
 from bpcsp.errors import InputError
-from bpcsp.features import FrameGradient, InnerParams, feature_boundaries, verify_inner_features
+from bpcsp.features import FrameGradient, feature_boundaries, verify_inner_features
 from bpcsp.geometry import Pose
 from bpcsp.io import to_gray
 from bpcsp.model import ObjectModel

@@ -163,8 +163,9 @@ def test_rendered_true_pose_high_support_shift_drops(scenario, angle):
     """Rendered covers (bevel, shadow, JPEG): at the true pose the outline is supported
     (>= 0.8; with tape >= 0.5), the vertical edges are found within 1 px and the
     others within 2 px (the plate's band: its cast shadow moves the strongest response
-    at the bottom edge 1.2-1.6 px below the model's outline at the wall); 3 px off along the wall, support drops by
-    more than 0.3 and the vertical edges report the shift within 1 px."""
+    at the bottom edge 1.2-1.6 px below the model's outline at the wall); 3 px to the
+    side, support drops by more than 0.3 and the vertical edges report the shift
+    within 1 px."""
     for seed in range(3):
         scene, gray, cib, pose = _render(scenario, angle, (1.5, 1.75, 2.0)[seed], seed)
         grad = FrameGradient.from_gray(gray)
@@ -234,3 +235,24 @@ def test_edge_on_low_contrast_long_edges_found_top_down_where_canny_misses():
             bottom[seed, j] = _canny_coverage(edges, p1[me == k][0], p2[me == k][0]) >= 0.5
     assert np.all(top.sum(0) >= 7), top
     assert top.sum() > bottom.sum(), (top.sum(), bottom.sum())
+
+
+def test_translation_recovers_a_shift_of_the_prediction():
+    """Predicted 2.2 px right and 1.4 px up of an exactly drawn plate: the per-owner
+    least-squares translation moves it back within 0.3 px; an unshifted second owner
+    in the same call gets ~0."""
+    cam, cib = thesis_camera(), camera_pose()
+    gt = outlet_pose(1.2, 25, cib)
+    img = draw_quads(cam, cib, [(gt, (3 * INCH, 4.75 * INCH), 90)], background=170,
+                     noise=2.0, seed=5)
+    uv, p1, p2, owner = _predicted(cam, cib, gt)
+    shift = np.array([2.2, -1.4])
+    q1 = np.concatenate([p1 + shift, p1])
+    q2 = np.concatenate([p2 + shift, p2])
+    own = np.concatenate([owner, owner + 1])
+    pol = polarity_towards(q1, q2, uv.mean(0) + np.repeat([shift, [0, 0]], len(p1), 0), -1)
+    res = sense_edges(FrameGradient.from_gray(img), q1, q2, owner=own, polarity=pol)
+    t, _, n = res.translation()
+    np.testing.assert_allclose(t[0], -shift, atol=0.3)
+    np.testing.assert_allclose(t[1], [0, 0], atol=0.3)
+    assert n.min() > 20

@@ -285,7 +285,8 @@ def verify_inner_features(frame, model, camera, camera_in_base, poses, *,
     cam_model = in_cam.inverse().xyz                          # camera in the model frame
     dirs = np.array([_SIDE_DIRS[f.kind] for f in feats], float)       # (F, 4, 2)
     rel = cam_model[:, None, 1:] - centres[None, :, 1:]                # (N, F, 2)
-    lateral = np.einsum("nfk,fsk->nfs", rel, dirs) / np.maximum(cam_model[:, 0], 1e-6)[:, None, None]
+    depth = np.maximum(cam_model[:, 0], 1e-6)[:, None, None]
+    lateral = np.einsum("nfk,fsk->nfs", rel, dirs) / depth
     far = lateral < -np.tan(np.radians(params.far_side_deg))
     part_support = np.where((val_p > 0) & ~far, side_support, np.inf).min(2)
     with np.errstate(invalid="ignore"):

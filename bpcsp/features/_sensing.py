@@ -247,6 +247,43 @@ class SensingResult:
     def visible(self) -> np.ndarray:
         return self.n_valid / np.maximum(self.n_samples, 1)
 
+    def translation(self, max_offset_px: float | None = None):
+        """Per owner, the image translation that best moves its predicted edges onto
+        the measured points: least squares of ``normal . t = offset`` over its found
+        samples (the point-to-line residuals of a rigid 2-D shift).
+
+        Parameters
+        ----------
+        max_offset_px : float, optional
+            Use only samples with ``|offset|`` up to this (default: all found).
+
+        Returns
+        -------
+        t : (B, 2) ndarray
+            Pixels; NaN where the normals do not span two directions (fewer than two
+            non-parallel edges found): ``t_along`` below still holds.
+        t_along : (B, 2) ndarray
+            The minimum-norm solution (for an owner whose found edges are all parallel,
+            e.g. the two long edges of a plate seen edge-on: the shift across them).
+        n_points : (B,) int
+        """
+        nb = len(self.outline_support)
+        ok = self.found if max_offset_px is None else \
+            self.found & (np.abs(np.nan_to_num(self.offset)) <= max_offset_px)
+        o = self.owner[self.sample_edge[ok]]
+        nx, ny, off = self.normal[ok, 0], self.normal[ok, 1], self.offset[ok]
+        a = np.stack([np.bincount(o, nx * nx, nb), np.bincount(o, nx * ny, nb),
+                      np.bincount(o, ny * ny, nb)], 1)
+        b = np.stack([np.bincount(o, nx * off, nb), np.bincount(o, ny * off, nb)], 1)
+        mat = np.stack([np.stack([a[:, 0], a[:, 1]], 1), np.stack([a[:, 1], a[:, 2]], 1)], 1)
+        pinv = np.linalg.pinv(mat, rcond=1e-3)
+        t_along = np.einsum("bij,bj->bi", pinv, b)
+        det = a[:, 0] * a[:, 2] - a[:, 1] ** 2
+        tr = a[:, 0] + a[:, 2]
+        full = det > 0.05 * np.maximum(tr, 1e-12) ** 2
+        t = np.where(full[:, None], t_along, np.nan)
+        return t, t_along, np.bincount(o, minlength=nb).astype(int)
+
     def edge_lines(self, min_points: int = 3):
         """Total-least-squares line through each edge's measured points.
 
@@ -405,7 +442,8 @@ def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
     valid = (np.minimum(tx[:, 0], tx[:, -1]) >= 1) & (np.maximum(tx[:, 0], tx[:, -1]) <= gw - 2) \
         & (np.minimum(ty[:, 0], ty[:, -1]) >= 1) & (np.maximum(ty[:, 0], ty[:, -1]) <= gh - 2)
     vals = _remap(grad.g, tx, ty)                                          # (S, T, 2)
-    proj = vals[..., 0] * nr[:, 0:1].astype(np.float32) + vals[..., 1] * nr[:, 1:2].astype(np.float32)
+    nr32 = nr.astype(np.float32)
+    proj = vals[..., 0] * nr32[:, 0:1] + vals[..., 1] * nr32[:, 1:2]
     nb = int(owner.max()) + 1 if m else 0
 
     sp0 = pol[seg][:, None].astype(np.float32)
