@@ -204,3 +204,17 @@ def test_switch_plate_passes_at_its_pose_and_fails_on_bare_wall():
         bare.append(res.passed[1])
     assert all(passed), passed
     assert sum(bare) <= 1, bare
+
+
+def test_uniform_frame_fails_and_degenerate_poses_are_handled():
+    """On a featureless frame a measurable pose fails (0 of 2 seen); a pose behind the
+    camera has nothing measurable (passes, the outline decides); no poses: empty."""
+    cam, cib = thesis_camera(), camera_pose()
+    img = np.full((480, 640), 100, np.uint8)
+    res = verify_inner_features(img, OUTLET, cam, cib,
+                                [outlet_pose(1.5, 0, cib), Pose([-1.0, 0.0, 0.3])])
+    assert res.passed.tolist() == [False, True], res.reason
+    assert res.reason[1] == "inner_features: none of 3 measurable"
+    assert len(verify_inner_features(img, OUTLET, cam, cib, [])) == 0
+    with pytest.raises(InputError, match="FrameGradient or an image"):
+        verify_inner_features("frame.png", OUTLET, cam, cib, [outlet_pose(1.5, 0, cib)])

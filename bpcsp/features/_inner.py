@@ -279,7 +279,8 @@ def verify_inner_features(frame, model, camera, camera_in_base, poses, *,
     e_uv = np.asarray(camera.project(ends.reshape(-1, 3), in_cam), float).reshape(n, nf, 4, 2)
     ext = np.linalg.norm(e_uv[:, :, :2] - e_uv[:, :, 2:], axis=3)        # (N, F, 2)
     is_seg = np.array([f.kind == "segment" for f in feats])
-    size_px = np.where(is_seg[None, :], np.nanmax(ext, axis=2), np.nanmin(ext, axis=2))
+    ext = np.nan_to_num(ext, nan=0.0)                         # behind the camera: no size
+    size_px = np.where(is_seg[None, :], ext.max(axis=2), ext.min(axis=2))
     # sides of a recessed opening on the far side from the camera are seen across the
     # recess (its side wall hides or softens the rim): not required of a seen feature
     cam_model = in_cam.inverse().xyz                          # camera in the model frame

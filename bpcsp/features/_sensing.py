@@ -343,7 +343,8 @@ def polarity_towards(p1, p2, inside, sign) -> np.ndarray:
     p2 = np.asarray(p2, float).reshape(-1, 2)
     d = p2 - p1
     nrm = np.stack([-d[:, 1], d[:, 0]], 1)
-    side = np.sign(np.einsum("ij,ij->i", np.asarray(inside, float) - 0.5 * (p1 + p2), nrm))
+    side = np.nan_to_num(np.sign(np.einsum("ij,ij->i", np.asarray(inside, float)
+                                           - 0.5 * (p1 + p2), nrm)))
     return (side * np.broadcast_to(np.sign(sign), side.shape)).astype(np.int8)
 
 
