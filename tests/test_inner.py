@@ -37,7 +37,8 @@ appearance:
 
 def test_loader_reads_inner_features_with_units_and_rejects_bad_ones(tmp_path):
     names = [f.name for f in OUTLET.inner_features]
-    assert names == ["socket_top", "socket_bottom", "screw"]
+    assert names == ["socket_top", "socket_bottom", "screw", "bridge_left", "bridge_right"]
+    assert [f.present for f in OUTLET.inner_features] == [True] * 3 + [False] * 2
     top = OUTLET.inner_features[0]
     assert top.kind == "duplex" and top.polarity == -1
     np.testing.assert_allclose(top.centre, (0.0, 0.78 * INCH))
@@ -55,7 +56,9 @@ def test_loader_reads_inner_features_with_units_and_rejects_bad_ones(tmp_path):
                        ({"kind": "circle", "centre": [0, 0], "size": 1, "polarity": "dim"},
                         "polarity|darker"),
                        ({"kind": "circle", "centre": [0, 0], "size": 1, "colour": 1},
-                        "unknown key")]:
+                        "unknown key"),
+                       ({"kind": "circle", "centre": [0, 0], "size": 1, "expect": "maybe"},
+                        "present' or 'absent")]:
         with pytest.raises(InputError, match=match) as err:
             ObjectModel.from_dict({**base, "inner_features": [bad]}, source="m.yaml")
         assert err.value.field.startswith("inner_features[0]")
@@ -68,6 +71,11 @@ def test_boundaries_lie_on_the_declared_shapes():
     a, b, fid, part, inside = feature_boundaries(OUTLET)
     assert np.all(a[:, 0] == 0) and np.all(b[:, 0] == 0)           # on the front face
     for i, f in enumerate(OUTLET.inner_features):
+        if f.kind == "segment":
+            q = np.concatenate([a[fid == i], b[fid == i]])[:, 1:]
+            np.testing.assert_allclose(np.sort(q[:, 1]), f.centre[1] + np.array(
+                [-1, 1]) * f.size[1] / 2)
+            continue
         q = np.concatenate([a[fid == i], b[fid == i]])[:, 1:] - f.centre
         if f.kind == "duplex":
             r = np.hypot(q[:, 0], q[:, 1])
@@ -99,6 +107,15 @@ def _socket_polys(cam, cib, pose, gray):
     return out
 
 
+def _quad_px(cam, cib, pose, size):
+    """Supersampled pixel polygon of a rectangle (w, h) in the plane x = 0 of ``pose``."""
+    w, h = size
+    pts = np.array([[0, -w / 2, h / 2], [0, w / 2, h / 2], [0, w / 2, -h / 2],
+                    [0, -w / 2, -h / 2]])
+    uv = cam.project(pts, cib.inverse().compose(pose))
+    return (uv + 0.5) * SS - 0.5
+
+
 def _draw_with(cam, cib, quads, polys, seed):
     img = draw_quads(cam, cib, quads, background=180, noise=0.0, seed=seed).astype(np.float32)
     big = cv2.resize(img, (cam.width * SS, cam.height * SS), interpolation=cv2.INTER_NEAREST)
@@ -111,10 +128,19 @@ def _draw_with(cam, cib, quads, polys, seed):
 
 @pytest.mark.parametrize("angle, distance", [(0, 1.5), (30, 1.8), (-40, 1.2)])
 def test_plate_passes_box_face_and_legs_fail(angle, distance):
+    """A cover passes, also behind a chair leg across the right of both receptacle faces
+    (occlusion must not make it a miss); a box face of the plate's size, two legs over
+    a floor line, and a decora opening fail."""
     cam, cib = thesis_camera(), camera_pose()
     pose = outlet_pose(distance, angle, cib)
     size = (3 * INCH, 4.75 * INCH)
     plate = _draw_with(cam, cib, [(pose, size, 120)], _socket_polys(cam, cib, pose, 90), 1)
+    chair = pose.compose(Pose([0.004, 0.75 * INCH, 0]))        # a leg in front, 0.6 in wide
+    chair_img = _draw_with(cam, cib, [(pose, size, 120)],
+                           _socket_polys(cam, cib, pose, 90) + [
+                               (_quad_px(cam, cib, chair, (0.6 * INCH, 8 * INCH)), 40)], 4)
+    decora = _draw_with(cam, cib, [(pose, size, 120), (pose.compose(Pose([0.0061, 0, 0])),
+                                                        (1.31 * INCH, 2.63 * INCH), 70)], [], 5)
     box = _draw_with(cam, cib, [(pose, size, 120)], [], 2)
     # two dark legs standing on a floor line: a rectangle's outline, nothing inside
     leg = (0.4 * INCH, 4.75 * INCH)
@@ -122,8 +148,12 @@ def test_plate_passes_box_face_and_legs_fail(angle, distance):
     floor = [(pose.compose(Pose([0, 0, -2.6 * INCH])), (6 * INCH, 0.5 * INCH), 60)]
     table = _draw_with(cam, cib, legs + floor, [], 3)
     got = {name: verify_inner_features(img, OUTLET, cam, cib, [pose])
-           for name, img in (("plate", plate), ("box", box), ("legs", table))}
+           for name, img in (("plate", plate), ("box", box), ("legs", table),
+                             ("chair", chair_img), ("decora", decora))}
     assert got["plate"].passed[0] and got["plate"].n_seen[0] == 2, got["plate"].reason
+    assert got["chair"].passed[0], got["chair"].reason
+    assert not got["decora"].passed[0], got["decora"].reason
+    assert "unexpected edge" in got["decora"].reason[0]
     assert not got["box"].passed[0] and got["box"].n_seen[0] == 0, got["box"].reason
     assert not got["legs"].passed[0], got["legs"].reason
     assert got["box"].reason[0].startswith("inner_features: 0 of 2 seen")
