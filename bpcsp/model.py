@@ -23,8 +23,7 @@ Inner features lie on the front face (model x = 0); ``centre`` is (y, z) and ``s
 ``rectangle, circle, duplex`` (a circle of diameter ``size[0]`` with flats at
 ``+-size[1]/2``, a duplex receptacle's face) or ``segment`` (from ``centre - size/2`` to
 ``centre + size/2``); ``polarity`` says whether the feature's inside (a segment: its
-side towards the plate centre) is ``darker``, ``brighter`` or ``either``; ``expect:
-absent`` declares an edge the object must *not* show there (default ``present``).
+side towards the plate centre) is ``darker``, ``brighter`` or ``either``.
 
 References: thesis sections 3.3 and 4.1.
 """
@@ -103,9 +102,6 @@ class InnerFeature:
         (width along Y, height along Z), metres; a circle's diameter twice.
     polarity : int
         -1 the inside is darker than its surround, +1 brighter, 0 either.
-    present : bool
-        False: an edge the object must not show there (``expect: absent``), e.g. where
-        a decora opening's side would run across a duplex cover's bridge.
     """
 
     name: str
@@ -113,7 +109,6 @@ class InnerFeature:
     centre: tuple
     size: tuple
     polarity: int
-    present: bool = True
 
 
 def _inner_features(raw, unit, source) -> tuple:
@@ -127,10 +122,10 @@ def _inner_features(raw, unit, source) -> tuple:
         where = f"inner_features[{i}]"
         if not isinstance(f, dict):
             raise InputError(f"expected a mapping, got {f!r}", source=source, field=where)
-        bad = set(f) - {"name", "kind", "centre", "size", "polarity", "expect"}
+        bad = set(f) - {"name", "kind", "centre", "size", "polarity"}
         if bad:
             raise InputError(f"unknown key(s) {', '.join(sorted(bad))}; expected name, kind, "
-                             "centre, size, polarity, expect", source=source,
+                             "centre, size, polarity", source=source,
                              field=f"{where}.{sorted(bad)[0]}")
         kind = f.get("kind")
         if kind not in _FEATURE_KINDS:
@@ -140,10 +135,6 @@ def _inner_features(raw, unit, source) -> tuple:
         if pol not in _POLARITIES:
             raise InputError(f"expected one of {', '.join(_POLARITIES)}, got {pol!r}",
                              source=source, field=f"{where}.polarity")
-        expect = f.get("expect", "present")
-        if expect not in ("present", "absent"):
-            raise InputError(f"expected 'present' or 'absent', got {expect!r}", source=source,
-                             field=f"{where}.expect")
         vals = {}
         for key in ("centre", "size"):
             v = f.get(key)
@@ -165,7 +156,7 @@ def _inner_features(raw, unit, source) -> tuple:
                              "(size[0])", source=source, field=f"{where}.size")
         out.append(InnerFeature(name=str(f.get("name", f"feature_{i}")), kind=kind,
                                 centre=vals["centre"], size=vals["size"],
-                                polarity=_POLARITIES[pol], present=expect == "present"))
+                                polarity=_POLARITIES[pol]))
     return tuple(out)
 
 

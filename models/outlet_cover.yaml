@@ -15,12 +15,7 @@ appearance:              # rendering hints for bpcsp.synth; the engine ignores t
 # top-down where the fit predicts them, on the front face. They match appearance above
 # and a real NEMA 5-15 duplex cover: two receptacle faces (a 1.35 in circle with flats
 # 1.15 in apart), recessed and darker than the plate, 1.56 in apart, and the centre screw.
-# A duplex cover shows no edge where the long sides of a decora / GFCI opening (the
-# standard 1.31 in x 2.63 in) would cross the bridge between its two faces: declared
-# absent, since a decora opening also has the outer sides of both receptacle faces.
 inner_features:
   - {name: socket_top, kind: duplex, centre: [0 in, 0.78 in], size: [1.35 in, 1.15 in], polarity: darker}
   - {name: socket_bottom, kind: duplex, centre: [0 in, -0.78 in], size: [1.35 in, 1.15 in], polarity: darker}
   - {name: screw, kind: circle, centre: [0 in, 0 in], size: 0.28 in, polarity: either}
-  - {name: bridge_left, kind: segment, centre: [-0.655 in, 0 in], size: [0 in, 0.5 in], polarity: darker, expect: absent}
-  - {name: bridge_right, kind: segment, centre: [0.655 in, 0 in], size: [0 in, 0.5 in], polarity: darker, expect: absent}

@@ -37,8 +37,7 @@ appearance:
 
 def test_loader_reads_inner_features_with_units_and_rejects_bad_ones(tmp_path):
     names = [f.name for f in OUTLET.inner_features]
-    assert names == ["socket_top", "socket_bottom", "screw", "bridge_left", "bridge_right"]
-    assert [f.present for f in OUTLET.inner_features] == [True] * 3 + [False] * 2
+    assert names == ["socket_top", "socket_bottom", "screw"]
     top = OUTLET.inner_features[0]
     assert top.kind == "duplex" and top.polarity == -1
     np.testing.assert_allclose(top.centre, (0.0, 0.78 * INCH))
@@ -56,9 +55,7 @@ def test_loader_reads_inner_features_with_units_and_rejects_bad_ones(tmp_path):
                        ({"kind": "circle", "centre": [0, 0], "size": 1, "polarity": "dim"},
                         "polarity|darker"),
                        ({"kind": "circle", "centre": [0, 0], "size": 1, "colour": 1},
-                        "unknown key"),
-                       ({"kind": "circle", "centre": [0, 0], "size": 1, "expect": "maybe"},
-                        "present' or 'absent")]:
+                        "unknown key")]:
         with pytest.raises(InputError, match=match) as err:
             ObjectModel.from_dict({**base, "inner_features": [bad]}, source="m.yaml")
         assert err.value.field.startswith("inner_features[0]")
@@ -153,7 +150,6 @@ def test_plate_passes_box_face_and_legs_fail(angle, distance):
     assert got["plate"].passed[0] and got["plate"].n_seen[0] == 2, got["plate"].reason
     assert got["chair"].passed[0], got["chair"].reason
     assert not got["decora"].passed[0], got["decora"].reason
-    assert "unexpected edge" in got["decora"].reason[0]
     assert not got["box"].passed[0] and got["box"].n_seen[0] == 0, got["box"].reason
     assert not got["legs"].passed[0], got["legs"].reason
     assert got["box"].reason[0].startswith("inner_features: 0 of 2 seen")

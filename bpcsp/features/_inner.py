@@ -52,14 +52,10 @@ class InnerParams:
     part_support, max_weak_sides : float, int
         Of the sides of a seen feature (a rectangle's four sides, a duplex face's flats
         and arcs, a circle's quadrants) at most ``max_weak_sides`` (1: one may be
-        occluded, e.g. by a chair leg) have less support than ``part_support`` (0.2):
-        clutter that happens to line up with part of a feature's boundary does not make
-        it seen.
-    absent_support : float
-        A feature declared ``expect: absent`` (an edge the object must not show) that is
-        measurable and supported this much (0.5) vetoes the pose: a decora plate's
-        opening has the outer sides of both receptacle faces, and its long sides run on
-        across the duplex cover's bridge, where a cover has none.
+        occluded, e.g. by a chair leg) have less support than ``part_support`` (0.2) —
+        and of a duplex face that one may only be an arc: its two flats are what tells
+        it from a decora plate's large opening, which has the outer sides of both faces
+        but not the flats facing each other across the cover's bridge.
     far_side_deg : float
         A side is exempt from ``part_support`` when the camera looks at it from the
         other side of the feature by more than this angle from the face normal (25):
@@ -81,7 +77,6 @@ class InnerParams:
     arc_segments: int = 16
     part_support: float = 0.2
     max_weak_sides: int = 1
-    absent_support: float = 0.5
     far_side_deg: float = 25.0
     sensing: SensingParams = SensingParams(step_px=1.0, radius_px=2.0, support_px=1.0,
                                            k_sigma=2.5)
@@ -117,6 +112,15 @@ _SIDE_DIRS = {
     "duplex": ((1, 0), (0, 1), (-1, 0), (0, -1)),        # right arc, top, left arc, bottom
     "circle": ((0, 1), (-1, 0), (0, -1), (1, 0)),        # quadrants from 45 degrees
     "segment": ((0, 0), (0, 0), (0, 0), (0, 0)),
+}
+
+
+#: sides that may be the one weak side of a seen feature (a duplex face: only an arc)
+_MAY_BE_WEAK = {
+    "rectangle": (True, True, True, True),
+    "duplex": (True, False, True, False),
+    "circle": (True, True, True, True),
+    "segment": (True, True, True, True),
 }
 
 
@@ -221,8 +225,8 @@ def verify_inner_features(frame, model, camera, camera_in_base, poses, *,
     2. A feature is required when its boundary lies in the image (``min_visible``), it
        faces the camera within ``max_view_angle_deg`` and spans ``min_size_px``.
     3. Seen: boundary support >= ``seen_support``, at most ``max_weak_sides`` weak
-       sides.  Pass: (no required feature, or ``n_seen >= min_seen_fraction *
-       n_required``) and no ``expect: absent`` feature supported.
+       sides (of a duplex face: an arc).  Pass: no required feature, or ``n_seen >=
+       min_seen_fraction * n_required``.
     """
     params = params or InnerParams()
     pa = _as_pose_array(poses)
@@ -298,33 +302,26 @@ def verify_inner_features(frame, model, camera, camera_in_base, poses, *,
     depth = np.maximum(cam_model[:, 0], 1e-6)[:, None, None]
     lateral = np.einsum("nfk,fsk->nfs", rel, dirs) / depth
     far = lateral < -np.tan(np.radians(params.far_side_deg))
-    # sides (not exempt, in view) below part_support; one may be missing (occluded)
-    weak = ((val_p > 0) & ~far & (side_support < params.part_support)).sum(2)
-    present = np.array([f.present for f in feats])
+    # weak sides (in view, not exempt, support below part_support): of a rectangle or
+    # a circle one may be weak (occluded); of a duplex face only an arc, never a flat
+    weak = (val_p > 0) & ~far & (side_support < params.part_support)        # (N, F, 4)
+    may = np.array([_MAY_BE_WEAK[f.kind] for f in feats], bool)             # (F, 4)
+    ok_sides = (weak & ~may[None]).sum(2) == 0
+    seen_shape = ok_sides & (weak.sum(2) <= params.max_weak_sides)
     with np.errstate(invalid="ignore"):
-        measurable = (visible >= params.min_visible) & \
+        required = (visible >= params.min_visible) & \
             (cos_view >= np.cos(np.radians(params.max_view_angle_deg))) & \
             (size_px >= params.min_size_px)
-    required = measurable & present[None, :]
-    seen = required & (support >= params.seen_support) & (weak <= params.max_weak_sides)
-    # an edge the object must not show, found: a veto (a decora opening's side)
-    unexpected = measurable & ~present[None, :] & (support >= params.absent_support)
+    seen = required & (support >= params.seen_support) & seen_shape
     n_req = required.sum(1)
     n_seen = seen.sum(1)
-    n_bad = unexpected.sum(1)
-    passed = ((n_req == 0) | (n_seen >= params.min_seen_fraction * n_req - 1e-9)) & (n_bad == 0)
+    passed = (n_req == 0) | (n_seen >= params.min_seen_fraction * n_req - 1e-9)
     with np.errstate(invalid="ignore"):
         score = np.where(n_req > 0, (support * required).sum(1) / np.maximum(n_req, 1), np.nan)
-    n_pos = int(present.sum())
-    reason = []
-    for i, (sn, r) in enumerate(zip(n_seen.tolist(), n_req.tolist())):
-        txt = (f"inner_features: {sn} of {r} seen" + ("" if r == n_pos else
-                                                       f" ({n_pos - r} of {n_pos} not measurable)")
-               if r else f"inner_features: none of {n_pos} measurable")
-        if n_bad[i]:
-            txt += "; unexpected edge at " + ", ".join(
-                names[j] for j in np.flatnonzero(unexpected[i]))
-        reason.append(txt)
+    reason = [f"inner_features: {sn} of {r} seen" + ("" if r == nf else
+                                                      f" ({nf - r} of {nf} not measurable)")
+              if r else f"inner_features: none of {nf} measurable"
+              for sn, r in zip(n_seen.tolist(), n_req.tolist())]
     return InnerResult(passed=passed, score=score, n_seen=n_seen, n_required=n_req,
                        n_declared=nf, reason=reason, support=support, required=required,
                        seen=seen, names=names, side_support=side_support)
