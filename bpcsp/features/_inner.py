@@ -49,11 +49,13 @@ class InnerParams:
         a 0.28 in screw head at 2 m is under 2 px.
     min_visible : float
         Features with less of their boundary inside the image are not required (0.9).
-    part_support : float
-        And every side of a seen feature (a rectangle's four sides, a duplex face's
-        flats and arcs, a circle's quadrants) has at least this support (0.2): a decora
-        plate's large opening has the outer sides of both receptacle faces but not
-        the flats that face each other across the plate's bridge.
+    part_support, max_weak_sides : float, int
+        Of the sides of a seen feature (a rectangle's four sides, a duplex face's flats
+        and arcs, a circle's quadrants) at most ``max_weak_sides`` (1: one may be
+        occluded, e.g. by a chair leg) have less support than ``part_support`` (0.2) —
+        and of a duplex face that one may only be an arc: its two flats are what tells
+        it from a decora plate's large opening, which has the outer sides of both faces
+        but not the flats facing each other across the cover's bridge.
     far_side_deg : float
         A side is exempt from ``part_support`` when the camera looks at it from the
         other side of the feature by more than this angle from the face normal (25):
@@ -74,6 +76,7 @@ class InnerParams:
     min_visible: float = 0.9
     arc_segments: int = 16
     part_support: float = 0.2
+    max_weak_sides: int = 1
     far_side_deg: float = 25.0
     sensing: SensingParams = SensingParams(step_px=1.0, radius_px=2.0, support_px=1.0,
                                            k_sigma=2.5)
@@ -109,6 +112,15 @@ _SIDE_DIRS = {
     "duplex": ((1, 0), (0, 1), (-1, 0), (0, -1)),        # right arc, top, left arc, bottom
     "circle": ((0, 1), (-1, 0), (0, -1), (1, 0)),        # quadrants from 45 degrees
     "segment": ((0, 0), (0, 0), (0, 0), (0, 0)),
+}
+
+
+#: sides that may be the one weak side of a seen feature (a duplex face: only an arc)
+_MAY_BE_WEAK = {
+    "rectangle": (True, True, True, True),
+    "duplex": (True, False, True, False),
+    "circle": (True, True, True, True),
+    "segment": (True, True, True, True),
 }
 
 
@@ -212,8 +224,9 @@ def verify_inner_features(frame, model, camera, camera_in_base, poses, *,
        the declared polarity of the feature's inside.
     2. A feature is required when its boundary lies in the image (``min_visible``), it
        faces the camera within ``max_view_angle_deg`` and spans ``min_size_px``.
-    3. Seen: boundary support >= ``seen_support``.  Pass: no required feature, or
-       ``n_seen >= min_seen_fraction * n_required``.
+    3. Seen: boundary support >= ``seen_support``, at most ``max_weak_sides`` weak
+       sides (of a duplex face: an arc).  Pass: no required feature, or ``n_seen >=
+       min_seen_fraction * n_required``.
     """
     params = params or InnerParams()
     pa = _as_pose_array(poses)
@@ -279,30 +292,36 @@ def verify_inner_features(frame, model, camera, camera_in_base, poses, *,
     e_uv = np.asarray(camera.project(ends.reshape(-1, 3), in_cam), float).reshape(n, nf, 4, 2)
     ext = np.linalg.norm(e_uv[:, :, :2] - e_uv[:, :, 2:], axis=3)        # (N, F, 2)
     is_seg = np.array([f.kind == "segment" for f in feats])
-    size_px = np.where(is_seg[None, :], np.nanmax(ext, axis=2), np.nanmin(ext, axis=2))
+    ext = np.nan_to_num(ext, nan=0.0)                         # behind the camera: no size
+    size_px = np.where(is_seg[None, :], ext.max(axis=2), ext.min(axis=2))
     # sides of a recessed opening on the far side from the camera are seen across the
     # recess (its side wall hides or softens the rim): not required of a seen feature
     cam_model = in_cam.inverse().xyz                          # camera in the model frame
     dirs = np.array([_SIDE_DIRS[f.kind] for f in feats], float)       # (F, 4, 2)
     rel = cam_model[:, None, 1:] - centres[None, :, 1:]                # (N, F, 2)
-    lateral = np.einsum("nfk,fsk->nfs", rel, dirs) / np.maximum(cam_model[:, 0], 1e-6)[:, None, None]
+    depth = np.maximum(cam_model[:, 0], 1e-6)[:, None, None]
+    lateral = np.einsum("nfk,fsk->nfs", rel, dirs) / depth
     far = lateral < -np.tan(np.radians(params.far_side_deg))
-    part_support = np.where((val_p > 0) & ~far, side_support, np.inf).min(2)
+    # weak sides (in view, not exempt, support below part_support): of a rectangle or
+    # a circle one may be weak (occluded); of a duplex face only an arc, never a flat
+    weak = (val_p > 0) & ~far & (side_support < params.part_support)        # (N, F, 4)
+    may = np.array([_MAY_BE_WEAK[f.kind] for f in feats], bool)             # (F, 4)
+    ok_sides = (weak & ~may[None]).sum(2) == 0
+    seen_shape = ok_sides & (weak.sum(2) <= params.max_weak_sides)
     with np.errstate(invalid="ignore"):
         required = (visible >= params.min_visible) & \
             (cos_view >= np.cos(np.radians(params.max_view_angle_deg))) & \
             (size_px >= params.min_size_px)
-    seen = required & (support >= params.seen_support) & \
-        (part_support >= params.part_support)
+    seen = required & (support >= params.seen_support) & seen_shape
     n_req = required.sum(1)
     n_seen = seen.sum(1)
     passed = (n_req == 0) | (n_seen >= params.min_seen_fraction * n_req - 1e-9)
     with np.errstate(invalid="ignore"):
         score = np.where(n_req > 0, (support * required).sum(1) / np.maximum(n_req, 1), np.nan)
-    reason = [f"inner_features: {s} of {r} seen" + ("" if r == nf else f" ({nf - r} of {nf} "
-                                                    "not measurable)")
+    reason = [f"inner_features: {sn} of {r} seen" + ("" if r == nf else
+                                                      f" ({nf - r} of {nf} not measurable)")
               if r else f"inner_features: none of {nf} measurable"
-              for s, r in zip(n_seen.tolist(), n_req.tolist())]
+              for sn, r in zip(n_seen.tolist(), n_req.tolist())]
     return InnerResult(passed=passed, score=score, n_seen=n_seen, n_required=n_req,
                        n_declared=nf, reason=reason, support=support, required=required,
                        seen=seen, names=names, side_support=side_support)
