@@ -1,0 +1,616 @@
+"""Tracker: each frame primed by what earlier frames found (DESIGN.md §9).
+
+Per frame (``Tracker.update``), with the camera pose in the fixed frame (whose z = 0
+plane is the floor, so it stands in for base_link in every floor-based constraint):
+
+1. **Walls.**  A confirmed wall whose known floor line is in view is bound from the
+   map -- no wall detection.  Otherwise the wall detector runs; its wall is a
+   measurement of a wall track (gated, fused) and the frame's bound wall (the track's
+   estimate once confirmed, the frame's own measurement before).
+2. **Mapped objects** (tentative and confirmed tracks of the bound wall, predicted in
+   view) are primed on a small interval of the wall's line around their estimate
+   (``k_sigma`` times the track's and the camera pose's uncertainty along the wall,
+   yaw fixed to the wall's): ``local_samples`` back-projections each, sensed in the
+   image window they cover.
+3. **New objects** are searched on the bound wall's line minus what the predicted
+   tracks cover (every ``search_every`` frames); without any wall, on the target's
+   unbound pose space (the single-frame search).
+4. **Fusion.**  Each detection is a measurement of (x, y, z, yaw) in the fixed frame
+   with the covariance of :mod:`._covariance` (image), the wall's (across the wall and
+   in yaw) and the camera pose's (``tf_sigma_m``, ``tf_sigma_rad``); association by
+   entity and Mahalanobis gate, robust fusion, confirmation in :mod:`._fusion`.  A
+   track predicted in view and searched for but not found loses confidence.
+
+The tracker owns no I/O: frames in, :class:`FrameResult` out, ``tracker.map`` the
+:class:`~bpcsp.stream.SceneMap`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..constraints import Ontology, build_pose_space
+from ..engine import SenseParams, prime, sense
+from ..engine._manifold import project_params, refine_on_edges_batch
+from ..engine._sense import _edge_scores
+from ..features import extract_oriented_edges
+from ..errors import InputError
+from ..geometry import Camera, Pose, PoseArray
+from ..io import to_gray
+from ._covariance import covariance_6x6, edge_covariance
+from ._fusion import FusionParams, Measurement, Track, wrap
+from ._map import SceneMap, object_pose, wall_pose
+
+__all__ = ["Tracker", "TrackerParams", "FrameResult"]
+
+_ONTOLOGIES: dict = {}
+
+
+def _ontology(onto):
+    if onto is not None:
+        return onto
+    if "residential" not in _ONTOLOGIES:
+        _ONTOLOGIES["residential"] = Ontology.load("residential")
+    return _ONTOLOGIES["residential"]
+
+
+def _detect_wall():
+    try:
+        from ..detectors import detect_wall
+    except ImportError:                     # pragma: no cover
+        from ..wall import detect_wall
+    return detect_wall
+
+
+@dataclass(frozen=True)
+class TrackerParams:
+    """What the tracker assumes and how much it searches (all configurable).
+
+    Attributes
+    ----------
+    tf_sigma_m, tf_sigma_rad : float
+        One-sigma uncertainty of the camera pose in the fixed frame (tf): position and
+        orientation.  An object at range r moves by about r * tf_sigma_rad.
+    k_sigma : float
+        Half-width of a mapped object's interval along its wall, in sigmas.
+    min_window_m, max_window_m : float
+        Bounds of that half-width.
+    local_samples : int
+        Back-projections per mapped object (spread over the interval).
+    search_every, search_move_m, search_turn_rad
+        New objects are searched on the bound wall's line when this many frames have
+        passed since the last search of that wall and target, or the camera has moved
+        or turned this much since (1: every frame).
+    cover_m : float
+        Line samples this close to a predicted track are left out of the new-object
+        search (the track's own window covers them).
+    min_wall_px : float
+        A mapped wall is "in view" when this much of its known floor line is seen.
+    wall_sigma_floor : (yaw rad, distance m)
+        Lower bounds on the wall detector's own sigmas (its fit reports the noise of a
+        clean edge, not the baseboard-depth convention or the edge chosen).
+    facing_max_rad : float
+        An object is predicted visible up to this angle between its normal and the
+        direction to the camera.
+    unbound_search : bool
+        Without a wall, search targets on their unbound pose spaces (costly).
+    """
+
+    tf_sigma_m: float = 0.003
+    tf_sigma_rad: float = np.radians(0.1)
+    k_sigma: float = 3.0
+    min_window_m: float = 0.01
+    max_window_m: float = 0.15
+    local_samples: int = 3
+    search_every: int = 10
+    search_move_m: float = 0.3
+    search_turn_rad: float = np.radians(10.0)
+    cover_m: float = 0.12
+    min_wall_px: float = 80.0
+    wall_sigma_floor: tuple = (np.radians(0.2), 0.003)
+    facing_max_rad: float = np.radians(88.0)
+    unbound_search: bool = True
+    top_down: bool = True
+    top_down_margin_px: float = 12.0
+    top_down_min_coverage: float = 0.5
+    top_down_max_rms_px: float = 1.0
+    far: float = 5.0
+
+
+@dataclass(eq=False)
+class FrameResult:
+    """What one frame gave.
+
+    Attributes
+    ----------
+    detections : list of dict
+        Detection records (DESIGN.md §6) in the fixed frame, each with ``track``,
+        ``parent`` and ``covariance``; the wall bound in this frame first (with
+        ``"source": "detector"`` or ``"map"``).
+    timing_ms : dict
+    predicted : list of dict
+        ``{"track", "entity", "outline_px"}`` of the tracks predicted in view.
+    fitted : list of dict
+        ``{"track", "entity", "outline_px"}`` of the detections.
+    wall : str or None
+        Id of the wall bound in this frame.
+    counts : dict
+        Back-projections primed (``local``, ``new``), whether the wall detector ran.
+    """
+
+    stamp: float
+    index: int
+    name: str | None
+    detections: list
+    timing_ms: dict
+    predicted: list = field(default_factory=list)
+    fitted: list = field(default_factory=list)
+    wall: str | None = None
+    counts: dict = field(default_factory=dict)
+    error: str | None = None
+
+    def record(self) -> dict:
+        """The frames.jsonl line."""
+        out = {"stamp": self.stamp, "image": self.name if self.name is not None else self.index}
+        if self.error is not None:
+            out["error"] = self.error
+            return out
+        out["detections"] = self.detections
+        out["timing_ms"] = {k: round(float(v), 3) for k, v in self.timing_ms.items()}
+        out["counts"] = self.counts
+        return out
+
+
+@dataclass(eq=False)
+class _Found:
+    """One detection of a frame, from sense or from the top-down refinement."""
+
+    entity: str
+    pose_base: Pose
+    pose_checked: Pose
+    score: float
+    corners_px: np.ndarray
+    n_features: int
+    imf: object
+    source: str
+    rms_px: float = float("nan")
+
+    @classmethod
+    def of(cls, d, imf, source):
+        return cls(d.entity, d.pose_base, d.pose_checked if d.pose_checked is not None
+                   else d.pose_base, float(d.score), np.asarray(d.corners_px, float),
+                   d.n_features, imf, source, float(d.refine_rms_px))
+
+    def to_dict(self, frame: str) -> dict:
+        p = self.pose_base
+        return {"entity": self.entity, "frame": frame,
+                "xyz": [round(float(v), 6) for v in p.xyz],
+                "quat_xyzw": [round(float(v), 8) for v in p.quat_xyzw],
+                "rpy": [round(float(v), 6) for v in p.rpy],
+                "score": round(float(self.score), 6),
+                "corners_px": [[round(float(u), 3), round(float(v), 3)]
+                               for u, v in self.corners_px],
+                "n_features": int(self.n_features), "source": self.source}
+
+
+def _view_dir(camera_in_fixed: Pose) -> float:
+    f = camera_in_fixed.rotation.apply([0.0, 0.0, 1.0])
+    return float(np.arctan2(f[1], f[0]))
+
+
+class Tracker:
+    """Detect walls and objects in a stream of frames and fuse them into a map.
+
+    Parameters
+    ----------
+    targets : sequence of str
+        ``"wall"`` and ontology entities with models.
+    ontology : Ontology, optional
+    fixed_frame : str
+        Name of the frame the camera poses are given in (its z = 0 is the floor).
+    params : TrackerParams, optional
+    sense_params : SenseParams, optional
+    wall_params : WallParams, optional
+    fusion : FusionParams, optional
+    """
+
+    def __init__(self, targets=("wall", "outlet", "light_switch"), ontology=None,
+                 fixed_frame: str = "odom", *, params: TrackerParams | None = None,
+                 sense_params: SenseParams | None = None, wall_params=None,
+                 fusion: FusionParams | None = None):
+        self.ontology = _ontology(ontology)
+        targets = list(targets)
+        for t in targets:
+            if t != "wall" and (t not in self.ontology or
+                                self.ontology[t].model_name is None):
+                raise InputError(f"unknown target {t!r}; known targets: wall, "
+                                 f"{', '.join(self.ontology.targets())}", field="targets")
+        self.targets = targets
+        self.objects = [t for t in targets if t != "wall"]
+        self.use_walls = "wall" in targets
+        self.fixed_frame = fixed_frame
+        self.params = params or TrackerParams()
+        self.sense_params = sense_params or SenseParams()
+        self.wall_params = wall_params
+        self.map = SceneMap(fixed_frame, fusion)
+        self.models = {t: self.ontology[t].model() for t in self.objects}
+        self._detect_wall = _detect_wall()
+        self.index = 0
+        self._searched: dict = {}
+
+    # -- prediction ---------------------------------------------------------------------
+    def _wall_visible_px(self, track: Track, camera: Camera, cam: Pose) -> float:
+        """Length in pixels of the wall's known floor line seen in the image."""
+        if track.extent is None:
+            return 0.0
+        yaw, rho = float(track.x[0]), float(track.x[1])
+        n = np.array([np.cos(yaw), np.sin(yaw)])
+        if n @ cam.xyz[:2] - rho <= 0:                  # seen from behind
+            return 0.0
+        u = np.array([-n[1], n[0]])
+        s = np.linspace(track.extent[0], track.extent[1], 60)
+        pts = np.c_[rho * n[None] + s[:, None] * u[None], np.zeros(len(s))]
+        far = np.hypot(*(pts[:, :2] - cam.xyz[:2]).T) <= self.params.far
+        pc = cam.inverse().apply(pts)
+        front = pc[:, 2] > 0.3
+        uv = camera.project_points(np.where(front[:, None], pc, [0.0, 0.0, 1.0]))
+        ok = front & far & np.all(np.isfinite(uv), 1) & (uv[:, 0] >= 0) & \
+            (uv[:, 0] <= camera.width - 1) & (uv[:, 1] >= 0) & (uv[:, 1] <= camera.height - 1)
+        if ok.sum() < 2:
+            return 0.0
+        seg = np.linalg.norm(np.diff(uv, axis=0), axis=1)
+        return float(seg[ok[1:] & ok[:-1]].sum())
+
+    def _outline(self, entity, pose: Pose, camera, cam) -> np.ndarray:
+        m = self.models[entity]
+        return camera.project_points(cam.inverse().compose(pose).apply(m.points))
+
+    def _object_visible(self, track: Track, camera: Camera, cam: Pose) -> bool:
+        pose = object_pose(track)
+        r = pose.rotation.as_matrix()
+        to_cam = cam.xyz - pose.xyz
+        rng = float(np.hypot(to_cam[0], to_cam[1]))
+        if rng > self.params.far or rng < 0.3:
+            return False
+        cosang = float(r[:, 0] @ to_cam / max(np.linalg.norm(to_cam), 1e-9))
+        if cosang <= np.cos(self.params.facing_max_rad):
+            return False
+        pc = cam.inverse().compose(pose).apply(self.models[track.entity].points)
+        if np.any(pc[:, 2] <= 0.3):
+            return False
+        uv = camera.project_points(pc)
+        b = self.sense_params.border_px
+        return bool(np.all(np.isfinite(uv)) and uv[:, 0].min() >= b and
+                    uv[:, 1].min() >= b and uv[:, 0].max() <= camera.width - 1 - b and
+                    uv[:, 1].max() <= camera.height - 1 - b)
+
+    # -- the frame ----------------------------------------------------------------------
+    def update(self, image, camera: Camera, camera_in_fixed: Pose, stamp: float,
+               name: str | None = None) -> FrameResult:
+        """Process one frame: predict, prime, sense, fuse (see the module notes)."""
+        if not isinstance(camera, Camera):
+            raise InputError(f"expected a Camera, got {type(camera).__name__}", field="camera")
+        if not isinstance(camera_in_fixed, Pose):
+            raise InputError(f"expected a Pose, got {type(camera_in_fixed).__name__}",
+                             field="camera_in_fixed")
+        t_start = time.perf_counter()
+        times = {}
+        index = self.index
+        self.index += 1
+        if not isinstance(image, np.ndarray) or image.ndim not in (2, 3):
+            image = to_gray(image)                  # its error says what is wrong
+        if image.shape[:2] != (camera.height, camera.width):
+            raise InputError(f"image is {image.shape[1]}x{image.shape[0]} but the camera is "
+                             f"{camera.width}x{camera.height}", field="image")
+        # the edge extraction crops before it converts: a full gray image only for the
+        # wall detector
+        gray = image
+        cam = camera_in_fixed
+        p = self.params
+        counts = {"wall_detector": False, "local": 0, "new": 0}
+        records = []
+
+        # 1. walls -------------------------------------------------------------------
+        t0 = time.perf_counter()
+        wall_track, wall_pose_bound, wall_sig = None, None, None
+        seen = [(self._wall_visible_px(w, camera, cam), w) for w in self.map.mapped_walls]
+        seen = [s for s in seen if s[0] >= p.min_wall_px]
+        if seen:
+            wall_track = max(seen, key=lambda s: s[0])[1]
+            wall_pose_bound = wall_pose(wall_track)
+            wall_sig = (np.sqrt(wall_track.P[0, 0]), np.sqrt(wall_track.P[1, 1]))
+            records.append(self._wall_record(wall_track, "map"))
+        elif self.use_walls or self.objects:
+            counts["wall_detector"] = True
+            wall = self._detect_wall(to_gray(image), camera, cam, params=self.wall_params)
+            if wall:
+                wall_track, wall_sig = self._fuse_wall(wall, cam, stamp, index)
+                wall_pose_bound = wall_pose(wall_track) if wall_track.confirmed else wall.pose
+                rec = self._wall_record(wall_track, "detector", wall)
+                records.append(rec)
+        times["wall"] = (time.perf_counter() - t0) * 1e3
+
+        # 2-3. objects -----------------------------------------------------------------
+        t_prime = t_sense = t_fuse = t_track = 0.0
+        predicted_out, fitted_out = [], []
+        for entity in self.objects:
+            model = self.models[entity]
+            t0 = time.perf_counter()
+            preds = []
+            for tr in self.map.objects(entity):
+                if wall_track is not None and tr.parent not in (None, wall_track.id):
+                    continue
+                if self._object_visible(tr, camera, cam):
+                    preds.append(tr)
+                    predicted_out.append({"track": tr.id, "entity": entity,
+                                          "outline_px": self._outline(
+                                              entity, object_pose(tr), camera, cam)})
+            key = (wall_track.id if wall_track is not None else None, entity)
+            due = self._search_due(key, index, cam)
+            if not preds and not due:
+                continue
+            space = build_pose_space(entity, model, self.ontology[entity].relations, camera,
+                                     cam, wall=wall_pose_bound, far=p.far)
+            found, fallback = [], preds
+            if p.top_down and preds:
+                t0 = time.perf_counter()
+                fallback = []
+                for tr in preds:
+                    f = self._track_top_down(gray, tr, space, model, entity, camera, cam)
+                    if f is None:
+                        fallback.append(tr)
+                    else:
+                        found.append(f)
+                counts["top_down"] = counts.get("top_down", 0) + len(preds)
+                counts["top_down_found"] = counts.get("top_down_found", 0) + len(found)
+                t_track += (time.perf_counter() - t0) * 1e3
+                t0 = time.perf_counter()
+            local = self._local_samples(fallback, space, cam) if fallback else \
+                PoseArray.empty()
+            new = PoseArray.empty()
+            if due and not space.empty and (wall_pose_bound is not None or p.unbound_search):
+                self._searched[key] = (index, cam.xyz[:2].copy(), _view_dir(cam))
+                counts.setdefault("searched", []).append(entity)
+                new = space.sample()
+                if len(new) and preds:
+                    keep = np.ones(len(new), bool)
+                    for tr in preds:
+                        keep &= np.linalg.norm(new.xyz[:, :2] - tr.x[:2], axis=1) > p.cover_m
+                    new = new[keep]
+            t_prime += (time.perf_counter() - t0) * 1e3
+            for kind, samples in (("local", local), ("new", new)):
+                if len(samples) == 0:
+                    continue
+                t0 = time.perf_counter()
+                primed = prime(model, camera, cam, samples)
+                counts[kind] += len(primed)
+                t1 = time.perf_counter()
+                t_prime += (t1 - t0) * 1e3
+                if len(primed) == 0:
+                    continue
+                res = sense(gray, primed, params=self.sense_params, validator=space,
+                            entity=entity)
+                t_sense += (time.perf_counter() - t1) * 1e3
+                for d in res.detections:
+                    found.append(_Found.of(d, res.image_features, kind))
+            # the same object found twice: keep the stronger
+            found.sort(key=lambda f: -f.score)
+            kept = []
+            for f in found:
+                if all(np.linalg.norm(f.pose_base.xyz - k.pose_base.xyz) > 0.05 for k in kept):
+                    kept.append(f)
+            t0 = time.perf_counter()
+            used = set()
+            for d in kept:
+                tr, meas, cov4 = self._measure_and_associate(
+                    d, d.imf, model, entity, camera, cam, wall_pose_bound, wall_sig,
+                    wall_track, stamp, index, used)
+                rec = d.to_dict(self.fixed_frame)
+                rec["track"] = tr.id
+                rec["parent"] = tr.parent
+                rec["status"] = tr.status
+                rec["covariance"] = [round(float(v), 12) for v in covariance_6x6(cov4).ravel()]
+                records.append(rec)
+                fitted_out.append({"track": tr.id, "entity": entity,
+                                   "outline_px": np.asarray(d.corners_px, float)})
+            for tr in preds:
+                if tr.id not in used:
+                    tr.miss()
+                tr.n_predicted += 1
+            for tr in list(self.map.objects(entity)):
+                if tr.dropped:
+                    self.map.remove(tr.id)
+            t_fuse += (time.perf_counter() - t0) * 1e3
+        times.update(track=t_track, prime=t_prime, sense=t_sense, fuse=t_fuse)
+        times["total"] = (time.perf_counter() - t_start) * 1e3
+        return FrameResult(stamp=stamp, index=index, name=name, detections=records,
+                           timing_ms=times, predicted=predicted_out, fitted=fitted_out,
+                           wall=wall_track.id if wall_track is not None else None,
+                           counts=counts)
+
+    # -- pieces -------------------------------------------------------------------------
+    def _search_due(self, key, index, cam) -> bool:
+        """Whether new objects are searched for (wall, entity) in this frame: never
+        searched, ``search_every`` frames ago, or the camera moved ``search_move_m`` or
+        turned ``search_turn_rad`` since (new parts of the wall in view)."""
+        p = self.params
+        last = self._searched.get(key)
+        if last is None:
+            return True
+        i, xy, view = last
+        return (index - i >= p.search_every or
+                np.linalg.norm(cam.xyz[:2] - xy) >= p.search_move_m or
+                abs(wrap(_view_dir(cam) - view)) >= p.search_turn_rad)
+
+    def _track_top_down(self, gray, tr: Track, space, model, entity, camera, cam):
+        """A mapped object refined from its prediction against the image edges of its
+        window (no matching waves): (s, z) on the bound wall, (x, y, yaw) off it.
+        None when the refined outline is not supported (then the local samples are
+        sensed bottom-up)."""
+        p = self.params
+        x = tr.x.copy()
+        if space.wall is not None:
+            if space.empty:
+                return None
+            a, d = space._line()
+            s = float((x[:3] - a) @ d)
+            th0 = np.r_[(a + s * d)[:2], x[2], space.wall.euler[0]]
+            basis = np.array([[d[0], 0.0], [d[1], 0.0], [0.0, 1.0], [0.0, 0.0]])
+            kw = dict(basis=basis, prior_sigma=(0.05, 0.15))
+        else:
+            th0 = x
+            kw = dict(free=(True, True, False, True))
+        uv = project_params(camera, cam, model.points, th0[None])[0]
+        if not np.all(np.isfinite(uv)):
+            return None
+        m = p.top_down_margin_px
+        roi = (uv[:, 0].min() - m, uv[:, 1].min() - m, uv[:, 0].max() + m + 1,
+               uv[:, 1].max() + m + 1)
+        imf = extract_oriented_edges(gray, self.sense_params.edges, roi=roi)
+        if len(imf) == 0:
+            return None
+        th, infos = refine_on_edges_batch(camera, cam, model.points, model.edges, th0[None],
+                                          imf.p1, imf.p2, **kw)
+        th = th[0]
+        rms = infos[0]["rms_px"]
+        if not np.isfinite(rms) or rms > p.top_down_max_rms_px:
+            return None
+        corners = project_params(camera, cam, model.points, th[None])
+        score, support, cover = _edge_scores(corners, model.edges, imf,
+                                             max_dist_px=self.sense_params.score_dist_px)
+        c = corners[0]
+        b = self.sense_params.border_px
+        if not (np.all(np.isfinite(c)) and c[:, 0].min() >= b and c[:, 1].min() >= b and
+                c[:, 0].max() <= camera.width - 1 - b and c[:, 1].max() <= camera.height - 1 - b):
+            return None
+        if score[0] < p.top_down_min_coverage or \
+                (cover[0] >= self.sense_params.min_edge_coverage).sum() < 2:
+            return None
+        checked = Pose.from_euler(th[:3], yaw=float(th[3]))
+        out = th.copy()
+        if space.wall is not None and space.nominal_height is not None:
+            out[2] = space.nominal_height          # as sense reports it: z held
+        pose = Pose.from_euler(out[:3], yaw=float(out[3]))
+        if not space.check(PoseArray.from_poses([checked])).ok[0]:
+            return None
+        return _Found(entity, pose, checked, float(score[0]), c, int(len(support[0])), imf,
+                      "top_down", float(rms))
+
+    def _local_samples(self, preds, space, cam: Pose) -> PoseArray:
+        """A few poses on the bound wall's line around each predicted track (or around
+        its estimate, yaw kept, without a wall)."""
+        p = self.params
+        pos, yaws = [], []
+        for tr in preds:
+            x = tr.x
+            rng = float(np.linalg.norm(x[:3] - cam.xyz))
+            tf_var = p.tf_sigma_m ** 2 + (rng * p.tf_sigma_rad) ** 2
+            if space.wall is not None and not space.empty:
+                a, d = space._line()
+                s = float((x[:3] - a) @ d)
+                var_s = float(d[:2] @ tr.P[:2, :2] @ d[:2]) + tf_var
+                h = float(np.clip(p.k_sigma * np.sqrt(var_s), p.min_window_m, p.max_window_m))
+                ss = s + np.linspace(-h, h, max(1, p.local_samples)) \
+                    if p.local_samples > 1 else np.array([s])
+                pos.append(a[None] + ss[:, None] * d[None])
+                yaws.append(np.full(len(ss), space.wall.euler[0]))
+            else:
+                pos.append(np.r_[x[:2], space.height if space.height else x[2]][None])
+                yaws.append(np.array([x[3]]))
+        if not pos:
+            return PoseArray.empty()
+        samples = PoseArray.from_euler(np.concatenate(pos), np.concatenate(yaws))
+        return samples[space.check(samples).ok] if not space.empty else samples
+
+    def _fuse_wall(self, wall, cam: Pose, stamp: float, index: int):
+        """The wall detection as a (yaw, rho) measurement, gated and fused."""
+        p = self.params
+        yaw = float(wall.yaw)
+        n = np.array([np.cos(yaw), np.sin(yaw)])
+        u = np.array([-n[1], n[0]])
+        rho = float(n @ wall.pose.xyz[:2])
+        rng = float(wall.distance)
+        sy = np.hypot(max(wall.yaw_sigma if np.isfinite(wall.yaw_sigma) else 0.0,
+                          p.wall_sigma_floor[0]), p.tf_sigma_rad)
+        sd = np.sqrt(max(wall.distance_sigma if np.isfinite(wall.distance_sigma) else 0.0,
+                         p.wall_sigma_floor[1]) ** 2 + p.tf_sigma_m ** 2
+                     + (rng * p.tf_sigma_rad) ** 2)
+        # rho = n(yaw) . c - distance: its yaw derivative is u . c
+        a = np.array([[1.0, 0.0], [float(u @ cam.xyz[:2]), -1.0]])
+        cov = a @ np.diag([sy ** 2, sd ** 2]) @ a.T
+        ext = None
+        if wall.extent_base is not None:
+            s_ends = np.asarray(wall.extent_base, float)[:, :2] @ u
+            ext = (float(s_ends.min()), float(s_ends.max()))
+        meas = Measurement(stamp, np.array([yaw, rho]), cov, cam.xyz[:2].copy(),
+                           _view_dir(cam), index, ext)
+        best, best_d = None, np.inf
+        for tr in self.map.walls():
+            d2 = tr.distance2(meas)
+            if d2 <= tr.params.gate ** 2 and d2 < best_d:
+                best, best_d = tr, d2
+        if best is None:
+            best = self.map.new_track("wall", "wall")
+        best.add(meas)
+        return best, (sy, sd)
+
+    def _measure_and_associate(self, d, imf, model, entity, camera, cam, wall_pose_bound,
+                               wall_sig, wall_track, stamp, index, used):
+        p = self.params
+        pc = d.pose_checked if d.pose_checked is not None else d.pose_base
+        z = float(pc.xyz[2]) if np.isfinite(pc.xyz[2]) else float(d.pose_base.xyz[2])
+        theta = np.r_[d.pose_base.xyz[:2], z, d.pose_base.euler[0]]
+        cov_info = edge_covariance(camera, cam, model, theta, imf.p1, imf.p2,
+                                   wall=wall_pose_bound)
+        rng = float(np.linalg.norm(theta[:3] - cam.xyz))
+        tf_var = p.tf_sigma_m ** 2 + (rng * p.tf_sigma_rad) ** 2
+        cov4 = np.zeros((4, 4))
+        if wall_pose_bound is not None:
+            r = wall_pose_bound.rotation.as_matrix()
+            nrm, dd = r[:2, 0], r[:2, 1]
+            c = cov_info["cov"]
+            if c is not None:
+                # yaw is held to the wall's: the (s, z) covariance given the yaw
+                sz = np.linalg.inv(cov_info["info"][:2, :2])
+            else:
+                sz = np.diag([0.02 ** 2, 0.02 ** 2])
+            sy, sn = wall_sig if wall_sig is not None else (np.radians(1.0), 0.01)
+            cov4[:2, :2] = sz[0, 0] * np.outer(dd, dd) + sn ** 2 * np.outer(nrm, nrm)
+            cov4[:2, 2] = cov4[2, :2] = sz[0, 1] * dd
+            cov4[2, 2] = sz[1, 1]
+            cov4[3, 3] = sy ** 2
+        else:
+            c = cov_info["cov"]
+            cov4 = c if c is not None else np.diag([0.02, 0.02, 0.02, np.radians(5)]) ** 2
+        cov4 = cov4 + np.diag([tf_var, tf_var, tf_var, p.tf_sigma_rad ** 2])
+        meas = Measurement(stamp, theta, cov4, cam.xyz[:2].copy(), _view_dir(cam), index)
+        best, best_d = None, np.inf
+        for tr in self.map.objects(entity):
+            if tr.id in used:
+                continue
+            d2 = tr.distance2(meas)
+            if d2 <= tr.params.gate ** 2 and d2 < best_d:
+                best, best_d = tr, d2
+        if best is None:
+            best = self.map.new_track(entity, "object",
+                                      parent=wall_track.id if wall_track is not None else None)
+        best.add(meas)
+        used.add(best.id)
+        return best, meas, cov4
+
+    def _wall_record(self, track: Track, source: str, wall=None) -> dict:
+        pose = wall.pose if wall is not None else wall_pose(track)
+        rec = {"entity": "wall", "frame": self.fixed_frame,
+               "xyz": [round(float(v), 6) for v in pose.xyz],
+               "quat_xyzw": [round(float(v), 8) for v in pose.quat_xyzw],
+               "rpy": [round(float(v), 6) for v in pose.rpy],
+               "score": round(float(getattr(wall, "score", 1.0)), 6),
+               "corners_px": ([] if wall is None or wall.bottom_line_px is None else
+                              [[round(float(a), 3), round(float(b), 3)]
+                               for a, b in np.asarray(wall.bottom_line_px)]),
+               "n_features": int(getattr(wall, "n_points", 0)),
+               "track": track.id, "status": track.status, "source": source}
+        return rec
