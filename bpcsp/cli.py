@@ -332,6 +332,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_bench_parser(sub)
 
+    from .stream._cli import add_track_parser
+
+    add_track_parser(sub)
+
     sh = sub.add_parser("show", help="draw back-projections or a target's pose space "
                                      "(thesis fig. 4.1)")
     sh.add_argument("what", choices=["backprojections", "pose-space"])

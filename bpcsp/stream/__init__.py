@@ -7,7 +7,9 @@ Single frames know nothing of it; it owns no I/O except :func:`run_track`'s outp
 from ._covariance import covariance_6x6, edge_covariance
 from ._fusion import FusionParams, Measurement, Track
 from ._map import SceneMap, write_json_atomic
+from ._run import run_track
 from ._tracker import FrameResult, Tracker, TrackerParams
 
 __all__ = ["Tracker", "TrackerParams", "FrameResult", "SceneMap", "Track", "Measurement",
-           "FusionParams", "edge_covariance", "covariance_6x6", "write_json_atomic"]
+           "FusionParams", "edge_covariance", "covariance_6x6", "write_json_atomic",
+           "run_track"]
