@@ -36,10 +36,11 @@ from ..constraints import Ontology, build_pose_space
 from ..engine import SenseParams, prime, sense
 from ..engine._manifold import project_params, refine_on_edges_batch
 from ..engine._sense import _edge_scores
-from ..features import extract_oriented_edges
+from ..detectors import detect_wall
 from ..errors import InputError
+from ..features import extract_oriented_edges, to_gray
 from ..geometry import Camera, Pose, PoseArray
-from ..io import to_gray
+from ..io import detection_record
 from ._covariance import covariance_6x6, edge_covariance
 from ._fusion import FusionParams, Measurement, Track, wrap
 from ._map import SceneMap, object_pose, wall_pose
@@ -55,14 +56,6 @@ def _ontology(onto):
     if "residential" not in _ONTOLOGIES:
         _ONTOLOGIES["residential"] = Ontology.load("residential")
     return _ONTOLOGIES["residential"]
-
-
-def _detect_wall():
-    try:
-        from ..detectors import detect_wall
-    except ImportError:                     # pragma: no cover
-        from ..wall import detect_wall
-    return detect_wall
 
 
 @dataclass(frozen=True)
@@ -184,16 +177,12 @@ class _Found:
                    else d.pose_base, float(d.score), np.asarray(d.corners_px, float),
                    d.n_features, imf, source, float(d.refine_rms_px))
 
-    def to_dict(self, frame: str) -> dict:
-        p = self.pose_base
-        return {"entity": self.entity, "frame": frame,
-                "xyz": [round(float(v), 6) for v in p.xyz],
-                "quat_xyzw": [round(float(v), 8) for v in p.quat_xyzw],
-                "rpy": [round(float(v), 6) for v in p.rpy],
-                "score": round(float(self.score), 6),
-                "corners_px": [[round(float(u), 3), round(float(v), 3)]
-                               for u, v in self.corners_px],
-                "n_features": int(self.n_features), "source": self.source}
+    def to_dict(self, frame: str, *, track=None, parent=None, covariance=None,
+                extra=None) -> dict:
+        return detection_record(self.entity, self.pose_base, score=self.score,
+                                corners_px=self.corners_px, n_features=self.n_features,
+                                frame=frame, parent=parent, covariance=covariance,
+                                track=track, extra={"source": self.source, **(extra or {})})
 
 
 def _view_dir(camera_in_fixed: Pose) -> float:
@@ -237,7 +226,6 @@ class Tracker:
         self.wall_params = wall_params
         self.map = SceneMap(fixed_frame, fusion)
         self.models = {t: self.ontology[t].model() for t in self.objects}
-        self._detect_wall = _detect_wall()
         self.index = 0
         self._searched: dict = {}
 
@@ -325,7 +313,7 @@ class Tracker:
             records.append(self._wall_record(wall_track, "map"))
         elif self.use_walls or self.objects:
             counts["wall_detector"] = True
-            wall = self._detect_wall(to_gray(image), camera, cam, params=self.wall_params)
+            wall = detect_wall(to_gray(image), camera, cam, params=self.wall_params)
             if wall:
                 wall_track, wall_sig = self._fuse_wall(wall, cam, stamp, index)
                 wall_pose_bound = wall_pose(wall_track) if wall_track.confirmed else wall.pose
@@ -408,11 +396,9 @@ class Tracker:
                 tr, meas, cov4 = self._measure_and_associate(
                     d, d.imf, model, entity, camera, cam, wall_pose_bound, wall_sig,
                     wall_track, stamp, index, used)
-                rec = d.to_dict(self.fixed_frame)
-                rec["track"] = tr.id
-                rec["parent"] = tr.parent
-                rec["status"] = tr.status
-                rec["covariance"] = [round(float(v), 12) for v in covariance_6x6(cov4).ravel()]
+                rec = d.to_dict(self.fixed_frame, track=tr.id, parent=tr.parent,
+                                covariance=covariance_6x6(cov4),
+                                extra={"status": tr.status})
                 records.append(rec)
                 fitted_out.append({"track": tr.id, "entity": entity,
                                    "outline_px": np.asarray(d.corners_px, float)})
@@ -602,15 +588,12 @@ class Tracker:
         return best, meas, cov4
 
     def _wall_record(self, track: Track, source: str, wall=None) -> dict:
+        """The frame's wall: the detector's (its floor line in corners_px) or the
+        mapped one bound without detection (no corners)."""
         pose = wall.pose if wall is not None else wall_pose(track)
-        rec = {"entity": "wall", "frame": self.fixed_frame,
-               "xyz": [round(float(v), 6) for v in pose.xyz],
-               "quat_xyzw": [round(float(v), 8) for v in pose.quat_xyzw],
-               "rpy": [round(float(v), 6) for v in pose.rpy],
-               "score": round(float(getattr(wall, "score", 1.0)), 6),
-               "corners_px": ([] if wall is None or wall.bottom_line_px is None else
-                              [[round(float(a), 3), round(float(b), 3)]
-                               for a, b in np.asarray(wall.bottom_line_px)]),
-               "n_features": int(getattr(wall, "n_points", 0)),
-               "track": track.id, "status": track.status, "source": source}
-        return rec
+        corners = None if wall is None else wall.bottom_line_px
+        return detection_record("wall", pose, score=getattr(wall, "score", 1.0),
+                                corners_px=corners,
+                                n_features=int(getattr(wall, "n_points", 0)),
+                                frame=self.fixed_frame, track=track.id,
+                                extra={"status": track.status, "source": source})

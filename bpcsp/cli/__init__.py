@@ -1,0 +1,40 @@
+"""The ``bpcsp`` command line: detect | search | synth | experiment | bench | show | track.
+
+One module per command, each with ``register(subparsers)`` and ``run(args)``.  User
+mistakes print one line ``bpcsp: error: ...`` and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..errors import BpcspError
+from . import bench, detect, experiment, search, show, synth, track
+
+__all__ = ["main", "build_parser"]
+
+COMMANDS = (detect, search, synth, experiment, bench, show, track)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="bpcsp", description=(
+        "Back-projective priming: find objects and their 3-D pose from one calibrated "
+        "camera, guided by scene constraints."))
+    sub = ap.add_subparsers(dest="command", required=True)
+    for command in COMMANDS:
+        command.register(sub)
+    return ap
+
+
+def main(argv=None) -> int:
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    try:
+        return args.func(args)
+    except (BpcspError, ValueError, OSError) as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        print(f"bpcsp: error: {msg}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:  # pragma: no cover
+        return 130
