@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import pickle
 import sys
 import time
 from pathlib import Path
@@ -25,15 +26,23 @@ from bpcsp.evaluate import floor_ms  # noqa: E402
 from bpcsp.stream import Tracker  # noqa: E402
 
 
-def evaluate(frames, views, tracker=None, match_m=0.3):
-    tracker = tracker or Tracker(targets=("wall", "outlet", "light_switch"))
-    per = []
-    first_mapped = {}
-    for f, (ang, dist) in zip(frames, views):
-        fl = floor_ms(f.image)
-        r = tracker.update(f.image, f.camera, f.camera_in_fixed, f.stamp, f.name)
-        mapped = {t.id for t in tracker.map.mapped_objects}
-        per.append((f, ang, r, fl, mapped))
+def evaluate(frames, views, match_m=0.3, repeats=1):
+    """Run ``repeats`` fresh trackers over the frames; accuracy and rates from the
+    first, per-frame times (and floors, each measured just before its frame) as the
+    median over the runs (robust to other processes' load spikes)."""
+    runs = []
+    for _ in range(max(1, repeats)):
+        tracker = Tracker(targets=("wall", "outlet", "light_switch"))
+        per = []
+        for f, (ang, dist) in zip(frames, views):
+            fl = floor_ms(f.image)
+            r = tracker.update(f.image, f.camera, f.camera_in_fixed, f.stamp, f.name)
+            mapped = {t.id for t in tracker.map.mapped_objects}
+            per.append((f, ang, r, fl, mapped))
+        runs.append((tracker, per))
+    tracker, per = runs[0]
+    totals_runs = np.array([[r.timing_ms["total"] for _, _, r, _, _ in pr] for _, pr in runs])
+    floors_runs = np.array([[fl for _, _, _, fl, _ in pr] for _, pr in runs])
     truth = frames[0].truth
     m = tracker.map.to_dict()
     out = {"objects": [], "false_objects": [], "frames": len(frames)}
@@ -77,8 +86,8 @@ def evaluate(frames, views, tracker=None, match_m=0.3):
                            in_view_after_80deg=tot80, detected_after_80deg=hits80)
             out["objects"].append(row)
     out["false_objects"] = [o["id"] for o in m["objects"] if o["id"] not in used]
-    totals = np.array([r.timing_ms["total"] for _, _, r, _, _ in per])
-    floors = np.array([fl for _, _, _, fl, _ in per])
+    totals = np.median(totals_runs, axis=0)
+    floors = np.median(floors_runs, axis=0)
     first_det = next((i for i, (_, _, r, _, _) in enumerate(per)
                       if any(d["entity"] != "wall" for d in r.detections)), len(per))
     out["timing"] = {
@@ -92,9 +101,10 @@ def evaluate(frames, views, tracker=None, match_m=0.3):
                                         for _, _, r, _, _ in per)),
         "search_frames": int(sum(bool(r.counts.get("searched")) for _, _, r, _, _ in per)),
         "tracking_only_median_ms": round(float(np.median(
-            [r.timing_ms["total"] for _, _, r, _, _ in per
+            [t for t, (_, _, r, _, _) in zip(totals, per)
              if not r.counts.get("searched") and not r.counts.get("wall_detector")]
             or [np.nan])), 2),
+        "repeats": len(runs),
     }
     out["walls"] = [{"id": w["id"], "n_frames": w["n_frames"],
                      "yaw_deg": round(float(np.degrees(w["line"]["yaw"])), 3),
@@ -108,15 +118,25 @@ def main(argv=None):
     ap.add_argument("--scenarios", default="easy,switch,decoy,low-contrast,challenge")
     ap.add_argument("--kinds", default="approach,driveby")
     ap.add_argument("--out", default=None)
+    ap.add_argument("--cache", default=None, help="keep rendered sequences here")
+    ap.add_argument("--repeats", type=int, default=1, help="timed runs per sequence")
     args = ap.parse_args(argv)
     results = {}
     for sc in args.scenarios.split(","):
         for kind in args.kinds.split(","):
             views = viewpoints(kind, args.frames)
             t0 = time.perf_counter()
-            frames = render_sequence(sc, kind, args.frames, views=views)
+            cached = Path(args.cache) / f"{sc}_{kind}_{args.frames}.pkl" if args.cache \
+                else None
+            if cached is not None and cached.exists():
+                frames = pickle.loads(cached.read_bytes())
+            else:
+                frames = render_sequence(sc, kind, args.frames, views=views)
+                if cached is not None:
+                    cached.parent.mkdir(parents=True, exist_ok=True)
+                    cached.write_bytes(pickle.dumps(frames))
             t_r = time.perf_counter() - t0
-            res = evaluate(frames, views)
+            res = evaluate(frames, views, repeats=args.repeats)
             res["render_s"] = round(t_r, 1)
             results[f"{sc}/{kind}"] = res
             print(f"{sc}/{kind}:", json.dumps(res), flush=True)

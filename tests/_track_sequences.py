@@ -41,6 +41,8 @@ def viewpoints(kind: str, n: int) -> list:
         return list(zip(60.0 * (1 - t), 3.0 - 1.6 * t))
     if kind == "driveby":           # the object from 84 deg to 10 deg
         return list(zip(84.0 - 74.0 * t, 2.0 - 0.8 * t))
+    if kind == "departure":         # mapped square on, then followed to 86 deg
+        return list(zip(10.0 + 76.0 * t, 1.2 + 0.8 * t))
     if kind == "static":
         return [(30.0, 1.8)] * n
     raise ValueError(kind)

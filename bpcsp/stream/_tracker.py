@@ -90,6 +90,15 @@ class TrackerParams:
         direction to the camera.
     unbound_search : bool
         Without a wall, search targets on their unbound pose spaces (costly).
+    top_down, top_down_margin_px, top_down_min_coverage, top_down_max_rms_px
+        Mapped objects are refined from their prediction against the edges of a
+        window this much larger than their predicted outline, and kept when the
+        refined outline is covered by image edges to this fraction with this RMS;
+        otherwise their local samples are sensed bottom-up.
+    wall_probe_px, wall_min_step, wall_min_support
+        A mapped wall in view is verified top-down: along its predicted floor line
+        the gray levels this many pixels either side must differ by ``wall_min_step``
+        at ``wall_min_support`` of the points, else the wall detector runs.
     """
 
     tf_sigma_m: float = 0.003
@@ -107,6 +116,9 @@ class TrackerParams:
     facing_max_rad: float = np.radians(88.0)
     unbound_search: bool = True
     top_down: bool = True
+    wall_probe_px: float = 3.0
+    wall_min_step: float = 8.0
+    wall_min_support: float = 0.5
     top_down_margin_px: float = 12.0
     top_down_min_coverage: float = 0.5
     top_down_max_rms_px: float = 1.0
@@ -228,29 +240,54 @@ class Tracker:
         self.models = {t: self.ontology[t].model() for t in self.objects}
         self.index = 0
         self._searched: dict = {}
+        from ..detectors import WallParams
+        self._baseboard_depth = (wall_params or WallParams()).baseboard_depth
 
     # -- prediction ---------------------------------------------------------------------
-    def _wall_visible_px(self, track: Track, camera: Camera, cam: Pose) -> float:
-        """Length in pixels of the wall's known floor line seen in the image."""
+    def _wall_in_view(self, track: Track, camera: Camera, cam: Pose):
+        """(length in pixels, pixels (K, 2)) of the wall's known floor line -- the front
+        of its baseboard -- seen in the image."""
+        none = (0.0, np.zeros((0, 2)))
         if track.extent is None:
-            return 0.0
-        yaw, rho = float(track.x[0]), float(track.x[1])
+            return none
+        yaw, rho = float(track.x[0]), float(track.x[1]) + self._baseboard_depth
         n = np.array([np.cos(yaw), np.sin(yaw)])
         if n @ cam.xyz[:2] - rho <= 0:                  # seen from behind
-            return 0.0
+            return none
         u = np.array([-n[1], n[0]])
-        s = np.linspace(track.extent[0], track.extent[1], 60)
+        s = np.linspace(track.extent[0], track.extent[1], 80)
         pts = np.c_[rho * n[None] + s[:, None] * u[None], np.zeros(len(s))]
         far = np.hypot(*(pts[:, :2] - cam.xyz[:2]).T) <= self.params.far
         pc = cam.inverse().apply(pts)
         front = pc[:, 2] > 0.3
         uv = camera.project_points(np.where(front[:, None], pc, [0.0, 0.0, 1.0]))
-        ok = front & far & np.all(np.isfinite(uv), 1) & (uv[:, 0] >= 0) & \
-            (uv[:, 0] <= camera.width - 1) & (uv[:, 1] >= 0) & (uv[:, 1] <= camera.height - 1)
+        ok = front & far & np.all(np.isfinite(uv), 1) & (uv[:, 0] >= 4) & \
+            (uv[:, 0] <= camera.width - 5) & (uv[:, 1] >= 4) & (uv[:, 1] <= camera.height - 5)
         if ok.sum() < 2:
-            return 0.0
+            return none
         seg = np.linalg.norm(np.diff(uv, axis=0), axis=1)
-        return float(seg[ok[1:] & ok[:-1]].sum())
+        return float(seg[ok[1:] & ok[:-1]].sum()), uv[ok]
+
+    def _verify_wall(self, image, uv: np.ndarray) -> float:
+        """Top-down check of a mapped wall: the fraction of points of its predicted
+        floor line where the image steps in intensity across the line (the gray levels
+        ``wall_probe_px`` either side differ by ``wall_min_step``)."""
+        p = self.params
+        if len(uv) < 3:
+            return 0.0
+        d = np.gradient(uv, axis=0)
+        nrm = np.stack([-d[:, 1], d[:, 0]], 1) / np.maximum(
+            np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
+        gray = to_gray(image) if image.ndim == 3 else image
+        h, w = gray.shape
+        vals = []
+        for sign in (-1.0, 1.0):
+            q = uv + sign * p.wall_probe_px * nrm
+            x = np.clip(np.round(q[:, 0]).astype(int), 0, w - 1)
+            y = np.clip(np.round(q[:, 1]).astype(int), 0, h - 1)
+            vals.append(gray[y, x].astype(float))
+        step = np.abs(vals[1] - vals[0])
+        return float(np.mean(step >= p.wall_min_step))
 
     def _outline(self, entity, pose: Pose, camera, cam) -> np.ndarray:
         m = self.models[entity]
@@ -304,13 +341,25 @@ class Tracker:
         # 1. walls -------------------------------------------------------------------
         t0 = time.perf_counter()
         wall_track, wall_pose_bound, wall_sig = None, None, None
-        seen = [(self._wall_visible_px(w, camera, cam), w) for w in self.map.mapped_walls]
-        seen = [s for s in seen if s[0] >= p.min_wall_px]
+        seen = [(self._wall_in_view(w, camera, cam), w) for w in self.map.mapped_walls]
+        seen = [s for s in seen if s[0][0] >= p.min_wall_px]
         if seen:
-            wall_track = max(seen, key=lambda s: s[0])[1]
+            (_, uv), wall_track = max(seen, key=lambda s: s[0][0])
+            support = self._verify_wall(image, uv)
+            counts["wall_support"] = round(support, 3)
+            if support < p.wall_min_support:
+                # the mapped wall is not where it should be (occluded, or the map is
+                # wrong): it loses confidence and the detector looks again
+                wall_track.miss()
+                wall_track = None
+        if wall_track is not None:
             wall_pose_bound = wall_pose(wall_track)
             wall_sig = (np.sqrt(wall_track.P[0, 0]), np.sqrt(wall_track.P[1, 1]))
-            records.append(self._wall_record(wall_track, "map"))
+            records.append(self._wall_record(wall_track, "map",
+                                             extra={"support": counts["wall_support"]}))
+            wall_track.n_hits += 1             # verified top-down: no new measurement
+            wall_track.misses = 0
+            wall_track.confidence = 0.7 * wall_track.confidence + 0.3
         elif self.use_walls or self.objects:
             counts["wall_detector"] = True
             wall = detect_wall(to_gray(image), camera, cam, params=self.wall_params)
@@ -340,14 +389,21 @@ class Tracker:
             due = self._search_due(key, index, cam)
             if not preds and not due:
                 continue
-            space = build_pose_space(entity, model, self.ontology[entity].relations, camera,
-                                     cam, wall=wall_pose_bound, far=p.far)
+            spaces = {}
+
+            def space_of():
+                # the pose space only when something is sensed bottom-up
+                if not spaces:
+                    spaces[0] = build_pose_space(entity, model, self.ontology[entity].relations,
+                                                 camera, cam, wall=wall_pose_bound, far=p.far)
+                return spaces[0]
             found, fallback = [], preds
             if p.top_down and preds:
                 t0 = time.perf_counter()
                 fallback = []
                 for tr in preds:
-                    f = self._track_top_down(gray, tr, space, model, entity, camera, cam)
+                    f = self._track_top_down(gray, tr, wall_pose_bound, model, entity, camera,
+                                             cam)
                     if f is None:
                         fallback.append(tr)
                     else:
@@ -356,10 +412,12 @@ class Tracker:
                 counts["top_down_found"] = counts.get("top_down_found", 0) + len(found)
                 t_track += (time.perf_counter() - t0) * 1e3
                 t0 = time.perf_counter()
-            local = self._local_samples(fallback, space, cam) if fallback else \
+            local = self._local_samples(fallback, space_of(), cam) if fallback else \
                 PoseArray.empty()
             new = PoseArray.empty()
-            if due and not space.empty and (wall_pose_bound is not None or p.unbound_search):
+            if due and (wall_pose_bound is not None or p.unbound_search) and \
+                    not space_of().empty:
+                space = space_of()
                 self._searched[key] = (index, cam.xyz[:2].copy(), _view_dir(cam))
                 counts.setdefault("searched", []).append(entity)
                 new = space.sample()
@@ -379,7 +437,7 @@ class Tracker:
                 t_prime += (t1 - t0) * 1e3
                 if len(primed) == 0:
                     continue
-                res = sense(gray, primed, params=self.sense_params, validator=space,
+                res = sense(gray, primed, params=self.sense_params, validator=space_of(),
                             entity=entity)
                 t_sense += (time.perf_counter() - t1) * 1e3
                 for d in res.detections:
@@ -431,19 +489,25 @@ class Tracker:
                 np.linalg.norm(cam.xyz[:2] - xy) >= p.search_move_m or
                 abs(wrap(_view_dir(cam) - view)) >= p.search_turn_rad)
 
-    def _track_top_down(self, gray, tr: Track, space, model, entity, camera, cam):
+    def _height(self, entity):
+        h = self.ontology[entity].relation("height_above")
+        return (h.value, h.tolerance) if h is not None else (None, None)
+
+    def _track_top_down(self, gray, tr: Track, wall: Pose | None, model, entity, camera,
+                        cam):
         """A mapped object refined from its prediction against the image edges of its
-        window (no matching waves): (s, z) on the bound wall, (x, y, yaw) off it.
-        None when the refined outline is not supported (then the local samples are
-        sensed bottom-up)."""
+        window (no matching waves, no pose space): (s, z) on the bound wall, (x, y, yaw)
+        off it.  None when the refined outline is not supported or leaves the height
+        band (then its local samples are sensed bottom-up)."""
         p = self.params
         x = tr.x.copy()
-        if space.wall is not None:
-            if space.empty:
-                return None
-            a, d = space._line()
-            s = float((x[:3] - a) @ d)
-            th0 = np.r_[(a + s * d)[:2], x[2], space.wall.euler[0]]
+        height, tol = self._height(entity)
+        if wall is not None:
+            r = wall.rotation.as_matrix()
+            a = wall.xyz + r @ np.array([model.thickness, 0.0, 0.0])
+            d = r[:, 1]
+            s = float((x[:2] - a[:2]) @ d[:2])
+            th0 = np.r_[(a + s * d)[:2], x[2], wall.euler[0]]
             basis = np.array([[d[0], 0.0], [d[1], 0.0], [0.0, 1.0], [0.0, 0.0]])
             kw = dict(basis=basis, prior_sigma=(0.05, 0.15))
         else:
@@ -464,6 +528,9 @@ class Tracker:
         rms = infos[0]["rms_px"]
         if not np.isfinite(rms) or rms > p.top_down_max_rms_px:
             return None
+        if height is not None and abs(th[2] - height) > \
+                self.sense_params.height_relax * tol:
+            return None
         corners = project_params(camera, cam, model.points, th[None])
         score, support, cover = _edge_scores(corners, model.edges, imf,
                                              max_dist_px=self.sense_params.score_dist_px)
@@ -477,11 +544,9 @@ class Tracker:
             return None
         checked = Pose.from_euler(th[:3], yaw=float(th[3]))
         out = th.copy()
-        if space.wall is not None and space.nominal_height is not None:
-            out[2] = space.nominal_height          # as sense reports it: z held
+        if wall is not None and height is not None:
+            out[2] = height                        # as sense reports it: z held
         pose = Pose.from_euler(out[:3], yaw=float(out[3]))
-        if not space.check(PoseArray.from_poses([checked])).ok[0]:
-            return None
         return _Found(entity, pose, checked, float(score[0]), c, int(len(support[0])), imf,
                       "top_down", float(rms))
 
@@ -587,7 +652,7 @@ class Tracker:
         used.add(best.id)
         return best, meas, cov4
 
-    def _wall_record(self, track: Track, source: str, wall=None) -> dict:
+    def _wall_record(self, track: Track, source: str, wall=None, extra=None) -> dict:
         """The frame's wall: the detector's (its floor line in corners_px) or the
         mapped one bound without detection (no corners)."""
         pose = wall.pose if wall is not None else wall_pose(track)
@@ -596,4 +661,5 @@ class Tracker:
                                 corners_px=corners,
                                 n_features=int(getattr(wall, "n_points", 0)),
                                 frame=self.fixed_frame, track=track.id,
-                                extra={"status": track.status, "source": source})
+                                extra={"status": track.status, "source": source,
+                                       **(extra or {})})
