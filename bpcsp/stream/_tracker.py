@@ -197,6 +197,29 @@ class _Found:
                                 track=track, extra={"source": self.source, **(extra or {})})
 
 
+@dataclass(eq=False)
+class _FrameState:
+    """What one update works on and collects."""
+
+    image: np.ndarray
+    camera: Camera
+    cam: Pose
+    stamp: float
+    index: int
+    wall_track: Track | None = None
+    wall_pose: Pose | None = None
+    wall_sig: tuple | None = None
+    records: list = field(default_factory=list)
+    predicted: list = field(default_factory=list)
+    fitted: list = field(default_factory=list)
+    counts: dict = field(default_factory=lambda: {"wall_detector": False, "local": 0,
+                                                  "new": 0})
+    times: dict = field(default_factory=dict)
+
+    def add_time(self, key: str, t0: float) -> None:
+        self.times[key] = self.times.get(key, 0.0) + (time.perf_counter() - t0) * 1e3
+
+
 def _view_dir(camera_in_fixed: Pose) -> float:
     f = camera_in_fixed.rotation.apply([0.0, 0.0, 1.0])
     return float(np.arctan2(f[1], f[0]))
@@ -331,149 +354,153 @@ class Tracker:
             raise InputError(f"image is {image.shape[1]}x{image.shape[0]} but the camera is "
                              f"{camera.width}x{camera.height}", field="image")
         # the edge extraction crops before it converts: a full gray image only for the
-        # wall detector
-        gray = image
-        cam = camera_in_fixed
-        p = self.params
-        counts = {"wall_detector": False, "local": 0, "new": 0}
-        records = []
+        # wall detector and the wall check
+        fr = _FrameState(image, camera, camera_in_fixed, float(stamp), index)
+        self._walls(fr)
+        times["wall"] = fr.times.pop("wall")
+        for entity in self.objects:
+            self._entity(fr, entity)
+        times.update(track=fr.times.get("track", 0.0), prime=fr.times.get("prime", 0.0),
+                     sense=fr.times.get("sense", 0.0), fuse=fr.times.get("fuse", 0.0))
+        times["total"] = (time.perf_counter() - t_start) * 1e3
+        return FrameResult(stamp=stamp, index=index, name=name, detections=fr.records,
+                           timing_ms=times, predicted=fr.predicted, fitted=fr.fitted,
+                           wall=fr.wall_track.id if fr.wall_track is not None else None,
+                           counts=fr.counts)
 
-        # 1. walls -------------------------------------------------------------------
+    def _walls(self, fr: "_FrameState") -> None:
+        """Step 1: bind a verified mapped wall in view, else detect and fuse one."""
+        p = self.params
         t0 = time.perf_counter()
-        wall_track, wall_pose_bound, wall_sig = None, None, None
+        camera, cam, image = fr.camera, fr.cam, fr.image
+        wall_track = None
         seen = [(self._wall_in_view(w, camera, cam), w) for w in self.map.mapped_walls]
         seen = [s for s in seen if s[0][0] >= p.min_wall_px]
         if seen:
             (_, uv), wall_track = max(seen, key=lambda s: s[0][0])
             support = self._verify_wall(image, uv)
-            counts["wall_support"] = round(support, 3)
+            fr.counts["wall_support"] = round(support, 3)
             if support < p.wall_min_support:
                 # the mapped wall is not where it should be (occluded, or the map is
                 # wrong): it loses confidence and the detector looks again
                 wall_track.miss()
                 wall_track = None
         if wall_track is not None:
-            wall_pose_bound = wall_pose(wall_track)
-            wall_sig = (np.sqrt(wall_track.P[0, 0]), np.sqrt(wall_track.P[1, 1]))
-            records.append(self._wall_record(wall_track, "map",
-                                             extra={"support": counts["wall_support"]}))
+            fr.wall_track, fr.wall_pose = wall_track, wall_pose(wall_track)
+            fr.wall_sig = (np.sqrt(wall_track.P[0, 0]), np.sqrt(wall_track.P[1, 1]))
+            fr.records.append(self._wall_record(wall_track, "map",
+                                                extra={"support": fr.counts["wall_support"]}))
             wall_track.n_hits += 1             # verified top-down: no new measurement
             wall_track.misses = 0
             wall_track.confidence = 0.7 * wall_track.confidence + 0.3
         elif self.use_walls or self.objects:
-            counts["wall_detector"] = True
+            fr.counts["wall_detector"] = True
             wall = detect_wall(to_gray(image), camera, cam, params=self.wall_params)
             if wall:
-                wall_track, wall_sig = self._fuse_wall(wall, cam, stamp, index)
-                wall_pose_bound = wall_pose(wall_track) if wall_track.confirmed else wall.pose
-                rec = self._wall_record(wall_track, "detector", wall)
-                records.append(rec)
-        times["wall"] = (time.perf_counter() - t0) * 1e3
+                wall_track, fr.wall_sig = self._fuse_wall(wall, cam, fr.stamp, fr.index)
+                fr.wall_track = wall_track
+                fr.wall_pose = wall_pose(wall_track) if wall_track.confirmed else wall.pose
+                fr.records.append(self._wall_record(wall_track, "detector", wall))
+        fr.times["wall"] = (time.perf_counter() - t0) * 1e3
 
-        # 2-3. objects -----------------------------------------------------------------
-        t_prime = t_sense = t_fuse = t_track = 0.0
-        predicted_out, fitted_out = [], []
-        for entity in self.objects:
-            model = self.models[entity]
-            t0 = time.perf_counter()
-            preds = []
-            for tr in self.map.objects(entity):
-                if wall_track is not None and tr.parent not in (None, wall_track.id):
-                    continue
-                if self._object_visible(tr, camera, cam):
-                    preds.append(tr)
-                    predicted_out.append({"track": tr.id, "entity": entity,
-                                          "outline_px": self._outline(
-                                              entity, object_pose(tr), camera, cam)})
-            key = (wall_track.id if wall_track is not None else None, entity)
-            due = self._search_due(key, index, cam)
-            if not preds and not due:
+    def _entity(self, fr: "_FrameState", entity: str) -> None:
+        """Steps 2-4 for one target: predicted tracks top-down (bottom-up on their
+        local samples where that fails), new ones on the line when due, fusion."""
+        p = self.params
+        camera, cam, wall_pose_bound, wall_track = fr.camera, fr.cam, fr.wall_pose, \
+            fr.wall_track
+        model = self.models[entity]
+        t0 = time.perf_counter()
+        preds = []
+        for tr in self.map.objects(entity):
+            if wall_track is not None and tr.parent not in (None, wall_track.id):
                 continue
-            spaces = {}
+            if self._object_visible(tr, camera, cam):
+                preds.append(tr)
+                fr.predicted.append({"track": tr.id, "entity": entity,
+                                     "outline_px": self._outline(entity, object_pose(tr),
+                                                                 camera, cam)})
+        key = (wall_track.id if wall_track is not None else None, entity)
+        due = self._search_due(key, fr.index, cam)
+        if not preds and not due:
+            return
+        if due:
+            self._searched[key] = (fr.index, cam.xyz[:2].copy(), _view_dir(cam))
+        spaces = {}
 
-            def space_of():
-                # the pose space only when something is sensed bottom-up
-                if not spaces:
-                    spaces[0] = build_pose_space(entity, model, self.ontology[entity].relations,
-                                                 camera, cam, wall=wall_pose_bound, far=p.far)
-                return spaces[0]
-            found, fallback = [], preds
-            if p.top_down and preds:
-                t0 = time.perf_counter()
-                fallback = []
-                for tr in preds:
-                    f = self._track_top_down(gray, tr, wall_pose_bound, model, entity, camera,
-                                             cam)
-                    if f is None:
-                        fallback.append(tr)
-                    else:
-                        found.append(f)
-                counts["top_down"] = counts.get("top_down", 0) + len(preds)
-                counts["top_down_found"] = counts.get("top_down_found", 0) + len(found)
-                t_track += (time.perf_counter() - t0) * 1e3
-                t0 = time.perf_counter()
-            local = self._local_samples(fallback, space_of(), cam) if fallback else \
-                PoseArray.empty()
-            new = PoseArray.empty()
-            if due and (wall_pose_bound is not None or p.unbound_search) and \
-                    not space_of().empty:
-                space = space_of()
-                self._searched[key] = (index, cam.xyz[:2].copy(), _view_dir(cam))
-                counts.setdefault("searched", []).append(entity)
-                new = space.sample()
-                if len(new) and preds:
-                    keep = np.ones(len(new), bool)
-                    for tr in preds:
-                        keep &= np.linalg.norm(new.xyz[:, :2] - tr.x[:2], axis=1) > p.cover_m
-                    new = new[keep]
-            t_prime += (time.perf_counter() - t0) * 1e3
-            for kind, samples in (("local", local), ("new", new)):
-                if len(samples) == 0:
-                    continue
-                t0 = time.perf_counter()
-                primed = prime(model, camera, cam, samples)
-                counts[kind] += len(primed)
-                t1 = time.perf_counter()
-                t_prime += (t1 - t0) * 1e3
-                if len(primed) == 0:
-                    continue
-                res = sense(gray, primed, params=self.sense_params, validator=space_of(),
-                            entity=entity)
-                t_sense += (time.perf_counter() - t1) * 1e3
-                for d in res.detections:
-                    found.append(_Found.of(d, res.image_features, kind))
-            # the same object found twice: keep the stronger
-            found.sort(key=lambda f: -f.score)
-            kept = []
-            for f in found:
-                if all(np.linalg.norm(f.pose_base.xyz - k.pose_base.xyz) > 0.05 for k in kept):
-                    kept.append(f)
+        def space_of():
+            # the pose space only when something is sensed bottom-up
+            if not spaces:
+                spaces[0] = build_pose_space(entity, model, self.ontology[entity].relations,
+                                             camera, cam, wall=wall_pose_bound, far=p.far)
+            return spaces[0]
+
+        found, fallback = [], preds
+        if p.top_down and preds:
+            fr.add_time("prime", t0)
             t0 = time.perf_counter()
-            used = set()
-            for d in kept:
-                tr, meas, cov4 = self._measure_and_associate(
-                    d, d.imf, model, entity, camera, cam, wall_pose_bound, wall_sig,
-                    wall_track, stamp, index, used)
-                rec = d.to_dict(self.fixed_frame, track=tr.id, parent=tr.parent,
-                                covariance=covariance_6x6(cov4),
-                                extra={"status": tr.status})
-                records.append(rec)
-                fitted_out.append({"track": tr.id, "entity": entity,
-                                   "outline_px": np.asarray(d.corners_px, float)})
+            fallback = []
             for tr in preds:
-                if tr.id not in used:
-                    tr.miss()
-                tr.n_predicted += 1
-            for tr in list(self.map.objects(entity)):
-                if tr.dropped:
-                    self.map.remove(tr.id)
-            t_fuse += (time.perf_counter() - t0) * 1e3
-        times.update(track=t_track, prime=t_prime, sense=t_sense, fuse=t_fuse)
-        times["total"] = (time.perf_counter() - t_start) * 1e3
-        return FrameResult(stamp=stamp, index=index, name=name, detections=records,
-                           timing_ms=times, predicted=predicted_out, fitted=fitted_out,
-                           wall=wall_track.id if wall_track is not None else None,
-                           counts=counts)
+                f = self._track_top_down(fr.image, tr, wall_pose_bound, model, entity,
+                                         camera, cam)
+                if f is None:
+                    fallback.append(tr)
+                else:
+                    found.append(f)
+            fr.counts["top_down"] = fr.counts.get("top_down", 0) + len(preds)
+            fr.counts["top_down_found"] = fr.counts.get("top_down_found", 0) + len(found)
+            fr.add_time("track", t0)
+            t0 = time.perf_counter()
+        local = self._local_samples(fallback, space_of(), cam) if fallback else \
+            PoseArray.empty()
+        new = PoseArray.empty()
+        if due and (wall_pose_bound is not None or p.unbound_search) and \
+                not space_of().empty:
+            fr.counts.setdefault("searched", []).append(entity)
+            new = space_of().sample()
+            if len(new) and preds:
+                keep = np.ones(len(new), bool)
+                for tr in preds:
+                    keep &= np.linalg.norm(new.xyz[:, :2] - tr.x[:2], axis=1) > p.cover_m
+                new = new[keep]
+        fr.add_time("prime", t0)
+        for kind, samples in (("local", local), ("new", new)):
+            if len(samples) == 0:
+                continue
+            t0 = time.perf_counter()
+            primed = prime(model, camera, cam, samples)
+            fr.counts[kind] += len(primed)
+            fr.add_time("prime", t0)
+            if len(primed) == 0:
+                continue
+            t0 = time.perf_counter()
+            res = sense(fr.image, primed, params=self.sense_params, validator=space_of(),
+                        entity=entity)
+            fr.add_time("sense", t0)
+            found.extend(_Found.of(d, res.image_features, kind) for d in res.detections)
+        # the same object found twice: keep the stronger
+        found.sort(key=lambda f: -f.score)
+        kept = []
+        for f in found:
+            if all(np.linalg.norm(f.pose_base.xyz - k.pose_base.xyz) > 0.05 for k in kept):
+                kept.append(f)
+        t0 = time.perf_counter()
+        used = set()
+        for d in kept:
+            tr, cov4 = self._measure_and_associate(d, model, fr, used)
+            fr.records.append(d.to_dict(self.fixed_frame, track=tr.id, parent=tr.parent,
+                                        covariance=covariance_6x6(cov4),
+                                        extra={"status": tr.status}))
+            fr.fitted.append({"track": tr.id, "entity": entity,
+                              "outline_px": np.asarray(d.corners_px, float)})
+        for tr in preds:
+            if tr.id not in used:
+                tr.miss()
+            tr.n_predicted += 1
+        for tr in list(self.map.objects(entity)):
+            if tr.dropped:
+                self.map.remove(tr.id)
+        fr.add_time("fuse", t0)
 
     # -- pieces -------------------------------------------------------------------------
     def _search_due(self, key, index, cam) -> bool:
@@ -608,9 +635,13 @@ class Tracker:
         best.add(meas)
         return best, (sy, sd)
 
-    def _measure_and_associate(self, d, imf, model, entity, camera, cam, wall_pose_bound,
-                               wall_sig, wall_track, stamp, index, used):
+    def _measure_and_associate(self, d: "_Found", model, fr: "_FrameState", used: set):
+        """The detection as a measurement (its covariance from the image edges, the
+        wall and tf), associated by entity and gate with a track, or a new one."""
         p = self.params
+        imf, entity, camera, cam = d.imf, d.entity, fr.camera, fr.cam
+        wall_pose_bound, wall_sig, wall_track = fr.wall_pose, fr.wall_sig, fr.wall_track
+        stamp, index = fr.stamp, fr.index
         pc = d.pose_checked if d.pose_checked is not None else d.pose_base
         z = float(pc.xyz[2]) if np.isfinite(pc.xyz[2]) else float(d.pose_base.xyz[2])
         theta = np.r_[d.pose_base.xyz[:2], z, d.pose_base.euler[0]]
@@ -650,7 +681,7 @@ class Tracker:
                                       parent=wall_track.id if wall_track is not None else None)
         best.add(meas)
         used.add(best.id)
-        return best, meas, cov4
+        return best, cov4
 
     def _wall_record(self, track: Track, source: str, wall=None, extra=None) -> dict:
         """The frame's wall: the detector's (its floor line in corners_px) or the
