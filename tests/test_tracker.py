@@ -260,7 +260,7 @@ class _FakeRecorder:
     def __init__(self):
         self.frames = []
 
-    def write_frame(self, stamp, image, predicted, fitted, transforms, boxes):
+    def write_frame(self, stamp, image, predicted, fitted, transforms, boxes, *, camera=None):
         self.frames.append((stamp, len(predicted), len(fitted), dict(transforms), list(boxes)))
 
     def close(self):

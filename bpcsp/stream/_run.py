@@ -79,7 +79,7 @@ def _record_frame(recorder, tracker: Tracker, frame, result) -> None:
     recorder.write_frame(frame.stamp, frame.image,
                          [np.asarray(p["outline_px"], float) for p in result.predicted],
                          [np.asarray(f["outline_px"], float) for f in result.fitted],
-                         transforms, boxes)
+                         transforms, boxes, camera=frame.camera)
 
 
 def run_track(source_iter, out_dir, targets=("wall", "outlet", "light_switch"),
