@@ -94,7 +94,7 @@ def test_unconfirmed_tracks_never_reach_the_map(tmp_path):
     cov = np.reshape(d["objects"][0]["covariance"], (6, 6))
     assert np.allclose(cov, cov.T) and np.all(np.linalg.eigvalsh(cov) > 0)
     # a confirmed track that keeps being missed leaves the map
-    for _ in range(8):
+    for _ in range(10):
         t.miss()
     assert m.to_dict()["objects"] == []
 

@@ -55,7 +55,11 @@ class FusionParams:
     min_frames, min_baseline, min_view_angle : confirmation rules.
     max_tentative_misses : int
     max_measurements : int
-        Measurements kept per track (the oldest are folded into a prior).
+        Measurements kept per track (the most recent).
+    min_confidence : float
+        A confirmed track stays in the map while its confidence (x0.7 per predicted
+        miss, towards 1 by 0.3 per hit) is at least this: about 8 misses in a row
+        from full confidence.
     """
 
     gate: float = 4.0
@@ -67,7 +71,7 @@ class FusionParams:
     min_view_angle: float = np.radians(10.0)
     max_tentative_misses: int = 3
     max_measurements: int = 200
-    min_confidence: float = 0.2
+    min_confidence: float = 0.05
 
 
 @dataclass

@@ -120,8 +120,8 @@ class TrackerParams:
     wall_min_step: float = 8.0
     wall_min_support: float = 0.5
     top_down_margin_px: float = 12.0
-    top_down_min_coverage: float = 0.5
-    top_down_max_rms_px: float = 1.0
+    top_down_min_coverage: float = 0.45
+    top_down_max_rms_px: float = 2.0
     far: float = 5.0
 
 
@@ -385,14 +385,25 @@ class Tracker:
                 # wrong): it loses confidence and the detector looks again
                 wall_track.miss()
                 wall_track = None
+        source = "map"
+        if wall_track is None:
+            # a mapped object in view implies its wall (SceneGraph.bind's rule): bind it
+            # without detection, even when its floor line is out of the image
+            for o in self.map.mapped_objects:
+                parent = self.map.tracks.get(o.parent)
+                if parent is not None and parent.in_map and \
+                        self._object_visible(o, camera, cam):
+                    wall_track, source = parent, "map (implied by " + o.id + ")"
+                    break
         if wall_track is not None:
             fr.wall_track, fr.wall_pose = wall_track, wall_pose(wall_track)
             fr.wall_sig = (np.sqrt(wall_track.P[0, 0]), np.sqrt(wall_track.P[1, 1]))
-            fr.records.append(self._wall_record(wall_track, "map",
-                                                extra={"support": fr.counts["wall_support"]}))
-            wall_track.n_hits += 1             # verified top-down: no new measurement
-            wall_track.misses = 0
-            wall_track.confidence = 0.7 * wall_track.confidence + 0.3
+            extra = {"support": fr.counts["wall_support"]} if source == "map" else None
+            fr.records.append(self._wall_record(wall_track, source, extra=extra))
+            if source == "map":
+                wall_track.n_hits += 1         # verified top-down: no new measurement
+                wall_track.misses = 0
+                wall_track.confidence = 0.7 * wall_track.confidence + 0.3
         elif self.use_walls or self.objects:
             fr.counts["wall_detector"] = True
             wall = detect_wall(to_gray(image), camera, cam, params=self.wall_params)
@@ -413,8 +424,6 @@ class Tracker:
         t0 = time.perf_counter()
         preds = []
         for tr in self.map.objects(entity):
-            if wall_track is not None and tr.parent not in (None, wall_track.id):
-                continue
             if self._object_visible(tr, camera, cam):
                 preds.append(tr)
                 fr.predicted.append({"track": tr.id, "entity": entity,
@@ -441,7 +450,7 @@ class Tracker:
             t0 = time.perf_counter()
             fallback = []
             for tr in preds:
-                f = self._track_top_down(fr.image, tr, wall_pose_bound, model, entity,
+                f = self._track_top_down(fr.image, tr, self._wall_of(tr, fr), model, entity,
                                          camera, cam)
                 if f is None:
                     fallback.append(tr)
@@ -515,6 +524,13 @@ class Tracker:
         return (index - i >= p.search_every or
                 np.linalg.norm(cam.xyz[:2] - xy) >= p.search_move_m or
                 abs(wrap(_view_dir(cam) - view)) >= p.search_turn_rad)
+
+    def _wall_of(self, tr: Track, fr: "_FrameState") -> Pose | None:
+        """The wall a track is refined on: its own mapped parent, else the frame's."""
+        parent = self.map.tracks.get(tr.parent) if tr.parent is not None else None
+        if parent is not None and parent.in_map:
+            return wall_pose(parent)
+        return fr.wall_pose
 
     def _height(self, entity):
         h = self.ontology[entity].relation("height_above")
