@@ -26,6 +26,20 @@ from bpcsp.evaluate import floor_ms  # noqa: E402
 from bpcsp.stream import Tracker  # noqa: E402
 
 
+def in_view(f, models) -> dict:
+    """entity -> [bool]: the object's whole outline inside the image, in front."""
+    out = {}
+    inv = f.camera_in_fixed.inverse()
+    for entity, poses in f.truth.items():
+        for pose in poses:
+            pc = inv.compose(pose).apply(models[entity].points)
+            uv = f.camera.project_points(pc)
+            ok = bool(np.all(pc[:, 2] > 0.1) and np.all(np.isfinite(uv)) and uv.min() >= 1
+                      and np.all(uv.max(0) <= [f.camera.width - 2, f.camera.height - 2]))
+            out.setdefault(entity, []).append(ok)
+    return out
+
+
 def evaluate(frames, views, match_m=0.3, repeats=1):
     """Run ``repeats`` fresh trackers over the frames; accuracy and rates from the
     first, per-frame times (and floors, each measured just before its frame) as the
@@ -41,6 +55,8 @@ def evaluate(frames, views, match_m=0.3, repeats=1):
             per.append((f, ang, r, fl, mapped))
         runs.append((tracker, per))
     tracker, per = runs[0]
+    for f in frames:
+        f.visible = in_view(f, tracker.models)
     totals_runs = np.array([[r.timing_ms["total"] for _, _, r, _, _ in pr] for _, pr in runs])
     floors_runs = np.array([[fl for _, _, _, fl, _ in pr] for _, pr in runs])
     truth = frames[0].truth

@@ -55,9 +55,17 @@ def render_sequence(scenario: str = "easy", kind: str = "approach", n: int = 10,
         sc = make_scene(scenario, float(ang), float(dist), i, seed=seed)
         image, gt = render_scene(sc)
         truth, visible = {}, {}
+        cam_inv = sc.camera_in_wall.inverse()
         for o, g in zip(sc.objects, gt["objects"]):
             truth.setdefault(o["entity"], []).append(o["pose_w"])
-            visible.setdefault(o["entity"], []).append(g.get("visible_fraction", 0) >= 0.99)
+            # in view: the whole outline inside the image, 90 % of the face not hidden
+            # (a switch's toggle hides a few per cent of its plate)
+            uv = sc.camera.project_points(cam_inv.compose(o["pose_w"]).apply(
+                o["model"].points))
+            inside = bool(np.all(np.isfinite(uv)) and uv.min() >= 1 and
+                          np.all(uv.max(0) <= [sc.camera.width - 2, sc.camera.height - 2]))
+            visible.setdefault(o["entity"], []).append(
+                inside and g.get("visible_fraction", 0) >= 0.9)
         frames.append(SeqFrame(stamp=i / rate_hz, index=i, name=f"{kind}_{i:03d}",
                                image=image, camera=sc.camera,
                                camera_in_fixed=sc.camera_in_wall,

@@ -51,7 +51,11 @@ class FusionParams:
         edge chosen).  It keeps the fused covariance from claiming more than the
         measurements can give, and the gate from closing on true detections.
     floor_wall : (2,)
-        The same for walls (yaw rad, rho m).
+        The same for walls (yaw rad, rho m), kept small: rho is the line's offset at
+        the fixed frame's origin, far from where it was seen, so a floor there would
+        be a large, uncorrelated error along the seen part; the wall detector's
+        measurements carry their floors (TrackerParams.wall_sigma_floor) about the
+        camera instead, with the correlation of yaw and rho.
     min_frames, min_baseline, min_view_angle : confirmation rules.
     max_tentative_misses : int
     max_measurements : int
@@ -65,7 +69,7 @@ class FusionParams:
     gate: float = 4.0
     huber: float = 2.0
     floor_object: tuple = (0.002, 0.002, 0.002, np.radians(0.3))
-    floor_wall: tuple = (np.radians(0.3), 0.004)
+    floor_wall: tuple = (np.radians(0.05), 0.001)
     min_frames: int = 3
     min_baseline: float = 0.25
     min_view_angle: float = np.radians(10.0)
@@ -111,6 +115,7 @@ class Track:
     kind: str                               # "object" | "wall"
     params: FusionParams = field(default_factory=FusionParams)
     parent: str | None = None
+    wall_offset: float = 0.0                # objects: front face this far off the wall
     measurements: list = field(default_factory=list)
     x: np.ndarray | None = None
     P: np.ndarray | None = None

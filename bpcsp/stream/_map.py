@@ -48,6 +48,8 @@ def wall_pose(track: Track) -> Pose:
 
 
 def object_pose(track: Track) -> Pose:
+    """The track's own estimate (see :meth:`SceneMap.object_estimate` for the one held
+    on its wall)."""
     return Pose.from_euler(track.x[:3], yaw=float(track.x[3]))
 
 
@@ -100,6 +102,44 @@ class SceneMap:
                 (entity is None or t.entity == entity) and
                 (confirmed is None or t.confirmed == confirmed)]
 
+    def object_estimate(self, track: Track):
+        """(Pose, 4x4 covariance of x, y, z, yaw) of an object, held on its mapped wall:
+        the wall gives the position across it and the yaw (its fused floor line), the
+        object's own measurements the position along it and the height -- the
+        components the wall leaves free.  Without a mapped wall, the track's own."""
+        wall = self.tracks.get(track.parent) if track.parent is not None else None
+        if wall is None or not wall.in_map:
+            return object_pose(track), track.P
+        yaw, rho = float(wall.x[0]), float(wall.x[1])
+        n = np.array([np.cos(yaw), np.sin(yaw)])
+        u = np.array([-n[1], n[0]])
+        s = float(track.x[:2] @ u)
+        xy = (rho + track.wall_offset) * n + s * u
+        a = np.zeros((4, 2))
+        a[:2, 0], a[2, 1] = u, 1.0
+        cov = a @ (a.T @ track.P @ a) @ a.T          # along the wall and in height
+        # the line n(yaw) . p = rho moves at s along it by d_rho - s d_yaw across it
+        pyy, pyr, prr = wall.P[0, 0], wall.P[0, 1], wall.P[1, 1]
+        cov[:2, :2] += (prr + s * s * pyy - 2 * s * pyr) * np.outer(n, n)
+        cov[:2, 3] = cov[3, :2] = (pyr - s * pyy) * n
+        cov[3, 3] = pyy
+        return Pose.from_euler([xy[0], xy[1], track.x[2]], yaw=yaw), cov
+
+    def adopt(self, track: Track, *, distance: float = 0.03,
+              angle: float = np.radians(5.0)) -> None:
+        """Give an object found without a wall the mapped wall it lies on (its front
+        within ``distance`` of the wall plane plus its offset, yaw within ``angle``)."""
+        if track.parent is not None and track.parent in self.tracks:
+            return
+        for wall in self.mapped_walls:
+            yaw, rho = float(wall.x[0]), float(wall.x[1])
+            n = np.array([np.cos(yaw), np.sin(yaw)])
+            off = float(track.x[:2] @ n) - rho - track.wall_offset
+            dyaw = abs(float(np.angle(np.exp(1j * (track.x[3] - yaw)))))
+            if abs(off) <= distance and dyaw <= angle:
+                track.parent = wall.id
+                return
+
     @property
     def mapped_objects(self) -> list:
         return [t for t in self.objects() if t.in_map]
@@ -111,10 +151,10 @@ class SceneMap:
     def to_dict(self) -> dict:
         objects = []
         for t in self.mapped_objects:
-            p = object_pose(t)
+            p, cov = self.object_estimate(t)
             objects.append({"id": t.id, "entity": t.entity, "xyz": _r(p.xyz),
                             "quat_xyzw": _r(p.quat_xyzw, 8), "rpy": _r(p.rpy),
-                            "covariance": _r(covariance_6x6(t.P), 12),
+                            "covariance": _r(covariance_6x6(cov), 12),
                             "n_frames": t.n_frames, "first_stamp": t.first_stamp,
                             "last_stamp": t.last_stamp, "parent": t.parent,
                             "confidence": round(float(t.confidence), 4)})

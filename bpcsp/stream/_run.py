@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import BpcspError, InputError
-from ._map import object_pose, wall_pose, write_json_atomic
+from ._map import wall_pose, write_json_atomic
 from ._tracker import Tracker
 
 __all__ = ["run_track"]
@@ -64,7 +64,7 @@ def _record_frame(recorder, tracker: Tracker, frame, result) -> None:
         transforms["base_link"] = (fixed, frame.base_in_fixed)
     boxes = []
     for t in tracker.map.mapped_objects:
-        pose = object_pose(t)
+        pose = tracker.map.object_estimate(t)[0]
         transforms[t.id] = (fixed, pose)
         size = tracker.models[t.entity].size if t.entity in tracker.models else np.zeros(3)
         boxes.append((t.id, fixed, pose, tuple(float(v) for v in size),

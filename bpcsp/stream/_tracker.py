@@ -102,7 +102,7 @@ class TrackerParams:
     """
 
     tf_sigma_m: float = 0.003
-    tf_sigma_rad: float = np.radians(0.1)
+    tf_sigma_rad: float = np.radians(0.05)
     k_sigma: float = 3.0
     min_window_m: float = 0.01
     max_window_m: float = 0.15
@@ -112,7 +112,7 @@ class TrackerParams:
     search_turn_rad: float = np.radians(10.0)
     cover_m: float = 0.12
     min_wall_px: float = 80.0
-    wall_sigma_floor: tuple = (np.radians(0.2), 0.003)
+    wall_sigma_floor: tuple = (np.radians(0.05), 0.002)
     facing_max_rad: float = np.radians(88.0)
     unbound_search: bool = True
     top_down: bool = True
@@ -317,7 +317,7 @@ class Tracker:
         return camera.project_points(cam.inverse().compose(pose).apply(m.points))
 
     def _object_visible(self, track: Track, camera: Camera, cam: Pose) -> bool:
-        pose = object_pose(track)
+        pose = self.map.object_estimate(track)[0]
         r = pose.rotation.as_matrix()
         to_cam = cam.xyz - pose.xyz
         rng = float(np.hypot(to_cam[0], to_cam[1]))
@@ -427,7 +427,7 @@ class Tracker:
             if self._object_visible(tr, camera, cam):
                 preds.append(tr)
                 fr.predicted.append({"track": tr.id, "entity": entity,
-                                     "outline_px": self._outline(entity, object_pose(tr),
+                                     "outline_px": self._outline(entity, self.map.object_estimate(tr)[0],
                                                                  camera, cam)})
         key = (wall_track.id if wall_track is not None else None, entity)
         due = self._search_due(key, fr.index, cam)
@@ -695,7 +695,10 @@ class Tracker:
         if best is None:
             best = self.map.new_track(entity, "object",
                                       parent=wall_track.id if wall_track is not None else None)
+            best.wall_offset = float(model.thickness)
         best.add(meas)
+        if best.parent is None or best.parent not in self.map.tracks:
+            self.map.adopt(best)
         used.add(best.id)
         return best, cov4
 
