@@ -449,13 +449,19 @@ class Tracker:
             fr.add_time("prime", t0)
             t0 = time.perf_counter()
             fallback = []
-            for tr in preds:
-                f = self._track_top_down(fr.image, tr, self._wall_of(tr, fr), model, entity,
-                                         camera, cam)
-                if f is None:
-                    fallback.append(tr)
-                else:
-                    found.append(f)
+            groups = {}
+            for tr in preds:                    # one batch per wall the tracks lie on
+                w = self._wall_of(tr, fr)
+                key_w = None if w is None else (tuple(np.round(w.xyz, 9)),
+                                                tuple(np.round(w.quat_xyzw, 9)))
+                groups.setdefault(key_w, (w, []))[1].append(tr)
+            for w, trs in groups.values():
+                res_td = self._track_top_down(fr.image, trs, w, model, entity, camera, cam)
+                for tr, f in zip(trs, res_td):
+                    if f is None:
+                        fallback.append(tr)
+                    else:
+                        found.append(f)
             fr.counts["top_down"] = fr.counts.get("top_down", 0) + len(preds)
             fr.counts["top_down_found"] = fr.counts.get("top_down_found", 0) + len(found)
             fr.add_time("track", t0)
@@ -536,62 +542,70 @@ class Tracker:
         h = self.ontology[entity].relation("height_above")
         return (h.value, h.tolerance) if h is not None else (None, None)
 
-    def _track_top_down(self, gray, tr: Track, wall: Pose | None, model, entity, camera,
-                        cam):
-        """A mapped object refined from its prediction against the image edges of its
-        window (no matching waves, no pose space): (s, z) on the bound wall, (x, y, yaw)
-        off it.  None when the refined outline is not supported or leaves the height
-        band (then its local samples are sensed bottom-up)."""
+    def _track_top_down(self, image, tracks: list, wall: Pose | None, model, entity,
+                        camera, cam) -> list:
+        """Mapped objects refined from their predictions against the image edges of
+        the window they cover (no matching waves, no pose space): (s, z) on their
+        wall, (x, y, yaw) off it; all of one wall in one batch.  Per track a _Found, or
+        None when its refined outline is not supported or leaves the height band
+        (then its local samples are sensed bottom-up)."""
         p = self.params
-        x = tr.x.copy()
         height, tol = self._height(entity)
         if wall is not None:
             r = wall.rotation.as_matrix()
             a = wall.xyz + r @ np.array([model.thickness, 0.0, 0.0])
             d = r[:, 1]
-            s = float((x[:2] - a[:2]) @ d[:2])
-            th0 = np.r_[(a + s * d)[:2], x[2], wall.euler[0]]
+            th0 = []
+            for tr in tracks:
+                s = float((tr.x[:2] - a[:2]) @ d[:2])
+                th0.append(np.r_[(a + s * d)[:2], tr.x[2], wall.euler[0]])
+            th0 = np.array(th0)
             basis = np.array([[d[0], 0.0], [d[1], 0.0], [0.0, 1.0], [0.0, 0.0]])
             kw = dict(basis=basis, prior_sigma=(0.05, 0.15))
         else:
-            th0 = x
+            th0 = np.array([tr.x for tr in tracks], float)
             kw = dict(free=(True, True, False, True))
-        uv = project_params(camera, cam, model.points, th0[None])[0]
-        if not np.all(np.isfinite(uv)):
-            return None
+        out = [None] * len(tracks)
+        uv = project_params(camera, cam, model.points, th0)
+        ok = np.all(np.isfinite(uv), axis=(1, 2))
+        if not ok.any():
+            return out
         m = p.top_down_margin_px
-        roi = (uv[:, 0].min() - m, uv[:, 1].min() - m, uv[:, 0].max() + m + 1,
-               uv[:, 1].max() + m + 1)
-        imf = extract_oriented_edges(gray, self.sense_params.edges, roi=roi)
+        u, v = uv[ok][..., 0], uv[ok][..., 1]
+        roi = (u.min() - m, v.min() - m, u.max() + m + 1, v.max() + m + 1)
+        imf = extract_oriented_edges(image, self.sense_params.edges, roi=roi)
         if len(imf) == 0:
-            return None
-        th, infos = refine_on_edges_batch(camera, cam, model.points, model.edges, th0[None],
+            return out
+        idx = np.flatnonzero(ok)
+        th, infos = refine_on_edges_batch(camera, cam, model.points, model.edges, th0[idx],
                                           imf.p1, imf.p2, **kw)
-        th = th[0]
-        rms = infos[0]["rms_px"]
-        if not np.isfinite(rms) or rms > p.top_down_max_rms_px:
-            return None
-        if height is not None and abs(th[2] - height) > \
-                self.sense_params.height_relax * tol:
-            return None
-        corners = project_params(camera, cam, model.points, th[None])
+        corners = project_params(camera, cam, model.points, th)
         score, support, cover = _edge_scores(corners, model.edges, imf,
                                              max_dist_px=self.sense_params.score_dist_px)
-        c = corners[0]
         b = self.sense_params.border_px
-        if not (np.all(np.isfinite(c)) and c[:, 0].min() >= b and c[:, 1].min() >= b and
-                c[:, 0].max() <= camera.width - 1 - b and c[:, 1].max() <= camera.height - 1 - b):
-            return None
-        if score[0] < p.top_down_min_coverage or \
-                (cover[0] >= self.sense_params.min_edge_coverage).sum() < 2:
-            return None
-        checked = Pose.from_euler(th[:3], yaw=float(th[3]))
-        out = th.copy()
-        if wall is not None and height is not None:
-            out[2] = height                        # as sense reports it: z held
-        pose = Pose.from_euler(out[:3], yaw=float(out[3]))
-        return _Found(entity, pose, checked, float(score[0]), c, int(len(support[0])), imf,
-                      "top_down", float(rms))
+        for k, i in enumerate(idx):
+            rms = infos[k]["rms_px"]
+            c = corners[k]
+            if not np.isfinite(rms) or rms > p.top_down_max_rms_px:
+                continue
+            if height is not None and abs(th[k, 2] - height) > \
+                    self.sense_params.height_relax * tol:
+                continue
+            if not (np.all(np.isfinite(c)) and c[:, 0].min() >= b and c[:, 1].min() >= b and
+                    c[:, 0].max() <= camera.width - 1 - b and
+                    c[:, 1].max() <= camera.height - 1 - b):
+                continue
+            if score[k] < p.top_down_min_coverage or \
+                    (cover[k] >= self.sense_params.min_edge_coverage).sum() < 2:
+                continue
+            checked = Pose.from_euler(th[k, :3], yaw=float(th[k, 3]))
+            held = th[k].copy()
+            if wall is not None and height is not None:
+                held[2] = height                   # as sense reports it: z held
+            pose = Pose.from_euler(held[:3], yaw=float(held[3]))
+            out[i] = _Found(entity, pose, checked, float(score[k]), c, int(len(support[k])),
+                            imf, "top_down", float(rms))
+        return out
 
     def _local_samples(self, preds, space, cam: Pose) -> PoseArray:
         """A few poses on the bound wall's line around each predicted track (or around
