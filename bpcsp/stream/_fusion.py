@@ -187,8 +187,8 @@ class Track:
         vals = np.array([m.value for m in ms], float)
         for m in ms:
             if m.info is None:
-                m.info = np.linalg.inv(m.cov + self.floor)
-                m.info_image = np.linalg.inv(m.cov)
+                m.info = np.linalg.pinv(m.cov + self.floor, hermitian=True)
+                m.info_image = np.linalg.pinv(m.cov, hermitian=True)
         infos = np.array([m.info for m in ms])
         mask = _angle_mask(self.kind)
         x = vals[-1].copy() if self.x is None else self.x.copy()
@@ -204,7 +204,7 @@ class Track:
             w = np.where(dist <= self.params.huber, 1.0,
                          self.params.huber / np.maximum(dist, 1e-12))
             info = np.einsum("n,nij->ij", w, infos)
-            step = np.linalg.solve(info, np.einsum("n,nij,nj->i", w, infos, d))
+            step = np.linalg.lstsq(info, np.einsum("n,nij,nj->i", w, infos, d), rcond=None)[0]
             x = x + step
             x[mask] = wrap(x[mask])
             if np.all(np.abs(step) < 1e-9):
@@ -214,7 +214,7 @@ class Track:
         # the information of the weighted measurements, without the systematic floor
         # counted again and again: the floor enters once (it does not average out)
         info_img = np.einsum("n,nij->ij", w, np.array([m.info_image for m in ms]))
-        self.P = np.linalg.inv(info_img) + self.floor
+        self.P = np.linalg.pinv(info_img, hermitian=True) + self.floor
 
     def _update_extent(self) -> None:
         ex = [m.extent for m, w in zip(self.measurements, self.weights)

@@ -90,6 +90,13 @@ class TrackerParams:
         direction to the camera.
     unbound_search : bool
         Without a wall, search targets on their unbound pose spaces (costly).
+    fuse_height : bool
+        False (default): an object's height is the ontology's nominal one, as the
+        detections report it (variance: half its tolerance squared); True: the height
+        the refinement measures is fused.  On the rendered covers that measurement
+        is 3.5-6 mm low (the bevelled cover's outline against the model's rectangle),
+        more than the 5 mm budget allows, so it is off until the refinement's height
+        is unbiased.
     top_down, top_down_margin_px, top_down_min_coverage, top_down_max_rms_px
         Mapped objects are refined from their prediction against the edges of a
         window this much larger than their predicted outline, and kept when the
@@ -116,6 +123,7 @@ class TrackerParams:
     facing_max_rad: float = np.radians(88.0)
     unbound_search: bool = True
     top_down: bool = True
+    fuse_height: bool = False
     wall_probe_px: float = 3.0
     wall_min_step: float = 8.0
     wall_min_support: float = 0.5
@@ -677,6 +685,10 @@ class Tracker:
         theta = np.r_[d.pose_base.xyz[:2], z, d.pose_base.euler[0]]
         cov_info = edge_covariance(camera, cam, model, theta, imf.p1, imf.p2,
                                    wall=wall_pose_bound)
+        height, tol = self._height(entity)
+        hold = not p.fuse_height and height is not None
+        if hold:
+            theta[2] = height            # as the detection reports it (see TrackerParams)
         rng = float(np.linalg.norm(theta[:3] - cam.xyz))
         tf_var = p.tf_sigma_m ** 2 + (rng * p.tf_sigma_rad) ** 2
         cov4 = np.zeros((4, 4))
@@ -685,8 +697,9 @@ class Tracker:
             nrm, dd = r[:2, 0], r[:2, 1]
             c = cov_info["cov"]
             if c is not None:
-                # yaw is held to the wall's: the (s, z) covariance given the yaw
-                sz = np.linalg.inv(cov_info["info"][:2, :2])
+                # yaw is held to the wall's: the (s, z) covariance given the yaw, with
+                # a weak prior (5 cm) where the edges say nothing (parallel edges only)
+                sz = np.linalg.inv(cov_info["info"][:2, :2] + np.eye(2) / 0.05 ** 2)
             else:
                 sz = np.diag([0.02 ** 2, 0.02 ** 2])
             sy, sn = wall_sig if wall_sig is not None else (np.radians(1.0), 0.01)
@@ -696,8 +709,21 @@ class Tracker:
             cov4[3, 3] = sy ** 2
         else:
             c = cov_info["cov"]
-            cov4 = c if c is not None else np.diag([0.02, 0.02, 0.02, np.radians(5)]) ** 2
+            if c is not None:
+                prior = np.diag(1.0 / np.square([0.05, 0.05, 0.05, np.radians(10.0)]))
+                cov4 = np.linalg.inv(cov_info["info"] + prior)
+            else:
+                cov4 = np.diag([0.02, 0.02, 0.02, np.radians(5)]) ** 2
         cov4 = cov4 + np.diag([tf_var, tf_var, tf_var, p.tf_sigma_rad ** 2])
+        if hold:
+            # not measured: the ontology's tolerance, uncorrelated
+            cov4[2, :] = cov4[:, 2] = 0.0
+            cov4[2, 2] = (0.5 * tol) ** 2
+        cov4 = 0.5 * (cov4 + cov4.T)
+        if not np.all(np.isfinite(cov4)) or np.linalg.eigvalsh(cov4)[0] <= 0:
+            # the edges did not determine every component (parallel edges only): a
+            # weak measurement
+            cov4 = np.diag([0.02, 0.02, 0.02, np.radians(5.0)]) ** 2
         meas = Measurement(stamp, theta, cov4, cam.xyz[:2].copy(), _view_dir(cam), index)
         best, best_d = None, np.inf
         for tr in self.map.objects(entity):
