@@ -6,7 +6,11 @@ optimum the same residuals give the covariance of those components,
 ``Sigma = sigma^2 (J^T J)^-1``, with ``sigma`` the robust (MAD) scale of the edge points'
 residuals.  Neighbouring edge pixels are not independent (the blur before Canny, the
 sub-pixel refinement), so the variance is multiplied by ``inflation`` (default 4: an
-edge pixel's noise is correlated over about four pixels).
+edge pixel's noise is correlated over about four pixels), and a systematic term is
+added: the whole outline shifted by ``systematic_px`` (which edge of a bevelled cover
+the image shows), ``sigma_sys^2 (J^T J / L)^-1`` with L the outline's edge length in
+pixels -- small face-on, centimetres along the wall at a grazing view, where a pixel
+in the image is centimetres along the line of sight.
 
 On a bound wall the free components are ``(s, z, yaw)``: s along the wall (its +Y),
 z the height, yaw about Z; elsewhere ``(x, y, z, yaw)`` in the fixed frame.
@@ -38,7 +42,8 @@ def edge_covariance(camera: Camera, camera_in_fixed: Pose, model, theta: np.ndar
                     p1: np.ndarray, p2: np.ndarray, *, wall: Pose | None = None,
                     max_dist_px: float = 2.0, max_angle: float = np.radians(6.0),
                     samples: int = 5, inflation: float = 4.0,
-                    min_sigma_px: float = MIN_SIGMA_PX) -> dict:
+                    min_sigma_px: float = MIN_SIGMA_PX,
+                    systematic_px: float = 0.5) -> dict:
     """Covariance of the free components of an upright pose from the image edges.
 
     Parameters
@@ -68,6 +73,20 @@ def edge_covariance(camera: Camera, camera_in_fixed: Pose, model, theta: np.ndar
         return out
     _, seg, edge = associate_edges(uv, edges, p1, p2, max_dist_px=max_dist_px,
                                    max_angle=max_angle)
+    if len(seg):
+        # each image segment measures the nearest model edge only: at a grazing view
+        # two edges a few pixels apart would otherwise both claim it, and their
+        # difference would pretend to fix the position along the wall
+        a0, d0 = uv[0, edges[edge, 0]], uv[0, edges[edge, 1]] - uv[0, edges[edge, 0]]
+        n0 = np.stack([-d0[:, 1], d0[:, 0]], 1) / np.maximum(
+            np.linalg.norm(d0, axis=1, keepdims=True), 1e-9)
+        mid = 0.5 * (p1[seg] + p2[seg])
+        dist = np.abs(np.einsum("qi,qi->q", mid - a0, n0))
+        order = np.lexsort((dist, seg))
+        first = np.ones(len(order), bool)
+        first[1:] = seg[order][1:] != seg[order][:-1]
+        keep = order[first]
+        seg, edge = seg[keep], edge[keep]
     out["edges_seen"] = int(len(np.unique(edge)))
     if out["edges_seen"] < 2:
         return out
@@ -105,12 +124,18 @@ def edge_covariance(camera: Camera, camera_in_fixed: Pose, model, theta: np.ndar
     info = jac.T @ jac
     out["sigma_px"] = sigma
     out["n_points"] = int(len(r))
+    # a shift of the whole outline by systematic_px (which edge of a bevelled cover
+    # the image shows, the model's outline against the real one) does not average
+    # out over its pixels: its covariance is that of one pixel's worth of the
+    # outline's information, sigma_sys^2 (J^T J / L)^-1 with L the edge length
+    length = float(np.sum(w[:, 0] ** 2) * samples)
+    scale = (sigma ** 2) * inflation + systematic_px ** 2 * length
     try:
-        cov = np.linalg.inv(info + 1e-12 * np.eye(k)) * (sigma ** 2) * inflation
+        cov = np.linalg.inv(info + 1e-12 * np.eye(k)) * scale
     except np.linalg.LinAlgError:
         return out
     out["cov"] = 0.5 * (cov + cov.T)
-    out["info"] = info / ((sigma ** 2) * inflation)
+    out["info"] = info / scale
     return out
 
 

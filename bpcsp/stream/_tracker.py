@@ -574,6 +574,8 @@ class Tracker:
             th0 = np.array([tr.x for tr in tracks], float)
             kw = dict(free=(True, True, False, True))
         out = [None] * len(tracks)
+        dirs = model.points[model.edges[:, 1]] - model.points[model.edges[:, 0]]
+        across = np.abs(dirs[:, 1]) < 0.7 * np.linalg.norm(dirs, axis=1)
         uv = project_params(camera, cam, model.points, th0)
         ok = np.all(np.isfinite(uv), axis=(1, 2))
         if not ok.any():
@@ -603,8 +605,12 @@ class Tracker:
                     c[:, 0].max() <= camera.width - 1 - b and
                     c[:, 1].max() <= camera.height - 1 - b):
                 continue
-            if score[k] < p.top_down_min_coverage or \
-                    (cover[k] >= self.sense_params.min_edge_coverage).sum() < 2:
+            seen = cover[k] >= self.sense_params.min_edge_coverage
+            if score[k] < p.top_down_min_coverage or seen.sum() < 2:
+                continue
+            if wall is not None and not np.any(seen & across):
+                # only edges along the wall are seen (a grazing view): they do not
+                # hold the position along it, which then slides
                 continue
             checked = Pose.from_euler(th[k, :3], yaw=float(th[k, 3]))
             held = th[k].copy()
