@@ -93,10 +93,20 @@ def test_unconfirmed_tracks_never_reach_the_map(tmp_path):
     assert [o["id"] for o in d["objects"]] == ["outlet_1"]
     cov = np.reshape(d["objects"][0]["covariance"], (6, 6))
     assert np.allclose(cov, cov.T) and np.all(np.linalg.eigvalsh(cov) > 0)
-    # a confirmed track that keeps being missed leaves the map
+    # a confirmed track that keeps being missed loses confidence (and leaves the map
+    # only below FusionParams.min_confidence)
+    c0 = m.to_dict()["objects"][0]["confidence"]
     for _ in range(10):
         t.miss()
-    assert m.to_dict()["objects"] == []
+    assert m.to_dict()["objects"][0]["confidence"] < 0.05 * c0
+    strict = SceneMap("odom", FusionParams(min_confidence=0.1))
+    t2 = strict.new_track("outlet", "object")
+    for i in range(3):
+        t2.add(_meas([1, 0, 0.3, 0], SIG, i))
+    assert len(strict.to_dict()["objects"]) == 1
+    for _ in range(10):
+        t2.miss()
+    assert strict.to_dict()["objects"] == []
 
 
 def test_write_json_atomic_leaves_one_valid_file(tmp_path):

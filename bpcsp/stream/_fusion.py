@@ -62,8 +62,9 @@ class FusionParams:
         Measurements kept per track (the most recent).
     min_confidence : float
         A confirmed track stays in the map while its confidence (x0.7 per predicted
-        miss, towards 1 by 0.3 per hit) is at least this: about 8 misses in a row
-        from full confidence.
+        miss, towards 1 by 0.3 per hit) is above this; 0 (default): once confirmed,
+        an object stays, with its confidence in the map (a taped cover followed to a
+        grazing view is missed for many frames and is still there).
     """
 
     gate: float = 4.0
@@ -75,7 +76,7 @@ class FusionParams:
     min_view_angle: float = np.radians(10.0)
     max_tentative_misses: int = 3
     max_measurements: int = 200
-    min_confidence: float = 0.05
+    min_confidence: float = 0.0
 
 
 @dataclass
@@ -180,7 +181,7 @@ class Track:
 
     @property
     def in_map(self) -> bool:
-        return self.confirmed and self.confidence >= self.params.min_confidence
+        return self.confirmed and self.confidence > self.params.min_confidence
 
     def _solve(self) -> None:
         ms = self.measurements

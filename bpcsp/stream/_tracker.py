@@ -100,8 +100,9 @@ class TrackerParams:
     top_down, top_down_margin_px, top_down_min_coverage, top_down_max_rms_px
         Mapped objects are refined from their prediction against the edges of a
         window this much larger than their predicted outline, and kept when the
-        refined outline is covered by image edges to this fraction with this RMS;
-        otherwise their local samples are sensed bottom-up.
+        refined outline is covered by image edges to this fraction of its projected
+        length (and ``top_down_min_length_px``) with this RMS, an edge across the
+        wall among them; otherwise their local samples are sensed bottom-up.
     wall_probe_px, wall_min_step, wall_min_support
         A mapped wall in view is verified top-down: along its predicted floor line
         the gray levels this many pixels either side must differ by ``wall_min_step``
@@ -128,7 +129,8 @@ class TrackerParams:
     wall_min_step: float = 8.0
     wall_min_support: float = 0.5
     top_down_margin_px: float = 12.0
-    top_down_min_coverage: float = 0.45
+    top_down_min_coverage: float = 0.4
+    top_down_min_length_px: float = 20.0
     top_down_max_rms_px: float = 2.0
     far: float = 5.0
 
@@ -605,8 +607,13 @@ class Tracker:
                     c[:, 0].max() <= camera.width - 1 - b and
                     c[:, 1].max() <= camera.height - 1 - b):
                 continue
+            # coverage weighted by the projected edge lengths: at a grazing view the
+            # edges along the wall shrink to a few pixels and say little either way
             seen = cover[k] >= self.sense_params.min_edge_coverage
-            if score[k] < p.top_down_min_coverage or seen.sum() < 2:
+            lengths = np.linalg.norm(c[model.edges[:, 1]] - c[model.edges[:, 0]], axis=1)
+            covered = float(cover[k] @ lengths)
+            if covered < p.top_down_min_coverage * float(lengths.sum()) or \
+                    covered < p.top_down_min_length_px:
                 continue
             if wall is not None and not np.any(seen & across):
                 # only edges along the wall are seen (a grazing view): they do not
