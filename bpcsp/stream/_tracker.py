@@ -3,23 +3,29 @@
 Per frame (``Tracker.update``), with the camera pose in the fixed frame (whose z = 0
 plane is the floor, so it stands in for base_link in every floor-based constraint):
 
-1. **Walls.**  A confirmed wall whose known floor line is in view is bound from the
-   map -- no wall detection.  Otherwise the wall detector runs; its wall is a
-   measurement of a wall track (gated, fused) and the frame's bound wall (the track's
-   estimate once confirmed, the frame's own measurement before).
-2. **Mapped objects** (tentative and confirmed tracks of the bound wall, predicted in
-   view) are primed on a small interval of the wall's line around their estimate
-   (``k_sigma`` times the track's and the camera pose's uncertainty along the wall,
-   yaw fixed to the wall's): ``local_samples`` back-projections each, sensed in the
-   image window they cover.
-3. **New objects** are searched on the bound wall's line minus what the predicted
-   tracks cover (every ``search_every`` frames); without any wall, on the target's
+1. **Walls.**  A mapped wall whose known floor line is in view is verified top-down
+   (an intensity step across its predicted baseboard line, ~0.1 ms) and bound -- no
+   wall detection.  Without one, a mapped object predicted in view binds the wall it
+   lies on (its floor line may be out of the image).  Otherwise the wall detector
+   runs; its wall is a (yaw, rho) measurement of a wall track (gated, fused) and the
+   frame's bound wall (the track's estimate once confirmed, the frame's own before).
+2. **Mapped objects** (tentative and confirmed tracks predicted in view) are refined
+   top-down from their prediction: on their wall's line (s and z free, yaw the
+   wall's), against the edges of the image window their predicted outlines cover --
+   no matching waves, no pose space; one batch per wall.  Where that refinement is
+   not supported, ``local_samples`` back-projections on an interval of the line
+   around the estimate (``k_sigma`` times the track's and tf's sigma along the wall)
+   are sensed bottom-up in their window.
+3. **New objects** are searched on the bound wall's line, minus what the predicted
+   tracks cover, when the camera has moved or turned enough since the last search of
+   that wall (or ``search_every`` frames passed); without any wall, on the target's
    unbound pose space (the single-frame search).
 4. **Fusion.**  Each detection is a measurement of (x, y, z, yaw) in the fixed frame
-   with the covariance of :mod:`._covariance` (image), the wall's (across the wall and
-   in yaw) and the camera pose's (``tf_sigma_m``, ``tf_sigma_rad``); association by
-   entity and Mahalanobis gate, robust fusion, confirmation in :mod:`._fusion`.  A
-   track predicted in view and searched for but not found loses confidence.
+   with the covariance of :mod:`._covariance` (image edges), the wall's (across the
+   wall and in yaw) and the camera pose's (``tf_sigma_m``, ``tf_sigma_rad``);
+   association by entity and Mahalanobis gate, robust fusion, confirmation in
+   :mod:`._fusion`.  A track predicted in view and not found loses confidence.  In the
+   map an object is held on its wall (:meth:`SceneMap.object_estimate`).
 
 The tracker owns no I/O: frames in, :class:`FrameResult` out, ``tracker.map`` the
 :class:`~bpcsp.stream.SceneMap`.
@@ -43,7 +49,7 @@ from ..geometry import Camera, Pose, PoseArray
 from ..io import detection_record
 from ._covariance import covariance_6x6, edge_covariance
 from ._fusion import FusionParams, Measurement, Track, wrap
-from ._map import SceneMap, object_pose, wall_pose
+from ._map import SceneMap, wall_pose
 
 __all__ = ["Tracker", "TrackerParams", "FrameResult"]
 
