@@ -40,6 +40,13 @@ def in_view(f, models) -> dict:
     return out
 
 
+CPU = {"on": False}
+
+
+def _clock():
+    return time.process_time() if CPU["on"] else time.perf_counter()
+
+
 def evaluate(frames, views, match_m=0.3, repeats=1):
     """Run ``repeats`` fresh trackers over the frames; accuracy and rates from the
     first, per-frame times (and floors, each measured just before its frame) as the
@@ -49,8 +56,13 @@ def evaluate(frames, views, match_m=0.3, repeats=1):
         tracker = Tracker(targets=("wall", "outlet", "light_switch"))
         per = []
         for f, (ang, dist) in zip(frames, views):
-            fl = floor_ms(f.image)
+            t0 = _clock()
+            floor_ms(f.image)
+            t1 = _clock()
             r = tracker.update(f.image, f.camera, f.camera_in_fixed, f.stamp, f.name)
+            t2 = _clock()
+            fl = (t1 - t0) * 1e3
+            r.timing_ms["total"] = (t2 - t1) * 1e3        # the same clock as the floor
             mapped = {t.id for t in tracker.map.mapped_objects}
             per.append((f, ang, r, fl, mapped))
         runs.append((tracker, per))
@@ -136,7 +148,15 @@ def main(argv=None):
     ap.add_argument("--out", default=None)
     ap.add_argument("--cache", default=None, help="keep rendered sequences here")
     ap.add_argument("--repeats", type=int, default=1, help="timed runs per sequence")
+    ap.add_argument("--cpu", action="store_true",
+                    help="time with the process's CPU clock (OpenCV on one thread): less "
+                         "sensitive to other processes on a shared machine")
     args = ap.parse_args(argv)
+    if args.cpu:
+        import cv2
+
+        cv2.setNumThreads(1)
+        CPU["on"] = True
     results = {}
     for sc in args.scenarios.split(","):
         for kind in args.kinds.split(","):
