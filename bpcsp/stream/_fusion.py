@@ -208,7 +208,7 @@ class Track:
             step = np.linalg.lstsq(info, np.einsum("n,nij,nj->i", w, infos, d), rcond=None)[0]
             x = x + step
             x[mask] = wrap(x[mask])
-            if np.all(np.abs(step) < 1e-9):
+            if np.all(np.abs(step) < 1e-7):         # 0.1 um, 0.1 urad
                 break
         self.x = x
         self.weights = w

@@ -109,6 +109,8 @@ class TrackerParams:
         refined outline is covered by image edges to this fraction of its projected
         length (and ``top_down_min_length_px``) with this RMS, an edge across the
         wall among them; otherwise their local samples are sensed bottom-up.
+        ``top_down_rounds`` association rounds, the first within
+        ``top_down_max_dist_px`` of the prediction (halved each round).
     wall_probe_px, wall_min_step, wall_min_support
         A mapped wall in view is verified top-down: along its predicted floor line
         the gray levels this many pixels either side must differ by ``wall_min_step``
@@ -137,6 +139,8 @@ class TrackerParams:
     top_down_margin_px: float = 12.0
     top_down_min_coverage: float = 0.4
     top_down_min_length_px: float = 20.0
+    top_down_rounds: int = 2
+    top_down_max_dist_px: float = 4.0
     top_down_max_rms_px: float = 2.0
     far: float = 5.0
 
@@ -596,7 +600,8 @@ class Tracker:
             return out
         idx = np.flatnonzero(ok)
         th, infos = refine_on_edges_batch(camera, cam, model.points, model.edges, th0[idx],
-                                          imf.p1, imf.p2, **kw)
+                                          imf.p1, imf.p2, rounds=p.top_down_rounds,
+                                          max_dist_px=p.top_down_max_dist_px, **kw)
         corners = project_params(camera, cam, model.points, th)
         score, support, cover = _edge_scores(corners, model.edges, imf,
                                              max_dist_px=self.sense_params.score_dist_px)
