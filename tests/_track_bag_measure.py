@@ -1,12 +1,14 @@
 """``bpcsp track``'s per-frame time on a bag against the floor of the same frames.
 
-    PYTHONPATH=. python tests/_track_bag_measure.py BAG TRUTH.json OUT_DIR
+    PYTHONPATH=. python tests/_track_bag_measure.py BAG TRUTH.json OUT_DIR [--cpu]
 
 Runs :func:`bpcsp.stream.run_track` over ``open_source(BAG)`` (decode, tf, prime,
 sense, fuse, write); a wrapper around the source measures the floor (gray + blur +
 Canny + findContours, bpcsp.evaluate.floor_ms) of every decoded frame and its own time
 is taken out of that frame's "read" time.  Prints the ratio and the map against the
-truth written with the bag (bpcsp.synth sequences).
+truth written with the bag (bpcsp.synth sequences).  ``--cpu``: every clock (the
+floor's, the tracker's, run_track's) is the process's CPU time, OpenCV on one thread
+-- on a machine shared with other processes the wall clock measures them too.
 """
 
 from __future__ import annotations
@@ -64,4 +66,9 @@ def main(bag, truth_path, out):
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:4])
+    if "--cpu" in sys.argv:
+        import cv2
+
+        cv2.setNumThreads(1)
+        time.perf_counter = time.process_time
+    main(*[a for a in sys.argv[1:] if a != "--cpu"][:3])
