@@ -100,6 +100,13 @@ def _angle_mask(kind: str) -> np.ndarray:
         np.array([True, False])
 
 
+def _inverse(c: np.ndarray) -> np.ndarray:
+    try:
+        return np.linalg.inv(c)
+    except np.linalg.LinAlgError:
+        return np.linalg.pinv(c, hermitian=True)
+
+
 def mahalanobis2(diff, cov) -> float:
     try:
         return float(diff @ np.linalg.solve(cov, diff))
@@ -188,8 +195,7 @@ class Track:
         vals = np.array([m.value for m in ms], float)
         for m in ms:
             if m.info is None:
-                m.info = np.linalg.pinv(m.cov + self.floor, hermitian=True)
-                m.info_image = np.linalg.pinv(m.cov, hermitian=True)
+                m.info, m.info_image = _inverse(m.cov + self.floor), _inverse(m.cov)
         infos = np.array([m.info for m in ms])
         mask = _angle_mask(self.kind)
         x = vals[-1].copy() if self.x is None else self.x.copy()

@@ -332,28 +332,36 @@ class Tracker:
         step = np.abs(vals[1] - vals[0])
         return float(np.mean(step >= p.wall_min_step))
 
-    def _outline(self, entity, pose: Pose, camera, cam) -> np.ndarray:
-        m = self.models[entity]
-        return camera.project_points(cam.inverse().compose(pose).apply(m.points))
-
-    def _object_visible(self, track: Track, camera: Camera, cam: Pose) -> bool:
+    def _predict(self, track: Track, camera: Camera, cam: Pose):
+        """The predicted outline (P, 2) of a track when it is in view (in range, facing
+        the camera, the whole outline inside the image), else None."""
         pose = self.map.object_estimate(track)[0]
-        r = pose.rotation.as_matrix()
+        yaw = float(pose.euler[0])
         to_cam = cam.xyz - pose.xyz
         rng = float(np.hypot(to_cam[0], to_cam[1]))
         if rng > self.params.far or rng < 0.3:
-            return False
-        cosang = float(r[:, 0] @ to_cam / max(np.linalg.norm(to_cam), 1e-9))
-        if cosang <= np.cos(self.params.facing_max_rad):
-            return False
-        pc = cam.inverse().compose(pose).apply(self.models[track.entity].points)
+            return None
+        normal = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+        if float(normal @ to_cam) <= np.cos(self.params.facing_max_rad) * \
+                max(float(np.linalg.norm(to_cam)), 1e-9):
+            return None
+        m = self.models[track.entity]
+        c, s_ = np.cos(yaw), np.sin(yaw)
+        pts = m.points @ np.array([[c, s_, 0.0], [-s_, c, 0.0], [0.0, 0.0, 1.0]]) + pose.xyz
+        r = cam.rotation.as_matrix()
+        pc = (pts - cam.xyz) @ r
         if np.any(pc[:, 2] <= 0.3):
-            return False
+            return None
         uv = camera.project_points(pc)
         b = self.sense_params.border_px
-        return bool(np.all(np.isfinite(uv)) and uv[:, 0].min() >= b and
-                    uv[:, 1].min() >= b and uv[:, 0].max() <= camera.width - 1 - b and
-                    uv[:, 1].max() <= camera.height - 1 - b)
+        if not (np.all(np.isfinite(uv)) and uv[:, 0].min() >= b and uv[:, 1].min() >= b and
+                uv[:, 0].max() <= camera.width - 1 - b and
+                uv[:, 1].max() <= camera.height - 1 - b):
+            return None
+        return uv
+
+    def _object_visible(self, track: Track, camera: Camera, cam: Pose) -> bool:
+        return self._predict(track, camera, cam) is not None
 
     # -- the frame ----------------------------------------------------------------------
     def update(self, image, camera: Camera, camera_in_fixed: Pose, stamp: float,
@@ -444,11 +452,10 @@ class Tracker:
         t0 = time.perf_counter()
         preds = []
         for tr in self.map.objects(entity):
-            if self._object_visible(tr, camera, cam):
+            uv = self._predict(tr, camera, cam)
+            if uv is not None:
                 preds.append(tr)
-                fr.predicted.append({"track": tr.id, "entity": entity,
-                                     "outline_px": self._outline(entity, self.map.object_estimate(tr)[0],
-                                                                 camera, cam)})
+                fr.predicted.append({"track": tr.id, "entity": entity, "outline_px": uv})
         key = (wall_track.id if wall_track is not None else None, entity)
         due = self._search_due(key, fr.index, cam)
         if not preds and not due:
