@@ -192,16 +192,28 @@ class Track:
 
     def _solve(self) -> None:
         ms = self.measurements
-        vals = np.array([m.value for m in ms], float)
-        for m in ms:
-            if m.info is None:
-                m.info, m.info_image = _inverse(m.cov + self.floor), _inverse(m.cov)
-        infos = np.array([m.info for m in ms])
+        n = len(ms)
+        cache = getattr(self, "_stack", None)
+        if cache is None or cache[0] != [id(m) for m in ms[:len(cache[0])]] or \
+                len(cache[0]) > n:
+            cache = ([], np.zeros((0, len(ms[0].value))), np.zeros((0,) + ms[0].cov.shape),
+                     np.zeros((0,) + ms[0].cov.shape))
+        ids, vals, infos, infos_img = cache
+        new = ms[len(ids):]
+        if new:
+            for m in new:
+                if m.info is None:
+                    m.info, m.info_image = _inverse(m.cov + self.floor), _inverse(m.cov)
+            vals = np.concatenate([vals, [m.value for m in new]])
+            infos = np.concatenate([infos, [m.info for m in new]])
+            infos_img = np.concatenate([infos_img, [m.info_image for m in new]])
+            ids = ids + [id(m) for m in new]
+        self._stack = (ids, vals, infos, infos_img)
         mask = _angle_mask(self.kind)
         x = vals[-1].copy() if self.x is None else self.x.copy()
-        if self.x is None and len(ms) > 1:
+        if self.x is None and n > 1:
             x = vals[0].copy()
-        w = np.ones(len(ms))
+        w = np.ones(n)
         for _ in range(10):
             d = vals - x
             d[:, mask] = wrap(d[:, mask])
@@ -211,7 +223,11 @@ class Track:
             w = np.where(dist <= self.params.huber, 1.0,
                          self.params.huber / np.maximum(dist, 1e-12))
             info = np.einsum("n,nij->ij", w, infos)
-            step = np.linalg.lstsq(info, np.einsum("n,nij,nj->i", w, infos, d), rcond=None)[0]
+            rhs = np.einsum("n,nij,nj->i", w, infos, d)
+            try:
+                step = np.linalg.solve(info, rhs)
+            except np.linalg.LinAlgError:
+                step = np.linalg.lstsq(info, rhs, rcond=None)[0]
             x = x + step
             x[mask] = wrap(x[mask])
             if np.all(np.abs(step) < 1e-7):         # 0.1 um, 0.1 urad
@@ -220,8 +236,7 @@ class Track:
         self.weights = w
         # the information of the weighted measurements, without the systematic floor
         # counted again and again: the floor enters once (it does not average out)
-        info_img = np.einsum("n,nij->ij", w, np.array([m.info_image for m in ms]))
-        self.P = np.linalg.pinv(info_img, hermitian=True) + self.floor
+        self.P = _inverse(np.einsum("n,nij->ij", w, infos_img)) + self.floor
 
     def _update_extent(self) -> None:
         ex = [m.extent for m, w in zip(self.measurements, self.weights)
