@@ -1,0 +1,786 @@
+"""Tracker: each frame primed by what earlier frames found (DESIGN.md §9).
+
+Per frame (``Tracker.update``), with the camera pose in the fixed frame (whose z = 0
+plane is the floor, so it stands in for base_link in every floor-based constraint):
+
+1. **Walls.**  A mapped wall whose known floor line is in view is verified top-down
+   (an intensity step across its predicted baseboard line, ~0.1 ms) and bound -- no
+   wall detection.  Without one, a mapped object predicted in view binds the wall it
+   lies on (its floor line may be out of the image).  Otherwise the wall detector
+   runs; its wall is a (yaw, rho) measurement of a wall track (gated, fused) and the
+   frame's bound wall (the track's estimate once confirmed, the frame's own before).
+2. **Mapped objects** (tentative and confirmed tracks predicted in view) are refined
+   top-down from their prediction: on their wall's line (s and z free, yaw the
+   wall's), against the edges of the image window their predicted outlines cover --
+   no matching waves, no pose space; one batch per wall.  Where that refinement is
+   not supported, ``local_samples`` back-projections on an interval of the line
+   around the estimate (``k_sigma`` times the track's and tf's sigma along the wall)
+   are sensed bottom-up in their window.
+3. **New objects** are searched on the bound wall's line, minus what the predicted
+   tracks cover, when the camera has moved or turned enough since the last search of
+   that wall (or ``search_every`` frames passed); without any wall, on the target's
+   unbound pose space (the single-frame search).
+4. **Fusion.**  Each detection is a measurement of (x, y, z, yaw) in the fixed frame
+   with the covariance of :mod:`._covariance` (image edges), the wall's (across the
+   wall and in yaw) and the camera pose's (``tf_sigma_m``, ``tf_sigma_rad``);
+   association by entity and Mahalanobis gate, robust fusion, confirmation in
+   :mod:`._fusion`.  A track predicted in view and not found loses confidence.  In the
+   map an object is held on its wall (:meth:`SceneMap.object_estimate`).
+
+The tracker owns no I/O: frames in, :class:`FrameResult` out, ``tracker.map`` the
+:class:`~bpcsp.stream.SceneMap`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..constraints import Ontology, build_pose_space
+from ..engine import SenseParams, prime, sense
+from ..engine._manifold import project_params, refine_on_edges_batch
+from ..engine._sense import _edge_scores
+from ..detectors import detect_wall
+from ..errors import InputError
+from ..features import extract_oriented_edges, to_gray
+from ..geometry import Camera, Pose, PoseArray
+from ..io import detection_record
+from ._covariance import covariance_6x6, edge_covariance
+from ._fusion import FusionParams, Measurement, Track, wrap
+from ._map import SceneMap, wall_pose
+
+__all__ = ["Tracker", "TrackerParams", "FrameResult"]
+
+_ONTOLOGIES: dict = {}
+
+
+def _ontology(onto):
+    if onto is not None:
+        return onto
+    if "residential" not in _ONTOLOGIES:
+        _ONTOLOGIES["residential"] = Ontology.load("residential")
+    return _ONTOLOGIES["residential"]
+
+
+@dataclass(frozen=True)
+class TrackerParams:
+    """What the tracker assumes and how much it searches (all configurable).
+
+    Attributes
+    ----------
+    tf_sigma_m, tf_sigma_rad : float
+        One-sigma uncertainty of the camera pose in the fixed frame (tf): position and
+        orientation.  An object at range r moves by about r * tf_sigma_rad.
+    k_sigma : float
+        Half-width of a mapped object's interval along its wall, in sigmas.
+    min_window_m, max_window_m : float
+        Bounds of that half-width.
+    local_samples : int
+        Back-projections per mapped object (spread over the interval).
+    search_every, search_move_m, search_turn_rad
+        New objects are searched on the bound wall's line when this many frames have
+        passed since the last search of that wall and target, or the camera has moved
+        or turned this much since (1: every frame).
+    cover_m : float
+        Line samples this close to a predicted track are left out of the new-object
+        search (the track's own window covers them).
+    min_wall_px : float
+        A mapped wall is "in view" when this much of its known floor line is seen.
+    wall_sigma_floor : (yaw rad, distance m)
+        Lower bounds on the wall detector's own sigmas (its fit reports the noise of a
+        clean edge, not the baseboard-depth convention or the edge chosen).
+    facing_max_rad : float
+        An object is predicted visible up to this angle between its normal and the
+        direction to the camera.
+    unbound_search : bool
+        Without a wall, search targets on their unbound pose spaces (costly).
+    fuse_height : bool
+        False (default): an object's height is the ontology's nominal one, as the
+        detections report it (variance: half its tolerance squared); True: the height
+        the refinement measures is fused.  On the rendered covers that measurement
+        is 3.5-6 mm low (the bevelled cover's outline against the model's rectangle),
+        more than the 5 mm budget allows, so it is off until the refinement's height
+        is unbiased.
+    top_down, top_down_margin_px, top_down_min_coverage, top_down_max_rms_px
+        Mapped objects are refined from their prediction against the edges of a
+        window this much larger than their predicted outline, and kept when the
+        refined outline is covered by image edges to this fraction of its projected
+        length (and ``top_down_min_length_px``) with this RMS, an edge across the
+        wall among them; otherwise their local samples are sensed bottom-up.
+        ``top_down_rounds`` association rounds, the first within
+        ``top_down_max_dist_px`` of the prediction (halved each round).
+    wall_probe_px, wall_min_step, wall_min_support
+        A mapped wall in view is verified top-down: along its predicted floor line
+        the gray levels this many pixels either side must differ by ``wall_min_step``
+        at ``wall_min_support`` of the points, else the wall detector runs.
+    """
+
+    tf_sigma_m: float = 0.003
+    tf_sigma_rad: float = np.radians(0.05)
+    k_sigma: float = 3.0
+    min_window_m: float = 0.01
+    max_window_m: float = 0.15
+    local_samples: int = 3
+    search_every: int = 10
+    search_move_m: float = 0.3
+    search_turn_rad: float = np.radians(10.0)
+    cover_m: float = 0.12
+    min_wall_px: float = 80.0
+    wall_sigma_floor: tuple = (np.radians(0.05), 0.002)
+    facing_max_rad: float = np.radians(88.0)
+    unbound_search: bool = True
+    top_down: bool = True
+    fuse_height: bool = False
+    wall_probe_px: float = 3.0
+    wall_min_step: float = 8.0
+    wall_min_support: float = 0.5
+    top_down_margin_px: float = 12.0
+    top_down_min_coverage: float = 0.4
+    top_down_min_length_px: float = 20.0
+    top_down_rounds: int = 2
+    top_down_max_dist_px: float = 4.0
+    top_down_max_rms_px: float = 2.0
+    far: float = 5.0
+
+
+@dataclass(eq=False)
+class FrameResult:
+    """What one frame gave.
+
+    Attributes
+    ----------
+    detections : list of dict
+        Detection records (DESIGN.md §6) in the fixed frame, each with ``track``,
+        ``parent`` and ``covariance``; the wall bound in this frame first (with
+        ``"source": "detector"`` or ``"map"``).
+    timing_ms : dict
+    predicted : list of dict
+        ``{"track", "entity", "outline_px"}`` of the tracks predicted in view.
+    fitted : list of dict
+        ``{"track", "entity", "outline_px"}`` of the detections.
+    wall : str or None
+        Id of the wall bound in this frame.
+    counts : dict
+        Back-projections primed (``local``, ``new``), whether the wall detector ran.
+    """
+
+    stamp: float
+    index: int
+    name: str | None
+    detections: list
+    timing_ms: dict
+    predicted: list = field(default_factory=list)
+    fitted: list = field(default_factory=list)
+    wall: str | None = None
+    counts: dict = field(default_factory=dict)
+    error: str | None = None
+
+    def record(self) -> dict:
+        """The frames.jsonl line."""
+        out = {"stamp": self.stamp, "image": self.name if self.name is not None else self.index}
+        if self.error is not None:
+            out["error"] = self.error
+            return out
+        out["detections"] = self.detections
+        out["timing_ms"] = {k: round(float(v), 3) for k, v in self.timing_ms.items()}
+        out["counts"] = self.counts
+        return out
+
+
+@dataclass(eq=False)
+class _Found:
+    """One detection of a frame, from sense or from the top-down refinement."""
+
+    entity: str
+    pose_base: Pose
+    pose_checked: Pose
+    score: float
+    corners_px: np.ndarray
+    n_features: int
+    imf: object
+    source: str
+    rms_px: float = float("nan")
+
+    @classmethod
+    def of(cls, d, imf, source):
+        return cls(d.entity, d.pose_base, d.pose_checked if d.pose_checked is not None
+                   else d.pose_base, float(d.score), np.asarray(d.corners_px, float),
+                   d.n_features, imf, source, float(d.refine_rms_px))
+
+    def to_dict(self, frame: str, *, track=None, parent=None, covariance=None,
+                extra=None) -> dict:
+        return detection_record(self.entity, self.pose_base, score=self.score,
+                                corners_px=self.corners_px, n_features=self.n_features,
+                                frame=frame, parent=parent, covariance=covariance,
+                                track=track, extra={"source": self.source, **(extra or {})})
+
+
+@dataclass(eq=False)
+class _FrameState:
+    """What one update works on and collects."""
+
+    image: np.ndarray
+    camera: Camera
+    cam: Pose
+    stamp: float
+    index: int
+    wall_track: Track | None = None
+    wall_pose: Pose | None = None
+    wall_sig: tuple | None = None
+    records: list = field(default_factory=list)
+    predicted: list = field(default_factory=list)
+    fitted: list = field(default_factory=list)
+    counts: dict = field(default_factory=lambda: {"wall_detector": False, "local": 0,
+                                                  "new": 0})
+    times: dict = field(default_factory=dict)
+
+    def add_time(self, key: str, t0: float) -> None:
+        self.times[key] = self.times.get(key, 0.0) + (time.perf_counter() - t0) * 1e3
+
+
+def _view_dir(camera_in_fixed: Pose) -> float:
+    f = camera_in_fixed.rotation.apply([0.0, 0.0, 1.0])
+    return float(np.arctan2(f[1], f[0]))
+
+
+class Tracker:
+    """Detect walls and objects in a stream of frames and fuse them into a map.
+
+    Parameters
+    ----------
+    targets : sequence of str
+        ``"wall"`` and ontology entities with models.
+    ontology : Ontology, optional
+    fixed_frame : str
+        Name of the frame the camera poses are given in (its z = 0 is the floor).
+    params : TrackerParams, optional
+    sense_params : SenseParams, optional
+    wall_params : WallParams, optional
+    fusion : FusionParams, optional
+    """
+
+    def __init__(self, targets=("wall", "outlet", "light_switch"), ontology=None,
+                 fixed_frame: str = "odom", *, params: TrackerParams | None = None,
+                 sense_params: SenseParams | None = None, wall_params=None,
+                 fusion: FusionParams | None = None):
+        self.ontology = _ontology(ontology)
+        targets = list(targets)
+        for t in targets:
+            if t != "wall" and (t not in self.ontology or
+                                self.ontology[t].model_name is None):
+                raise InputError(f"unknown target {t!r}; known targets: wall, "
+                                 f"{', '.join(self.ontology.targets())}", field="targets")
+        self.targets = targets
+        self.objects = [t for t in targets if t != "wall"]
+        self.use_walls = "wall" in targets
+        self.fixed_frame = fixed_frame
+        self.params = params or TrackerParams()
+        self.sense_params = sense_params or SenseParams()
+        self.wall_params = wall_params
+        self.map = SceneMap(fixed_frame, fusion)
+        self.models = {t: self.ontology[t].model() for t in self.objects}
+        self.index = 0
+        self._searched: dict = {}
+        from ..detectors import WallParams
+        self._baseboard_depth = (wall_params or WallParams()).baseboard_depth
+
+    # -- prediction ---------------------------------------------------------------------
+    def _wall_in_view(self, track: Track, camera: Camera, cam: Pose):
+        """(length in pixels, pixels (K, 2)) of the wall's known floor line -- the front
+        of its baseboard -- seen in the image."""
+        none = (0.0, np.zeros((0, 2)))
+        if track.extent is None:
+            return none
+        yaw, rho = float(track.x[0]), float(track.x[1]) + self._baseboard_depth
+        n = np.array([np.cos(yaw), np.sin(yaw)])
+        if n @ cam.xyz[:2] - rho <= 0:                  # seen from behind
+            return none
+        u = np.array([-n[1], n[0]])
+        s = np.linspace(track.extent[0], track.extent[1], 80)
+        pts = np.c_[rho * n[None] + s[:, None] * u[None], np.zeros(len(s))]
+        far = np.hypot(*(pts[:, :2] - cam.xyz[:2]).T) <= self.params.far
+        pc = cam.inverse().apply(pts)
+        front = pc[:, 2] > 0.3
+        uv = camera.project_points(np.where(front[:, None], pc, [0.0, 0.0, 1.0]))
+        ok = front & far & np.all(np.isfinite(uv), 1) & (uv[:, 0] >= 4) & \
+            (uv[:, 0] <= camera.width - 5) & (uv[:, 1] >= 4) & (uv[:, 1] <= camera.height - 5)
+        if ok.sum() < 2:
+            return none
+        seg = np.linalg.norm(np.diff(uv, axis=0), axis=1)
+        return float(seg[ok[1:] & ok[:-1]].sum()), uv[ok]
+
+    def _verify_wall(self, image, uv: np.ndarray) -> float:
+        """Top-down check of a mapped wall: the fraction of points of its predicted
+        floor line where the image steps in intensity across the line (the gray levels
+        ``wall_probe_px`` either side differ by ``wall_min_step``)."""
+        p = self.params
+        if len(uv) < 3:
+            return 0.0
+        d = np.gradient(uv, axis=0)
+        nrm = np.stack([-d[:, 1], d[:, 0]], 1) / np.maximum(
+            np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
+        gray = to_gray(image) if image.ndim == 3 else image
+        h, w = gray.shape
+        vals = []
+        for sign in (-1.0, 1.0):
+            q = uv + sign * p.wall_probe_px * nrm
+            x = np.clip(np.round(q[:, 0]).astype(int), 0, w - 1)
+            y = np.clip(np.round(q[:, 1]).astype(int), 0, h - 1)
+            vals.append(gray[y, x].astype(float))
+        step = np.abs(vals[1] - vals[0])
+        return float(np.mean(step >= p.wall_min_step))
+
+    def _predict(self, track: Track, camera: Camera, cam: Pose):
+        """The predicted outline (P, 2) of a track when it is in view (in range, facing
+        the camera, the whole outline inside the image), else None."""
+        pose = self.map.object_estimate(track)[0]
+        yaw = float(pose.euler[0])
+        to_cam = cam.xyz - pose.xyz
+        rng = float(np.hypot(to_cam[0], to_cam[1]))
+        if rng > self.params.far or rng < 0.3:
+            return None
+        normal = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+        if float(normal @ to_cam) <= np.cos(self.params.facing_max_rad) * \
+                max(float(np.linalg.norm(to_cam)), 1e-9):
+            return None
+        m = self.models[track.entity]
+        c, s_ = np.cos(yaw), np.sin(yaw)
+        pts = m.points @ np.array([[c, s_, 0.0], [-s_, c, 0.0], [0.0, 0.0, 1.0]]) + pose.xyz
+        r = cam.rotation.as_matrix()
+        pc = (pts - cam.xyz) @ r
+        if np.any(pc[:, 2] <= 0.3):
+            return None
+        uv = camera.project_points(pc)
+        b = self.sense_params.border_px
+        if not (np.all(np.isfinite(uv)) and uv[:, 0].min() >= b and uv[:, 1].min() >= b and
+                uv[:, 0].max() <= camera.width - 1 - b and
+                uv[:, 1].max() <= camera.height - 1 - b):
+            return None
+        return uv
+
+    def _object_visible(self, track: Track, camera: Camera, cam: Pose) -> bool:
+        return self._predict(track, camera, cam) is not None
+
+    # -- the frame ----------------------------------------------------------------------
+    def update(self, image, camera: Camera, camera_in_fixed: Pose, stamp: float,
+               name: str | None = None) -> FrameResult:
+        """Process one frame: predict, prime, sense, fuse (see the module notes)."""
+        if not isinstance(camera, Camera):
+            raise InputError(f"expected a Camera, got {type(camera).__name__}", field="camera")
+        if not isinstance(camera_in_fixed, Pose):
+            raise InputError(f"expected a Pose, got {type(camera_in_fixed).__name__}",
+                             field="camera_in_fixed")
+        t_start = time.perf_counter()
+        times = {}
+        index = self.index
+        self.index += 1
+        if not isinstance(image, np.ndarray) or image.ndim not in (2, 3):
+            image = to_gray(image)                  # its error says what is wrong
+        if image.shape[:2] != (camera.height, camera.width):
+            raise InputError(f"image is {image.shape[1]}x{image.shape[0]} but the camera is "
+                             f"{camera.width}x{camera.height}", field="image")
+        # the edge extraction crops before it converts: a full gray image only for the
+        # wall detector and the wall check
+        fr = _FrameState(image, camera, camera_in_fixed, float(stamp), index)
+        self._walls(fr)
+        times["wall"] = fr.times.pop("wall")
+        for entity in self.objects:
+            self._entity(fr, entity)
+        times.update(track=fr.times.get("track", 0.0), prime=fr.times.get("prime", 0.0),
+                     sense=fr.times.get("sense", 0.0), fuse=fr.times.get("fuse", 0.0))
+        times["total"] = (time.perf_counter() - t_start) * 1e3
+        return FrameResult(stamp=stamp, index=index, name=name, detections=fr.records,
+                           timing_ms=times, predicted=fr.predicted, fitted=fr.fitted,
+                           wall=fr.wall_track.id if fr.wall_track is not None else None,
+                           counts=fr.counts)
+
+    def _walls(self, fr: "_FrameState") -> None:
+        """Step 1: bind a verified mapped wall in view, else detect and fuse one."""
+        p = self.params
+        t0 = time.perf_counter()
+        camera, cam, image = fr.camera, fr.cam, fr.image
+        wall_track = None
+        seen = [(self._wall_in_view(w, camera, cam), w) for w in self.map.mapped_walls]
+        seen = [s for s in seen if s[0][0] >= p.min_wall_px]
+        if seen:
+            (_, uv), wall_track = max(seen, key=lambda s: s[0][0])
+            support = self._verify_wall(image, uv)
+            fr.counts["wall_support"] = round(support, 3)
+            if support < p.wall_min_support:
+                # the mapped wall is not where it should be (occluded, or the map is
+                # wrong): it loses confidence and the detector looks again
+                wall_track.miss()
+                wall_track = None
+        source = "map"
+        if wall_track is None:
+            # a mapped object in view implies its wall (SceneGraph.bind's rule): bind it
+            # without detection, even when its floor line is out of the image
+            for o in self.map.mapped_objects:
+                parent = self.map.tracks.get(o.parent)
+                if parent is not None and parent.in_map and \
+                        self._object_visible(o, camera, cam):
+                    wall_track, source = parent, "map (implied by " + o.id + ")"
+                    break
+        if wall_track is not None:
+            fr.wall_track, fr.wall_pose = wall_track, wall_pose(wall_track)
+            fr.wall_sig = (np.sqrt(wall_track.P[0, 0]), np.sqrt(wall_track.P[1, 1]))
+            extra = {"support": fr.counts["wall_support"]} if source == "map" else None
+            fr.records.append(self._wall_record(wall_track, source, extra=extra))
+            if source == "map":
+                wall_track.n_hits += 1         # verified top-down: no new measurement
+                wall_track.misses = 0
+                wall_track.confidence = 0.7 * wall_track.confidence + 0.3
+        elif self.use_walls or self.objects:
+            fr.counts["wall_detector"] = True
+            wall = detect_wall(to_gray(image), camera, cam, params=self.wall_params)
+            if wall:
+                wall_track, fr.wall_sig = self._fuse_wall(wall, cam, fr.stamp, fr.index)
+                fr.wall_track = wall_track
+                fr.wall_pose = wall_pose(wall_track) if wall_track.confirmed else wall.pose
+                fr.records.append(self._wall_record(wall_track, "detector", wall))
+        fr.times["wall"] = (time.perf_counter() - t0) * 1e3
+
+    def _entity(self, fr: "_FrameState", entity: str) -> None:
+        """Steps 2-4 for one target: predicted tracks top-down (bottom-up on their
+        local samples where that fails), new ones on the line when due, fusion."""
+        p = self.params
+        camera, cam, wall_pose_bound, wall_track = fr.camera, fr.cam, fr.wall_pose, \
+            fr.wall_track
+        model = self.models[entity]
+        t0 = time.perf_counter()
+        preds = []
+        for tr in self.map.objects(entity):
+            uv = self._predict(tr, camera, cam)
+            if uv is not None:
+                preds.append(tr)
+                fr.predicted.append({"track": tr.id, "entity": entity, "outline_px": uv})
+        key = (wall_track.id if wall_track is not None else None, entity)
+        due = self._search_due(key, fr.index, cam)
+        if not preds and not due:
+            return
+        if due:
+            self._searched[key] = (fr.index, cam.xyz[:2].copy(), _view_dir(cam))
+        spaces = {}
+
+        def space_of():
+            # the pose space only when something is sensed bottom-up
+            if not spaces:
+                spaces[0] = build_pose_space(entity, model, self.ontology[entity].relations,
+                                             camera, cam, wall=wall_pose_bound, far=p.far)
+            return spaces[0]
+
+        found, fallback = [], preds
+        if p.top_down and preds:
+            fr.add_time("prime", t0)
+            t0 = time.perf_counter()
+            fallback = []
+            groups = {}
+            for tr in preds:                    # one batch per wall the tracks lie on
+                w = self._wall_of(tr, fr)
+                key_w = None if w is None else (tuple(np.round(w.xyz, 9)),
+                                                tuple(np.round(w.quat_xyzw, 9)))
+                groups.setdefault(key_w, (w, []))[1].append(tr)
+            for w, trs in groups.values():
+                res_td = self._track_top_down(fr.image, trs, w, model, entity, camera, cam)
+                for tr, f in zip(trs, res_td):
+                    if f is None:
+                        fallback.append(tr)
+                    else:
+                        found.append(f)
+            fr.counts["top_down"] = fr.counts.get("top_down", 0) + len(preds)
+            fr.counts["top_down_found"] = fr.counts.get("top_down_found", 0) + len(found)
+            fr.add_time("track", t0)
+            t0 = time.perf_counter()
+        local = self._local_samples(fallback, space_of(), cam) if fallback else \
+            PoseArray.empty()
+        new = PoseArray.empty()
+        if due and (wall_pose_bound is not None or p.unbound_search) and \
+                not space_of().empty:
+            fr.counts.setdefault("searched", []).append(entity)
+            new = space_of().sample()
+            if len(new) and preds:
+                keep = np.ones(len(new), bool)
+                for tr in preds:
+                    keep &= np.linalg.norm(new.xyz[:, :2] - tr.x[:2], axis=1) > p.cover_m
+                new = new[keep]
+        fr.add_time("prime", t0)
+        for kind, samples in (("local", local), ("new", new)):
+            if len(samples) == 0:
+                continue
+            t0 = time.perf_counter()
+            primed = prime(model, camera, cam, samples)
+            fr.counts[kind] += len(primed)
+            fr.add_time("prime", t0)
+            if len(primed) == 0:
+                continue
+            t0 = time.perf_counter()
+            res = sense(fr.image, primed, params=self.sense_params, validator=space_of(),
+                        entity=entity)
+            fr.add_time("sense", t0)
+            found.extend(_Found.of(d, res.image_features, kind) for d in res.detections)
+        # the same object found twice: keep the stronger
+        found.sort(key=lambda f: -f.score)
+        kept = []
+        for f in found:
+            if all(np.linalg.norm(f.pose_base.xyz - k.pose_base.xyz) > 0.05 for k in kept):
+                kept.append(f)
+        t0 = time.perf_counter()
+        used = set()
+        for d in kept:
+            tr, cov4 = self._measure_and_associate(d, model, fr, used)
+            fr.records.append(d.to_dict(self.fixed_frame, track=tr.id, parent=tr.parent,
+                                        covariance=covariance_6x6(cov4),
+                                        extra={"status": tr.status}))
+            fr.fitted.append({"track": tr.id, "entity": entity,
+                              "outline_px": np.asarray(d.corners_px, float)})
+        for tr in preds:
+            if tr.id not in used:
+                tr.miss()
+            tr.n_predicted += 1
+        for tr in list(self.map.objects(entity)):
+            if tr.dropped:
+                self.map.remove(tr.id)
+        fr.add_time("fuse", t0)
+
+    # -- pieces -------------------------------------------------------------------------
+    def _search_due(self, key, index, cam) -> bool:
+        """Whether new objects are searched for (wall, entity) in this frame: never
+        searched, ``search_every`` frames ago, or the camera moved ``search_move_m`` or
+        turned ``search_turn_rad`` since (new parts of the wall in view)."""
+        p = self.params
+        last = self._searched.get(key)
+        if last is None:
+            return True
+        i, xy, view = last
+        return (index - i >= p.search_every or
+                np.linalg.norm(cam.xyz[:2] - xy) >= p.search_move_m or
+                abs(wrap(_view_dir(cam) - view)) >= p.search_turn_rad)
+
+    def _wall_of(self, tr: Track, fr: "_FrameState") -> Pose | None:
+        """The wall a track is refined on: its own mapped parent, else the frame's."""
+        parent = self.map.tracks.get(tr.parent) if tr.parent is not None else None
+        if parent is not None and parent.in_map:
+            return wall_pose(parent)
+        return fr.wall_pose
+
+    def _height(self, entity):
+        h = self.ontology[entity].relation("height_above")
+        return (h.value, h.tolerance) if h is not None else (None, None)
+
+    def _track_top_down(self, image, tracks: list, wall: Pose | None, model, entity,
+                        camera, cam) -> list:
+        """Mapped objects refined from their predictions against the image edges of
+        the window they cover (no matching waves, no pose space): (s, z) on their
+        wall, (x, y, yaw) off it; all of one wall in one batch.  Per track a _Found, or
+        None when its refined outline is not supported or leaves the height band
+        (then its local samples are sensed bottom-up)."""
+        p = self.params
+        height, tol = self._height(entity)
+        if wall is not None:
+            r = wall.rotation.as_matrix()
+            a = wall.xyz + r @ np.array([model.thickness, 0.0, 0.0])
+            d = r[:, 1]
+            th0 = []
+            for tr in tracks:
+                s = float((tr.x[:2] - a[:2]) @ d[:2])
+                th0.append(np.r_[(a + s * d)[:2], tr.x[2], wall.euler[0]])
+            th0 = np.array(th0)
+            basis = np.array([[d[0], 0.0], [d[1], 0.0], [0.0, 1.0], [0.0, 0.0]])
+            kw = dict(basis=basis, prior_sigma=(0.05, 0.15))
+        else:
+            th0 = np.array([tr.x for tr in tracks], float)
+            kw = dict(free=(True, True, False, True))
+        out = [None] * len(tracks)
+        dirs = model.points[model.edges[:, 1]] - model.points[model.edges[:, 0]]
+        across = np.abs(dirs[:, 1]) < 0.7 * np.linalg.norm(dirs, axis=1)
+        uv = project_params(camera, cam, model.points, th0)
+        ok = np.all(np.isfinite(uv), axis=(1, 2))
+        if not ok.any():
+            return out
+        m = p.top_down_margin_px
+        u, v = uv[ok][..., 0], uv[ok][..., 1]
+        roi = (u.min() - m, v.min() - m, u.max() + m + 1, v.max() + m + 1)
+        imf = extract_oriented_edges(image, self.sense_params.edges, roi=roi)
+        if len(imf) == 0:
+            return out
+        idx = np.flatnonzero(ok)
+        th, infos = refine_on_edges_batch(camera, cam, model.points, model.edges, th0[idx],
+                                          imf.p1, imf.p2, rounds=p.top_down_rounds,
+                                          max_dist_px=p.top_down_max_dist_px, **kw)
+        corners = project_params(camera, cam, model.points, th)
+        score, support, cover = _edge_scores(corners, model.edges, imf,
+                                             max_dist_px=self.sense_params.score_dist_px)
+        b = self.sense_params.border_px
+        for k, i in enumerate(idx):
+            rms = infos[k]["rms_px"]
+            c = corners[k]
+            if not np.isfinite(rms) or rms > p.top_down_max_rms_px:
+                continue
+            if height is not None and abs(th[k, 2] - height) > \
+                    self.sense_params.height_relax * tol:
+                continue
+            if not (np.all(np.isfinite(c)) and c[:, 0].min() >= b and c[:, 1].min() >= b and
+                    c[:, 0].max() <= camera.width - 1 - b and
+                    c[:, 1].max() <= camera.height - 1 - b):
+                continue
+            # coverage weighted by the projected edge lengths: at a grazing view the
+            # edges along the wall shrink to a few pixels and say little either way
+            seen = cover[k] >= self.sense_params.min_edge_coverage
+            lengths = np.linalg.norm(c[model.edges[:, 1]] - c[model.edges[:, 0]], axis=1)
+            covered = float(cover[k] @ lengths)
+            if covered < p.top_down_min_coverage * float(lengths.sum()) or \
+                    covered < p.top_down_min_length_px:
+                continue
+            if wall is not None and not np.any(seen & across):
+                # only edges along the wall are seen (a grazing view): they do not
+                # hold the position along it, which then slides
+                continue
+            checked = Pose.from_euler(th[k, :3], yaw=float(th[k, 3]))
+            held = th[k].copy()
+            if wall is not None and height is not None:
+                held[2] = height                   # as sense reports it: z held
+            pose = Pose.from_euler(held[:3], yaw=float(held[3]))
+            out[i] = _Found(entity, pose, checked, float(score[k]), c, int(len(support[k])),
+                            imf, "top_down", float(rms))
+        return out
+
+    def _local_samples(self, preds, space, cam: Pose) -> PoseArray:
+        """A few poses on the bound wall's line around each predicted track (or around
+        its estimate, yaw kept, without a wall)."""
+        p = self.params
+        pos, yaws = [], []
+        for tr in preds:
+            x = tr.x
+            rng = float(np.linalg.norm(x[:3] - cam.xyz))
+            tf_var = p.tf_sigma_m ** 2 + (rng * p.tf_sigma_rad) ** 2
+            if space.wall is not None and not space.empty:
+                a, d = space._line()
+                s = float((x[:3] - a) @ d)
+                var_s = float(d[:2] @ tr.P[:2, :2] @ d[:2]) + tf_var
+                h = float(np.clip(p.k_sigma * np.sqrt(var_s), p.min_window_m, p.max_window_m))
+                ss = s + np.linspace(-h, h, max(1, p.local_samples)) \
+                    if p.local_samples > 1 else np.array([s])
+                pos.append(a[None] + ss[:, None] * d[None])
+                yaws.append(np.full(len(ss), space.wall.euler[0]))
+            else:
+                pos.append(np.r_[x[:2], space.height if space.height else x[2]][None])
+                yaws.append(np.array([x[3]]))
+        if not pos:
+            return PoseArray.empty()
+        samples = PoseArray.from_euler(np.concatenate(pos), np.concatenate(yaws))
+        return samples[space.check(samples).ok] if not space.empty else samples
+
+    def _fuse_wall(self, wall, cam: Pose, stamp: float, index: int):
+        """The wall detection as a (yaw, rho) measurement, gated and fused."""
+        p = self.params
+        yaw = float(wall.yaw)
+        n = np.array([np.cos(yaw), np.sin(yaw)])
+        u = np.array([-n[1], n[0]])
+        rho = float(n @ wall.pose.xyz[:2])
+        rng = float(wall.distance)
+        sy = np.hypot(max(wall.yaw_sigma if np.isfinite(wall.yaw_sigma) else 0.0,
+                          p.wall_sigma_floor[0]), p.tf_sigma_rad)
+        sd = np.sqrt(max(wall.distance_sigma if np.isfinite(wall.distance_sigma) else 0.0,
+                         p.wall_sigma_floor[1]) ** 2 + p.tf_sigma_m ** 2
+                     + (rng * p.tf_sigma_rad) ** 2)
+        # rho = n(yaw) . c - distance: its yaw derivative is u . c
+        a = np.array([[1.0, 0.0], [float(u @ cam.xyz[:2]), -1.0]])
+        cov = a @ np.diag([sy ** 2, sd ** 2]) @ a.T
+        ext = None
+        if wall.extent_base is not None:
+            s_ends = np.asarray(wall.extent_base, float)[:, :2] @ u
+            ext = (float(s_ends.min()), float(s_ends.max()))
+        meas = Measurement(stamp, np.array([yaw, rho]), cov, cam.xyz[:2].copy(),
+                           _view_dir(cam), index, ext)
+        best, best_d = None, np.inf
+        for tr in self.map.walls():
+            d2 = tr.distance2(meas)
+            if d2 <= tr.params.gate ** 2 and d2 < best_d:
+                best, best_d = tr, d2
+        if best is None:
+            best = self.map.new_track("wall", "wall")
+        best.add(meas)
+        return best, (sy, sd)
+
+    def _measure_and_associate(self, d: "_Found", model, fr: "_FrameState", used: set):
+        """The detection as a measurement (its covariance from the image edges, the
+        wall and tf), associated by entity and gate with a track, or a new one."""
+        p = self.params
+        imf, entity, camera, cam = d.imf, d.entity, fr.camera, fr.cam
+        wall_pose_bound, wall_sig, wall_track = fr.wall_pose, fr.wall_sig, fr.wall_track
+        stamp, index = fr.stamp, fr.index
+        pc = d.pose_checked if d.pose_checked is not None else d.pose_base
+        z = float(pc.xyz[2]) if np.isfinite(pc.xyz[2]) else float(d.pose_base.xyz[2])
+        theta = np.r_[d.pose_base.xyz[:2], z, d.pose_base.euler[0]]
+        cov_info = edge_covariance(camera, cam, model, theta, imf.p1, imf.p2,
+                                   wall=wall_pose_bound)
+        height, tol = self._height(entity)
+        hold = not p.fuse_height and height is not None
+        if hold:
+            theta[2] = height            # as the detection reports it (see TrackerParams)
+        rng = float(np.linalg.norm(theta[:3] - cam.xyz))
+        tf_var = p.tf_sigma_m ** 2 + (rng * p.tf_sigma_rad) ** 2
+        cov4 = np.zeros((4, 4))
+        if wall_pose_bound is not None:
+            r = wall_pose_bound.rotation.as_matrix()
+            nrm, dd = r[:2, 0], r[:2, 1]
+            c = cov_info["cov"]
+            if c is not None:
+                # yaw is held to the wall's: the (s, z) covariance given the yaw, with
+                # a weak prior (5 cm) where the edges say nothing (parallel edges only)
+                sz = np.linalg.inv(cov_info["info"][:2, :2] + np.eye(2) / 0.05 ** 2)
+            else:
+                sz = np.diag([0.02 ** 2, 0.02 ** 2])
+            sy, sn = wall_sig if wall_sig is not None else (np.radians(1.0), 0.01)
+            cov4[:2, :2] = sz[0, 0] * np.outer(dd, dd) + sn ** 2 * np.outer(nrm, nrm)
+            cov4[:2, 2] = cov4[2, :2] = sz[0, 1] * dd
+            cov4[2, 2] = sz[1, 1]
+            cov4[3, 3] = sy ** 2
+        else:
+            c = cov_info["cov"]
+            if c is not None:
+                prior = np.diag(1.0 / np.square([0.05, 0.05, 0.05, np.radians(10.0)]))
+                cov4 = np.linalg.inv(cov_info["info"] + prior)
+            else:
+                cov4 = np.diag([0.02, 0.02, 0.02, np.radians(5)]) ** 2
+        cov4 = cov4 + np.diag([tf_var, tf_var, tf_var, p.tf_sigma_rad ** 2])
+        if hold:
+            # not measured: the ontology's tolerance, uncorrelated
+            cov4[2, :] = cov4[:, 2] = 0.0
+            cov4[2, 2] = (0.5 * tol) ** 2
+        cov4 = 0.5 * (cov4 + cov4.T)
+        if not np.all(np.isfinite(cov4)) or np.linalg.eigvalsh(cov4)[0] <= 0:
+            # the edges did not determine every component (parallel edges only): a
+            # weak measurement
+            cov4 = np.diag([0.02, 0.02, 0.02, np.radians(5.0)]) ** 2
+        meas = Measurement(stamp, theta, cov4, cam.xyz[:2].copy(), _view_dir(cam), index)
+        best, best_d = None, np.inf
+        for tr in self.map.objects(entity):
+            if tr.id in used:
+                continue
+            d2 = tr.distance2(meas)
+            if d2 <= tr.params.gate ** 2 and d2 < best_d:
+                best, best_d = tr, d2
+        if best is None:
+            best = self.map.new_track(entity, "object",
+                                      parent=wall_track.id if wall_track is not None else None)
+            best.wall_offset = float(model.thickness)
+        best.add(meas)
+        if best.parent is None or best.parent not in self.map.tracks:
+            self.map.adopt(best)
+        used.add(best.id)
+        return best, cov4
+
+    def _wall_record(self, track: Track, source: str, wall=None, extra=None) -> dict:
+        """The frame's wall: the detector's (its floor line in corners_px) or the
+        mapped one bound without detection (no corners)."""
+        pose = wall.pose if wall is not None else wall_pose(track)
+        corners = None if wall is None else wall.bottom_line_px
+        return detection_record("wall", pose, score=getattr(wall, "score", 1.0),
+                                corners_px=corners,
+                                n_features=int(getattr(wall, "n_points", 0)),
+                                frame=self.fixed_frame, track=track.id,
+                                extra={"status": track.status, "source": source,
+                                       **(extra or {})})
