@@ -41,7 +41,7 @@ import numpy as np
 from ..constraints import Ontology, build_pose_space
 from ..engine import SenseParams, prime, sense
 from ..engine._manifold import project_params, refine_on_edges_batch
-from ..engine._sense import _edge_scores
+from ..engine._coverage import outline_coverages as _edge_scores
 from ..detectors import detect_wall
 from ..errors import InputError
 from ..features import extract_oriented_edges, to_gray
