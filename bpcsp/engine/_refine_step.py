@@ -93,6 +93,7 @@ def refine_groups(primed: BackProjections, imf: OrientedEdges, fits: Fits, fp: F
                                  pose_c=cams[n], corners=corners_all[n],
                                  scored=(sc_all[n], sup_all[n], cov_all[n]))
             det.pose_checked = checks[n]
+            det.refine_rms_px = float(rms_ref[n])
             if p.refine:
                 refinements.append({"before": befores[n].to_dict(),
                                     "after": afters[n].to_dict(),

@@ -37,6 +37,9 @@ class Detection:
         Image features supporting the detection.
     backprojection : int
         Index of the back-projection the fit came from.
+    refine_rms_px : float
+        RMS point-to-line residual of the refinement at its optimum, pixels (NaN when
+        not refined): the image noise scale of the pose's covariance (streams).
     valid : bool
     reason : str
         Why it was rejected ('' when valid).
@@ -56,6 +59,7 @@ class Detection:
     fitted_px: np.ndarray
     support: np.ndarray
     backprojection: int
+    refine_rms_px: float = float("nan")
     valid: bool = True
     reason: str = ""
     pose_checked: Pose | None = None
