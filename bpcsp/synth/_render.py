@@ -124,6 +124,35 @@ def _plane_cull(prim, origin, PT=None, DT=None):
     return miss
 
 
+def _mark_occluded(prim, L, PT, sub, occ) -> None:
+    """Segments ``sub`` from the points ``PT`` to the light ``L`` that primitive ``prim``
+    blocks: set in ``occ`` (a polyhedron first culls segments by its planes)."""
+    if isinstance(prim, Polyhedron) and sub.size:
+        miss = _plane_cull(prim, L, PT=PT[:, sub])
+        if miss is not None:
+            sub = sub[~miss]
+    if sub.size == 0:
+        return
+    P = PT[:, sub]
+    tk, _ = _hit(prim, P, L[:, None] - P, seg=True)
+    occ[sub[np.isfinite(tk)]] = True
+
+
+def _closer_hits(prim, k, O, DT, sub, t, pid, face) -> None:
+    """Rays ``sub`` of ``DT`` against primitive ``k``: keep (t, pid, face) of the hits
+    closer than what they have (a polyhedron first culls rays by its planes)."""
+    if isinstance(prim, Polyhedron) and sub.size:
+        miss = _plane_cull(prim, O, DT=DT[:, sub])
+        if miss is not None:
+            sub = sub[~miss]
+    if sub.size == 0:
+        return
+    tk, fk = _hit(prim, O, DT[:, sub])
+    better = tk < t[sub]
+    s2 = sub[better]
+    t[s2], pid[s2], face[s2] = tk[better], k, fk[better]
+
+
 class _Geometry:
     """Primitives grouped under bounding spheres for culling."""
 
@@ -202,16 +231,7 @@ class _Geometry:
                 sub = idx
                 if len(members) > 1:
                     sub = idx[_cone_cull(DT[:, idx], None, O, prim.center, prim.radius)]
-                if isinstance(prim, Polyhedron) and sub.size:
-                    miss = _plane_cull(prim, O, DT=DT[:, sub])
-                    if miss is not None:
-                        sub = sub[~miss]
-                if sub.size == 0:
-                    continue
-                tk, fk = _hit(prim, O, DT[:, sub])
-                better = tk < t[sub]
-                s2 = sub[better]
-                t[s2], pid[s2], face[s2] = tk[better], k, fk[better]
+                _closer_hits(prim, k, O, DT, sub, t, pid, face)
 
     def occluded(self, PT, L, dist):
         """Segments from the points ``PT (3, M)`` (``dist`` from the light) to the light
@@ -262,15 +282,7 @@ class _Geometry:
                 ok = _cone_cull((P - L[:, None]) / dist[sub], dist[sub], L, prim.center,
                                 prim.radius)
                 sub = sub[ok]
-            if isinstance(prim, Polyhedron) and sub.size:
-                miss = _plane_cull(prim, L, PT=PT[:, sub])
-                if miss is not None:
-                    sub = sub[~miss]
-            if sub.size == 0:
-                continue
-            P = PT[:, sub]
-            tk, _ = _hit(prim, P, L[:, None] - P, seg=True)
-            occ[sub[np.isfinite(tk)]] = True
+            _mark_occluded(prim, L, PT, sub, occ)
             idx = idx[~occ[idx]]
 
 
@@ -334,15 +346,7 @@ class _RoomGeometry(_Geometry):
                         sub = cand[(cu >= ku.min()) & (cu <= ku.max()) & (cw >= kw.min())
                                    & (cw <= kw.max()) & (cz <= prim.hi[2])]
                 sub = sub[~occ[sub]]
-                if isinstance(prim, Polyhedron) and sub.size:
-                    miss = _plane_cull(prim, L, PT=PT[:, sub])
-                    if miss is not None:
-                        sub = sub[~miss]
-                if sub.size == 0:
-                    continue
-                P = PT[:, sub]
-                tk, _ = _hit(prim, P, L[:, None] - P, seg=True)
-                occ[sub[np.isfinite(tk)]] = True
+                _mark_occluded(prim, L, PT, sub, occ)
         return occ
 
     def _test(self, PT, L, idx, members, occ):
@@ -405,16 +409,7 @@ class _RoomGeometry(_Geometry):
                     if bk is not None:
                         sub = idx[(pu >= bk[0]) & (pu <= bk[1]) & (pv >= bk[2])
                                   & (pv <= bk[3])]
-                if isinstance(prim, Polyhedron) and sub.size:
-                    miss = _plane_cull(prim, O, DT=DT[:, sub])
-                    if miss is not None:
-                        sub = sub[~miss]
-                if sub.size == 0:
-                    continue
-                tk, fk = _hit(prim, O, DT[:, sub])
-                better = tk < t[sub]
-                s2 = sub[better]
-                t[s2], pid[s2], face[s2] = tk[better], k, fk[better]
+                _closer_hits(prim, k, O, DT, sub, t, pid, face)
 
 
 def _geometry(scene):

@@ -47,7 +47,7 @@ from ..model import ObjectModel
 from ._scene import (ALBEDO, CARD_THICKNESS, IN, LIGHTS, NOWALL_SCENARIOS, OUTLET_HEIGHT,
                      ROOM_SCENARIOS, SWITCH_ELEVATOR, SWITCH_HEIGHT, WALL_SCENARIOS, Polyhedron,
                      Scene, _box, _camera_link_offset, _card, _centre_arm,
-                     _check_seed, _model, _outlet_openings, _plate, _robot, _switch_openings,
+                     _model, _outlet_openings, _plate, _robot, _switch_openings, check_grid_args,
                      default_camera, image_rng)
 
 __all__ = ["make_room_scene", "plate_model", "DECOY_PLATES"]
@@ -278,14 +278,7 @@ def make_room_scene(scenario: str, angle_deg: float = 0.0, distance_m: float = 2
     docstring lists them); the parameters are those of :func:`._scene.make_scene`."""
     if scenario not in ROOM_SCENARIOS + WALL_SCENARIOS + NOWALL_SCENARIOS:
         raise InputError(f"unknown room scenario {scenario!r}", field="scenario")
-    seed = _check_seed(seed)
-    angle_deg, distance_m, repeat = float(angle_deg), float(distance_m), int(repeat)
-    if not (0.0 <= angle_deg < 90.0):
-        raise InputError(f"expected an angle in [0, 90) degrees, got {angle_deg:g}",
-                         field="angle_deg")
-    if not (0.3 <= distance_m <= 4.0):
-        raise InputError(f"expected a distance in [0.3, 4] m, got {distance_m:g}",
-                         field="distance_m")
+    seed, angle_deg, distance_m, repeat = check_grid_args(seed, angle_deg, distance_m, repeat)
     rng = rng if rng is not None else image_rng(seed, scenario, angle_deg, distance_m, repeat)
     camera = camera or default_camera()
     if scenario in NOWALL_SCENARIOS:

@@ -359,6 +359,20 @@ def image_rng(seed: int, scenario: str, angle_deg: float, distance_m: float,
     return np.random.default_rng(np.random.SeedSequence([int(seed), h]))
 
 
+def check_grid_args(seed, angle_deg, distance_m, repeat) -> tuple[int, float, float, int]:
+    """A scene's place on the protocol grid, checked: (seed, angle in [0, 90) degrees,
+    distance in [0.3, 4] m, repeat)."""
+    seed = _check_seed(seed)
+    angle_deg, distance_m, repeat = float(angle_deg), float(distance_m), int(repeat)
+    if not (0.0 <= angle_deg < 90.0):
+        raise InputError(f"expected an angle in [0, 90) degrees, got {angle_deg:g}",
+                         field="angle_deg")
+    if not (0.3 <= distance_m <= 4.0):
+        raise InputError(f"expected a distance in [0.3, 4] m, got {distance_m:g}",
+                         field="distance_m")
+    return seed, angle_deg, distance_m, repeat
+
+
 def _check_seed(seed) -> int:
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise InputError(f"expected a non-negative integer, got {seed!r}", field="seed")
@@ -602,14 +616,7 @@ def make_scene(scenario: str = "easy", angle_deg: float = 0.0, distance_m: float
     if scenario not in _CONFIGS:
         raise InputError(f"unknown scenario {scenario!r}; expected one of "
                          f"{', '.join(ALL_SCENARIOS)}", field="scenario")
-    seed = _check_seed(seed)
-    angle_deg, distance_m, repeat = float(angle_deg), float(distance_m), int(repeat)
-    if not (0.0 <= angle_deg < 90.0):
-        raise InputError(f"expected an angle in [0, 90) degrees, got {angle_deg:g}",
-                         field="angle_deg")
-    if not (0.3 <= distance_m <= 4.0):
-        raise InputError(f"expected a distance in [0.3, 4] m, got {distance_m:g}",
-                         field="distance_m")
+    seed, angle_deg, distance_m, repeat = check_grid_args(seed, angle_deg, distance_m, repeat)
     rng = rng if rng is not None else image_rng(seed, scenario, angle_deg, distance_m, repeat)
     camera = camera or default_camera()
     cfg = _CONFIGS[scenario]
