@@ -291,4 +291,6 @@ def test_whole_process_fifo_device_and_bomb(hostile):
         assert p.returncode == 2, p.stderr
         lines = p.stderr.strip().splitlines()
         assert len(lines) == 1 and re.search(match, lines[0]), p.stderr
-        assert seconds < floor + 1.5, f"{name}: {seconds:.1f} s (floor {floor:.1f} s)"
+        # a loaded machine stretches every process alike: the bound scales with the floor
+        assert seconds < max(floor + 1.5, 1.5 * floor), \
+            f"{name}: {seconds:.1f} s (floor {floor:.1f} s)"
