@@ -11,7 +11,9 @@ __all__ = ["register", "run"]
 def register(sub) -> None:
     e = sub.add_parser("experiment", help="reproduce the thesis experiment (tables 6.1-6.7)")
     e.add_argument("--quick", action="store_true", help="a tenth of the data set")
-    e.add_argument("--methods", default="priming,baseline")
+    e.add_argument("--methods", default="priming+wall,priming,baseline",
+                   help="comma-separated (default priming+wall,priming,baseline; "
+                        "priming+wall is detect's default)")
     e.add_argument("--out", default="runs/experiment")
     e.add_argument("--jobs", type=int, default=1)
     e.add_argument("--seed", type=int, default=0)

@@ -433,6 +433,11 @@ def to_markdown(tables: Mapping[str, Any]) -> str:
              "FP: at least one detection outside it, or a second one inside); errors are over the "
              "true positives; NA: no true positive; –: no image.")
     out += [note, ""]
+    if "priming+wall" in methods:
+        out += ["`priming+wall` is the default method of `bpcsp detect` and of `Detector` for "
+                "targets on a wall: the wall first, then the target on the line along it "
+                "(thesis chapter 7's hierarchical search), which pins the depth the unbound "
+                "search has to guess from the outline's size.", ""]
     known = tables.get("tables", {})
     for tid in list(_ORDER) + [k for k in known if k not in _ORDER]:
         if tid in known:
