@@ -26,7 +26,7 @@ def run(args) -> int:
     from ..search import search
 
     camera, pose = camera_from_args(args)
-    image = read_image(args.image, size=(camera.width, camera.height))
+    image = read_image(args.image, size=(camera.width, camera.height), gray=True)
     targets = [t.strip() for t in args.targets.split(",") if t.strip()]
     res = search(image, camera, pose, targets=targets, ontology=ontology_from_args(args),
                  fallback=args.fallback)

@@ -77,7 +77,8 @@ class BatchDetector:
             camera = self._camera(base_dir / line["camera_info"])
             t0 = time.perf_counter()
             # the header is checked against the camera's size before decoding
-            image = read_image(base_dir / line["image"], size=(camera.width, camera.height))
+            image = read_image(base_dir / line["image"], size=(camera.width, camera.height),
+                               gray=True)
             timing = {"read": (time.perf_counter() - t0) * 1e3}
             det = self.detector_for(base_dir / line["camera_info"], cam_in_base,
                                     line.get("target", "outlet"))
