@@ -21,7 +21,12 @@ from .._lifeline import die_with_parent
 from ..io import (ManifestError, check_manifest_line, output_line, parse_camera_pose,
                   read_camera_info, read_image, read_manifest)
 
-__all__ = ["BatchDetector", "read_manifest", "run_batch"]
+__all__ = ["BatchDetector", "read_manifest", "run_batch", "POSE_REUSE_M", "POSE_REUSE_QUAT"]
+
+#: Camera poses whose positions round alike at this step (metres) and whose quaternions
+#: round alike at POSE_REUSE_QUAT share one primed Detector (pose space, back-projections).
+POSE_REUSE_M = 1e-4
+POSE_REUSE_QUAT = 1e-5
 
 
 class BatchDetector:
@@ -55,8 +60,12 @@ class BatchDetector:
     def detector_for(self, camera_path: Path, camera_in_base: Pose, target: str) -> Detector:
         """The Detector of this camera, camera pose and target (primed once, reused by
         every line with the same ones)."""
-        key = (str(camera_path), tuple(np.round(camera_in_base.xyz, 9)),
-               tuple(np.round(camera_in_base.quat_xyzw, 9)), target)
+        # poses within POSE_REUSE_M / POSE_REUSE_QUAT of a primed one reuse it (a robot
+        # standing still, a batch from one tripod): at most 0.05 mm and 0.001 degrees
+        # away, far below the 2 cm / 2 degree accuracy scale
+        q = camera_in_base.quat_xyzw * np.sign(camera_in_base.quat_xyzw[3] or 1.0)
+        key = (str(camera_path), tuple(np.round(camera_in_base.xyz / POSE_REUSE_M).astype(int)),
+               tuple(np.round(q / POSE_REUSE_QUAT).astype(int)), target)
         det = self._detectors.get(key)
         if det is None:
             camera = self._camera(camera_path)
