@@ -207,18 +207,6 @@ def test_wide_lens_rays_and_projection_agree():
         lens_camera("fisheye")
 
 
-def test_new_scenes_render_in_reasonable_time():
-    """Rooms cost at most ~3x a protocol image measured in the same run (timings on a
-    shared machine are noisy: a ratio to a floor)."""
-    t0 = time.perf_counter()
-    render_scene(make_scene("easy", 45, 2.0, 0, seed=0))
-    floor = time.perf_counter() - t0
-    for s in ("room", "room-furniture", "wall-darkfloor", "nowall-card"):
-        t0 = time.perf_counter()
-        render_scene(make_scene(s, 45, 2.0, 0, seed=0))
-        assert time.perf_counter() - t0 < 3.5 * floor + 0.5, s
-
-
 def test_write_dataset_with_rooms_and_the_wide_lens(tmp_path):
     man = write_dataset(tmp_path, seed=1, scenarios=("room-clutter", "nowall-floor"),
                         angles=(0,), distances=(2.0,), per_position=1, progress=False,

@@ -6,8 +6,6 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from ..evaluate import bench_markdown, machine_info, run_bench, run_peers, run_scaling
-from ..evaluate._bench import _write_json
 
 __all__ = ["register", "run"]
 
@@ -40,6 +38,9 @@ def register(subparsers):
 def run(args) -> int:
     """Run ``bpcsp bench`` from an argparse Namespace (attributes as register;
     missing ones take their defaults). Prints the Markdown; returns 0."""
+    from ..evaluate import bench_markdown, machine_info, run_bench, run_peers, run_scaling
+    from ..evaluate._bench import _write_json
+
     g = lambda name, default=None: getattr(args, name, default)  # noqa: E731
     frames = g("frames", 12) or 12
     out_dir = Path(g("out", None) or "runs/bench")

@@ -1,16 +1,72 @@
-"""``bpcsp track``: walls and objects through a bag, a video or a stamped manifest."""
+"""``bpcsp track BAG|VIDEO|MANIFEST --out DIR``: walls and objects through a bag, a video
+or a stamped manifest; frames.jsonl, a fused map.json and an optional recording.
+
+User errors raise :class:`~bpcsp.errors.InputError`, which the CLI prints as one line,
+exit status 2.  The stream machinery is imported when the command runs, not when the
+command line is parsed.
+"""
 
 from __future__ import annotations
 
-from ..stream._cli import add_track_parser, cmd_track
+import json
+import sys
+
+from ..errors import InputError
 
 __all__ = ["register", "run"]
 
 
 def register(subparsers):
-    """Add ``track`` to an argparse subparsers object."""
-    return add_track_parser(subparsers)
+    t = subparsers.add_parser(
+        "track", help="track walls and objects through a ROS bag, a video or a stamped "
+                      "manifest; write frames.jsonl and a fused map.json")
+    t.add_argument("source", help="ROS 2 bag (directory, .mcap, .db3), ROS 1 .bag, video "
+                                  "file or JSONL manifest of stamped frames")
+    t.add_argument("--out", required=True, metavar="DIR")
+    t.add_argument("--targets", default="wall,outlet,light_switch",
+                   help="comma-separated: wall and ontology entities (default %(default)s)")
+    t.add_argument("--fixed-frame", default="odom",
+                   help="where the map lives: odom or map (default %(default)s)")
+    t.add_argument("--image-topic", metavar="TOPIC")
+    t.add_argument("--camera-info-topic", metavar="TOPIC")
+    t.add_argument("--camera", metavar="CAMERA_INFO.yaml",
+                   help="intrinsics of a video (or overriding a bag's camera_info)")
+    t.add_argument("--camera-pose", metavar="'x y z qx qy qz qw'",
+                   help="a fixed camera pose (video / manifest without poses)")
+    t.add_argument("--poses", metavar="POSES.jsonl", help="a video's stamped camera poses")
+    t.add_argument("--ontology", action="append", metavar="FILE.yaml",
+                   help="extra ontology file merged onto the bundled residential one")
+    t.add_argument("--record", metavar="OUT.mcap",
+                   help="write an MCAP recording for Foxglove / rerun (needs bpcsp[viz])")
+    t.add_argument("--progress", action="store_true", help="one line per frame on stderr")
+    t.set_defaults(func=run)
+    return t
+
+
+def _targets(text: str) -> tuple:
+    out = tuple(t.strip() for t in text.split(",") if t.strip())
+    if not out:
+        raise InputError("expected at least one target", field="--targets")
+    return out
 
 
 def run(args) -> int:
-    return cmd_track(args)
+    from ..constraints import Ontology
+    from ..io import open_source
+    from ..stream import run_track
+
+    targets = _targets(args.targets)
+    onto = Ontology.load("residential", *(args.ontology or []))
+    if args.fixed_frame in ("", None):
+        raise InputError("expected a frame name", field="--fixed-frame")
+    source = open_source(args.source, fixed_frame=args.fixed_frame,
+                         image_topic=args.image_topic,
+                         camera_info_topic=args.camera_info_topic,
+                         camera_info=args.camera, camera_pose=args.camera_pose,
+                         poses=args.poses)
+    for w in getattr(source, "warnings", ()):
+        print(f"bpcsp: warning: {w}", file=sys.stderr)
+    summary = run_track(source, args.out, targets, args.fixed_frame, record=args.record,
+                        progress=args.progress, ontology=onto)
+    print(json.dumps(summary))
+    return 0
