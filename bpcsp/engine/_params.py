@@ -114,7 +114,9 @@ class SenseParams:
         feature's boundary supported at least ``inner_structure_support``) is rejected
         with the count in its reason; a featureless face (a plate under tape, a blank
         plate) is undetermined and passes.  A model without inner features is not
-        affected.
+        affected.  Off by default: measured on the 600 protocol images it cost 1.2 points
+        of TP with the wall first (79.0% against 80.2%) and 1.8 without it, and on 24
+        room images it removed true covers (TP 21% against 29%) and no false positive.
     edges : EdgeParams
         Image feature extraction.
     """
@@ -148,7 +150,7 @@ class SenseParams:
     feature_roi: bool = True
     roi_margin_px: float = 24.0
     orientation_margin_deg: float = 5.0
-    inner_features: bool = True
+    inner_features: bool = False
     inner_structure_support: float = 0.5
     edges: EdgeParams = field(default_factory=EdgeParams)
 
