@@ -1,4 +1,5 @@
-"""The ``bpcsp`` command line: detect | search | synth | experiment | bench | show | track.
+"""The ``bpcsp`` command line: detect | search | synth | experiment | bench | show |
+measure-wall | track.
 
 One module per command, each with ``register(subparsers)`` and ``run(args)``.  User
 mistakes print one line ``bpcsp: error: ...`` and exit with status 2.
@@ -10,11 +11,11 @@ import argparse
 import sys
 
 from ..errors import BpcspError
-from . import bench, detect, experiment, search, show, synth, track
+from . import bench, detect, experiment, measure_wall, search, show, synth, track
 
 __all__ = ["main", "build_parser"]
 
-COMMANDS = (detect, search, synth, experiment, bench, show, track)
+COMMANDS = (detect, search, synth, experiment, bench, show, measure_wall, track)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -35,6 +36,9 @@ def main(argv=None) -> int:
     except (BpcspError, ValueError, OSError) as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         print(f"bpcsp: error: {msg}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print("bpcsp: error: out of memory", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # pragma: no cover
         return 130

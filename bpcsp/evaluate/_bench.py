@@ -38,6 +38,8 @@ from typing import Any
 import cv2
 import numpy as np
 
+from ..synth.protocol import THESIS_ANGLES_DEG, THESIS_DISTANCES_M, THESIS_SCENARIOS
+
 __all__ = ["run_bench", "bench_markdown", "run_scaling", "scaling_markdown", "run_peers",
            "peers_markdown", "add_bench_parser", "bench_main", "protocol_frames",
            "controlled_features", "floor_ms", "machine_info", "BENCH_STAGES", "BENCH_TARGETS",
@@ -62,6 +64,8 @@ BENCH_TARGETS: tuple[dict, ...] = (
     {"id": "prime-2000", "what": "prime() of 2000 poses", "max_ratio": 10.0},
     {"id": "end-to-end", "what": "detect --batch per image (read, prime, sense, refine, write)",
      "max_ratio": 10.0},
+    {"id": "wall", "what": "detect_wall per frame (the wall detector, gray frame in)",
+     "max_ratio": 3.0},
 )
 
 FLOOR_DEFINITION = ("cv2.cvtColor(BGR->gray) + GaussianBlur(sigma=EdgeParams.blur_sigma) + "
@@ -70,9 +74,7 @@ FLOOR_DEFINITION = ("cv2.cvtColor(BGR->gray) + GaussianBlur(sigma=EdgeParams.blu
                     "at the pipeline's low thresholds returns thousands of noise contours")
 
 #: Protocol cycle of the bench frames (thesis 5.3-5.4).
-_SCENARIOS = ("easy", "decoy", "low-contrast", "occlusion", "challenge")
-_ANGLES = (0, 45, 85)
-_DISTANCES = (1.5, 1.75, 2.0, 2.25)
+_SCENARIOS, _ANGLES, _DISTANCES = THESIS_SCENARIOS, THESIS_ANGLES_DEG, THESIS_DISTANCES_M
 
 #: What makes each stage cost what it does (from cProfile of this implementation);
 #: quoted in the note of a missed target next to the measured hot spots.
@@ -107,21 +109,26 @@ _STAGE_WHY = {
     "setup": ("a new camera pose builds a Detector: SceneGraph, the pose space and its convex "
               "domain (cvxpy) and the sampler"),
     "write": "json.dumps of the output line and the file write",
+    "wall": ("detect_wall: the band's blur + Sobel (one 3-channel image), candidate edges on "
+             "the band downscaled 2x, then numpy over (candidates x samples x offsets) "
+             "arrays: the batched bottom line search, the top-edge height vote per "
+             "verified hypothesis, the ridge points and the TLS fit of the best; per-call "
+             "numpy overhead at these sizes"),
 }
 
 #: Functions that start each stage inside sense() (for the per-stage hot spots).
 _STAGE_ROOTS = {
     "features": ("extract_oriented_edges", "to_gray"),
     "wave1": ("match_wave1",),
-    "pairing": ("_pair_fits", "_pairs"),
-    "wave2": ("match_fitted",),
-    "pose": ("solve_upright", "check", "_pnp_poses"),
-    "clustering": ("connected_components", "clusters_of"),
-    "refinement": ("refine_on_edges_batch", "_refine_with_mirror", "refine_on_edges",
-                   "_edge_scores", "_make_detection", "_best_of", "_nms"),
+    "pairing": ("pair_fits", "match_pairs"),
+    "wave2": ("wave2",),
+    "pose": ("fit_poses", "validate"),
+    "clustering": ("cluster_step",),
+    "refinement": ("refine_groups", "final_verdicts", "nms"),
     "prime": ("prime",),
     "setup": ("detector_for",),
     "read": ("read_image",),
+    "wall": ("detect_wall",),
 }
 
 
@@ -234,8 +241,9 @@ def protocol_frames(frames: int = 12, *, data_dir=None, seed: int = 0,
         except ImportError:  # pragma: no cover
             pass
     for i in it:
-        s, a, d = _SCENARIOS[i % 5], _ANGLES[i % 3], _DISTANCES[i % 4]
-        rep = i // 60
+        s = _SCENARIOS[i % len(_SCENARIOS)]
+        a, d = _ANGLES[i % len(_ANGLES)], _DISTANCES[i % len(_DISTANCES)]
+        rep = i // (len(_SCENARIOS) * len(_ANGLES) * len(_DISTANCES))
         manifest = write_dataset(out, seed=seed, scenarios=(s,), angles=(a,), distances=(d,),
                                  per_position=rep + 1, progress=False)
         text = manifest.read_text().splitlines()
@@ -490,7 +498,9 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
        has its own camera pose, so each primes), the line is written to a file.
     4. Ratios = median ms / median floor ms of the same run.
     """
+    from ..detectors import detect_wall
     from ..engine import prime, sense
+    from ..features import to_gray
     from ..search import BatchDetector
 
     sizes = [int(s) for s in sizes]
@@ -514,6 +524,9 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
                 primed[k, s] = prime(f.detector.target.model, f.camera, f.camera_in_base, smp)
         per = {(k, s): {"sense": [], "prime": [], "stages": [], "counts": []}
                for k in range(len(fr)) for s in sizes}
+        grays = [to_gray(f.image) for f in fr]
+        wall_ms: list[list] = [[] for _ in fr]
+        wall_found = [False] * len(fr)
         for rep in range(warmup + repeats):
             order = sizes[rep % len(sizes):] + sizes[:rep % len(sizes)]
             for k, f in enumerate(fr):
@@ -534,6 +547,15 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
                     rec["sense"].append((t2 - t1) * 1e3)
                     rec["stages"].append(dict(r.times_ms))
                     rec["counts"].append(dict(r.counts))
+                # the wall detector on the same frame, next to its own floor measurement
+                fl = floor_ms(f.image, edges)
+                t0 = time.perf_counter()
+                w = detect_wall(grays[k], f.camera, f.camera_in_base)
+                t1 = time.perf_counter()
+                if rep >= warmup:
+                    floors.append(fl)
+                    wall_ms[k].append((t1 - t0) * 1e3)
+                    wall_found[k] = bool(w)
         e2e = None
         if end_to_end:
             e2e_rows: list[list] = [[] for _ in fr]
@@ -598,6 +620,8 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
                 runner = BatchDetector("priming")
                 st = run_all(lambda k: runner.process(fr[k].line, base))
                 hot["end-to-end"] = {"stats": st, "calls": n_fr}
+            st = run_all(lambda k: detect_wall(grays[k], fr[k].camera, fr[k].camera_in_base))
+            hot["wall"] = {"stats": st, "calls": n_fr}
     floor_med = _median(floors)
     result: dict[str, Any] = {
         "schema": "bpcsp-bench/1",
@@ -653,6 +677,10 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
             "counts": {key: _median(v) for key, v in counts_all.items()},
         })
     result["sizes"] = size_rows
+    wall_med = _median([_median(v) for v in wall_ms if v])
+    result["wall"] = {"what": "detect_wall(gray, camera, camera_in_base) per frame",
+                      "median_ms": wall_med, "ratio": _ratio(wall_med, floor_med),
+                      "found": int(sum(wall_found)), "frames": len(fr)}
     if e2e is not None:
         comp = {}
         for key in ("total", "read", "setup", "prime", "sense", "write"):
@@ -740,6 +768,10 @@ def _targets(result: dict) -> list:
                 measured = r["prime"]["ratio"]
                 parts = {"prime": r["prime"]}
                 hk = hot.get("prime-2000")
+        elif t["id"] == "wall" and "wall" in result:
+            measured = result["wall"]["ratio"]
+            parts = {"wall": result["wall"]}
+            hk = hot.get("wall")
         elif t["id"] == "end-to-end" and "end_to_end" in result:
             c = result["end_to_end"]["components"]
             measured = c["total"]["ratio"]
@@ -831,6 +863,14 @@ def bench_markdown(result: dict) -> str:
             f"{v['label']} {_fmt(v['ratio'], '.1f')}" for v in e["stages"].values()))
         if e.get("errors"):
             out.append(f"errors: {e['errors']}")
+    if result.get("wall"):
+        w = result["wall"]
+        out.append("")
+        out.append("## wall detector, per frame, x floor")
+        out.append("")
+        out.append(f"`{w['what']}`: {_fmt(w['ratio'], '.1f')}x "
+                   f"({_fmt(w['median_ms'], '.1f')} ms), a wall found on {w['found']} of "
+                   f"{w['frames']} frames")
     if result.get("targets"):
         out.append("")
         out.append("## Targets (single process, one core)")

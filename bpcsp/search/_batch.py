@@ -17,8 +17,9 @@ from ..constraints import load_ontology
 from ..detectors import BATCH_METHODS, Detector
 from ..errors import BpcspError, InputError
 from ..geometry import Camera, Pose
-from ..io import output_line, parse_camera_pose, read_camera_info, read_image
-from ._hierarchical import search
+from .._lifeline import die_with_parent
+from ..io import (ManifestError, check_manifest_line, output_line, parse_camera_pose,
+                  read_camera_info, read_image, read_manifest)
 
 __all__ = ["BatchDetector", "read_manifest", "run_batch"]
 
@@ -30,9 +31,10 @@ class BatchDetector:
     ``"error"`` field instead of raising.
     """
 
-    def __init__(self, method: str = "priming", *, params=None, samples_fn=None,
+    def __init__(self, method: str | None = None, *, params=None, samples_fn=None,
                  fraction: float = 0.5, ontology=None, fallback: str = "no-wall"):
-        if method not in BATCH_METHODS:
+        # None: each target's default method (bpcsp.detectors.default_method)
+        if method is not None and method not in BATCH_METHODS:
             raise InputError(f"unknown method {method!r}; expected one of "
                              f"{', '.join(BATCH_METHODS)}", field="method")
         self.method = method
@@ -40,7 +42,7 @@ class BatchDetector:
         self.samples_fn = samples_fn
         self.fraction = fraction
         self.ontology = ontology
-        self.fallback = fallback          # priming+wall: see bpcsp.search.search
+        self.fallback = fallback          # priming+wall: see bpcsp.detectors.Detector
         self._cameras: dict[str, Camera] = {}
         self._detectors: dict[tuple, Detector] = {}
 
@@ -51,6 +53,8 @@ class BatchDetector:
         return self._cameras[key]
 
     def detector_for(self, camera_path: Path, camera_in_base: Pose, target: str) -> Detector:
+        """The Detector of this camera, camera pose and target (primed once, reused by
+        every line with the same ones)."""
         key = (str(camera_path), tuple(np.round(camera_in_base.xyz, 9)),
                tuple(np.round(camera_in_base.quat_xyzw, 9)), target)
         det = self._detectors.get(key)
@@ -59,74 +63,70 @@ class BatchDetector:
             samples = self.samples_fn(camera, camera_in_base, target) if self.samples_fn else None
             det = Detector(target, camera, camera_in_base, method=self.method,
                            params=self.params, samples=samples, fraction=self.fraction,
-                           ontology=self.ontology)
+                           ontology=self.ontology, fallback=self.fallback)
             self._detectors[key] = det
         return det
 
     def process(self, line: dict, base_dir: Path | str = ".") -> dict:
         base_dir = Path(base_dir)
         name = line.get("image") if isinstance(line, dict) else None
+        name = name if isinstance(name, str) else None
         try:
-            if not isinstance(line, dict):
-                raise InputError("expected a JSON object", field="manifest line")
-            for k in ("image", "camera_info", "camera_pose"):
-                if k not in line:
-                    raise InputError("missing key", field=k)
-            t0 = time.perf_counter()
-            image = read_image(base_dir / line["image"])
-            t_read = (time.perf_counter() - t0) * 1e3
+            check_manifest_line(line)
             cam_in_base = parse_camera_pose(line["camera_pose"])
-            target = line.get("target", "outlet")
-            if self.method == "priming+wall":
-                return self._search(name, image, base_dir / line["camera_info"], cam_in_base,
-                                    target, t_read)
-            det = self.detector_for(base_dir / line["camera_info"], cam_in_base, target)
-            t1 = time.perf_counter()
-            primed_now = det.primed is None and det.method == "priming"
-            if primed_now:
-                det.prime()
-            t_prime = (time.perf_counter() - t1) * 1e3 if primed_now else 0.0
+            camera = self._camera(base_dir / line["camera_info"])
+            t0 = time.perf_counter()
+            # the header is checked against the camera's size before decoding
+            image = read_image(base_dir / line["image"], size=(camera.width, camera.height))
+            timing = {"read": (time.perf_counter() - t0) * 1e3}
+            det = self.detector_for(base_dir / line["camera_info"], cam_in_base,
+                                    line.get("target", "outlet"))
+            if det.method in ("priming", "priming-thesis"):
+                t1 = time.perf_counter()
+                primed_now = det.primed is None and det.method == "priming"
+                if primed_now:
+                    det.prime()
+                timing["prime"] = (time.perf_counter() - t1) * 1e3 if primed_now else 0.0
             result = det.detect(image)
-            rec = output_line(name, result, timing={"read": t_read, "prime": t_prime})
-            if det.primed is not None:
+            rec = output_line(name, result, timing=timing)
+            if det.method == "priming+wall":
+                rec["backprojections"] = int(result.counts.get("backprojections", 0)
+                                             + result.counts.get("backprojections_on_wall", 0)
+                                             * bool(result.counts.get("fallback")))
+            elif det.primed is not None:
                 rec["backprojections"] = len(det.primed)
             return rec
         except (BpcspError, ValueError, OSError) as exc:
             return {"image": name, "error": str(exc)}
-
-
-    def _search(self, name, image, camera_path, cam_in_base, target, t_read):
-
-        camera = self._camera(camera_path)
-        res = search(image, camera, cam_in_base, targets=("wall", target), params=self.params,
-                     fraction=self.fraction, ontology=self.ontology, fallback=self.fallback)
-        result = res.results[target]
-        timing = {"read": t_read, "wall": res.times_ms.get("wall", 0.0),
-                  "prime": res.times_ms.get(target, 0.0) - sum(result.times_ms.values())}
-        rec = res.output_line(name, target, timing=timing)
-        rec["backprojections"] = res.backprojections[target]
-        return rec
-
-
-def read_manifest(path) -> list:
-    """Lines of a manifest JSONL file; a line that is not JSON becomes an error marker."""
-    out = []
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise InputError(f"cannot read manifest ({exc.strerror})", source=str(path)) from exc
-    for n, raw in enumerate(text.splitlines(), 1):
-        if not raw.strip():
-            continue
-        try:
-            out.append(json.loads(raw))
-        except json.JSONDecodeError as exc:
-            out.append({"_error": f"{path}:{n}: not valid JSON ({exc.msg})"})
-    return out
+        except MemoryError:
+            return {"image": name, "error": "out of memory"}
+        except Exception as exc:          # a bug must not lose the batch: record it, go on
+            return {"image": name, "error": f"internal error ({type(exc).__name__}: "
+                                            f"{str(exc).splitlines()[0] if str(exc) else ''})"}
 
 
 _WORKER_DETECTORS: dict = {}
+
+
+def _run_line(det: "BatchDetector", line, base_dir: Path, timing: bool) -> dict:
+    if isinstance(line, ManifestError):
+        rec = dict(line)
+    elif isinstance(line, dict) and "_error" in line:          # older callers' marker
+        rec = {"image": line.get("image"), "error": line["_error"]}
+    else:
+        rec = det.process(line, base_dir)
+    if not timing:
+        rec.pop("timing_ms", None)
+    return rec
+
+
+def _worker_detector(method: str, ontology: tuple, fallback: str) -> "BatchDetector":
+    det = _WORKER_DETECTORS.get((method, ontology, fallback))
+    if det is None:
+        det = _WORKER_DETECTORS[(method, ontology, fallback)] = BatchDetector(
+            method=method, ontology=load_ontology("residential", *ontology) if ontology
+            else None, fallback=fallback)
+    return det
 
 
 def _process_chunk(method: str, base_dir: str, lines: list, timing: bool,
@@ -135,34 +135,38 @@ def _process_chunk(method: str, base_dir: str, lines: list, timing: bool,
     import cv2
 
     cv2.setNumThreads(1)      # one process per core: OpenCV threads would only compete
-    det = _WORKER_DETECTORS.get((method, ontology, fallback))
-    if det is None:
-        det = _WORKER_DETECTORS[(method, ontology, fallback)] = BatchDetector(
-            method=method, ontology=load_ontology("residential", *ontology) if ontology
-            else None, fallback=fallback)
-    out = []
+    det = _worker_detector(method, ontology, fallback)
+    return [_run_line(det, line, Path(base_dir), timing) for line in lines]
+
+
+def _chunks(lines, size: int):
+    buf = []
     for line in lines:
-        rec = ({"image": None, "error": line["_error"]} if "_error" in line
-               else det.process(line, Path(base_dir)))
-        if not timing:
-            rec.pop("timing_ms", None)
-        out.append(rec)
-    return out
+        buf.append(line)
+        if len(buf) >= size:
+            yield buf
+            buf = []
+    if buf:
+        yield buf
 
 
-def run_batch(lines: list, base_dir, *, method: str = "priming", jobs: int = 1,
-              scheduler: str | None = None, chunk: int = 8, timing: bool = True,
+def run_batch(lines, base_dir, *, method: str | None = None, jobs: int = 1,
+              scheduler: str | None = None, chunk: int = 1, timing: bool = True,
               ontology: tuple = (), fallback: str = "no-wall"):
     """Process manifest lines in order, yielding one output record per line.
 
-    ``jobs > 1`` runs chunks on a local process pool; ``scheduler`` ("tcp://host:port"
-    or a ``dask.distributed.Client``) runs them on a Dask cluster.  Results come back
-    in manifest order and equal a single process's (timing aside; ``timing=False``
-    drops ``timing_ms`` for byte-identical files).
+    ``lines`` is any iterable (read lazily: a few chunks ahead of the output).
+    ``jobs > 1`` runs chunks of ``chunk`` lines on a local process pool whose workers
+    die with this process; ``scheduler`` ("tcp://host:port" or a
+    ``dask.distributed.Client``) runs them on a Dask cluster.  Results come back in
+    manifest order, each as soon as it and all before it are done, and equal a single
+    process's (timing aside; ``timing=False`` drops ``timing_ms`` for byte-identical
+    files).  Closing the generator stops the workers.
     """
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise InputError(f"expected a positive integer, got {jobs!r}", field="jobs")
-    chunks = [lines[i:i + chunk] for i in range(0, len(lines), chunk)]
+    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+        raise InputError(f"expected a positive integer, got {chunk!r}", field="chunk")
     base = str(Path(base_dir))
     if scheduler is not None:
         try:
@@ -170,6 +174,7 @@ def run_batch(lines: list, base_dir, *, method: str = "priming", jobs: int = 1,
         except ImportError as exc:
             raise InputError("--scheduler needs dask.distributed: pip install "
                              "'bpcsp[dask]'", field="scheduler") from exc
+        chunks = list(_chunks(lines, chunk))
         client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
         try:
             futures = client.map(_process_chunk, [method] * len(chunks), [base] * len(chunks),
@@ -182,14 +187,36 @@ def run_batch(lines: list, base_dir, *, method: str = "priming", jobs: int = 1,
                 client.close()
         return
     if jobs == 1:
-        for c in chunks:
-            yield from _process_chunk(method, base, c, timing, ontology, fallback)
+        import cv2
+
+        cv2.setNumThreads(1)              # as in a worker: the same numbers either way
+        det = None
+        for line in lines:                 # one line at a time: each record as it is done
+            if det is None:
+                det = _worker_detector(method, ontology, fallback)
+            yield _run_line(det, line, Path(base), timing)
         return
+    import collections
     import concurrent.futures as cf
     import multiprocessing
+    import os
 
-    with cf.ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-        for recs in pool.map(_process_chunk, [method] * len(chunks), [base] * len(chunks),
-                             chunks, [timing] * len(chunks), [ontology] * len(chunks),
-                             [fallback] * len(chunks)):
-            yield from recs
+    pool = cf.ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn"),
+                                  initializer=die_with_parent, initargs=(os.getpid(),))
+    pending: collections.deque = collections.deque()
+    try:
+        it = _chunks(lines, chunk)
+        for c in it:
+            pending.append(pool.submit(_process_chunk, method, base, c, timing, ontology,
+                                       fallback))
+            if len(pending) >= 2 * jobs:   # a bounded window: the manifest is read lazily
+                yield from pending.popleft().result()
+        while pending:
+            yield from pending.popleft().result()
+    finally:
+        if pending:                        # stopped early (closed, SIGTERM, an error)
+            for f in pending:
+                f.cancel()
+            for p in list(getattr(pool, "_processes", {}).values()):
+                p.kill()
+        pool.shutdown(wait=True, cancel_futures=True)

@@ -41,7 +41,7 @@ import numpy as np
 from ..constraints import Ontology, build_pose_space
 from ..engine import SenseParams, prime, sense
 from ..engine._manifold import project_params, refine_on_edges_batch
-from ..engine._sense import _edge_scores
+from ..engine._coverage import outline_coverages as _edge_scores
 from ..detectors import detect_wall
 from ..errors import InputError
 from ..features import extract_oriented_edges, to_gray
@@ -207,7 +207,7 @@ class _Found:
     def of(cls, d, imf, source):
         return cls(d.entity, d.pose_base, d.pose_checked if d.pose_checked is not None
                    else d.pose_base, float(d.score), np.asarray(d.corners_px, float),
-                   d.n_features, imf, source, float(d.refine_rms_px))
+                   d.n_features, imf, source, float(getattr(d, "refine_rms_px", np.nan)))
 
     def to_dict(self, frame: str, *, track=None, parent=None, covariance=None,
                 extra=None) -> dict:

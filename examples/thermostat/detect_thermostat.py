@@ -13,7 +13,7 @@ prints the pose error against the ground truth and what became of the decoy.
 
 Run::
 
-    PYTHONPATH=. python examples/thermostat/detect_thermostat.py [--draw OUT_DIR]
+    PYTHONPATH=. python examples/thermostat/detect_thermostat.py [--draw OUT_DIR] [--scenes N]
 
 A copy far below the pose space (``--decoy-height "30 in"``) is never primed: the
 sampler only places back-projections 56-64 in above the floor, so nothing is fitted to
@@ -98,7 +98,10 @@ def detect(image, gt: dict, ontology: Ontology | None = None) -> Outcome:
     t0 = time.perf_counter()
     onto = ontology or load_ontology()
     camera_in_base = parse_camera_pose(gt["camera_pose"])
-    det = Detector(TARGET, default_camera(), camera_in_base, ontology=onto)
+    # the raised camera looks at 60 in: the prop wall's foot is often below the image
+    # while the room's far wall is in view, so a target not found on the wall seen is
+    # also searched on its unbound pose space
+    det = Detector(TARGET, default_camera(), camera_in_base, ontology=onto, fallback="always")
     res = det.detect(image)
     truth = next(o for o in gt["objects"] if o["entity"] == TARGET)
     decoy = next((d for d in gt["decoys"] if d.get("entity") == TARGET), None)
@@ -163,6 +166,8 @@ def main(argv=None) -> int:
                     help="height of the wrong-height copy, e.g. '50 in' or '30 in'; "
                          "'none' for no decoy")
     ap.add_argument("--draw", type=Path, help="folder for the images and annotated results")
+    ap.add_argument("--scenes", type=int, default=len(SCENES),
+                    help=f"render the first N of the {len(SCENES)} scenes")
     args = ap.parse_args(argv)
     decoy_h = None if args.decoy_height.lower() == "none" else args.decoy_height
     onto = load_ontology()
@@ -171,7 +176,7 @@ def main(argv=None) -> int:
           + ", ".join(str(r) for r in kind.relations))
     t_all = time.perf_counter()
     errors, ok = [], True
-    for angle, dist, rep in SCENES:
+    for angle, dist, rep in SCENES[:max(args.scenes, 1)]:
         image, gt = render(angle, dist, rep, seed=args.seed, decoy_height=decoy_h)
         out = detect(image, gt, onto)
         name = f"a{angle:02d}_d{dist:.2f}_r{rep}"
