@@ -82,7 +82,8 @@ def test_subpixel_offset_of_a_straight_step(offset, angle, contrast, sign):
 def test_noise_model_and_false_alarms_on_pure_noise():
     """On white noise the MAD sigma matches the filter's theoretical gradient noise
     (within 5 %), and random predicted edges are supported at the rate the noise model
-    gives: below 1.5 % of the samples with a known polarity, 3 % with either."""
+    gives (3 sigma, about 3 independent taps per profile: 0.4 %): below 0.6 % of the
+    samples with a known polarity, 1 % with either."""
     rng = np.random.default_rng(7)
     noise = 4.0
     img = np.clip(128 + rng.normal(0, noise, (480, 640)), 0, 255).astype(np.float32) / 255
@@ -100,8 +101,8 @@ def test_noise_model_and_false_alarms_on_pure_noise():
     p2 = p1 + 20 * np.stack([np.cos(ang), np.sin(ang)], 1)
     known = sense_edges(grad, p1, p2, polarity=rng.choice([-1, 1], m))
     either = sense_edges(grad, p1, p2, polarity=0)
-    assert known.supported.mean() < 0.015, known.supported.mean()
-    assert either.supported.mean() < 0.03, either.supported.mean()
+    assert known.supported.mean() < 0.006, known.supported.mean()
+    assert either.supported.mean() < 0.01, either.supported.mean()
     assert np.all(known.support < 0.35)                # no random edge looks half-there
 
 
@@ -162,8 +163,9 @@ def test_rendered_true_pose_high_support_shift_drops(scenario, angle):
     """Rendered covers (bevel, shadow, JPEG): at the true pose the outline is supported
     (>= 0.8; with tape >= 0.5), the vertical edges are found within 1 px and the
     others within 2 px (the plate's band: its cast shadow moves the strongest response
-    at the bottom edge 1.2-1.6 px below the model's outline at the wall); 3 px off along the wall, support drops by
-    more than 0.3 and the vertical edges report the shift within 1 px."""
+    at the bottom edge 1.2-1.6 px below the model's outline at the wall); 3 px to the
+    side, support drops by more than 0.3 and the vertical edges report the shift
+    within 1 px."""
     for seed in range(3):
         scene, gray, cib, pose = _render(scenario, angle, (1.5, 1.75, 2.0)[seed], seed)
         grad = FrameGradient.from_gray(gray)
@@ -233,3 +235,24 @@ def test_edge_on_low_contrast_long_edges_found_top_down_where_canny_misses():
             bottom[seed, j] = _canny_coverage(edges, p1[me == k][0], p2[me == k][0]) >= 0.5
     assert np.all(top.sum(0) >= 7), top
     assert top.sum() > bottom.sum(), (top.sum(), bottom.sum())
+
+
+def test_translation_recovers_a_shift_of_the_prediction():
+    """Predicted 2.2 px right and 1.4 px up of an exactly drawn plate: the per-owner
+    least-squares translation moves it back within 0.3 px; an unshifted second owner
+    in the same call gets ~0."""
+    cam, cib = thesis_camera(), camera_pose()
+    gt = outlet_pose(1.2, 25, cib)
+    img = draw_quads(cam, cib, [(gt, (3 * INCH, 4.75 * INCH), 90)], background=170,
+                     noise=2.0, seed=5)
+    uv, p1, p2, owner = _predicted(cam, cib, gt)
+    shift = np.array([2.2, -1.4])
+    q1 = np.concatenate([p1 + shift, p1])
+    q2 = np.concatenate([p2 + shift, p2])
+    own = np.concatenate([owner, owner + 1])
+    pol = polarity_towards(q1, q2, uv.mean(0) + np.repeat([shift, [0, 0]], len(p1), 0), -1)
+    res = sense_edges(FrameGradient.from_gray(img), q1, q2, owner=own, polarity=pol)
+    t, _, n = res.translation()
+    np.testing.assert_allclose(t[0], -shift, atol=0.3)
+    np.testing.assert_allclose(t[1], [0, 0], atol=0.3)
+    assert n.min() > 20

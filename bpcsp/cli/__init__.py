@@ -1,5 +1,5 @@
-"""The ``bpcsp`` command line: detect | search | synth | experiment | bench | show |
-measure-wall | track.
+"""The ``bpcsp`` command line: detect | search | track | synth | experiment | bench | show |
+measure-wall.
 
 One module per command, each with ``register(subparsers)`` and ``run(args)``.  User
 mistakes print one line ``bpcsp: error: ...`` and exit with status 2.
@@ -15,7 +15,7 @@ from . import bench, detect, experiment, measure_wall, search, show, synth, trac
 
 __all__ = ["main", "build_parser"]
 
-COMMANDS = (detect, search, synth, experiment, bench, show, measure_wall, track)
+COMMANDS = (detect, search, track, synth, experiment, bench, show, measure_wall)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -31,6 +31,10 @@ def run(args) -> int:
     from ._draw import draw_backprojections
 
     camera, pose = camera_from_args(args)
+    if args.image:
+        from ..io import read_image
+
+        read_image(args.image, size=(camera.width, camera.height))   # checked before decoding
     image = cv2.imread(args.image) if args.image else None
     if args.image and image is None:
         raise BpcspError(f"{args.image}: cannot read image")

@@ -62,6 +62,24 @@ Wall frame (DESIGN.md §2)
     distance of the plane from the camera), e.g. with
     :func:`bpcsp.evaluate._wall_measure.wall_errors`.
 
+API (for the hierarchical search)
+    ``detect_wall(image, camera, camera_in_base, *, params=None) -> WallResult``: the
+    best hypothesis, refined, truthy with ``pose`` (the wall frame in base_link),
+    ``confidence`` in [0, 1], ``reason`` / ``accepted_because`` ("boundary only",
+    "boundary + baseboard"), ``alternatives`` (the other :class:`WallHypothesis`, best
+    first; ``hypotheses`` = the result's own + the alternatives), ``distance``,
+    ``baseboard_height`` (NaN without a top edge), sigmas and the measured lines; falsy
+    with the ``reason`` when there is no wall.
+    ``detect_walls(...) -> list[WallHypothesis]``: the same ranking without the
+    refinement ([] when there is no wall).  Each hypothesis has ``pose``,
+    ``distance``, ``confidence``, ``quality``, ``evidence`` (the ranking key),
+    ``reason`` and the evidence ``terms``.
+    A search binds ``result.pose`` when ``result.confidence`` is high (on the
+    protocol, walls with a found baseboard score 0.8–1.0, walls from the boundary
+    alone 0.3–0.75, and two comparable walls in view halve it), tries the
+    alternatives next, and falls back to the unbound pose space when no hypothesis is
+    clearly best.
+
 ``bpcsp measure-wall DIR`` (implemented in
 :mod:`bpcsp.evaluate._wall_measure`) runs the detector on a data set written by
 :func:`bpcsp.synth.write_dataset` and prints the fraction of images (with the boundary
@@ -116,6 +134,10 @@ class WallParams:
         down-weighted with one.
     max_hypotheses : int
         Wall hypotheses scored and returned, best first (4).
+    min_run_boundary_only_m : float
+        A wall accepted on its boundary alone (no top edge) needs a seen extent this
+        long on the floor (1.0 m): a card or a rug on the floor, a plank's edge, are
+        shorter.
     max_range : float
         Floor points farther than this from the camera (horizontally) are ignored (6 m):
         beyond it a pixel spans several centimetres of floor.
@@ -202,6 +224,7 @@ class WallParams:
     candidate_scale: float = 0.5
     max_texture_ratio: float = 0.8
     max_hypotheses: int = 4
+    min_run_boundary_only_m: float = 1.0
     max_range: float = 6.0
     min_distance: float = 0.05
     min_edge_px: float = 15.0
@@ -1261,8 +1284,10 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float):
             else _texture_ratio(view, band, c["phi"], c["rho"], b["s0"], b["s1"],
                                 float("nan"), p)
         floor_above = c["textured_floor"] and c["texture_ratio"] >= p.max_texture_ratio
-        if t is None and floor_above:
-            continue        # floor texture on both sides: a seam, a card's edge, a shadow
+        if t is None and (floor_above or abs(b["s1"] - b["s0"]) < p.min_run_boundary_only_m):
+            # floor texture on both sides (a seam, a card's edge, a shadow), or too short
+            # a run to tell a wall's foot from a card's or a plank's edge on the floor
+            continue
         _score(c, p)
         scored.append(c)
     scored.sort(key=lambda c: -c["evidence"])

@@ -1,9 +1,9 @@
 """Streams and the scene map (DESIGN.md §9): a Tracker that primes each frame with
-what earlier frames found, robust fusion into tracks, the map in the fixed frame, and
-the MCAP recording.
+what earlier frames found, robust fusion into tracks, the map in the fixed frame, and the
+MCAP recording.
 
-Single frames know nothing of it; the Tracker owns no I/O (:func:`run_track` writes the
-outputs).
+Single frames know nothing of it; it owns no I/O except :func:`run_track`'s outputs and
+the :class:`Recorder`.
 """
 
 from ._covariance import covariance_6x6, edge_covariance

@@ -46,7 +46,7 @@ from ..geometry import Camera, Pose
 from ..model import ObjectModel
 from ._scene import (ALBEDO, CARD_THICKNESS, IN, LIGHTS, NOWALL_SCENARIOS, OUTLET_HEIGHT,
                      ROOM_SCENARIOS, SWITCH_ELEVATOR, SWITCH_HEIGHT, WALL_SCENARIOS, Polyhedron,
-                     Scene, _aim_arm, _box, _camera_link_offset, _card, _centre_arm,
+                     Scene, _box, _camera_link_offset, _card, _centre_arm,
                      _check_seed, _model, _outlet_openings, _plate, _robot, _switch_openings,
                      default_camera, image_rng)
 
@@ -99,7 +99,9 @@ WOODS = np.array([[0.42, 0.27, 0.14], [0.55, 0.40, 0.24], [0.30, 0.18, 0.10],
                   [0.62, 0.50, 0.34], [0.20, 0.13, 0.08], [0.48, 0.42, 0.36]])
 LIGHT_FLOORS = np.array([[0.66, 0.55, 0.40], [0.62, 0.60, 0.56], [0.70, 0.62, 0.50]])
 DARK_FLOORS = np.array([[0.08, 0.06, 0.05], [0.10, 0.09, 0.09], [0.12, 0.08, 0.06]])
-COVERS = {"green": ALBEDO["green"], "white": np.array([0.80, 0.80, 0.78]),
+#: Covers in rooms: the protocol's green and ivory, and a white plastic a little brighter
+#: and bluer than white paint (the protocol's "white" matches its wall within 2 %).
+COVERS = {"green": ALBEDO["green"], "white": np.array([0.86, 0.86, 0.86]),
           "ivory": ALBEDO["ivory"]}
 BOX_COLOURS = np.array([[0.45, 0.33, 0.20], [0.50, 0.38, 0.24], [0.07, 0.07, 0.08],
                         [0.78, 0.78, 0.76], [0.20, 0.26, 0.40], [0.55, 0.10, 0.08]])
@@ -204,13 +206,14 @@ def _render_params(rng, *, effects):
              noise_seed=int(rng.integers(0, 2**63 - 1)),
              supersample=2, ambient=0.10, vignetting=0.18, gamma=2.2)
     if effects:
-        r["noise_sigma"] = float(rng.uniform(3.5, 8.0))
+        r["noise_sigma"] = float(rng.uniform(3.5, 7.0))
         r["jpeg_quality"] = int(rng.integers(78, 96))
         r["light_colour"] = [float(v) for v in _pick(rng, CASTS)]
         r["exposure_scale"] = float(np.exp(rng.uniform(np.log(0.6), np.log(1.5))))
-        r["ambient"] = float(rng.uniform(0.06, 0.16))
-        if rng.random() < 0.45:
-            r["motion_blur_px"] = float(rng.uniform(2.0, 7.0))
+        # a room's walls bounce light into every shadow: far more fill than the prop's
+        r["ambient"] = float(rng.uniform(0.30, 0.55))
+        if rng.random() < 0.3:
+            r["motion_blur_px"] = float(rng.uniform(1.5, 5.0))
             r["motion_blur_deg"] = float(rng.uniform(0.0, 180.0))
     return r
 
@@ -549,22 +552,23 @@ def _wall_scene(scenario, angle_deg, distance_m, repeat, seed, rng, camera, jitt
     if feats["occluder"]:
         chair_alb = furniture_alb
         for _ in range(30):
-            lam = rng.uniform(0.12, 0.45)
+            lam = rng.uniform(0.08, 0.3)
             P = np.array([t_out, 0.0, OUTLET_HEIGHT])
             Q = P + lam * (C - P)
             sight = (C - P)[:2] / np.linalg.norm((C - P)[:2])
             perp = np.array([-sight[1], sight[0]])
-            shift = rng.uniform(-0.8, 0.8) * outlet_model.size[1] / 2 * (1 - lam)
+            shift = rng.choice([-1, 1]) * rng.uniform(0.45, 1.0) * outlet_model.size[1] / 2 \
+                * (1 - lam)
             leg_xy = Q[:2] + shift * perp
             phi = rng.uniform(np.radians(30), np.radians(60)) * rng.choice([-1, 1])
-            heading = np.arctan2(sight[1], sight[0]) + phi
+            heading = np.arctan2(sight[1], sight[0]) + np.pi + phi   # facing the wall
             parts = _chair("chair_occluder", leg_xy, heading, chair_alb, rng,
                            from_leg=True)
             if fits(parts, may_hide=True):
-                hidden = _blocks(parts, C, outlet_pts)
-                pts_hidden = sum(len(_blocks(parts, C, outlet_pts[i:i + 1])) > 0
-                                 for i in range(len(outlet_pts)))
-                if hidden and 0.1 <= pts_hidden / len(outlet_pts) <= 0.6:
+                grid = _plate_points(outlet_w, outlet_model, n=7)
+                pts_hidden = sum(len(_blocks(parts, C, grid[i:i + 1])) > 0
+                                 for i in range(len(grid)))
+                if 0.12 <= pts_hidden / len(grid) <= 0.5:   # a leg across, not a wall
                     prims.extend(parts)
                     occluders.append("chair_occluder")
                     break
@@ -653,8 +657,10 @@ def _wall_scene(scenario, angle_deg, distance_m, repeat, seed, rng, camera, jitt
     # --- lights, render effects -----------------------------------------------------------
     lights = LIGHTS.copy()
     lights[:, :2] += rng.uniform(-0.4, 0.4, (3, 2))
-    lights[:, 2] = ceil - 0.15
-    power = 3.6 * ((ceil - 0.15) / 2.45) ** 2
+    # recessed downlights, flush with the ceiling: they light the room, not the ceiling
+    # (whose hot spots would drive the auto-exposure down to a dark frame)
+    lights[:, 2] = ceil + 0.005
+    power = 3.6 * (ceil / 2.45) ** 2
     render = _render_params(rng, effects=room_family)
     walls = [dict(name="main", pose_w=Pose.identity(), extent=(y0, y1),
                   boundary_offset=bb_d if baseboard else 0.0,
@@ -697,7 +703,7 @@ def _chair(name, pos, heading, albedo, rng, *, from_leg=False):
     seat_h = 0.45
     c, s = np.cos(heading), np.sin(heading)
     fwd, left = np.array([c, s]), np.array([-s, c])
-    centre = np.asarray(pos, float) - (0.5 * w - 0.03) * (fwd - left) if from_leg else \
+    centre = np.asarray(pos, float) - (0.5 * w - 0.03) * (fwd + left) if from_leg else \
         np.asarray(pos, float)
     # the chair's own frame: x forward (front legs at +), y left
     parts = [_yaw_box(f"{name}_seat", centre, (w, w, 0.035), seat_h - 0.035, heading, albedo,
