@@ -207,7 +207,7 @@ class _Found:
     def of(cls, d, imf, source):
         return cls(d.entity, d.pose_base, d.pose_checked if d.pose_checked is not None
                    else d.pose_base, float(d.score), np.asarray(d.corners_px, float),
-                   d.n_features, imf, source, float(d.refine_rms_px))
+                   d.n_features, imf, source, float(getattr(d, "refine_rms_px", np.nan)))
 
     def to_dict(self, frame: str, *, track=None, parent=None, covariance=None,
                 extra=None) -> dict:
