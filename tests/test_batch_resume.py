@@ -32,7 +32,9 @@ def scene(tmp_path_factory):
     poses = [outlet_pose(1.5 + 0.2 * k, [0, 30, -30][k % 3], cib) for k in range(6)]
     lines = write_scene_set(d, poses, range(6))
     (d / "manifest.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines * 4))
-    (d / "long.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines * 12))
+    # long enough that ten rounds of "a few records and up to 0.2 s" cannot finish it on
+    # a fast machine (the baseline runs ~100 lines a second there)
+    (d / "long.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines * 80))
     refs = {}
     for name in ("manifest", "long"):
         ref = d / f"reference-{name}.jsonl"
@@ -236,7 +238,7 @@ def test_sigkill_at_random_points_then_resume_ten_times(scene, tmp_path, jobs):
     records, plus a random delay), each resuming the last: the final file equals the
     uninterrupted run byte for byte; after every kill no process of the run is left."""
     d, _, _ = scene
-    ref = (d / "reference-long.jsonl").read_bytes()     # 72 lines
+    ref = (d / "reference-long.jsonl").read_bytes()     # 480 lines
     total = ref.count(b"\n")
     out = tmp_path / "out.jsonl"
     rng = np.random.default_rng(12 + jobs)
