@@ -270,9 +270,10 @@ def test_sigkill_at_random_points_then_resume_ten_times(scene, tmp_path, jobs):
 @pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_sigterm_and_sigint_stop_the_workers_and_leave_a_resumable_file(scene, tmp_path, sig,
                                                                         code):
-    d, _, ref = scene
+    d, _, _ = scene
+    ref = (d / "reference-long.jsonl").read_bytes()   # long: still running when signalled
     out = tmp_path / "out.jsonl"
-    proc = _start(d, out, 2)
+    proc = _start(d, out, 2, manifest="long.jsonl")
     _wait_for_lines(proc, out, 2)
     kids = _descendants(proc.pid)
     assert proc.poll() is None, "finished before the signal"
@@ -285,5 +286,5 @@ def test_sigterm_and_sigint_stop_the_workers_and_leave_a_resumable_file(scene, t
     _assert_no_process_left(kids)
     data = out.read_bytes()
     assert data.endswith(b"\n") and ref.startswith(data)
-    assert _batch(d, out, "--resume") == 0
+    assert _batch(d, out, "--resume", manifest="long.jsonl") == 0
     assert out.read_bytes() == ref
