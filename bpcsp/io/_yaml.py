@@ -57,7 +57,7 @@ def parse_yaml(text: str, source: str = "<yaml>"):
         mark = exc.problem_mark or exc.context_mark
         reason = exc.problem or exc.context or "syntax error"
         if "nesting depth" in reason:      # libyaml >= 0.2.5 stops deep nesting itself
-            reason = f"nested deeper than {MAX_DEPTH} levels"
+            raise _err(f"nested deeper than {MAX_DEPTH} levels", source, mark) from None
         line = _line(mark)
         raise InputError(f"not valid YAML (line {line}): {reason}" if line else
                          f"not valid YAML: {reason}", source=source) from None
