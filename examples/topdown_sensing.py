@@ -18,7 +18,7 @@ import time
 import cv2
 import numpy as np
 
-from bpcsp.features import (EdgeParams, FrameGradient, extract_oriented_edges,
+from bpcsp.features import (EdgeParams, FrameGradient, extract_oriented_edges, segment_coverage,
                             polarity_towards, sense_edges, silhouette_segments)
 from bpcsp.features._draw import draw_edges, draw_sensing
 from bpcsp.geometry import Pose
@@ -45,28 +45,6 @@ def measure(gray, p1, p2, owner):
     grad = FrameGradient.from_gray(gray)
     return sense_edges(grad, p1, p2, owner=owner,
                        polarity=polarity_towards(p1, p2, centre, 1), choose_sign=True)
-
-
-def coverage(edges, a, b, tol=1.0, max_deg=10.0) -> float:
-    """Fraction of the predicted segment a-b covered by bottom-up edges within ``tol`` px
-    of its line and ``max_deg`` of its direction."""
-    d = b - a
-    length = float(np.hypot(*d))
-    u = d / length
-    n = np.array([-u[1], u[0]])
-    cover = np.zeros(int(length) + 1, bool)
-    for q1, q2 in zip(edges.p1, edges.p2):
-        e = q2 - q1
-        le = float(np.hypot(*e))
-        if le < 1 or np.degrees(np.arccos(min(1.0, abs(e @ u) / le))) > max_deg:
-            continue
-        if max(abs((q1 - a) @ n), abs((q2 - a) @ n)) > tol:
-            continue
-        s1, s2 = sorted([(q1 - a) @ u, (q2 - a) @ u])
-        s1, s2 = max(0.0, s1), min(length, s2)
-        if s2 > s1:
-            cover[int(s1):int(s2) + 1] = True
-    return float(cover.mean())
 
 
 def picture(out="docs/topdown_sensing.png", seed=3, distance=2.0, scale=8):
@@ -98,7 +76,7 @@ def picture(out="docs/topdown_sensing.png", seed=3, distance=2.0, scale=8):
     cv2.putText(legend, "blue: predicted silhouette   green: supported   yellow: edge off the"
                 " prediction   red: none", (4, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.38, (0, 0, 0),
                 1, cv2.LINE_AA)
-    cov = [coverage(edges, p1[edge == k][0], p2[edge == k][0]) for k in (1, 3)]
+    cov = [segment_coverage(edges, p1[edge == k][0], p2[edge == k][0]) for k in (1, 3)]
     cv2.putText(legend, f"long edges: Canny covers {cov[0]:.0%} / {cov[1]:.0%}; top-down "
                 f"support {res.support[edge == 1][0]:.0%} / {res.support[edge == 3][0]:.0%}"
                 f" (sigma {res.sigma:.2f} gray/px)", (4, 36), cv2.FONT_HERSHEY_SIMPLEX, 0.38,
@@ -128,8 +106,8 @@ def sweep(n: int, scenario="low-contrast"):
             edges = extract_oriented_edges(gray)
             t_bottom = time.perf_counter() - t0
             found.append([res.support[edge == 1][0] >= 0.5, res.support[edge == 3][0] >= 0.5,
-                          coverage(edges, p1[edge == 1][0], p2[edge == 1][0]) >= 0.5,
-                          coverage(edges, p1[edge == 3][0], p2[edge == 3][0]) >= 0.5,
+                          segment_coverage(edges, p1[edge == 1][0], p2[edge == 1][0]) >= 0.5,
+                          segment_coverage(edges, p1[edge == 3][0], p2[edge == 3][0]) >= 0.5,
                           t_top, t_bottom, t_grad])
         f = np.array(found, float)
         rows.append((distance, *f[:, :4].mean(0), np.median(f[:, 4]), np.median(f[:, 5]),

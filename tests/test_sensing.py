@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from _scenes import INCH, camera_pose, draw_quads, outlet_pose, thesis_camera
 from bpcsp.errors import InputError
-from bpcsp.features import (FrameGradient, SensingParams, extract_oriented_edges,
+from bpcsp.features import (FrameGradient, SensingParams, extract_oriented_edges, segment_coverage,
                             polarity_towards, segments_from_projection, sense_edges,
                             silhouette_segments)
 from bpcsp.geometry import Pose
@@ -190,28 +190,6 @@ def test_rendered_true_pose_high_support_shift_drops(scenario, angle):
                                    -(nrm @ shift)[vertical], atol=1.0)
 
 
-def _canny_coverage(edges, a, b, tol=1.0, max_deg=10.0):
-    """Fraction of the predicted segment a-b covered by image edges within ``tol`` px
-    of its line and ``max_deg`` of its direction."""
-    d = b - a
-    length = float(np.hypot(*d))
-    u = d / length
-    n = np.array([-u[1], u[0]])
-    cover = np.zeros(int(length) + 1, bool)
-    for q1, q2 in zip(edges.p1, edges.p2):
-        e = q2 - q1
-        le = float(np.hypot(*e))
-        if le < 1 or np.degrees(np.arccos(min(1.0, abs(e @ u) / le))) > max_deg:
-            continue
-        if max(abs((q1 - a) @ n), abs((q2 - a) @ n)) > tol:
-            continue
-        s1, s2 = sorted([(q1 - a) @ u, (q2 - a) @ u])
-        s1, s2 = max(0.0, s1), min(length, s2)
-        if s2 > s1:
-            cover[int(s1):int(s2) + 1] = True
-    return float(cover.mean())
-
-
 def test_edge_on_low_contrast_long_edges_found_top_down_where_canny_misses():
     """85 degrees, low contrast (a white cover on a white wall: a 1.5-3 px sliver),
     8 seeds over the four protocol distances: the two long vertical silhouette edges
@@ -232,7 +210,7 @@ def test_edge_on_low_contrast_long_edges_found_top_down_where_canny_misses():
         edges = extract_oriented_edges(gray)
         for j, k in enumerate((1, 3)):                   # right and left edges
             top[seed, j] = res.support[me == k][0] >= 0.5
-            bottom[seed, j] = _canny_coverage(edges, p1[me == k][0], p2[me == k][0]) >= 0.5
+            bottom[seed, j] = segment_coverage(edges, p1[me == k][0], p2[me == k][0]) >= 0.5
     assert np.all(top.sum(0) >= 7), top
     assert top.sum() > bottom.sum(), (top.sum(), bottom.sum())
 

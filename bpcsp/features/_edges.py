@@ -18,7 +18,7 @@ from scipy.spatial import cKDTree
 from ..errors import InputError
 from ._gray import to_gray
 
-__all__ = ["OrientedEdges", "EdgeParams", "extract_oriented_edges", "edges_from_projection",
+__all__ = ["segment_coverage", "OrientedEdges", "EdgeParams", "extract_oriented_edges", "edges_from_projection",
            "gradient_magnitude", "refine_segments"]
 
 
@@ -439,3 +439,26 @@ def _merge_duplicates(p1: np.ndarray, p2: np.ndarray, dist_px: float, angle_deg:
     keep = np.ones(m, bool)
     keep[j[covered & longer]] = False
     return keep
+
+
+def segment_coverage(edges: "OrientedEdges", a, b, tol: float = 1.0, max_deg: float = 10.0
+                     ) -> float:
+    """Fraction of the predicted segment a-b covered by bottom-up edges within ``tol`` px
+    of its line and ``max_deg`` of its direction."""
+    d = b - a
+    length = float(np.hypot(*d))
+    u = d / length
+    n = np.array([-u[1], u[0]])
+    cover = np.zeros(int(length) + 1, bool)
+    for q1, q2 in zip(edges.p1, edges.p2):
+        e = q2 - q1
+        le = float(np.hypot(*e))
+        if le < 1 or np.degrees(np.arccos(min(1.0, abs(e @ u) / le))) > max_deg:
+            continue
+        if max(abs((q1 - a) @ n), abs((q2 - a) @ n)) > tol:
+            continue
+        s1, s2 = sorted([(q1 - a) @ u, (q2 - a) @ u])
+        s1, s2 = max(0.0, s1), min(length, s2)
+        if s2 > s1:
+            cover[int(s1):int(s2) + 1] = True
+    return float(cover.mean())

@@ -124,13 +124,20 @@ def _plane_cull(prim, origin, PT=None, DT=None):
     return miss
 
 
+def _plane_culled(prim, origin, sub, **arrays):
+    """``sub`` less the rays / segments a polyhedron's planes rule out (``arrays``: the
+    PT= or DT= columns of :func:`_plane_cull`)."""
+    if isinstance(prim, Polyhedron) and sub.size:
+        miss = _plane_cull(prim, origin, **{k: v[:, sub] for k, v in arrays.items()})
+        if miss is not None:
+            sub = sub[~miss]
+    return sub
+
+
 def _mark_occluded(prim, L, PT, sub, occ) -> None:
     """Segments ``sub`` from the points ``PT`` to the light ``L`` that primitive ``prim``
     blocks: set in ``occ`` (a polyhedron first culls segments by its planes)."""
-    if isinstance(prim, Polyhedron) and sub.size:
-        miss = _plane_cull(prim, L, PT=PT[:, sub])
-        if miss is not None:
-            sub = sub[~miss]
+    sub = _plane_culled(prim, L, sub, PT=PT)
     if sub.size == 0:
         return
     P = PT[:, sub]
@@ -141,10 +148,7 @@ def _mark_occluded(prim, L, PT, sub, occ) -> None:
 def _closer_hits(prim, k, O, DT, sub, t, pid, face) -> None:
     """Rays ``sub`` of ``DT`` against primitive ``k``: keep (t, pid, face) of the hits
     closer than what they have (a polyhedron first culls rays by its planes)."""
-    if isinstance(prim, Polyhedron) and sub.size:
-        miss = _plane_cull(prim, O, DT=DT[:, sub])
-        if miss is not None:
-            sub = sub[~miss]
+    sub = _plane_culled(prim, O, sub, DT=DT)
     if sub.size == 0:
         return
     tk, fk = _hit(prim, O, DT[:, sub])
