@@ -16,7 +16,8 @@ from .wall import detect_wall
 from ..constraints import load_ontology, thesis_outlet_constraints
 from ..engine import SenseResult, SenseParams, prime, sense, thesis_pose_samples
 from ..errors import InputError
-from ..features import OrientedEdges, to_gray
+from ..features import (FrameGradient, OrientedEdges, polarity_towards,
+                        segments_from_projection, sense_edges, to_gray)
 from ..geometry import Camera, Pose, PoseArray
 from ..model import ObjectModel
 from ..units import INCH
@@ -114,6 +115,10 @@ class Detector:
         #: the quick protocol set the second hypothesis put a taped cover on the room's
         #: far wall, one false positive, and found nothing the best missed)
         self.max_alternatives = 0
+        #: on a bound wall, when the bottom-up features give nothing, measure the image
+        #: where the line's back-projections predict edges (top-down primed sensing,
+        #: DESIGN.md 10) and sense again on what was measured
+        self.topdown_rescue = True
         self.scene = scene or SceneGraph(self.ontology, camera, camera_in_base)
         self.fraction = fraction
         self.pose_space = self.scene.pose_space(self.target.entity)
@@ -204,6 +209,8 @@ class Detector:
                                fraction=self.fraction)
             on_line.prime()
             found = on_line.detect(gray)
+            if not found.detections and self.topdown_rescue:
+                found = _sense_top_down(gray, on_line, found)
             times["prime"] = times.get("prime", 0.0) + on_line.prime_ms
             if result is not None:               # the time of every attempt counts
                 for key, v in result.times_ms.items():
@@ -245,3 +252,52 @@ class Detector:
         for k, v in times.items():
             result.times_ms[k] = result.times_ms.get(k, 0.0) + v
         return result
+
+
+def _sense_top_down(gray, on_line: "Detector", first, *, min_support: float = 0.5,
+                    keep: int = 3):
+    """Sense on a bound wall's line from edges measured top-down (thesis chapter 7).
+
+    Bottom-up, an edge exists only if Canny with fixed thresholds reported it; a white
+    cover seen edge-on is a sliver 2-4 px wide that it often misses.  Here every
+    back-projection of the line predicts its outline; the gradient is measured across
+    each predicted edge (:func:`bpcsp.features.sense_edges`, one remap, the frame's
+    noise model), and the ``keep`` back-projections with the best supported outline
+    (at least ``min_support``) give image features: each edge's measured line, clipped
+    to its predicted extent.  sense() then runs on those features as on any others
+    (fits, wave 2, the pose on the line, refinement, the same verdicts).  Returns
+    ``first`` when nothing is supported.
+    """
+    primed = on_line.primed
+    if primed is None or not len(primed):
+        return first
+    uv = primed.uv
+    p1, p2, owner, _ = segments_from_projection(uv, primed.model.edges)
+    if not len(p1):
+        return first
+    margin = 8.0
+    lo = np.nanmin(uv.reshape(-1, 2), 0) - margin
+    hi = np.nanmax(uv.reshape(-1, 2), 0) + margin
+    grad = FrameGradient.from_gray(gray, roi=(lo[0], lo[1], hi[0], hi[1]))
+    centre = uv.mean(1)[owner]
+    res = sense_edges(grad, p1, p2, owner=owner, choose_sign=True,
+                      polarity=polarity_towards(p1, p2, centre, 1))
+    support = np.nan_to_num(np.asarray(res.outline_support, float), nan=0.0)
+    best = np.argsort(-support)[:keep]
+    best = best[support[best] >= min_support]
+    if not len(best):
+        return first
+    c, d, n = res.edge_lines()
+    sel = np.isin(owner, best) & np.all(np.isfinite(c), 1)
+    if not sel.any():
+        return first
+    # each measured line between the feet of its predicted end points
+    q1 = c[sel] + np.sum((p1[sel] - c[sel]) * d[sel], 1)[:, None] * d[sel]
+    q2 = c[sel] + np.sum((p2[sel] - c[sel]) * d[sel], 1)[:, None] * d[sel]
+    imf = OrientedEdges(q1, q2, np.arange(int(sel.sum())), float(primed.camera.width))
+    out = sense(gray, primed, params=on_line.params, validator=on_line.validator,
+                entity=on_line.target.entity, image_features=imf)
+    out.counts["top_down"] = int(sel.sum())
+    for k, v in first.times_ms.items():          # the bottom-up attempt's time counts
+        out.times_ms[k] = out.times_ms.get(k, 0.0) + v
+    return out
