@@ -254,7 +254,7 @@ class Detector:
         return result
 
 
-def _sense_top_down(gray, on_line: "Detector", first, *, min_support: float = 0.5,
+def _sense_top_down(gray, on_line: "Detector", first, *, min_support: float = 0.8,
                     keep: int = 3):
     """Sense on a bound wall's line from edges measured top-down (thesis chapter 7).
 
@@ -266,7 +266,9 @@ def _sense_top_down(gray, on_line: "Detector", first, *, min_support: float = 0.
     (at least ``min_support``) give image features: each edge's measured line, clipped
     to its predicted extent.  sense() then runs on those features as on any others
     (fits, wave 2, the pose on the line, refinement, the same verdicts).  Returns
-    ``first`` when nothing is supported.
+    ``first`` when nothing is supported.  ``min_support`` 0.8: at 0.5 the quick protocol
+    set gained one more true positive (53 against 52 of 60) and 24 room images one more
+    false positive (on a box edge bound as the wall).
     """
     primed = on_line.primed
     if primed is None or not len(primed):
