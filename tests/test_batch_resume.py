@@ -204,11 +204,19 @@ def _alive(pid: int) -> bool:
     return state not in ("Z", "X")                       # a zombie has exited
 
 
+def _sigint_default():
+    # a test run started in the background of a non-interactive shell inherits SIGINT
+    # ignored, and Python then installs no KeyboardInterrupt handler: give the child the
+    # default disposition, as a terminal would
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(d, out, jobs, *extra, manifest="manifest.jsonl"):
     return subprocess.Popen(
         [sys.executable, "-m", "bpcsp.cli", "detect", "--batch", str(d / manifest),
          "--out", str(out), "--method", "baseline", "--no-timing", "--jobs", str(jobs),
-         *extra], env=ENV, cwd=d, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+         *extra], env=ENV, cwd=d, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=_sigint_default)
 
 
 def _lines(path) -> int:
