@@ -17,6 +17,7 @@ from scipy.spatial import cKDTree
 
 from ..errors import InputError
 from ._gray import to_gray
+from ._sampling import sample_image
 
 __all__ = ["segment_coverage", "OrientedEdges", "EdgeParams", "extract_oriented_edges", "edges_from_projection",
            "gradient_magnitude", "refine_segments"]
@@ -292,25 +293,11 @@ def gradient_magnitude(smooth: np.ndarray) -> np.ndarray:
 
 
 def _sample(img: np.ndarray, x: np.ndarray, y: np.ndarray, *, replicate: bool) -> np.ndarray:
-    """Bilinear samples (float) of an image at pixel coordinates (cv2.remap; outside the
-    image: the nearest border pixel, or 0)."""
-    shape = np.shape(x)
-    n = int(np.prod(shape))
-    if n == 0:
-        return np.zeros(shape, np.float32)
-    border = cv2.BORDER_REPLICATE if replicate else cv2.BORDER_CONSTANT
-    if len(shape) == 2 and max(shape) < 32767:    # already a map cv2.remap takes
-        return cv2.remap(img, np.asarray(x, np.float32), np.asarray(y, np.float32),
-                         cv2.INTER_LINEAR, borderMode=border, borderValue=0).astype(float)
-    cols = 4096                                   # remap wants both sides < 32767
-    rows = -(-n // cols)
-    mx = np.zeros(rows * cols, np.float32)
-    my = np.zeros(rows * cols, np.float32)
-    mx[:n] = np.ravel(x)
-    my[:n] = np.ravel(y)
-    out = cv2.remap(img, mx.reshape(rows, cols), my.reshape(rows, cols), cv2.INTER_LINEAR,
-                    borderMode=border, borderValue=0).ravel()[:n].astype(float)
-    return out.reshape(shape)
+    """Bilinear samples (float) of an image at pixel coordinates x, y of any shape
+    (:func:`bpcsp.features.sample_image`; outside the image: the nearest border pixel, or
+    0)."""
+    xy = np.stack([np.asarray(x, np.float32), np.asarray(y, np.float32)], -1)
+    return sample_image(img, xy, replicate=replicate).astype(float)
 
 
 def refine_segments(mag: np.ndarray, p1: np.ndarray, p2: np.ndarray, search_px: float,
