@@ -163,7 +163,7 @@ def test_step_record_has_counts_and_times(setup, angle, tape):
     assert sum(times.values()) <= elapsed_ms + 0.01 * len(times)   # rounding to 1 us
     d = res.detections[0]
     assert d.pose_base.distance_to(gt) < 0.03
-    assert d.n_features >= 2 and d.backprojection >= 0
+    assert 2 <= d.n_features <= c["image_features"] and 0 <= d.backprojection < len(det.primed)
     assert d.pose_cam.allclose(cib.inverse().compose(d.pose_base), atol=1e-9)
 
 
