@@ -4,7 +4,9 @@
 ``_clustering``, ``_refine_step``); ``Validator`` is what it asks of the constraints.
 """
 
-from ._manifold import (params_from_poses, poses_from_params, project_params, refine_on_edges,
+from ._coverage import outline_coverage, outline_coverages
+from ._manifold import (associate_edges, params_from_poses, poses_from_params, project_params,
+                        project_params_jac, refine_on_edges, refine_on_edges_batch,
                         solve_upright)
 from ._params import SenseParams
 from ._prime import BackProjections, prime, thesis_pose_samples
@@ -14,5 +16,6 @@ from ._validator import BoundLine, CheckResult, NoValidator, Validator
 
 __all__ = ["prime", "sense", "BackProjections", "SenseParams", "SenseResult", "Detection",
            "NoValidator", "Validator", "CheckResult", "BoundLine", "thesis_pose_samples",
-           "solve_upright", "refine_on_edges", "params_from_poses", "poses_from_params",
-           "project_params"]
+           "solve_upright", "refine_on_edges", "refine_on_edges_batch", "associate_edges",
+           "params_from_poses", "poses_from_params", "project_params", "project_params_jac",
+           "outline_coverage", "outline_coverages"]

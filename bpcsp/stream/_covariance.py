@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..engine._manifold import associate_edges, project_params, project_params_jac
+from ..engine import associate_edges, project_params, project_params_jac
 from ..geometry import Camera, Pose
 
 __all__ = ["edge_covariance", "covariance_6x6"]

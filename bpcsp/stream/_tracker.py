@@ -39,9 +39,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..constraints import Ontology, build_pose_space
-from ..engine import SenseParams, prime, sense
-from ..engine._manifold import project_params, refine_on_edges_batch
-from ..engine._coverage import outline_coverages as _edge_scores
+from ..engine import (SenseParams, outline_coverages, prime, project_params,
+                      refine_on_edges_batch, sense)
 from ..detectors import detect_wall
 from ..errors import InputError
 from ..features import extract_oriented_edges, to_gray
@@ -610,7 +609,7 @@ class Tracker:
                                           imf.p1, imf.p2, rounds=p.top_down_rounds,
                                           max_dist_px=p.top_down_max_dist_px, **kw)
         corners = project_params(camera, cam, model.points, th)
-        score, support, cover = _edge_scores(corners, model.edges, imf,
+        score, support, cover = outline_coverages(corners, model.edges, imf,
                                              max_dist_px=self.sense_params.score_dist_px)
         b = self.sense_params.border_px
         for k, i in enumerate(idx):
