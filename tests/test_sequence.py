@@ -11,7 +11,7 @@ from bpcsp.errors import InputError
 from bpcsp.geometry import Camera, Pose
 from bpcsp.synth import make_sequence, render_linear, sequence_truth, write_sequence_bag
 from bpcsp.synth._sequence import VIBRATION
-from bpcsp.synth._sequence_cli import add_sequence_args, cmd_synth_sequence
+from bpcsp.cli._sequence import add_sequence_args, cmd_synth_sequence
 
 SMALL = Camera.from_fov(320, 240, 60.0)
 TINY = Camera.from_fov(128, 96, 60.0)

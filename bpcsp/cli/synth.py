@@ -18,7 +18,7 @@ def register(sub) -> None:
     s.add_argument("--lens", default="default", choices=["default", "wide"],
                    help="wide: f = 470 px, k1 = -0.1 (640 x 480)")
     s.add_argument("--per-position", type=int, default=10)
-    from ..synth._sequence_cli import add_sequence_args
+    from ._sequence import add_sequence_args
 
     add_sequence_args(s)
     s.set_defaults(func=run)
@@ -28,7 +28,7 @@ def run(args) -> int:
     from ..synth import write_dataset
 
     if args.sequence:
-        from ..synth._sequence_cli import cmd_synth_sequence
+        from ._sequence import cmd_synth_sequence
 
         return cmd_synth_sequence(args)
 

@@ -12,8 +12,7 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..geometry import Camera
-from ._scene import default_camera
-from ._sequence import SEQUENCE_KINDS, make_sequence, write_sequence_bag
+from ..synth import SEQUENCE_KINDS, default_camera, make_sequence, write_sequence_bag
 
 __all__ = ["add_sequence_args", "cmd_synth_sequence"]
 
