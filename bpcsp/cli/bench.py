@@ -38,8 +38,8 @@ def register(subparsers):
 def run(args) -> int:
     """Run ``bpcsp bench`` from an argparse Namespace (attributes as register;
     missing ones take their defaults). Prints the Markdown; returns 0."""
-    from ..evaluate import bench_markdown, machine_info, run_bench, run_peers, run_scaling
-    from ..evaluate._bench import _write_json
+    from ..evaluate import (bench_markdown, machine_info, run_bench, run_peers, run_scaling,
+                            write_bench_json)
 
     g = lambda name, default=None: getattr(args, name, default)  # noqa: E731
     frames = g("frames", 12) or 12
@@ -70,8 +70,8 @@ def run(args) -> int:
     md = bench_markdown(result)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "bench.md").write_text(md)
-    _write_json(result, out_dir / "bench.json")
+    write_bench_json(result, out_dir / "bench.json")
     if g("json", None):
-        _write_json(result, g("json"))
+        write_bench_json(result, g("json"))
     print(md)
     return 0

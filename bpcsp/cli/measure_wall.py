@@ -21,12 +21,12 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from ..detectors import WallParams
-    from ..evaluate._wall_measure import measure
+    from ..evaluate import measure_wall
 
     params = WallParams()
     if args.baseboard_depth is not None:
         params = replace(params, baseboard_depth=args.baseboard_depth)
     if args.no_baseboard:
         params = replace(params, use_top_edge=False)
-    measure(args.data, params=params, verbose=args.verbose)
+    measure_wall(args.data, params=params, verbose=args.verbose)
     return 0

@@ -40,12 +40,15 @@ __all__ = [
 
 # benchmark: ``bpcsp bench`` (stage times against the floor, pairing scaling, peers)
 from ._bench import (BENCH_STAGES, BENCH_TARGETS, FLOOR_DEFINITION,  # noqa: E402
-                     bench_markdown, machine_info, controlled_features, floor_ms, peers_markdown,
+                     bench_markdown, machine_info, write_bench_json, controlled_features,
+                     floor_ms, peers_markdown,
                      protocol_frames, run_bench, run_peers, run_scaling, scaling_markdown)
+from ._wall_measure import measure as measure_wall  # noqa: E402
 from ._linemod import Line2D, Line2DParams, LinemodUnavailable, linemod_available  # noqa: E402
 
 __all__ += [
-    "run_bench", "bench_markdown", "run_scaling", "scaling_markdown", "run_peers",
+    "run_bench", "bench_markdown", "write_bench_json", "measure_wall", "run_scaling",
+    "scaling_markdown", "run_peers",
     "peers_markdown", "machine_info", "protocol_frames", "controlled_features",
     "floor_ms", "BENCH_STAGES", "BENCH_TARGETS", "FLOOR_DEFINITION",
     "Line2D", "Line2DParams", "LinemodUnavailable", "linemod_available",

@@ -303,7 +303,8 @@ def _plain(obj):
     return obj
 
 
-def _write_json(result: dict, path) -> Path:
+def write_bench_json(result: dict, path) -> Path:
+    """Write a bench result as JSON (plain types, no NaN), creating the folder."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(_plain(result), indent=1, allow_nan=False) + "\n")
@@ -714,7 +715,7 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
     result["targets"] = _targets(result)
     result = _plain(result)
     if json_out is not None:
-        _write_json(result, json_out)
+        write_bench_json(result, json_out)
     return result
 
 
