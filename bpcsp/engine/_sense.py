@@ -136,7 +136,8 @@ def sense(image, primed: BackProjections, *, params: SenseParams | None = None,
                                             validator, entity)
     detections, late = final_verdicts(detections, primed, p, validator,
                                       on_wall=fp.wall_basis is not None,
-                                      gray=None if image is None else to_gray(image))
+                                      gray=to_gray(image) if image is not None and
+                                      p.inner_features else None)
     detections = nms(detections, p.nms_distance)
     timer.lap("refinement")
 
