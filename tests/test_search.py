@@ -147,14 +147,18 @@ def bare_wall_scene():
 
 
 def test_fallback_modes(bare_wall_scene):
-    # an outlet is searched on a wall that has none: by default the search stays on the
-    # wall's line; "always" pays for the unbound pose space as well
+    # an outlet is searched on a wall that has none: with "no-wall" the search stays on
+    # the wall's line; "always" and the default "own-wall" pay for the unbound pose
+    # space as well, and find nothing there either
     img, gt, cib = bare_wall_scene
     cam = default_camera()
-    line = search(img, cam, cib, targets=("wall", "outlet"))
+    line = search(img, cam, cib, targets=("wall", "outlet"), fallback="no-wall")
     assert line.wall and not line.detections
     assert "fallback" not in line.results["outlet"].counts
     assert 0 < line.backprojections["outlet"] < 100
+    own = search(img, cam, cib, targets=("wall", "outlet"))
+    assert own.results["outlet"].counts["fallback"] == "unbound pose space"
+    assert own.wall and not own.detections
     wide = search(img, cam, cib, targets=("wall", "outlet"), fallback="always")
     assert wide.results["outlet"].counts["fallback"] == "unbound pose space"
     assert wide.backprojections["outlet"] > 5 * line.backprojections["outlet"]
@@ -163,7 +167,7 @@ def test_fallback_modes(bare_wall_scene):
                   fallback=False).backprojections == line.backprojections
     from bpcsp.errors import InputError
 
-    with pytest.raises(InputError, match="fallback: expected 'no-wall'"):
+    with pytest.raises(InputError, match="fallback: expected 'own-wall'"):
         search(img, cam, cib, targets=("wall", "outlet"), fallback="sometimes")
 
 
@@ -180,7 +184,7 @@ def test_taped_white_cover_on_the_wall_line(angle, n_seeds, min_found):
         outlet = [Pose(o["xyz"], o["quat_xyzw"]) for o in gt["objects"]
                   if o["entity"] == "outlet"][0]
         res = search(img, default_camera(), parse_camera_pose(gt["camera_pose"]),
-                     targets=("wall", "outlet"))
+                     targets=("wall", "outlet"), fallback="no-wall")    # the line only
         assert res.wall and res.backprojections["outlet"] < 100, seed
         dets = res.results["outlet"].detections
         assert len(dets) <= 1, seed

@@ -63,10 +63,13 @@ def camera_from_args(args):
 
 
 def add_fallback_arg(parser, scope: str = "") -> None:
-    parser.add_argument("--fallback", choices=("no-wall", "always", "never"), default="no-wall",
+    # bpcsp.detectors.FALLBACKS, spelled out: the parser is built without importing it
+    parser.add_argument("--fallback", choices=("own-wall", "no-wall", "always", "never"), default="own-wall",
                         help="when to search a target on its unbound pose space" + scope +
-                             ": only when no wall is found (default), also when it is not "
-                             "found on the wall, or never")
+                             ": own-wall (default): when no wall is found or the target is "
+                             "not on it, each candidate then kept only on a wall found "
+                             "under it; no-wall: only when no wall is found; always: also "
+                             "when it is not found on the wall; never")
 
 
 def progress(items, enabled, desc):

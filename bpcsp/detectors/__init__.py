@@ -2,9 +2,10 @@
 and the bottom-up baseline (thesis 5.6)."""
 
 from .baseline import BaselineParams, detect_baseline
-from .priming import BATCH_METHODS, METHODS, Detector, Target, get_target
-from .wall import WallHypothesis, WallParams, WallResult, detect_wall, detect_walls
+from .priming import BATCH_METHODS, FALLBACKS, METHODS, Detector, Target, get_target
+from .wall import (WallHypothesis, WallParams, WallResult, detect_wall, detect_walls,
+                   floor_past)
 
-__all__ = ["Detector", "Target", "get_target", "METHODS", "BATCH_METHODS", "detect_wall",
-           "detect_walls", "WallParams", "WallResult", "WallHypothesis", "detect_baseline",
+__all__ = ["Detector", "Target", "get_target", "METHODS", "BATCH_METHODS", "FALLBACKS",
+           "detect_wall", "detect_walls", "floor_past", "WallParams", "WallResult", "WallHypothesis", "detect_baseline",
            "BaselineParams"]

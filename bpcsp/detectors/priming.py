@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .baseline import BaselineParams, detect_baseline
-from .wall import detect_wall
+from .wall import detect_wall, floor_past
 from ..constraints import load_ontology, thesis_outlet_constraints
 from ..engine import SenseResult, SenseParams, prime, sense, thesis_pose_samples
 from ..errors import InputError
@@ -37,7 +37,14 @@ __all__ = ["Target", "get_target", "Detector", "METHODS", "BATCH_METHODS", "FALL
 METHODS = ("priming+wall", "priming", "priming-thesis", "baseline")
 BATCH_METHODS = METHODS
 #: When the hierarchical search also searches the unbound pose space.
-FALLBACKS = ("no-wall", "always", "never")
+#:  own-wall  when no wall is found or the target is not on it; each candidate then
+#:            votes for its own wall (the wall detector primed with its plane) and is
+#:            kept only when that wall is found and the target is found again on its
+#:            line (or, with no wall in the frame, when its wall's foot is out of view)
+#:  no-wall   only when no wall is found; its detections are kept as they are
+#:  always    also when nothing is found on the wall
+#:  never     never
+FALLBACKS = ("own-wall", "no-wall", "always", "never")
 
 
 def default_method(target: "Target") -> str:
@@ -91,7 +98,7 @@ class Detector:
     def __init__(self, target, camera: Camera, camera_in_base: Pose, *,
                  method: str | None = None, scene=None, samples: PoseArray | None = None,
                  params=None, validator=None, ontology=None, fraction: float = 0.5,
-                 fallback: str = "no-wall", wall_params=None):
+                 fallback: str = "own-wall", wall_params=None):
         from ..constraints import SceneGraph
 
         self.ontology = ontology or load_ontology()
@@ -119,6 +126,18 @@ class Detector:
         #: where the line's back-projections predict edges (top-down primed sensing,
         #: DESIGN.md 10) and sense again on what was measured
         self.topdown_rescue = True
+        #: a detection on a bound wall needs its score times the wall's confidence at
+        #: least this (0.1): the hierarchy's joint evidence.  On 96 room images and the
+        #: 600 protocol images 0.1 rejected 5 false outlets (weak fits on weak walls, a
+        #: box's face or the floor in front of the wall) and 1 true one.
+        self.min_joint_evidence = 0.1
+        #: with fallback "own-wall", reject a candidate standing behind the wall found
+        #: when its own wall is not found
+        self.reject_behind_wall = True
+        #: with fallback "own-wall" and a wall found in the frame, keep a candidate that
+        #: is not on it and whose own wall is not found (False: in cluttered rooms such
+        #: candidates are mostly furniture; 96 room images: FP 29% kept, 9% rejected)
+        self.keep_unconfirmed = False
         self.scene = scene or SceneGraph(self.ontology, camera, camera_in_base)
         self.fraction = fraction
         self.pose_space = self.scene.pose_space(self.target.entity)
@@ -185,6 +204,92 @@ class Detector:
             result.counts["empty_pose_space"] = self.pose_space.reason
         return result
 
+    def _search_on_wall(self, gray, w, times):
+        """The target on wall ``w``'s line: bound in a copy of the scene, primed, sensed
+        (bottom-up, then top-down when that finds nothing).  Returns (result, the line's
+        detector); adds the line's priming time to ``times["prime"]``."""
+        from ..constraints import SceneGraph
+
+        scene = SceneGraph(self.ontology, self.camera, self.camera_in_base)
+        scene.bind("wall", w.pose)
+        on_line = Detector(self.target, self.camera, self.camera_in_base, scene=scene,
+                           params=self.params, ontology=self.ontology, fraction=self.fraction)
+        on_line.prime()
+        found = on_line.detect(gray)
+        if not found.detections and self.topdown_rescue:
+            found = _sense_top_down(gray, on_line, found)
+        times["prime"] = times.get("prime", 0.0) + on_line.prime_ms
+        return found, on_line
+
+    def _no_wall_under(self, gray, d, wall) -> str | None:
+        """Why a plate whose own wall was not found cannot be on a wall, or None when
+        nothing contradicts it: it stands behind the wall the frame shows, or the
+        floor's texture continues above its wall's foot (in the air over the floor)."""
+        if wall and not self.keep_unconfirmed:
+            return "not on the wall found, and no wall found under it"
+        if wall and self.reject_behind_wall:
+            R = wall.pose.rotation.as_matrix()
+            n = R[:, 0] * np.array([1.0, 1.0, 0.0])
+            n /= max(np.linalg.norm(n), 1e-12)
+            o = np.asarray(wall.pose.xyz, float)
+            cam = np.asarray(self.camera_in_base.xyz, float)
+            if n @ (cam - o) < 0:
+                n = -n
+            behind = float(n @ (np.asarray(d.pose_base.xyz, float) - o))
+            if behind < -0.05:
+                return f"{-behind:.2f} m behind the wall seen"
+        if _foot_in_view(self.camera, self.camera_in_base, d.pose_base) and \
+                floor_past(gray, self.camera, self.camera_in_base, d.pose_base,
+                           params=self.wall_params):
+            return "the floor continues past its wall's foot"
+        return None
+
+    def _own_wall_vote(self, gray, unbound: SenseResult, wall, times, *, max_votes: int = 3):
+        """The target's own evidence votes for the wall it lies on (issue 16).
+
+        Each candidate of the unbound search (best first, at most ``max_votes``) primes
+        the wall detector with its own plane (:func:`detect_wall` ``near=``); when that
+        wall is found, the target is searched again on its line and what is found there
+        is the result, with that wall.  A candidate whose wall is not found is kept as
+        the unbound search gave it unless something contradicts a wall there
+        (:meth:`_no_wall_under`: it stands behind the wall the frame shows, or the
+        floor's texture continues above its wall's foot); then it is rejected with
+        ``on_wall: ...`` in its reason.
+        """
+        kept, rejected = [], list(unbound.rejected)
+        cands = sorted(unbound.detections, key=lambda d: -d.score)
+        for i, d in enumerate(cands):
+            if i >= max_votes:
+                d.valid, d.reason = False, "on_wall: not verified (vote limit)"
+                rejected.append(d)
+                continue
+            t0 = time.perf_counter()
+            own = detect_wall(gray, self.camera, self.camera_in_base,
+                              params=self.wall_params, near=d.pose_base)
+            times["wall"] = times.get("wall", 0.0) + (time.perf_counter() - t0) * 1e3
+            if own:
+                found, on_line = self._search_on_wall(gray, own, times)
+                if found.detections:
+                    found.wall, found.parent = own, "wall"
+                    found.counts["wall_from_target"] = True
+                    found.rejected = list(found.rejected) + rejected
+                    for k, v in unbound.times_ms.items():
+                        found.times_ms[k] = found.times_ms.get(k, 0.0) + v
+                    self.line_detector = on_line
+                    return found
+                d.valid, d.reason = False, ("on_wall: not found again on the line of the "
+                                            "wall under it")
+                rejected.append(d)
+            else:
+                why = self._no_wall_under(gray, d, wall)
+                if why is None:
+                    kept.append(d)
+                else:
+                    d.valid, d.reason = False, f"on_wall: {why} ({own.reason})"
+                    rejected.append(d)
+        unbound.detections, unbound.rejected = kept, rejected
+        return unbound
+
     def _detect_wall_first(self, gray, wall=None):
         """The hierarchical search for this target: the wall, then the target on the
         wall's line (bound in a copy of the scene), the unbound space by ``fallback``.
@@ -202,16 +307,7 @@ class Detector:
         walls = ([wall] + list(getattr(wall, "alternatives", ()))[:self.max_alternatives]
                  if wall else [])
         for k, w in enumerate(walls):
-            scene = SceneGraph(self.ontology, self.camera, self.camera_in_base)
-            scene.bind("wall", w.pose)
-            on_line = Detector(self.target, self.camera, self.camera_in_base, scene=scene,
-                               params=self.params, ontology=self.ontology,
-                               fraction=self.fraction)
-            on_line.prime()
-            found = on_line.detect(gray)
-            if not found.detections and self.topdown_rescue:
-                found = _sense_top_down(gray, on_line, found)
-            times["prime"] = times.get("prime", 0.0) + on_line.prime_ms
+            found, on_line = self._search_on_wall(gray, w, times)
             if result is not None:               # the time of every attempt counts
                 for key, v in result.times_ms.items():
                     found.times_ms[key] = found.times_ms.get(key, 0.0) + v
@@ -226,8 +322,8 @@ class Detector:
                 break
         if result is not None and not result.detections and len(walls) > 1:
             result.wall = wall                   # none holds it: report the best wall
-        if result is None and self.fallback != "never" or \
-                result is not None and self.fallback == "always" and not result.detections:
+        if result is None and self.fallback != "never" or result is not None and \
+                self.fallback in ("always", "own-wall") and not result.detections:
             # no wall (or, with "always", nothing on it): the unbound pose space, primed
             # once for this camera pose and reused for every image
             first = result
@@ -239,6 +335,8 @@ class Detector:
             if self.pose_space.empty:
                 result.counts["empty_pose_space"] = self.pose_space.reason
             result.wall = wall if wall else None
+            if self.fallback == "own-wall":
+                result = self._own_wall_vote(gray, result, wall, times)
             if first is not None:
                 result.counts["fallback"] = "unbound pose space"
                 result.counts["backprojections_on_wall"] = first.counts["backprojections_on_wall"]
@@ -249,9 +347,44 @@ class Detector:
                                  OrientedEdges.empty(self.camera.width))
         if wall is not None and not wall:
             result.counts["no_wall"] = wall.reason
+        if result.parent == "wall" and result.wall:
+            _joint_evidence(result, self.min_joint_evidence)
         for k, v in times.items():
             result.times_ms[k] = result.times_ms.get(k, 0.0) + v
         return result
+
+
+def _joint_evidence(result: SenseResult, minimum: float) -> None:
+    """Reject (in place) detections on ``result.wall`` whose score times the wall's
+    confidence is below ``minimum``, with the product in the reason."""
+    conf = float(getattr(result.wall, "confidence", 1.0))
+    kept = []
+    for d in result.detections:
+        if d.score * conf < minimum:
+            d.valid = False
+            d.reason = (f"joint evidence: score {d.score:.2f} x wall confidence {conf:.2f} "
+                        f"= {d.score * conf:.3f} < {minimum}")
+            result.rejected.append(d)
+        else:
+            kept.append(d)
+    result.detections = kept
+
+
+def _foot_in_view(camera: Camera, camera_in_base: Pose, plate: Pose,
+                  margin: float = 2.0) -> bool:
+    """Whether the foot of the wall a plate implies (its plane at floor height, 0.3 m
+    either side of the plate) is in the image: in front of the camera and inside the
+    frame at the plate or at either side."""
+    R = plate.rotation.as_matrix()
+    along = R[:, 1] * np.array([1.0, 1.0, 0.0])
+    base = np.array(plate.xyz, float) * np.array([1.0, 1.0, 0.0])
+    pts = base[None, :] + np.array([-0.3, 0.0, 0.3])[:, None] * along[None, :]
+    uv = camera.project_points(camera_in_base.inverse().apply(pts))
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(uv).all(1) & (uv[:, 0] >= margin) & \
+            (uv[:, 0] <= camera.width - 1 - margin) & (uv[:, 1] >= margin) & \
+            (uv[:, 1] <= camera.height - 1 - margin)
+    return bool(ok.any())
 
 
 def _sense_top_down(gray, on_line: "Detector", first, *, min_support: float = 0.8,

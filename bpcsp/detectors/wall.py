@@ -90,7 +90,7 @@ from __future__ import annotations
 
 import sys
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 
 import cv2
 import numpy as np
@@ -100,7 +100,8 @@ from ..features import extract_oriented_edges, sample_image, to_gray
 from ..geometry import Camera, Pose
 from ..io import wall_record
 
-__all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_walls"]
+__all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_walls",
+           "floor_past"]
 
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge")
 
@@ -214,6 +215,10 @@ class WallParams:
         When the baseboard's face is narrower than this in the image (5 px) its bottom
         and top edges blur together; the result says so (``details["merged"]``) and
         ``distance_sigma`` includes half the bottom/top ambiguity.
+    near_rho_m, near_yaw_deg : float
+        Reach of the primed search ``detect_wall(near=pose)`` around the given plane:
+        ±0.10 m in distance (an unbound plate's range is a few centimetres short,
+        issue 13) and ±3° in yaw.
     """
 
     baseboard_depth: float = 0.015
@@ -253,6 +258,8 @@ class WallParams:
     refine_iterations: int = 2
     fit_top_edge: bool = False
     merge_px: float = 5.0
+    near_rho_m: float = 0.10
+    near_yaw_deg: float = 3.0
 
     def __post_init__(self):
         for f in fields(self):
@@ -901,7 +908,8 @@ def _sense_top(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
     return best
 
 
-def _texture_ratio(view, band, phi, rho, s0, s1, h_top, p: "WallParams"):
+def _texture_ratio(view, band, phi, rho, s0, s1, h_top, p: "WallParams",
+                   min_texture: float = 0.0, heights=None):
     """(ratio, textured): median gradient magnitude on the candidate's vertical plane
     above the line (above the baseboard, 0.25–0.55 m) over that on the floor 0.1–0.4 m
     in front of it, and whether that floor is textured at all (its median at least
@@ -911,7 +919,7 @@ def _texture_ratio(view, band, phi, rho, s0, s1, h_top, p: "WallParams"):
     tells nothing (``textured`` False)."""
     s = np.linspace(s0, s1, 24)
     base = max(0.25, (h_top if np.isfinite(h_top) else 0.0) + 0.05)
-    hs = base + np.array([0.0, 0.1, 0.2, 0.3])
+    hs = base + np.array([0.0, 0.1, 0.2, 0.3]) if heights is None else np.asarray(heights)
     wall = _line_points(view, phi, rho, s[None, :], hs[:, None])
     floor = _line_points(view, phi, rho - np.array([0.1, 0.2, 0.3, 0.4])[:, None], s[None, :],
                          0.0)
@@ -924,7 +932,50 @@ def _texture_ratio(view, band, phi, rho, s0, s1, h_top, p: "WallParams"):
     if ok[0].sum() < 8 or ok[1].sum() < 8:
         return float("nan"), False
     above, below = float(np.median(mag[0][ok[0]])), float(np.median(mag[1][ok[1]]))
-    return above / max(below, 1e-9), bool(below >= 2.0 * band.sensor)
+    return above / max(below, 1e-9), bool(below >= max(2.0 * band.sensor, min_texture))
+
+
+def floor_past(image, camera: Camera, camera_in_base: Pose, plane: Pose, *,
+               params: "WallParams | None" = None, half_length: float = 0.4):
+    """Whether the floor visibly continues past the foot of a vertical plane.
+
+    ``plane`` is a pose in base_link whose X axis is the plane's horizontal normal (a
+    plate's pose).  Around the plate (``±half_length`` along the plane) the median
+    gradient on the plane 3–15 cm above the floor (right behind the foot: where the
+    floor would be seen continuing, a wall's baseboard stands) is compared with that on
+    the floor 0.1–0.4 m in front of the foot, as the wall detector's texture test does
+    (``WallParams.max_texture_ratio``); the floor counts as textured when that median
+    is at least twice the sensor noise and twice ``min_gradient`` (a quantised plain
+    floor has no measurable sensor noise).
+
+    Returns
+    -------
+    bool or None
+        True: the floor's texture continues above the foot -- no wall stands there (a
+        plate "standing in the air" over floor texture); False: a plain surface stands
+        on a textured floor; None: undetermined (the foot or the plane above it out of
+        view, or a floor as plain as a wall).
+    """
+    p = params or WallParams()
+    view = _View(camera, camera_in_base)
+    rows = _band_rows(view, p)
+    if rows is None:
+        return None
+    band = _Band(to_gray(image), rows[0], rows[1], p.blur_sigma)
+    R = plane.rotation.as_matrix()
+    n = R[:2, 0] / max(np.linalg.norm(R[:2, 0]), 1e-12)
+    rho = float(n @ (view.c2 - np.asarray(plane.xyz[:2], float)))
+    if rho < 0:
+        n, rho = -n, -rho
+    u = np.array([-n[1], n[0]])
+    s_c = float((np.asarray(plane.xyz[:2], float) - (view.c2 - rho * n)) @ u)
+    ratio, textured = _texture_ratio(view, band, float(np.arctan2(n[1], n[0])), rho,
+                                     s_c - half_length, s_c + half_length, float("nan"), p,
+                                     min_texture=2.0 * p.min_gradient,
+                                     heights=(0.03, 0.07, 0.11, 0.15))
+    if not textured or not np.isfinite(ratio):
+        return None
+    return bool(ratio >= p.max_texture_ratio)
 
 
 _OUTSIDE = -1e30      # gradient value of search offsets outside the allowed window
@@ -1211,9 +1262,26 @@ def _score(c, p: "WallParams"):
     c["score"] = 0.5 * (b["frac"] + top_frac)
 
 
-def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float):
+def _near_candidates(view: _View, near, p: "WallParams"):
+    """Candidate floor lines (phi, rho, 0) on a grid around the vertical plane ``near``
+    (a pose whose X axis is the plane's horizontal normal, e.g. a plate's): the primed
+    wall search of :func:`detect_wall` ``(near=...)``, ``±near_rho_m`` in 1 cm steps and
+    ``±near_yaw_deg`` in 1° steps."""
+    R = near.rotation.as_matrix()
+    n = R[:2, 0] / max(np.linalg.norm(R[:2, 0]), 1e-12)
+    rho0 = float(n @ (view.c2 - np.asarray(near.xyz[:2], float)))
+    if rho0 < 0:
+        n, rho0 = -n, -rho0
+    phi0 = float(np.arctan2(n[1], n[0]))
+    rhos = rho0 + np.arange(-p.near_rho_m, p.near_rho_m + 1e-9, 0.01)
+    phis = phi0 + np.radians(np.arange(-p.near_yaw_deg, p.near_yaw_deg + 1e-9, 1.0))
+    return [(float(a), float(r), 0.0) for r in rhos if r >= p.min_distance for a in phis]
+
+
+def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=None):
     """Sensed, scored, ranked wall candidates (dicts) and the state of the search, or a
-    failure WallResult."""
+    failure WallResult.  With ``near`` (a pose), the candidates are the floor lines of
+    planes around it instead of the band's long edges."""
     if not isinstance(p, WallParams):
         raise InputError(f"expected WallParams, got {type(p).__name__}", field="params")
     if not isinstance(camera, Camera):
@@ -1234,7 +1302,8 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float):
                      "beyond max_range)", t0)
     band = _Band(gray, rows[0], rows[1], p.blur_sigma)
     thr = max(p.min_gradient, p.noise_factor * band.noise)
-    cands = _candidates(*_candidate_edges(band, p), view, p)
+    cands = _near_candidates(view, near, p) if near is not None else \
+        _candidates(*_candidate_edges(band, p), view, p)
     if not cands:
         return _fail("no floor–wall boundary below the horizon (no long edge on the floor)",
                      t0)
@@ -1248,6 +1317,13 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float):
         return _fail("no floor–wall boundary below the horizon (no candidate line is "
                      "supported along its length)", t0, len(cands))
     bottoms.sort(key=lambda x: -x["bottom"]["n_sup"])
+    if near is not None and len(bottoms) > 1:
+        # the grid's neighbours of the boundary are supported too (±search_px): of the
+        # best-supported, keep the one a ±1 px search supports most -- the line on it
+        top = [c for c in bottoms if c["bottom"]["n_sup"] >= 0.9 * bottoms[0]["bottom"]["n_sup"]]
+        narrow = _sense_bottoms(view, band, thr, [(c["phi"], c["rho"], 0.0) for c in top],
+                                replace(p, search_px=1.0))
+        bottoms = [top[int(np.argmax([b["n_sup"] if b else 0.0 for b in narrow]))]]
     # one line sensed from several candidates (two contours of one edge, edges split
     # by a ball): keep the best supported
     kept = []
@@ -1340,7 +1416,7 @@ def detect_walls(image, camera: Camera, camera_in_base: Pose, *,
 
 
 def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
-                params: "WallParams | None" = None) -> WallResult:
+                params: "WallParams | None" = None, near: Pose | None = None) -> WallResult:
     """Detect the wall whose floor–wall boundary is seen in ``image``.
 
     Parameters
@@ -1352,6 +1428,13 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     camera_in_base : Pose
         Pose of camera_optical_frame in base_link; the floor is base_link's z = 0.
     params : WallParams, optional
+    near : Pose, optional
+        Prime the search with a plane: a pose (in base_link) whose X axis is the
+        plane's horizontal normal, e.g. a plate found on the unbound pose space.  Only
+        floor lines within ``params.near_rho_m`` and ``params.near_yaw_deg`` of its foot
+        are sensed (top-down, in one batch), instead of the band's long edges; the
+        evidence, scoring and refinement are the same.  This is how a target votes for
+        the wall it lies on when the bottom-up candidates missed it (issue 16).
 
     Returns
     -------
@@ -1365,7 +1448,7 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     """
     t0 = time.perf_counter()
     p = params or WallParams()
-    out = _hypotheses(image, camera, camera_in_base, p, t0)
+    out = _hypotheses(image, camera, camera_in_base, p, t0, near=near)
     if isinstance(out, WallResult):
         return out
     view, band, thr, cands, scored = out

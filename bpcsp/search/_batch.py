@@ -37,7 +37,7 @@ class BatchDetector:
     """
 
     def __init__(self, method: str | None = None, *, params=None, samples_fn=None,
-                 fraction: float = 0.5, ontology=None, fallback: str = "no-wall"):
+                 fraction: float = 0.5, ontology=None, fallback: str = "own-wall"):
         # None: each target's default method (bpcsp.detectors.default_method)
         if method is not None and method not in BATCH_METHODS:
             raise InputError(f"unknown method {method!r}; expected one of "
@@ -140,7 +140,7 @@ def _worker_detector(method: str, ontology: tuple, fallback: str) -> "BatchDetec
 
 
 def _process_chunk(method: str, base_dir: str, lines: list, timing: bool,
-                   ontology: tuple = (), fallback: str = "no-wall") -> list:
+                   ontology: tuple = (), fallback: str = "own-wall") -> list:
     """Worker entry point: one BatchDetector per process and method (primes reused)."""
     import cv2
 
@@ -162,7 +162,7 @@ def _chunks(lines, size: int):
 
 def run_batch(lines, base_dir, *, method: str | None = None, jobs: int = 1,
               scheduler: str | None = None, chunk: int = 1, timing: bool = True,
-              ontology: tuple = (), fallback: str = "no-wall"):
+              ontology: tuple = (), fallback: str = "own-wall"):
     """Process manifest lines in order, yielding one output record per line.
 
     ``lines`` is any iterable (read lazily: a few chunks ahead of the output).

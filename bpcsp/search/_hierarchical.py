@@ -61,13 +61,17 @@ class SearchResult:
         ``corners_px``), then the objects, with ``parent: "wall"`` for those found on it."""
         out = [wall_record(self.wall)] if self.wall else []
         for r in self.results.values():
+            # a target that voted for its own wall (fallback "own-wall") reports it too
+            own = getattr(r, "wall", None)
+            if own and r.detections and own is not self.wall:
+                out.append(wall_record(own))
             out.extend(d.to_dict(parent=r.parent) for d in r.detections)
         return out
 
 
 def search(image, camera: Camera, camera_in_base: Pose, targets=("wall", "outlet"), *,
            ontology=None, params=None, fraction: float = 0.5, wall_params=None,
-           fallback: str | bool = "no-wall") -> SearchResult:
+           fallback: str | bool = "own-wall") -> SearchResult:
     """Wall first, bind it, re-prime the other targets on the collapsed pose space, sense.
 
     One wall detection serves every target; each target is then searched by
@@ -86,9 +90,12 @@ def search(image, camera: Camera, camera_in_base: Pose, targets=("wall", "outlet
     params : SenseParams, optional
     fraction : float
         Sampler density (see :meth:`PoseSpace.sample`).
-    fallback : {"no-wall", "always", "never"}
-        "no-wall" (default): a target is searched on its unbound pose space only when
-        no wall was found.  "always" (or True): also when a wall was bound but the
+    fallback : {"own-wall", "no-wall", "always", "never"}
+        "own-wall" (default): a target is searched on its unbound pose space when no
+        wall was found or it is not on the wall found; each candidate then votes for
+        its own wall and is kept only when that wall is found and the target is found
+        again on its line (see :data:`bpcsp.detectors.FALLBACKS`).  "no-wall": a target
+        is searched on its unbound pose space only when no wall was found.  "always" (or True): also when a wall was bound but the
         target is not found on it (the outlet may be on another wall than the one
         found); it costs the unbound search on every image without the target.
         "never" (or False): only on the wall.

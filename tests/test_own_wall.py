@@ -1,0 +1,121 @@
+"""A target votes for the wall it lies on (issue 16): the primed wall search
+``detect_wall(near=...)``, ``floor_past``, the fallback "own-wall" and the hierarchy's
+joint evidence, against the renderer's ground truth."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bpcsp.detectors import Detector, detect_wall, floor_past
+from bpcsp.detectors.priming import _joint_evidence
+from bpcsp.engine import SenseResult
+from bpcsp.evaluate import score_image
+from bpcsp.evaluate._wall_measure import wall_errors
+from bpcsp.features import OrientedEdges
+from bpcsp.geometry import Pose
+from bpcsp.io import parse_camera_pose
+from bpcsp.synth import default_camera, make_scene, render_scene
+
+
+def _truth(gt):
+    o = [o for o in gt["objects"] if o["entity"] == "outlet"][0]
+    wall = Pose(gt["wall"]["xyz"], gt["wall"]["quat_xyzw"])
+    return Pose(o["xyz"], o["quat_xyzw"]), wall
+
+
+@pytest.mark.parametrize("angle", [0, 45])
+def test_wall_search_primed_by_a_plate_finds_its_wall(angle):
+    # a plate found on the unbound pose space is a few centimetres short in range: the
+    # wall detector primed with its plane (4 cm in front of the true one, 2 degrees
+    # off) finds the true wall from the floor line under it, seeds 0..2
+    cam = default_camera()
+    for seed in range(3):
+        img, gt = render_scene(make_scene("easy", angle, 1.75, 0, seed=seed))
+        cib = parse_camera_pose(gt["camera_pose"])
+        outlet, wall = _truth(gt)
+        n = outlet.rotation.as_matrix()[:, 0]
+        guess = Pose.from_euler(np.asarray(outlet.xyz) + 0.04 * n,
+                                yaw=outlet.rpy[2] + np.radians(2.0))
+        w = detect_wall(img, cam, cib, near=guess)
+        assert w, (seed, w.reason)
+        yaw_err, dist_err = wall_errors(w.pose, wall, cib)
+        assert np.degrees(yaw_err) < 1.0 and dist_err < 0.02, (seed, yaw_err, dist_err)
+
+
+def _textured_floor_image(cam, cib, wall_x):
+    """A plain wall at x = ``wall_x`` (base_link) over a strongly textured floor."""
+    import cv2
+
+    v, u = np.mgrid[0:cam.height, 0:cam.width].astype(float)
+    rays = cam.rays(np.stack([u, v], -1)) @ cib.rotation.as_matrix().T
+    c = np.asarray(cib.xyz)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(rays[..., 2] < -1e-9, -c[2] / rays[..., 2], np.inf)
+    floor = c[0] + t * rays[..., 0] < wall_x
+    rng = np.random.default_rng(0)
+    tex = cv2.GaussianBlur(rng.normal(0, 30, floor.shape).astype(np.float32), (0, 0), 1.2)
+    img = np.where(floor, 110 + tex, 170.0) + rng.normal(0, 1.5, floor.shape)
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
+def test_floor_past_tells_a_wall_from_floor_in_the_air():
+    cam = default_camera()
+    _, gt = render_scene(make_scene("easy", 0, 1.75, 0, seed=0))
+    cib = parse_camera_pose(gt["camera_pose"])
+    c = np.asarray(cib.xyz)
+    img = _textured_floor_image(cam, cib, c[0] + 2.0)
+    on_wall = Pose.from_euler([c[0] + 2.0, c[1], 0.3], yaw=np.pi)
+    in_air = Pose.from_euler([c[0] + 1.0, c[1], 0.3], yaw=np.pi)
+    assert floor_past(img, cam, cib, on_wall) is False
+    assert floor_past(img, cam, cib, in_air) is True
+    # a featureless image says nothing
+    flat = np.full((cam.height, cam.width), 128, np.uint8)
+    assert floor_past(flat, cam, cib, in_air) is None
+
+
+def _sweep(fallback, cases):
+    cam = default_camera()
+    tp = fp = 0
+    for case in cases:
+        img, gt = render_scene(make_scene(*case, seed=3))
+        cib = parse_camera_pose(gt["camera_pose"])
+        res = Detector("outlet", cam, cib, fallback=fallback).detect(img)
+        s = score_image([d.to_dict() for d in res.detections], gt)
+        tp += s.tp
+        fp += s.n_fp > 0
+    return tp, fp
+
+
+def test_own_wall_vote_in_rooms_finds_more_and_no_more_false_outlets():
+    # rooms where the wall detector binds a table's or a box's edge: the outlet is not
+    # on that line, the unbound search finds it, and it is kept on the wall found under
+    # it.  Measured on 96 room images: TP 33% -> 43%, FP 10% -> 9%; on these 8, seed 3:
+    # see the assertion
+    cases = [("room-furniture", 0, 1.75, 1), ("room-furniture", 0, 2.0, 1),
+             ("room-furniture", 45, 1.5, 0), ("room-clutter", 45, 1.75, 1),
+             ("room-plates", 0, 2.0, 1), ("room-plates", 0, 2.25, 1),
+             ("room-plates", 45, 1.5, 0), ("room-plates", 45, 1.75, 0)]
+    tp_line, fp_line = _sweep("no-wall", cases)
+    tp_own, fp_own = _sweep("own-wall", cases)
+    assert tp_own >= tp_line + 4, (tp_line, tp_own)
+    assert fp_own <= fp_line, (fp_line, fp_own)
+
+
+class _Wall:
+    confidence = 0.3
+
+
+class _Det:
+    def __init__(self, score):
+        self.score, self.valid, self.reason = score, True, ""
+
+
+def test_joint_evidence_rejects_a_weak_fit_on_a_weak_wall():
+    weak, strong = _Det(0.2), _Det(0.9)
+    res = SenseResult([weak, strong], [], {}, {}, OrientedEdges.empty(640))
+    res.wall, res.parent = _Wall(), "wall"
+    _joint_evidence(res, 0.1)
+    assert res.detections == [strong]
+    assert res.rejected == [weak] and not weak.valid
+    assert "joint evidence: score 0.20 x wall confidence 0.30 = 0.060 < 0.1" == weak.reason
