@@ -531,3 +531,18 @@ def test_work_table_ratios_against_the_first_method():
     assert v[4] == [pytest.approx(110 / 25), pytest.approx(4.0), pytest.approx(100 / 20)]
     assert w["values"]["priming"][4] == [1.0, 1.0, 1.0]
     assert "Work per image" in to_markdown(tables({"priming": flat, "priming+wall": wall}))
+
+
+def test_run_experiment_lens_gets_its_own_data_set(tmp_path):
+    # --lens wide renders through the wide camera into its own folder, recorded in run.json
+    seen = []
+
+    def synth(out_dir, **kw):
+        seen.append((Path(out_dir).name, kw.get("lens", "default")))
+        return fake_synthesize(out_dir, **{k: v for k, v in kw.items() if k != "lens"})
+
+    run_experiment(out_dir=tmp_path / "wide", methods=("priming",), quick=True, progress=False,
+                   synthesize=synth, detector_factory=FakeFactory(), lens="wide")
+    assert seen == [("data-seed0-quick-lens-wide", "wide")]
+    run = json.loads((tmp_path / "wide" / "run.json").read_text())
+    assert run["params"]["lens"] == "wide"

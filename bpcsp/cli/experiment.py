@@ -22,6 +22,8 @@ def register(sub) -> None:
                    help="run the detections on a Dask distributed scheduler")
     e.add_argument("--scenarios", help="comma-separated scenario families (default: the "
                                        "thesis's five; 'switch' for light switches)")
+    e.add_argument("--lens", choices=("default", "wide"), default="default",
+                   help="the camera of the rendered data set (wide: f = 470 px, k1 = -0.1)")
     e.set_defaults(func=run)
 
 
@@ -32,7 +34,7 @@ def run(args) -> int:
                    quick=args.quick, jobs=args.jobs, seed=args.seed,
                    progress=not args.no_progress,
                    scenarios=tuple(args.scenarios.split(",")) if args.scenarios else None,
-                   scheduler=args.scheduler)
+                   scheduler=args.scheduler, lens=args.lens)
     md = Path(args.out) / "tables.md"
     if md.exists():
         print(md.read_text())

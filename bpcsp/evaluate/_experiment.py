@@ -54,12 +54,14 @@ class ExperimentError(BpcspError, RuntimeError):
 
 
 def default_data_dir(out_dir: str | Path, *, seed: int = 0, quick: bool = False,
-                     scenarios: Sequence[str] | None = None) -> Path:
+                     scenarios: Sequence[str] | None = None, lens: str = "default") -> Path:
     """Where :func:`run_experiment` caches the synthetic data set by default:
-    ``<parent of out_dir>/data-seed<seed>[-quick]``."""
+    ``<parent of out_dir>/data-seed<seed>[-quick][-scenarios][-lens-<lens>]``."""
     extra = ""
     if scenarios is not None and tuple(scenarios) != THESIS_SCENARIOS:
         extra = "-" + "+".join(scenarios)
+    if lens != "default":
+        extra += f"-lens-{lens}"
     return Path(out_dir).resolve().parent / (f"data-seed{seed}" + ("-quick" if quick else "")
                                              + extra)
 
@@ -229,14 +231,15 @@ def run_experiment(*, out_dir: str | Path, methods: Sequence[str] = ("priming", 
                    detector_factory: Callable[[str], Any] | None = None, progress: bool = True,
                    synthesize: Callable[..., Any] | None = None,
                    scenarios: Sequence[str] | None = None,
-                   scheduler: Any = None) -> dict[str, Any]:
+                   scheduler: Any = None, lens: str = "default") -> dict[str, Any]:
     """Run the thesis experiment (chapter 5) and write its tables and plots.
 
     ``scheduler`` (an address or a ``dask.distributed.Client``) runs the detections on
     a Dask cluster instead of local processes; results are still written in order.
 
     ``scenarios`` selects other scenario families than the thesis's five (e.g.
-    ``("switch",)``, the light-switch family); they get their own data folder.
+    ``("switch",)``, the light-switch family), and ``lens`` another camera
+    (``"wide"``: f = 470 px, k1 = -0.1); each gets its own data folder.
 
     Parameters
     ----------
@@ -315,13 +318,15 @@ def run_experiment(*, out_dir: str | Path, methods: Sequence[str] = ("priming", 
         from bpcsp.synth import write_dataset as synthesize
     scenarios = tuple(scenarios) if scenarios is not None else THESIS_SCENARIOS
     data_dir = Path(data_dir) if data_dir is not None else default_data_dir(
-        out_dir, seed=seed, quick=quick, scenarios=scenarios)
+        out_dir, seed=seed, quick=quick, scenarios=scenarios, lens=lens)
 
     out_dir.mkdir(parents=True, exist_ok=True)
     with _file_lock(out_dir / ".lock", blocking=False, what=str(out_dir)):
         params: dict[str, Any] = {"methods": list(methods), "quick": bool(quick), "seed": int(seed)}
         if scenarios != THESIS_SCENARIOS:
             params["scenarios"] = list(scenarios)
+        if lens != "default":
+            params["lens"] = lens
         run_path = out_dir / _RUN_JSON
         previous = None
         if run_path.exists():
@@ -339,7 +344,8 @@ def run_experiment(*, out_dir: str | Path, methods: Sequence[str] = ("priming", 
         with _file_lock(data_dir / ".lock", blocking=True, what=str(data_dir)):
             made = synthesize(data_dir, seed=int(seed), scenarios=scenarios,
                               angles=THESIS_ANGLES_DEG, distances=THESIS_DISTANCES_M,
-                              per_position=1 if quick else THESIS_REPEATS, progress=progress)
+                              per_position=1 if quick else THESIS_REPEATS, progress=progress,
+                              **({"lens": lens} if lens != "default" else {}))
             manifest_path = _manifest_from(made, data_dir)
             manifest = read_manifest(manifest_path, strict=True, require=MANIFEST_KEYS)
             params["dataset"] = dataset_fingerprint(manifest_path, manifest)
