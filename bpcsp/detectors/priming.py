@@ -7,12 +7,12 @@ batch runner (:mod:`bpcsp.search`) keeps one per distinct camera pose and target
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .baseline import BaselineParams, detect_baseline
-from .wall import detect_wall, floor_past
+from .wall import WallParams, detect_wall, floor_past
 from ..constraints import load_ontology, thesis_outlet_constraints
 from ..engine import SenseResult, SenseParams, prime, sense, thesis_pose_samples
 from ..errors import InputError
@@ -138,6 +138,12 @@ class Detector:
         #: is not on it and whose own wall is not found (False: in cluttered rooms such
         #: candidates are mostly furniture; 96 room images: FP 29% kept, 9% rejected)
         self.keep_unconfirmed = False
+        #: a candidate seen at more than this angle from its normal (70 degrees) primes
+        #: the wall detector with its tests on (``WallParams.near_relaxed`` False): edge
+        #: on, its plane is poorly determined (96 room images: relaxed votes at 85
+        #: degrees found no outlet and added two false ones; at 0 and 45 degrees they
+        #: found six outlets more)
+        self.max_relaxed_view_deg = 70.0
         self.scene = scene or SceneGraph(self.ontology, camera, camera_in_base)
         self.fraction = fraction
         self.pose_space = self.scene.pose_space(self.target.entity)
@@ -264,8 +270,11 @@ class Detector:
                 rejected.append(d)
                 continue
             t0 = time.perf_counter()
-            own = detect_wall(gray, self.camera, self.camera_in_base,
-                              params=self.wall_params, near=d.pose_base)
+            wp = self.wall_params or WallParams()
+            if _view_angle(self.camera_in_base, d.pose_base) > self.max_relaxed_view_deg:
+                wp = replace(wp, near_relaxed=False)
+            own = detect_wall(gray, self.camera, self.camera_in_base, params=wp,
+                              near=d.pose_base)
             times["wall"] = times.get("wall", 0.0) + (time.perf_counter() - t0) * 1e3
             if own:
                 found, on_line = self._search_on_wall(gray, own, times)
@@ -368,6 +377,14 @@ def _joint_evidence(result: SenseResult, minimum: float) -> None:
         else:
             kept.append(d)
     result.detections = kept
+
+
+def _view_angle(camera_in_base: Pose, plate: Pose) -> float:
+    """Degrees between a plate's normal and the direction from it to the camera."""
+    n = plate.rotation.as_matrix()[:, 0]
+    v = np.asarray(camera_in_base.xyz, float) - np.asarray(plate.xyz, float)
+    c = abs(float(n @ v)) / max(float(np.linalg.norm(v)), 1e-12)
+    return float(np.degrees(np.arccos(min(1.0, c))))
 
 
 def _foot_in_view(camera: Camera, camera_in_base: Pose, plate: Pose,

@@ -103,7 +103,7 @@ from ..io import wall_record
 __all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_walls",
            "floor_past"]
 
-_BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge")
+_BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed")
 
 
 @dataclass(frozen=True)
@@ -219,6 +219,12 @@ class WallParams:
         Reach of the primed search ``detect_wall(near=pose)`` around the given plane:
         ±0.10 m in distance (an unbound plate's range is a few centimetres short,
         issue 13) and ±3° in yaw.
+    near_relaxed : bool
+        With ``near=``, a supported line in the window is taken as the plate's wall
+        without the tests made for lines found bottom-up (the baseboard-top ambiguity,
+        floor texture above it, the 1 m run of a boundary-only wall): the plate is
+        re-found on the line afterwards (default True).  Room clutter (furniture in
+        front of the wall, textured paint) fails those tests on the true wall.
     """
 
     baseboard_depth: float = 0.015
@@ -260,6 +266,7 @@ class WallParams:
     merge_px: float = 5.0
     near_rho_m: float = 0.10
     near_yaw_deg: float = 3.0
+    near_relaxed: bool = True
 
     def __post_init__(self):
         for f in fields(self):
@@ -1349,7 +1356,11 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
         if p.use_top_edge:
             t = _sense_top(view, band, thr, c["phi"], c["rho"], b["s0"], b["s1"], p)
             t = t if (t is not None and t["ok"]) else None
-        if t is None and (p.require_top_edge or _foot_hidden(view, c, p)):
+        # primed by a plate's plane (near=), a line in its window is that plate's wall
+        # unless it is not supported: the ambiguity and texture tests, made for lines
+        # found bottom-up, do not apply (the plate is re-found on the line after)
+        relaxed = near is not None and p.near_relaxed
+        if t is None and not relaxed and (p.require_top_edge or _foot_hidden(view, c, p)):
             # without a top edge above it, a line whose foot (were it a baseboard's
             # top) would lie below the image is as likely the top of a baseboard
             n_ambiguous += t is None and not p.require_top_edge
@@ -1360,7 +1371,8 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
             else _texture_ratio(view, band, c["phi"], c["rho"], b["s0"], b["s1"],
                                 float("nan"), p)
         floor_above = c["textured_floor"] and c["texture_ratio"] >= p.max_texture_ratio
-        if t is None and (floor_above or abs(b["s1"] - b["s0"]) < p.min_run_boundary_only_m):
+        if t is None and not relaxed and \
+                (floor_above or abs(b["s1"] - b["s0"]) < p.min_run_boundary_only_m):
             # floor texture on both sides (a seam, a card's edge, a shadow), or too short
             # a run to tell a wall's foot from a card's or a plank's edge on the floor
             continue
