@@ -6,8 +6,20 @@ name: outlet_cover
 description: Single-gang duplex outlet cover plate (thesis model, 3 in x 4.75 in)
 rectangle: {width: 3 in, height: 4.75 in, at: back}   # outline at the wall
 thickness: 6 mm          # how far the plate stands out of the wall
+# What the camera sees of the outline (bpcsp.model docstring; the refinement fits it,
+# the pose stays that of the front-face centre). The rim: the flat face is the outline
+# inset by 4 mm, 6 mm out; seen more than atan(4/6) = 34 deg off square, the face's far
+# edge is the silhouette.
+bevel: 4 mm
+# Light and shade around the outline, outward positive, for room light from above
+# (a ceiling fixture ~2 m above the plate, ~1.2-1.7 m out: 50-60 deg from the wall
+# normal): the top rim faces the light and shines, its edge is seen mid-rim
+# (-bevel/2 = -2 mm); the bottom rim is in shade and the plate's shadow on the wall
+# reaches thickness * tan(50-60 deg) - bevel = 3-6 mm below the outline, whose lower
+# edge is the edge seen (4 mm); fixtures to either side cast ~1 mm side shadows.
+outline_band: {top: -2 mm, bottom: 4 mm, sides: 1 mm}
 appearance:              # rendering hints for bpcsp.synth; the engine ignores them
-  bevel: 4 mm            # width of the bevelled rim around the flat face
+  bevel: 4 mm            # the renderer's rim (the same as the model's bevel above)
   sockets:               # two duplex sockets, centres relative to the plate centre
     - {y: 0 in, z: 0.78 in, width: 1.35 in, height: 1.15 in}
     - {y: 0 in, z: -0.78 in, width: 1.35 in, height: 1.15 in}

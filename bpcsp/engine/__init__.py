@@ -13,9 +13,10 @@ from ._prime import BackProjections, prime, thesis_pose_samples
 from ._results import Detection, SenseResult
 from ._sense import sense
 from ._validator import BoundLine, CheckResult, NoValidator, Validator
+from ._visible import front_face_points, visible_outline
 
 __all__ = ["prime", "sense", "BackProjections", "SenseParams", "SenseResult", "Detection",
            "NoValidator", "Validator", "CheckResult", "BoundLine", "thesis_pose_samples",
            "solve_upright", "refine_on_edges", "refine_on_edges_batch", "associate_edges",
            "params_from_poses", "poses_from_params", "project_params", "project_params_jac",
-           "outline_coverage", "outline_coverages"]
+           "outline_coverage", "outline_coverages", "visible_outline", "front_face_points"]

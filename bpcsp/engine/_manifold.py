@@ -46,17 +46,19 @@ def _camera_coords(camera_in_base: Pose, points: np.ndarray, theta: np.ndarray):
     Returns pc (F, P, 3), cos and sin of the yaws (F, 1) and R."""
     r, t = _camera_frame(camera_in_base)
     c, s = np.cos(theta[:, 3:4]), np.sin(theta[:, 3:4])
-    px, py = points[:, 0], points[:, 1]
-    w = np.empty((len(theta), len(points), 3))
+    # points (P, 3) shared by all poses, or (F, P, 3) one set per pose
+    px, py = points[..., 0], points[..., 1]
+    w = np.empty((len(theta), points.shape[-2], 3))
     w[..., 0] = c * px - s * py + (theta[:, 0:1] - t[0])
     w[..., 1] = s * px + c * py + (theta[:, 1:2] - t[1])
-    w[..., 2] = points[:, 2] + (theta[:, 2:3] - t[2])
+    w[..., 2] = points[..., 2] + (theta[:, 2:3] - t[2])
     return w @ r, c, s, r
 
 
 def project_params(camera: Camera, camera_in_base: Pose, points: np.ndarray,
                    theta: np.ndarray) -> np.ndarray:
-    """Project model ``points`` (P, 3) for upright poses ``theta`` (F, 4): (F, P, 2)."""
+    """Project model ``points`` (P, 3), or one set (F, P, 3) per pose, for upright poses
+    ``theta`` (F, 4): (F, P, 2)."""
     theta = np.atleast_2d(theta)
     pc = _camera_coords(camera_in_base, points, theta)[0]
     if camera.has_distortion:
@@ -82,7 +84,7 @@ def project_params_jac(camera: Camera, camera_in_base: Pose, points: np.ndarray,
     v0 = (uv[..., 1] - k[1, 2])[..., None]
     iz = inv[..., None]
     # d pc / d(x, y, z) is row j of R; d pc / d yaw = R^T d(Rz(yaw) p)/d yaw
-    px, py = points[:, 0], points[:, 1]
+    px, py = points[..., 0], points[..., 1]
     dyaw = (-s * px - c * py)[..., None] * r[0] + (c * px - s * py)[..., None] * r[1]
     # d u / d pc = (fx, skew, -u0) / Z, d v / d pc = (0, fy, -v0) / Z
     jac = np.empty(pc.shape[:2] + (2, 4))
@@ -348,6 +350,9 @@ def refine_on_edges_batch(camera: Camera, camera_in_base: Pose, points: np.ndarr
 
     Parameters
     ----------
+    points : (P, 3) or (C, P, 3)
+        Model points, shared or one set per candidate (e.g. the silhouette each start
+        pose sees, :func:`bpcsp.engine.visible_outline`).
     theta0 : (C, 4)
         Initial (x, y, z, yaw) of each candidate.
 
@@ -359,6 +364,9 @@ def refine_on_edges_batch(camera: Camera, camera_in_base: Pose, points: np.ndarr
     """
     start = np.array(theta0, float).reshape(-1, 4)
     n_c = len(start)
+    points = np.asarray(points, float)
+    if points.ndim == 3 and len(points) != n_c:
+        raise ValueError(f"expected one point set per candidate ({n_c}), got {len(points)}")
     prior_sigma = np.asarray(prior_sigma, float)
     if basis is None:
         free_idx = np.flatnonzero(np.asarray(free, bool))
@@ -457,7 +465,10 @@ class _EdgeResiduals:
         f = len(qs)
         cc, ia, ib, seg_pts, w = self.cc, self.ia, self.ib, self.seg_pts, self.w
         th = self.start[None] + qs @ self.basis.T                               # (F, C, 4)
-        uvm = project_params(self.camera, self.camera_in_base, self.points,
+        pts = self.points
+        if pts.ndim == 3:                                 # one point set per candidate
+            pts = np.broadcast_to(pts, (f,) + pts.shape).reshape((-1,) + pts.shape[1:])
+        uvm = project_params(self.camera, self.camera_in_base, pts,
                              th.reshape(-1, 4)).reshape(f, len(self.start), -1, 2)
         a = uvm[:, cc, ia]                                                      # (F, Q, 2)
         d = uvm[:, cc, ib] - a

@@ -20,6 +20,7 @@ from ._params import SenseParams
 from ._pose_step import FitPoses
 from ._prime import BackProjections
 from ._results import Detection
+from ._visible import visible_outline
 
 __all__ = ["refine_groups", "final_verdicts", "rejected_fits", "make_detection", "nms"]
 
@@ -34,12 +35,15 @@ def _refined_params(primed, imf, th0, fp: FitPoses, p: SenseParams, free):
     th_ref, rms = th0.copy(), np.full(len(th0), np.nan)
     if not (p.refine and p.pose_method == "manifold" and len(th0)):
         return th_ref, th_ref.copy(), rms
+    # the outline the camera sees of the model at the start poses (the model's own
+    # points and edges when it declares no bevel or outline band)
+    pts, edges = visible_outline(model, cam, cib, th0)
     if basis is not None and not free[2]:
         # on a bound wall the along-wall offset and the height are nearly independent in
         # the image: one refinement in (s, z) gives the output's s (z held at the
         # nominal height) and the height check's z
         th_sz, infos = refine_on_edges_batch(
-            cam, cib, model.points, model.edges, th0, imf.p1, imf.p2,
+            cam, cib, pts, edges, th0, imf.p1, imf.p2,
             basis=np.c_[basis, [0, 0, 1, 0]], prior_sigma=(0.05, 0.15))
         th_ref = th_sz.copy()
         th_ref[:, 2] = th0[:, 2]
@@ -47,7 +51,7 @@ def _refined_params(primed, imf, th0, fp: FitPoses, p: SenseParams, free):
         th_check[:, 2] = th_sz[:, 2]
         return th_ref, th_check, np.array([inf["rms_px"] for inf in infos])
     if basis is not None:
-        th_ref, infos = refine_on_edges_batch(cam, cib, model.points, model.edges, th0,
+        th_ref, infos = refine_on_edges_batch(cam, cib, pts, edges, th0,
                                               imf.p1, imf.p2, basis=basis, prior_sigma=(0.05,))
         rms = np.array([inf["rms_px"] for inf in infos])
     else:
@@ -56,8 +60,9 @@ def _refined_params(primed, imf, th0, fp: FitPoses, p: SenseParams, free):
     if not free[2]:
         # the height is judged on a z-free refinement against the image edges; only its
         # z is used
+        pts, edges = visible_outline(model, cam, cib, th_ref)
         th_free, _ = refine_on_edges_batch(
-            cam, cib, model.points, model.edges, th_ref, imf.p1, imf.p2,
+            cam, cib, pts, edges, th_ref, imf.p1, imf.p2,
             free=(True, True, True, True), rounds=3, max_dist_px=4.0,
             basis=None if basis is None else np.c_[basis, [0, 0, 1, 0]],
             prior_sigma=(0.05, 0.05, 0.15, np.radians(10.0)) if basis is None
@@ -85,7 +90,12 @@ def refine_groups(primed: BackProjections, imf: OrientedEdges, fits: Fits, fp: F
         cams = primed.camera_in_base.inverse().compose(afters)
         corners_all = project_params(primed.camera, primed.camera_in_base,
                                      primed.model.points, th_ref)
-        sc_all, sup_all, cov_all = outline_coverages(corners_all, primed.model.edges, imf,
+        # scored on the outline the refinement fitted (the corners stay the model's)
+        vis, vis_edges = visible_outline(primed.model, primed.camera, primed.camera_in_base,
+                                         th_ref)
+        vis_uv = corners_all if vis is primed.model.points else project_params(
+            primed.camera, primed.camera_in_base, vis, th_ref)
+        sc_all, sup_all, cov_all = outline_coverages(vis_uv, vis_edges, imf,
                                                      max_dist_px=p.score_dist_px)
     for n, i in enumerate(flat):
         if manifold:
@@ -93,6 +103,8 @@ def refine_groups(primed: BackProjections, imf: OrientedEdges, fits: Fits, fp: F
                                  pose_c=cams[n], corners=corners_all[n],
                                  scored=(sc_all[n], sup_all[n], cov_all[n]))
             det.pose_checked = checks[n]
+            if vis is not primed.model.points:
+                det.outline_px = vis_uv[n]
             det.refine_rms_px = float(rms_ref[n])
             if p.refine:
                 refinements.append({"before": befores[n].to_dict(),
@@ -128,8 +140,9 @@ def final_verdicts(detections: list, primed: BackProjections, p: SenseParams, va
                       and c[:, 1].min() >= p.border_px
                       and c[:, 0].max() <= w - 1 - p.border_px
                       and c[:, 1].max() <= h - 1 - p.border_px)
-        area = 0.5 * abs(np.dot(c[:, 0], np.roll(c[:, 1], 1))
-                         - np.dot(c[:, 1], np.roll(c[:, 0], 1))) if inside else 0.0
+        o = c if d.outline_px is None else d.outline_px      # the outline seen
+        area = 0.5 * abs(np.dot(o[:, 0], np.roll(o[:, 1], 1))
+                         - np.dot(o[:, 1], np.roll(o[:, 0], 1))) if inside else 0.0
         if not ok:
             reason = chk.reason(k)
         elif not inside:
@@ -225,14 +238,16 @@ def refine_with_mirror(cam, camera_in_base, model, th, imf, free):
     los = np.arctan2(camera_in_base.xyz[1] - th[:, 1], camera_in_base.xyz[0] - th[:, 0])
     mirrored = th.copy()
     mirrored[:, 3] = 2 * los - th[:, 3]
-    refined, infos = refine_on_edges_batch(cam, camera_in_base, model.points, model.edges,
-                                           np.concatenate([th, mirrored]), imf.p1, imf.p2,
-                                           free=free)
+    starts = np.concatenate([th, mirrored])
+    pts, edges = visible_outline(model, cam, camera_in_base, starts)
+    refined, infos = refine_on_edges_batch(cam, camera_in_base, pts, edges, starts,
+                                           imf.p1, imf.p2, free=free)
     cands = np.stack([refined[:n], refined[n:], th], 1)                # (C, 3, 4)
     rms = np.stack([[inf["rms_px"] for inf in infos[:n]], [inf["rms_px"] for inf in infos[n:]],
                     np.full(n, np.nan)], 1)
-    uv = project_params(cam, camera_in_base, model.points, cands.reshape(-1, 4))
-    scores = outline_coverages(uv, model.edges, imf)[0].reshape(n, 3)
+    pts, edges = visible_outline(model, cam, camera_in_base, cands.reshape(-1, 4))
+    uv = project_params(cam, camera_in_base, pts, cands.reshape(-1, 4))
+    scores = outline_coverages(uv, edges, imf)[0].reshape(n, 3)
     finite = np.all(np.isfinite(uv), axis=(1, 2)).reshape(n, 3)
     out_t, out_r = th.copy(), np.full(n, np.nan)
     for c in range(n):

@@ -48,6 +48,10 @@ class Detection:
         z is held in the output).
     edges_seen : int
         Model edges covered by image edges at the final pose.
+    outline_px : (Q, 2) ndarray or None
+        The outline the camera sees at the final pose (the model's bevel silhouette and
+        outline band, :func:`bpcsp.engine.visible_outline`), its edges' ends in order;
+        None when it is ``corners_px``.
     """
 
     entity: str
@@ -64,6 +68,7 @@ class Detection:
     reason: str = ""
     pose_checked: Pose | None = None
     edges_seen: int = 0
+    outline_px: np.ndarray | None = None
 
     @property
     def n_features(self) -> int:

@@ -10,6 +10,9 @@ A model YAML file::
     name: outlet_cover
     units: in                         # unit of bare numbers (optional)
     rectangle: {width: 3 in, height: 4.75 in, at: back}   # at: front (default) | back
+    thickness: 6 mm                   # how far the front face stands out of the wall
+    bevel: 4 mm                       # optional: the rim from the outline to the flat face
+    outline_band: {top: -2 mm, bottom: 4 mm, sides: 1 mm}   # optional, rectangles only
     # or explicit points and edges:
     # points: {top_left: [0, -1.5, 2.375], ...}
     # edges: [[top_left, top_right], ...]   # names or 0-based indices
@@ -25,6 +28,30 @@ Inner features lie on the front face (model x = 0); ``centre`` is (y, z) and ``s
 ``centre + size/2``); ``polarity`` says whether the feature's inside (a segment: its
 side towards the plate centre) is ``darker``, ``brighter`` or ``either``.
 
+What the camera sees of the outline (all optional; without them the refinement fits
+the model's edges as they are, exactly as before these fields existed):
+
+``bevel``
+    Width of the bevelled rim between the outline at the wall and the flat front face
+    (the front face is the outline inset by ``bevel``, ``thickness`` out of the wall).
+    With ``thickness`` it gives the plate's silhouette seen obliquely: past
+    ``atan(bevel / thickness)`` from square on, the front face's far edge projects
+    outside the outline at the wall, and the camera sees that edge instead
+    (:func:`bpcsp.engine.visible_outline`).  Needs ``at: back`` (or points on the wall).
+``outline_band``
+    Where the camera sees each side of a ``rectangle``'s outline, as a length in the
+    plate's plane, outward positive: ``top``, ``bottom``, ``left``, ``right`` (as seen
+    from the room) or ``sides`` for both left and right; missing sides are 0.  It
+    describes light and shade, not shape: under room light from above, a plate's top rim
+    faces the light and shines, so its top edge is seen on the rim (inside the outline,
+    about ``-bevel / 2``); its bottom rim is in shade and it casts a shadow on the wall
+    below it that reaches about ``thickness * tan(a) - bevel`` past the outline (``a``
+    the light's angle from the wall normal, 50-60 degrees for a ceiling fixture 2 m
+    above an outlet and 1.2-1.7 m out), so the bottom edge is seen at the shadow's
+    lower edge; lights to the sides give small side shadows.  The refinement fits the
+    outline moved by the band; the pose stays that of the model frame.  Each value is
+    within +-``MAX_OUTLINE_BAND`` and leaves a positive width and height.
+
 References: thesis sections 3.3 and 4.1.
 """
 
@@ -38,17 +65,22 @@ import numpy as np
 from ..errors import InputError
 from ..units import LENGTH_UNITS, parse_length
 
-__all__ = ["ObjectModel", "InnerFeature", "model_path", "bundled_dir", "list_models"]
+__all__ = ["ObjectModel", "InnerFeature", "model_path", "bundled_dir", "list_models",
+           "MAX_OUTLINE_BAND"]
 
 _PACKAGE = Path(__file__).resolve().parent.parent
 _KNOWN_KEYS = {"name", "description", "units", "rectangle", "points", "edges", "appearance",
-               "thickness", "inner_features"}
+               "thickness", "bevel", "outline_band", "inner_features"}
+_BAND_SIDES = ("top", "bottom", "left", "right", "sides")
 _FEATURE_KINDS = ("rectangle", "circle", "duplex", "segment")
 _POLARITIES = {"darker": -1, "brighter": 1, "either": 0}
 
 
 #: Largest model coordinate or thickness, metres (a model is a wall fixture).
 MAX_MODEL_EXTENT = 10.0
+
+#: Largest |outline_band| value, metres: a rim or a shadow, not a second object.
+MAX_OUTLINE_BAND = 0.05
 
 #: ObjectModel.load cache: (resolved path, mtime, size) -> model
 _LOADED: dict = {}
@@ -163,6 +195,55 @@ def _inner_features(raw, unit, source) -> tuple:
     return tuple(out)
 
 
+def _outline_band(raw, has_rect, unit, source):
+    """The ``outline_band`` mapping as per-edge offsets (top, right, bottom, left: the
+    rectangle's edge order), or None."""
+    if raw is None:
+        return None
+    if not has_rect:
+        raise InputError("outline_band is declared per side of a 'rectangle' model",
+                         source=source, field="outline_band")
+    if not isinstance(raw, dict) or not raw:
+        raise InputError(f"expected a mapping of {', '.join(_BAND_SIDES)} to lengths, got "
+                         f"{raw!r}", source=source, field="outline_band")
+    bad = sorted(set(map(str, raw)) - set(_BAND_SIDES))
+    if bad:
+        raise InputError(f"unknown side(s) {', '.join(bad)}; expected "
+                         f"{', '.join(_BAND_SIDES)}", source=source,
+                         field=f"outline_band.{bad[0]}")
+    if "sides" in raw and ({"left", "right"} & set(raw)):
+        raise InputError("give 'sides' or 'left'/'right', not both", source=source,
+                         field="outline_band.sides")
+    val = {k: parse_length(v, default_unit=unit or "m", source=source,
+                           field=f"outline_band.{k}") for k, v in raw.items()}
+    for k, v in val.items():
+        if abs(v) > MAX_OUTLINE_BAND:
+            raise InputError(f"expected an offset within +-{MAX_OUTLINE_BAND * 1000:g} mm, "
+                             f"got {v * 1000:g} mm", source=source, field=f"outline_band.{k}")
+    side = val.get("sides", 0.0)
+    return np.array([val.get("top", 0.0), val.get("right", side), val.get("bottom", 0.0),
+                     val.get("left", side)])
+
+
+def _offset_outline(pts, edges, band, source) -> np.ndarray:
+    """Points of a rectangle-like outline moved so that each edge moves ``band[e]``
+    outward in the model's (y, z) plane: each point moves by the offsets of the edges
+    that meet there (edges along Y move it in Z and vice versa)."""
+    out = pts.copy()
+    centre = pts.mean(0)
+    for e, (i, j) in enumerate(edges):
+        d = pts[j, 1:] - pts[i, 1:]
+        n = np.array([-d[1], d[0]]) / np.linalg.norm(d)
+        if np.dot(0.5 * (pts[i, 1:] + pts[j, 1:]) - centre[1:], n) < 0:
+            n = -n
+        out[[i, j], 1:] += band[e] * n
+    if np.ptp(out[:, 1]) <= 0 or np.ptp(out[:, 2]) <= 0 or \
+            np.any(np.sign(out[:, 1:] - centre[1:]) != np.sign(pts[:, 1:] - centre[1:])):
+        raise InputError("outline_band leaves no outline (inward offsets of half the "
+                         "width or height)", source=source, field="outline_band")
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class ObjectModel:
     """A rigid object: named 3-D points (metres, model frame) and edges between them.
@@ -177,6 +258,15 @@ class ObjectModel:
         Point index pairs.
     thickness : float
         How far the front face stands out of its wall, metres (0 if flat).
+    bevel : float
+        Width of the rim between the outline at the wall and the flat front face,
+        metres (0: none declared).
+    outline_band : (E,) ndarray or None
+        Per edge, how far outside it (in the model's plane, metres) the camera sees it;
+        None when not declared.
+    outline_points : (P, 3) ndarray
+        The points moved by ``outline_band`` (``points`` itself when there is none):
+        the outline the refinement fits.
     appearance : dict
         Free-form rendering hints (colours, sockets); the engine never reads it.
     inner_features : tuple of InnerFeature
@@ -192,6 +282,9 @@ class ObjectModel:
     source: str | None = None
     description: str = ""
     inner_features: tuple = ()
+    bevel: float = 0.0
+    outline_band: np.ndarray | None = None
+    outline_points: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
         pts = np.array(self.points, dtype=float)
@@ -222,10 +315,35 @@ class ObjectModel:
         if np.linalg.matrix_rank(centred, tol=1e-6) < 2:
             raise InputError("degenerate shape: all points lie on one line (zero area)",
                              source=src, field="points")
+        if not 0.0 <= self.bevel <= MAX_MODEL_EXTENT:
+            raise InputError(f"expected a bevel from 0 to {MAX_MODEL_EXTENT:g} m, got "
+                             f"{self.bevel:g} m", source=src, field="bevel")
+        if self.bevel > 0 and (self.thickness <= 0 or
+                               not np.allclose(pts[:, 0], -self.thickness, atol=1e-9)):
+            raise InputError("a bevel needs a thickness and the outline at the wall "
+                             "(rectangle at: back, or points at x = -thickness)",
+                             source=src, field="bevel")
+        if self.bevel > 0 and 2 * self.bevel >= min(np.ptp(pts[:, 1]), np.ptp(pts[:, 2])):
+            raise InputError(f"a bevel of {self.bevel:g} m leaves no flat front face "
+                             f"({np.ptp(pts[:, 1]):g} m x {np.ptp(pts[:, 2]):g} m)",
+                             source=src, field="bevel")
         for name, val in (("points", pts), ("edges", edges)):
             val.setflags(write=False)
             object.__setattr__(self, name, val)
         object.__setattr__(self, "point_names", tuple(self.point_names))
+        band, outline = self.outline_band, pts
+        if band is not None:
+            band = np.array(band, dtype=float).reshape(-1)
+            if len(band) != len(edges) or not np.all(np.isfinite(band)) or \
+                    np.abs(band).max() > MAX_OUTLINE_BAND:
+                raise InputError(f"expected {len(edges)} offsets within "
+                                 f"+-{MAX_OUTLINE_BAND:g} m, got {band}", source=src,
+                                 field="outline_band")
+            outline = _offset_outline(pts, edges, band, src)
+            band.setflags(write=False)
+            outline.setflags(write=False)
+            object.__setattr__(self, "outline_band", band)
+        object.__setattr__(self, "outline_points", outline)
 
     # loading ------------------------------------------------------------------
     @classmethod
@@ -345,13 +463,17 @@ class ObjectModel:
             edges = np.array(edges, dtype=int).reshape(-1, 2)
         thickness = parse_length(data.get("thickness", 0.0), default_unit=unit or "m",
                                  source=source, field="thickness")
+        bevel = parse_length(data.get("bevel", 0.0), default_unit=unit or "m",
+                             source=source, field="bevel")
+        band = _outline_band(data.get("outline_band"), has_rect, unit, source)
         appearance = data.get("appearance") or {}
         if not isinstance(appearance, dict):
             raise InputError("expected a mapping", source=source, field="appearance")
         return cls(name=name, points=pts, point_names=names, edges=edges, thickness=thickness,
                    appearance=appearance, source=source,
                    description=str(data.get("description", "")),
-                   inner_features=_inner_features(data.get("inner_features"), unit, source))
+                   inner_features=_inner_features(data.get("inner_features"), unit, source),
+                   bevel=bevel, outline_band=band)
 
     # derived ------------------------------------------------------------------
     @property
