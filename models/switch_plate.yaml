@@ -3,8 +3,17 @@ name: switch_plate
 description: Single-gang toggle switch wall plate (standard size, 2.75 in x 4.5 in)
 rectangle: {width: 2.75 in, height: 4.5 in, at: back}  # outline at the wall
 thickness: 6 mm
+# What the camera sees of the outline (bpcsp.model docstring; see outlet_cover.yaml):
+# the rim, the flat face inset by 4 mm, 6 mm out of the wall.
+bevel: 4 mm
+# Light and shade, outward positive, for room light from above. At 48 in a switch is
+# ~1.2 m below the ceiling, so a fixture 1.2-1.7 m out lights it from ~35-45 deg off the
+# wall normal: the top rim shines (seen mid-rim, -bevel/2); the shadow below reaches
+# thickness * tan(35-45 deg) - bevel = 0-2 mm past the outline (1.5 mm); ~1 mm side
+# shadows from fixtures to either side.
+outline_band: {top: -2 mm, bottom: 1.5 mm, sides: 1 mm}
 appearance:
-  bevel: 4 mm
+  bevel: 4 mm            # the renderer's rim (the same as the model's bevel above)
   toggle: {y: 0 in, z: 0 in, width: 0.4 in, height: 0.95 in}
 # Verification after the outline fit (bpcsp.features.verify_inner_features): the two long
 # sides of the toggle's opening (0.4 in x 0.95 in; inside them the opening is dark, the
