@@ -37,7 +37,8 @@ def _refined_params(primed, imf, th0, fp: FitPoses, p: SenseParams, free):
         return th_ref, th_ref.copy(), rms
     # the outline the camera sees of the model at the start poses (the model's own
     # points and edges when it declares no bevel or outline band)
-    pts, edges = visible_outline(model, cam, cib, th0)
+    on_wall = basis is not None
+    pts, edges = visible_outline(model, cam, cib, th0, silhouette=on_wall)
     if basis is not None and not free[2]:
         # on a bound wall the along-wall offset and the height are nearly independent in
         # the image: one refinement in (s, z) gives the output's s (z held at the
@@ -60,7 +61,7 @@ def _refined_params(primed, imf, th0, fp: FitPoses, p: SenseParams, free):
     if not free[2]:
         # the height is judged on a z-free refinement against the image edges; only its
         # z is used
-        pts, edges = visible_outline(model, cam, cib, th_ref)
+        pts, edges = visible_outline(model, cam, cib, th_ref, silhouette=on_wall)
         th_free, _ = refine_on_edges_batch(
             cam, cib, pts, edges, th_ref, imf.p1, imf.p2,
             free=(True, True, True, True), rounds=3, max_dist_px=4.0,
@@ -92,11 +93,18 @@ def refine_groups(primed: BackProjections, imf: OrientedEdges, fits: Fits, fp: F
                                      primed.model.points, th_ref)
         # scored on the outline the refinement fitted (the corners stay the model's)
         vis, vis_edges = visible_outline(primed.model, primed.camera, primed.camera_in_base,
-                                         th_ref)
+                                         th_ref, silhouette=fp.wall_basis is not None)
         vis_uv = corners_all if vis is primed.model.points else project_params(
             primed.camera, primed.camera_in_base, vis, th_ref)
         sc_all, sup_all, cov_all = outline_coverages(vis_uv, vis_edges, imf,
                                                      max_dist_px=p.score_dist_px)
+        if vis is not primed.model.points:
+            # where the light is not as the band assumes (tape, a lamp below) the
+            # model's own outline may be what is seen: the better of the two scores
+            sc_m, sup_m, cov_m = outline_coverages(corners_all, primed.model.edges, imf,
+                                                   max_dist_px=p.score_dist_px)
+            for n in np.flatnonzero(sc_m > sc_all):
+                sc_all[n], sup_all[n], cov_all[n] = sc_m[n], sup_m[n], cov_m[n]
     for n, i in enumerate(flat):
         if manifold:
             det = make_detection(entity, afters[n], primed, i, fits, fitted_px, imf, p,
@@ -239,13 +247,15 @@ def refine_with_mirror(cam, camera_in_base, model, th, imf, free):
     mirrored = th.copy()
     mirrored[:, 3] = 2 * los - th[:, 3]
     starts = np.concatenate([th, mirrored])
-    pts, edges = visible_outline(model, cam, camera_in_base, starts)
+    # unbound (yaw free): the outline band, not the oblique silhouette
+    pts, edges = visible_outline(model, cam, camera_in_base, starts, silhouette=False)
     refined, infos = refine_on_edges_batch(cam, camera_in_base, pts, edges, starts,
                                            imf.p1, imf.p2, free=free)
     cands = np.stack([refined[:n], refined[n:], th], 1)                # (C, 3, 4)
     rms = np.stack([[inf["rms_px"] for inf in infos[:n]], [inf["rms_px"] for inf in infos[n:]],
                     np.full(n, np.nan)], 1)
-    pts, edges = visible_outline(model, cam, camera_in_base, cands.reshape(-1, 4))
+    pts, edges = visible_outline(model, cam, camera_in_base, cands.reshape(-1, 4),
+                                 silhouette=False)
     uv = project_params(cam, camera_in_base, pts, cands.reshape(-1, 4))
     scores = outline_coverages(uv, edges, imf)[0].reshape(n, 3)
     finite = np.all(np.isfinite(uv), axis=(1, 2)).reshape(n, 3)

@@ -42,8 +42,16 @@ def front_face_points(model) -> np.ndarray:
     return out
 
 
-def visible_outline(model, camera, camera_in_base: Pose, theta: np.ndarray):
+def visible_outline(model, camera, camera_in_base: Pose, theta: np.ndarray, *,
+                    silhouette: bool = True):
     """The segments the refinement fits for upright poses ``theta`` (C, 4).
+
+    ``silhouette=False`` leaves out the front face's edge (the band still applies): the
+    unbound search does, where a candidate's yaw is what is being estimated -- an
+    edge-on candidate's silhouette is a sliver between two parallel lines ~2 px apart,
+    which any pair of parallel image lines fits (on the 600 protocol images the unbound
+    false positives went from 0.7% to 2.2% with it, for no gain in range).  On a bound
+    wall the yaw is the wall's and the silhouette is known.
 
     Returns
     -------
@@ -56,7 +64,7 @@ def visible_outline(model, camera, camera_in_base: Pose, theta: np.ndarray):
         Point index pairs, in the model's edge order.
     """
     base = model.outline_points
-    if model.bevel <= 0 or model.thickness <= 0:
+    if not silhouette or model.bevel <= 0 or model.thickness <= 0:
         return base, model.edges
     theta = np.atleast_2d(np.asarray(theta, float))
     e = np.asarray(model.edges, int)
