@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -12,8 +14,21 @@ from bpcsp.engine import SenseParams, prime, sense, thesis_pose_samples
 from bpcsp.features._matching import match_wave1
 from bpcsp.model import ObjectModel
 from bpcsp.detectors import Detector
+from bpcsp.detectors.priming import Target, get_target
 
 COVER = (3 * INCH, 4.75 * INCH)
+
+
+def _flat_outlet():
+    """The outlet as the minimal renderer draws it, a flat quad: its rectangle is all
+    the camera sees (no rim, no shadow), so the bundled model without its ``bevel``
+    and ``outline_band`` (docs/visible_outline.md)."""
+    t = get_target("outlet")
+    return Target("outlet", dataclasses.replace(t.model, bevel=0.0, outline_band=None),
+                  t.kind)
+
+
+FLAT = _flat_outlet()
 
 
 @pytest.fixture(scope="module")
@@ -63,11 +78,11 @@ def test_prime_projects_every_sample_in_one_batch(setup):
 def test_priming_finds_cover_with_and_without_refinement(setup, angle):
     gt, img = _scene(setup, angle)
     cam, cib, _ = setup
-    raw = Detector("outlet", cam, cib, params=SenseParams(refine=False)).detect(img)
+    raw = Detector(FLAT, cam, cib, params=SenseParams(refine=False)).detect(img)
     assert len(raw.detections) == 1
     t, r = _errors(raw.detections[0], gt)
     assert t < 0.03 and r < 5.0
-    refined = Detector("outlet", cam, cib).detect(img)
+    refined = Detector(FLAT, cam, cib).detect(img)
     assert len(refined.detections) == 1
     t, r = _errors(refined.detections[0], gt)
     assert t < 0.015 and r < 2.0
@@ -79,11 +94,11 @@ def test_priming_finds_cover_with_and_without_refinement(setup, angle):
 def test_two_adjacent_edges_hidden_priming_finds_baseline_does_not(setup, angle):
     gt, img = _scene(setup, angle, tape=True)
     cam, cib, _ = setup
-    primed = Detector("outlet", cam, cib).detect(img)
+    primed = Detector(FLAT, cam, cib).detect(img)
     assert len(primed.detections) == 1
     t, r = _errors(primed.detections[0], gt)
     assert t < 0.03 and r < 5.0
-    base = Detector("outlet", cam, cib, method="baseline").detect(img)
+    base = Detector(FLAT, cam, cib, method="baseline").detect(img)
     assert not base.detections
 
 
@@ -91,7 +106,7 @@ def test_two_adjacent_edges_hidden_priming_finds_baseline_does_not(setup, angle)
 def test_cover_at_wrong_height_is_rejected_naming_height(setup, method):
     _, img = _scene(setup, 0, height=0.6)
     cam, cib, _ = setup
-    res = Detector("outlet", cam, cib, method=method).detect(img)
+    res = Detector(FLAT, cam, cib, method=method).detect(img)
     assert res.detections == []
     assert res.rejected and all("height_above" in d.reason for d in res.rejected)
 
@@ -99,7 +114,7 @@ def test_cover_at_wrong_height_is_rejected_naming_height(setup, method):
 def test_baseline_finds_unoccluded_cover(setup):
     gt, img = _scene(setup, 0)
     cam, cib, _ = setup
-    res = Detector("outlet", cam, cib, method="baseline").detect(img)
+    res = Detector(FLAT, cam, cib, method="baseline").detect(img)
     assert len(res.detections) == 1
     assert res.detections[0].pose_base.distance_to(gt) < 0.05
 
@@ -136,7 +151,7 @@ def test_step_record_has_counts_and_times(setup, angle, tape):
 
     gt, img = _scene(setup, angle, tape=tape)
     cam, cib, _ = setup
-    det = Detector("outlet", cam, cib, method="priming")      # sense() on the unbound space
+    det = Detector(FLAT, cam, cib, method="priming")      # sense() on the unbound space
     det.prime()
     t0 = time.perf_counter()
     res = det.detect(img)
@@ -170,7 +185,7 @@ def test_step_record_has_counts_and_times(setup, angle, tape):
 def test_empty_image_gives_no_detection(setup):
     cam, cib, _ = setup
     img = np.full((480, 640), 128, np.uint8)
-    res = Detector("outlet", cam, cib).detect(img)
+    res = Detector(FLAT, cam, cib).detect(img)
     assert res.detections == [] and res.counts["image_features"] == 0
 
 
