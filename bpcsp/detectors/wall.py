@@ -88,6 +88,7 @@ in view) whose wall plane is within 2 cm and 1°.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from dataclasses import dataclass, field, fields
@@ -611,7 +612,13 @@ def _minor_axis(cov) -> np.ndarray:
 
 
 def _candidates(p1, p2, L, view: _View, p: "WallParams"):
-    """Candidate floor lines (phi, rho, image support px) from collinear edge groups."""
+    """Candidate floor lines (phi, rho, image support px) from collinear edge groups.
+
+    Greedy grouping, longest edge first: an unused edge seeds a group of the unused
+    edges whose two endpoints lie within ``collinear_px`` of its image line and whose
+    angle is within ``collinear_deg``; the group's floor points give a length-weighted
+    TLS floor line.  The pairwise membership test is one (N, N) array op and the
+    groups' TLS lines one bincount pass (no per-group numpy calls)."""
     keep = L >= p.min_edge_px
     p1, p2, L = p1[keep], p2[keep], L[keep]
     if len(p1) == 0:
@@ -619,60 +626,68 @@ def _candidates(p1, p2, L, view: _View, p: "WallParams"):
     f12, ok12 = view.floor_points(np.stack([p1, p2]), p.max_range)
     ok = ok12[0] & ok12[1]
     p1, p2, L, f1, f2 = p1[ok], p2[ok], L[ok], f12[0][ok], f12[1][ok]
-    if len(p1) == 0:
+    n = len(p1)
+    if n == 0:
         return []
     d = p2 - p1
     u = d / np.maximum(L, 1e-9)[:, None]
     ang = np.mod(np.arctan2(d[:, 1], d[:, 0]), np.pi)
-    order = np.argsort(-L)
-    used = np.zeros(len(p1), bool)
-    cos_tol = np.cos(np.radians(p.collinear_deg))
-    cands = []
-    for i in order:
-        if used[i]:
+    nrm = np.stack([-u[:, 1], u[:, 0]], -1)                         # seeds' image normals
+    # member[i, j]: edge j lies on seed i's image line (both ends) at a similar angle
+    d1, d2 = p1[None, :, :] - p1[:, None, :], p2[None, :, :] - p1[:, None, :]
+    # (matmul, as the per-seed dot product it replaces: the same rounding at the
+    # collinear_px limit, which edges on the downscaled pixel grid do hit exactly)
+    e1 = np.matmul(d1, nrm[:, :, None])[..., 0]
+    e2 = np.matmul(d2, nrm[:, :, None])[..., 0]
+    da = np.abs(ang[None, :] - ang[:, None])
+    da = np.minimum(da, np.pi - da)
+    member = (np.abs(e1) <= p.collinear_px) & (np.abs(e2) <= p.collinear_px) & \
+        (np.cos(da) >= np.cos(np.radians(p.collinear_deg)))
+    group = np.full(n, -1)
+    seeds = []
+    for i in np.argsort(-L).tolist():
+        if group[i] >= 0:
             continue
-        # members: both endpoints near the seed's image line, similar angle
-        nrm = np.array([-u[i, 1], u[i, 0]])
-        ref = p1[i]
-        for _ in range(1):
-            e1 = (p1 - ref) @ nrm
-            e2 = (p2 - ref) @ nrm
-            da = np.abs(ang - ang[i])
-            da = np.minimum(da, np.pi - da)
-            mem = (np.abs(e1) <= p.collinear_px) & (np.abs(e2) <= p.collinear_px) & \
-                (np.cos(da) >= cos_tol) & ~used
-            mem[i] = True
-            # refit the image line through the members' endpoints (length-weighted TLS)
-            q = np.concatenate([p1[mem], p2[mem]])
-            w = np.concatenate([L[mem], L[mem]])
-            c = (w[:, None] * q).sum(0) / w.sum()
-            cov = np.einsum("n,ni,nj->ij", w, q - c, q - c)
-            nrm = _minor_axis(cov)
-            ref = c
-        used |= mem
-        support = float(L[mem].sum())
-        # floor line through the members' floor points (TLS)
-        fq = np.concatenate([f1[mem], f2[mem]])
-        fw = np.concatenate([L[mem], L[mem]])
-        fc = (fw[:, None] * fq).sum(0) / fw.sum()
-        fcov = np.einsum("n,ni,nj->ij", fw, fq - fc, fq - fc)
-        n2 = _minor_axis(fcov)
-        rho = float(n2 @ (view.c2 - fc))
-        if rho < 0:
-            n2, rho = -n2, -rho
-        if rho < p.min_distance:
-            continue
-        cands.append((float(np.arctan2(n2[1], n2[0])), rho, support))
+        mem = member[i] & (group < 0)
+        mem[i] = True
+        group[mem] = len(seeds)
+        seeds.append(i)
+    G = len(seeds)
+    # floor line through each group's floor points (length-weighted TLS)
+    fw = np.concatenate([L, L])
+    fq = np.concatenate([f1, f2])
+    gg = np.concatenate([group, group])
+    wsum = np.bincount(gg, fw, G)
+    fc = np.stack([np.bincount(gg, fw * fq[:, 0], G), np.bincount(gg, fw * fq[:, 1], G)],
+                  -1) / wsum[:, None]
+    dq = fq - fc[gg]
+    sxx = np.bincount(gg, fw * dq[:, 0] * dq[:, 0], G)
+    sxy = np.bincount(gg, fw * dq[:, 0] * dq[:, 1], G)
+    syy = np.bincount(gg, fw * dq[:, 1] * dq[:, 1], G)
+    th = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)                    # major axes
+    n2 = np.stack([-np.sin(th), np.cos(th)], -1)                    # minor axes
+    rho = np.sum(n2 * (view.c2 - fc), 1)
+    n2 = np.where((rho < 0)[:, None], -n2, n2)
+    rho = np.abs(rho)
+    phi = np.arctan2(n2[:, 1], n2[:, 0])
+    support = np.bincount(group, L, G)
+    cands = [(float(phi[g]), float(rho[g]), float(support[g])) for g in range(G)
+             if rho[g] >= p.min_distance]
     cands.sort(key=lambda c: -c[2])
     out = []
+    tol_dup = math.radians(0.5)
     for c in cands:      # drop near-duplicates (the two contours of one edge)
-        if any(abs(np.angle(np.exp(1j * (c[0] - o[0])))) < np.radians(0.5)
-               and abs(c[1] - o[1]) < 0.005 for o in out):
+        if any(abs(_wrap(c[0] - o[0])) < tol_dup and abs(c[1] - o[1]) < 0.005 for o in out):
             continue
         out.append(c)
         if len(out) == p.max_candidates:
             break
     return out
+
+
+def _wrap(a: float) -> float:
+    """Angle ``a`` wrapped to (-pi, pi] (Python floats: the scalar hot paths)."""
+    return math.atan2(math.sin(a), math.cos(a))
 
 
 def _line_samples(view: _View, phi, rho, h, max_range: float, step_px: float,
