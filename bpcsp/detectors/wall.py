@@ -104,6 +104,9 @@ from ..io import wall_record
 __all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_walls"]
 
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge")
+#: Camera.pinhole's nearest depth (points nearer or behind project to NaN); _View.project
+#: inlines that projection and tests/test_wall_fast.py compares the two
+_MIN_DEPTH = 1e-3
 
 
 @dataclass(frozen=True)
@@ -464,13 +467,35 @@ class _View:
         self.R = camera_in_base.rotation.as_matrix()      # optical -> base
         self.C = np.array(camera_in_base.xyz, float)
         self.c2 = self.C[:2]
+        k = camera.K
+        self._pinhole = None if camera.has_distortion else tuple(
+            float(v) for v in (k[0, 0], k[0, 1], k[0, 2], k[1, 1], k[1, 2]))
 
     def to_cam(self, pts_base: np.ndarray) -> np.ndarray:
         return (pts_base - self.C) @ self.R
 
     def project(self, pts_base: np.ndarray) -> np.ndarray:
         """(..., 3) base_link points -> (..., 2) pixels, NaN behind the camera."""
-        return self.camera.project_points(self.to_cam(pts_base))
+        q = self.to_cam(pts_base)
+        if self._pinhole is None:
+            return self.camera.project_points(q)
+        # Camera.pinhole's arithmetic inline (the same values), without its input
+        # checks and temporaries: this runs ~25 times per frame
+        fx, skew, cx, fy, cy = self._pinhole
+        z = q[..., 2]
+        behind = z <= _MIN_DEPTH
+        has_behind = bool(behind.any())
+        if has_behind:
+            z = np.where(behind, 1.0, z)
+        uv = np.empty(q.shape[:-1] + (2,))
+        u = fx * q[..., 0] / z
+        if skew:
+            u += skew * q[..., 1] / z
+        uv[..., 0] = u + cx
+        uv[..., 1] = fy * q[..., 1] / z + cy
+        if has_behind:
+            uv[behind] = np.nan
+        return uv
 
     def rays_base(self, pixels: np.ndarray) -> np.ndarray:
         return self.camera.rays(pixels) @ self.R.T
@@ -493,9 +518,12 @@ def _line_points(view: _View, phi, rho, s, h=0.0) -> np.ndarray:
     plane whose floor line has normal angle ``phi`` (toward the camera) and distance
     ``rho`` from the camera's foot; ``s`` runs along it (Y of the wall frame).  All
     arguments broadcast."""
-    phi, rho, s, h = np.broadcast_arrays(*(np.asarray(v, float) for v in (phi, rho, s, h)))
     c, sn = np.cos(phi), np.sin(phi)
-    return np.stack([view.c2[0] - rho * c - s * sn, view.c2[1] - rho * sn + s * c, h], -1)
+    x = view.c2[0] - rho * c - s * sn
+    y = view.c2[1] - rho * sn + s * c
+    out = np.empty(np.broadcast_shapes(np.shape(x), np.shape(y), np.shape(h)) + (3,))
+    out[..., 0], out[..., 1], out[..., 2] = x, y, h
+    return out
 
 
 class _Band:
@@ -519,9 +547,12 @@ class _Band:
             # float32, sampled (bilinear, rounded to 1/8 gray level) by one remap
             gx, gy = cv2.spatialGradient(g)
             # stored x16 (and the intensity x64: both below 2^15) so that remap's
-            # rounding of the interpolated value costs at most 1/256 gray level
-            self.img = cv2.merge([gx * np.int16(16), gy * np.int16(16),
-                                  g.astype(np.int16) * np.int16(64)])
+            # rounding of the interpolated value costs at most 1/256 gray level;
+            # shifted straight into the interleaved image (no temporaries, no merge)
+            self.img = np.empty(g.shape + (3,), np.int16)
+            np.left_shift(gx, 4, out=self.img[..., 0])
+            np.left_shift(gy, 4, out=self.img[..., 1])
+            np.left_shift(g, 6, out=self.img[..., 2], dtype=np.int16)
             self.scale = np.array([1 / 128, 1 / 128, 1 / 64], np.float32)
             gx = gx[::4, ::4].astype(np.float32) * 0.125
             gy = gy[::4, ::4].astype(np.float32) * 0.125
@@ -535,12 +566,22 @@ class _Band:
         mag = cv2.magnitude(gx, gy)
         # the sensor's own share: in plain regions (a wall) the magnitude of Gaussian
         # noise is Rayleigh, whose median is 2.5x its 10th percentile
-        p10, p50 = np.percentile(mag, [10, 50])
-        self.noise, self.sensor = float(p50), 2.5 * float(p10)
+        p10, p50 = _percentiles(mag, (10, 50))
+        self.noise, self.sensor = p50, 2.5 * p10
 
     def sample(self, xy: np.ndarray) -> np.ndarray:
         """(..., 3) [gx, gy, intensity] at full-image pixels ``xy`` (..., 2); 0 outside."""
-        v = sample_image(self.img, xy, offset=(0.0, float(self.y0)))
+        n = int(np.prod(np.shape(xy)[:-1]))
+        if not 0 < n < 32767:
+            v = sample_image(self.img, xy, offset=(0.0, float(self.y0)))
+        else:
+            # sample_image's remap with the map as one row, without its copies
+            q = np.array(xy, np.float32).reshape(1, n, 2)
+            q[..., 1] -= np.float32(self.y0)
+            v = cv2.remap(self.img, q, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                          borderValue=0).reshape(np.shape(xy)[:-1] + (3,))
+            if self.scale is None:
+                return v
         return v * self.scale if self.scale is not None else v
 
     def aligned(self, xy: np.ndarray, nrm: np.ndarray):
@@ -549,6 +590,23 @@ class _Band:
         g = self.sample(xy)
         gx, gy = g[..., 0], g[..., 1]
         return gx * nrm[..., 0] + gy * nrm[..., 1], np.sqrt(gx * gx + gy * gy), g[..., 2]
+
+
+def _percentiles(a: np.ndarray, qs) -> list:
+    """``np.percentile(a, qs)`` (the linear method, the same values) from one
+    ``np.partition``, without percentile's overhead."""
+    a = a.ravel()
+    n = a.size
+    vs = [(n - 1) * (q / 100) for q in qs]
+    part = np.partition(a, sorted({int(v) for v in vs} | {min(int(v) + 1, n - 1) for v in vs}))
+    out = []
+    for v in vs:
+        i = int(v)
+        t = v - i
+        lo, hi = part[i], part[min(i + 1, n - 1)]
+        d = float(hi - lo)                    # in the input's precision, as numpy's lerp
+        out.append(float(hi) - d * (1 - t) if t >= 0.5 else float(lo) + d * t)
+    return out
 
 
 def _band_rows(view: _View, p: "WallParams"):
