@@ -476,7 +476,11 @@ class _View:
 
     def project(self, pts_base: np.ndarray) -> np.ndarray:
         """(..., 3) base_link points -> (..., 2) pixels, NaN behind the camera."""
-        q = self.to_cam(pts_base)
+        return self.project_cam(self.to_cam(pts_base))
+
+    def project_cam(self, q: np.ndarray) -> np.ndarray:
+        """(..., 3) camera-frame points -> (..., 2) pixels, NaN behind the camera (as
+        :meth:`Camera.project_points`)."""
         if self._pinhole is None:
             return self.camera.project_points(q)
         # Camera.pinhole's arithmetic inline (the same values), without its input
@@ -924,24 +928,26 @@ def _sense_top(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
     # q(h) = q(0) + h * (base z in the camera frame); one projection for all heights
     q0 = view.to_cam(_line_points(view, phi, rho, s, 0.0))                      # (S, 3)
     ez = view.R[2]                                                             # base z
-    probe = cam.project_points(np.stack([q0 + 0.5 * h_hi * ez, q0 + (0.5 * h_hi + 1e-3) * ez]))
+    probe = view.project_cam(np.stack([q0 + 0.5 * h_hi * ez, q0 + (0.5 * h_hi + 1e-3) * ez]))
     _, nrm0 = _image_of(view, phi, rho, s, 0.0)
     rate = np.abs(np.sum((probe[1] - probe[0]) * nrm0, -1)) / 1e-3            # px per metre
     if not np.all(np.isfinite(rate)) or rate.max() <= 0:
         return None
     dh = float(np.clip(1.0 / rate.max(), 5e-4, p.height_step))
     hs = np.arange(0.0, h_hi + 0.5 * dh, dh)
-    uv = cam.project_points(q0[None, :, :] + hs[:, None, None] * ez)           # (H, S, 2)
-    # the top line runs nearly parallel to the bottom one in the image: its normals
-    nrm = np.broadcast_to(nrm0[None], uv.shape)
-    finite = np.isfinite(uv).all(-1) & np.isfinite(nrm).all(-1)
+    uv = view.project_cam(q0[None, :, :] + hs[:, None, None] * ez)            # (H, S, 2)
+    # the top line runs nearly parallel to the bottom one in the image: its normals,
+    # one per sample (S, 2), broadcast over the heights; where a pixel is not finite
+    # it is moved outside the band, so that its gradient samples are 0
+    n_ok = np.isfinite(nrm0).all(-1)
+    finite = np.isfinite(uv).all(-1) & n_ok
     uv = np.where(finite[..., None], uv, -10.0)
-    nrm = np.where(finite[..., None], nrm, 0.0)
+    nrm = np.where(n_ok[:, None], nrm0, 0.0)
     a, m, _ = band.aligned(uv, nrm)
     w, hgt = view.camera.width, view.camera.height
-    inside = finite & (uv[..., 0] >= 1) & (uv[..., 0] <= w - 2) & (uv[..., 1] >= 1) \
-        & (uv[..., 1] <= hgt - 2)
-    sep = np.abs(np.sum((uv - uv[:1]) * nrm, -1))
+    u_, v_ = uv[..., 0], uv[..., 1]
+    inside = finite & (u_ >= 1) & (u_ <= w - 2) & (v_ >= 1) & (v_ <= hgt - 2)
+    sep = np.abs((u_ - u_[:1]) * nrm[:, 0] + (v_ - v_[:1]) * nrm[:, 1])
     eligible = inside & (sep >= p.min_separation_px)
     cos_al = np.cos(np.radians(p.alignment_deg))
     k = np.maximum(np.floor(1.0 / np.maximum(rate * dh, 1e-9)), 1).astype(int)   # (S,)
