@@ -613,6 +613,34 @@ def _percentiles(a: np.ndarray, qs) -> list:
     return out
 
 
+#: A frame whose camera pose is within these of the previous cold frame's (and whose
+#: camera and params are the same) reuses its band rows, which depend on nothing else
+#: (bpcsp.search's POSE_REUSE_M / POSE_REUSE_QUAT; 0.1 mm moves the band's edges by
+#: well under a pixel, and the band has a 20 px margin)
+_POSE_REUSE_M = 1e-4
+_POSE_REUSE_QUAT = 1e-5
+_ROWS_CACHE: list = []          # one entry: (camera key, xyz, quat, params, rows)
+
+
+def _band_rows_cached(view: _View, camera_in_base: Pose, p: "WallParams"):
+    """(:func:`_band_rows`, whether it came from the one-entry pose cache).  The cache
+    keeps the pose it was computed for (a hit does not move it), so a slowly drifting
+    pose cannot walk away from it; a different camera, params or pose recomputes."""
+    cam = view.camera
+    key = (cam.width, cam.height, cam.K.tobytes(), np.asarray(cam.dist, float).tobytes())
+    xyz = np.asarray(camera_in_base.xyz, float)
+    q = np.asarray(camera_in_base.quat_xyzw, float)
+    q = -q if q[3] < 0 else q
+    if _ROWS_CACHE:
+        key0, xyz0, q0, p0, rows0 = _ROWS_CACHE[0]
+        if key0 == key and p0 == p and float(np.abs(xyz - xyz0).max()) <= _POSE_REUSE_M \
+                and float(np.abs(q - q0).max()) <= _POSE_REUSE_QUAT:
+            return rows0, True
+    rows = _band_rows(view, p)
+    _ROWS_CACHE[:] = [(key, xyz, q, p, rows)]
+    return rows, False
+
+
 def _band_rows(view: _View, p: "WallParams"):
     """(y0, y1) image rows that can show the floor within ``max_range`` or a baseboard
     on it, or None when no floor is in view."""
@@ -1307,7 +1335,7 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float):
     view = _View(camera, camera_in_base)
     if view.C[2] <= 0:
         return _fail(f"the camera is not above the floor (z = {view.C[2]:.3f} m)", t0)
-    rows = _band_rows(view, p)
+    rows, rows_cached = _band_rows_cached(view, camera_in_base, p)
     if rows is None:
         return _fail("the floor is not in view (the image lies above the horizon or "
                      "beyond max_range)", t0)
@@ -1389,6 +1417,7 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float):
         e2 = max(others) if others else 0.0
         c["confidence"] = float(c["quality"] * (1.0 - 0.5 * min(1.0, e2 / c["evidence"])))
         c["reason"] = "boundary + baseboard" if c["top"] is not None else "boundary only"
+    band.rows_cached = rows_cached
     return view, band, thr, cands, scored
 
 
@@ -1526,5 +1555,6 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
                      bottom_fraction=b["frac"], top_fraction=t["frac"] if t else 0.0,
                      top_eligible=t["eligible"] if t else 0.0, face_px=face_px,
                      merged=merged, height_sigma=h_sig, band_rows=(band.y0, band.y1),
+                     band_rows_cached=band.rows_cached,
                      hypothesis=own))
 
