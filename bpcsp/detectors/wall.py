@@ -928,13 +928,32 @@ def _sense_bottoms(view, band, thr, cands, p: "WallParams"):
         nn = np.concatenate([nrm[pr[0]] for pr in probes])
         inten = band.sample(centre[:, None, :] + band_off[None, :, None] * nn[:, None, :])[..., 2]
         step_i = inten[:, :3].mean(1) - inten[:, 3:].mean(1)
-        start = 0
-        for c, pr in zip(owners, probes):
-            n = len(pr[0])
-            sl = step_i[start:start + n]
-            out[c]["step_ratio"] = float(abs(np.median(sl)) / max(np.median(pr[2]), 1e-9))
-            start += n
+        sizes = [len(pr[0]) for pr in probes]
+        med_step = _segment_medians(step_i, sizes)
+        med_val = _segment_medians(np.concatenate([pr[2] for pr in probes]), sizes)
+        for c, ms, mv in zip(owners, med_step, med_val):
+            out[c]["step_ratio"] = float(abs(ms) / max(mv, 1e-9))
     return out
+
+
+def _segment_medians(x: np.ndarray, sizes) -> list:
+    """``[np.median(seg) for seg in np.split(x, cumsum(sizes))]`` (the same values, in
+    x's precision) from one sort of the segments padded to one array."""
+    sizes = np.asarray(sizes, int)
+    if not np.isfinite(x).all():
+        return [np.median(seg) for seg in np.split(x, np.cumsum(sizes)[:-1])]
+    n_max = int(sizes.max())
+    rows = np.repeat(np.arange(len(sizes)), sizes)
+    cols = np.arange(len(x)) - np.repeat(np.cumsum(sizes) - sizes, sizes)
+    pad = np.full((len(sizes), n_max), np.inf, x.dtype)
+    pad[rows, cols] = x
+    pad.sort(1)
+    r = np.arange(len(sizes))
+    hi = pad[r, sizes // 2]
+    lo = pad[r, (sizes - 1) // 2]
+    # np.median: the mean of the middle one or two (in x's precision)
+    med = np.where(sizes % 2 == 1, hi, (lo + hi) / x.dtype.type(2))
+    return list(med)
 
 
 def _sense_top(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
