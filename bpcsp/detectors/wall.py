@@ -1082,7 +1082,8 @@ def _ridge_points(view, band, thr, phi, rho, h, s0, s1, sign, p: "WallParams",
         pick = np.linspace(0, len(s) - 1, 5).astype(int)
         uvf = view.project(_line_points(view, phi, rho - 0.01, s[pick], h))
         fs = np.sign(np.sum((uvf - uv[pick]) * nrm[pick], 1))
-        side = float(np.sign(np.median(fs))) or 1.0
+        mid = np.median(fs) if np.isnan(fs).any() else sorted(fs.tolist())[len(fs) // 2]
+        side = float(np.sign(mid)) or 1.0              # (the median of 5: the middle one)
         lo, hi = (-half, floor_half) if side > 0 else (-floor_half, half)
         offs = np.arange(lo - step, hi + step + 1e-9, step)
     else:
@@ -1246,7 +1247,10 @@ def _wall_pose(view, phi, rho, depth, s0, s1):
     else:
         s_org = 0.5 * (s0 + s1)
     origin = np.append(view.c2 - dist * n + s_org * u, 0.0)
-    return Pose.from_euler(origin, yaw=float(np.arctan2(n[1], n[0]))), float(dist)
+    # Pose.from_euler(origin, yaw=yaw)'s quaternion, built directly (the same values;
+    # scipy's Euler conversion costs ~0.3 ms and this runs once per hypothesis)
+    half = 0.5 * math.atan2(n[1], n[0])
+    return Pose(origin, [0.0, 0.0, math.sin(half), math.cos(half)]), float(dist)
 
 
 def _same_wall(a, b, view, p: "WallParams") -> bool:
