@@ -806,16 +806,19 @@ def _line_samples(view: _View, phi, rho, h, max_range: float, step_px: float,
         ok = (np.isfinite(uv[..., 0]) & (uv[..., 0] >= 1) & (uv[..., 0] <= cam.width - 2)
               & (uv[..., 1] >= 1) & (uv[..., 1] <= cam.height - 2)
               & (horiz <= max_range + 1e-9))
-    # the longest run of visible coarse points per line (the first of equal ones)
-    starts = ok.copy()
-    starts[:, 1:] &= ~ok[:, :-1]
-    run_id = np.cumsum(starts, axis=1) * ok
-    rows = np.repeat(np.arange(C), n_coarse)
-    lengths = np.bincount(rows * (n_coarse + 1) + run_id.ravel(),
-                          minlength=C * (n_coarse + 1)).reshape(C, n_coarse + 1)
-    lengths[:, 0] = 0
-    best = np.argmax(lengths, 1)
-    inb = (run_id == best[:, None]) & ok & (lengths[np.arange(C), best] >= 2)[:, None]
+    if ok.all():
+        inb = ok            # every coarse point visible (the refinement's lines): one run
+    else:
+        # the longest run of visible coarse points per line (the first of equal ones)
+        starts = ok.copy()
+        starts[:, 1:] &= ~ok[:, :-1]
+        run_id = np.cumsum(starts, axis=1) * ok
+        rows = np.repeat(np.arange(C), n_coarse)
+        lengths = np.bincount(rows * (n_coarse + 1) + run_id.ravel(),
+                              minlength=C * (n_coarse + 1)).reshape(C, n_coarse + 1)
+        lengths[:, 0] = 0
+        best = np.argmax(lengths, 1)
+        inb = (run_id == best[:, None]) & ok & (lengths[np.arange(C), best] >= 2)[:, None]
     seg = np.hypot(*(np.diff(uv, axis=1).transpose(2, 0, 1)))
     seg = np.where(inb[:, 1:] & inb[:, :-1], seg, 0.0)
     arc = np.concatenate([np.zeros((C, 1)), np.cumsum(seg, 1)], 1)
