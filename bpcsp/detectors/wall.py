@@ -708,7 +708,7 @@ def _candidates(p1, p2, L, view: _View, p: "WallParams"):
     edges whose two endpoints lie within ``collinear_px`` of its image line and whose
     angle is within ``collinear_deg``; the group's floor points give a length-weighted
     TLS floor line.  The pairwise membership test is one (N, N) array op and the
-    groups' TLS lines one bincount pass (no per-group numpy calls)."""
+    groups' TLS lines are computed only for the groups that can still be kept."""
     keep = L >= p.min_edge_px
     p1, p2, L = p1[keep], p2[keep], L[keep]
     if len(p1) == 0:
@@ -742,31 +742,27 @@ def _candidates(p1, p2, L, view: _View, p: "WallParams"):
         mem[i] = True
         group[mem] = len(seeds)
         seeds.append(i)
-    G = len(seeds)
-    # floor line through each group's floor points (length-weighted TLS)
-    fw = np.concatenate([L, L])
-    fq = np.concatenate([f1, f2])
-    gg = np.concatenate([group, group])
-    wsum = np.bincount(gg, fw, G)
-    fc = np.stack([np.bincount(gg, fw * fq[:, 0], G), np.bincount(gg, fw * fq[:, 1], G)],
-                  -1) / wsum[:, None]
-    dq = fq - fc[gg]
-    sxx = np.bincount(gg, fw * dq[:, 0] * dq[:, 0], G)
-    sxy = np.bincount(gg, fw * dq[:, 0] * dq[:, 1], G)
-    syy = np.bincount(gg, fw * dq[:, 1] * dq[:, 1], G)
-    th = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)                    # major axes
-    n2 = np.stack([-np.sin(th), np.cos(th)], -1)                    # minor axes
-    rho = np.sum(n2 * (view.c2 - fc), 1)
-    n2 = np.where((rho < 0)[:, None], -n2, n2)
-    rho = np.abs(rho)
-    phi = np.arctan2(n2[:, 1], n2[:, 0])
-    support = np.bincount(group, L, G)
-    cands = [(float(phi[g]), float(rho[g]), float(support[g])) for g in range(G)
-             if rho[g] >= p.min_distance]
-    cands.sort(key=lambda c: -c[2])
+    # the groups by support (stable: seed order on ties), each one's floor line through
+    # its members' floor points (length-weighted TLS, per group as before so that the
+    # lines are the same to the bit) only until max_candidates are kept
+    mems = [group == g for g in range(len(seeds))]
+    support = [float(L[m].sum()) for m in mems]
     out = []
     tol_dup = math.radians(0.5)
-    for c in cands:      # drop near-duplicates (the two contours of one edge)
+    for g in sorted(range(len(seeds)), key=lambda g: -support[g]):
+        mem = mems[g]
+        fq = np.concatenate([f1[mem], f2[mem]])
+        fw = np.concatenate([L[mem], L[mem]])
+        fc = (fw[:, None] * fq).sum(0) / fw.sum()
+        fcov = np.einsum("n,ni,nj->ij", fw, fq - fc, fq - fc)
+        n2 = _minor_axis(fcov)
+        rho = float(n2 @ (view.c2 - fc))
+        if rho < 0:
+            n2, rho = -n2, -rho
+        if rho < p.min_distance:
+            continue
+        c = (float(np.arctan2(n2[1], n2[0])), rho, support[g])
+        # drop near-duplicates (the two contours of one edge)
         if any(abs(_wrap(c[0] - o[0])) < tol_dup and abs(c[1] - o[1]) < 0.005 for o in out):
             continue
         out.append(c)
