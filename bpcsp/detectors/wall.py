@@ -80,6 +80,17 @@ API (for the hierarchical search)
     alternatives next, and falls back to the unbound pose space when no hypothesis is
     clearly best.
 
+Cost and caching
+    The band rows (step 1) depend only on the camera, the params and the camera pose:
+    a frame whose camera and params are the previous cold frame's and whose pose is
+    within 1e-4 m / 1e-5 (quaternion components) of it reuses them (a one-entry cache;
+    ``details["band_rows_cached"]`` says whether a frame hit it).  Nothing else is
+    reused across frames.  The hot paths avoid numpy's per-call overhead where it
+    costs without changing a value (tests/test_wall_fast.py compares each against the
+    computation it replaced): the pinhole projection inline, one (N, N) membership
+    array for the candidate grouping, the band image shifted in place, percentiles and
+    medians from one partition / sort.
+
 ``bpcsp measure-wall DIR`` (implemented in
 :mod:`bpcsp.evaluate._wall_measure`) runs the detector on a data set written by
 :func:`bpcsp.synth.write_dataset` and prints the fraction of images (with the boundary
