@@ -606,6 +606,13 @@ class _Band:
         gx, gy = g[..., 0], g[..., 1]
         return gx * nrm[..., 0] + gy * nrm[..., 1], np.sqrt(gx * gx + gy * gy), g[..., 2]
 
+    def across(self, xy: np.ndarray, nrm: np.ndarray):
+        """The signed gradient of :meth:`aligned` and the samples (..., 3) it came from,
+        for callers that need the magnitude at a few of the points only
+        (:func:`_magnitude_at`)."""
+        g = self.sample(xy)
+        return g[..., 0] * nrm[..., 0] + g[..., 1] * nrm[..., 1], g
+
 
 def _percentiles(a: np.ndarray, qs) -> list:
     """``np.percentile(a, qs)`` (the linear method, the same values) from one
@@ -631,6 +638,12 @@ def _percentiles(a: np.ndarray, qs) -> list:
 _POSE_REUSE_M = 1e-4
 _POSE_REUSE_QUAT = 1e-5
 _ROWS_CACHE: list = []          # one entry: (camera key, xyz, quat, params, rows)
+
+
+def _magnitude_at(g: np.ndarray, rows, cols) -> np.ndarray:
+    """|gradient| of :meth:`_Band.aligned` at samples ``g[rows, cols]`` only."""
+    gx, gy = g[rows, cols, 0], g[rows, cols, 1]
+    return np.sqrt(gx * gx + gy * gy)
 
 
 def _band_rows_cached(view: _View, camera_in_base: Pose, p: "WallParams"):
@@ -813,8 +826,18 @@ def _line_samples(view: _View, phi, rho, h, max_range: float, step_px: float,
         ok = (np.isfinite(uv[..., 0]) & (uv[..., 0] >= 1) & (uv[..., 0] <= cam.width - 2)
               & (uv[..., 1] >= 1) & (uv[..., 1] <= cam.height - 2)
               & (horiz <= max_range + 1e-9))
+    if ok.all() and C == 1:
+        # one line, every coarse point visible (the refinement's lines): the general
+        # path below with its offsets all 0, without its bookkeeping (the same values)
+        arc = np.zeros(n_coarse)
+        np.cumsum(np.hypot(*np.diff(uv[0], axis=0).T), out=arc[1:])
+        total = float(arc[-1])
+        if total < 2 * step_px:
+            return np.zeros(0), np.zeros(0, int)
+        m = int(np.floor(total / step_px - 1e-9) + 1)
+        return np.interp(np.arange(m) * step_px, arc, s[0]), np.zeros(m, int)
     if ok.all():
-        inb = ok            # every coarse point visible (the refinement's lines): one run
+        inb = ok            # every coarse point visible: one run per line
     else:
         # the longest run of visible coarse points per line (the first of equal ones)
         starts = ok.copy()
@@ -897,7 +920,7 @@ def _sense_bottoms(view, band, thr, cands, p: "WallParams"):
     reach = int(np.ceil(p.search_px))
     offs = np.arange(-reach, reach + 1, 1.0)
     pts = uv[:, None, :] + offs[None, :, None] * nrm[:, None, :]
-    a_w, m_w, _ = band.aligned(pts, np.broadcast_to(nrm[:, None, :], pts.shape))
+    a_w, g_w = band.across(pts, nrm[:, None, :])
     cos_al = np.cos(np.radians(p.alignment_deg))
     rows = np.arange(len(a_w))
     per_sign = []
@@ -905,7 +928,7 @@ def _sense_bottoms(view, band, thr, cands, p: "WallParams"):
         v = sign * a_w
         k = np.argmax(v, axis=1)
         val = v[rows, k]
-        sup = (val >= thr) & (val >= cos_al * m_w[rows, k])
+        sup = (val >= thr) & (val >= cos_al * _magnitude_at(g_w, rows, k))
         i0, i1, cnt = _group_runs(sup, ids, len(cands), int(round(p.gap_px / step)))
         per_sign.append((sign, k, val, sup, i0, i1, cnt))
     counts = np.bincount(ids, minlength=len(cands))
@@ -1099,7 +1122,7 @@ def _ridge_points(view, band, thr, phi, rho, h, s0, s1, sign, p: "WallParams",
     else:
         offs = np.arange(-reach, reach + 1e-9, step)
     pts = uv[:, None, :] + offs[None, :, None] * nrm[:, None, :]
-    a, m, _ = band.aligned(pts, np.broadcast_to(nrm[:, None, :], pts.shape))
+    a, g = band.across(pts, nrm[:, None, :])
     v = sign * a
     rows = np.arange(len(v))
     if floor_most:
@@ -1134,7 +1157,7 @@ def _ridge_points(view, band, thr, phi, rho, h, s0, s1, sign, p: "WallParams",
     frac = np.where(np.abs(den) > 1e-12, 0.5 * (va - vc) / np.where(den == 0, 1.0, den), 0.0)
     off = offs[kk] + np.clip(frac, -0.5, 0.5) * (offs[1] - offs[0])
     cos_al = np.cos(np.radians(p.alignment_deg))
-    ok &= (vb >= thr) & (vb >= cos_al * m[rows, kk])
+    ok &= (vb >= thr) & (vb >= cos_al * _magnitude_at(g, rows, kk))
     return (uv + off[:, None] * nrm)[ok]
 
 
