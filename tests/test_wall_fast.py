@@ -204,15 +204,22 @@ def test_band_image_and_sampling_are_the_merge_and_sample_image(frame):
     band = W._Band(gray, 200, 480, 1.0)
     g = cv2.GaussianBlur(gray[200:480], (0, 0), 1.0)
     gx, gy = cv2.spatialGradient(g)
+    # the reference: the one 3-channel image the band was (gradient x16, intensity x64)
     ref = cv2.merge([gx * np.int16(16), gy * np.int16(16), g.astype(np.int16) * np.int16(64)])
-    np.testing.assert_array_equal(band.img, ref)
+    np.testing.assert_array_equal(band.img, ref[..., :2])
+    np.testing.assert_array_equal(band.inten, ref[..., 2])
     mag = cv2.magnitude(gx[::4, ::4].astype(np.float32) * 0.125,
                         gy[::4, ::4].astype(np.float32) * 0.125)
     p10, p50 = np.percentile(mag, [10, 50])
     assert (band.noise, band.sensor) == (float(p50), 2.5 * float(p10))
     xy = np.random.default_rng(2).uniform([-5, 150], [650, 490], (37, 11, 2))
+    full = sample_image(ref, xy, offset=(0.0, 200.0)) * np.float32([1 / 128, 1 / 128, 1 / 64])
+    np.testing.assert_array_equal(band.sample(xy), full[..., :2])
+    np.testing.assert_array_equal(band.intensity(xy), full[..., 2])
+    big = np.random.default_rng(3).uniform([-5, 150], [650, 490], (40000, 2))   # > 1 row
     np.testing.assert_array_equal(
-        band.sample(xy), sample_image(band.img, xy, offset=(0.0, 200.0)) * band.scale)
+        band.sample(big), (sample_image(ref, big, offset=(0.0, 200.0))
+                           * np.float32([1 / 128, 1 / 128, 1 / 64]))[..., :2])
 
 
 @pytest.mark.parametrize("yaw", np.linspace(-np.pi, np.pi, 41))

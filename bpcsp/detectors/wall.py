@@ -12,8 +12,8 @@ to lines, top-down wherever it can be:
 1. **Band.**  The camera pose fixes where the floor within ``max_range`` can appear in
    the image: rows outside that band (plus the height of a baseboard above its far
    end) are never looked at.  The gradient (Gaussian pre-blur, Sobel, gray levels per
-   pixel) and the smoothed intensity are computed on the band only, as one 3-channel
-   image so that one ``cv2.remap`` samples all three.
+   pixel) and the smoothed intensity are computed on the band only, the gradient as
+   one 2-channel image so that one ``cv2.remap`` samples both components.
 2. **Candidates.**  Long straight edges of the band downscaled by ``candidate_scale``
    (:func:`~bpcsp.features.extract_oriented_edges` without refinement, Canny thresholds
    set from the band's own gradient noise), grouped into collinear image lines whose
@@ -543,9 +543,10 @@ def _line_points(view: _View, phi, rho, s, h=0.0) -> np.ndarray:
 
 class _Band:
     """The image rows where the floor within range (and a baseboard on it) can appear:
-    the smoothed intensity and its Sobel gradient (gray levels per pixel) as one
-    3-channel image (int16 fixed point for 8-bit input), so one remap samples all
-    three."""
+    the Sobel gradient of the smoothed intensity (gray levels per pixel) as one
+    2-channel image (int16 fixed point for 8-bit input), so one remap samples both
+    components, and the smoothed intensity beside it (only the step-edge test samples
+    it)."""
 
     def __init__(self, gray: np.ndarray, y0: int, y1: int, sigma: float):
         self.y0, self.y1 = y0, y1
@@ -557,25 +558,27 @@ class _Band:
             g = cv2.GaussianBlur(g, (0, 0), sigma) if g.dtype == np.uint8 else \
                 cv2.GaussianBlur(g.astype(np.float32), (0, 0), sigma)
         if g.dtype == np.uint8:
-            # one int16 pass for both Sobel derivatives (8x gray levels per pixel) and the
-            # intensity times 8 beside them: one 3-channel int16 image, half the bytes of
-            # float32, sampled (bilinear, rounded to 1/8 gray level) by one remap
+            # one int16 pass for both Sobel derivatives (8x gray levels per pixel): a
+            # 2-channel int16 image, half the bytes of float32, sampled (bilinear) by one
+            # remap
             gx, gy = cv2.spatialGradient(g)
             # stored x16 (and the intensity x64: both below 2^15) so that remap's
             # rounding of the interpolated value costs at most 1/256 gray level;
             # shifted straight into the interleaved image (no temporaries, no merge)
-            self.img = np.empty(g.shape + (3,), np.int16)
+            self.img = np.empty(g.shape + (2,), np.int16)
             np.left_shift(gx, 4, out=self.img[..., 0])
             np.left_shift(gy, 4, out=self.img[..., 1])
-            np.left_shift(g, 6, out=self.img[..., 2], dtype=np.int16)
-            self.scale = np.array([1 / 128, 1 / 128, 1 / 64], np.float32)
+            self.inten = np.left_shift(g, 6, dtype=np.int16)
+            self.scale = np.array([1 / 128, 1 / 128], np.float32)
+            self.iscale = np.float32(1 / 64)
             gx = gx[::4, ::4].astype(np.float32) * 0.125
             gy = gy[::4, ::4].astype(np.float32) * 0.125
         else:
             gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
             gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
-            self.img = cv2.merge([gx, gy, g])
-            self.scale = None
+            self.img = cv2.merge([gx, gy])
+            self.inten = g
+            self.scale = self.iscale = None
             gx, gy = gx[::4, ::4].copy(), gy[::4, ::4].copy()
         # robust noise level: median gradient magnitude on a 1/16 subsample
         mag = cv2.magnitude(gx, gy)
@@ -584,30 +587,34 @@ class _Band:
         p10, p50 = _percentiles(mag, (10, 50))
         self.noise, self.sensor = p50, 2.5 * p10
 
-    def sample(self, xy: np.ndarray) -> np.ndarray:
-        """(..., 3) [gx, gy, intensity] at full-image pixels ``xy`` (..., 2); 0 outside."""
+    def _remap(self, img: np.ndarray, xy: np.ndarray) -> np.ndarray:
         n = int(np.prod(np.shape(xy)[:-1]))
         if not 0 < n < 32767:
-            v = sample_image(self.img, xy, offset=(0.0, float(self.y0)))
-        else:
-            # sample_image's remap with the map as one row, without its copies
-            q = np.array(xy, np.float32).reshape(1, n, 2)
-            q[..., 1] -= np.float32(self.y0)
-            v = cv2.remap(self.img, q, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
-                          borderValue=0).reshape(np.shape(xy)[:-1] + (3,))
-            if self.scale is None:
-                return v
+            return sample_image(img, xy, offset=(0.0, float(self.y0)))
+        # sample_image's remap with the map as one row, without its copies
+        q = np.array(xy, np.float32).reshape(1, n, 2)
+        q[..., 1] -= np.float32(self.y0)
+        return cv2.remap(img, q, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                         borderValue=0).reshape(np.shape(xy)[:-1] + img.shape[2:])
+
+    def sample(self, xy: np.ndarray) -> np.ndarray:
+        """(..., 2) [gx, gy] at full-image pixels ``xy`` (..., 2); 0 outside."""
+        v = self._remap(self.img, xy)
         return v * self.scale if self.scale is not None else v
 
+    def intensity(self, xy: np.ndarray) -> np.ndarray:
+        """(...) smoothed intensity at full-image pixels ``xy`` (..., 2); 0 outside."""
+        v = self._remap(self.inten, xy)
+        return v * self.iscale if self.iscale is not None else v
+
     def aligned(self, xy: np.ndarray, nrm: np.ndarray):
-        """Signed gradient along ``nrm`` (..., 2) at ``xy`` (..., 2), |gradient|, and the
-        smoothed intensity."""
+        """Signed gradient along ``nrm`` (..., 2) at ``xy`` (..., 2) and |gradient|."""
         g = self.sample(xy)
         gx, gy = g[..., 0], g[..., 1]
-        return gx * nrm[..., 0] + gy * nrm[..., 1], np.sqrt(gx * gx + gy * gy), g[..., 2]
+        return gx * nrm[..., 0] + gy * nrm[..., 1], np.sqrt(gx * gx + gy * gy)
 
     def across(self, xy: np.ndarray, nrm: np.ndarray):
-        """The signed gradient of :meth:`aligned` and the samples (..., 3) it came from,
+        """The signed gradient of :meth:`aligned` and the samples (..., 2) it came from,
         for callers that need the magnitude at a few of the points only
         (:func:`_magnitude_at`)."""
         g = self.sample(xy)
@@ -959,7 +966,7 @@ def _sense_bottoms(view, band, thr, cands, p: "WallParams"):
         band_off = np.array([3.0, 4.0, 5.0, -3.0, -4.0, -5.0])
         centre = np.concatenate([pr[1] for pr in probes])
         nn = np.concatenate([nrm[pr[0]] for pr in probes])
-        inten = band.sample(centre[:, None, :] + band_off[None, :, None] * nn[:, None, :])[..., 2]
+        inten = band.intensity(centre[:, None, :] + band_off[None, :, None] * nn[:, None, :])
         step_i = inten[:, :3].mean(1) - inten[:, 3:].mean(1)
         sizes = [len(pr[0]) for pr in probes]
         med_step = _segment_medians(step_i, sizes)
@@ -1023,7 +1030,7 @@ def _sense_top(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
     finite = np.isfinite(uv).all(-1) & n_ok
     uv = np.where(finite[..., None], uv, -10.0)
     nrm = np.where(n_ok[:, None], nrm0, 0.0)
-    a, m, _ = band.aligned(uv, nrm)
+    a, m = band.aligned(uv, nrm)
     w, hgt = view.camera.width, view.camera.height
     u_, v_ = uv[..., 0], uv[..., 1]
     inside = finite & (u_ >= 1) & (u_ <= w - 2) & (v_ >= 1) & (v_ <= hgt - 2)
@@ -1327,7 +1334,7 @@ def _corner_ends(view, band, thr, c, p: "WallParams") -> int:
         & (uv[..., 1] <= band.y1 - 3)
     offs = np.arange(-2.0, 2.5, 1.0)
     q = uv[..., None, :] + offs[:, None] * nrm[..., None, :]
-    a, m, _ = band.aligned(q, np.broadcast_to(nrm[..., None, :], q.shape))
+    a, m = band.aligned(q, np.broadcast_to(nrm[..., None, :], q.shape))
     cos_al = np.cos(np.radians(p.alignment_deg))
     sup = ((np.abs(a) >= thr) & (np.abs(a) >= cos_al * m)).any(-1) & ok
     n_ok = ok.sum(1)
