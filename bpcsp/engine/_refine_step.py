@@ -91,20 +91,18 @@ def refine_groups(primed: BackProjections, imf: OrientedEdges, fits: Fits, fp: F
         cams = primed.camera_in_base.inverse().compose(afters)
         corners_all = project_params(primed.camera, primed.camera_in_base,
                                      primed.model.points, th_ref)
-        # scored on the outline the refinement fitted (the corners stay the model's)
-        vis, vis_edges = visible_outline(primed.model, primed.camera, primed.camera_in_base,
-                                         th_ref, silhouette=fp.wall_basis is not None)
+        # scored on the model's own outline: the band (light and shade) and the rim's
+        # silhouette move what the refinement fits, not what counts as support (scored
+        # on the seen outline, or the better of the two, 96 room images gained false
+        # outlets on furniture: FP 14.6% -> 16.7% / 17.7%, for no true one)
+        sc_all, sup_all, cov_all = outline_coverages(corners_all, primed.model.edges, imf,
+                                                     max_dist_px=p.score_dist_px)
+        # the seen outline's area judges the size (edge on, the rectangle alone is a
+        # sliver under min_area_px)
+        vis, _ = visible_outline(primed.model, primed.camera, primed.camera_in_base,
+                                 th_ref, silhouette=fp.wall_basis is not None)
         vis_uv = corners_all if vis is primed.model.points else project_params(
             primed.camera, primed.camera_in_base, vis, th_ref)
-        sc_all, sup_all, cov_all = outline_coverages(vis_uv, vis_edges, imf,
-                                                     max_dist_px=p.score_dist_px)
-        if vis is not primed.model.points:
-            # where the light is not as the band assumes (tape, a lamp below) the
-            # model's own outline may be what is seen: the better of the two scores
-            sc_m, sup_m, cov_m = outline_coverages(corners_all, primed.model.edges, imf,
-                                                   max_dist_px=p.score_dist_px)
-            for n in np.flatnonzero(sc_m > sc_all):
-                sc_all[n], sup_all[n], cov_all[n] = sc_m[n], sup_m[n], cov_m[n]
     for n, i in enumerate(flat):
         if manifold:
             det = make_detection(entity, afters[n], primed, i, fits, fitted_px, imf, p,
