@@ -49,8 +49,15 @@ from ..io import detection_record
 from ._covariance import covariance_6x6, edge_covariance
 from ._fusion import FusionParams, Measurement, Track, wrap
 from ._map import SceneMap, wall_pose
+from ._topdown import TopDownItem, TopDownParams, refine_top_down
 
 __all__ = ["Tracker", "TrackerParams", "FrameResult"]
+
+
+def _wall_basis(wall: Pose) -> np.ndarray:
+    """(4, 3): (s, z, yaw) on a wall in (x, y, z, yaw) (as ._covariance)."""
+    d = wall.rotation.as_matrix()[:, 1]
+    return np.array([[d[0], 0.0, 0.0], [d[1], 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
 
 _ONTOLOGIES: dict = {}
 
@@ -142,6 +149,8 @@ class TrackerParams:
     top_down_max_dist_px: float = 4.0
     top_down_max_rms_px: float = 2.0
     far: float = 5.0
+    fast_top_down: bool = True
+    fast: TopDownParams = TopDownParams()
 
 
 @dataclass(eq=False)
@@ -201,6 +210,9 @@ class _Found:
     imf: object
     source: str
     rms_px: float = float("nan")
+    cov_info: dict | None = None       # the covariance's information (top-down)
+    track: object = None               # the track it was verified as (top-down)
+    meas: object = None                # its measurement, gated against that track
 
     @classmethod
     def of(cls, d, imf, source):
@@ -234,6 +246,8 @@ class _FrameState:
     counts: dict = field(default_factory=lambda: {"wall_detector": False, "local": 0,
                                                   "new": 0})
     times: dict = field(default_factory=dict)
+    pred: dict = field(default_factory=dict)      # track id -> predicted outline
+    fast: dict = field(default_factory=dict)      # track id -> _Found (top-down)
 
     def add_time(self, key: str, t0: float) -> None:
         self.times[key] = self.times.get(key, 0.0) + (time.perf_counter() - t0) * 1e3
@@ -320,14 +334,14 @@ class Tracker:
         d = np.gradient(uv, axis=0)
         nrm = np.stack([-d[:, 1], d[:, 0]], 1) / np.maximum(
             np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
-        gray = to_gray(image) if image.ndim == 3 else image
-        h, w = gray.shape
+        h, w = image.shape[:2]
         vals = []
         for sign in (-1.0, 1.0):
             q = uv + sign * p.wall_probe_px * nrm
             x = np.clip(np.round(q[:, 0]).astype(int), 0, w - 1)
             y = np.clip(np.round(q[:, 1]).astype(int), 0, h - 1)
-            vals.append(gray[y, x].astype(float))
+            # the gray levels of the probed pixels only (no full-frame conversion)
+            vals.append(to_gray(np.ascontiguousarray(image[y, x][None]))[0].astype(float))
         step = np.abs(vals[1] - vals[0])
         return float(np.mean(step >= p.wall_min_step))
 
@@ -362,6 +376,12 @@ class Tracker:
     def _object_visible(self, track: Track, camera: Camera, cam: Pose) -> bool:
         return self._predict(track, camera, cam) is not None
 
+    def _predicted(self, track: Track, fr: "_FrameState"):
+        """:meth:`_predict`, once per track and frame."""
+        if track.id not in fr.pred:
+            fr.pred[track.id] = self._predict(track, fr.camera, fr.cam)
+        return fr.pred[track.id]
+
     # -- the frame ----------------------------------------------------------------------
     def update(self, image, camera: Camera, camera_in_fixed: Pose, stamp: float,
                name: str | None = None) -> FrameResult:
@@ -385,6 +405,10 @@ class Tracker:
         fr = _FrameState(image, camera, camera_in_fixed, float(stamp), index)
         self._walls(fr)
         times["wall"] = fr.times.pop("wall")
+        if self.params.top_down and self.params.fast_top_down:
+            t0 = time.perf_counter()
+            self._fast_top_down(fr)
+            fr.add_time("track", t0)
         for entity in self.objects:
             self._entity(fr, entity)
         times.update(track=fr.times.get("track", 0.0), prime=fr.times.get("prime", 0.0),
@@ -419,7 +443,7 @@ class Tracker:
             for o in self.map.mapped_objects:
                 parent = self.map.tracks.get(o.parent)
                 if parent is not None and parent.in_map and \
-                        self._object_visible(o, camera, cam):
+                        self._predicted(o, fr) is not None:
                     wall_track, source = parent, "map (implied by " + o.id + ")"
                     break
         if wall_track is not None:
@@ -451,7 +475,7 @@ class Tracker:
         t0 = time.perf_counter()
         preds = []
         for tr in self.map.objects(entity):
-            uv = self._predict(tr, camera, cam)
+            uv = self._predicted(tr, fr)
             if uv is not None:
                 preds.append(tr)
                 fr.predicted.append({"track": tr.id, "entity": entity, "outline_px": uv})
@@ -471,12 +495,22 @@ class Tracker:
             return spaces[0]
 
         found, fallback = [], preds
-        if p.top_down and preds:
+        fast = [fr.fast[tr.id] for tr in preds if tr.id in fr.fast]
+        if fast:
+            found.extend(fast)
+            preds_slow = [tr for tr in preds if tr.id not in fr.fast]
+        else:
+            preds_slow = preds
+        fallback = preds_slow
+        if fast and not preds_slow:
+            fr.counts["top_down"] = fr.counts.get("top_down", 0) + len(preds)
+            fr.counts["top_down_found"] = fr.counts.get("top_down_found", 0) + len(fast)
+        if p.top_down and preds_slow:
             fr.add_time("prime", t0)
             t0 = time.perf_counter()
             fallback = []
             groups = {}
-            for tr in preds:                    # one batch per wall the tracks lie on
+            for tr in preds_slow:               # one batch per wall the tracks lie on
                 w = self._wall_of(tr, fr)
                 key_w = None if w is None else (tuple(np.round(w.xyz, 9)),
                                                 tuple(np.round(w.quat_xyzw, 9)))
@@ -528,7 +562,12 @@ class Tracker:
         t0 = time.perf_counter()
         used = set()
         for d in kept:
-            tr, cov4 = self._measure_and_associate(d, model, fr, used)
+            if d.track is not None and d.track.id not in used:
+                tr, cov4 = d.track, d.meas.cov
+                tr.add(d.meas)
+                used.add(tr.id)
+            else:
+                tr, cov4 = self._measure_and_associate(d, model, fr, used)
             fr.records.append(d.to_dict(self.fixed_frame, track=tr.id, parent=tr.parent,
                                         covariance=covariance_6x6(cov4),
                                         extra={"status": tr.status}))
@@ -542,6 +581,84 @@ class Tracker:
             if tr.dropped:
                 self.map.remove(tr.id)
         fr.add_time("fuse", t0)
+
+    def _fast_top_down(self, fr: "_FrameState") -> None:
+        """Mapped (confirmed) objects predicted in view, all entities at once: verified
+        and refined from their predictions by the frame's gradient across their
+        predicted outlines (:func:`._topdown.refine_top_down`); the verified ones go to
+        ``fr.fast`` with their measurement, gated against their own track (a result
+        outside the gate is not used: the object then goes the bottom-up way).
+        Tentative tracks always go the bottom-up way (nothing unmapped is confirmed
+        top-down)."""
+        p = self.params
+        camera, cam = fr.camera, fr.cam
+        items, owners = [], []
+        for entity in self.objects:
+            model = self.models[entity]
+            height, _ = self._height(entity)
+            for tr in self.map.objects(entity):
+                if not tr.in_map or self._predicted(tr, fr) is None:
+                    continue
+                wall = self._wall_of(tr, fr)
+                across = self._across(model)
+                if wall is not None:
+                    r = wall.rotation.as_matrix()
+                    a = wall.xyz + r @ np.array([model.thickness, 0.0, 0.0])
+                    d = r[:, 1]
+                    s = float((tr.x[:2] - a[:2]) @ d[:2])
+                    th0 = np.r_[(a + s * d)[:2], tr.x[2], wall.euler[0]]
+                    basis = np.array([[d[0], 0.0], [d[1], 0.0], [0.0, 1.0], [0.0, 0.0]])
+                    prior = np.array([0.05, 0.15])
+                else:
+                    th0 = np.asarray(tr.x, float).copy()
+                    basis = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 0], [0, 0, 1.0]])
+                    prior = np.array([0.05, 0.05, np.radians(10.0)])
+                    across = np.zeros_like(across)
+                items.append(TopDownItem(model.points, model.edges, th0, basis, prior, across))
+                owners.append((tr, entity, model, wall, height))
+        if not items:
+            return
+        results = refine_top_down(fr.image, camera, cam, items, p.fast)
+        b = self.sense_params.border_px
+        fr.counts["fast"] = len(items)
+        for res, (tr, entity, model, wall, height) in zip(results, owners):
+            if not res.ok:
+                fr.counts.setdefault("fast_rejected", []).append(res.reason)
+                continue
+            th, c = res.theta, res.corners_px
+            _, tol = self._height(entity)
+            if height is not None and abs(th[2] - height) > self.sense_params.height_relax * tol:
+                continue
+            if not (np.all(np.isfinite(c)) and c[:, 0].min() >= b and c[:, 1].min() >= b and
+                    c[:, 0].max() <= camera.width - 1 - b and
+                    c[:, 1].max() <= camera.height - 1 - b):
+                continue
+            checked = Pose.from_euler(th[:3], yaw=float(th[3]))
+            held = th.copy()
+            if wall is not None and height is not None:
+                held[2] = height
+            pose = Pose.from_euler(held[:3], yaw=float(held[3]))
+            basis3 = np.eye(4) if fr.wall_pose is None else _wall_basis(fr.wall_pose)
+            info = basis3.T @ res.info4 @ basis3
+            try:
+                cov = np.linalg.inv(info + 1e-12 * np.eye(len(info)))
+            except np.linalg.LinAlgError:
+                continue
+            f = _Found(entity, pose, checked, float(res.support), c, res.n_points, None,
+                       "top_down", float(res.rms_px),
+                       cov_info={"cov": cov, "info": info, "sigma_px": res.sigma_px})
+            meas = self._measurement(f, model, fr)
+            if tr.distance2(meas) > tr.params.gate ** 2:
+                fr.counts.setdefault("fast_rejected", []).append("gate")
+                continue
+            f.track, f.meas = tr, meas
+            fr.fast[tr.id] = f
+        fr.counts["fast_found"] = len(fr.fast)
+
+    @staticmethod
+    def _across(model) -> np.ndarray:
+        dirs = model.points[model.edges[:, 1]] - model.points[model.edges[:, 0]]
+        return np.abs(dirs[:, 1]) < 0.7 * np.linalg.norm(dirs, axis=1)
 
     # -- pieces -------------------------------------------------------------------------
     def _search_due(self, key, index, cam) -> bool:
@@ -706,15 +823,41 @@ class Tracker:
     def _measure_and_associate(self, d: "_Found", model, fr: "_FrameState", used: set):
         """The detection as a measurement (its covariance from the image edges, the
         wall and tf), associated by entity and gate with a track, or a new one."""
+        wall_track = fr.wall_track
+        meas = self._measurement(d, model, fr)
+        entity = d.entity
+        best, best_d = None, np.inf
+        for tr in self.map.objects(entity):
+            if tr.id in used:
+                continue
+            d2 = tr.distance2(meas)
+            if d2 <= tr.params.gate ** 2 and d2 < best_d:
+                best, best_d = tr, d2
+        if best is None:
+            best = self.map.new_track(entity, "object",
+                                      parent=wall_track.id if wall_track is not None else None)
+            best.wall_offset = float(model.thickness)
+        best.add(meas)
+        if best.parent is None or best.parent not in self.map.tracks:
+            self.map.adopt(best)
+        used.add(best.id)
+        return best, meas.cov
+
+    def _measurement(self, d: "_Found", model, fr: "_FrameState") -> Measurement:
+        """The detection as a measurement of (x, y, z, yaw): its covariance from the
+        image edges (or the top-down residuals), the wall and tf."""
         p = self.params
         imf, entity, camera, cam = d.imf, d.entity, fr.camera, fr.cam
-        wall_pose_bound, wall_sig, wall_track = fr.wall_pose, fr.wall_sig, fr.wall_track
+        wall_pose_bound, wall_sig = fr.wall_pose, fr.wall_sig
         stamp, index = fr.stamp, fr.index
         pc = d.pose_checked if d.pose_checked is not None else d.pose_base
         z = float(pc.xyz[2]) if np.isfinite(pc.xyz[2]) else float(d.pose_base.xyz[2])
         theta = np.r_[d.pose_base.xyz[:2], z, d.pose_base.euler[0]]
-        cov_info = edge_covariance(camera, cam, model, theta, imf.p1, imf.p2,
-                                   wall=wall_pose_bound)
+        if d.cov_info is not None:
+            cov_info = d.cov_info
+        else:
+            cov_info = edge_covariance(camera, cam, model, theta, imf.p1, imf.p2,
+                                       wall=wall_pose_bound)
         height, tol = self._height(entity)
         hold = not p.fuse_height and height is not None
         if hold:
@@ -754,23 +897,7 @@ class Tracker:
             # the edges did not determine every component (parallel edges only): a
             # weak measurement
             cov4 = np.diag([0.02, 0.02, 0.02, np.radians(5.0)]) ** 2
-        meas = Measurement(stamp, theta, cov4, cam.xyz[:2].copy(), _view_dir(cam), index)
-        best, best_d = None, np.inf
-        for tr in self.map.objects(entity):
-            if tr.id in used:
-                continue
-            d2 = tr.distance2(meas)
-            if d2 <= tr.params.gate ** 2 and d2 < best_d:
-                best, best_d = tr, d2
-        if best is None:
-            best = self.map.new_track(entity, "object",
-                                      parent=wall_track.id if wall_track is not None else None)
-            best.wall_offset = float(model.thickness)
-        best.add(meas)
-        if best.parent is None or best.parent not in self.map.tracks:
-            self.map.adopt(best)
-        used.add(best.id)
-        return best, cov4
+        return Measurement(stamp, theta, cov4, cam.xyz[:2].copy(), _view_dir(cam), index)
 
     def _wall_record(self, track: Track, source: str, wall=None, extra=None) -> dict:
         """The frame's wall: the detector's (its floor line in corners_px) or the
