@@ -125,6 +125,17 @@ class SceneMap:
         cov[3, 3] = pyy
         return Pose.from_euler([xy[0], xy[1], track.x[2]], yaw=yaw), cov
 
+    def object_xyz_yaw(self, track: Track):
+        """((3,) xyz, yaw) of :meth:`object_estimate` without its covariance or a Pose."""
+        wall = self.tracks.get(track.parent) if track.parent is not None else None
+        if wall is None or not wall.in_map:
+            return np.asarray(track.x[:3], float), float(track.x[3])
+        yaw, rho = float(wall.x[0]), float(wall.x[1])
+        n = np.array([np.cos(yaw), np.sin(yaw)])
+        u = np.array([-n[1], n[0]])
+        xy = (rho + track.wall_offset) * n + float(track.x[:2] @ u) * u
+        return np.array([xy[0], xy[1], float(track.x[2])]), yaw
+
     def adopt(self, track: Track, *, distance: float = 0.03,
               angle: float = np.radians(5.0)) -> None:
         """Give an object found without a wall the mapped wall it lies on (its front

@@ -59,9 +59,16 @@ class TopDownParams:
     min_length_px : float
         Supported outline length, pixels, at least.
     min_across_support : float
-        Support of the best edge across the wall (vertical edges), at least.
+        Support of the best edge across the wall (vertical edges), at least; the
+        position along the wall is measured (not only verified) when every edge
+        across it is supported this much.
     max_rms_px : float
         RMS of the supported residuals at the refined pose, at most.
+    min_pair_support : float
+        Or: two opposite (parallel) edges each supported this much -- the two long
+        edges of a taped cover, the top and bottom of a white cover on a white wall
+        seen obliquely.  What they leave unmeasured (the position along them) has
+        no information in the measurement: the map keeps it.
     max_step_px : float
         The refinement may move the outline by at most this (mean over its points).
     inflation, systematic_px, min_sigma_px
@@ -75,7 +82,8 @@ class TopDownParams:
     min_support: float = 0.45
     min_length_px: float = 20.0
     min_across_support: float = 0.5
-    max_rms_px: float = 1.2
+    max_rms_px: float = 1.5
+    min_pair_support: float = 0.8
     max_step_px: float = 4.0
     inflation: float = 4.0
     systematic_px: float = 0.5
@@ -95,6 +103,8 @@ class TopDownItem:
     basis: np.ndarray
     prior_sigma: np.ndarray
     across: np.ndarray          # (E,) bool: edges across the wall (fix s)
+    thickness: float = 0.0      # the front face stands this far out along the model's +X
+    pairs: tuple = ()           # (i, j) of opposite (parallel) edges
 
 
 @dataclass(eq=False)
@@ -112,6 +122,7 @@ class TopDownResult:
     sigma_px: float
     edge_support: np.ndarray
     reason: str = ""
+    partial: bool = False       # verified by a pair of opposite edges only
 
 
 class _Atlas:
@@ -159,15 +170,25 @@ class _Atlas:
 
 
 def _segments(items, thetas, camera, cam):
-    """Projected outlines of all items: p1, p2 (M, 2), owner (M,), ja, jb (M, 2, 4)
-    (the Jacobians of the ends), corners (list of (P, 2)); one projection for all."""
+    """Projected silhouettes of all items: p1, p2 (M, 2), owner (M,), ja, jb (M, 2, 4)
+    (the Jacobians of the ends), corners (list of (P, 2), the model's outline); one
+    projection for all.
+
+    Each outline edge is sensed where the plate's silhouette is (as
+    :func:`bpcsp.features.silhouette_segments`): the outer of the edge at the wall and
+    its copy on the front face.  Seen obliquely the two differ by the thickness over
+    the tangent of the view angle -- at 80 degrees a 6-mm plate's front edge is 34 mm
+    along the wall from its back edge in the image's terms."""
     offsets, pts_list, where, total = {}, [], [], 0
     for it in items:
-        key = id(it.points)
+        key = (id(it.points), float(it.thickness))
         if key not in offsets:
             offsets[key] = total
-            pts_list.append(np.asarray(it.points, float))
-            total += len(it.points)
+            back = np.asarray(it.points, float)
+            front = back.copy()
+            front[:, 0] += float(it.thickness)
+            pts_list.append(np.concatenate([back, front]))
+            total += 2 * len(back)
         where.append(offsets[key])
     pts = np.concatenate(pts_list)
     th = np.asarray(thetas, float).reshape(-1, 4)
@@ -181,10 +202,21 @@ def _segments(items, thetas, camera, cam):
             jac[..., j] = (project_params(camera, cam, pts, t2) - uv) / hstep
     e_all, o_all, corners = [], [], []
     for k, it in enumerate(items):
-        off = where[k]
-        e_all.append(it.edges + off + k * len(pts))
-        o_all.append(np.full(len(it.edges), k))
-        corners.append(uv[k, off:off + len(it.points)])
+        off, npt = where[k], len(it.points)
+        e = np.asarray(it.edges)
+        back = uv[k, off:off + npt]
+        front = uv[k, off + npt:off + 2 * npt]
+        centre = back.mean(0)
+        mb = 0.5 * (back[e[:, 0]] + back[e[:, 1]])
+        mf = 0.5 * (front[e[:, 0]] + front[e[:, 1]])
+        d = back[e[:, 1]] - back[e[:, 0]]
+        nrm = np.stack([-d[:, 1], d[:, 0]], 1)
+        out = np.sign(np.einsum("ek,ek->e", mb - centre, nrm))[:, None] * nrm
+        use_front = np.einsum("ek,ek->e", mf - mb, out) > 0
+        idx = e + off + k * len(pts) + np.where(use_front, npt, 0)[:, None]
+        e_all.append(idx)
+        o_all.append(np.full(len(e), k))
+        corners.append(back)
     e = np.concatenate(e_all)
     uvf = uv.reshape(-1, 2)
     jf = jac.reshape(-1, 2, 4)
@@ -364,13 +396,19 @@ def refine_top_down(image: np.ndarray, camera: Camera, cam: Pose, items: list,
         rms = float(np.sqrt(np.mean(r ** 2))) if len(r) else float("nan")
         moved = float(np.mean(np.linalg.norm(corners[k] - start_uv[k], axis=1)))
         reason = ""
-        if support < p.min_support:
+        pair = any(min(es[i], es[j]) >= p.min_pair_support for i, j in it.pairs)
+        # the position along the wall is measured when both edges across it show
+        # (one side alone is biased by a bevel, a shadow or the tape's edge)
+        full = support >= p.min_support and not (
+            it.across.any() and float(es[it.across].min()) < p.min_across_support)
+        if support < p.min_support and not pair:
             reason = f"support {support:.2f}"
         elif length < p.min_length_px:
             reason = f"length {length:.0f} px"
         elif not np.isfinite(rms) or rms > p.max_rms_px:
             reason = f"rms {rms:.2f} px"
-        elif it.across.any() and float(es[it.across].max()) < p.min_across_support:
+        elif it.across.any() and float(es[it.across].max()) < p.min_across_support \
+                and not pair:
             reason = "no edge across the wall"
         elif moved > p.max_step_px:
             reason = f"moved {moved:.1f} px"
@@ -386,5 +424,6 @@ def refine_top_down(image: np.ndarray, camera: Camera, cam: Pose, items: list,
                                  corners_px=corners[k], support=support, length_px=length,
                                  rms_px=rms, n_points=int(sel.sum()), info4=info4,
                                  sigma_px=sigma, edge_support=np.asarray(es),
-                                 reason=reason or ("" if info4 is not None else "points")))
+                                 reason=reason or ("" if info4 is not None else "points"),
+                                 partial=not full))
     return out

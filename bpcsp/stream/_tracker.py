@@ -150,6 +150,8 @@ class TrackerParams:
     top_down_max_rms_px: float = 2.0
     far: float = 5.0
     fast_top_down: bool = True
+    fast_prior_k: float = 2.0
+    fast_prior_min_m: float = 0.003
     fast: TopDownParams = TopDownParams()
 
 
@@ -213,6 +215,7 @@ class _Found:
     cov_info: dict | None = None       # the covariance's information (top-down)
     track: object = None               # the track it was verified as (top-down)
     meas: object = None                # its measurement, gated against that track
+    theta: np.ndarray | None = None    # (x, y, z, yaw) when known (top-down)
 
     @classmethod
     def of(cls, d, imf, source):
@@ -248,14 +251,24 @@ class _FrameState:
     times: dict = field(default_factory=dict)
     pred: dict = field(default_factory=dict)      # track id -> predicted outline
     fast: dict = field(default_factory=dict)      # track id -> _Found (top-down)
+    walls: dict = field(default_factory=dict)     # wall track id -> its pose (cache)
+    view_dir: float | None = None
 
     def add_time(self, key: str, t0: float) -> None:
         self.times[key] = self.times.get(key, 0.0) + (time.perf_counter() - t0) * 1e3
 
 
 def _view_dir(camera_in_fixed: Pose) -> float:
-    f = camera_in_fixed.rotation.apply([0.0, 0.0, 1.0])
-    return float(np.arctan2(f[1], f[0]))
+    x, y, z, w = camera_in_fixed.quat_xyzw
+    # the optical axis (the rotation's third column) in the fixed frame
+    fx, fy = 2.0 * (x * z + w * y), 2.0 * (y * z - w * x)
+    return float(np.arctan2(fy, fx))
+
+
+def _upright(xyz, yaw: float) -> Pose:
+    """An upright pose from (x, y, z) and yaw without a scipy round trip."""
+    h = 0.5 * float(yaw)
+    return Pose(np.asarray(xyz, float), np.array([0.0, 0.0, np.sin(h), np.cos(h)]))
 
 
 class Tracker:
@@ -348,9 +361,8 @@ class Tracker:
     def _predict(self, track: Track, camera: Camera, cam: Pose):
         """The predicted outline (P, 2) of a track when it is in view (in range, facing
         the camera, the whole outline inside the image), else None."""
-        pose = self.map.object_estimate(track)[0]
-        yaw = float(pose.euler[0])
-        to_cam = cam.xyz - pose.xyz
+        xyz, yaw = self.map.object_xyz_yaw(track)
+        to_cam = cam.xyz - xyz
         rng = float(np.hypot(to_cam[0], to_cam[1]))
         if rng > self.params.far or rng < 0.3:
             return None
@@ -360,7 +372,7 @@ class Tracker:
             return None
         m = self.models[track.entity]
         c, s_ = np.cos(yaw), np.sin(yaw)
-        pts = m.points @ np.array([[c, s_, 0.0], [-s_, c, 0.0], [0.0, 0.0, 1.0]]) + pose.xyz
+        pts = m.points @ np.array([[c, s_, 0.0], [-s_, c, 0.0], [0.0, 0.0, 1.0]]) + xyz
         r = cam.rotation.as_matrix()
         pc = (pts - cam.xyz) @ r
         if np.any(pc[:, 2] <= 0.3):
@@ -608,24 +620,47 @@ class Tracker:
                     s = float((tr.x[:2] - a[:2]) @ d[:2])
                     th0 = np.r_[(a + s * d)[:2], tr.x[2], wall.euler[0]]
                     basis = np.array([[d[0], 0.0], [d[1], 0.0], [0.0, 1.0], [0.0, 0.0]])
-                    prior = np.array([0.05, 0.15])
+                    # the prediction is the prior: along the wall within the map's
+                    # uncertainty (and tf's), so that where the image says little (a
+                    # grazing view) the position stays the map's
+                    rng = float(np.linalg.norm(tr.x[:3] - cam.xyz))
+                    var_s = float(d[:2] @ tr.P[:2, :2] @ d[:2]) + p.tf_sigma_m ** 2 + \
+                        (rng * p.tf_sigma_rad) ** 2
+                    prior = np.array([max(p.fast_prior_k * np.sqrt(var_s),
+                                          p.fast_prior_min_m), 0.05])
                 else:
                     th0 = np.asarray(tr.x, float).copy()
                     basis = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 0], [0, 0, 1.0]])
                     prior = np.array([0.05, 0.05, np.radians(10.0)])
                     across = np.zeros_like(across)
-                items.append(TopDownItem(model.points, model.edges, th0, basis, prior, across))
-                owners.append((tr, entity, model, wall, height))
+                items.append(TopDownItem(model.points, model.edges, th0, basis, prior, across,
+                                         float(model.thickness), self._pairs(model)))
+                owners.append((tr, entity, model, wall, height, th0))
         if not items:
             return
         results = refine_top_down(fr.image, camera, cam, items, p.fast)
         b = self.sense_params.border_px
         fr.counts["fast"] = len(items)
-        for res, (tr, entity, model, wall, height) in zip(results, owners):
+        for res, (tr, entity, model, wall, height, th0) in zip(results, owners):
             if not res.ok:
-                fr.counts.setdefault("fast_rejected", []).append(res.reason)
+                fr.counts.setdefault("fast_rejected", []).append(
+                    f"{tr.id}: {res.reason} (edges {np.round(res.edge_support, 2).tolist()})")
                 continue
             th, c = res.theta, res.corners_px
+            info4 = res.info4
+            if res.partial and wall is not None:
+                # two opposite edges only (along the wall: the top and bottom of a
+                # cover whose sides do not show): the position along the wall is not
+                # measured -- it stays the map's, and the measurement says nothing
+                # about it
+                d = wall.rotation.as_matrix()[:, 1]
+                ds = float((th[:2] - th0[:2]) @ d[:2])
+                th = th.copy()
+                th[:2] -= ds * d[:2]
+                c = project_params(camera, cam, model.points, th[None])[0]
+                q = np.eye(4)
+                q[:2, :2] -= np.outer(d[:2], d[:2])
+                info4 = q.T @ info4 @ q
             _, tol = self._height(entity)
             if height is not None and abs(th[2] - height) > self.sense_params.height_relax * tol:
                 continue
@@ -633,20 +668,19 @@ class Tracker:
                     c[:, 0].max() <= camera.width - 1 - b and
                     c[:, 1].max() <= camera.height - 1 - b):
                 continue
-            checked = Pose.from_euler(th[:3], yaw=float(th[3]))
             held = th.copy()
             if wall is not None and height is not None:
                 held[2] = height
-            pose = Pose.from_euler(held[:3], yaw=float(held[3]))
+            pose = _upright(held[:3], float(held[3]))
+            checked = Pose(th[:3], pose.quat_xyzw)
             basis3 = np.eye(4) if fr.wall_pose is None else _wall_basis(fr.wall_pose)
-            info = basis3.T @ res.info4 @ basis3
-            try:
-                cov = np.linalg.inv(info + 1e-12 * np.eye(len(info)))
-            except np.linalg.LinAlgError:
-                continue
+            info = basis3.T @ info4 @ basis3
+            cov = np.linalg.pinv(info, hermitian=True)
             f = _Found(entity, pose, checked, float(res.support), c, res.n_points, None,
-                       "top_down", float(res.rms_px),
-                       cov_info={"cov": cov, "info": info, "sigma_px": res.sigma_px})
+                       "top_down" if not res.partial else "top_down (partial)",
+                       float(res.rms_px),
+                       cov_info={"cov": cov, "info": info, "sigma_px": res.sigma_px},
+                       theta=th)
             meas = self._measurement(f, model, fr)
             if tr.distance2(meas) > tr.params.gate ** 2:
                 fr.counts.setdefault("fast_rejected", []).append("gate")
@@ -654,6 +688,14 @@ class Tracker:
             f.track, f.meas = tr, meas
             fr.fast[tr.id] = f
         fr.counts["fast_found"] = len(fr.fast)
+
+    @staticmethod
+    def _pairs(model) -> tuple:
+        """Opposite edges of the outline: (i, j) with parallel directions."""
+        dirs = model.points[model.edges[:, 1]] - model.points[model.edges[:, 0]]
+        dirs = dirs / np.maximum(np.linalg.norm(dirs, axis=1, keepdims=True), 1e-12)
+        return tuple((i, j) for i in range(len(dirs)) for j in range(i + 1, len(dirs))
+                     if abs(float(dirs[i] @ dirs[j])) > 0.99)
 
     @staticmethod
     def _across(model) -> np.ndarray:
@@ -678,7 +720,9 @@ class Tracker:
         """The wall a track is refined on: its own mapped parent, else the frame's."""
         parent = self.map.tracks.get(tr.parent) if tr.parent is not None else None
         if parent is not None and parent.in_map:
-            return wall_pose(parent)
+            if parent.id not in fr.walls:
+                fr.walls[parent.id] = wall_pose(parent)
+            return fr.walls[parent.id]
         return fr.wall_pose
 
     def _height(self, entity):
@@ -852,7 +896,8 @@ class Tracker:
         stamp, index = fr.stamp, fr.index
         pc = d.pose_checked if d.pose_checked is not None else d.pose_base
         z = float(pc.xyz[2]) if np.isfinite(pc.xyz[2]) else float(d.pose_base.xyz[2])
-        theta = np.r_[d.pose_base.xyz[:2], z, d.pose_base.euler[0]]
+        theta = np.r_[d.pose_base.xyz[:2], z, d.theta[3] if d.theta is not None
+                      else d.pose_base.euler[0]]
         if d.cov_info is not None:
             cov_info = d.cov_info
         else:
@@ -897,7 +942,9 @@ class Tracker:
             # the edges did not determine every component (parallel edges only): a
             # weak measurement
             cov4 = np.diag([0.02, 0.02, 0.02, np.radians(5.0)]) ** 2
-        return Measurement(stamp, theta, cov4, cam.xyz[:2].copy(), _view_dir(cam), index)
+        if fr.view_dir is None:
+            fr.view_dir = _view_dir(cam)
+        return Measurement(stamp, theta, cov4, cam.xyz[:2].copy(), fr.view_dir, index)
 
     def _wall_record(self, track: Track, source: str, wall=None, extra=None) -> dict:
         """The frame's wall: the detector's (its floor line in corners_px) or the
