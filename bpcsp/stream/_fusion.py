@@ -230,7 +230,7 @@ class Track:
                 step = np.linalg.lstsq(info, rhs, rcond=None)[0]
             x = x + step
             x[mask] = wrap(x[mask])
-            if np.all(np.abs(step) < 1e-7):         # 0.1 um, 0.1 urad
+            if np.all(np.abs(step) < 1e-6):         # 1 um, 1 urad
                 break
         self.x = x
         self.weights = w

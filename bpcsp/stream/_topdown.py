@@ -179,49 +179,53 @@ def _segments(items, thetas, camera, cam):
     its copy on the front face.  Seen obliquely the two differ by the thickness over
     the tangent of the view angle -- at 80 degrees a 6-mm plate's front edge is 34 mm
     along the wall from its back edge in the image's terms."""
-    offsets, pts_list, where, total = {}, [], [], 0
-    for it in items:
-        key = (id(it.points), float(it.thickness))
-        if key not in offsets:
-            offsets[key] = total
-            back = np.asarray(it.points, float)
-            front = back.copy()
-            front[:, 0] += float(it.thickness)
-            pts_list.append(np.concatenate([back, front]))
-            total += 2 * len(back)
-        where.append(offsets[key])
-    pts = np.concatenate(pts_list)
-    th = np.asarray(thetas, float).reshape(-1, 4)
-    uv, jac = project_params_jac(camera, cam, pts, th)
-    if jac is None:                     # lens distortion: forward differences
-        hstep = 1e-6
-        jac = np.empty(uv.shape + (4,))
-        for j in range(4):
-            t2 = th.copy()
-            t2[:, j] += hstep
-            jac[..., j] = (project_params(camera, cam, pts, t2) - uv) / hstep
-    e_all, o_all, corners = [], [], []
+    groups = {}
     for k, it in enumerate(items):
-        off, npt = where[k], len(it.points)
+        groups.setdefault((id(it.points), id(it.edges), float(it.thickness)), []).append(k)
+    th_all = np.asarray(thetas, float).reshape(-1, 4)
+    n = len(items)
+    p1s, p2s, own, jas, jbs = [], [], [], [], []
+    corners = [None] * n
+    for ks in groups.values():
+        it = items[ks[0]]
+        back = np.asarray(it.points, float)
+        front = back.copy()
+        front[:, 0] += float(it.thickness)
+        pts = np.concatenate([back, front])
+        th = th_all[ks]
+        uv, jac = project_params_jac(camera, cam, pts, th)
+        if jac is None:                 # lens distortion: forward differences
+            hstep = 1e-6
+            jac = np.empty(uv.shape + (4,))
+            for j in range(4):
+                t2 = th.copy()
+                t2[:, j] += hstep
+                jac[..., j] = (project_params(camera, cam, pts, t2) - uv) / hstep
+        npt = len(back)
         e = np.asarray(it.edges)
-        back = uv[k, off:off + npt]
-        front = uv[k, off + npt:off + 2 * npt]
-        centre = back.mean(0)
-        mb = 0.5 * (back[e[:, 0]] + back[e[:, 1]])
-        mf = 0.5 * (front[e[:, 0]] + front[e[:, 1]])
-        d = back[e[:, 1]] - back[e[:, 0]]
-        nrm = np.stack([-d[:, 1], d[:, 0]], 1)
-        out = np.sign(np.einsum("ek,ek->e", mb - centre, nrm))[:, None] * nrm
-        use_front = np.einsum("ek,ek->e", mf - mb, out) > 0
-        idx = e + off + k * len(pts) + np.where(use_front, npt, 0)[:, None]
-        e_all.append(idx)
-        o_all.append(np.full(len(e), k))
-        corners.append(back)
-    e = np.concatenate(e_all)
-    uvf = uv.reshape(-1, 2)
-    jf = jac.reshape(-1, 2, 4)
-    return (uvf[e[:, 0]], uvf[e[:, 1]], np.concatenate(o_all), jf[e[:, 0]], jf[e[:, 1]],
-            corners)
+        ub, uf = uv[:, :npt], uv[:, npt:]
+        centre = ub.mean(1, keepdims=True)
+        mb = 0.5 * (ub[:, e[:, 0]] + ub[:, e[:, 1]])                       # (g, E, 2)
+        mf = 0.5 * (uf[:, e[:, 0]] + uf[:, e[:, 1]])
+        d = ub[:, e[:, 1]] - ub[:, e[:, 0]]
+        nrm = np.stack([-d[..., 1], d[..., 0]], -1)
+        out = np.sign(np.einsum("gek,gek->ge", mb - centre, nrm))[..., None] * nrm
+        use_front = np.einsum("gek,gek->ge", mf - mb, out) > 0              # (g, E)
+        i0 = e[None, :, 0] + np.where(use_front, npt, 0)
+        i1 = e[None, :, 1] + np.where(use_front, npt, 0)
+        rows = np.arange(len(ks))[:, None]
+        p1s.append(uv[rows, i0].reshape(-1, 2))
+        p2s.append(uv[rows, i1].reshape(-1, 2))
+        jas.append(jac[rows, i0].reshape(-1, 2, 4))
+        jbs.append(jac[rows, i1].reshape(-1, 2, 4))
+        own.append(np.repeat(np.asarray(ks), len(e)))
+        for i, k in enumerate(ks):
+            corners[k] = ub[i]
+    owner = np.concatenate(own)
+    # owner-major order (each item's edges together, in edge order)
+    order = np.argsort(owner, kind="stable")
+    return (np.concatenate(p1s)[order], np.concatenate(p2s)[order], owner[order],
+            np.concatenate(jas)[order], np.concatenate(jbs)[order], corners)
 
 
 @dataclass(eq=False)
@@ -382,8 +386,9 @@ def refine_top_down(image: np.ndarray, camera: Camera, cam: Pose, items: list,
     step = (np.hypot(*(p2 - p1).T) / np.maximum(res.n_per, 1))[res.seg]
     n_valid_e = np.bincount(res.seg, res.valid, len(p1))
     edge_sup = np.bincount(res.seg, sup, len(p1)) / np.maximum(n_valid_e, 1)
-    # the corners at the refined pose
-    corners = _segments(items, thetas, camera, cam)[-1]
+    # the outlines at the refined pose
+    corners = [project_params(camera, cam, it.points, th[None])[0]
+               for it, th in zip(items, thetas)]
     out = []
     edge_start = np.cumsum([0] + [len(it.edges) for it in items])
     for k, it in enumerate(items):

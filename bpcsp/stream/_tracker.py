@@ -327,7 +327,7 @@ class Tracker:
         s = np.linspace(track.extent[0], track.extent[1], 80)
         pts = np.c_[rho * n[None] + s[:, None] * u[None], np.zeros(len(s))]
         far = np.hypot(*(pts[:, :2] - cam.xyz[:2]).T) <= self.params.far
-        pc = cam.inverse().apply(pts)
+        pc = (pts - cam.xyz) @ cam.rotation.as_matrix()
         front = pc[:, 2] > 0.3
         uv = camera.project_points(np.where(front[:, None], pc, [0.0, 0.0, 1.0]))
         ok = front & far & np.all(np.isfinite(uv), 1) & (uv[:, 0] >= 4) & \
@@ -460,9 +460,11 @@ class Tracker:
                     break
         if wall_track is not None:
             fr.wall_track, fr.wall_pose = wall_track, wall_pose(wall_track)
+            fr.walls[wall_track.id] = fr.wall_pose
             fr.wall_sig = (np.sqrt(wall_track.P[0, 0]), np.sqrt(wall_track.P[1, 1]))
             extra = {"support": fr.counts["wall_support"]} if source == "map" else None
-            fr.records.append(self._wall_record(wall_track, source, extra=extra))
+            fr.records.append(self._wall_record(wall_track, source, extra=extra,
+                                                pose=fr.wall_pose))
             if source == "map":
                 wall_track.n_hits += 1         # verified top-down: no new measurement
                 wall_track.misses = 0
@@ -577,6 +579,8 @@ class Tracker:
             if d.track is not None and d.track.id not in used:
                 tr, cov4 = d.track, d.meas.cov
                 tr.add(d.meas)
+                if tr.parent is None or tr.parent not in self.map.tracks:
+                    self.map.adopt(tr)
                 used.add(tr.id)
             else:
                 tr, cov4 = self._measure_and_associate(d, model, fr, used)
@@ -946,10 +950,12 @@ class Tracker:
             fr.view_dir = _view_dir(cam)
         return Measurement(stamp, theta, cov4, cam.xyz[:2].copy(), fr.view_dir, index)
 
-    def _wall_record(self, track: Track, source: str, wall=None, extra=None) -> dict:
+    def _wall_record(self, track: Track, source: str, wall=None, extra=None,
+                     pose=None) -> dict:
         """The frame's wall: the detector's (its floor line in corners_px) or the
         mapped one bound without detection (no corners)."""
-        pose = wall.pose if wall is not None else wall_pose(track)
+        pose = wall.pose if wall is not None else pose if pose is not None else \
+            wall_pose(track)
         corners = None if wall is None else wall.bottom_line_px
         return detection_record("wall", pose, score=getattr(wall, "score", 1.0),
                                 corners_px=corners,
