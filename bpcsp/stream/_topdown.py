@@ -83,8 +83,8 @@ class TopDownParams:
     min_length_px: float = 20.0
     min_across_support: float = 0.5
     max_rms_px: float = 1.5
-    min_pair_support: float = 0.8
-    max_step_px: float = 4.0
+    min_pair_support: float = 0.5
+    max_step_px: float = 6.0
     inflation: float = 4.0
     systematic_px: float = 0.5
     min_sigma_px: float = 0.15
