@@ -123,6 +123,7 @@ class TopDownResult:
     edge_support: np.ndarray
     reason: str = ""
     partial: bool = False       # verified by a pair of opposite edges only
+    theta_data: np.ndarray | None = None   # what the image alone says (no prior)
 
 
 class _Atlas:
@@ -377,9 +378,22 @@ def refine_top_down(image: np.ndarray, camera: Camera, cam: Pose, items: list,
             break
         z = z + delta
         th_stack = th_stack + np.einsum("kia,ka->ki", bases, delta)
+        a_data = lhs - prior
         thetas = list(th_stack)
         if rnd < p.rounds - 1:
             p1, p2, owner, ja, jb, corners = _segments(items, thetas, camera, cam)
+    # the estimate of the image alone (to be fused: the prior is the map, and the map
+    # must not be measured by itself): at the optimum A (z - z_data) + prior z = 0
+    theta_data = [None] * n
+    if res is not None and p.rounds > 0:
+        try:
+            z_data = z + np.linalg.solve(a_data + 1e-3 * prior,
+                                         np.einsum("kab,kb->ka", prior, z)[..., None])[..., 0]
+            th_d = np.array([np.asarray(it.theta, float) for it in items]) + \
+                np.einsum("kia,ka->ki", bases, z_data)
+            theta_data = list(th_d)
+        except np.linalg.LinAlgError:
+            pass
     sup = res.supported
     so = owner[res.seg]
     jn = _sample_jacobian(res, ja, jb)
@@ -430,5 +444,5 @@ def refine_top_down(image: np.ndarray, camera: Camera, cam: Pose, items: list,
                                  rms_px=rms, n_points=int(sel.sum()), info4=info4,
                                  sigma_px=sigma, edge_support=np.asarray(es),
                                  reason=reason or ("" if info4 is not None else "points"),
-                                 partial=not full))
+                                 partial=not full, theta_data=theta_data[k]))
     return out

@@ -509,13 +509,19 @@ class Tracker:
             return spaces[0]
 
         found, fallback = [], preds
-        fast = [fr.fast[tr.id] for tr in preds if tr.id in fr.fast]
-        if fast:
-            found.extend(fast)
-            preds_slow = [tr for tr in preds if tr.id not in fr.fast]
-        else:
-            preds_slow = preds
-        fallback = preds_slow
+        # verified top-down: measured (found), or verified by two opposite edges only
+        # (partial: the position along the wall not measured) -- those are tried
+        # bottom-up in their window too (one side's edge and a corner may measure it),
+        # and count as found by their partial verification otherwise
+        fast = [fr.fast[tr.id] for tr in preds if tr.id in fr.fast and
+                fr.fast[tr.id].source == "top_down"]
+        partial = {tr.id: fr.fast[tr.id] for tr in preds if tr.id in fr.fast and
+                   fr.fast[tr.id].source != "top_down"}
+        found.extend(fast)
+        preds_slow = [tr for tr in preds if tr.id not in fr.fast or tr.id in partial]
+        fallback = [tr for tr in preds_slow if tr.id not in partial]
+        if not p.top_down:
+            found.extend(partial.values())
         if fast and not preds_slow:
             fr.counts["top_down"] = fr.counts.get("top_down", 0) + len(preds)
             fr.counts["top_down_found"] = fr.counts.get("top_down_found", 0) + len(fast)
@@ -532,7 +538,9 @@ class Tracker:
             for w, trs in groups.values():
                 res_td = self._track_top_down(fr.image, trs, w, model, entity, camera, cam)
                 for tr, f in zip(trs, res_td):
-                    if f is None:
+                    if f is None and tr.id in partial:
+                        found.append(partial[tr.id])
+                    elif f is None:
                         fallback.append(tr)
                     else:
                         found.append(f)
@@ -686,6 +694,10 @@ class Tracker:
                        cov_info={"cov": cov, "info": info, "sigma_px": res.sigma_px},
                        theta=th)
             meas = self._measurement(f, model, fr)
+            if res.theta_data is not None and not res.partial and \
+                    np.all(np.isfinite(res.theta_data)):
+                # fused: what the image alone says (the prior was the map itself)
+                meas.value = np.r_[res.theta_data[:2], meas.value[2:]]
             if tr.distance2(meas) > tr.params.gate ** 2:
                 fr.counts.setdefault("fast_rejected", []).append("gate")
                 continue
