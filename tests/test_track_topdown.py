@@ -72,7 +72,8 @@ def test_nothing_is_verified_on_the_bare_wall(views, outlet):
 
 def test_batch_equals_one_by_one(views, outlet):
     """Several objects in one batch give what each gives alone (the windows packed in
-    one gradient do not leak into each other)."""
+    one gradient do not leak into each other; the noise sigma is the frame's, so on
+    bare wall only the verdict is compared)."""
     f = views["easy"][0]
     t = f.truth["outlet"][0]
     items = [_item(outlet, np.r_[t.xyz + [0.0, dy, 0.0], t.euler[0]])
@@ -81,7 +82,9 @@ def test_batch_equals_one_by_one(views, outlet):
     for it, r in zip(items, together):
         alone = refine_top_down(f.image, f.camera, f.camera_in_fixed, [it])[0]
         assert r.ok == alone.ok
-        assert np.allclose(r.theta, alone.theta, atol=2e-4)
+        if r.ok:
+            assert np.allclose(r.theta, alone.theta, atol=2e-4)
+    assert together[0].ok and not together[1].ok and not together[2].ok
 
 
 def _in_view(f, model) -> bool:

@@ -73,6 +73,9 @@ class TopDownParams:
         The refinement may move the outline by at most this (mean over its points).
     inflation, systematic_px, min_sigma_px
         The covariance's noise model (as :func:`~._covariance.edge_covariance`).
+    margin_px : float
+        Each object's gradient window is its predicted outline plus this, the first
+        round's profile radius and the blur's and profiles' own pad.
     sensing : SensingParams
     """
 
@@ -88,7 +91,7 @@ class TopDownParams:
     inflation: float = 4.0
     systematic_px: float = 0.5
     min_sigma_px: float = 0.15
-    margin_px: float = 8.0
+    margin_px: float = 2.0
     sensing: SensingParams = SensingParams()
 
 
@@ -400,9 +403,15 @@ def refine_top_down(image: np.ndarray, camera: Camera, cam: Pose, items: list,
     step = (np.hypot(*(p2 - p1).T) / np.maximum(res.n_per, 1))[res.seg]
     n_valid_e = np.bincount(res.seg, res.valid, len(p1))
     edge_sup = np.bincount(res.seg, sup, len(p1)) / np.maximum(n_valid_e, 1)
-    # the outlines at the refined pose
-    corners = [project_params(camera, cam, it.points, th[None])[0]
-               for it, th in zip(items, thetas)]
+    # the outlines at the refined pose (one projection per model)
+    corners = [None] * n
+    by_model = {}
+    for k, it in enumerate(items):
+        by_model.setdefault(id(it.points), []).append(k)
+    for ks in by_model.values():
+        uv = project_params(camera, cam, items[ks[0]].points, th_stack[ks])
+        for i, k in enumerate(ks):
+            corners[k] = uv[i]
     out = []
     edge_start = np.cumsum([0] + [len(it.edges) for it in items])
     for k, it in enumerate(items):

@@ -630,7 +630,7 @@ class Tracker:
                     a = wall.xyz + r @ np.array([model.thickness, 0.0, 0.0])
                     d = r[:, 1]
                     s = float((tr.x[:2] - a[:2]) @ d[:2])
-                    th0 = np.r_[(a + s * d)[:2], tr.x[2], wall.euler[0]]
+                    th0 = np.r_[(a + s * d)[:2], tr.x[2], np.arctan2(r[1, 0], r[0, 0])]
                     basis = np.array([[d[0], 0.0], [d[1], 0.0], [0.0, 1.0], [0.0, 0.0]])
                     # the prediction is the prior: along the wall within the map's
                     # uncertainty (and tf's), so that where the image says little (a
@@ -684,7 +684,7 @@ class Tracker:
             if wall is not None and height is not None:
                 held[2] = height
             pose = _upright(held[:3], float(held[3]))
-            checked = Pose(th[:3], pose.quat_xyzw)
+            checked = pose              # the refined height is in theta (th[2])
             basis3 = np.eye(4) if fr.wall_pose is None else _wall_basis(fr.wall_pose)
             info = basis3.T @ info4 @ basis3
             cov = np.linalg.pinv(info, hermitian=True)
@@ -912,6 +912,8 @@ class Tracker:
         stamp, index = fr.stamp, fr.index
         pc = d.pose_checked if d.pose_checked is not None else d.pose_base
         z = float(pc.xyz[2]) if np.isfinite(pc.xyz[2]) else float(d.pose_base.xyz[2])
+        if d.theta is not None:
+            z = float(d.theta[2])
         theta = np.r_[d.pose_base.xyz[:2], z, d.theta[3] if d.theta is not None
                       else d.pose_base.euler[0]]
         if d.cov_info is not None:
