@@ -140,8 +140,11 @@ class SceneMap:
               angle: float = np.radians(5.0)) -> None:
         """Give an object found without a wall the mapped wall it lies on (its front
         within ``distance`` of the wall plane plus its offset, yaw within ``angle``)."""
-        if track.parent is not None and track.parent in self.tracks:
+        parent = self.tracks.get(track.parent) if track.parent is not None else None
+        if parent is not None and (parent.in_map or not self.mapped_walls):
             return
+        # no parent, or one that never reached the map (a duplicate wall track of the
+        # first frames): the mapped wall it lies on, if any
         for wall in self.mapped_walls:
             yaw, rho = float(wall.x[0]), float(wall.x[1])
             n = np.array([np.cos(yaw), np.sin(yaw)])

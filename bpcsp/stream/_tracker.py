@@ -121,6 +121,18 @@ class TrackerParams:
         A mapped wall in view is verified top-down: along its predicted floor line
         the gray levels this many pixels either side must differ by ``wall_min_step``
         at ``wall_min_support`` of the points, else the wall detector runs.
+    fast_top_down, fast
+        Mapped (confirmed) objects are first verified and refined by the frame's
+        gradient across their predicted silhouettes, all of a frame's objects in one
+        batch (:func:`._topdown.refine_top_down`, parameters ``fast``); what that does
+        not verify goes the way above.
+    fast_prior_k, fast_prior_min_m
+        The prediction is that refinement's prior along the wall: this many of the
+        map's (and tf's) sigmas, at least this.
+    partial_bottom_up_every, partial_young_frames
+        An object verified by two opposite edges only (its position along the wall
+        not measured) is also tried the way above every this many frames, and every
+        frame while fewer than this many frames have measured it fully.
     """
 
     tf_sigma_m: float = 0.003
@@ -151,6 +163,8 @@ class TrackerParams:
     far: float = 5.0
     fast_top_down: bool = True
     fast_prior_k: float = 2.0
+    partial_bottom_up_every: int = 3
+    partial_young_frames: int = 12
     fast_prior_min_m: float = 0.003
     fast: TopDownParams = TopDownParams()
 
@@ -309,6 +323,8 @@ class Tracker:
         self.models = {t: self.ontology[t].model() for t in self.objects}
         self.index = 0
         self._searched: dict = {}
+        self._bottom_up: dict = {}          # track id -> frame a partial was retried
+        self._measured: dict = {}           # track id -> frames that measured it fully
         from ..detectors import WallParams
         self._baseboard_depth = (wall_params or WallParams()).baseboard_depth
 
@@ -518,6 +534,18 @@ class Tracker:
         partial = {tr.id: fr.fast[tr.id] for tr in preds if tr.id in fr.fast and
                    fr.fast[tr.id].source != "top_down"}
         found.extend(fast)
+        # a partial one is tried bottom-up every ``partial_bottom_up_every`` frames
+        # (and while its track is young): that measures the position along the wall
+        # often enough, and the other frames cost only the top-down check
+        retry = set()
+        for tid in partial:
+            last = self._bottom_up.get(tid, -10 ** 9)
+            if fr.index - last >= p.partial_bottom_up_every or \
+                    self._measured.get(tid, 0) < p.partial_young_frames:
+                retry.add(tid)
+                self._bottom_up[tid] = fr.index
+        for tid in [t for t in partial if t not in retry]:
+            found.append(partial.pop(tid))
         preds_slow = [tr for tr in preds if tr.id not in fr.fast or tr.id in partial]
         fallback = [tr for tr in preds_slow if tr.id not in partial]
         if not p.top_down:
@@ -587,11 +615,12 @@ class Tracker:
             if d.track is not None and d.track.id not in used:
                 tr, cov4 = d.track, d.meas.cov
                 tr.add(d.meas)
-                if tr.parent is None or tr.parent not in self.map.tracks:
-                    self.map.adopt(tr)
+                self.map.adopt(tr)
                 used.add(tr.id)
             else:
                 tr, cov4 = self._measure_and_associate(d, model, fr, used)
+            if d.source != "top_down (partial)":
+                self._measured[tr.id] = self._measured.get(tr.id, 0) + 1
             fr.records.append(d.to_dict(self.fixed_frame, track=tr.id, parent=tr.parent,
                                         covariance=covariance_6x6(cov4),
                                         extra={"status": tr.status}))
@@ -898,8 +927,7 @@ class Tracker:
                                       parent=wall_track.id if wall_track is not None else None)
             best.wall_offset = float(model.thickness)
         best.add(meas)
-        if best.parent is None or best.parent not in self.map.tracks:
-            self.map.adopt(best)
+        self.map.adopt(best)
         used.add(best.id)
         return best, meas.cov
 
