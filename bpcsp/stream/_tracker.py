@@ -9,13 +9,20 @@ plane is the floor, so it stands in for base_link in every floor-based constrain
    lies on (its floor line may be out of the image).  Otherwise the wall detector
    runs; its wall is a (yaw, rho) measurement of a wall track (gated, fused) and the
    frame's bound wall (the track's estimate once confirmed, the frame's own before).
-2. **Mapped objects** (tentative and confirmed tracks predicted in view) are refined
-   top-down from their prediction: on their wall's line (s and z free, yaw the
-   wall's), against the edges of the image window their predicted outlines cover --
-   no matching waves, no pose space; one batch per wall.  Where that refinement is
-   not supported, ``local_samples`` back-projections on an interval of the line
-   around the estimate (``k_sigma`` times the track's and tf's sigma along the wall)
-   are sensed bottom-up in their window.
+2. **Mapped objects** (confirmed tracks predicted in view), all entities in one
+   batch, are verified and refined top-down (:mod:`._topdown`): the frame's gradient
+   is measured across their predicted silhouettes against the frame's noise (one
+   gradient of all their windows, one remap), Gauss-Newton on the point-to-line
+   residuals with the map as the prior, the covariance from the same residuals.
+   Verified with both edges across the wall: measured; with only two opposite edges
+   (a taped cover, a white cover seen obliquely): verified, its position along the
+   wall the map's (not measured), and tried as below now and then.  What that does
+   not verify, and tentative tracks, are refined from their prediction on their
+   wall's line (s and z free, yaw the wall's) against the Canny edges of the window
+   their predicted outlines cover -- no matching waves, no pose space; one batch per
+   wall.  Where that is not supported either, ``local_samples`` back-projections on
+   an interval of the line around the estimate (``k_sigma`` times the track's and
+   tf's sigma along the wall) are sensed bottom-up in their window.
 3. **New objects** are searched on the bound wall's line, minus what the predicted
    tracks cover, when the camera has moved or turned enough since the last search of
    that wall (or ``search_every`` frames passed); without any wall, on the target's
