@@ -71,6 +71,9 @@ class TopDownParams:
         no information in the measurement: the map keeps it.
     max_step_px : float
         The refinement may move the outline by at most this (mean over its points).
+    settle_px : float
+        When the first round's step moves no found sample by more than this, its
+        sensing (offsets from the refined outline) verifies: no second round.
     inflation, systematic_px, min_sigma_px
         The covariance's noise model (as :func:`~._covariance.edge_covariance`).
     margin_px : float
@@ -88,6 +91,7 @@ class TopDownParams:
     max_rms_px: float = 1.5
     min_pair_support: float = 0.5
     max_step_px: float = 6.0
+    settle_px: float = 1.5
     inflation: float = 4.0
     systematic_px: float = 0.5
     min_sigma_px: float = 0.15
@@ -384,6 +388,15 @@ def refine_top_down(image: np.ndarray, camera: Camera, cam: Pose, items: list,
         a_data = lhs - prior
         thetas = list(th_stack)
         if rnd < p.rounds - 1:
+            # settled (the step moves no found sample by more than settle_px): this
+            # round's sensing, its offsets taken from the refined outline, verifies
+            disp = np.einsum("si,sia,sa->s", jn, bases[so], delta[so])
+            if p.settle_px > 0 and np.all(np.abs(disp[ok]) <= p.settle_px):
+                off = res.offset - disp
+                res.offset = off
+                res.supported = res.found & (np.abs(np.nan_to_num(off, nan=np.inf))
+                                             <= p.sensing.support_px)
+                break
             p1, p2, owner, ja, jb, corners = _segments(items, thetas, camera, cam)
     # the estimate of the image alone (to be fused: the prior is the map, and the map
     # must not be measured by itself): at the optimum A (z - z_data) + prior z = 0
