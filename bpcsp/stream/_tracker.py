@@ -332,6 +332,8 @@ class Tracker:
         self._searched: dict = {}
         self._bottom_up: dict = {}          # track id -> frame a partial was retried
         self._measured: dict = {}           # track id -> frames that measured it fully
+        self._heights: dict = {}
+        self._outline = {t: (self._across(m), self._pairs(m)) for t, m in self.models.items()}
         from ..detectors import WallParams
         self._baseboard_depth = (wall_params or WallParams()).baseboard_depth
 
@@ -660,7 +662,7 @@ class Tracker:
                 if not tr.in_map or self._predicted(tr, fr) is None:
                     continue
                 wall = self._wall_of(tr, fr)
-                across = self._across(model)
+                across, pairs = self._outline[entity]
                 if wall is not None:
                     r = wall.rotation.as_matrix()
                     a = wall.xyz + r @ np.array([model.thickness, 0.0, 0.0])
@@ -682,7 +684,7 @@ class Tracker:
                     prior = np.array([0.05, 0.05, np.radians(10.0)])
                     across = np.zeros_like(across)
                 items.append(TopDownItem(model.points, model.edges, th0, basis, prior, across,
-                                         float(model.thickness), self._pairs(model)))
+                                         float(model.thickness), pairs))
                 owners.append((tr, entity, model, wall, height, th0))
         if not items:
             return
@@ -723,11 +725,10 @@ class Tracker:
             checked = pose              # the refined height is in theta (th[2])
             basis3 = np.eye(4) if fr.wall_pose is None else _wall_basis(fr.wall_pose)
             info = basis3.T @ info4 @ basis3
-            cov = np.linalg.pinv(info, hermitian=True)
             f = _Found(entity, pose, checked, float(res.support), c, res.n_points, None,
                        "top_down" if not res.partial else "top_down (partial)",
                        float(res.rms_px),
-                       cov_info={"cov": cov, "info": info, "sigma_px": res.sigma_px},
+                       cov_info={"info": info, "sigma_px": res.sigma_px},
                        theta=th)
             meas = self._measurement(f, model, fr)
             if res.theta_data is not None and not res.partial and \
@@ -778,8 +779,10 @@ class Tracker:
         return fr.wall_pose
 
     def _height(self, entity):
-        h = self.ontology[entity].relation("height_above")
-        return (h.value, h.tolerance) if h is not None else (None, None)
+        if entity not in self._heights:
+            h = self.ontology[entity].relation("height_above")
+            self._heights[entity] = (h.value, h.tolerance) if h is not None else (None, None)
+        return self._heights[entity]
 
     def _track_top_down(self, image, tracks: list, wall: Pose | None, model, entity,
                         camera, cam) -> list:
@@ -966,7 +969,7 @@ class Tracker:
         if wall_pose_bound is not None:
             r = wall_pose_bound.rotation.as_matrix()
             nrm, dd = r[:2, 0], r[:2, 1]
-            c = cov_info["cov"]
+            c = cov_info.get("info")
             if c is not None:
                 # yaw is held to the wall's: the (s, z) covariance given the yaw, with
                 # a weak prior (5 cm) where the edges say nothing (parallel edges only)
@@ -979,7 +982,7 @@ class Tracker:
             cov4[2, 2] = sz[1, 1]
             cov4[3, 3] = sy ** 2
         else:
-            c = cov_info["cov"]
+            c = cov_info.get("info")
             if c is not None:
                 prior = np.diag(1.0 / np.square([0.05, 0.05, 0.05, np.radians(10.0)]))
                 cov4 = np.linalg.inv(cov_info["info"] + prior)
