@@ -123,3 +123,32 @@ def test_taped_cover_followed_to_a_grazing_view(challenge_departure):
         for d in r.detections:
             if d.get("source") == "top_down (partial)":
                 assert abs(d["xyz"][1] - truth.xyz[1]) <= 0.006
+
+
+def test_an_object_on_a_never_mapped_wall_track_is_adopted_by_the_mapped_wall():
+    """The first frames can leave a duplicate wall track that never reaches the map;
+    an object parented to it is re-parented to the mapped wall it lies on (so that
+    wall is implied when the object is in view), and not to a wall it is not on."""
+    from bpcsp.stream import Measurement, SceneMap
+
+    m = SceneMap("odom")
+    stale = m.new_track("wall", "wall")
+    stale.add(Measurement(0.0, np.array([0.0, 0.0]), np.diag([1e-4, 1e-4]),
+                          np.array([1.0, 0.0]), np.pi, 0))
+    wall = m.new_track("wall", "wall")
+    for i in range(3):
+        wall.add(Measurement(float(i), np.array([0.0, 0.0]), np.diag([1e-6, 1e-6]),
+                             np.array([1.5, 0.01 * i]), np.pi, i))
+    assert wall.in_map and not stale.in_map
+    obj = m.new_track("outlet", "object", parent=stale.id)
+    obj.wall_offset = 0.006
+    obj.add(Measurement(0.0, np.array([0.006, 0.2, 0.3, 0.0]), np.diag([1e-6] * 4),
+                        np.array([1.5, 0.0]), np.pi, 0))
+    m.adopt(obj)
+    assert obj.parent == wall.id
+    off = m.new_track("outlet", "object", parent=stale.id)
+    off.wall_offset = 0.006
+    off.add(Measurement(0.0, np.array([0.3, 0.2, 0.3, 0.0]), np.diag([1e-6] * 4),
+                        np.array([1.5, 0.0]), np.pi, 0))        # 30 cm off the wall
+    m.adopt(off)
+    assert off.parent == stale.id
