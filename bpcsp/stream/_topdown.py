@@ -71,10 +71,6 @@ class TopDownParams:
         no information in the measurement: the map keeps it.
     max_step_px : float
         The refinement may move the outline by at most this (mean over its points).
-    front_angles : (float, float)
-        The tracker's silhouette takes the front face's offset from none at the
-        first view angle (radians from the normal; a bevelled cover's outline is its
-        back's) to all at the second (the back's far edge hidden).
     settle_px : float
         When the first round's step moves no found sample by more than this, its
         sensing (offsets from the refined outline) verifies: no second round.
@@ -96,7 +92,6 @@ class TopDownParams:
     min_pair_support: float = 0.5
     max_step_px: float = 6.0
     settle_px: float = 1.5
-    front_angles: tuple = (np.radians(20.0), np.radians(40.0))
     inflation: float = 4.0
     systematic_px: float = 0.5
     min_sigma_px: float = 0.15

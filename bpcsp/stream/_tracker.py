@@ -684,8 +684,7 @@ class Tracker:
                     prior = np.array([0.05, 0.05, np.radians(10.0)])
                     across = np.zeros_like(across)
                 items.append(TopDownItem(model.points, model.edges, th0, basis, prior, across,
-                                         float(model.thickness) *
-                                         self._front_fraction(th0, cam), pairs))
+                                         float(model.thickness), pairs))
                 owners.append((tr, entity, model, wall, height, th0))
         if not items:
             return
@@ -742,18 +741,6 @@ class Tracker:
             f.track, f.meas = tr, meas
             fr.fast[tr.id] = f
         fr.counts["fast_found"] = len(fr.fast)
-
-    def _front_fraction(self, theta, cam: Pose) -> float:
-        """How much of the front face's offset the silhouette takes: 0 seen square on
-        (where a bevelled cover's outline is its back's), 1 at grazing views (where
-        the back's far edge hides behind the front face); linear between the angles of
-        ``fast.front_angles``."""
-        a0, a1 = self.params.fast.front_angles
-        to_cam = cam.xyz[:2] - np.asarray(theta[:2], float)
-        c = float(np.array([np.cos(theta[3]), np.sin(theta[3])]) @ to_cam) / max(
-            float(np.linalg.norm(to_cam)), 1e-9)
-        ang = float(np.arccos(np.clip(c, -1.0, 1.0)))
-        return float(np.clip((ang - a0) / max(a1 - a0, 1e-9), 0.0, 1.0))
 
     @staticmethod
     def _pairs(model) -> tuple:
