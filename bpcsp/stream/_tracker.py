@@ -9,13 +9,20 @@ plane is the floor, so it stands in for base_link in every floor-based constrain
    lies on (its floor line may be out of the image).  Otherwise the wall detector
    runs; its wall is a (yaw, rho) measurement of a wall track (gated, fused) and the
    frame's bound wall (the track's estimate once confirmed, the frame's own before).
-2. **Mapped objects** (tentative and confirmed tracks predicted in view) are refined
-   top-down from their prediction: on their wall's line (s and z free, yaw the
-   wall's), against the edges of the image window their predicted outlines cover --
-   no matching waves, no pose space; one batch per wall.  Where that refinement is
-   not supported, ``local_samples`` back-projections on an interval of the line
-   around the estimate (``k_sigma`` times the track's and tf's sigma along the wall)
-   are sensed bottom-up in their window.
+2. **Mapped objects** (confirmed tracks predicted in view), all entities in one
+   batch, are verified and refined top-down (:mod:`._topdown`): the frame's gradient
+   is measured across their predicted silhouettes against the frame's noise (one
+   gradient of all their windows, one remap), Gauss-Newton on the point-to-line
+   residuals with the map as the prior, the covariance from the same residuals.
+   Verified with both edges across the wall: measured; with only two opposite edges
+   (a taped cover, a white cover seen obliquely): verified, its position along the
+   wall the map's (not measured), and tried as below now and then.  What that does
+   not verify, and tentative tracks, are refined from their prediction on their
+   wall's line (s and z free, yaw the wall's) against the Canny edges of the window
+   their predicted outlines cover -- no matching waves, no pose space; one batch per
+   wall.  Where that is not supported either, ``local_samples`` back-projections on
+   an interval of the line around the estimate (``k_sigma`` times the track's and
+   tf's sigma along the wall) are sensed bottom-up in their window.
 3. **New objects** are searched on the bound wall's line, minus what the predicted
    tracks cover, when the camera has moved or turned enough since the last search of
    that wall (or ``search_every`` frames passed); without any wall, on the target's
@@ -49,8 +56,15 @@ from ..io import detection_record
 from ._covariance import covariance_6x6, edge_covariance
 from ._fusion import FusionParams, Measurement, Track, wrap
 from ._map import SceneMap, wall_pose
+from ._topdown import TopDownItem, TopDownParams, refine_top_down
 
 __all__ = ["Tracker", "TrackerParams", "FrameResult"]
+
+
+def _wall_basis(wall: Pose) -> np.ndarray:
+    """(4, 3): (s, z, yaw) on a wall in (x, y, z, yaw) (as ._covariance)."""
+    d = wall.rotation.as_matrix()[:, 1]
+    return np.array([[d[0], 0.0, 0.0], [d[1], 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
 
 _ONTOLOGIES: dict = {}
 
@@ -114,6 +128,18 @@ class TrackerParams:
         A mapped wall in view is verified top-down: along its predicted floor line
         the gray levels this many pixels either side must differ by ``wall_min_step``
         at ``wall_min_support`` of the points, else the wall detector runs.
+    fast_top_down, fast
+        Mapped (confirmed) objects are first verified and refined by the frame's
+        gradient across their predicted silhouettes, all of a frame's objects in one
+        batch (:func:`._topdown.refine_top_down`, parameters ``fast``); what that does
+        not verify goes the way above.
+    fast_prior_k, fast_prior_min_m
+        The prediction is that refinement's prior along the wall: this many of the
+        map's (and tf's) sigmas, at least this.
+    partial_bottom_up_every, partial_young_frames
+        An object verified by two opposite edges only (its position along the wall
+        not measured) is also tried the way above every this many frames, and every
+        frame while fewer than this many frames have measured it fully.
     """
 
     tf_sigma_m: float = 0.003
@@ -142,6 +168,12 @@ class TrackerParams:
     top_down_max_dist_px: float = 4.0
     top_down_max_rms_px: float = 2.0
     far: float = 5.0
+    fast_top_down: bool = True
+    fast_prior_k: float = 2.0
+    partial_bottom_up_every: int = 3
+    partial_young_frames: int = 12
+    fast_prior_min_m: float = 0.003
+    fast: TopDownParams = TopDownParams()
 
 
 @dataclass(eq=False)
@@ -201,6 +233,10 @@ class _Found:
     imf: object
     source: str
     rms_px: float = float("nan")
+    cov_info: dict | None = None       # the covariance's information (top-down)
+    track: object = None               # the track it was verified as (top-down)
+    meas: object = None                # its measurement, gated against that track
+    theta: np.ndarray | None = None    # (x, y, z, yaw) when known (top-down)
 
     @classmethod
     def of(cls, d, imf, source):
@@ -234,14 +270,26 @@ class _FrameState:
     counts: dict = field(default_factory=lambda: {"wall_detector": False, "local": 0,
                                                   "new": 0})
     times: dict = field(default_factory=dict)
+    pred: dict = field(default_factory=dict)      # track id -> predicted outline
+    fast: dict = field(default_factory=dict)      # track id -> _Found (top-down)
+    walls: dict = field(default_factory=dict)     # wall track id -> its pose (cache)
+    view_dir: float | None = None
 
     def add_time(self, key: str, t0: float) -> None:
         self.times[key] = self.times.get(key, 0.0) + (time.perf_counter() - t0) * 1e3
 
 
 def _view_dir(camera_in_fixed: Pose) -> float:
-    f = camera_in_fixed.rotation.apply([0.0, 0.0, 1.0])
-    return float(np.arctan2(f[1], f[0]))
+    x, y, z, w = camera_in_fixed.quat_xyzw
+    # the optical axis (the rotation's third column) in the fixed frame
+    fx, fy = 2.0 * (x * z + w * y), 2.0 * (y * z - w * x)
+    return float(np.arctan2(fy, fx))
+
+
+def _upright(xyz, yaw: float) -> Pose:
+    """An upright pose from (x, y, z) and yaw without a scipy round trip."""
+    h = 0.5 * float(yaw)
+    return Pose(np.asarray(xyz, float), np.array([0.0, 0.0, np.sin(h), np.cos(h)]))
 
 
 class Tracker:
@@ -282,6 +330,10 @@ class Tracker:
         self.models = {t: self.ontology[t].model() for t in self.objects}
         self.index = 0
         self._searched: dict = {}
+        self._bottom_up: dict = {}          # track id -> frame a partial was retried
+        self._measured: dict = {}           # track id -> frames that measured it fully
+        self._heights: dict = {}
+        self._outline = {t: (self._across(m), self._pairs(m)) for t, m in self.models.items()}
         from ..detectors import WallParams
         self._baseboard_depth = (wall_params or WallParams()).baseboard_depth
 
@@ -300,7 +352,7 @@ class Tracker:
         s = np.linspace(track.extent[0], track.extent[1], 80)
         pts = np.c_[rho * n[None] + s[:, None] * u[None], np.zeros(len(s))]
         far = np.hypot(*(pts[:, :2] - cam.xyz[:2]).T) <= self.params.far
-        pc = cam.inverse().apply(pts)
+        pc = (pts - cam.xyz) @ cam.rotation.as_matrix()
         front = pc[:, 2] > 0.3
         uv = camera.project_points(np.where(front[:, None], pc, [0.0, 0.0, 1.0]))
         ok = front & far & np.all(np.isfinite(uv), 1) & (uv[:, 0] >= 4) & \
@@ -320,23 +372,22 @@ class Tracker:
         d = np.gradient(uv, axis=0)
         nrm = np.stack([-d[:, 1], d[:, 0]], 1) / np.maximum(
             np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
-        gray = to_gray(image) if image.ndim == 3 else image
-        h, w = gray.shape
+        h, w = image.shape[:2]
         vals = []
         for sign in (-1.0, 1.0):
             q = uv + sign * p.wall_probe_px * nrm
             x = np.clip(np.round(q[:, 0]).astype(int), 0, w - 1)
             y = np.clip(np.round(q[:, 1]).astype(int), 0, h - 1)
-            vals.append(gray[y, x].astype(float))
+            # the gray levels of the probed pixels only (no full-frame conversion)
+            vals.append(to_gray(np.ascontiguousarray(image[y, x][None]))[0].astype(float))
         step = np.abs(vals[1] - vals[0])
         return float(np.mean(step >= p.wall_min_step))
 
     def _predict(self, track: Track, camera: Camera, cam: Pose):
         """The predicted outline (P, 2) of a track when it is in view (in range, facing
         the camera, the whole outline inside the image), else None."""
-        pose = self.map.object_estimate(track)[0]
-        yaw = float(pose.euler[0])
-        to_cam = cam.xyz - pose.xyz
+        xyz, yaw = self.map.object_xyz_yaw(track)
+        to_cam = cam.xyz - xyz
         rng = float(np.hypot(to_cam[0], to_cam[1]))
         if rng > self.params.far or rng < 0.3:
             return None
@@ -346,7 +397,7 @@ class Tracker:
             return None
         m = self.models[track.entity]
         c, s_ = np.cos(yaw), np.sin(yaw)
-        pts = m.points @ np.array([[c, s_, 0.0], [-s_, c, 0.0], [0.0, 0.0, 1.0]]) + pose.xyz
+        pts = m.points @ np.array([[c, s_, 0.0], [-s_, c, 0.0], [0.0, 0.0, 1.0]]) + xyz
         r = cam.rotation.as_matrix()
         pc = (pts - cam.xyz) @ r
         if np.any(pc[:, 2] <= 0.3):
@@ -361,6 +412,12 @@ class Tracker:
 
     def _object_visible(self, track: Track, camera: Camera, cam: Pose) -> bool:
         return self._predict(track, camera, cam) is not None
+
+    def _predicted(self, track: Track, fr: "_FrameState"):
+        """:meth:`_predict`, once per track and frame."""
+        if track.id not in fr.pred:
+            fr.pred[track.id] = self._predict(track, fr.camera, fr.cam)
+        return fr.pred[track.id]
 
     # -- the frame ----------------------------------------------------------------------
     def update(self, image, camera: Camera, camera_in_fixed: Pose, stamp: float,
@@ -385,6 +442,10 @@ class Tracker:
         fr = _FrameState(image, camera, camera_in_fixed, float(stamp), index)
         self._walls(fr)
         times["wall"] = fr.times.pop("wall")
+        if self.params.top_down and self.params.fast_top_down:
+            t0 = time.perf_counter()
+            self._fast_top_down(fr)
+            fr.add_time("track", t0)
         for entity in self.objects:
             self._entity(fr, entity)
         times.update(track=fr.times.get("track", 0.0), prime=fr.times.get("prime", 0.0),
@@ -419,14 +480,16 @@ class Tracker:
             for o in self.map.mapped_objects:
                 parent = self.map.tracks.get(o.parent)
                 if parent is not None and parent.in_map and \
-                        self._object_visible(o, camera, cam):
+                        self._predicted(o, fr) is not None:
                     wall_track, source = parent, "map (implied by " + o.id + ")"
                     break
         if wall_track is not None:
             fr.wall_track, fr.wall_pose = wall_track, wall_pose(wall_track)
+            fr.walls[wall_track.id] = fr.wall_pose
             fr.wall_sig = (np.sqrt(wall_track.P[0, 0]), np.sqrt(wall_track.P[1, 1]))
             extra = {"support": fr.counts["wall_support"]} if source == "map" else None
-            fr.records.append(self._wall_record(wall_track, source, extra=extra))
+            fr.records.append(self._wall_record(wall_track, source, extra=extra,
+                                                pose=fr.wall_pose))
             if source == "map":
                 wall_track.n_hits += 1         # verified top-down: no new measurement
                 wall_track.misses = 0
@@ -451,7 +514,7 @@ class Tracker:
         t0 = time.perf_counter()
         preds = []
         for tr in self.map.objects(entity):
-            uv = self._predict(tr, camera, cam)
+            uv = self._predicted(tr, fr)
             if uv is not None:
                 preds.append(tr)
                 fr.predicted.append({"track": tr.id, "entity": entity, "outline_px": uv})
@@ -471,12 +534,40 @@ class Tracker:
             return spaces[0]
 
         found, fallback = [], preds
-        if p.top_down and preds:
+        # verified top-down: measured (found), or verified by two opposite edges only
+        # (partial: the position along the wall not measured) -- those are tried
+        # bottom-up in their window too (one side's edge and a corner may measure it),
+        # and count as found by their partial verification otherwise
+        fast = [fr.fast[tr.id] for tr in preds if tr.id in fr.fast and
+                fr.fast[tr.id].source == "top_down"]
+        partial = {tr.id: fr.fast[tr.id] for tr in preds if tr.id in fr.fast and
+                   fr.fast[tr.id].source != "top_down"}
+        found.extend(fast)
+        # a partial one is tried bottom-up every ``partial_bottom_up_every`` frames
+        # (and while its track is young): that measures the position along the wall
+        # often enough, and the other frames cost only the top-down check
+        retry = set()
+        for tid in partial:
+            last = self._bottom_up.get(tid, -10 ** 9)
+            if fr.index - last >= p.partial_bottom_up_every or \
+                    self._measured.get(tid, 0) < p.partial_young_frames:
+                retry.add(tid)
+                self._bottom_up[tid] = fr.index
+        for tid in [t for t in partial if t not in retry]:
+            found.append(partial.pop(tid))
+        preds_slow = [tr for tr in preds if tr.id not in fr.fast or tr.id in partial]
+        fallback = [tr for tr in preds_slow if tr.id not in partial]
+        if not p.top_down:
+            found.extend(partial.values())
+        if fast and not preds_slow:
+            fr.counts["top_down"] = fr.counts.get("top_down", 0) + len(preds)
+            fr.counts["top_down_found"] = fr.counts.get("top_down_found", 0) + len(fast)
+        if p.top_down and preds_slow:
             fr.add_time("prime", t0)
             t0 = time.perf_counter()
             fallback = []
             groups = {}
-            for tr in preds:                    # one batch per wall the tracks lie on
+            for tr in preds_slow:               # one batch per wall the tracks lie on
                 w = self._wall_of(tr, fr)
                 key_w = None if w is None else (tuple(np.round(w.xyz, 9)),
                                                 tuple(np.round(w.quat_xyzw, 9)))
@@ -484,7 +575,9 @@ class Tracker:
             for w, trs in groups.values():
                 res_td = self._track_top_down(fr.image, trs, w, model, entity, camera, cam)
                 for tr, f in zip(trs, res_td):
-                    if f is None:
+                    if f is None and tr.id in partial:
+                        found.append(partial[tr.id])
+                    elif f is None:
                         fallback.append(tr)
                     else:
                         found.append(f)
@@ -528,7 +621,15 @@ class Tracker:
         t0 = time.perf_counter()
         used = set()
         for d in kept:
-            tr, cov4 = self._measure_and_associate(d, model, fr, used)
+            if d.track is not None and d.track.id not in used:
+                tr, cov4 = d.track, d.meas.cov
+                tr.add(d.meas)
+                self.map.adopt(tr)
+                used.add(tr.id)
+            else:
+                tr, cov4 = self._measure_and_associate(d, model, fr, used)
+            if d.source != "top_down (partial)":
+                self._measured[tr.id] = self._measured.get(tr.id, 0) + 1
             fr.records.append(d.to_dict(self.fixed_frame, track=tr.id, parent=tr.parent,
                                         covariance=covariance_6x6(cov4),
                                         extra={"status": tr.status}))
@@ -542,6 +643,117 @@ class Tracker:
             if tr.dropped:
                 self.map.remove(tr.id)
         fr.add_time("fuse", t0)
+
+    def _fast_top_down(self, fr: "_FrameState") -> None:
+        """Mapped (confirmed) objects predicted in view, all entities at once: verified
+        and refined from their predictions by the frame's gradient across their
+        predicted outlines (:func:`._topdown.refine_top_down`); the verified ones go to
+        ``fr.fast`` with their measurement, gated against their own track (a result
+        outside the gate is not used: the object then goes the bottom-up way).
+        Tentative tracks always go the bottom-up way (nothing unmapped is confirmed
+        top-down)."""
+        p = self.params
+        camera, cam = fr.camera, fr.cam
+        items, owners = [], []
+        for entity in self.objects:
+            model = self.models[entity]
+            height, _ = self._height(entity)
+            for tr in self.map.objects(entity):
+                if not tr.in_map or self._predicted(tr, fr) is None:
+                    continue
+                wall = self._wall_of(tr, fr)
+                across, pairs = self._outline[entity]
+                if wall is not None:
+                    r = wall.rotation.as_matrix()
+                    a = wall.xyz + r @ np.array([model.thickness, 0.0, 0.0])
+                    d = r[:, 1]
+                    s = float((tr.x[:2] - a[:2]) @ d[:2])
+                    th0 = np.r_[(a + s * d)[:2], tr.x[2], np.arctan2(r[1, 0], r[0, 0])]
+                    basis = np.array([[d[0], 0.0], [d[1], 0.0], [0.0, 1.0], [0.0, 0.0]])
+                    # the prediction is the prior: along the wall within the map's
+                    # uncertainty (and tf's), so that where the image says little (a
+                    # grazing view) the position stays the map's
+                    rng = float(np.linalg.norm(tr.x[:3] - cam.xyz))
+                    var_s = float(d[:2] @ tr.P[:2, :2] @ d[:2]) + p.tf_sigma_m ** 2 + \
+                        (rng * p.tf_sigma_rad) ** 2
+                    prior = np.array([max(p.fast_prior_k * np.sqrt(var_s),
+                                          p.fast_prior_min_m), 0.05])
+                else:
+                    th0 = np.asarray(tr.x, float).copy()
+                    basis = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 0], [0, 0, 1.0]])
+                    prior = np.array([0.05, 0.05, np.radians(10.0)])
+                    across = np.zeros_like(across)
+                items.append(TopDownItem(model.points, model.edges, th0, basis, prior, across,
+                                         float(model.thickness), pairs))
+                owners.append((tr, entity, model, wall, height, th0))
+        if not items:
+            return
+        results = refine_top_down(fr.image, camera, cam, items, p.fast)
+        b = self.sense_params.border_px
+        fr.counts["fast"] = len(items)
+        for res, (tr, entity, model, wall, height, th0) in zip(results, owners):
+            if not res.ok:
+                fr.counts.setdefault("fast_rejected", []).append(
+                    f"{tr.id}: {res.reason} (edges {np.round(res.edge_support, 2).tolist()})")
+                continue
+            th, c = res.theta, res.corners_px
+            info4 = res.info4
+            if res.partial and wall is not None:
+                # two opposite edges only (along the wall: the top and bottom of a
+                # cover whose sides do not show): the position along the wall is not
+                # measured -- it stays the map's, and the measurement says nothing
+                # about it
+                d = wall.rotation.as_matrix()[:, 1]
+                ds = float((th[:2] - th0[:2]) @ d[:2])
+                th = th.copy()
+                th[:2] -= ds * d[:2]
+                c = project_params(camera, cam, model.points, th[None])[0]
+                q = np.eye(4)
+                q[:2, :2] -= np.outer(d[:2], d[:2])
+                info4 = q.T @ info4 @ q
+            _, tol = self._height(entity)
+            if height is not None and abs(th[2] - height) > self.sense_params.height_relax * tol:
+                continue
+            if not (np.all(np.isfinite(c)) and c[:, 0].min() >= b and c[:, 1].min() >= b and
+                    c[:, 0].max() <= camera.width - 1 - b and
+                    c[:, 1].max() <= camera.height - 1 - b):
+                continue
+            held = th.copy()
+            if wall is not None and height is not None:
+                held[2] = height
+            pose = _upright(held[:3], float(held[3]))
+            checked = pose              # the refined height is in theta (th[2])
+            basis3 = np.eye(4) if fr.wall_pose is None else _wall_basis(fr.wall_pose)
+            info = basis3.T @ info4 @ basis3
+            f = _Found(entity, pose, checked, float(res.support), c, res.n_points, None,
+                       "top_down" if not res.partial else "top_down (partial)",
+                       float(res.rms_px),
+                       cov_info={"info": info, "sigma_px": res.sigma_px},
+                       theta=th)
+            meas = self._measurement(f, model, fr)
+            if res.theta_data is not None and not res.partial and \
+                    np.all(np.isfinite(res.theta_data)):
+                # fused: what the image alone says (the prior was the map itself)
+                meas.value = np.r_[res.theta_data[:2], meas.value[2:]]
+            if tr.distance2(meas) > tr.params.gate ** 2:
+                fr.counts.setdefault("fast_rejected", []).append("gate")
+                continue
+            f.track, f.meas = tr, meas
+            fr.fast[tr.id] = f
+        fr.counts["fast_found"] = len(fr.fast)
+
+    @staticmethod
+    def _pairs(model) -> tuple:
+        """Opposite edges of the outline: (i, j) with parallel directions."""
+        dirs = model.points[model.edges[:, 1]] - model.points[model.edges[:, 0]]
+        dirs = dirs / np.maximum(np.linalg.norm(dirs, axis=1, keepdims=True), 1e-12)
+        return tuple((i, j) for i in range(len(dirs)) for j in range(i + 1, len(dirs))
+                     if abs(float(dirs[i] @ dirs[j])) > 0.99)
+
+    @staticmethod
+    def _across(model) -> np.ndarray:
+        dirs = model.points[model.edges[:, 1]] - model.points[model.edges[:, 0]]
+        return np.abs(dirs[:, 1]) < 0.7 * np.linalg.norm(dirs, axis=1)
 
     # -- pieces -------------------------------------------------------------------------
     def _search_due(self, key, index, cam) -> bool:
@@ -561,12 +773,16 @@ class Tracker:
         """The wall a track is refined on: its own mapped parent, else the frame's."""
         parent = self.map.tracks.get(tr.parent) if tr.parent is not None else None
         if parent is not None and parent.in_map:
-            return wall_pose(parent)
+            if parent.id not in fr.walls:
+                fr.walls[parent.id] = wall_pose(parent)
+            return fr.walls[parent.id]
         return fr.wall_pose
 
     def _height(self, entity):
-        h = self.ontology[entity].relation("height_above")
-        return (h.value, h.tolerance) if h is not None else (None, None)
+        if entity not in self._heights:
+            h = self.ontology[entity].relation("height_above")
+            self._heights[entity] = (h.value, h.tolerance) if h is not None else (None, None)
+        return self._heights[entity]
 
     def _track_top_down(self, image, tracks: list, wall: Pose | None, model, entity,
                         camera, cam) -> list:
@@ -706,15 +922,43 @@ class Tracker:
     def _measure_and_associate(self, d: "_Found", model, fr: "_FrameState", used: set):
         """The detection as a measurement (its covariance from the image edges, the
         wall and tf), associated by entity and gate with a track, or a new one."""
+        wall_track = fr.wall_track
+        meas = self._measurement(d, model, fr)
+        entity = d.entity
+        best, best_d = None, np.inf
+        for tr in self.map.objects(entity):
+            if tr.id in used:
+                continue
+            d2 = tr.distance2(meas)
+            if d2 <= tr.params.gate ** 2 and d2 < best_d:
+                best, best_d = tr, d2
+        if best is None:
+            best = self.map.new_track(entity, "object",
+                                      parent=wall_track.id if wall_track is not None else None)
+            best.wall_offset = float(model.thickness)
+        best.add(meas)
+        self.map.adopt(best)
+        used.add(best.id)
+        return best, meas.cov
+
+    def _measurement(self, d: "_Found", model, fr: "_FrameState") -> Measurement:
+        """The detection as a measurement of (x, y, z, yaw): its covariance from the
+        image edges (or the top-down residuals), the wall and tf."""
         p = self.params
         imf, entity, camera, cam = d.imf, d.entity, fr.camera, fr.cam
-        wall_pose_bound, wall_sig, wall_track = fr.wall_pose, fr.wall_sig, fr.wall_track
+        wall_pose_bound, wall_sig = fr.wall_pose, fr.wall_sig
         stamp, index = fr.stamp, fr.index
         pc = d.pose_checked if d.pose_checked is not None else d.pose_base
         z = float(pc.xyz[2]) if np.isfinite(pc.xyz[2]) else float(d.pose_base.xyz[2])
-        theta = np.r_[d.pose_base.xyz[:2], z, d.pose_base.euler[0]]
-        cov_info = edge_covariance(camera, cam, model, theta, imf.p1, imf.p2,
-                                   wall=wall_pose_bound)
+        if d.theta is not None:
+            z = float(d.theta[2])
+        theta = np.r_[d.pose_base.xyz[:2], z, d.theta[3] if d.theta is not None
+                      else d.pose_base.euler[0]]
+        if d.cov_info is not None:
+            cov_info = d.cov_info
+        else:
+            cov_info = edge_covariance(camera, cam, model, theta, imf.p1, imf.p2,
+                                       wall=wall_pose_bound)
         height, tol = self._height(entity)
         hold = not p.fuse_height and height is not None
         if hold:
@@ -725,7 +969,7 @@ class Tracker:
         if wall_pose_bound is not None:
             r = wall_pose_bound.rotation.as_matrix()
             nrm, dd = r[:2, 0], r[:2, 1]
-            c = cov_info["cov"]
+            c = cov_info.get("info")
             if c is not None:
                 # yaw is held to the wall's: the (s, z) covariance given the yaw, with
                 # a weak prior (5 cm) where the edges say nothing (parallel edges only)
@@ -738,7 +982,7 @@ class Tracker:
             cov4[2, 2] = sz[1, 1]
             cov4[3, 3] = sy ** 2
         else:
-            c = cov_info["cov"]
+            c = cov_info.get("info")
             if c is not None:
                 prior = np.diag(1.0 / np.square([0.05, 0.05, 0.05, np.radians(10.0)]))
                 cov4 = np.linalg.inv(cov_info["info"] + prior)
@@ -754,28 +998,16 @@ class Tracker:
             # the edges did not determine every component (parallel edges only): a
             # weak measurement
             cov4 = np.diag([0.02, 0.02, 0.02, np.radians(5.0)]) ** 2
-        meas = Measurement(stamp, theta, cov4, cam.xyz[:2].copy(), _view_dir(cam), index)
-        best, best_d = None, np.inf
-        for tr in self.map.objects(entity):
-            if tr.id in used:
-                continue
-            d2 = tr.distance2(meas)
-            if d2 <= tr.params.gate ** 2 and d2 < best_d:
-                best, best_d = tr, d2
-        if best is None:
-            best = self.map.new_track(entity, "object",
-                                      parent=wall_track.id if wall_track is not None else None)
-            best.wall_offset = float(model.thickness)
-        best.add(meas)
-        if best.parent is None or best.parent not in self.map.tracks:
-            self.map.adopt(best)
-        used.add(best.id)
-        return best, cov4
+        if fr.view_dir is None:
+            fr.view_dir = _view_dir(cam)
+        return Measurement(stamp, theta, cov4, cam.xyz[:2].copy(), fr.view_dir, index)
 
-    def _wall_record(self, track: Track, source: str, wall=None, extra=None) -> dict:
+    def _wall_record(self, track: Track, source: str, wall=None, extra=None,
+                     pose=None) -> dict:
         """The frame's wall: the detector's (its floor line in corners_px) or the
         mapped one bound without detection (no corners)."""
-        pose = wall.pose if wall is not None else wall_pose(track)
+        pose = wall.pose if wall is not None else pose if pose is not None else \
+            wall_pose(track)
         corners = None if wall is None else wall.bottom_line_px
         return detection_record("wall", pose, score=getattr(wall, "score", 1.0),
                                 corners_px=corners,
