@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._line_sensing import LineSensingParams, sense_line_top_down
 from .baseline import BaselineParams, detect_baseline
 from .wall import detect_wall
 from ..constraints import load_ontology, thesis_outlet_constraints
@@ -119,6 +120,10 @@ class Detector:
         #: where the line's back-projections predict edges (top-down primed sensing,
         #: DESIGN.md 10) and sense again on what was measured
         self.topdown_rescue = True
+        #: on a bound wall, the main sensor: every back-projection of the line measured
+        #: top-down and the pose refined along the line from the measured offsets
+        #: (:func:`._line_sensing.sense_line_top_down`); None senses bottom-up first
+        self.line_sensing = LineSensingParams()
         self.scene = scene or SceneGraph(self.ontology, camera, camera_in_base)
         self.fraction = fraction
         self.pose_space = self.scene.pose_space(self.target.entity)
@@ -208,9 +213,20 @@ class Detector:
                                params=self.params, ontology=self.ontology,
                                fraction=self.fraction)
             on_line.prime()
-            found = on_line.detect(gray)
-            if not found.detections and self.topdown_rescue:
-                found = _sense_top_down(gray, on_line, found)
+            found = None
+            if self.line_sensing is not None:
+                found = sense_line_top_down(gray, on_line.primed, on_line.validator,
+                                            self.target.entity, self.line_sensing)
+            if found is None or not found.detections:
+                # nothing measured top-down: the bottom-up features, then the rescue
+                top = found
+                found = on_line.detect(gray)
+                if not found.detections and self.topdown_rescue:
+                    found = _sense_top_down(gray, on_line, found)
+                if top is not None:
+                    found.rejected = top.rejected + found.rejected
+                    for key, v in top.times_ms.items():
+                        found.times_ms[key] = found.times_ms.get(key, 0.0) + v
             times["prime"] = times.get("prime", 0.0) + on_line.prime_ms
             if result is not None:               # the time of every attempt counts
                 for key, v in result.times_ms.items():

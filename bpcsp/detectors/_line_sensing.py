@@ -1,0 +1,268 @@
+"""Top-down primed sensing on a bound wall's line: the main sensor of the wall-first
+search (thesis chapter 7; issues 13.3-13.4 and 14.2; docs/topdown_sensing.md).
+
+With a wall bound, the target's pose space is a line ``p(s) = origin + s * direction``
+at the target's height and the wall's yaw: some 40 back-projections.  Instead of a
+full-frame Canny pass, contours, segments and pairing (bottom-up, ~25 ms), every
+back-projection's predicted silhouette is measured where it is predicted
+(:func:`bpcsp.features.sense_edges`: gradient profiles across each predicted edge, the
+frame's noise model), and the pose is refined along the line from those measurements:
+
+1. **coarse**: the line's primed back-projections, one ``sense_edges`` call; each gets a
+   robust cost (the truncated-quadratic mean of its samples' measured offsets, samples
+   with no edge above ``k_sigma`` count as the truncation) and its per-edge support.
+2. **candidates**: back-projections whose outline is supported (``min_edges`` of the
+   model's edges each supported on ``min_edge_support`` of their samples, at least
+   ``min_support`` of the whole outline); the cheapest wins.
+3. **fine**: a 1-D scan of ``s`` around it at a quarter of the coarse spacing, then a
+   parabola through the minimum.  Seen edge-on (85 degrees) the plate moves only about
+   0.3 px per 5 mm along the wall; the support (a sample within 2 px) is flat over
+   +-5 cm there, the offsets are not: the two long vertical silhouette edges place the
+   sliver across its width to a fraction of a pixel.
+4. **height check**: the same scan in z (free) at the refined s; the pose is rejected
+   when the best z lies outside the height band (the z-free check of the engine's
+   refinement, DESIGN.md 8.2).
+5. **verdict** at the refined pose (z held at the nominal height): the support test
+   again and the pose space's own check (the validator).
+
+Returns ``None`` when no back-projection is supported, and the caller falls back to the
+bottom-up features.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..engine import Detection, SenseResult
+from ..errors import InputError
+from ..features import (FrameGradient, OrientedEdges, SensingParams, polarity_towards,
+                        sense_edges, silhouette_segments)
+from ..geometry import PoseArray
+
+__all__ = ["LineSensingParams", "sense_line_top_down"]
+
+
+@dataclass(frozen=True)
+class LineSensingParams:
+    """Parameters of :func:`sense_line_top_down`.
+
+    Attributes
+    ----------
+    min_support : float
+        Supported fraction of the visible predicted silhouette (by length) the final
+        pose needs (0.8, the top-down rescue's bar).
+    min_edge_support : float
+        An edge is *measured* when this fraction of its valid samples is supported
+        (0.5).
+    min_edges : int
+        Measured edges a pose needs (3 of the rectangle's 4): a plain wall, a single
+        long line (a baseboard, a door frame) or two parallel lines never pass.
+    clip_px : float
+        Truncation of the robust cost, pixels (3.0): a sample's cost is
+        ``min(offset, clip_px) ** 2``, ``clip_px ** 2`` where no edge was found.
+    fine_points : int
+        Poses of the fine scan (17): +-2 coarse spacings at a quarter of one.
+    height_check : bool
+        Judge the height on a z-free scan (True).
+    height_points : int
+        Poses of that scan (17) over twice the height band.
+    max_detections : int
+        Detections per line (1): the protocol's walls carry one target at the height.
+    sensing : SensingParams
+        The profiles (``radius_px`` 4, ``support_px`` 2, ``k_sigma`` 3).
+    """
+
+    min_support: float = 0.8
+    min_edge_support: float = 0.5
+    min_edges: int = 3
+    clip_px: float = 3.0
+    fine_points: int = 17
+    height_check: bool = True
+    height_points: int = 17
+    max_detections: int = 1
+    sensing: SensingParams = field(default_factory=SensingParams)
+
+    def __post_init__(self):
+        for name in ("min_support", "min_edge_support"):
+            v = getattr(self, name)
+            if not (0.0 <= v <= 1.0):
+                raise InputError(f"expected a fraction in [0, 1], got {v!r}", field=name)
+        if not (np.isfinite(self.clip_px) and self.clip_px > 0):
+            raise InputError(f"expected a positive number, got {self.clip_px!r}",
+                             field="clip_px")
+        for name in ("min_edges", "fine_points", "height_points", "max_detections"):
+            if int(getattr(self, name)) < 1:
+                raise InputError(f"expected an integer >= 1, got {getattr(self, name)!r}",
+                                 field=name)
+
+
+@dataclass(frozen=True, eq=False)
+class _Scored:
+    """What one ``sense_edges`` call says about N poses on the line."""
+
+    poses_base: PoseArray
+    poses_cam: PoseArray
+    uv: np.ndarray            # (N, P, 2) model points
+    cost: np.ndarray          # (N,) truncated-quadratic mean, px^2
+    support: np.ndarray       # (N,) outline support
+    edge_support: np.ndarray  # (N, E)
+    n_measured: np.ndarray    # (N,) edges with support >= min_edge_support
+    res: object
+    p1: np.ndarray
+    p2: np.ndarray
+
+
+def _score(grad, model, camera, camera_in_base, xyz, yaw, p: LineSensingParams) -> _Scored:
+    n = len(xyz)
+    poses = PoseArray.from_euler(xyz, np.full(n, yaw))
+    pc = camera_in_base.inverse().compose(poses)
+    uv = camera.project(model.points, pc).reshape(n, len(model.points), 2)
+    p1, p2, owner, medge = silhouette_segments(model.points, model.edges, model.thickness,
+                                               lambda q: camera.project(q, pc))
+    n_e = len(model.edges)
+    if not len(p1):
+        z = np.zeros(n)
+        return _Scored(poses, pc, uv, np.full(n, np.inf), z, np.zeros((n, n_e)), z.astype(int),
+                       None, p1, p2)
+    centre = np.nanmean(uv, 1)[owner]
+    res = sense_edges(grad, p1, p2, owner=owner, choose_sign=True,
+                      polarity=polarity_towards(p1, p2, centre, 1), params=p.sensing)
+    valid = res.valid
+    off = np.where(res.found, np.abs(np.nan_to_num(res.offset)), p.clip_px)
+    c = np.minimum(off, p.clip_px) ** 2
+    so = owner[res.sample_edge]
+    nv = np.bincount(so, valid, n)
+    cost = np.where(nv > 0, np.bincount(so, np.where(valid, c, 0.0), n) / np.maximum(nv, 1),
+                    np.inf)
+    es = np.zeros((n, n_e))
+    es[owner, medge] = res.support
+    support = np.zeros(n)
+    support[:len(res.outline_support)] = res.outline_support
+    n_meas = (es >= p.min_edge_support).sum(1)
+    return _Scored(poses, pc, uv, cost, support, es, n_meas, res, p1, p2)
+
+
+def _passes(sc: _Scored, p: LineSensingParams, slack: float = 1.0) -> np.ndarray:
+    return (sc.n_measured >= p.min_edges) & (sc.support >= slack * p.min_support) & \
+        np.isfinite(sc.cost)
+
+
+def _parabola_min(x, y):
+    """Arg-min of samples ``y(x)`` (uniform ``x``) refined by a parabola through the
+    minimum and its two neighbours."""
+    k = int(np.argmin(y))
+    if 0 < k < len(x) - 1 and np.all(np.isfinite(y[k - 1:k + 2])):
+        a, b, c = y[k - 1], y[k], y[k + 1]
+        den = a - 2 * b + c
+        if den > 0:
+            return float(x[k] + 0.5 * (a - c) / den * (x[1] - x[0]))
+    return float(x[k])
+
+
+def sense_line_top_down(gray, primed, validator, entity: str,
+                        params: LineSensingParams | None = None) -> SenseResult | None:
+    """Detections of ``primed`` (the back-projections of a bound wall's line) measured
+    top-down in ``gray``; ``None`` when no back-projection's outline is supported (the
+    caller senses bottom-up then).  ``validator`` is the bound pose space (its
+    ``bound_line``, ``nominal_height``, ``height_tol`` and ``check``)."""
+    p = params or LineSensingParams()
+    t0 = time.perf_counter()
+    line = validator.bound_line() if validator is not None else None
+    if primed is None or not len(primed) or line is None:
+        return None
+    cam, model, cib = primed.camera, primed.model, primed.camera_in_base
+    xyz0 = np.asarray(primed.poses_base.xyz, float)
+    s_coarse = (xyz0 - line.origin) @ line.direction
+    order = np.argsort(s_coarse)
+    s_coarse, xyz0 = s_coarse[order], xyz0[order]
+    z_nom = float(xyz0[0, 2])
+    margin = 12.0 + p.sensing.radius_px
+    uv_all = primed.uv.reshape(-1, 2)
+    lo = np.nanmin(uv_all, 0) - margin
+    hi = np.nanmax(uv_all, 0) + margin
+    grad = FrameGradient.from_gray(gray, roi=(lo[0], lo[1], hi[0], hi[1]), params=p.sensing)
+
+    def at(s, z=None):
+        s = np.atleast_1d(np.asarray(s, float))
+        xyz = line.origin[None] + s[:, None] * line.direction[None]
+        if z is not None:
+            xyz[:, 2] = z
+        return xyz
+
+    coarse = _score(grad, model, cam, cib, xyz0, line.yaw, p)
+    ok = _passes(coarse, p, slack=0.9)
+    counts = {"image_features": 0, "top_down_line": len(s_coarse),
+              "top_down_supported": int(ok.sum()), "top_down_sigma": round(grad.sigma, 3)}
+    if not ok.any():
+        return None
+    spacing = np.diff(s_coarse) if len(s_coarse) > 1 else np.array([0.01])
+    detections, rejected, taken = [], [], []
+    cand = np.flatnonzero(ok)[np.argsort(coarse.cost[ok])]
+    feats = []
+    for k in cand:
+        if len(detections) >= p.max_detections:
+            break
+        if any(abs(s_coarse[k] - s) < 2 * float(np.max(np.abs(model.points[:, 1])))
+               for s in taken):
+            continue
+        taken.append(s_coarse[k])
+        h = float(spacing[min(k, len(spacing) - 1)] if k == 0 else
+                  spacing[k - 1] if k == len(s_coarse) - 1 else
+                  0.5 * (spacing[k - 1] + spacing[k]))
+        h = max(h, 1e-4)
+        half = p.fine_points // 2
+        s_fine = s_coarse[k] + 2.0 * h * np.arange(-half, half + 1) / max(half, 1)
+        fine = _score(grad, model, cam, cib, at(s_fine), line.yaw, p)
+        s_best = _parabola_min(s_fine, fine.cost)
+        final = _score(grad, model, cam, cib, at(s_best), line.yaw, p)
+        reason = ""
+        if not _passes(final, p)[0]:
+            reason = (f"top-down: {int(final.n_measured[0])} of {len(model.edges)} edges "
+                      f"measured, outline support {final.support[0]:.2f}")
+        z_best = z_nom
+        if not reason and p.height_check and validator.height_tol:
+            tol = float(validator.height_tol)
+            hz = p.height_points // 2
+            z_scan = z_nom + 2.0 * tol * np.arange(-hz, hz + 1) / max(hz, 1)
+            zs = _score(grad, model, cam, cib, at(np.full(len(z_scan), s_best), z_scan),
+                        line.yaw, p)
+            z_best = _parabola_min(z_scan, zs.cost)
+            if abs(z_best - z_nom) > tol:
+                reason = (f"height: {z_best:.3f} m from the top-down z scan, outside "
+                          f"{z_nom:.3f} +- {tol:.3f} m")
+        pose_b = final.poses_base[0]
+        if not reason:
+            chk = validator.check(final.poses_base, cib)
+            if not chk.ok[0]:
+                reason = chk.reason(0)
+        checked = PoseArray.from_euler(at(s_best, z_best), np.full(1, line.yaw))[0]
+        res = final.res
+        rms = float(np.sqrt(final.cost[0])) if np.isfinite(final.cost[0]) else float("nan")
+        det = Detection(entity=entity, pose_base=pose_b, pose_cam=final.poses_cam[0],
+                        score=float(final.support[0]), strength=float(coarse.support[k]),
+                        corners_px=final.uv[0], fitted_px=coarse.uv[k],
+                        support=np.arange(int(final.n_measured[0])),
+                        backprojection=int(order[k]), refine_rms_px=rms,
+                        valid=not reason, reason=reason, pose_checked=checked,
+                        edges_seen=int(final.n_measured[0]))
+        (rejected if reason else detections).append(det)
+        if res is not None and not reason:
+            c, d, _ = res.edge_lines()
+            good = np.all(np.isfinite(c), 1)
+            for i in np.flatnonzero(good):
+                q1 = c[i] + np.dot(final.p1[i] - c[i], d[i]) * d[i]
+                q2 = c[i] + np.dot(final.p2[i] - c[i], d[i]) * d[i]
+                feats.append((q1, q2))
+    if feats:
+        q = np.array(feats)
+        imf = OrientedEdges(q[:, 0], q[:, 1], np.arange(len(q)), float(cam.width))
+    else:
+        imf = OrientedEdges.empty(cam.width)
+    counts["image_features"] = len(imf)
+    counts["accepted"] = len(detections)
+    counts["rejected"] = len(rejected)
+    times = {"top_down": (time.perf_counter() - t0) * 1e3}
+    return SenseResult(detections, rejected, counts, times, imf)
