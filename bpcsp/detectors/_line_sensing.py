@@ -32,14 +32,14 @@ bottom-up features.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..engine import Detection, SenseResult
 from ..errors import InputError
 from ..features import (FrameGradient, OrientedEdges, SensingParams, polarity_towards,
-                        sense_edges, silhouette_segments)
+                        segments_from_projection, sense_edges, silhouette_segments)
 from ..geometry import PoseArray
 
 __all__ = ["LineSensingParams", "sense_line_top_down"]
@@ -63,6 +63,29 @@ class LineSensingParams:
     clip_px : float
         Truncation of the robust cost, pixels (3.0): a sample's cost is
         ``min(offset, clip_px) ** 2``, ``clip_px ** 2`` where no edge was found.
+    outline : {"auto", "silhouette", "back"}
+        The predicted edges: the plate's silhouette (the outer of its outline at the
+        wall and its front face, :func:`bpcsp.features.silhouette_segments`), the
+        model's outline at the wall, or (``auto``) the silhouette edge-on and the
+        outline otherwise (quick set, 45 degrees: the along-wall error is 0.5 mm with
+        the outline, 2.2 mm with the silhouette, whose front-face edges the bevel
+        rounds off).
+    edge_on_deg : float
+        Viewed further than this from the wall's normal (70 degrees) the plate is a
+        sliver: one polarity sign per back-projection is measured (its two flanks
+        have opposite signs and a free sign would let each grab the other).  Nearer
+        square on, one sign per back-projection is tried first and, when nothing is
+        supported, one sign per edge (a white plate on a white wall shows a bright
+        rim on one side and its shadow on the other); per edge first lets a rim and
+        a shadow border pull the pose by 1-2 px (5 mm at 0 degrees, low contrast).
+    coarse_px : float
+        The coarse scan's spacing (3.0 px of image motion between neighbouring poses):
+        the line's primed samples are subdivided until no neighbours are further apart,
+        so that every position lies within ``support_px`` of one (the sampler spaces
+        them for wave-1 matching, up to 16 px apart seen square on).
+    coarse_step_px : float
+        Spacing of the samples along each edge in the coarse scan (3.0 px; the fine scan
+        and the verdict use ``sensing.step_px``).
     fine_points : int
         Poses of the fine scan (17): +-2 coarse spacings at a quarter of one.
     height_check : bool
@@ -75,10 +98,15 @@ class LineSensingParams:
         The profiles (``radius_px`` 4, ``support_px`` 2, ``k_sigma`` 3).
     """
 
-    min_support: float = 0.8
+    min_support: float = 0.65
     min_edge_support: float = 0.5
     min_edges: int = 3
     clip_px: float = 3.0
+    outline: str = "auto"
+    edge_on_deg: float = 70.0
+    first_sign: str = "owner"
+    coarse_px: float = 3.0
+    coarse_step_px: float = 3.0
     fine_points: int = 17
     height_check: bool = True
     height_points: int = 17
@@ -93,6 +121,10 @@ class LineSensingParams:
         if not (np.isfinite(self.clip_px) and self.clip_px > 0):
             raise InputError(f"expected a positive number, got {self.clip_px!r}",
                              field="clip_px")
+        for name in ("coarse_px", "coarse_step_px"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise InputError(f"expected a positive number, got {v!r}", field=name)
         for name in ("min_edges", "fine_points", "height_points", "max_detections"):
             if int(getattr(self, name)) < 1:
                 raise InputError(f"expected an integer >= 1, got {getattr(self, name)!r}",
@@ -115,21 +147,37 @@ class _Scored:
     p2: np.ndarray
 
 
-def _score(grad, model, camera, camera_in_base, xyz, yaw, p: LineSensingParams) -> _Scored:
+def _edge_on(camera_in_base, xyz, yaw, p: LineSensingParams) -> bool:
+    """Whether the plate at ``xyz`` (median over the rows) is seen further than
+    ``edge_on_deg`` from the wall's normal (the model's +X)."""
+    normal = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+    ray = camera_in_base.xyz[None] - np.atleast_2d(xyz)
+    cos_view = float(np.median(ray @ normal / np.linalg.norm(ray, axis=1)))
+    return cos_view < np.cos(np.radians(p.edge_on_deg))
+
+
+def _score(grad, model, camera, camera_in_base, xyz, yaw, p: LineSensingParams,
+           sensing: SensingParams | None = None, *, edge_on: bool = False,
+           sign: str = "owner") -> _Scored:
     n = len(xyz)
     poses = PoseArray.from_euler(xyz, np.full(n, yaw))
     pc = camera_in_base.inverse().compose(poses)
     uv = camera.project(model.points, pc).reshape(n, len(model.points), 2)
-    p1, p2, owner, medge = silhouette_segments(model.points, model.edges, model.thickness,
-                                               lambda q: camera.project(q, pc))
+    if p.outline == "silhouette" or p.outline == "auto" and edge_on:
+        p1, p2, owner, medge = silhouette_segments(model.points, model.edges, model.thickness,
+                                                   lambda q: camera.project(q, pc))
+    else:
+        p1, p2, owner, medge = segments_from_projection(uv, model.edges)
     n_e = len(model.edges)
     if not len(p1):
         z = np.zeros(n)
         return _Scored(poses, pc, uv, np.full(n, np.inf), z, np.zeros((n, n_e)), z.astype(int),
                        None, p1, p2)
     centre = np.nanmean(uv, 1)[owner]
-    res = sense_edges(grad, p1, p2, owner=owner, choose_sign=True,
-                      polarity=polarity_towards(p1, p2, centre, 1), params=p.sensing)
+    either = sign == "either"
+    res = sense_edges(grad, p1, p2, owner=owner, choose_sign=False if either else sign,
+                      polarity=0 if either else polarity_towards(p1, p2, centre, 1),
+                      params=sensing or p.sensing)
     valid = res.valid
     off = np.where(res.found, np.abs(np.nan_to_num(res.offset)), p.clip_px)
     c = np.minimum(off, p.clip_px) ** 2
@@ -179,6 +227,16 @@ def sense_line_top_down(gray, primed, validator, entity: str,
     order = np.argsort(s_coarse)
     s_coarse, xyz0 = s_coarse[order], xyz0[order]
     z_nom = float(xyz0[0, 2])
+    # subdivide the sampler's spacing to at most coarse_px of image motion
+    uv0 = primed.uv[order]
+    if len(s_coarse) > 1:
+        move = np.nanmax(np.linalg.norm(np.diff(uv0, axis=0), axis=2), axis=1)
+        sub = np.maximum(1, np.ceil(np.nan_to_num(move, nan=1.0) / p.coarse_px)).astype(int)
+        s_coarse = np.concatenate([s_coarse[i] + (s_coarse[i + 1] - s_coarse[i])
+                                   * np.arange(sub[i]) / sub[i] for i in range(len(sub))]
+                                  + [s_coarse[-1:]])
+        xyz0 = line.origin[None] + s_coarse[:, None] * line.direction[None]
+        xyz0[:, 2] = z_nom
     margin = 12.0 + p.sensing.radius_px
     uv_all = primed.uv.reshape(-1, 2)
     lo = np.nanmin(uv_all, 0) - margin
@@ -192,32 +250,41 @@ def sense_line_top_down(gray, primed, validator, entity: str,
             xyz[:, 2] = z
         return xyz
 
-    coarse = _score(grad, model, cam, cib, xyz0, line.yaw, p)
-    ok = _passes(coarse, p, slack=0.9)
-    counts = {"image_features": 0, "top_down_line": len(s_coarse),
-              "top_down_supported": int(ok.sum()), "top_down_sigma": round(grad.sigma, 3)}
-    if not ok.any():
-        return None
+    coarse_sensing = replace(p.sensing, step_px=p.coarse_step_px)
+    edge_on = _edge_on(cib, xyz0, line.yaw, p)
     spacing = np.diff(s_coarse) if len(s_coarse) > 1 else np.array([0.01])
-    detections, rejected, taken = [], [], []
-    cand = np.flatnonzero(ok)[np.argsort(coarse.cost[ok])]
-    feats = []
-    for k in cand:
-        if len(detections) >= p.max_detections:
-            break
-        if any(abs(s_coarse[k] - s) < 2 * float(np.max(np.abs(model.points[:, 1])))
-               for s in taken):
-            continue
-        taken.append(s_coarse[k])
-        h = float(spacing[min(k, len(spacing) - 1)] if k == 0 else
-                  spacing[k - 1] if k == len(s_coarse) - 1 else
+    half_width = float(np.max(np.abs(model.points[:, 1])))
+    counts = {"top_down_line": len(s_coarse), "top_down_edge_on": bool(edge_on),
+              "top_down_sigma": round(grad.sigma, 3)}
+
+    def search(sign):
+        coarse = _score(grad, model, cam, cib, xyz0, line.yaw, p, coarse_sensing,
+                        edge_on=edge_on, sign=sign)
+        ok = _passes(coarse, p, slack=0.9)
+        counts["top_down_supported"] = int(ok.sum())
+        counts["top_down_sign"] = sign
+        detections, rejected, taken, feats = [], [], [], []
+        for k in np.flatnonzero(ok)[np.argsort(coarse.cost[ok])]:
+            if len(detections) >= p.max_detections:
+                break
+            if any(abs(s_coarse[k] - t) < 2 * half_width for t in taken):
+                continue
+            taken.append(s_coarse[k])
+            det, lines = _refine_candidate(k, coarse, sign)
+            (rejected if det.reason else detections).append(det)
+            feats += lines
+        return detections, rejected, feats
+
+    def _refine_candidate(k, coarse, sign):
+        h = float(spacing[0] if k == 0 else spacing[k - 1] if k == len(s_coarse) - 1 else
                   0.5 * (spacing[k - 1] + spacing[k]))
         h = max(h, 1e-4)
         half = p.fine_points // 2
         s_fine = s_coarse[k] + 2.0 * h * np.arange(-half, half + 1) / max(half, 1)
-        fine = _score(grad, model, cam, cib, at(s_fine), line.yaw, p)
+        kw = dict(edge_on=edge_on, sign=sign)
+        fine = _score(grad, model, cam, cib, at(s_fine), line.yaw, p, **kw)
         s_best = _parabola_min(s_fine, fine.cost)
-        final = _score(grad, model, cam, cib, at(s_best), line.yaw, p)
+        final = _score(grad, model, cam, cib, at(s_best), line.yaw, p, **kw)
         reason = ""
         if not _passes(final, p)[0]:
             reason = (f"top-down: {int(final.n_measured[0])} of {len(model.edges)} edges "
@@ -228,34 +295,39 @@ def sense_line_top_down(gray, primed, validator, entity: str,
             hz = p.height_points // 2
             z_scan = z_nom + 2.0 * tol * np.arange(-hz, hz + 1) / max(hz, 1)
             zs = _score(grad, model, cam, cib, at(np.full(len(z_scan), s_best), z_scan),
-                        line.yaw, p)
+                        line.yaw, p, **kw)
             z_best = _parabola_min(z_scan, zs.cost)
             if abs(z_best - z_nom) > tol:
                 reason = (f"height: {z_best:.3f} m from the top-down z scan, outside "
                           f"{z_nom:.3f} +- {tol:.3f} m")
-        pose_b = final.poses_base[0]
         if not reason:
             chk = validator.check(final.poses_base, cib)
             if not chk.ok[0]:
                 reason = chk.reason(0)
         checked = PoseArray.from_euler(at(s_best, z_best), np.full(1, line.yaw))[0]
-        res = final.res
         rms = float(np.sqrt(final.cost[0])) if np.isfinite(final.cost[0]) else float("nan")
-        det = Detection(entity=entity, pose_base=pose_b, pose_cam=final.poses_cam[0],
-                        score=float(final.support[0]), strength=float(coarse.support[k]),
-                        corners_px=final.uv[0], fitted_px=coarse.uv[k],
-                        support=np.arange(int(final.n_measured[0])),
-                        backprojection=int(order[k]), refine_rms_px=rms,
-                        valid=not reason, reason=reason, pose_checked=checked,
+        det = Detection(entity=entity, pose_base=final.poses_base[0],
+                        pose_cam=final.poses_cam[0], score=float(final.support[0]),
+                        strength=float(coarse.support[k]), corners_px=final.uv[0],
+                        fitted_px=coarse.uv[k], support=np.arange(int(final.n_measured[0])),
+                        backprojection=-1, refine_rms_px=rms, valid=not reason,
+                        reason=reason, pose_checked=checked,
                         edges_seen=int(final.n_measured[0]))
-        (rejected if reason else detections).append(det)
-        if res is not None and not reason:
-            c, d, _ = res.edge_lines()
-            good = np.all(np.isfinite(c), 1)
-            for i in np.flatnonzero(good):
-                q1 = c[i] + np.dot(final.p1[i] - c[i], d[i]) * d[i]
-                q2 = c[i] + np.dot(final.p2[i] - c[i], d[i]) * d[i]
-                feats.append((q1, q2))
+        lines = []
+        if final.res is not None and not reason:
+            c, d, _ = final.res.edge_lines()
+            for i in np.flatnonzero(np.all(np.isfinite(c), 1)):
+                lines.append((c[i] + np.dot(final.p1[i] - c[i], d[i]) * d[i],
+                              c[i] + np.dot(final.p2[i] - c[i], d[i]) * d[i]))
+        return det, lines
+
+    detections, rejected, feats = search(p.first_sign if not edge_on else "owner")
+    if not detections and not edge_on:
+        # square on or oblique: one sign per edge when one per plate found nothing
+        d2, r2, feats = search("edge")
+        detections, rejected = d2, rejected + r2
+    if not detections and not rejected:
+        return None
     if feats:
         q = np.array(feats)
         imf = OrientedEdges(q[:, 0], q[:, 1], np.arange(len(q)), float(cam.width))

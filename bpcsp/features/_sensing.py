@@ -368,7 +368,7 @@ def _remap(g: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
-                choose_sign: bool = False,
+                choose_sign: "bool | str" = False,
                 params: SensingParams | None = None) -> SensingResult:
     """Measure the frame's gradient across predicted edges.
 
@@ -391,6 +391,11 @@ def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
         (``SensingResult.owner_sign``).  Stricter than ``polarity=0``, which lets every
         sample pick its own sign: seen edge-on, a plate is a 2-px sliver and with a
         free sign each flank's profile grabs the other, stronger flank.
+        ``"edge"``: the sign is chosen per edge instead (each edge keeps the sign with
+        more supported samples): a white plate on a white wall is seen by its rim's
+        shading and its cast shadow, brighter than the wall on one side and darker on
+        the other; for plates seen obliquely or square on, not edge-on.
+        ``owner_sign`` is then the sign most of the owner's samples took.
     params : SensingParams, optional
         Default: the gradient's own parameters.
 
@@ -469,12 +474,20 @@ def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
 
     off_all, strength, found, supported = peaks(1.0)
     owner_sign = np.ones(nb, np.int8)
+    if choose_sign not in (False, True, "owner", "edge"):
+        raise InputError(f"expected False, True, 'owner' or 'edge', got {choose_sign!r}",
+                         field="choose_sign")
     if choose_sign and s_total:
         off_n, str_n, found_n, sup_n = peaks(-1.0)
         so = owner[seg]
-        better = np.bincount(so, sup_n, nb) > np.bincount(so, supported, nb)
+        if choose_sign == "edge":
+            flip_e = np.bincount(seg, sup_n, m) > np.bincount(seg, supported, m)
+            flip = flip_e[seg]
+            better = np.bincount(so, flip, nb) > 0.5 * np.bincount(so, minlength=nb)
+        else:
+            better = np.bincount(so, sup_n, nb) > np.bincount(so, supported, nb)
+            flip = better[so]
         owner_sign[better] = -1
-        flip = better[so]
         off_all = np.where(flip, off_n, off_all)
         strength = np.where(flip, str_n, strength)
         found = np.where(flip, found_n, found)
