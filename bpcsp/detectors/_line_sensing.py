@@ -79,19 +79,23 @@ class LineSensingParams:
         rim on one side and its shadow on the other); per edge first lets a rim and
         a shadow border pull the pose by 1-2 px (5 mm at 0 degrees, low contrast).
     coarse_px : float
-        The coarse scan's spacing (3.0 px of image motion between neighbouring poses):
+        The coarse scan's spacing (4 px of image motion between neighbouring poses):
         the line's primed samples are subdivided until no neighbours are further apart,
-        so that every position lies within ``support_px`` of one (the sampler spaces
+        so that every position lies within ``support_px`` (2 px) of one (the sampler spaces
         them for wave-1 matching, up to 16 px apart seen square on).
-    coarse_step_px : float
-        Spacing of the samples along each edge in the coarse scan (3.0 px; the fine scan
-        and the verdict use ``sensing.step_px``).
-    fine_points : int
-        Poses of the fine scan (17): +-2 coarse spacings at a quarter of one.
+    coarse_step_px, coarse_radius_px : float
+        Spacing of the samples along each edge (5 px) and the profiles' half length
+        (3 px) in the coarse scan; the refinement and the verdict use ``sensing``'s
+        (2 px, 4 px).  The coarse scan is most of the cost: a bound line seen square
+        on holds about 160 poses 4 px apart.
+    iterations : int
+        Gauss-Newton steps along the line at most (4; :func:`_gauss_newton`, each
+        re-measured at one pose).  Against a scan of 17 poses and a parabola through
+        the least truncated-quadratic cost, on the 60-image quick set: median
+        along-wall error 2.4 mm against 3.6 mm, at a sixth of the poses.
     height_check : bool
-        Judge the height on a z-free scan (True).
-    height_points : int
-        Poses of that scan (17) over twice the height band.
+        Judge the height on the pose free in (s, z): one Gauss-Newton step from the
+        final measurement (True).
     max_detections : int
         Detections per line (1): the protocol's walls carry one target at the height.
     sensing : SensingParams
@@ -104,12 +108,12 @@ class LineSensingParams:
     clip_px: float = 3.0
     outline: str = "auto"
     edge_on_deg: float = 70.0
-    first_sign: str = "owner"
-    coarse_px: float = 3.0
-    coarse_step_px: float = 3.0
-    fine_points: int = 17
+    coarse_px: float = 4.0
+    coarse_step_px: float = 5.0
+    coarse_radius_px: float = 3.0
+    iterations: int = 4
+    band: bool = True
     height_check: bool = True
-    height_points: int = 17
     max_detections: int = 1
     sensing: SensingParams = field(default_factory=SensingParams)
 
@@ -125,18 +129,37 @@ class LineSensingParams:
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise InputError(f"expected a positive number, got {v!r}", field=name)
-        for name in ("min_edges", "fine_points", "height_points", "max_detections"):
+        for name in ("min_edges", "iterations", "max_detections"):
             if int(getattr(self, name)) < 1:
                 raise InputError(f"expected an integer >= 1, got {getattr(self, name)!r}",
                                  field=name)
+
+
+class _LineProjector:
+    """Model points of poses on the line (one yaw) in the camera, without building a
+    PoseArray per call: ``pts_cam = R (P) + R_cb xyz + t_cb`` with ``R = R_cb R_yaw``."""
+
+    def __init__(self, camera, camera_in_base, yaw):
+        self.camera = camera
+        cb = camera_in_base.inverse().matrix
+        self.r_cb, self.t_cb = cb[:3, :3], cb[:3, 3]
+        c, s_ = np.cos(yaw), np.sin(yaw)
+        r_yaw = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]])
+        self.rot = self.r_cb @ r_yaw
+        self.yaw = float(yaw)
+
+    def __call__(self, points, xyz):
+        """(N, Q, 2) pixels of model points (Q, 3) at positions xyz (N, 3)."""
+        q = np.asarray(points, float) @ self.rot.T                       # (Q, 3)
+        c = np.atleast_2d(xyz) @ self.r_cb.T + self.t_cb                 # (N, 3)
+        return self.camera.project_points(c[:, None, :] + q[None])
 
 
 @dataclass(frozen=True, eq=False)
 class _Scored:
     """What one ``sense_edges`` call says about N poses on the line."""
 
-    poses_base: PoseArray
-    poses_cam: PoseArray
+    xyz: np.ndarray           # (N, 3) positions
     uv: np.ndarray            # (N, P, 2) model points
     cost: np.ndarray          # (N,) truncated-quadratic mean, px^2
     support: np.ndarray       # (N,) outline support
@@ -145,6 +168,7 @@ class _Scored:
     res: object
     p1: np.ndarray
     p2: np.ndarray
+    medge: np.ndarray
 
 
 def _edge_on(camera_in_base, xyz, yaw, p: LineSensingParams) -> bool:
@@ -156,23 +180,22 @@ def _edge_on(camera_in_base, xyz, yaw, p: LineSensingParams) -> bool:
     return cos_view < np.cos(np.radians(p.edge_on_deg))
 
 
-def _score(grad, model, camera, camera_in_base, xyz, yaw, p: LineSensingParams,
+def _score(grad, model, proj: _LineProjector, xyz, p: LineSensingParams,
            sensing: SensingParams | None = None, *, edge_on: bool = False,
            sign: str = "owner") -> _Scored:
+    xyz = np.atleast_2d(np.asarray(xyz, float))
     n = len(xyz)
-    poses = PoseArray.from_euler(xyz, np.full(n, yaw))
-    pc = camera_in_base.inverse().compose(poses)
-    uv = camera.project(model.points, pc).reshape(n, len(model.points), 2)
+    uv = proj(model.points, xyz)
     if p.outline == "silhouette" or p.outline == "auto" and edge_on:
         p1, p2, owner, medge = silhouette_segments(model.points, model.edges, model.thickness,
-                                                   lambda q: camera.project(q, pc))
+                                                   lambda q: proj(q, xyz))
     else:
         p1, p2, owner, medge = segments_from_projection(uv, model.edges)
     n_e = len(model.edges)
     if not len(p1):
         z = np.zeros(n)
-        return _Scored(poses, pc, uv, np.full(n, np.inf), z, np.zeros((n, n_e)), z.astype(int),
-                       None, p1, p2)
+        return _Scored(xyz, uv, np.full(n, np.inf), z, np.zeros((n, n_e)), z.astype(int),
+                       None, p1, p2, medge)
     centre = np.nanmean(uv, 1)[owner]
     either = sign == "either"
     res = sense_edges(grad, p1, p2, owner=owner, choose_sign=False if either else sign,
@@ -190,7 +213,7 @@ def _score(grad, model, camera, camera_in_base, xyz, yaw, p: LineSensingParams,
     support = np.zeros(n)
     support[:len(res.outline_support)] = res.outline_support
     n_meas = (es >= p.min_edge_support).sum(1)
-    return _Scored(poses, pc, uv, cost, support, es, n_meas, res, p1, p2)
+    return _Scored(xyz, uv, cost, support, es, n_meas, res, p1, p2, medge)
 
 
 def _passes(sc: _Scored, p: LineSensingParams, slack: float = 1.0) -> np.ndarray:
@@ -198,16 +221,83 @@ def _passes(sc: _Scored, p: LineSensingParams, slack: float = 1.0) -> np.ndarray
         np.isfinite(sc.cost)
 
 
-def _parabola_min(x, y):
-    """Arg-min of samples ``y(x)`` (uniform ``x``) refined by a parabola through the
-    minimum and its two neighbours."""
-    k = int(np.argmin(y))
-    if 0 < k < len(x) - 1 and np.all(np.isfinite(y[k - 1:k + 2])):
-        a, b, c = y[k - 1], y[k], y[k + 1]
-        den = a - 2 * b + c
-        if den > 0:
-            return float(x[k] + 0.5 * (a - c) / den * (x[1] - x[0]))
-    return float(x[k])
+def _linearize(model, proj: _LineProjector, sc: _Scored, dirs, p: LineSensingParams):
+    """Rows ``a`` (S, k): each found sample's image motion along its edge normal per
+    metre along ``dirs`` (interpolated between its edge's projected corners), ``r``
+    (S,) its measured offset, ``w`` (S,) Huber weights (1 px); None with < 3 samples."""
+    res = sc.res
+    if res is None:
+        return None
+    ok = res.found & (np.abs(np.nan_to_num(res.offset)) <= p.clip_px)
+    if ok.sum() < 3:
+        return None
+    eps = 1e-3
+    x = sc.xyz[0]
+    k = len(dirs)
+    uvd = proj(model.points, np.concatenate([x[None] + eps * dirs, x[None] - eps * dirs]))
+    jac = (uvd[:k] - uvd[k:]) / (2 * eps)                             # (k, P, 2)
+    seg = res.sample_edge[ok]
+    e = model.edges[sc.medge[seg]]
+    d = sc.p2[seg] - sc.p1[seg]
+    t = np.einsum("ij,ij->i", res.base[ok] - sc.p1[seg], d) / \
+        np.maximum(np.einsum("ij,ij->i", d, d), 1e-12)
+    t = np.clip(t, 0.0, 1.0)
+    js = (1 - t)[None, :, None] * jac[:, e[:, 0]] + t[None, :, None] * jac[:, e[:, 1]]
+    a = np.einsum("ksj,sj->sk", js, res.normal[ok])
+    if p.band:
+        # a nuisance column: every edge moved outwards by the same amount (the band a
+        # plate shows -- rim, bevel, cast shadow -- is wider than the model's outline)
+        centre = np.nanmean(sc.uv[0], 0)
+        out = np.sign(np.einsum("ij,ij->i", res.base[ok] - centre, res.normal[ok]))
+        a = np.c_[a, out]
+    r = res.offset[ok]
+    w = np.minimum(1.0, 1.0 / np.maximum(np.abs(r), 1e-9))
+    return a, r, w
+
+
+def _solve(a, r, w):
+    ata = (a * w[:, None]).T @ a
+    atb = (a * w[:, None]).T @ r
+    try:
+        return np.linalg.solve(ata + 1e-9 * np.trace(ata) * np.eye(len(ata)), atb)
+    except np.linalg.LinAlgError:
+        return None
+
+
+def _gauss_newton(grad, model, proj, xyz, direction, p: LineSensingParams, *, sc=None,
+                  check_dirs=None, **kw):
+    """Refine one position ``xyz`` along ``direction`` from the measured edge offsets:
+    each found sample's offset along its edge normal is the image motion wanted there
+    (:func:`_linearize`); weighted least squares, re-measured after every step, at
+    most ``p.iterations`` steps, none once no sample would move 0.05 px.
+
+    Returns (xyz, _Scored at it, step along ``check_dirs`` from the final
+    measurement or None): the one-step estimate of a pose free along ``check_dirs``
+    (the line and z: the height check's z).
+    """
+    xyz = np.asarray(xyz, float).copy()
+    direction = np.atleast_2d(np.asarray(direction, float))
+    if sc is None:
+        sc = _score(grad, model, proj, xyz, p, **kw)
+    for _ in range(p.iterations):
+        lin = _linearize(model, proj, sc, direction, p)
+        if lin is None:
+            break
+        step = _solve(*lin)
+        if step is not None:
+            step = step[:len(direction)]
+        if step is None or np.max(np.abs(lin[0][:, :len(direction)] @ step)) < 0.05:
+            break
+        xyz = xyz + step @ direction
+        sc = _score(grad, model, proj, xyz, p, **kw)
+    extra = None
+    if check_dirs is not None:
+        cd = np.atleast_2d(np.asarray(check_dirs, float))
+        lin = _linearize(model, proj, sc, cd, p)
+        if lin is not None:
+            extra = _solve(*lin)
+            extra = None if extra is None else extra[:len(cd)]
+    return xyz, sc, extra
 
 
 def sense_line_top_down(gray, primed, validator, entity: str,
@@ -250,69 +340,54 @@ def sense_line_top_down(gray, primed, validator, entity: str,
             xyz[:, 2] = z
         return xyz
 
-    coarse_sensing = replace(p.sensing, step_px=p.coarse_step_px)
+    coarse_sensing = replace(p.sensing, step_px=p.coarse_step_px,
+                             radius_px=p.coarse_radius_px)
+    proj = _LineProjector(cam, cib, line.yaw)
     edge_on = _edge_on(cib, xyz0, line.yaw, p)
     spacing = np.diff(s_coarse) if len(s_coarse) > 1 else np.array([0.01])
     half_width = float(np.max(np.abs(model.points[:, 1])))
     counts = {"top_down_line": len(s_coarse), "top_down_edge_on": bool(edge_on),
               "top_down_sigma": round(grad.sigma, 3)}
+    zdir = np.array([0.0, 0.0, 1.0])
 
-    def search(sign):
-        coarse = _score(grad, model, cam, cib, xyz0, line.yaw, p, coarse_sensing,
-                        edge_on=edge_on, sign=sign)
-        ok = _passes(coarse, p, slack=0.9)
-        counts["top_down_supported"] = int(ok.sum())
-        counts["top_down_sign"] = sign
-        detections, rejected, taken, feats = [], [], [], []
-        for k in np.flatnonzero(ok)[np.argsort(coarse.cost[ok])]:
-            if len(detections) >= p.max_detections:
-                break
-            if any(abs(s_coarse[k] - t) < 2 * half_width for t in taken):
-                continue
-            taken.append(s_coarse[k])
-            det, lines = _refine_candidate(k, coarse, sign)
-            (rejected if det.reason else detections).append(det)
-            feats += lines
-        return detections, rejected, feats
-
-    def _refine_candidate(k, coarse, sign):
+    def refine(k, coarse, sign):
+        """The candidate k refined along the line; (Detection, measured lines)."""
         h = float(spacing[0] if k == 0 else spacing[k - 1] if k == len(s_coarse) - 1 else
                   0.5 * (spacing[k - 1] + spacing[k]))
-        h = max(h, 1e-4)
-        half = p.fine_points // 2
-        s_fine = s_coarse[k] + 2.0 * h * np.arange(-half, half + 1) / max(half, 1)
         kw = dict(edge_on=edge_on, sign=sign)
-        fine = _score(grad, model, cam, cib, at(s_fine), line.yaw, p, **kw)
-        s_best = _parabola_min(s_fine, fine.cost)
-        final = _score(grad, model, cam, cib, at(s_best), line.yaw, p, **kw)
+        xyz_b, final, sz = _gauss_newton(grad, model, proj, xyz0[k], line.direction, p,
+                                         check_dirs=[line.direction, zdir], **kw)
+        s_best = float((xyz_b - line.origin) @ line.direction)
+        if abs(s_best - s_coarse[k]) > 4 * max(h, 1e-4):   # ran off: the coarse pose
+            s_best = float(s_coarse[k])
+            final = _score(grad, model, proj, at(s_best), p, **kw)
+            sz = None
         reason = ""
         if not _passes(final, p)[0]:
             reason = (f"top-down: {int(final.n_measured[0])} of {len(model.edges)} edges "
                       f"measured, outline support {final.support[0]:.2f}")
         z_best = z_nom
-        if not reason and p.height_check and validator.height_tol:
-            tol = float(validator.height_tol)
-            hz = p.height_points // 2
-            z_scan = z_nom + 2.0 * tol * np.arange(-hz, hz + 1) / max(hz, 1)
-            zs = _score(grad, model, cam, cib, at(np.full(len(z_scan), s_best), z_scan),
-                        line.yaw, p, **kw)
-            z_best = _parabola_min(z_scan, zs.cost)
-            if abs(z_best - z_nom) > tol:
-                reason = (f"height: {z_best:.3f} m from the top-down z scan, outside "
-                          f"{z_nom:.3f} +- {tol:.3f} m")
+        if p.height_check and sz is not None:
+            z_best = z_nom + float(sz[1])
+        if not reason and p.height_check and validator.height_tol and \
+                abs(z_best - z_nom) > float(validator.height_tol):
+            reason = (f"height: {z_best:.3f} m from the measured edges (z free), outside "
+                      f"{z_nom:.3f} +- {float(validator.height_tol):.3f} m")
+        pose_b = PoseArray.from_euler(at(s_best), np.full(1, line.yaw))
         if not reason:
-            chk = validator.check(final.poses_base, cib)
+            chk = validator.check(pose_b, cib)
             if not chk.ok[0]:
                 reason = chk.reason(0)
         checked = PoseArray.from_euler(at(s_best, z_best), np.full(1, line.yaw))[0]
         rms = float(np.sqrt(final.cost[0])) if np.isfinite(final.cost[0]) else float("nan")
-        det = Detection(entity=entity, pose_base=final.poses_base[0],
-                        pose_cam=final.poses_cam[0], score=float(final.support[0]),
-                        strength=float(coarse.support[k]), corners_px=final.uv[0],
-                        fitted_px=coarse.uv[k], support=np.arange(int(final.n_measured[0])),
-                        backprojection=-1, refine_rms_px=rms, valid=not reason,
-                        reason=reason, pose_checked=checked,
-                        edges_seen=int(final.n_measured[0]))
+        pose_b = pose_b[0]
+        det = Detection(entity=entity, pose_base=pose_b,
+                        pose_cam=cib.inverse().compose(pose_b),
+                        score=float(final.support[0]), strength=float(coarse.support[k]),
+                        corners_px=final.uv[0], fitted_px=coarse.uv[k],
+                        support=np.arange(int(final.n_measured[0])), backprojection=-1,
+                        refine_rms_px=rms, valid=not reason, reason=reason,
+                        pose_checked=checked, edges_seen=int(final.n_measured[0]))
         lines = []
         if final.res is not None and not reason:
             c, d, _ = final.res.edge_lines()
@@ -321,13 +396,34 @@ def sense_line_top_down(gray, primed, validator, entity: str,
                               c[i] + np.dot(final.p2[i] - c[i], d[i]) * d[i]))
         return det, lines
 
-    detections, rejected, feats = search(p.first_sign if not edge_on else "owner")
-    if not detections and not edge_on:
-        # square on or oblique: one sign per edge when one per plate found nothing
-        d2, r2, feats = search("edge")
-        detections, rejected = d2, rejected + r2
-    if not detections and not rejected:
+    # the coarse scan with one sign per plate; square on or oblique, one sign per
+    # edge when that supports nothing (a coarse scan per edge first finds the same
+    # plates but starts the refinement on a rim or a shadow border 2 px off)
+    signs = ("owner",) if edge_on else ("owner", "edge")
+    for sign in signs:
+        coarse = _score(grad, model, proj, xyz0, p, coarse_sensing, edge_on=edge_on,
+                        sign=sign)
+        ok = _passes(coarse, p, slack=0.9)
+        if ok.any():
+            break
+    counts["top_down_supported"] = int(ok.sum())
+    if not ok.any():
         return None
+    signs = signs[signs.index(sign):]
+    detections, rejected, taken, feats = [], [], [], []
+    for k in np.flatnonzero(ok)[np.argsort(coarse.cost[ok])]:
+        if len(detections) >= p.max_detections:
+            break
+        if any(abs(s_coarse[k] - t) < 2 * half_width for t in taken):
+            continue
+        taken.append(s_coarse[k])
+        for sign in signs:
+            det, lines = refine(k, coarse, sign)
+            if not det.reason:
+                break
+        counts["top_down_sign"] = sign
+        (rejected if det.reason else detections).append(det)
+        feats += lines
     if feats:
         q = np.array(feats)
         imf = OrientedEdges(q[:, 0], q[:, 1], np.arange(len(q)), float(cam.width))
