@@ -83,6 +83,21 @@ class LineSensingParams:
         the line's primed samples are subdivided until no neighbours are further apart,
         so that every position lies within ``support_px`` (2 px) of one (the sampler spaces
         them for wave-1 matching, up to 16 px apart seen square on).
+    coarse_half : bool
+        Run the coarse scan on the frame reduced 2x over the line's band (False); the
+        refinement and the verdict then use the full frame around each candidate
+        only.  Measured on the 6 bench frames: no cheaper in all (the second gradient
+        and the extra candidates cost what the smaller scan saves), so off.
+    coarse_slack : float
+        On the reduced frame a candidate needs ``min_edges - 1`` measured edges and
+        this fraction of ``min_support`` (0.5: a sliver 2 px wide is 1 px there); the
+        full-resolution verdict decides.
+    coarse_support_px : float
+        A coarse sample supports its edge within this (3 px; the coarse poses are 4 px
+        apart and a plate's band is 1-2 px wider than its outline).
+    max_candidates : int
+        Candidates refined at most (3, over both coarse sign rules), the cheapest
+        first, one plate width apart: bounds the cost of a frame without the target.
     coarse_step_px, coarse_radius_px : float
         Spacing of the samples along each edge (5 px) and the profiles' half length
         (3 px) in the coarse scan; the refinement and the verdict use ``sensing``'s
@@ -113,6 +128,10 @@ class LineSensingParams:
     coarse_radius_px: float = 3.0
     iterations: int = 4
     band: bool = True
+    coarse_half: bool = False
+    coarse_slack: float = 0.5
+    coarse_support_px: float = 3.0
+    max_candidates: int = 3
     height_check: bool = True
     max_detections: int = 1
     sensing: SensingParams = field(default_factory=SensingParams)
@@ -129,7 +148,7 @@ class LineSensingParams:
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise InputError(f"expected a positive number, got {v!r}", field=name)
-        for name in ("min_edges", "iterations", "max_detections"):
+        for name in ("min_edges", "iterations", "max_detections", "max_candidates"):
             if int(getattr(self, name)) < 1:
                 raise InputError(f"expected an integer >= 1, got {getattr(self, name)!r}",
                                  field=name)
@@ -182,7 +201,10 @@ def _edge_on(camera_in_base, xyz, yaw, p: LineSensingParams) -> bool:
 
 def _score(grad, model, proj: _LineProjector, xyz, p: LineSensingParams,
            sensing: SensingParams | None = None, *, edge_on: bool = False,
-           sign: str = "owner") -> _Scored:
+           sign: str = "owner", half=None) -> _Scored:
+    """Measure N poses; ``half`` = (x0, y0) when ``grad`` is of the frame reduced 2x
+    from that corner (:func:`_half_gradient`): segments are mapped to its pixels and
+    the offsets and the cost are in its pixels."""
     xyz = np.atleast_2d(np.asarray(xyz, float))
     n = len(xyz)
     uv = proj(model.points, xyz)
@@ -197,9 +219,12 @@ def _score(grad, model, proj: _LineProjector, xyz, p: LineSensingParams,
         return _Scored(xyz, uv, np.full(n, np.inf), z, np.zeros((n, n_e)), z.astype(int),
                        None, p1, p2, medge)
     centre = np.nanmean(uv, 1)[owner]
+    q1, q2 = p1, p2
+    if half is not None:
+        q1, q2, centre = [((v - half) - 0.5) / 2.0 for v in (p1, p2, centre)]
     either = sign == "either"
-    res = sense_edges(grad, p1, p2, owner=owner, choose_sign=False if either else sign,
-                      polarity=0 if either else polarity_towards(p1, p2, centre, 1),
+    res = sense_edges(grad, q1, q2, owner=owner, choose_sign=False if either else sign,
+                      polarity=0 if either else polarity_towards(q1, q2, centre, 1),
                       params=sensing or p.sensing)
     valid = res.valid
     off = np.where(res.found, np.abs(np.nan_to_num(res.offset)), p.clip_px)
@@ -216,9 +241,35 @@ def _score(grad, model, proj: _LineProjector, xyz, p: LineSensingParams,
     return _Scored(xyz, uv, cost, support, es, n_meas, res, p1, p2, medge)
 
 
-def _passes(sc: _Scored, p: LineSensingParams, slack: float = 1.0) -> np.ndarray:
-    return (sc.n_measured >= p.min_edges) & (sc.support >= slack * p.min_support) & \
-        np.isfinite(sc.cost)
+def _half_gradient(gray, roi, params: SensingParams):
+    """The gradient of the frame reduced 2x (area average) over ``roi`` (x0, y0, x1,
+    y1) and the full-frame pixel (x0, y0) its corner maps from; a full-frame x maps
+    to ``(x - x0 - 0.5) / 2``.  For the coarse scan along the line: a quarter of the
+    pixels to blur and differentiate."""
+    import cv2
+
+    h, w = gray.shape[:2]
+    pad = int(np.ceil(2 * (3 * params.blur_sigma + params.radius_px + 2)))
+    x0 = max(0, int(np.floor(roi[0])) - pad) & ~1
+    y0 = max(0, int(np.floor(roi[1])) - pad) & ~1
+    x1 = min(w, int(np.ceil(roi[2])) + pad)
+    y1 = min(h, int(np.ceil(roi[3])) + pad)
+    x1 -= (x1 - x0) % 2
+    y1 -= (y1 - y0) % 2
+    if x1 - x0 < 8 or y1 - y0 < 8:
+        return None, None
+    crop = gray[y0:y1, x0:x1]
+    if np.issubdtype(crop.dtype, np.floating):
+        crop = (crop * 255.0).astype(np.float32)
+    small = cv2.resize(crop, ((x1 - x0) // 2, (y1 - y0) // 2), interpolation=cv2.INTER_AREA)
+    return FrameGradient.from_gray(small.astype(np.float32) / 255.0 if small.dtype != np.uint8
+                                   else small, params=params), np.array([x0, y0], float)
+
+
+def _passes(sc: _Scored, p: LineSensingParams, slack: float = 1.0,
+            edges: int | None = None) -> np.ndarray:
+    return (sc.n_measured >= (p.min_edges if edges is None else edges)) & \
+        (sc.support >= slack * p.min_support) & np.isfinite(sc.cost)
 
 
 def _linearize(model, proj: _LineProjector, sc: _Scored, dirs, p: LineSensingParams):
@@ -255,6 +306,26 @@ def _linearize(model, proj: _LineProjector, sc: _Scored, dirs, p: LineSensingPar
     return a, r, w
 
 
+def _pose_view(sc: _Scored, k: int):
+    """The measurements of pose k of a multi-pose :class:`_Scored`, as one pose (for
+    :func:`_linearize`: the first Gauss-Newton step needs no new measurement)."""
+    from types import SimpleNamespace
+
+    res = sc.res
+    if res is None:
+        return None
+    seg_owner = res.owner[res.sample_edge]
+    sel = seg_owner == k
+    segs = np.flatnonzero(res.owner == k)
+    remap = np.full(len(res.owner), -1)
+    remap[segs] = np.arange(len(segs))
+    view = SimpleNamespace(found=res.found[sel], offset=res.offset[sel],
+                           sample_edge=remap[res.sample_edge[sel]], base=res.base[sel],
+                           normal=res.normal[sel])
+    return SimpleNamespace(xyz=sc.xyz[k:k + 1], uv=sc.uv[k:k + 1], res=view,
+                           p1=sc.p1[segs], p2=sc.p2[segs], medge=sc.medge[segs])
+
+
 def _solve(a, r, w):
     ata = (a * w[:, None]).T @ a
     atb = (a * w[:, None]).T @ r
@@ -265,11 +336,12 @@ def _solve(a, r, w):
 
 
 def _gauss_newton(grad, model, proj, xyz, direction, p: LineSensingParams, *, sc=None,
-                  check_dirs=None, **kw):
+                  check_dirs=None, start=None, **kw):
     """Refine one position ``xyz`` along ``direction`` from the measured edge offsets:
     each found sample's offset along its edge normal is the image motion wanted there
     (:func:`_linearize`); weighted least squares, re-measured after every step, at
-    most ``p.iterations`` steps, none once no sample would move 0.05 px.
+    most ``p.iterations`` steps, none once no sample would move 0.05 px.  ``start``
+    (a :func:`_pose_view` of the coarse scan) gives the first step's measurements.
 
     Returns (xyz, _Scored at it, step along ``check_dirs`` from the final
     measurement or None): the one-step estimate of a pose free along ``check_dirs``
@@ -277,18 +349,28 @@ def _gauss_newton(grad, model, proj, xyz, direction, p: LineSensingParams, *, sc
     """
     xyz = np.asarray(xyz, float).copy()
     direction = np.atleast_2d(np.asarray(direction, float))
-    if sc is None:
+    first = start
+    if sc is None and first is None:
         sc = _score(grad, model, proj, xyz, p, **kw)
     for _ in range(p.iterations):
-        lin = _linearize(model, proj, sc, direction, p)
+        lin = _linearize(model, proj, first if first is not None else sc, direction, p)
+        if first is not None and lin is None:
+            first = None
+            sc = _score(grad, model, proj, xyz, p, **kw)
+            lin = _linearize(model, proj, sc, direction, p)
+        first = None
         if lin is None:
             break
         step = _solve(*lin)
         if step is not None:
             step = step[:len(direction)]
         if step is None or np.max(np.abs(lin[0][:, :len(direction)] @ step)) < 0.05:
+            if sc is None:
+                sc = _score(grad, model, proj, xyz, p, **kw)
             break
         xyz = xyz + step @ direction
+        sc = _score(grad, model, proj, xyz, p, **kw)
+    if sc is None:
         sc = _score(grad, model, proj, xyz, p, **kw)
     extra = None
     if check_dirs is not None:
@@ -331,7 +413,15 @@ def sense_line_top_down(gray, primed, validator, entity: str,
     uv_all = primed.uv.reshape(-1, 2)
     lo = np.nanmin(uv_all, 0) - margin
     hi = np.nanmax(uv_all, 0) + margin
-    grad = FrameGradient.from_gray(gray, roi=(lo[0], lo[1], hi[0], hi[1]), params=p.sensing)
+    band = (lo[0], lo[1], hi[0], hi[1])
+    # the coarse scan on the frame reduced 2x over the line's band, the refinement on
+    # the full frame around each candidate
+    half = None
+    if p.coarse_half:
+        cgrad, half = _half_gradient(gray, band,
+                                     replace(p.sensing, blur_sigma=0.5 * p.sensing.blur_sigma))
+    if half is None:
+        cgrad = FrameGradient.from_gray(gray, roi=band, params=p.sensing)
 
     def at(s, z=None):
         s = np.atleast_1d(np.asarray(s, float))
@@ -340,23 +430,43 @@ def sense_line_top_down(gray, primed, validator, entity: str,
             xyz[:, 2] = z
         return xyz
 
-    coarse_sensing = replace(p.sensing, step_px=p.coarse_step_px,
-                             radius_px=p.coarse_radius_px)
+    f = 0.5 if half is not None else 1.0
+    coarse_sensing = replace(p.sensing, step_px=f * p.coarse_step_px,
+                             radius_px=max(2.0, f * p.coarse_radius_px),
+                             support_px=f * p.coarse_support_px,
+                             blur_sigma=f * p.sensing.blur_sigma)
     proj = _LineProjector(cam, cib, line.yaw)
     edge_on = _edge_on(cib, xyz0, line.yaw, p)
     spacing = np.diff(s_coarse) if len(s_coarse) > 1 else np.array([0.01])
     half_width = float(np.max(np.abs(model.points[:, 1])))
-    counts = {"top_down_line": len(s_coarse), "top_down_edge_on": bool(edge_on),
-              "top_down_sigma": round(grad.sigma, 3)}
+    counts = {"backprojections": len(primed), "top_down_line": len(s_coarse),
+              "top_down_edge_on": bool(edge_on)}
+    grads = {}
+
+    def fine_gradient(k, h_px):
+        """The full-resolution gradient around candidate k (cached by its roi)."""
+        if half is None:
+            return cgrad
+        m = p.sensing.radius_px + 4 * h_px + 24.0
+        u = coarse.uv[k]
+        roi = tuple(np.round(np.r_[np.nanmin(u, 0) - m, np.nanmax(u, 0) + m]).astype(int))
+        if roi not in grads:
+            grads[roi] = FrameGradient.from_gray(gray, roi=roi, params=p.sensing)
+        return grads[roi]
     zdir = np.array([0.0, 0.0, 1.0])
 
-    def refine(k, coarse, sign):
+    def refine(k, coarse, sign, coarse_sign):
         """The candidate k refined along the line; (Detection, measured lines)."""
         h = float(spacing[0] if k == 0 else spacing[k - 1] if k == len(s_coarse) - 1 else
                   0.5 * (spacing[k - 1] + spacing[k]))
         kw = dict(edge_on=edge_on, sign=sign)
+        h_px = p.coarse_px
+        grad = fine_gradient(k, h_px)
+        counts["top_down_sigma"] = round(grad.sigma, 3)
+        start = _pose_view(coarse, k) if half is None and sign == coarse_sign else None
         xyz_b, final, sz = _gauss_newton(grad, model, proj, xyz0[k], line.direction, p,
-                                         check_dirs=[line.direction, zdir], **kw)
+                                         check_dirs=[line.direction, zdir], start=start,
+                                         **kw)
         s_best = float((xyz_b - line.origin) @ line.direction)
         if abs(s_best - s_coarse[k]) > 4 * max(h, 1e-4):   # ran off: the coarse pose
             s_best = float(s_coarse[k])
@@ -400,30 +510,34 @@ def sense_line_top_down(gray, primed, validator, entity: str,
     # edge when that supports nothing (a coarse scan per edge first finds the same
     # plates but starts the refinement on a rim or a shadow border 2 px off)
     signs = ("owner",) if edge_on else ("owner", "edge")
-    for sign in signs:
-        coarse = _score(grad, model, proj, xyz0, p, coarse_sensing, edge_on=edge_on,
-                        sign=sign)
-        ok = _passes(coarse, p, slack=0.9)
-        if ok.any():
-            break
-    counts["top_down_supported"] = int(ok.sum())
-    if not ok.any():
-        return None
-    signs = signs[signs.index(sign):]
-    detections, rejected, taken, feats = [], [], [], []
-    for k in np.flatnonzero(ok)[np.argsort(coarse.cost[ok])]:
-        if len(detections) >= p.max_detections:
-            break
-        if any(abs(s_coarse[k] - t) < 2 * half_width for t in taken):
-            continue
-        taken.append(s_coarse[k])
-        for sign in signs:
-            det, lines = refine(k, coarse, sign)
-            if not det.reason:
+    detections, rejected, feats = [], [], []
+    n_ok = n_refined = 0
+    for i, coarse_sign in enumerate(signs):
+        coarse = _score(cgrad, model, proj, xyz0, p, coarse_sensing, edge_on=edge_on,
+                        sign=coarse_sign, half=half)
+        ok = _passes(coarse, p, slack=0.9) if half is None else \
+            _passes(coarse, p, slack=p.coarse_slack, edges=p.min_edges - 1)
+        n_ok = max(n_ok, int(ok.sum()))
+        taken = []
+        for k in np.flatnonzero(ok)[np.argsort(coarse.cost[ok])]:
+            if len(detections) >= p.max_detections or n_refined >= p.max_candidates:
                 break
-        counts["top_down_sign"] = sign
-        (rejected if det.reason else detections).append(det)
-        feats += lines
+            if any(abs(s_coarse[k] - t) < 2 * half_width for t in taken):
+                continue
+            taken.append(s_coarse[k])
+            n_refined += 1
+            for sign in signs[i:]:
+                det, lines = refine(k, coarse, sign, coarse_sign)
+                if not det.reason:
+                    break
+            counts["top_down_sign"] = sign
+            (rejected if det.reason else detections).append(det)
+            feats += lines
+        if detections:
+            break
+    counts["top_down_supported"] = n_ok
+    if not detections and not rejected:
+        return None
     if feats:
         q = np.array(feats)
         imf = OrientedEdges(q[:, 0], q[:, 1], np.arange(len(q)), float(cam.width))

@@ -123,8 +123,9 @@ class FrameGradient:
     -----
     Noise model: in a frame most pixels lie on flat surfaces, where the gradient is
     sensor noise (plus JPEG and texture); its components are about zero-mean normal.
-    ``sigma = 1.4826 * median(|gx|, |gy|)`` over the region (every third pixel in each
-    direction on a full frame) is their standard deviation, robust to the minority of pixels on real
+    ``sigma = 1.4826 * median(|gx|, |gy|)`` over the region (a grid of at least 10 000
+    pixels: every fifth in each direction on a full frame) is their standard
+    deviation, robust to the minority of pixels on real
     edges (the median absolute deviation).  The gradient projected on any unit normal
     has the same sigma when the noise is isotropic, so a sample's strength is its
     projected gradient over ``sigma``.  Measured once per frame (or roi).
@@ -185,9 +186,11 @@ class FrameGradient:
         # 3x3 Sobel has a gain of 8 on a ramp: / 8 gives gray levels per pixel
         gx = cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
         gy = cv2.Sobel(img, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
-        # every 3rd pixel each way (about 34 000 values on a 640 x 480 frame: the
-        # sigma's relative standard error is under 1 %); every pixel in small rois
-        st = 3 if gx.size >= 90_000 else 1
+        # a grid of about 10 000 pixels or more (every 5th pixel each way on a 640 x 480
+        # frame: 24 000 values, the sigma's relative standard error about 1 %); every
+        # pixel in small rois.  The median (a partition) of every pixel of a 640 x 100
+        # band cost more than the blur and the Sobel together.
+        st = max(1, int(np.sqrt(gx.size / 10_000)))
         sub = np.abs(np.concatenate([gx[1:-1:st, 1:-1:st].ravel(),
                                      gy[1:-1:st, 1:-1:st].ravel()]))
         sigma = MAD_TO_SIGMA * float(np.median(sub)) if sub.size else 0.0
