@@ -8,22 +8,33 @@ back-projection's predicted silhouette is measured where it is predicted
 (:func:`bpcsp.features.sense_edges`: gradient profiles across each predicted edge, the
 frame's noise model), and the pose is refined along the line from those measurements:
 
-1. **coarse**: the line's primed back-projections, one ``sense_edges`` call; each gets a
-   robust cost (the truncated-quadratic mean of its samples' measured offsets, samples
-   with no edge above ``k_sigma`` count as the truncation) and its per-edge support.
-2. **candidates**: back-projections whose outline is supported (``min_edges`` of the
-   model's edges each supported on ``min_edge_support`` of their samples, at least
-   ``min_support`` of the whole outline); the cheapest wins.
-3. **fine**: a 1-D scan of ``s`` around it at a quarter of the coarse spacing, then a
-   parabola through the minimum.  Seen edge-on (85 degrees) the plate moves only about
-   0.3 px per 5 mm along the wall; the support (a sample within 2 px) is flat over
-   +-5 cm there, the offsets are not: the two long vertical silhouette edges place the
-   sliver across its width to a fraction of a pixel.
-4. **height check**: the same scan in z (free) at the refined s; the pose is rejected
-   when the best z lies outside the height band (the z-free check of the engine's
-   refinement, DESIGN.md 8.2).
+1. **coarse**: the line's primed samples subdivided to at most ``coarse_px`` of image
+   motion apart (about 160 poses seen square on, 40 edge-on), one ``sense_edges``
+   call; each pose gets a robust cost (the truncated-quadratic mean of its samples'
+   measured offsets; a sample with no edge above ``k_sigma`` costs the truncation)
+   and its per-edge support.  One polarity sign per plate; square on or oblique, one
+   per edge when that supports nothing.
+2. **candidates**: poses whose outline is supported (``min_edges`` of the model's
+   edges each supported on ``min_edge_support`` of their samples, ``min_support`` of
+   the whole outline, with 10 % slack), the cheapest first, at most
+   ``max_candidates``, one plate width apart.
+3. **refinement along the line** (:func:`_gauss_newton`): each found sample's offset
+   along its edge normal is the image motion wanted there; least squares in ``s``
+   (with a nuisance "band" term: every edge moved outwards alike, the rim / bevel /
+   shadow a plate shows beyond its outline), the first step from the coarse scan's own
+   measurements, re-measured at one pose per step.  Seen edge-on (85 degrees) the
+   plate moves about 0.3 px per 5 mm along the wall and the support (a sample within
+   2 px) is flat over +-5 cm; the offsets of the two long vertical silhouette edges
+   place the sliver to a fraction of a pixel.
+4. **height check**: one step free in (s, z) from the final measurement; rejected when
+   z lies outside the height band (the z-free check of the engine's refinement,
+   DESIGN.md 8.2).
 5. **verdict** at the refined pose (z held at the nominal height): the support test
-   again and the pose space's own check (the validator).
+   without slack and the pose space's own check (the validator).
+
+Measured (60-image quick set, ``bpcsp detect --batch``): TP 0.867 -> 0.900, FP 0 -> 0,
+strict 0.717 -> 0.817 against bottom-up first; on the 600 protocol images TP 84.0 ->
+90.3 %, FP 0.3 -> 0.2 %, strict 71.2 -> 80.2 %, at 85 degrees strict 21.0 -> 47.5 %.
 
 Returns ``None`` when no back-projection is supported, and the caller falls back to the
 bottom-up features.
@@ -83,15 +94,6 @@ class LineSensingParams:
         the line's primed samples are subdivided until no neighbours are further apart,
         so that every position lies within ``support_px`` (2 px) of one (the sampler spaces
         them for wave-1 matching, up to 16 px apart seen square on).
-    coarse_half : bool
-        Run the coarse scan on the frame reduced 2x over the line's band (False); the
-        refinement and the verdict then use the full frame around each candidate
-        only.  Measured on the 6 bench frames: no cheaper in all (the second gradient
-        and the extra candidates cost what the smaller scan saves), so off.
-    coarse_slack : float
-        On the reduced frame a candidate needs ``min_edges - 1`` measured edges and
-        this fraction of ``min_support`` (0.5: a sliver 2 px wide is 1 px there); the
-        full-resolution verdict decides.
     coarse_support_px : float
         A coarse sample supports its edge within this (3 px; the coarse poses are 4 px
         apart and a plate's band is 1-2 px wider than its outline).
@@ -128,8 +130,6 @@ class LineSensingParams:
     coarse_radius_px: float = 3.0
     iterations: int = 4
     band: bool = True
-    coarse_half: bool = False
-    coarse_slack: float = 0.5
     coarse_support_px: float = 3.0
     max_candidates: int = 3
     height_check: bool = True
@@ -201,10 +201,9 @@ def _edge_on(camera_in_base, xyz, yaw, p: LineSensingParams) -> bool:
 
 def _score(grad, model, proj: _LineProjector, xyz, p: LineSensingParams,
            sensing: SensingParams | None = None, *, edge_on: bool = False,
-           sign: str = "owner", half=None) -> _Scored:
-    """Measure N poses; ``half`` = (x0, y0) when ``grad`` is of the frame reduced 2x
-    from that corner (:func:`_half_gradient`): segments are mapped to its pixels and
-    the offsets and the cost are in its pixels."""
+           sign: str = "owner") -> _Scored:
+    """Measure N poses at positions ``xyz`` on the line (``sign``: ``choose_sign`` of
+    :func:`bpcsp.features.sense_edges`)."""
     xyz = np.atleast_2d(np.asarray(xyz, float))
     n = len(xyz)
     uv = proj(model.points, xyz)
@@ -219,12 +218,8 @@ def _score(grad, model, proj: _LineProjector, xyz, p: LineSensingParams,
         return _Scored(xyz, uv, np.full(n, np.inf), z, np.zeros((n, n_e)), z.astype(int),
                        None, p1, p2, medge)
     centre = np.nanmean(uv, 1)[owner]
-    q1, q2 = p1, p2
-    if half is not None:
-        q1, q2, centre = [((v - half) - 0.5) / 2.0 for v in (p1, p2, centre)]
-    either = sign == "either"
-    res = sense_edges(grad, q1, q2, owner=owner, choose_sign=False if either else sign,
-                      polarity=0 if either else polarity_towards(q1, q2, centre, 1),
+    res = sense_edges(grad, p1, p2, owner=owner, choose_sign=sign,
+                      polarity=polarity_towards(p1, p2, centre, 1),
                       params=sensing or p.sensing)
     valid = res.valid
     off = np.where(res.found, np.abs(np.nan_to_num(res.offset)), p.clip_px)
@@ -239,31 +234,6 @@ def _score(grad, model, proj: _LineProjector, xyz, p: LineSensingParams,
     support[:len(res.outline_support)] = res.outline_support
     n_meas = (es >= p.min_edge_support).sum(1)
     return _Scored(xyz, uv, cost, support, es, n_meas, res, p1, p2, medge)
-
-
-def _half_gradient(gray, roi, params: SensingParams):
-    """The gradient of the frame reduced 2x (area average) over ``roi`` (x0, y0, x1,
-    y1) and the full-frame pixel (x0, y0) its corner maps from; a full-frame x maps
-    to ``(x - x0 - 0.5) / 2``.  For the coarse scan along the line: a quarter of the
-    pixels to blur and differentiate."""
-    import cv2
-
-    h, w = gray.shape[:2]
-    pad = int(np.ceil(2 * (3 * params.blur_sigma + params.radius_px + 2)))
-    x0 = max(0, int(np.floor(roi[0])) - pad) & ~1
-    y0 = max(0, int(np.floor(roi[1])) - pad) & ~1
-    x1 = min(w, int(np.ceil(roi[2])) + pad)
-    y1 = min(h, int(np.ceil(roi[3])) + pad)
-    x1 -= (x1 - x0) % 2
-    y1 -= (y1 - y0) % 2
-    if x1 - x0 < 8 or y1 - y0 < 8:
-        return None, None
-    crop = gray[y0:y1, x0:x1]
-    if np.issubdtype(crop.dtype, np.floating):
-        crop = (crop * 255.0).astype(np.float32)
-    small = cv2.resize(crop, ((x1 - x0) // 2, (y1 - y0) // 2), interpolation=cv2.INTER_AREA)
-    return FrameGradient.from_gray(small.astype(np.float32) / 255.0 if small.dtype != np.uint8
-                                   else small, params=params), np.array([x0, y0], float)
 
 
 def _passes(sc: _Scored, p: LineSensingParams, slack: float = 1.0,
@@ -413,15 +383,7 @@ def sense_line_top_down(gray, primed, validator, entity: str,
     uv_all = primed.uv.reshape(-1, 2)
     lo = np.nanmin(uv_all, 0) - margin
     hi = np.nanmax(uv_all, 0) + margin
-    band = (lo[0], lo[1], hi[0], hi[1])
-    # the coarse scan on the frame reduced 2x over the line's band, the refinement on
-    # the full frame around each candidate
-    half = None
-    if p.coarse_half:
-        cgrad, half = _half_gradient(gray, band,
-                                     replace(p.sensing, blur_sigma=0.5 * p.sensing.blur_sigma))
-    if half is None:
-        cgrad = FrameGradient.from_gray(gray, roi=band, params=p.sensing)
+    grad = FrameGradient.from_gray(gray, roi=(lo[0], lo[1], hi[0], hi[1]), params=p.sensing)
 
     def at(s, z=None):
         s = np.atleast_1d(np.asarray(s, float))
@@ -430,29 +392,15 @@ def sense_line_top_down(gray, primed, validator, entity: str,
             xyz[:, 2] = z
         return xyz
 
-    f = 0.5 if half is not None else 1.0
-    coarse_sensing = replace(p.sensing, step_px=f * p.coarse_step_px,
-                             radius_px=max(2.0, f * p.coarse_radius_px),
-                             support_px=f * p.coarse_support_px,
-                             blur_sigma=f * p.sensing.blur_sigma)
+    coarse_sensing = replace(p.sensing, step_px=p.coarse_step_px,
+                             radius_px=p.coarse_radius_px, support_px=p.coarse_support_px)
     proj = _LineProjector(cam, cib, line.yaw)
     edge_on = _edge_on(cib, xyz0, line.yaw, p)
     spacing = np.diff(s_coarse) if len(s_coarse) > 1 else np.array([0.01])
     half_width = float(np.max(np.abs(model.points[:, 1])))
     counts = {"backprojections": len(primed), "top_down_line": len(s_coarse),
-              "top_down_edge_on": bool(edge_on)}
-    grads = {}
+              "top_down_edge_on": bool(edge_on), "top_down_sigma": round(grad.sigma, 3)}
 
-    def fine_gradient(k, h_px):
-        """The full-resolution gradient around candidate k (cached by its roi)."""
-        if half is None:
-            return cgrad
-        m = p.sensing.radius_px + 4 * h_px + 24.0
-        u = coarse.uv[k]
-        roi = tuple(np.round(np.r_[np.nanmin(u, 0) - m, np.nanmax(u, 0) + m]).astype(int))
-        if roi not in grads:
-            grads[roi] = FrameGradient.from_gray(gray, roi=roi, params=p.sensing)
-        return grads[roi]
     zdir = np.array([0.0, 0.0, 1.0])
 
     def refine(k, coarse, sign, coarse_sign):
@@ -460,10 +408,7 @@ def sense_line_top_down(gray, primed, validator, entity: str,
         h = float(spacing[0] if k == 0 else spacing[k - 1] if k == len(s_coarse) - 1 else
                   0.5 * (spacing[k - 1] + spacing[k]))
         kw = dict(edge_on=edge_on, sign=sign)
-        h_px = p.coarse_px
-        grad = fine_gradient(k, h_px)
-        counts["top_down_sigma"] = round(grad.sigma, 3)
-        start = _pose_view(coarse, k) if half is None and sign == coarse_sign else None
+        start = _pose_view(coarse, k) if sign == coarse_sign else None
         xyz_b, final, sz = _gauss_newton(grad, model, proj, xyz0[k], line.direction, p,
                                          check_dirs=[line.direction, zdir], start=start,
                                          **kw)
@@ -513,10 +458,9 @@ def sense_line_top_down(gray, primed, validator, entity: str,
     detections, rejected, feats = [], [], []
     n_ok = n_refined = 0
     for i, coarse_sign in enumerate(signs):
-        coarse = _score(cgrad, model, proj, xyz0, p, coarse_sensing, edge_on=edge_on,
-                        sign=coarse_sign, half=half)
-        ok = _passes(coarse, p, slack=0.9) if half is None else \
-            _passes(coarse, p, slack=p.coarse_slack, edges=p.min_edges - 1)
+        coarse = _score(grad, model, proj, xyz0, p, coarse_sensing, edge_on=edge_on,
+                        sign=coarse_sign)
+        ok = _passes(coarse, p, slack=0.9)
         n_ok = max(n_ok, int(ok.sum()))
         taken = []
         for k in np.flatnonzero(ok)[np.argsort(coarse.cost[ok])]:
