@@ -67,7 +67,8 @@ class LineSensingParams:
         pose needs (0.8, the top-down rescue's bar).
     min_edge_support : float
         An edge is *measured* when this fraction of its valid samples is supported
-        (0.5).
+        (0.6; at 0.5 a room's table leg -- one strong long edge, a second one and half
+        of a two-sample short edge -- passed as a cover seen at 45 degrees).
     min_edges : int
         Measured edges a pose needs (3 of the rectangle's 4): a plain wall, a single
         long line (a baseboard, a door frame) or two parallel lines never pass.
@@ -120,7 +121,7 @@ class LineSensingParams:
     """
 
     min_support: float = 0.65
-    min_edge_support: float = 0.5
+    min_edge_support: float = 0.6
     min_edges: int = 3
     clip_px: float = 3.0
     outline: str = "auto"
