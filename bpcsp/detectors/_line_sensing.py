@@ -75,13 +75,17 @@ class LineSensingParams:
     clip_px : float
         Truncation of the robust cost, pixels (3.0): a sample's cost is
         ``min(offset, clip_px) ** 2``, ``clip_px ** 2`` where no edge was found.
-    outline : {"auto", "silhouette", "back"}
-        The predicted edges: the plate's silhouette (the outer of its outline at the
-        wall and its front face, :func:`bpcsp.features.silhouette_segments`), the
-        model's outline at the wall, or (``auto``) the silhouette edge-on and the
-        outline otherwise (quick set, 45 degrees: the along-wall error is 0.5 mm with
-        the outline, 2.2 mm with the silhouette, whose front-face edges the bevel
-        rounds off).
+    outline : {"visible", "auto", "silhouette", "back"}
+        The predicted edges.  ``visible`` (default): what the camera sees of the model
+        (its ``outline_band`` and ``bevel``, :mod:`bpcsp.model`): per edge the outer,
+        in the image, of the banded outline at the wall and the front face's edge, as
+        the engine's refinement fits it; a model without a bevel falls back to
+        ``auto``: the banded outline, or seen edge-on (``edge_on_deg``) the silhouette
+        of it and its front face (:func:`bpcsp.features.silhouette_segments`).
+        ``silhouette`` / ``back``: the model's own points, silhouette or outline at the
+        wall.  Quick set, along-wall error within 5 mm: 59 % (``back`` / silhouette
+        edge-on, no band) -> 71 % (``auto``) -> 80 % (``visible``); 85-degree errors
+        6-16 mm -> 3-12 mm.
     edge_on_deg : float
         Viewed further than this from the wall's normal (70 degrees) the plate is a
         sliver: one polarity sign per back-projection is measured (its two flanks
@@ -124,7 +128,7 @@ class LineSensingParams:
     min_edge_support: float = 0.6
     min_edges: int = 3
     clip_px: float = 3.0
-    outline: str = "auto"
+    outline: str = "visible"
     edge_on_deg: float = 70.0
     coarse_px: float = 4.0
     coarse_step_px: float = 5.0
@@ -208,7 +212,16 @@ def _score(grad, model, proj: _LineProjector, xyz, p: LineSensingParams,
     xyz = np.atleast_2d(np.asarray(xyz, float))
     n = len(xyz)
     uv = proj(model.points, xyz)
-    if p.outline == "silhouette" or p.outline == "auto" and edge_on:
+    if p.outline == "visible" and model.bevel > 0 and model.thickness > 0:
+        p1, p2, owner, medge = _visible_segments(model, proj, xyz)
+    elif p.outline == "visible" or p.outline == "auto":
+        if edge_on:
+            p1, p2, owner, medge = silhouette_segments(
+                model.outline_points, model.edges, model.thickness, lambda q: proj(q, xyz))
+        else:
+            p1, p2, owner, medge = segments_from_projection(proj(model.outline_points, xyz),
+                                                            model.edges)
+    elif p.outline == "silhouette":
         p1, p2, owner, medge = silhouette_segments(model.points, model.edges, model.thickness,
                                                    lambda q: proj(q, xyz))
     else:
@@ -235,6 +248,34 @@ def _score(grad, model, proj: _LineProjector, xyz, p: LineSensingParams,
     support[:len(res.outline_support)] = res.outline_support
     n_meas = (es >= p.min_edge_support).sum(1)
     return _Scored(xyz, uv, cost, support, es, n_meas, res, p1, p2, medge)
+
+
+def _visible_segments(model, proj, xyz):
+    """Per pose and edge the outer, in the image, of the banded edge at the wall
+    (``model.outline_points``) and the front face's edge (inset by the ``bevel``,
+    ``thickness`` out: :func:`bpcsp.engine.front_face_points`) -- the outline the
+    camera sees, as the engine's refinement fits it (:func:`bpcsp.engine.visible_outline`)."""
+    from ..engine import front_face_points
+
+    base = np.asarray(model.outline_points, float)
+    front = front_face_points(model)
+    n_p = len(base)
+    uv = proj(np.concatenate([base, front]), xyz)
+    ub, uf = uv[:, :n_p], uv[:, n_p:]
+    e = np.asarray(model.edges, int)
+    mb = 0.5 * (ub[:, e[:, 0]] + ub[:, e[:, 1]])
+    mf = 0.5 * (uf[:, e[:, 0]] + uf[:, e[:, 1]])
+    d = ub[:, e[:, 1]] - ub[:, e[:, 0]]
+    nrm = np.stack([-d[..., 1], d[..., 0]], -1)
+    centre = np.nanmean(ub, 1)[:, None]
+    out = np.sign(np.einsum("nek,nek->ne", mb - centre, nrm))[..., None] * nrm
+    use_front = (np.einsum("nek,nek->ne", mf - mb, out) > 0)[..., None]
+    q1 = np.where(use_front, uf[:, e[:, 0]], ub[:, e[:, 0]]).reshape(-1, 2)
+    q2 = np.where(use_front, uf[:, e[:, 1]], ub[:, e[:, 1]]).reshape(-1, 2)
+    owner = np.repeat(np.arange(len(uv)), len(e))
+    medge = np.tile(np.arange(len(e)), len(uv))
+    ok = np.all(np.isfinite(q1), 1) & np.all(np.isfinite(q2), 1)
+    return q1[ok], q2[ok], owner[ok], medge[ok]
 
 
 def _passes(sc: _Scored, p: LineSensingParams, slack: float = 1.0,
