@@ -13,7 +13,9 @@ frame's noise model), and the pose is refined along the line from those measurem
    call; each pose gets a robust cost (the truncated-quadratic mean of its samples'
    measured offsets; a sample with no edge above ``k_sigma`` costs the truncation)
    and its per-edge support.  One polarity sign per plate; square on or oblique, one
-   per edge when that supports nothing.
+   per edge when that supports nothing.  The predicted edges are the outline the
+   camera sees (``outline``: the model's ``outline_band`` and ``bevel``, as
+   :func:`bpcsp.engine.visible_outline` gives the engine's refinement).
 2. **candidates**: poses whose outline is supported (``min_edges`` of the model's
    edges each supported on ``min_edge_support`` of their samples, ``min_support`` of
    the whole outline, with 10 % slack), the cheapest first, at most
@@ -32,9 +34,10 @@ frame's noise model), and the pose is refined along the line from those measurem
 5. **verdict** at the refined pose (z held at the nominal height): the support test
    without slack and the pose space's own check (the validator).
 
-Measured (60-image quick set, ``bpcsp detect --batch``): TP 0.867 -> 0.900, FP 0 -> 0,
-strict 0.717 -> 0.817 against bottom-up first; on the 600 protocol images TP 84.0 ->
-90.3 %, FP 0.3 -> 0.2 %, strict 71.2 -> 80.2 %, at 85 degrees strict 21.0 -> 47.5 %.
+Measured with the default method against main at 1d4044e (bottom-up on the line first):
+60-image quick set TP 0.867 -> 0.900, FP 0 -> 0, strict 0.783 -> 0.817, median error
+1.6 -> 1.2 mm; 600 protocol images TP 84.2 -> 89.8 %, FP 0.2 -> 0.3 %, strict 76.3 ->
+80.5 %, at 85 degrees TP 60.0 -> 76.5 %, strict 36.5 -> 48.5 % (docs/topdown_sensing.md).
 
 Returns ``None`` when no back-projection is supported, and the caller falls back to the
 bottom-up features.
