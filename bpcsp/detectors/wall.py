@@ -12,8 +12,8 @@ to lines, top-down wherever it can be:
 1. **Band.**  The camera pose fixes where the floor within ``max_range`` can appear in
    the image: rows outside that band (plus the height of a baseboard above its far
    end) are never looked at.  The gradient (Gaussian pre-blur, Sobel, gray levels per
-   pixel) and the smoothed intensity are computed on the band only, as one 3-channel
-   image so that one ``cv2.remap`` samples all three.
+   pixel) and the smoothed intensity are computed on the band only, the gradient as
+   one 2-channel image so that one ``cv2.remap`` samples both components.
 2. **Candidates.**  Long straight edges of the band downscaled by ``candidate_scale``
    (:func:`~bpcsp.features.extract_oriented_edges` without refinement, Canny thresholds
    set from the band's own gradient noise), grouped into collinear image lines whose
@@ -80,6 +80,17 @@ API (for the hierarchical search)
     alternatives next, and falls back to the unbound pose space when no hypothesis is
     clearly best.
 
+Cost and caching
+    The band rows (step 1) depend only on the camera, the params and the camera pose:
+    a frame whose camera and params are the previous cold frame's and whose pose is
+    within 1e-4 m / 1e-5 (quaternion components) of it reuses them (a one-entry cache;
+    ``details["band_rows_cached"]`` says whether a frame hit it).  Nothing else is
+    reused across frames.  The hot paths avoid numpy's per-call overhead where it
+    costs without changing a value (tests/test_wall_fast.py compares each against the
+    computation it replaced): the pinhole projection inline, one (N, N) membership
+    array for the candidate grouping, the band image shifted in place, percentiles and
+    medians from one partition / sort.
+
 ``bpcsp measure-wall DIR`` (implemented in
 :mod:`bpcsp.evaluate._wall_measure`) runs the detector on a data set written by
 :func:`bpcsp.synth.write_dataset` and prints the fraction of images (with the boundary
@@ -88,6 +99,7 @@ in view) whose wall plane is within 2 cm and 1°.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from dataclasses import dataclass, field, fields, replace
@@ -104,6 +116,9 @@ __all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_
            "floor_past"]
 
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed")
+#: Camera.pinhole's nearest depth (points nearer or behind project to NaN); _View.project
+#: inlines that projection and tests/test_wall_fast.py compares the two
+_MIN_DEPTH = 1e-3
 
 
 @dataclass(frozen=True)
@@ -477,13 +492,39 @@ class _View:
         self.R = camera_in_base.rotation.as_matrix()      # optical -> base
         self.C = np.array(camera_in_base.xyz, float)
         self.c2 = self.C[:2]
+        k = camera.K
+        self._pinhole = None if camera.has_distortion else tuple(
+            float(v) for v in (k[0, 0], k[0, 1], k[0, 2], k[1, 1], k[1, 2]))
 
     def to_cam(self, pts_base: np.ndarray) -> np.ndarray:
         return (pts_base - self.C) @ self.R
 
     def project(self, pts_base: np.ndarray) -> np.ndarray:
         """(..., 3) base_link points -> (..., 2) pixels, NaN behind the camera."""
-        return self.camera.project_points(self.to_cam(pts_base))
+        return self.project_cam(self.to_cam(pts_base))
+
+    def project_cam(self, q: np.ndarray) -> np.ndarray:
+        """(..., 3) camera-frame points -> (..., 2) pixels, NaN behind the camera (as
+        :meth:`Camera.project_points`)."""
+        if self._pinhole is None:
+            return self.camera.project_points(q)
+        # Camera.pinhole's arithmetic inline (the same values), without its input
+        # checks and temporaries: this runs ~25 times per frame
+        fx, skew, cx, fy, cy = self._pinhole
+        z = q[..., 2]
+        behind = z <= _MIN_DEPTH
+        has_behind = bool(behind.any())
+        if has_behind:
+            z = np.where(behind, 1.0, z)
+        uv = np.empty(q.shape[:-1] + (2,))
+        u = fx * q[..., 0] / z
+        if skew:
+            u += skew * q[..., 1] / z
+        uv[..., 0] = u + cx
+        uv[..., 1] = fy * q[..., 1] / z + cy
+        if has_behind:
+            uv[behind] = np.nan
+        return uv
 
     def rays_base(self, pixels: np.ndarray) -> np.ndarray:
         return self.camera.rays(pixels) @ self.R.T
@@ -506,16 +547,20 @@ def _line_points(view: _View, phi, rho, s, h=0.0) -> np.ndarray:
     plane whose floor line has normal angle ``phi`` (toward the camera) and distance
     ``rho`` from the camera's foot; ``s`` runs along it (Y of the wall frame).  All
     arguments broadcast."""
-    phi, rho, s, h = np.broadcast_arrays(*(np.asarray(v, float) for v in (phi, rho, s, h)))
     c, sn = np.cos(phi), np.sin(phi)
-    return np.stack([view.c2[0] - rho * c - s * sn, view.c2[1] - rho * sn + s * c, h], -1)
+    x = view.c2[0] - rho * c - s * sn
+    y = view.c2[1] - rho * sn + s * c
+    out = np.empty(np.broadcast_shapes(np.shape(x), np.shape(y), np.shape(h)) + (3,))
+    out[..., 0], out[..., 1], out[..., 2] = x, y, h
+    return out
 
 
 class _Band:
     """The image rows where the floor within range (and a baseboard on it) can appear:
-    the smoothed intensity and its Sobel gradient (gray levels per pixel) as one
-    3-channel image (int16 fixed point for 8-bit input), so one remap samples all
-    three."""
+    the Sobel gradient of the smoothed intensity (gray levels per pixel) as one
+    2-channel image (int16 fixed point for 8-bit input), so one remap samples both
+    components, and the smoothed intensity beside it (only the step-edge test samples
+    it)."""
 
     def __init__(self, gray: np.ndarray, y0: int, y1: int, sigma: float):
         self.y0, self.y1 = y0, y1
@@ -527,41 +572,118 @@ class _Band:
             g = cv2.GaussianBlur(g, (0, 0), sigma) if g.dtype == np.uint8 else \
                 cv2.GaussianBlur(g.astype(np.float32), (0, 0), sigma)
         if g.dtype == np.uint8:
-            # one int16 pass for both Sobel derivatives (8x gray levels per pixel) and the
-            # intensity times 8 beside them: one 3-channel int16 image, half the bytes of
-            # float32, sampled (bilinear, rounded to 1/8 gray level) by one remap
+            # one int16 pass for both Sobel derivatives (8x gray levels per pixel): a
+            # 2-channel int16 image, half the bytes of float32, sampled (bilinear) by one
+            # remap
             gx, gy = cv2.spatialGradient(g)
             # stored x16 (and the intensity x64: both below 2^15) so that remap's
-            # rounding of the interpolated value costs at most 1/256 gray level
-            self.img = cv2.merge([gx * np.int16(16), gy * np.int16(16),
-                                  g.astype(np.int16) * np.int16(64)])
-            self.scale = np.array([1 / 128, 1 / 128, 1 / 64], np.float32)
+            # rounding of the interpolated value costs at most 1/256 gray level;
+            # shifted straight into the interleaved image (no temporaries, no merge)
+            self.img = np.empty(g.shape + (2,), np.int16)
+            np.left_shift(gx, 4, out=self.img[..., 0])
+            np.left_shift(gy, 4, out=self.img[..., 1])
+            self.inten = np.left_shift(g, 6, dtype=np.int16)
+            self.scale = np.array([1 / 128, 1 / 128], np.float32)
+            self.iscale = np.float32(1 / 64)
             gx = gx[::4, ::4].astype(np.float32) * 0.125
             gy = gy[::4, ::4].astype(np.float32) * 0.125
         else:
             gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
             gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
-            self.img = cv2.merge([gx, gy, g])
-            self.scale = None
+            self.img = cv2.merge([gx, gy])
+            self.inten = g
+            self.scale = self.iscale = None
             gx, gy = gx[::4, ::4].copy(), gy[::4, ::4].copy()
         # robust noise level: median gradient magnitude on a 1/16 subsample
         mag = cv2.magnitude(gx, gy)
         # the sensor's own share: in plain regions (a wall) the magnitude of Gaussian
         # noise is Rayleigh, whose median is 2.5x its 10th percentile
-        p10, p50 = np.percentile(mag, [10, 50])
-        self.noise, self.sensor = float(p50), 2.5 * float(p10)
+        p10, p50 = _percentiles(mag, (10, 50))
+        self.noise, self.sensor = p50, 2.5 * p10
+
+    def _remap(self, img: np.ndarray, xy: np.ndarray) -> np.ndarray:
+        n = int(np.prod(np.shape(xy)[:-1]))
+        if not 0 < n < 32767:
+            return sample_image(img, xy, offset=(0.0, float(self.y0)))
+        # sample_image's remap with the map as one row, without its copies
+        q = np.array(xy, np.float32).reshape(1, n, 2)
+        q[..., 1] -= np.float32(self.y0)
+        return cv2.remap(img, q, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                         borderValue=0).reshape(np.shape(xy)[:-1] + img.shape[2:])
 
     def sample(self, xy: np.ndarray) -> np.ndarray:
-        """(..., 3) [gx, gy, intensity] at full-image pixels ``xy`` (..., 2); 0 outside."""
-        v = sample_image(self.img, xy, offset=(0.0, float(self.y0)))
+        """(..., 2) [gx, gy] at full-image pixels ``xy`` (..., 2); 0 outside."""
+        v = self._remap(self.img, xy)
         return v * self.scale if self.scale is not None else v
 
+    def intensity(self, xy: np.ndarray) -> np.ndarray:
+        """(...) smoothed intensity at full-image pixels ``xy`` (..., 2); 0 outside."""
+        v = self._remap(self.inten, xy)
+        return v * self.iscale if self.iscale is not None else v
+
     def aligned(self, xy: np.ndarray, nrm: np.ndarray):
-        """Signed gradient along ``nrm`` (..., 2) at ``xy`` (..., 2), |gradient|, and the
-        smoothed intensity."""
+        """Signed gradient along ``nrm`` (..., 2) at ``xy`` (..., 2) and |gradient|."""
         g = self.sample(xy)
         gx, gy = g[..., 0], g[..., 1]
-        return gx * nrm[..., 0] + gy * nrm[..., 1], np.sqrt(gx * gx + gy * gy), g[..., 2]
+        return gx * nrm[..., 0] + gy * nrm[..., 1], np.sqrt(gx * gx + gy * gy)
+
+    def across(self, xy: np.ndarray, nrm: np.ndarray):
+        """The signed gradient of :meth:`aligned` and the samples (..., 2) it came from,
+        for callers that need the magnitude at a few of the points only
+        (:func:`_magnitude_at`)."""
+        g = self.sample(xy)
+        return g[..., 0] * nrm[..., 0] + g[..., 1] * nrm[..., 1], g
+
+
+def _percentiles(a: np.ndarray, qs) -> list:
+    """``np.percentile(a, qs)`` (the linear method, the same values) from one
+    ``np.partition``, without percentile's overhead."""
+    a = a.ravel()
+    n = a.size
+    vs = [(n - 1) * (q / 100) for q in qs]
+    part = np.partition(a, sorted({int(v) for v in vs} | {min(int(v) + 1, n - 1) for v in vs}))
+    out = []
+    for v in vs:
+        i = int(v)
+        t = v - i
+        lo, hi = part[i], part[min(i + 1, n - 1)]
+        d = float(hi - lo)                    # in the input's precision, as numpy's lerp
+        out.append(float(hi) - d * (1 - t) if t >= 0.5 else float(lo) + d * t)
+    return out
+
+
+#: A frame whose camera pose is within these of the previous cold frame's (and whose
+#: camera and params are the same) reuses its band rows, which depend on nothing else
+#: (bpcsp.search's POSE_REUSE_M / POSE_REUSE_QUAT; 0.1 mm moves the band's edges by
+#: well under a pixel, and the band has a 20 px margin)
+_POSE_REUSE_M = 1e-4
+_POSE_REUSE_QUAT = 1e-5
+_ROWS_CACHE: list = []          # one entry: (camera key, xyz, quat, params, rows)
+
+
+def _magnitude_at(g: np.ndarray, rows, cols) -> np.ndarray:
+    """|gradient| of :meth:`_Band.aligned` at samples ``g[rows, cols]`` only."""
+    gx, gy = g[rows, cols, 0], g[rows, cols, 1]
+    return np.sqrt(gx * gx + gy * gy)
+
+
+def _band_rows_cached(view: _View, camera_in_base: Pose, p: "WallParams"):
+    """(:func:`_band_rows`, whether it came from the one-entry pose cache).  The cache
+    keeps the pose it was computed for (a hit does not move it), so a slowly drifting
+    pose cannot walk away from it; a different camera, params or pose recomputes."""
+    cam = view.camera
+    key = (cam.width, cam.height, cam.K.tobytes(), np.asarray(cam.dist, float).tobytes())
+    xyz = np.asarray(camera_in_base.xyz, float)
+    q = np.asarray(camera_in_base.quat_xyzw, float)
+    q = -q if q[3] < 0 else q
+    if _ROWS_CACHE:
+        key0, xyz0, q0, p0, rows0 = _ROWS_CACHE[0]
+        if key0 == key and p0 == p and float(np.abs(xyz - xyz0).max()) <= _POSE_REUSE_M \
+                and float(np.abs(q - q0).max()) <= _POSE_REUSE_QUAT:
+            return rows0, True
+    rows = _band_rows(view, p)
+    _ROWS_CACHE[:] = [(key, xyz, q, p, rows)]
+    return rows, False
 
 
 def _band_rows(view: _View, p: "WallParams"):
@@ -625,7 +747,13 @@ def _minor_axis(cov) -> np.ndarray:
 
 
 def _candidates(p1, p2, L, view: _View, p: "WallParams"):
-    """Candidate floor lines (phi, rho, image support px) from collinear edge groups."""
+    """Candidate floor lines (phi, rho, image support px) from collinear edge groups.
+
+    Greedy grouping, longest edge first: an unused edge seeds a group of the unused
+    edges whose two endpoints lie within ``collinear_px`` of its image line and whose
+    angle is within ``collinear_deg``; the group's floor points give a length-weighted
+    TLS floor line.  The pairwise membership test is one (N, N) array op and the
+    groups' TLS lines are computed only for the groups that can still be kept."""
     keep = L >= p.min_edge_px
     p1, p2, L = p1[keep], p2[keep], L[keep]
     if len(p1) == 0:
@@ -633,39 +761,41 @@ def _candidates(p1, p2, L, view: _View, p: "WallParams"):
     f12, ok12 = view.floor_points(np.stack([p1, p2]), p.max_range)
     ok = ok12[0] & ok12[1]
     p1, p2, L, f1, f2 = p1[ok], p2[ok], L[ok], f12[0][ok], f12[1][ok]
-    if len(p1) == 0:
+    n = len(p1)
+    if n == 0:
         return []
     d = p2 - p1
     u = d / np.maximum(L, 1e-9)[:, None]
     ang = np.mod(np.arctan2(d[:, 1], d[:, 0]), np.pi)
-    order = np.argsort(-L)
-    used = np.zeros(len(p1), bool)
-    cos_tol = np.cos(np.radians(p.collinear_deg))
-    cands = []
-    for i in order:
-        if used[i]:
+    nrm = np.stack([-u[:, 1], u[:, 0]], -1)                         # seeds' image normals
+    # member[i, j]: edge j lies on seed i's image line (both ends) at a similar angle
+    d1, d2 = p1[None, :, :] - p1[:, None, :], p2[None, :, :] - p1[:, None, :]
+    # (matmul, as the per-seed dot product it replaces: the same rounding at the
+    # collinear_px limit, which edges on the downscaled pixel grid do hit exactly)
+    e1 = np.matmul(d1, nrm[:, :, None])[..., 0]
+    e2 = np.matmul(d2, nrm[:, :, None])[..., 0]
+    da = np.abs(ang[None, :] - ang[:, None])
+    da = np.minimum(da, np.pi - da)
+    member = (np.abs(e1) <= p.collinear_px) & (np.abs(e2) <= p.collinear_px) & \
+        (np.cos(da) >= np.cos(np.radians(p.collinear_deg)))
+    group = np.full(n, -1)
+    seeds = []
+    for i in np.argsort(-L).tolist():
+        if group[i] >= 0:
             continue
-        # members: both endpoints near the seed's image line, similar angle
-        nrm = np.array([-u[i, 1], u[i, 0]])
-        ref = p1[i]
-        for _ in range(1):
-            e1 = (p1 - ref) @ nrm
-            e2 = (p2 - ref) @ nrm
-            da = np.abs(ang - ang[i])
-            da = np.minimum(da, np.pi - da)
-            mem = (np.abs(e1) <= p.collinear_px) & (np.abs(e2) <= p.collinear_px) & \
-                (np.cos(da) >= cos_tol) & ~used
-            mem[i] = True
-            # refit the image line through the members' endpoints (length-weighted TLS)
-            q = np.concatenate([p1[mem], p2[mem]])
-            w = np.concatenate([L[mem], L[mem]])
-            c = (w[:, None] * q).sum(0) / w.sum()
-            cov = np.einsum("n,ni,nj->ij", w, q - c, q - c)
-            nrm = _minor_axis(cov)
-            ref = c
-        used |= mem
-        support = float(L[mem].sum())
-        # floor line through the members' floor points (TLS)
+        mem = member[i] & (group < 0)
+        mem[i] = True
+        group[mem] = len(seeds)
+        seeds.append(i)
+    # the groups by support (stable: seed order on ties), each one's floor line through
+    # its members' floor points (length-weighted TLS, per group as before so that the
+    # lines are the same to the bit) only until max_candidates are kept
+    mems = [group == g for g in range(len(seeds))]
+    support = [float(L[m].sum()) for m in mems]
+    out = []
+    tol_dup = math.radians(0.5)
+    for g in sorted(range(len(seeds)), key=lambda g: -support[g]):
+        mem = mems[g]
         fq = np.concatenate([f1[mem], f2[mem]])
         fw = np.concatenate([L[mem], L[mem]])
         fc = (fw[:, None] * fq).sum(0) / fw.sum()
@@ -676,17 +806,19 @@ def _candidates(p1, p2, L, view: _View, p: "WallParams"):
             n2, rho = -n2, -rho
         if rho < p.min_distance:
             continue
-        cands.append((float(np.arctan2(n2[1], n2[0])), rho, support))
-    cands.sort(key=lambda c: -c[2])
-    out = []
-    for c in cands:      # drop near-duplicates (the two contours of one edge)
-        if any(abs(np.angle(np.exp(1j * (c[0] - o[0])))) < np.radians(0.5)
-               and abs(c[1] - o[1]) < 0.005 for o in out):
+        c = (float(np.arctan2(n2[1], n2[0])), rho, support[g])
+        # drop near-duplicates (the two contours of one edge)
+        if any(abs(_wrap(c[0] - o[0])) < tol_dup and abs(c[1] - o[1]) < 0.005 for o in out):
             continue
         out.append(c)
         if len(out) == p.max_candidates:
             break
     return out
+
+
+def _wrap(a: float) -> float:
+    """Angle ``a`` wrapped to (-pi, pi] (Python floats: the scalar hot paths)."""
+    return math.atan2(math.sin(a), math.cos(a))
 
 
 def _line_samples(view: _View, phi, rho, h, max_range: float, step_px: float,
@@ -715,16 +847,29 @@ def _line_samples(view: _View, phi, rho, h, max_range: float, step_px: float,
         ok = (np.isfinite(uv[..., 0]) & (uv[..., 0] >= 1) & (uv[..., 0] <= cam.width - 2)
               & (uv[..., 1] >= 1) & (uv[..., 1] <= cam.height - 2)
               & (horiz <= max_range + 1e-9))
-    # the longest run of visible coarse points per line (the first of equal ones)
-    starts = ok.copy()
-    starts[:, 1:] &= ~ok[:, :-1]
-    run_id = np.cumsum(starts, axis=1) * ok
-    rows = np.repeat(np.arange(C), n_coarse)
-    lengths = np.bincount(rows * (n_coarse + 1) + run_id.ravel(),
-                          minlength=C * (n_coarse + 1)).reshape(C, n_coarse + 1)
-    lengths[:, 0] = 0
-    best = np.argmax(lengths, 1)
-    inb = (run_id == best[:, None]) & ok & (lengths[np.arange(C), best] >= 2)[:, None]
+    if ok.all() and C == 1:
+        # one line, every coarse point visible (the refinement's lines): the general
+        # path below with its offsets all 0, without its bookkeeping (the same values)
+        arc = np.zeros(n_coarse)
+        np.cumsum(np.hypot(*np.diff(uv[0], axis=0).T), out=arc[1:])
+        total = float(arc[-1])
+        if total < 2 * step_px:
+            return np.zeros(0), np.zeros(0, int)
+        m = int(np.floor(total / step_px - 1e-9) + 1)
+        return np.interp(np.arange(m) * step_px, arc, s[0]), np.zeros(m, int)
+    if ok.all():
+        inb = ok            # every coarse point visible: one run per line
+    else:
+        # the longest run of visible coarse points per line (the first of equal ones)
+        starts = ok.copy()
+        starts[:, 1:] &= ~ok[:, :-1]
+        run_id = np.cumsum(starts, axis=1) * ok
+        rows = np.repeat(np.arange(C), n_coarse)
+        lengths = np.bincount(rows * (n_coarse + 1) + run_id.ravel(),
+                              minlength=C * (n_coarse + 1)).reshape(C, n_coarse + 1)
+        lengths[:, 0] = 0
+        best = np.argmax(lengths, 1)
+        inb = (run_id == best[:, None]) & ok & (lengths[np.arange(C), best] >= 2)[:, None]
     seg = np.hypot(*(np.diff(uv, axis=1).transpose(2, 0, 1)))
     seg = np.where(inb[:, 1:] & inb[:, :-1], seg, 0.0)
     arc = np.concatenate([np.zeros((C, 1)), np.cumsum(seg, 1)], 1)
@@ -796,7 +941,7 @@ def _sense_bottoms(view, band, thr, cands, p: "WallParams"):
     reach = int(np.ceil(p.search_px))
     offs = np.arange(-reach, reach + 1, 1.0)
     pts = uv[:, None, :] + offs[None, :, None] * nrm[:, None, :]
-    a_w, m_w, _ = band.aligned(pts, np.broadcast_to(nrm[:, None, :], pts.shape))
+    a_w, g_w = band.across(pts, nrm[:, None, :])
     cos_al = np.cos(np.radians(p.alignment_deg))
     rows = np.arange(len(a_w))
     per_sign = []
@@ -804,7 +949,7 @@ def _sense_bottoms(view, band, thr, cands, p: "WallParams"):
         v = sign * a_w
         k = np.argmax(v, axis=1)
         val = v[rows, k]
-        sup = (val >= thr) & (val >= cos_al * m_w[rows, k])
+        sup = (val >= thr) & (val >= cos_al * _magnitude_at(g_w, rows, k))
         i0, i1, cnt = _group_runs(sup, ids, len(cands), int(round(p.gap_px / step)))
         per_sign.append((sign, k, val, sup, i0, i1, cnt))
     counts = np.bincount(ids, minlength=len(cands))
@@ -835,15 +980,34 @@ def _sense_bottoms(view, band, thr, cands, p: "WallParams"):
         band_off = np.array([3.0, 4.0, 5.0, -3.0, -4.0, -5.0])
         centre = np.concatenate([pr[1] for pr in probes])
         nn = np.concatenate([nrm[pr[0]] for pr in probes])
-        inten = band.sample(centre[:, None, :] + band_off[None, :, None] * nn[:, None, :])[..., 2]
+        inten = band.intensity(centre[:, None, :] + band_off[None, :, None] * nn[:, None, :])
         step_i = inten[:, :3].mean(1) - inten[:, 3:].mean(1)
-        start = 0
-        for c, pr in zip(owners, probes):
-            n = len(pr[0])
-            sl = step_i[start:start + n]
-            out[c]["step_ratio"] = float(abs(np.median(sl)) / max(np.median(pr[2]), 1e-9))
-            start += n
+        sizes = [len(pr[0]) for pr in probes]
+        med_step = _segment_medians(step_i, sizes)
+        med_val = _segment_medians(np.concatenate([pr[2] for pr in probes]), sizes)
+        for c, ms, mv in zip(owners, med_step, med_val):
+            out[c]["step_ratio"] = float(abs(ms) / max(mv, 1e-9))
     return out
+
+
+def _segment_medians(x: np.ndarray, sizes) -> list:
+    """``[np.median(seg) for seg in np.split(x, cumsum(sizes))]`` (the same values, in
+    x's precision) from one sort of the segments padded to one array."""
+    sizes = np.asarray(sizes, int)
+    if not np.isfinite(x).all():
+        return [np.median(seg) for seg in np.split(x, np.cumsum(sizes)[:-1])]
+    n_max = int(sizes.max())
+    rows = np.repeat(np.arange(len(sizes)), sizes)
+    cols = np.arange(len(x)) - np.repeat(np.cumsum(sizes) - sizes, sizes)
+    pad = np.full((len(sizes), n_max), np.inf, x.dtype)
+    pad[rows, cols] = x
+    pad.sort(1)
+    r = np.arange(len(sizes))
+    hi = pad[r, sizes // 2]
+    lo = pad[r, (sizes - 1) // 2]
+    # np.median: the mean of the middle one or two (in x's precision)
+    med = np.where(sizes % 2 == 1, hi, (lo + hi) / x.dtype.type(2))
+    return list(med)
 
 
 def _sense_top(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
@@ -865,24 +1029,26 @@ def _sense_top(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
     # q(h) = q(0) + h * (base z in the camera frame); one projection for all heights
     q0 = view.to_cam(_line_points(view, phi, rho, s, 0.0))                      # (S, 3)
     ez = view.R[2]                                                             # base z
-    probe = cam.project_points(np.stack([q0 + 0.5 * h_hi * ez, q0 + (0.5 * h_hi + 1e-3) * ez]))
+    probe = view.project_cam(np.stack([q0 + 0.5 * h_hi * ez, q0 + (0.5 * h_hi + 1e-3) * ez]))
     _, nrm0 = _image_of(view, phi, rho, s, 0.0)
     rate = np.abs(np.sum((probe[1] - probe[0]) * nrm0, -1)) / 1e-3            # px per metre
     if not np.all(np.isfinite(rate)) or rate.max() <= 0:
         return None
     dh = float(np.clip(1.0 / rate.max(), 5e-4, p.height_step))
     hs = np.arange(0.0, h_hi + 0.5 * dh, dh)
-    uv = cam.project_points(q0[None, :, :] + hs[:, None, None] * ez)           # (H, S, 2)
-    # the top line runs nearly parallel to the bottom one in the image: its normals
-    nrm = np.broadcast_to(nrm0[None], uv.shape)
-    finite = np.isfinite(uv).all(-1) & np.isfinite(nrm).all(-1)
+    uv = view.project_cam(q0[None, :, :] + hs[:, None, None] * ez)            # (H, S, 2)
+    # the top line runs nearly parallel to the bottom one in the image: its normals,
+    # one per sample (S, 2), broadcast over the heights; where a pixel is not finite
+    # it is moved outside the band, so that its gradient samples are 0
+    n_ok = np.isfinite(nrm0).all(-1)
+    finite = np.isfinite(uv).all(-1) & n_ok
     uv = np.where(finite[..., None], uv, -10.0)
-    nrm = np.where(finite[..., None], nrm, 0.0)
-    a, m, _ = band.aligned(uv, nrm)
+    nrm = np.where(n_ok[:, None], nrm0, 0.0)
+    a, m = band.aligned(uv, nrm)
     w, hgt = view.camera.width, view.camera.height
-    inside = finite & (uv[..., 0] >= 1) & (uv[..., 0] <= w - 2) & (uv[..., 1] >= 1) \
-        & (uv[..., 1] <= hgt - 2)
-    sep = np.abs(np.sum((uv - uv[:1]) * nrm, -1))
+    u_, v_ = uv[..., 0], uv[..., 1]
+    inside = finite & (u_ >= 1) & (u_ <= w - 2) & (v_ >= 1) & (v_ <= hgt - 2)
+    sep = np.abs((u_ - u_[:1]) * nrm[:, 0] + (v_ - v_[:1]) * nrm[:, 1])
     eligible = inside & (sep >= p.min_separation_px)
     cos_al = np.cos(np.radians(p.alignment_deg))
     k = np.maximum(np.floor(1.0 / np.maximum(rate * dh, 1e-9)), 1).astype(int)   # (S,)
@@ -1014,13 +1180,14 @@ def _ridge_points(view, band, thr, phi, rho, h, s0, s1, sign, p: "WallParams",
         pick = np.linspace(0, len(s) - 1, 5).astype(int)
         uvf = view.project(_line_points(view, phi, rho - 0.01, s[pick], h))
         fs = np.sign(np.sum((uvf - uv[pick]) * nrm[pick], 1))
-        side = float(np.sign(np.median(fs))) or 1.0
+        mid = np.median(fs) if np.isnan(fs).any() else sorted(fs.tolist())[len(fs) // 2]
+        side = float(np.sign(mid)) or 1.0              # (the median of 5: the middle one)
         lo, hi = (-half, floor_half) if side > 0 else (-floor_half, half)
         offs = np.arange(lo - step, hi + step + 1e-9, step)
     else:
         offs = np.arange(-reach, reach + 1e-9, step)
     pts = uv[:, None, :] + offs[None, :, None] * nrm[:, None, :]
-    a, m, _ = band.aligned(pts, np.broadcast_to(nrm[:, None, :], pts.shape))
+    a, g = band.across(pts, nrm[:, None, :])
     v = sign * a
     rows = np.arange(len(v))
     if floor_most:
@@ -1055,7 +1222,7 @@ def _ridge_points(view, band, thr, phi, rho, h, s0, s1, sign, p: "WallParams",
     frac = np.where(np.abs(den) > 1e-12, 0.5 * (va - vc) / np.where(den == 0, 1.0, den), 0.0)
     off = offs[kk] + np.clip(frac, -0.5, 0.5) * (offs[1] - offs[0])
     cos_al = np.cos(np.radians(p.alignment_deg))
-    ok &= (vb >= thr) & (vb >= cos_al * m[rows, kk])
+    ok &= (vb >= thr) & (vb >= cos_al * _magnitude_at(g, rows, kk))
     return (uv + off[:, None] * nrm)[ok]
 
 
@@ -1178,7 +1345,10 @@ def _wall_pose(view, phi, rho, depth, s0, s1):
     else:
         s_org = 0.5 * (s0 + s1)
     origin = np.append(view.c2 - dist * n + s_org * u, 0.0)
-    return Pose.from_euler(origin, yaw=float(np.arctan2(n[1], n[0]))), float(dist)
+    # Pose.from_euler(origin, yaw=yaw)'s quaternion, built directly (the same values;
+    # scipy's Euler conversion costs ~0.3 ms and this runs once per hypothesis)
+    half = 0.5 * math.atan2(n[1], n[0])
+    return Pose(origin, [0.0, 0.0, math.sin(half), math.cos(half)]), float(dist)
 
 
 def _same_wall(a, b, view, p: "WallParams") -> bool:
@@ -1222,7 +1392,7 @@ def _corner_ends(view, band, thr, c, p: "WallParams") -> int:
         & (uv[..., 1] <= band.y1 - 3)
     offs = np.arange(-2.0, 2.5, 1.0)
     q = uv[..., None, :] + offs[:, None] * nrm[..., None, :]
-    a, m, _ = band.aligned(q, np.broadcast_to(nrm[..., None, :], q.shape))
+    a, m = band.aligned(q, np.broadcast_to(nrm[..., None, :], q.shape))
     cos_al = np.cos(np.radians(p.alignment_deg))
     sup = ((np.abs(a) >= thr) & (np.abs(a) >= cos_al * m)).any(-1) & ok
     n_ok = ok.sum(1)
@@ -1303,7 +1473,7 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
     view = _View(camera, camera_in_base)
     if view.C[2] <= 0:
         return _fail(f"the camera is not above the floor (z = {view.C[2]:.3f} m)", t0)
-    rows = _band_rows(view, p)
+    rows, rows_cached = _band_rows_cached(view, camera_in_base, p)
     if rows is None:
         return _fail("the floor is not in view (the image lies above the horizon or "
                      "beyond max_range)", t0)
@@ -1398,6 +1568,7 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
         e2 = max(others) if others else 0.0
         c["confidence"] = float(c["quality"] * (1.0 - 0.5 * min(1.0, e2 / c["evidence"])))
         c["reason"] = "boundary + baseboard" if c["top"] is not None else "boundary only"
+    band.rows_cached = rows_cached
     return view, band, thr, cands, scored
 
 
@@ -1542,5 +1713,6 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
                      bottom_fraction=b["frac"], top_fraction=t["frac"] if t else 0.0,
                      top_eligible=t["eligible"] if t else 0.0, face_px=face_px,
                      merged=merged, height_sigma=h_sig, band_rows=(band.y0, band.y1),
+                     band_rows_cached=band.rows_cached,
                      hypothesis=own))
 
