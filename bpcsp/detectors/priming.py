@@ -11,6 +11,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ._line_sensing import LineSensingParams, sense_line_top_down
 from .baseline import BaselineParams, detect_baseline
 from .wall import WallParams, detect_wall, floor_past
 from ..constraints import load_ontology, thesis_outlet_constraints
@@ -144,6 +145,10 @@ class Detector:
         #: degrees found no outlet and added two false ones; at 0 and 45 degrees they
         #: found six outlets more)
         self.max_relaxed_view_deg = 70.0
+        #: on a bound wall, the main sensor: every back-projection of the line measured
+        #: top-down and the pose refined along the line from the measured offsets
+        #: (:func:`._line_sensing.sense_line_top_down`); None senses bottom-up first
+        self.line_sensing = LineSensingParams()
         self.scene = scene or SceneGraph(self.ontology, camera, camera_in_base)
         self.fraction = fraction
         self.pose_space = self.scene.pose_space(self.target.entity)
@@ -212,8 +217,10 @@ class Detector:
 
     def _search_on_wall(self, gray, w, times):
         """The target on wall ``w``'s line: bound in a copy of the scene, primed, sensed
-        (bottom-up, then top-down when that finds nothing).  Returns (result, the line's
-        detector); adds the line's priming time to ``times["prime"]``."""
+        (top-down on the line first, :func:`._line_sensing.sense_line_top_down`; the
+        bottom-up features and then the top-down rescue when that accepts nothing).
+        Returns (result, the line's detector); adds the line's priming time to
+        ``times["prime"]``."""
         from ..constraints import SceneGraph
 
         scene = SceneGraph(self.ontology, self.camera, self.camera_in_base)
@@ -221,9 +228,20 @@ class Detector:
         on_line = Detector(self.target, self.camera, self.camera_in_base, scene=scene,
                            params=self.params, ontology=self.ontology, fraction=self.fraction)
         on_line.prime()
-        found = on_line.detect(gray)
-        if not found.detections and self.topdown_rescue:
-            found = _sense_top_down(gray, on_line, found)
+        found = None
+        if self.line_sensing is not None:
+            found = sense_line_top_down(gray, on_line.primed, on_line.validator,
+                                        self.target.entity, self.line_sensing)
+        if found is None or not found.detections:
+            # nothing measured top-down: the bottom-up features, then the rescue
+            top = found
+            found = on_line.detect(gray)
+            if not found.detections and self.topdown_rescue:
+                found = _sense_top_down(gray, on_line, found)
+            if top is not None:
+                found.rejected = top.rejected + found.rejected
+                for key, v in top.times_ms.items():
+                    found.times_ms[key] = found.times_ms.get(key, 0.0) + v
         times["prime"] = times.get("prime", 0.0) + on_line.prime_ms
         return found, on_line
 

@@ -123,8 +123,9 @@ class FrameGradient:
     -----
     Noise model: in a frame most pixels lie on flat surfaces, where the gradient is
     sensor noise (plus JPEG and texture); its components are about zero-mean normal.
-    ``sigma = 1.4826 * median(|gx|, |gy|)`` over the region (every third pixel in each
-    direction on a full frame) is their standard deviation, robust to the minority of pixels on real
+    ``sigma = 1.4826 * median(|gx|, |gy|)`` over the region (a grid of at least 10 000
+    pixels: every fifth in each direction on a full frame) is their standard
+    deviation, robust to the minority of pixels on real
     edges (the median absolute deviation).  The gradient projected on any unit normal
     has the same sigma when the noise is isotropic, so a sample's strength is its
     projected gradient over ``sigma``.  Measured once per frame (or roi).
@@ -185,9 +186,11 @@ class FrameGradient:
         # 3x3 Sobel has a gain of 8 on a ramp: / 8 gives gray levels per pixel
         gx = cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
         gy = cv2.Sobel(img, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
-        # every 3rd pixel each way (about 34 000 values on a 640 x 480 frame: the
-        # sigma's relative standard error is under 1 %); every pixel in small rois
-        st = 3 if gx.size >= 90_000 else 1
+        # a grid of about 10 000 pixels or more (every 5th pixel each way on a 640 x 480
+        # frame: 24 000 values, the sigma's relative standard error about 1 %); every
+        # pixel in small rois.  The median (a partition) of every pixel of a 640 x 100
+        # band cost more than the blur and the Sobel together.
+        st = max(1, int(np.sqrt(gx.size / 10_000)))
         sub = np.abs(np.concatenate([gx[1:-1:st, 1:-1:st].ravel(),
                                      gy[1:-1:st, 1:-1:st].ravel()]))
         sigma = MAD_TO_SIGMA * float(np.median(sub)) if sub.size else 0.0
@@ -368,7 +371,7 @@ def _remap(g: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
-                choose_sign: bool = False,
+                choose_sign: "bool | str" = False,
                 params: SensingParams | None = None) -> SensingResult:
     """Measure the frame's gradient across predicted edges.
 
@@ -391,6 +394,11 @@ def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
         (``SensingResult.owner_sign``).  Stricter than ``polarity=0``, which lets every
         sample pick its own sign: seen edge-on, a plate is a 2-px sliver and with a
         free sign each flank's profile grabs the other, stronger flank.
+        ``"edge"``: the sign is chosen per edge instead (each edge keeps the sign with
+        more supported samples): a white plate on a white wall is seen by its rim's
+        shading and its cast shadow, brighter than the wall on one side and darker on
+        the other; for plates seen obliquely or square on, not edge-on.
+        ``owner_sign`` is then the sign most of the owner's samples took.
     params : SensingParams, optional
         Default: the gradient's own parameters.
 
@@ -469,12 +477,20 @@ def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
 
     off_all, strength, found, supported = peaks(1.0)
     owner_sign = np.ones(nb, np.int8)
+    if choose_sign not in (False, True, "owner", "edge"):
+        raise InputError(f"expected False, True, 'owner' or 'edge', got {choose_sign!r}",
+                         field="choose_sign")
     if choose_sign and s_total:
         off_n, str_n, found_n, sup_n = peaks(-1.0)
         so = owner[seg]
-        better = np.bincount(so, sup_n, nb) > np.bincount(so, supported, nb)
+        if choose_sign == "edge":
+            flip_e = np.bincount(seg, sup_n, m) > np.bincount(seg, supported, m)
+            flip = flip_e[seg]
+            better = np.bincount(so, flip, nb) > 0.5 * np.bincount(so, minlength=nb)
+        else:
+            better = np.bincount(so, sup_n, nb) > np.bincount(so, supported, nb)
+            flip = better[so]
         owner_sign[better] = -1
-        flip = better[so]
         off_all = np.where(flip, off_n, off_all)
         strength = np.where(flip, str_n, strength)
         found = np.where(flip, found_n, found)
