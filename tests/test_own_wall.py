@@ -114,8 +114,7 @@ class _Det:
 def test_joint_evidence_rejects_a_weak_fit_on_a_weak_wall():
     weak, strong = _Det(0.2), _Det(0.9)
     res = SenseResult([weak, strong], [], {}, {}, OrientedEdges.empty(640))
-    res.wall, res.parent = _Wall(), "wall"
-    _joint_evidence(res, 0.1)
+    _joint_evidence(res, 0.1, _Wall.confidence)
     assert res.detections == [strong]
     assert res.rejected == [weak] and not weak.valid
     assert "joint evidence: score 0.20 x wall confidence 0.30 = 0.060 < 0.1" == weak.reason

@@ -17,7 +17,7 @@ from .wall import WallParams, detect_wall, floor_past
 from ..constraints import load_ontology, thesis_outlet_constraints
 from ..engine import SenseResult, SenseParams, prime, sense, thesis_pose_samples
 from ..errors import InputError
-from ..features import (FrameGradient, OrientedEdges, polarity_towards,
+from ..features import (FrameGradient, OrientedEdges, edge_extensions, polarity_towards,
                         segments_from_projection, sense_edges, to_gray)
 from ..geometry import Camera, Pose, PoseArray
 from ..model import ObjectModel
@@ -145,6 +145,12 @@ class Detector:
         #: degrees found no outlet and added two false ones; at 0 and 45 degrees they
         #: found six outlets more)
         self.max_relaxed_view_deg = 70.0
+        #: a detection with more outline edges than this (1) continuing past its
+        #: corners is a longer structure's -- a table leg and its shadow, a casing, a
+        #: box (features.edge_extensions, extensions half an edge long supported on 80%).
+        #: Measured on 96 room, 600 protocol and 84 wall-variant images: 10 of 24 false
+        #: detections and 4 of 633 true ones have two or more.  None: no check.
+        self.max_continuing_edges = 1
         #: on a bound wall, the main sensor: every back-projection of the line measured
         #: top-down and the pose refined along the line from the measured offsets
         #: (:func:`._line_sensing.sense_line_top_down`); None senses bottom-up first
@@ -215,6 +221,17 @@ class Detector:
             result.counts["empty_pose_space"] = self.pose_space.reason
         return result
 
+    def _verify(self, gray, result: SenseResult, wall=None) -> SenseResult:
+        """The checks after a fit (in place; returns ``result``): on a wall, the joint
+        evidence (score x the wall's confidence); everywhere, the outline's edges end
+        at its corners."""
+        if wall is not None:
+            _joint_evidence(result, self.min_joint_evidence,
+                            float(getattr(wall, "confidence", 1.0)))
+        if self.max_continuing_edges is not None:
+            _edges_end_at_corners(gray, result, self.max_continuing_edges)
+        return result
+
     def _search_on_wall(self, gray, w, times):
         """The target on wall ``w``'s line: bound in a copy of the scene, primed, sensed
         (top-down on the line first, :func:`._line_sensing.sense_line_top_down`; the
@@ -232,12 +249,14 @@ class Detector:
         if self.line_sensing is not None:
             found = sense_line_top_down(gray, on_line.primed, on_line.validator,
                                         self.target.entity, self.line_sensing)
+            if found is not None:
+                self._verify(gray, found, w)
         if found is None or not found.detections:
             # nothing measured top-down: the bottom-up features, then the rescue
             top = found
-            found = on_line.detect(gray)
+            found = self._verify(gray, on_line.detect(gray), w)
             if not found.detections and self.topdown_rescue:
-                found = _sense_top_down(gray, on_line, found)
+                found = self._verify(gray, _sense_top_down(gray, on_line, found), w)
             if top is not None:
                 found.rejected = top.rejected + found.rejected
                 for key, v in top.times_ms.items():
@@ -362,6 +381,7 @@ class Detector:
             if self.pose_space.empty:
                 result.counts["empty_pose_space"] = self.pose_space.reason
             result.wall = wall if wall else None
+            self._verify(gray, result)
             if self.fallback == "own-wall":
                 result = self._own_wall_vote(gray, result, wall, times)
             if first is not None:
@@ -374,23 +394,41 @@ class Detector:
                                  OrientedEdges.empty(self.camera.width))
         if wall is not None and not wall:
             result.counts["no_wall"] = wall.reason
-        if result.parent == "wall" and result.wall:
-            _joint_evidence(result, self.min_joint_evidence)
         for k, v in times.items():
             result.times_ms[k] = result.times_ms.get(k, 0.0) + v
         return result
 
 
-def _joint_evidence(result: SenseResult, minimum: float) -> None:
-    """Reject (in place) detections on ``result.wall`` whose score times the wall's
-    confidence is below ``minimum``, with the product in the reason."""
-    conf = float(getattr(result.wall, "confidence", 1.0))
+def _joint_evidence(result: SenseResult, minimum: float, conf: float) -> None:
+    """Reject (in place) detections on a wall of confidence ``conf`` whose score times
+    it is below ``minimum``, with the product in the reason."""
     kept = []
     for d in result.detections:
         if d.score * conf < minimum:
             d.valid = False
             d.reason = (f"joint evidence: score {d.score:.2f} x wall confidence {conf:.2f} "
                         f"= {d.score * conf:.3f} < {minimum}")
+            result.rejected.append(d)
+        else:
+            kept.append(d)
+    result.detections = kept
+
+
+def _edges_end_at_corners(gray, result: SenseResult, max_continuing: int,
+                          min_support: float = 0.8) -> None:
+    """Reject (in place) detections with more than ``max_continuing`` outline edges that
+    continue past their corners (see :func:`bpcsp.features.edge_extensions`)."""
+    if not result.detections:
+        return
+    sup = edge_extensions(gray, np.stack([np.asarray(d.corners_px, float)
+                                          for d in result.detections]))
+    n_cont = (sup >= min_support).sum(1)
+    kept = []
+    for d, k in zip(result.detections, n_cont):
+        if k > max_continuing:
+            d.valid = False
+            d.reason = (f"outline: {k} of {sup.shape[1]} edges continue past its corners "
+                        "(a longer structure's: a leg, a casing, a box)")
             result.rejected.append(d)
         else:
             kept.append(d)
