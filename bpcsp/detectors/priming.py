@@ -157,14 +157,16 @@ class Detector:
         self.line_sensing = LineSensingParams()
         self.scene = scene or SceneGraph(self.ontology, camera, camera_in_base)
         self.fraction = fraction
-        self.pose_space = self.scene.pose_space(self.target.entity)
+        # the unbound pose space is built when first used: the hierarchical method needs
+        # it only when it falls back (1.6 ms per camera pose otherwise spent in a batch)
+        self._pose_space = None
         if validator is not None:
-            self.validator = validator
+            self._validator = validator
         elif method == "priming-thesis":
             h = self.target.kind.relation("height_above") if self.target.kind else None
-            self.validator = thesis_outlet_constraints(*((h.value, h.tolerance) if h else ()))
+            self._validator = thesis_outlet_constraints(*((h.value, h.tolerance) if h else ()))
         else:
-            self.validator = self.pose_space
+            self._validator = None                 # the pose space itself, when built
         if params is None:
             if method == "baseline":
                 params = BaselineParams()
@@ -177,6 +179,18 @@ class Detector:
         self._samples = samples
         self.primed = None
         self.prime_ms = 0.0
+
+    @property
+    def pose_space(self):
+        """The target's pose space in this detector's scene (built on first use)."""
+        if self._pose_space is None:
+            self._pose_space = self.scene.pose_space(self.target.entity)
+        return self._pose_space
+
+    @property
+    def validator(self):
+        """What judges a candidate: the pose space unless another was given."""
+        return self._validator if self._validator is not None else self.pose_space
 
     def samples(self) -> PoseArray:
         if self._samples is not None:
