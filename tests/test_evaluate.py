@@ -546,3 +546,20 @@ def test_run_experiment_lens_gets_its_own_data_set(tmp_path):
     assert seen == [("data-seed0-quick-lens-wide", "wide")]
     run = json.loads((tmp_path / "wide" / "run.json").read_text())
     assert run["params"]["lens"] == "wide"
+
+
+def test_run_experiment_refuses_another_lens_before_rendering(tmp_path):
+    # a folder of the default camera's run is refused for --lens wide before anything is
+    # rendered (the check of run.json comes first)
+    out = tmp_path / "run"
+    _run(out, methods=("priming",))
+    rendered = []
+
+    def synth(out_dir, **kw):
+        rendered.append(out_dir)
+        return fake_synthesize(out_dir, **{k: v for k, v in kw.items() if k != "lens"})
+
+    with pytest.raises(ExperimentError, match="differs in lens"):
+        run_experiment(out_dir=out, methods=("priming",), quick=True, progress=False,
+                       synthesize=synth, detector_factory=FakeFactory(), lens="wide")
+    assert rendered == []

@@ -90,8 +90,8 @@ def _sweep(fallback, cases):
 def test_own_wall_vote_in_rooms_finds_more_and_no_more_false_outlets():
     # rooms where the wall detector binds a table's or a box's edge: the outlet is not
     # on that line, the unbound search finds it, and it is kept on the wall found under
-    # it.  Measured on 96 room images: TP 33% -> 43%, FP 10% -> 9%; on these 8, seed 3:
-    # see the assertion
+    # it.  Measured on 96 room images when it was added: TP 33% -> 43%, FP 10% -> 9%
+    # of images; on these 8, seed 3: see the assertion
     cases = [("room-furniture", 0, 1.75, 1), ("room-furniture", 0, 2.0, 1),
              ("room-furniture", 45, 1.5, 0), ("room-clutter", 45, 1.75, 1),
              ("room-plates", 0, 2.0, 1), ("room-plates", 0, 2.25, 1),
@@ -118,3 +118,42 @@ def test_joint_evidence_rejects_a_weak_fit_on_a_weak_wall():
     assert res.detections == [strong]
     assert res.rejected == [weak] and not weak.valid
     assert "joint evidence: score 0.20 x wall confidence 0.30 = 0.060 < 0.1" == weak.reason
+
+
+def test_the_cli_offers_the_detector_s_fallbacks():
+    # the parser spells the choices out (it is built without importing the detectors)
+    import argparse
+
+    from bpcsp.cli._common import add_fallback_arg
+    from bpcsp.detectors import FALLBACKS
+
+    ap = argparse.ArgumentParser()
+    add_fallback_arg(ap)
+    action = [a for a in ap._actions if a.dest == "fallback"][0]
+    assert tuple(action.choices) == FALLBACKS and action.default == "own-wall"
+
+
+def test_own_wall_vote_keeps_its_rejections_and_reports_the_wall_it_found():
+    # a room where the wall found is a table's edge and the outlet is found on its own
+    # wall: the result says so, and every candidate the vote dropped is in `rejected`
+    # with an on_wall reason or another check's
+    cam = default_camera()
+    img, gt = render_scene(make_scene("room-furniture", 0, 2.0, 1, seed=3))
+    cib = parse_camera_pose(gt["camera_pose"])
+    det = Detector("outlet", cam, cib)
+    res = det.detect(img)
+    assert res.counts.get("fallback") == "own wall" and res.counts["wall_from_target"]
+    assert "no_wall" not in res.counts
+    assert score_image([d.to_dict() for d in res.detections], gt).tp
+    assert res.counts["backprojections_on_wall"] > 0 and res.counts["backprojections"] > 1000
+    assert res.counts["accepted"] == len(res.detections)
+    assert res.counts["rejected"] == len(res.rejected)
+    assert all(not r.valid and r.reason for r in res.rejected)
+    assert det.line_detector is not None
+
+
+def test_joint_evidence_rejects_nan():
+    nan = _Det(float("nan"))
+    res = SenseResult([nan], [], {}, {}, OrientedEdges.empty(640))
+    _joint_evidence(res, 0.1, 0.9)
+    assert res.detections == [] and res.rejected == [nan]

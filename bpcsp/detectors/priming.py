@@ -39,9 +39,10 @@ METHODS = ("priming+wall", "priming", "priming-thesis", "baseline")
 BATCH_METHODS = METHODS
 #: When the hierarchical search also searches the unbound pose space.
 #:  own-wall  when no wall is found or the target is not on it; each candidate then
-#:            votes for its own wall (the wall detector primed with its plane) and is
-#:            kept only when that wall is found and the target is found again on its
-#:            line (or, with no wall in the frame, when its wall's foot is out of view)
+#:            votes for its own wall (the wall detector primed with its plane); where
+#:            that wall is found and the target found again on its line, that is the
+#:            result; otherwise a candidate is kept only with no wall in the frame and
+#:            nothing contradicting a wall under it (Detector._no_wall_under)
 #:  no-wall   only when no wall is found; its detections are kept as they are
 #:  always    also when nothing is found on the wall
 #:  never     never
@@ -136,8 +137,9 @@ class Detector:
         #: when its own wall is not found
         self.reject_behind_wall = True
         #: with fallback "own-wall" and a wall found in the frame, keep a candidate that
-        #: is not on it and whose own wall is not found (False: in cluttered rooms such
-        #: candidates are mostly furniture; 96 room images: FP 29% kept, 9% rejected)
+        #: is not on it, whose own wall is not found and that is not behind it (False:
+        #: in cluttered rooms such candidates are mostly furniture; on 96 room images,
+        #: measured before the top-down line sensor: FP 29% of images kept, 9% rejected)
         self.keep_unconfirmed = False
         #: a candidate seen at more than this angle from its normal (70 degrees) primes
         #: the wall detector with its tests on (``WallParams.near_relaxed`` False): edge
@@ -240,10 +242,13 @@ class Detector:
         evidence (score x the wall's confidence); everywhere, the outline's edges end
         at its corners."""
         if wall is not None:
+            # a wall without a confidence (a caller's own, bound by hand) is trusted
+            conf = getattr(wall, "confidence", None)
             _joint_evidence(result, self.min_joint_evidence,
-                            float(getattr(wall, "confidence", 1.0)))
+                            1.0 if conf is None else float(conf))
         if self.max_continuing_edges is not None:
             _edges_end_at_corners(gray, result, self.max_continuing_edges)
+        _recount(result)
         return result
 
     def _search_on_wall(self, gray, w, times):
@@ -270,7 +275,11 @@ class Detector:
             top = found
             found = self._verify(gray, on_line.detect(gray), w)
             if not found.detections and self.topdown_rescue:
+                bottom_up = found
                 found = self._verify(gray, _sense_top_down(gray, on_line, found), w)
+                if found is not bottom_up:        # keep what bottom-up rejected
+                    found.rejected = bottom_up.rejected + found.rejected
+                    _recount(found)
             if top is not None:
                 found.rejected = top.rejected + found.rejected
                 for key, v in top.times_ms.items():
@@ -282,8 +291,6 @@ class Detector:
         """Why a plate whose own wall was not found cannot be on a wall, or None when
         nothing contradicts it: it stands behind the wall the frame shows, or the
         floor's texture continues above its wall's foot (in the air over the floor)."""
-        if wall and not self.keep_unconfirmed:
-            return "not on the wall found, and no wall found under it"
         if wall and self.reject_behind_wall:
             R = wall.pose.rotation.as_matrix()
             n = R[:, 0] * np.array([1.0, 1.0, 0.0])
@@ -295,6 +302,8 @@ class Detector:
             behind = float(n @ (np.asarray(d.pose_base.xyz, float) - o))
             if behind < -0.05:
                 return f"{-behind:.2f} m behind the wall seen"
+        if wall and not self.keep_unconfirmed:
+            return "not on the wall found, and no wall found under it"
         if _foot_in_view(self.camera, self.camera_in_base, d.pose_base) and \
                 floor_past(gray, self.camera, self.camera_in_base, d.pose_base,
                            params=self.wall_params):
@@ -306,48 +315,68 @@ class Detector:
 
         Each candidate of the unbound search (best first, at most ``max_votes``) primes
         the wall detector with its own plane (:func:`detect_wall` ``near=``); when that
-        wall is found, the target is searched again on its line and what is found there
-        is the result, with that wall.  A candidate whose wall is not found is kept as
-        the unbound search gave it unless something contradicts a wall there
-        (:meth:`_no_wall_under`: it stands behind the wall the frame shows, or the
-        floor's texture continues above its wall's foot); then it is rejected with
-        ``on_wall: ...`` in its reason.
+        wall is found and the target is found again on its line, what is found there is
+        the result, with that wall (``counts["fallback"] = "own wall"``), and every other
+        candidate is rejected (``on_wall: ...``).  A candidate whose wall is not found is
+        rejected when a wall was found in the frame (it is not on it, and nothing under
+        it is a wall; unless ``keep_unconfirmed``), else kept as the unbound search gave
+        it unless something contradicts a wall there (:meth:`_no_wall_under`); beyond
+        ``max_votes`` candidates are kept or rejected by the same rule unvoted.  The
+        failed searches' rejected candidates and times are kept in the result.
         """
         kept, rejected = [], list(unbound.rejected)
+        extra_times: dict = {}
+        n_bp = 0
         cands = sorted(unbound.detections, key=lambda d: -d.score)
         for i, d in enumerate(cands):
-            if i >= max_votes:
-                d.valid, d.reason = False, "on_wall: not verified (vote limit)"
-                rejected.append(d)
-                continue
-            t0 = time.perf_counter()
-            wp = self.wall_params or WallParams()
-            if _view_angle(self.camera_in_base, d.pose_base) > self.max_relaxed_view_deg:
-                wp = replace(wp, near_relaxed=False)
-            own = detect_wall(gray, self.camera, self.camera_in_base, params=wp,
-                              near=d.pose_base)
-            times["wall"] = times.get("wall", 0.0) + (time.perf_counter() - t0) * 1e3
+            own = None
+            if i < max_votes:
+                t0 = time.perf_counter()
+                wp = self.wall_params or WallParams()
+                if _view_angle(self.camera_in_base, d.pose_base) > self.max_relaxed_view_deg:
+                    wp = replace(wp, near_relaxed=False)
+                own = detect_wall(gray, self.camera, self.camera_in_base, params=wp,
+                                  near=d.pose_base)
+                times["wall"] = times.get("wall", 0.0) + (time.perf_counter() - t0) * 1e3
             if own:
                 found, on_line = self._search_on_wall(gray, own, times)
+                n_bp += len(on_line.primed) if on_line.primed is not None else 0
                 if found.detections:
+                    for other in kept + cands[i + 1:]:
+                        other.valid, other.reason = False, ("on_wall: not on the wall "
+                                                            "another candidate found")
+                        rejected.append(other)
                     found.wall, found.parent = own, "wall"
                     found.counts["wall_from_target"] = True
+                    found.counts["fallback"] = "own wall"
+                    found.counts["backprojections_on_wall"] = n_bp
+                    found.counts["backprojections"] = \
+                        int(unbound.counts.get("backprojections", 0))
                     found.rejected = list(found.rejected) + rejected
-                    for k, v in unbound.times_ms.items():
-                        found.times_ms[k] = found.times_ms.get(k, 0.0) + v
+                    for src in (unbound.times_ms, extra_times):
+                        for k, v in src.items():
+                            found.times_ms[k] = found.times_ms.get(k, 0.0) + v
+                    _recount(found)
                     self.line_detector = on_line
                     return found
+                rejected.extend(found.rejected)
+                for k, v in found.times_ms.items():
+                    extra_times[k] = extra_times.get(k, 0.0) + v
                 d.valid, d.reason = False, ("on_wall: not found again on the line of the "
                                             "wall under it")
                 rejected.append(d)
+                continue
+            why = self._no_wall_under(gray, d, wall)
+            if why is None:
+                kept.append(d)
             else:
-                why = self._no_wall_under(gray, d, wall)
-                if why is None:
-                    kept.append(d)
-                else:
-                    d.valid, d.reason = False, f"on_wall: {why} ({own.reason})"
-                    rejected.append(d)
+                reason = own.reason if own is not None else "not voted: vote limit"
+                d.valid, d.reason = False, f"on_wall: {why} ({reason})"
+                rejected.append(d)
         unbound.detections, unbound.rejected = kept, rejected
+        for k, v in extra_times.items():
+            unbound.times_ms[k] = unbound.times_ms.get(k, 0.0) + v
+        _recount(unbound)
         return unbound
 
     def _detect_wall_first(self, gray, wall=None):
@@ -357,6 +386,7 @@ class Detector:
         from ..constraints import SceneGraph
 
         times = {}
+        self.line_detector = None                 # this image's, not the last one's
         if wall is None:
             t0 = time.perf_counter()
             wall = detect_wall(gray, self.camera, self.camera_in_base, params=self.wall_params)
@@ -398,19 +428,30 @@ class Detector:
             self._verify(gray, result)
             if self.fallback == "own-wall":
                 result = self._own_wall_vote(gray, result, wall, times)
+            own = bool(result.counts.get("wall_from_target"))
             if first is not None:
-                result.counts["fallback"] = "unbound pose space"
-                result.counts["backprojections_on_wall"] = first.counts["backprojections_on_wall"]
+                result.counts.setdefault("fallback", "unbound pose space")
+                result.counts["backprojections_on_wall"] = \
+                    first.counts["backprojections_on_wall"] + \
+                    (result.counts.get("backprojections_on_wall", 0) if own else 0)
+                result.rejected = first.rejected + result.rejected
+                _recount(result)
                 for k, v in first.times_ms.items():      # the time of both attempts counts
                     result.times_ms[k] = result.times_ms.get(k, 0.0) + v
         elif result is None:
             result = SenseResult([], [], {"no_wall": getattr(wall, "reason", "")}, {},
                                  OrientedEdges.empty(self.camera.width))
-        if wall is not None and not wall:
+        if wall is not None and not wall and not result.counts.get("wall_from_target"):
             result.counts["no_wall"] = wall.reason
         for k, v in times.items():
             result.times_ms[k] = result.times_ms.get(k, 0.0) + v
         return result
+
+
+def _recount(result: SenseResult) -> None:
+    """``counts["accepted"]`` / ``["rejected"]`` after checks moved detections."""
+    result.counts["accepted"] = len(result.detections)
+    result.counts["rejected"] = len(result.rejected)
 
 
 def _joint_evidence(result: SenseResult, minimum: float, conf: float) -> None:
@@ -418,7 +459,7 @@ def _joint_evidence(result: SenseResult, minimum: float, conf: float) -> None:
     it is below ``minimum``, with the product in the reason."""
     kept = []
     for d in result.detections:
-        if d.score * conf < minimum:
+        if not d.score * conf >= minimum:             # NaN fails too
             d.valid = False
             d.reason = (f"joint evidence: score {d.score:.2f} x wall confidence {conf:.2f} "
                         f"= {d.score * conf:.3f} < {minimum}")

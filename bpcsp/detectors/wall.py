@@ -678,12 +678,19 @@ def _band_rows_cached(view: _View, camera_in_base: Pose, p: "WallParams"):
     q = -q if q[3] < 0 else q
     if _ROWS_CACHE:
         key0, xyz0, q0, p0, rows0 = _ROWS_CACHE[0]
-        if key0 == key and p0 == p and float(np.abs(xyz - xyz0).max()) <= _POSE_REUSE_M \
+        if key0 == key and p0 == _rows_params(p) and \
+                float(np.abs(xyz - xyz0).max()) <= _POSE_REUSE_M \
                 and float(np.abs(q - q0).max()) <= _POSE_REUSE_QUAT:
             return rows0, True
     rows = _band_rows(view, p)
-    _ROWS_CACHE[:] = [(key, xyz, q, p, rows)]
+    _ROWS_CACHE[:] = [(key, xyz, q, _rows_params(p), rows)]
     return rows, False
+
+
+def _rows_params(p: "WallParams") -> tuple:
+    """The parameters :func:`_band_rows` reads (the cache's key: a vote's
+    ``near_relaxed`` must not evict the frame's entry)."""
+    return (p.max_range, p.max_baseboard_height, p.search_px)
 
 
 def _band_rows(view: _View, p: "WallParams"):
@@ -1445,7 +1452,9 @@ def _near_candidates(view: _View, near, p: "WallParams"):
     wall search of :func:`detect_wall` ``(near=...)``, ``±near_rho_m`` in 1 cm steps and
     ``±near_yaw_deg`` in 1° steps."""
     R = near.rotation.as_matrix()
-    n = R[:2, 0] / max(np.linalg.norm(R[:2, 0]), 1e-12)
+    if np.linalg.norm(R[:2, 0]) < 1e-6 or not np.all(np.isfinite(near.xyz)):
+        return []                      # not a vertical plane: no floor line under it
+    n = R[:2, 0] / np.linalg.norm(R[:2, 0])
     rho0 = float(n @ (view.c2 - np.asarray(near.xyz[:2], float)))
     if rho0 < 0:
         n, rho0 = -n, -rho0

@@ -194,7 +194,8 @@ def _resume_state(path: Path, images: set[str]) -> set[str]:
 
 
 def _params_text(p: Mapping[str, Any]) -> str:
-    return ", ".join(f"{k}={p.get(k)!r}" for k in ("methods", "quick", "seed", "dataset") if k in p)
+    return ", ".join(f"{k}={p.get(k)!r}" for k in ("methods", "quick", "seed", "scenarios", "lens",
+                                                  "dataset") if k in p)
 
 
 def _check_same_run(previous: Mapping[str, Any], params: Mapping[str, Any], out_dir: Path,
@@ -205,7 +206,8 @@ def _check_same_run(previous: Mapping[str, Any], params: Mapping[str, Any], out_
         raise ExperimentError(
             f"{out_dir} holds a different run: it differs in {', '.join(differ)} "
             f"({_RUN_JSON}: {_params_text(old)}; this run: "
-            f"{_params_text({k: params[k] for k in keys})}); results of two runs must not mix: "
+            f"{_params_text({k: params.get(k) for k in keys if k in params or k in old})}); "
+            "results of two runs must not mix: "
             "choose another --out (or delete the folder to start over)")
 
 
@@ -334,7 +336,8 @@ def run_experiment(*, out_dir: str | Path, methods: Sequence[str] = ("priming", 
                 previous = json.loads(run_path.read_text(encoding="utf-8"))
             except json.JSONDecodeError:
                 raise ExperimentError(f"{run_path} is damaged; choose another --out") from None
-            _check_same_run(previous, params, out_dir, ("methods", "quick", "seed"))
+            _check_same_run(previous, params, out_dir,
+                            ("methods", "quick", "seed", "scenarios", "lens"))
         elif any(out_dir.glob(f"*/{_DETECTIONS}")):
             raise ExperimentError(f"{out_dir} holds detections but no {_RUN_JSON}; it is not "
                                   "a folder of this run: choose another --out")

@@ -19,7 +19,8 @@ __all__ = ["edge_extensions"]
 
 
 def edge_extensions(gray, corners_px, *, extension: float = 0.5, gap_px: float = 1.5,
-                    grad: FrameGradient | None = None) -> np.ndarray:
+                    min_visible: float = 0.5, grad: FrameGradient | None = None
+                    ) -> np.ndarray:
     """(N, E) supported fraction of the better-supported extension of each outline edge.
 
     Parameters
@@ -32,8 +33,14 @@ def edge_extensions(gray, corners_px, *, extension: float = 0.5, gap_px: float =
         Length of each extension, as a fraction of its edge (0.5).
     gap_px : float
         The extensions start this far past the corners (1.5 px: off the corner's blur).
+    min_visible : float
+        An extension with less than this fraction of its samples inside the image
+        counts as unsupported (0.5): one or two samples at the border say nothing.
     grad : FrameGradient, optional
         The frame's gradient, if already computed.
+
+    The outline is taken as a closed polygon in corner order (a model's rectangle, as
+    ``Detection.corners_px`` gives it).
     """
     c = np.asarray(corners_px, float)
     if c.ndim == 2:
@@ -50,12 +57,18 @@ def edge_extensions(gray, corners_px, *, extension: float = 0.5, gap_px: float =
     p1 = np.stack([b + gap_px * u, a - gap_px * u], 2)               # (N, E, 2, 2)
     p2 = np.stack([b + (gap_px + ext) * u, a - (gap_px + ext) * u], 2)
     ok = np.all(np.isfinite(p1), -1) & np.all(np.isfinite(p2), -1) & (length >= 4.0)
-    p1 = np.where(ok[..., None], p1, 0.0).reshape(-1, 2)
-    p2 = np.where(ok[..., None], p2, 0.0).reshape(-1, 2)
+    if not ok.any():
+        return np.zeros((n, e))
+    okf = ok.reshape(-1)
+    p1 = p1.reshape(-1, 2)
+    p2 = p2.reshape(-1, 2)
     if grad is None:
-        pts = np.concatenate([p1, p2])
+        pts = np.concatenate([p1[okf], p2[okf]])         # the region of the valid ones
         lo, hi = pts.min(0) - 8.0, pts.max(0) + 8.0
         grad = FrameGradient.from_gray(gray, roi=(lo[0], lo[1], hi[0], hi[1]))
-    res = sense_edges(grad, p1, p2, polarity=0)
-    sup = np.where(ok.reshape(-1), np.asarray(res.support, float), 0.0)
+    res = sense_edges(grad, p1[okf], p2[okf], polarity=0)
+    # an extension mostly outside the image says nothing
+    valid = np.asarray(res.n_valid) >= np.maximum(1.0, min_visible * np.asarray(res.n_samples))
+    sup = np.zeros(len(okf))
+    sup[okf] = np.where(valid, np.asarray(res.support, float), 0.0)
     return sup.reshape(n, e, 2).max(2)
