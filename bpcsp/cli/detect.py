@@ -132,8 +132,9 @@ def run(args) -> int:
         det.prime()
         timing["prime"] = det.prime_ms
     result = det.detect(image)
-    primed = det.primed if det.method != "priming+wall" else getattr(
-        det, "line_detector", det).primed
+    # the line the target was sensed on (None: no wall, the unbound space was primed)
+    primed = det.primed if det.method != "priming+wall" else (
+        getattr(det, "line_detector", None) or det).primed
     rec = output_line(args.image, result, timing=timing)
     note = f" (no wall: {result.counts['no_wall']})" if result.counts.get("no_wall") else ""
     if args.json:
