@@ -185,3 +185,25 @@ def test_detect_method_priming_wall_runs_the_hierarchical_search(capsys):
         by_entity.setdefault(d["entity"], []).append(d)
     assert len(by_entity["wall"]) == 1 and len(by_entity["outlet"]) == 1
     assert np.linalg.norm(np.subtract(by_entity["outlet"][0]["xyz"], [1.898, 0.0, 0.305])) < 0.01
+
+
+def test_score_prints_the_rates_of_a_batch_output(tmp_path, capsys):
+    # two rendered protocol images, the default method's batch output, then score: both
+    # outlets found; an output line missing counts as a miss
+    from bpcsp.synth import write_dataset
+
+    man = write_dataset(tmp_path / "data", scenarios=("easy",), angles=(0,),
+                        distances=(1.5, 2.0), per_position=1, progress=False)
+    out = tmp_path / "det.jsonl"
+    code, _, err = _run(capsys, "detect", "--batch", str(man), "--out", str(out), "--no-timing")
+    assert code == 0, err
+    code, text, err = _run(capsys, "score", str(man), str(out), "--cells")
+    assert code == 0, err
+    lines = text.splitlines()
+    assert lines[0].startswith("all") and "images    2" in lines[0] and "TP 100.0%" in lines[0]
+    assert "FP   0.0%" in lines[0] and any(line.startswith("easy 0 deg") for line in lines)
+    out.write_text(out.read_text().splitlines()[0] + "\n")
+    code, text, _ = _run(capsys, "score", str(man), str(out))
+    assert "TP  50.0%" in text.splitlines()[0]
+    code, _, err = _run(capsys, "score", str(tmp_path / "nope.jsonl"), str(out))
+    assert code == 2 and "nope.jsonl" in err

@@ -1,5 +1,5 @@
 """The ``bpcsp`` command line: detect | search | track | synth | experiment | bench | show |
-measure-wall.
+measure-wall | score.
 
 One module per command, each with ``register(subparsers)`` and ``run(args)``.  User
 mistakes print one line ``bpcsp: error: ...`` and exit with status 2.
@@ -11,11 +11,11 @@ import argparse
 import sys
 
 from ..errors import BpcspError
-from . import bench, detect, experiment, measure_wall, search, show, synth, track
+from . import bench, detect, experiment, measure_wall, score, search, show, synth, track
 
 __all__ = ["main", "build_parser"]
 
-COMMANDS = (detect, search, track, synth, experiment, bench, show, measure_wall)
+COMMANDS = (detect, search, track, synth, experiment, bench, show, measure_wall, score)
 
 
 def build_parser() -> argparse.ArgumentParser:
