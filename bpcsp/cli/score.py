@@ -17,34 +17,37 @@ def register(sub) -> None:
     s.set_defaults(func=run)
 
 
-def _line(name: str, recs) -> str:
-    n = len(recs)
-    tp = sum(r.score.tp for r in recs)
-    fp = sum(r.score.n_fp > 0 for r in recs)
-    strict = sum(r.score.strict for r in recs)
-    errs = sorted(r.score.trans_err for r in recs if r.score.tp and r.score.trans_err is not None)
-    med = f"{errs[len(errs) // 2] * 1000:.1f} mm" if errs else "-"
-    return (f"{name:24s} images {n:4d}  TP {100 * tp / n:5.1f}%  FP {100 * fp / n:5.1f}%  "
-            f"strict {100 * strict / n:5.1f}%  median translation error of TPs {med}")
+def _line(name: str, score) -> str:
+    """One line of a run's score (:func:`~bpcsp.evaluate.evaluate_run`): the TP and
+    strict rates over the images that hold a target, the FP rate over all."""
+    def pct(v):
+        return "    -" if v is None else f"{100 * v:5.1f}"
+
+    med = score.median_trans_err
+    med = f"{med * 1000:.1f} mm" if med is not None else "-"
+    return (f"{name:24s} images {score.n_images:4d}  TP {pct(score.tp_rate)}%  "
+            f"FP {pct(score.fp_rate)}%  strict {pct(score.strict_rate)}%  "
+            f"median translation error of TPs {med}")
 
 
 def run(args) -> int:
+    from dataclasses import replace
+
     from ..evaluate import evaluate_run
 
     r = evaluate_run(args.manifest, args.detections, method_name="score", missing="miss")
-    recs = list(r.records)
-    if not recs:
+    if not r.records:
         print("no images")
         return 0
-    print(_line("all", recs))
+    print(_line("all", r))
     if args.cells:
         cells = defaultdict(list)
-        for rec in recs:
+        for rec in r.records:
             cells[(str(rec.scenario), rec.angle_deg)].append(rec)
         for (scenario, angle), rs in sorted(cells.items(), key=lambda kv: (kv[0][0], kv[0][1] or 0)):
             label = f"{scenario} {angle:.0f} deg" if angle is not None else scenario
-            print(_line(label, rs))
-    errors = sum(rec.status != "ok" for rec in recs)
-    if errors:
-        print(f"{errors} image(s) with an error line or no line (scored as misses)")
+            print(_line(label, replace(r, records=tuple(rs))))
+    if r.n_errors or r.n_missing:
+        print(f"{r.n_errors + r.n_missing} image(s) with an error line or no line "
+              "(scored as misses)")
     return 0

@@ -198,13 +198,18 @@ class _Scored:
     medge: np.ndarray
 
 
+def view_cosine(camera_in_base, xyz, yaw) -> float:
+    """Cosine of the angle between a plate's normal (its +X, at ``yaw``) and the
+    direction from it to the camera; ``xyz`` (N, 3) gives the median over the rows."""
+    normal = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+    ray = np.asarray(camera_in_base.xyz, float)[None] - np.atleast_2d(xyz)
+    return float(np.median(ray @ normal / np.linalg.norm(ray, axis=1)))
+
+
 def _edge_on(camera_in_base, xyz, yaw, p: LineSensingParams) -> bool:
     """Whether the plate at ``xyz`` (median over the rows) is seen further than
     ``edge_on_deg`` from the wall's normal (the model's +X)."""
-    normal = np.array([np.cos(yaw), np.sin(yaw), 0.0])
-    ray = camera_in_base.xyz[None] - np.atleast_2d(xyz)
-    cos_view = float(np.median(ray @ normal / np.linalg.norm(ray, axis=1)))
-    return cos_view < np.cos(np.radians(p.edge_on_deg))
+    return view_cosine(camera_in_base, xyz, yaw) < np.cos(np.radians(p.edge_on_deg))
 
 
 def _score(grad, model, proj: _LineProjector, xyz, p: LineSensingParams,

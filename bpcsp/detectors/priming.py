@@ -11,7 +11,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ._line_sensing import LineSensingParams, sense_line_top_down
+from ._line_sensing import LineSensingParams, sense_line_top_down, view_cosine
 from .baseline import BaselineParams, detect_baseline
 from .wall import WallParams, detect_wall, floor_past
 from ..constraints import load_ontology, thesis_outlet_constraints
@@ -248,7 +248,6 @@ class Detector:
                             1.0 if conf is None else float(conf))
         if self.max_continuing_edges is not None:
             _edges_end_at_corners(gray, result, self.max_continuing_edges)
-        _recount(result)
         return result
 
     def _search_on_wall(self, gray, w, times):
@@ -292,14 +291,9 @@ class Detector:
         nothing contradicts it: it stands behind the wall the frame shows, or the
         floor's texture continues above its wall's foot (in the air over the floor)."""
         if wall and self.reject_behind_wall:
-            R = wall.pose.rotation.as_matrix()
-            n = R[:, 0] * np.array([1.0, 1.0, 0.0])
-            n /= max(np.linalg.norm(n), 1e-12)
-            o = np.asarray(wall.pose.xyz, float)
-            cam = np.asarray(self.camera_in_base.xyz, float)
-            if n @ (cam - o) < 0:
-                n = -n
-            behind = float(n @ (np.asarray(d.pose_base.xyz, float) - o))
+            # the wall frame's +X points into the room, toward the camera
+            behind = float(wall.normal @ (np.asarray(d.pose_base.xyz, float)
+                                          - np.asarray(wall.pose.xyz, float)))
             if behind < -0.05:
                 return f"{-behind:.2f} m behind the wall seen"
         if wall and not self.keep_unconfirmed:
@@ -457,16 +451,10 @@ def _recount(result: SenseResult) -> None:
 def _joint_evidence(result: SenseResult, minimum: float, conf: float) -> None:
     """Reject (in place) detections on a wall of confidence ``conf`` whose score times
     it is below ``minimum``, with the product in the reason."""
-    kept = []
-    for d in result.detections:
-        if not d.score * conf >= minimum:             # NaN fails too
-            d.valid = False
-            d.reason = (f"joint evidence: score {d.score:.2f} x wall confidence {conf:.2f} "
-                        f"= {d.score * conf:.3f} < {minimum}")
-            result.rejected.append(d)
-        else:
-            kept.append(d)
-    result.detections = kept
+    result.reject({d: f"joint evidence: score {d.score:.2f} x wall confidence {conf:.2f} "
+                      f"= {d.score * conf:.3f} < {minimum}"
+                   for d in result.detections
+                   if not d.score * conf >= minimum})           # NaN fails too
 
 
 def _edges_end_at_corners(gray, result: SenseResult, max_continuing: int,
@@ -478,23 +466,15 @@ def _edges_end_at_corners(gray, result: SenseResult, max_continuing: int,
     sup = edge_extensions(gray, np.stack([np.asarray(d.corners_px, float)
                                           for d in result.detections]))
     n_cont = (sup >= min_support).sum(1)
-    kept = []
-    for d, k in zip(result.detections, n_cont):
-        if k > max_continuing:
-            d.valid = False
-            d.reason = (f"outline: {k} of {sup.shape[1]} edges continue past its corners "
-                        "(a longer structure's: a leg, a casing, a box)")
-            result.rejected.append(d)
-        else:
-            kept.append(d)
-    result.detections = kept
+    result.reject({d: f"outline: {k} of {sup.shape[1]} edges continue past its corners "
+                      "(a longer structure's: a leg, a casing, a box)"
+                   for d, k in zip(result.detections, n_cont) if k > max_continuing})
 
 
 def _view_angle(camera_in_base: Pose, plate: Pose) -> float:
-    """Degrees between a plate's normal and the direction from it to the camera."""
-    n = plate.rotation.as_matrix()[:, 0]
-    v = np.asarray(camera_in_base.xyz, float) - np.asarray(plate.xyz, float)
-    c = abs(float(n @ v)) / max(float(np.linalg.norm(v)), 1e-12)
+    """Degrees between an upright plate's normal and the direction from it to the
+    camera (either side)."""
+    c = abs(view_cosine(camera_in_base, plate.xyz, plate.rpy[2]))
     return float(np.degrees(np.arccos(min(1.0, c))))
 
 

@@ -1141,15 +1141,14 @@ def floor_past(image, camera: Camera, camera_in_base: Pose, plane: Pose, *,
     rows = _band_rows(view, p)
     if rows is None:
         return None
+    line = _plane_floor_line(view, plane)
+    if line is None:
+        return None
+    phi, rho, n = line
     band = _Band(to_gray(image), rows[0], rows[1], p.blur_sigma)
-    R = plane.rotation.as_matrix()
-    n = R[:2, 0] / max(np.linalg.norm(R[:2, 0]), 1e-12)
-    rho = float(n @ (view.c2 - np.asarray(plane.xyz[:2], float)))
-    if rho < 0:
-        n, rho = -n, -rho
     u = np.array([-n[1], n[0]])
     s_c = float((np.asarray(plane.xyz[:2], float) - (view.c2 - rho * n)) @ u)
-    ratio, textured = _texture_ratio(view, band, float(np.arctan2(n[1], n[0])), rho,
+    ratio, textured = _texture_ratio(view, band, phi, rho,
                                      s_c - half_length, s_c + half_length, float("nan"), p,
                                      min_texture=2.0 * p.min_gradient,
                                      heights=(0.03, 0.07, 0.11, 0.15))
@@ -1446,19 +1445,29 @@ def _score(c, p: "WallParams"):
     c["score"] = 0.5 * (b["frac"] + top_frac)
 
 
+def _plane_floor_line(view: _View, plane: Pose):
+    """(phi, rho, n) of the floor line under the vertical plane through ``plane`` whose
+    normal is its X axis (normal angle toward the camera, distance from the camera's
+    foot, the unit normal in the floor), or None when that axis is not horizontal."""
+    R = plane.rotation.as_matrix()
+    if np.linalg.norm(R[:2, 0]) < 1e-6 or not np.all(np.isfinite(plane.xyz)):
+        return None
+    n = R[:2, 0] / np.linalg.norm(R[:2, 0])
+    rho = float(n @ (view.c2 - np.asarray(plane.xyz[:2], float)))
+    if rho < 0:
+        n, rho = -n, -rho
+    return float(np.arctan2(n[1], n[0])), rho, n
+
+
 def _near_candidates(view: _View, near, p: "WallParams"):
     """Candidate floor lines (phi, rho, 0) on a grid around the vertical plane ``near``
     (a pose whose X axis is the plane's horizontal normal, e.g. a plate's): the primed
     wall search of :func:`detect_wall` ``(near=...)``, ``±near_rho_m`` in 1 cm steps and
     ``±near_yaw_deg`` in 1° steps."""
-    R = near.rotation.as_matrix()
-    if np.linalg.norm(R[:2, 0]) < 1e-6 or not np.all(np.isfinite(near.xyz)):
+    line = _plane_floor_line(view, near)
+    if line is None:
         return []                      # not a vertical plane: no floor line under it
-    n = R[:2, 0] / np.linalg.norm(R[:2, 0])
-    rho0 = float(n @ (view.c2 - np.asarray(near.xyz[:2], float)))
-    if rho0 < 0:
-        n, rho0 = -n, -rho0
-    phi0 = float(np.arctan2(n[1], n[0]))
+    phi0, rho0, _ = line
     rhos = rho0 + np.arange(-p.near_rho_m, p.near_rho_m + 1e-9, 0.01)
     phis = phi0 + np.radians(np.arange(-p.near_yaw_deg, p.near_yaw_deg + 1e-9, 1.0))
     return [(float(a), float(r), 0.0) for r in rhos if r >= p.min_distance for a in phis]

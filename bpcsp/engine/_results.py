@@ -103,6 +103,16 @@ class SenseResult:
     def __len__(self):
         return len(self.detections)
 
+    def reject(self, verdicts) -> None:
+        """Move detections to the rejected ones: ``verdicts`` maps each detection to
+        reject to its reason; the ``accepted`` / ``rejected`` counts follow."""
+        for d, reason in verdicts.items():
+            d.valid, d.reason = False, reason
+            self.rejected.append(d)
+        self.detections = [d for d in self.detections if d not in verdicts]
+        self.counts["accepted"] = len(self.detections)
+        self.counts["rejected"] = len(self.rejected)
+
     def record(self) -> dict:
         """Every step's counts and times, the rejected candidates (records with their
         reason) and the refinements."""
