@@ -44,6 +44,13 @@ class WallLineParams:
     max_yaw_diff_deg : float
         A vote counts within this of the plate's own yaw (30: the plate's yaw seen
         square on is this uncertain; another wall's lines are 90 degrees off).
+    any_yaw : bool
+        When no vote lies within ``max_yaw_diff_deg``, take the peak of all of them
+        (True): a candidate fitted to one long side of a plate seen at 45 degrees, its
+        yaw turned ~90 degrees (a sliver), is the plate's evidence all the same, and the
+        search on the wall the lines give finds the plate itself.  What it costs where
+        the lines are another wall's (a corner): one search on that wall, which then
+        finds nothing and leaves the candidate as it was.
     bin_deg : float
         Votes within this of the peak make it (1 degree).
     min_support_px : float
@@ -57,6 +64,7 @@ class WallLineParams:
     min_tilt_deg: float = 20.0
     max_tilt_deg: float = 80.0
     max_yaw_diff_deg: float = 30.0
+    any_yaw: bool = True
     bin_deg: float = 1.0
     min_support_px: float = 80.0
     min_clearance_m: float = 0.1
@@ -101,7 +109,7 @@ def wall_yaw_from_lines(p1: np.ndarray, p2: np.ndarray, camera: Camera, camera_i
     w *= np.where(w @ to_cam >= 0, 1.0, -1.0)[:, None]
     yaw = np.arctan2(w[:, 1], w[:, 0])
     plate_yaw = float(plate.euler[0])
-    ok &= np.abs(_wrap(yaw - plate_yaw)) <= np.radians(p.max_yaw_diff_deg)
+    near_own = np.abs(_wrap(yaw - plate_yaw)) <= np.radians(p.max_yaw_diff_deg)
     # on the wall through the plate at that yaw: both ends in front of the camera,
     # above the floor, away from the plate
     for r in (r1, r2):
@@ -111,6 +119,8 @@ def wall_yaw_from_lines(p1: np.ndarray, p2: np.ndarray, camera: Camera, camera_i
         pts = c + t[:, None] * r
         ok &= np.isfinite(t) & (t > 0) & (pts[:, 2] > 0.0)
         ok &= np.linalg.norm(pts - centre, axis=1) >= p.min_clearance_m
+    if (ok & near_own).any() or not p.any_yaw:
+        ok &= near_own
     if not ok.any():
         return None
     yaw, length = yaw[ok], length[ok]

@@ -19,6 +19,7 @@ from ._wall_lines import WallLineParams, wall_yaw_from_lines
 from .wall import WallParams, WallResult, detect_wall, floor_past
 from ..constraints import load_ontology, thesis_outlet_constraints
 from ..engine import (PRIOR_SIGMA, SenseResult, SenseParams, detection_covariance,
+                      params_from_poses, refine_on_edges_batch, visible_outline,
                       line_covariance, prime, sense, thesis_pose_samples)
 from ..errors import InputError
 from ..features import (FrameGradient, OrientedEdges, edge_extensions, polarity_towards,
@@ -55,6 +56,8 @@ FALLBACKS = ("own-wall", "no-wall", "always", "never")
 
 #: ``WallResult.details["from"]`` of a wall taken from the frame's horizontal lines
 _FROM_LINES = "horizontal wall lines"
+#: the marker of a wall hypothesised square on to the camera (:meth:`Detector._square_on_wall`)
+_SQUARE_ON = "square on"
 
 
 def default_method(target: "Target") -> str:
@@ -176,6 +179,31 @@ class Detector:
         #: camera raised to a switch) takes its wall's yaw from the frame's horizontal
         #: wall lines (the ceiling line); None: never
         self.wall_lines = WallLineParams()
+        #: when nothing passed and the foot is out of view, this many rejected fits
+        #: (best score first) each put a wall from lines through themselves to search on
+        #: (a faint switch at 45 degrees: its only fit a sliver on one side, rejected)
+        self.max_rejected_votes = 2
+        #: a candidate kept with no wall at all (no foot in view, no wall lines) and
+        #: seen more than this (70 degrees) from its normal is rejected: edge on, the
+        #: outline's scale hardly constrains its range, and the held height does not
+        #: either when the camera is near the target's height (a raised camera's
+        #: switch: 1 m of range per 5 cm of height at 2 m).  What it was on the switch
+        #: family's raised views (48 held-out images, seed 31): three 85-degree fits
+        #: 1.1-1.7 m off in range and a sliver beside a plate seen square on.
+        self.max_unsupported_view_deg = 70.0
+        #: ... and one whose score is below this (0.3; the plate's own evidence is all
+        #: there is: a true switch seen with the floor out of view scored 0.49 or more on
+        #: 96 raised views, a fit on a shadow 0.16)
+        self.min_unsupported_score = 0.3
+        #: a fit rejected as edge on with no wall in view puts a wall square on to the
+        #: camera through itself, searched like a wall from lines; its yaw uncertainty
+        #: (15 degrees: the yaw of a 2.75 in plate seen square on from 2 m, from its
+        #: outline alone) goes in the record.  None: never
+        self.square_on_yaw_sigma_deg = 15.0
+        #: a plate found on a guessed wall (from lines, square on) moves the wall to
+        #: where its outline's scale puts it, weighted against the guess: the scale's
+        #: sigma is this many pixels of the plate's image height (1.0)
+        self.scale_sigma_px = 1.0
         self.scene = scene or SceneGraph(self.ontology, camera, camera_in_base)
         self.fraction = fraction
         # the unbound pose space is built when first used: the hierarchical method needs
@@ -371,6 +399,15 @@ class Detector:
                 return f"{-behind:.2f} m behind the wall seen"
         if wall and not self.keep_unconfirmed:
             return "not on the wall found, and no wall found under it"
+        seen = _view_angle(self.camera_in_base, d.pose_base)
+        if not wall and seen > self.max_unsupported_view_deg and \
+                not _foot_in_view(self.camera, self.camera_in_base, d.pose_base):
+            return (f"seen {seen:.0f} deg from its normal with no wall in view: its range "
+                    "rests on the held height alone")
+        if not wall and d.score < self.min_unsupported_score and \
+                not _foot_in_view(self.camera, self.camera_in_base, d.pose_base):
+            return (f"score {d.score:.2f} < {self.min_unsupported_score} with no wall in "
+                    "view to support it")
         if _foot_in_view(self.camera, self.camera_in_base, d.pose_base) and \
                 floor_past(gray, self.camera, self.camera_in_base, d.pose_base,
                            params=self.wall_params):
@@ -390,13 +427,103 @@ class Detector:
         cov = detection_covariance(self.camera, self.camera_in_base, self.target.model, d,
                                    imf.p1, imf.p2, max_dist_px=4.0)
         normal = got["wall"].rotation.as_matrix()[:, 0]
+        turned = abs(float(np.degrees((got["yaw"] - d.pose_base.euler[0] + np.pi)
+                                      % (2 * np.pi) - np.pi)))
         sd = float(np.sqrt(normal @ cov[:3, :3] @ normal)) if cov is not None else 0.05
         return WallResult(got["wall"], score=min(1.0, got["support_px"] / 400.0),
                           distance_sigma=sd, yaw_sigma=np.radians(0.5),
                           reason=f"the yaw of {got['n_segments']} horizontal wall line(s) "
                                  f"({got['support_px']:.0f} px), the foot out of view",
                           confidence=0.5,
-                          details={"from": _FROM_LINES})
+                          details={"from": _FROM_LINES, "turned_deg": turned})
+
+    def _square_on_wall(self, unbound: SenseResult, d, wall) -> WallResult | None:
+        """A wall facing the camera through a fit rejected as edge on with no wall in
+        view, or None.  Seen square on, a small plate's yaw is barely observable and
+        its fit can turn onto one of its long sides (a sliver, ~80 degrees off): the
+        hypothesis that the plate faces the camera is what the search on this wall's
+        line then tests; its yaw is reported with the uncertainty of that guess
+        (:attr:`square_on_yaw_sigma_deg`)."""
+        if wall or self.square_on_yaw_sigma_deg is None or \
+                not str(d.reason or "").startswith("on_wall: seen ") or \
+                _foot_in_view(self.camera, self.camera_in_base, d.pose_base):
+            return None
+        c = np.asarray(self.camera_in_base.xyz, float)
+        at = np.asarray(d.pose_base.xyz, float)
+        yaw = float(np.arctan2(c[1] - at[1], c[0] - at[0]))
+        imf = unbound.image_features
+        cov = detection_covariance(self.camera, self.camera_in_base, self.target.model, d,
+                                   imf.p1, imf.p2, max_dist_px=4.0)
+        to_cam = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+        sd = float(np.sqrt(to_cam @ cov[:3, :3] @ to_cam)) if cov is not None else 0.05
+        return WallResult(Pose.from_euler([at[0], at[1], 0.0], yaw=yaw), score=0.5,
+                          distance_sigma=sd if np.isfinite(sd) else 0.05,
+                          yaw_sigma=np.radians(self.square_on_yaw_sigma_deg),
+                          reason="square on to the camera through a fit seen edge on, "
+                                 "no wall in view", confidence=0.5,
+                          details={"from": _SQUARE_ON})
+
+    def _guessed(self, gray, unbound, found, on_line, own, times):
+        """(found, on_line, own), re-ranged (:meth:`_reranged`) when ``own`` is a
+        guessed wall (from lines or square on), else as given."""
+        if own.details.get("from") not in (_FROM_LINES, _SQUARE_ON):
+            return found, on_line, own
+        again = self._reranged(gray, unbound, found, own, times)
+        if again is None:
+            return found, on_line, own
+        again[0].rejected = list(found.rejected) + list(again[0].rejected)
+        for k, v in found.times_ms.items():
+            again[0].times_ms[k] = again[0].times_ms.get(k, 0.0) + v
+        return again
+
+    def _reranged(self, gray, unbound: SenseResult, found: SenseResult, own: WallResult,
+                  times):
+        """The search on a guessed wall (from lines or square on: its distance is the
+        candidate's, as uncertain as that candidate's range) done again on the wall
+        moved to where the found plate's own outline puts it: one refinement of the
+        plate's distance from the wall's plane, along-wall position and height against
+        the image edges (the yaw held at the wall's), then the line search on the moved
+        wall.  Returns (result, line detector, wall) -- the first search's when the
+        moved one finds nothing or the plate's outline does not move it."""
+        d = max(found.detections, key=lambda d: d.score)
+        imf = unbound.image_features
+        if imf is None or len(imf) == 0:
+            return None
+        th0 = params_from_poses(PoseArray.from_poses([d.pose_base]))
+        R = own.pose.rotation.as_matrix()
+        normal, along = R[:, 0], R[:, 1]
+        basis = np.array([[normal[0], along[0], 0.0], [normal[1], along[1], 0.0],
+                          [0.0, 0.0, 1.0], [0.0, 0.0, 0.0]])
+        model = self.target.model
+        pts, edges = visible_outline(model, self.camera, self.camera_in_base, th0)
+        th, infos = refine_on_edges_batch(self.camera, self.camera_in_base, pts, edges, th0,
+                                          imf.p1, imf.p2, basis=basis, rounds=3,
+                                          max_dist_px=4.0,
+                                          prior_sigma=(max(own.distance_sigma, 0.05), 0.05,
+                                                       0.1))
+        shift = float(normal[:2] @ (th[0, :2] - th0[0, :2]))
+        # two estimates of the wall's distance, fused by their variances: the guess
+        # (own.distance_sigma) and the plate's outline, whose scale fixes the range to
+        # a pixel of its image height (SCALE_SIGMA_PX)
+        c = np.asarray(self.camera_in_base.xyz, float)
+        rng = float(np.linalg.norm(np.asarray(d.pose_base.xyz, float) - c))
+        corners = np.asarray(d.corners_px, float)
+        height_px = float(np.ptp(corners[:, 1])) if corners.size else 0.0
+        if not np.isfinite(shift) or height_px <= 0:
+            return None
+        s_scale = rng * self.scale_sigma_px / height_px
+        s_guess = max(float(own.distance_sigma), 1e-3)
+        shift *= s_guess ** 2 / (s_guess ** 2 + s_scale ** 2)
+        if abs(shift) < 0.01:
+            return None
+        moved = replace(own, pose=Pose.from_euler(np.asarray(own.pose.xyz, float)
+                                                  + shift * normal * np.array([1, 1, 0]),
+                                                  yaw=float(own.pose.euler[0])),
+                        details=dict(own.details, reranged_m=round(shift, 4)))
+        again, on_line = self._search_on_wall(gray, moved, times)
+        if not again.detections:
+            return None
+        return again, on_line, moved
 
     def _own_wall_vote(self, gray, unbound: SenseResult, wall, times, *, max_votes: int = 3):
         """The target's own evidence votes for the wall it lies on (issue 16).
@@ -416,40 +543,52 @@ class Detector:
         extra_times: dict = {}
         n_bp = 0
         cands = sorted(unbound.detections, key=lambda d: -d.score)
+        voted = set()
+
+        def won(found, on_line, own, others):
+            for other in others:
+                other.valid, other.reason = False, ("on_wall: not on the wall "
+                                                    "another candidate found")
+                rejected.append(other)
+            found.wall, found.parent = own, "wall"
+            found.counts["wall_from_target"] = True
+            found.counts["fallback"] = "own wall"
+            found.counts["backprojections_on_wall"] = n_bp
+            found.counts["backprojections"] = int(unbound.counts.get("backprojections", 0))
+            found.rejected = list(found.rejected) + rejected
+            for src in (unbound.times_ms, extra_times):
+                for k, v in src.items():
+                    found.times_ms[k] = found.times_ms.get(k, 0.0) + v
+            _recount(found)
+            self.line_detector = on_line
+            return found
+
+        def lines_wall(d):
+            if wall or self.wall_lines is None or \
+                    _foot_in_view(self.camera, self.camera_in_base, d.pose_base):
+                return None
+            return self._wall_from_lines(unbound, d)
+
         for i, d in enumerate(cands):
             own = None
             if i < max_votes:
+                voted.add(id(d))
                 t0 = time.perf_counter()
                 wp = self.wall_params or WallParams()
                 if _view_angle(self.camera_in_base, d.pose_base) > self.max_relaxed_view_deg:
                     wp = replace(wp, near_relaxed=False)
                 own = own_wall(gray, self.camera, self.camera_in_base, d.pose_base,
                                params=wp)
-                if not own and not wall and self.wall_lines is not None and \
-                        not _foot_in_view(self.camera, self.camera_in_base, d.pose_base):
-                    own = self._wall_from_lines(unbound, d) or own
+                if not own:
+                    own = lines_wall(d) or own
                 times["wall"] = times.get("wall", 0.0) + (time.perf_counter() - t0) * 1e3
             if own:
                 found, on_line = self._search_on_wall(gray, own, times)
                 n_bp += len(on_line.primed) if on_line.primed is not None else 0
                 if found.detections:
-                    for other in kept + cands[i + 1:]:
-                        other.valid, other.reason = False, ("on_wall: not on the wall "
-                                                            "another candidate found")
-                        rejected.append(other)
-                    found.wall, found.parent = own, "wall"
-                    found.counts["wall_from_target"] = True
-                    found.counts["fallback"] = "own wall"
-                    found.counts["backprojections_on_wall"] = n_bp
-                    found.counts["backprojections"] = \
-                        int(unbound.counts.get("backprojections", 0))
-                    found.rejected = list(found.rejected) + rejected
-                    for src in (unbound.times_ms, extra_times):
-                        for k, v in src.items():
-                            found.times_ms[k] = found.times_ms.get(k, 0.0) + v
-                    _recount(found)
-                    self.line_detector = on_line
-                    return found
+                    found, on_line, own = self._guessed(gray, unbound, found, on_line, own,
+                                                        times)
+                    return won(found, on_line, own, kept + cands[i + 1:])
                 rejected.extend(found.rejected)
                 for k, v in found.times_ms.items():
                     extra_times[k] = extra_times.get(k, 0.0) + v
@@ -458,8 +597,18 @@ class Detector:
                                                 "the wall under it")
                     rejected.append(d)
                     continue
-                # a wall from lines is the candidate's own guess: not finding it again
-                # there says nothing a foot-less wall would not
+                turned = own.details.get("turned_deg", 0.0)
+                if turned > self.wall_lines.max_yaw_diff_deg:
+                    # the frame's wall lines say the wall there faces otherwise, and no
+                    # plate is on it: a fit turned off the wall (a sliver, a corner's
+                    # edge), not a plate
+                    d.valid, d.reason = False, (f"on_wall: turned {turned:.0f} deg from "
+                                                "the wall of the frame's horizontal lines "
+                                                "and not found on it")
+                    rejected.append(d)
+                    continue
+                # a wall from lines of the candidate's own yaw is its own guess: not
+                # finding it again there says nothing a foot-less wall would not
             why = self._no_wall_under(gray, d, wall)
             if why is None:
                 kept.append(d)
@@ -467,6 +616,29 @@ class Detector:
                 reason = own.reason if own is not None else "not voted: vote limit"
                 d.valid, d.reason = False, f"on_wall: {why} ({reason})"
                 rejected.append(d)
+        if not kept:
+            # nothing passed, the floor out of view: a rejected fit still says where a
+            # plate may be -- the best of them (a faint plate's sliver or a fit its
+            # shadow pulled off) puts the wall the frame's horizontal lines give through
+            # it -- or, rejected as edge on where no lines are, a wall square on to the
+            # camera -- and the search on that wall's line measures the plate top-down
+            for d in sorted(rejected, key=lambda d: -d.score)[:self.max_rejected_votes]:
+                t0 = time.perf_counter()
+                own = (None if id(d) in voted else lines_wall(d)) or \
+                    self._square_on_wall(unbound, d, wall)
+                times["wall"] = times.get("wall", 0.0) + (time.perf_counter() - t0) * 1e3
+                if not own:
+                    continue
+                found, on_line = self._search_on_wall(gray, own, times)
+                n_bp += len(on_line.primed) if on_line.primed is not None else 0
+                if found.detections:
+                    found, on_line, own = self._guessed(gray, unbound, found, on_line, own,
+                                                        times)
+                    found.counts["wall_from_rejected"] = True
+                    return won(found, on_line, own, [])
+                rejected.extend(found.rejected)
+                for k, v in found.times_ms.items():
+                    extra_times[k] = extra_times.get(k, 0.0) + v
         unbound.detections, unbound.rejected = kept, rejected
         for k, v in extra_times.items():
             unbound.times_ms[k] = unbound.times_ms.get(k, 0.0) + v
