@@ -69,3 +69,44 @@ def test_raised_switch_camera_takes_the_wall_from_the_ceiling_line():
                 bound += res.parent == "wall"
     assert len(errs) >= 3 and bound >= 3, (errs, bound)
     assert np.median(errs) < 1.0, errs
+
+
+def _switch_high_sweep(angle, seed, repeats):
+    """(range errors m of true detections, yaw errors deg, false detections, images)
+    of the default Detector on switch-high views at ``angle``, every distance."""
+    cam = default_camera()
+    rng_err, yaw_err, false, n = [], [], 0, 0
+    for dist in (1.5, 1.75, 2.0, 2.25):
+        for rep in range(repeats):
+            img, gt = render_scene(make_scene("switch-high", angle, dist, rep, seed=seed))
+            cib = parse_camera_pose(gt["camera_pose"])
+            res = Detector("light_switch", cam, cib).detect(img)
+            truth = [o for o in gt["objects"] if o["entity"] == "light_switch"][0]
+            n += 1
+            for d in res.detections:
+                e = float(np.linalg.norm(np.subtract(d.pose_base.xyz, truth["xyz"])))
+                if e < 0.3:
+                    rng_err.append(e)
+                    yaw_err.append(abs(_wrap_deg(d.pose_base.euler[0] - truth["rpy"][2])))
+                else:
+                    false += 1
+    return rng_err, yaw_err, false, n
+
+
+def test_raised_switch_square_on_and_oblique_is_found_without_false_ones():
+    # the floor out of view: at 45 degrees fits turned onto one side of the plate (a
+    # sliver, 80-125 degrees off) and at 0 degrees a sliver beside a square-on plate
+    # were false or wrong; the wall lines of any yaw, the rejected fits' votes and a
+    # square-on wall find the plate, and re-ranging puts it within centimetres
+    for angle in (0, 45):
+        rng_err, yaw_err, false, n = _switch_high_sweep(angle, seed=41, repeats=2)
+        assert len(rng_err) >= n - 1 and false == 0, (angle, rng_err, false)
+        if angle == 45:          # on the ceiling line's wall: none turned
+            assert max(yaw_err) < 3.0 and np.median(rng_err) < 0.06, (yaw_err, rng_err)
+
+
+def test_raised_switch_edge_on_reports_no_false_switch():
+    # at 85 degrees with no wall in view a fit's range rests on the held height alone
+    # (1 m of range per 5 cm of height): such fits were 1.1-1.7 m off; none is reported
+    _, _, false, _ = _switch_high_sweep(85, seed=41, repeats=2)
+    assert false == 0
