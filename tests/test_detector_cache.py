@@ -63,7 +63,9 @@ def test_same_pose_shares_changed_pose_does_not(scene):
     moved = b.detector_for(cam, _moved(cib, (0.002, 0, 0)), "outlet")
     turned = b.detector_for(cam, _moved(cib, dyaw_deg=0.5), "outlet")
     assert moved is not first and turned is not first and moved is not turned
-    assert np.allclose(moved.camera_in_base.xyz, np.asarray(cib.xyz) + [0.002, 0, 0])
+    # primed at its cell's centre: within half a grid step of its own pose
+    assert np.allclose(moved.camera_in_base.xyz, np.asarray(cib.xyz) + [0.002, 0, 0],
+                       rtol=0, atol=POSE_REUSE_M / 2 + 1e-12)
     assert b.detector_for(cam, cib, "light_switch") is not first        # another target
     assert b.built == 4
 
@@ -118,3 +120,27 @@ def test_cached_detector_gives_the_fresh_records(scene):
         fresh.pop("timing_ms", None)
         assert recs[k] == recs[k + len(lines)] == json.dumps(fresh)
     assert any(r["detections"] for r in map(json.loads, recs))   # it found something
+
+
+def test_a_cell_s_record_does_not_depend_on_which_line_primed_it(scene):
+    """Two lines whose poses share a cell but differ (jitter within the grid step): the
+    second's record is the same after the first primed the Detector as from a fresh
+    BatchDetector (how lines fall on processes must not change records, issue 14)."""
+    d, lines, cib = scene
+    k = pose_key(cib)
+    # a pose in the same cell, 0.03 mm away
+    jit = Pose(np.asarray(cib.xyz, float) + [3e-5, -2e-5, 1e-5], cib.quat_xyzw)
+    assert pose_key(jit) == k and not np.allclose(jit.xyz, cib.xyz, atol=1e-6)
+    second = dict(lines[0], camera_pose={"parent": "base_link",
+                                         "child": "camera_optical_frame",
+                                         "xyz": jit.xyz.tolist(),
+                                         "quat_xyzw": jit.quat_xyzw.tolist()})
+    shared = BatchDetector()
+    shared.process(lines[1], d)
+    after = shared.process(second, d)
+    fresh = BatchDetector().process(second, d)
+    assert shared.reused == 1
+    for r in (after, fresh):
+        r.pop("timing_ms", None)
+    assert json.dumps(after) == json.dumps(fresh)
+    assert after["detections"]

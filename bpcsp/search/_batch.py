@@ -24,7 +24,7 @@ from ..io import (ManifestError, check_manifest_line, output_line, parse_camera_
                   read_camera_info, read_image, read_manifest)
 
 __all__ = ["BatchDetector", "read_manifest", "run_batch", "POSE_REUSE_M", "POSE_REUSE_QUAT",
-           "DETECTOR_CACHE_SIZE", "pose_key", "camera_key"]
+           "DETECTOR_CACHE_SIZE", "pose_key", "camera_key", "snapped_pose"]
 
 #: Camera poses whose positions round alike at this step (metres) and whose quaternions
 #: round alike at POSE_REUSE_QUAT share one primed Detector (pose space, back-projections).
@@ -52,6 +52,15 @@ def pose_key(camera_in_base: Pose) -> tuple:
     q = camera_in_base.quat_xyzw * np.sign(camera_in_base.quat_xyzw[3] or 1.0)
     return (tuple(np.round(camera_in_base.xyz / POSE_REUSE_M).astype(int).tolist()),
             tuple(np.round(q / POSE_REUSE_QUAT).astype(int).tolist()))
+
+
+def snapped_pose(camera_in_base: Pose) -> Pose:
+    """The centre of ``camera_in_base``'s :func:`pose_key` cell: the pose every frame of
+    the cell is detected with, whichever of them primed its Detector (so a record does
+    not depend on which line came first, nor on how lines are split over processes)."""
+    k_xyz, k_q = pose_key(camera_in_base)
+    q = np.asarray(k_q, float) * POSE_REUSE_QUAT
+    return Pose(np.asarray(k_xyz, float) * POSE_REUSE_M, q / np.linalg.norm(q))
 
 
 class BatchDetector:
@@ -90,9 +99,10 @@ class BatchDetector:
         every line with the same ones).
 
         Cameras equal under :func:`camera_key` and poses equal under :func:`pose_key` (a
-        robot standing still, a batch from one tripod) share it: the first such line's
-        pose is the one primed; the last :data:`DETECTOR_CACHE_SIZE` distinct ones are
-        kept."""
+        robot standing still, a batch from one tripod) share it; the last
+        :data:`DETECTOR_CACHE_SIZE` distinct ones are kept.  It is primed at, and every
+        line of the cell detected with, the cell's centre (:func:`snapped_pose`, at most
+        0.05 mm and 0.001 degrees from the line's own pose)."""
         camera = self._camera(camera_path)
         key = camera_key(camera) + pose_key(camera_in_base) + (target,)
         det = self._detectors.get(key)
@@ -100,6 +110,7 @@ class BatchDetector:
             self._detectors.move_to_end(key)
             self.reused += 1
             return det
+        camera_in_base = snapped_pose(camera_in_base)
         samples = self.samples_fn(camera, camera_in_base, target) if self.samples_fn else None
         det = Detector(target, camera, camera_in_base, method=self.method,
                        params=self.params, samples=samples, fraction=self.fraction,
