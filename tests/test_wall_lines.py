@@ -110,3 +110,26 @@ def test_raised_switch_edge_on_reports_no_false_switch():
     # (1 m of range per 5 cm of height): such fits were 1.1-1.7 m off; none is reported
     _, _, false, _ = _switch_high_sweep(85, seed=41, repeats=2)
     assert false == 0
+
+
+def test_draw_a_wall_with_no_foot_in_view(tmp_path, capsys):
+    # `bpcsp detect --draw` on a raised view whose wall comes from the ceiling line (no
+    # floor line to draw) writes the picture instead of failing on the missing line
+    import cv2
+    from bpcsp.cli import main
+    from bpcsp.io import write_camera_info
+
+    img, gt = render_scene(make_scene("switch-high", 45, 1.75, 1, seed=8))
+    cv2.imwrite(str(tmp_path / "f.png"), img)
+    write_camera_info(default_camera(), tmp_path / "cam.yaml")
+    p = gt["camera_pose"]
+    pose = " ".join(map(str, list(p["xyz"]) + list(p["quat_xyzw"])))
+    code = main(["detect", str(tmp_path / "f.png"), "--camera", str(tmp_path / "cam.yaml"),
+                 "--camera-pose", pose, "--target", "light_switch", "--json",
+                 "--draw", str(tmp_path / "out.png")])
+    out = capsys.readouterr().out
+    assert code == 0
+    import json
+    rec = json.loads(out)
+    assert any(d["entity"] == "wall" for d in rec["detections"])
+    assert cv2.imread(str(tmp_path / "out.png")) is not None

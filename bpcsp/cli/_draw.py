@@ -46,7 +46,13 @@ def draw_result(image, result, *, camera=None, primed=None, scale: int = 2,
     the floor line of each wall found (orange).
     """
     img = _canvas(image, scale)
-    for w in walls:
+    for k, w in enumerate(walls):
+        if w.bottom_line_px is None or np.size(w.bottom_line_px) < 4:
+            # a wall with no foot in the image (from the wall lines, square on): say why
+            cv2.putText(img, f"wall {w.score:.2f}: {w.reason}"[:90],
+                        (8 * scale, (40 + 14 * k) * scale), cv2.FONT_HERSHEY_SIMPLEX,
+                        0.45, ORANGE, 1, cv2.LINE_AA)
+            continue
         line = np.asarray(w.bottom_line_px, float).reshape(-1, 2)
         for a, b in zip(line[:-1], line[1:]):
             cv2.line(img, _pt(a, scale), _pt(b, scale), ORANGE, 2, cv2.LINE_AA)
