@@ -125,7 +125,11 @@ def run(args) -> int:
     # gray decodes only what detection uses (a JPEG's luma); --draw keeps the colours
     image = read_image(args.image, size=(camera.width, camera.height), gray=not args.draw)
     from ..detectors import Detector       # after the inputs are checked (a slow import)
+    from ..search import snapped_pose
 
+    # the pose --batch detects with (its cell's centre, within 0.05 mm and 0.001 deg):
+    # one image gives the record its line in a batch gives
+    pose = snapped_pose(pose)
     det = Detector(args.target, camera, pose, method=args.method,
                    ontology=ontology_from_args(args), fallback=args.fallback)
     timing = {}
