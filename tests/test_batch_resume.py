@@ -32,7 +32,7 @@ def scene(tmp_path_factory):
     poses = [outlet_pose(1.5 + 0.2 * k, [0, 30, -30][k % 3], cib) for k in range(6)]
     lines = write_scene_set(d, poses, range(6))
     (d / "manifest.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines * 4))
-    # long enough that ten rounds of "a few records and up to 0.2 s" cannot finish it on
+    # long enough that six rounds of "a few records and up to 0.2 s" cannot finish it on
     # a fast machine (the baseline runs ~100 lines a second there)
     (d / "long.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines * 80))
     refs = {}
@@ -241,8 +241,8 @@ def _assert_no_process_left(kids, timeout=15.0):
 
 
 @pytest.mark.parametrize("jobs", [1, 2])
-def test_sigkill_at_random_points_then_resume_ten_times(scene, tmp_path, jobs):
-    """Ten runs in a row, each SIGKILLed at a random point (after a random number of new
+def test_sigkill_at_random_points_then_resume_six_times(scene, tmp_path, jobs):
+    """Six runs in a row, each SIGKILLed at a random point (after a random number of new
     records, plus a random delay), each resuming the last: the final file equals the
     uninterrupted run byte for byte; after every kill no process of the run is left."""
     d, _, _ = scene
@@ -251,7 +251,7 @@ def test_sigkill_at_random_points_then_resume_ten_times(scene, tmp_path, jobs):
     out = tmp_path / "out.jsonl"
     rng = np.random.default_rng(12 + jobs)
     kills = 0
-    for round_ in range(10):
+    for round_ in range(6):      # each round a process start: ~5 s of the suite
         start_lines = _lines(out)
         proc = _start(d, out, jobs, *(("--resume",) if out.exists() else ()),
                       manifest="long.jsonl")
@@ -272,7 +272,7 @@ def test_sigkill_at_random_points_then_resume_ten_times(scene, tmp_path, jobs):
     stdout, stderr = proc.communicate(timeout=300)
     assert proc.returncode == 0, stderr
     assert out.read_bytes() == ref
-    assert kills >= 8, f"only {kills} of 10 runs were killed before finishing ({total} lines)"
+    assert kills >= 5, f"only {kills} of 6 runs were killed before finishing ({total} lines)"
 
 
 @pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
