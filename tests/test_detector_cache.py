@@ -128,9 +128,12 @@ def test_a_cell_s_record_does_not_depend_on_which_line_primed_it(scene):
     BatchDetector (how lines fall on processes must not change records, issue 14)."""
     d, lines, cib = scene
     k = pose_key(cib)
-    # a pose in the same cell, 0.03 mm away
-    jit = Pose(np.asarray(cib.xyz, float) + [3e-5, -2e-5, 1e-5], cib.quat_xyzw)
+    # a pose in the same cell, 0.03 mm away and turned a little inside the cell
+    q = np.asarray(cib.quat_xyzw, float)
+    q = q + np.where(np.arange(4) == 0, 2e-6, -1e-6)
+    jit = Pose(np.asarray(cib.xyz, float) + [3e-5, -2e-5, 1e-5], q / np.linalg.norm(q))
     assert pose_key(jit) == k and not np.allclose(jit.xyz, cib.xyz, atol=1e-6)
+    assert not np.allclose(jit.quat_xyzw, cib.quat_xyzw, rtol=0, atol=1e-7)
     second = dict(lines[0], camera_pose={"parent": "base_link",
                                          "child": "camera_optical_frame",
                                          "xyz": jit.xyz.tolist(),

@@ -83,9 +83,11 @@ def _switch_high_sweep(angle, seed, repeats):
             res = Detector("light_switch", cam, cib).detect(img)
             truth = [o for o in gt["objects"] if o["entity"] == "light_switch"][0]
             n += 1
-            for d in res.detections:
-                e = float(np.linalg.norm(np.subtract(d.pose_base.xyz, truth["xyz"])))
-                if e < 0.3:
+            errs = sorted(((float(np.linalg.norm(np.subtract(d.pose_base.xyz, truth["xyz"]))),
+                            d) for d in res.detections if d.entity == "light_switch"),
+                          key=lambda t: t[0])
+            for k, (e, d) in enumerate(errs):
+                if e < 0.3 and k == 0:        # one per image; a second one is false
                     rng_err.append(e)
                     yaw_err.append(abs(_wrap_deg(d.pose_base.euler[0] - truth["rpy"][2])))
                 else:
@@ -101,6 +103,7 @@ def test_raised_switch_square_on_and_oblique_is_found_without_false_ones():
     for angle in (0, 45):
         rng_err, yaw_err, false, n = _switch_high_sweep(angle, seed=41, repeats=2)
         assert len(rng_err) >= n - 1 and false == 0, (angle, rng_err, false)
+        assert max(rng_err) < 0.2, (angle, rng_err)
         if angle == 45:          # on the ceiling line's wall: none turned
             assert max(yaw_err) < 3.0 and np.median(rng_err) < 0.06, (yaw_err, rng_err)
 

@@ -127,7 +127,8 @@ def run(args) -> int:
     from ..detectors import Detector       # after the inputs are checked (a slow import)
     from ..search import snapped_pose
 
-    # the pose --batch detects with (its cell's centre, within 0.05 mm and 0.001 deg):
+    # the pose --batch detects with (its cell's representative, within 0.09 mm and
+    # about 0.001 deg):
     # one image gives the record its line in a batch gives
     pose = snapped_pose(pose)
     det = Detector(args.target, camera, pose, method=args.method,

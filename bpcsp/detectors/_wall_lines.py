@@ -50,7 +50,7 @@ class WallLineParams:
         yaw turned ~90 degrees (a sliver), is the plate's evidence all the same, and the
         search on the wall the lines give finds the plate itself.  What it costs where
         the lines are another wall's (a corner): one search on that wall, which then
-        finds nothing and leaves the candidate as it was.
+        finds nothing and leaves the candidate as it was (``Detector._own_wall_vote``).
     bin_deg : float
         Votes within this of the peak make it (1 degree).
     min_support_px : float

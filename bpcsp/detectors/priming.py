@@ -183,14 +183,19 @@ class Detector:
         #: (best score first) each put a wall from lines through themselves to search on
         #: (a faint switch at 45 degrees: its only fit a sliver on one side, rejected)
         self.max_rejected_votes = 2
-        #: a candidate kept with no wall at all (no foot in view, no wall lines) and
-        #: seen more than this (70 degrees) from its normal is rejected: edge on, the
+        #: a candidate kept with no wall (no foot in view, none from wall lines it is
+        #: found on) and seen more than this (70 degrees) from its normal is rejected: edge on, the
         #: outline's scale hardly constrains its range, and the held height does not
         #: either when the camera is near the target's height (a raised camera's
         #: switch: 1 m of range per 5 cm of height at 2 m).  What it was on the switch
         #: family's raised views (48 held-out images, seed 31): three 85-degree fits
         #: 1.1-1.7 m off in range and a sliver beside a plate seen square on.
         self.max_unsupported_view_deg = 70.0
+        #: ... only where the held height fixes the range poorly: range / |camera height
+        #: - target height| above this (5; an outlet at 12 in seen from 0.5 m up at 2 m:
+        #: 10, a close-up whose foot leaves the frame, at 0.5 m: 2.5; a raised camera's
+        #: switch: 15-25)
+        self.min_unsupported_leverage = 5.0
         #: ... and one whose score is below this (0.3; the plate's own evidence is all
         #: there is: a true switch seen with the floor out of view scored 0.49 or more on
         #: 96 raised views, a fit on a shadow 0.16)
@@ -399,20 +404,31 @@ class Detector:
                 return f"{-behind:.2f} m behind the wall seen"
         if wall and not self.keep_unconfirmed:
             return "not on the wall found, and no wall found under it"
-        seen = _view_angle(self.camera_in_base, d.pose_base)
-        if not wall and seen > self.max_unsupported_view_deg and \
+        lever = self._height_leverage(d.pose_base)
+        if not wall and lever > self.min_unsupported_leverage and \
                 not _foot_in_view(self.camera, self.camera_in_base, d.pose_base):
-            return (f"seen {seen:.0f} deg from its normal with no wall in view: its range "
-                    "rests on the held height alone")
-        if not wall and d.score < self.min_unsupported_score and \
-                not _foot_in_view(self.camera, self.camera_in_base, d.pose_base):
-            return (f"score {d.score:.2f} < {self.min_unsupported_score} with no wall in "
-                    "view to support it")
+            seen = _view_angle(self.camera_in_base, d.pose_base)
+            if seen > self.max_unsupported_view_deg:
+                return (f"seen {seen:.0f} deg from its normal with no wall in view: its "
+                        f"range rests on the held height, {lever:.0f} m of range per m of "
+                        "height")
+            if d.score < self.min_unsupported_score:
+                return (f"score {d.score:.2f} < {self.min_unsupported_score} with no wall "
+                        f"in view and the held height's leverage {lever:.0f}")
         if _foot_in_view(self.camera, self.camera_in_base, d.pose_base) and \
                 floor_past(gray, self.camera, self.camera_in_base, d.pose_base,
                            params=self.wall_params):
             return "the floor continues past its wall's foot"
         return None
+
+    def _height_leverage(self, plate: Pose) -> float:
+        """Metres of range per metre of height error when the range comes from the held
+        height: range / |camera height - the plate's height| (inf when level)."""
+        c = np.asarray(self.camera_in_base.xyz, float)
+        at = np.asarray(plate.xyz, float)
+        dz = abs(float(c[2] - at[2]))
+        rng = float(np.linalg.norm(at[:2] - c[:2]))
+        return rng / dz if dz > 1e-6 else float("inf")
 
     def _wall_from_lines(self, unbound: SenseResult, d) -> WallResult | None:
         """The wall under candidate ``d`` from the frame's horizontal wall lines (the
@@ -430,6 +446,7 @@ class Detector:
         turned = abs(float(np.degrees((got["yaw"] - d.pose_base.euler[0] + np.pi)
                                       % (2 * np.pi) - np.pi)))
         sd = float(np.sqrt(normal @ cov[:3, :3] @ normal)) if cov is not None else 0.05
+        sd = sd if np.isfinite(sd) and sd > 0 else 0.05
         return WallResult(got["wall"], score=min(1.0, got["support_px"] / 400.0),
                           distance_sigma=sd, yaw_sigma=np.radians(0.5),
                           reason=f"the yaw of {got['n_segments']} horizontal wall line(s) "
@@ -496,32 +513,40 @@ class Detector:
                           [0.0, 0.0, 1.0], [0.0, 0.0, 0.0]])
         model = self.target.model
         pts, edges = visible_outline(model, self.camera, self.camera_in_base, th0)
+        t0 = time.perf_counter()
+        # the outline alone (a wide prior): the guess enters once, in the fusion below
         th, infos = refine_on_edges_batch(self.camera, self.camera_in_base, pts, edges, th0,
                                           imf.p1, imf.p2, basis=basis, rounds=3,
-                                          max_dist_px=4.0,
-                                          prior_sigma=(max(own.distance_sigma, 0.05), 0.05,
-                                                       0.1))
+                                          max_dist_px=4.0, prior_sigma=(0.5, 0.05, 0.1))
+        times["wall"] = times.get("wall", 0.0) + (time.perf_counter() - t0) * 1e3
         shift = float(normal[:2] @ (th[0, :2] - th0[0, :2]))
         # two estimates of the wall's distance, fused by their variances: the guess
-        # (own.distance_sigma) and the plate's outline, whose scale fixes the range to
-        # a pixel of its image height (SCALE_SIGMA_PX)
+        # (own.distance_sigma) and the plate's outline, whose scale fixes its range to
+        # scale_sigma_px of its image height -- along the wall's normal that is the
+        # range's sigma times the cosine of the view angle
         c = np.asarray(self.camera_in_base.xyz, float)
         rng = float(np.linalg.norm(np.asarray(d.pose_base.xyz, float) - c))
         corners = np.asarray(d.corners_px, float)
-        height_px = float(np.ptp(corners[:, 1])) if corners.size else 0.0
-        if not np.isfinite(shift) or height_px <= 0:
+        height_px = float(np.ptp(corners[:, 1])) if corners.size else float("nan")
+        cos_view = abs(float(view_cosine(self.camera_in_base, d.pose_base.xyz,
+                                         own.pose.euler[0])))
+        s_scale = rng * self.scale_sigma_px / height_px * max(cos_view, 0.1)
+        s_guess = float(own.distance_sigma)
+        if not (np.isfinite(shift) and np.isfinite(s_scale) and s_scale > 0 and
+                np.isfinite(s_guess) and s_guess > 0):
             return None
-        s_scale = rng * self.scale_sigma_px / height_px
-        s_guess = max(float(own.distance_sigma), 1e-3)
-        shift *= s_guess ** 2 / (s_guess ** 2 + s_scale ** 2)
-        if abs(shift) < 0.01:
+        w_guess = s_guess ** 2 / (s_guess ** 2 + s_scale ** 2)
+        shift *= w_guess
+        if not abs(shift) >= 0.01:
             return None
         moved = replace(own, pose=Pose.from_euler(np.asarray(own.pose.xyz, float)
                                                   + shift * normal * np.array([1, 1, 0]),
                                                   yaw=float(own.pose.euler[0])),
+                        distance_sigma=float(np.sqrt(w_guess) * s_scale),
                         details=dict(own.details, reranged_m=round(shift, 4)))
         again, on_line = self._search_on_wall(gray, moved, times)
         if not again.detections:
+            found.rejected = list(found.rejected) + list(again.rejected)
             return None
         return again, on_line, moved
 
@@ -586,9 +611,11 @@ class Detector:
                 found, on_line = self._search_on_wall(gray, own, times)
                 n_bp += len(on_line.primed) if on_line.primed is not None else 0
                 if found.detections:
-                    found, on_line, own = self._guessed(gray, unbound, found, on_line, own,
-                                                        times)
-                    return won(found, on_line, own, kept + cands[i + 1:])
+                    found, line2, own = self._guessed(gray, unbound, found, on_line, own,
+                                                      times)
+                    if line2 is not on_line and line2.primed is not None:
+                        n_bp += len(line2.primed)
+                    return won(found, line2, own, kept + cands[i + 1:])
                 rejected.extend(found.rejected)
                 for k, v in found.times_ms.items():
                     extra_times[k] = extra_times.get(k, 0.0) + v
@@ -597,18 +624,9 @@ class Detector:
                                                 "the wall under it")
                     rejected.append(d)
                     continue
-                turned = own.details.get("turned_deg", 0.0)
-                if turned > self.wall_lines.max_yaw_diff_deg:
-                    # the frame's wall lines say the wall there faces otherwise, and no
-                    # plate is on it: a fit turned off the wall (a sliver, a corner's
-                    # edge), not a plate
-                    d.valid, d.reason = False, (f"on_wall: turned {turned:.0f} deg from "
-                                                "the wall of the frame's horizontal lines "
-                                                "and not found on it")
-                    rejected.append(d)
-                    continue
-                # a wall from lines of the candidate's own yaw is its own guess: not
-                # finding it again there says nothing a foot-less wall would not
+                # a wall from lines is the candidate's own guess: not finding it again
+                # there says nothing a foot-less wall would not (and where the lines are
+                # another wall's, ~90 degrees off -- a corner -- the candidate stays)
             why = self._no_wall_under(gray, d, wall)
             if why is None:
                 kept.append(d)
@@ -622,20 +640,26 @@ class Detector:
             # shadow pulled off) puts the wall the frame's horizontal lines give through
             # it -- or, rejected as edge on where no lines are, a wall square on to the
             # camera -- and the search on that wall's line measures the plate top-down
-            for d in sorted(rejected, key=lambda d: -d.score)[:self.max_rejected_votes]:
+            n_votes = 0
+            for d in sorted(rejected, key=lambda d: -d.score) if not wall else ():
+                if n_votes >= self.max_rejected_votes:
+                    break
                 t0 = time.perf_counter()
                 own = (None if id(d) in voted else lines_wall(d)) or \
                     self._square_on_wall(unbound, d, wall)
                 times["wall"] = times.get("wall", 0.0) + (time.perf_counter() - t0) * 1e3
                 if not own:
                     continue
+                n_votes += 1
                 found, on_line = self._search_on_wall(gray, own, times)
                 n_bp += len(on_line.primed) if on_line.primed is not None else 0
                 if found.detections:
-                    found, on_line, own = self._guessed(gray, unbound, found, on_line, own,
-                                                        times)
+                    found, line2, own = self._guessed(gray, unbound, found, on_line, own,
+                                                      times)
+                    if line2 is not on_line and line2.primed is not None:
+                        n_bp += len(line2.primed)
                     found.counts["wall_from_rejected"] = True
-                    return won(found, on_line, own, [])
+                    return won(found, line2, own, [])
                 rejected.extend(found.rejected)
                 for k, v in found.times_ms.items():
                     extra_times[k] = extra_times.get(k, 0.0) + v

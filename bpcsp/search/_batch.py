@@ -55,9 +55,12 @@ def pose_key(camera_in_base: Pose) -> tuple:
 
 
 def snapped_pose(camera_in_base: Pose) -> Pose:
-    """The centre of ``camera_in_base``'s :func:`pose_key` cell: the pose every frame of
-    the cell is detected with, whichever of them primed its Detector (so a record does
-    not depend on which line came first, nor on how lines are split over processes)."""
+    """A fixed representative of ``camera_in_base``'s :func:`pose_key` cell -- its grid
+    point, the quaternion normalised -- the pose every frame of the cell is detected
+    with, whichever of them primed its Detector (so a record does not depend on which
+    line came first, nor on how lines are split over processes).  It lies within
+    0.05 mm per axis (0.09 mm) and about 0.001 degrees of every pose of the cell; it is
+    not always in the cell itself (normalising moves it), and nothing needs it to be."""
     k_xyz, k_q = pose_key(camera_in_base)
     q = np.asarray(k_q, float) * POSE_REUSE_QUAT
     return Pose(np.asarray(k_xyz, float) * POSE_REUSE_M, q / np.linalg.norm(q))
@@ -101,8 +104,9 @@ class BatchDetector:
         Cameras equal under :func:`camera_key` and poses equal under :func:`pose_key` (a
         robot standing still, a batch from one tripod) share it; the last
         :data:`DETECTOR_CACHE_SIZE` distinct ones are kept.  It is primed at, and every
-        line of the cell detected with, the cell's centre (:func:`snapped_pose`, at most
-        0.05 mm and 0.001 degrees from the line's own pose)."""
+        line of the cell detected with, the cell's representative pose
+        (:func:`snapped_pose`, within 0.09 mm and about 0.001 degrees of the line's own
+        pose)."""
         camera = self._camera(camera_path)
         key = camera_key(camera) + pose_key(camera_in_base) + (target,)
         det = self._detectors.get(key)
