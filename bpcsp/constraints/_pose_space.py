@@ -18,7 +18,6 @@ from dataclasses import dataclass, field
 import threading
 from collections import OrderedDict
 
-import cvxpy as cp
 import numpy as np
 
 from ..engine import BoundLine
@@ -156,6 +155,8 @@ class _Programs:
     {v : A v <= b, |a + d v - c| <= far} and the bounds of each component."""
 
     def __init__(self, k: int, n: int):
+        import cvxpy as cp      # here, not at import: ~1 s, and only other shapes need it
+
         self.params = {"A": cp.Parameter((n, k)), "b": cp.Parameter(n),
                        "norms": cp.Parameter(n, nonneg=True), "a": cp.Parameter(2),
                        "d": cp.Parameter((2, k)), "c": cp.Parameter(2),
@@ -179,6 +180,8 @@ class _Programs:
 
     def solve(self, which):
         """(v, r) at the optimum of one program, or None when it has none."""
+        import cvxpy as cp
+
         prob = self.problems[which]
         try:
             # no warm start: the answer must not depend on what was solved before
