@@ -31,6 +31,8 @@ __all__ = ["SensingParams", "FrameGradient", "SensingResult", "sense_edges",
 #: times this is its standard deviation.
 MAD_TO_SIGMA = 1.4826
 _INTERP = cv2.INTER_LINEAR
+#: sense_edges' profile peaks in numpy instead of the compiled kernel (tests only)
+_REFERENCE = False
 
 
 @dataclass(frozen=True)
@@ -454,15 +456,15 @@ def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
         & (np.minimum(ty[:, 0], ty[:, -1]) >= 1) & (np.maximum(ty[:, 0], ty[:, -1]) <= gh - 2)
     vals = _remap(grad.g, tx, ty)                                          # (S, T, 2)
     nr32 = nr.astype(np.float32)
-    proj = vals[..., 0] * nr32[:, 0:1] + vals[..., 1] * nr32[:, 1:2]
     nb = int(owner.max()) + 1 if m else 0
 
-    sp0 = pol[seg][:, None].astype(np.float32)
-    signed = proj * sp0
-    if np.any(sp0 == 0):
-        signed = np.where(sp0 == 0, np.abs(proj), signed)
-
     def peaks(sign):
+        # the numpy reference of _sensing_kernels.profile_peaks
+        proj = vals[..., 0] * nr32[:, 0:1] + vals[..., 1] * nr32[:, 1:2]
+        sp0 = pol[seg][:, None].astype(np.float32)
+        signed = proj * sp0
+        if np.any(sp0 == 0):
+            signed = np.where(sp0 == 0, np.abs(proj), signed)
         resp = signed if sign > 0 else np.where(sp0 == 0, signed, -signed)
         j = np.argmax(resp, axis=1) if s_total else np.zeros(0, int)
         rows = np.arange(s_total)
@@ -477,13 +479,25 @@ def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
         found = valid & inner & (strength >= params.k_sigma)
         return off, strength, found, found & (np.abs(off) <= params.support_px)
 
-    off_all, strength, found, supported = peaks(1.0)
-    owner_sign = np.ones(nb, np.int8)
     if choose_sign not in (False, True, "owner", "edge"):
         raise InputError(f"expected False, True, 'owner' or 'edge', got {choose_sign!r}",
                          field="choose_sign")
-    if choose_sign and s_total:
-        off_n, str_n, found_n, sup_n = peaks(-1.0)
+    both = bool(choose_sign) and s_total > 0
+    if s_total and not _REFERENCE and type(grad.sigma) is float and \
+            type(params.k_sigma) in (float, int):
+        # one compiled pass for the projection and both signs' peaks (the same bits)
+        from ._sensing_kernels import profile_peaks
+
+        off_all, strength, found, supported, off_n, str_n, found_n, sup_n = profile_peaks(
+            vals, nr32, pol[seg].astype(np.float32), valid, k,
+            float(params.profile_step_px), grad.sigma, float(params.k_sigma),
+            float(params.support_px), both)
+    else:
+        off_all, strength, found, supported = peaks(1.0)
+        if both:
+            off_n, str_n, found_n, sup_n = peaks(-1.0)
+    owner_sign = np.ones(nb, np.int8)
+    if both:
         so = owner[seg]
         if choose_sign == "edge":
             flip_e = np.bincount(seg, sup_n, m) > np.bincount(seg, supported, m)
