@@ -38,6 +38,11 @@ def _frame(seed, noise):
     return np.clip(img, 0, 255).astype(np.uint8), rng, sides
 
 
+_FIELDS = ("sample_edge", "base", "normal", "valid", "strength", "found", "offset",
+           "supported", "points", "support", "edge_offset", "n_samples", "n_valid", "owner",
+           "outline_support", "outline_valid", "owner_sign")
+
+
 @pytest.mark.parametrize("seed", range(6))
 @pytest.mark.parametrize("choose_sign", [False, "owner", "edge"])
 def test_profile_peaks_equal_numpy(seed, choose_sign):
@@ -54,11 +59,26 @@ def test_profile_peaks_equal_numpy(seed, choose_sign):
     ref, fast = _both(lambda: sense_edges(grad, p1, p2, owner=owner, polarity=pol,
                                           choose_sign=choose_sign, params=params))
     assert fast.found.any() and (~fast.found).any()
-    for name in ("offset", "strength", "found", "supported", "points", "support",
-                 "edge_offset", "outline_support", "owner_sign", "valid"):
+    for name in _FIELDS:
         a, b = getattr(ref, name), getattr(fast, name)
         assert a.dtype == b.dtype, name
         np.testing.assert_array_equal(a, b, err_msg=name)
+
+
+def test_degenerate_segments_and_half_lengths():
+    """Zero-length and NaN segments get no samples; lengths at k + 0.5 steps round
+    half to even (np.round) in both paths; an empty call works."""
+    gray, rng, _ = _frame(3, 2.0)
+    grad = FrameGradient.from_gray(gray)
+    p1 = np.array([[10.0, 10.0], [50.0, 50.0], [np.nan, 3.0], [100.0, 100.0], [5.0, 200.0]])
+    p2 = p1 + [[0.0, 0.0], [3.0, 0.0], [1.0, 1.0], [0.0, 5.0], [1.0, 0.0]]
+    for kw in ({}, {"choose_sign": "owner", "owner": [0, 1, 1, 2, 2]}):
+        ref, fast = _both(lambda: sense_edges(grad, p1, p2, **kw))
+        for name in _FIELDS:
+            np.testing.assert_array_equal(getattr(ref, name), getattr(fast, name), name)
+        assert list(fast.n_samples) == [0, 2, 0, 2, 1]      # 1.5 -> 2, 2.5 -> 2, 0.5 -> 1
+    ref, fast = _both(lambda: sense_edges(grad, np.zeros((0, 2)), np.zeros((0, 2))))
+    assert len(fast.found) == len(ref.found) == 0
 
 
 def test_profile_peaks_flat_profile_takes_first_tap():

@@ -31,7 +31,7 @@ __all__ = ["SensingParams", "FrameGradient", "SensingResult", "sense_edges",
 #: times this is its standard deviation.
 MAD_TO_SIGMA = 1.4826
 _INTERP = cv2.INTER_LINEAR
-#: sense_edges' profile peaks in numpy instead of the compiled kernel (tests only)
+#: sense_edges in numpy instead of its compiled kernels (tests only)
 _REFERENCE = False
 
 
@@ -432,6 +432,24 @@ def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
     owner = np.zeros(m, np.int64) if owner is None else np.asarray(owner, np.int64).reshape(m)
     pol = np.zeros(m) if polarity is None else \
         np.broadcast_to(np.sign(np.asarray(polarity, float)), (m,)).astype(float)
+    if choose_sign not in (False, True, "owner", "edge"):
+        raise InputError(f"expected False, True, 'owner' or 'edge', got {choose_sign!r}",
+                         field="choose_sign")
+    k = int(round(params.radius_px / params.profile_step_px))
+    if m and not _REFERENCE and type(grad.sigma) is float and \
+            type(params.k_sigma) in (float, int):
+        out = _sense_compiled(grad, p1, p2, owner, pol, k, choose_sign, params)
+    else:
+        out = _sense_reference(grad, p1, p2, owner, pol, k, choose_sign, params)
+    for v in out.values():
+        v.setflags(write=False)
+    return SensingResult(**out, sigma=grad.sigma)
+
+
+def _sense_reference(grad, p1, p2, owner, pol, k, choose_sign, params) -> dict:
+    """sense_edges' numpy path (the oracle of its compiled one, and the path for
+    inputs outside it): the fields of the SensingResult."""
+    m = len(p1)
     d = p2 - p1
     length = np.hypot(d[:, 0], d[:, 1])
     ok_seg = np.isfinite(length) & (length > 1e-6)
@@ -445,7 +463,6 @@ def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
     t = (np.arange(s_total) - start[seg] + 0.5) / np.maximum(n_per[seg], 1)
     base = p1[seg] + t[:, None] * d[seg]
     nr = nrm[seg]
-    k = int(round(params.radius_px / params.profile_step_px))
     taps = np.arange(-k, k + 1) * params.profile_step_px                  # (T,)
     loc = base - grad.origin                                               # roi coordinates
     tx = (loc[:, 0:1] + taps[None, :] * nr[:, 0:1]).astype(np.float32)     # (S, T)
@@ -479,23 +496,10 @@ def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
         found = valid & inner & (strength >= params.k_sigma)
         return off, strength, found, found & (np.abs(off) <= params.support_px)
 
-    if choose_sign not in (False, True, "owner", "edge"):
-        raise InputError(f"expected False, True, 'owner' or 'edge', got {choose_sign!r}",
-                         field="choose_sign")
     both = bool(choose_sign) and s_total > 0
-    if s_total and not _REFERENCE and type(grad.sigma) is float and \
-            type(params.k_sigma) in (float, int):
-        # one compiled pass for the projection and both signs' peaks (the same bits)
-        from ._sensing_kernels import profile_peaks
-
-        off_all, strength, found, supported, off_n, str_n, found_n, sup_n = profile_peaks(
-            vals, nr32, pol[seg].astype(np.float32), valid, k,
-            float(params.profile_step_px), grad.sigma, float(params.k_sigma),
-            float(params.support_px), both)
-    else:
-        off_all, strength, found, supported = peaks(1.0)
-        if both:
-            off_n, str_n, found_n, sup_n = peaks(-1.0)
+    off_all, strength, found, supported = peaks(1.0)
+    if both:
+        off_n, str_n, found_n, sup_n = peaks(-1.0)
     owner_sign = np.ones(nb, np.int8)
     if both:
         so = owner[seg]
@@ -528,9 +532,34 @@ def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
                support=support, edge_offset=edge_offset, n_samples=n_per,
                n_valid=n_valid.astype(np.int64), owner=owner, outline_support=outline,
                outline_valid=o_valid.astype(np.int64), owner_sign=owner_sign)
-    for v in out.values():
-        v.setflags(write=False)
-    return SensingResult(**out, sigma=grad.sigma)
+    return out
+
+
+def _sense_compiled(grad, p1, p2, owner, pol, k, choose_sign, params) -> dict:
+    """:func:`_sense_reference` in three compiled passes around its one remap
+    (:mod:`._sensing_kernels`; the same bits)."""
+    from ._sensing_kernels import profile_peaks, sample_grid, tally
+
+    m = len(p1)
+    gh, gw = grad.g.shape[:2]
+    seg, base, nr, tx, ty, valid, n_per = sample_grid(
+        p1, p2, float(params.step_px), k, float(params.profile_step_px),
+        float(grad.origin[0]), float(grad.origin[1]), gh, gw)
+    s_total = len(seg)
+    both = bool(choose_sign) and s_total > 0
+    nb = int(owner.max()) + 1
+    vals = _remap(grad.g, tx, ty)                                          # (S, T, 2)
+    pk = profile_peaks(vals, nr.astype(np.float32), pol[seg].astype(np.float32), valid, k,
+                       float(params.profile_step_px), grad.sigma, float(params.k_sigma),
+                       float(params.support_px), both)
+    mode = 0 if not both else 2 if choose_sign == "edge" else 1
+    (offset, strength, found, supported, points, n_valid, n_sup, support, edge_offset,
+     outline, o_valid, owner_sign) = tally(seg, owner, m, nb, base, nr, valid, *pk, mode)
+    return dict(sample_edge=seg, base=base, normal=nr, valid=valid, strength=strength,
+                found=found, offset=offset, supported=supported, points=points,
+                support=support, edge_offset=edge_offset, n_samples=n_per,
+                n_valid=n_valid.astype(np.int64), owner=owner, outline_support=outline,
+                outline_valid=o_valid.astype(np.int64), owner_sign=owner_sign)
 
 
 def silhouette_segments(points: np.ndarray, edges: np.ndarray, thickness: float,
