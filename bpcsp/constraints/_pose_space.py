@@ -654,27 +654,14 @@ class PoseSpace:
         # searchsorted; the range is not monotone along a line: the first index whose
         # log-range left the band)
         log_r, log_q = np.log(rng), float(np.log(ratio))
-        keep = [0]
-        n = len(dense)
-        # every point's first successor step_px further along the arc, at once; the walk
-        # itself in Python floats (the same IEEE doubles): a few numpy calls per kept
-        # sample cost more than the scan of the 2000 points
-        k_arcs = np.searchsorted(arc, arc + step_px, side="left").tolist()
-        lr = log_r.tolist()
-        while True:
-            j = keep[-1]
-            k_arc = k_arcs[j]
-            r_j = lr[j]
-            k = k_arc
-            for i in range(j + 1, min(k_arc, n)):
-                if abs(lr[i] - r_j) >= log_q:
-                    k = i
-                    break
-            if k >= n:
-                break
-            keep.append(k)
-        if keep[-1] != n - 1:
-            keep.append(n - 1)
+        # every point's first successor step_px further along the arc, at once
+        k_arcs = np.searchsorted(arc, arc + step_px, side="left")
+        if _WALK_COMPILED and step_px > 0:
+            from ._walk_kernel import walk_line
+
+            keep = walk_line(k_arcs, log_r, log_q)
+        else:
+            keep = _walk_line(k_arcs.tolist(), log_r.tolist(), log_q)
         s = dense[keep]
         pos = a[None] + s[:, None] * d[None]
         yaw = np.full(len(s), self.wall.euler[0])
@@ -685,6 +672,32 @@ class PoseSpace:
         state = "empty: " + self.reason if self.empty else f"bounds {self.bounds}"
         return (f"PoseSpace({self.target}, free={self.free}, fixed="
                 f"{ {k: round(v, 4) for k, v in self.fixed.items()} }, {state})")
+
+
+#: the walk of PoseSpace._sample_line compiled (._walk_kernel) instead of in Python
+_WALK_COMPILED = True
+
+
+def _walk_line(k_arcs: list, lr: list, log_q: float) -> list:
+    """The walk in Python floats (the same IEEE doubles; the compiled walk's oracle):
+    a few numpy calls per kept sample cost more than the scan of the 2000 points."""
+    keep = [0]
+    n = len(lr)
+    while True:
+        j = keep[-1]
+        k_arc = k_arcs[j]
+        r_j = lr[j]
+        k = k_arc
+        for i in range(j + 1, min(k_arc, n)):
+            if abs(lr[i] - r_j) >= log_q:
+                k = i
+                break
+        if k >= n:
+            break
+        keep.append(k)
+    if keep[-1] != n - 1:
+        keep.append(n - 1)
+    return keep
 
 
 def build_pose_space(target: str, model: ObjectModel, relations, camera: Camera,
