@@ -481,10 +481,14 @@ def aligned_grid(img, y0, scale, uv, nrm):
 @njit(cache=True, nogil=True)
 def grid_map(uv, nrm, offs, y0, cols):
     """The remap map (rows, cols, 2) float32 of the grid uv[i] + offs[k] * nrm[i] in
-    band coordinates (y minus y0), row-major over (i, k), padded with -1e4 (outside)."""
+    band coordinates (y minus y0), row-major over (i, k), padded with -1e4 (outside).
+    ``cols`` is the most columns a row may have; the rows are as short as that allows
+    (cv2.remap samples every map entry, a pad as dearly as a point: a map of a few
+    thousand points padded to 16384 cost three times its points)."""
     n, kk = uv.shape[0], offs.shape[0]
     m = n * kk
     rows = max(1, -(-m // cols))
+    cols = max(1, -(-m // rows))         # the fewest columns: remap pads at most rows - 1
     out = np.full((rows * cols, 2), f32(-1e4))
     fy0 = f32(y0)
     for i in range(n):
@@ -502,6 +506,7 @@ def points_map(xy, y0, cols):
     coordinates, padded with -1e4."""
     m = xy.shape[0]
     rows = max(1, -(-m // cols))
+    cols = max(1, -(-m // rows))         # the fewest columns: remap pads at most rows - 1
     out = np.full((rows * cols, 2), f32(-1e4))
     fy0 = f32(y0)
     for i in range(m):
@@ -602,6 +607,7 @@ def top_grid(C, R, pin, min_depth, width, height, cphi, sphi, rho, s, h_hi, heig
         hs[j] = j * dh
     m = nh * ns
     rows = max(1, -(-m // cols))
+    cols = max(1, -(-m // rows))         # the fewest columns: remap pads at most rows - 1
     mp = np.full((rows * cols, 2), f32(-1e4))
     eligible = np.zeros((nh, ns), np.bool_)
     lo = np.empty((nh, ns), np.int64)
