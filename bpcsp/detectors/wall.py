@@ -1760,6 +1760,16 @@ def _as_hypothesis(view, c, p: "WallParams") -> WallHypothesis:
                           terms=dict(c["terms"]))
 
 
+_DEFAULT_PARAMS: list = []
+
+
+def _default_params() -> "WallParams":
+    """One ``WallParams()`` per process (frozen; its checks cost ~0.2 ms per frame)."""
+    if not _DEFAULT_PARAMS:
+        _DEFAULT_PARAMS.append(WallParams())
+    return _DEFAULT_PARAMS[0]
+
+
 def detect_walls(image, camera: Camera, camera_in_base: Pose, *,
                  params: "WallParams | None" = None) -> list:
     """All wall hypotheses in ``image``, best first (empty when there is none).
@@ -1769,11 +1779,12 @@ def detect_walls(image, camera: Camera, camera_in_base: Pose, *,
     :func:`detect_wall`.
     """
     t0 = time.perf_counter()
-    out = _hypotheses(image, camera, camera_in_base, params or WallParams(), t0)
+    p = params or _default_params()
+    out = _hypotheses(image, camera, camera_in_base, p, t0)
     if isinstance(out, WallResult):
         return []
     view, _, _, _, scored = out
-    return [_as_hypothesis(view, c, params or WallParams()) for c in scored]
+    return [_as_hypothesis(view, c, p) for c in scored]
 
 
 def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
@@ -1808,7 +1819,7 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
         input.
     """
     t0 = time.perf_counter()
-    p = params or WallParams()
+    p = params or _default_params()
     out = _hypotheses(image, camera, camera_in_base, p, t0, near=near)
     if isinstance(out, WallResult):
         return out
