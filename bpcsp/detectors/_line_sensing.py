@@ -284,6 +284,13 @@ def _visible_segments(model, proj, xyz):
     uv = proj(pts, xyz)
     ub, uf = uv[:, :n_p], uv[:, n_p:]
     e = np.asarray(model.edges, int)
+    if not _REFERENCE:
+        from ._line_kernels import visible_segments
+
+        # the expressions below in one compiled loop (the same segments)
+        return visible_segments(np.ascontiguousarray(uv, dtype=float), n_p,
+                                np.ascontiguousarray(e, dtype=np.int64),
+                                np.ascontiguousarray(np.nanmean(ub, 1)))
     mb = 0.5 * (ub[:, e[:, 0]] + ub[:, e[:, 1]])
     mf = 0.5 * (uf[:, e[:, 0]] + uf[:, e[:, 1]])
     d = ub[:, e[:, 1]] - ub[:, e[:, 0]]
@@ -298,6 +305,9 @@ def _visible_segments(model, proj, xyz):
     ok = np.all(np.isfinite(q1), 1) & np.all(np.isfinite(q2), 1)
     return q1[ok], q2[ok], owner[ok], medge[ok]
 
+
+#: _visible_segments in numpy instead of its compiled kernel (tests only)
+_REFERENCE = False
 
 _OUTLINE_FRONT: dict = {}
 
