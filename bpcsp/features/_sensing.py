@@ -536,9 +536,9 @@ def _sense_reference(grad, p1, p2, owner, pol, k, choose_sign, params) -> dict:
 
 
 def _sense_compiled(grad, p1, p2, owner, pol, k, choose_sign, params) -> dict:
-    """:func:`_sense_reference` in three compiled passes around its one remap
+    """:func:`_sense_reference` in compiled passes before and after its one remap
     (:mod:`._sensing_kernels`; the same bits)."""
-    from ._sensing_kernels import profile_peaks, sample_grid, tally
+    from ._sensing_kernels import peaks_and_tally, sample_grid
 
     m = len(p1)
     gh, gw = grad.g.shape[:2]
@@ -549,12 +549,12 @@ def _sense_compiled(grad, p1, p2, owner, pol, k, choose_sign, params) -> dict:
     both = bool(choose_sign) and s_total > 0
     nb = int(owner.max()) + 1
     vals = _remap(grad.g, tx, ty)                                          # (S, T, 2)
-    pk = profile_peaks(vals, nr.astype(np.float32), pol[seg].astype(np.float32), valid, k,
-                       float(params.profile_step_px), grad.sigma, float(params.k_sigma),
-                       float(params.support_px), both)
     mode = 0 if not both else 2 if choose_sign == "edge" else 1
     (offset, strength, found, supported, points, n_valid, n_sup, support, edge_offset,
-     outline, o_valid, owner_sign) = tally(seg, owner, m, nb, base, nr, valid, *pk, mode)
+     outline, o_valid, owner_sign) = peaks_and_tally(
+        vals, nr.astype(np.float32), pol[seg].astype(np.float32), valid, k,
+        float(params.profile_step_px), grad.sigma, float(params.k_sigma),
+        float(params.support_px), both, seg, owner, m, nb, base, nr, mode)
     return dict(sample_edge=seg, base=base, normal=nr, valid=valid, strength=strength,
                 found=found, offset=offset, supported=supported, points=points,
                 support=support, edge_offset=edge_offset, n_samples=n_per,

@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["profile_peaks", "sample_grid", "tally"]
+__all__ = ["profile_peaks", "sample_grid", "tally", "peaks_and_tally"]
 
 
 @njit(cache=True)
@@ -217,3 +217,14 @@ def tally(seg, owner, m, nb, base, nr, valid, off, strength, found, sup, off_n, 
         outline[o] = osup[o] / max(ov[o], 1.0)
     return (offset, o_str, o_fnd, o_sup, points, n_valid, n_sup, support, edge_offset,
             outline, ov, owner_sign)
+
+
+@njit(cache=True)
+def peaks_and_tally(vals, nr32, sp0, valid, k, step, sigma, k_sigma, support_px, both,
+                    seg, owner, m, nb, base, nr, mode):
+    """:func:`profile_peaks` then :func:`tally` (one compiled function to load per
+    process instead of two)."""
+    off, strength, found, sup, off_n, str_n, found_n, sup_n = profile_peaks(
+        vals, nr32, sp0, valid, k, step, sigma, k_sigma, support_px, both)
+    return tally(seg, owner, m, nb, base, nr, valid, off, strength, found, sup, off_n,
+                 str_n, found_n, sup_n, mode)
