@@ -110,7 +110,9 @@ _STAGE_WHY = {
                    "per candidate), then a z-free batch for the height check; outline "
                    "coverage, re-projection, re-validation in numpy"),
     "prime": ("pose composition and pinhole projection of every model point compiled "
-              "(engine/_kernels.py), then the edges of every back-projection"),
+              "(engine/_kernels.py), then the edges of every back-projection; on a bound "
+              "wall the line's pose space first (the closed-form interval, the sampler's "
+              "walk along the line compiled: constraints/_walk_kernel.py)"),
     "read": ("PNG decode of a 640x480 frame straight to gray (libdeflate's inflate, numpy's "
              "unfiltering, one cvtColor: bpcsp.io._png)"),
     "setup": ("a new camera pose builds a Detector (target, ontology, SceneGraph); per line "
@@ -120,7 +122,11 @@ _STAGE_WHY = {
                "gradient of the detection's roi, profiles past each corner)"),
     "line_gradient": "FrameGradient of the line's roi: blur, Sobel x/y, the noise median",
     "line_coarse": ("the coarse scan: every subdivided pose of the line measured in one "
-                    "sense_edges call (one remap), per sign rule"),
+                    "sense_edges call (one remap between compiled passes: the sample grid, "
+                    "the profile peaks of both signs and the tallies, "
+                    "features/_sensing_kernels.py), per sign rule; the visible outline "
+                    "compiled (detectors/_line_kernels.py); projection and pose checks in "
+                    "numpy"),
     "line_refine": ("Gauss-Newton along the line per candidate: a sense_edges call per "
                     "step at one pose, the linearisation, the height check, the verdict"),
     "write": "json.dumps of the output line and the file write",
