@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import math
 import threading
 from collections import OrderedDict
 
@@ -599,23 +600,26 @@ class PoseSpace:
         centre_pts = np.c_[c[0] + fine * h_axis[0], c[1] + fine * h_axis[1],
                            np.full(len(fine), self.height)]
         v = self.camera.project_points(base2cam.apply(centre_pts))[:, 1]
+        # the walk in Python floats (the same IEEE doubles as numpy's scalars, a tenth
+        # of their cost: ~560 steps per camera pose)
+        fl, vl = fine.tolist(), v.tolist()
+        isfinite = math.isfinite
         rows = [0]
-        for k in range(1, len(fine)):
+        for k in range(1, len(fl)):
             r0 = rows[-1]
-            if fine[k] / fine[r0] >= ratio or (np.isfinite(v[k]) and np.isfinite(v[r0])
-                                                and abs(v[k] - v[r0]) >= step_px):
+            if fl[k] / fl[r0] >= ratio or (isfinite(vl[k]) and isfinite(vl[r0])
+                                           and abs(vl[k] - vl[r0]) >= step_px):
                 rows.append(k)
-        xy_all = []
+        # every row at once (per element the per-row expressions: the same values)
         f = self.camera.fx
-        for k in rows:
-            d = fine[k]
-            lat_step = step_px * np.hypot(d, c[2] - self.height) / f
-            half = d * 2.0
-            n = int(half / lat_step)
-            lat = np.arange(-n, n + 1) * lat_step
-            pts = c[:2] + d * h_axis + lat[:, None] * lat_axis
-            xy_all.append(pts)
-        xy = np.concatenate(xy_all) if xy_all else np.zeros((0, 2))
+        d = fine[rows]
+        lat_step = step_px * np.hypot(d, c[2] - self.height) / f
+        n = (d * 2.0 / lat_step).astype(np.int64)
+        size = 2 * n + 1
+        row = np.repeat(np.arange(len(rows)), size)
+        start = np.cumsum(size) - size
+        lat = (np.arange(int(size.sum())) - start[row] - n[row]) * lat_step[row]
+        xy = (c[:2][None] + d[row][:, None] * h_axis[None]) + lat[:, None] * lat_axis[None]
         xy = xy[self.contains_xy(xy)] if len(xy) else xy
         if len(xy) == 0:
             return PoseArray.empty()
