@@ -467,9 +467,12 @@ def sense_line_top_down(gray, primed, validator, entity: str,
     if len(s_coarse) > 1:
         move = np.nanmax(np.linalg.norm(np.diff(uv0, axis=0), axis=2), axis=1)
         sub = np.maximum(1, np.ceil(np.nan_to_num(move, nan=1.0) / p.coarse_px)).astype(int)
-        s_coarse = np.concatenate([s_coarse[i] + (s_coarse[i + 1] - s_coarse[i])
-                                   * np.arange(sub[i]) / sub[i] for i in range(len(sub))]
-                                  + [s_coarse[-1:]])
+        # s[i] + (s[i+1] - s[i]) * j / sub[i], j < sub[i], for every gap at once (the
+        # same expressions per element)
+        gap = np.repeat(np.arange(len(sub)), sub)
+        j = np.arange(len(gap)) - np.repeat(np.cumsum(sub) - sub, sub)
+        s_coarse = np.concatenate([s_coarse[gap] + (s_coarse[gap + 1] - s_coarse[gap]) * j
+                                   / sub[gap], s_coarse[-1:]])
         xyz0 = line.origin[None] + s_coarse[:, None] * line.direction[None]
         xyz0[:, 2] = z_nom
     margin = 12.0 + p.sensing.radius_px
