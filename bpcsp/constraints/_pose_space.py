@@ -15,10 +15,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import math
 import threading
 from collections import OrderedDict
 
-import cvxpy as cp
 import numpy as np
 
 from ..engine import BoundLine
@@ -156,6 +156,8 @@ class _Programs:
     {v : A v <= b, |a + d v - c| <= far} and the bounds of each component."""
 
     def __init__(self, k: int, n: int):
+        import cvxpy as cp      # here, not at import: ~1 s, and only other shapes need it
+
         self.params = {"A": cp.Parameter((n, k)), "b": cp.Parameter(n),
                        "norms": cp.Parameter(n, nonneg=True), "a": cp.Parameter(2),
                        "d": cp.Parameter((2, k)), "c": cp.Parameter(2),
@@ -179,6 +181,8 @@ class _Programs:
 
     def solve(self, which):
         """(v, r) at the optimum of one program, or None when it has none."""
+        import cvxpy as cp
+
         prob = self.problems[which]
         try:
             # no warm start: the answer must not depend on what was solved before
@@ -596,23 +600,26 @@ class PoseSpace:
         centre_pts = np.c_[c[0] + fine * h_axis[0], c[1] + fine * h_axis[1],
                            np.full(len(fine), self.height)]
         v = self.camera.project_points(base2cam.apply(centre_pts))[:, 1]
+        # the walk in Python floats (the same IEEE doubles as numpy's scalars, a tenth
+        # of their cost: ~560 steps per camera pose)
+        fl, vl = fine.tolist(), v.tolist()
+        isfinite = math.isfinite
         rows = [0]
-        for k in range(1, len(fine)):
+        for k in range(1, len(fl)):
             r0 = rows[-1]
-            if fine[k] / fine[r0] >= ratio or (np.isfinite(v[k]) and np.isfinite(v[r0])
-                                                and abs(v[k] - v[r0]) >= step_px):
+            if fl[k] / fl[r0] >= ratio or (isfinite(vl[k]) and isfinite(vl[r0])
+                                           and abs(vl[k] - vl[r0]) >= step_px):
                 rows.append(k)
-        xy_all = []
+        # every row at once (per element the per-row expressions: the same values)
         f = self.camera.fx
-        for k in rows:
-            d = fine[k]
-            lat_step = step_px * np.hypot(d, c[2] - self.height) / f
-            half = d * 2.0
-            n = int(half / lat_step)
-            lat = np.arange(-n, n + 1) * lat_step
-            pts = c[:2] + d * h_axis + lat[:, None] * lat_axis
-            xy_all.append(pts)
-        xy = np.concatenate(xy_all) if xy_all else np.zeros((0, 2))
+        d = fine[rows]
+        lat_step = step_px * np.hypot(d, c[2] - self.height) / f
+        n = (d * 2.0 / lat_step).astype(np.int64)
+        size = 2 * n + 1
+        row = np.repeat(np.arange(len(rows)), size)
+        start = np.cumsum(size) - size
+        lat = (np.arange(int(size.sum())) - start[row] - n[row]) * lat_step[row]
+        xy = (c[:2][None] + d[row][:, None] * h_axis[None]) + lat[:, None] * lat_axis[None]
         xy = xy[self.contains_xy(xy)] if len(xy) else xy
         if len(xy) == 0:
             return PoseArray.empty()
@@ -651,27 +658,14 @@ class PoseSpace:
         # searchsorted; the range is not monotone along a line: the first index whose
         # log-range left the band)
         log_r, log_q = np.log(rng), float(np.log(ratio))
-        keep = [0]
-        n = len(dense)
-        # every point's first successor step_px further along the arc, at once; the walk
-        # itself in Python floats (the same IEEE doubles): a few numpy calls per kept
-        # sample cost more than the scan of the 2000 points
-        k_arcs = np.searchsorted(arc, arc + step_px, side="left").tolist()
-        lr = log_r.tolist()
-        while True:
-            j = keep[-1]
-            k_arc = k_arcs[j]
-            r_j = lr[j]
-            k = k_arc
-            for i in range(j + 1, min(k_arc, n)):
-                if abs(lr[i] - r_j) >= log_q:
-                    k = i
-                    break
-            if k >= n:
-                break
-            keep.append(k)
-        if keep[-1] != n - 1:
-            keep.append(n - 1)
+        # every point's first successor step_px further along the arc, at once
+        k_arcs = np.searchsorted(arc, arc + step_px, side="left")
+        if _WALK_COMPILED and step_px > 0:
+            from ._walk_kernel import walk_line
+
+            keep = walk_line(k_arcs, log_r, log_q)
+        else:
+            keep = _walk_line(k_arcs.tolist(), log_r.tolist(), log_q)
         s = dense[keep]
         pos = a[None] + s[:, None] * d[None]
         yaw = np.full(len(s), self.wall.euler[0])
@@ -682,6 +676,32 @@ class PoseSpace:
         state = "empty: " + self.reason if self.empty else f"bounds {self.bounds}"
         return (f"PoseSpace({self.target}, free={self.free}, fixed="
                 f"{ {k: round(v, 4) for k, v in self.fixed.items()} }, {state})")
+
+
+#: the walk of PoseSpace._sample_line compiled (._walk_kernel) instead of in Python
+_WALK_COMPILED = True
+
+
+def _walk_line(k_arcs: list, lr: list, log_q: float) -> list:
+    """The walk in Python floats (the same IEEE doubles; the compiled walk's oracle):
+    a few numpy calls per kept sample cost more than the scan of the 2000 points."""
+    keep = [0]
+    n = len(lr)
+    while True:
+        j = keep[-1]
+        k_arc = k_arcs[j]
+        r_j = lr[j]
+        k = k_arc
+        for i in range(j + 1, min(k_arc, n)):
+            if abs(lr[i] - r_j) >= log_q:
+                k = i
+                break
+        if k >= n:
+            break
+        keep.append(k)
+    if keep[-1] != n - 1:
+        keep.append(n - 1)
+    return keep
 
 
 def build_pose_space(target: str, model: ObjectModel, relations, camera: Camera,
