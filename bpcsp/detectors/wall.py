@@ -111,11 +111,13 @@ from ..errors import InputError
 from ..features import extract_oriented_edges, sample_image, to_gray
 from ..geometry import Camera, Pose
 from ..io import wall_record
+from . import _wall_evidence as _ev
 
 __all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_walls",
            "floor_past"]
 
-_BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed")
+_BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
+                "occlusion_evidence")
 #: Camera.pinhole's nearest depth (points nearer or behind project to NaN); _View.project
 #: inlines that projection and tests/test_wall_fast.py compares the two
 _MIN_DEPTH = 1e-3
@@ -282,6 +284,7 @@ class WallParams:
     near_rho_m: float = 0.10
     near_yaw_deg: float = 3.0
     near_relaxed: bool = True
+    occlusion_evidence: bool = True
 
     def __post_init__(self):
         for f in fields(self):
@@ -469,7 +472,8 @@ class WallResult:
         wall was found."""
         if self.pose is None:
             return {"entity": "wall", "found": False, "reason": self.reason,
-                    "timing_ms": self.timing_ms}
+                    "timing_ms": self.timing_ms,
+                    "rejected": list(self.details.get("rejected", ()))}
         return {**wall_record(self), "found": True, "reason": self.reason,
                 "baseboard_height_m": float(self.baseboard_height),
                 "top_line_px": (None if self.top_line_px is None
@@ -479,6 +483,7 @@ class WallResult:
                 "rms_px": float(self.rms_px),
                 "merged_edges": bool(self.details.get("merged", False)),
                 "alternatives": [h.to_dict() for h in self.alternatives],
+                "rejected": list(self.details.get("rejected", ())),
                 "timing_ms": float(self.timing_ms)}
 
 
@@ -1689,6 +1694,8 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
     bottoms = kept
 
     scored = []
+    rejected = []           # (bottom-up candidates the occlusion evidence turned down)
+    fgrad = None
     n_ambiguous = 0
     for c in bottoms[:p.max_verify]:
         b = c["bottom"]
@@ -1714,6 +1721,16 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
             n_ambiguous += t is None and not p.require_top_edge
             continue
         c["top"] = t
+        if p.occlusion_evidence and not relaxed:
+            # occlusion: the floor's receding lines must not continue above a wall's foot
+            # (bpcsp.detectors._wall_evidence), with or without a top edge
+            if fgrad is None:
+                fgrad = _ev.FrameGradient(gray, p.blur_sigma)
+            c["occlusion"] = ev = _ev.assess(view, fgrad, c["phi"], c["rho"], b["s0"], b["s1"],
+                                             t["h"] if t is not None else float("nan"))
+            if ev["verdict"] is not None:
+                rejected.append(_rejected(view, c, ev["verdict"], p))
+                continue
         # the floor's texture above the line decides only where no top edge was seen
         c["texture_ratio"], c["textured_floor"] = (float("nan"), False) if t is not None \
             else _texture_ratio(view, band, c["phi"], c["rho"], b["s0"], b["s1"],
@@ -1725,9 +1742,15 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
             # a run to tell a wall's foot from a card's or a plank's edge on the floor
             continue
         _score(c, p)
+        if "occlusion" in c:
+            c["terms"].update(floor_continue_near=c["occlusion"]["continue_near"],
+                              floor_continue_high=c["occlusion"]["continue_high"])
         scored.append(c)
     scored.sort(key=lambda c: -c["evidence"])
     del scored[p.max_hypotheses:]
+    if not scored and rejected:
+        return _fail("no floor–wall boundary candidate is a wall: " + rejected[0]["reason"],
+                     t0, len(cands), rejected=rejected)
     if not scored:
         if p.require_top_edge:
             reason = "no baseboard top edge above any floor–wall boundary candidate"
@@ -1747,7 +1770,19 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
         c["confidence"] = float(c["quality"] * (1.0 - 0.5 * min(1.0, e2 / c["evidence"])))
         c["reason"] = "boundary + baseboard" if c["top"] is not None else "boundary only"
     band.rows_cached = rows_cached
+    band.rejected = rejected
     return view, band, thr, cands, scored
+
+
+def _rejected(view, c, reason: str, p: "WallParams") -> dict:
+    """The record of a candidate turned down by the occlusion evidence."""
+    b = c["bottom"]
+    pose, dist = _wall_pose(view, c["phi"], c["rho"], 0.0, *sorted((b["s0"], b["s1"])))
+    ev = c.get("occlusion") or {}
+    return {"distance_m": float(dist), "yaw_deg": float(np.degrees(pose.euler[0])),
+            "supported_px": float(b["n_sup"]), "reason": reason,
+            **{k: float(ev[k]) for k in ("continue_near", "continue_high", "floor_energy")
+               if k in ev}}
 
 
 def _as_hypothesis(view, c, p: "WallParams") -> WallHypothesis:
@@ -1892,5 +1927,6 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
                      top_eligible=t["eligible"] if t else 0.0, face_px=face_px,
                      merged=merged, height_sigma=h_sig, band_rows=(band.y0, band.y1),
                      band_rows_cached=band.rows_cached,
+                     rejected=list(getattr(band, "rejected", ())),
                      hypothesis=own))
 

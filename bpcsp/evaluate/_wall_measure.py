@@ -71,7 +71,8 @@ def measure(manifest_path, *, params=None, yaw_tol_deg: float = 1.0,
         ``n, n_found, n_ok, fraction`` overall (images with the boundary in view),
         ``per_angle`` and ``per_scenario`` {key: same}, ``median_yaw_deg,
         median_dist_m`` (over detections), ``median_ms``, ``no_wall`` (``n`` images
-        without a wall in view, ``n_false`` of them with a wall reported) and ``rows``.
+        without a wall in view, ``n_false`` of them with a wall reported), ``n_wrong``
+        (walls found that are not the true one within the tolerance) and ``rows``.
     """
     from ..io import read_camera_info, read_image
     from ..detectors.wall import detect_wall
@@ -165,6 +166,14 @@ def measure(manifest_path, *, params=None, yaw_tol_deg: float = 1.0,
     if n_other:
         print(f"{'other wall':>14s}: {n_other:3d} of the misses are another wall of the "
               f"room in view (within the same tolerance)", file=out)
+    # what a search that binds every wall found gets: the right wall, or a wrong one
+    n_found = result["n_found"]
+    n_wrong = sum(r["found"] and not r["ok"] for r in rows)
+    result["n_wrong"] = n_wrong
+    if n_found:
+        print(f"{'bound':>14s}: {n_found - n_wrong:3d}/{n_found:3d} walls found are the "
+              f"true one ({100 * (n_found - n_wrong) / n_found:5.1f} %), {n_wrong:3d} wrong "
+              f"({100 * n_wrong / len(rows):5.1f} % of the images)", file=out)
     if empty:
         print(f"{'no wall':>14s}: {result['no_wall']['n_false']:3d}/{len(empty):3d} images "
               f"without a wall in view got one", file=out)
