@@ -56,7 +56,11 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["EvidenceParams", "FrameGradient", "assess"]
+__all__ = ["EvidenceParams", "FrameGradient", "assess", "continuation", "anisotropy",
+           "floor_anisotropy", "TERMS"]
+
+#: the measurements :func:`assess` adds to a hypothesis's terms and a rejection's record
+TERMS = ("corr_near", "corr_far", "aniso_near", "aniso_far", "ends_explained")
 
 
 @dataclass(frozen=True)
@@ -82,12 +86,13 @@ class EvidenceParams:
         Distances in front of the line of the floor band (0.08–0.40 m).
     """
 
-    align_deg: float = 15.0
-    max_continue_ratio: float = 0.6
-    min_texture_factor: float = 2.0
-    near_band_m: tuple = (0.03, 0.20)
-    high_band_m: tuple = (0.30, 1.00)
-    floor_band_m: tuple = (0.08, 0.40)
+    min_continue_corr: float = 0.65
+    max_aniso_near: float = 1.5
+    max_aniso_far: float = 2.0
+    min_floor_aniso: float = 2.0
+    max_aniso_kept: float = 0.5
+    min_ends_explained: int = 1
+    max_turn_deg: float = 6.0
 
     def __post_init__(self):
         for f in fields(self):
@@ -135,34 +140,6 @@ class FrameGradient:
         return out.reshape(shape + (2,))
 
 
-def _floor_dirs(view, fxy: np.ndarray, n: np.ndarray):
-    """Pixels (..., 2) of the floor points ``fxy`` (..., 2), the unit image direction
-    (..., 2) of the floor line along ``n`` through each, and whether that direction can
-    be told from the image of a vertical line through the same pixel (more than twice
-    ``align`` apart: near the column below the vertical vanishing point the two
-    coincide, and a wall's vertical edges would pass for receding floor lines)."""
-    eps = 1e-3
-    pts = np.zeros(fxy.shape[:-1] + (3, 3))
-    pts[..., :, :2] = fxy[..., None, :]
-    pts[..., 1, :2] += eps * n
-    pts[..., 2, 2] = eps
-    uv = view.project(pts)
-    dn, dz = uv[..., 1, :] - uv[..., 0, :], uv[..., 2, :] - uv[..., 0, :]
-    dn /= np.maximum(np.hypot(dn[..., 0], dn[..., 1]), 1e-12)[..., None]
-    dz /= np.maximum(np.hypot(dz[..., 0], dz[..., 1]), 1e-12)[..., None]
-    return uv[..., 0, :], dn, np.abs(dn[..., 0] * dz[..., 1] - dn[..., 1] * dz[..., 0])
-
-
-def _line_energy(g: np.ndarray, dn: np.ndarray, cos_al: float):
-    """Per sample, the gradient magnitude where the gradient is perpendicular (within
-    the alignment) to the receding floor line's direction ``dn``, else 0."""
-    mag = np.hypot(g[..., 0], g[..., 1])
-    sin_al = np.sqrt(max(0.0, 1.0 - cos_al * cos_al))
-    on_n = np.abs(g[..., 0] * dn[..., 0] + g[..., 1] * dn[..., 1]) <= \
-        sin_al * np.maximum(mag, 1e-9)
-    return np.where(on_n, mag, 0.0)
-
-
 def _inside(view, uv: np.ndarray, margin: float = 2.0) -> np.ndarray:
     cam = view.camera
     with np.errstate(invalid="ignore"):
@@ -171,79 +148,198 @@ def _inside(view, uv: np.ndarray, margin: float = 2.0) -> np.ndarray:
             (uv[..., 1] <= cam.height - 1 - margin)
 
 
-def assess(view, fg: FrameGradient, phi: float, rho: float, s0: float, s1: float,
-           h_top: float, ep: EvidenceParams | None = None) -> dict:
-    """Occlusion evidence of the candidate floor line (phi, rho) seen over
-    [s0, s1], with a baseboard top at ``h_top`` (NaN without one).
+def _profile(view, img: np.ndarray, foot0, u, r, s, d, max_range: float):
+    """Mean intensity over ``d`` of the floor points ``foot0 + s u + d r`` (one value
+    per s; NaN where fewer than a third of the points are in view), high-passed along
+    s (minus its Gaussian smoothing over 6 samples)."""
+    pts = np.zeros((len(d), len(s), 3))
+    pts[..., :2] = foot0 + s[None, :, None] * u + d[:, None, None] * r
+    uv = view.project(pts)
+    ok = _inside(view, uv) & (np.hypot(*(pts[..., :2] - view.c2).transpose(2, 0, 1))
+                              <= max_range)
+    q = np.ascontiguousarray(np.where(ok[..., None], uv, -10.0), np.float32)
+    v = cv2.remap(img, q.reshape(1, -1, 2), None, cv2.INTER_LINEAR,
+                  borderMode=cv2.BORDER_CONSTANT, borderValue=0).reshape(ok.shape)
+    cnt = ok.sum(0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        prof = np.where(cnt >= max(2, len(d) // 3), (v * ok).sum(0) / cnt, np.nan)
+    good = np.isfinite(prof)
+    if good.sum() < 32:
+        return None, cnt
+    # high-pass over the valid stretch (the lighting's slow change removed)
+    filled = np.interp(np.arange(len(s)), np.flatnonzero(good), prof[good])
+    smooth = cv2.GaussianBlur(filled.reshape(1, -1).astype(np.float32), (0, 0), 6.0,
+                              borderType=cv2.BORDER_REFLECT).ravel()
+    return np.where(good, filled - smooth, np.nan), cnt
 
-    Returns a dict: ``floor_energy`` (floor-line energy in front), ``noise_energy``
-    (the same of isotropic sensor noise), ``textured`` (the test can tell),
-    ``continue_near``, ``continue_high`` (the ratios above / floor, NaN where the band
-    is out of view) and ``verdict``: None, or the reason the candidate is not a wall."""
+
+def continuation(view, img: np.ndarray, sensor: float, phi: float, rho: float, s0: float,
+                 s1: float, max_range: float, ep: "EvidenceParams | None" = None) -> dict:
+    """Whether the floor's lines *across* the candidate continue behind it.
+
+    The floor in front of the line is read as an intensity profile along the line
+    (each value the mean over 3–35 cm of the floor straight toward the camera, the
+    direction turned by up to ±``max_turn_deg`` to where the profile is sharpest:
+    the floor's own receding lines, seams, grout, plank tone steps), and the same
+    floor lines are read *behind* the line as if the floor continued there (3–35 cm
+    and 35–120 cm behind, where the floor would be seen were there no wall).  Behind
+    a wall's foot those pixels show the wall's paint, and the two profiles are
+    unrelated; behind a seam, a card's or a box's edge the floor's lines go on at the
+    same places along the line, and the profiles correlate.
+
+    Returns ``corr_near``, ``corr_far`` (normalised cross-correlation, NaN where the
+    band is out of view), ``snr`` (the front profile's RMS over the RMS that sensor
+    noise would give) and ``turn_deg``."""
     ep = ep or EvidenceParams()
-    cos_al = float(np.cos(np.radians(ep.align_deg)))
-    sep = float(np.sin(np.radians(2.0 * ep.align_deg)))
-    n = np.array([np.cos(phi), np.sin(phi)])          # toward the camera
+    n = np.array([np.cos(phi), np.sin(phi)])
     u = np.array([-n[1], n[0]])
-    foot0 = view.c2 - rho * n                          # the line's point at s = 0
+    foot0 = view.c2 - rho * n
     lo, hi = min(s0, s1), max(s0, s1)
-    s = np.linspace(lo, hi, 32)
-    C = view.C
-    H = float(C[2])
-
-    def mean_energy(uv, fxy, min_n):
-        """Mean receding-line energy at pixels uv (..., 2) reading them as the floor
-        points fxy (..., 2); NaN with fewer than ``min_n`` usable samples."""
-        _, dn, apart = _floor_dirs(view, fxy, n)
-        ok = _inside(view, uv) & np.isfinite(dn).all(-1) & (apart >= sep)
-        if ok.sum() < min_n:
-            return float("nan")
-        g = fg.sample(np.where(ok[..., None], uv, -10.0))
-        return float(_line_energy(g, dn, cos_al)[ok].mean())
-
-    out = dict(floor_energy=float("nan"), noise_energy=float("nan"), textured=False,
-               continue_near=float("nan"), continue_high=float("nan"),
-               verdict=None)
-    # the floor in front of the line
-    d = np.linspace(ep.floor_band_m[0], ep.floor_band_m[1], 8)
-    f_pts = foot0[None, None, :] + (s[None, :, None] * u) - (d[:, None, None] * n)
-    uv_f = _floor_dirs(view, f_pts, n)[0]
-    e_f = mean_energy(uv_f, f_pts, 24)
-    if not np.isfinite(e_f):
+    ends = view.project(np.array([[*(foot0 + lo * u), 0.0], [*(foot0 + hi * u), 0.0]]))
+    run_px = float(np.hypot(*(ends[1] - ends[0]))) if np.isfinite(ends).all() else 200.0
+    s = np.linspace(lo, hi, int(np.clip(run_px, 64, 800)))
+    out = dict(corr_near=float("nan"), corr_far=float("nan"), snr=float("nan"),
+               turn_deg=float("nan"))
+    d_front = np.linspace(0.03, 0.35, 12)
+    best = None
+    for a in np.radians(np.arange(-ep.max_turn_deg, ep.max_turn_deg + 1e-9, 1.5)):
+        r = np.cos(a) * n + np.sin(a) * u               # toward the camera, turned
+        prof, cnt = _profile(view, img, foot0, u, r, s, d_front, max_range)
+        if prof is None:
+            continue
+        e = float(np.sqrt(np.nanmean(prof ** 2)))
+        if best is None or e > best[0]:
+            best = (e, a, prof, cnt)
+    if best is None:
         return out
-    # isotropic noise of level sigma: E|g| = 1.25 sigma (Rayleigh), and 2 align / 180
-    # of the directions count (sensor = 2.5 x p10 = 1.18 sigma, the median)
-    noise = 1.25 * (fg.sensor / 1.18) * min(1.0, 2.0 * ep.align_deg / 180.0)
-    out.update(floor_energy=e_f, noise_energy=noise,
-               textured=bool(e_f >= ep.min_texture_factor * max(noise, 1e-6)))
-
-    def above(h_lo, h_hi):
-        """Ratio of the receding-line energy on the candidate's plane at heights
-        [h_lo, h_hi] (read as the floor beyond the line) to the floor's, or NaN."""
-        h_hi = min(h_hi, H - 0.02)                     # above the camera: no floor behind
-        if h_hi <= h_lo:
-            return float("nan")
-        hs = np.linspace(h_lo, h_hi, 8)
-        w_pts = np.empty((len(hs), len(s), 3))
-        w_pts[..., :2] = foot0 + s[None, :, None] * u
-        w_pts[..., 2] = hs[:, None]
-        uv = view.project(w_pts)
-        # the floor point behind the plane seen through that pixel
-        t = H / (H - hs)
-        fxy = C[:2] + t[:, None, None] * (w_pts[..., :2] - C[:2])
-        return mean_energy(uv, fxy, 24) / max(e_f, 1e-9)
-
-    base = float(h_top) if np.isfinite(h_top) else 0.0
-    out["continue_near"] = above(base + ep.near_band_m[0], base + ep.near_band_m[1])
-    out["continue_high"] = above(max(base + ep.near_band_m[1], ep.high_band_m[0]),
-                                 ep.high_band_m[1])
-
-    if out["textured"]:
-        cont = [v for v in (out["continue_near"], out["continue_high"]) if np.isfinite(v)]
-        if cont and max(cont) >= ep.max_continue_ratio:
-            which = "just above it" if np.isfinite(out["continue_near"]) and \
-                out["continue_near"] >= ep.max_continue_ratio else "higher up its plane"
-            out["verdict"] = (f"floor texture continues {which} "
-                              f"({max(cont):.2f} of the floor's receding-line energy)")
+    e, a, front, cnt = best
+    sigma = max(sensor / 1.18, 1e-3) * 0.5      # the 1-px blur's noise, gray levels
+    n_eff = max(float(np.nanmedian(np.where(cnt > 0, cnt, np.nan))), 1.0)
+    out["snr"] = e / (sigma / np.sqrt(n_eff))
+    out["turn_deg"] = float(np.degrees(a))
+    r_back = -(np.cos(a) * n + np.sin(a) * u)          # the same lines, behind the line
+    for key, d in (("corr_near", np.linspace(0.03, 0.35, 12)),
+                   ("corr_far", np.linspace(0.35, 1.2, 12))):
+        back, _ = _profile(view, img, foot0, u, r_back, s, d, max_range)
+        if back is None:
+            continue
+        both = np.isfinite(front) & np.isfinite(back)
+        if both.sum() < 32:
+            continue
+        f, b = front[both] - front[both].mean(), back[both] - back[both].mean()
+        den = float(np.sqrt((f * f).sum() * (b * b).sum()))
+        out[key] = float((f * b).sum() / den) if den > 0 else float("nan")
     return out
 
+
+def anisotropy(view, fg: FrameGradient, fxy: np.ndarray, n: np.ndarray,
+               min_vertical_deg: float = 20.0, bin_deg: float = 10.0):
+    """How much edge energy seen at the floor points ``fxy`` (..., 2) lies along the
+    images of the floor lines along ``n`` through them (the receding lines), over that
+    along image directions turned ±45° from them: (ratio, samples used).
+
+    At each sample the image direction of the floor line along ``n`` is the image of
+    the point and of the point 1 mm along ``n``; the gradient's magnitude counts for
+    the receding line when the gradient is within ``bin_deg`` of that line's image
+    normal, and for the reference when within ``bin_deg`` of the normal turned by ±45°
+    (half of the two).  Isotropic texture (paint, noise) gives about 1 whatever the
+    perspective, a floor's receding seams and grain several.  Samples where the image
+    of a vertical line through the pixel lies within ``min_vertical_deg`` of the
+    receding line's are skipped: a wall's vertical edges (casings, legs) are seen
+    there along the same image line.  NaN with fewer than 48 samples in view."""
+    pts = np.zeros(fxy.shape[:-1] + (3, 3)).reshape(-1, 3, 3)
+    pts[:, :, :2] = fxy.reshape(-1, 1, 2)
+    pts[:, 1, :2] += 1e-3 * n
+    pts[:, 2, 2] = 1e-3
+    uv3 = view.project(pts)
+    uv = uv3[:, 0]
+    dn, dz = uv3[:, 1] - uv, uv3[:, 2] - uv
+    dn /= np.maximum(np.hypot(dn[:, 0], dn[:, 1]), 1e-12)[:, None]
+    dz /= np.maximum(np.hypot(dz[:, 0], dz[:, 1]), 1e-12)[:, None]
+    ok = _inside(view, uv) & np.isfinite(dn).all(1) & np.isfinite(dz).all(1)
+    ok &= np.abs(dn[:, 0] * dz[:, 1] - dn[:, 1] * dz[:, 0]) >= \
+        np.sin(np.radians(min_vertical_deg))
+    if ok.sum() < 48:
+        return float("nan"), int(ok.sum())
+    g = fg.sample(uv[ok]).astype(float)
+    dn = dn[ok]
+    mag = np.hypot(g[:, 0], g[:, 1])
+    # the gradient's angle from the receding line's image normal, folded to [0, 90]
+    c = np.abs(g[:, 0] * -dn[:, 1] + g[:, 1] * dn[:, 0]) / np.maximum(mag, 1e-9)
+    ang = np.degrees(np.arccos(np.clip(c, 0.0, 1.0)))
+    e_n = float(mag[ang <= bin_deg].sum())
+    e_ref = float(mag[np.abs(ang - 45.0) <= bin_deg].sum()) / 2.0
+    return e_n / max(e_ref, 1e-9), int(ok.sum())
+
+
+def floor_anisotropy(view, fg: FrameGradient, phi: float, rho: float, s0: float,
+                     s1: float) -> dict:
+    """:func:`anisotropy` along the candidate's normal of the floor in front of the line
+    (3–35 cm), and of what is seen where the floor would continue behind it (3–35 cm
+    and 35–120 cm behind): ``aniso_front, aniso_near, aniso_far``."""
+    n = np.array([np.cos(phi), np.sin(phi)])
+    u = np.array([-n[1], n[0]])
+    foot0 = view.c2 - rho * n
+    lo, hi = min(s0, s1), max(s0, s1)
+    s = np.linspace(lo, hi, 48)
+    out = {}
+    for key, d in (("aniso_front", np.linspace(0.03, 0.35, 10)),
+                   ("aniso_near", -np.linspace(0.03, 0.35, 10)),
+                   ("aniso_far", -np.linspace(0.35, 1.2, 10))):
+        fxy = foot0 + s[None, :, None] * u + d[:, None, None] * n
+        out[key] = anisotropy(view, fg, fxy, n)[0]
+    return out
+
+
+def assess(view, fg: FrameGradient, smooth: np.ndarray, phi: float, rho: float,
+           s0: float, s1: float, visible, corners: int, gap_px: float,
+           max_range: float, ep: "EvidenceParams | None" = None) -> dict:
+    """The occlusion and extent evidence of one candidate floor line (phi, rho) seen
+    over [s0, s1]: :func:`continuation`, :func:`floor_anisotropy` and the ends.
+
+    ``visible`` is the (s_min, s_max) of the line's visible stretch in the image,
+    ``corners`` how many ends of the extent stand at a vertical edge on its plane
+    (:func:`.wall._corner_ends`); an end is *explained* at a corner or within
+    ``gap_px`` of the visible stretch's end (the frame's border, ``max_range``).
+
+    Returns the measurements (``corr_near, corr_far, snr, turn_deg, aniso_front,
+    aniso_near, aniso_far, ends_explained``) and ``verdict``: None, or why the
+    candidate is not a wall."""
+    ep = ep or EvidenceParams()
+    out = continuation(view, smooth, fg.sensor, phi, rho, s0, s1, max_range, ep)
+    out.update(floor_anisotropy(view, fg, phi, rho, s0, s1))
+    n = np.array([np.cos(phi), np.sin(phi)])
+    u = np.array([-n[1], n[0]])
+    foot0 = view.c2 - rho * n
+    lo, hi = min(s0, s1), max(s0, s1)
+
+    def px(a, b):
+        q = np.zeros((2, 3))
+        q[:, :2] = foot0 + np.array([a, b])[:, None] * u
+        uv = view.project(q)
+        return float(np.hypot(*(uv[1] - uv[0]))) if np.isfinite(uv).all() else 0.0
+
+    at_border = int(px(min(visible), lo) <= gap_px) + int(px(hi, max(visible)) <= gap_px)
+    out["ends_explained"] = int(min(2, at_border + int(corners)))
+    verdict = None
+    corr = max(np.nan_to_num(out["corr_near"], nan=-1.0),
+               np.nan_to_num(out["corr_far"], nan=-1.0))
+    if corr >= ep.min_continue_corr:
+        verdict = (f"the floor's lines continue behind it (profile correlation "
+                   f"{corr:.2f} across the line)")
+    elif np.nan_to_num(out["aniso_near"], nan=0.0) >= ep.max_aniso_near:
+        verdict = (f"receding floor texture just behind it (anisotropy "
+                   f"{out['aniso_near']:.2f})")
+    elif np.nan_to_num(out["aniso_far"], nan=0.0) >= ep.max_aniso_far:
+        verdict = (f"receding floor texture farther behind it (anisotropy "
+                   f"{out['aniso_far']:.2f}): it stands on the floor in front")
+    elif np.nan_to_num(out["aniso_front"], nan=0.0) >= ep.min_floor_aniso and \
+            np.nan_to_num(out["aniso_near"], nan=0.0) >= \
+            ep.max_aniso_kept * out["aniso_front"]:
+        verdict = (f"the floor's receding texture (anisotropy {out['aniso_front']:.2f} "
+                   f"in front) goes on behind it ({out['aniso_near']:.2f})")
+    elif out["ends_explained"] < ep.min_ends_explained:
+        verdict = ("its seen extent ends inside the frame at both ends, at no corner "
+                   "(a bounded object's edge)")
+    out["verdict"] = verdict
+    return out

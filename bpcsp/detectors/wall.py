@@ -1695,7 +1695,7 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
 
     scored = []
     rejected = []           # (bottom-up candidates the occlusion evidence turned down)
-    fgrad = None
+    fgrad = smooth = None
     n_ambiguous = 0
     for c in bottoms[:p.max_verify]:
         b = c["bottom"]
@@ -1726,8 +1726,14 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
             # (bpcsp.detectors._wall_evidence), with or without a top edge
             if fgrad is None:
                 fgrad = _ev.FrameGradient(gray, p.blur_sigma)
-            c["occlusion"] = ev = _ev.assess(view, fgrad, c["phi"], c["rho"], b["s0"], b["s1"],
-                                             t["h"] if t is not None else float("nan"))
+                smooth = cv2.GaussianBlur(gray.astype(np.float32), (0, 0), p.blur_sigma) \
+                    if p.blur_sigma > 0 else gray.astype(np.float32)
+            vis_s, _ = _line_samples(view, c["phi"], c["rho"], 0.0, p.max_range, 3.0)
+            visible = (float(vis_s.min()), float(vis_s.max())) if vis_s.size else \
+                (b["s0"], b["s1"])
+            c["occlusion"] = ev = _ev.assess(view, fgrad, smooth, c["phi"], c["rho"],
+                                             b["s0"], b["s1"], visible, c["corners"],
+                                             p.gap_px, p.max_range)
             if ev["verdict"] is not None:
                 rejected.append(_rejected(view, c, ev["verdict"], p))
                 continue
@@ -1743,8 +1749,7 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
             continue
         _score(c, p)
         if "occlusion" in c:
-            c["terms"].update(floor_continue_near=c["occlusion"]["continue_near"],
-                              floor_continue_high=c["occlusion"]["continue_high"])
+            c["terms"].update({k: c["occlusion"][k] for k in _ev.TERMS})
         scored.append(c)
     scored.sort(key=lambda c: -c["evidence"])
     del scored[p.max_hypotheses:]
@@ -1781,8 +1786,7 @@ def _rejected(view, c, reason: str, p: "WallParams") -> dict:
     ev = c.get("occlusion") or {}
     return {"distance_m": float(dist), "yaw_deg": float(np.degrees(pose.euler[0])),
             "supported_px": float(b["n_sup"]), "reason": reason,
-            **{k: float(ev[k]) for k in ("continue_near", "continue_high", "floor_energy")
-               if k in ev}}
+            **{k: float(ev[k]) for k in _ev.TERMS if k in ev}}
 
 
 def _as_hypothesis(view, c, p: "WallParams") -> WallHypothesis:
