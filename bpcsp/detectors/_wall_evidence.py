@@ -2,49 +2,47 @@
 
 The wall detector (:mod:`.wall`) finds long straight step edges on the floor and scores
 them.  A plank's end seam, a grout line, a card's far edge or a box's front edge all
-pass those tests; what they lack is what a wall *is*: a vertical plane standing on the
-floor that hides the floor behind it.  The test here is that occlusion, measured where
-the candidate predicts it (top-down), with or without a baseboard top edge above it
-(a parallel seam passes for one):
+pass those tests, and a parallel seam passes for a baseboard's top edge.  What they
+lack is what a wall *is*: a vertical plane standing on the floor that hides the floor
+behind it.  :func:`assess` measures that occlusion where the candidate predicts it
+(top-down), with or without a top edge above the line, in three ways:
 
-Receding floor lines continue (``verdict``)
-    The floor's texture recedes: plank seams, grout lines and wood grain are lines on
-    the floor plane, and in the image they point at the floor's vanishing points.  A
-    floor is rectilinear, and a candidate that is itself floor texture (a seam) runs
-    along one of its two directions; the floor lines *across* the candidate (along its
-    normal ``n``) are the ones a vertical plane cannot show: lines on a wall are
-    horizontal (they share the candidate's own vanishing point, so lines along the
-    candidate are not used) or vertical.  At each sample pixel the image direction of
-    the floor line along ``n`` through the floor point seen there is computed (the
-    images of that point and of the point 1 mm along ``n``); samples where that
-    direction lies within 2 ``align_deg`` of the image of a vertical line through the
-    same pixel are skipped (below the vertical vanishing point the two coincide, and a
-    casing or a table leg would pass for a receding seam).  The gradient counts as
-    *receding-line energy* where it is perpendicular to that direction (within
-    ``align_deg``).  Its mean is measured on the floor in front of the line (0.08–0.40
-    m) and, read as the floor continuing behind the line, on the candidate's vertical
-    plane in two bands: just above (above a baseboard top when one was seen) and high
-    (0.3–1.0 m, where a box or a card ends and floor is seen again behind it).  Above a
-    wall's foot the plane is paint: its gradients are sensor noise and paint texture,
-    isotropic, and few align with the floor's receding lines; above a seam the floor's
-    lines go on.  A candidate is rejected when either band's energy is at least
-    ``max_continue_ratio`` of the floor's.  The floor must be textured across the line
-    (its energy at least ``min_texture_factor`` times that of the frame's sensor noise
-    measured the same way), otherwise the test says nothing and the detector's other
-    tests decide.
+The floor's lines go on across it (:func:`continuation`)
+    The floor in front of the line is read as an intensity profile along the line,
+    each value the mean over 3-35 cm of floor toward the camera, along the direction
+    (within ``max_turn_deg`` of the line's normal) where the profile is sharpest: the
+    floor's own receding lines, seams, grout, plank tone steps.  The same floor lines
+    are read *behind* the line, at the pixels where the floor would be seen were there
+    no wall (3-35 cm and 35-120 cm behind).  Behind a wall's foot those pixels show the
+    wall and the two profiles are unrelated; behind a seam, a card's or a box's edge
+    the floor's lines continue at the same places along the line, and the profiles
+    correlate (``min_continue_corr``).
+Receding texture behind it (:func:`anisotropy`)
+    Lines on the floor across the candidate point, in the image, at their vanishing
+    point; lines on a wall are horizontal or vertical.  Where the floor would be seen
+    behind the line, the edge energy along the images of the receding floor lines is
+    compared with that along directions turned ±45° from them (isotropic paint and
+    sensor noise give about 1, in any perspective).  Samples where a vertical line's
+    image, or that of a line along the candidate, is within 20° of the receding line's
+    are skipped (a wall's casings and legs, its baseboard top seen obliquely near the
+    horizon).  Receding texture behind the line is floor seen past it
+    (``max_aniso_near``, ``max_aniso_far``).
+Extent
+    A card's or a board's edge ends inside the floor; a wall's foot runs to the frame's
+    border, a corner (:func:`.wall._corner_ends`) or fades toward its vanishing point.
+    An extent with neither end explained is rejected (``min_ends_explained``).
 
-The parameters are physical ratios, not fits to one renderer: isotropic noise puts
-2 ``align_deg`` / 180° (1/6 at 15°) of its mean magnitude into the receding-line
-energy, a floor's receding lines all of theirs.
-
-What it does not catch (measured on the synthesized sets, see docs/wall_evidence.md):
-floors whose lines run along the candidate (planks parallel to it) or whose texture
-is below the sensor noise at the detector's blur -- most of the synthesized wood and
-mottled floors -- give the test nothing to measure, and then it abstains.
+The profiles and the anisotropy need floor texture: over a plain floor, or where the
+floor in front or behind is out of view, they abstain (NaN) and the detector's other
+tests decide.  What the evidence does not catch on the synthesized sets (see
+docs/wall_evidence.md): plank seams whose floor's lines all run *along* the candidate
+(planks parallel to it; their end seams are few), with a parallel seam as the
+"baseboard top"; and a box's front edge, whose box face above hides the floor as a wall
+would.
 
 :func:`assess` returns the measurements and a verdict (``None`` or the reason the
-candidate is not a wall) for :func:`.wall._hypotheses`; the rejected candidates and
-the reasons go into the result's ``details["rejected"]`` and its record.
+candidate is not a wall); :func:`.wall._hypotheses` drops a rejected candidate and
+records it (``details["rejected"]``, the record's ``rejected``).
 """
 
 from __future__ import annotations
@@ -65,33 +63,37 @@ TERMS = ("corr_near", "corr_far", "aniso_near", "aniso_far", "ends_explained")
 
 @dataclass(frozen=True)
 class EvidenceParams:
-    """Parameters of :func:`assess` (metres, degrees).
+    """Parameters of :func:`assess` (metres, degrees); ratios, not fits to one renderer.
 
     Attributes
     ----------
-    align_deg : float
-        A gradient counts as floor-line energy when within this angle of the normal of
-        a floor line's image (15°).
-    max_continue_ratio : float
-        Floor-line energy above the candidate (either band) at least this fraction of
-        the floor's in front of it: the floor continues, not a wall (0.6).
-    min_texture_factor : float
-        The floor in front must have floor-line energy at least this many times the
-        frame's noise energy measured the same way on isotropic noise (2.0); a floor
-        as plain as a wall tells nothing.
-    near_band_m, high_band_m : (float, float)
-        Heights on the candidate's plane of the two bands above it (0.03–0.20 m above
-        the baseboard top or the foot; 0.30–1.00 m).
-    floor_band_m : (float, float)
-        Distances in front of the line of the floor band (0.08–0.40 m).
+    min_continue_corr : float
+        The floor's profile in front of the line and the one read behind it correlate
+        at least this much (0.65): the floor's lines go on across the line, no wall
+        stands on it.  Profiles of unrelated texture correlate near 0; a wall's true
+        foot gave at most 0.6 on the synthesized sets (95 % below 0.4).
+    max_aniso_near, max_aniso_far : float
+        :func:`anisotropy` of what is seen where the floor would continue 3-35 cm
+        (1.5) and 35-120 cm (2.0) behind the line: receding texture there is floor
+        seen past the candidate (isotropic paint gives about 1).
+    min_ends_explained : int
+        Ends of the seen extent that must stand at the frame's border, a corner or a
+        fading, foreshortened stretch (1): an extent ending inside the frame at both
+        ends, at no corner, is a bounded object's edge (a card, a board, a rug).
+    min_px_per_m : float
+        The visible rest of the line beyond an end counts as faded toward its
+        vanishing point when it has fewer image pixels than this per metre (100).
+    max_turn_deg : float
+        The floor's receding lines are searched up to this angle from the candidate's
+        normal (6°): a floor laid square to a wall within a few degrees, a seam's own
+        floor square to it.
     """
 
     min_continue_corr: float = 0.65
     max_aniso_near: float = 1.5
     max_aniso_far: float = 2.0
-    min_floor_aniso: float = 2.0
-    max_aniso_kept: float = 0.5
     min_ends_explained: int = 1
+    min_px_per_m: float = 100.0
     max_turn_deg: float = 6.0
 
     def __post_init__(self):
@@ -244,21 +246,29 @@ def anisotropy(view, fg: FrameGradient, fxy: np.ndarray, n: np.ndarray,
     normal, and for the reference when within ``bin_deg`` of the normal turned by ±45°
     (half of the two).  Isotropic texture (paint, noise) gives about 1 whatever the
     perspective, a floor's receding seams and grain several.  Samples where the image
-    of a vertical line through the pixel lies within ``min_vertical_deg`` of the
-    receding line's are skipped: a wall's vertical edges (casings, legs) are seen
-    there along the same image line.  NaN with fewer than 48 samples in view."""
-    pts = np.zeros(fxy.shape[:-1] + (3, 3)).reshape(-1, 3, 3)
+    of a vertical line through the pixel, or that of a floor line along the candidate
+    (``u``), lies within ``min_vertical_deg`` of the receding line's are skipped: a
+    wall's vertical edges (casings, legs) and its horizontal ones (a baseboard's top,
+    seen obliquely near the horizon) are seen there along nearly the same image line.
+    NaN with fewer than 48 samples in view."""
+    u = np.array([-n[1], n[0]])
+    pts = np.zeros(fxy.shape[:-1] + (4, 3)).reshape(-1, 4, 3)
     pts[:, :, :2] = fxy.reshape(-1, 1, 2)
     pts[:, 1, :2] += 1e-3 * n
     pts[:, 2, 2] = 1e-3
-    uv3 = view.project(pts)
-    uv = uv3[:, 0]
-    dn, dz = uv3[:, 1] - uv, uv3[:, 2] - uv
-    dn /= np.maximum(np.hypot(dn[:, 0], dn[:, 1]), 1e-12)[:, None]
-    dz /= np.maximum(np.hypot(dz[:, 0], dz[:, 1]), 1e-12)[:, None]
-    ok = _inside(view, uv) & np.isfinite(dn).all(1) & np.isfinite(dz).all(1)
-    ok &= np.abs(dn[:, 0] * dz[:, 1] - dn[:, 1] * dz[:, 0]) >= \
-        np.sin(np.radians(min_vertical_deg))
+    pts[:, 3, :2] += 1e-3 * u
+    uv4 = view.project(pts)
+    uv = uv4[:, 0]
+    dn, dz, du = uv4[:, 1] - uv, uv4[:, 2] - uv, uv4[:, 3] - uv
+    for d in (dn, dz, du):
+        d /= np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-12)[:, None]
+    ok = _inside(view, uv) & np.isfinite(dn).all(1) & np.isfinite(dz).all(1) & \
+        np.isfinite(du).all(1)
+    # the receding line's image told from a vertical's and from a line along the
+    # candidate's (near the horizon every floor line's image is nearly horizontal)
+    apart = np.sin(np.radians(min_vertical_deg))
+    ok &= np.abs(dn[:, 0] * dz[:, 1] - dn[:, 1] * dz[:, 0]) >= apart
+    ok &= np.abs(dn[:, 0] * du[:, 1] - dn[:, 1] * du[:, 0]) >= apart
     if ok.sum() < 48:
         return float("nan"), int(ok.sum())
     g = fg.sample(uv[ok]).astype(float)
@@ -319,7 +329,14 @@ def assess(view, fg: FrameGradient, smooth: np.ndarray, phi: float, rho: float,
         uv = view.project(q)
         return float(np.hypot(*(uv[1] - uv[0]))) if np.isfinite(uv).all() else 0.0
 
-    at_border = int(px(min(visible), lo) <= gap_px) + int(px(hi, max(visible)) <= gap_px)
+    def explained(a, b):
+        # the rest of the visible line beyond the end: at the frame's border (within a
+        # bridged gap), or so foreshortened toward its vanishing point that the foot's
+        # support fades with distance
+        rest = px(a, b)
+        return rest <= gap_px or rest < ep.min_px_per_m * abs(b - a)
+
+    at_border = int(explained(min(visible), lo)) + int(explained(hi, max(visible)))
     out["ends_explained"] = int(min(2, at_border + int(corners)))
     verdict = None
     corr = max(np.nan_to_num(out["corr_near"], nan=-1.0),
@@ -333,11 +350,6 @@ def assess(view, fg: FrameGradient, smooth: np.ndarray, phi: float, rho: float,
     elif np.nan_to_num(out["aniso_far"], nan=0.0) >= ep.max_aniso_far:
         verdict = (f"receding floor texture farther behind it (anisotropy "
                    f"{out['aniso_far']:.2f}): it stands on the floor in front")
-    elif np.nan_to_num(out["aniso_front"], nan=0.0) >= ep.min_floor_aniso and \
-            np.nan_to_num(out["aniso_near"], nan=0.0) >= \
-            ep.max_aniso_kept * out["aniso_front"]:
-        verdict = (f"the floor's receding texture (anisotropy {out['aniso_front']:.2f} "
-                   f"in front) goes on behind it ({out['aniso_near']:.2f})")
     elif out["ends_explained"] < ep.min_ends_explained:
         verdict = ("its seen extent ends inside the frame at both ends, at no corner "
                    "(a bounded object's edge)")
