@@ -74,8 +74,9 @@ class EvidenceParams:
         foot gave at most 0.6 on the synthesized sets (95 % below 0.4).
     max_aniso_near, max_aniso_far : float
         :func:`anisotropy` of what is seen where the floor would continue 3-35 cm
-        (1.5) and 35-120 cm (2.0) behind the line: receding texture there is floor
-        seen past the candidate (isotropic paint gives about 1).
+        (1.5) and 35-120 cm (3.0) behind the line: receding texture there is floor
+        seen past the candidate (isotropic paint gives about 1; the far band reaches
+        up a wall's plane to outlets, balls and trim, hence the wider margin).
     min_ends_explained : int
         Ends of the seen extent that must stand at the frame's border, a corner or a
         fading, foreshortened stretch (1): an extent ending inside the frame at both
@@ -83,6 +84,10 @@ class EvidenceParams:
     min_px_per_m : float
         The visible rest of the line beyond an end counts as faded toward its
         vanishing point when it has fewer image pixels than this per metre (100).
+    max_oblique_deg : float
+        The anisotropy is measured only where the candidate's plane is seen within this
+        angle of square on (55°): seen more obliquely, paint is foreshortened along the
+        line and its image texture is no longer isotropic.
     max_turn_deg : float
         The floor's receding lines are searched up to this angle from the candidate's
         normal (6°): a floor laid square to a wall within a few degrees, a seam's own
@@ -91,10 +96,11 @@ class EvidenceParams:
 
     min_continue_corr: float = 0.65
     max_aniso_near: float = 1.5
-    max_aniso_far: float = 2.0
+    max_aniso_far: float = 3.0
     min_ends_explained: int = 1
     min_px_per_m: float = 100.0
     max_turn_deg: float = 6.0
+    max_oblique_deg: float = 55.0
 
     def __post_init__(self):
         for f in fields(self):
@@ -317,11 +323,22 @@ def assess(view, fg: FrameGradient, smooth: np.ndarray, phi: float, rho: float,
     candidate is not a wall."""
     ep = ep or EvidenceParams()
     out = continuation(view, smooth, fg.sensor, phi, rho, s0, s1, max_range, ep)
-    out.update(floor_anisotropy(view, fg, phi, rho, s0, s1))
     n = np.array([np.cos(phi), np.sin(phi)])
     u = np.array([-n[1], n[0]])
     foot0 = view.c2 - rho * n
     lo, hi = min(s0, s1), max(s0, s1)
+    # how obliquely the plane is seen: the angle between its normal and the horizontal
+    # ray to the middle of the seen extent
+    ray = foot0 + 0.5 * (lo + hi) * u - view.c2
+    out["oblique_deg"] = float(np.degrees(np.arccos(np.clip(
+        abs(float(ray @ n)) / max(float(np.hypot(*ray)), 1e-9), 0.0, 1.0))))
+    if out["oblique_deg"] <= ep.max_oblique_deg:
+        out.update(floor_anisotropy(view, fg, phi, rho, s0, s1))
+    else:
+        # seen obliquely, the plane's own texture is foreshortened along the line and
+        # no longer isotropic in the image: the anisotropy cannot tell
+        out.update(aniso_front=float("nan"), aniso_near=float("nan"),
+                   aniso_far=float("nan"))
 
     def px(a, b):
         q = np.zeros((2, 3))
