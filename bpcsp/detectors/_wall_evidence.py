@@ -25,8 +25,8 @@ Receding texture behind it (:func:`anisotropy`)
     sensor noise give about 1, in any perspective).  Samples where a vertical line's
     image, or that of a line along the candidate, is within 20° of the receding line's
     are skipped (a wall's casings and legs, its baseboard top seen obliquely near the
-    horizon).  Receding texture behind the line is floor seen past it
-    (``max_aniso_near``, ``max_aniso_far``).
+    horizon).  Receding texture just behind the line is floor seen past it
+    (``max_aniso_near``).
 Extent
     A card's or a board's edge ends inside the floor; a wall's foot runs to the frame's
     border, a corner (:func:`.wall._corner_ends`) or fades toward its vanishing point.
@@ -72,11 +72,13 @@ class EvidenceParams:
         at least this much (0.65): the floor's lines go on across the line, no wall
         stands on it.  Profiles of unrelated texture correlate near 0; a wall's true
         foot gave at most 0.6 on the synthesized sets (95 % below 0.4).
-    max_aniso_near, max_aniso_far : float
+    max_aniso_near : float
         :func:`anisotropy` of what is seen where the floor would continue 3-35 cm
-        (1.5) and 35-120 cm (3.0) behind the line: receding texture there is floor
-        seen past the candidate (isotropic paint gives about 1; the far band reaches
-        up a wall's plane to outlets, balls and trim, hence the wider margin).
+        behind the line (1.5): receding texture there is floor seen past the candidate
+        (isotropic paint gives about 1).  The band 35-120 cm behind is measured and
+        recorded (``aniso_far``) but does not decide: it reaches up a wall's plane to
+        its trim and fixtures, and on the protocol's prop wall at 45° it gave 3-4 on
+        true walls.
     min_ends_explained : int
         Ends of the seen extent that must stand at the frame's border, a corner or a
         fading, foreshortened stretch (1): an extent ending inside the frame at both
@@ -96,7 +98,6 @@ class EvidenceParams:
 
     min_continue_corr: float = 0.65
     max_aniso_near: float = 1.5
-    max_aniso_far: float = 3.0
     min_ends_explained: int = 1
     min_px_per_m: float = 100.0
     max_turn_deg: float = 6.0
@@ -181,6 +182,13 @@ def _profile(view, img: np.ndarray, foot0, u, r, s, d, max_range: float):
     return np.where(good, filled - smooth, np.nan), cnt
 
 
+def _ncc(a: np.ndarray, b: np.ndarray) -> float:
+    """Normalised cross-correlation of two profiles (NaN when either is flat)."""
+    a, b = a - a.mean(), b - b.mean()
+    den = float(np.sqrt((a * a).sum() * (b * b).sum()))
+    return float((a * b).sum() / den) if den > 0 else float("nan")
+
+
 def continuation(view, img: np.ndarray, sensor: float, phi: float, rho: float, s0: float,
                  s1: float, max_range: float, ep: "EvidenceParams | None" = None) -> dict:
     """Whether the floor's lines *across* the candidate continue behind it.
@@ -234,9 +242,12 @@ def continuation(view, img: np.ndarray, sensor: float, phi: float, rho: float, s
         both = np.isfinite(front) & np.isfinite(back)
         if both.sum() < 32:
             continue
-        f, b = front[both] - front[both].mean(), back[both] - back[both].mean()
-        den = float(np.sqrt((f * f).sum() * (b * b).sum()))
-        out[key] = float((f * b).sum() / den) if den > 0 else float("nan")
+        out[key] = max(_ncc(front[both], back[both]),
+                       # where the lines are (|slope| of the profile): seams line up
+                       # across the line even where the planks' tones on the two
+                       # sides differ (staggered planks)
+                       _ncc(np.abs(np.diff(front))[both[1:] & both[:-1]],
+                            np.abs(np.diff(back))[both[1:] & both[:-1]]))
     return out
 
 
@@ -364,9 +375,6 @@ def assess(view, fg: FrameGradient, smooth: np.ndarray, phi: float, rho: float,
     elif np.nan_to_num(out["aniso_near"], nan=0.0) >= ep.max_aniso_near:
         verdict = (f"receding floor texture just behind it (anisotropy "
                    f"{out['aniso_near']:.2f})")
-    elif np.nan_to_num(out["aniso_far"], nan=0.0) >= ep.max_aniso_far:
-        verdict = (f"receding floor texture farther behind it (anisotropy "
-                   f"{out['aniso_far']:.2f}): it stands on the floor in front")
     elif out["ends_explained"] < ep.min_ends_explained:
         verdict = ("its seen extent ends inside the frame at both ends, at no corner "
                    "(a bounded object's edge)")
