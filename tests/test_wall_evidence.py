@@ -128,23 +128,23 @@ def floors():
 
 
 def test_bare_floors_and_cards_get_fewer_walls(floors):
-    # a seeded sweep of wall-less floors (18 images): with the occlusion evidence at
-    # most 60 % get a wall (without it 80-85 % did), and never more than without it;
-    # every rejection is recorded with its reason
+    # a seeded sweep of wall-less floors and cards (18 images, seeds 0-2): with the
+    # occlusion evidence at most 45 % get a wall (6 of 18 when written; without it 10
+    # of 18), and fewer than without it; every rejection is recorded with its reason
     def rate(p):
         res = [detect_wall(img, CAM, pose, params=p) for img, pose in floors]
         return sum(map(bool, res)) / len(res), res
     on, res_on = rate(WallParams())
     off, _ = rate(replace(WallParams(), occlusion_evidence=False))
-    assert on <= 0.6 and on < off, (on, off)
+    assert on <= 0.45 and on < off, (on, off)
     rejected = [x for r in res_on for x in r.to_dict()["rejected"]]
     assert rejected and all(isinstance(x["reason"], str) and x["reason"] for x in rejected)
 
 
 def test_walls_without_baseboard_are_kept():
     # no baseboard: the boundary alone, the occlusion evidence must not reject it;
-    # within 2 cm / 1 degree in at least 70 % of a seeded sweep, as often as without
-    # the evidence
+    # within 2 cm / 1 degree in at least 75 % of a seeded sweep (7 of 8 when written),
+    # as often as without the evidence
     def ok_rate(p):
         n = ok = 0
         for angle in (0, 45):
@@ -164,4 +164,4 @@ def test_walls_without_baseboard_are_kept():
     on, n = ok_rate(WallParams())
     off, _ = ok_rate(replace(WallParams(), occlusion_evidence=False))
     assert n >= 6
-    assert on >= 0.7 and on >= off - 1e-9, (on, off)
+    assert on >= 0.75 and on >= off - 1e-9, (on, off)
