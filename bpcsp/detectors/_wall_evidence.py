@@ -116,36 +116,45 @@ class EvidenceParams:
 
 
 class FrameGradient:
-    """The whole frame's Sobel gradient of the smoothed gray image (gray levels per
-    pixel), as one 2-channel float32 image sampled bilinearly by ``cv2.remap``.
+    """The whole frame smoothed (``smooth``, float32, Gaussian ``sigma``) and its Sobel
+    gradient (gray levels per pixel), sampled bilinearly by ``cv2.remap``.
 
     Computed once per frame, only when a candidate needs it (the wall band covers only
-    the floor and a baseboard's height; a wall's plane reaches higher)."""
+    the floor and a baseboard's height; the floor behind a candidate is seen higher)."""
 
-    def __init__(self, gray: np.ndarray, sigma: float = 1.0):
-        g = gray if gray.dtype == np.float32 else gray.astype(np.float32)
+    def __init__(self, gray: np.ndarray, sigma: float = 1.0, sensor: float | None = None):
+        g = gray if gray.dtype in (np.uint8, np.float32) else gray.astype(np.float32)
         if sigma > 0:
             g = cv2.GaussianBlur(g, (0, 0), sigma)
-        gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
-        gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
-        self.img = cv2.merge([gx, gy])
+        self.smooth = g if g.dtype == np.float32 else g.astype(np.float32)
+        if g.dtype == np.uint8:
+            # one int16 pass for both 3x3 Sobel derivatives (8x gray levels per pixel)
+            self.gx, self.gy = cv2.spatialGradient(g)
+        else:
+            self.gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3)
+            self.gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3)
         self.h, self.w = gray.shape[:2]
-        mag = cv2.magnitude(gx[::4, ::4], gy[::4, ::4])
-        # sensor noise: the 10th percentile of a Rayleigh magnitude is 0.46 sigma,
-        # its median 1.18 sigma (as the wall band's sensor estimate)
-        self.sensor = 2.5 * float(np.percentile(mag, 10))
+        if sensor is None:
+            # sensor noise: the 10th percentile of a Rayleigh magnitude is 0.46 sigma,
+            # its median 1.18 sigma (as the wall band's sensor estimate)
+            mag = cv2.magnitude(self.gx[::4, ::4].astype(np.float32),
+                                self.gy[::4, ::4].astype(np.float32)) * 0.125
+            sensor = 2.5 * float(np.percentile(mag, 10))
+        self.sensor = float(sensor)
 
     def sample(self, xy: np.ndarray) -> np.ndarray:
         """(..., 2) gradient at pixels ``xy`` (..., 2); 0 outside the frame."""
         shape = np.shape(xy)[:-1]
         q = np.ascontiguousarray(np.reshape(xy, (1, -1, 2)), np.float32)
-        n = q.shape[1]
-        out = np.empty((n, 2), np.float32)
+        out = np.empty((q.shape[1], 2), np.float32)
         step = 30000                                   # remap's map width limit
-        for i in range(0, n, step):
-            out[i:i + step] = cv2.remap(self.img, q[:, i:i + step], None, cv2.INTER_LINEAR,
-                                        borderMode=cv2.BORDER_CONSTANT,
-                                        borderValue=0).reshape(-1, 2)
+        for i in range(0, q.shape[1], step):
+            for k, img in enumerate((self.gx, self.gy)):
+                out[i:i + step, k] = cv2.remap(img, q[:, i:i + step], None,
+                                               cv2.INTER_LINEAR,
+                                               borderMode=cv2.BORDER_CONSTANT,
+                                               borderValue=0).ravel()
+        out *= 0.125                                   # Sobel's 8x to gray levels / px
         return out.reshape(shape + (2,))
 
 
@@ -158,28 +167,38 @@ def _inside(view, uv: np.ndarray, margin: float = 2.0) -> np.ndarray:
 
 
 def _profile(view, img: np.ndarray, foot0, u, r, s, d, max_range: float):
-    """Mean intensity over ``d`` of the floor points ``foot0 + s u + d r`` (one value
-    per s; NaN where fewer than a third of the points are in view), high-passed along
-    s (minus its Gaussian smoothing over 6 samples)."""
-    pts = np.zeros((len(d), len(s), 3))
-    pts[..., :2] = foot0 + s[None, :, None] * u + d[:, None, None] * r
+    """Mean intensity over ``d`` of the floor points ``foot0 + s u + d r`` for each
+    direction ``r`` (A, 2): profiles (A, S), NaN where fewer than a third of the points
+    are in view, high-passed along s (minus their Gaussian smoothing over 6 samples),
+    or None where fewer than 32 values are; and the counts (A, S).  One projection and
+    one remap for all directions."""
+    r = np.atleast_2d(r)
+    pts = np.zeros((len(r), len(d), len(s), 3))
+    pts[..., :2] = foot0 + s[None, None, :, None] * u + \
+        d[None, :, None, None] * r[:, None, None, :]
     uv = view.project(pts)
-    ok = _inside(view, uv) & (np.hypot(*(pts[..., :2] - view.c2).transpose(2, 0, 1))
-                              <= max_range)
+    dx, dy = pts[..., 0] - view.c2[0], pts[..., 1] - view.c2[1]
+    ok = _inside(view, uv) & (dx * dx + dy * dy <= max_range * max_range)
     q = np.ascontiguousarray(np.where(ok[..., None], uv, -10.0), np.float32)
-    v = cv2.remap(img, q.reshape(1, -1, 2), None, cv2.INTER_LINEAR,
+    # the map as (directions x depths) rows of len(s) columns: remap's maps stay below
+    # SHRT_MAX on each side
+    v = cv2.remap(img, q.reshape(-1, len(s), 2), None, cv2.INTER_LINEAR,
                   borderMode=cv2.BORDER_CONSTANT, borderValue=0).reshape(ok.shape)
-    cnt = ok.sum(0)
+    cnt = ok.sum(1)                                              # (A, S)
     with np.errstate(invalid="ignore", divide="ignore"):
-        prof = np.where(cnt >= max(2, len(d) // 3), (v * ok).sum(0) / cnt, np.nan)
-    good = np.isfinite(prof)
-    if good.sum() < 32:
-        return None, cnt
-    # high-pass over the valid stretch (the lighting's slow change removed)
-    filled = np.interp(np.arange(len(s)), np.flatnonzero(good), prof[good])
-    smooth = cv2.GaussianBlur(filled.reshape(1, -1).astype(np.float32), (0, 0), 6.0,
-                              borderType=cv2.BORDER_REFLECT).ravel()
-    return np.where(good, filled - smooth, np.nan), cnt
+        prof = np.where(cnt >= max(2, len(d) // 3), (v * ok).sum(1) / cnt, np.nan)
+    out = []
+    for row in prof:
+        good = np.isfinite(row)
+        if good.sum() < 32:
+            out.append(None)
+            continue
+        # high-pass over the valid stretch (the lighting's slow change removed)
+        filled = np.interp(np.arange(len(s)), np.flatnonzero(good), row[good])
+        smooth = cv2.GaussianBlur(filled.reshape(1, -1).astype(np.float32), (37, 1), 6.0,
+                                  borderType=cv2.BORDER_REFLECT).ravel()
+        out.append(np.where(good, filled - smooth, np.nan))
+    return out, cnt
 
 
 def _ncc(a: np.ndarray, b: np.ndarray) -> float:
@@ -213,14 +232,15 @@ def continuation(view, img: np.ndarray, sensor: float, phi: float, rho: float, s
     lo, hi = min(s0, s1), max(s0, s1)
     ends = view.project(np.array([[*(foot0 + lo * u), 0.0], [*(foot0 + hi * u), 0.0]]))
     run_px = float(np.hypot(*(ends[1] - ends[0]))) if np.isfinite(ends).all() else 200.0
-    s = np.linspace(lo, hi, int(np.clip(run_px, 64, 800)))
+    s = np.linspace(lo, hi, int(np.clip(run_px / 2.0, 64, 320)))
     out = dict(corr_near=float("nan"), corr_far=float("nan"), snr=float("nan"),
                turn_deg=float("nan"))
-    d_front = np.linspace(0.03, 0.35, 12)
+    d_front = np.linspace(0.03, 0.35, 8)
     best = None
-    for a in np.radians(np.arange(-ep.max_turn_deg, ep.max_turn_deg + 1e-9, 1.5)):
-        r = np.cos(a) * n + np.sin(a) * u               # toward the camera, turned
-        prof, cnt = _profile(view, img, foot0, u, r, s, d_front, max_range)
+    turns = np.radians(np.arange(-ep.max_turn_deg, ep.max_turn_deg + 1e-9, 3.0))
+    dirs = np.cos(turns)[:, None] * n + np.sin(turns)[:, None] * u   # toward the camera
+    profs, cnts = _profile(view, img, foot0, u, dirs, s, d_front, max_range)
+    for a, prof, cnt in zip(turns, profs, cnts):
         if prof is None:
             continue
         e = float(np.sqrt(np.nanmean(prof ** 2)))
@@ -234,9 +254,9 @@ def continuation(view, img: np.ndarray, sensor: float, phi: float, rho: float, s
     out["snr"] = e / (sigma / np.sqrt(n_eff))
     out["turn_deg"] = float(np.degrees(a))
     r_back = -(np.cos(a) * n + np.sin(a) * u)          # the same lines, behind the line
-    for key, d in (("corr_near", np.linspace(0.03, 0.35, 12)),
-                   ("corr_far", np.linspace(0.35, 1.2, 12))):
-        back, _ = _profile(view, img, foot0, u, r_back, s, d, max_range)
+    for key, d in (("corr_near", np.linspace(0.03, 0.35, 8)),
+                   ("corr_far", np.linspace(0.35, 1.2, 8))):
+        back = _profile(view, img, foot0, u, r_back, s, d, max_range)[0][0]
         if back is None:
             continue
         both = np.isfinite(front) & np.isfinite(back)

@@ -1695,7 +1695,7 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
 
     scored = []
     rejected = []           # (bottom-up candidates the occlusion evidence turned down)
-    fgrad = smooth = None
+    fgrad = None
     n_ambiguous = 0
     for c in bottoms[:p.max_verify]:
         b = c["bottom"]
@@ -1721,22 +1721,6 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
             n_ambiguous += t is None and not p.require_top_edge
             continue
         c["top"] = t
-        if p.occlusion_evidence and not relaxed:
-            # occlusion: the floor's receding lines must not continue above a wall's foot
-            # (bpcsp.detectors._wall_evidence), with or without a top edge
-            if fgrad is None:
-                fgrad = _ev.FrameGradient(gray, p.blur_sigma)
-                smooth = cv2.GaussianBlur(gray.astype(np.float32), (0, 0), p.blur_sigma) \
-                    if p.blur_sigma > 0 else gray.astype(np.float32)
-            vis_s, _ = _line_samples(view, c["phi"], c["rho"], 0.0, p.max_range, 3.0)
-            visible = (float(vis_s.min()), float(vis_s.max())) if vis_s.size else \
-                (b["s0"], b["s1"])
-            c["occlusion"] = ev = _ev.assess(view, fgrad, smooth, c["phi"], c["rho"],
-                                             b["s0"], b["s1"], visible, c["corners"],
-                                             p.gap_px, p.max_range)
-            if ev["verdict"] is not None:
-                rejected.append(_rejected(view, c, ev["verdict"], p))
-                continue
         # the floor's texture above the line decides only where no top edge was seen
         c["texture_ratio"], c["textured_floor"] = (float("nan"), False) if t is not None \
             else _texture_ratio(view, band, c["phi"], c["rho"], b["s0"], b["s1"],
@@ -1748,6 +1732,23 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
             # a run to tell a wall's foot from a card's or a plank's edge on the floor
             continue
         _score(c, p)
+        if p.occlusion_evidence and not relaxed and \
+                c["evidence"] > max((x["evidence"] for x in scored), default=-1.0):
+            # occlusion: the floor's lines must not continue behind a wall's foot
+            # (bpcsp.detectors._wall_evidence), with or without a top edge; made on a
+            # candidate that would rank first (it costs a few ms), so the wall returned
+            # has passed it and the alternatives ranked below it are not tested
+            if fgrad is None:
+                fgrad = _ev.FrameGradient(gray, p.blur_sigma, sensor=band.sensor)
+            vis_s, _ = _line_samples(view, c["phi"], c["rho"], 0.0, p.max_range, 3.0)
+            visible = (float(vis_s.min()), float(vis_s.max())) if vis_s.size else \
+                (b["s0"], b["s1"])
+            c["occlusion"] = ev = _ev.assess(view, fgrad, fgrad.smooth, c["phi"], c["rho"],
+                                             b["s0"], b["s1"], visible, c["corners"],
+                                             p.gap_px, p.max_range)
+            if ev["verdict"] is not None:
+                rejected.append(_rejected(view, c, ev["verdict"], p))
+                continue
         if "occlusion" in c:
             c["terms"].update({k: c["occlusion"][k] for k in _ev.TERMS})
         scored.append(c)
