@@ -166,6 +166,10 @@ def _inside(view, uv: np.ndarray, margin: float = 2.0) -> np.ndarray:
             (uv[..., 1] <= cam.height - 1 - margin)
 
 
+#: profile samples nearer than this (px) to the candidate line's image are skipped
+_MIN_SEP_PX = 4.0
+
+
 def _profile(view, img: np.ndarray, foot0, u, r, s, d, max_range: float):
     """Mean intensity over ``d`` of the floor points ``foot0 + s u + d r`` for each
     direction ``r`` (A, 2): profiles (A, S), NaN where fewer than a third of the points
@@ -179,6 +183,13 @@ def _profile(view, img: np.ndarray, foot0, u, r, s, d, max_range: float):
     uv = view.project(pts)
     dx, dy = pts[..., 0] - view.c2[0], pts[..., 1] - view.c2[1]
     ok = _inside(view, uv) & (dx * dx + dy * dy <= max_range * max_range)
+    # only samples clear of the line's own image (its blurred edge): seen at a grazing
+    # angle, a few centimetres in front of and behind the line are the same pixels
+    line = np.zeros((len(s), 3))
+    line[:, :2] = foot0 + s[:, None] * u
+    uv_line = view.project(line)
+    with np.errstate(invalid="ignore"):
+        ok &= np.hypot(*(uv - uv_line).transpose(3, 0, 1, 2)) >= _MIN_SEP_PX
     q = np.ascontiguousarray(np.where(ok[..., None], uv, -10.0), np.float32)
     # the map as (directions x depths) rows of len(s) columns: remap's maps stay below
     # SHRT_MAX on each side
@@ -235,7 +246,8 @@ def continuation(view, img: np.ndarray, sensor: float, phi: float, rho: float, s
     s = np.linspace(lo, hi, int(np.clip(run_px / 2.0, 64, 320)))
     out = dict(corr_near=float("nan"), corr_far=float("nan"), snr=float("nan"),
                turn_deg=float("nan"))
-    d_front = np.linspace(0.03, 0.35, 8)
+    # the floor in front, short of the camera's foot (a line 15 cm away, seen along)
+    d_front = np.linspace(0.03, max(0.06, min(0.35, 0.8 * rho)), 8)
     best = None
     turns = np.radians(np.arange(-ep.max_turn_deg, ep.max_turn_deg + 1e-9, 3.0))
     dirs = np.cos(turns)[:, None] * n + np.sin(turns)[:, None] * u   # toward the camera
@@ -330,7 +342,7 @@ def floor_anisotropy(view, fg: FrameGradient, phi: float, rho: float, s0: float,
     lo, hi = min(s0, s1), max(s0, s1)
     s = np.linspace(lo, hi, 48)
     out = {}
-    for key, d in (("aniso_front", np.linspace(0.03, 0.35, 10)),
+    for key, d in (("aniso_front", np.linspace(0.03, max(0.06, min(0.35, 0.8 * rho)), 10)),
                    ("aniso_near", -np.linspace(0.03, 0.35, 10)),
                    ("aniso_far", -np.linspace(0.35, 1.2, 10))):
         fxy = foot0 + s[None, :, None] * u + d[:, None, None] * n
