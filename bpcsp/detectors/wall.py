@@ -35,7 +35,11 @@ to lines, top-down wherever it can be:
    ``max_baseboard_height``] are primed and sensed; a sample votes for h where the
    gradient across that line is a ridge).  They are ranked; the best one is refined
    and returned, the rest are its ``alternatives``.  :func:`detect_walls` returns them
-   all as a list.
+   all as a list.  A candidate that would rank first must also hide the floor behind
+   it (``occlusion_evidence``, :mod:`bpcsp.detectors._wall_evidence`: the floor's lines
+   do not continue across it, no receding floor texture just behind it, its extent
+   not ending inside the frame at both ends); the ones that fail are in
+   ``details["rejected"]`` with the reason, and when all fail there is no wall.
 5. **Refinement.**  Sub-pixel ridge points (parabolic peak of the aligned gradient
    along the line normal) along the whole bottom line, taking at each sample the peak
    nearest the floor among those of one blurred edge structure (the floor–baseboard
