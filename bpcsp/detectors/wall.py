@@ -35,7 +35,11 @@ to lines, top-down wherever it can be:
    ``max_baseboard_height``] are primed and sensed; a sample votes for h where the
    gradient across that line is a ridge).  They are ranked; the best one is refined
    and returned, the rest are its ``alternatives``.  :func:`detect_walls` returns them
-   all as a list.
+   all as a list.  A candidate that would rank first must also hide the floor behind
+   it (``occlusion_evidence``, :mod:`bpcsp.detectors._wall_evidence`: the floor's lines
+   do not continue across it, no receding floor texture just behind it, its extent
+   not ending inside the frame at both ends); the ones that fail are in
+   ``details["rejected"]`` with the reason, and when all fail there is no wall.
 5. **Refinement.**  Sub-pixel ridge points (parabolic peak of the aligned gradient
    along the line normal) along the whole bottom line, taking at each sample the peak
    nearest the floor among those of one blurred edge structure (the floor–baseboard
@@ -111,11 +115,13 @@ from ..errors import InputError
 from ..features import extract_oriented_edges, sample_image, to_gray
 from ..geometry import Camera, Pose
 from ..io import wall_record
+from . import _wall_evidence as _ev
 
 __all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_walls",
            "floor_past"]
 
-_BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed")
+_BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
+                "occlusion_evidence")
 #: Camera.pinhole's nearest depth (points nearer or behind project to NaN); _View.project
 #: inlines that projection and tests/test_wall_fast.py compares the two
 _MIN_DEPTH = 1e-3
@@ -282,6 +288,7 @@ class WallParams:
     near_rho_m: float = 0.10
     near_yaw_deg: float = 3.0
     near_relaxed: bool = True
+    occlusion_evidence: bool = True
 
     def __post_init__(self):
         for f in fields(self):
@@ -469,7 +476,8 @@ class WallResult:
         wall was found."""
         if self.pose is None:
             return {"entity": "wall", "found": False, "reason": self.reason,
-                    "timing_ms": self.timing_ms}
+                    "timing_ms": self.timing_ms,
+                    "rejected": list(self.details.get("rejected", ()))}
         return {**wall_record(self), "found": True, "reason": self.reason,
                 "baseboard_height_m": float(self.baseboard_height),
                 "top_line_px": (None if self.top_line_px is None
@@ -479,6 +487,7 @@ class WallResult:
                 "rms_px": float(self.rms_px),
                 "merged_edges": bool(self.details.get("merged", False)),
                 "alternatives": [h.to_dict() for h in self.alternatives],
+                "rejected": list(self.details.get("rejected", ())),
                 "timing_ms": float(self.timing_ms)}
 
 
@@ -1689,6 +1698,8 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
     bottoms = kept
 
     scored = []
+    rejected = []           # (bottom-up candidates the occlusion evidence turned down)
+    fgrad = None
     n_ambiguous = 0
     for c in bottoms[:p.max_verify]:
         b = c["bottom"]
@@ -1725,9 +1736,31 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
             # a run to tell a wall's foot from a card's or a plank's edge on the floor
             continue
         _score(c, p)
+        if p.occlusion_evidence and not relaxed and \
+                c["evidence"] > max((x["evidence"] for x in scored), default=-1.0):
+            # occlusion: the floor's lines must not continue behind a wall's foot
+            # (bpcsp.detectors._wall_evidence), with or without a top edge; made on a
+            # candidate that would rank first (it costs a few ms), so the wall returned
+            # has passed it and the alternatives ranked below it are not tested
+            if fgrad is None:
+                fgrad = _ev.FrameGradient(gray, p.blur_sigma, sensor=band.sensor)
+            vis_s, _ = _line_samples(view, c["phi"], c["rho"], 0.0, p.max_range, 3.0)
+            visible = (float(vis_s.min()), float(vis_s.max())) if vis_s.size else \
+                (b["s0"], b["s1"])
+            c["occlusion"] = ev = _ev.assess(view, fgrad, fgrad.smooth, c["phi"], c["rho"],
+                                             b["s0"], b["s1"], visible, c["corners"],
+                                             p.gap_px, p.max_range)
+            if ev["verdict"] is not None:
+                rejected.append(_rejected(view, c, ev["verdict"], p))
+                continue
+        if "occlusion" in c:
+            c["terms"].update({k: c["occlusion"][k] for k in _ev.TERMS})
         scored.append(c)
     scored.sort(key=lambda c: -c["evidence"])
     del scored[p.max_hypotheses:]
+    if not scored and rejected:
+        return _fail("no floor–wall boundary candidate is a wall: " + rejected[0]["reason"],
+                     t0, len(cands), rejected=rejected)
     if not scored:
         if p.require_top_edge:
             reason = "no baseboard top edge above any floor–wall boundary candidate"
@@ -1747,7 +1780,18 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
         c["confidence"] = float(c["quality"] * (1.0 - 0.5 * min(1.0, e2 / c["evidence"])))
         c["reason"] = "boundary + baseboard" if c["top"] is not None else "boundary only"
     band.rows_cached = rows_cached
+    band.rejected = rejected
     return view, band, thr, cands, scored
+
+
+def _rejected(view, c, reason: str, p: "WallParams") -> dict:
+    """The record of a candidate turned down by the occlusion evidence."""
+    b = c["bottom"]
+    pose, dist = _wall_pose(view, c["phi"], c["rho"], 0.0, *sorted((b["s0"], b["s1"])))
+    ev = c.get("occlusion") or {}
+    return {"distance_m": float(dist), "yaw_deg": float(np.degrees(pose.euler[0])),
+            "supported_px": float(b["n_sup"]), "reason": reason,
+            **{k: float(ev[k]) for k in _ev.TERMS if k in ev}}
 
 
 def _as_hypothesis(view, c, p: "WallParams") -> WallHypothesis:
@@ -1903,5 +1947,6 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
                      top_eligible=t["eligible"] if t else 0.0, face_px=face_px,
                      merged=merged, height_sigma=h_sig, band_rows=(band.y0, band.y1),
                      band_rows_cached=band.rows_cached,
+                     rejected=list(getattr(band, "rejected", ())),
                      hypothesis=own))
 

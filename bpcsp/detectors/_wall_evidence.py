@@ -1,0 +1,414 @@
+"""Evidence that a floor line is a wall's foot and not a seam, a card's or a box's edge.
+
+The wall detector (:mod:`.wall`) finds long straight step edges on the floor and scores
+them.  A plank's end seam, a grout line, a card's far edge or a box's front edge all
+pass those tests, and a parallel seam passes for a baseboard's top edge.  What they
+lack is what a wall *is*: a vertical plane standing on the floor that hides the floor
+behind it.  :func:`assess` measures that occlusion where the candidate predicts it
+(top-down), with or without a top edge above the line, in three ways:
+
+The floor's lines go on across it (:func:`continuation`)
+    The floor in front of the line is read as an intensity profile along the line,
+    each value the mean over 3-35 cm of floor toward the camera, along the direction
+    (within ``max_turn_deg`` of the line's normal) where the profile is sharpest: the
+    floor's own receding lines, seams, grout, plank tone steps.  The same floor lines
+    are read *behind* the line, at the pixels where the floor would be seen were there
+    no wall (3-35 cm and 35-120 cm behind).  Behind a wall's foot those pixels show the
+    wall and the two profiles are unrelated; behind a seam, a card's or a box's edge
+    the floor's lines continue at the same places along the line, and the profiles
+    correlate (``min_continue_corr``).
+Receding texture behind it (:func:`anisotropy`)
+    Lines on the floor across the candidate point, in the image, at their vanishing
+    point; lines on a wall are horizontal or vertical.  Where the floor would be seen
+    behind the line, the edge energy along the images of the receding floor lines is
+    compared with that along directions turned ±45° from them (isotropic paint and
+    sensor noise give about 1, in any perspective).  Samples where a vertical line's
+    image, or that of a line along the candidate, is within 20° of the receding line's
+    are skipped (a wall's casings and legs, its baseboard top seen obliquely near the
+    horizon).  Receding texture just behind the line is floor seen past it
+    (``max_aniso_near``).
+Extent
+    A card's or a board's edge ends inside the floor; a wall's foot runs to the frame's
+    border, a corner (:func:`.wall._corner_ends`) or fades toward its vanishing point.
+    An extent with neither end explained is rejected (``min_ends_explained``).
+
+The profiles and the anisotropy need floor texture: over a plain floor, or where the
+floor in front or behind is out of view, they abstain (NaN) and the detector's other
+tests decide.  What the evidence does not catch on the synthesized sets (see
+docs/wall_evidence.md): plank seams whose floor's lines all run *along* the candidate
+(planks parallel to it; their end seams are few), with a parallel seam as the
+"baseboard top"; and a box's front edge, whose box face above hides the floor as a wall
+would.
+
+:func:`assess` returns the measurements and a verdict (``None`` or the reason the
+candidate is not a wall); :func:`.wall._hypotheses` drops a rejected candidate and
+records it (``details["rejected"]``, the record's ``rejected``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import cv2
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["EvidenceParams", "FrameGradient", "assess", "continuation", "anisotropy",
+           "floor_anisotropy", "TERMS"]
+
+#: the measurements :func:`assess` adds to a hypothesis's terms and a rejection's record
+TERMS = ("corr_near", "corr_far", "aniso_near", "aniso_far", "ends_explained")
+
+
+@dataclass(frozen=True)
+class EvidenceParams:
+    """Parameters of :func:`assess` (metres, degrees); ratios, not fits to one renderer.
+
+    Attributes
+    ----------
+    min_continue_corr : float
+        The floor's profile in front of the line and the one read behind it correlate
+        at least this much (0.65): the floor's lines go on across the line, no wall
+        stands on it.  Profiles of unrelated texture correlate near 0; a wall's true
+        foot gave at most 0.6 on the synthesized sets (95 % below 0.4).
+    max_aniso_near : float
+        :func:`anisotropy` of what is seen where the floor would continue 3-35 cm
+        behind the line (1.5): receding texture there is floor seen past the candidate
+        (isotropic paint gives about 1).  The band 35-120 cm behind is measured and
+        recorded (``aniso_far``) but does not decide: it reaches up a wall's plane to
+        its trim and fixtures, and on the protocol's prop wall at 45° it gave 3-4 on
+        true walls.
+    min_ends_explained : int
+        Ends of the seen extent that must stand at the frame's border, a corner or a
+        fading, foreshortened stretch (1): an extent ending inside the frame at both
+        ends, at no corner, is a bounded object's edge (a card, a board, a rug).
+    min_px_per_m : float
+        The visible rest of the line beyond an end counts as faded toward its
+        vanishing point when it has fewer image pixels than this per metre (100).
+    max_oblique_deg : float
+        The anisotropy is measured only where the candidate's plane is seen within this
+        angle of square on (55°): seen more obliquely, paint is foreshortened along the
+        line and its image texture is no longer isotropic.
+    max_turn_deg : float
+        The floor's receding lines are searched up to this angle from the candidate's
+        normal (6°): a floor laid square to a wall within a few degrees, a seam's own
+        floor square to it.
+    """
+
+    min_continue_corr: float = 0.65
+    max_aniso_near: float = 1.5
+    min_ends_explained: int = 1
+    min_px_per_m: float = 100.0
+    max_turn_deg: float = 6.0
+    max_oblique_deg: float = 55.0
+
+    def __post_init__(self):
+        for f in fields(self):
+            v = getattr(self, f.name)
+            vals = v if isinstance(v, tuple) else (v,)
+            if not all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                       and np.isfinite(x) and x >= 0 for x in vals):
+                raise InputError(f"expected non-negative numbers, got {v!r}", field=f.name)
+            if isinstance(v, tuple) and (len(v) != 2 or v[0] >= v[1]):
+                raise InputError(f"expected (low, high) with low < high, got {v!r}",
+                                 field=f.name)
+
+
+class FrameGradient:
+    """The whole frame smoothed (``smooth``, float32, Gaussian ``sigma``) and its Sobel
+    gradient (gray levels per pixel), sampled bilinearly by ``cv2.remap``.
+
+    Computed once per frame, only when a candidate needs it (the wall band covers only
+    the floor and a baseboard's height; the floor behind a candidate is seen higher)."""
+
+    def __init__(self, gray: np.ndarray, sigma: float = 1.0, sensor: float | None = None):
+        g = gray if gray.dtype in (np.uint8, np.float32) else gray.astype(np.float32)
+        if sigma > 0:
+            g = cv2.GaussianBlur(g, (0, 0), sigma)
+        self.smooth = g if g.dtype == np.float32 else g.astype(np.float32)
+        if g.dtype == np.uint8:
+            # one int16 pass for both 3x3 Sobel derivatives (8x gray levels per pixel)
+            self.gx, self.gy = cv2.spatialGradient(g)
+        else:
+            self.gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3)
+            self.gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3)
+        self.h, self.w = gray.shape[:2]
+        if sensor is None:
+            # sensor noise: the 10th percentile of a Rayleigh magnitude is 0.46 sigma,
+            # its median 1.18 sigma (as the wall band's sensor estimate)
+            mag = cv2.magnitude(self.gx[::4, ::4].astype(np.float32),
+                                self.gy[::4, ::4].astype(np.float32)) * 0.125
+            sensor = 2.5 * float(np.percentile(mag, 10))
+        self.sensor = float(sensor)
+
+    def sample(self, xy: np.ndarray) -> np.ndarray:
+        """(..., 2) gradient at pixels ``xy`` (..., 2); 0 outside the frame."""
+        shape = np.shape(xy)[:-1]
+        q = np.ascontiguousarray(np.reshape(xy, (1, -1, 2)), np.float32)
+        out = np.empty((q.shape[1], 2), np.float32)
+        step = 30000                                   # remap's map width limit
+        for i in range(0, q.shape[1], step):
+            for k, img in enumerate((self.gx, self.gy)):
+                out[i:i + step, k] = cv2.remap(img, q[:, i:i + step], None,
+                                               cv2.INTER_LINEAR,
+                                               borderMode=cv2.BORDER_CONSTANT,
+                                               borderValue=0).ravel()
+        out *= 0.125                                   # Sobel's 8x to gray levels / px
+        return out.reshape(shape + (2,))
+
+
+def _inside(view, uv: np.ndarray, margin: float = 2.0) -> np.ndarray:
+    cam = view.camera
+    with np.errstate(invalid="ignore"):
+        return np.isfinite(uv).all(-1) & (uv[..., 0] >= margin) & \
+            (uv[..., 0] <= cam.width - 1 - margin) & (uv[..., 1] >= margin) & \
+            (uv[..., 1] <= cam.height - 1 - margin)
+
+
+#: profile samples nearer than this (px) to the candidate line's image are skipped
+_MIN_SEP_PX = 4.0
+
+
+def _profile(view, img: np.ndarray, foot0, u, r, s, d, max_range: float):
+    """Mean intensity over ``d`` of the floor points ``foot0 + s u + d r`` for each
+    direction ``r`` (A, 2): profiles (A, S), NaN where fewer than a third of the points
+    are in view, high-passed along s (minus their Gaussian smoothing over 6 samples),
+    or None where fewer than 32 values are; and the counts (A, S).  One projection and
+    one remap for all directions."""
+    r = np.atleast_2d(r)
+    pts = np.zeros((len(r), len(d), len(s), 3))
+    pts[..., :2] = foot0 + s[None, None, :, None] * u + \
+        d[None, :, None, None] * r[:, None, None, :]
+    uv = view.project(pts)
+    dx, dy = pts[..., 0] - view.c2[0], pts[..., 1] - view.c2[1]
+    ok = _inside(view, uv) & (dx * dx + dy * dy <= max_range * max_range)
+    # only samples clear of the line's own image (its blurred edge): seen at a grazing
+    # angle, a few centimetres in front of and behind the line are the same pixels
+    line = np.zeros((len(s), 3))
+    line[:, :2] = foot0 + s[:, None] * u
+    uv_line = view.project(line)
+    with np.errstate(invalid="ignore"):
+        ok &= np.hypot(*(uv - uv_line).transpose(3, 0, 1, 2)) >= _MIN_SEP_PX
+    q = np.ascontiguousarray(np.where(ok[..., None], uv, -10.0), np.float32)
+    # the map as (directions x depths) rows of len(s) columns: remap's maps stay below
+    # SHRT_MAX on each side
+    v = cv2.remap(img, q.reshape(-1, len(s), 2), None, cv2.INTER_LINEAR,
+                  borderMode=cv2.BORDER_CONSTANT, borderValue=0).reshape(ok.shape)
+    cnt = ok.sum(1)                                              # (A, S)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        prof = np.where(cnt >= max(2, len(d) // 3), (v * ok).sum(1) / cnt, np.nan)
+    out = []
+    for row in prof:
+        good = np.isfinite(row)
+        if good.sum() < 32:
+            out.append(None)
+            continue
+        # high-pass over the valid stretch (the lighting's slow change removed)
+        filled = np.interp(np.arange(len(s)), np.flatnonzero(good), row[good])
+        smooth = cv2.GaussianBlur(filled.reshape(1, -1).astype(np.float32), (37, 1), 6.0,
+                                  borderType=cv2.BORDER_REFLECT).ravel()
+        out.append(np.where(good, filled - smooth, np.nan))
+    return out, cnt
+
+
+def _ncc(a: np.ndarray, b: np.ndarray) -> float:
+    """Normalised cross-correlation of two profiles (NaN when either is flat)."""
+    a, b = a - a.mean(), b - b.mean()
+    den = float(np.sqrt((a * a).sum() * (b * b).sum()))
+    return float((a * b).sum() / den) if den > 0 else float("nan")
+
+
+def continuation(view, img: np.ndarray, sensor: float, phi: float, rho: float, s0: float,
+                 s1: float, max_range: float, ep: "EvidenceParams | None" = None) -> dict:
+    """Whether the floor's lines *across* the candidate continue behind it.
+
+    The floor in front of the line is read as an intensity profile along the line
+    (each value the mean over 3–35 cm of the floor straight toward the camera, the
+    direction turned by up to ±``max_turn_deg`` to where the profile is sharpest:
+    the floor's own receding lines, seams, grout, plank tone steps), and the same
+    floor lines are read *behind* the line as if the floor continued there (3–35 cm
+    and 35–120 cm behind, where the floor would be seen were there no wall).  Behind
+    a wall's foot those pixels show the wall's paint, and the two profiles are
+    unrelated; behind a seam, a card's or a box's edge the floor's lines go on at the
+    same places along the line, and the profiles correlate.
+
+    Returns ``corr_near``, ``corr_far`` (normalised cross-correlation, NaN where the
+    band is out of view), ``snr`` (the front profile's RMS over the RMS that sensor
+    noise would give) and ``turn_deg``."""
+    ep = ep or EvidenceParams()
+    n = np.array([np.cos(phi), np.sin(phi)])
+    u = np.array([-n[1], n[0]])
+    foot0 = view.c2 - rho * n
+    lo, hi = min(s0, s1), max(s0, s1)
+    ends = view.project(np.array([[*(foot0 + lo * u), 0.0], [*(foot0 + hi * u), 0.0]]))
+    run_px = float(np.hypot(*(ends[1] - ends[0]))) if np.isfinite(ends).all() else 200.0
+    s = np.linspace(lo, hi, int(np.clip(run_px / 2.0, 64, 320)))
+    out = dict(corr_near=float("nan"), corr_far=float("nan"), snr=float("nan"),
+               turn_deg=float("nan"))
+    # the floor in front, short of the camera's foot (a line 15 cm away, seen along)
+    d_front = np.linspace(0.03, max(0.06, min(0.35, 0.8 * rho)), 8)
+    best = None
+    turns = np.radians(np.arange(-ep.max_turn_deg, ep.max_turn_deg + 1e-9, 3.0))
+    dirs = np.cos(turns)[:, None] * n + np.sin(turns)[:, None] * u   # toward the camera
+    profs, cnts = _profile(view, img, foot0, u, dirs, s, d_front, max_range)
+    for a, prof, cnt in zip(turns, profs, cnts):
+        if prof is None:
+            continue
+        e = float(np.sqrt(np.nanmean(prof ** 2)))
+        if best is None or e > best[0]:
+            best = (e, a, prof, cnt)
+    if best is None:
+        return out
+    e, a, front, cnt = best
+    sigma = max(sensor / 1.18, 1e-3) * 0.5      # the 1-px blur's noise, gray levels
+    n_eff = max(float(np.nanmedian(np.where(cnt > 0, cnt, np.nan))), 1.0)
+    out["snr"] = e / (sigma / np.sqrt(n_eff))
+    out["turn_deg"] = float(np.degrees(a))
+    r_back = -(np.cos(a) * n + np.sin(a) * u)          # the same lines, behind the line
+    for key, d in (("corr_near", np.linspace(0.03, 0.35, 8)),
+                   ("corr_far", np.linspace(0.35, 1.2, 8))):
+        back = _profile(view, img, foot0, u, r_back, s, d, max_range)[0][0]
+        if back is None:
+            continue
+        both = np.isfinite(front) & np.isfinite(back)
+        if both.sum() < 32:
+            continue
+        out[key] = max(_ncc(front[both], back[both]),
+                       # where the lines are (|slope| of the profile): seams line up
+                       # across the line even where the planks' tones on the two
+                       # sides differ (staggered planks)
+                       _ncc(np.abs(np.diff(front))[both[1:] & both[:-1]],
+                            np.abs(np.diff(back))[both[1:] & both[:-1]]))
+    return out
+
+
+def anisotropy(view, fg: FrameGradient, fxy: np.ndarray, n: np.ndarray,
+               min_vertical_deg: float = 20.0, bin_deg: float = 10.0):
+    """How much edge energy seen at the floor points ``fxy`` (..., 2) lies along the
+    images of the floor lines along ``n`` through them (the receding lines), over that
+    along image directions turned ±45° from them: (ratio, samples used).
+
+    At each sample the image direction of the floor line along ``n`` is the image of
+    the point and of the point 1 mm along ``n``; the gradient's magnitude counts for
+    the receding line when the gradient is within ``bin_deg`` of that line's image
+    normal, and for the reference when within ``bin_deg`` of the normal turned by ±45°
+    (half of the two).  Isotropic texture (paint, noise) gives about 1 whatever the
+    perspective, a floor's receding seams and grain several.  Samples where the image
+    of a vertical line through the pixel, or that of a floor line along the candidate
+    (``u``), lies within ``min_vertical_deg`` of the receding line's are skipped: a
+    wall's vertical edges (casings, legs) and its horizontal ones (a baseboard's top,
+    seen obliquely near the horizon) are seen there along nearly the same image line.
+    NaN with fewer than 48 samples in view."""
+    u = np.array([-n[1], n[0]])
+    pts = np.zeros(fxy.shape[:-1] + (4, 3)).reshape(-1, 4, 3)
+    pts[:, :, :2] = fxy.reshape(-1, 1, 2)
+    pts[:, 1, :2] += 1e-3 * n
+    pts[:, 2, 2] = 1e-3
+    pts[:, 3, :2] += 1e-3 * u
+    uv4 = view.project(pts)
+    uv = uv4[:, 0]
+    dn, dz, du = uv4[:, 1] - uv, uv4[:, 2] - uv, uv4[:, 3] - uv
+    for d in (dn, dz, du):
+        d /= np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-12)[:, None]
+    ok = _inside(view, uv) & np.isfinite(dn).all(1) & np.isfinite(dz).all(1) & \
+        np.isfinite(du).all(1)
+    # the receding line's image told from a vertical's and from a line along the
+    # candidate's (near the horizon every floor line's image is nearly horizontal)
+    apart = np.sin(np.radians(min_vertical_deg))
+    ok &= np.abs(dn[:, 0] * dz[:, 1] - dn[:, 1] * dz[:, 0]) >= apart
+    ok &= np.abs(dn[:, 0] * du[:, 1] - dn[:, 1] * du[:, 0]) >= apart
+    if ok.sum() < 48:
+        return float("nan"), int(ok.sum())
+    g = fg.sample(uv[ok]).astype(float)
+    dn = dn[ok]
+    mag = np.hypot(g[:, 0], g[:, 1])
+    # the gradient's angle from the receding line's image normal, folded to [0, 90]
+    c = np.abs(g[:, 0] * -dn[:, 1] + g[:, 1] * dn[:, 0]) / np.maximum(mag, 1e-9)
+    ang = np.degrees(np.arccos(np.clip(c, 0.0, 1.0)))
+    e_n = float(mag[ang <= bin_deg].sum())
+    e_ref = float(mag[np.abs(ang - 45.0) <= bin_deg].sum()) / 2.0
+    return e_n / max(e_ref, 1e-9), int(ok.sum())
+
+
+def floor_anisotropy(view, fg: FrameGradient, phi: float, rho: float, s0: float,
+                     s1: float) -> dict:
+    """:func:`anisotropy` along the candidate's normal of the floor in front of the line
+    (3–35 cm), and of what is seen where the floor would continue behind it (3–35 cm
+    and 35–120 cm behind): ``aniso_front, aniso_near, aniso_far``."""
+    n = np.array([np.cos(phi), np.sin(phi)])
+    u = np.array([-n[1], n[0]])
+    foot0 = view.c2 - rho * n
+    lo, hi = min(s0, s1), max(s0, s1)
+    s = np.linspace(lo, hi, 48)
+    out = {}
+    for key, d in (("aniso_front", np.linspace(0.03, max(0.06, min(0.35, 0.8 * rho)), 10)),
+                   ("aniso_near", -np.linspace(0.03, 0.35, 10)),
+                   ("aniso_far", -np.linspace(0.35, 1.2, 10))):
+        fxy = foot0 + s[None, :, None] * u + d[:, None, None] * n
+        out[key] = anisotropy(view, fg, fxy, n)[0]
+    return out
+
+
+def assess(view, fg: FrameGradient, smooth: np.ndarray, phi: float, rho: float,
+           s0: float, s1: float, visible, corners: int, gap_px: float,
+           max_range: float, ep: "EvidenceParams | None" = None) -> dict:
+    """The occlusion and extent evidence of one candidate floor line (phi, rho) seen
+    over [s0, s1]: :func:`continuation`, :func:`floor_anisotropy` and the ends.
+
+    ``visible`` is the (s_min, s_max) of the line's visible stretch in the image,
+    ``corners`` how many ends of the extent stand at a vertical edge on its plane
+    (:func:`.wall._corner_ends`); an end is *explained* at a corner or within
+    ``gap_px`` of the visible stretch's end (the frame's border, ``max_range``).
+
+    Returns the measurements (``corr_near, corr_far, snr, turn_deg, aniso_front,
+    aniso_near, aniso_far, ends_explained``) and ``verdict``: None, or why the
+    candidate is not a wall."""
+    ep = ep or EvidenceParams()
+    out = continuation(view, smooth, fg.sensor, phi, rho, s0, s1, max_range, ep)
+    n = np.array([np.cos(phi), np.sin(phi)])
+    u = np.array([-n[1], n[0]])
+    foot0 = view.c2 - rho * n
+    lo, hi = min(s0, s1), max(s0, s1)
+    # how obliquely the plane is seen: the angle between its normal and the horizontal
+    # ray to the middle of the seen extent
+    ray = foot0 + 0.5 * (lo + hi) * u - view.c2
+    out["oblique_deg"] = float(np.degrees(np.arccos(np.clip(
+        abs(float(ray @ n)) / max(float(np.hypot(*ray)), 1e-9), 0.0, 1.0))))
+    if out["oblique_deg"] <= ep.max_oblique_deg:
+        out.update(floor_anisotropy(view, fg, phi, rho, s0, s1))
+    else:
+        # seen obliquely, the plane's own texture is foreshortened along the line and
+        # no longer isotropic in the image: the anisotropy cannot tell
+        out.update(aniso_front=float("nan"), aniso_near=float("nan"),
+                   aniso_far=float("nan"))
+
+    def px(a, b):
+        q = np.zeros((2, 3))
+        q[:, :2] = foot0 + np.array([a, b])[:, None] * u
+        uv = view.project(q)
+        return float(np.hypot(*(uv[1] - uv[0]))) if np.isfinite(uv).all() else 0.0
+
+    def explained(a, b):
+        # the rest of the visible line beyond the end: at the frame's border (within a
+        # bridged gap), or so foreshortened toward its vanishing point that the foot's
+        # support fades with distance
+        rest = px(a, b)
+        return rest <= gap_px or rest < ep.min_px_per_m * abs(b - a)
+
+    at_border = int(explained(min(visible), lo)) + int(explained(hi, max(visible)))
+    out["ends_explained"] = int(min(2, at_border + int(corners)))
+    verdict = None
+    corr = max(np.nan_to_num(out["corr_near"], nan=-1.0),
+               np.nan_to_num(out["corr_far"], nan=-1.0))
+    if corr >= ep.min_continue_corr:
+        verdict = (f"the floor's lines continue behind it (profile correlation "
+                   f"{corr:.2f} across the line)")
+    elif np.nan_to_num(out["aniso_near"], nan=0.0) >= ep.max_aniso_near:
+        verdict = (f"receding floor texture just behind it (anisotropy "
+                   f"{out['aniso_near']:.2f})")
+    elif out["ends_explained"] < ep.min_ends_explained:
+        verdict = ("its seen extent ends inside the frame at both ends, at no corner "
+                   "(a bounded object's edge)")
+    out["verdict"] = verdict
+    return out
