@@ -11,8 +11,9 @@ from ._checks import (CheckResult, Constraint, ConstraintSet, FacesCamera, Heigh
 from ._ontology import EntityKind, Ontology, Relation, load_ontology
 from ._pose_space import InView, OnPlane, PoseSpace, build_pose_space, visibility_halfspaces
 from ._scene_graph import SceneGraph
+from ._wall_mounted import WallMounted
 
 __all__ = ["Constraint", "Upright", "HeightAbove", "RangeLimit", "FacesCamera", "OnPlane",
            "InView", "ConstraintSet", "CheckResult", "thesis_outlet_constraints", "Ontology",
            "EntityKind", "Relation", "load_ontology", "SceneGraph", "PoseSpace", "build_pose_space",
-           "visibility_halfspaces"]
+           "visibility_halfspaces", "WallMounted"]

@@ -13,6 +13,7 @@ import numpy as np
 
 from ._line_partial import relocate_edge_on, sense_line_partial
 from ._line_sensing import LineSensingParams, sense_line_top_down, view_cosine
+from ._plate_check import PlateCheckParams, check_plates
 from .baseline import BaselineParams, detect_baseline
 from ._wall_hypotheses import own_wall
 from ._wall_lines import WallLineParams, wall_yaw_from_lines
@@ -161,6 +162,10 @@ class Detector:
         #: Measured on 96 room, 600 protocol and 84 wall-variant images: 10 of 24 false
         #: detections and 4 of 633 true ones have two or more.  None: no check.
         self.max_continuing_edges = 1
+        #: after every fit, the model's inner features measured near it (the sockets,
+        #: edge on their dark slits; :func:`._plate_check.check_plates`): a data-jack
+        #: or blank plate, a box face or a leg is not a cover.  None: no check.
+        self.plate_check = PlateCheckParams()
         #: on a bound wall, the main sensor: every back-projection of the line measured
         #: top-down and the pose refined along the line from the measured offsets
         #: (:func:`._line_sensing.sense_line_top_down`); None senses bottom-up first
@@ -285,7 +290,7 @@ class Detector:
     def _verify(self, gray, result: SenseResult, wall=None) -> SenseResult:
         """The checks after a fit (in place; returns ``result``): on a wall, the joint
         evidence (score x the wall's confidence); everywhere, the outline's edges end
-        at its corners.  Its time is added to ``result.times_ms["verify"]``."""
+        at its corners and the model's inner features show near the fit.  Its time is added to ``result.times_ms["verify"]``."""
         t0 = time.perf_counter()
         if wall is not None:
             # a wall without a confidence (a caller's own, bound by hand) is trusted
@@ -294,6 +299,11 @@ class Detector:
                             1.0 if conf is None else float(conf))
         if self.max_continuing_edges is not None:
             _edges_end_at_corners(gray, result, self.max_continuing_edges)
+        if self.plate_check is not None and result.detections:
+            why = check_plates(gray, self.target.model, self.camera, self.camera_in_base,
+                               [d.pose_base for d in result.detections], self.plate_check,
+                               edges_seen=[d.edges_seen for d in result.detections])
+            result.reject({d: r for d, r in zip(result.detections, why) if r})
         result.times_ms["verify"] = result.times_ms.get("verify", 0.0) + \
             (time.perf_counter() - t0) * 1e3
         return result

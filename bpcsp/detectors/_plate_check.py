@@ -1,0 +1,148 @@
+"""Is the fitted rectangle the model's plate?  Its inner features, measured top-down
+(issue 16, items 4-5; docs/plate_checks.md).
+
+A rectangle of the right size at the right height is not yet an outlet: a data-jack or
+blank plate, a decora switch, a box's face or the sliver of a chair leg seen edge on
+have one too.  After the fit, the inner features the model declares
+(``inner_features`` in its YAML: the receptacle faces, the screw) are measured where
+the fit puts them -- not only *at* the fit: a fitted pose is a few millimetres off
+(on 96 room images the fits of true covers lie 3-12 mm from where their sockets show,
+and at the fitted pose 25 of 55 showed none), so the verifier
+(:func:`bpcsp.features.verify_inner_features`) is run on a small grid of poses along
+the wall and in height around it (``window_m``) and the best is taken.
+
+* Seen at up to ``edge_on_deg`` from the face's normal the plate passes with at least
+  ``min_seen`` of its measurable darker features (openings: the sockets, a toggle's
+  slot; all features if it declares none darker) seen (a feature tolerates one weak side: a
+  chair leg over a socket's arc; tape over one socket leaves the other).  A plate with
+  none measurable (too small in pixels, cut by the image border) is undetermined and
+  passes: the outline decides, as without the check.  A plate whose outline is not
+  seen whole is checked like any other (``exempt_partial``): a chair leg over the
+  plate leaves a socket's flats and one arc, and where it does not, the fit itself
+  is usually off (on 96 room images the one true cover behind a leg the check
+  rejected was fitted 60 degrees off in yaw); exempting partial outlines let three
+  false outlets back in (their fits had 2-3 of 4 edges).
+* Seen edge on, a receptacle face is a dark slit across the sliver 1-2 px wide
+  (:func:`._line_partial.slit_scores`); the plate passes when a slit reaches
+  ``min_slit_sigma`` within ``slit_window_m`` along the wall of the fit.
+
+What fails is named in the detection's reason (``inner_features: 0 of 2 seen within
+12 mm of the fit``).  A model without inner features is not checked.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..features import FrameGradient, verify_inner_features
+from ..geometry import PoseArray
+from ._line_partial import PartialParams, slit_scores
+from ._line_sensing import _LineProjector, view_cosine
+
+__all__ = ["PlateCheckParams", "check_plates"]
+
+
+@dataclass(frozen=True)
+class PlateCheckParams:
+    """Parameters of :func:`check_plates`.
+
+    Attributes
+    ----------
+    window_m, step_m : float
+        The grid of poses around the fit on which the inner features are measured:
+        offsets along the wall and in height within ±``window_m`` (12 mm), every
+        ``step_m`` (3 mm): 81 poses, measured in one batch.
+    min_seen : int
+        Features seen at the best pose of the grid for a plate to pass (1).
+    edge_on_deg : float
+        Beyond this angle between the face's normal and the line of sight (75 degrees,
+        the verifier's ``max_view_angle_deg``) the slits are measured instead.
+    slit_window_m, slit_step_m : float
+        Edge on, the slits are searched every ``slit_step_m`` (2 mm) within
+        ±``slit_window_m`` (30 mm) along the wall: edge on, 2 cm along the wall is
+        half a pixel.
+    min_slit_sigma : float
+        Contrast of the best slit, in units of the gradient noise, for an edge-on plate
+        to pass (5).  Measured: true covers 5.8-80 (most above 15), a chair leg,
+        casings, the far end of a wall at most 3.4.
+    exempt_partial : bool
+        Pass a plate whose outline is partly unseen (``edges_seen`` below the model's
+        edges) without measuring its inner features (False; see the module docstring).
+    """
+
+    window_m: float = 0.012
+    step_m: float = 0.003
+    min_seen: int = 1
+    edge_on_deg: float = 75.0
+    slit_window_m: float = 0.03
+    slit_step_m: float = 0.002
+    min_slit_sigma: float = 5.0
+    exempt_partial: bool = False
+
+
+def check_plates(gray, model, camera, camera_in_base, poses, params=None,
+                 grad: FrameGradient | None = None, edges_seen=None) -> list:
+    """Per pose (a list of Pose in base_link): None when the inner features the model
+    declares show near it (or cannot be measured, or the model declares none, or --
+    with ``exempt_partial`` -- ``edges_seen``, per pose, is fewer than the model's
+    edges: its outline is partly hidden), else the reason it is not the model's plate (a str starting
+    ``inner_features:``)."""
+    q = params or PlateCheckParams()
+    poses = list(poses)
+    n_edges = len(model.edges)
+    seen_all = [True] * len(poses) if edges_seen is None or not q.exempt_partial else \
+        [int(e) >= n_edges for e in edges_seen]
+    if not poses or not model.inner_features:
+        return [None] * len(poses)
+    if grad is None:
+        grad = FrameGradient.from_gray(gray)
+    out = []
+    g = np.arange(-q.window_m, q.window_m + 1e-9, q.step_m)
+    ds, dz = (a.ravel() for a in np.meshgrid(g, g))
+    darker = any(f.polarity < 0 for f in model.inner_features)
+    key = np.array([f.polarity < 0 or not darker for f in model.inner_features])
+    for pose, whole in zip(poses, seen_all):
+        x0 = np.asarray(pose.xyz, float)
+        yaw = float(pose.rpy[2])
+        along = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
+        cosv = abs(view_cosine(camera_in_base, x0, yaw))
+        view = float(np.degrees(np.arccos(min(1.0, cosv))))
+        if view <= q.edge_on_deg:
+            if not whole:                  # partly hidden: the outline decides
+                out.append(None)
+                continue
+            xyz = x0[None] + ds[:, None] * along[None] + dz[:, None] * np.array([0.0, 0, 1])
+            inn = verify_inner_features(grad, model, camera, camera_in_base,
+                                        PoseArray.from_euler(xyz, np.full(len(xyz), yaw)))
+            # what tells the model's plate from another: its darker openings (the
+            # sockets, the toggle's slot); a screw alone does not (a data jack's
+            # openings end 4 mm from a cover's centre screw)
+            req = inn.required & key[None]
+            seen = inn.seen & key[None]
+            k = int(np.argmax(seen.sum(1) * 10.0 + np.nan_to_num(inn.score, nan=0.0)))
+            n_req, n_seen = int(req[k].sum()), int(seen[k].sum())
+            if n_req == 0 or n_seen >= min(q.min_seen, n_req):
+                out.append(None)
+            else:
+                names = ", ".join(n for n, r in zip(inn.names, req[k]) if r)
+                out.append(f"inner_features: {n_seen} of {n_req} seen ({names}) within "
+                           f"{q.window_m * 1e3:.0f} mm of the fit")
+            continue
+        if not darker:
+            out.append(None)
+            continue
+        s = np.arange(-q.slit_window_m, q.slit_window_m + 1e-9, q.slit_step_m)
+        xyz = x0[None] + s[:, None] * along[None]
+        proj = _LineProjector(camera, camera_in_base, yaw)
+        pp = PartialParams()
+        best = max(float(np.max(slit_scores(gray, model, proj, xyz, pp, grad.sigma,
+                                            bands=b)[0])) for b in (True, False))
+        if best >= q.min_slit_sigma:
+            out.append(None)
+        else:
+            out.append(f"inner_features: edge on ({view:.0f} deg), no dark socket slit "
+                       f"within {q.slit_window_m * 1e3:.0f} mm of the fit (best "
+                       f"{best:.1f} sigma < {q.min_slit_sigma:g})")
+    return out
