@@ -72,21 +72,32 @@ class WallMounted:
         nothing contradicts a wall under it, else the reason (``wall_mounted: ...``).
         ``wall``: the pose of a wall the frame shows (X into the room), optional."""
         poses = list(poses)
+        out = self.behind_wall(poses, wall) if wall is not None else [None] * len(poses)
+        rest = [i for i, r in enumerate(out) if r is None]
+        for i, r in zip(rest, self.in_the_air(gray, camera, camera_in_base,
+                                              [poses[i] for i in rest], grad=grad)):
+            out[i] = r
+        return out
+
+    def behind_wall(self, poses, wall) -> list:
+        """Per pose: None, or the reason it stands more than ``max_behind_m`` behind
+        ``wall`` (a Pose in base_link, X into the room: hidden by it)."""
+        n = wall.rotation.as_matrix()[:, 0]
+        o = np.asarray(wall.xyz, float)
+        out = []
+        for p in poses:
+            behind = float(n @ (np.asarray(p.xyz, float) - o))
+            out.append(f"{self.name}: {-behind:.2f} m behind the wall seen (hidden by it)"
+                       if behind < -self.max_behind_m else None)
+        return out
+
+    def in_the_air(self, gray, camera, camera_in_base, poses, *,
+                   grad: FrameGradient | None = None) -> list:
+        """Per pose: None, or the reason the floor's texture continues past the foot of
+        the wall it implies (nothing stands there)."""
         out = [None] * len(poses)
-        if not poses:
-            return out
-        if wall is not None:
-            n = wall.rotation.as_matrix()[:, 0]
-            o = np.asarray(wall.xyz, float)
-            for i, p in enumerate(poses):
-                behind = float(n @ (np.asarray(p.xyz, float) - o))
-                if behind < -self.max_behind_m:
-                    out[i] = (f"{self.name}: {-behind:.2f} m behind the wall seen "
-                              "(hidden by it)")
         mag = None
         for i, p in enumerate(poses):
-            if out[i] is not None:
-                continue
             if mag is None:
                 mag, sigma = self._gradient(gray, grad)
             ratio = self._texture_ratio(mag, sigma, camera, camera_in_base, p)

@@ -24,7 +24,9 @@ the wall and in height around it (``window_m``) and the best is taken.
   false outlets back in (their fits had 2-3 of 4 edges).
 * Seen edge on, a receptacle face is a dark slit across the sliver 1-2 px wide
   (:func:`._line_partial.slit_scores`); the plate passes when a slit reaches
-  ``min_slit_sigma`` within ``slit_window_m`` along the wall of the fit.
+  ``min_slit_sigma`` within ``slit_window_m`` along the wall of the fit.  A model
+  whose darker features are all segments (a switch's toggle slot, whose lever hides
+  it edge on) is not checked edge on.
 
 What fails is named in the detection's reason (``inner_features: 0 of 2 seen within
 12 mm of the fit``).  A model without inner features is not checked.
@@ -103,6 +105,10 @@ def check_plates(gray, model, camera, camera_in_base, poses, params=None,
     ds, dz = (a.ravel() for a in np.meshgrid(g, g))
     darker = any(f.polarity < 0 for f in model.inner_features)
     key = np.array([f.polarity < 0 or not darker for f in model.inner_features])
+    # edge on, only a darker opening with an area shows as a slit (a socket); a
+    # switch's toggle slot is declared by its sides, and its lever, standing out of
+    # the plate, hides it edge on (48 switch images: 0.4 sigma at a true switch)
+    slits = any(f.polarity < 0 and f.kind != "segment" for f in model.inner_features)
     for pose, whole in zip(poses, seen_all):
         x0 = np.asarray(pose.xyz, float)
         yaw = float(pose.rpy[2])
@@ -130,7 +136,7 @@ def check_plates(gray, model, camera, camera_in_base, poses, params=None,
                 out.append(f"inner_features: {n_seen} of {n_req} seen ({names}) within "
                            f"{q.window_m * 1e3:.0f} mm of the fit")
             continue
-        if not darker:
+        if not slits:
             out.append(None)
             continue
         s = np.arange(-q.slit_window_m, q.slit_window_m + 1e-9, q.slit_step_m)

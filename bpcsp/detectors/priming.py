@@ -18,7 +18,7 @@ from .baseline import BaselineParams, detect_baseline
 from ._wall_hypotheses import own_wall
 from ._wall_lines import WallLineParams, wall_yaw_from_lines
 from .wall import WallParams, WallResult, detect_wall, floor_past
-from ..constraints import load_ontology, thesis_outlet_constraints
+from ..constraints import WallMounted, load_ontology, thesis_outlet_constraints
 from ..engine import (PRIOR_SIGMA, SenseResult, SenseParams, detection_covariance,
                       line_covariance, prime, sense, thesis_pose_samples)
 from ..errors import InputError
@@ -166,6 +166,10 @@ class Detector:
         #: edge on their dark slits; :func:`._plate_check.check_plates`): a data-jack
         #: or blank plate, a box face or a leg is not a cover.  None: no check.
         self.plate_check = PlateCheckParams()
+        #: after every fit, the wall the plate implies checked against the frame
+        #: (:class:`bpcsp.constraints.WallMounted`: not behind the wall seen, not in
+        #: the air over floor texture).  None: no check.
+        self.wall_mounted = WallMounted()
         #: on a bound wall, the main sensor: every back-projection of the line measured
         #: top-down and the pose refined along the line from the measured offsets
         #: (:func:`._line_sensing.sense_line_top_down`); None senses bottom-up first
@@ -287,10 +291,12 @@ class Detector:
                 d.covariance = line_covariance(self.camera, self.camera_in_base,
                                                d.pose_base, wall, z_sigma=prior[2])
 
-    def _verify(self, gray, result: SenseResult, wall=None) -> SenseResult:
+    def _verify(self, gray, result: SenseResult, wall=None, frame_wall=None) -> SenseResult:
         """The checks after a fit (in place; returns ``result``): on a wall, the joint
         evidence (score x the wall's confidence); everywhere, the outline's edges end
-        at its corners and the model's inner features show near the fit.  Its time is added to ``result.times_ms["verify"]``."""
+        at its corners, the model's inner features show near the fit and the plate is
+        wall-mounted (not behind ``frame_wall``, a wall the frame shows, nor in the air
+        over the floor).  Its time is added to ``result.times_ms["verify"]``."""
         t0 = time.perf_counter()
         if wall is not None:
             # a wall without a confidence (a caller's own, bound by hand) is trusted
@@ -303,6 +309,11 @@ class Detector:
             why = check_plates(gray, self.target.model, self.camera, self.camera_in_base,
                                [d.pose_base for d in result.detections], self.plate_check,
                                edges_seen=[d.edges_seen for d in result.detections])
+            result.reject({d: r for d, r in zip(result.detections, why) if r})
+        if self.wall_mounted is not None and result.detections:
+            why = self.wall_mounted.check(gray, self.camera, self.camera_in_base,
+                                          [d.pose_base for d in result.detections],
+                                          wall=frame_wall.pose if frame_wall else None)
             result.reject({d: r for d, r in zip(result.detections, why) if r})
         result.times_ms["verify"] = result.times_ms.get("verify", 0.0) + \
             (time.perf_counter() - t0) * 1e3
@@ -375,10 +386,10 @@ class Detector:
         floor's texture continues above its wall's foot (in the air over the floor)."""
         if wall and self.reject_behind_wall:
             # the wall frame's +X points into the room, toward the camera
-            behind = float(wall.normal @ (np.asarray(d.pose_base.xyz, float)
-                                          - np.asarray(wall.pose.xyz, float)))
-            if behind < -0.05:
-                return f"{-behind:.2f} m behind the wall seen"
+            behind = (self.wall_mounted or WallMounted()).behind_wall([d.pose_base],
+                                                                       wall.pose)[0]
+            if behind is not None:
+                return behind
         if wall and not self.keep_unconfirmed:
             return "not on the wall found, and no wall found under it"
         if _foot_in_view(self.camera, self.camera_in_base, d.pose_base) and \
@@ -529,6 +540,8 @@ class Detector:
             if self.pose_space.empty:
                 result.counts["empty_pose_space"] = self.pose_space.reason
             result.wall = wall if wall else None
+            # not frame_wall=wall: a plate behind a wrongly bound wall (a box's edge) is
+            # the true one, found again on its own wall by the vote
             self._verify(gray, result)
             if self.fallback == "own-wall":
                 result = self._own_wall_vote(gray, result, wall, times)

@@ -1,0 +1,222 @@
+"""In a room only the outlet is an outlet (issue 16, items 3-5): the plate check (the
+model's sockets measured near every fit, edge on their dark slits) and the
+wall-mounted constraint, against the renderer's ground truth."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from bpcsp.constraints import WallMounted
+from bpcsp.detectors import Detector, get_target
+from bpcsp.detectors._plate_check import PlateCheckParams, check_plates
+from bpcsp.geometry import Pose
+from bpcsp.io import parse_camera_pose
+from bpcsp.synth import default_camera, make_scene, render_scene
+from bpcsp.synth._room import COVERS, _plate_model, _wall_plate
+from bpcsp.synth._scene import OUTLET_HEIGHT
+
+CAM = default_camera()
+
+
+def _outlet_model():
+    return get_target("outlet").model
+
+
+def _swapped(kind, angle, seed, scenario="room", distance=1.75):
+    """A room scene whose outlet cover is replaced by another plate (a data jack, a
+    blank plate, a decora switch) at the cover's place: 12 in, on the wall."""
+    sc = make_scene(scenario, angle, distance, 0, seed=seed)
+    cover = sc.objects[0]
+    _, prim = _wall_plate("decoy_here", _plate_model(kind), 0.0, OUTLET_HEIGHT,
+                          COVERS["white"], group="outlet")
+    prims = [prim if p is cover["prim"] else p for p in sc.primitives]
+    return dataclasses.replace(sc, primitives=prims, objects=[dict(cover, prim=prim)])
+
+
+def _pose(rec):
+    return Pose(rec["xyz"], rec["quat_xyzw"])
+
+
+@pytest.mark.parametrize("kind", ["data_jack", "blank_plate", "decora_switch"])
+def test_a_plate_in_place_of_the_cover_is_never_reported_and_the_check_is_named(kind):
+    # the default method on rooms whose cover is another plate at 12 in: nothing is
+    # reported there, and what was fitted to the plate is rejected by a named check
+    named = tried = 0
+    for seed, angle in ((0, 0), (0, 45), (1, 0), (1, 45)):
+        img, gt = render_scene(_swapped(kind, angle, seed))
+        cib = parse_camera_pose(gt["camera_pose"])
+        res = Detector("outlet", CAM, cib).detect(img)
+        here = np.asarray(gt["objects"][0]["xyz"], float)
+        near = [d for d in res.detections
+                if np.linalg.norm(np.asarray(d.pose_base.xyz) - here) < 0.1]
+        assert not near, (kind, seed, angle, [d.pose_base for d in near])
+        rej = [d.reason for d in res.rejected
+               if np.linalg.norm(np.asarray(d.pose_base.xyz) - here) < 0.05]
+        if rej:
+            tried += 1
+            named += any(r.startswith("inner_features:") for r in rej)
+    assert tried >= 2 and named >= tried - 1, (kind, named, tried)
+
+
+def _room_items(scenarios, seeds, angles):
+    """(name, angle, ok) for the cover and every decoy plate of the rendered rooms,
+    ok = the plate check at its true pose passes."""
+    model = _outlet_model()
+    out = []
+    for scen in scenarios:
+        for seed in seeds:
+            for angle in angles:
+                img, gt = render_scene(make_scene(scen, angle, 1.75, seed % 2, seed=seed))
+                cib = parse_camera_pose(gt["camera_pose"])
+                items = [("outlet" + ("-occluded" if gt["room"]["occluders"] else ""),
+                          o) for o in gt["objects"] if o["entity"] == "outlet"]
+                items += [(d["entity"], d) for d in gt.get("decoys", [])
+                          if d.get("kind") == "plate"]
+                for (name, rec), why in zip(items, check_plates(
+                        img, model, CAM, cib, [_pose(r) for _, r in items])):
+                    out.append((name, angle, why))
+    return out
+
+
+def test_true_covers_pass_at_their_pose_and_other_plates_fail():
+    # at the renderer's true poses: the covers (white, ivory, green; some behind a
+    # chair leg) pass; data-jack, blank and decora plates fail where their face is
+    # measurable at all (inside the image, large enough)
+    items = _room_items(("room-plates", "room-clutter"), (0, 1), (0, 45))
+    covers = [why for name, _, why in items if name.startswith("outlet")]
+    assert len(covers) >= 6
+    assert sum(w is None for w in covers) >= len(covers) - 1, covers
+    others = [why for name, _, why in items
+              if name in ("data_jack", "blank_plate", "decora_switch")]
+    measured = [w for w in others if w is None or "0 of" in w or "1 of" in w]
+    failed = [w for w in others if w is not None]
+    assert len(measured) >= 8
+    assert len(failed) >= 0.7 * len(measured), (len(failed), len(measured), others)
+    assert all(w.startswith("inner_features:") for w in failed)
+
+
+def test_a_chair_leg_across_the_cover_does_not_fail_it():
+    # room-furniture scenes with a chair leg across the outlet (12-50 % of the plate
+    # hidden): the check at the true pose passes (one socket's flats and an arc
+    # suffice), seeded sweep
+    got = []
+    for seed in range(3):
+        for angle in (0, 45):
+            for r in range(4):
+                sc = make_scene("room-furniture", angle, 1.75, r, seed=seed)
+                img, gt = render_scene(sc)
+                if not gt["room"]["occluders"]:
+                    continue
+                o = [o for o in gt["objects"] if o["entity"] == "outlet"][0]
+                cib = parse_camera_pose(gt["camera_pose"])
+                got.append(check_plates(img, _outlet_model(), CAM, cib, [_pose(o)])[0])
+                if len(got) >= 6:
+                    break
+            if len(got) >= 6:
+                break
+        if len(got) >= 6:
+            break
+    assert len(got) >= 4
+    assert sum(w is None for w in got) >= len(got) - 1, got
+
+
+@pytest.mark.parametrize("scenario", ["occlusion", "challenge"])
+def test_taped_protocol_covers_pass_at_every_angle(scenario):
+    # the protocol's tape over a socket or a corner: at the true pose the check passes
+    # at 0, 45 and 85 degrees (edge on: the dark slit of the socket left), seeds 0-2
+    ok, n = 0, 0
+    for seed in range(3):
+        for angle in (0, 45, 85):
+            img, gt = render_scene(make_scene(scenario, angle, 1.75, 0, seed=seed))
+            o = [o for o in gt["objects"] if o["entity"] == "outlet"][0]
+            cib = parse_camera_pose(gt["camera_pose"])
+            ok += check_plates(img, _outlet_model(), CAM, cib, [_pose(o)])[0] is None
+            n += 1
+    assert ok >= n - 1, (ok, n)
+
+
+def test_taped_covers_are_still_found_by_the_default_method():
+    # end to end with the check on: the protocol's occlusion scenario (tape across the
+    # cover) at 0 and 45 degrees, seeds 0-2: found within 2 cm in every image
+    from bpcsp.evaluate import score_image
+
+    for seed in range(3):
+        for angle in (0, 45):
+            img, gt = render_scene(make_scene("occlusion", angle, 2.0, 0, seed=seed))
+            cib = parse_camera_pose(gt["camera_pose"])
+            res = Detector("outlet", CAM, cib).detect(img)
+            s = score_image([d.to_dict() for d in res.detections], gt)
+            assert s.tp and s.trans_err < 0.02 and s.n_fp == 0, (seed, angle, s)
+
+
+def test_a_model_without_inner_features_is_not_checked():
+    model = dataclasses.replace(_outlet_model(), inner_features=())
+    img = np.full((CAM.height, CAM.width), 128, np.uint8)
+    cib = parse_camera_pose({"xyz": [0, 0, 0.5], "quat_xyzw": [0.5, -0.5, 0.5, -0.5]})
+    assert check_plates(img, model, CAM, cib, [Pose([2.0, 0, 0.3], [0, 0, 1, 0])]) == [None]
+
+
+def test_a_featureless_face_fails_with_the_count_in_the_reason():
+    # a plain rectangle where a cover should be (a box's face): the sockets are
+    # measurable and not there
+    img, gt = render_scene(_swapped("blank_plate", 0, 0))
+    o = gt["objects"][0]
+    cib = parse_camera_pose(gt["camera_pose"])
+    why = check_plates(img, _outlet_model(), CAM, cib, [_pose(o)])[0]
+    assert why is not None and why.startswith("inner_features: 0 of 2 seen"), why
+    # the window matters: a true cover 8 mm off its fit still passes, not at 0 mm window
+    img, gt = render_scene(make_scene("easy", 0, 1.75, 0, seed=0))
+    o = [o for o in gt["objects"] if o["entity"] == "outlet"][0]
+    cib = parse_camera_pose(gt["camera_pose"])
+    off = Pose(np.asarray(o["xyz"]) + [0, 0.008, 0.008], o["quat_xyzw"])
+    assert check_plates(img, _outlet_model(), CAM, cib, [off])[0] is None
+    tight = PlateCheckParams(window_m=0.0)
+    assert check_plates(img, _outlet_model(), CAM, cib, [off], tight)[0] is not None
+
+
+# --- the wall-mounted constraint --------------------------------------------------------
+def _textured_floor(cib, wall_x):
+    """A plain wall at x = ``wall_x`` (base_link) over a strongly textured floor."""
+    import cv2
+
+    v, u = np.mgrid[0:CAM.height, 0:CAM.width].astype(float)
+    rays = CAM.rays(np.stack([u, v], -1)) @ cib.rotation.as_matrix().T
+    c = np.asarray(cib.xyz)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(rays[..., 2] < -1e-9, -c[2] / rays[..., 2], np.inf)
+    floor = c[0] + t * rays[..., 0] < wall_x
+    rng = np.random.default_rng(0)
+    tex = cv2.GaussianBlur(rng.normal(0, 30, floor.shape).astype(np.float32), (0, 0), 1.2)
+    img = np.where(floor, 110 + tex, 170.0) + rng.normal(0, 1.5, floor.shape)
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
+def _facing_camera(x):
+    return Pose.from_euler([x, 0.0, 0.3048], yaw=np.pi)
+
+
+def test_wall_mounted_rejects_a_plate_in_the_air_over_floor_texture():
+    _, gt = render_scene(make_scene("easy", 0, 2.0, 0, seed=0))
+    cib = parse_camera_pose(gt["camera_pose"])
+    img = _textured_floor(cib, 2.2)
+    check = WallMounted()
+    on_wall, in_air = check.check(img, CAM, cib, [_facing_camera(2.2),
+                                                  _facing_camera(1.5)])
+    assert on_wall is None
+    assert in_air is not None and in_air.startswith("wall_mounted:") and "air" in in_air
+    # a plain floor says nothing: undetermined, passes
+    plain = np.where(img > 0, 150, 150).astype(np.uint8)
+    assert check.check(plain, CAM, cib, [_facing_camera(1.5)]) == [None]
+
+
+def test_wall_mounted_rejects_a_plate_behind_the_wall_seen():
+    cib = parse_camera_pose({"xyz": [0.15, 0, 0.5], "quat_xyzw": [0.5, -0.5, 0.5, -0.5]})
+    wall = Pose.from_euler([2.0, 0.0, 0.0], yaw=np.pi)       # X into the room
+    img = np.full((CAM.height, CAM.width), 150, np.uint8)
+    got = WallMounted().check(img, CAM, cib, [_facing_camera(2.0), _facing_camera(2.3),
+                                              _facing_camera(1.97)], wall=wall)
+    assert got[0] is None and got[2] is None
+    assert got[1] is not None and "0.30 m behind the wall seen" in got[1]
