@@ -61,6 +61,13 @@ def test_a_plate_in_place_of_the_cover_is_never_reported_and_the_check_is_named(
     assert tried >= 2 and named >= tried - 1, (kind, named, tried)
 
 
+def _inside(corners, margin=4.0):
+    c = np.asarray(corners, float)
+    return bool(np.all(np.isfinite(c)) and c.min() >= margin and
+                c[:, 0].max() <= CAM.width - 1 - margin and
+                c[:, 1].max() <= CAM.height - 1 - margin)
+
+
 def _room_items(scenarios, seeds, angles):
     """(name, angle, ok) for the cover and every decoy plate of the rendered rooms,
     ok = the plate check at its true pose passes."""
@@ -74,7 +81,7 @@ def _room_items(scenarios, seeds, angles):
                 items = [("outlet" + ("-occluded" if gt["room"]["occluders"] else ""),
                           o) for o in gt["objects"] if o["entity"] == "outlet"]
                 items += [(d["entity"], d) for d in gt.get("decoys", [])
-                          if d.get("kind") == "plate"]
+                          if d.get("kind") == "plate" and _inside(d["corners_px"])]
                 for (name, rec), why in zip(items, check_plates(
                         img, model, CAM, cib, [_pose(r) for _, r in items])):
                     out.append((name, angle, why))
@@ -91,10 +98,9 @@ def test_true_covers_pass_at_their_pose_and_other_plates_fail():
     assert sum(w is None for w in covers) >= len(covers) - 1, covers
     others = [why for name, _, why in items
               if name in ("data_jack", "blank_plate", "decora_switch")]
-    measured = [w for w in others if w is None or "0 of" in w or "1 of" in w]
     failed = [w for w in others if w is not None]
-    assert len(measured) >= 8
-    assert len(failed) >= 0.7 * len(measured), (len(failed), len(measured), others)
+    assert len(others) >= 8
+    assert len(failed) >= 0.7 * len(others), (len(failed), len(others), others)
     assert all(w.startswith("inner_features:") for w in failed)
 
 

@@ -23,10 +23,22 @@ the wall and in height around it (``window_m``) and the best is taken.
   rejected was fitted 60 degrees off in yaw); exempting partial outlines let three
   false outlets back in (their fits had 2-3 of 4 edges).
 * Seen edge on, a receptacle face is a dark slit across the sliver 1-2 px wide
-  (:func:`._line_partial.slit_scores`); the plate passes when a slit reaches
-  ``min_slit_sigma`` within ``slit_window_m`` along the wall of the fit.  A model
-  whose darker features are all segments (a switch's toggle slot, whose lever hides
-  it edge on) is not checked edge on.
+  (:func:`._line_partial.slit_scores`, in units of the gradient noise): where the
+  sockets should be, the centre line of the sliver is darker than the face above and
+  below them and than the wall either side.  Within ``slit_window_m`` along the wall
+  of the fit the best contrast is taken; the plate passes when it reaches
+  ``min_slit_sigma``.  A model whose darker features are all segments (a switch's
+  toggle slot, whose lever hides it edge on) is not checked edge on.
+
+  What that costs: a white cover at 85 degrees in a room often shows no slit at all
+  (measured at the true pose: -2.8 to 4.8 sigma; green and protocol covers 12-80),
+  and is lost.  ``min_slit_sigma = -15`` rejects only fits that are *bright* where
+  the sockets should be dark (a lit edge: a leg's, a casing's, the end of a wall;
+  4 of the 7 false outlets at 85 degrees on 96 room images) and keeps those covers:
+  rooms 96 TP 57.3 % / FP 5.2 % and held-out rooms 48 TP 47.9 % / FP 8.3 %, against
+  55.2 % / 1.0 % and 41.7 % / 6.2 % with 5 (docs/plate_checks.md).  The issue's
+  acceptance counts false positives at every angle and true ones at 0 and 45
+  degrees, hence 5.
 
 What fails is named in the detection's reason (``inner_features: 0 of 2 seen within
 12 mm of the fit``).  A model without inner features is not checked.
@@ -38,7 +50,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..features import FrameGradient, verify_inner_features
+from ..features import FrameGradient, to_gray, verify_inner_features
 from ..geometry import PoseArray
 from ._line_partial import PartialParams, slit_scores
 from ._line_sensing import _LineProjector, view_cosine
@@ -66,9 +78,11 @@ class PlateCheckParams:
         ±``slit_window_m`` (30 mm) along the wall: edge on, 2 cm along the wall is
         half a pixel.
     min_slit_sigma : float
-        Contrast of the best slit, in units of the gradient noise, for an edge-on plate
-        to pass (5).  Measured: true covers 5.8-80 (most above 15), a chair leg,
-        casings, the far end of a wall at most 3.4.
+        Edge on, a plate fails when the best slit contrast within the window is below
+        this (5).  Measured at the fits of 96 room and 200 protocol images at 85
+        degrees: protocol covers 5.8-80 (one taped cover fitted 11 cm off: 0.1), fits
+        on legs, box edges and the far end of a wall -33 to 3.4, white room covers
+        -11 to 4.8 (see the module docstring).
     exempt_partial : bool
         Pass a plate whose outline is partly unseen (``edges_seen`` below the model's
         edges) without measuring its inner features (False; see the module docstring).
@@ -98,6 +112,7 @@ def check_plates(gray, model, camera, camera_in_base, poses, params=None,
         [int(e) >= n_edges for e in edges_seen]
     if not poses or not model.inner_features:
         return [None] * len(poses)
+    gray = to_gray(gray)
     if grad is None:
         grad = FrameGradient.from_gray(gray)
     out = []
