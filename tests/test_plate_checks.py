@@ -226,3 +226,37 @@ def test_wall_mounted_rejects_a_plate_behind_the_wall_seen():
                                               _facing_camera(1.97)], wall=wall)
     assert got[0] is None and got[2] is None
     assert got[1] is not None and "0.30 m behind the wall seen" in got[1]
+
+
+def test_plates_at_other_heights_and_the_power_strip_are_never_reported():
+    # room-plates and room-clutter scenes (data jacks at 12 and 18 in, blank plates,
+    # decora and 2-gang switches at 48 in, the power strip on the floor): no outlet is
+    # reported within 10 cm of any of them, and every candidate fitted to one (within
+    # 5 cm) was rejected with its reason in the record
+    seen = 0
+    for scen, seed, angle in (("room-plates", 0, 0), ("room-plates", 0, 45),
+                              ("room-plates", 1, 0), ("room-clutter", 0, 0),
+                              ("room-clutter", 1, 45), ("room-clutter", 2, 0)):
+        img, gt = render_scene(make_scene(scen, angle, 1.75, 0, seed=seed))
+        cib = parse_camera_pose(gt["camera_pose"])
+        res = Detector("outlet", CAM, cib).detect(img)
+        for dec in gt.get("decoys", []):
+            if dec.get("kind") not in ("plate", "power_strip"):
+                continue
+            at = np.asarray(dec["xyz"], float)
+            dist = lambda d: np.linalg.norm(np.asarray(d.pose_base.xyz) - at)  # noqa: E731
+            assert not [d for d in res.detections if dist(d) < 0.1], (scen, seed, angle, dec)
+            for d in res.rejected:
+                if dist(d) < 0.05:
+                    seen += 1
+                    assert d.reason and ":" in d.reason, d.reason
+                    assert rejected_named(d.reason), d.reason
+    assert seen >= 1
+
+
+def rejected_named(reason: str) -> bool:
+    """The reason names the constraint or check that rejected the candidate."""
+    return reason.split(":")[0].split(" ")[0] in (
+        "inner_features", "wall_mounted", "height_above(floor)", "upright", "on_wall",
+        "outline", "joint", "score", "support", "size", "in_view(camera)", "shape",
+        "top-down", "range", "faces(camera)", "on(wall)", "top-down pair")

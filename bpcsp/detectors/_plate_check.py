@@ -50,7 +50,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..features import FrameGradient, to_gray, verify_inner_features
+from ..features import FrameGradient, InnerParams, to_gray, verify_inner_features
 from ..geometry import PoseArray
 from ._line_partial import PartialParams, slit_scores
 from ._line_sensing import _LineProjector, view_cosine
@@ -83,6 +83,13 @@ class PlateCheckParams:
         degrees: protocol covers 5.8-80 (one taped cover fitted 11 cm off: 0.1), fits
         on legs, box edges and the far end of a wall -33 to 3.4, white room covers
         -11 to 4.8 (see the module docstring).
+    small_plate_px : float
+        A plate narrower than this in the image (16 px: 3 in at 45 degrees and 2.3 m)
+        has sockets of 5-7 px whose sides blur into each other (lit from above, the
+        lower flat's rim is as bright as the face): a feature counts as seen on its
+        boundary support alone (the verifier's ``seen_support``), its sides not
+        judged.  One protocol cover at 2.25 m and 45 degrees (0.46 support, both
+        lower flats unsupported) needs it.
     exempt_partial : bool
         Pass a plate whose outline is partly unseen (``edges_seen`` below the model's
         edges) without measuring its inner features (False; see the module docstring).
@@ -96,6 +103,18 @@ class PlateCheckParams:
     slit_step_m: float = 0.002
     min_slit_sigma: float = 5.0
     exempt_partial: bool = False
+    small_plate_px: float = 16.0
+
+
+def _width_px(model, camera, camera_in_base, pose) -> float:
+    """The plate's smaller projected extent (pixels) at ``pose``: the mean of its
+    outline's horizontal edges' lengths, or inf if not in front of the camera."""
+    uv = np.asarray(camera.project(model.points, camera_in_base.inverse().compose(pose)),
+                    float)
+    if not np.all(np.isfinite(uv)):
+        return float("inf")
+    e = np.linalg.norm(uv[model.edges[:, 1]] - uv[model.edges[:, 0]], axis=1)
+    return float(e.min())
 
 
 def check_plates(gray, model, camera, camera_in_base, poses, params=None,
@@ -142,6 +161,8 @@ def check_plates(gray, model, camera, camera_in_base, poses, params=None,
             # openings end 4 mm from a cover's centre screw)
             req = inn.required & key[None]
             seen = inn.seen & key[None]
+            if _width_px(model, camera, camera_in_base, pose) < q.small_plate_px:
+                seen = seen | (req & (inn.support >= InnerParams().seen_support))
             k = int(np.argmax(seen.sum(1) * 10.0 + np.nan_to_num(inn.score, nan=0.0)))
             n_req, n_seen = int(req[k].sum()), int(seen[k].sum())
             if n_req == 0 or n_seen >= min(q.min_seen, n_req):
