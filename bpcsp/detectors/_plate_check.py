@@ -86,10 +86,16 @@ class PlateCheckParams:
     small_plate_px : float
         A plate narrower than this in the image (16 px: 3 in at 45 degrees and 2.3 m)
         has sockets of 5-7 px whose sides blur into each other (lit from above, the
-        lower flat's rim is as bright as the face): a feature counts as seen on its
-        boundary support alone (the verifier's ``seen_support``), its sides not
-        judged.  One protocol cover at 2.25 m and 45 degrees (0.46 support, both
+        lower flat's rim is as bright as the face): a socket counts as seen on its
+        boundary support (the verifier's ``seen_support``) and its darkness, its sides
+        not judged.  One protocol cover at 2.25 m and 45 degrees (0.46 support, both
         lower flats unsupported) needs it.
+    small_contrast_sigma : float
+        The darkness: the median gray on the face's centre line inside the socket at
+        least this many noise sigmas below the face above, below and beside it
+        (:func:`._line_partial.slit_scores`' contrast; 5).  Measured at 2.25 m: covers
+        5.4-31, decora plates at most 2.5, blank ones at most 0.1 (a data jack's
+        openings are dark too: 13-48).
     exempt_partial : bool
         Pass a plate whose outline is partly unseen (``edges_seen`` below the model's
         edges) without measuring its inner features (False; see the module docstring).
@@ -104,6 +110,7 @@ class PlateCheckParams:
     min_slit_sigma: float = 5.0
     exempt_partial: bool = False
     small_plate_px: float = 16.0
+    small_contrast_sigma: float = 5.0
 
 
 def _width_px(model, camera, camera_in_base, pose) -> float:
@@ -161,8 +168,16 @@ def check_plates(gray, model, camera, camera_in_base, poses, params=None,
             # openings end 4 mm from a cover's centre screw)
             req = inn.required & key[None]
             seen = inn.seen & key[None]
-            if _width_px(model, camera, camera_in_base, pose) < q.small_plate_px:
-                seen = seen | (req & (inn.support >= InnerParams().seen_support))
+            if darker and _width_px(model, camera, camera_in_base, pose) < q.small_plate_px:
+                # small: a socket supported on its boundary and darker than the face
+                # above, below and between (a decora rocker and a blank face are not)
+                _, con, _ = slit_scores(gray, model, _LineProjector(camera, camera_in_base,
+                                                                    yaw),
+                                        xyz, PartialParams(), grad.sigma)
+                dark = np.zeros_like(seen)
+                dark[:, [i for i, f in enumerate(model.inner_features) if f.polarity < 0]] = \
+                    con / max(float(grad.sigma), 1e-6) >= q.small_contrast_sigma
+                seen = seen | (req & dark & (inn.support >= InnerParams().seen_support))
             k = int(np.argmax(seen.sum(1) * 10.0 + np.nan_to_num(inn.score, nan=0.0)))
             n_req, n_seen = int(req[k].sum()), int(seen[k].sum())
             if n_req == 0 or n_seen >= min(q.min_seen, n_req):
