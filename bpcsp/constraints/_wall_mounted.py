@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..features import FrameGradient
+from ..features import FrameGradient, to_gray
 
 __all__ = ["WallMounted"]
 
@@ -96,11 +96,15 @@ class WallMounted:
         """Per pose: None, or the reason the floor's texture continues past the foot of
         the wall it implies (nothing stands there)."""
         out = [None] * len(poses)
-        mag = None
+        cache = {}
+
+        def gradient():                    # the frame's gradient, once, when needed
+            if not cache:
+                cache["g"] = self._gradient(gray, grad)
+            return cache["g"]
+
         for i, p in enumerate(poses):
-            if mag is None:
-                mag, sigma = self._gradient(gray, grad)
-            ratio = self._texture_ratio(mag, sigma, camera, camera_in_base, p)
+            ratio = self._texture_ratio(gradient, camera, camera_in_base, p)
             if ratio is not None and ratio >= self.max_texture_ratio:
                 out[i] = (f"{self.name}: the floor's texture continues past its wall's "
                           f"foot (ratio {ratio:.2f} >= {self.max_texture_ratio:g}): "
@@ -110,17 +114,16 @@ class WallMounted:
     def _gradient(self, gray, grad):
         import cv2
 
+        gray = to_gray(gray)
         g = np.asarray(gray, np.float32)
-        if g.ndim == 3:
-            g = cv2.cvtColor(g, cv2.COLOR_BGR2GRAY)
         if self.blur_sigma > 0:
             g = cv2.GaussianBlur(g, (0, 0), self.blur_sigma)
         gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3) / 8.0
         gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3) / 8.0
-        sigma = (grad or FrameGradient.from_gray(np.asarray(gray))).sigma
+        sigma = (grad or FrameGradient.from_gray(gray)).sigma
         return np.hypot(gx, gy), float(sigma)
 
-    def _texture_ratio(self, mag, sigma, camera, camera_in_base, pose):
+    def _texture_ratio(self, gradient, camera, camera_in_base, pose):
         """Median gradient on the plane above the foot over that on the floor in front
         of it; None when undetermined (out of view, a plain floor)."""
         import cv2
@@ -138,26 +141,29 @@ class WallMounted:
         above = np.concatenate([foot + s[:, None] * along + h * up for h in self.heights_m])
         front = np.concatenate([foot + s[:, None] * along + d * normal for d in self.depths_m])
         inv = camera_in_base.inverse()
-        h, w = mag.shape
+        h, w = camera.height, camera.width
 
-        def sample(pts):
+        def in_view(pts):
             uv = np.asarray(camera.project_points(inv.apply(pts)), float)
             with np.errstate(invalid="ignore"):
                 ok = np.all(np.isfinite(uv), 1) & (uv[:, 0] >= 2) & (uv[:, 0] <= w - 3) & \
                     (uv[:, 1] >= 2) & (uv[:, 1] <= h - 3)
-            if ok.sum() < 0.25 * len(pts):
-                return None
-            v = cv2.remap(mag, np.ascontiguousarray(uv[ok, 0:1], np.float32),
-                          np.ascontiguousarray(uv[ok, 1:2], np.float32), cv2.INTER_LINEAR)
+            return (uv[ok], ok.sum() >= 0.25 * len(pts))
+
+        def sample(uv):
+            mag, _ = gradient()
+            v = cv2.remap(mag, np.ascontiguousarray(uv[:, 0:1], np.float32),
+                          np.ascontiguousarray(uv[:, 1:2], np.float32), cv2.INTER_LINEAR)
             return float(np.median(v))
 
         # the camera must see the front of the plate's plane
         cam = np.asarray(camera_in_base.xyz, float)
         if float(normal @ (cam - foot)) <= 0:
             return None
-        a, f = sample(above), sample(front)
-        if a is None or f is None:
+        (ua, va), (uf, vf) = in_view(above), in_view(front)
+        if not (va and vf):
             return None
-        if f < max(self.min_texture * sigma, self.min_gradient):
+        a, f = sample(ua), sample(uf)
+        if f < max(self.min_texture * gradient()[1], self.min_gradient):
             return None
         return a / f

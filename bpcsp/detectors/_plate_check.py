@@ -124,13 +124,37 @@ def _width_px(model, camera, camera_in_base, pose) -> float:
     return float(e.min())
 
 
+def _best_inner(gray, grad, model, camera, camera_in_base, xyz, yaw, key, small, q):
+    """(required, seen, names of the required) of the model's key features at the
+    best of the poses ``xyz`` (M, 3) with ``yaw``."""
+    inn = verify_inner_features(grad, model, camera, camera_in_base,
+                                PoseArray.from_euler(xyz, np.full(len(xyz), yaw)))
+    # what tells the model's plate from another: its darker openings (the sockets,
+    # the toggle's slot); a screw alone does not (a data jack's openings end 4 mm
+    # from a cover's centre screw)
+    req = inn.required & key[None]
+    seen = inn.seen & key[None]
+    if small:
+        # small: a socket supported on its boundary and darker than the face above,
+        # below and between (a decora rocker and a blank face are not)
+        _, con, _ = slit_scores(gray, model, _LineProjector(camera, camera_in_base, yaw),
+                                xyz, PartialParams(), grad.sigma)
+        dark = np.zeros_like(seen)
+        dark[:, [i for i, f in enumerate(model.inner_features) if f.polarity < 0]] = \
+            con / max(float(grad.sigma), 1e-6) >= q.small_contrast_sigma
+        seen = seen | (req & dark & (inn.support >= InnerParams().seen_support))
+    k = int(np.argmax(seen.sum(1) * 10.0 + np.nan_to_num(inn.score, nan=0.0)))
+    names = ", ".join(n for n, r in zip(inn.names, req[k]) if r)
+    return int(req[k].sum()), int(seen[k].sum()), names
+
+
 def check_plates(gray, model, camera, camera_in_base, poses, params=None,
                  grad: FrameGradient | None = None, edges_seen=None) -> list:
     """Per pose (a list of Pose in base_link): None when the inner features the model
     declares show near it (or cannot be measured, or the model declares none, or --
     with ``exempt_partial`` -- ``edges_seen``, per pose, is fewer than the model's
-    edges: its outline is partly hidden), else the reason it is not the model's plate (a str starting
-    ``inner_features:``)."""
+    edges: its outline is partly hidden), else the reason it is not the model's plate
+    (a str starting ``inner_features:``)."""
     q = params or PlateCheckParams()
     poses = list(poses)
     n_edges = len(model.edges)
@@ -160,30 +184,18 @@ def check_plates(gray, model, camera, camera_in_base, poses, params=None,
             if not whole:                  # partly hidden: the outline decides
                 out.append(None)
                 continue
-            xyz = x0[None] + ds[:, None] * along[None] + dz[:, None] * np.array([0.0, 0, 1])
-            inn = verify_inner_features(grad, model, camera, camera_in_base,
-                                        PoseArray.from_euler(xyz, np.full(len(xyz), yaw)))
-            # what tells the model's plate from another: its darker openings (the
-            # sockets, the toggle's slot); a screw alone does not (a data jack's
-            # openings end 4 mm from a cover's centre screw)
-            req = inn.required & key[None]
-            seen = inn.seen & key[None]
-            if darker and _width_px(model, camera, camera_in_base, pose) < q.small_plate_px:
-                # small: a socket supported on its boundary and darker than the face
-                # above, below and between (a decora rocker and a blank face are not)
-                _, con, _ = slit_scores(gray, model, _LineProjector(camera, camera_in_base,
-                                                                    yaw),
-                                        xyz, PartialParams(), grad.sigma)
-                dark = np.zeros_like(seen)
-                dark[:, [i for i, f in enumerate(model.inner_features) if f.polarity < 0]] = \
-                    con / max(float(grad.sigma), 1e-6) >= q.small_contrast_sigma
-                seen = seen | (req & dark & (inn.support >= InnerParams().seen_support))
-            k = int(np.argmax(seen.sum(1) * 10.0 + np.nan_to_num(inn.score, nan=0.0)))
-            n_req, n_seen = int(req[k].sum()), int(seen[k].sum())
+            # the fit itself first: where it shows the sockets the grid would too
+            small = darker and _width_px(model, camera, camera_in_base, pose) < \
+                q.small_plate_px
+            for xyz in (x0[None], x0[None] + ds[:, None] * along[None]
+                        + dz[:, None] * np.array([0.0, 0, 1])):
+                n_req, n_seen, names = _best_inner(gray, grad, model, camera,
+                                                   camera_in_base, xyz, yaw, key, small, q)
+                if n_req == 0 or n_seen >= min(q.min_seen, n_req):
+                    break
             if n_req == 0 or n_seen >= min(q.min_seen, n_req):
                 out.append(None)
             else:
-                names = ", ".join(n for n, r in zip(inn.names, req[k]) if r)
                 out.append(f"inner_features: {n_seen} of {n_req} seen ({names}) within "
                            f"{q.window_m * 1e3:.0f} mm of the fit")
             continue

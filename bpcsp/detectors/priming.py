@@ -305,15 +305,18 @@ class Detector:
                             1.0 if conf is None else float(conf))
         if self.max_continuing_edges is not None:
             _edges_end_at_corners(gray, result, self.max_continuing_edges)
+        grad = None                      # the frame's gradient, shared by both checks
         if self.plate_check is not None and result.detections:
+            grad = FrameGradient.from_gray(gray)
             why = check_plates(gray, self.target.model, self.camera, self.camera_in_base,
                                [d.pose_base for d in result.detections], self.plate_check,
-                               edges_seen=[d.edges_seen for d in result.detections])
+                               grad=grad, edges_seen=[d.edges_seen for d in result.detections])
             result.reject({d: r for d, r in zip(result.detections, why) if r})
         if self.wall_mounted is not None and result.detections:
             why = self.wall_mounted.check(gray, self.camera, self.camera_in_base,
                                           [d.pose_base for d in result.detections],
-                                          wall=frame_wall.pose if frame_wall else None)
+                                          wall=frame_wall.pose if frame_wall else None,
+                                          grad=grad)
             result.reject({d: r for d, r in zip(result.detections, why) if r})
         result.times_ms["verify"] = result.times_ms.get("verify", 0.0) + \
             (time.perf_counter() - t0) * 1e3
