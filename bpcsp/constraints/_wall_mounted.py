@@ -96,38 +96,44 @@ class WallMounted:
         """Per pose: None, or the reason the floor's texture continues past the foot of
         the wall it implies (nothing stands there)."""
         out = [None] * len(poses)
-        cache = {}
+        gray = to_gray(gray)
+        sigma = {}
 
-        def gradient():                    # the frame's gradient, once, when needed
-            if not cache:
-                cache["g"] = self._gradient(gray, grad)
-            return cache["g"]
+        def noise():                       # the frame's gradient noise, once, when needed
+            if not sigma:
+                sigma["s"] = float((grad or FrameGradient.from_gray(gray)).sigma)
+            return sigma["s"]
 
         for i, p in enumerate(poses):
-            ratio = self._texture_ratio(gradient, camera, camera_in_base, p)
+            ratio = self._texture_ratio(gray, noise, camera, camera_in_base, p)
             if ratio is not None and ratio >= self.max_texture_ratio:
                 out[i] = (f"{self.name}: the floor's texture continues past its wall's "
                           f"foot (ratio {ratio:.2f} >= {self.max_texture_ratio:g}): "
                           "standing in the air over the floor")
         return out
 
-    def _gradient(self, gray, grad):
+    def _magnitude(self, gray, uv):
+        """Gradient magnitude (gray levels per pixel, after ``blur_sigma``) sampled at
+        the points ``uv`` (M, 2), computed over their bounding box only."""
         import cv2
 
-        gray = to_gray(gray)
-        g = np.asarray(gray, np.float32)
+        pad = int(np.ceil(3 * self.blur_sigma)) + 3
+        h, w = gray.shape[:2]
+        x0, y0 = np.maximum(np.floor(uv.min(0)).astype(int) - pad, 0)
+        x1, y1 = np.minimum(np.ceil(uv.max(0)).astype(int) + pad + 1, [w, h])
+        g = np.asarray(gray[y0:y1, x0:x1], np.float32)
         if self.blur_sigma > 0:
             g = cv2.GaussianBlur(g, (0, 0), self.blur_sigma)
         gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3) / 8.0
         gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3) / 8.0
-        sigma = (grad or FrameGradient.from_gray(gray)).sigma
-        return np.hypot(gx, gy), float(sigma)
+        mag = np.hypot(gx, gy)
+        q = (uv - [x0, y0]).astype(np.float32)
+        return cv2.remap(mag, np.ascontiguousarray(q[:, 0:1]), np.ascontiguousarray(q[:, 1:2]),
+                         cv2.INTER_LINEAR).ravel()
 
-    def _texture_ratio(self, gradient, camera, camera_in_base, pose):
+    def _texture_ratio(self, gray, noise, camera, camera_in_base, pose):
         """Median gradient on the plane above the foot over that on the floor in front
         of it; None when undetermined (out of view, a plain floor)."""
-        import cv2
-
         R = pose.rotation.as_matrix()
         normal = R[:, 0] * np.array([1.0, 1.0, 0.0])
         along = R[:, 1] * np.array([1.0, 1.0, 0.0])
@@ -150,12 +156,6 @@ class WallMounted:
                     (uv[:, 1] >= 2) & (uv[:, 1] <= h - 3)
             return (uv[ok], ok.sum() >= 0.25 * len(pts))
 
-        def sample(uv):
-            mag, _ = gradient()
-            v = cv2.remap(mag, np.ascontiguousarray(uv[:, 0:1], np.float32),
-                          np.ascontiguousarray(uv[:, 1:2], np.float32), cv2.INTER_LINEAR)
-            return float(np.median(v))
-
         # the camera must see the front of the plate's plane
         cam = np.asarray(camera_in_base.xyz, float)
         if float(normal @ (cam - foot)) <= 0:
@@ -163,7 +163,8 @@ class WallMounted:
         (ua, va), (uf, vf) = in_view(above), in_view(front)
         if not (va and vf):
             return None
-        a, f = sample(ua), sample(uf)
-        if f < max(self.min_texture * gradient()[1], self.min_gradient):
+        v = self._magnitude(gray, np.concatenate([ua, uf]))
+        a, f = float(np.median(v[:len(ua)])), float(np.median(v[len(ua):]))
+        if f < max(self.min_texture * noise(), self.min_gradient):
             return None
         return a / f

@@ -307,7 +307,13 @@ class Detector:
             _edges_end_at_corners(gray, result, self.max_continuing_edges)
         grad = None                      # the frame's gradient, shared by both checks
         if self.plate_check is not None and result.detections:
-            grad = FrameGradient.from_gray(gray)
+            # over the detections and what the checks measure around them
+            c = np.concatenate([np.asarray(d.corners_px, float).reshape(-1, 2)
+                                for d in result.detections])
+            c = c[np.all(np.isfinite(c), 1)]
+            if len(c):
+                lo, hi = c.min(0) - 32.0, c.max(0) + 32.0
+                grad = FrameGradient.from_gray(gray, roi=(lo[0], lo[1], hi[0], hi[1]))
             why = check_plates(gray, self.target.model, self.camera, self.camera_in_base,
                                [d.pose_base for d in result.detections], self.plate_check,
                                grad=grad, edges_seen=[d.edges_seen for d in result.detections])
