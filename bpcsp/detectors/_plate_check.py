@@ -191,7 +191,7 @@ def check_plates(gray, model, camera, camera_in_base, poses, params=None,
                         + dz[:, None] * np.array([0.0, 0, 1])):
                 n_req, n_seen, names = _best_inner(gray, grad, model, camera,
                                                    camera_in_base, xyz, yaw, key, small, q)
-                if n_req == 0 or n_seen >= min(q.min_seen, n_req):
+                if n_req > 0 and n_seen >= min(q.min_seen, n_req):
                     break
             if n_req == 0 or n_seen >= min(q.min_seen, n_req):
                 out.append(None)

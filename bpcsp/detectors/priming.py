@@ -251,6 +251,7 @@ class Detector:
         """
         self.camera.check_image_size(image)
         gray = to_gray(image)
+        self._frame_gradient = None        # this frame's, for the checks after a fit
         if self.method == "baseline":
             result = detect_baseline(gray, self.target.model, self.camera,
                                      self.camera_in_base, validator=self.validator,
@@ -307,13 +308,15 @@ class Detector:
             _edges_end_at_corners(gray, result, self.max_continuing_edges)
         grad = None                      # the frame's gradient, shared by both checks
         if self.plate_check is not None and result.detections:
-            # over the detections and what the checks measure around them
-            c = np.concatenate([np.asarray(d.corners_px, float).reshape(-1, 2)
-                                for d in result.detections])
-            c = c[np.all(np.isfinite(c), 1)]
-            if len(c):
-                lo, hi = c.min(0) - 32.0, c.max(0) + 32.0
-                grad = FrameGradient.from_gray(gray, roi=(lo[0], lo[1], hi[0], hi[1]))
+            # the whole frame's (its noise estimate is the frame's), once per frame: the
+            # checks run after every stage of the search (a roi around the plates put
+            # their edges into the noise estimate: 96 rooms TP 55.2 -> 52.1 %)
+            cached = getattr(self, "_frame_gradient", None)
+            if cached is not None and cached[0] is gray:
+                grad = cached[1]
+            else:
+                grad = FrameGradient.from_gray(gray)
+                self._frame_gradient = (gray, grad)
             why = check_plates(gray, self.target.model, self.camera, self.camera_in_base,
                                [d.pose_base for d in result.detections], self.plate_check,
                                grad=grad, edges_seen=[d.edges_seen for d in result.detections])
