@@ -96,6 +96,14 @@ class PlateCheckParams:
         (:func:`._line_partial.slit_scores`' contrast; 5).  Measured at 2.25 m: covers
         5.4-31, decora plates at most 2.5, blank ones at most 0.1 (a data jack's
         openings are dark too: 13-48).
+    lateral : bool
+        Edge on, the slit must also be darker than the wall either side of the sliver
+        (:func:`._line_partial.slit_scores`' full score; True).  False (only darker
+        than the face above, below and between the sockets) keeps a white cover on a
+        dark wall, whose sockets are lighter than the wall (3 of 84 wall-variant
+        images, ``wall-darkwall`` at 85 degrees, are lost with True), but on the
+        protocol's 200 images at 85 degrees it rejected fits 2-25 cm along the wall
+        from the cover that the protocol's radius counts as found: TP 92.0 -> 74.0 %.
     exempt_partial : bool
         Pass a plate whose outline is partly unseen (``edges_seen`` below the model's
         edges) without measuring its inner features (False; see the module docstring).
@@ -110,6 +118,7 @@ class PlateCheckParams:
     min_slit_sigma: float = 5.0
     exempt_partial: bool = False
     small_plate_px: float = 16.0
+    lateral: bool = True
     small_contrast_sigma: float = 5.0
 
 
@@ -206,8 +215,14 @@ def check_plates(gray, model, camera, camera_in_base, poses, params=None,
         xyz = x0[None] + s[:, None] * along[None]
         proj = _LineProjector(camera, camera_in_base, yaw)
         pp = PartialParams()
-        best = max(float(np.max(slit_scores(gray, model, proj, xyz, pp, grad.sigma,
-                                            bands=b)[0])) for b in (True, False))
+        if q.lateral:
+            best = max(float(np.max(slit_scores(gray, model, proj, xyz, pp, grad.sigma,
+                                                bands=b)[0])) for b in (True, False))
+        else:
+            # darker than the face above, below and between, whatever the wall beside
+            # is (a dark wall is darker than a white cover's sockets)
+            _, con, _ = slit_scores(gray, model, proj, xyz, pp, grad.sigma)
+            best = float(np.max(con)) / max(float(grad.sigma), 1e-6)
         if best >= q.min_slit_sigma:
             out.append(None)
         else:
