@@ -34,12 +34,26 @@ def outlet_pose(distance, angle_deg, camera_in_base, height=12 * INCH, lateral=0
     return Pose.from_euler([x, y, height], yaw=yaw_face + np.radians(angle_deg))
 
 
+def _duplex_faces():
+    """The outlet cover's two receptacle faces on its front face (x = 0): polygons
+    (K, 3) in the cover's frame, a 1.35 in circle cut by flats 1.15 in apart, centres
+    +-0.78 in (models/outlet_cover.yaml)."""
+    r, half = 1.35 * INCH / 2, 1.15 * INCH / 2
+    a0 = np.arcsin(half / r)
+    t = np.concatenate([np.linspace(-a0, a0, 9), np.linspace(np.pi - a0, np.pi + a0, 9)])
+    yz = np.stack([r * np.cos(t), r * np.sin(t)], 1)
+    return [np.column_stack([np.zeros(len(yz)), yz[:, 0], yz[:, 1] + zc])
+            for zc in (0.78 * INCH, -0.78 * INCH)]
+
+
 def draw_quads(camera, camera_in_base, quads, *, background=110, noise=2.0, seed=0,
-               tape=()):
+               tape=(), sockets=0.45):
     """Render quads [(pose_in_base, (w, h), gray[, x0])] onto a uniform background.
 
     A quad lies in the plane x = x0 of its pose's frame; by default the outline plane
     of the outlet cover model (its back, ``COVER_THICKNESS`` behind the front face).
+    A quad of the outlet cover's size (3 in x 4.75 in) gets its two receptacle faces,
+    ``sockets`` times its gray (None: a blank plate): the Detector checks them.
 
     ``tape`` is a list of (pixel polygon, gray) painted on top (occluders).
     """
@@ -54,6 +68,13 @@ def draw_quads(camera, camera_in_base, quads, *, background=110, noise=2.0, seed
         ph = (uv + 0.5) * SS - 0.5
         cv2.fillPoly(img, [np.round(ph * 16).astype(np.int32)], float(gray),
                      lineType=cv2.LINE_8, shift=4)
+        if sockets is not None and abs(w - 3 * INCH) < 1e-4 and abs(h - 4.75 * INCH) < 1e-4:
+            for face in _duplex_faces():
+                uv = camera.project(face, base2cam.compose(pose))
+                if np.all(np.isfinite(uv)):
+                    ph = (uv + 0.5) * SS - 0.5
+                    cv2.fillPoly(img, [np.round(ph * 16).astype(np.int32)],
+                                 float(gray) * sockets, lineType=cv2.LINE_8, shift=4)
     for poly, gray in tape:
         ph = (np.asarray(poly, float) + 0.5) * SS - 0.5
         cv2.fillPoly(img, [np.round(ph * 16).astype(np.int32)], float(gray),
