@@ -114,7 +114,8 @@ def _quad_px(cam, cib, pose, size):
 
 
 def _draw_with(cam, cib, quads, polys, seed):
-    img = draw_quads(cam, cib, quads, background=180, noise=0.0, seed=seed).astype(np.float32)
+    img = draw_quads(cam, cib, quads, background=180, noise=0.0, seed=seed,
+                     sockets=None).astype(np.float32)
     big = cv2.resize(img, (cam.width * SS, cam.height * SS), interpolation=cv2.INTER_NEAREST)
     for poly, gray in polys:
         cv2.fillPoly(big, [np.round(poly * 16).astype(np.int32)], float(gray), shift=4)
