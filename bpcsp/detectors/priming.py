@@ -13,11 +13,12 @@ import numpy as np
 
 from ._line_partial import relocate_edge_on, sense_line_partial
 from ._line_sensing import LineSensingParams, sense_line_top_down, view_cosine
+from ._plate_check import PlateCheckParams, check_plates
 from .baseline import BaselineParams, detect_baseline
 from ._wall_hypotheses import own_wall
 from ._wall_lines import WallLineParams, wall_yaw_from_lines
 from .wall import WallParams, WallResult, detect_wall, floor_past
-from ..constraints import load_ontology, thesis_outlet_constraints
+from ..constraints import WallMounted, load_ontology, thesis_outlet_constraints
 from ..engine import (PRIOR_SIGMA, SenseResult, SenseParams, detection_covariance,
                       params_from_poses, refine_on_edges_batch, visible_outline,
                       line_covariance, prime, sense, thesis_pose_samples)
@@ -164,6 +165,14 @@ class Detector:
         #: Measured on 96 room, 600 protocol and 84 wall-variant images: 10 of 24 false
         #: detections and 4 of 633 true ones have two or more.  None: no check.
         self.max_continuing_edges = 1
+        #: after every fit, the model's inner features measured near it (the sockets,
+        #: edge on their dark slits; :func:`._plate_check.check_plates`): a data-jack
+        #: or blank plate, a box face or a leg is not a cover.  None: no check.
+        self.plate_check = PlateCheckParams()
+        #: after every fit, the wall the plate implies checked against the frame
+        #: (:class:`bpcsp.constraints.WallMounted`: not behind the wall seen, not in
+        #: the air over floor texture).  None: no check.
+        self.wall_mounted = WallMounted()
         #: on a bound wall, the main sensor: every back-projection of the line measured
         #: top-down and the pose refined along the line from the measured offsets
         #: (:func:`._line_sensing.sense_line_top_down`); None senses bottom-up first
@@ -275,6 +284,7 @@ class Detector:
         """
         self.camera.check_image_size(image)
         gray = to_gray(image)
+        self._frame_gradient = None        # this frame's, for the checks after a fit
         if self.method == "baseline":
             result = detect_baseline(gray, self.target.model, self.camera,
                                      self.camera_in_base, validator=self.validator,
@@ -315,10 +325,12 @@ class Detector:
                 d.covariance = line_covariance(self.camera, self.camera_in_base,
                                                d.pose_base, wall, z_sigma=prior[2])
 
-    def _verify(self, gray, result: SenseResult, wall=None) -> SenseResult:
+    def _verify(self, gray, result: SenseResult, wall=None, frame_wall=None) -> SenseResult:
         """The checks after a fit (in place; returns ``result``): on a wall, the joint
         evidence (score x the wall's confidence); everywhere, the outline's edges end
-        at its corners.  Its time is added to ``result.times_ms["verify"]``."""
+        at its corners, the model's inner features show near the fit and the plate is
+        wall-mounted (not behind ``frame_wall``, a wall the frame shows, nor in the air
+        over the floor).  Its time is added to ``result.times_ms["verify"]``."""
         t0 = time.perf_counter()
         if wall is not None:
             # a wall without a confidence (a caller's own, bound by hand) is trusted
@@ -327,6 +339,27 @@ class Detector:
                             1.0 if conf is None else float(conf))
         if self.max_continuing_edges is not None:
             _edges_end_at_corners(gray, result, self.max_continuing_edges)
+        grad = None                      # the frame's gradient, shared by both checks
+        if self.plate_check is not None and result.detections:
+            # the whole frame's (its noise estimate is the frame's), once per frame: the
+            # checks run after every stage of the search (a roi around the plates put
+            # their edges into the noise estimate: 96 rooms TP 55.2 -> 52.1 %)
+            cached = getattr(self, "_frame_gradient", None)
+            if cached is not None and cached[0] is gray:
+                grad = cached[1]
+            else:
+                grad = FrameGradient.from_gray(gray)
+                self._frame_gradient = (gray, grad)
+            why = check_plates(gray, self.target.model, self.camera, self.camera_in_base,
+                               [d.pose_base for d in result.detections], self.plate_check,
+                               grad=grad, edges_seen=[d.edges_seen for d in result.detections])
+            result.reject({d: r for d, r in zip(result.detections, why) if r})
+        if self.wall_mounted is not None and result.detections:
+            why = self.wall_mounted.check(gray, self.camera, self.camera_in_base,
+                                          [d.pose_base for d in result.detections],
+                                          wall=frame_wall.pose if frame_wall else None,
+                                          grad=grad)
+            result.reject({d: r for d, r in zip(result.detections, why) if r})
         result.times_ms["verify"] = result.times_ms.get("verify", 0.0) + \
             (time.perf_counter() - t0) * 1e3
         return result
@@ -398,10 +431,10 @@ class Detector:
         floor's texture continues above its wall's foot (in the air over the floor)."""
         if wall and self.reject_behind_wall:
             # the wall frame's +X points into the room, toward the camera
-            behind = float(wall.normal @ (np.asarray(d.pose_base.xyz, float)
-                                          - np.asarray(wall.pose.xyz, float)))
-            if behind < -0.05:
-                return f"{-behind:.2f} m behind the wall seen"
+            behind = (self.wall_mounted or WallMounted()).behind_wall([d.pose_base],
+                                                                       wall.pose)[0]
+            if behind is not None:
+                return behind
         if wall and not self.keep_unconfirmed:
             return "not on the wall found, and no wall found under it"
         lever = self._height_leverage(d.pose_base)
@@ -715,6 +748,8 @@ class Detector:
             if self.pose_space.empty:
                 result.counts["empty_pose_space"] = self.pose_space.reason
             result.wall = wall if wall else None
+            # not frame_wall=wall: a plate behind a wrongly bound wall (a box's edge) is
+            # the true one, found again on its own wall by the vote
             self._verify(gray, result)
             if self.fallback == "own-wall":
                 result = self._own_wall_vote(gray, result, wall, times)

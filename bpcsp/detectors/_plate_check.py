@@ -1,0 +1,232 @@
+"""Is the fitted rectangle the model's plate?  Its inner features, measured top-down
+(issue 16, items 4-5; docs/plate_checks.md).
+
+A rectangle of the right size at the right height is not yet an outlet: a data-jack or
+blank plate, a decora switch, a box's face or the sliver of a chair leg seen edge on
+have one too.  After the fit, the inner features the model declares
+(``inner_features`` in its YAML: the receptacle faces, the screw) are measured where
+the fit puts them -- not only *at* the fit: a fitted pose is a few millimetres off
+(on 96 room images the fits of true covers lie 3-12 mm from where their sockets show,
+and at the fitted pose 25 of 55 showed none), so the verifier
+(:func:`bpcsp.features.verify_inner_features`) is run on a small grid of poses along
+the wall and in height around it (``window_m``) and the best is taken.
+
+* Seen at up to ``edge_on_deg`` from the face's normal the plate passes with at least
+  ``min_seen`` of its measurable darker features (openings: the sockets, a toggle's
+  slot; all features if it declares none darker) seen (a feature tolerates one weak side: a
+  chair leg over a socket's arc; tape over one socket leaves the other).  A plate with
+  none measurable (too small in pixels, cut by the image border) is undetermined and
+  passes: the outline decides, as without the check.  A plate whose outline is not
+  seen whole is checked like any other (``exempt_partial``): a chair leg over the
+  plate leaves a socket's flats and one arc, and where it does not, the fit itself
+  is usually off (on 96 room images the one true cover behind a leg the check
+  rejected was fitted 60 degrees off in yaw); exempting partial outlines let three
+  false outlets back in (their fits had 2-3 of 4 edges).
+* Seen edge on, a receptacle face is a dark slit across the sliver 1-2 px wide
+  (:func:`._line_partial.slit_scores`, in units of the gradient noise): where the
+  sockets should be, the centre line of the sliver is darker than the face above and
+  below them and than the wall either side.  Within ``slit_window_m`` along the wall
+  of the fit the best contrast is taken; the plate passes when it reaches
+  ``min_slit_sigma``.  A model whose darker features are all segments (a switch's
+  toggle slot, whose lever hides it edge on) is not checked edge on.
+
+  What that costs: a white cover at 85 degrees in a room often shows no slit at all
+  (measured at the true pose: -2.8 to 4.8 sigma; green and protocol covers 12-80),
+  and is lost.  ``min_slit_sigma = -15`` rejects only fits that are *bright* where
+  the sockets should be dark (a lit edge: a leg's, a casing's, the end of a wall;
+  4 of the 7 false outlets at 85 degrees on 96 room images) and keeps those covers:
+  rooms 96 TP 57.3 % / FP 5.2 % and held-out rooms 48 TP 47.9 % / FP 8.3 %, against
+  55.2 % / 1.0 % and 41.7 % / 6.2 % with 5 (docs/plate_checks.md).  The issue's
+  acceptance counts false positives at every angle and true ones at 0 and 45
+  degrees, hence 5.
+
+What fails is named in the detection's reason (``inner_features: 0 of 2 seen within
+12 mm of the fit``).  A model without inner features is not checked.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..features import FrameGradient, InnerParams, to_gray, verify_inner_features
+from ..geometry import PoseArray
+from ._line_partial import PartialParams, slit_scores
+from ._line_sensing import _LineProjector, view_cosine
+
+__all__ = ["PlateCheckParams", "check_plates"]
+
+
+@dataclass(frozen=True)
+class PlateCheckParams:
+    """Parameters of :func:`check_plates`.
+
+    Attributes
+    ----------
+    window_m, step_m : float
+        The grid of poses around the fit on which the inner features are measured:
+        offsets along the wall and in height within ±``window_m`` (12 mm), every
+        ``step_m`` (3 mm): 81 poses, measured in one batch.
+    min_seen : int
+        Features seen at the best pose of the grid for a plate to pass (1).
+    edge_on_deg : float
+        Beyond this angle between the face's normal and the line of sight (75 degrees,
+        the verifier's ``max_view_angle_deg``) the slits are measured instead.
+    slit_window_m, slit_step_m : float
+        Edge on, the slits are searched every ``slit_step_m`` (2 mm) within
+        ±``slit_window_m`` (30 mm) along the wall: edge on, 2 cm along the wall is
+        half a pixel.
+    min_slit_sigma : float
+        Edge on, a plate fails when the best slit contrast within the window is below
+        this (5).  Measured at the fits of 96 room and 200 protocol images at 85
+        degrees: protocol covers 5.8-80 (one taped cover fitted 11 cm off: 0.1), fits
+        on legs, box edges and the far end of a wall -33 to 3.4, white room covers
+        -11 to 4.8 (see the module docstring).
+    small_plate_px : float
+        A plate narrower than this in the image (16 px: 3 in at 45 degrees and 2.3 m)
+        has sockets of 5-7 px whose sides blur into each other (lit from above, the
+        lower flat's rim is as bright as the face): a socket counts as seen on its
+        boundary support (the verifier's ``seen_support``) and its darkness, its sides
+        not judged.  One protocol cover at 2.25 m and 45 degrees (0.46 support, both
+        lower flats unsupported) needs it.
+    small_contrast_sigma : float
+        The darkness: the median gray on the face's centre line inside the socket at
+        least this many noise sigmas below the face above, below and beside it
+        (:func:`._line_partial.slit_scores`' contrast; 5).  Measured at 2.25 m: covers
+        5.4-31, decora plates at most 2.5, blank ones at most 0.1 (a data jack's
+        openings are dark too: 13-48).
+    lateral : bool
+        Edge on, the slit must also be darker than the wall either side of the sliver
+        (:func:`._line_partial.slit_scores`' full score; True).  False (only darker
+        than the face above, below and between the sockets) keeps a white cover on a
+        dark wall, whose sockets are lighter than the wall (3 of 84 wall-variant
+        images, ``wall-darkwall`` at 85 degrees, are lost with True), but on the
+        protocol's 200 images at 85 degrees it rejected fits 2-25 cm along the wall
+        from the cover that the protocol's radius counts as found: TP 92.0 -> 74.0 %.
+    exempt_partial : bool
+        Pass a plate whose outline is partly unseen (``edges_seen`` below the model's
+        edges) without measuring its inner features (False; see the module docstring).
+    """
+
+    window_m: float = 0.012
+    step_m: float = 0.003
+    min_seen: int = 1
+    edge_on_deg: float = 75.0
+    slit_window_m: float = 0.03
+    slit_step_m: float = 0.002
+    min_slit_sigma: float = 5.0
+    exempt_partial: bool = False
+    small_plate_px: float = 16.0
+    lateral: bool = True
+    small_contrast_sigma: float = 5.0
+
+
+def _width_px(model, camera, camera_in_base, pose) -> float:
+    """The plate's smaller projected extent (pixels) at ``pose``: the mean of its
+    outline's horizontal edges' lengths, or inf if not in front of the camera."""
+    uv = np.asarray(camera.project(model.points, camera_in_base.inverse().compose(pose)),
+                    float)
+    if not np.all(np.isfinite(uv)):
+        return float("inf")
+    e = np.linalg.norm(uv[model.edges[:, 1]] - uv[model.edges[:, 0]], axis=1)
+    return float(e.min())
+
+
+def _best_inner(gray, grad, model, camera, camera_in_base, xyz, yaw, key, small, q):
+    """(required, seen, names of the required) of the model's key features at the
+    best of the poses ``xyz`` (M, 3) with ``yaw``."""
+    inn = verify_inner_features(grad, model, camera, camera_in_base,
+                                PoseArray.from_euler(xyz, np.full(len(xyz), yaw)))
+    # what tells the model's plate from another: its darker openings (the sockets,
+    # the toggle's slot); a screw alone does not (a data jack's openings end 4 mm
+    # from a cover's centre screw)
+    req = inn.required & key[None]
+    seen = inn.seen & key[None]
+    if small:
+        # small: a socket supported on its boundary and darker than the face above,
+        # below and between (a decora rocker and a blank face are not)
+        _, con, _ = slit_scores(gray, model, _LineProjector(camera, camera_in_base, yaw),
+                                xyz, PartialParams(), grad.sigma)
+        dark = np.zeros_like(seen)
+        dark[:, [i for i, f in enumerate(model.inner_features) if f.polarity < 0]] = \
+            con / max(float(grad.sigma), 1e-6) >= q.small_contrast_sigma
+        seen = seen | (req & dark & (inn.support >= InnerParams().seen_support))
+    k = int(np.argmax(seen.sum(1) * 10.0 + np.nan_to_num(inn.score, nan=0.0)))
+    names = ", ".join(n for n, r in zip(inn.names, req[k]) if r)
+    return int(req[k].sum()), int(seen[k].sum()), names
+
+
+def check_plates(gray, model, camera, camera_in_base, poses, params=None,
+                 grad: FrameGradient | None = None, edges_seen=None) -> list:
+    """Per pose (a list of Pose in base_link): None when the inner features the model
+    declares show near it (or cannot be measured, or the model declares none, or --
+    with ``exempt_partial`` -- ``edges_seen``, per pose, is fewer than the model's
+    edges: its outline is partly hidden), else the reason it is not the model's plate
+    (a str starting ``inner_features:``)."""
+    q = params or PlateCheckParams()
+    poses = list(poses)
+    n_edges = len(model.edges)
+    seen_all = [True] * len(poses) if edges_seen is None or not q.exempt_partial else \
+        [int(e) >= n_edges for e in edges_seen]
+    if not poses or not model.inner_features:
+        return [None] * len(poses)
+    gray = to_gray(gray)
+    if grad is None:
+        grad = FrameGradient.from_gray(gray)
+    out = []
+    g = np.arange(-q.window_m, q.window_m + 1e-9, q.step_m)
+    ds, dz = (a.ravel() for a in np.meshgrid(g, g))
+    darker = any(f.polarity < 0 for f in model.inner_features)
+    key = np.array([f.polarity < 0 or not darker for f in model.inner_features])
+    # edge on, only a darker opening with an area shows as a slit (a socket); a
+    # switch's toggle slot is declared by its sides, and its lever, standing out of
+    # the plate, hides it edge on (48 switch images: 0.4 sigma at a true switch)
+    slits = any(f.polarity < 0 and f.kind != "segment" for f in model.inner_features)
+    for pose, whole in zip(poses, seen_all):
+        x0 = np.asarray(pose.xyz, float)
+        yaw = float(pose.rpy[2])
+        along = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
+        cosv = abs(view_cosine(camera_in_base, x0, yaw))
+        view = float(np.degrees(np.arccos(min(1.0, cosv))))
+        if view <= q.edge_on_deg:
+            if not whole:                  # partly hidden: the outline decides
+                out.append(None)
+                continue
+            # the fit itself first: where it shows the sockets the grid would too
+            small = darker and _width_px(model, camera, camera_in_base, pose) < \
+                q.small_plate_px
+            for xyz in (x0[None], x0[None] + ds[:, None] * along[None]
+                        + dz[:, None] * np.array([0.0, 0, 1])):
+                n_req, n_seen, names = _best_inner(gray, grad, model, camera,
+                                                   camera_in_base, xyz, yaw, key, small, q)
+                if n_req > 0 and n_seen >= min(q.min_seen, n_req):
+                    break
+            if n_req == 0 or n_seen >= min(q.min_seen, n_req):
+                out.append(None)
+            else:
+                out.append(f"inner_features: {n_seen} of {n_req} seen ({names}) within "
+                           f"{q.window_m * 1e3:.0f} mm of the fit")
+            continue
+        if not slits:
+            out.append(None)
+            continue
+        s = np.arange(-q.slit_window_m, q.slit_window_m + 1e-9, q.slit_step_m)
+        xyz = x0[None] + s[:, None] * along[None]
+        proj = _LineProjector(camera, camera_in_base, yaw)
+        pp = PartialParams()
+        if q.lateral:
+            best = max(float(np.max(slit_scores(gray, model, proj, xyz, pp, grad.sigma,
+                                                bands=b)[0])) for b in (True, False))
+        else:
+            # darker than the face above, below and between, whatever the wall beside
+            # is (a dark wall is darker than a white cover's sockets)
+            _, con, _ = slit_scores(gray, model, proj, xyz, pp, grad.sigma)
+            best = float(np.max(con)) / max(float(grad.sigma), 1e-6)
+        if best >= q.min_slit_sigma:
+            out.append(None)
+        else:
+            out.append(f"inner_features: edge on ({view:.0f} deg), no dark socket slit "
+                       f"within {q.slit_window_m * 1e3:.0f} mm of the fit (best "
+                       f"{best:.1f} sigma < {q.min_slit_sigma:g})")
+    return out
