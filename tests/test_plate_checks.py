@@ -260,3 +260,20 @@ def rejected_named(reason: str) -> bool:
         "inner_features", "wall_mounted", "height_above(floor)", "upright", "on_wall",
         "outline", "joint", "score", "support", "size", "in_view(camera)", "shape",
         "top-down", "range", "faces(camera)", "on(wall)", "top-down pair")
+
+
+def test_a_white_cover_edge_on_on_a_dark_wall_passes_only_with_the_dark_wall_rule():
+    # edge on, a white cover's sockets are darker than its face but lighter than a dark
+    # wall beside the sliver: the lateral reference says nothing there (seeds 0-3,
+    # wall-darkwall at 85 degrees, every distance's first repeat at the true pose)
+    ok, ok_without, n = 0, 0, 0
+    without = dataclasses.replace(PlateCheckParams(), dark_wall_sigma=None)
+    for seed, dist in ((0, 1.5), (1, 1.75), (2, 2.0), (3, 2.25)):
+        img, gt = render_scene(make_scene("wall-darkwall", 85, dist, 0, seed=seed))
+        o = [o for o in gt["objects"] if o["entity"] == "outlet"][0]
+        cib = parse_camera_pose(gt["camera_pose"])
+        ok += check_plates(img, _outlet_model(), CAM, cib, [_pose(o)])[0] is None
+        ok_without += check_plates(img, _outlet_model(), CAM, cib, [_pose(o)],
+                                   without)[0] is None
+        n += 1
+    assert ok >= n - 1 and ok_without <= n // 2, (ok, ok_without, n)

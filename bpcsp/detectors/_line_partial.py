@@ -297,7 +297,7 @@ def sense_line_partial(gray, primed, validator, entity, params=None):
 
 
 def slit_scores(gray, model, proj, xyz, params: PartialParams, noise: float, *,
-                bands: bool = True):
+                bands: bool = True, dark_wall_sigma: float | None = None):
     """Seen edge-on, a darker recessed inner feature (a socket) is a dark slit across
     the sliver: per pose (N,) the best such feature's contrast in units of ``noise``
     -- the smallest of (the median gray level on the front face's centre line outside
@@ -307,7 +307,10 @@ def slit_scores(gray, model, proj, xyz, params: PartialParams, noise: float, *,
     the same inside).  A dark line or a leg's shadow that runs on past the socket,
     or a wide dark object, has no contrast by one of them.  ``bands=False`` where an
     outline fit already stands there (the relocation): a green face is nearly as dark
-    beside its sockets as they are.
+    beside its sockets as they are.  ``dark_wall_sigma``: where the wall either side
+    is darker than the face by more than this many ``noise`` (a white cover on a dark
+    wall, whose sockets are lighter than the wall), the lateral term says nothing and is
+    left out for that pose (None: always kept).
 
     Returns (score (N,), contrast (N, F), lateral (N, F)).
     """
@@ -355,6 +358,10 @@ def slit_scores(gray, model, proj, xyz, params: PartialParams, noise: float, *,
         con.append(c)
         lat.append(np.minimum(np.median(left[:, m], 1), np.median(right[:, m], 1)) - dark)
     con, lat = np.stack(con, 1), np.stack(lat, 1)
+    if dark_wall_sigma is not None:
+        wall_side = np.minimum(np.median(left[:, ~near], 1), np.median(right[:, ~near], 1))
+        dark_wall = wall_side < ref - dark_wall_sigma * float(noise)
+        lat = np.where(dark_wall[:, None], np.inf, lat)
     score = np.max(np.minimum(con, lat), 1) / max(float(noise), 1e-6)
     ok = np.all(np.isfinite(uv.reshape(n, -1)), 1)
     return np.where(ok, score, -np.inf), con, lat

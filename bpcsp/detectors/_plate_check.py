@@ -104,6 +104,15 @@ class PlateCheckParams:
         images, ``wall-darkwall`` at 85 degrees, are lost with True), but on the
         protocol's 200 images at 85 degrees it rejected fits 2-25 cm along the wall
         from the cover that the protocol's radius counts as found: TP 92.0 -> 74.0 %.
+    dark_wall_sigma : float or None
+        ... except where the wall either side of the sliver is darker than the cover's
+        face by more than this many noise sigmas (5): there a white cover's sockets
+        are lighter than the wall, and only the face above, below and between them can
+        show the slit (:func:`._line_partial.slit_scores`).  None: the lateral test
+        everywhere.  Measured against None: 84 + 144 wall-variant images (seeds 5, 21)
+        TP 81.7 -> 86.7 % and 83.3 -> 89.6 % (the ``wall-darkwall`` covers at 85
+        degrees), 192 room images 3 true covers more and 2 false ones more (7 -> 9
+        images); applied only on a bound wall it kept the false ones and lost the true.
     exempt_partial : bool
         Pass a plate whose outline is partly unseen (``edges_seen`` below the model's
         edges) without measuring its inner features (False; see the module docstring).
@@ -119,6 +128,7 @@ class PlateCheckParams:
     exempt_partial: bool = False
     small_plate_px: float = 16.0
     lateral: bool = True
+    dark_wall_sigma: float | None = 5.0
     small_contrast_sigma: float = 5.0
 
 
@@ -217,7 +227,9 @@ def check_plates(gray, model, camera, camera_in_base, poses, params=None,
         pp = PartialParams()
         if q.lateral:
             best = max(float(np.max(slit_scores(gray, model, proj, xyz, pp, grad.sigma,
-                                                bands=b)[0])) for b in (True, False))
+                                                bands=b,
+                                                dark_wall_sigma=q.dark_wall_sigma)[0]))
+                       for b in (True, False))
         else:
             # darker than the face above, below and between, whatever the wall beside
             # is (a dark wall is darker than a white cover's sockets)
