@@ -97,16 +97,21 @@ def test_a_seam_is_not_a_wall_and_a_wall_is():
     assert wall["corr_near"] < 0.3 and wall["aniso_near"] < 1.5
 
 
-def test_an_edge_ending_inside_the_frame_at_no_corner_is_rejected():
+def test_an_edge_ending_inside_the_frame_at_no_corner_is_rejected_with_the_extent_rule():
     view = _View(CAM, POSE)
     img = _image(wall=True)
     fg = ev.FrameGradient(img)
     smooth = cv2.GaussianBlur(img.astype(np.float32), (0, 0), 1.0)
-    # seen over [-0.3, 0.3] of a line visible over [-1, 1]: neither end explained
-    short = ev.assess(view, fg, smooth, PHI, RHO, -0.3, 0.3, (-1.0, 1.0), 0, 30.0, 6.0)
+    # seen over [-0.3, 0.3] of a line visible over [-1, 1]: neither end explained --
+    # rejected with the extent rule on (min_ends_explained=1), not by default (off: a
+    # free-standing panel is bounded too)
+    on = ev.EvidenceParams(min_ends_explained=1)
+    short = ev.assess(view, fg, smooth, PHI, RHO, -0.3, 0.3, (-1.0, 1.0), 0, 30.0, 6.0, on)
     assert short["ends_explained"] == 0 and "ends inside" in short["verdict"]
-    corner = ev.assess(view, fg, smooth, PHI, RHO, -0.3, 0.3, (-1.0, 1.0), 1, 30.0, 6.0)
+    corner = ev.assess(view, fg, smooth, PHI, RHO, -0.3, 0.3, (-1.0, 1.0), 1, 30.0, 6.0, on)
     assert corner["ends_explained"] == 1 and corner["verdict"] is None
+    default = ev.assess(view, fg, smooth, PHI, RHO, -0.3, 0.3, (-1.0, 1.0), 0, 30.0, 6.0)
+    assert default["ends_explained"] == 0 and default["verdict"] is None
 
 
 def test_evidence_params_are_checked():

@@ -81,8 +81,12 @@ class EvidenceParams:
         true walls.
     min_ends_explained : int
         Ends of the seen extent that must stand at the frame's border, a corner or a
-        fading, foreshortened stretch (1): an extent ending inside the frame at both
-        ends, at no corner, is a bounded object's edge (a card, a board, a rug).
+        fading, foreshortened stretch: an extent ending inside the frame at both ends,
+        at no corner, is a bounded object's edge (a card, a board, a rug).  0 (off):
+        a free-standing wall panel -- the thesis's prop wall through a wide lens shows
+        both its ends, and its end edges are not found as corners there -- is bounded
+        too; with 1, 120 wide-lens protocol images lost two true walls (and TP 90.8
+        -> 90.0 %, an FP more) for two of 48 bare floors less given a wall.
     min_px_per_m : float
         The visible rest of the line beyond an end counts as faded toward its
         vanishing point when it has fewer image pixels than this per metre (100).
@@ -98,7 +102,7 @@ class EvidenceParams:
 
     min_continue_corr: float = 0.65
     max_aniso_near: float = 1.5
-    min_ends_explained: int = 1
+    min_ends_explained: int = 0
     min_px_per_m: float = 100.0
     max_turn_deg: float = 6.0
     max_oblique_deg: float = 55.0
