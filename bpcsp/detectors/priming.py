@@ -403,8 +403,7 @@ class Detector:
                     _recount(found)
             if top is not None:
                 found.rejected = top.rejected + found.rejected
-                for key, v in top.times_ms.items():
-                    found.times_ms[key] = found.times_ms.get(key, 0.0) + v
+                _add_times(found.times_ms, top.times_ms)
         if not found.detections and self.line_sensing is not None:
             # a partly hidden cover: two opposite edges and its inner features
             part = sense_line_partial(gray, on_line.primed, on_line.validator,
@@ -413,14 +412,12 @@ class Detector:
                 self._verify(gray, part, w)
                 if part.detections:
                     part.rejected = found.rejected + part.rejected
-                    for key, v in found.times_ms.items():
-                        part.times_ms[key] = part.times_ms.get(key, 0.0) + v
+                    _add_times(part.times_ms, found.times_ms)
                     _recount(part)
                     found = part
                 else:                      # keep what it rejected, and its time
                     found.rejected = found.rejected + part.rejected
-                    for key, v in part.times_ms.items():
-                        found.times_ms[key] = found.times_ms.get(key, 0.0) + v
+                    _add_times(found.times_ms, part.times_ms)
                     _recount(found)
         times["prime"] = times.get("prime", 0.0) + on_line.prime_ms
         return found, on_line
@@ -437,9 +434,9 @@ class Detector:
                 return behind
         if wall and not self.keep_unconfirmed:
             return "not on the wall found, and no wall found under it"
+        foot = _foot_in_view(self.camera, self.camera_in_base, d.pose_base)
         lever = self._height_leverage(d.pose_base)
-        if not wall and lever > self.min_unsupported_leverage and \
-                not _foot_in_view(self.camera, self.camera_in_base, d.pose_base):
+        if not wall and lever > self.min_unsupported_leverage and not foot:
             seen = _view_angle(self.camera_in_base, d.pose_base)
             if seen > self.max_unsupported_view_deg:
                 return (f"seen {seen:.0f} deg from its normal with no wall in view: its "
@@ -448,9 +445,8 @@ class Detector:
             if d.score < self.min_unsupported_score:
                 return (f"score {d.score:.2f} < {self.min_unsupported_score} with no wall "
                         f"in view and the held height's leverage {lever:.0f}")
-        if _foot_in_view(self.camera, self.camera_in_base, d.pose_base) and \
-                floor_past(gray, self.camera, self.camera_in_base, d.pose_base,
-                           params=self.wall_params):
+        if foot and floor_past(gray, self.camera, self.camera_in_base, d.pose_base,
+                               params=self.wall_params):
             return "the floor continues past its wall's foot"
         return None
 
@@ -463,6 +459,16 @@ class Detector:
         rng = float(np.linalg.norm(at[:2] - c[:2]))
         return rng / dz if dz > 1e-6 else float("inf")
 
+    def _sigma_along(self, unbound: SenseResult, d, direction) -> float:
+        """Candidate ``d``'s position sigma along the unit ``direction`` (m), from its
+        covariance on the unbound search's image edges; 0.05 where that is unknown."""
+        imf = unbound.image_features
+        cov = detection_covariance(self.camera, self.camera_in_base, self.target.model, d,
+                                   imf.p1, imf.p2, max_dist_px=4.0)
+        sd = float(np.sqrt(direction @ cov[:3, :3] @ direction)) if cov is not None \
+            else float("nan")
+        return sd if np.isfinite(sd) and sd > 0 else 0.05
+
     def _wall_from_lines(self, unbound: SenseResult, d) -> WallResult | None:
         """The wall under candidate ``d`` from the frame's horizontal wall lines (the
         ceiling line, a rail; :func:`._wall_lines.wall_yaw_from_lines`) where its foot
@@ -473,15 +479,12 @@ class Detector:
         if got is None:
             return None
         # the wall's distance is the candidate's own: as uncertain as its range
-        cov = detection_covariance(self.camera, self.camera_in_base, self.target.model, d,
-                                   imf.p1, imf.p2, max_dist_px=4.0)
         normal = got["wall"].rotation.as_matrix()[:, 0]
         turned = abs(float(np.degrees((got["yaw"] - d.pose_base.euler[0] + np.pi)
                                       % (2 * np.pi) - np.pi)))
-        sd = float(np.sqrt(normal @ cov[:3, :3] @ normal)) if cov is not None else 0.05
-        sd = sd if np.isfinite(sd) and sd > 0 else 0.05
         return WallResult(got["wall"], score=min(1.0, got["support_px"] / 400.0),
-                          distance_sigma=sd, yaw_sigma=np.radians(0.5),
+                          distance_sigma=self._sigma_along(unbound, d, normal),
+                          yaw_sigma=np.radians(0.5),
                           reason=f"the yaw of {got['n_segments']} horizontal wall line(s) "
                                  f"({got['support_px']:.0f} px), the foot out of view",
                           confidence=0.5,
@@ -501,13 +504,9 @@ class Detector:
         c = np.asarray(self.camera_in_base.xyz, float)
         at = np.asarray(d.pose_base.xyz, float)
         yaw = float(np.arctan2(c[1] - at[1], c[0] - at[0]))
-        imf = unbound.image_features
-        cov = detection_covariance(self.camera, self.camera_in_base, self.target.model, d,
-                                   imf.p1, imf.p2, max_dist_px=4.0)
         to_cam = np.array([np.cos(yaw), np.sin(yaw), 0.0])
-        sd = float(np.sqrt(to_cam @ cov[:3, :3] @ to_cam)) if cov is not None else 0.05
         return WallResult(Pose.from_euler([at[0], at[1], 0.0], yaw=yaw), score=0.5,
-                          distance_sigma=sd if np.isfinite(sd) else 0.05,
+                          distance_sigma=self._sigma_along(unbound, d, to_cam),
                           yaw_sigma=np.radians(self.square_on_yaw_sigma_deg),
                           reason="square on to the camera through a fit seen edge on, "
                                  "no wall in view", confidence=0.5,
@@ -522,8 +521,7 @@ class Detector:
         if again is None:
             return found, on_line, own
         again[0].rejected = list(found.rejected) + list(again[0].rejected)
-        for k, v in found.times_ms.items():
-            again[0].times_ms[k] = again[0].times_ms.get(k, 0.0) + v
+        _add_times(again[0].times_ms, found.times_ms)
         return again
 
     def _reranged(self, gray, unbound: SenseResult, found: SenseResult, own: WallResult,
@@ -615,11 +613,26 @@ class Detector:
             found.counts["backprojections"] = int(unbound.counts.get("backprojections", 0))
             found.rejected = list(found.rejected) + rejected
             for src in (unbound.times_ms, extra_times):
-                for k, v in src.items():
-                    found.times_ms[k] = found.times_ms.get(k, 0.0) + v
+                _add_times(found.times_ms, src)
             _recount(found)
             self.line_detector = on_line
             return found
+
+        def attempt(own):
+            """The target searched on wall ``own``'s line (a guessed wall re-ranged):
+            (found, its line detector, the wall) when found, else None with what the
+            search rejected and its time kept."""
+            nonlocal n_bp
+            found, on_line = self._search_on_wall(gray, own, times)
+            n_bp += _n_primed(on_line)
+            if not found.detections:
+                rejected.extend(found.rejected)
+                _add_times(extra_times, found.times_ms)
+                return None
+            found, line2, own = self._guessed(gray, unbound, found, on_line, own, times)
+            if line2 is not on_line:
+                n_bp += _n_primed(line2)
+            return found, line2, own
 
         def lines_wall(d):
             if wall or self.wall_lines is None or \
@@ -641,17 +654,9 @@ class Detector:
                     own = lines_wall(d) or own
                 times["wall"] = times.get("wall", 0.0) + (time.perf_counter() - t0) * 1e3
             if own:
-                found, on_line = self._search_on_wall(gray, own, times)
-                n_bp += len(on_line.primed) if on_line.primed is not None else 0
-                if found.detections:
-                    found, line2, own = self._guessed(gray, unbound, found, on_line, own,
-                                                      times)
-                    if line2 is not on_line and line2.primed is not None:
-                        n_bp += len(line2.primed)
-                    return won(found, line2, own, kept + cands[i + 1:])
-                rejected.extend(found.rejected)
-                for k, v in found.times_ms.items():
-                    extra_times[k] = extra_times.get(k, 0.0) + v
+                got = attempt(own)
+                if got is not None:
+                    return won(*got, kept + cands[i + 1:])
                 if own.details.get("from") != _FROM_LINES:
                     d.valid, d.reason = False, ("on_wall: not found again on the line of "
                                                 "the wall under it")
@@ -684,21 +689,12 @@ class Detector:
                 if not own:
                     continue
                 n_votes += 1
-                found, on_line = self._search_on_wall(gray, own, times)
-                n_bp += len(on_line.primed) if on_line.primed is not None else 0
-                if found.detections:
-                    found, line2, own = self._guessed(gray, unbound, found, on_line, own,
-                                                      times)
-                    if line2 is not on_line and line2.primed is not None:
-                        n_bp += len(line2.primed)
-                    found.counts["wall_from_rejected"] = True
-                    return won(found, line2, own, [])
-                rejected.extend(found.rejected)
-                for k, v in found.times_ms.items():
-                    extra_times[k] = extra_times.get(k, 0.0) + v
+                got = attempt(own)
+                if got is not None:
+                    got[0].counts["wall_from_rejected"] = True
+                    return won(*got, [])
         unbound.detections, unbound.rejected = kept, rejected
-        for k, v in extra_times.items():
-            unbound.times_ms[k] = unbound.times_ms.get(k, 0.0) + v
+        _add_times(unbound.times_ms, extra_times)
         _recount(unbound)
         return unbound
 
@@ -722,8 +718,7 @@ class Detector:
         for k, w in enumerate(walls):
             found, on_line = self._search_on_wall(gray, w, times)
             if result is not None:               # the time of every attempt counts
-                for key, v in result.times_ms.items():
-                    found.times_ms[key] = found.times_ms.get(key, 0.0) + v
+                _add_times(found.times_ms, result.times_ms)
                 found.counts["backprojections_on_wall"] = \
                     result.counts["backprojections_on_wall"] + len(on_line.primed)
             else:
@@ -761,16 +756,26 @@ class Detector:
                     (result.counts.get("backprojections_on_wall", 0) if own else 0)
                 result.rejected = first.rejected + result.rejected
                 _recount(result)
-                for k, v in first.times_ms.items():      # the time of both attempts counts
-                    result.times_ms[k] = result.times_ms.get(k, 0.0) + v
+                _add_times(result.times_ms, first.times_ms)   # both attempts' time counts
         elif result is None:
             result = SenseResult([], [], {"no_wall": getattr(wall, "reason", "")}, {},
                                  OrientedEdges.empty(self.camera.width))
         if wall is not None and not wall and not result.counts.get("wall_from_target"):
             result.counts["no_wall"] = wall.reason
-        for k, v in times.items():
-            result.times_ms[k] = result.times_ms.get(k, 0.0) + v
+        _add_times(result.times_ms, times)
         return result
+
+
+def _n_primed(detector: "Detector") -> int:
+    """How many back-projections ``detector`` primed (0 before priming)."""
+    return len(detector.primed) if detector.primed is not None else 0
+
+
+def _add_times(dst: dict, src: dict) -> None:
+    """Add the stage times ``src`` (ms) into ``dst`` (in place): the time of every
+    attempt counts."""
+    for k, v in src.items():
+        dst[k] = dst.get(k, 0.0) + v
 
 
 def _recount(result: SenseResult) -> None:
@@ -872,6 +877,5 @@ def _sense_top_down(gray, on_line: "Detector", first, *, min_support: float = 0.
     out = sense(gray, primed, params=on_line.params, validator=on_line.validator,
                 entity=on_line.target.entity, image_features=imf)
     out.counts["top_down"] = int(sel.sum())
-    for k, v in first.times_ms.items():          # the bottom-up attempt's time counts
-        out.times_ms[k] = out.times_ms.get(k, 0.0) + v
+    _add_times(out.times_ms, first.times_ms)     # the bottom-up attempt's time counts
     return out
