@@ -1206,16 +1206,22 @@ def _sense_top(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
             c = np.concatenate([np.zeros((1, n_s)), np.cumsum(ridge, 0)], 0)
             tol = ((c[hi + 1, cols] - c[lo, cols]) > 0) & eligible
             frac = tol.mean(1)
-        jj = int(sel[np.argmax(frac[sel])])
-        # a vote peaking at the top of the range is a ridge running on past it (a
-        # shadow's edge, a casing), not a baseboard's top
-        at_limit = hs[jj] >= h_hi - 2.5 * dh
-        cand = dict(h=float(hs[jj]), frac=float(frac[jj]), sign=sign,
-                    ok=bool(frac[jj] >= p.min_top_fraction and not at_limit),
-                    eligible=float(eligible[jj].mean()))
+        cand = _top_candidate(hs, frac, sel, sign, eligible, h_hi, dh, p)
         if best is None or cand["frac"] > best["frac"]:
             best = cand
     return best
+
+
+def _top_candidate(hs, frac, sel, sign, eligible, h_hi, dh, p: "WallParams") -> dict:
+    """The best-voted height of one sign's top-edge votes ``frac`` over heights ``hs``
+    (among ``sel``), as :func:`_sense_top` returns it."""
+    jj = int(sel[np.argmax(frac[sel])])
+    # a vote peaking at the top of the range is a ridge running on past it (a shadow's
+    # edge, a casing), not a baseboard's top
+    at_limit = hs[jj] >= h_hi - 2.5 * dh
+    return dict(h=float(hs[jj]), frac=float(frac[jj]), sign=sign,
+                ok=bool(frac[jj] >= p.min_top_fraction and not at_limit),
+                eligible=float(eligible[jj].mean()))
 
 
 def _sense_top_compiled(view, band, thr, phi, rho, s, p: "WallParams"):
@@ -1237,12 +1243,7 @@ def _sense_top_compiled(view, band, thr, phi, rho, s, p: "WallParams"):
     sel = np.flatnonzero(hs >= p.min_baseboard_height - 1e-12)
     best = None
     for si, sign in enumerate((1.0, -1.0)):
-        frac = fracs[si]
-        jj = int(sel[np.argmax(frac[sel])])
-        at_limit = hs[jj] >= h_hi - 2.5 * dh
-        cand = dict(h=float(hs[jj]), frac=float(frac[jj]), sign=sign,
-                    ok=bool(frac[jj] >= p.min_top_fraction and not at_limit),
-                    eligible=float(eligible[jj].mean()))
+        cand = _top_candidate(hs, fracs[si], sel, sign, eligible, h_hi, dh, p)
         if best is None or cand["frac"] > best["frac"]:
             best = cand
     return best
