@@ -95,14 +95,8 @@ def edge_covariance(camera: Camera, camera_in_fixed: Pose, model, theta: np.ndar
     seg_len = np.linalg.norm(p2[seg] - p1[seg], axis=1)
     w = np.sqrt(np.maximum(seg_len, 1.0) / samples)[:, None]          # (Q, 1)
     ia, ib = edges[edge, 0], edges[edge, 1]
-    uvj, juv = project_params_jac(camera, camera_in_fixed, points, theta)
-    if juv is None:                         # lens distortion: forward differences
-        h = 1e-6
-        juv = np.empty(uv.shape + (4,))
-        for j in range(4):
-            th = theta.copy()
-            th[0, j] += h
-            juv[..., j] = (project_params(camera, camera_in_fixed, points, th) - uv) / h
+    # lens distortion: forward differences
+    uvj, juv = project_params_jac(camera, camera_in_fixed, points, theta, differences=1e-6)
     juv = (juv @ basis)[0]                                               # (P, 2, k)
     uvj = uvj[0]
     a = uvj[ia]

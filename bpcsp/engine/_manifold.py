@@ -76,15 +76,25 @@ def project_params(camera: Camera, camera_in_base: Pose, points: np.ndarray,
 
 
 def project_params_jac(camera: Camera, camera_in_base: Pose, points: np.ndarray,
-                       theta: np.ndarray):
+                       theta: np.ndarray, *, differences: float | None = None):
     """:func:`project_params` and its exact Jacobian with respect to (x, y, z, yaw).
 
-    Returns uv (F, P, 2) and jac (F, P, 2, 4); None for jac when the camera has lens
-    distortion (callers then difference numerically).
+    Returns uv (F, P, 2) and jac (F, P, 2, 4); when the camera has lens distortion, jac
+    is None (callers then difference numerically) or, given ``differences`` (a step in
+    metres and radians), forward differences of each component by that step.
     """
     theta = np.atleast_2d(theta)
     if camera.has_distortion:
-        return project_params(camera, camera_in_base, points, theta), None
+        uv = project_params(camera, camera_in_base, points, theta)
+        if differences is None:
+            return uv, None
+        jac = np.empty(uv.shape + (4,))
+        for j in range(4):
+            th = np.array(theta, float)
+            th[:, j] += differences
+            jac[..., j] = (project_params(camera, camera_in_base, points, th) - uv) / \
+                differences
+        return uv, jac
     if not _REFERENCE:
         r, t = _camera_frame(camera_in_base)
         return _kernels.project_upright(camera.K, r, t, points, theta, MIN_DEPTH, True)

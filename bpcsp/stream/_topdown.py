@@ -211,14 +211,8 @@ def _segments(items, thetas, camera, cam):
             front[:, 0] += float(it.thickness)
         pts = np.concatenate([back, front])
         th = th_all[ks]
-        uv, jac = project_params_jac(camera, cam, pts, th)
-        if jac is None:                 # lens distortion: forward differences
-            hstep = 1e-6
-            jac = np.empty(uv.shape + (4,))
-            for j in range(4):
-                t2 = th.copy()
-                t2[:, j] += hstep
-                jac[..., j] = (project_params(camera, cam, pts, t2) - uv) / hstep
+        # lens distortion: forward differences
+        uv, jac = project_params_jac(camera, cam, pts, th, differences=1e-6)
         npt = len(back)
         e = np.asarray(it.edges)
         ub, uf = uv[:, :npt], uv[:, npt:]
