@@ -122,3 +122,17 @@ def write_scene_set(folder, outlet_poses, seeds, *, prefix="img", target=None):
             line["target"] = target
         lines.append(line)
     return lines
+
+
+def textured_floor_image(cam, cib, wall_x):
+    """A plain wall at x = ``wall_x`` (base_link) over a strongly textured floor."""
+    v, u = np.mgrid[0:cam.height, 0:cam.width].astype(float)
+    rays = cam.rays(np.stack([u, v], -1)) @ cib.rotation.as_matrix().T
+    c = np.asarray(cib.xyz)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(rays[..., 2] < -1e-9, -c[2] / rays[..., 2], np.inf)
+    floor = c[0] + t * rays[..., 0] < wall_x
+    rng = np.random.default_rng(0)
+    tex = cv2.GaussianBlur(rng.normal(0, 30, floor.shape).astype(np.float32), (0, 0), 1.2)
+    img = np.where(floor, 110 + tex, 170.0) + rng.normal(0, 1.5, floor.shape)
+    return np.clip(img, 0, 255).astype(np.uint8)

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from _scenes import textured_floor_image
 from bpcsp.detectors import Detector, detect_wall, floor_past
 from bpcsp.detectors.priming import _joint_evidence
 from bpcsp.engine import SenseResult
@@ -43,28 +44,12 @@ def test_wall_search_primed_by_a_plate_finds_its_wall(angle):
         assert np.degrees(yaw_err) < 1.0 and dist_err < 0.02, (seed, yaw_err, dist_err)
 
 
-def _textured_floor_image(cam, cib, wall_x):
-    """A plain wall at x = ``wall_x`` (base_link) over a strongly textured floor."""
-    import cv2
-
-    v, u = np.mgrid[0:cam.height, 0:cam.width].astype(float)
-    rays = cam.rays(np.stack([u, v], -1)) @ cib.rotation.as_matrix().T
-    c = np.asarray(cib.xyz)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(rays[..., 2] < -1e-9, -c[2] / rays[..., 2], np.inf)
-    floor = c[0] + t * rays[..., 0] < wall_x
-    rng = np.random.default_rng(0)
-    tex = cv2.GaussianBlur(rng.normal(0, 30, floor.shape).astype(np.float32), (0, 0), 1.2)
-    img = np.where(floor, 110 + tex, 170.0) + rng.normal(0, 1.5, floor.shape)
-    return np.clip(img, 0, 255).astype(np.uint8)
-
-
 def test_floor_past_tells_a_wall_from_floor_in_the_air():
     cam = default_camera()
     _, gt = render_scene(make_scene("easy", 0, 1.75, 0, seed=0))
     cib = parse_camera_pose(gt["camera_pose"])
     c = np.asarray(cib.xyz)
-    img = _textured_floor_image(cam, cib, c[0] + 2.0)
+    img = textured_floor_image(cam, cib, c[0] + 2.0)
     on_wall = Pose.from_euler([c[0] + 2.0, c[1], 0.3], yaw=np.pi)
     in_air = Pose.from_euler([c[0] + 1.0, c[1], 0.3], yaw=np.pi)
     assert floor_past(img, cam, cib, on_wall) is False

@@ -9,6 +9,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from _scenes import textured_floor_image
 from bpcsp.constraints import WallMounted
 from bpcsp.detectors import Detector, get_target
 from bpcsp.detectors._plate_check import PlateCheckParams, check_plates
@@ -184,22 +185,6 @@ def test_a_featureless_face_fails_with_the_count_in_the_reason():
 
 
 # --- the wall-mounted constraint --------------------------------------------------------
-def _textured_floor(cib, wall_x):
-    """A plain wall at x = ``wall_x`` (base_link) over a strongly textured floor."""
-    import cv2
-
-    v, u = np.mgrid[0:CAM.height, 0:CAM.width].astype(float)
-    rays = CAM.rays(np.stack([u, v], -1)) @ cib.rotation.as_matrix().T
-    c = np.asarray(cib.xyz)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(rays[..., 2] < -1e-9, -c[2] / rays[..., 2], np.inf)
-    floor = c[0] + t * rays[..., 0] < wall_x
-    rng = np.random.default_rng(0)
-    tex = cv2.GaussianBlur(rng.normal(0, 30, floor.shape).astype(np.float32), (0, 0), 1.2)
-    img = np.where(floor, 110 + tex, 170.0) + rng.normal(0, 1.5, floor.shape)
-    return np.clip(img, 0, 255).astype(np.uint8)
-
-
 def _facing_camera(x):
     return Pose.from_euler([x, 0.0, 0.3048], yaw=np.pi)
 
@@ -207,7 +192,7 @@ def _facing_camera(x):
 def test_wall_mounted_rejects_a_plate_in_the_air_over_floor_texture():
     _, gt = render_scene(make_scene("easy", 0, 2.0, 0, seed=0))
     cib = parse_camera_pose(gt["camera_pose"])
-    img = _textured_floor(cib, 2.2)
+    img = textured_floor_image(CAM, cib, 2.2)
     check = WallMounted()
     on_wall, in_air = check.check(img, CAM, cib, [_facing_camera(2.2),
                                                   _facing_camera(1.5)])
