@@ -60,7 +60,7 @@ def _image(wall: bool, seam: bool = True, seed: int = 0) -> np.ndarray:
 
 def _assess(img):
     view = _View(CAM, POSE)
-    fg = ev.FrameGradient(img)
+    fg = ev.FloorGradient(img)
     smooth = cv2.GaussianBlur(img.astype(np.float32), (0, 0), 1.0)
     return ev.assess(view, fg, smooth, PHI, RHO, -0.5, 0.5, (-0.5, 0.5), 0, 30.0, 6.0)
 
@@ -80,10 +80,10 @@ def test_receding_stripes_are_anisotropic_and_noise_is_not():
     s = np.linspace(-0.5, 0.5, 48)
     d = np.linspace(0.05, 0.4, 10)
     fxy = view.c2 - RHO * n + s[None, :, None] * np.array([-n[1], n[0]]) + d[:, None, None] * n
-    striped = ev.anisotropy(view, ev.FrameGradient(_image(False, seam=False)), fxy, n)[0]
+    striped = ev.anisotropy(view, ev.FloorGradient(_image(False, seam=False)), fxy, n)[0]
     noise = np.clip(128 + np.random.default_rng(1).normal(0, 6, (CAM.height, CAM.width)),
                     0, 255).astype(np.uint8)
-    plain = ev.anisotropy(view, ev.FrameGradient(noise), fxy, n)[0]
+    plain = ev.anisotropy(view, ev.FloorGradient(noise), fxy, n)[0]
     assert striped > 3.0
     assert 0.6 < plain < 1.6
 
@@ -100,7 +100,7 @@ def test_a_seam_is_not_a_wall_and_a_wall_is():
 def test_an_edge_ending_inside_the_frame_at_no_corner_is_rejected_with_the_extent_rule():
     view = _View(CAM, POSE)
     img = _image(wall=True)
-    fg = ev.FrameGradient(img)
+    fg = ev.FloorGradient(img)
     smooth = cv2.GaussianBlur(img.astype(np.float32), (0, 0), 1.0)
     # seen over [-0.3, 0.3] of a line visible over [-1, 1]: neither end explained --
     # rejected with the extent rule on (min_ends_explained=1), not by default (off: a

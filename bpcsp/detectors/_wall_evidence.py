@@ -54,7 +54,7 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["EvidenceParams", "FrameGradient", "assess", "continuation", "anisotropy",
+__all__ = ["EvidenceParams", "FloorGradient", "assess", "continuation", "anisotropy",
            "floor_anisotropy", "TERMS"]
 
 #: the measurements :func:`assess` adds to a hypothesis's terms and a rejection's record
@@ -119,9 +119,12 @@ class EvidenceParams:
                                  field=f.name)
 
 
-class FrameGradient:
+class FloorGradient:
     """The whole frame smoothed (``smooth``, float32, Gaussian ``sigma``) and its Sobel
-    gradient (gray levels per pixel), sampled bilinearly by ``cv2.remap``.
+    gradient (gray levels per pixel), sampled bilinearly by ``cv2.remap``: the int16
+    gradient the floor evidence reads, with the wall band's sensor noise (not
+    :class:`bpcsp.features.FrameGradient`, the float one of top-down sensing, whose
+    noise is its own median).
 
     Computed once per frame, only when a candidate needs it (the wall band covers only
     the floor and a baseboard's height; the floor behind a candidate is seen higher)."""
@@ -287,7 +290,7 @@ def continuation(view, img: np.ndarray, sensor: float, phi: float, rho: float, s
     return out
 
 
-def anisotropy(view, fg: FrameGradient, fxy: np.ndarray, n: np.ndarray,
+def anisotropy(view, fg: FloorGradient, fxy: np.ndarray, n: np.ndarray,
                min_vertical_deg: float = 20.0, bin_deg: float = 10.0):
     """How much edge energy seen at the floor points ``fxy`` (..., 2) lies along the
     images of the floor lines along ``n`` through them (the receding lines), over that
@@ -335,7 +338,7 @@ def anisotropy(view, fg: FrameGradient, fxy: np.ndarray, n: np.ndarray,
     return e_n / max(e_ref, 1e-9), int(ok.sum())
 
 
-def floor_anisotropy(view, fg: FrameGradient, phi: float, rho: float, s0: float,
+def floor_anisotropy(view, fg: FloorGradient, phi: float, rho: float, s0: float,
                      s1: float) -> dict:
     """:func:`anisotropy` along the candidate's normal of the floor in front of the line
     (3–35 cm), and of what is seen where the floor would continue behind it (3–35 cm
@@ -354,7 +357,7 @@ def floor_anisotropy(view, fg: FrameGradient, phi: float, rho: float, s0: float,
     return out
 
 
-def assess(view, fg: FrameGradient, smooth: np.ndarray, phi: float, rho: float,
+def assess(view, fg: FloorGradient, smooth: np.ndarray, phi: float, rho: float,
            s0: float, s1: float, visible, corners: int, gap_px: float,
            max_range: float, ep: "EvidenceParams | None" = None) -> dict:
     """The occlusion and extent evidence of one candidate floor line (phi, rho) seen

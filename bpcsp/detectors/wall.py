@@ -1744,7 +1744,7 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
             # candidate that would rank first (it costs a few ms), so the wall returned
             # has passed it and the alternatives ranked below it are not tested
             if fgrad is None:
-                fgrad = _ev.FrameGradient(gray, p.blur_sigma, sensor=band.sensor)
+                fgrad = _ev.FloorGradient(gray, p.blur_sigma, sensor=band.sensor)
             vis_s, _ = _line_samples(view, c["phi"], c["rho"], 0.0, p.max_range, 3.0)
             visible = (float(vis_s.min()), float(vis_s.max())) if vis_s.size else \
                 (b["s0"], b["s1"])
