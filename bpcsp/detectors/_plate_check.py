@@ -55,7 +55,7 @@ from ..geometry import PoseArray
 from ._line_partial import PartialParams, slit_scores
 from ._line_sensing import _LineProjector, view_cosine
 
-__all__ = ["PlateCheckParams", "check_plates"]
+__all__ = ["PlateCheckParams", "check_plates", "inner_features_seen"]
 
 
 @dataclass(frozen=True)
@@ -241,4 +241,43 @@ def check_plates(gray, model, camera, camera_in_base, poses, params=None,
             out.append(f"inner_features: edge on ({view:.0f} deg), no dark socket slit "
                        f"within {q.slit_window_m * 1e3:.0f} mm of the fit (best "
                        f"{best:.1f} sigma < {q.min_slit_sigma:g})")
+    return out
+
+
+def inner_features_seen(gray, model, camera, camera_in_base, poses, params=None,
+                        grad: FrameGradient | None = None) -> list:
+    """Per pose: (required, seen) of the model's key inner features (its darker
+    openings) at the best pose of :func:`check_plates`' grid around it, or None where
+    they are not measured that way (seen edge on, a model without inner features).
+
+    What a plate's outline alone cannot say, its inner features can: a fit whose
+    edges continue past its corners is a longer structure's (a leg, a box) -- or a
+    plate whose outline a chair's slat or rail in front of it continues.  With all of
+    its sockets seen where the fit puts them it is the plate (occlusion like tape:
+    issue 16, item 5)."""
+    q = params or PlateCheckParams()
+    poses = list(poses)
+    if not poses or not model.inner_features:
+        return [None] * len(poses)
+    gray = to_gray(gray)
+    if grad is None:
+        grad = FrameGradient.from_gray(gray)
+    g = np.arange(-q.window_m, q.window_m + 1e-9, q.step_m)
+    ds, dz = (a.ravel() for a in np.meshgrid(g, g))
+    darker = any(f.polarity < 0 for f in model.inner_features)
+    key = np.array([f.polarity < 0 or not darker for f in model.inner_features])
+    out = []
+    for pose in poses:
+        x0 = np.asarray(pose.xyz, float)
+        yaw = float(pose.rpy[2])
+        along = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
+        cosv = abs(view_cosine(camera_in_base, x0, yaw))
+        if float(np.degrees(np.arccos(min(1.0, cosv)))) > q.edge_on_deg:
+            out.append(None)
+            continue
+        small = darker and _width_px(model, camera, camera_in_base, pose) < q.small_plate_px
+        xyz = x0[None] + ds[:, None] * along[None] + dz[:, None] * np.array([0.0, 0, 1])
+        n_req, n_seen, _ = _best_inner(gray, grad, model, camera, camera_in_base, xyz,
+                                       yaw, key, small, q)
+        out.append((n_req, n_seen))
     return out

@@ -13,9 +13,9 @@ import numpy as np
 
 from ._line_partial import relocate_edge_on, sense_line_partial
 from ._line_sensing import LineSensingParams, sense_line_top_down, view_cosine
-from ._plate_check import PlateCheckParams, check_plates
+from ._plate_check import PlateCheckParams, check_plates, inner_features_seen
 from .baseline import BaselineParams, detect_baseline
-from ._wall_hypotheses import own_wall
+from ._wall_hypotheses import own_wall, plane_offsets
 from ._wall_lines import WallLineParams, wall_yaw_from_lines
 from .wall import WallParams, WallResult, detect_wall, floor_past
 from ..constraints import WallMounted, load_ontology, thesis_outlet_constraints
@@ -23,8 +23,9 @@ from ..engine import (PRIOR_SIGMA, SenseResult, SenseParams, detection_covarianc
                       params_from_poses, refine_on_edges_batch, visible_outline,
                       line_covariance, prime, sense, thesis_pose_samples)
 from ..errors import InputError
-from ..features import (FrameGradient, OrientedEdges, edge_extensions, polarity_towards,
-                        segments_from_projection, sense_edges, to_gray)
+from ..features import (FrameGradient, OrientedEdges, edge_extensions,
+                        extract_oriented_edges, polarity_towards, segments_from_projection,
+                        sense_edges, to_gray)
 from ..geometry import Camera, Pose, PoseArray
 from ..model import ObjectModel
 from ..units import INCH
@@ -165,6 +166,11 @@ class Detector:
         #: Measured on 96 room, 600 protocol and 84 wall-variant images: 10 of 24 false
         #: detections and 4 of 633 true ones have two or more.  None: no check.
         self.max_continuing_edges = 1
+        #: ... unless at least this many of the model's key inner features (2: both
+        #: sockets) are all seen near the fit (:func:`._plate_check.inner_features_seen`):
+        #: a chair's slat or rail in front of a cover continues its edges (issue 16,
+        #: item 5).  0 / None: the outline alone decides.
+        self.occluder_inner_seen = 1
         #: after every fit, the model's inner features measured near it (the sockets,
         #: edge on their dark slits; :func:`._plate_check.check_plates`): a data-jack
         #: or blank plate, a box face or a leg is not a cover.  None: no check.
@@ -218,6 +224,12 @@ class Detector:
         #: where its outline's scale puts it, weighted against the guess: the scale's
         #: sigma is this many pixels of the plate's image height (1.0)
         self.scale_sigma_px = 1.0
+        #: a plate found on a wall from the frame (or its own-wall vote) whose outline,
+        #: refined with its distance from the wall free, puts it more than this many
+        #: sigmas (3; the wall's distance sigma and the outline scale's combined) off
+        #: the wall moves the wall there and is searched again on the moved line
+        #: (:meth:`_rerange_bound`).  None: never
+        self.rerange_sigmas = 3.0
         self.scene = scene or SceneGraph(self.ontology, camera, camera_in_base)
         self.fraction = fraction
         # the unbound pose space is built when first used: the hierarchical method needs
@@ -337,19 +349,37 @@ class Detector:
             conf = getattr(wall, "confidence", None)
             _joint_evidence(result, self.min_joint_evidence,
                             1.0 if conf is None else float(conf))
-        if self.max_continuing_edges is not None:
-            _edges_end_at_corners(gray, result, self.max_continuing_edges)
-        grad = None                      # the frame's gradient, shared by both checks
-        if self.plate_check is not None and result.detections:
+        grad = None                      # the frame's gradient, shared by the checks
+
+        def frame_grad():
             # the whole frame's (its noise estimate is the frame's), once per frame: the
             # checks run after every stage of the search (a roi around the plates put
             # their edges into the noise estimate: 96 rooms TP 55.2 -> 52.1 %)
             cached = getattr(self, "_frame_gradient", None)
             if cached is not None and cached[0] is gray:
-                grad = cached[1]
-            else:
-                grad = FrameGradient.from_gray(gray)
-                self._frame_gradient = (gray, grad)
+                return cached[1]
+            g = FrameGradient.from_gray(gray)
+            self._frame_gradient = (gray, g)
+            return g
+
+        if self.max_continuing_edges is not None:
+            cont = _edges_end_at_corners(gray, result, self.max_continuing_edges,
+                                         reject=False)
+            if cont and self.plate_check is not None and self.occluder_inner_seen:
+                # a slat or rail in front of the plate continues its edges; all of
+                # its sockets seen where the fit puts them say it is the plate
+                grad = frame_grad()
+                seen = inner_features_seen(gray, self.target.model, self.camera,
+                                           self.camera_in_base,
+                                           [d.pose_base for d in cont], self.plate_check,
+                                           grad=grad)
+                for d, s in zip(list(cont), seen):
+                    if s is not None and s[0] > 0 and s[1] >= min(s[0], self.occluder_inner_seen):
+                        del cont[d]
+                        d.reason = ""
+            result.reject(cont)
+        if self.plate_check is not None and result.detections:
+            grad = grad if grad is not None else frame_grad()
             why = check_plates(gray, self.target.model, self.camera, self.camera_in_base,
                                [d.pose_base for d in result.detections], self.plate_check,
                                grad=grad, edges_seen=[d.edges_seen for d in result.detections])
@@ -516,7 +546,7 @@ class Detector:
         """(found, on_line, own), re-ranged (:meth:`_reranged`) when ``own`` is a
         guessed wall (from lines or square on), else as given."""
         if own.details.get("from") not in (_FROM_LINES, _SQUARE_ON):
-            return found, on_line, own
+            return self._rerange_bound(gray, found, on_line, own, times)
         again = self._reranged(gray, unbound, found, own, times)
         if again is None:
             return found, on_line, own
@@ -524,8 +554,67 @@ class Detector:
         _add_times(again[0].times_ms, found.times_ms)
         return again
 
+    def _rerange_bound(self, gray, found: SenseResult, on_line, w: WallResult, times):
+        """(found, on_line, w) after the plate votes on the wall it was found on: a
+        wall from the frame (or the plate's own-wall vote) bound 15-60 cm off the true
+        one -- a box's or a table's front edge taken for its foot -- still gives a fit
+        on its line, the plate's outline drawn a few pixels too small or too large.
+        The plate's outline, refined with its distance from the wall free (the frame's
+        edges around it, :meth:`_reranged`), says where its own wall is; when that
+        disagrees with ``w`` by more than :attr:`rerange_sigmas` of both estimates
+        combined, the wall is moved to the outline's and the target searched again on
+        the moved line.  What is found there replaces the first search's result."""
+        if self.rerange_sigmas is None or not found.detections or \
+                w.details.get("from") in (_FROM_LINES, _SQUARE_ON):
+            return found, on_line, w
+        d = max(found.detections, key=lambda d: d.score)
+        if _view_angle(self.camera_in_base, d.pose_base) > self.max_relaxed_view_deg:
+            return found, on_line, w         # edge on, the outline's scale says little
+        corners = np.asarray(d.corners_px, float)
+        if not corners.size or not np.all(np.isfinite(corners)):
+            return found, on_line, w
+        pad = max(12.0, 0.5 * float(np.ptp(corners[:, 1])))
+        lo, hi = corners.min(0) - pad, corners.max(0) + pad
+        t0 = time.perf_counter()
+        imf = extract_oriented_edges(gray, self.params.edges,
+                                     roi=(lo[0], lo[1], hi[0], hi[1]))
+        times["verify"] = times.get("verify", 0.0) + (time.perf_counter() - t0) * 1e3
+        if not len(imf):
+            return found, on_line, w
+        holder = SenseResult([], [], {}, {}, imf)
+        again = self._reranged(gray, holder, found, w, times, robust=self.rerange_sigmas)
+        if again is None:
+            return found, on_line, w
+        again[0].rejected = list(found.rejected) + list(again[0].rejected)
+        again[0].counts["reranged_m"] = again[2].details.get("reranged_m")
+        _add_times(again[0].times_ms, found.times_ms)
+        return again
+
+    def _reprimed(self, gray, d, moved: WallResult, s_scale: float, times):
+        """The wall detector primed with plate ``d`` moved onto wall ``moved`` (where
+        its outline puts it): the wall it finds there when that lies within two of the
+        outline's sigmas (``s_scale``) plus 2 cm of ``moved`` and within 3 degrees, else
+        None.  The outline fixes the wall to a few centimetres at 2 m; the foot, where
+        it shows, to a few millimetres."""
+        R = moved.pose.rotation.as_matrix()
+        xyz = np.asarray(d.pose_base.xyz, float) + R[:, 0] * np.array([1.0, 1.0, 0.0]) * \
+            float(moved.details.get("reranged_m", 0.0))
+        plate = Pose(xyz, d.pose_base.quat_xyzw)
+        t0 = time.perf_counter()
+        w = own_wall(gray, self.camera, self.camera_in_base, plate,
+                     params=self.wall_params or WallParams())
+        times["wall"] = times.get("wall", 0.0) + (time.perf_counter() - t0) * 1e3
+        if not w:
+            return None
+        d_off, y_off = plane_offsets(self.camera_in_base, moved.pose, w.pose)
+        if abs(d_off) > 2.0 * s_scale + 0.02 or y_off > 3.0:
+            return None
+        w.details["from"] = w.details.get("from") or "re-primed by the plate's outline"
+        w.details["reranged_m"] = moved.details.get("reranged_m")
+        return w
+
     def _reranged(self, gray, unbound: SenseResult, found: SenseResult, own: WallResult,
-                  times):
+                  times, robust: float | None = None):
         """The search on a guessed wall (from lines or square on: its distance is the
         candidate's, as uncertain as that candidate's range) done again on the wall
         moved to where the found plate's own outline puts it: one refinement of the
@@ -563,10 +652,18 @@ class Detector:
                                          own.pose.euler[0])))
         s_scale = rng * self.scale_sigma_px / height_px * max(cos_view, 0.1)
         s_guess = float(own.distance_sigma)
+        if robust is not None and not (np.isfinite(s_guess) and s_guess > 0.01):
+            s_guess = 0.01                  # a fit's sigma, not below a centimetre
         if not (np.isfinite(shift) and np.isfinite(s_scale) and s_scale > 0 and
                 np.isfinite(s_guess) and s_guess > 0):
             return None
         w_guess = s_guess ** 2 / (s_guess ** 2 + s_scale ** 2)
+        if robust is not None:
+            # a wall taken as found: moved only when the outline contradicts it, and
+            # then to where the outline puts the plate (the wall was an outlier)
+            if not abs(shift) > robust * np.hypot(s_guess, s_scale):
+                return None
+            w_guess = 1.0
         shift *= w_guess
         if not abs(shift) >= 0.01:
             return None
@@ -575,6 +672,8 @@ class Detector:
                                                   yaw=float(own.pose.euler[0])),
                         distance_sigma=float(np.sqrt(w_guess) * s_scale),
                         details=dict(own.details, reranged_m=round(shift, 4)))
+        if robust is not None:
+            moved = self._reprimed(gray, d, moved, s_scale, times) or moved
         again, on_line = self._search_on_wall(gray, moved, times)
         if not again.detections:
             found.rejected = list(found.rejected) + list(again.rejected)
@@ -717,6 +816,8 @@ class Detector:
                  if wall else [])
         for k, w in enumerate(walls):
             found, on_line = self._search_on_wall(gray, w, times)
+            if found.detections:
+                found, on_line, w = self._rerange_bound(gray, found, on_line, w, times)
             if result is not None:               # the time of every attempt counts
                 _add_times(found.times_ms, result.times_ms)
                 found.counts["backprojections_on_wall"] = \
@@ -794,17 +895,21 @@ def _joint_evidence(result: SenseResult, minimum: float, conf: float) -> None:
 
 
 def _edges_end_at_corners(gray, result: SenseResult, max_continuing: int,
-                          min_support: float = 0.8) -> None:
-    """Reject (in place) detections with more than ``max_continuing`` outline edges that
-    continue past their corners (see :func:`bpcsp.features.edge_extensions`)."""
+                          min_support: float = 0.8, reject: bool = True) -> dict:
+    """Reject (in place; with ``reject`` False only return them) detections with more
+    than ``max_continuing`` outline edges that continue past their corners (see
+    :func:`bpcsp.features.edge_extensions`): {detection: reason}."""
     if not result.detections:
-        return
+        return {}
     sup = edge_extensions(gray, np.stack([np.asarray(d.corners_px, float)
                                           for d in result.detections]))
     n_cont = (sup >= min_support).sum(1)
-    result.reject({d: f"outline: {k} of {sup.shape[1]} edges continue past its corners "
-                      "(a longer structure's: a leg, a casing, a box)"
-                   for d, k in zip(result.detections, n_cont) if k > max_continuing})
+    why = {d: f"outline: {k} of {sup.shape[1]} edges continue past its corners "
+              "(a longer structure's: a leg, a casing, a box)"
+           for d, k in zip(result.detections, n_cont) if k > max_continuing}
+    if reject:
+        result.reject(why)
+    return why
 
 
 def _view_angle(camera_in_base: Pose, plate: Pose) -> float:
