@@ -154,6 +154,11 @@ class Detector:
         #: in cluttered rooms such candidates are mostly furniture; on 96 room images,
         #: measured before the top-down line sensor: FP 29% of images kept, 9% rejected)
         self.keep_unconfirmed = False
+        #: ... except a candidate scoring at least this (0.8) whose key inner features
+        #: (both sockets) all show near its fit (:meth:`_plate_seen`); the checks for
+        #: a candidate with no wall in the frame (the floor past its foot) still apply.
+        #: None: never
+        self.min_seen_unconfirmed_score = 0.8
         #: a candidate seen at more than this angle from its normal (70 degrees) primes
         #: the wall detector with its tests on (``WallParams.near_relaxed`` False): edge
         #: on, its plane is poorly determined (96 room images: relaxed votes at 85
@@ -462,7 +467,7 @@ class Detector:
                                                                        wall.pose)[0]
             if behind is not None:
                 return behind
-        if wall and not self.keep_unconfirmed:
+        if wall and not self.keep_unconfirmed and not self._plate_seen(gray, d):
             return "not on the wall found, and no wall found under it"
         foot = _foot_in_view(self.camera, self.camera_in_base, d.pose_base)
         lever = self._height_leverage(d.pose_base)
@@ -479,6 +484,20 @@ class Detector:
                                params=self.wall_params):
             return "the floor continues past its wall's foot"
         return None
+
+    def _plate_seen(self, gray, d) -> bool:
+        """Whether candidate ``d`` shows the model's key inner features (its sockets)
+        near its fit and scores at least :attr:`min_seen_unconfirmed_score`: what a
+        wall found in the frame but holding no target (a box's edge, a side wall)
+        cannot veto (issue 16: a wall no object lies on is not made the default)."""
+        if self.min_seen_unconfirmed_score is None or self.plate_check is None or \
+                not d.score >= self.min_seen_unconfirmed_score:
+            return False
+        cached = getattr(self, "_frame_gradient", None)
+        grad = cached[1] if cached is not None and cached[0] is gray else None
+        s = inner_features_seen(gray, self.target.model, self.camera, self.camera_in_base,
+                                [d.pose_base], self.plate_check, grad=grad)[0]
+        return s is not None and s[0] > 0 and s[1] >= min(s[0], 1)
 
     def _height_leverage(self, plate: Pose) -> float:
         """Metres of range per metre of height error when the range comes from the held
@@ -584,6 +603,16 @@ class Detector:
         holder = SenseResult([], [], {}, {}, imf)
         again = self._reranged(gray, holder, found, w, times, robust=self.rerange_sigmas)
         if again is None:
+            return found, on_line, w
+        if not max(a.score for a in again[0].detections) > d.score:
+            # the plate's evidence votes between the two walls: the moved one must
+            # explain the plate better than the wall it was found on
+            found.rejected = list(found.rejected) + list(again[0].detections) + \
+                list(again[0].rejected)
+            for a in again[0].detections:
+                a.valid, a.reason = False, ("on_wall: re-ranged by its outline, scored "
+                                            f"{a.score:.2f} <= {d.score:.2f} on the wall "
+                                            "it was found on")
             return found, on_line, w
         again[0].rejected = list(found.rejected) + list(again[0].rejected)
         again[0].counts["reranged_m"] = again[2].details.get("reranged_m")
