@@ -137,6 +137,19 @@ class Detector:
         #: the quick protocol set the second hypothesis put a taped cover on the room's
         #: far wall, one false positive, and found nothing the best missed)
         self.max_alternatives = 0
+        #: when neither the best wall nor the unbound search's votes hold the target,
+        #: the wall detector's other hypotheses searched, at most this many (2), each
+        #: of confidence at least min_alternative_confidence (0.2)
+        #: (:meth:`_on_alternatives`).  0: never
+        self.alternatives_last = 2
+        self.min_alternative_confidence = 0.2
+        #: ... only when the best wall is not clearly best (its confidence below 0.8:
+        #: on 48 held-out room images a hypothesis 5 cm behind a true wall of
+        #: confidence 0.94 held a false outlet), and not one parallel to it (within 1
+        #: degree) and within 3 cm (the same wall; a true wall 6 cm from a best one of
+        #: confidence 0.73 held the outlet on 48 other held-out images)
+        self.max_best_confidence = 0.8
+        self.min_alternative_offset_m = 0.03
         #: on a bound wall, when the bottom-up features give nothing, measure the image
         #: where the line's back-projections predict edges (top-down primed sensing,
         #: DESIGN.md 10) and sense again on what was measured
@@ -584,7 +597,7 @@ class Detector:
         combined, the wall is moved to the outline's and the target searched again on
         the moved line.  What is found there replaces the first search's result."""
         if self.rerange_sigmas is None or not found.detections or \
-                w.details.get("from") in (_FROM_LINES, _SQUARE_ON):
+                not isinstance(w, WallResult) or w.details.get("from") in (_FROM_LINES, _SQUARE_ON):
             return found, on_line, w
         d = max(found.detections, key=lambda d: d.score)
         if _view_angle(self.camera_in_base, d.pose_base) > self.max_relaxed_view_deg:
@@ -890,9 +903,57 @@ class Detector:
         elif result is None:
             result = SenseResult([], [], {"no_wall": getattr(wall, "reason", "")}, {},
                                  OrientedEdges.empty(self.camera.width))
+        if not result.detections and wall and self.alternatives_last:
+            result = self._on_alternatives(gray, wall, result, times)
         if wall is not None and not wall and not result.counts.get("wall_from_target"):
             result.counts["no_wall"] = wall.reason
         _add_times(result.times_ms, times)
+        return result
+
+    def _on_alternatives(self, gray, wall, result: SenseResult, times) -> SenseResult:
+        """Nothing on the best wall, nothing the unbound search's candidates voted for:
+        the target searched on the wall detector's other hypotheses (best first, at
+        most :attr:`alternatives_last`, each at least :attr:`min_alternative_confidence`
+        and not the best wall again).  The first that holds the target is the result
+        (``counts["fallback"] = "wall alternative"``); else ``result`` with what they
+        rejected and their time."""
+        from ._wall_hypotheses import plane_offsets as _offsets
+
+        tried = 0
+        if not float(getattr(wall, "confidence", 1.0)) < self.max_best_confidence:
+            return result                    # the best wall is clearly best
+        for k, h in enumerate(getattr(wall, "alternatives", ()), start=1):
+            if tried >= self.alternatives_last:
+                break
+            if not float(getattr(h, "confidence", 0.0)) >= self.min_alternative_confidence:
+                continue
+            d_off, y_off = _offsets(self.camera_in_base, wall.pose, h.pose)
+            if abs(d_off) < self.min_alternative_offset_m and y_off < 1.0:
+                continue         # the best wall again, or its baseboard's top edge
+            tried += 1
+            # a hypothesis carries its candidate line's pose (1-2 cm, 0.5 degrees)
+            h = WallResult(pose=h.pose, score=float(getattr(h, "quality", 0.0)),
+                           reason=f"{h.reason} (wall hypothesis {k})",
+                           confidence=float(h.confidence), distance=float(h.distance),
+                           distance_sigma=0.02, yaw_sigma=float(np.radians(0.5)),
+                           details={"from": "alternative", "hypothesis": k})
+            found, on_line = self._search_on_wall(gray, h, times)
+            found.counts["backprojections_on_wall"] = \
+                result.counts.get("backprojections_on_wall", 0) + _n_primed(on_line)
+            if found.detections:
+                found.wall, found.parent = h, "wall"
+                found.counts["wall_hypothesis"] = k
+                found.counts["fallback"] = "wall alternative"
+                found.counts["backprojections"] = int(result.counts.get("backprojections", 0))
+                found.rejected = list(result.rejected) + list(found.rejected)
+                _add_times(found.times_ms, result.times_ms)
+                _recount(found)
+                self.line_detector = on_line
+                return found
+            result.rejected = list(result.rejected) + list(found.rejected)
+            result.counts["backprojections_on_wall"] = found.counts["backprojections_on_wall"]
+            _add_times(result.times_ms, found.times_ms)
+        _recount(result)
         return result
 
 
