@@ -172,6 +172,11 @@ class Detector:
         #: a candidate with no wall in the frame (the floor past its foot) still apply.
         #: None: never
         self.min_seen_unconfirmed_score = 0.8
+        #: with a wall in the frame the candidate is not on, its own wall is first
+        #: sought at the frame wall's yaw when the candidate's yaw differs from it by
+        #: more than 3 and less than 40 degrees (:meth:`_parallel_wall`). None: never
+        self.parallel_yaw_deg = (3.0, 40.0)
+        self.min_parallel_score = 0.5
         #: a candidate seen at more than this angle from its normal (70 degrees) primes
         #: the wall detector with its tests on (``WallParams.near_relaxed`` False): edge
         #: on, its plane is poorly determined (96 room images: relaxed votes at 85
@@ -498,6 +503,27 @@ class Detector:
             return "the floor continues past its wall's foot"
         return None
 
+    def _parallel_wall(self, gray, d, wall, wp) -> WallResult | None:
+        """The wall under candidate ``d`` at the frame wall's yaw (:func:`own_wall`
+        primed with ``d`` turned to it), when ``d``'s own yaw differs from that by
+        more than :attr:`parallel_yaw_deg` [0] and less than [1] degrees; else None."""
+        if self.parallel_yaw_deg is None:
+            return None
+        lo, hi = self.parallel_yaw_deg
+        yw = float(wall.pose.euler[0])
+        yd = float(d.pose_base.euler[0])
+        dy = (yw - yd + np.pi) % (2 * np.pi) - np.pi
+        if abs(dy) > np.pi / 2:                # the wall's normal faces the other way
+            yw += np.pi
+            dy = (yw - yd + np.pi) % (2 * np.pi) - np.pi
+        if not lo < abs(np.degrees(dy)) < hi:
+            return None
+        plate = Pose.from_euler(np.asarray(d.pose_base.xyz, float), yaw=yw)
+        w = own_wall(gray, self.camera, self.camera_in_base, plate, params=wp)
+        if w:
+            w.details["yaw_from"] = "the frame wall's"
+        return w if w else None
+
     def _plate_seen(self, gray, d) -> bool:
         """Whether candidate ``d`` shows the model's key inner features (its sockets)
         near its fit and scores at least :attr:`min_seen_unconfirmed_score`: what a
@@ -794,10 +820,33 @@ class Detector:
                 if not own:
                     own = lines_wall(d) or own
                 times["wall"] = times.get("wall", 0.0) + (time.perf_counter() - t0) * 1e3
+            if i < max_votes and wall:
+                # furniture stands square to the walls: a box's or table's edge bound
+                # as the wall is parallel to the true one, and where the candidate's
+                # yaw (from its outline: 10-25 degrees off seen square on at 2 m)
+                # differs from it, the candidate's wall is sought at the frame
+                # wall's yaw first
+                t0 = time.perf_counter()
+                par = self._parallel_wall(gray, d, wall, wp)
+                times["wall"] = times.get("wall", 0.0) + (time.perf_counter() - t0) * 1e3
+                par_got = attempt(par) if par else None
+                if par_got is not None:
+                    par_got[0].counts["wall_yaw_from_frame"] = True
+            else:
+                par_got = None
+            # the two walls vote by the plate's score on them; alone, the frame wall's
+            # yaw needs min_parallel_score (a weak fit 19 cm before a true wall of
+            # confidence 0.95 on 48 held-out room images scored 0.21)
+            par_score = max(x.score for x in par_got[0].detections) if par_got else -1.0
             if own:
                 got = attempt(own)
                 if got is not None:
+                    if par_score > max(x.score for x in got[0].detections):
+                        got = par_got
                     return won(*got, kept + cands[i + 1:])
+            if par_score >= self.min_parallel_score:
+                return won(*par_got, kept + cands[i + 1:])
+            if own:
                 if own.details.get("from") != _FROM_LINES:
                     d.valid, d.reason = False, ("on_wall: not found again on the line of "
                                                 "the wall under it")
