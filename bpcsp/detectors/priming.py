@@ -473,6 +473,9 @@ class Detector:
                     _add_times(found.times_ms, part.times_ms)
                     _recount(found)
         times["prime"] = times.get("prime", 0.0) + on_line.prime_ms
+        log = getattr(self, "_walls_searched", None)
+        if log is not None:
+            log.append(_wall_entry(self.camera_in_base, w, held=len(found.detections)))
         return found, on_line
 
     def _no_wall_under(self, gray, d, wall) -> str | None:
@@ -521,7 +524,7 @@ class Detector:
         plate = Pose.from_euler(np.asarray(d.pose_base.xyz, float), yaw=yw)
         w = own_wall(gray, self.camera, self.camera_in_base, plate, params=wp)
         if w:
-            w.details["yaw_from"] = "the frame wall's"
+            w.details["from"] = "own wall at the frame wall's yaw"
         return w if w else None
 
     def _plate_seen(self, gray, d) -> bool:
@@ -817,6 +820,8 @@ class Detector:
                     wp = replace(wp, near_relaxed=False)
                 own = own_wall(gray, self.camera, self.camera_in_base, d.pose_base,
                                params=wp)
+                if own:
+                    own.details.setdefault("from", "own wall")
                 if not own:
                     own = lines_wall(d) or own
                 times["wall"] = times.get("wall", 0.0) + (time.perf_counter() - t0) * 1e3
@@ -896,10 +901,13 @@ class Detector:
 
         times = {}
         self.line_detector = None                 # this image's, not the last one's
+        self._walls_searched = []                 # every wall searched, in order
         if wall is None:
             t0 = time.perf_counter()
             wall = detect_wall(gray, self.camera, self.camera_in_base, params=self.wall_params)
             times["wall"] = (time.perf_counter() - t0) * 1e3
+        if wall and isinstance(getattr(wall, "details", None), dict):
+            wall.details.setdefault("from", "frame")
         result = None
         # the wall hypotheses, best first: the target's own evidence votes -- the first
         # wall the target is found on is the one it lies on (issue 16)
@@ -956,6 +964,14 @@ class Detector:
             result = self._on_alternatives(gray, wall, result, times)
         if wall is not None and not wall and not result.counts.get("wall_from_target"):
             result.counts["no_wall"] = wall.reason
+        if result.wall and isinstance(getattr(result.wall, "details", None), dict):
+            # what the record says of the hierarchy: the frame's wall hypotheses (their
+            # confidence) and every wall the target was searched on, with what it held
+            result.wall.details["considered"] = {
+                "frame": [_wall_entry(self.camera_in_base, h)
+                          for h in (wall.hypotheses if wall else [])],
+                "searched": list(self._walls_searched),
+                "chosen_by": str(result.counts.get("fallback") or "frame wall")}
         _add_times(result.times_ms, times)
         return result
 
@@ -1004,6 +1020,22 @@ class Detector:
             _add_times(result.times_ms, found.times_ms)
         _recount(result)
         return result
+
+
+def _wall_entry(camera_in_base: Pose, w, held: int | None = None) -> dict:
+    """A wall hypothesis in the record: its distance from the camera, yaw, confidence,
+    where it came from and (searched) how many targets it held."""
+    c = np.asarray(camera_in_base.xyz[:2], float)
+    n = w.pose.rotation.as_matrix()[:2, 0]
+    out = {"distance_m": round(abs(float(n @ (c - np.asarray(w.pose.xyz[:2], float)))), 4),
+           "yaw_deg": round(float(np.degrees(w.pose.euler[0])), 2),
+           "confidence": round(float(getattr(w, "confidence", float("nan"))), 3)}
+    src = (getattr(w, "details", None) or {}).get("from")
+    if src:
+        out["from"] = str(src)
+    if held is not None:
+        out["held"] = int(held)
+    return out
 
 
 def _n_primed(detector: "Detector") -> int:

@@ -82,6 +82,9 @@ def wall_record(wall, *, entity: str = "wall") -> dict:
     because = getattr(wall, "accepted_because", None) or getattr(wall, "reason", None)
     if because:
         extra["accepted_because"] = because
+    considered = (getattr(wall, "details", None) or {}).get("considered")
+    if considered:                   # the hierarchical search's wall hypotheses
+        extra["considered"] = considered
     return detection_record(entity, wall.pose, score=getattr(wall, "score", confidence or 0.0),
                             corners_px=getattr(wall, "bottom_line_px", None),
                             n_features=getattr(wall, "n_points", 0), extra=extra)
