@@ -1,0 +1,141 @@
+"""The hierarchical search when the wall found is wrong (issue 16 item 2, issue 13 items
+3-4): the plate's own evidence votes on its wall, against the renderer's ground truth
+in rendered rooms (seed 3: the room set of docs/plate_checks.md)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+import bpcsp.detectors.priming as priming
+from bpcsp.detectors import Detector
+from bpcsp.detectors._plate_check import inner_features_seen
+from bpcsp.detectors.wall import WallResult
+from bpcsp.evaluate import score_image
+from bpcsp.geometry import Pose
+from bpcsp.io import output_line, parse_camera_pose
+from bpcsp.synth import default_camera, make_scene, render_scene
+
+#: room images (scenario, angle, distance, repeat; seed 3) where the first wall is
+#: wrong or the cover is occluded, and what each new step of the search did there when
+#: it was added: the outline's re-ranging (furniture 45/1.5/0), a chair's rail over
+#: the cover (room 45/2.25/1), a cover whose sockets show off every wall found
+#: (clutter 0/2.0/1, plates 0/1.75/1), the wall detector's other hypotheses (room
+#: 85/1.75/0, plates 85/1.5/0), the frame wall's yaw for the candidate's own wall
+#: (furniture 0/2.0/1, clutter 0/2.25/0, plates 0/2.0/1, plates 45/2.0/1)
+CASES = [("room-furniture", 45, 1.5, 0), ("room", 45, 2.25, 1),
+         ("room-clutter", 0, 2.0, 1), ("room-plates", 0, 1.75, 1),
+         ("room", 85, 1.75, 0), ("room-plates", 85, 1.5, 0),
+         ("room-furniture", 0, 2.0, 1), ("room-clutter", 0, 2.25, 0),
+         ("room-plates", 0, 2.0, 1), ("room-plates", 45, 2.0, 1)]
+
+#: the search's new steps switched off: the search as it was before them
+_OFF = dict(rerange_sigmas=None, occluder_inner_seen=None,
+            min_seen_unconfirmed_score=None, alternatives_last=0, parallel_yaw_deg=None)
+
+
+def _sweep(cases, **attrs):
+    cam = default_camera()
+    tp = strict = fp = 0
+    for scenario, angle, dist, rep in cases:
+        img, gt = render_scene(make_scene(scenario, angle, dist, rep, seed=3))
+        det = Detector("outlet", cam, parse_camera_pose(gt["camera_pose"]))
+        for k, v in attrs.items():
+            setattr(det, k, v)
+        res = det.detect(img)
+        s = score_image([d.to_dict() for d in res.detections], gt)
+        tp, strict, fp = tp + s.tp, strict + s.strict, fp + (s.n_fp > 0)
+    return tp, strict, fp
+
+
+def test_the_plates_evidence_finds_outlets_off_a_wrong_wall():
+    # seeded sweep against ground truth: with the plate's votes the search finds the
+    # cover in at least 9 of these 10 rooms and within 2 cm / 2 degrees in at least 3
+    # (when added: 10 and 4, against 5 and 1 without them), and no image gains a false
+    # outlet
+    tp, strict, fp = _sweep(CASES)
+    tp0, strict0, fp0 = _sweep(CASES, **_OFF)
+    assert tp >= 9 and strict >= 3, (tp, strict)
+    assert tp >= tp0 + 4 and strict >= strict0 + 2, ((tp0, strict0), (tp, strict))
+    assert fp <= fp0, (fp0, fp)
+
+
+def test_the_record_names_the_walls_considered_and_what_held_the_outlet():
+    # a room whose wall found is a box's edge, the outlet found on its own wall: the
+    # wall's record lists the frame's hypotheses with their confidence and every wall
+    # searched with how many outlets it held
+    cam = default_camera()
+    img, gt = render_scene(make_scene("room-furniture", 0, 2.0, 1, seed=3))
+    det = Detector("outlet", cam, parse_camera_pose(gt["camera_pose"]))
+    res = det.detect(img)
+    rec = json.loads(json.dumps(output_line("x.png", res)))
+    wall = rec["detections"][0]
+    assert wall["entity"] == "wall"
+    seen = wall["considered"]
+    assert seen["chosen_by"] == res.counts.get("fallback") == "own wall"
+    assert len(seen["frame"]) >= 1 and all(0.0 <= h["confidence"] <= 1.0
+                                           for h in seen["frame"])
+    assert seen["searched"][0]["from"] == "frame" and seen["searched"][0]["held"] == 0
+    # the candidate's own wall, sought at its own yaw and at the frame wall's: both
+    # hold it, and the one the plate scores best on is reported
+    held = [w for w in seen["searched"] if w["held"]]
+    assert held and all(w["from"].startswith("own wall") for w in held)
+    assert any(w["distance_m"] == pytest.approx(wall["distance_m"], abs=1e-3) for w in held)
+
+
+class _Cand:
+    def __init__(self, pose):
+        self.pose_base = pose
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.floats(-np.pi, np.pi), st.floats(-60.0, 60.0), st.booleans())
+def test_the_candidates_wall_is_sought_at_the_frame_walls_yaw(wall_yaw, turn_deg, flip):
+    # a candidate turned by turn_deg from the frame wall: sought at the wall's yaw
+    # (facing the candidate's side, whichever way the wall's normal points) when the
+    # turn is between 3 and 40 degrees, not at all otherwise
+    got = []
+
+    def fake_own_wall(gray, camera, cib, plate, **kw):
+        got.append(plate)
+        return WallResult(None, reason="none")
+
+    cam = default_camera()
+    det = Detector("outlet", cam, Pose.from_euler([0, 0, 0.5], yaw=0.0))
+    yaw_c = wall_yaw + np.radians(turn_deg)
+    cand = _Cand(Pose.from_euler([2.0, 0.1, 0.3], yaw=yaw_c))
+    wall = WallResult(Pose.from_euler([2.0, 0, 0], yaw=wall_yaw + (np.pi if flip else 0.0)),
+                      confidence=0.5)
+    orig = priming.own_wall
+    priming.own_wall = fake_own_wall
+    try:
+        out = det._parallel_wall(None, cand, wall, None)
+    finally:
+        priming.own_wall = orig
+    assert out is None
+    if 3.0 < abs(turn_deg) < 40.0:
+        assert len(got) == 1
+        d = (got[0].euler[0] - wall_yaw + np.pi) % (2 * np.pi) - np.pi
+        assert abs(d) < 1e-6                   # the wall's yaw, on the candidate's side
+        assert np.allclose(got[0].xyz, cand.pose_base.xyz)
+    else:
+        assert got == []
+
+
+def test_inner_features_seen_at_a_true_cover_and_not_measured_edge_on():
+    # at the true pose of an easy protocol cover both sockets are required and seen;
+    # seen at 85 degrees they are not measured this way (the slit test's business)
+    cam = default_camera()
+    model = Detector("outlet", cam, Pose.from_euler([0, 0, 0.5])).target.model
+    for angle, expect in ((0, True), (85, False)):
+        img, gt = render_scene(make_scene("easy", angle, 1.75, 0, seed=0))
+        cib = parse_camera_pose(gt["camera_pose"])
+        o = [o for o in gt["objects"] if o["entity"] == "outlet"][0]
+        s = inner_features_seen(img, model, cam, cib, [Pose(o["xyz"], o["quat_xyzw"])])[0]
+        if expect:
+            assert s is not None and s[0] == 2 and s[1] == 2, s
+        else:
+            assert s is None
