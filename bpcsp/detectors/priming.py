@@ -177,6 +177,12 @@ class Detector:
         #: more than 3 and less than 40 degrees (:meth:`_parallel_wall`). None: never
         self.parallel_yaw_deg = (3.0, 40.0)
         self.min_parallel_score = 0.5
+        #: a plate found on the first wall, seen obliquely (20-70 degrees from its
+        #: normal) on a wall of confidence below 0.5, is searched again on the wall
+        #: its normal mirrored about the line of sight primes (:meth:`_mirrored`).
+        #: None: never
+        self.mirror_below_confidence = 0.5
+        self.mirror_view_deg = (20.0, 70.0)
         #: a candidate seen at more than this angle from its normal (70 degrees) primes
         #: the wall detector with its tests on (``WallParams.near_relaxed`` False): edge
         #: on, its plane is poorly determined (96 room images: relaxed votes at 85
@@ -505,6 +511,50 @@ class Detector:
                                params=self.wall_params):
             return "the floor continues past its wall's foot"
         return None
+
+    def _mirrored(self, gray, found: SenseResult, on_line, w, times):
+        """(found, on_line, w), or the search on the mirrored wall when the plate scores
+        better there.  Seen obliquely, a small plate's outline is nearly the same turned
+        either way about the line of sight (only its perspective taper differs), and a
+        weak wall -- a box's edge across the room, a side wall -- can hold a fit of the
+        plate turned the other way: the plate's normal mirrored about the line of sight
+        primes the wall detector (:func:`own_wall`), and the joint evidence on the two
+        walls (the plate's score times the wall's confidence) votes.  Only on a wall of confidence below :attr:`mirror_below_confidence`
+        and a plate seen between :attr:`mirror_view_deg` degrees from its normal."""
+        if self.mirror_below_confidence is None or not isinstance(w, WallResult) or \
+                not float(w.confidence) < self.mirror_below_confidence:
+            return found, on_line, w
+        d = max(found.detections, key=lambda d: d.score)
+        lo, hi = self.mirror_view_deg
+        if not lo < _view_angle(self.camera_in_base, d.pose_base) < hi:
+            return found, on_line, w
+        c = np.asarray(self.camera_in_base.xyz[:2], float)
+        at = np.asarray(d.pose_base.xyz, float)
+        v = c - at[:2]
+        v = v / max(float(np.linalg.norm(v)), 1e-9)
+        yaw = float(d.pose_base.euler[0])
+        n = np.array([np.cos(yaw), np.sin(yaw)])
+        m = 2.0 * float(n @ v) * v - n
+        plate = Pose.from_euler(at, yaw=float(np.arctan2(m[1], m[0])))
+        t0 = time.perf_counter()
+        wp = self.wall_params or WallParams()
+        own = own_wall(gray, self.camera, self.camera_in_base, plate, params=wp)
+        times["wall"] = times.get("wall", 0.0) + (time.perf_counter() - t0) * 1e3
+        if not own:
+            return found, on_line, w
+        own.details["from"] = "own wall, the plate mirrored about the line of sight"
+        again, line2 = self._search_on_wall(gray, own, times)
+        # the vote: each wall's joint evidence, the plate's score on it times the
+        # wall's confidence (the score alone is nearly the same either way)
+        if not again.detections or not max(a.score for a in again.detections) * \
+                float(own.confidence) > d.score * float(w.confidence):
+            found.rejected = list(found.rejected) + list(again.rejected)
+            return found, on_line, w
+        again.rejected = list(found.rejected) + list(again.rejected)
+        again.counts["mirrored"] = True
+        _add_times(again.times_ms, found.times_ms)
+        _recount(again)
+        return again, line2, own
 
     def _parallel_wall(self, gray, d, wall, wp) -> WallResult | None:
         """The wall under candidate ``d`` at the frame wall's yaw (:func:`own_wall`
@@ -917,6 +967,8 @@ class Detector:
             found, on_line = self._search_on_wall(gray, w, times)
             if found.detections:
                 found, on_line, w = self._rerange_bound(gray, found, on_line, w, times)
+            if found.detections and k == 0:
+                found, on_line, w = self._mirrored(gray, found, on_line, w, times)
             if result is not None:               # the time of every attempt counts
                 _add_times(found.times_ms, result.times_ms)
                 found.counts["backprojections_on_wall"] = \
