@@ -573,9 +573,16 @@ class Detector:
             return None
         plate = Pose.from_euler(np.asarray(d.pose_base.xyz, float), yaw=yw)
         w = own_wall(gray, self.camera, self.camera_in_base, plate, params=wp)
-        if w:
-            w.details["from"] = "own wall at the frame wall's yaw"
-        return w if w else None
+        if not w:
+            return None
+        d_off, y_off = plane_offsets(self.camera_in_base, wall.pose, w.pose)
+        if abs(d_off) < self.min_alternative_offset_m and y_off < 1.0:
+            # the frame wall again: searched already, it held nothing (on the 600
+            # protocol images a second search 4 mm off it put a fit 32 cm along the
+            # wall from an edge-on cover)
+            return None
+        w.details["from"] = "own wall at the frame wall's yaw"
+        return w
 
     def _plate_seen(self, gray, d) -> bool:
         """Whether candidate ``d`` shows the model's key inner features (its sockets)
