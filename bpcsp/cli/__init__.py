@@ -29,6 +29,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    from .._malloc import keep_freed_memory
+
+    keep_freed_memory()          # frame-sized buffers reused, not page-faulted anew
     ap = build_parser()
     args = ap.parse_args(argv)
     try:

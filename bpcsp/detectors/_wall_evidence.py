@@ -175,6 +175,11 @@ def _inside(view, uv: np.ndarray, margin: float = 2.0) -> np.ndarray:
 
 #: profile samples nearer than this (px) to the candidate line's image are skipped
 _MIN_SEP_PX = 4.0
+#: points nearer than this (m) in front of the camera are behind it (wall._MIN_DEPTH)
+_MIN_DEPTH = 1e-3
+#: the profiles' map through the compiled kernel (bpcsp.detectors._evidence_kernels);
+#: False: the numpy reference (tests)
+USE_KERNELS = True
 
 
 def _profile(view, img: np.ndarray, foot0, u, r, s, d, max_range: float):
@@ -184,6 +189,44 @@ def _profile(view, img: np.ndarray, foot0, u, r, s, d, max_range: float):
     or None where fewer than 32 values are; and the counts (A, S).  One projection and
     one remap for all directions."""
     r = np.atleast_2d(r)
+    pin = getattr(view, "_pinhole", None)
+    if USE_KERNELS and pin is not None:
+        # the map and the masks below in one compiled pass (bpcsp.detectors.
+        # _evidence_kernels; equal to rounding)
+        from ._evidence_kernels import profile_map
+
+        cam = view.camera
+        q, ok = profile_map(np.asarray(foot0, float), np.asarray(u, float),
+                            np.ascontiguousarray(r, dtype=float), np.asarray(s, float),
+                            np.asarray(d, float), np.asarray(view.C, float),
+                            np.ascontiguousarray(view.R, dtype=float), *pin,
+                            float(cam.width), float(cam.height), float(max_range),
+                            _MIN_SEP_PX, _MIN_DEPTH)
+    else:
+        q, ok = _profile_map(view, foot0, u, r, s, d, max_range)
+    v = cv2.remap(img, q, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                  borderValue=0).reshape(ok.shape)
+    cnt = ok.sum(1)                                              # (A, S)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        prof = np.where(cnt >= max(2, len(d) // 3), (v * ok).sum(1) / cnt, np.nan)
+    out = []
+    for row in prof:
+        good = np.isfinite(row)
+        if good.sum() < 32:
+            out.append(None)
+            continue
+        # high-pass over the valid stretch (the lighting's slow change removed)
+        filled = np.interp(np.arange(len(s)), np.flatnonzero(good), row[good])
+        smooth = cv2.GaussianBlur(filled.reshape(1, -1).astype(np.float32), (37, 1), 6.0,
+                                  borderType=cv2.BORDER_REFLECT).ravel()
+        out.append(np.where(good, filled - smooth, np.nan))
+    return out, cnt
+
+
+def _profile_map(view, foot0, u, r, s, d, max_range: float):
+    """:func:`_profile`'s remap map (A*D, S, 2) float32 (-10 where masked) and mask
+    (A, D, S) in numpy (the reference of :func:`._evidence_kernels.profile_map`, and
+    the path of a camera with distortion)."""
     pts = np.zeros((len(r), len(d), len(s), 3))
     pts[..., :2] = foot0 + s[None, None, :, None] * u + \
         d[None, :, None, None] * r[:, None, None, :]
@@ -200,23 +243,7 @@ def _profile(view, img: np.ndarray, foot0, u, r, s, d, max_range: float):
     q = np.ascontiguousarray(np.where(ok[..., None], uv, -10.0), np.float32)
     # the map as (directions x depths) rows of len(s) columns: remap's maps stay below
     # SHRT_MAX on each side
-    v = cv2.remap(img, q.reshape(-1, len(s), 2), None, cv2.INTER_LINEAR,
-                  borderMode=cv2.BORDER_CONSTANT, borderValue=0).reshape(ok.shape)
-    cnt = ok.sum(1)                                              # (A, S)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        prof = np.where(cnt >= max(2, len(d) // 3), (v * ok).sum(1) / cnt, np.nan)
-    out = []
-    for row in prof:
-        good = np.isfinite(row)
-        if good.sum() < 32:
-            out.append(None)
-            continue
-        # high-pass over the valid stretch (the lighting's slow change removed)
-        filled = np.interp(np.arange(len(s)), np.flatnonzero(good), row[good])
-        smooth = cv2.GaussianBlur(filled.reshape(1, -1).astype(np.float32), (37, 1), 6.0,
-                                  borderType=cv2.BORDER_REFLECT).ravel()
-        out.append(np.where(good, filled - smooth, np.nan))
-    return out, cnt
+    return q.reshape(-1, len(s), 2), ok
 
 
 def _ncc(a: np.ndarray, b: np.ndarray) -> float:

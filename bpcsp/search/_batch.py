@@ -193,7 +193,10 @@ def _process_chunk(method: str, base_dir: str, lines: list, timing: bool,
     """Worker entry point: one BatchDetector per process and method (primes reused)."""
     import cv2
 
+    from .._malloc import keep_freed_memory
+
     cv2.setNumThreads(1)      # one process per core: OpenCV threads would only compete
+    keep_freed_memory()       # as the command line's own process (bpcsp._malloc)
     det = _worker_detector(method, ontology, fallback)
     return [_run_line(det, line, Path(base_dir), timing) for line in lines]
 
