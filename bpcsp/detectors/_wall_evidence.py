@@ -127,36 +127,110 @@ class FloorGradient:
     noise is its own median).
 
     Computed once per frame, only when a candidate needs it (the wall band covers only
-    the floor and a baseboard's height; the floor behind a candidate is seen higher)."""
+    the floor and a baseboard's height; the floor behind a candidate is seen higher),
+    and then only in the rows the evidence samples: an 8-bit frame with its ``sensor``
+    given is smoothed and differentiated in strips of ``STRIP`` rows on demand
+    (:meth:`ensure_rows`; on the bench's frames 60-300 of 480 rows are read).  A strip
+    is computed from the frame's rows around it with a margin wider than the blur's and
+    the Sobel's reach, so its values are the whole frame's to the bit (the 8-bit blur is
+    OpenCV's fixed-point one; tests/test_evidence_kernels.py).  ``smooth``, ``gx`` and
+    ``gy`` read as attributes give the whole frame."""
+
+    #: rows per lazily computed strip
+    STRIP = 32
 
     def __init__(self, gray: np.ndarray, sigma: float = 1.0, sensor: float | None = None):
+        self.h, self.w = gray.shape[:2]
+        self._gray = None
+        if gray.dtype == np.uint8 and gray.ndim == 2 and sigma > 0 and sensor is not None:
+            # lazy: buffers now, values per strip when sampled
+            self._gray, self._sigma = gray, float(sigma)
+            # beyond the 8-bit blur's 3 sigma and the Sobel's one row
+            self._margin = int(np.ceil(4 * sigma)) + 4
+            self._smooth = np.empty((self.h, self.w), np.float32)
+            self._gx = np.empty((self.h, self.w), np.int16)
+            self._gy = np.empty((self.h, self.w), np.int16)
+            self._done = np.zeros(-(-self.h // self.STRIP), bool)
+            self.sensor = float(sensor)
+            return
         g = gray if gray.dtype in (np.uint8, np.float32) else gray.astype(np.float32)
         if sigma > 0:
             g = cv2.GaussianBlur(g, (0, 0), sigma)
-        self.smooth = g if g.dtype == np.float32 else g.astype(np.float32)
+        self._smooth = g if g.dtype == np.float32 else g.astype(np.float32)
         if g.dtype == np.uint8:
             # one int16 pass for both 3x3 Sobel derivatives (8x gray levels per pixel)
-            self.gx, self.gy = cv2.spatialGradient(g)
+            self._gx, self._gy = cv2.spatialGradient(g)
         else:
-            self.gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3)
-            self.gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3)
-        self.h, self.w = gray.shape[:2]
+            self._gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3)
+            self._gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3)
         if sensor is None:
             # sensor noise: the 10th percentile of a Rayleigh magnitude is 0.46 sigma,
             # its median 1.18 sigma (as the wall band's sensor estimate)
-            mag = cv2.magnitude(self.gx[::4, ::4].astype(np.float32),
-                                self.gy[::4, ::4].astype(np.float32)) * 0.125
+            mag = cv2.magnitude(self._gx[::4, ::4].astype(np.float32),
+                                self._gy[::4, ::4].astype(np.float32)) * 0.125
             sensor = 2.5 * float(np.percentile(mag, 10))
         self.sensor = float(sensor)
+
+    def ensure_rows(self, y0: int, y1: int) -> None:
+        """Compute the strips that hold rows ``y0 .. y1 - 1`` (clipped to the frame) and
+        are not computed yet, in one pass over their span."""
+        if self._gray is None:
+            return
+        st = self.STRIP
+        i0, i1 = max(0, int(y0)) // st, min(self.h, int(y1) + st - 1) // st
+        todo = np.flatnonzero(~self._done[i0:i1])
+        if not todo.size:
+            return
+        r0, r1 = (i0 + int(todo[0])) * st, min(self.h, (i0 + int(todo[-1]) + 1) * st)
+        m = self._margin
+        a, b = max(0, r0 - m), min(self.h, r1 + m)
+        g = cv2.GaussianBlur(self._gray[a:b], (0, 0), self._sigma)
+        gx, gy = cv2.spatialGradient(g)
+        self._smooth[r0:r1] = g[r0 - a:r1 - a]
+        self._gx[r0:r1] = gx[r0 - a:r1 - a]
+        self._gy[r0:r1] = gy[r0 - a:r1 - a]
+        self._done[r0 // st:-(-r1 // st)] = True
+
+    def _ensure_at(self, y: np.ndarray) -> None:
+        """The rows bilinear samples at image rows ``y`` read (NaN and points outside
+        the frame read none)."""
+        if self._gray is None:
+            return
+        y = np.asarray(y)
+        y = y[(y > -1) & (y < self.h)]
+        if y.size:
+            self.ensure_rows(int(np.floor(y.min())), int(np.floor(y.max())) + 2)
+
+    @property
+    def smooth(self) -> np.ndarray:
+        self.ensure_rows(0, self.h)
+        return self._smooth
+
+    @property
+    def gx(self) -> np.ndarray:
+        self.ensure_rows(0, self.h)
+        return self._gx
+
+    @property
+    def gy(self) -> np.ndarray:
+        self.ensure_rows(0, self.h)
+        return self._gy
+
+    def smooth_at(self, q: np.ndarray) -> np.ndarray:
+        """``smooth`` with (at least) the rows a remap at the map ``q`` (..., 2) reads
+        computed."""
+        self._ensure_at(q[..., 1])
+        return self._smooth
 
     def sample(self, xy: np.ndarray) -> np.ndarray:
         """(..., 2) gradient at pixels ``xy`` (..., 2); 0 outside the frame."""
         shape = np.shape(xy)[:-1]
         q = np.ascontiguousarray(np.reshape(xy, (1, -1, 2)), np.float32)
+        self._ensure_at(q[..., 1])
         out = np.empty((q.shape[1], 2), np.float32)
         step = 30000                                   # remap's map width limit
         for i in range(0, q.shape[1], step):
-            for k, img in enumerate((self.gx, self.gy)):
+            for k, img in enumerate((self._gx, self._gy)):
                 out[i:i + step, k] = cv2.remap(img, q[:, i:i + step], None,
                                                cv2.INTER_LINEAR,
                                                borderMode=cv2.BORDER_CONSTANT,
@@ -182,7 +256,7 @@ _MIN_DEPTH = 1e-3
 USE_KERNELS = True
 
 
-def _profile(view, img: np.ndarray, foot0, u, r, s, d, max_range: float):
+def _profile(view, img: "np.ndarray | FloorGradient", foot0, u, r, s, d, max_range: float):
     """Mean intensity over ``d`` of the floor points ``foot0 + s u + d r`` for each
     direction ``r`` (A, 2): profiles (A, S), NaN where fewer than a third of the points
     are in view, high-passed along s (minus their Gaussian smoothing over 6 samples),
@@ -204,6 +278,8 @@ def _profile(view, img: np.ndarray, foot0, u, r, s, d, max_range: float):
                             _MIN_SEP_PX, _MIN_DEPTH)
     else:
         q, ok = _profile_map(view, foot0, u, r, s, d, max_range)
+    if isinstance(img, FloorGradient):      # only the rows the map reads are computed
+        img = img.smooth_at(q)
     v = cv2.remap(img, q, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
                   borderValue=0).reshape(ok.shape)
     cnt = ok.sum(1)                                              # (A, S)
@@ -253,7 +329,7 @@ def _ncc(a: np.ndarray, b: np.ndarray) -> float:
     return float((a * b).sum() / den) if den > 0 else float("nan")
 
 
-def continuation(view, img: np.ndarray, sensor: float, phi: float, rho: float, s0: float,
+def continuation(view, img: "np.ndarray | FloorGradient", sensor: float, phi: float, rho: float, s0: float,
                  s1: float, max_range: float, ep: "EvidenceParams | None" = None) -> dict:
     """Whether the floor's lines *across* the candidate continue behind it.
 
@@ -384,12 +460,14 @@ def floor_anisotropy(view, fg: FloorGradient, phi: float, rho: float, s0: float,
     return out
 
 
-def assess(view, fg: FloorGradient, smooth: np.ndarray, phi: float, rho: float,
+def assess(view, fg: FloorGradient, smooth: "np.ndarray | FloorGradient", phi: float, rho: float,
            s0: float, s1: float, visible, corners: int, gap_px: float,
            max_range: float, ep: "EvidenceParams | None" = None) -> dict:
     """The occlusion and extent evidence of one candidate floor line (phi, rho) seen
     over [s0, s1]: :func:`continuation`, :func:`floor_anisotropy` and the ends.
 
+    ``smooth`` is the smoothed frame the profiles read: an array, or ``fg`` itself
+    (its rows computed as they are read, :class:`FloorGradient`).
     ``visible`` is the (s_min, s_max) of the line's visible stretch in the image,
     ``corners`` how many ends of the extent stand at a vertical edge on its plane
     (:func:`.wall._corner_ends`); an end is *explained* at a corner or within

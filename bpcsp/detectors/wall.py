@@ -1748,7 +1748,7 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
             vis_s, _ = _line_samples(view, c["phi"], c["rho"], 0.0, p.max_range, 3.0)
             visible = (float(vis_s.min()), float(vis_s.max())) if vis_s.size else \
                 (b["s0"], b["s1"])
-            c["occlusion"] = ev = _ev.assess(view, fgrad, fgrad.smooth, c["phi"], c["rho"],
+            c["occlusion"] = ev = _ev.assess(view, fgrad, fgrad, c["phi"], c["rho"],
                                              b["s0"], b["s1"], visible, c["corners"],
                                              p.gap_px, p.max_range)
             if ev["verdict"] is not None:
