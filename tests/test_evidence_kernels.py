@@ -10,7 +10,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import bpcsp.detectors._wall_evidence as ev
-from bpcsp.detectors._evidence_kernels import profile_map
+from bpcsp.detectors._evidence_kernels import anisotropy_dirs, profile_map
 from bpcsp.detectors.wall import _View
 from bpcsp.geometry import Pose
 from bpcsp.synth import default_camera
@@ -92,3 +92,25 @@ def test_a_strip_is_computed_once():
     lazy._smooth[100, 0] = -1.0                        # a computed strip is not redone
     lazy.ensure_rows(110, 120)
     assert lazy._smooth[100, 0] == -1.0
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_the_compiled_anisotropy_geometry_is_the_numpy_one(seed):
+    rng = np.random.default_rng(50 + seed)
+    view = _View(_camera(), _pose(rng))
+    phi = np.pi + rng.uniform(-0.6, 0.6)
+    rho = rng.uniform(0.5, 3.0)
+    n = np.array([np.cos(phi), np.sin(phi)])
+    u = np.array([-n[1], n[0]])
+    s = np.linspace(-1.0, 1.0, 48)
+    d = np.linspace(-1.2, 0.35, 10)                  # behind and in front of the line
+    fxy = view.c2 - rho * n + s[None, :, None] * u + d[:, None, None] * n
+    apart = np.sin(np.radians(20.0))
+    uv0, dn0, ok0 = ev._anisotropy_dirs(view, fxy, n, apart)
+    uv1, dn1, ok1 = anisotropy_dirs(fxy.reshape(-1, 2), n, view.C, view.R, *view._pinhole,
+                                    640.0, 480.0, apart, ev._MIN_DEPTH)
+    assert ok0.any()
+    assert (ok0 == ok1).mean() > 0.999
+    both = ok0 & ok1
+    np.testing.assert_allclose(uv1[both], uv0[both], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(dn1[both], dn0[both], rtol=0, atol=1e-9)

@@ -92,3 +92,61 @@ def profile_map(foot0, u, r, s, d, C, R, fx, skew, cx, fy, cy, width, height,
                     q[row, k, 0] = np.float32(-10.0)
                     q[row, k, 1] = np.float32(-10.0)
     return q, ok
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _pin(x, y, z, C, R, fx, skew, cx, fy, cy, min_depth):
+    """Pinhole pixel (u, v) of the base_link point (x, y, z); NaN behind the camera."""
+    a0, a1, a2 = x - C[0], y - C[1], z - C[2]
+    qx = a0 * R[0, 0] + a1 * R[1, 0] + a2 * R[2, 0]
+    qy = a0 * R[0, 1] + a1 * R[1, 1] + a2 * R[2, 1]
+    qz = a0 * R[0, 2] + a1 * R[1, 2] + a2 * R[2, 2]
+    if qz <= min_depth:
+        return np.nan, np.nan
+    uu = fx * qx / qz
+    if skew != 0.0:
+        uu += skew * qy / qz
+    return uu + cx, fy * qy / qz + cy
+
+
+@njit(cache=True, nogil=True)
+def anisotropy_dirs(fxy, n, C, R, fx, skew, cx, fy, cy, width, height, apart, min_depth):
+    """:func:`._wall_evidence.anisotropy`'s geometry for the floor points ``fxy``
+    (N, 2): their pixels uv (N, 2), the unit image direction dn (N, 2) of the floor line
+    along ``n`` through each, and ok (N,): in view 2 px inside the border, the images of
+    a vertical and of a floor line along ``u`` (n turned +90 degrees) at least
+    ``apart`` (the sine of the angle) from dn's."""
+    m = fxy.shape[0]
+    uv = np.empty((m, 2))
+    dn = np.empty((m, 2))
+    ok = np.zeros(m, np.bool_)
+    ux, uy = -n[1], n[0]
+    en0, en1 = 1e-3 * n[0], 1e-3 * n[1]
+    eu0, eu1 = 1e-3 * ux, 1e-3 * uy
+    wmax = width - 1 - 2.0
+    hmax = height - 1 - 2.0
+    for i in range(m):
+        x, y = fxy[i, 0], fxy[i, 1]
+        u0, v0 = _pin(x, y, 0.0, C, R, fx, skew, cx, fy, cy, min_depth)
+        u1, v1 = _pin(x + en0, y + en1, 0.0, C, R, fx, skew, cx, fy, cy, min_depth)
+        u2, v2 = _pin(x, y, 1e-3, C, R, fx, skew, cx, fy, cy, min_depth)
+        u3, v3 = _pin(x + eu0, y + eu1, 0.0, C, R, fx, skew, cx, fy, cy, min_depth)
+        uv[i, 0], uv[i, 1] = u0, v0
+        a0, a1 = u1 - u0, v1 - v0
+        h = max(math.hypot(a0, a1), 1e-12)
+        a0, a1 = a0 / h, a1 / h
+        dn[i, 0], dn[i, 1] = a0, a1
+        b0, b1 = u2 - u0, v2 - v0
+        h = max(math.hypot(b0, b1), 1e-12)
+        b0, b1 = b0 / h, b1 / h
+        c0, c1 = u3 - u0, v3 - v0
+        h = max(math.hypot(c0, c1), 1e-12)
+        c0, c1 = c0 / h, c1 / h
+        if not (u0 >= 2.0 and u0 <= wmax and v0 >= 2.0 and v0 <= hmax):
+            continue                                   # NaN compares False
+        if not (np.isfinite(a0) and np.isfinite(a1) and np.isfinite(b0)
+                and np.isfinite(b1) and np.isfinite(c0) and np.isfinite(c1)):
+            continue
+        if abs(a0 * b1 - a1 * b0) >= apart and abs(a0 * c1 - a1 * c0) >= apart:
+            ok[i] = True
+    return uv, dn, ok

@@ -136,13 +136,14 @@ class FloorGradient:
     OpenCV's fixed-point one; tests/test_evidence_kernels.py).  ``smooth``, ``gx`` and
     ``gy`` read as attributes give the whole frame."""
 
-    #: rows per lazily computed strip
+    #: rows per lazily computed strip (0: the whole frame at once)
     STRIP = 32
 
     def __init__(self, gray: np.ndarray, sigma: float = 1.0, sensor: float | None = None):
         self.h, self.w = gray.shape[:2]
         self._gray = None
-        if gray.dtype == np.uint8 and gray.ndim == 2 and sigma > 0 and sensor is not None:
+        if self.STRIP and gray.dtype == np.uint8 and gray.ndim == 2 and sigma > 0 and \
+                sensor is not None:
             # lazy: buffers now, values per strip when sampled
             self._gray, self._sigma = gray, float(sigma)
             # beyond the 8-bit blur's 3 sigma and the Sobel's one row
@@ -410,6 +411,38 @@ def anisotropy(view, fg: FloorGradient, fxy: np.ndarray, n: np.ndarray,
     wall's vertical edges (casings, legs) and its horizontal ones (a baseboard's top,
     seen obliquely near the horizon) are seen there along nearly the same image line.
     NaN with fewer than 48 samples in view."""
+    apart = np.sin(np.radians(min_vertical_deg))
+    pin = getattr(view, "_pinhole", None)
+    if USE_KERNELS and pin is not None:
+        # the geometry below in one compiled pass (equal to rounding)
+        from ._evidence_kernels import anisotropy_dirs
+
+        cam = view.camera
+        uv, dn, ok = anisotropy_dirs(np.ascontiguousarray(np.reshape(fxy, (-1, 2)),
+                                                          dtype=float),
+                                     np.asarray(n, float), np.asarray(view.C, float),
+                                     np.ascontiguousarray(view.R, dtype=float), *pin,
+                                     float(cam.width), float(cam.height), float(apart),
+                                     _MIN_DEPTH)
+    else:
+        uv, dn, ok = _anisotropy_dirs(view, fxy, n, apart)
+    if ok.sum() < 48:
+        return float("nan"), int(ok.sum())
+    g = fg.sample(uv[ok]).astype(float)
+    dn = dn[ok]
+    mag = np.hypot(g[:, 0], g[:, 1])
+    # the gradient's angle from the receding line's image normal, folded to [0, 90]
+    c = np.abs(g[:, 0] * -dn[:, 1] + g[:, 1] * dn[:, 0]) / np.maximum(mag, 1e-9)
+    ang = np.degrees(np.arccos(np.clip(c, 0.0, 1.0)))
+    e_n = float(mag[ang <= bin_deg].sum())
+    e_ref = float(mag[np.abs(ang - 45.0) <= bin_deg].sum()) / 2.0
+    return e_n / max(e_ref, 1e-9), int(ok.sum())
+
+
+def _anisotropy_dirs(view, fxy: np.ndarray, n: np.ndarray, apart: float):
+    """:func:`anisotropy`'s pixels, receding-line directions and mask in numpy (the
+    reference of :func:`._evidence_kernels.anisotropy_dirs`; cameras with
+    distortion)."""
     u = np.array([-n[1], n[0]])
     pts = np.zeros(fxy.shape[:-1] + (4, 3)).reshape(-1, 4, 3)
     pts[:, :, :2] = fxy.reshape(-1, 1, 2)
@@ -425,20 +458,9 @@ def anisotropy(view, fg: FloorGradient, fxy: np.ndarray, n: np.ndarray,
         np.isfinite(du).all(1)
     # the receding line's image told from a vertical's and from a line along the
     # candidate's (near the horizon every floor line's image is nearly horizontal)
-    apart = np.sin(np.radians(min_vertical_deg))
     ok &= np.abs(dn[:, 0] * dz[:, 1] - dn[:, 1] * dz[:, 0]) >= apart
     ok &= np.abs(dn[:, 0] * du[:, 1] - dn[:, 1] * du[:, 0]) >= apart
-    if ok.sum() < 48:
-        return float("nan"), int(ok.sum())
-    g = fg.sample(uv[ok]).astype(float)
-    dn = dn[ok]
-    mag = np.hypot(g[:, 0], g[:, 1])
-    # the gradient's angle from the receding line's image normal, folded to [0, 90]
-    c = np.abs(g[:, 0] * -dn[:, 1] + g[:, 1] * dn[:, 0]) / np.maximum(mag, 1e-9)
-    ang = np.degrees(np.arccos(np.clip(c, 0.0, 1.0)))
-    e_n = float(mag[ang <= bin_deg].sum())
-    e_ref = float(mag[np.abs(ang - 45.0) <= bin_deg].sum()) / 2.0
-    return e_n / max(e_ref, 1e-9), int(ok.sum())
+    return uv, dn, ok
 
 
 def floor_anisotropy(view, fg: FloorGradient, phi: float, rho: float, s0: float,
