@@ -373,7 +373,9 @@ def continuation(view, img: "np.ndarray | FloorGradient", sensor: float, phi: fl
         return out
     e, a, front, cnt = best
     sigma = max(sensor / 1.18, 1e-3) * 0.5      # the 1-px blur's noise, gray levels
-    n_eff = max(float(np.nanmedian(np.where(cnt > 0, cnt, np.nan))), 1.0)
+    # the median count where there is one (np.nanmedian's value, without its masked
+    # arrays: 0.1-0.2 ms; a profile that is not None has counts)
+    n_eff = max(float(np.median(cnt[cnt > 0])), 1.0)
     out["snr"] = e / (sigma / np.sqrt(n_eff))
     out["turn_deg"] = float(np.degrees(a))
     r_back = -(np.cos(a) * n + np.sin(a) * u)          # the same lines, behind the line

@@ -183,6 +183,24 @@ def feature_boundaries(model, arc_segments: int = 16):
             np.concatenate(pid), np.asarray(inside, float))
 
 
+#: feature_boundaries per model (the last few; identity-checked): they depend only on
+#: the model and arc_segments, and the plate check measures them several times a frame
+_BOUNDARIES: list = []
+
+
+def _boundaries_of(model, arc_segments: int):
+    """:func:`feature_boundaries`, computed once per model object (read-only arrays)."""
+    for m, k, out in _BOUNDARIES:
+        if m is model and k == arc_segments:
+            return out
+    out = feature_boundaries(model, arc_segments)
+    for x in out:
+        x.setflags(write=False)
+    _BOUNDARIES.insert(0, (model, arc_segments, out))
+    del _BOUNDARIES[8:]
+    return out
+
+
 def _as_pose_array(poses) -> PoseArray:
     if isinstance(poses, PoseArray):
         return poses
@@ -249,7 +267,7 @@ def verify_inner_features(frame, model, camera, camera_in_base, poses, *,
     else:
         raise InputError(f"expected a FrameGradient or an image array, got "
                          f"{type(frame).__name__}", field="frame")
-    a, b, fid, part, inside = feature_boundaries(model, params.arc_segments)
+    a, b, fid, part, inside = _boundaries_of(model, params.arc_segments)
     k = len(a)
     in_cam = camera_in_base.inverse().compose(pa)            # object in camera, (N,)
     uv = camera.project(np.concatenate([a, b, inside]), in_cam)      # (N, 2K+F, 2)
