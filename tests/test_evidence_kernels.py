@@ -114,3 +114,19 @@ def test_the_compiled_anisotropy_geometry_is_the_numpy_one(seed):
     both = ok0 & ok1
     np.testing.assert_allclose(uv1[both], uv0[both], rtol=0, atol=1e-9)
     np.testing.assert_allclose(dn1[both], dn0[both], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("rows", [(150, 400), (0, 300), (200, 480), (0, 480), (230, 245)])
+def test_the_floor_gradient_from_the_wall_band_is_the_whole_frames(rows):
+    from bpcsp.detectors.wall import _Band
+
+    gray = _frame(11)
+    whole = ev.FloorGradient(gray, 1.0)
+    band = _Band(gray, rows[0], rows[1], 1.0)
+    lazy = ev.FloorGradient(gray, 1.0, sensor=band.sensor, band=band)
+    assert lazy._band is not None or rows == (230, 245)
+    xy = np.stack([np.linspace(3, 630, 700), np.linspace(100, 420, 700)], -1)
+    np.testing.assert_array_equal(lazy.sample(xy), whole.sample(xy))
+    np.testing.assert_array_equal(lazy.smooth, whole.smooth)
+    np.testing.assert_array_equal(lazy.gx, whole.gx)
+    np.testing.assert_array_equal(lazy.gy, whole.gy)

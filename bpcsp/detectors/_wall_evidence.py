@@ -133,15 +133,19 @@ class FloorGradient:
     (:meth:`ensure_rows`; on the bench's frames 60-300 of 480 rows are read).  A strip
     is computed from the frame's rows around it with a margin wider than the blur's and
     the Sobel's reach, so its values are the whole frame's to the bit (the 8-bit blur is
-    OpenCV's fixed-point one; tests/test_evidence_kernels.py).  ``smooth``, ``gx`` and
-    ``gy`` read as attributes give the whole frame."""
+    OpenCV's fixed-point one; tests/test_evidence_kernels.py).  Given the wall's
+    ``band`` (its ``smoothed`` rows: the same blur and Sobel of the same frame rows),
+    the rows farther than that margin from the band's edges are copied from it instead.
+    ``smooth``, ``gx`` and ``gy`` read as attributes give the whole frame."""
 
     #: rows per lazily computed strip (0: the whole frame at once)
     STRIP = 32
 
-    def __init__(self, gray: np.ndarray, sigma: float = 1.0, sensor: float | None = None):
+    def __init__(self, gray: np.ndarray, sigma: float = 1.0, sensor: float | None = None,
+                 band=None):
         self.h, self.w = gray.shape[:2]
         self._gray = None
+        self._band = None
         if self.STRIP and gray.dtype == np.uint8 and gray.ndim == 2 and sigma > 0 and \
                 sensor is not None:
             # lazy: buffers now, values per strip when sampled
@@ -153,6 +157,14 @@ class FloorGradient:
             self._gy = np.empty((self.h, self.w), np.int16)
             self._done = np.zeros(-(-self.h // self.STRIP), bool)
             self.sensor = float(sensor)
+            sm = getattr(band, "smoothed", None)
+            if sm is not None and sm[0].shape == (band.y1 - band.y0, self.w):
+                # the wall band's rows (the same blur and Sobel of the same rows) where
+                # its own border does not reach: they are the whole frame's
+                b0 = band.y0 if band.y0 == 0 else band.y0 + self._margin
+                b1 = band.y1 if band.y1 == self.h else band.y1 - self._margin
+                if b1 > b0:
+                    self._band = (b0, b1, band.y0, sm)
             return
         g = gray if gray.dtype in (np.uint8, np.float32) else gray.astype(np.float32)
         if sigma > 0:
@@ -183,6 +195,25 @@ class FloorGradient:
         if not todo.size:
             return
         r0, r1 = (i0 + int(todo[0])) * st, min(self.h, (i0 + int(todo[-1]) + 1) * st)
+        if self._band is not None:
+            b0, b1, off, (g, gx, gy) = self._band
+            c0, c1 = max(r0, b0), min(r1, b1)
+            if c1 > c0:                          # copied from the band
+                self._smooth[c0:c1] = g[c0 - off:c1 - off]
+                self._gx[c0:c1] = gx[c0 - off:c1 - off]
+                self._gy[c0:c1] = gy[c0 - off:c1 - off]
+                for a, b in ((r0, c0), (c1, r1)):   # the rest above and below it
+                    if b > a:
+                        self._compute(a, b)
+            else:
+                self._compute(r0, r1)
+        else:
+            self._compute(r0, r1)
+        self._done[r0 // st:-(-r1 // st)] = True
+
+    def _compute(self, r0: int, r1: int) -> None:
+        """Rows r0 .. r1 - 1 smoothed and differentiated from the frame's rows around
+        them (a margin beyond the blur's and the Sobel's reach: the whole frame's values)."""
         m = self._margin
         a, b = max(0, r0 - m), min(self.h, r1 + m)
         g = cv2.GaussianBlur(self._gray[a:b], (0, 0), self._sigma)
@@ -190,7 +221,6 @@ class FloorGradient:
         self._smooth[r0:r1] = g[r0 - a:r1 - a]
         self._gx[r0:r1] = gx[r0 - a:r1 - a]
         self._gy[r0:r1] = gy[r0 - a:r1 - a]
-        self._done[r0 // st:-(-r1 // st)] = True
 
     def _ensure_at(self, y: np.ndarray) -> None:
         """The rows bilinear samples at image rows ``y`` read (NaN and points outside

@@ -592,6 +592,7 @@ class _Band:
     def __init__(self, gray: np.ndarray, y0: int, y1: int, sigma: float):
         self.y0, self.y1 = y0, y1
         self.gray = gray[y0:y1]
+        self.smoothed = None
         g = self.gray
         if sigma > 0:
             # 8-bit blur (fixed point, 4x less memory traffic than float); the Sobel of
@@ -604,6 +605,9 @@ class _Band:
             # the branch below: OpenCV's Sobel, then one compiled pass for the shifts,
             # the interleaving and the subsample (the same values)
             gx, gy = cv2.spatialGradient(g)
+            # the smoothed band and its Sobel, for the floor evidence's gradient
+            # (_wall_evidence.FloorGradient reads its rows away from the band's edges)
+            self.smoothed = (g, gx, gy)
             self.img, self.inten, gx, gy = kern.interleave_band(g, gx, gy)
             self.scale = np.array([1 / 128, 1 / 128], np.float32)
             self.iscale = np.float32(1 / 64)
@@ -612,6 +616,7 @@ class _Band:
             # 2-channel int16 image, half the bytes of float32, sampled (bilinear) by one
             # remap
             gx, gy = cv2.spatialGradient(g)
+            self.smoothed = (g, gx, gy)
             # stored x16 (and the intensity x64: both below 2^15) so that remap's
             # rounding of the interpolated value costs at most 1/256 gray level;
             # shifted straight into the interleaved image (no temporaries, no merge)
@@ -1744,7 +1749,7 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
             # candidate that would rank first (it costs a few ms), so the wall returned
             # has passed it and the alternatives ranked below it are not tested
             if fgrad is None:
-                fgrad = _ev.FloorGradient(gray, p.blur_sigma, sensor=band.sensor)
+                fgrad = _ev.FloorGradient(gray, p.blur_sigma, sensor=band.sensor, band=band)
             vis_s, _ = _line_samples(view, c["phi"], c["rho"], 0.0, p.max_range, 3.0)
             visible = (float(vis_s.min()), float(vis_s.max())) if vis_s.size else \
                 (b["s0"], b["s1"])

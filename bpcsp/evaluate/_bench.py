@@ -77,7 +77,7 @@ BENCH_TARGETS: tuple[dict, ...] = (
 E2E_COMPONENTS = ("total", "read", "setup", "wall", "prime", "sense", "verify", "write")
 _E2E_LABELS = {"read": "read (decode to gray)", "setup": "setup (Detector, scene, record)",
                "prime": "prime (pose space, samples, back-projection)",
-               "verify": "verify (joint evidence, outline ends)"}
+               "verify": "verify (joint evidence, outline ends, plate check)"}
 
 FLOOR_DEFINITION = ("cv2.cvtColor(BGR->gray) + GaussianBlur(sigma=EdgeParams.blur_sigma) + "
                     "Canny(EdgeParams.canny_low/high, L2gradient) + findContours(RETR_LIST, "
@@ -118,8 +118,11 @@ _STAGE_WHY = {
     "setup": ("a new camera pose builds a Detector (target, ontology, SceneGraph); per line "
               "the manifest line's checks, the camera pose, the scene with the wall bound "
               "and the output record"),
-    "verify": ("joint evidence and the outline-ends check (features.edge_extensions: a "
-               "gradient of the detection's roi, profiles past each corner)"),
+    "verify": ("joint evidence, the outline-ends check (features.edge_extensions: a "
+               "gradient of the detection's roi, profiles past each corner), the plate "
+               "check (the whole frame's FrameGradient once per frame for its noise, the "
+               "inner features on up to 81 poses around each fit, the slits edge on) and "
+               "the wall-mounted check"),
     "line_gradient": "FrameGradient of the line's roi: blur, Sobel x/y, the noise median",
     "line_coarse": ("the coarse scan: every subdivided pose of the line measured in one "
                     "sense_edges call (one remap between compiled passes: the sample grid, "
@@ -133,7 +136,11 @@ _STAGE_WHY = {
     "wall": ("detect_wall: the band's blur + Sobel, candidate edges on the band downscaled "
              "2x (Canny, contours), then compiled line searches (detectors/_wall_kernels.py: "
              "band image, bottom-line search, ridge points, baseboard vote, IRLS fit, "
-             "grouping) around cv2.remap; Python around the kernels per candidate"),
+             "grouping) around cv2.remap; Python around the kernels per candidate; the "
+             "occlusion evidence on the candidate that would rank first (floor profiles "
+             "and anisotropy, their geometry compiled: detectors/_evidence_kernels.py, "
+             "on a floor gradient computed only in the rows read, the band's rows "
+             "reused)"),
 }
 
 #: Functions that start each stage inside sense() (for the per-stage hot spots).
