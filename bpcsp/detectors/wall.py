@@ -112,7 +112,7 @@ import cv2
 import numpy as np
 
 from ..errors import InputError
-from ..features import extract_oriented_edges, sample_image, to_gray
+from ..features import extract_oriented_edges, order_statistics, sample_image, to_gray
 from ..geometry import Camera, Pose
 from ..io import wall_record
 from . import _wall_evidence as _ev
@@ -711,12 +711,16 @@ class _Band:
 
 
 def _percentiles(a: np.ndarray, qs) -> list:
-    """``np.percentile(a, qs)`` (the linear method, the same values) from one
-    ``np.partition``, without percentile's overhead."""
+    """``np.percentile(a, qs)`` (the linear method, the same values) from
+    single-kth partitions (:func:`bpcsp.features.order_statistics`), without
+    percentile's overhead."""
     a = a.ravel()
     n = a.size
     vs = [(n - 1) * (q / 100) for q in qs]
-    part = np.partition(a, sorted({int(v) for v in vs} | {min(int(v) + 1, n - 1) for v in vs}))
+    # the order statistics by single-kth partitions (numpy's with several kth is ~10x
+    # slower; the same values)
+    need = sorted({int(v) for v in vs} | {min(int(v) + 1, n - 1) for v in vs})
+    part = dict(zip(need, order_statistics(a, need)))
     out = []
     for v in vs:
         i = int(v)

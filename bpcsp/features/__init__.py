@@ -7,6 +7,7 @@ from ._edges import (EdgeParams, OrientedEdges, edges_from_projection, extract_o
 from ._extent import edge_extensions
 from ._gray import to_gray
 from ._inner import InnerParams, InnerResult, feature_boundaries, verify_inner_features
+from ._order import median, order_statistics
 from ._sampling import sample_image
 from ._sensing import (FrameGradient, SensingParams, SensingResult, polarity_towards,
                        segments_from_projection, sense_edges, silhouette_segments)
@@ -16,4 +17,4 @@ __all__ = ["OrientedEdges", "EdgeParams", "extract_oriented_edges", "edges_from_
            "FrameGradient", "SensingParams", "SensingResult", "sense_edges", "polarity_towards",
            "segments_from_projection", "silhouette_segments",
            "InnerParams", "InnerResult", "verify_inner_features", "feature_boundaries",
-           "edge_extensions"]
+           "edge_extensions", "median", "order_statistics"]

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..errors import InputError
 from ._gray import to_gray
+from ._order import median
 
 __all__ = ["SensingParams", "FrameGradient", "SensingResult", "sense_edges",
            "polarity_towards", "segments_from_projection", "silhouette_segments"]
@@ -197,7 +198,8 @@ class FrameGradient:
         st = max(1, int(np.sqrt(gx.size / 10_000)))
         sub = np.abs(np.concatenate([gx[1:-1:st, 1:-1:st].ravel(),
                                      gy[1:-1:st, 1:-1:st].ravel()]))
-        sigma = MAD_TO_SIGMA * float(np.median(sub)) if sub.size else 0.0
+        # (np.median's value by one single-kth partition: ._order)
+        sigma = MAD_TO_SIGMA * float(median(sub)) if sub.size else 0.0
         sigma = max(sigma, params.min_sigma)
         g = cv2.merge([gx, gy])
         g.setflags(write=False)
