@@ -130,3 +130,25 @@ def test_the_floor_gradient_from_the_wall_band_is_the_whole_frames(rows):
     np.testing.assert_array_equal(lazy.smooth, whole.smooth)
     np.testing.assert_array_equal(lazy.gx, whole.gx)
     np.testing.assert_array_equal(lazy.gy, whole.gy)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_the_slits_blurred_rows_are_the_whole_frames(seed):
+    from bpcsp.detectors._line_partial import _blurred_rows
+
+    gray = _frame(20 + seed)
+    rng = np.random.default_rng(seed)
+    y0 = rng.uniform(-5, 470)
+    uv = np.stack([rng.uniform(-3, 642, (4, 121)), y0 + rng.uniform(0, 40, (4, 121))], -1)
+    full = cv2.GaussianBlur(gray.astype(np.float32), (0, 0), 0.7)
+    lazy = _blurred_rows(gray, 0.7, uv)
+    for shift in (0.0, -3.0, 3.0):
+        u = uv + np.array([shift, 0.0])
+        mx = np.ascontiguousarray(u[..., 0], np.float32)
+        my = np.ascontiguousarray(u[..., 1], np.float32)
+        a = cv2.remap(lazy, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        b = cv2.remap(full, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        np.testing.assert_array_equal(a, b)
+    bad = uv.copy()
+    bad[0, 0, 1] = np.nan                              # not finite: the whole frame
+    np.testing.assert_array_equal(_blurred_rows(gray, 0.7, bad), full)

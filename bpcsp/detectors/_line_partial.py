@@ -296,6 +296,34 @@ def sense_line_partial(gray, primed, validator, entity, params=None):
                        OrientedEdges.empty(cam.width))
 
 
+def _blurred_rows(gray, sigma: float, uv: np.ndarray) -> np.ndarray:
+    """The frame as float32, Gaussian-blurred (``sigma`` px; none at 0), at least in
+    the rows a bilinear, border-replicated remap at ``uv`` (..., 2) reads (and at the
+    lateral references beside it, on the same rows): the slits lie on a sliver of a few dozen rows, and a strip
+    blurred with a margin wider than the kernel (full width) is the whole frame's blur
+    bit for bit (tests/test_evidence_kernels.py).  Other rows are left unset; the
+    whole frame is blurred when a coordinate is not finite or the rows span most of it."""
+    import cv2
+
+    if sigma <= 0:
+        return np.asarray(gray, np.float32)
+    h = gray.shape[0]
+    y = uv[..., 1]
+    x = uv[..., 0]
+    if y.size and np.isfinite(y).all() and np.isfinite(x).all():
+        # remap rounds to 1/32 px and reads the pixel below too: one row of slack
+        y0 = int(np.clip(np.floor(y.min()) - 1, 0, h - 1))
+        y1 = int(np.clip(np.floor(y.max()) + 3, 1, h))
+        if y1 - y0 < 0.6 * h:
+            m = int(np.ceil(4 * sigma)) + 2           # beyond the float kernel's 4 sigma
+            a, b = max(0, y0 - m), min(h, y1 + m)
+            out = np.empty(np.shape(gray), np.float32)
+            out[y0:y1] = cv2.GaussianBlur(np.asarray(gray[a:b], np.float32), (0, 0),
+                                          sigma)[y0 - a:y1 - a]
+            return out
+    return cv2.GaussianBlur(np.asarray(gray, np.float32), (0, 0), sigma)
+
+
 def slit_scores(gray, model, proj, xyz, params: PartialParams, noise: float, *,
                 bands: bool = True, dark_wall_sigma: float | None = None):
     """Seen edge-on, a darker recessed inner feature (a socket) is a dark slit across
@@ -321,13 +349,12 @@ def slit_scores(gray, model, proj, xyz, params: PartialParams, noise: float, *,
     if not feats:
         z = np.zeros((n, 0))
         return np.full(n, -np.inf), z, z
-    g = np.asarray(gray, np.float32)
-    if params.slit_blur_px > 0:
-        g = cv2.GaussianBlur(g, (0, 0), params.slit_blur_px)
     hh = float(np.max(np.abs(model.points[:, 2])))
     z = np.linspace(-hh - params.slit_margin_m, hh + params.slit_margin_m, 121)
     pts = np.stack([np.zeros_like(z), np.zeros_like(z), z], 1)
     uv = proj(pts, xyz)                                                   # (N, Z, 2)
+    side = np.array([params.slit_side_px, 0.0])
+    g = _blurred_rows(gray, params.slit_blur_px, uv)
 
     def sample(u):
         return cv2.remap(g, np.ascontiguousarray(u[..., 0], np.float32),
@@ -335,7 +362,6 @@ def slit_scores(gray, model, proj, xyz, params: PartialParams, noise: float, *,
                          borderMode=cv2.BORDER_REPLICATE)
 
     inside = sample(uv)
-    side = np.array([params.slit_side_px, 0.0])
     left, right = sample(uv - side), sample(uv + side)
     near = np.zeros(len(z), bool)
     for f in feats:
