@@ -127,36 +127,141 @@ class FloorGradient:
     noise is its own median).
 
     Computed once per frame, only when a candidate needs it (the wall band covers only
-    the floor and a baseboard's height; the floor behind a candidate is seen higher)."""
+    the floor and a baseboard's height; the floor behind a candidate is seen higher),
+    and then only in the rows the evidence samples: an 8-bit frame with its ``sensor``
+    given is smoothed and differentiated in strips of ``STRIP`` rows on demand
+    (:meth:`ensure_rows`; on the bench's frames 60-300 of 480 rows are read).  A strip
+    is computed from the frame's rows around it with a margin wider than the blur's and
+    the Sobel's reach, so its values are the whole frame's to the bit (the 8-bit blur is
+    OpenCV's fixed-point one; tests/test_evidence_kernels.py).  Given the wall's
+    ``band`` (its ``smoothed`` rows: the same blur and Sobel of the same frame rows),
+    the rows farther than that margin from the band's edges are copied from it instead.
+    ``smooth``, ``gx`` and ``gy`` read as attributes give the whole frame."""
 
-    def __init__(self, gray: np.ndarray, sigma: float = 1.0, sensor: float | None = None):
+    #: rows per lazily computed strip (0: the whole frame at once)
+    STRIP = 32
+
+    def __init__(self, gray: np.ndarray, sigma: float = 1.0, sensor: float | None = None,
+                 band=None):
+        self.h, self.w = gray.shape[:2]
+        self._gray = None
+        self._band = None
+        if self.STRIP and gray.dtype == np.uint8 and gray.ndim == 2 and sigma > 0 and \
+                sensor is not None:
+            # lazy: buffers now, values per strip when sampled
+            self._gray, self._sigma = gray, float(sigma)
+            # beyond the 8-bit blur's 3 sigma and the Sobel's one row
+            self._margin = int(np.ceil(4 * sigma)) + 4
+            self._smooth = np.empty((self.h, self.w), np.float32)
+            self._gx = np.empty((self.h, self.w), np.int16)
+            self._gy = np.empty((self.h, self.w), np.int16)
+            self._done = np.zeros(-(-self.h // self.STRIP), bool)
+            self.sensor = float(sensor)
+            sm = getattr(band, "smoothed", None)
+            if sm is not None and sm[0].shape == (band.y1 - band.y0, self.w):
+                # the wall band's rows (the same blur and Sobel of the same rows) where
+                # its own border does not reach: they are the whole frame's
+                b0 = band.y0 if band.y0 == 0 else band.y0 + self._margin
+                b1 = band.y1 if band.y1 == self.h else band.y1 - self._margin
+                if b1 > b0:
+                    self._band = (b0, b1, band.y0, sm)
+            return
         g = gray if gray.dtype in (np.uint8, np.float32) else gray.astype(np.float32)
         if sigma > 0:
             g = cv2.GaussianBlur(g, (0, 0), sigma)
-        self.smooth = g if g.dtype == np.float32 else g.astype(np.float32)
+        self._smooth = g if g.dtype == np.float32 else g.astype(np.float32)
         if g.dtype == np.uint8:
             # one int16 pass for both 3x3 Sobel derivatives (8x gray levels per pixel)
-            self.gx, self.gy = cv2.spatialGradient(g)
+            self._gx, self._gy = cv2.spatialGradient(g)
         else:
-            self.gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3)
-            self.gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3)
-        self.h, self.w = gray.shape[:2]
+            self._gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3)
+            self._gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3)
         if sensor is None:
             # sensor noise: the 10th percentile of a Rayleigh magnitude is 0.46 sigma,
             # its median 1.18 sigma (as the wall band's sensor estimate)
-            mag = cv2.magnitude(self.gx[::4, ::4].astype(np.float32),
-                                self.gy[::4, ::4].astype(np.float32)) * 0.125
+            mag = cv2.magnitude(self._gx[::4, ::4].astype(np.float32),
+                                self._gy[::4, ::4].astype(np.float32)) * 0.125
             sensor = 2.5 * float(np.percentile(mag, 10))
         self.sensor = float(sensor)
+
+    def ensure_rows(self, y0: int, y1: int) -> None:
+        """Compute the strips that hold rows ``y0 .. y1 - 1`` (clipped to the frame) and
+        are not computed yet, in one pass over their span."""
+        if self._gray is None:
+            return
+        st = self.STRIP
+        i0, i1 = max(0, int(y0)) // st, min(self.h, int(y1) + st - 1) // st
+        todo = np.flatnonzero(~self._done[i0:i1])
+        if not todo.size:
+            return
+        r0, r1 = (i0 + int(todo[0])) * st, min(self.h, (i0 + int(todo[-1]) + 1) * st)
+        if self._band is not None:
+            b0, b1, off, (g, gx, gy) = self._band
+            c0, c1 = max(r0, b0), min(r1, b1)
+            if c1 > c0:                          # copied from the band
+                self._smooth[c0:c1] = g[c0 - off:c1 - off]
+                self._gx[c0:c1] = gx[c0 - off:c1 - off]
+                self._gy[c0:c1] = gy[c0 - off:c1 - off]
+                for a, b in ((r0, c0), (c1, r1)):   # the rest above and below it
+                    if b > a:
+                        self._compute(a, b)
+            else:
+                self._compute(r0, r1)
+        else:
+            self._compute(r0, r1)
+        self._done[r0 // st:-(-r1 // st)] = True
+
+    def _compute(self, r0: int, r1: int) -> None:
+        """Rows r0 .. r1 - 1 smoothed and differentiated from the frame's rows around
+        them (a margin beyond the blur's and the Sobel's reach: the whole frame's values)."""
+        m = self._margin
+        a, b = max(0, r0 - m), min(self.h, r1 + m)
+        g = cv2.GaussianBlur(self._gray[a:b], (0, 0), self._sigma)
+        gx, gy = cv2.spatialGradient(g)
+        self._smooth[r0:r1] = g[r0 - a:r1 - a]
+        self._gx[r0:r1] = gx[r0 - a:r1 - a]
+        self._gy[r0:r1] = gy[r0 - a:r1 - a]
+
+    def _ensure_at(self, y: np.ndarray) -> None:
+        """The rows bilinear samples at image rows ``y`` read (NaN and points outside
+        the frame read none)."""
+        if self._gray is None:
+            return
+        y = np.asarray(y)
+        y = y[(y > -1) & (y < self.h)]
+        if y.size:
+            self.ensure_rows(int(np.floor(y.min())), int(np.floor(y.max())) + 2)
+
+    @property
+    def smooth(self) -> np.ndarray:
+        self.ensure_rows(0, self.h)
+        return self._smooth
+
+    @property
+    def gx(self) -> np.ndarray:
+        self.ensure_rows(0, self.h)
+        return self._gx
+
+    @property
+    def gy(self) -> np.ndarray:
+        self.ensure_rows(0, self.h)
+        return self._gy
+
+    def smooth_at(self, q: np.ndarray) -> np.ndarray:
+        """``smooth`` with (at least) the rows a remap at the map ``q`` (..., 2) reads
+        computed."""
+        self._ensure_at(q[..., 1])
+        return self._smooth
 
     def sample(self, xy: np.ndarray) -> np.ndarray:
         """(..., 2) gradient at pixels ``xy`` (..., 2); 0 outside the frame."""
         shape = np.shape(xy)[:-1]
         q = np.ascontiguousarray(np.reshape(xy, (1, -1, 2)), np.float32)
+        self._ensure_at(q[..., 1])
         out = np.empty((q.shape[1], 2), np.float32)
         step = 30000                                   # remap's map width limit
         for i in range(0, q.shape[1], step):
-            for k, img in enumerate((self.gx, self.gy)):
+            for k, img in enumerate((self._gx, self._gy)):
                 out[i:i + step, k] = cv2.remap(img, q[:, i:i + step], None,
                                                cv2.INTER_LINEAR,
                                                borderMode=cv2.BORDER_CONSTANT,
@@ -175,33 +280,39 @@ def _inside(view, uv: np.ndarray, margin: float = 2.0) -> np.ndarray:
 
 #: profile samples nearer than this (px) to the candidate line's image are skipped
 _MIN_SEP_PX = 4.0
+#: points nearer than this (m) in front of the camera are behind it (wall._MIN_DEPTH)
+_MIN_DEPTH = 1e-3
+#: the profiles' map through the compiled kernel (bpcsp.detectors._evidence_kernels);
+#: False: the numpy reference (tests)
+USE_KERNELS = True
 
 
-def _profile(view, img: np.ndarray, foot0, u, r, s, d, max_range: float):
+def _profile(view, img: "np.ndarray | FloorGradient", foot0, u, r, s, d, max_range: float):
     """Mean intensity over ``d`` of the floor points ``foot0 + s u + d r`` for each
     direction ``r`` (A, 2): profiles (A, S), NaN where fewer than a third of the points
     are in view, high-passed along s (minus their Gaussian smoothing over 6 samples),
     or None where fewer than 32 values are; and the counts (A, S).  One projection and
     one remap for all directions."""
     r = np.atleast_2d(r)
-    pts = np.zeros((len(r), len(d), len(s), 3))
-    pts[..., :2] = foot0 + s[None, None, :, None] * u + \
-        d[None, :, None, None] * r[:, None, None, :]
-    uv = view.project(pts)
-    dx, dy = pts[..., 0] - view.c2[0], pts[..., 1] - view.c2[1]
-    ok = _inside(view, uv) & (dx * dx + dy * dy <= max_range * max_range)
-    # only samples clear of the line's own image (its blurred edge): seen at a grazing
-    # angle, a few centimetres in front of and behind the line are the same pixels
-    line = np.zeros((len(s), 3))
-    line[:, :2] = foot0 + s[:, None] * u
-    uv_line = view.project(line)
-    with np.errstate(invalid="ignore"):
-        ok &= np.hypot(*(uv - uv_line).transpose(3, 0, 1, 2)) >= _MIN_SEP_PX
-    q = np.ascontiguousarray(np.where(ok[..., None], uv, -10.0), np.float32)
-    # the map as (directions x depths) rows of len(s) columns: remap's maps stay below
-    # SHRT_MAX on each side
-    v = cv2.remap(img, q.reshape(-1, len(s), 2), None, cv2.INTER_LINEAR,
-                  borderMode=cv2.BORDER_CONSTANT, borderValue=0).reshape(ok.shape)
+    pin = getattr(view, "_pinhole", None)
+    if USE_KERNELS and pin is not None:
+        # the map and the masks below in one compiled pass (bpcsp.detectors.
+        # _evidence_kernels; equal to rounding)
+        from ._evidence_kernels import profile_map
+
+        cam = view.camera
+        q, ok = profile_map(np.asarray(foot0, float), np.asarray(u, float),
+                            np.ascontiguousarray(r, dtype=float), np.asarray(s, float),
+                            np.asarray(d, float), np.asarray(view.C, float),
+                            np.ascontiguousarray(view.R, dtype=float), *pin,
+                            float(cam.width), float(cam.height), float(max_range),
+                            _MIN_SEP_PX, _MIN_DEPTH)
+    else:
+        q, ok = _profile_map(view, foot0, u, r, s, d, max_range)
+    if isinstance(img, FloorGradient):      # only the rows the map reads are computed
+        img = img.smooth_at(q)
+    v = cv2.remap(img, q, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                  borderValue=0).reshape(ok.shape)
     cnt = ok.sum(1)                                              # (A, S)
     with np.errstate(invalid="ignore", divide="ignore"):
         prof = np.where(cnt >= max(2, len(d) // 3), (v * ok).sum(1) / cnt, np.nan)
@@ -219,6 +330,29 @@ def _profile(view, img: np.ndarray, foot0, u, r, s, d, max_range: float):
     return out, cnt
 
 
+def _profile_map(view, foot0, u, r, s, d, max_range: float):
+    """:func:`_profile`'s remap map (A*D, S, 2) float32 (-10 where masked) and mask
+    (A, D, S) in numpy (the reference of :func:`._evidence_kernels.profile_map`, and
+    the path of a camera with distortion)."""
+    pts = np.zeros((len(r), len(d), len(s), 3))
+    pts[..., :2] = foot0 + s[None, None, :, None] * u + \
+        d[None, :, None, None] * r[:, None, None, :]
+    uv = view.project(pts)
+    dx, dy = pts[..., 0] - view.c2[0], pts[..., 1] - view.c2[1]
+    ok = _inside(view, uv) & (dx * dx + dy * dy <= max_range * max_range)
+    # only samples clear of the line's own image (its blurred edge): seen at a grazing
+    # angle, a few centimetres in front of and behind the line are the same pixels
+    line = np.zeros((len(s), 3))
+    line[:, :2] = foot0 + s[:, None] * u
+    uv_line = view.project(line)
+    with np.errstate(invalid="ignore"):
+        ok &= np.hypot(*(uv - uv_line).transpose(3, 0, 1, 2)) >= _MIN_SEP_PX
+    q = np.ascontiguousarray(np.where(ok[..., None], uv, -10.0), np.float32)
+    # the map as (directions x depths) rows of len(s) columns: remap's maps stay below
+    # SHRT_MAX on each side
+    return q.reshape(-1, len(s), 2), ok
+
+
 def _ncc(a: np.ndarray, b: np.ndarray) -> float:
     """Normalised cross-correlation of two profiles (NaN when either is flat)."""
     a, b = a - a.mean(), b - b.mean()
@@ -226,7 +360,7 @@ def _ncc(a: np.ndarray, b: np.ndarray) -> float:
     return float((a * b).sum() / den) if den > 0 else float("nan")
 
 
-def continuation(view, img: np.ndarray, sensor: float, phi: float, rho: float, s0: float,
+def continuation(view, img: "np.ndarray | FloorGradient", sensor: float, phi: float, rho: float, s0: float,
                  s1: float, max_range: float, ep: "EvidenceParams | None" = None) -> dict:
     """Whether the floor's lines *across* the candidate continue behind it.
 
@@ -269,7 +403,9 @@ def continuation(view, img: np.ndarray, sensor: float, phi: float, rho: float, s
         return out
     e, a, front, cnt = best
     sigma = max(sensor / 1.18, 1e-3) * 0.5      # the 1-px blur's noise, gray levels
-    n_eff = max(float(np.nanmedian(np.where(cnt > 0, cnt, np.nan))), 1.0)
+    # the median count where there is one (np.nanmedian's value, without its masked
+    # arrays: 0.1-0.2 ms; a profile that is not None has counts)
+    n_eff = max(float(np.median(cnt[cnt > 0])), 1.0)
     out["snr"] = e / (sigma / np.sqrt(n_eff))
     out["turn_deg"] = float(np.degrees(a))
     r_back = -(np.cos(a) * n + np.sin(a) * u)          # the same lines, behind the line
@@ -307,6 +443,38 @@ def anisotropy(view, fg: FloorGradient, fxy: np.ndarray, n: np.ndarray,
     wall's vertical edges (casings, legs) and its horizontal ones (a baseboard's top,
     seen obliquely near the horizon) are seen there along nearly the same image line.
     NaN with fewer than 48 samples in view."""
+    apart = np.sin(np.radians(min_vertical_deg))
+    pin = getattr(view, "_pinhole", None)
+    if USE_KERNELS and pin is not None:
+        # the geometry below in one compiled pass (equal to rounding)
+        from ._evidence_kernels import anisotropy_dirs
+
+        cam = view.camera
+        uv, dn, ok = anisotropy_dirs(np.ascontiguousarray(np.reshape(fxy, (-1, 2)),
+                                                          dtype=float),
+                                     np.asarray(n, float), np.asarray(view.C, float),
+                                     np.ascontiguousarray(view.R, dtype=float), *pin,
+                                     float(cam.width), float(cam.height), float(apart),
+                                     _MIN_DEPTH)
+    else:
+        uv, dn, ok = _anisotropy_dirs(view, fxy, n, apart)
+    if ok.sum() < 48:
+        return float("nan"), int(ok.sum())
+    g = fg.sample(uv[ok]).astype(float)
+    dn = dn[ok]
+    mag = np.hypot(g[:, 0], g[:, 1])
+    # the gradient's angle from the receding line's image normal, folded to [0, 90]
+    c = np.abs(g[:, 0] * -dn[:, 1] + g[:, 1] * dn[:, 0]) / np.maximum(mag, 1e-9)
+    ang = np.degrees(np.arccos(np.clip(c, 0.0, 1.0)))
+    e_n = float(mag[ang <= bin_deg].sum())
+    e_ref = float(mag[np.abs(ang - 45.0) <= bin_deg].sum()) / 2.0
+    return e_n / max(e_ref, 1e-9), int(ok.sum())
+
+
+def _anisotropy_dirs(view, fxy: np.ndarray, n: np.ndarray, apart: float):
+    """:func:`anisotropy`'s pixels, receding-line directions and mask in numpy (the
+    reference of :func:`._evidence_kernels.anisotropy_dirs`; cameras with
+    distortion)."""
     u = np.array([-n[1], n[0]])
     pts = np.zeros(fxy.shape[:-1] + (4, 3)).reshape(-1, 4, 3)
     pts[:, :, :2] = fxy.reshape(-1, 1, 2)
@@ -322,20 +490,9 @@ def anisotropy(view, fg: FloorGradient, fxy: np.ndarray, n: np.ndarray,
         np.isfinite(du).all(1)
     # the receding line's image told from a vertical's and from a line along the
     # candidate's (near the horizon every floor line's image is nearly horizontal)
-    apart = np.sin(np.radians(min_vertical_deg))
     ok &= np.abs(dn[:, 0] * dz[:, 1] - dn[:, 1] * dz[:, 0]) >= apart
     ok &= np.abs(dn[:, 0] * du[:, 1] - dn[:, 1] * du[:, 0]) >= apart
-    if ok.sum() < 48:
-        return float("nan"), int(ok.sum())
-    g = fg.sample(uv[ok]).astype(float)
-    dn = dn[ok]
-    mag = np.hypot(g[:, 0], g[:, 1])
-    # the gradient's angle from the receding line's image normal, folded to [0, 90]
-    c = np.abs(g[:, 0] * -dn[:, 1] + g[:, 1] * dn[:, 0]) / np.maximum(mag, 1e-9)
-    ang = np.degrees(np.arccos(np.clip(c, 0.0, 1.0)))
-    e_n = float(mag[ang <= bin_deg].sum())
-    e_ref = float(mag[np.abs(ang - 45.0) <= bin_deg].sum()) / 2.0
-    return e_n / max(e_ref, 1e-9), int(ok.sum())
+    return uv, dn, ok
 
 
 def floor_anisotropy(view, fg: FloorGradient, phi: float, rho: float, s0: float,
@@ -357,12 +514,14 @@ def floor_anisotropy(view, fg: FloorGradient, phi: float, rho: float, s0: float,
     return out
 
 
-def assess(view, fg: FloorGradient, smooth: np.ndarray, phi: float, rho: float,
+def assess(view, fg: FloorGradient, smooth: "np.ndarray | FloorGradient", phi: float, rho: float,
            s0: float, s1: float, visible, corners: int, gap_px: float,
            max_range: float, ep: "EvidenceParams | None" = None) -> dict:
     """The occlusion and extent evidence of one candidate floor line (phi, rho) seen
     over [s0, s1]: :func:`continuation`, :func:`floor_anisotropy` and the ends.
 
+    ``smooth`` is the smoothed frame the profiles read: an array, or ``fg`` itself
+    (its rows computed as they are read, :class:`FloorGradient`).
     ``visible`` is the (s_min, s_max) of the line's visible stretch in the image,
     ``corners`` how many ends of the extent stand at a vertical edge on its plane
     (:func:`.wall._corner_ends`); an end is *explained* at a corner or within
