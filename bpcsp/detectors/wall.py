@@ -116,12 +116,13 @@ from ..features import extract_oriented_edges, sample_image, to_gray
 from ..geometry import Camera, Pose
 from ..io import wall_record
 from . import _wall_evidence as _ev
+from . import _wall_order as _ord
 
 __all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_walls",
            "floor_past"]
 
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
-                "occlusion_evidence")
+                "occlusion_evidence", "order_evidence")
 #: Camera.pinhole's nearest depth (points nearer or behind project to NaN); _View.project
 #: inlines that projection and tests/test_wall_fast.py compares the two
 _MIN_DEPTH = 1e-3
@@ -246,6 +247,16 @@ class WallParams:
         floor texture above it, the 1 m run of a boundary-only wall): the plate is
         re-found on the line afterwards (default True).  Room clutter (furniture in
         front of the wall, textured paint) fails those tests on the true wall.
+    occlusion_evidence : bool
+        A candidate that would rank first must hide the floor behind it
+        (:mod:`bpcsp.detectors._wall_evidence`; default True).
+    order_evidence : bool
+        A wall hides all the floor behind it and objects stand in front of walls
+        (:mod:`bpcsp.detectors._wall_order`; default True): a candidate with a
+        repeating family of parallel floor lines behind it is rejected, and one that
+        would hide a farther accepted candidate seen beyond its own ends is demoted
+        below it (into ``details["rejected"]``).  Not applied to the primed ``near=``
+        search.
     """
 
     baseboard_depth: float = 0.015
@@ -289,6 +300,7 @@ class WallParams:
     near_yaw_deg: float = 3.0
     near_relaxed: bool = True
     occlusion_evidence: bool = True
+    order_evidence: bool = True
 
     def __post_init__(self):
         for f in fields(self):
@@ -1701,6 +1713,7 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
     scored = []
     rejected = []           # (bottom-up candidates the occlusion evidence turned down)
     fgrad = None
+    ordered = p.order_evidence and near is None
     n_ambiguous = 0
     for c in bottoms[:p.max_verify]:
         b = c["bottom"]
@@ -1710,7 +1723,8 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
         cont = 1.0 if c["corners"] else cont
         c["continuity"] = cont
         done = [x["evidence"] for x in scored]
-        if done and 3 * b["n_sup"] * cont <= max(done):
+        if done and 3 * b["n_sup"] * cont <= max(done) and not (
+                ordered and _farther_than_best(c, scored, view, p)):
             break           # cannot beat the best even with a perfect top edge
         t = None
         if p.use_top_edge:
@@ -1751,6 +1765,8 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
             c["occlusion"] = ev = _ev.assess(view, fgrad, fgrad.smooth, c["phi"], c["rho"],
                                              b["s0"], b["s1"], visible, c["corners"],
                                              p.gap_px, p.max_range)
+            if ev["verdict"] is None and ordered:
+                ev["verdict"] = _family_verdict(view, band, thr, c, p)
             if ev["verdict"] is not None:
                 rejected.append(_rejected(view, c, ev["verdict"], p))
                 continue
@@ -1758,6 +1774,10 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
             c["terms"].update({k: c["occlusion"][k] for k in _ev.TERMS})
         scored.append(c)
     scored.sort(key=lambda c: -c["evidence"])
+    if ordered and scored:
+        if fgrad is None:
+            fgrad = _ev.FloorGradient(gray, p.blur_sigma, sensor=band.sensor)
+        scored = _order_hypotheses(view, band, thr, fgrad, scored, rejected, p, image)
     del scored[p.max_hypotheses:]
     if not scored and rejected:
         return _fail("no floor–wall boundary candidate is a wall: " + rejected[0]["reason"],
@@ -1783,6 +1803,126 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
     band.rows_cached = rows_cached
     band.rejected = rejected
     return view, band, thr, cands, scored
+
+
+def _family_verdict(view, band, thr, c, p: "WallParams"):
+    """None, or why the candidate is a floor line: a repeating family of parallel floor
+    lines behind it (:func:`bpcsp.detectors._wall_order.family_behind`); the
+    measurements go to ``c["family"]``."""
+    H = float(view.C[2])
+    fam = _ord.family_behind(
+        c["phi"], c["rho"], H, min(p.max_baseboard_height, 0.5 * H),
+        lambda cands: _sense_bottoms(view, band, thr, cands, p),
+        p.min_run_px, p.min_run_m, p.max_range)
+    c["family"] = fam
+    if fam["family_behind"] >= _ord.OrderParams().min_family:
+        return (f"a repeating family of floor lines parallel to it continues behind it "
+                f"({fam['family_behind']} lines, {100 * fam['family_spacing_m']:.0f} cm "
+                f"apart)")
+    return None
+
+
+def _farther_than_best(c, scored, view, p: "WallParams") -> bool:
+    """Whether candidate c lies behind the best-ranked one's line, beyond its own
+    baseboard top (it could show that one to be an object in front of the wall)."""
+    best = max(scored, key=lambda x: x["evidence"])
+    return not _same_wall(best, c, view, p) and _ord.hidden_beyond(view, best, c) > 0.0
+
+
+#: the colour tests of the order evidence (``_wall_order.surface_of_front``,
+#: ``floor_between``); off: on the synthesized rooms they turned down true walls (a
+#: dark wall's and a gray floor's chromaticity are alike, furniture in front of the
+#: foot) as often as they caught shadows and lines on walls
+_ORDER_COLOUR = False
+
+
+def _floor_chroma(view, chroma, band):
+    """rg chromaticity of the floor nearest the camera: the band's bottom tenth of the
+    frame (None for a gray frame)."""
+    if not chroma.ok:
+        return None
+    cam = view.camera
+    y0 = max(band.y0, int(0.88 * cam.height))
+    ys, xs = np.mgrid[y0:cam.height - 1:4, 2:cam.width - 2:8]
+    uv = np.stack([xs.ravel(), ys.ravel()], -1).astype(float)
+    _, ok = view.floor_points(uv, view.C[2] * 20 + 10.0)
+    return chroma.median(uv[ok])
+
+
+def _order_hypotheses(view, band, thr, fgrad, scored, rejected, p: "WallParams",
+                      image=None):
+    """Objects stand in front of walls: demote a ranked candidate that would hide a
+    farther accepted one seen beyond its own ends (``_wall_order.hidden_beyond``),
+    and make the occlusion / family evidence on whichever candidate then ranks first.
+    Demoted and failing candidates go to ``rejected`` with the reason."""
+    op = _ord.OrderParams()
+    scored = list(scored)
+    chroma = _ord.Chroma(image if image is not None else band.gray)
+    floor_ref = _floor_chroma(view, chroma, band)
+    for _ in range(2 * len(scored) + 1):
+        if not scored:
+            break
+        first = scored[0]
+        if "occlusion" not in first:
+            b = first["bottom"]
+            vis_s, _ = _line_samples(view, first["phi"], first["rho"], 0.0, p.max_range, 3.0)
+            visible = (float(vis_s.min()), float(vis_s.max())) if vis_s.size else \
+                (b["s0"], b["s1"])
+            first["occlusion"] = ev = _ev.assess(view, fgrad, fgrad.smooth, first["phi"],
+                                                 first["rho"], b["s0"], b["s1"], visible,
+                                                 first["corners"], p.gap_px, p.max_range)
+            if ev["verdict"] is None:
+                ev["verdict"] = _family_verdict(view, band, thr, first, p)
+            if ev["verdict"] is not None:
+                rejected.append(_rejected(view, first, ev["verdict"], p))
+                scored.pop(0)
+                continue
+            first["terms"].update({k: ev[k] for k in _ev.TERMS})
+        elif "family" not in first:
+            v = _family_verdict(view, band, thr, first, p)
+            if v is not None:
+                first["occlusion"]["verdict"] = v
+                rejected.append(_rejected(view, first, v, p))
+                scored.pop(0)
+                continue
+        if "family" in first:
+            first["terms"].update(family_behind=float(first["family"]["family_behind"]),
+                                  family_spacing_m=float(first["family"]["family_spacing_m"]))
+        if "front" not in first and _ORDER_COLOUR:
+            first["front"] = fr = _ord.surface_of_front(view, chroma, first, _line_points,
+                                                        floor_ref)
+            first["terms"].update(front_to_floor=fr["front_to_floor"],
+                                  front_to_wall=fr["front_to_wall"])
+            if fr["on_wall"]:
+                rejected.append(_rejected(
+                    view, first, f"the surface just in front of it has its wall's colour, "
+                    f"not the floor's (rg distance {fr['front_to_wall']:.3f} to the wall "
+                    f"above, {fr['front_to_floor']:.3f} to the floor): a line on a wall", p))
+                scored.pop(0)
+                continue
+        witness = None
+        for o in scored[1:]:
+            if _same_wall(first, o, view, p) or _same_wall(o, first, view, p):
+                continue
+            beyond, inside = _ord.hidden_split(view, first, o)
+            if beyond >= op.min_covered:
+                witness = (o, beyond, "beyond its own ends")
+                break
+            if inside >= op.min_covered and _ORDER_COLOUR and \
+                    _ord.floor_between(view, chroma, first, o, _line_points) is True:
+                witness = (o, inside, "over floor-coloured ground behind it")
+                break
+        if witness is None:
+            break
+        o, f, where = witness
+        first["terms"]["hidden_beyond"] = f
+        rejected.append(_rejected(
+            view, first, f"a farther floor line ({o['rho']:.2f} m) is seen where its wall "
+            f"would hide it ({100 * f:.0f} % of that line's run, {where}): an "
+            f"object or a shadow in front of the wall", p))
+        scored.pop(0)
+        scored.sort(key=lambda c: -c["evidence"])
+    return scored
 
 
 def _rejected(view, c, reason: str, p: "WallParams") -> dict:

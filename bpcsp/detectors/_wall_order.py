@@ -1,0 +1,285 @@
+"""What a wall's foot is and a floor seam, a shadow or a box's edge is not: order and repetition.
+
+Two physical facts about a wall standing on the floor, seen by a camera lower than the
+wall is tall (a robot's camera: a wall is 2.4 m, the camera 0.3-1.2 m up):
+
+A wall hides all the floor behind it (:func:`family_behind`)
+    Between a wall's foot and the horizon the image shows the wall's vertical plane,
+    never floor.  The floor lines parallel to a seam, a plank's edge or a grout line
+    (the next planks, the next tile row) go on behind it at the spacing of the floor's
+    pattern; behind a wall's foot there are at most the lines *on* the wall (the
+    baseboard's top, a trim, a shadow), not a repeating family.  The floor lines
+    parallel to the candidate are primed behind it (every ``step_m`` from beyond the
+    tallest baseboard's top, ``rho H / (H - h_max)``, to ``reach_m`` farther or to the
+    height ``max_height_frac H`` on the candidate's plane) and sensed in one batch with
+    the detector's primed line search; two or more separate supported lines are a
+    repeating family: the floor continues, the candidate is not a wall.
+
+Objects stand in front of walls, never behind them (:func:`demote_occluded`)
+    A box's or a table's front edge, a rug's edge, a power strip or the edge of a
+    shadow on the floor are straight step edges on the floor too, and nearer than the
+    wall.  A true wall at such a line would hide every floor line farther behind it
+    wherever its plane covers the image; when another accepted candidate is farther,
+    not on the nearer one's plane (beyond a baseboard's top), and its supported run is
+    seen where the nearer one's plane would cover it, the nearer one is not a wall
+    there (a bounded object, a shadow) and the farther one ranks first.  The nearer
+    one stays in the alternatives with the reason.
+
+The parameters are :class:`OrderParams`; :func:`bpcsp.detectors.wall._hypotheses`
+calls both (``WallParams.order_evidence``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["OrderParams", "family_behind", "hidden_beyond", "hidden_split", "Chroma", "surface_of_front",
+           "floor_between", "TERMS"]
+
+#: the measurements added to a hypothesis's terms
+TERMS = ("family_behind", "family_spacing_m")
+
+
+@dataclass(frozen=True)
+class OrderParams:
+    """Parameters of the order / repetition evidence (SI units).
+
+    Attributes
+    ----------
+    step_m : float
+        Spacing of the primed parallel lines behind a candidate (0.01 m).
+    reach_m : float
+        How far behind the candidate they are primed (1.5 m).
+    max_height_frac : float
+        ... and no higher on the candidate's plane than this fraction of the camera
+        height (0.9; the horizon is at 1).
+    min_family : int
+        Separate supported parallel lines behind a candidate that make a repeating
+        floor family (2).
+    min_line_frac : float
+        A primed line counts when this fraction of its supported run is supported
+        (0.6, as the detector's bottom line).
+    min_visible_frac : float
+        ... and when its supported length is at least this fraction of its visible
+        length in the frame (0.5: a floor seam runs across the floor; a chair's rail
+        or a trim piece seen above a wall's foot does not).
+    min_covered : float
+        A nearer candidate is demoted when at least this fraction of a farther one's
+        supported run lies where its plane would hide it (0.5).
+    """
+
+    step_m: float = 0.01
+    reach_m: float = 1.5
+    max_height_frac: float = 0.9
+    min_family: int = 2
+    min_line_frac: float = 0.6
+    min_covered: float = 0.5
+    min_visible_frac: float = 0.5
+
+    def __post_init__(self):
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) \
+                    or v <= 0:
+                raise InputError(f"expected a positive number, got {v!r}", field=f.name)
+
+
+def family_behind(phi: float, rho: float, camera_height: float, h_max: float, sense,
+                  min_run_px: float, min_run_m: float, max_range: float,
+                  op: "OrderParams | None" = None) -> dict:
+    """Parallel floor lines behind the candidate (phi, rho): how many, their spacing.
+
+    ``sense(cands)`` is the detector's primed line search of candidate lines
+    ``[(phi, rho, 0.0), ...]`` (one dict or None each, with ``n_sup, frac, run_px, s0,
+    s1``).  ``h_max`` is the tallest baseboard searched: lines nearer than its top's
+    floor line may be the candidate's own baseboard and are not primed.
+
+    Returns ``family_behind`` (separate supported lines), ``family_spacing_m`` (median
+    spacing, NaN below two) and ``family_rho`` (their distances)."""
+    op = op or OrderParams()
+    H = float(camera_height)
+    out = dict(family_behind=0, family_spacing_m=float("nan"), family_rho=[])
+    if H <= h_max:
+        return out
+    r0 = rho * H / (H - h_max) + 2 * op.step_m
+    hi_h = op.max_height_frac * H
+    r1 = min(rho + op.reach_m, rho * H / (H - hi_h), max_range)
+    if r1 <= r0:
+        return out
+    rs = np.arange(r0, r1, op.step_m)
+    got = sense([(float(phi), float(r), 0.0) for r in rs])
+    # a floor seam runs across the whole floor: supported over most of its visible
+    # length (furniture's rails and a wall's trim seen above a wall's foot are pieces)
+    ok = np.array([b is not None and b["run_px"] >= min_run_px
+                   and b["frac"] >= op.min_line_frac and abs(b["s1"] - b["s0"]) >= min_run_m
+                   and b["n_sup"] >= op.min_visible_frac * b["visible_px"]
+                   for b in got])
+    if not ok.any():
+        return out
+    # one seam is sensed by the neighbouring primed lines too (±search_px): runs of
+    # supported grid lines (a one-step gap bridged) are one line, at their best one
+    idx = np.flatnonzero(ok)
+    groups = np.split(idx, np.flatnonzero(np.diff(idx) > 2) + 1)
+    peaks = [float(rs[g[int(np.argmax([got[i]["n_sup"] for i in g]))]]) for g in groups]
+    out["family_behind"] = len(peaks)
+    out["family_rho"] = peaks
+    if len(peaks) >= 2:
+        out["family_spacing_m"] = float(np.median(np.diff(peaks)))
+    return out
+
+
+def hidden_beyond(view, near: dict, far: dict, n: int = 24, margin_m: float = 0.1,
+                  end_margin_m: float = 0.05) -> float:
+    """:func:`hidden_split`'s first value."""
+    return hidden_split(view, near, far, n, margin_m, end_margin_m)[0]
+
+
+def hidden_split(view, near: dict, far: dict, n: int = 24, margin_m: float = 0.1,
+                 end_margin_m: float = 0.05, max_turn_deg: float = 20.0) -> tuple:
+    """Fraction of the farther candidate's supported run seen where the nearer one,
+    were it a wall, would hide it -- beyond the nearer one's seen extent.
+
+    ``near``/``far`` are the detector's candidate dicts (``phi, rho`` and ``bottom``
+    with ``s0, s1``).  A floor point of ``far`` is hidden by an (unbounded, taller than
+    the camera) wall on ``near``'s line when it lies behind that line (seen from the
+    camera's foot, by more than ``margin_m``).  Counted are only the points whose
+    sight line crosses ``near``'s line outside its supported run (by more than
+    ``end_margin_m``): there the nearer "wall" is not seen, yet it would hide them.
+    Within the run a farther line may lie on the nearer one's own plane (a trim, a
+    shadow on the wall) and nothing is concluded.  In a room seen from inside, every
+    wall's foot lies in front of every other wall's plane, so a value near 1 says the
+    nearer line is a bounded object's edge (a box, a table, a rug) or a shadow's.
+
+    Returns (beyond, inside): the fractions whose sight line crosses the nearer line
+    outside / inside its supported run."""
+    turn = abs(np.angle(np.exp(1j * (far["phi"] - near["phi"]))))
+    if turn > np.radians(max_turn_deg) or far["rho"] < near["rho"] + margin_m:
+        return 0.0, 0.0      # another wall of the room, or a line across: no order
+    nn = np.array([np.cos(near["phi"]), np.sin(near["phi"])])
+    un = np.array([-nn[1], nn[0]])
+    c2 = view.c2
+    o = c2 - near["rho"] * nn                   # the near line's s = 0 point
+    nf = np.array([np.cos(far["phi"]), np.sin(far["phi"])])
+    uf = np.array([-nf[1], nf[0]])
+    b = far["bottom"]
+    s = np.linspace(b["s0"], b["s1"], n)
+    q = (c2 - far["rho"] * nf)[None, :] + s[:, None] * uf[None, :]
+    d = (q - o) @ nn                            # < 0: behind the near line
+    behind = d < -margin_m
+    # where the sight line c2 -> q crosses the near line: c2 + t (q - c2), t in (0, 1)
+    dq = (q - c2) @ nn
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = -near["rho"] / dq
+    x = c2[None, :] + t[:, None] * (q - c2)
+    s_cross = (x - o) @ un
+    lo, hi = sorted((near["bottom"]["s0"], near["bottom"]["s1"]))
+    outside = (s_cross < lo - end_margin_m) | (s_cross > hi + end_margin_m)
+    fin = np.isfinite(s_cross)
+    return (float(np.mean(behind & outside & fin)), float(np.mean(behind & ~outside & fin)))
+
+
+class Chroma:
+    """rg chromaticity (R, G over R + G + B) of a colour frame, sampled bilinearly.
+
+    A shadow scales the light reaching a surface and keeps its chromaticity; a wall
+    and the floor usually differ in it.  Over a gray frame (or a wall the floor's
+    colour) the tests that use it abstain."""
+
+    def __init__(self, image):
+        img = np.asarray(image)
+        self.ok = img.ndim == 3 and img.shape[2] >= 3
+        if not self.ok:
+            return
+        f = img[..., :3].astype(np.float32)
+        s = f.sum(2) + 1e-3 * (255.0 if img.dtype == np.uint8 else 1.0)
+        # BGR order (OpenCV): R = 2, G = 1
+        self.rg = np.ascontiguousarray(np.stack([f[..., 2] / s, f[..., 1] / s], -1))
+        self.h, self.w = img.shape[:2]
+
+    def median(self, uv: np.ndarray):
+        """Median rg of the finite, in-frame pixels ``uv`` (N, 2); None below 8."""
+        if not self.ok:
+            return None
+        uv = np.asarray(uv, float).reshape(-1, 2)
+        good = np.isfinite(uv).all(1)
+        uv = uv[good]
+        good = (uv[:, 0] >= 0) & (uv[:, 0] <= self.w - 1) & (uv[:, 1] >= 0) & \
+            (uv[:, 1] <= self.h - 1)
+        uv = uv[good]
+        if len(uv) < 8:
+            return None
+        m = uv.astype(np.float32).reshape(-1, 1, 2)
+        import cv2
+        v = cv2.remap(self.rg, m[..., 0], m[..., 1], cv2.INTER_LINEAR).reshape(-1, 2)
+        return np.median(v, 0)
+
+
+def surface_of_front(view, chroma: Chroma, c: dict, line_points, floor_ref,
+                     min_contrast: float = 0.015) -> dict:
+    """Whether the surface seen just in front of the candidate (3-30 cm toward the
+    camera, as floor) is the floor or the candidate's own wall plane above it.
+
+    For a wall's foot the pixels in front of the line are floor; for a line *on* a
+    wall (a trim, a shadow, a chair's rail seen against it), they are the wall.  Their
+    chromaticity is compared with the floor near the camera (``floor_ref``, rg) and
+    with the candidate's plane 25-55 cm up.  Returns ``front_to_floor``,
+    ``front_to_wall`` (rg distances) and ``on_wall`` (True when the front looks like
+    the plane above and differs from the floor by ``min_contrast``; None abstains)."""
+    out = dict(front_to_floor=float("nan"), front_to_wall=float("nan"), on_wall=None)
+    if not chroma.ok or floor_ref is None:
+        return out
+    b = c["bottom"]
+    s = np.linspace(b["s0"], b["s1"], 24)
+    front = line_points(view, c["phi"], c["rho"] - np.array([0.03, 0.1, 0.2, 0.3])[:, None],
+                        s[None, :], 0.0)
+    up = line_points(view, c["phi"], c["rho"], s[None, :],
+                     np.array([0.25, 0.35, 0.45, 0.55])[:, None])
+    cf = chroma.median(view.project(front))
+    cw = chroma.median(view.project(up))
+    if cf is None or cw is None:
+        return out
+    d_floor = float(np.hypot(*(cf - floor_ref)))
+    d_wall = float(np.hypot(*(cf - cw)))
+    out.update(front_to_floor=d_floor, front_to_wall=d_wall)
+    # the wall above must differ from the floor for the comparison to tell
+    if float(np.hypot(*(cw - floor_ref))) >= min_contrast:
+        out["on_wall"] = bool(d_floor >= min_contrast and d_wall < 0.5 * d_floor)
+    return out
+
+
+def floor_between(view, chroma: Chroma, near: dict, far: dict, line_points,
+                  min_contrast: float = 0.015):
+    """Whether the strip between a nearer candidate and a farther one (seen above it)
+    is floor: its chromaticity (3-30 cm behind the nearer line, read as floor) like
+    the floor in front of the nearer line and unlike the farther one's wall plane.
+    True: the nearer line is on the floor (a shadow's edge, a rug's) in front of the
+    wall; False: the strip is the nearer line's wall (the farther line lies on it);
+    None: the colours cannot tell."""
+    if not chroma.ok:
+        return None
+    b = near["bottom"]
+    s = np.linspace(b["s0"], b["s1"], 24)
+    gap = max(0.05, min(0.3, 0.6 * (far["rho"] - near["rho"])))
+    behind = line_points(view, near["phi"], near["rho"] + np.linspace(0.03, gap, 4)[:, None],
+                         s[None, :], 0.0)
+    front = line_points(view, near["phi"], near["rho"] - np.array([0.05, 0.1, 0.2, 0.3])[:, None],
+                        s[None, :], 0.0)
+    bf = far["bottom"]
+    sf = np.linspace(bf["s0"], bf["s1"], 24)
+    up = line_points(view, far["phi"], far["rho"], sf[None, :],
+                     np.array([0.25, 0.35, 0.45, 0.55])[:, None])
+    cb, cf, cw = (chroma.median(view.project(x)) for x in (behind, front, up))
+    if cb is None or cf is None or cw is None:
+        return None
+    if float(np.hypot(*(cf - cw))) < min_contrast:
+        return None                    # the floor the wall's colour: cannot tell
+    d_floor, d_wall = float(np.hypot(*(cb - cf))), float(np.hypot(*(cb - cw)))
+    if d_floor < 0.5 * d_wall:
+        return True
+    if d_wall < 0.5 * d_floor:
+        return False
+    return None
