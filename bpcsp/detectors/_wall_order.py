@@ -38,7 +38,7 @@ import numpy as np
 from ..errors import InputError
 
 __all__ = ["OrderParams", "family_behind", "hidden_beyond", "hidden_split", "Chroma", "surface_of_front",
-           "floor_between", "TERMS"]
+           "floor_between", "oblique_deg", "TERMS"]
 
 #: the measurements added to a hypothesis's terms
 TERMS = ("family_behind", "family_spacing_m")
@@ -67,6 +67,9 @@ class OrderParams:
         ... and when its supported length is at least this fraction of its visible
         length in the frame (0.5: a floor seam runs across the floor; a chair's rail
         or a trim piece seen above a wall's foot does not).
+    max_oblique_deg : float
+        Neither test is made on a candidate whose plane is seen more than this off
+        square (55°, as the anisotropy test, :func:`oblique_deg`).
     min_covered : float
         A nearer candidate is demoted when at least this fraction of a farther one's
         supported run lies where its plane would hide it (0.5).
@@ -79,6 +82,7 @@ class OrderParams:
     min_line_frac: float = 0.6
     min_covered: float = 0.5
     min_visible_frac: float = 0.5
+    max_oblique_deg: float = 55.0
 
     def __post_init__(self):
         for f in fields(self):
@@ -283,3 +287,17 @@ def floor_between(view, chroma: Chroma, near: dict, far: dict, line_points,
     if d_wall < 0.5 * d_floor:
         return False
     return None
+
+
+def oblique_deg(view, c: dict) -> float:
+    """How obliquely the candidate's plane is seen: the angle (degrees) between its
+    normal and the horizontal ray to the middle of its seen extent (as
+    :func:`._wall_evidence.assess`).  Seen far off square (a wall looked along), the
+    lines on the wall (its baseboard's parts, a plate's edges, its top) all run along
+    the foot and behind it, as a floor's family would: the order evidence abstains."""
+    n = np.array([np.cos(c["phi"]), np.sin(c["phi"])])
+    u = np.array([-n[1], n[0]])
+    b = c["bottom"]
+    ray = (view.c2 - c["rho"] * n) + 0.5 * (b["s0"] + b["s1"]) * u - view.c2
+    return float(np.degrees(np.arccos(np.clip(
+        abs(float(ray @ n)) / max(float(np.hypot(*ray)), 1e-9), 0.0, 1.0))))

@@ -257,6 +257,12 @@ class WallParams:
         would hide a farther accepted candidate seen beyond its own ends is demoted
         below it (into ``details["rejected"]``).  Not applied to the primed ``near=``
         search.
+    min_confidence : float
+        :func:`detect_wall` reports no wall when its best hypothesis's confidence is
+        below this (0.4; 0 turns it off): a wrong wall misleads the search, no wall
+        lets it fall back to the unbound space.  On the synthesized rooms 11 of 12
+        walls found below 0.4 were wrong.  Not applied to the primed ``near=`` search;
+        :func:`detect_walls` still lists every hypothesis.
     """
 
     baseboard_depth: float = 0.015
@@ -301,6 +307,7 @@ class WallParams:
     near_relaxed: bool = True
     occlusion_evidence: bool = True
     order_evidence: bool = True
+    min_confidence: float = 0.4
 
     def __post_init__(self):
         for f in fields(self):
@@ -313,7 +320,8 @@ class WallParams:
                     or not np.isfinite(v):
                 raise InputError(f"expected a number, got {v!r}", field=f.name)
             if v < 0 or (v == 0 and f.name not in ("baseboard_depth", "blur_sigma",
-                                                   "min_gradient", "min_distance")):
+                                                   "min_gradient", "min_distance",
+                                                   "min_confidence")):
                 raise InputError(f"expected a positive number, got {v!r}", field=f.name)
         if self.min_baseboard_height >= self.max_baseboard_height:
             raise InputError("min_baseboard_height must be below max_baseboard_height",
@@ -1810,6 +1818,8 @@ def _family_verdict(view, band, thr, c, p: "WallParams"):
     lines behind it (:func:`bpcsp.detectors._wall_order.family_behind`); the
     measurements go to ``c["family"]``."""
     H = float(view.C[2])
+    if _ord.oblique_deg(view, c) > _ord.OrderParams().max_oblique_deg:
+        return None
     fam = _ord.family_behind(
         c["phi"], c["rho"], H, min(p.max_baseboard_height, 0.5 * H),
         lambda cands: _sense_bottoms(view, band, thr, cands, p),
@@ -1901,7 +1911,7 @@ def _order_hypotheses(view, band, thr, fgrad, scored, rejected, p: "WallParams",
                 scored.pop(0)
                 continue
         witness = None
-        for o in scored[1:]:
+        for o in scored[1:] if _ord.oblique_deg(view, first) <= op.max_oblique_deg else ():
             if _same_wall(first, o, view, p) or _same_wall(o, first, view, p):
                 continue
             beyond, inside = _ord.hidden_split(view, first, o)
@@ -2010,6 +2020,11 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
         return out
     view, band, thr, cands, scored = out
     best = scored[0]
+    if near is None and best["confidence"] < p.min_confidence:
+        return _fail(f"no floor–wall boundary candidate is clearly a wall (the best, "
+                     f"{best['reason']} at {_wall_pose(view, best['phi'], best['rho'], 0.0, *sorted((best['bottom']['s0'], best['bottom']['s1'])))[1]:.2f} m, has confidence "
+                     f"{best['confidence']:.2f} < {p.min_confidence:g})", t0, len(cands),
+                     rejected=list(getattr(band, "rejected", ())))
 
     # refinement: sub-pixel ridge points, robust line fits
     phi, rho = best["phi"], best["rho"]
