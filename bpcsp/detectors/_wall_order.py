@@ -41,7 +41,7 @@ __all__ = ["OrderParams", "family_behind", "hidden_beyond", "hidden_split", "Chr
            "floor_between", "oblique_deg", "TERMS"]
 
 #: the measurements added to a hypothesis's terms
-TERMS = ("family_behind", "family_spacing_m")
+TERMS = ("family_behind", "family_spacing_m", "family_front_m", "family_periodic")
 
 
 @dataclass(frozen=True)
@@ -54,6 +54,14 @@ class OrderParams:
         Spacing of the primed parallel lines behind a candidate (0.01 m).
     reach_m : float
         How far behind the candidate they are primed (1.5 m).
+    front_reach_m : float
+        ... and how far in front (0.6 m), for the floor's own spacing there.
+    period_tol : float
+        A seam is where the floor's spacing predicts it within this fraction of that
+        spacing (0.2; the primed lines are 1 cm apart).
+    min_seam_frac : float
+        A primed line is a seam when supported over this fraction of its visible
+        length (0.3: plank seams are interrupted).
     max_height_frac : float
         ... and no higher on the candidate's plane than this fraction of the camera
         height (0.9; the horizon is at 1).
@@ -77,6 +85,9 @@ class OrderParams:
 
     step_m: float = 0.01
     reach_m: float = 1.5
+    front_reach_m: float = 0.6
+    period_tol: float = 0.2
+    min_seam_frac: float = 0.3
     max_height_frac: float = 0.9
     min_family: int = 2
     min_line_frac: float = 0.6
@@ -94,45 +105,82 @@ class OrderParams:
 
 def family_behind(phi: float, rho: float, camera_height: float, h_max: float, sense,
                   min_run_px: float, min_run_m: float, max_range: float,
-                  op: "OrderParams | None" = None) -> dict:
-    """Parallel floor lines behind the candidate (phi, rho): how many, their spacing.
+                  op: "OrderParams | None" = None, min_distance: float = 0.05) -> dict:
+    """Parallel floor lines in front of and behind the candidate (phi, rho).
 
     ``sense(cands)`` is the detector's primed line search of candidate lines
     ``[(phi, rho, 0.0), ...]`` (one dict or None each, with ``n_sup, frac, run_px, s0,
-    s1``).  ``h_max`` is the tallest baseboard searched: lines nearer than its top's
-    floor line may be the candidate's own baseboard and are not primed.
+    s1, visible_px``).  Lines are primed every ``step_m`` from ``front_reach_m`` in
+    front of the candidate to ``reach_m`` behind it (or the height ``max_height_frac
+    H`` on its plane); a primed line is a seam when its run is supported (``min_line_frac``)
+    over ``min_seam_frac`` of its visible length; neighbouring supported lines are one
+    seam.
 
-    Returns ``family_behind`` (separate supported lines), ``family_spacing_m`` (median
-    spacing, NaN below two) and ``family_rho`` (their distances)."""
+    Returns
+    -------
+    dict
+        ``family_behind``: long seams (``min_visible_frac`` of their visible length)
+        behind the candidate beyond the tallest baseboard's top (``h_max``: nearer ones
+        may be its own baseboard), ``family_spacing_m`` their median spacing (NaN below
+        two); ``family_front_m``: the floor spacing w from the candidate to the nearest
+        seam in front (NaN without one); ``family_periodic``: 1 when the candidate is a
+        member of a regular floor pattern -- a seam also at ``rho - 2w`` in front and
+        one at ``rho + k w`` behind (any k >= 1, its "baseboard top" included), or
+        seams at two such places behind, each within ``period_tol * w``.  A floor's seams repeat at one floor spacing; a
+        wall's foot and its baseboard top fall on such a pattern only by chance."""
     op = op or OrderParams()
     H = float(camera_height)
-    out = dict(family_behind=0, family_spacing_m=float("nan"), family_rho=[])
+    out = dict(family_behind=0, family_spacing_m=float("nan"), family_rho=[],
+               family_front_m=float("nan"), family_periodic=0)
     if H <= h_max:
         return out
     r0 = rho * H / (H - h_max) + 2 * op.step_m
     hi_h = op.max_height_frac * H
     r1 = min(rho + op.reach_m, rho * H / (H - hi_h), max_range)
-    if r1 <= r0:
+    f0 = max(min_distance, rho - op.front_reach_m)
+    rs = np.arange(f0, max(r1, rho + op.step_m), op.step_m)
+    if len(rs) < 3:
         return out
-    rs = np.arange(r0, r1, op.step_m)
     got = sense([(float(phi), float(r), 0.0) for r in rs])
-    # a floor seam runs across the whole floor: supported over most of its visible
-    # length (furniture's rails and a wall's trim seen above a wall's foot are pieces)
-    ok = np.array([b is not None and b["run_px"] >= min_run_px
-                   and b["frac"] >= op.min_line_frac and abs(b["s1"] - b["s0"]) >= min_run_m
-                   and b["n_sup"] >= op.min_visible_frac * b["visible_px"]
-                   for b in got])
-    if not ok.any():
+    seam = np.array([b is not None and b["run_px"] >= min_run_px
+                     and b["frac"] >= op.min_line_frac and abs(b["s1"] - b["s0"]) >= min_run_m
+                     and b["n_sup"] >= op.min_seam_frac * b["visible_px"] for b in got])
+    if not seam.any():
         return out
     # one seam is sensed by the neighbouring primed lines too (±search_px): runs of
     # supported grid lines (a one-step gap bridged) are one line, at their best one
-    idx = np.flatnonzero(ok)
+    idx = np.flatnonzero(seam)
     groups = np.split(idx, np.flatnonzero(np.diff(idx) > 2) + 1)
-    peaks = [float(rs[g[int(np.argmax([got[i]["n_sup"] for i in g]))]]) for g in groups]
-    out["family_behind"] = len(peaks)
-    out["family_rho"] = peaks
-    if len(peaks) >= 2:
-        out["family_spacing_m"] = float(np.median(np.diff(peaks)))
+    best = [g[int(np.argmax([got[i]["n_sup"] for i in g]))] for g in groups]
+    peaks = np.array([float(rs[i]) for i in best])
+    # a floor seam runs across the whole floor: long (furniture's rails and a wall's
+    # trim seen above a wall's foot are pieces)
+    long_ = np.array([got[i]["n_sup"] >= op.min_visible_frac * got[i]["visible_px"]
+                      for i in best])
+    own = np.abs(peaks - rho) <= max(3 * op.step_m, 0.02)
+    if own.any():
+        # the candidate's own seam as the grid sensed it (the same 1 cm grid as the
+        # others: their spacings compare without the candidate fit's offset)
+        rho = float(peaks[own][np.argmin(np.abs(peaks[own] - rho))])
+    front = np.sort(peaks[(peaks < rho) & ~own])
+    behind_all = np.sort(peaks[(peaks > rho) & ~own])
+    far = np.sort(peaks[(peaks >= r0) & ~own & long_])
+    out["family_behind"] = int(len(far))
+    out["family_rho"] = [float(v) for v in far]
+    if len(far) >= 2:
+        out["family_spacing_m"] = float(np.median(np.diff(far)))
+    if len(front):
+        w = float(rho - front[-1])
+        out["family_front_m"] = w
+        tol = max(op.period_tol * w, 1.5 * op.step_m)
+        if w >= 3 * op.step_m and len(behind_all):
+            in_front = bool(np.any(np.abs(front - (rho - 2 * w)) <= tol))
+            k = np.maximum(np.round((behind_all - rho) / w), 1.0)
+            grid = np.abs(behind_all - (rho + k * w)) <= tol
+            # near the camera's foot there is no room for rho - 2w: two seams behind
+            # on the grid (rho + w, rho + 2w, ...) instead
+            n_grid = len(set(k[grid].astype(int).tolist()))
+            out["family_periodic"] = int((in_front and n_grid >= 1) or n_grid >= 2)
     return out
 
 
@@ -143,7 +191,7 @@ def hidden_beyond(view, near: dict, far: dict, n: int = 24, margin_m: float = 0.
 
 
 def hidden_split(view, near: dict, far: dict, n: int = 24, margin_m: float = 0.1,
-                 end_margin_m: float = 0.05, max_turn_deg: float = 20.0) -> tuple:
+                 end_margin_m: float = 0.05, max_turn_deg: float = 90.0) -> tuple:
     """Fraction of the farther candidate's supported run seen where the nearer one,
     were it a wall, would hide it -- beyond the nearer one's seen extent.
 
@@ -161,7 +209,7 @@ def hidden_split(view, near: dict, far: dict, n: int = 24, margin_m: float = 0.1
     Returns (beyond, inside): the fractions whose sight line crosses the nearer line
     outside / inside its supported run."""
     turn = abs(np.angle(np.exp(1j * (far["phi"] - near["phi"]))))
-    if turn > np.radians(max_turn_deg) or far["rho"] < near["rho"] + margin_m:
+    if turn > np.radians(max_turn_deg):
         return 0.0, 0.0      # another wall of the room, or a line across: no order
     nn = np.array([np.cos(near["phi"]), np.sin(near["phi"])])
     un = np.array([-nn[1], nn[0]])

@@ -259,9 +259,10 @@ class WallParams:
         search.
     min_confidence : float
         :func:`detect_wall` reports no wall when its best hypothesis's confidence is
-        below this (0.4; 0 turns it off): a wrong wall misleads the search, no wall
-        lets it fall back to the unbound space.  On the synthesized rooms 11 of 12
-        walls found below 0.4 were wrong.  Not applied to the primed ``near=`` search;
+        below this (0.35; 0 turns it off): a wrong wall misleads the search, no wall
+        lets it fall back to the unbound space.  On the synthesized rooms (seed 3) 8
+        of 9 walls found below 0.35 were wrong; the protocol's boundary-only walls at
+        85° and 2.25 m score 0.37-0.39.  Not applied to the primed ``near=`` search;
         :func:`detect_walls` still lists every hypothesis.
     """
 
@@ -307,7 +308,7 @@ class WallParams:
     near_relaxed: bool = True
     occlusion_evidence: bool = True
     order_evidence: bool = True
-    min_confidence: float = 0.4
+    min_confidence: float = 0.35
 
     def __post_init__(self):
         for f in fields(self):
@@ -1731,9 +1732,11 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
         cont = 1.0 if c["corners"] else cont
         c["continuity"] = cont
         done = [x["evidence"] for x in scored]
-        if done and 3 * b["n_sup"] * cont <= max(done) and not (
-                ordered and _farther_than_best(c, scored, view, p)):
-            break           # cannot beat the best even with a perfect top edge
+        if done and 3 * b["n_sup"] * cont <= max(done) and not ordered:
+            # cannot beat the best even with a perfect top edge (with the order
+            # evidence every verified candidate is kept: a weaker farther one may show
+            # the best to stand in front of the wall, and the alternatives are ranked)
+            break
         t = None
         if p.use_top_edge:
             t = _sense_top(view, band, thr, c["phi"], c["rho"], b["s0"], b["s1"], p)
@@ -1814,36 +1817,32 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
 
 
 def _family_verdict(view, band, thr, c, p: "WallParams"):
-    """None, or why the candidate is a floor line: a repeating family of parallel floor
-    lines behind it (:func:`bpcsp.detectors._wall_order.family_behind`); the
-    measurements go to ``c["family"]``."""
+    """None, or why the candidate is a floor line: the floor's seams parallel to it go
+    on behind it (:func:`bpcsp.detectors._wall_order.family_behind`) -- at the spacing
+    they have in front of it (at any angle of view), or as two or more long seams
+    behind a plane seen within ``max_oblique_deg`` of square.  The measurements go to
+    ``c["family"]``."""
+    op = _ord.OrderParams()
     H = float(view.C[2])
-    if _ord.oblique_deg(view, c) > _ord.OrderParams().max_oblique_deg:
-        return None
     fam = _ord.family_behind(
         c["phi"], c["rho"], H, min(p.max_baseboard_height, 0.5 * H),
         lambda cands: _sense_bottoms(view, band, thr, cands, p),
-        p.min_run_px, p.min_run_m, p.max_range)
+        p.min_run_px, p.min_run_m, p.max_range, op, p.min_distance)
     c["family"] = fam
-    if fam["family_behind"] >= _ord.OrderParams().min_family:
+    if fam["family_periodic"]:
+        return (f"it is one of a regular family of parallel floor seams "
+                f"({100 * fam['family_front_m']:.0f} cm apart in front of it and behind)")
+    if _ord.oblique_deg(view, c) <= op.max_oblique_deg and \
+            fam["family_behind"] >= op.min_family:
         return (f"a repeating family of floor lines parallel to it continues behind it "
                 f"({fam['family_behind']} lines, {100 * fam['family_spacing_m']:.0f} cm "
                 f"apart)")
     return None
 
 
-def _farther_than_best(c, scored, view, p: "WallParams") -> bool:
-    """Whether candidate c lies behind the best-ranked one's line, beyond its own
-    baseboard top (it could show that one to be an object in front of the wall)."""
-    best = max(scored, key=lambda x: x["evidence"])
-    return not _same_wall(best, c, view, p) and _ord.hidden_beyond(view, best, c) > 0.0
-
-
 #: the colour tests of the order evidence (``_wall_order.surface_of_front``,
-#: ``floor_between``); off: on the synthesized rooms they turned down true walls (a
-#: dark wall's and a gray floor's chromaticity are alike, furniture in front of the
-#: foot) as often as they caught shadows and lines on walls
-_ORDER_COLOUR = False
+#: ``floor_between``)
+_ORDER_COLOUR = True
 
 
 def _floor_chroma(view, chroma, band):
@@ -1896,8 +1895,8 @@ def _order_hypotheses(view, band, thr, fgrad, scored, rejected, p: "WallParams",
                 scored.pop(0)
                 continue
         if "family" in first:
-            first["terms"].update(family_behind=float(first["family"]["family_behind"]),
-                                  family_spacing_m=float(first["family"]["family_spacing_m"]))
+            fam = first["family"]
+            first["terms"].update({k: float(fam[k]) for k in _ord.TERMS})
         if "front" not in first and _ORDER_COLOUR:
             first["front"] = fr = _ord.surface_of_front(view, chroma, first, _line_points,
                                                         floor_ref)
