@@ -1840,6 +1840,29 @@ def _family_verdict(view, band, thr, c, p: "WallParams"):
     return None
 
 
+def _drop_baseboard_tops(view, scored, rejected, p: "WallParams", tol_m: float = 0.03):
+    """A candidate that lies where another one's verified baseboard top does (parallel
+    within 1.5°, its floor line within ``tol_m`` of that top edge's, ``rho H / (H -
+    h)``) is that wall's baseboard top seen as a floor line: it goes to ``rejected``."""
+    H = float(view.C[2])
+    drop = set()
+    for x in scored:
+        t = x["top"]
+        if t is None or not np.isfinite(t["h"]) or t["h"] >= H:
+            continue
+        r_top = x["rho"] * H / (H - t["h"])
+        for j, y in enumerate(scored):
+            if y is x or j in drop:
+                continue
+            if abs(_wrap(y["phi"] - x["phi"])) < np.radians(1.5) and \
+                    abs(y["rho"] - r_top) <= tol_m + 0.02 * r_top:
+                drop.add(j)
+                rejected.append(_rejected(
+                    view, y, f"it is the top edge of the baseboard of the wall {x['rho']:.2f} m "
+                    f"away ({100 * t['h']:.0f} cm up)", p))
+    return [c for j, c in enumerate(scored) if j not in drop]
+
+
 #: the colour tests of the order evidence (``_wall_order.surface_of_front``,
 #: ``floor_between``)
 _ORDER_COLOUR = True
@@ -1865,7 +1888,7 @@ def _order_hypotheses(view, band, thr, fgrad, scored, rejected, p: "WallParams",
     and make the occlusion / family evidence on whichever candidate then ranks first.
     Demoted and failing candidates go to ``rejected`` with the reason."""
     op = _ord.OrderParams()
-    scored = list(scored)
+    scored = _drop_baseboard_tops(view, list(scored), rejected, p)
     chroma = _ord.Chroma(image if image is not None else band.gray)
     floor_ref = _floor_chroma(view, chroma, band)
     for _ in range(2 * len(scored) + 1):
