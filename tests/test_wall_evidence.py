@@ -140,7 +140,10 @@ def test_bare_floors_and_cards_get_fewer_walls(floors):
         res = [detect_wall(img, CAM, pose, params=p) for img, pose in floors]
         return sum(map(bool, res)) / len(res), res
     on, res_on = rate(WallParams())
-    off, _ = rate(replace(WallParams(), occlusion_evidence=False))
+    # without it (and without the order evidence of _wall_order, which turns down
+    # some of the same seams, and the confidence floor)
+    off, _ = rate(replace(WallParams(), occlusion_evidence=False, order_evidence=False,
+                          min_confidence=0.0))
     assert on <= 0.45 and on < off, (on, off)
     rejected = [x for r in res_on for x in r.to_dict()["rejected"]]
     assert rejected and all(isinstance(x["reason"], str) and x["reason"] for x in rejected)

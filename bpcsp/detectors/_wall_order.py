@@ -59,6 +59,8 @@ class OrderParams:
     period_tol : float
         A seam is where the floor's spacing predicts it within this fraction of that
         spacing (0.2; the primed lines are 1 cm apart).
+    min_px : float
+        Primed lines closer than this in the image are primed once (1.5 px).
     min_seam_frac : float
         A primed line is a seam when supported over this fraction of its visible
         length (0.3: plank seams are interrupted).
@@ -87,6 +89,7 @@ class OrderParams:
     reach_m: float = 1.5
     front_reach_m: float = 0.6
     period_tol: float = 0.2
+    min_px: float = 1.5
     min_seam_frac: float = 0.3
     max_height_frac: float = 0.9
     min_family: int = 2
@@ -105,7 +108,8 @@ class OrderParams:
 
 def family_behind(phi: float, rho: float, camera_height: float, h_max: float, sense,
                   min_run_px: float, min_run_m: float, max_range: float,
-                  op: "OrderParams | None" = None, min_distance: float = 0.05) -> dict:
+                  op: "OrderParams | None" = None, min_distance: float = 0.05,
+                  image_step=None) -> dict:
     """Parallel floor lines in front of and behind the candidate (phi, rho).
 
     ``sense(cands)`` is the detector's primed line search of candidate lines
@@ -114,7 +118,9 @@ def family_behind(phi: float, rho: float, camera_height: float, h_max: float, se
     front of the candidate to ``reach_m`` behind it (or the height ``max_height_frac
     H`` on its plane); a primed line is a seam when its run is supported (``min_line_frac``)
     over ``min_seam_frac`` of its visible length; neighbouring supported lines are one
-    seam.
+    seam.  ``image_step(rs)``, when given, is the image position (px, along the lines'
+    normal) of the lines at distances ``rs``: lines closer than ``min_px`` there are
+    primed once.
 
     Returns
     -------
@@ -125,7 +131,7 @@ def family_behind(phi: float, rho: float, camera_height: float, h_max: float, se
         two); ``family_front_m``: the floor spacing w from the candidate to the nearest
         seam in front (NaN without one); ``family_periodic``: 1 when the candidate is a
         member of a regular floor pattern -- a seam also at ``rho - 2w`` in front and
-        one at ``rho + k w`` behind (any k >= 1, its "baseboard top" included), or
+        one at ``rho + w`` or ``rho + 2w`` behind (its "baseboard top" included), or
         seams at two such places behind, each within ``period_tol * w``.  A floor's seams repeat at one floor spacing; a
         wall's foot and its baseboard top fall on such a pattern only by chance."""
     op = op or OrderParams()
@@ -141,6 +147,20 @@ def family_behind(phi: float, rho: float, camera_height: float, h_max: float, se
     rs = np.arange(f0, max(r1, rho + op.step_m), op.step_m)
     if len(rs) < 3:
         return out
+    if image_step is not None:
+        # far lines closer than min_px in the image see the same edges: thin the grid
+        # there (the seams' own width in the search is ±search_px)
+        d = np.abs(np.diff(image_step(rs)))
+        keep = [0]
+        acc = 0.0
+        for i, di in enumerate(np.nan_to_num(d, nan=np.inf), start=1):
+            acc += di
+            if acc >= op.min_px:
+                keep.append(i)
+                acc = 0.0
+        rs = rs[keep]
+        if len(rs) < 3:
+            return out
     got = sense([(float(phi), float(r), 0.0) for r in rs])
     seam = np.array([b is not None and b["run_px"] >= min_run_px
                      and b["frac"] >= op.min_line_frac and abs(b["s1"] - b["s0"]) >= min_run_m
@@ -176,7 +196,9 @@ def family_behind(phi: float, rho: float, camera_height: float, h_max: float, se
         if w >= 3 * op.step_m and len(behind_all):
             in_front = bool(np.any(np.abs(front - (rho - 2 * w)) <= tol))
             k = np.maximum(np.round((behind_all - rho) / w), 1.0)
-            grid = np.abs(behind_all - (rho + k * w)) <= tol
+            # the next two places of the pattern only (farther ones give chance
+            # coincidences with a wall's few lines)
+            grid = (np.abs(behind_all - (rho + k * w)) <= tol) & (k <= 2)
             # near the camera's foot there is no room for rho - 2w: two seams behind
             # on the grid (rho + w, rho + 2w, ...) instead
             n_grid = len(set(k[grid].astype(int).tolist()))
@@ -191,7 +213,8 @@ def hidden_beyond(view, near: dict, far: dict, n: int = 24, margin_m: float = 0.
 
 
 def hidden_split(view, near: dict, far: dict, n: int = 24, margin_m: float = 0.1,
-                 end_margin_m: float = 0.05, max_turn_deg: float = 90.0) -> tuple:
+                 end_margin_m: float = 0.05, max_turn_deg: float = 20.0,
+                 max_gap_m: float = 1.5) -> tuple:
     """Fraction of the farther candidate's supported run seen where the nearer one,
     were it a wall, would hide it -- beyond the nearer one's seen extent.
 
@@ -205,11 +228,17 @@ def hidden_split(view, near: dict, far: dict, n: int = 24, margin_m: float = 0.1
     shadow on the wall) and nothing is concluded.  In a room seen from inside, every
     wall's foot lies in front of every other wall's plane, so a value near 1 says the
     nearer line is a bounded object's edge (a box, a table, a rug) or a shadow's.
+    Compared are only lines within ``max_turn_deg`` of the nearer one's direction (not
+    a corner's other wall, nor a line across it) and between ``margin_m`` and
+    ``max_gap_m`` farther (furniture stands up to about a metre in front of a wall;
+    what is seen far beyond a bounded wall's end -- a free-standing panel's, a
+    doorway's -- does not make that wall an object); other pairs give (0, 0).
 
     Returns (beyond, inside): the fractions whose sight line crosses the nearer line
     outside / inside its supported run."""
     turn = abs(np.angle(np.exp(1j * (far["phi"] - near["phi"]))))
-    if turn > np.radians(max_turn_deg):
+    if turn > np.radians(max_turn_deg) or far["rho"] < near["rho"] + margin_m \
+            or far["rho"] > near["rho"] + max_gap_m:
         return 0.0, 0.0      # another wall of the room, or a line across: no order
     nn = np.array([np.cos(near["phi"]), np.sin(near["phi"])])
     un = np.array([-nn[1], nn[0]])
@@ -246,28 +275,29 @@ class Chroma:
         self.ok = img.ndim == 3 and img.shape[2] >= 3
         if not self.ok:
             return
-        f = img[..., :3].astype(np.float32)
-        s = f.sum(2) + 1e-3 * (255.0 if img.dtype == np.uint8 else 1.0)
-        # BGR order (OpenCV): R = 2, G = 1
-        self.rg = np.ascontiguousarray(np.stack([f[..., 2] / s, f[..., 1] / s], -1))
+        # sampled where asked, not converted over the whole frame
+        self.img = img if img.shape[2] == 3 else np.ascontiguousarray(img[..., :3])
+        self.eps = 1e-3 * (255.0 if img.dtype == np.uint8 else 1.0)
         self.h, self.w = img.shape[:2]
 
     def median(self, uv: np.ndarray):
         """Median rg of the finite, in-frame pixels ``uv`` (N, 2); None below 8."""
         if not self.ok:
             return None
+        import cv2
         uv = np.asarray(uv, float).reshape(-1, 2)
-        good = np.isfinite(uv).all(1)
-        uv = uv[good]
+        uv = uv[np.isfinite(uv).all(1)]
         good = (uv[:, 0] >= 0) & (uv[:, 0] <= self.w - 1) & (uv[:, 1] >= 0) & \
             (uv[:, 1] <= self.h - 1)
         uv = uv[good]
         if len(uv) < 8:
             return None
         m = uv.astype(np.float32).reshape(-1, 1, 2)
-        import cv2
-        v = cv2.remap(self.rg, m[..., 0], m[..., 1], cv2.INTER_LINEAR).reshape(-1, 2)
-        return np.median(v, 0)
+        v = cv2.remap(self.img, m[..., 0], m[..., 1], cv2.INTER_LINEAR).reshape(-1, 3)
+        v = v.astype(np.float64)
+        s = v.sum(1) + self.eps
+        # BGR order (OpenCV): R = 2, G = 1
+        return np.median(np.stack([v[:, 2] / s, v[:, 1] / s], 1), 0)
 
 
 def surface_of_front(view, chroma: Chroma, c: dict, line_points, floor_ref,

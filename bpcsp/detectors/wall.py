@@ -1064,14 +1064,13 @@ def _group_runs(sup: np.ndarray, ids: np.ndarray, n_lines: int, gap: int):
     return first, last, count
 
 
-def _sense_bottoms(view, band, thr, cands, p: "WallParams"):
+def _sense_bottoms(view, band, thr, cands, p: "WallParams", step: float = 3.0):
     """Primed line search of every candidate floor line over its whole visible length,
-    all candidates in one remap.
+    all candidates in one remap, samples ``step`` px apart (3).
 
     Returns one dict per candidate (gradient ``sign``, supported run ``s0``..``s1``
     along the line, ``n_sup`` supported length in px, ``frac`` of the run, ``run_px``,
     ``visible_px``, ``step_ratio``) or None."""
-    step = 3.0                                            # px between samples
     phi = np.array([c[0] for c in cands])
     rho = np.array([c[1] for c in cands])
     s, ids, uv, nrm = _line_grid(view, phi, rho, 0.0, p.max_range, step, 240)
@@ -1816,6 +1815,21 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
     return view, band, thr, cands, scored
 
 
+def _image_offsets(view, c, rs):
+    """Image positions (px along the line's image normal) of the floor lines parallel to
+    candidate c at distances ``rs``, at the middle of c's seen extent."""
+    b = c["bottom"]
+    sm = 0.5 * (b["s0"] + b["s1"])
+    uv = view.project(_line_points(view, c["phi"], np.asarray(rs, float), sm, 0.0))
+    _, nrm = _image_of(view, c["phi"], c["rho"], np.array([sm]), 0.0)
+    return uv @ nrm[0]
+
+
+#: px between the samples along the parallel lines the family test primes (the
+#: detector's own line search uses 3: the family test needs support, not extent)
+_FAMILY_STEP_PX = 6.0
+
+
 def _family_verdict(view, band, thr, c, p: "WallParams"):
     """None, or why the candidate is a floor line: the floor's seams parallel to it go
     on behind it (:func:`bpcsp.detectors._wall_order.family_behind`) -- at the spacing
@@ -1826,8 +1840,9 @@ def _family_verdict(view, band, thr, c, p: "WallParams"):
     H = float(view.C[2])
     fam = _ord.family_behind(
         c["phi"], c["rho"], H, min(p.max_baseboard_height, 0.5 * H),
-        lambda cands: _sense_bottoms(view, band, thr, cands, p),
-        p.min_run_px, p.min_run_m, p.max_range, op, p.min_distance)
+        lambda cands: _sense_bottoms(view, band, thr, cands, p, step=_FAMILY_STEP_PX),
+        p.min_run_px, p.min_run_m, p.max_range, op, p.min_distance,
+        image_step=lambda rs: _image_offsets(view, c, rs))
     c["family"] = fam
     if fam["family_periodic"]:
         return (f"it is one of a regular family of parallel floor seams "
@@ -1881,69 +1896,84 @@ def _floor_chroma(view, chroma, band):
     return chroma.median(uv[ok])
 
 
+def _wall_verdict(view, band, thr, fgrad, c, p: "WallParams", chroma, floor_ref):
+    """None when candidate c passes the occlusion evidence, the floor-seam family test
+    and (``_ORDER_COLOUR``) the colour of the surface in front of it, else the reason it
+    is not a wall.  Each measurement is made once per candidate and its values go to
+    ``c["terms"]``."""
+    if "occlusion" not in c:
+        b = c["bottom"]
+        vis_s, _ = _line_samples(view, c["phi"], c["rho"], 0.0, p.max_range, 3.0)
+        visible = (float(vis_s.min()), float(vis_s.max())) if vis_s.size else \
+            (b["s0"], b["s1"])
+        c["occlusion"] = _ev.assess(view, fgrad, fgrad.smooth, c["phi"], c["rho"],
+                                    b["s0"], b["s1"], visible, c["corners"], p.gap_px,
+                                    p.max_range)
+    ev = c["occlusion"]
+    if ev["verdict"] is not None:
+        return ev["verdict"]
+    c["terms"].update({k: ev[k] for k in _ev.TERMS})
+    if "family" not in c:
+        v = _family_verdict(view, band, thr, c, p)
+        c["terms"].update({k: float(c["family"][k]) for k in _ord.TERMS})
+        if v is not None:
+            ev["verdict"] = v
+            return v
+    if _ORDER_COLOUR and "front" not in c:
+        c["front"] = fr = _ord.surface_of_front(view, chroma, c, _line_points, floor_ref)
+        c["terms"].update(front_to_floor=fr["front_to_floor"],
+                          front_to_wall=fr["front_to_wall"])
+        if fr["on_wall"]:
+            ev["verdict"] = (f"the surface just in front of it has its wall's colour, not "
+                             f"the floor's (rg distance {fr['front_to_wall']:.3f} to the "
+                             f"wall above, {fr['front_to_floor']:.3f} to the floor): a "
+                             f"line on a wall")
+            return ev["verdict"]
+    return None
+
+
 def _order_hypotheses(view, band, thr, fgrad, scored, rejected, p: "WallParams",
                       image=None):
     """Objects stand in front of walls: demote a ranked candidate that would hide a
-    farther accepted one seen beyond its own ends (``_wall_order.hidden_beyond``),
-    and make the occlusion / family evidence on whichever candidate then ranks first.
-    Demoted and failing candidates go to ``rejected`` with the reason."""
+    farther one seen beyond its own ends (``_wall_order.hidden_split``; or, with the
+    colour tests, right behind it over floor-coloured ground); whichever candidate
+    ranks first must pass :func:`_wall_verdict`.  Demoted and failing candidates go to
+    ``rejected`` with the reason."""
     op = _ord.OrderParams()
     scored = _drop_baseboard_tops(view, list(scored), rejected, p)
     chroma = _ord.Chroma(image if image is not None else band.gray)
     floor_ref = _floor_chroma(view, chroma, band)
+
+    def check(c):
+        return _wall_verdict(view, band, thr, fgrad, c, p, chroma, floor_ref)
+
     for _ in range(2 * len(scored) + 1):
         if not scored:
             break
         first = scored[0]
-        if "occlusion" not in first:
-            b = first["bottom"]
-            vis_s, _ = _line_samples(view, first["phi"], first["rho"], 0.0, p.max_range, 3.0)
-            visible = (float(vis_s.min()), float(vis_s.max())) if vis_s.size else \
-                (b["s0"], b["s1"])
-            first["occlusion"] = ev = _ev.assess(view, fgrad, fgrad.smooth, first["phi"],
-                                                 first["rho"], b["s0"], b["s1"], visible,
-                                                 first["corners"], p.gap_px, p.max_range)
-            if ev["verdict"] is None:
-                ev["verdict"] = _family_verdict(view, band, thr, first, p)
-            if ev["verdict"] is not None:
-                rejected.append(_rejected(view, first, ev["verdict"], p))
-                scored.pop(0)
-                continue
-            first["terms"].update({k: ev[k] for k in _ev.TERMS})
-        elif "family" not in first:
-            v = _family_verdict(view, band, thr, first, p)
-            if v is not None:
-                first["occlusion"]["verdict"] = v
-                rejected.append(_rejected(view, first, v, p))
-                scored.pop(0)
-                continue
-        if "family" in first:
-            fam = first["family"]
-            first["terms"].update({k: float(fam[k]) for k in _ord.TERMS})
-        if "front" not in first and _ORDER_COLOUR:
-            first["front"] = fr = _ord.surface_of_front(view, chroma, first, _line_points,
-                                                        floor_ref)
-            first["terms"].update(front_to_floor=fr["front_to_floor"],
-                                  front_to_wall=fr["front_to_wall"])
-            if fr["on_wall"]:
-                rejected.append(_rejected(
-                    view, first, f"the surface just in front of it has its wall's colour, "
-                    f"not the floor's (rg distance {fr['front_to_wall']:.3f} to the wall "
-                    f"above, {fr['front_to_floor']:.3f} to the floor): a line on a wall", p))
-                scored.pop(0)
-                continue
+        v = check(first)
+        if v is not None:
+            rejected.append(_rejected(view, first, v, p))
+            scored.pop(0)
+            continue
         witness = None
         for o in scored[1:] if _ord.oblique_deg(view, first) <= op.max_oblique_deg else ():
             if _same_wall(first, o, view, p) or _same_wall(o, first, view, p):
                 continue
             beyond, inside = _ord.hidden_split(view, first, o)
+            where = None
             if beyond >= op.min_covered:
-                witness = (o, beyond, "beyond its own ends")
-                break
-            if inside >= op.min_covered and _ORDER_COLOUR and \
+                f, where = beyond, "beyond its own ends"
+            elif inside >= op.min_covered and _ORDER_COLOUR and \
                     _ord.floor_between(view, chroma, first, o, _line_points) is True:
-                witness = (o, inside, "over floor-coloured ground behind it")
-                break
+                f, where = inside, "over floor-coloured ground behind it"
+            if where is None:
+                continue
+            # the farther line need not be a wall: a floor edge seen where the nearer
+            # "wall" would hide it shows that one to be bounded (it ranks next and
+            # must pass check() to be returned)
+            witness = (o, f, where)
+            break
         if witness is None:
             break
         o, f, where = witness
