@@ -29,12 +29,12 @@ def _draw_floor_line(img, view, yaw_deg, dist, colour, width):
                      colour, width, cv2.LINE_AA)
 
 
-def tile(scenario, angle, distance, repeat):
+def tile(scenario, angle, distance, repeat, seed=5, params=None, label=""):
     cam = default_camera()
-    img, gt = render_scene(make_scene(scenario, angle, distance, repeat, seed=5))
+    img, gt = render_scene(make_scene(scenario, angle, distance, repeat, seed=seed))
     pose = parse_camera_pose(gt["camera_pose"])
     view = _View(cam, pose)
-    res = detect_wall(img, cam, pose)
+    res = detect_wall(img, cam, pose, params=params)
     out = img.copy()
     for r in res.details.get("rejected", []):
         _draw_floor_line(out, view, r["yaw_deg"], r["distance_m"], (0, 0, 255), 1)
@@ -51,8 +51,8 @@ def tile(scenario, angle, distance, repeat):
         a, b = np.round(res.bottom_line_px).astype(int)
         cv2.line(out, tuple(a), tuple(b), (255, 128, 0), 3, cv2.LINE_AA)
     rej = res.details.get("rejected", [])
-    text = [f"{scenario} {angle} deg {distance} m: " + ("wall, " + res.reason if res
-                                                      else "no wall")]
+    text = [label + f"{scenario} {angle} deg {distance} m: " + ("wall, " + res.reason
+                                                              if res else "no wall")]
     if rej:
         text.append("rejected: " + rej[0]["reason"][:52])
     out = cv2.resize(out, None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA)
