@@ -37,8 +37,8 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["OrderParams", "family_behind", "hidden_beyond", "hidden_split", "Chroma", "surface_of_front",
-           "floor_between", "oblique_deg", "TERMS"]
+__all__ = ["OrderParams", "family_behind", "hidden_beyond", "hidden_split", "Chroma",
+           "surface_of_front", "floor_between", "oblique_deg", "TERMS"]
 
 #: the measurements added to a hypothesis's terms
 TERMS = ("family_behind", "family_spacing_m", "family_front_m", "family_periodic")
@@ -132,8 +132,9 @@ def family_behind(phi: float, rho: float, camera_height: float, h_max: float, se
         seam in front (NaN without one); ``family_periodic``: 1 when the candidate is a
         member of a regular floor pattern -- a seam also at ``rho - 2w`` in front and
         one at ``rho + w`` or ``rho + 2w`` behind (its "baseboard top" included), or
-        seams at two such places behind, each within ``period_tol * w``.  A floor's seams repeat at one floor spacing; a
-        wall's foot and its baseboard top fall on such a pattern only by chance."""
+        seams at two such places behind, each within ``period_tol * w``.  A floor's
+        seams repeat at one floor spacing; a wall's foot and its baseboard top fall on
+        such a pattern only by chance."""
     op = op or OrderParams()
     H = float(camera_height)
     out = dict(family_behind=0, family_spacing_m=float("nan"), family_rho=[],

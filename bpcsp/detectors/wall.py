@@ -40,6 +40,12 @@ to lines, top-down wherever it can be:
    do not continue across it, no receding floor texture just behind it, its extent
    not ending inside the frame at both ends); the ones that fail are in
    ``details["rejected"]`` with the reason, and when all fail there is no wall.
+   With ``order_evidence`` (:mod:`bpcsp.detectors._wall_order`) the floor's parallel
+   seams must not go on behind it as a regular family, a nearer candidate that would
+   hide a farther one seen beyond its own ends is demoted below it (objects stand in
+   front of walls), a line whose front has its wall's colour is a line on a wall, and
+   a candidate where another's baseboard top lies is that top; below
+   ``min_confidence`` no wall is reported.
 5. **Refinement.**  Sub-pixel ridge points (parabolic peak of the aligned gradient
    along the line normal) along the whole bottom line, taking at each sample the peak
    nearest the floor among those of one blurred edge structure (the floor–baseboard
@@ -2073,8 +2079,11 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     view, band, thr, cands, scored = out
     best = scored[0]
     if near is None and best["confidence"] < p.min_confidence:
+        # no wall rather than a doubtful one: the search falls back to the unbound space
+        d_best = _wall_pose(view, best["phi"], best["rho"], 0.0,
+                            *sorted((best["bottom"]["s0"], best["bottom"]["s1"])))[1]
         return _fail(f"no floor–wall boundary candidate is clearly a wall (the best, "
-                     f"{best['reason']} at {_wall_pose(view, best['phi'], best['rho'], 0.0, *sorted((best['bottom']['s0'], best['bottom']['s1'])))[1]:.2f} m, has confidence "
+                     f"{best['reason']} at {d_best:.2f} m, has confidence "
                      f"{best['confidence']:.2f} < {p.min_confidence:g})", t0, len(cands),
                      rejected=list(getattr(band, "rejected", ())))
 
