@@ -40,6 +40,12 @@ to lines, top-down wherever it can be:
    do not continue across it, no receding floor texture just behind it, its extent
    not ending inside the frame at both ends); the ones that fail are in
    ``details["rejected"]`` with the reason, and when all fail there is no wall.
+   With ``order_evidence`` (:mod:`bpcsp.detectors._wall_order`) the floor's parallel
+   seams must not go on behind it as a regular family, a nearer candidate that would
+   hide a farther one seen beyond its own ends is demoted below it (objects stand in
+   front of walls), a line whose front has its wall's colour is a line on a wall, and
+   a candidate where another's baseboard top lies is that top; below
+   ``min_confidence`` no wall is reported.
 5. **Refinement.**  Sub-pixel ridge points (parabolic peak of the aligned gradient
    along the line normal) along the whole bottom line, taking at each sample the peak
    nearest the floor among those of one blurred edge structure (the floor–baseboard
@@ -116,12 +122,13 @@ from ..features import extract_oriented_edges, order_statistics, sample_image, t
 from ..geometry import Camera, Pose
 from ..io import wall_record
 from . import _wall_evidence as _ev
+from . import _wall_order as _ord
 
 __all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_walls",
            "floor_past"]
 
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
-                "occlusion_evidence")
+                "occlusion_evidence", "order_evidence")
 #: Camera.pinhole's nearest depth (points nearer or behind project to NaN); _View.project
 #: inlines that projection and tests/test_wall_fast.py compares the two
 _MIN_DEPTH = 1e-3
@@ -246,6 +253,23 @@ class WallParams:
         floor texture above it, the 1 m run of a boundary-only wall): the plate is
         re-found on the line afterwards (default True).  Room clutter (furniture in
         front of the wall, textured paint) fails those tests on the true wall.
+    occlusion_evidence : bool
+        A candidate that would rank first must hide the floor behind it
+        (:mod:`bpcsp.detectors._wall_evidence`; default True).
+    order_evidence : bool
+        A wall hides all the floor behind it and objects stand in front of walls
+        (:mod:`bpcsp.detectors._wall_order`; default True): a candidate with a
+        repeating family of parallel floor lines behind it is rejected, and one that
+        would hide a farther accepted candidate seen beyond its own ends is demoted
+        below it (into ``details["rejected"]``).  Not applied to the primed ``near=``
+        search.
+    min_confidence : float
+        :func:`detect_wall` reports no wall when its best hypothesis's confidence is
+        below this (0.35; 0 turns it off): a wrong wall misleads the search, no wall
+        lets it fall back to the unbound space.  On the synthesized rooms (seed 3) 8
+        of 9 walls found below 0.35 were wrong; the protocol's boundary-only walls at
+        85° and 2.25 m score 0.37-0.39.  Not applied to the primed ``near=`` search;
+        :func:`detect_walls` still lists every hypothesis.
     """
 
     baseboard_depth: float = 0.015
@@ -289,6 +313,8 @@ class WallParams:
     near_yaw_deg: float = 3.0
     near_relaxed: bool = True
     occlusion_evidence: bool = True
+    order_evidence: bool = True
+    min_confidence: float = 0.35
 
     def __post_init__(self):
         for f in fields(self):
@@ -301,7 +327,8 @@ class WallParams:
                     or not np.isfinite(v):
                 raise InputError(f"expected a number, got {v!r}", field=f.name)
             if v < 0 or (v == 0 and f.name not in ("baseboard_depth", "blur_sigma",
-                                                   "min_gradient", "min_distance")):
+                                                   "min_gradient", "min_distance",
+                                                   "min_confidence")):
                 raise InputError(f"expected a positive number, got {v!r}", field=f.name)
         if self.min_baseboard_height >= self.max_baseboard_height:
             raise InputError("min_baseboard_height must be below max_baseboard_height",
@@ -1052,14 +1079,13 @@ def _group_runs(sup: np.ndarray, ids: np.ndarray, n_lines: int, gap: int):
     return first, last, count
 
 
-def _sense_bottoms(view, band, thr, cands, p: "WallParams"):
+def _sense_bottoms(view, band, thr, cands, p: "WallParams", step: float = 3.0):
     """Primed line search of every candidate floor line over its whole visible length,
-    all candidates in one remap.
+    all candidates in one remap, samples ``step`` px apart (3).
 
     Returns one dict per candidate (gradient ``sign``, supported run ``s0``..``s1``
     along the line, ``n_sup`` supported length in px, ``frac`` of the run, ``run_px``,
     ``visible_px``, ``step_ratio``) or None."""
-    step = 3.0                                            # px between samples
     phi = np.array([c[0] for c in cands])
     rho = np.array([c[1] for c in cands])
     s, ids, uv, nrm = _line_grid(view, phi, rho, 0.0, p.max_range, step, 240)
@@ -1710,6 +1736,7 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
     scored = []
     rejected = []           # (bottom-up candidates the occlusion evidence turned down)
     fgrad = None
+    ordered = p.order_evidence and near is None
     n_ambiguous = 0
     for c in bottoms[:p.max_verify]:
         b = c["bottom"]
@@ -1719,8 +1746,11 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
         cont = 1.0 if c["corners"] else cont
         c["continuity"] = cont
         done = [x["evidence"] for x in scored]
-        if done and 3 * b["n_sup"] * cont <= max(done):
-            break           # cannot beat the best even with a perfect top edge
+        if done and 3 * b["n_sup"] * cont <= max(done) and not ordered:
+            # cannot beat the best even with a perfect top edge (with the order
+            # evidence every verified candidate is kept: a weaker farther one may show
+            # the best to stand in front of the wall, and the alternatives are ranked)
+            break
         t = None
         if p.use_top_edge:
             t = _sense_top(view, band, thr, c["phi"], c["rho"], b["s0"], b["s1"], p)
@@ -1760,6 +1790,8 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
             c["occlusion"] = ev = _ev.assess(view, fgrad, fgrad, c["phi"], c["rho"],
                                              b["s0"], b["s1"], visible, c["corners"],
                                              p.gap_px, p.max_range)
+            if ev["verdict"] is None and ordered:
+                ev["verdict"] = _family_verdict(view, band, thr, c, p)
             if ev["verdict"] is not None:
                 rejected.append(_rejected(view, c, ev["verdict"], p))
                 continue
@@ -1767,6 +1799,10 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
             c["terms"].update({k: c["occlusion"][k] for k in _ev.TERMS})
         scored.append(c)
     scored.sort(key=lambda c: -c["evidence"])
+    if ordered and scored:
+        if fgrad is None:
+            fgrad = _ev.FloorGradient(gray, p.blur_sigma, sensor=band.sensor)
+        scored = _order_hypotheses(view, band, thr, fgrad, scored, rejected, p, image)
     del scored[p.max_hypotheses:]
     if not scored and rejected:
         return _fail("no floor–wall boundary candidate is a wall: " + rejected[0]["reason"],
@@ -1792,6 +1828,178 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
     band.rows_cached = rows_cached
     band.rejected = rejected
     return view, band, thr, cands, scored
+
+
+def _image_offsets(view, c, rs):
+    """Image positions (px along the line's image normal) of the floor lines parallel to
+    candidate c at distances ``rs``, at the middle of c's seen extent."""
+    b = c["bottom"]
+    sm = 0.5 * (b["s0"] + b["s1"])
+    uv = view.project(_line_points(view, c["phi"], np.asarray(rs, float), sm, 0.0))
+    _, nrm = _image_of(view, c["phi"], c["rho"], np.array([sm]), 0.0)
+    return uv @ nrm[0]
+
+
+#: px between the samples along the parallel lines the family test primes (the
+#: detector's own line search uses 3: the family test needs support, not extent)
+_FAMILY_STEP_PX = 6.0
+
+
+def _family_verdict(view, band, thr, c, p: "WallParams"):
+    """None, or why the candidate is a floor line: the floor's seams parallel to it go
+    on behind it (:func:`bpcsp.detectors._wall_order.family_behind`) -- at the spacing
+    they have in front of it (at any angle of view), or as two or more long seams
+    behind a plane seen within ``max_oblique_deg`` of square.  The measurements go to
+    ``c["family"]``."""
+    op = _ord.OrderParams()
+    H = float(view.C[2])
+    fam = _ord.family_behind(
+        c["phi"], c["rho"], H, min(p.max_baseboard_height, 0.5 * H),
+        lambda cands: _sense_bottoms(view, band, thr, cands, p, step=_FAMILY_STEP_PX),
+        p.min_run_px, p.min_run_m, p.max_range, op, p.min_distance,
+        image_step=lambda rs: _image_offsets(view, c, rs))
+    c["family"] = fam
+    if fam["family_periodic"]:
+        return (f"it is one of a regular family of parallel floor seams "
+                f"({100 * fam['family_front_m']:.0f} cm apart in front of it and behind)")
+    if _ord.oblique_deg(view, c) <= op.max_oblique_deg and \
+            fam["family_behind"] >= op.min_family:
+        return (f"a repeating family of floor lines parallel to it continues behind it "
+                f"({fam['family_behind']} lines, {100 * fam['family_spacing_m']:.0f} cm "
+                f"apart)")
+    return None
+
+
+def _drop_baseboard_tops(view, scored, rejected, p: "WallParams", tol_m: float = 0.03):
+    """A candidate that lies where another one's verified baseboard top does (parallel
+    within 1.5°, its floor line within ``tol_m`` of that top edge's, ``rho H / (H -
+    h)``) is that wall's baseboard top seen as a floor line: it goes to ``rejected``."""
+    H = float(view.C[2])
+    drop = set()
+    for x in scored:
+        t = x["top"]
+        if t is None or not np.isfinite(t["h"]) or t["h"] >= H:
+            continue
+        r_top = x["rho"] * H / (H - t["h"])
+        for j, y in enumerate(scored):
+            if y is x or j in drop:
+                continue
+            if abs(_wrap(y["phi"] - x["phi"])) < np.radians(1.5) and \
+                    abs(y["rho"] - r_top) <= tol_m + 0.02 * r_top:
+                drop.add(j)
+                rejected.append(_rejected(
+                    view, y, f"it is the top edge of the baseboard of the wall {x['rho']:.2f} m "
+                    f"away ({100 * t['h']:.0f} cm up)", p))
+    return [c for j, c in enumerate(scored) if j not in drop]
+
+
+#: the colour tests of the order evidence (``_wall_order.surface_of_front``,
+#: ``floor_between``)
+_ORDER_COLOUR = True
+
+
+def _floor_chroma(view, chroma, band):
+    """rg chromaticity of the floor nearest the camera: the band's bottom tenth of the
+    frame (None for a gray frame)."""
+    if not chroma.ok:
+        return None
+    cam = view.camera
+    y0 = max(band.y0, int(0.88 * cam.height))
+    ys, xs = np.mgrid[y0:cam.height - 1:4, 2:cam.width - 2:8]
+    uv = np.stack([xs.ravel(), ys.ravel()], -1).astype(float)
+    _, ok = view.floor_points(uv, view.C[2] * 20 + 10.0)
+    return chroma.median(uv[ok])
+
+
+def _wall_verdict(view, band, thr, fgrad, c, p: "WallParams", chroma, floor_ref):
+    """None when candidate c passes the occlusion evidence, the floor-seam family test
+    and (``_ORDER_COLOUR``) the colour of the surface in front of it, else the reason it
+    is not a wall.  Each measurement is made once per candidate and its values go to
+    ``c["terms"]``."""
+    if "occlusion" not in c:
+        b = c["bottom"]
+        vis_s, _ = _line_samples(view, c["phi"], c["rho"], 0.0, p.max_range, 3.0)
+        visible = (float(vis_s.min()), float(vis_s.max())) if vis_s.size else \
+            (b["s0"], b["s1"])
+        c["occlusion"] = _ev.assess(view, fgrad, fgrad.smooth, c["phi"], c["rho"],
+                                    b["s0"], b["s1"], visible, c["corners"], p.gap_px,
+                                    p.max_range)
+    ev = c["occlusion"]
+    if ev["verdict"] is not None:
+        return ev["verdict"]
+    c["terms"].update({k: ev[k] for k in _ev.TERMS})
+    if "family" not in c:
+        v = _family_verdict(view, band, thr, c, p)
+        c["terms"].update({k: float(c["family"][k]) for k in _ord.TERMS})
+        if v is not None:
+            ev["verdict"] = v
+            return v
+    if _ORDER_COLOUR and "front" not in c:
+        c["front"] = fr = _ord.surface_of_front(view, chroma, c, _line_points, floor_ref)
+        c["terms"].update(front_to_floor=fr["front_to_floor"],
+                          front_to_wall=fr["front_to_wall"])
+        if fr["on_wall"]:
+            ev["verdict"] = (f"the surface just in front of it has its wall's colour, not "
+                             f"the floor's (rg distance {fr['front_to_wall']:.3f} to the "
+                             f"wall above, {fr['front_to_floor']:.3f} to the floor): a "
+                             f"line on a wall")
+            return ev["verdict"]
+    return None
+
+
+def _order_hypotheses(view, band, thr, fgrad, scored, rejected, p: "WallParams",
+                      image=None):
+    """Objects stand in front of walls: demote a ranked candidate that would hide a
+    farther one seen beyond its own ends (``_wall_order.hidden_split``; or, with the
+    colour tests, right behind it over floor-coloured ground); whichever candidate
+    ranks first must pass :func:`_wall_verdict`.  Demoted and failing candidates go to
+    ``rejected`` with the reason."""
+    op = _ord.OrderParams()
+    scored = _drop_baseboard_tops(view, list(scored), rejected, p)
+    chroma = _ord.Chroma(image if image is not None else band.gray)
+    floor_ref = _floor_chroma(view, chroma, band)
+
+    def check(c):
+        return _wall_verdict(view, band, thr, fgrad, c, p, chroma, floor_ref)
+
+    for _ in range(2 * len(scored) + 1):
+        if not scored:
+            break
+        first = scored[0]
+        v = check(first)
+        if v is not None:
+            rejected.append(_rejected(view, first, v, p))
+            scored.pop(0)
+            continue
+        witness = None
+        for o in scored[1:] if _ord.oblique_deg(view, first) <= op.max_oblique_deg else ():
+            if _same_wall(first, o, view, p) or _same_wall(o, first, view, p):
+                continue
+            beyond, inside = _ord.hidden_split(view, first, o)
+            where = None
+            if beyond >= op.min_covered:
+                f, where = beyond, "beyond its own ends"
+            elif inside >= op.min_covered and _ORDER_COLOUR and \
+                    _ord.floor_between(view, chroma, first, o, _line_points) is True:
+                f, where = inside, "over floor-coloured ground behind it"
+            if where is None:
+                continue
+            # the farther line need not be a wall: a floor edge seen where the nearer
+            # "wall" would hide it shows that one to be bounded (it ranks next and
+            # must pass check() to be returned)
+            witness = (o, f, where)
+            break
+        if witness is None:
+            break
+        o, f, where = witness
+        first["terms"]["hidden_beyond"] = f
+        rejected.append(_rejected(
+            view, first, f"a farther floor line ({o['rho']:.2f} m) is seen where its wall "
+            f"would hide it ({100 * f:.0f} % of that line's run, {where}): an "
+            f"object or a shadow in front of the wall", p))
+        scored.pop(0)
+        scored.sort(key=lambda c: -c["evidence"])
+    return scored
 
 
 def _rejected(view, c, reason: str, p: "WallParams") -> dict:
@@ -1879,6 +2087,14 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
         return out
     view, band, thr, cands, scored = out
     best = scored[0]
+    if near is None and best["confidence"] < p.min_confidence:
+        # no wall rather than a doubtful one: the search falls back to the unbound space
+        d_best = _wall_pose(view, best["phi"], best["rho"], 0.0,
+                            *sorted((best["bottom"]["s0"], best["bottom"]["s1"])))[1]
+        return _fail(f"no floor–wall boundary candidate is clearly a wall (the best, "
+                     f"{best['reason']} at {d_best:.2f} m, has confidence "
+                     f"{best['confidence']:.2f} < {p.min_confidence:g})", t0, len(cands),
+                     rejected=list(getattr(band, "rejected", ())))
 
     # refinement: sub-pixel ridge points, robust line fits
     phi, rho = best["phi"], best["rho"]
