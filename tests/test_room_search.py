@@ -11,12 +11,13 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 import bpcsp.detectors.priming as priming
-from bpcsp.detectors import Detector
+from bpcsp.detectors import Detector, detect_wall
 from bpcsp.detectors._plate_check import inner_features_seen
 from bpcsp.detectors.wall import WallResult
 from bpcsp.evaluate import score_image
 from bpcsp.geometry import Pose
 from bpcsp.io import output_line, parse_camera_pose
+from bpcsp.search import search
 from bpcsp.synth import default_camera, make_scene, render_scene
 
 #: room images (scenario, angle, distance, repeat; seed 3) where the first wall is
@@ -139,3 +140,35 @@ def test_inner_features_seen_at_a_true_cover_and_not_measured_edge_on():
             assert s is not None and s[0] == 2 and s[1] == 2, s
         else:
             assert s is None
+
+
+def _per_target(res):
+    out = {}
+    for t, r in res.results.items():
+        w = r.wall
+        out[t] = (json.dumps([d.to_dict(parent=r.parent) for d in r.detections]),
+                  json.dumps((w.details if w else {}).get("considered"), sort_keys=True))
+    return out
+
+
+def test_each_targets_record_does_not_depend_on_the_target_order():
+    # one frame wall serves every target of a search: each target's record of the
+    # walls considered is its own, whatever order the targets are searched in, and the
+    # caller's wall is not changed by a detector searching on it
+    cam = default_camera()
+    img, gt = render_scene(make_scene("easy", 0, 1.75, 0, seed=0))
+    cib = parse_camera_pose(gt["camera_pose"])
+    a = search(img, cam, cib, targets=("wall", "outlet", "light_switch"))
+    b = search(img, cam, cib, targets=("wall", "light_switch", "outlet"))
+    assert a.wall and _per_target(a) == _per_target(b)
+    assert "considered" not in a.wall.details and "from" not in a.wall.details
+    recs = a.to_dicts()
+    assert recs[0]["entity"] == "wall"
+    assert set(recs[0]["considered"]) == {"outlet", "light_switch"}
+    assert recs[0]["considered"] == b.to_dicts()[0]["considered"]
+    # a detector given the wall
+    wall = detect_wall(img, cam, cib)
+    before = dict(wall.details)
+    res = Detector("outlet", cam, cib).detect(img, wall=wall)
+    assert wall.details == before and "considered" not in wall.details
+    assert res.wall is not wall and res.wall.details["considered"]["searched"]

@@ -6,8 +6,9 @@ batch runner (:mod:`bpcsp.search`) keeps one per distinct camera pose and target
 
 from __future__ import annotations
 
+import copy
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, is_dataclass, replace
 
 import numpy as np
 
@@ -963,8 +964,10 @@ class Detector:
             t0 = time.perf_counter()
             wall = detect_wall(gray, self.camera, self.camera_in_base, params=self.wall_params)
             times["wall"] = (time.perf_counter() - t0) * 1e3
-        if wall and isinstance(getattr(wall, "details", None), dict):
-            wall.details.setdefault("from", "frame")
+        if wall and isinstance(getattr(wall, "details", None), dict) and \
+                "from" not in wall.details:
+            # a copy: the caller's wall is shared by every target of a search
+            wall = _with_details(wall, **{"from": "frame"})
         result = None
         # the wall hypotheses, best first: the target's own evidence votes -- the first
         # wall the target is found on is the one it lies on (issue 16)
@@ -1026,11 +1029,12 @@ class Detector:
         if result.wall and isinstance(getattr(result.wall, "details", None), dict):
             # what the record says of the hierarchy: the frame's wall hypotheses (their
             # confidence) and every wall the target was searched on, with what it held
-            result.wall.details["considered"] = {
+            # with every target's own: on a copy, never the wall a search shares
+            result.wall = _with_details(result.wall, considered={
                 "frame": [_wall_entry(self.camera_in_base, h)
                           for h in (wall.hypotheses if wall else [])],
                 "searched": list(self._walls_searched),
-                "chosen_by": str(result.counts.get("fallback") or "frame wall")}
+                "chosen_by": str(result.counts.get("fallback") or "frame wall")})
         _add_times(result.times_ms, times)
         return result
 
@@ -1079,6 +1083,17 @@ class Detector:
             _add_times(result.times_ms, found.times_ms)
         _recount(result)
         return result
+
+
+def _with_details(wall, **items):
+    """A shallow copy of ``wall`` whose ``details`` are its own with ``items`` added
+    (``wall`` itself unchanged: one wall object serves every target of a search)."""
+    details = dict(wall.details, **items)
+    if is_dataclass(wall):
+        return replace(wall, details=details)
+    out = copy.copy(wall)
+    object.__setattr__(out, "details", details)
+    return out
 
 
 def _wall_entry(camera_in_base: Pose, w, held: int | None = None) -> dict:

@@ -58,9 +58,17 @@ class SearchResult:
 
     def to_dicts(self) -> list:
         """Detection records: the wall found (entity ``wall``, its floor line in
-        ``corners_px``), then the objects, with ``parent: "wall"`` for those found on it."""
+        ``corners_px``; ``considered``: target -> the walls its search considered),
+        then the objects, with ``parent: "wall"`` for those found on it."""
         walls = [self.wall] if self.wall else []
         out = [wall_record(self.wall)] if self.wall else []
+        # what each target's search considered (its own record, per target: one wall
+        # serves them all)
+        considered = {t: r.wall.details["considered"] for t, r in self.results.items()
+                      if getattr(r, "wall", None) and
+                      (getattr(r.wall, "details", None) or {}).get("considered")}
+        if out and considered:
+            out[0]["considered"] = considered
         for r in self.results.values():
             # a target that voted for its own wall (fallback "own-wall") reports it too,
             # once: two targets on one wall find it twice
