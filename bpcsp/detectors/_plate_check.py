@@ -143,6 +143,31 @@ def _width_px(model, camera, camera_in_base, pose) -> float:
     return float(e.min())
 
 
+def _key_features(model):
+    """(darker, key): whether the model declares darker inner features (openings), and
+    per feature whether it is a key one (a darker opening; every feature if none is)."""
+    darker = any(f.polarity < 0 for f in model.inner_features)
+    return darker, np.array([f.polarity < 0 or not darker for f in model.inner_features])
+
+
+def _plate_frame(model, camera, camera_in_base, pose, q, darker):
+    """What both checks measure a pose with: (x0, yaw, along the wall, degrees from its
+    normal, small, the grid of positions around it (M, 3)).  ``small`` (too few pixels
+    wide for the verifier alone, see :func:`_best_inner`) only where it is not edge
+    on (False there)."""
+    x0 = np.asarray(pose.xyz, float)
+    yaw = float(pose.rpy[2])
+    along = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
+    cosv = abs(view_cosine(camera_in_base, x0, yaw))
+    view = float(np.degrees(np.arccos(min(1.0, cosv))))
+    small = darker and view <= q.edge_on_deg and \
+        _width_px(model, camera, camera_in_base, pose) < q.small_plate_px
+    g = np.arange(-q.window_m, q.window_m + 1e-9, q.step_m)
+    ds, dz = (a.ravel() for a in np.meshgrid(g, g))
+    grid = x0[None] + ds[:, None] * along[None] + dz[:, None] * np.array([0.0, 0, 1])
+    return x0, yaw, along, view, small, grid
+
+
 def _best_inner(gray, grad, model, camera, camera_in_base, xyz, yaw, key, small, q):
     """(required, seen, names of the required) of the model's key features at the
     best of the poses ``xyz`` (M, 3) with ``yaw``."""
@@ -185,29 +210,20 @@ def check_plates(gray, model, camera, camera_in_base, poses, params=None,
     if grad is None:
         grad = FrameGradient.from_gray(gray)
     out = []
-    g = np.arange(-q.window_m, q.window_m + 1e-9, q.step_m)
-    ds, dz = (a.ravel() for a in np.meshgrid(g, g))
-    darker = any(f.polarity < 0 for f in model.inner_features)
-    key = np.array([f.polarity < 0 or not darker for f in model.inner_features])
+    darker, key = _key_features(model)
     # edge on, only a darker opening with an area shows as a slit (a socket); a
     # switch's toggle slot is declared by its sides, and its lever, standing out of
     # the plate, hides it edge on (48 switch images: 0.4 sigma at a true switch)
     slits = any(f.polarity < 0 and f.kind != "segment" for f in model.inner_features)
     for pose, whole in zip(poses, seen_all):
-        x0 = np.asarray(pose.xyz, float)
-        yaw = float(pose.rpy[2])
-        along = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
-        cosv = abs(view_cosine(camera_in_base, x0, yaw))
-        view = float(np.degrees(np.arccos(min(1.0, cosv))))
+        x0, yaw, along, view, small, grid = _plate_frame(model, camera, camera_in_base,
+                                                         pose, q, darker)
         if view <= q.edge_on_deg:
             if not whole:                  # partly hidden: the outline decides
                 out.append(None)
                 continue
             # the fit itself first: where it shows the sockets the grid would too
-            small = darker and _width_px(model, camera, camera_in_base, pose) < \
-                q.small_plate_px
-            for xyz in (x0[None], x0[None] + ds[:, None] * along[None]
-                        + dz[:, None] * np.array([0.0, 0, 1])):
+            for xyz in (x0[None], grid):
                 n_req, n_seen, names = _best_inner(gray, grad, model, camera,
                                                    camera_in_base, xyz, yaw, key, small, q)
                 if n_req > 0 and n_seen >= min(q.min_seen, n_req):
@@ -246,15 +262,16 @@ def check_plates(gray, model, camera, camera_in_base, poses, params=None,
 
 def inner_features_seen(gray, model, camera, camera_in_base, poses, params=None,
                         grad: FrameGradient | None = None) -> list:
-    """Per pose: (required, seen) of the model's key inner features (its darker
-    openings) at the best pose of :func:`check_plates`' grid around it, or None where
-    they are not measured that way (seen edge on, a model without inner features).
+    """Per pose: (required, seen) -- how many of the model's key inner features (its
+    darker openings: an outlet's two sockets) are measurable there, and how many of
+    them are seen -- at the best pose of :func:`check_plates`' grid around it, or None
+    where they are not measured that way (seen edge on, a model without inner
+    features).  The caller decides how many must be seen (``min(required, N)``).
 
     What a plate's outline alone cannot say, its inner features can: a fit whose
     edges continue past its corners is a longer structure's (a leg, a box) -- or a
-    plate whose outline a chair's slat or rail in front of it continues.  With all of
-    its sockets seen where the fit puts them it is the plate (occlusion like tape:
-    issue 16, item 5)."""
+    plate whose outline a chair's slat or rail in front of it continues (occlusion
+    like tape: issue 16, item 5)."""
     q = params or PlateCheckParams()
     poses = list(poses)
     if not poses or not model.inner_features:
@@ -262,22 +279,15 @@ def inner_features_seen(gray, model, camera, camera_in_base, poses, params=None,
     gray = to_gray(gray)
     if grad is None:
         grad = FrameGradient.from_gray(gray)
-    g = np.arange(-q.window_m, q.window_m + 1e-9, q.step_m)
-    ds, dz = (a.ravel() for a in np.meshgrid(g, g))
-    darker = any(f.polarity < 0 for f in model.inner_features)
-    key = np.array([f.polarity < 0 or not darker for f in model.inner_features])
+    darker, key = _key_features(model)
     out = []
     for pose in poses:
-        x0 = np.asarray(pose.xyz, float)
-        yaw = float(pose.rpy[2])
-        along = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
-        cosv = abs(view_cosine(camera_in_base, x0, yaw))
-        if float(np.degrees(np.arccos(min(1.0, cosv)))) > q.edge_on_deg:
+        _, yaw, _, view, small, grid = _plate_frame(model, camera, camera_in_base, pose,
+                                                    q, darker)
+        if view > q.edge_on_deg:
             out.append(None)
             continue
-        small = darker and _width_px(model, camera, camera_in_base, pose) < q.small_plate_px
-        xyz = x0[None] + ds[:, None] * along[None] + dz[:, None] * np.array([0.0, 0, 1])
-        n_req, n_seen, _ = _best_inner(gray, grad, model, camera, camera_in_base, xyz,
+        n_req, n_seen, _ = _best_inner(gray, grad, model, camera, camera_in_base, grid,
                                        yaw, key, small, q)
         out.append((n_req, n_seen))
     return out
