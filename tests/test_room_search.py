@@ -8,7 +8,7 @@ import json
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import assume, given, settings, strategies as st
 
 import bpcsp.detectors.priming as priming
 from bpcsp.detectors import Detector, detect_wall
@@ -35,7 +35,8 @@ CASES = [("room-furniture", 45, 1.5, 0), ("room", 45, 2.25, 1),
 
 #: the search's new steps switched off: the search as it was before them
 _OFF = dict(rerange_sigmas=None, occluder_inner_seen=None,
-            min_seen_unconfirmed_score=None, alternatives_last=0, parallel_yaw_deg=None)
+            min_seen_unconfirmed_score=None, alternatives_last=0, parallel_yaw_deg=None,
+            mirror_below_confidence=None)
 
 
 def _sweep(cases, **attrs):
@@ -97,7 +98,9 @@ class _Cand:
 def test_the_candidates_wall_is_sought_at_the_frame_walls_yaw(wall_yaw, turn_deg, flip):
     # a candidate turned by turn_deg from the frame wall: sought at the wall's yaw
     # (facing the candidate's side, whichever way the wall's normal points) when the
-    # turn is between 3 and 40 degrees, not at all otherwise
+    # turn is between 3 and 40 degrees, not at all otherwise (draws kept 0.01 degrees
+    # away from the open bounds, where the yaw's round trip through a pose decides)
+    assume(min(abs(abs(turn_deg) - b) for b in (3.0, 40.0)) > 0.01)
     got = []
 
     def fake_own_wall(gray, camera, cib, plate, **kw):
@@ -172,3 +175,57 @@ def test_each_targets_record_does_not_depend_on_the_target_order():
     res = Detector("outlet", cam, cib).detect(img, wall=wall)
     assert wall.details == before and "considered" not in wall.details
     assert res.wall is not wall and res.wall.details["considered"]["searched"]
+
+
+def _result(dets=(), rej=(), times=None):
+    from bpcsp.engine import SenseResult
+    from bpcsp.features import OrientedEdges
+    return SenseResult(list(dets), list(rej), {}, dict(times or {}),
+                       OrientedEdges.empty(640))
+
+
+class _Det:
+    def __init__(self, score):
+        self.score, self.valid, self.reason = score, True, ""
+
+
+def test_an_attempt_the_vote_lost_stays_in_the_record():
+    # the winner keeps the loser's rejected candidates, its fits (rejected, with the
+    # reason), its time, and its counts follow
+    a, b, c, r1, r2 = _Det(0.9), _Det(0.5), _Det(0.4), _Det(0.1), _Det(0.2)
+    win = _result([a], [r1], {"sense": 1.0})
+    lose = _result([b, c], [r2], {"sense": 2.0, "verify": 0.5})
+    out = priming._merge_attempt(win, lose, "on_wall: lost")
+    assert out is win and win.detections == [a]
+    assert win.rejected == [r2, r1, b, c]
+    assert not b.valid and b.reason == c.reason == "on_wall: lost" and a.valid
+    assert win.times_ms == {"sense": 3.0, "verify": 0.5}
+    assert win.counts["accepted"] == 1 and win.counts["rejected"] == 4
+
+
+def test_the_alternatives_searched_last_are_not_those_searched_first():
+    # with max_alternatives = 1 the wall loop searched the first alternative: the last
+    # resort starts at the second, numbered as the wall detector numbered them
+    class _H:
+        def __init__(self, dist, k):
+            self.pose = Pose.from_euler([dist, 0.0, 0.0], yaw=np.pi)
+            self.confidence, self.quality, self.distance = 0.5, 0.5, dist
+            self.reason = f"h{k}"
+
+    det = Detector("outlet", default_camera(), Pose.from_euler([0, 0, 0.5]))
+    det.max_alternatives, det.alternatives_last = 1, 5
+    alts = tuple(_H(1.0 + 0.2 * k, k) for k in range(1, 4))
+    wall = WallResult(Pose.from_euler([1.0, 0, 0], yaw=np.pi), confidence=0.5,
+                      alternatives=alts)
+    searched = []
+
+    class _Line:
+        primed = None
+
+    def fake_search(gray, h, times):
+        searched.append((h.reason, h.details["hypothesis"]))
+        return _result(), _Line()
+
+    det._search_on_wall = fake_search
+    det._on_alternatives(None, wall, _result(), {})
+    assert searched == [("h2 (wall hypothesis 2)", 2), ("h3 (wall hypothesis 3)", 3)]

@@ -168,16 +168,29 @@ class Detector:
         #: in cluttered rooms such candidates are mostly furniture; on 96 room images,
         #: measured before the top-down line sensor: FP 29% of images kept, 9% rejected)
         self.keep_unconfirmed = False
-        #: ... except a candidate scoring at least this (0.8) whose key inner features
-        #: (both sockets) all show near its fit (:meth:`_plate_seen`); the checks for
-        #: a candidate with no wall in the frame (the floor past its foot) still apply.
-        #: None: never
+        #: ... except a candidate scoring at least this (0.8) with at least
+        #: :attr:`unconfirmed_inner_seen` of its key inner features (the sockets) seen
+        #: near its fit (all of them when fewer are measurable; :meth:`_plate_seen`);
+        #: the checks for a candidate with no wall in the frame (the floor past its
+        #: foot) still apply.  None: never
         self.min_seen_unconfirmed_score = 0.8
-        #: with a wall in the frame the candidate is not on, its own wall is first
-        #: sought at the frame wall's yaw when the candidate's yaw differs from it by
-        #: more than 3 and less than 40 degrees (:meth:`_parallel_wall`). None: never
+        #: ... (1: one socket of two; :class:`PlateCheckParams` ``min_seen`` is 1 too,
+        #: so any candidate check_plates passed where the sockets are measurable)
+        self.unconfirmed_inner_seen = 1
+        #: with a wall in the frame the candidate is not on, its own wall is also
+        #: sought at the frame wall's yaw (the candidate turned to it) when the
+        #: candidate's yaw differs from it by more than 3 and less than 40 degrees
+        #: (:meth:`_parallel_wall`); both walls are searched and the plate's best score
+        #: votes between them.  None: never
         self.parallel_yaw_deg = (3.0, 40.0)
+        #: ... where the candidate's own wall (at its own yaw) holds nothing, the frame
+        #: wall's yaw alone must give a score at least this (0.5: a weak fit 19 cm before
+        #: a true wall of confidence 0.95 on 48 held-out room images scored 0.21)
         self.min_parallel_score = 0.5
+        #: ... and a wall found there within this (0.03 m) of the frame wall and parallel
+        #: to it (within 1 degree) is the frame wall again, not searched (the value of
+        #: :attr:`min_alternative_offset_m`, its own parameter)
+        self.min_parallel_offset_m = 0.03
         #: a plate found on the first wall, seen obliquely (20-70 degrees from its
         #: normal) on a wall of confidence below 0.5, is searched again on the wall
         #: its normal mirrored about the line of sight primes (:meth:`_mirrored`).
@@ -196,10 +209,15 @@ class Detector:
         #: Measured on 96 room, 600 protocol and 84 wall-variant images: 10 of 24 false
         #: detections and 4 of 633 true ones have two or more.  None: no check.
         self.max_continuing_edges = 1
-        #: ... unless at least this many of the model's key inner features (2: both
-        #: sockets) are all seen near the fit (:func:`._plate_check.inner_features_seen`):
-        #: a chair's slat or rail in front of a cover continues its edges (issue 16,
-        #: item 5).  0 / None: the outline alone decides.
+        #: ... unless at least this many of the model's key inner features (1: one
+        #: socket of two; all of them when fewer are measurable) are seen near the fit
+        #: (:func:`._plate_check.inner_features_seen`): a chair's slat or rail in front
+        #: of a cover continues its edges (issue 16, item 5).  With
+        #: :class:`PlateCheckParams` ``min_seen`` 1 this exempts every fit check_plates
+        #: then passes where the sockets are measurable: the outline rule in effect
+        #: applies only where they are not (edge on, beyond ``edge_on_deg``; a model
+        #: without inner features; none measurable).  0 / None: the outline alone
+        #: decides.
         self.occluder_inner_seen = 1
         #: after every fit, the model's inner features measured near it (the sockets,
         #: edge on their dark slits; :func:`._plate_check.check_plates`): a data-jack
@@ -260,6 +278,10 @@ class Detector:
         #: the wall moves the wall there and is searched again on the moved line
         #: (:meth:`_rerange_bound`).  None: never
         self.rerange_sigmas = 3.0
+        #: ... not for a plate seen more than this (70 degrees) from its normal: edge
+        #: on, the outline's scale says little of its range (the value of
+        #: :attr:`max_relaxed_view_deg`, its own parameter)
+        self.max_rerange_view_deg = 70.0
         self.scene = scene or SceneGraph(self.ontology, camera, camera_in_base)
         self.fraction = fraction
         # the unbound pose space is built when first used: the hierarchical method needs
@@ -380,36 +402,23 @@ class Detector:
             _joint_evidence(result, self.min_joint_evidence,
                             1.0 if conf is None else float(conf))
         grad = None                      # the frame's gradient, shared by the checks
-
-        def frame_grad():
-            # the whole frame's (its noise estimate is the frame's), once per frame: the
-            # checks run after every stage of the search (a roi around the plates put
-            # their edges into the noise estimate: 96 rooms TP 55.2 -> 52.1 %)
-            cached = getattr(self, "_frame_gradient", None)
-            if cached is not None and cached[0] is gray:
-                return cached[1]
-            g = FrameGradient.from_gray(gray)
-            self._frame_gradient = (gray, g)
-            return g
-
         if self.max_continuing_edges is not None:
             cont = _edges_end_at_corners(gray, result, self.max_continuing_edges,
                                          reject=False)
             if cont and self.plate_check is not None and self.occluder_inner_seen:
-                # a slat or rail in front of the plate continues its edges; all of
-                # its sockets seen where the fit puts them say it is the plate
-                grad = frame_grad()
+                # a slat or rail in front of the plate continues its edges; its
+                # sockets seen where the fit puts them say it is the plate
+                grad = self._frame_grad(gray)
                 seen = inner_features_seen(gray, self.target.model, self.camera,
                                            self.camera_in_base,
                                            [d.pose_base for d in cont], self.plate_check,
                                            grad=grad)
                 for d, s in zip(list(cont), seen):
-                    if s is not None and s[0] > 0 and s[1] >= min(s[0], self.occluder_inner_seen):
+                    if _inner_seen(s, self.occluder_inner_seen):
                         del cont[d]
-                        d.reason = ""
             result.reject(cont)
         if self.plate_check is not None and result.detections:
-            grad = grad if grad is not None else frame_grad()
+            grad = grad if grad is not None else self._frame_grad(gray)
             why = check_plates(gray, self.target.model, self.camera, self.camera_in_base,
                                [d.pose_base for d in result.detections], self.plate_check,
                                grad=grad, edges_seen=[d.edges_seen for d in result.detections])
@@ -423,6 +432,17 @@ class Detector:
         result.times_ms["verify"] = result.times_ms.get("verify", 0.0) + \
             (time.perf_counter() - t0) * 1e3
         return result
+
+    def _frame_grad(self, gray) -> FrameGradient:
+        """The whole frame's gradient (its noise estimate is the frame's), once per
+        frame: the checks run after every stage of the search (a roi around the plates
+        put their edges into the noise estimate: 96 rooms TP 55.2 -> 52.1 %)."""
+        cached = getattr(self, "_frame_gradient", None)
+        if cached is not None and cached[0] is gray:
+            return cached[1]
+        g = FrameGradient.from_gray(gray)
+        self._frame_gradient = (gray, g)
+        return g
 
     def _search_on_wall(self, gray, w, times):
         """The target on wall ``w``'s line: bound in a copy of the scene, primed, sensed
@@ -480,6 +500,7 @@ class Detector:
                     _add_times(found.times_ms, part.times_ms)
                     _recount(found)
         times["prime"] = times.get("prime", 0.0) + on_line.prime_ms
+        self._primed_on_walls = getattr(self, "_primed_on_walls", 0) + _n_primed(on_line)
         log = getattr(self, "_walls_searched", None)
         if log is not None:
             log.append(_wall_entry(self.camera_in_base, w, held=len(found.detections)))
@@ -520,8 +541,9 @@ class Detector:
         weak wall -- a box's edge across the room, a side wall -- can hold a fit of the
         plate turned the other way: the plate's normal mirrored about the line of sight
         primes the wall detector (:func:`own_wall`), and the joint evidence on the two
-        walls (the plate's score times the wall's confidence) votes.  Only on a wall of confidence below :attr:`mirror_below_confidence`
-        and a plate seen between :attr:`mirror_view_deg` degrees from its normal."""
+        walls (the plate's score times the wall's confidence) votes.  Only on a wall of
+        confidence below :attr:`mirror_below_confidence` and a plate seen between
+        :attr:`mirror_view_deg` degrees from its normal."""
         if self.mirror_below_confidence is None or not isinstance(w, WallResult) or \
                 not float(w.confidence) < self.mirror_below_confidence:
             return found, on_line, w
@@ -547,20 +569,24 @@ class Detector:
         again, line2 = self._search_on_wall(gray, own, times)
         # the vote: each wall's joint evidence, the plate's score on it times the
         # wall's confidence (the score alone is nearly the same either way)
-        if not again.detections or not max(a.score for a in again.detections) * \
-                float(own.confidence) > d.score * float(w.confidence):
-            found.rejected = list(found.rejected) + list(again.rejected)
+        first = d.score * float(w.confidence)
+        other = max((a.score for a in again.detections), default=float("nan")) * \
+            float(own.confidence)
+        if not other > first:
+            _merge_attempt(found, again, f"on_wall: on the mirrored wall, joint evidence "
+                                         f"{other:.3f} <= {first:.3f} on the first",
+                           loser_first=False)
             return found, on_line, w
-        again.rejected = list(found.rejected) + list(again.rejected)
+        _merge_attempt(again, found, f"on_wall: the plate mirrored about the line of "
+                                     f"sight, joint evidence {other:.3f} > {first:.3f}")
         again.counts["mirrored"] = True
-        _add_times(again.times_ms, found.times_ms)
-        _recount(again)
         return again, line2, own
 
     def _parallel_wall(self, gray, d, wall, wp) -> WallResult | None:
         """The wall under candidate ``d`` at the frame wall's yaw (:func:`own_wall`
         primed with ``d`` turned to it), when ``d``'s own yaw differs from that by
-        more than :attr:`parallel_yaw_deg` [0] and less than [1] degrees; else None."""
+        more than :attr:`parallel_yaw_deg` [0] and less than [1] degrees and the wall
+        found is not the frame wall again (:attr:`min_parallel_offset_m`); else None."""
         if self.parallel_yaw_deg is None:
             return None
         lo, hi = self.parallel_yaw_deg
@@ -577,7 +603,7 @@ class Detector:
         if not w:
             return None
         d_off, y_off = plane_offsets(self.camera_in_base, wall.pose, w.pose)
-        if abs(d_off) < self.min_alternative_offset_m and y_off < 1.0:
+        if abs(d_off) < self.min_parallel_offset_m and y_off < 1.0:
             # the frame wall again: searched already, it held nothing (on the 600
             # protocol images a second search 4 mm off it put a fit 32 cm along the
             # wall from an edge-on cover)
@@ -586,18 +612,18 @@ class Detector:
         return w
 
     def _plate_seen(self, gray, d) -> bool:
-        """Whether candidate ``d`` shows the model's key inner features (its sockets)
-        near its fit and scores at least :attr:`min_seen_unconfirmed_score`: what a
+        """Whether candidate ``d`` shows at least :attr:`unconfirmed_inner_seen` of the
+        model's key inner features (its sockets; all when fewer are measurable) near its
+        fit and scores at least :attr:`min_seen_unconfirmed_score`: what a
         wall found in the frame but holding no target (a box's edge, a side wall)
         cannot veto (issue 16: a wall no object lies on is not made the default)."""
         if self.min_seen_unconfirmed_score is None or self.plate_check is None or \
                 not d.score >= self.min_seen_unconfirmed_score:
             return False
-        cached = getattr(self, "_frame_gradient", None)
-        grad = cached[1] if cached is not None and cached[0] is gray else None
         s = inner_features_seen(gray, self.target.model, self.camera, self.camera_in_base,
-                                [d.pose_base], self.plate_check, grad=grad)[0]
-        return s is not None and s[0] > 0 and s[1] >= min(s[0], 1)
+                                [d.pose_base], self.plate_check,
+                                grad=self._frame_grad(gray))[0]
+        return _inner_seen(s, self.unconfirmed_inner_seen)
 
     def _height_leverage(self, plate: Pose) -> float:
         """Metres of range per metre of height error when the range comes from the held
@@ -669,8 +695,8 @@ class Detector:
         again = self._reranged(gray, unbound, found, own, times)
         if again is None:
             return found, on_line, own
-        again[0].rejected = list(found.rejected) + list(again[0].rejected)
-        _add_times(again[0].times_ms, found.times_ms)
+        _merge_attempt(again[0], found, "on_wall: the plate scored on its guessed wall "
+                                        "moved where its outline puts it")
         return again
 
     def _rerange_bound(self, gray, found: SenseResult, on_line, w: WallResult, times):
@@ -682,12 +708,14 @@ class Detector:
         edges around it, :meth:`_reranged`), says where its own wall is; when that
         disagrees with ``w`` by more than :attr:`rerange_sigmas` of both estimates
         combined, the wall is moved to the outline's and the target searched again on
-        the moved line.  What is found there replaces the first search's result."""
+        the moved line.  What is found there replaces the first search's result only
+        when the plate scores higher there (the first search's detections then go to
+        the rejected ones, and the other way round)."""
         if self.rerange_sigmas is None or not found.detections or \
                 not isinstance(w, WallResult) or w.details.get("from") in (_FROM_LINES, _SQUARE_ON):
             return found, on_line, w
         d = max(found.detections, key=lambda d: d.score)
-        if _view_angle(self.camera_in_base, d.pose_base) > self.max_relaxed_view_deg:
+        if _view_angle(self.camera_in_base, d.pose_base) > self.max_rerange_view_deg:
             return found, on_line, w         # edge on, the outline's scale says little
         corners = np.asarray(d.corners_px, float)
         if not corners.size or not np.all(np.isfinite(corners)):
@@ -704,19 +732,17 @@ class Detector:
         again = self._reranged(gray, holder, found, w, times, robust=self.rerange_sigmas)
         if again is None:
             return found, on_line, w
-        if not max(a.score for a in again[0].detections) > d.score:
+        best = max(a.score for a in again[0].detections)
+        if not best > d.score:
             # the plate's evidence votes between the two walls: the moved one must
             # explain the plate better than the wall it was found on
-            found.rejected = list(found.rejected) + list(again[0].detections) + \
-                list(again[0].rejected)
-            for a in again[0].detections:
-                a.valid, a.reason = False, ("on_wall: re-ranged by its outline, scored "
-                                            f"{a.score:.2f} <= {d.score:.2f} on the wall "
-                                            "it was found on")
+            _merge_attempt(found, again[0], f"on_wall: re-ranged by its outline, scored "
+                                            f"{best:.2f} <= {d.score:.2f} on the wall it "
+                                            "was found on", loser_first=False)
             return found, on_line, w
-        again[0].rejected = list(found.rejected) + list(again[0].rejected)
+        _merge_attempt(again[0], found, f"on_wall: scored {d.score:.2f} < {best:.2f} on "
+                                        "the wall re-ranged by its outline")
         again[0].counts["reranged_m"] = again[2].details.get("reranged_m")
-        _add_times(again[0].times_ms, found.times_ms)
         return again
 
     def _reprimed(self, gray, d, moved: WallResult, s_scale: float, times):
@@ -749,8 +775,16 @@ class Detector:
         moved to where the found plate's own outline puts it: one refinement of the
         plate's distance from the wall's plane, along-wall position and height against
         the image edges (the yaw held at the wall's), then the line search on the moved
-        wall.  Returns (result, line detector, wall) -- the first search's when the
-        moved one finds nothing or the plate's outline does not move it."""
+        wall.  Returns (result, line detector, wall), or None when the moved search
+        finds nothing (its rejected candidates and time go into ``found``) or the
+        plate's outline does not move the wall.
+
+        ``robust`` (a number of sigmas; :meth:`_rerange_bound`): the wall is one found
+        in the frame, taken as found (its ``distance_sigma``, at least 1 cm; unknown:
+        never moved) and moved only when the outline puts the plate more than
+        ``robust`` sigmas of both estimates combined off it -- then all the way to
+        where the outline puts it, re-primed there (:meth:`_reprimed`).  None: the
+        guess and the outline fused by their variances."""
         d = max(found.detections, key=lambda d: d.score)
         imf = unbound.image_features
         if imf is None or len(imf) == 0:
@@ -781,8 +815,10 @@ class Detector:
                                          own.pose.euler[0])))
         s_scale = rng * self.scale_sigma_px / height_px * max(cos_view, 0.1)
         s_guess = float(own.distance_sigma)
-        if robust is not None and not (np.isfinite(s_guess) and s_guess > 0.01):
-            s_guess = 0.01                  # a fit's sigma, not below a centimetre
+        if robust is not None and np.isfinite(s_guess):
+            s_guess = max(s_guess, 0.01)    # a fit's sigma, not below a centimetre
+        # an unknown sigma (NaN, inf) stays unknown -- as large as can be: nothing the
+        # outline says contradicts such a wall, and it is not moved (below)
         if not (np.isfinite(shift) and np.isfinite(s_scale) and s_scale > 0 and
                 np.isfinite(s_guess) and s_guess > 0):
             return None
@@ -800,12 +836,14 @@ class Detector:
                                                   + shift * normal * np.array([1, 1, 0]),
                                                   yaw=float(own.pose.euler[0])),
                         distance_sigma=float(np.sqrt(w_guess) * s_scale),
-                        details=dict(own.details, reranged_m=round(shift, 4)))
+                        details=dict(own.details, reranged_m=round(shift, 4),
+                                     **{"from": f"{own.details.get('from') or 'wall'}, "
+                                                "re-ranged by its outline"}))
         if robust is not None:
             moved = self._reprimed(gray, d, moved, s_scale, times) or moved
         again, on_line = self._search_on_wall(gray, moved, times)
         if not again.detections:
-            found.rejected = list(found.rejected) + list(again.rejected)
+            _merge_attempt(found, again, "", loser_first=False)   # nothing to reject
             return None
         return again, on_line, moved
 
@@ -904,11 +942,26 @@ class Detector:
             if own:
                 got = attempt(own)
                 if got is not None:
-                    if par_score > max(x.score for x in got[0].detections):
-                        got = par_got
+                    own_score = max(x.score for x in got[0].detections)
+                    if par_score > own_score:
+                        got = (_merge_attempt(par_got[0], got[0], (
+                            f"on_wall: scored {own_score:.2f} < {par_score:.2f} on its "
+                            "wall at the frame wall's yaw")),) + par_got[1:]
+                    elif par_got is not None:
+                        _merge_attempt(got[0], par_got[0], (
+                            f"on_wall: scored {par_score:.2f} <= {own_score:.2f} at the "
+                            "frame wall's yaw, on its own wall"))
                     return won(*got, kept + cands[i + 1:])
             if par_score >= self.min_parallel_score:
                 return won(*par_got, kept + cands[i + 1:])
+            if par_got is not None:
+                # not enough alone: what it found and rejected, and its time, kept
+                for x in par_got[0].detections:
+                    x.valid, x.reason = False, (
+                        f"on_wall: scored {x.score:.2f} < {self.min_parallel_score} at the "
+                        "frame wall's yaw, its own wall not holding it")
+                rejected.extend(list(par_got[0].rejected) + list(par_got[0].detections))
+                _add_times(extra_times, par_got[0].times_ms)
             if own:
                 if own.details.get("from") != _FROM_LINES:
                     d.valid, d.reason = False, ("on_wall: not found again on the line of "
@@ -973,6 +1026,7 @@ class Detector:
         # wall the target is found on is the one it lies on (issue 16)
         walls = ([wall] + list(getattr(wall, "alternatives", ()))[:self.max_alternatives]
                  if wall else [])
+        self._primed_on_walls = 0                 # every line searched, re-ranged or not
         for k, w in enumerate(walls):
             found, on_line = self._search_on_wall(gray, w, times)
             if found.detections:
@@ -981,10 +1035,7 @@ class Detector:
                 found, on_line, w = self._mirrored(gray, found, on_line, w, times)
             if result is not None:               # the time of every attempt counts
                 _add_times(found.times_ms, result.times_ms)
-                found.counts["backprojections_on_wall"] = \
-                    result.counts["backprojections_on_wall"] + len(on_line.primed)
-            else:
-                found.counts["backprojections_on_wall"] = len(on_line.primed)
+            found.counts["backprojections_on_wall"] = self._primed_on_walls
             found.wall, found.parent = w, "wall"
             found.counts["wall_hypothesis"] = k
             result, self.line_detector = found, on_line
@@ -1042,20 +1093,23 @@ class Detector:
         """Nothing on the best wall, nothing the unbound search's candidates voted for:
         the target searched on the wall detector's other hypotheses (best first, at
         most :attr:`alternatives_last`, each at least :attr:`min_alternative_confidence`
-        and not the best wall again).  The first that holds the target is the result
+        and not the best wall again; past the first :attr:`max_alternatives`, which the
+        search on the best wall tried already).  The first that holds the target is the result
         (``counts["fallback"] = "wall alternative"``); else ``result`` with what they
         rejected and their time."""
-        from ._wall_hypotheses import plane_offsets as _offsets
-
         tried = 0
         if not float(getattr(wall, "confidence", 1.0)) < self.max_best_confidence:
             return result                    # the best wall is clearly best
-        for k, h in enumerate(getattr(wall, "alternatives", ()), start=1):
+        # those the wall loop tried already (the first max_alternatives) are not
+        # searched again; k stays the hypothesis' own number (1: the first alternative)
+        alternatives = list(getattr(wall, "alternatives", ()))
+        for k, h in enumerate(alternatives[self.max_alternatives:],
+                              start=1 + self.max_alternatives):
             if tried >= self.alternatives_last:
                 break
             if not float(getattr(h, "confidence", 0.0)) >= self.min_alternative_confidence:
                 continue
-            d_off, y_off = _offsets(self.camera_in_base, wall.pose, h.pose)
+            d_off, y_off = plane_offsets(self.camera_in_base, wall.pose, h.pose)
             if abs(d_off) < self.min_alternative_offset_m and y_off < 1.0:
                 continue         # the best wall again, or its baseboard's top edge
             tried += 1
@@ -1112,9 +1166,36 @@ def _wall_entry(camera_in_base: Pose, w, held: int | None = None) -> dict:
     return out
 
 
+def _inner_seen(s, n) -> bool:
+    """Whether :func:`inner_features_seen`'s (required, seen) ``s`` has at least ``n``
+    key features seen (all of them when fewer are required); False when none are
+    measurable (None, or 0 required) or ``n`` is 0 / None."""
+    return bool(n) and s is not None and s[0] > 0 and s[1] >= min(s[0], n)
+
+
 def _n_primed(detector: "Detector") -> int:
     """How many back-projections ``detector`` primed (0 before priming)."""
     return len(detector.primed) if detector.primed is not None else 0
+
+
+def _merge_attempt(winner: SenseResult, loser: SenseResult, reason: str, *,
+                   loser_first: bool = True) -> SenseResult:
+    """``winner`` (in place, returned) with the record of the attempt it beat: the
+    loser's rejected candidates (before the winner's when ``loser_first``, the loser
+    being the earlier attempt), then the loser's detections, rejected with ``reason``;
+    the loser's stage times added (the time of every attempt counts); the counts
+    recounted."""
+    lost = list(loser.detections)
+    for a in lost:
+        a.valid, a.reason = False, reason
+    loser.detections = []
+    if loser_first:
+        winner.rejected = list(loser.rejected) + list(winner.rejected) + lost
+    else:
+        winner.rejected = list(winner.rejected) + list(loser.rejected) + lost
+    _add_times(winner.times_ms, loser.times_ms)
+    _recount(winner)
+    return winner
 
 
 def _add_times(dst: dict, src: dict) -> None:
