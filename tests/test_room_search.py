@@ -8,15 +8,16 @@ import json
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import assume, given, settings, strategies as st
 
 import bpcsp.detectors.priming as priming
-from bpcsp.detectors import Detector
+from bpcsp.detectors import Detector, detect_wall
 from bpcsp.detectors._plate_check import inner_features_seen
 from bpcsp.detectors.wall import WallResult
 from bpcsp.evaluate import score_image
 from bpcsp.geometry import Pose
 from bpcsp.io import output_line, parse_camera_pose
+from bpcsp.search import search
 from bpcsp.synth import default_camera, make_scene, render_scene
 
 #: room images (scenario, angle, distance, repeat; seed 3) where the first wall is
@@ -34,7 +35,8 @@ CASES = [("room-furniture", 45, 1.5, 0), ("room", 45, 2.25, 1),
 
 #: the search's new steps switched off: the search as it was before them
 _OFF = dict(rerange_sigmas=None, occluder_inner_seen=None,
-            min_seen_unconfirmed_score=None, alternatives_last=0, parallel_yaw_deg=None)
+            min_seen_unconfirmed_score=None, alternatives_last=0, parallel_yaw_deg=None,
+            mirror_below_confidence=None)
 
 
 def _sweep(cases, **attrs):
@@ -96,7 +98,9 @@ class _Cand:
 def test_the_candidates_wall_is_sought_at_the_frame_walls_yaw(wall_yaw, turn_deg, flip):
     # a candidate turned by turn_deg from the frame wall: sought at the wall's yaw
     # (facing the candidate's side, whichever way the wall's normal points) when the
-    # turn is between 3 and 40 degrees, not at all otherwise
+    # turn is between 3 and 40 degrees, not at all otherwise (draws kept 0.01 degrees
+    # away from the open bounds, where the yaw's round trip through a pose decides)
+    assume(min(abs(abs(turn_deg) - b) for b in (3.0, 40.0)) > 0.01)
     got = []
 
     def fake_own_wall(gray, camera, cib, plate, **kw):
@@ -139,3 +143,89 @@ def test_inner_features_seen_at_a_true_cover_and_not_measured_edge_on():
             assert s is not None and s[0] == 2 and s[1] == 2, s
         else:
             assert s is None
+
+
+def _per_target(res):
+    out = {}
+    for t, r in res.results.items():
+        w = r.wall
+        out[t] = (json.dumps([d.to_dict(parent=r.parent) for d in r.detections]),
+                  json.dumps((w.details if w else {}).get("considered"), sort_keys=True))
+    return out
+
+
+def test_each_targets_record_does_not_depend_on_the_target_order():
+    # one frame wall serves every target of a search: each target's record of the
+    # walls considered is its own, whatever order the targets are searched in, and the
+    # caller's wall is not changed by a detector searching on it
+    cam = default_camera()
+    img, gt = render_scene(make_scene("easy", 0, 1.75, 0, seed=0))
+    cib = parse_camera_pose(gt["camera_pose"])
+    a = search(img, cam, cib, targets=("wall", "outlet", "light_switch"))
+    b = search(img, cam, cib, targets=("wall", "light_switch", "outlet"))
+    assert a.wall and _per_target(a) == _per_target(b)
+    assert "considered" not in a.wall.details and "from" not in a.wall.details
+    recs = a.to_dicts()
+    assert recs[0]["entity"] == "wall"
+    assert set(recs[0]["considered"]) == {"outlet", "light_switch"}
+    assert recs[0]["considered"] == b.to_dicts()[0]["considered"]
+    # a detector given the wall
+    wall = detect_wall(img, cam, cib)
+    before = dict(wall.details)
+    res = Detector("outlet", cam, cib).detect(img, wall=wall)
+    assert wall.details == before and "considered" not in wall.details
+    assert res.wall is not wall and res.wall.details["considered"]["searched"]
+
+
+def _result(dets=(), rej=(), times=None):
+    from bpcsp.engine import SenseResult
+    from bpcsp.features import OrientedEdges
+    return SenseResult(list(dets), list(rej), {}, dict(times or {}),
+                       OrientedEdges.empty(640))
+
+
+class _Det:
+    def __init__(self, score):
+        self.score, self.valid, self.reason = score, True, ""
+
+
+def test_an_attempt_the_vote_lost_stays_in_the_record():
+    # the winner keeps the loser's rejected candidates, its fits (rejected, with the
+    # reason), its time, and its counts follow
+    a, b, c, r1, r2 = _Det(0.9), _Det(0.5), _Det(0.4), _Det(0.1), _Det(0.2)
+    win = _result([a], [r1], {"sense": 1.0})
+    lose = _result([b, c], [r2], {"sense": 2.0, "verify": 0.5})
+    out = priming._merge_attempt(win, lose, "on_wall: lost")
+    assert out is win and win.detections == [a]
+    assert win.rejected == [r2, r1, b, c]
+    assert not b.valid and b.reason == c.reason == "on_wall: lost" and a.valid
+    assert win.times_ms == {"sense": 3.0, "verify": 0.5}
+    assert win.counts["accepted"] == 1 and win.counts["rejected"] == 4
+
+
+def test_the_alternatives_searched_last_are_not_those_searched_first():
+    # with max_alternatives = 1 the wall loop searched the first alternative: the last
+    # resort starts at the second, numbered as the wall detector numbered them
+    class _H:
+        def __init__(self, dist, k):
+            self.pose = Pose.from_euler([dist, 0.0, 0.0], yaw=np.pi)
+            self.confidence, self.quality, self.distance = 0.5, 0.5, dist
+            self.reason = f"h{k}"
+
+    det = Detector("outlet", default_camera(), Pose.from_euler([0, 0, 0.5]))
+    det.max_alternatives, det.alternatives_last = 1, 5
+    alts = tuple(_H(1.0 + 0.2 * k, k) for k in range(1, 4))
+    wall = WallResult(Pose.from_euler([1.0, 0, 0], yaw=np.pi), confidence=0.5,
+                      alternatives=alts)
+    searched = []
+
+    class _Line:
+        primed = None
+
+    def fake_search(gray, h, times):
+        searched.append((h.reason, h.details["hypothesis"]))
+        return _result(), _Line()
+
+    det._search_on_wall = fake_search
+    det._on_alternatives(None, wall, _result(), {})
+    assert searched == [("h2 (wall hypothesis 2)", 2), ("h3 (wall hypothesis 3)", 3)]
