@@ -273,3 +273,35 @@ def test_detector_with_kernels_is_the_reference_detector(scenes):
                 assert got.baseboard_height == pytest.approx(ref.baseboard_height, abs=1e-9,
                                                              nan_ok=True)
                 assert len(got.alternatives) == len(ref.alternatives)
+
+
+def test_family_line_search_is_the_full_line_search(scenes):
+    """The family test's primed lines (``_sense_bottoms(step_ratio=False)``: the runs
+    reduced in the remap's pass, ``runs_from``, and no step probes) give the full line
+    search's values exactly (every key but ``step_ratio``), with the kernels and with
+    the numpy reference; and they reach runs on these scenes (the test can fail)."""
+    n_runs = 0
+    for gray, pose in scenes:
+        view, band, thr, p = _state(gray, pose)
+        cands = W._candidates(*W._candidate_edges(band, p), view, p)
+        if not cands:
+            continue
+        # the family test's grid: parallel lines 1 cm apart around the best candidate
+        phi, rho, _ = cands[0]
+        lines = [(phi, float(r), 0.0) for r in np.arange(max(0.1, rho - 0.6), rho + 1.5, 0.01)]
+        for kernels in (True, False):
+            W.USE_KERNELS = kernels
+            try:
+                full = W._sense_bottoms(view, band, thr, lines, p, step=6.0)
+                fam = W._sense_bottoms(view, band, thr, lines, p, step=6.0, step_ratio=False)
+            finally:
+                W.USE_KERNELS = True
+            assert [b is None for b in full] == [b is None for b in fam]
+            for b, r in zip(fam, full):
+                if b is None:
+                    continue
+                n_runs += 1
+                assert math.isnan(b["step_ratio"])
+                assert {k: v for k, v in b.items() if k != "step_ratio"} == \
+                    {k: v for k, v in r.items() if k != "step_ratio"}
+    assert n_runs > 50

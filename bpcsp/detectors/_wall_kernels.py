@@ -535,6 +535,65 @@ def across_from(r, nrm, kk, scale):
 
 
 @njit(cache=True, nogil=True)
+def runs_from(r, nrm, kk, scale, ids, n_lines, thr, cos_al, gap):
+    """:func:`across_from` then :func:`bottoms_core`'s runs (first, last, count) in one
+    pass, without the (N, K) samples, peaks and support arrays (the family test's
+    hundred primed lines read only the runs; the same values)."""
+    n = nrm.shape[0]
+    flat = r.reshape(-1, 2)
+    first = np.zeros((2, n_lines), np.int64)
+    last = np.zeros((2, n_lines), np.int64)
+    count = np.zeros((2, n_lines), np.int64)
+    g_start = np.zeros(2, np.int64)
+    g_end = np.zeros(2, np.int64)
+    g_cnt = np.zeros(2, np.int64)
+    prev = np.full(2, -1, np.int64)
+    a = np.empty(kk)
+    m = np.empty(kk)
+    for i in range(n):
+        nx, ny = nrm[i, 0], nrm[i, 1]
+        for k in range(kk):
+            g0 = f32(flat[i * kk + k, 0]) * scale
+            g1 = f32(flat[i * kk + k, 1]) * scale
+            a[k] = np.float64(g0) * nx + np.float64(g1) * ny
+            m[k] = np.float64(_mag(g0, g1))
+        for si in range(2):
+            sign = 1.0 if si == 0 else -1.0
+            best = sign * a[0]
+            kb = 0
+            for k in range(1, kk):
+                v = sign * a[k]
+                if v > best:
+                    best = v
+                    kb = k
+            sup = (best >= thr) and (best >= cos_al * m[kb])
+            if not sup:
+                continue
+            if g_cnt[si] > 0 and i - prev[si] <= gap + 1 and ids[i] == ids[prev[si]]:
+                g_end[si] = i
+                g_cnt[si] += 1
+            else:
+                if g_cnt[si] > 0:
+                    ln = ids[g_start[si]]
+                    if g_cnt[si] > count[si, ln]:
+                        first[si, ln] = g_start[si]
+                        last[si, ln] = g_end[si]
+                        count[si, ln] = g_cnt[si]
+                g_start[si] = i
+                g_end[si] = i
+                g_cnt[si] = 1
+            prev[si] = i
+    for si in range(2):
+        if g_cnt[si] > 0:
+            ln = ids[g_start[si]]
+            if g_cnt[si] > count[si, ln]:
+                first[si, ln] = g_start[si]
+                last[si, ln] = g_end[si]
+                count[si, ln] = g_cnt[si]
+    return first, last, count
+
+
+@njit(cache=True, nogil=True)
 def aligned_from(r, nrm, nh, scale):
     """``_Band.aligned`` (a (H, S) float64, |g| (H, S) float32) from the remapped
     samples r of :func:`points_map` of a (H, S) grid with one normal per column."""

@@ -1079,13 +1079,16 @@ def _group_runs(sup: np.ndarray, ids: np.ndarray, n_lines: int, gap: int):
     return first, last, count
 
 
-def _sense_bottoms(view, band, thr, cands, p: "WallParams", step: float = 3.0):
+def _sense_bottoms(view, band, thr, cands, p: "WallParams", step: float = 3.0,
+                   step_ratio: bool = True):
     """Primed line search of every candidate floor line over its whole visible length,
     all candidates in one remap, samples ``step`` px apart (3).
 
     Returns one dict per candidate (gradient ``sign``, supported run ``s0``..``s1``
     along the line, ``n_sup`` supported length in px, ``frac`` of the run, ``run_px``,
-    ``visible_px``, ``step_ratio``) or None."""
+    ``visible_px``, ``step_ratio``) or None.  Without ``step_ratio`` (the family test's
+    primed lines, which do not read it) the step-edge probes are not made and
+    ``step_ratio`` is NaN."""
     phi = np.array([c[0] for c in cands])
     rho = np.array([c[1] for c in cands])
     s, ids, uv, nrm = _line_grid(view, phi, rho, 0.0, p.max_range, step, 240)
@@ -1093,19 +1096,30 @@ def _sense_bottoms(view, band, thr, cands, p: "WallParams", step: float = 3.0):
         return [None] * len(cands)
     reach = int(np.ceil(p.search_px))
     offs = np.arange(-reach, reach + 1, 1.0)
-    a_w, g_w = band.across_grid(uv, nrm, offs)
     cos_al = np.cos(np.radians(p.alignment_deg))
     gap = int(round(p.gap_px / step))
     kern = _kernels()
     per_sign = []
-    if kern is not None:
-        # the loop below in one compiled pass (the same values)
-        ks, vals, sups, i0s, i1s, cnts = kern.bottoms_core(a_w, g_w, ids, len(cands),
-                                                           float(thr), float(cos_al), gap)
-        per_sign = [(sign, ks[j], vals[j], sups[j], i0s[j], i1s[j], cnts[j])
+    if not step_ratio and kern is not None and band.kern is not None:
+        # only the runs are read: the samples reduced to them in the remap's
+        # compiled pass (_wall_kernels.runs_from, the same values)
+        nrm = np.ascontiguousarray(nrm, dtype=float)
+        m = band.kern.grid_map(np.ascontiguousarray(uv, dtype=float), nrm,
+                               np.ascontiguousarray(offs, dtype=float), band.y0, _REMAP_COLS)
+        i0s, i1s, cnts = kern.runs_from(band._remap_int(m), nrm, len(offs), band.scale[0],
+                                        ids, len(cands), float(thr), float(cos_al), gap)
+        per_sign = [(sign, None, None, None, i0s[j], i1s[j], cnts[j])
                     for j, sign in enumerate((1.0, -1.0))]
-    rows = np.arange(len(a_w))
+    else:
+        a_w, g_w = band.across_grid(uv, nrm, offs)
+        if kern is not None:
+            # the loop below in one compiled pass (the same values)
+            ks, vals, sups, i0s, i1s, cnts = kern.bottoms_core(
+                a_w, g_w, ids, len(cands), float(thr), float(cos_al), gap)
+            per_sign = [(sign, ks[j], vals[j], sups[j], i0s[j], i1s[j], cnts[j])
+                        for j, sign in enumerate((1.0, -1.0))]
     for sign in (1.0, -1.0) if kern is None else ():
+        rows = np.arange(len(a_w))
         v = sign * a_w
         k = np.argmax(v, axis=1)
         val = v[rows, k]
@@ -1116,6 +1130,22 @@ def _sense_bottoms(view, band, thr, cands, p: "WallParams", step: float = 3.0):
     cnt_both = np.stack([per_sign[0][6], per_sign[1][6]])
     which = np.argmax(cnt_both, 0)                          # the first sign on ties
     out = [None] * len(cands)
+    if not step_ratio:
+        # the loop below without its probes, over arrays (the family test primes a
+        # hundred lines or more; the same values)
+        cs = np.flatnonzero(cnt_both.max(0) > 0)
+        w = which[cs]
+        pick = [np.where(w == 0, per_sign[0][j][cs], per_sign[1][j][cs]) for j in (4, 5, 6)]
+        i0, i1, cnt = (x.astype(np.int64) for x in pick)
+        n_sup = step * cnt
+        run_px = step * (i1 - i0 + 1)
+        cols = zip(cs.tolist(), np.where(w == 0, 1.0, -1.0).tolist(), n_sup.tolist(),
+                   (n_sup / run_px).tolist(), s[i0].tolist(), s[i1].tolist(),
+                   run_px.tolist(), (step * counts[cs]).tolist())
+        for c, sign, ns, fr, a, b_, rp, vis in cols:
+            out[c] = dict(sign=sign, n_sup=ns, frac=fr, s0=a, s1=b_, run_px=rp,
+                          visible_px=vis, step_ratio=float("nan"))
+        return out
     probes, owners = [], []
     for c in np.flatnonzero(cnt_both.max(0) > 0):
         sign, k, val, sup, i0, i1, cnt = per_sign[which[c]]
@@ -1855,7 +1885,8 @@ def _family_verdict(view, band, thr, c, p: "WallParams"):
     H = float(view.C[2])
     fam = _ord.family_behind(
         c["phi"], c["rho"], H, min(p.max_baseboard_height, 0.5 * H),
-        lambda cands: _sense_bottoms(view, band, thr, cands, p, step=_FAMILY_STEP_PX),
+        lambda cands: _sense_bottoms(view, band, thr, cands, p, step=_FAMILY_STEP_PX,
+                                     step_ratio=False),
         p.min_run_px, p.min_run_m, p.max_range, op, p.min_distance,
         image_step=lambda rs: _image_offsets(view, c, rs))
     c["family"] = fam
