@@ -1641,6 +1641,16 @@ def _corner_ends(view, band, thr, c, p: "WallParams") -> int:
     return int(hit.any(1).sum())
 
 
+def _continuity(view, band, thr, c, p: "WallParams") -> None:
+    """The candidate's ``continuity`` (its run over 0.6 of its visible length, at most
+    1; 1 when the run ends at a corner) and ``corners`` (:func:`_corner_ends`), in c."""
+    b = c["bottom"]
+    cont = min(1.0, b["run_px"] / max(0.6 * b["visible_px"], 1e-9))
+    # a run that stops short of the line's visible length may end at a corner
+    c["corners"] = _corner_ends(view, band, thr, c, p) if cont < 1.0 else 0
+    c["continuity"] = 1.0 if c["corners"] else cont
+
+
 def _foot_hidden(view, c, p: "WallParams") -> bool:
     """Whether the candidate, were it the top edge of the tallest baseboard, would have
     its foot (the wall's floor line, ``rho (H - h) / H``) below the image over most of
@@ -1770,17 +1780,15 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
     n_ambiguous = 0
     for c in bottoms[:p.max_verify]:
         b = c["bottom"]
-        cont = min(1.0, b["run_px"] / max(0.6 * b["visible_px"], 1e-9))
-        # a run that stops short of the line's visible length may end at a corner
-        c["corners"] = _corner_ends(view, band, thr, c, p) if cont < 1.0 else 0
-        cont = 1.0 if c["corners"] else cont
-        c["continuity"] = cont
-        done = [x["evidence"] for x in scored]
-        if done and 3 * b["n_sup"] * cont <= max(done) and not ordered:
-            # cannot beat the best even with a perfect top edge (with the order
-            # evidence every verified candidate is kept: a weaker farther one may show
-            # the best to stand in front of the wall, and the alternatives are ranked)
-            break
+        if not ordered:
+            _continuity(view, band, thr, c, p)
+            done = [x["evidence"] for x in scored]
+            if done and 3 * b["n_sup"] * c["continuity"] <= max(done):
+                # cannot beat the best even with a perfect top edge (with the order
+                # evidence every verified candidate is kept: a weaker farther one may
+                # show the best to stand in front of the wall, and the alternatives are
+                # ranked)
+                break
         t = None
         if p.use_top_edge:
             t = _sense_top(view, band, thr, c["phi"], c["rho"], b["s0"], b["s1"], p)
@@ -1805,6 +1813,9 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
             # floor texture on both sides (a seam, a card's edge, a shadow), or too short
             # a run to tell a wall's foot from a card's or a plank's edge on the floor
             continue
+        if ordered:
+            # (only the score reads it: not measured on the candidates dropped above)
+            _continuity(view, band, thr, c, p)
         _score(c, p)
         if p.occlusion_evidence and not relaxed and \
                 c["evidence"] > max((x["evidence"] for x in scored), default=-1.0):
