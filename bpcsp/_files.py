@@ -22,7 +22,7 @@ MB = 1 << 20
 
 #: Size cap per kind of file, bytes (checked with fstat before reading).
 LIMITS = {"camera_info": 1 * MB, "model": 1 * MB, "ontology": 1 * MB, "yaml": 1 * MB,
-          "urdf": 10 * MB, "manifest": 1024 * MB, "image": 256 * MB, "output": 1024 * MB}
+          "urdf": 10 * MB, "manifest": 1024 * MB, "ground_truth": 16 * MB, "image": 256 * MB, "output": 1024 * MB}
 #: Largest image decoded (width x height), checked on the header before decoding.
 MAX_PIXELS = 64_000_000
 #: Longest manifest / output line, bytes.

@@ -9,7 +9,7 @@ import sys
 from ..errors import BpcspError
 
 __all__ = ["add_camera_args", "camera_from_args", "ontology_from_args", "add_fallback_arg",
-           "progress"]
+           "progress", "check_picture_out", "write_picture"]
 
 
 def ontology_from_args(args):
@@ -43,7 +43,7 @@ def camera_from_args(args):
     if not args.camera:
         raise BpcspError("--camera CAMERA_INFO.yaml is required")
     camera = read_camera_info(args.camera)
-    if args.camera_pose:
+    if args.camera_pose is not None:           # "" is a malformed pose, not "no pose"
         pose = parse_camera_pose(args.camera_pose, frame=args.camera_frame, source="--camera-pose")
     else:
         joints = {}
@@ -80,3 +80,50 @@ def progress(items, enabled, desc):
     except ImportError:  # pragma: no cover
         return items
     return tqdm(items, desc=desc, unit="img", file=sys.stderr)
+
+
+def check_picture_out(path, *inputs, flag: str = "--draw", cv2_writer: bool = True) -> None:
+    """Refuse a picture output before any work: one that is an input (symlinks and hard
+    links followed), not a plain file, or (``cv2_writer``) whose extension OpenCV cannot
+    write."""
+    import os
+
+    import cv2
+
+    from .._files import same_file
+    from ..errors import InputError
+
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError):
+        st = None
+    if st is not None:
+        import stat
+
+        if not stat.S_ISREG(st.st_mode):
+            raise InputError(f"{flag} is not a regular file", source=path)
+        for p in inputs:
+            if p and same_file(st, p):
+                raise InputError(f"{flag} is an input ({p}); refusing to overwrite it",
+                                 source=path)
+    parent = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(parent):
+        raise InputError(f"{flag}: no such folder {parent}", source=path)
+    if cv2_writer and not cv2.haveImageWriter(path):
+        raise InputError(f"{flag}: no image writer for this file name (give .png or .jpg)",
+                         source=path)
+
+
+def write_picture(path, picture, flag: str = "--draw") -> None:
+    """cv2.imwrite with its failures as one-line errors naming the file."""
+    import cv2
+
+    from ..errors import InputError
+
+    try:
+        ok = cv2.imwrite(path, picture)
+    except cv2.error as exc:
+        raise InputError(f"{flag}: cannot write the picture ({str(exc).strip().splitlines()[-1]})",
+                         source=path) from None
+    if not ok:
+        raise InputError(f"{flag}: cannot write the picture", source=path)

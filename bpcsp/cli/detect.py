@@ -8,8 +8,8 @@ import sys
 from pathlib import Path
 
 from ..errors import BpcspError
-from ._common import (add_camera_args, add_fallback_arg, camera_from_args, ontology_from_args,
-                      progress)
+from ._common import (add_camera_args, add_fallback_arg, camera_from_args, check_picture_out,
+                      ontology_from_args, progress, write_picture)
 
 __all__ = ["register", "run", "print_summary"]
 
@@ -44,7 +44,8 @@ def register(sub) -> None:
 
 
 class _Terminated(BaseException):
-    """SIGTERM, raised in the main thread so the batch stops between two records."""
+    """SIGTERM (or SIGHUP: the terminal closed), raised in the main thread so the batch
+    stops between two records."""
 
 
 def _run_batch(args) -> int:
@@ -72,21 +73,24 @@ def _run_batch(args) -> int:
                         ontology=tuple(args.ontology or ()), fallback=args.fallback)
 
     def _term(signum, frame):
-        raise _Terminated()
+        raise _Terminated(signum)
 
-    previous = signal.signal(signal.SIGTERM, _term)
+    stops = [s for s in (signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None]
+    previous = {s: signal.signal(s, _term) for s in stops}
     try:
         for rec in progress(records, args.progress, "detect"):
             out.write(rec)
-    except _Terminated:
+    except _Terminated as exc:
         print(f"bpcsp: terminated: {out.done + out.written} records in {args.out}; "
               "--resume continues", file=sys.stderr)
-        return 143
+        return 128 + int(exc.args[0] if exc.args else signal.SIGTERM)
     finally:
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)   # the cleanup is not interrupted
+        for s in stops:
+            signal.signal(s, signal.SIG_IGN)            # the cleanup is not interrupted
         records.close()                                 # stops the workers
         out.close()
-        signal.signal(signal.SIGTERM, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
     print(f"{out.done + out.written} images, {out.errors} errors -> {args.out}"
           + (f" ({out.done} kept from the earlier run)" if out.done else ""))
     return 0
@@ -121,6 +125,8 @@ def run(args) -> int:
     if not args.image:
         raise BpcspError("give an IMAGE or --batch MANIFEST.jsonl")
 
+    if args.draw:
+        check_picture_out(args.draw, args.image, args.camera, args.urdf, *(args.ontology or []))
     camera, pose = camera_from_args(args)
     # gray decodes only what detection uses (a JPEG's luma); --draw keeps the colours
     image = read_image(args.image, size=(camera.width, camera.height), gray=not args.draw)
@@ -151,10 +157,8 @@ def run(args) -> int:
         if result.counts.get("empty_pose_space"):
             print(f"  pose space empty: {result.counts['empty_pose_space']}")
     if args.draw:
-        import cv2
-
         from ._draw import draw_result
 
-        cv2.imwrite(args.draw, draw_result(image, result, camera=camera, primed=primed,
-                                           walls=[result.wall] if result.wall else []))
+        write_picture(args.draw, draw_result(image, result, camera=camera, primed=primed,
+                                             walls=[result.wall] if result.wall else []))
     return 0

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import json
 
-from ._common import add_camera_args, add_fallback_arg, camera_from_args, ontology_from_args
+from ._common import (add_camera_args, add_fallback_arg, camera_from_args, check_picture_out,
+                      ontology_from_args, write_picture)
 
 __all__ = ["register", "run"]
 
@@ -25,9 +26,16 @@ def run(args) -> int:
     from ..io import read_image
     from ..search import search
 
+    if args.draw:
+        check_picture_out(args.draw, args.image, args.camera, args.urdf, *(args.ontology or []))
     camera, pose = camera_from_args(args)
     image = read_image(args.image, size=(camera.width, camera.height), gray=True)
     targets = [t.strip() for t in args.targets.split(",") if t.strip()]
+    if not targets:
+        from ..errors import InputError
+
+        raise InputError(f"expected at least one target, got {args.targets!r}",
+                         field="--targets")
     res = search(image, camera, pose, targets=targets, ontology=ontology_from_args(args),
                  fallback=args.fallback)
     rec = {"image": args.image, "detections": res.to_dicts(),
@@ -59,13 +67,11 @@ def run(args) -> int:
             for d in r.rejected[:3]:
                 print(f"  rejected: {d.reason}")
     if args.draw:
-        import cv2
-
         from ._draw import draw_result
 
         rej = [d for r in res.results.values() for d in r.rejected]
         feats = next(iter(res.results.values())).image_features if res.results else None
         merged = SenseResult(res.detections, rej, {}, {}, feats)
-        cv2.imwrite(args.draw, draw_result(image, merged, camera=camera,
-                                           walls=[res.wall] if res.wall else []))
+        write_picture(args.draw, draw_result(image, merged, camera=camera,
+                                             walls=[res.wall] if res.wall else []))
     return 0

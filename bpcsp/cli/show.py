@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..errors import BpcspError
-from ._common import add_camera_args, camera_from_args
+from ._common import add_camera_args, camera_from_args, check_picture_out, write_picture
 
 __all__ = ["register", "run"]
 
@@ -30,6 +30,9 @@ def run(args) -> int:
     from ..model import ObjectModel
     from ._draw import draw_backprojections
 
+    check_picture_out(args.out, args.image, args.camera, args.urdf, args.model,
+                      *(args.ontology or []), flag="--out",
+                      cv2_writer=args.what == "backprojections")
     camera, pose = camera_from_args(args)
     if args.image:
         from ..io import read_image
@@ -41,7 +44,7 @@ def run(args) -> int:
     if args.what == "backprojections":
         model = ObjectModel.load(args.model)
         primed = prime(model, camera, pose, thesis_pose_samples(pose))
-        cv2.imwrite(args.out, draw_backprojections(image, primed))
+        write_picture(args.out, draw_backprojections(image, primed), flag="--out")
         print(f"{len(primed)} back-projections of {model.name} -> {args.out}")
         return 0
     # pose-space: the target's live pose space, optionally after binding a detected wall

@@ -50,12 +50,41 @@ def _targets(text: str) -> tuple:
     return out
 
 
+def _refuse_out_over_inputs(args) -> None:
+    """--out DIR gets frames.jsonl and map.json: refuse a DIR that is the bag directory
+    itself, or where either file is (symlinks, hard links followed) an input."""
+    import os
+
+    from .._files import same_file
+
+    out = args.out
+    inputs = [p for p in (args.source, args.camera, args.poses, *(args.ontology or []))
+              if p]
+    try:
+        st = os.stat(out)
+    except (OSError, ValueError):
+        return                                   # made fresh: nothing in it to lose
+    if os.path.isdir(args.source) and same_file(st, args.source):
+        raise InputError("--out is the source directory; refusing to write into it",
+                         source=out)
+    for name in ("frames.jsonl", "map.json"):
+        try:
+            fst = os.stat(os.path.join(out, name))
+        except (OSError, ValueError):
+            continue
+        for p in inputs:
+            if same_file(fst, p):
+                raise InputError(f"--out/{name} is an input ({p}); refusing to overwrite it",
+                                 source=out)
+
+
 def run(args) -> int:
     from ..constraints import Ontology
     from ..io import open_source
     from ..stream import run_track
 
     targets = _targets(args.targets)
+    _refuse_out_over_inputs(args)
     onto = Ontology.load("residential", *(args.ontology or []))
     if args.fixed_frame in ("", None):
         raise InputError("expected a frame name", field="--fixed-frame")

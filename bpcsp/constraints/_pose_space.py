@@ -21,6 +21,7 @@ from collections import OrderedDict
 
 import numpy as np
 
+from ..errors import InputError
 from ..engine import BoundLine
 from ..geometry import Camera, Pose, PoseArray
 from ..model import ObjectModel
@@ -560,6 +561,11 @@ class PoseSpace:
 
         Every sample passes :meth:`check`.
         """
+        for name, v in (("fraction", fraction), ("position_tol", position_tol),
+                        ("length_tol", length_tol), ("line_density", line_density)):
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 < v <= 1e3):
+                raise InputError(f"expected a positive number (at most 1000), got {v!r}",
+                                 field=name)
         if self.empty:
             return PoseArray.empty()
         step_px = max(2.0, fraction * position_tol * self.camera.width)

@@ -167,6 +167,8 @@ def _to_gt_frame(xyz: np.ndarray, rot: Rotation, frame: str, gt_frame: str,
     if frame == gt_frame:
         return xyz, rot
     cam = ground_truth.get("camera_pose") or {}
+    if not isinstance(cam, Mapping):
+        cam = {}
     if cam.get("child") == frame and cam.get("parent", gt_frame) == gt_frame:
         t, r = _pose(cam, where + ": camera_pose")
         return t + r.apply(xyz), r * rot
@@ -397,8 +399,37 @@ class RunResult:
         return out
 
 
-def _number(value: Any) -> float | None:
-    return None if value is None else float(value)
+def _number(value: Any, source: str = "", field: str | None = None) -> float | None:
+    if value is None:
+        return None
+    try:
+        v = float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise InputError(f"expected a number, got {value!r:.40}", source=source or None,
+                         field=field) from None
+    return v
+
+
+def read_ground_truth(path) -> dict:
+    """A ground-truth JSON record (``bpcsp synth``'s): a regular file within 16 MB, a JSON
+    object whose ``objects`` (if any) is a list of mappings.  Errors name the file."""
+    from .._files import read_text
+
+    source = str(path)
+    text = read_text(path, "ground_truth", what="ground truth")
+    try:
+        gt = json.loads(text)
+    except (ValueError, RecursionError) as exc:
+        raise InputError(f"cannot read ground truth (not valid JSON: {exc})",
+                         source=source) from None
+    if not isinstance(gt, dict):
+        raise InputError(f"expected a JSON object, got {type(gt).__name__}", source=source)
+    objects = gt.get("objects")
+    if objects is not None and not (isinstance(objects, list)
+                                    and all(isinstance(o, dict) for o in objects)):
+        raise InputError("expected a list of objects (mappings)", source=source,
+                         field="objects")
+    return gt
 
 
 def evaluate_run(manifest_path: str | Path, detections_jsonl_path: str | Path, *,
@@ -464,10 +495,7 @@ def evaluate_run(manifest_path: str | Path, detections_jsonl_path: str | Path, *
     for i, line in enumerate(manifest):
         target = line.get("target", "outlet")
         gt_path = base / line["ground_truth"]
-        try:
-            ground_truth = json.loads(gt_path.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
-            raise InputError(f"cannot read ground truth ({exc})", source=str(gt_path)) from None
+        ground_truth = read_ground_truth(gt_path)
         ground_truth.setdefault("camera_pose", line.get("camera_pose"))
         ground_truth.setdefault("image", line["image"])
         status, error, timing, n_bp = "ok", None, {}, None
@@ -485,16 +513,26 @@ def evaluate_run(manifest_path: str | Path, detections_jsonl_path: str | Path, *
                 status, error, dets = "error", str(obj["error"]), []
             else:
                 dets = obj.get("detections")
-                if not isinstance(dets, list):
-                    raise InputError(f"line {n}: expected a list of detections",
+                if not isinstance(dets, list) or not all(isinstance(d, dict) for d in dets):
+                    raise InputError(f"line {n}: expected a list of detections (mappings)",
                                      source=str(detections_jsonl_path), field="detections")
         score = score_image(dets, ground_truth, entity=target, radius=radius)
         scenario = line.get("scenario", ground_truth.get("scenario"))
         angle = line.get("angle_deg", ground_truth.get("angle_deg"))
         distance = line.get("distance_m", ground_truth.get("distance_m"))
         repeat = line.get("repeat", ground_truth.get("repeat"))
+        where = f"{manifest_path} (image {line['image']!r:.80})"
+        if repeat is not None:
+            repeat = _number(repeat, where, "repeat")
+            if not repeat.is_integer():
+                raise InputError(f"expected an integer, got {repeat!r}", source=where,
+                                 field="repeat")
+        if not isinstance(target, str):
+            raise InputError(f"expected a string, got {target!r:.40}", source=where,
+                             field="target")
         records.append(ImageRecord(image=line["image"], scenario=scenario,
-                                   angle_deg=_number(angle), distance_m=_number(distance),
+                                   angle_deg=_number(angle, where, "angle_deg"),
+                                   distance_m=_number(distance, where, "distance_m"),
                                    repeat=None if repeat is None else int(repeat), target=target,
                                    score=score, status=status, error=error, timing_ms=timing,
                                    backprojections=n_bp))

@@ -9,7 +9,6 @@ and per scenario, and how many images *without* a wall in view got one anyway.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -38,6 +37,20 @@ def wall_errors(estimate: Pose, truth: Pose, camera_in_base: Pose) -> tuple[floa
     (n1, d1), (n2, d2) = out
     ang = float(np.arccos(np.clip(n1 @ n2, -1.0, 1.0)))
     return ang, abs(d1 - d2)
+
+
+def _pose_field(gt: dict, key: str, source: str) -> Pose:
+    """``gt[key]`` as a Pose (a mapping with ``xyz`` and ``quat_xyzw``), or an InputError
+    naming the ground-truth file and the key."""
+    d = gt.get(key)
+    if not isinstance(d, dict):
+        raise InputError(f"expected a mapping with xyz and quat_xyzw, got {d!r:.40}",
+                         source=source, field=key)
+    try:
+        return Pose(d["xyz"], d["quat_xyzw"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise InputError(f"not a pose ({str(exc).splitlines()[0] if str(exc) else exc!r})",
+                         source=source, field=key) from None
 
 
 def boundary_in_view(gt: dict) -> bool:
@@ -74,8 +87,9 @@ def measure(manifest_path, *, params=None, yaw_tol_deg: float = 1.0,
         without a wall in view, ``n_false`` of them with a wall reported), ``n_wrong``
         (walls found that are not the true one within the tolerance) and ``rows``.
     """
-    from ..io import read_camera_info, read_image
+    from ..io import read_camera_info, read_image, read_manifest
     from ..detectors.wall import detect_wall
+    from ._scoring import read_ground_truth
 
     out = out or sys.stdout
     path = Path(manifest_path)
@@ -86,17 +100,19 @@ def measure(manifest_path, *, params=None, yaw_tol_deg: float = 1.0,
     root = path.parent
     cams: dict = {}
     rows, empty = [], []
-    for line in path.read_text().splitlines():
-        if not line.strip():
-            continue
-        m = json.loads(line)
-        gt = json.loads((root / m["ground_truth"]).read_text())
+    # strict: every line a JSON object naming its image and ground truth (errors name the
+    # file and line); the ground truth read as the scorer reads it
+    for m in read_manifest(path, strict=True, require=("image", "ground_truth")):
+        gt_source = str(root / m["ground_truth"])
+        gt = read_ground_truth(root / m["ground_truth"])
         ci = m.get("camera_info", gt.get("camera_info"))
+        if not isinstance(ci, str):
+            raise InputError(f"expected a camera_info file name, got {ci!r:.40}",
+                             source=gt_source, field="camera_info")
         if ci not in cams:
             cams[ci] = read_camera_info(root / ci)
         cam = cams[ci]
-        cp = gt["camera_pose"]
-        cam_pose = Pose(cp["xyz"], cp["quat_xyzw"])
+        cam_pose = _pose_field(gt, "camera_pose", gt_source)
         has_wall = boundary_in_view(gt)
         if not has_wall and "wall" in gt:
             continue          # a wall, but its foot out of view: neither kind
@@ -110,15 +126,17 @@ def measure(manifest_path, *, params=None, yaw_tol_deg: float = 1.0,
                 print(f"{row['image']:45s} {'FALSE WALL' if res else 'no wall ok'} "
                       f"{row['ms']:5.1f} ms {row['reason']}", file=out)
             continue
-        truth = Pose(gt["wall"]["xyz"], gt["wall"]["quat_xyzw"])
+        truth = _pose_field(gt, "wall", gt_source)
         if res:
             ang, dd = wall_errors(res.pose, truth, cam_pose)
             row.update(yaw_deg=float(np.degrees(ang)), dist_m=dd,
                        ok=bool(np.degrees(ang) <= yaw_tol_deg and dd <= dist_tol_m),
                        height=res.baseboard_height)
             # another real wall of the room (a corner wall) rather than a box's edge
-            others = [Pose(w["xyz"], w["quat_xyzw"]) for w in gt.get("walls", ())
-                      if w.get("name") != "main" and w.get("in_view")]
+            walls = gt.get("walls") or ()
+            others = [_pose_field({f"walls[{k}]": w}, f"walls[{k}]", gt_source)
+                      for k, w in enumerate(walls if isinstance(walls, list) else ())
+                      if not isinstance(w, dict) or (w.get("name") != "main" and w.get("in_view"))]
             row["other_wall"] = any(
                 np.degrees(e[0]) <= yaw_tol_deg and e[1] <= dist_tol_m
                 for e in (wall_errors(res.pose, o, cam_pose) for o in others))

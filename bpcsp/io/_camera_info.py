@@ -16,6 +16,9 @@ __all__ = ["read_camera_info", "write_camera_info", "load_yaml"]
 _DIST_SIZES = {"plumb_bob": (5,), "rational_polynomial": (8,), "equidistant": (4,)}
 #: Physically meaningful bounds (beyond them a file is a mistake or an attack).
 MAX_IMAGE_SIDE = 100_000            # pixels
+MIN_IMAGE_SIDE = 16                 # pixels: smaller is not a camera image (the wall
+#                                     detector's pyramid needs a few levels)
+MIN_FOCAL_PX = 1.0                  # pixels: below, one pixel spans most of the view
 MAX_ABS = {"camera_matrix": 1e7, "distortion_coefficients": 1e6, "projection_matrix": 1e10}
 
 
@@ -65,7 +68,13 @@ def read_camera_info(path) -> Camera:
         if v > MAX_IMAGE_SIDE:
             raise InputError(f"absurd image size {v} (the limit is {MAX_IMAGE_SIDE} pixels)",
                              source=source, field=key)
+        if v < MIN_IMAGE_SIDE:
+            raise InputError(f"image too small: {v} pixels (at least {MIN_IMAGE_SIDE})",
+                             source=source, field=key)
     K = _matrix(data, "camera_matrix", (3, 3), source)
+    if 0 < min(K[0, 0], K[1, 1]) < MIN_FOCAL_PX:
+        raise InputError(f"absurd focal length fx={K[0, 0]:g}, fy={K[1, 1]:g} pixels (at "
+                         f"least {MIN_FOCAL_PX:g})", source=source, field="camera_matrix")
     model = data.get("distortion_model", "plumb_bob")
     if not isinstance(model, str):
         raise InputError(f"expected a string, got {model!r:.40}", source=source,

@@ -170,6 +170,8 @@ def iter_manifest(path):
                 text = raw.decode("utf-8")
             except UnicodeDecodeError as exc:
                 raise InputError(f"not UTF-8 (byte offset {exc.start})", source=where) from None
+            if n == 1 and text.startswith("\ufeff"):       # a BOM (Windows editors), as
+                text = text[1:]                               # decode_utf8 drops it
             try:
                 line = json.loads(text, parse_constant=_reject_constant)
             except (ValueError, RecursionError) as exc:

@@ -16,6 +16,7 @@ and tf) and ``write`` (its line, the map and the recording) to the tracker's sta
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -144,6 +145,8 @@ def run_track(source_iter, out_dir, targets=("wall", "outlet", "light_switch"),
                 n += 1
                 name = getattr(frame, "name", None)
                 stamp = float(frame.stamp) if frame.stamp is not None else None
+                if stamp is not None and not math.isfinite(stamp):
+                    stamp = None       # a source's unusable stamp (its error says so): JSON null
                 error = getattr(frame, "error", None)
                 if error is None and (frame.image is None or frame.camera is None or
                                       frame.camera_in_fixed is None):
