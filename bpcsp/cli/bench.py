@@ -46,25 +46,39 @@ def run(args) -> int:
                             write_bench_json)
 
     g = lambda name, default=None: getattr(args, name, default)  # noqa: E731
-    frames = g("frames", 12) or 12
+
+    def count(name, default):
+        """A positive integer option; missing or None takes the default (0 is an error,
+        not the default)."""
+        v = g(name, None)
+        v = default if v is None else v
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise InputError(f"--{name.replace('_', '-')}: expected a positive integer, "
+                             f"got {v!r}")
+        return v
+
+    frames = count("frames", 12)
     out_dir = Path(g("out", None) or "runs/bench")
     data = g("data", None)
     seed = g("seed", 0) or 0
     pin = not g("no_pin", False)
-    repeats = g("repeats", 3) or 3
+    repeats = count("repeats", 3)
+    process_repeats = count("process_repeats", 5)
     try:
         sizes = tuple(int(s) for s in str(g("sizes", "110,500,2000")).split(",") if s.strip())
     except ValueError as exc:
         raise InputError(f"--sizes: expected comma-separated integers ({exc})") from None
     if not sizes or min(sizes) < 1:
         raise InputError("--sizes: expected positive integers")
+    if out_dir.exists() and not out_dir.is_dir():      # before minutes of benchmarking
+        raise InputError("--out: not a directory", source=str(out_dir))
     progress = sys.stderr.isatty()
     result: dict = {}
     if not g("no_stages", False):
         result = run_bench(frames=frames, sizes=sizes, data_dir=data, seed=seed,
                            repeats=repeats, pin=pin, progress=progress,
                            process=not g("no_process", False),
-                           process_repeats=max(1, g("process_repeats", 5) or 5))
+                           process_repeats=process_repeats)
     else:
         result = {"schema": "bpcsp-bench/1", "machine": machine_info()}
     if g("scaling", False):

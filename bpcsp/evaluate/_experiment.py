@@ -305,6 +305,13 @@ def run_experiment(*, out_dir: str | Path, methods: Sequence[str] = ("priming", 
     for m in methods:
         if not isinstance(m, str) or not _METHOD_NAME.match(m):
             raise InputError(f"method names must be simple folder names, got {m!r}", field="methods")
+    if detector_factory is None:       # the bundled detectors: known names only (before
+        from ..detectors import METHODS  # the data set is rendered, which takes minutes)
+
+        unknown = [m for m in methods if m not in METHODS]
+        if unknown:
+            raise InputError(f"unknown method {unknown[0]!r}; expected one of "
+                             f"{', '.join(METHODS)}", field="methods")
     if len(set(methods)) != len(methods):
         raise InputError(f"methods listed twice: {list(methods)}", field="methods")
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
