@@ -15,8 +15,8 @@ import stat
 
 from .errors import InputError
 
-__all__ = ["LIMITS", "MAX_PIXELS", "MAX_LINE_BYTES", "open_regular", "read_bytes", "read_text",
-           "iter_lines", "same_file"]
+__all__ = ["LIMITS", "MAX_PIXELS", "MAX_LINE_BYTES", "open_regular", "read_bytes", "read_capped",
+           "read_text", "iter_lines", "same_file"]
 
 MB = 1 << 20
 
@@ -81,13 +81,26 @@ def open_regular(path, kind: str, *, what: str | None = None):
     return f, st.st_size
 
 
+def read_capped(f, size: int, cap: int) -> bytes:
+    """At most ``cap + 1`` bytes of ``f`` whose fstat size was ``size``.
+
+    ``read(n)`` allocates n bytes up front, so this asks for the size (+1), not the cap
+    (a 1 GB buffer for a 100-byte manifest failed under a memory limit); a file that
+    grew since fstat is read on, up to the cap."""
+    want = min(size, cap) + 1
+    data = f.read(want)
+    if len(data) == want and want <= cap:
+        data += f.read(cap + 1 - len(data))
+    return data
+
+
 def read_bytes(path, kind: str, *, what: str | None = None) -> bytes:
     """The whole file (a regular file within its kind's cap)."""
     f, size = open_regular(path, kind, what=what)
     cap = LIMITS.get(kind, LIMITS["yaml"])
     with f:
         try:
-            data = f.read(cap + 1)    # the file may grow between fstat and read
+            data = read_capped(f, size, cap)
         except OSError as exc:
             raise InputError(f"cannot read file ({exc.strerror or exc})",
                              source=os.fspath(path)) from None

@@ -275,7 +275,8 @@ def test_sigkill_at_random_points_then_resume_six_times(scene, tmp_path, jobs):
     assert kills >= 5, f"only {kills} of 6 runs were killed before finishing ({total} lines)"
 
 
-@pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+@pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130),
+                                       (signal.SIGHUP, 129)])   # SIGHUP: the terminal closed
 def test_sigterm_and_sigint_stop_the_workers_and_leave_a_resumable_file(scene, tmp_path, sig,
                                                                         code):
     d, _, _ = scene
@@ -289,7 +290,7 @@ def test_sigterm_and_sigint_stop_the_workers_and_leave_a_resumable_file(scene, t
     _stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == code, stderr
     assert "Traceback" not in stderr
-    if sig == signal.SIGTERM:
+    if sig in (signal.SIGTERM, signal.SIGHUP):
         assert re.search(r"bpcsp: terminated: \d+ records in .*; --resume continues", stderr)
     _assert_no_process_left(kids)
     data = out.read_bytes()

@@ -20,6 +20,7 @@ import time
 import zlib
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 import yaml
@@ -218,13 +219,142 @@ def hostile(tmp_path_factory):
     for name, (text, match) in onto_cases.items():
         cases[name] = (detect(good_cam, img, "--ontology", write(f"o_{name}.yaml", text)),
                        match)
-    (d / "cases.json").write_text(json.dumps([[n, argv] for n, (argv, _) in cases.items()]))
+    cases.update(_round2_cases(d, write, detect, with_cam, good_cam, img, pose, k))
+    ok_cases = _round2_ok_cases(d, write, cam_pose=json.loads(json.dumps(
+        {"parent": "base_link", "child": "camera_optical_frame", **cib.to_dict()})))
+    all_argv = [[n, argv] for n, (argv, _) in cases.items()] + \
+        [[n, argv] for n, (argv, _) in ok_cases.items()]
+    (d / "cases.json").write_text(json.dumps(all_argv))
+    before = _snapshot(d)
     env = dict(os.environ, PYTHONPATH=f"{ROOT}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
     subprocess.run([sys.executable, str(ROOT / "tests" / "_hostile_runner.py"),
                     str(d / "cases.json"), str(d / "results.json")], check=True, env=env,
                    preexec_fn=_limit(int(1.5 * GB)), timeout=600, cwd=d)
+    after = _snapshot(d)
+    (d / "changed.json").write_text(json.dumps(sorted(p for p in before
+                                                      if before[p] != after.get(p))))
+    (d / "ok_cases.json").write_text(json.dumps({n: check for n, (_, check) in
+                                                 ok_cases.items()}))
     results = json.loads((d / "results.json").read_text())
     return d, cases, results, detect
+
+
+def _snapshot(d: Path) -> dict:
+    """sha1 of every regular file under ``d`` (FIFOs, links to nowhere skipped)."""
+    import hashlib
+
+    out = {}
+    for p in sorted(d.rglob("*")):
+        if p.is_file() and not p.is_symlink() or (p.is_symlink() and p.is_file()):
+            out[str(p)] = hashlib.sha1(p.read_bytes()).hexdigest()
+    return out
+
+
+def _round2_cases(d, write, detect, with_cam, good_cam, img, pose, k):
+    """Issue 12, round 2 (the fuzz helper's findings; each was a traceback, a hang, an
+    input overwritten or a silently wrong default before its fix)."""
+    os.link(img, d / "img_hardlink.png")
+    fifo = str(d / "fifo")
+    cx, cy = float(k[2]), float(k[5])
+    write("i1x1.png", cv2.imencode(".png", np.zeros((1, 1, 3), np.uint8))[1].tobytes())
+    gt_ok = write("gt_ok.json", "{}")
+    write("gt_list.json", "[1, 2]")
+    write("gt_bad.json", "{not json")
+    write("gt_nocam.json", '{"camera_info": "camera_info.yaml"}')
+    det_ok = write("det_ok.jsonl", json.dumps({"image": "img0.png", "detections": []}) + "\n")
+    det_int = write("det_int.jsonl", json.dumps({"image": "img0.png", "detections": [5]}) + "\n")
+
+    def manifest(name, **line):
+        return write(name, json.dumps({"image": "img0.png", "camera_info": "camera_info.yaml",
+                                       **line}) + "\n")
+
+    os.mkdir(d / "tr")
+    tr_frames = write("tr/frames.jsonl", json.dumps({"stamp": 1.0, "image": "../img0.png"})
+                      + "\n")
+    search = ["search", img, "--camera", good_cam, "--camera-pose", pose]
+    show = ["show", "--camera", good_cam, "--camera-pose", pose]
+    return {
+        # --draw / --out never overwrite an input (symlinks, hard links followed); a bad
+        # path or extension fails before the detection, not after it
+        "draw-over-image": (detect(good_cam, img, "--draw", img),
+                            r"img0\.png: --draw is an input \(.*img0\.png\); refusing"),
+        "draw-over-hardlink": (detect(good_cam, img, "--draw", str(d / "img_hardlink.png")),
+                               r"img_hardlink\.png: --draw is an input"),
+        "draw-over-camera": (detect(good_cam, img, "--draw", good_cam),
+                             r"camera_info\.yaml: --draw is an input"),
+        "draw-bad-extension": (detect(good_cam, img, "--draw", str(d / "out.xyz")),
+                               r"out\.xyz: --draw: no image writer for this file name"),
+        "draw-missing-folder": (detect(good_cam, img, "--draw", str(d / "no" / "o.png")),
+                                r"o\.png: --draw: no such folder"),
+        "draw-directory": (detect(good_cam, img, "--draw", str(d / "adir")),
+                           r"adir: --draw is not a regular file"),
+        "search-draw-over-image": (search + ["--draw", img], r"--draw is an input"),
+        "show-out-over-image": (show + ["backprojections", "--image", img, "--out", img],
+                                r"img0\.png: --out is an input"),
+        # nonsense cameras and poses
+        "camera-1x1": (detect(write("c1x1.yaml", with_cam(image_width=1, image_height=1)),
+                              str(d / "i1x1.png")),
+                       r"c1x1\.yaml: image_width: image too small: 1 pixels \(at least 16\)"),
+        "focal-1e-9": (detect(write("cf9.yaml", with_cam(camera_matrix={
+            "rows": 3, "cols": 3, "data": [1e-9, 0, cx, 0, 1e-9, cy, 0, 0, 1]}))),
+            r"cf9\.yaml: camera_matrix: absurd focal length fx=1e-09"),
+        "camera-pose-empty": (detect(camera_pose=""), r"--camera-pose: camera_pose: expected 7"),
+        # arguments that meant nothing ran, or crashed
+        "search-no-targets": (search + ["--targets", ",,"],
+                              r"--targets: expected at least one target"),
+        "show-fraction-0": (show + ["pose-space", "--fraction", "0", "--out",
+                                    str(d / "ps.png")],
+                            r"fraction: expected a positive number"),
+        "show-fraction-nan": (show + ["pose-space", "--fraction", "nan", "--out",
+                                      str(d / "ps.png")], r"fraction: expected a positive"),
+        "bench-frames-0": (["bench", "--frames", "0", "--out", str(d / "bench")],
+                           r"--frames: expected a positive integer, got 0"),
+        "bench-out-file": (["bench", "--out", img], r"img0\.png: --out: not a directory"),
+        "experiment-unknown-method": (["experiment", "--quick", "--methods", "magic", "--out",
+                                       str(d / "exp")], r"unknown method 'magic'"),
+        # score / measure-wall: ground truth read like every other input
+        "score-gt-list": (["score", manifest("s1.jsonl", ground_truth="gt_list.json"), det_ok],
+                          r"gt_list\.json: expected a JSON object, got list"),
+        "score-gt-fifo": (["score", manifest("s2.jsonl", ground_truth="fifo"), det_ok],
+                          r"fifo: not a regular file \(a FIFO\)"),
+        "score-angle-text": (["score", manifest("s3.jsonl", ground_truth=gt_ok,
+                                                angle_deg="x"), det_ok, "--cells"],
+                             r"s3\.jsonl \(image 'img0\.png'\): angle_deg: expected a number"),
+        "score-detection-not-mapping": (["score", manifest("s4.jsonl", ground_truth=gt_ok),
+                                         det_int],
+                                        r"det_int\.jsonl: detections: line 1: expected a list "
+                                        r"of detections \(mappings\)"),
+        "measure-wall-gt-bad-json": (["measure-wall", manifest("m1.jsonl",
+                                                               ground_truth="gt_bad.json")],
+                                     r"gt_bad\.json: cannot read ground truth \(not valid JSON"),
+        "measure-wall-gt-fifo": (["measure-wall", manifest("m2.jsonl", ground_truth="fifo")],
+                                 r"fifo: not a regular file \(a FIFO\)"),
+        "measure-wall-binary-manifest": (["measure-wall", write("m3.jsonl", b"\x89\xff" * 50)],
+                                         r"m3\.jsonl: not UTF-8 text"),
+        "measure-wall-gt-no-pose": (["measure-wall", manifest("m4.jsonl",
+                                                              ground_truth="gt_nocam.json")],
+                                    r"gt_nocam\.json: camera_pose: expected a mapping"),
+        # track --out never takes an input's place
+        "track-out-over-source": (["track", tr_frames, "--out", str(d / "tr")],
+                                  r"tr: --out/frames\.jsonl is an input"),
+    }
+
+
+def _round2_ok_cases(d, write, cam_pose):
+    """Cases whose honest answer is exit 0: (argv, what the output must show)."""
+    line = {"image": "img0.png", "camera_info": "camera_info.yaml", "camera_pose": cam_pose}
+    bom = write("bom.jsonl", "\ufeff" + json.dumps(line) + "\n")
+    stamps = write("stamps.jsonl", json.dumps({**line, "stamp": "x"}) + "\n")
+    return {
+        # a BOM (Windows editors): --batch reads it as score does, not as an error line
+        "bom-manifest": (["detect", "--batch", bom, "--out", str(d / "bom_out.jsonl"),
+                          "--no-timing", "--jobs", "1", "--method", "baseline"],
+                         ["bom_out.jsonl", "detections"]),
+        # a stamp that is no number: that frame's error record, stamp null (the record
+        # writer refused NaN and the command died)
+        "track-stamp-text": (["track", stamps, "--out", str(d / "tr_out")],
+                             ["tr_out/frames.jsonl", "stamp: expected seconds"]),
+    }
 
 
 CASE_NAMES = [
@@ -237,7 +367,15 @@ CASE_NAMES = [
     "fifo-manifest", "png-20000", "png-20000-camera-20000", "jpeg-60000", "png-header-only",
     "random-bytes-image", "model-thickness-negative", "model-absurd-size",
     "ontology-alias-bomb", "ontology-nested", "ontology-cycle", "ontology-height-of-object",
-    "ontology-unknown-entity", "ontology-non-utf8", "ontology-negative-tolerance"]
+    "ontology-unknown-entity", "ontology-non-utf8", "ontology-negative-tolerance",
+    # round 2
+    "draw-over-image", "draw-over-hardlink", "draw-over-camera", "draw-bad-extension",
+    "draw-missing-folder", "draw-directory", "search-draw-over-image", "show-out-over-image",
+    "camera-1x1", "focal-1e-9", "camera-pose-empty", "search-no-targets", "show-fraction-0",
+    "show-fraction-nan", "bench-frames-0", "bench-out-file", "experiment-unknown-method",
+    "score-gt-list", "score-gt-fifo", "score-angle-text", "score-detection-not-mapping",
+    "measure-wall-gt-bad-json", "measure-wall-gt-fifo", "measure-wall-binary-manifest",
+    "measure-wall-gt-no-pose", "track-out-over-source"]
 
 
 @pytest.mark.parametrize("name", CASE_NAMES)
@@ -255,6 +393,28 @@ def test_hostile_case_is_one_line_exit_2(hostile, name):
     # the runner's peak so far: a case that compiles a numba kernel on a cold cache
     # (a fresh install) peaks at ~650 MB in LLVM; a decompression bomb would be GBs
     assert r["peak_rss_mb"] < 900, f"{name}: peak RSS {r['peak_rss_mb']:.0f} MB"
+
+
+def test_no_case_modified_an_input(hostile):
+    """Every file that existed before the cases ran is byte-identical after them (an
+    output aimed at an input is refused, never written)."""
+    d = hostile[0]
+    assert json.loads((d / "changed.json").read_text()) == []
+
+
+@pytest.mark.parametrize("name", ["bom-manifest", "track-stamp-text"])
+def test_hostile_case_with_an_honest_empty_answer(hostile, name):
+    d, _cases, results, _ = hostile
+    r = results[name]
+    out_name, expect = json.loads((d / "ok_cases.json").read_text())[name]
+    assert r["rc"] == 0, r["stderr"][-2000:]
+    assert "Traceback" not in r["stderr"]
+    recs = [json.loads(s) for s in (d / out_name).read_text().splitlines()]
+    assert len(recs) == 1
+    if name == "bom-manifest":
+        assert "error" not in recs[0] and isinstance(recs[0]["detections"], list), recs[0]
+    else:
+        assert recs[0]["stamp"] is None and expect in recs[0]["error"], recs[0]
 
 
 def test_the_good_files_still_work(hostile):

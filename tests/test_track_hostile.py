@@ -105,3 +105,14 @@ def test_killed_recording_keeps_the_frames_before_the_cut(tmp_path, capsys):
     assert 10 <= len(lines) < 30 and not any("error" in rec for rec in lines)
     assert [rec["stamp"] for rec in lines] == pytest.approx(
         [1.0 + 0.1 * i for i in range(len(lines))])
+
+
+def test_out_is_the_bag_directory_is_refused(tmp_path, capsys):
+    """--out DIR gets frames.jsonl and map.json: never inside the bag being read."""
+    bag = write_bag(tmp_path / "bag")
+    before = sorted(p.name for p in bag.iterdir())
+    rc = main(["track", str(bag), "--out", str(bag)])
+    err = capsys.readouterr().err
+    assert rc == 2 and len(err.splitlines()) == 1, err
+    assert "--out is the source directory; refusing to write into it" in err
+    assert sorted(p.name for p in bag.iterdir()) == before

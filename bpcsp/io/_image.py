@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 
 from ..errors import InputError
-from .._files import LIMITS, MAX_PIXELS, open_regular
+from .._files import LIMITS, MAX_PIXELS, open_regular, read_capped
 from ._png import PNG_SIGNATURE, decode_png
 
 # OpenCV's own decoder limit, for the formats whose header is not read here
@@ -105,10 +105,10 @@ def read_image(path, size: tuple[int, int] | None = None, *, gray: bool = False
     against ``size`` (the camera's (width, height), when given) and :data:`MAX_PIXELS`.
     """
     source = str(path)
-    f, _n = open_regular(path, "image")
+    f, n = open_regular(path, "image")
     with f:
         try:
-            data = f.read(LIMITS["image"] + 1)
+            data = read_capped(f, n, LIMITS["image"])
         except OSError as exc:
             raise InputError(f"cannot read image ({exc.strerror or exc})", source=source) \
                 from None

@@ -21,7 +21,7 @@ import stat
 from pathlib import Path
 
 from ..errors import InputError
-from .._files import LIMITS, MB, same_file
+from .._files import LIMITS, MB, read_capped, same_file
 from ._manifest import iter_manifest
 
 __all__ = ["BatchOutput"]
@@ -65,7 +65,7 @@ class BatchOutput:
         """Check the existing output against the manifest; returns the byte length of its
         valid prefix (complete lines that are records of the manifest's first lines)."""
         with open(self.path, "rb") as f:
-            data = f.read(LIMITS["output"] + 1)
+            data = read_capped(f, os.fstat(f.fileno()).st_size, LIMITS["output"])
         if len(data) > LIMITS["output"]:
             raise InputError(f"output too large to resume (over {LIMITS['output'] / MB:g} MB)",
                              source=self.path)
