@@ -345,7 +345,18 @@ def _round2_ok_cases(d, write, cam_pose):
     line = {"image": "img0.png", "camera_info": "camera_info.yaml", "camera_pose": cam_pose}
     bom = write("bom.jsonl", "\ufeff" + json.dumps(line) + "\n")
     stamps = write("stamps.jsonl", json.dumps({**line, "stamp": "x"}) + "\n")
+    # a JPEG whose EXIF says "rotate 90°": the sensor's pixels are what the camera file
+    # calibrates; the gray read (detect) rotated it and refused what --draw accepted
+    tiff = (b"II*\x00" + struct.pack("<I", 8) + struct.pack("<H", 1)
+            + struct.pack("<HHII", 0x0112, 3, 1, 6) + struct.pack("<I", 0))
+    app1 = b"\xff\xe1" + struct.pack(">H", 2 + 6 + len(tiff)) + b"Exif\x00\x00" + tiff
+    jpg = cv2.imencode(".jpg", cv2.imread(str(d / "img0.png")))[1].tobytes()
+    exif = write("exif6.jpg", jpg[:2] + app1 + jpg[2:])
     return {
+        "exif-rotated-jpeg": (["detect", exif, "--camera", str(d / "camera_info.yaml"),
+                               "--camera-pose", " ".join(repr(float(v)) for v in
+                                                         cam_pose["xyz"] + cam_pose["quat_xyzw"])],
+                              ["stdout", "1 detection"]),
         # a BOM (Windows editors): --batch reads it as score does, not as an error line
         "bom-manifest": (["detect", "--batch", bom, "--out", str(d / "bom_out.jsonl"),
                           "--no-timing", "--jobs", "1", "--method", "baseline"],
@@ -402,13 +413,16 @@ def test_no_case_modified_an_input(hostile):
     assert json.loads((d / "changed.json").read_text()) == []
 
 
-@pytest.mark.parametrize("name", ["bom-manifest", "track-stamp-text"])
+@pytest.mark.parametrize("name", ["bom-manifest", "track-stamp-text", "exif-rotated-jpeg"])
 def test_hostile_case_with_an_honest_empty_answer(hostile, name):
     d, _cases, results, _ = hostile
     r = results[name]
     out_name, expect = json.loads((d / "ok_cases.json").read_text())[name]
     assert r["rc"] == 0, r["stderr"][-2000:]
     assert "Traceback" not in r["stderr"]
+    if out_name == "stdout":
+        assert expect in r["stdout"], r["stdout"]
+        return
     recs = [json.loads(s) for s in (d / out_name).read_text().splitlines()]
     assert len(recs) == 1
     if name == "bom-manifest":

@@ -24,8 +24,6 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    import cv2
-
     from ..engine import prime, thesis_pose_samples
     from ..model import ObjectModel
     from ._draw import draw_backprojections
@@ -34,13 +32,13 @@ def run(args) -> int:
                       *(args.ontology or []), flag="--out",
                       cv2_writer=args.what == "backprojections")
     camera, pose = camera_from_args(args)
+    image = None
     if args.image:
         from ..io import read_image
 
-        read_image(args.image, size=(camera.width, camera.height))   # checked before decoding
-    image = cv2.imread(args.image) if args.image else None
-    if args.image and image is None:
-        raise BpcspError(f"{args.image}: cannot read image")
+        # checked before decoding, decoded as detect decodes it (a second cv2.imread
+        # turned an EXIF orientation into a rotated picture)
+        image = read_image(args.image, size=(camera.width, camera.height))
     if args.what == "backprojections":
         model = ObjectModel.load(args.model)
         primed = prime(model, camera, pose, thesis_pose_samples(pose))

@@ -133,8 +133,12 @@ def read_image(path, size: tuple[int, int] | None = None, *, gray: bool = False
     try:
         luma = gray and data[:2] == b"\xff\xd8"
         if image is None:
+            # the sensor's pixels, as calibrated: an EXIF orientation is not applied
+            # (IMREAD_UNCHANGED ignores it; IMREAD_GRAYSCALE alone would rotate the
+            # image, and detect refused with --draw what it read without)
             image = cv2.imdecode(np.frombuffer(data, np.uint8),
-                                 cv2.IMREAD_GRAYSCALE if luma else cv2.IMREAD_UNCHANGED)
+                                 cv2.IMREAD_GRAYSCALE | cv2.IMREAD_IGNORE_ORIENTATION
+                                 if luma else cv2.IMREAD_UNCHANGED)
     except cv2.error as exc:
         raise InputError(f"cannot decode image ({str(exc).strip().splitlines()[-1]:.80})",
                          source=source) from None
