@@ -271,6 +271,12 @@ def _round2_cases(d, write, detect, with_cam, good_cam, img, pose, k):
     os.mkdir(d / "tr")
     tr_frames = write("tr/frames.jsonl", json.dumps({"stamp": 1.0, "image": "../img0.png"})
                       + "\n")
+    fifo_mp4 = str(d / "fifo.mp4")
+    os.mkfifo(fifo_mp4)
+    os.mkdir(d / "fifobag")
+    os.mkfifo(d / "fifobag" / "x.mcap")
+    video = write("v.avi", b"RIFF" + b"\x00" * 100)       # --poses is read first
+    deep = write("deep.jsonl", "[" * 100000 + "\n")
     search = ["search", img, "--camera", good_cam, "--camera-pose", pose]
     show = ["show", "--camera", good_cam, "--camera-pose", pose]
     return {
@@ -337,6 +343,16 @@ def _round2_cases(d, write, detect, with_cam, good_cam, img, pose, k):
         # track --out never takes an input's place
         "track-out-over-source": (["track", tr_frames, "--out", str(d / "tr")],
                                   r"tr: --out/frames\.jsonl is an input"),
+        # track's sources are files like every other input: a FIFO as the video, as a file
+        # of a bag folder or as --poses blocked forever (OpenCV, rosbags, read_text)
+        "track-fifo-video": (["track", fifo_mp4, "--out", str(d / "t1"), "--camera", good_cam,
+                              "--camera-pose", pose], r"fifo\.mp4: not a regular file \(a FIFO\)"),
+        "track-fifo-in-bag-folder": (["track", str(d / "fifobag"), "--out", str(d / "t2")],
+                                     r"x\.mcap: not a regular file \(a FIFO\)"),
+        "track-poses-fifo": (["track", video, "--out", str(d / "t3"), "--camera", good_cam,
+                              "--poses", fifo], r"fifo: not a regular file \(a FIFO\)"),
+        "track-poses-deep-json": (["track", video, "--out", str(d / "t4"), "--camera", good_cam,
+                                   "--poses", deep], r"deep\.jsonl:1: not valid JSON \(nested"),
     }
 
 
@@ -357,6 +373,11 @@ def _round2_ok_cases(d, write, cam_pose):
                                "--camera-pose", " ".join(repr(float(v)) for v in
                                                          cam_pose["xyz"] + cam_pose["quat_xyzw"])],
                               ["stdout", "1 detection"]),
+        # a line nested 100000 deep in a track manifest: that frame's error record (the
+        # RecursionError escaped as a traceback)
+        "track-manifest-deep-json": (["track", str(d / "deep.jsonl"), "--out",
+                                      str(d / "deep_out")],
+                                     ["deep_out/frames.jsonl", "not valid JSON (nested too"]),
         # a BOM (Windows editors): --batch reads it as score does, not as an error line
         "bom-manifest": (["detect", "--batch", bom, "--out", str(d / "bom_out.jsonl"),
                           "--no-timing", "--jobs", "1", "--method", "baseline"],
@@ -386,7 +407,8 @@ CASE_NAMES = [
     "show-fraction-nan", "bench-frames-0", "bench-out-file", "experiment-unknown-method",
     "score-gt-list", "score-gt-fifo", "score-angle-text", "score-detection-not-mapping",
     "measure-wall-gt-bad-json", "measure-wall-gt-fifo", "measure-wall-binary-manifest",
-    "measure-wall-gt-no-pose", "track-out-over-source"]
+    "measure-wall-gt-no-pose", "track-out-over-source", "track-fifo-video",
+    "track-fifo-in-bag-folder", "track-poses-fifo", "track-poses-deep-json"]
 
 
 @pytest.mark.parametrize("name", CASE_NAMES)
@@ -413,7 +435,8 @@ def test_no_case_modified_an_input(hostile):
     assert json.loads((d / "changed.json").read_text()) == []
 
 
-@pytest.mark.parametrize("name", ["bom-manifest", "track-stamp-text", "exif-rotated-jpeg"])
+@pytest.mark.parametrize("name", ["bom-manifest", "track-stamp-text", "exif-rotated-jpeg",
+                                  "track-manifest-deep-json"])
 def test_hostile_case_with_an_honest_empty_answer(hostile, name):
     d, _cases, results, _ = hostile
     r = results[name]
@@ -427,6 +450,8 @@ def test_hostile_case_with_an_honest_empty_answer(hostile, name):
     assert len(recs) == 1
     if name == "bom-manifest":
         assert "error" not in recs[0] and isinstance(recs[0]["detections"], list), recs[0]
+    elif name == "track-manifest-deep-json":
+        assert expect in recs[0]["error"], recs[0]
     else:
         assert recs[0]["stamp"] is None and expect in recs[0]["error"], recs[0]
 

@@ -126,6 +126,7 @@ def open_source(path, *, fixed_frame: str = "odom", image_topic: str | None = No
     p = Path(path)
     if not p.exists():
         raise InputError("no such file or directory", source=str(p))
+    _refuse_special_files(p)
     opts = dict(fixed_frame=fixed_frame, camera_info=camera_info, camera_pose=camera_pose,
                 base_frame=base_frame)
     suffix = p.suffix.lower()
@@ -234,6 +235,23 @@ def _default_info_topic(conns, image_topic: str) -> str | None:
     if sibling in infos:
         return sibling
     return infos[0] if len(infos) == 1 else None
+
+
+def _refuse_special_files(p: Path) -> None:
+    """A source (or a file of a bag directory) that is a FIFO, a device or a socket: an
+    error naming it, before anything opens it (OpenCV and rosbags block on a FIFO)."""
+    import os
+    import stat
+
+    from .._files import _what
+
+    for f in ([p, *p.iterdir()] if p.is_dir() else [p]):
+        try:
+            mode = os.stat(f).st_mode
+        except OSError:
+            continue                        # a dangling link in a bag folder: not read
+        if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
+            raise InputError(f"not a regular file ({_what(mode)})", source=str(f))
 
 
 def _open_bag(path: Path, *, fixed_frame, image_topic, camera_info_topic, camera_info,
@@ -476,10 +494,10 @@ def parse_stamped_pose(data: dict, *, fixed_frame: str, where: str):
 
 
 def _read_jsonl(path: Path) -> list:
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise InputError(f"cannot read file ({exc.strerror or exc})", source=str(path)) from exc
+    from .._files import read_text
+
+    # a regular file within the manifest cap, UTF-8 (a FIFO as --poses blocked forever)
+    text = read_text(path, "manifest")
     out = []
     for n, raw in enumerate(text.splitlines(), 1):
         if raw.strip():
@@ -487,6 +505,10 @@ def _read_jsonl(path: Path) -> list:
                 out.append((n, json.loads(raw)))
             except json.JSONDecodeError as exc:
                 out.append((n, exc))
+            except (ValueError, RecursionError) as exc:   # 5000-digit ints, deep nesting
+                out.append((n, json.JSONDecodeError(
+                    "nested too deeply" if isinstance(exc, RecursionError)
+                    else str(exc).splitlines()[0][:80], "", 0)))
     return out
 
 
