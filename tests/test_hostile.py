@@ -271,6 +271,11 @@ def _round2_cases(d, write, detect, with_cam, good_cam, img, pose, k):
     os.mkdir(d / "tr")
     tr_frames = write("tr/frames.jsonl", json.dumps({"stamp": 1.0, "image": "../img0.png"})
                       + "\n")
+    def urdf(name, joints):
+        return write(name, '<?xml version="1.0"?><robot name="r"><link name="base_link"/>'
+                           '<link name="b"/><link name="camera_optical_frame"/>'
+                     + joints + "</robot>")
+
     fifo_mp4 = str(d / "fifo.mp4")
     os.mkfifo(fifo_mp4)
     os.mkdir(d / "fifobag")
@@ -351,6 +356,26 @@ def _round2_cases(d, write, detect, with_cam, good_cam, img, pose, k):
                                      r"x\.mcap: not a regular file \(a FIFO\)"),
         "track-poses-fifo": (["track", video, "--out", str(d / "t3"), "--camera", good_cam,
                               "--poses", fifo], r"fifo: not a regular file \(a FIFO\)"),
+        # URDFs that parsed into a wrong tree: two parents, a loop, a joint without an axis
+        "urdf-two-parents": (["detect", img, "--camera", good_cam, "--urdf", urdf("u2p.urdf", (
+            '<joint name="j1" type="fixed"><parent link="base_link"/>'
+            '<child link="camera_optical_frame"/></joint><joint name="j2" type="fixed">'
+            '<parent link="b"/><child link="camera_optical_frame"/></joint>'))],
+            r"u2p\.urdf: joint j2: not a valid URDF: link 'camera_optical_frame' is the child of "
+            r"two joints"),
+        "urdf-loop": (["detect", img, "--camera", good_cam, "--urdf", urdf("uloop.urdf", (
+            '<joint name="j1" type="fixed"><parent link="b"/><child link="camera_optical_frame"/>'
+            '</joint><joint name="j2" type="fixed"><parent link="camera_optical_frame"/>'
+            '<child link="b"/></joint>'))], r"uloop\.urdf: not a valid URDF: the joints form a loop"),
+        "urdf-zero-axis": (["detect", img, "--camera", good_cam, "--urdf", urdf("uaxis.urdf", (
+            '<joint name="j" type="revolute"><parent link="base_link"/>'
+            '<child link="camera_optical_frame"/><axis xyz="0 0 0"/>'
+            '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'))],
+            r"uaxis\.urdf: joint j: not a valid URDF: joint 'j' has no axis direction"),
+        "urdf-nan-origin": (["detect", img, "--camera", good_cam, "--urdf", urdf("unan.urdf", (
+            '<joint name="j" type="fixed"><parent link="base_link"/>'
+            '<child link="camera_optical_frame"/><origin xyz="nan 0 0.5"/></joint>'))],
+            r"unan\.urdf: .*NaN"),
         "track-poses-deep-json": (["track", video, "--out", str(d / "t4"), "--camera", good_cam,
                                    "--poses", deep], r"deep\.jsonl:1: not valid JSON \(nested"),
     }
@@ -408,7 +433,8 @@ CASE_NAMES = [
     "score-gt-list", "score-gt-fifo", "score-angle-text", "score-detection-not-mapping",
     "measure-wall-gt-bad-json", "measure-wall-gt-fifo", "measure-wall-binary-manifest",
     "measure-wall-gt-no-pose", "track-out-over-source", "track-fifo-video",
-    "track-fifo-in-bag-folder", "track-poses-fifo", "track-poses-deep-json"]
+    "track-fifo-in-bag-folder", "track-poses-fifo", "track-poses-deep-json",
+    "urdf-two-parents", "urdf-loop", "urdf-zero-axis", "urdf-nan-origin"]
 
 
 @pytest.mark.parametrize("name", CASE_NAMES)

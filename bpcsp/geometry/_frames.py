@@ -139,13 +139,35 @@ class FrameTree:
         tree = cls()
         tree._utm = utm
         # joint name -> (child, parent)
-        for name, (child, parent, _c2p, _axis, limits, joint_type) in utm._joints.items():
+        parents: dict[str, str] = {}
+        for name, (child, parent, _c2p, axis, limits, joint_type) in utm._joints.items():
+            if child in parents:
+                raise InputError(f"not a valid URDF: link {child!r} is the child of two "
+                                 f"joints (parents {parents[child]!r} and {parent!r})",
+                                 source=str(path), field=f"joint {name}")
+            parents[child] = parent
+            if joint_type != "fixed" and not (np.all(np.isfinite(axis))
+                                              and np.linalg.norm(axis) > 1e-9):
+                raise InputError(f"not a valid URDF: joint {name!r} has no axis direction "
+                                 f"({np.asarray(axis).tolist()})", source=str(path),
+                                 field=f"joint {name}")
             tree._joints[name] = {"child": child, "parent": parent, "type": joint_type,
                                   "limits": limits}
+        for link in parents:                 # a loop of joints has no root
+            seen, node = {link}, link
+            while node in parents:
+                node = parents[node]
+                if node in seen:
+                    raise InputError(f"not a valid URDF: the joints form a loop through "
+                                     f"link {node!r}", source=str(path))
+                seen.add(node)
         tree._joint_values = {name: 0.0 for name in tree._joints}
-        for name, value in (joints or {}).items():
-            tree.set_joint(name, value)
-        tree._refresh_urdf()
+        try:
+            for name, value in (joints or {}).items():
+                tree.set_joint(name, value)
+            tree._refresh_urdf()
+        except InputError as exc:            # a NaN origin: name the file
+            raise InputError(str(exc), source=str(path)) from exc
         return tree
 
     @property
