@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..errors import BpcspError
-from ._common import add_camera_args, camera_from_args
+from ._common import add_camera_args, camera_from_args, check_picture_out, write_picture
 
 __all__ = ["register", "run"]
 
@@ -24,24 +24,25 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    import cv2
-
     from ..engine import prime, thesis_pose_samples
     from ..model import ObjectModel
     from ._draw import draw_backprojections
 
+    check_picture_out(args.out, args.image, args.camera, args.urdf, args.model,
+                      *(args.ontology or []), flag="--out",
+                      cv2_writer=args.what == "backprojections")
     camera, pose = camera_from_args(args)
+    image = None
     if args.image:
         from ..io import read_image
 
-        read_image(args.image, size=(camera.width, camera.height))   # checked before decoding
-    image = cv2.imread(args.image) if args.image else None
-    if args.image and image is None:
-        raise BpcspError(f"{args.image}: cannot read image")
+        # checked before decoding, decoded as detect decodes it (a second cv2.imread
+        # turned an EXIF orientation into a rotated picture)
+        image = read_image(args.image, size=(camera.width, camera.height))
     if args.what == "backprojections":
         model = ObjectModel.load(args.model)
         primed = prime(model, camera, pose, thesis_pose_samples(pose))
-        cv2.imwrite(args.out, draw_backprojections(image, primed))
+        write_picture(args.out, draw_backprojections(image, primed), flag="--out")
         print(f"{len(primed)} back-projections of {model.name} -> {args.out}")
         return 0
     # pose-space: the target's live pose space, optionally after binding a detected wall

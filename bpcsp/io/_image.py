@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 
 from ..errors import InputError
-from .._files import LIMITS, MAX_PIXELS, open_regular
+from .._files import LIMITS, MAX_PIXELS, open_regular, read_capped
 from ._png import PNG_SIGNATURE, decode_png
 
 # OpenCV's own decoder limit, for the formats whose header is not read here
@@ -105,10 +105,10 @@ def read_image(path, size: tuple[int, int] | None = None, *, gray: bool = False
     against ``size`` (the camera's (width, height), when given) and :data:`MAX_PIXELS`.
     """
     source = str(path)
-    f, _n = open_regular(path, "image")
+    f, n = open_regular(path, "image")
     with f:
         try:
-            data = f.read(LIMITS["image"] + 1)
+            data = read_capped(f, n, LIMITS["image"])
         except OSError as exc:
             raise InputError(f"cannot read image ({exc.strerror or exc})", source=source) \
                 from None
@@ -133,8 +133,12 @@ def read_image(path, size: tuple[int, int] | None = None, *, gray: bool = False
     try:
         luma = gray and data[:2] == b"\xff\xd8"
         if image is None:
+            # the sensor's pixels, as calibrated: an EXIF orientation is not applied
+            # (IMREAD_UNCHANGED ignores it; IMREAD_GRAYSCALE alone would rotate the
+            # image, and detect refused with --draw what it read without)
             image = cv2.imdecode(np.frombuffer(data, np.uint8),
-                                 cv2.IMREAD_GRAYSCALE if luma else cv2.IMREAD_UNCHANGED)
+                                 cv2.IMREAD_GRAYSCALE | cv2.IMREAD_IGNORE_ORIENTATION
+                                 if luma else cv2.IMREAD_UNCHANGED)
     except cv2.error as exc:
         raise InputError(f"cannot decode image ({str(exc).strip().splitlines()[-1]:.80})",
                          source=source) from None
