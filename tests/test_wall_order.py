@@ -211,3 +211,47 @@ def test_bare_wood_floors_and_cards_on_tiles_get_no_more_walls_and_seams_are_nam
     assert false <= 8, false
     reasons = [x["reason"] for r in res for x in r.to_dict()["rejected"]]
     assert any("regular family of parallel floor seams" in s for s in reasons), reasons
+
+
+@settings(max_examples=60, deadline=None)
+@given(h0=st.floats(0.0, 0.15), h1=st.floats(0.0, 0.15), rho=st.floats(1.0, 2.5),
+       run=st.floats(0.15, 0.6))
+def test_a_walls_own_baseboard_line_fitted_a_few_degrees_off_is_the_same_wall(h0, h1, rho,
+                                                                               run):
+    """A short or low-resolution run's fitted direction is a few degrees off: a floor
+    line through the wall's baseboard band at both ends of its run (where the top edge
+    at heights h0 and h1 is seen as a floor line) is that wall's own and must not halve
+    its confidence as a competitor; the same line 1 m farther, or turned 15°, is not.
+    Built in the floor plane through those two points: the truth is by construction."""
+    from bpcsp.detectors.wall import _line_points, _same_wall
+    view = _View(CAM, POSE)
+    p = WallParams()
+    phi, s0, s1 = np.pi, -0.5 * run, 0.5 * run
+    a = {"phi": phi, "rho": rho, "bottom": {"s0": s0, "s1": s1}}
+    # the top edge at height h seen from the camera as a floor line: rho H / (H - h)
+    q0 = _line_points(view, phi, rho * H / (H - h0), s0)[:2]
+    q1 = _line_points(view, phi, rho * H / (H - h1), s1)[:2]
+    t = (q1 - q0) / np.linalg.norm(q1 - q0)
+    nb = np.array([t[1], -t[0]])
+    if nb @ (view.c2 - q0) < 0:
+        nb = -nb
+    phib = float(np.arctan2(nb[1], nb[0]))
+    rhob = float((view.c2 - q0) @ nb)
+    turn = abs(np.degrees(np.angle(np.exp(1j * (phib - phi)))))
+    b = {"phi": phib, "rho": rhob}
+    assert _same_wall(a, b, view, p) == (turn <= 10.0)
+    behind = rho * p.max_baseboard_height / (H - p.max_baseboard_height)
+    assert not _same_wall(a, dict(b, rho=rhob + 1.0 + behind), view, p)
+    assert not _same_wall(a, dict(b, phi=phi + np.radians(15.0)), view, p)
+
+
+def test_a_float16_colour_frame_is_read_like_its_float32_copy():
+    """cv2.remap takes no float16: the colour tests read such a frame as float32 (it
+    raised cv2.error before)."""
+    img, gt = render_scene(make_scene("easy", 0.0, 1.75, 0, seed=0))
+    cib = parse_camera_pose(gt["camera_pose"])
+    f32 = img.astype(np.float32) / 255.0
+    a = detect_wall(f32.astype(np.float16), CAM, cib)
+    b = detect_wall(f32.astype(np.float16).astype(np.float32), CAM, cib)
+    assert a and b
+    assert abs(a.distance - b.distance) < 1e-9

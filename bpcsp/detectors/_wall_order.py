@@ -254,10 +254,10 @@ def hidden_split(view, near: dict, far: dict, n: int = 24, margin_m: float = 0.1
     behind = d < -margin_m
     # where the sight line c2 -> q crosses the near line: c2 + t (q - c2), t in (0, 1)
     dq = (q - c2) @ nn
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         t = -near["rho"] / dq
-    x = c2[None, :] + t[:, None] * (q - c2)
-    s_cross = (x - o) @ un
+        x = c2[None, :] + t[:, None] * (q - c2)     # inf * 0 where dq is 0: NaN, not fin
+        s_cross = (x - o) @ un
     lo, hi = sorted((near["bottom"]["s0"], near["bottom"]["s1"]))
     outside = (s_cross < lo - end_margin_m) | (s_cross > hi + end_margin_m)
     fin = np.isfinite(s_cross)
@@ -276,7 +276,10 @@ class Chroma:
         self.ok = img.ndim == 3 and img.shape[2] >= 3
         if not self.ok:
             return
-        # sampled where asked, not converted over the whole frame
+        # sampled where asked, not converted over the whole frame; cv2.remap takes
+        # 8/16-bit and float32/64 only (a float16 frame is read as float32)
+        if img.dtype not in (np.uint8, np.uint16, np.float32, np.float64):
+            img = img.astype(np.float32)
         self.img = img if img.shape[2] == 3 else np.ascontiguousarray(img[..., :3])
         self.eps = 1e-3 * (255.0 if img.dtype == np.uint8 else 1.0)
         self.h, self.w = img.shape[:2]

@@ -1592,15 +1592,33 @@ def _wall_pose(view, phi, rho, depth, s0, s1):
     return Pose(origin, [0.0, 0.0, math.sin(half), math.cos(half)]), float(dist)
 
 
+#: Lines turned up to this much from a wall (and within its baseboard band at both ends
+#: of its seen run) are its own baseboard lines: a short or low-resolution run's fitted
+#: direction is uncertain by a few degrees (1.7-3.8° measured at 320x240), more than
+#: the 1.5° that decides on its own
+_SAME_WALL_MAX_TURN_DEG = 10.0
+
+
 def _same_wall(a, b, view, p: "WallParams") -> bool:
-    """Whether hypothesis b is the same wall as a: parallel within 1.5° and its floor
-    line no farther behind than a baseboard top seen as a floor line (or within 3 cm
-    in front)."""
-    if abs(np.angle(np.exp(1j * (a["phi"] - b["phi"])))) > np.radians(1.5):
+    """Whether hypothesis b is the same wall as a: its floor line no farther behind a's
+    than a baseboard top seen as a floor line (or within 3 cm in front) -- parallel
+    within 1.5°, or turned up to ``_SAME_WALL_MAX_TURN_DEG`` and inside that band at
+    both ends of a's seen run."""
+    turn = abs(np.angle(np.exp(1j * (a["phi"] - b["phi"]))))
+    if turn > np.radians(_SAME_WALL_MAX_TURN_DEG):
         return False
     H = view.C[2]
     behind = a["rho"] * p.max_baseboard_height / max(H - p.max_baseboard_height, 1e-3)
-    return -0.03 <= b["rho"] - a["rho"] <= behind + 0.03 or abs(b["rho"] - a["rho"]) <= 0.03
+    if turn <= np.radians(1.5):
+        return -0.03 <= b["rho"] - a["rho"] <= behind + 0.03 or \
+            abs(b["rho"] - a["rho"]) <= 0.03
+    run = a.get("bottom")
+    if run is None:
+        return False
+    ends = _line_points(view, a["phi"], a["rho"], np.array([run["s0"], run["s1"]]))[:, :2]
+    nb = np.array([np.cos(b["phi"]), np.sin(b["phi"])])
+    d = b["rho"] - (np.asarray(view.c2[:2], float) - ends) @ nb   # b beyond a's ends (m)
+    return bool(np.all((d >= -0.03) & (d <= behind + 0.03)))
 
 
 def _corner_ends(view, band, thr, c, p: "WallParams") -> int:
@@ -1972,10 +1990,12 @@ def _wall_verdict(view, band, thr, fgrad, c, p: "WallParams", chroma, floor_ref)
     c["terms"].update({k: ev[k] for k in _ev.TERMS})
     if "family" not in c:
         v = _family_verdict(view, band, thr, c, p)
-        c["terms"].update({k: float(c["family"][k]) for k in _ord.TERMS})
         if v is not None:
+            c["terms"].update({k: float(c["family"][k]) for k in _ord.TERMS})
             ev["verdict"] = v
             return v
+    if "family" in c:          # measured here or in the main loop: in the record either way
+        c["terms"].update({k: float(c["family"][k]) for k in _ord.TERMS})
     if _ORDER_COLOUR and "front" not in c:
         c["front"] = fr = _ord.surface_of_front(view, chroma, c, _line_points, floor_ref)
         c["terms"].update(front_to_floor=fr["front_to_floor"],
