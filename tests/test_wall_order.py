@@ -255,3 +255,21 @@ def test_a_float16_colour_frame_is_read_like_its_float32_copy():
     b = detect_wall(f32.astype(np.float16).astype(np.float32), CAM, cib)
     assert a and b
     assert abs(a.distance - b.distance) < 1e-9
+
+
+def test_the_order_evidence_is_tuned_through_wall_params():
+    """OrderParams and the colour tests are reachable from WallParams: a family test
+    that needs more lines behind than the frame can show changes nothing on a true
+    wall, colour off changes nothing on a gray frame, and both are validated."""
+    from bpcsp.detectors import OrderParams
+    img, gt = render_scene(make_scene("easy", 45.0, 1.75, 0, seed=0))
+    cib = parse_camera_pose(gt["camera_pose"])
+    base = detect_wall(img, CAM, cib)
+    strict = replace(WallParams(), order=OrderParams(min_family=50), order_colour=False)
+    other = detect_wall(img, CAM, cib, params=strict)
+    assert base and other
+    assert abs(base.distance - other.distance) < 0.01
+    with pytest.raises(InputError):
+        replace(WallParams(), order=3)
+    with pytest.raises(InputError):
+        replace(WallParams(), order_colour="no")

@@ -2,6 +2,7 @@
 and the bottom-up baseline (thesis 5.6)."""
 
 from ._line_sensing import LINE_STAGES
+from ._wall_order import OrderParams
 from .baseline import BaselineParams, detect_baseline
 from .priming import BATCH_METHODS, FALLBACKS, METHODS, Detector, Target, get_target
 from .wall import (WallHypothesis, WallParams, WallResult, detect_wall, detect_walls,
@@ -9,4 +10,4 @@ from .wall import (WallHypothesis, WallParams, WallResult, detect_wall, detect_w
 
 __all__ = ["Detector", "Target", "get_target", "METHODS", "BATCH_METHODS", "FALLBACKS",
            "detect_wall", "detect_walls", "floor_past", "WallParams", "WallResult", "WallHypothesis", "detect_baseline",
-           "BaselineParams", "LINE_STAGES"]
+           "BaselineParams", "LINE_STAGES", "OrderParams"]

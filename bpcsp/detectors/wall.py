@@ -128,7 +128,7 @@ __all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_
            "floor_past"]
 
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
-                "occlusion_evidence", "order_evidence")
+                "occlusion_evidence", "order_evidence", "order_colour")
 #: Camera.pinhole's nearest depth (points nearer or behind project to NaN); _View.project
 #: inlines that projection and tests/test_wall_fast.py compares the two
 _MIN_DEPTH = 1e-3
@@ -263,6 +263,12 @@ class WallParams:
         would hide a farther accepted candidate seen beyond its own ends is demoted
         below it (into ``details["rejected"]``).  Not applied to the primed ``near=``
         search.
+    order : OrderParams
+        The order evidence's own parameters (:class:`bpcsp.detectors._wall_order.OrderParams`).
+    order_colour : bool
+        The order evidence's colour tests (default True): the surface just in front of a
+        foot has the floor's chromaticity, not its wall's, and a strip of floor colour
+        behind a nearer line shows it lies on the floor.  Off, only the geometry decides.
     min_confidence : float
         :func:`detect_wall` reports no wall when its best hypothesis's confidence is
         below this (0.35; 0 turns it off): a wrong wall misleads the search, no wall
@@ -315,10 +321,16 @@ class WallParams:
     occlusion_evidence: bool = True
     order_evidence: bool = True
     min_confidence: float = 0.35
+    order: _ord.OrderParams = field(default_factory=_ord.OrderParams)
+    order_colour: bool = True
 
     def __post_init__(self):
         for f in fields(self):
             v = getattr(self, f.name)
+            if f.name == "order":
+                if not isinstance(v, _ord.OrderParams):
+                    raise InputError(f"expected OrderParams, got {v!r}", field=f.name)
+                continue
             if f.name in _BOOL_FIELDS:
                 if not isinstance(v, bool):
                     raise InputError(f"expected true or false, got {v!r}", field=f.name)
@@ -1910,7 +1922,7 @@ def _family_verdict(view, band, thr, c, p: "WallParams"):
     they have in front of it (at any angle of view), or as two or more long seams
     behind a plane seen within ``max_oblique_deg`` of square.  The measurements go to
     ``c["family"]``."""
-    op = _ord.OrderParams()
+    op = p.order
     H = float(view.C[2])
     fam = _ord.family_behind(
         c["phi"], c["rho"], H, min(p.max_baseboard_height, 0.5 * H),
@@ -1953,11 +1965,6 @@ def _drop_baseboard_tops(view, scored, rejected, p: "WallParams", tol_m: float =
     return [c for j, c in enumerate(scored) if j not in drop]
 
 
-#: the colour tests of the order evidence (``_wall_order.surface_of_front``,
-#: ``floor_between``)
-_ORDER_COLOUR = True
-
-
 def _floor_chroma(view, chroma, band):
     """rg chromaticity of the floor nearest the camera: the band's bottom tenth of the
     frame (None for a gray frame)."""
@@ -1973,7 +1980,7 @@ def _floor_chroma(view, chroma, band):
 
 def _wall_verdict(view, band, thr, fgrad, c, p: "WallParams", chroma, floor_ref):
     """None when candidate c passes the occlusion evidence, the floor-seam family test
-    and (``_ORDER_COLOUR``) the colour of the surface in front of it, else the reason it
+    and (``order_colour``) the colour of the surface in front of it, else the reason it
     is not a wall.  Each measurement is made once per candidate and its values go to
     ``c["terms"]``."""
     if "occlusion" not in c:
@@ -1996,7 +2003,7 @@ def _wall_verdict(view, band, thr, fgrad, c, p: "WallParams", chroma, floor_ref)
             return v
     if "family" in c:          # measured here or in the main loop: in the record either way
         c["terms"].update({k: float(c["family"][k]) for k in _ord.TERMS})
-    if _ORDER_COLOUR and "front" not in c:
+    if p.order_colour and "front" not in c:
         c["front"] = fr = _ord.surface_of_front(view, chroma, c, _line_points, floor_ref)
         c["terms"].update(front_to_floor=fr["front_to_floor"],
                           front_to_wall=fr["front_to_wall"])
@@ -2016,7 +2023,7 @@ def _order_hypotheses(view, band, thr, fgrad, scored, rejected, p: "WallParams",
     colour tests, right behind it over floor-coloured ground); whichever candidate
     ranks first must pass :func:`_wall_verdict`.  Demoted and failing candidates go to
     ``rejected`` with the reason."""
-    op = _ord.OrderParams()
+    op = p.order
     scored = _drop_baseboard_tops(view, list(scored), rejected, p)
     chroma = _ord.Chroma(image if image is not None else band.gray)
     floor_ref = _floor_chroma(view, chroma, band)
@@ -2041,7 +2048,7 @@ def _order_hypotheses(view, band, thr, fgrad, scored, rejected, p: "WallParams",
             where = None
             if beyond >= op.min_covered:
                 f, where = beyond, "beyond its own ends"
-            elif inside >= op.min_covered and _ORDER_COLOUR and \
+            elif inside >= op.min_covered and p.order_colour and \
                     _ord.floor_between(view, chroma, first, o, _line_points) is True:
                 f, where = inside, "over floor-coloured ground behind it"
             if where is None:
