@@ -139,6 +139,17 @@ def _mag(g0, g1):
     return np.sqrt(g0 * g0 + g1 * g1)
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _keep_group(first, last, count, si, ln, g_start, g_end, g_cnt):
+    """A finished group of supported samples (g_start..g_end, g_cnt samples) on line
+    ``ln``: kept as that line's run when longer than the one it has (the first of equal
+    runs stays)."""
+    if g_cnt > count[si, ln]:
+        first[si, ln] = g_start
+        last[si, ln] = g_end
+        count[si, ln] = g_cnt
+
+
 @njit(cache=True, nogil=True)
 def bottoms_core(a, g, ids, n_lines, thr, cos_al, gap):
     """Per sign (+1, -1): the peak offset k (N,), its value (N,), support (N,) and
@@ -180,21 +191,13 @@ def bottoms_core(a, g, ids, n_lines, thr, cos_al, gap):
                 g_cnt += 1
             else:
                 if g_cnt > 0:
-                    ln = ids[g_start]
-                    if g_cnt > count[si, ln]:
-                        first[si, ln] = g_start
-                        last[si, ln] = g_end
-                        count[si, ln] = g_cnt
+                    _keep_group(first, last, count, si, ids[g_start], g_start, g_end, g_cnt)
                 g_start = i
                 g_end = i
                 g_cnt = 1
             prev = i
         if g_cnt > 0:
-            ln = ids[g_start]
-            if g_cnt > count[si, ln]:
-                first[si, ln] = g_start
-                last[si, ln] = g_end
-                count[si, ln] = g_cnt
+            _keep_group(first, last, count, si, ids[g_start], g_start, g_end, g_cnt)
     return ks, vals, sups, first, last, count
 
 
@@ -574,22 +577,16 @@ def runs_from(r, nrm, kk, scale, ids, n_lines, thr, cos_al, gap):
                 g_cnt[si] += 1
             else:
                 if g_cnt[si] > 0:
-                    ln = ids[g_start[si]]
-                    if g_cnt[si] > count[si, ln]:
-                        first[si, ln] = g_start[si]
-                        last[si, ln] = g_end[si]
-                        count[si, ln] = g_cnt[si]
+                    _keep_group(first, last, count, si, ids[g_start[si]], g_start[si],
+                                g_end[si], g_cnt[si])
                 g_start[si] = i
                 g_end[si] = i
                 g_cnt[si] = 1
             prev[si] = i
     for si in range(2):
         if g_cnt[si] > 0:
-            ln = ids[g_start[si]]
-            if g_cnt[si] > count[si, ln]:
-                first[si, ln] = g_start[si]
-                last[si, ln] = g_end[si]
-                count[si, ln] = g_cnt[si]
+            _keep_group(first, last, count, si, ids[g_start[si]], g_start[si], g_end[si],
+                        g_cnt[si])
     return first, last, count
 
 
