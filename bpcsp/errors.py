@@ -7,7 +7,7 @@ and exits with status 2.
 
 from __future__ import annotations
 
-__all__ = ["BpcspError", "InputError", "FrameLookupError"]
+__all__ = ["BpcspError", "InputError", "FrameLookupError", "require_number"]
 
 
 class BpcspError(Exception):
@@ -30,3 +30,18 @@ class InputError(BpcspError, ValueError):
 
 class FrameLookupError(BpcspError, LookupError):
     """A frame is unknown, or two frames are not connected in the FrameTree."""
+
+
+def require_number(value, field: str, *, allow_zero: bool = False) -> None:
+    """Raise :class:`InputError` naming ``field`` unless ``value`` is a finite real
+    number (not a bool) above 0 (at least 0 with ``allow_zero``): the check every
+    parameter dataclass makes of its numeric fields."""
+    import math
+    import numbers
+
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) \
+            or not math.isfinite(value):
+        raise InputError(f"expected a number, got {value!r}", field=field)
+    if value < 0 or (value == 0 and not allow_zero):
+        kind = "non-negative" if allow_zero else "positive"
+        raise InputError(f"expected a {kind} number, got {value!r}", field=field)

@@ -52,7 +52,7 @@ from dataclasses import dataclass, fields
 import cv2
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, require_number
 
 __all__ = ["EvidenceParams", "FloorGradient", "assess", "continuation", "anisotropy",
            "floor_anisotropy", "TERMS"]
@@ -110,10 +110,8 @@ class EvidenceParams:
     def __post_init__(self):
         for f in fields(self):
             v = getattr(self, f.name)
-            vals = v if isinstance(v, tuple) else (v,)
-            if not all(isinstance(x, (int, float)) and not isinstance(x, bool)
-                       and np.isfinite(x) and x >= 0 for x in vals):
-                raise InputError(f"expected non-negative numbers, got {v!r}", field=f.name)
+            for x in (v if isinstance(v, tuple) else (v,)):
+                require_number(x, f.name, allow_zero=True)
             if isinstance(v, tuple) and (len(v) != 2 or v[0] >= v[1]):
                 raise InputError(f"expected (low, high) with low < high, got {v!r}",
                                  field=f.name)

@@ -35,7 +35,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import require_number
 
 __all__ = ["OrderParams", "family_behind", "hidden_beyond", "hidden_split", "Chroma",
            "surface_of_front", "floor_between", "oblique_deg", "TERMS"]
@@ -100,10 +100,7 @@ class OrderParams:
 
     def __post_init__(self):
         for f in fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) \
-                    or v <= 0:
-                raise InputError(f"expected a positive number, got {v!r}", field=f.name)
+            require_number(getattr(self, f.name), f.name)
 
 
 def family_behind(phi: float, rho: float, camera_height: float, h_max: float, sense,

@@ -117,7 +117,7 @@ from dataclasses import dataclass, field, fields, replace
 import cv2
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, require_number
 from ..features import extract_oriented_edges, order_statistics, sample_image, to_gray
 from ..geometry import Camera, Pose
 from ..io import wall_record
@@ -127,6 +127,9 @@ from . import _wall_order as _ord
 __all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_walls",
            "floor_past"]
 
+#: numeric fields that may be 0 (every other one must be positive)
+_ZERO_FIELDS = ("baseboard_depth", "blur_sigma", "min_gradient", "min_distance",
+                "min_confidence")
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
                 "occlusion_evidence", "order_evidence", "order_colour")
 #: Camera.pinhole's nearest depth (points nearer or behind project to NaN); _View.project
@@ -335,13 +338,7 @@ class WallParams:
                 if not isinstance(v, bool):
                     raise InputError(f"expected true or false, got {v!r}", field=f.name)
                 continue
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) \
-                    or not np.isfinite(v):
-                raise InputError(f"expected a number, got {v!r}", field=f.name)
-            if v < 0 or (v == 0 and f.name not in ("baseboard_depth", "blur_sigma",
-                                                   "min_gradient", "min_distance",
-                                                   "min_confidence")):
-                raise InputError(f"expected a positive number, got {v!r}", field=f.name)
+            require_number(v, f.name, allow_zero=f.name in _ZERO_FIELDS)
         if self.min_baseboard_height >= self.max_baseboard_height:
             raise InputError("min_baseboard_height must be below max_baseboard_height",
                              field="min_baseboard_height")

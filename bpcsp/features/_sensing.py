@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, require_number
 from ._gray import to_gray
 from ._order import median
 
@@ -94,12 +94,8 @@ class SensingParams:
     def __post_init__(self):
         for name in ("step_px", "radius_px", "profile_step_px", "k_sigma", "support_px",
                      "min_sigma"):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v > 0):
-                raise InputError(f"expected a positive number, got {v!r}", field=name)
-        if not (np.isfinite(self.blur_sigma) and self.blur_sigma >= 0):
-            raise InputError(f"expected a number >= 0, got {self.blur_sigma!r}",
-                             field="blur_sigma")
+            require_number(getattr(self, name), name)
+        require_number(self.blur_sigma, "blur_sigma", allow_zero=True)
         if self.profile_step_px > self.radius_px:
             raise InputError("profile_step_px must not exceed radius_px",
                              field="profile_step_px")
