@@ -1851,13 +1851,8 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
             # candidate that would rank first (it costs a few ms), so the wall returned
             # has passed it and the alternatives ranked below it are not tested
             if fgrad is None:
-                fgrad = _ev.FloorGradient(gray, p.blur_sigma, sensor=band.sensor, band=band)
-            vis_s, _ = _line_samples(view, c["phi"], c["rho"], 0.0, p.max_range, 3.0)
-            visible = (float(vis_s.min()), float(vis_s.max())) if vis_s.size else \
-                (b["s0"], b["s1"])
-            c["occlusion"] = ev = _ev.assess(view, fgrad, fgrad, c["phi"], c["rho"],
-                                             b["s0"], b["s1"], visible, c["corners"],
-                                             p.gap_px, p.max_range)
+                fgrad = _floor_gradient(gray, band, p)
+            ev = _occlusion(view, fgrad, c, p)
             if ev["verdict"] is None and ordered:
                 ev["verdict"] = _family_verdict(view, band, thr, c, p)
             if ev["verdict"] is not None:
@@ -1869,7 +1864,7 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
     scored.sort(key=lambda c: -c["evidence"])
     if ordered and scored:
         if fgrad is None:
-            fgrad = _ev.FloorGradient(gray, p.blur_sigma, sensor=band.sensor)
+            fgrad = _floor_gradient(gray, band, p)
         scored = _order_hypotheses(view, band, thr, fgrad, scored, rejected, p, image)
     del scored[p.max_hypotheses:]
     if not scored and rejected:
@@ -1975,20 +1970,29 @@ def _floor_chroma(view, chroma, band):
     return chroma.median(uv[ok])
 
 
+def _floor_gradient(gray, band, p: "WallParams") -> "_ev.FloorGradient":
+    """The frame's floor gradient for the wall evidence, its rows computed as they are
+    read (the wall band's own blur and Sobel reused inside the band)."""
+    return _ev.FloorGradient(gray, p.blur_sigma, sensor=band.sensor, band=band)
+
+
+def _occlusion(view, fgrad, c, p: "WallParams") -> dict:
+    """:func:`._wall_evidence.assess` of candidate c over its seen run and the line's
+    visible stretch, kept in ``c["occlusion"]``."""
+    b = c["bottom"]
+    vis_s, _ = _line_samples(view, c["phi"], c["rho"], 0.0, p.max_range, 3.0)
+    visible = (float(vis_s.min()), float(vis_s.max())) if vis_s.size else (b["s0"], b["s1"])
+    c["occlusion"] = _ev.assess(view, fgrad, fgrad, c["phi"], c["rho"], b["s0"], b["s1"],
+                                visible, c["corners"], p.gap_px, p.max_range)
+    return c["occlusion"]
+
+
 def _wall_verdict(view, band, thr, fgrad, c, p: "WallParams", chroma, floor_ref):
     """None when candidate c passes the occlusion evidence, the floor-seam family test
     and (``order_colour``) the colour of the surface in front of it, else the reason it
     is not a wall.  Each measurement is made once per candidate and its values go to
     ``c["terms"]``."""
-    if "occlusion" not in c:
-        b = c["bottom"]
-        vis_s, _ = _line_samples(view, c["phi"], c["rho"], 0.0, p.max_range, 3.0)
-        visible = (float(vis_s.min()), float(vis_s.max())) if vis_s.size else \
-            (b["s0"], b["s1"])
-        c["occlusion"] = _ev.assess(view, fgrad, fgrad.smooth, c["phi"], c["rho"],
-                                    b["s0"], b["s1"], visible, c["corners"], p.gap_px,
-                                    p.max_range)
-    ev = c["occlusion"]
+    ev = c["occlusion"] if "occlusion" in c else _occlusion(view, fgrad, c, p)
     if ev["verdict"] is not None:
         return ev["verdict"]
     c["terms"].update({k: ev[k] for k in _ev.TERMS})
