@@ -101,6 +101,11 @@ class SensingParams:
                              field="profile_step_px")
 
 
+#: FrameGradient's two Sobels and their interleaving in one compiled pass
+#: (:mod:`._gradient_kernels`, the same bits); False: cv2.Sobel twice and cv2.merge
+USE_GRADIENT_KERNEL = True
+
+
 @dataclass(frozen=True, eq=False)
 class FrameGradient:
     """The gradient of one frame and its noise, computed once per frame.
@@ -185,8 +190,16 @@ class FrameGradient:
         if params.blur_sigma > 0:
             img = cv2.GaussianBlur(img, (0, 0), params.blur_sigma)
         # 3x3 Sobel has a gain of 8 on a ramp: / 8 gives gray levels per pixel
-        gx = cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
-        gy = cv2.Sobel(img, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
+        if USE_GRADIENT_KERNEL and min(img.shape) >= 2:
+            # both Sobels interleaved in one compiled pass (cv2's values, bit for bit:
+            # ._gradient_kernels); views of it for the noise grid
+            from ._gradient_kernels import sobel_pair
+            g = sobel_pair(img)
+            gx, gy = g[..., 0], g[..., 1]
+        else:
+            gx = cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
+            gy = cv2.Sobel(img, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
+            g = None
         # a grid of about 10 000 pixels or more (every 5th pixel each way on a 640 x 480
         # frame: 24 000 values, the sigma's relative standard error about 1 %); every
         # pixel in small rois.  The median (a partition) of every pixel of a 640 x 100
@@ -197,7 +210,8 @@ class FrameGradient:
         # (np.median's value by one single-kth partition: ._order)
         sigma = MAD_TO_SIGMA * float(median(sub)) if sub.size else 0.0
         sigma = max(sigma, params.min_sigma)
-        g = cv2.merge([gx, gy])
+        if g is None:
+            g = cv2.merge([gx, gy])
         g.setflags(write=False)
         origin = np.array([x0, y0], float)
         origin.setflags(write=False)

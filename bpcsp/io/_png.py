@@ -37,6 +37,9 @@ __all__ = ["decode_png", "PNG_SIGNATURE", "FAST_INFLATE"]
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 #: Whether libdeflate's inflate is used (else zlib's).
 FAST_INFLATE = _libdeflate is not None
+#: RGB read to gray: the row filters and the gray in one compiled pass
+#: (:mod:`._png_kernels`, the same pixels); False: numpy's unfilter, then cv2.cvtColor
+USE_KERNEL = True
 #: Ancillary chunks that cannot change what OpenCV decodes.
 _HARMLESS = frozenset((b"tEXt", b"zTXt", b"iTXt", b"tIME", b"pHYs"))
 _CHANNELS = {0: 1, 2: 3}                # colour type -> channels (gray, RGB)
@@ -126,7 +129,12 @@ def decode_png(data: bytes, *, gray: bool = False) -> np.ndarray | None:
         return None
     if len(raw) != size:
         return None
-    out = _unfilter(np.frombuffer(raw, np.uint8).reshape(h, row), h, w, ch)
+    rows = np.frombuffer(raw, np.uint8).reshape(h, row)
+    if gray and ch == 3 and USE_KERNEL:
+        # the row filters and the gray in one compiled pass (cv2's gray, bit for bit)
+        from ._png_kernels import unfilter_gray
+        return unfilter_gray(rows, h, w)
+    out = _unfilter(rows, h, w, ch)
     if out is None:
         return None
     if ch == 1:
