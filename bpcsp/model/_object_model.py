@@ -57,6 +57,7 @@ References: thesis sections 3.3 and 4.1.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -84,6 +85,9 @@ MAX_OUTLINE_BAND = 0.05
 
 #: ObjectModel.load cache: (resolved path, mtime, size) -> model
 _LOADED: dict = {}
+#: ObjectModel.load's name resolution: (name or path, working directory) -> (path,
+#: resolved path); a file that no longer stats is resolved again
+_RESOLVED: dict = {}
 
 
 def bundled_dir(kind: str) -> Path:
@@ -349,12 +353,28 @@ class ObjectModel:
     @classmethod
     def load(cls, name_or_path) -> "ObjectModel":
         """Load a bundled model by name or a model YAML file by path."""
-        path = model_path(name_or_path)
+        # a name's file and its resolved path, once per name and working directory (a
+        # frame loads its model twice: resolving it took 3 stats and a resolve, ~0.1 ms);
+        # its version (mtime, size) is still read on every call
+        where = (str(name_or_path), os.getcwd()) if isinstance(name_or_path, (str, Path)) \
+            else None
+        found = _RESOLVED.get(where) if where else None
+        if found is None:
+            path = model_path(name_or_path)
+            found = (path, None)
+        path, real = found
         try:
             st = path.stat()
-            key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+            if real is None:
+                real = str(path.resolve())
+                if where:
+                    if len(_RESOLVED) > 256:
+                        _RESOLVED.clear()
+                    _RESOLVED[where] = (path, real)
+            key = (real, st.st_mtime_ns, st.st_size)
         except OSError:
             key = None
+            _RESOLVED.pop(where, None)
         hit = _LOADED.get(key) if key else None
         if hit is not None and isinstance(hit, cls):
             return hit                   # models are immutable: one parse per file version
