@@ -113,17 +113,23 @@ _STAGE_WHY = {
               "(engine/_kernels.py), then the edges of every back-projection; on a bound "
               "wall the line's pose space first (the closed-form interval, the sampler's "
               "walk along the line compiled: constraints/_walk_kernel.py)"),
-    "read": ("PNG decode of a 640x480 frame straight to gray (libdeflate's inflate, numpy's "
-             "unfiltering, one cvtColor: bpcsp.io._png)"),
-    "setup": ("a new camera pose builds a Detector (target, ontology, SceneGraph); per line "
-              "the manifest line's checks, the camera pose, the scene with the wall bound "
-              "and the output record"),
+    "read": ("PNG decode of a 640x480 frame straight to gray: libdeflate's inflate (about "
+             "three quarters of it), then the row filters and the gray in one compiled pass "
+             "(bpcsp.io._png_kernels, cv2's gray bit for bit)"),
+    "setup": ("a new camera pose builds a Detector (target, ontology, SceneGraph; the "
+              "model's file resolved once per process, its version checked by one stat); "
+              "per line the manifest line's checks, the camera pose, the scene with the "
+              "wall bound, the detections' covariances, the re-ranged search's outline "
+              "refinement and the output record"),
     "verify": ("joint evidence, the outline-ends check (features.edge_extensions: a "
                "gradient of the detection's roi, profiles past each corner), the plate "
-               "check (the whole frame's FrameGradient once per frame for its noise, the "
-               "inner features on up to 81 poses around each fit, the slits edge on) and "
-               "the wall-mounted check"),
-    "line_gradient": "FrameGradient of the line's roi: blur, Sobel x/y, the noise median",
+               "check (the whole frame's FrameGradient once per frame for its noise: the "
+               "float blur, then both Sobels interleaved in one compiled pass, "
+               "features/_gradient_kernels.py; the inner features on up to 81 poses "
+               "around each fit, the slits edge on) and the wall-mounted check (its own "
+               "blur and Sobel over the foot's box)"),
+    "line_gradient": ("FrameGradient of the line's roi: the float blur, both Sobels in one "
+                      "compiled pass, the noise median"),
     "line_coarse": ("the coarse scan: every subdivided pose of the line measured in one "
                     "sense_edges call (one remap between compiled passes: the sample grid, "
                     "the profile peaks of both signs and the tallies, "
