@@ -129,7 +129,7 @@ __all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_
 
 #: numeric fields that may be 0 (every other one must be positive)
 _ZERO_FIELDS = ("baseboard_depth", "blur_sigma", "min_gradient", "min_distance",
-                "min_confidence")
+                "min_confidence", "top_search_px")
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
                 "occlusion_evidence", "order_evidence", "order_colour")
 #: Camera.pinhole's nearest depth (points nearer or behind project to NaN); _View.project
@@ -217,6 +217,15 @@ class WallParams:
         gives ~3.5, a thin seam or grout line ~0).
     min_top_fraction : float
         Fraction of the extent that must support the best top-edge height (0.5).
+    top_search_px : float
+        Where no top edge stands parallel to the candidate bottom line, it is searched
+        parallel to the lines this many pixels either side of it at either end of its
+        extent (2.0; 0: none): a line is *supported* within ``search_px`` (3 px), so a
+        candidate can be tilted by that much against the boundary it stands for --
+        under a 1-px blur or sensor noise the best-supported of near-duplicate
+        candidates is often such a one -- and a top edge parallel to the true
+        boundary then crosses the hypothesised lines and is voted for by few samples
+        (the ridge tolerance is 1 px).
     min_separation_px : float
         A hypothesised top edge closer than this to the bottom line in the image cannot
         be told from it and gets no vote (2.5 px).
@@ -309,6 +318,7 @@ class WallParams:
     min_bottom_fraction: float = 0.6
     min_step_ratio: float = 1.0
     min_top_fraction: float = 0.5
+    top_search_px: float = 2.0
     min_separation_px: float = 2.5
     floor_peak_ratio: float = 0.4
     floor_valley_ratio: float = 0.25
@@ -1210,6 +1220,50 @@ def _segment_medians(x: np.ndarray, sizes) -> list:
 
 
 def _sense_top(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
+    """:func:`_sense_top_on` on the candidate's line; where that finds no top edge, on
+    the lines ``top_search_px`` either side of it at either end of its extent (the
+    bottom line's own uncertainty, see ``WallParams.top_search_px``), the best of
+    them (its dict carries that line's ``phi``, ``rho``)."""
+    best = _sense_top_on(view, band, thr, phi, rho, s0, s1, p)
+    if best is None or best["ok"] or not p.top_search_px > 0:
+        return best
+    for phi_n, rho_n in _neighbour_lines(view, phi, rho, s0, s1, p.top_search_px):
+        t = _sense_top_on(view, band, thr, phi_n, rho_n, s0, s1, p)
+        if t is not None and t["frac"] > best["frac"]:
+            best = dict(t, phi=phi_n, rho=rho_n)
+    return best
+
+
+def _neighbour_lines(view, phi, rho, s0, s1, px: float) -> list:
+    """(phi, rho) of the floor lines through the points ``px`` pixels (in the image,
+    across the line) either side of the line (phi, rho) at s0 and at s1, in the 8
+    combinations other than (0, 0)."""
+    s = np.array([s0, s1], float)
+    n = np.array([np.cos(phi), np.sin(phi)])
+    p0 = _line_points(view, phi, rho, s, 0.0)                          # (2, 3)
+    p1 = _line_points(view, phi, rho + 1e-3, s, 0.0)
+    uv = view.project(np.stack([p0, p1]))                             # (2, 2, 2)
+    px_per_m = np.linalg.norm(uv[1] - uv[0], axis=-1) / 1e-3            # (2,)
+    if not np.all(np.isfinite(px_per_m)) or np.any(px_per_m <= 0):
+        return []
+    out = []
+    for d0 in (-px, 0.0, px):
+        for d1 in (-px, 0.0, px):
+            if d0 == 0.0 and d1 == 0.0:
+                continue
+            # rho grows away from the camera's foot: the points moved by d / (px/m)
+            q = p0[:, :2] - (np.array([d0, d1]) / px_per_m)[:, None] * n[None]
+            u = q[1] - q[0]
+            u = u / max(float(np.linalg.norm(u)), 1e-12)
+            nn = np.array([u[1], -u[0]])
+            if nn @ n < 0:
+                nn = -nn
+            out.append((float(np.arctan2(nn[1], nn[0])),
+                        float((view.c2 - q[0]) @ nn)))
+    return out
+
+
+def _sense_top_on(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
     """Vote over baseboard heights on the extent [s0, s1] of the floor line (phi, rho).
 
     Each of up to 24 samples along the extent votes for the heights h at which the
