@@ -79,7 +79,21 @@ class PartialParams:
         side of the slit; the gray image's blur before sampling.
     min_slit_sigma : float
         Edge-on: the darker feature's contrast (against the face above and below it
-        and the wall either side), in units of the frame's gradient noise sigma.
+        and the wall either side), in units of the frame's gradient noise sigma; with
+        the noise model (``slit_contrast``, the line's own slit scan and relocation),
+        ``min_slit_sigma`` times the contrast over the bar below is the score.
+    slit_contrast, slit_z : float
+        The slit scan's bar, per pose and per term (gray levels): the larger of
+        ``slit_contrast`` times the face's median gray level, or the scanned poses'
+        median of it where that is brighter (0.048, a Weber fraction:
+        what the clutter of a wall reaches, independent of the sensor's noise; it is
+        the old bar of 18 gradient sigmas on the protocol's renders, 9.4 of 196 gray
+        levels) and ``slit_z`` (4; one-sided 3e-5 per term under normal noise) standard deviations of the term's difference of
+        medians under the frame's noise (:func:`slit_noise`).  The old bar in units
+        of the gradient sigma rose with the sensor's noise as if the medians did not
+        average it: at an added noise of 8 gray levels the sigma doubles (0.52 ->
+        0.95) while the slits' contrast (8-26 gray levels) and the clutter's (1-7)
+        stay.
     slit_margin_m : float
         Edge-on: the profile runs this far beyond the plate's top and bottom.
     relocate_rms_px, relocate_window_m : float
@@ -101,6 +115,8 @@ class PartialParams:
     slit_side_px: float = 3.0
     slit_blur_px: float = 0.7
     min_slit_sigma: float = 18.0
+    slit_contrast: float = 0.048
+    slit_z: float = 4.0
     slit_margin_m: float = 0.012
     relocate_rms_px: float = 1.15
     relocate_window_m: float = 0.10
@@ -324,8 +340,33 @@ def _blurred_rows(gray, sigma: float, uv: np.ndarray) -> np.ndarray:
     return cv2.GaussianBlur(np.asarray(gray, np.float32), (0, 0), sigma)
 
 
+#: the gradient noise of FrameGradient (Gaussian blur 1.0 px, 3x3 Sobel / 8) per gray
+#: level of white pixel noise, and the noise of a Gaussian blur of 0.7 px (slit_blur_px)
+#: per gray level (measured on 10^6 normal pixels: 0.1427, 0.4095)
+_GRAD_GAIN = 0.1427
+_BLUR07_GAIN = 0.4095
+
+
+def slit_noise(grad_sigma: float, blur_px: float) -> float:
+    """Noise of one pixel of the slit scan's blurred gray image (gray levels) from the
+    frame's gradient noise sigma (:class:`bpcsp.features.FrameGradient`): the sigma as
+    white pixel noise through the two filters' gains (an upper bound: the gradient's
+    MAD also holds the wall's texture).  The gain of a Gaussian blur of ``blur_px``
+    is ``1 / (2 sqrt(pi) blur_px)`` for white noise (0.4095 measured at 0.7 px)."""
+    gain = _BLUR07_GAIN if abs(blur_px - 0.7) < 1e-9 else \
+        (1.0 if blur_px <= 0 else min(1.0, 1.0 / (2.0 * np.sqrt(np.pi) * blur_px)))
+    return float(grad_sigma) / _GRAD_GAIN * gain
+
+
+def _median_se(pix_sigma: float, n_px) -> np.ndarray:
+    """Standard error of the median of ``n_px`` independent normal samples (1.2533
+    sigma / sqrt(n)); ``n_px`` at least 1."""
+    return 1.2533 * pix_sigma / np.sqrt(np.maximum(np.asarray(n_px, float), 1.0))
+
+
 def slit_scores(gray, model, proj, xyz, params: PartialParams, noise: float, *,
-                bands: bool = True, dark_wall_sigma: float | None = None):
+                bands: bool = True, dark_wall_sigma: float | None = None,
+                noise_model: bool = False):
     """Seen edge-on, a darker recessed inner feature (a socket) is a dark slit across
     the sliver: per pose (N,) the best such feature's contrast in units of ``noise``
     -- the smallest of (the median gray level on the front face's centre line outside
@@ -339,6 +380,13 @@ def slit_scores(gray, model, proj, xyz, params: PartialParams, noise: float, *,
     is darker than the face by more than this many ``noise`` (a white cover on a dark
     wall, whose sockets are lighter than the wall), the lateral term says nothing and is
     left out for that pose (None: always kept).
+
+    ``noise_model``: each term (gray levels) is judged against its own bar, the larger
+    of ``slit_contrast`` times the face's median gray level and ``slit_z`` standard
+    errors of its difference of medians (pixel noise :func:`slit_noise` of ``noise``,
+    one independent sample per pixel of image length the median spans), and the score
+    is ``min_slit_sigma`` times the smallest term over its bar (so that the same
+    ``min_slit_sigma`` accepts).  False: the terms over ``noise`` (the gradient sigma).
 
     Returns (score (N,), contrast (N, F), lateral (N, F)).
     """
@@ -367,6 +415,22 @@ def slit_scores(gray, model, proj, xyz, params: PartialParams, noise: float, *,
     for f in feats:
         near |= np.abs(z - f.centre[1]) < 0.5 * f.size[1] + 0.003
     ref = np.median(inside[:, ~near], 1)
+    if noise_model:
+        # image length (px) per z sample, per pose: the medians' independent samples
+        dz_px = np.linalg.norm(np.diff(uv, axis=1), axis=2)
+        dz_px = np.concatenate([dz_px, dz_px[:, -1:]], 1)                # (N, Z)
+        pix = slit_noise(noise, params.slit_blur_px)
+        # Weber against the brighter of the face and the line's typical gray level
+        # (the exposure): a dark stretch of the line (a shadow, a corner) keeps the
+        # clutter of the lit wall -- 5-6 gray levels of "slit" on a 44-93 face there
+        # (rooms) -- while the bar of its own face would fall to 2-4
+        lit = np.nanmedian(ref) if np.isfinite(ref).any() else 0.0
+        floor = params.slit_contrast * np.maximum(np.maximum(ref, lit), 0.0)
+
+        def bar(*masks):
+            se = np.sqrt(sum(_median_se(pix, np.nansum(np.where(mk[None], dz_px, 0.0), 1))
+                             ** 2 for mk in masks))
+            return np.maximum(floor, params.slit_z * np.nan_to_num(se, nan=np.inf))
     con, lat = [], []
     for f in feats:
         m = np.abs(z - f.centre[1]) < 0.35 * f.size[1]
@@ -375,20 +439,25 @@ def slit_scores(gray, model, proj, xyz, params: PartialParams, noise: float, *,
         # a slit ends where the feature does (a leg's shadow, a cable run on)
         top, bot = f.centre[1] + 0.5 * f.size[1], f.centre[1] - 0.5 * f.size[1]
         c = ref - dark
+        if noise_model:
+            c = c / bar(~near, m)
         for band in ((z > top + 0.002) & (z < top + 0.008),
                      (z < bot - 0.002) & (z > bot - 0.008)) if bands else ():
             band &= ~np.any([np.abs(z - g.centre[1]) < 0.5 * g.size[1]
                              for g in feats if g is not f], axis=0)
             if band.any():
-                c = np.minimum(c, np.median(inside[:, band], 1) - dark)
+                cb = np.median(inside[:, band], 1) - dark
+                c = np.minimum(c, cb / bar(band, m) if noise_model else cb)
         con.append(c)
-        lat.append(np.minimum(np.median(left[:, m], 1), np.median(right[:, m], 1)) - dark)
+        cl = np.minimum(np.median(left[:, m], 1), np.median(right[:, m], 1)) - dark
+        lat.append(cl / bar(m, m) if noise_model else cl)
     con, lat = np.stack(con, 1), np.stack(lat, 1)
     if dark_wall_sigma is not None:
         wall_side = np.minimum(np.median(left[:, ~near], 1), np.median(right[:, ~near], 1))
         dark_wall = wall_side < ref - dark_wall_sigma * float(noise)
         lat = np.where(dark_wall[:, None], np.inf, lat)
-    score = np.max(np.minimum(con, lat), 1) / max(float(noise), 1e-6)
+    score = np.max(np.minimum(con, lat), 1) * params.min_slit_sigma if noise_model else \
+        np.max(np.minimum(con, lat), 1) / max(float(noise), 1e-6)
     ok = np.all(np.isfinite(uv.reshape(n, -1)), 1)
     return np.where(ok, score, -np.inf), con, lat
 
@@ -425,7 +494,8 @@ def _sense_slits(gray, primed, validator, entity, p, line, z_nom, t0):
     hi = np.nanmax(uv_all, 0) + margin
     grad = FrameGradient.from_gray(gray, roi=(lo[0], lo[1], hi[0], hi[1]), params=p.sensing)
     proj = ls._LineProjector(cam, cib, line.yaw)
-    score, con, lat = slit_scores(gray, model, proj, xyz, q, grad.sigma)
+    score, con, lat = slit_scores(gray, model, proj, xyz, q, grad.sigma,
+                                  noise_model=True)
     k = int(np.argmax(score))
     counts = {"backprojections": len(primed), "top_down_slit_sigma": round(float(score[k]), 2),
               "image_features": 0}
@@ -508,7 +578,8 @@ def relocate_edge_on(gray, primed, validator, result, params=None):
         s = np.arange(s_d - q.relocate_window_m, s_d + q.relocate_window_m + 0.5 * step, step)
         xyz = line.origin[None] + s[:, None] * line.direction[None]
         xyz[:, 2] = z_nom
-        score, _, _ = slit_scores(gray, model, proj, xyz, q, grad.sigma, bands=False)
+        score, _, _ = slit_scores(gray, model, proj, xyz, q, grad.sigma, bands=False,
+                                  noise_model=True)
         k = int(np.argmax(score))
         if not (score[k] >= q.min_slit_sigma) or k in (0, len(s) - 1):
             continue

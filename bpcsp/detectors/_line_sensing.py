@@ -124,6 +124,17 @@ class LineSensingParams:
         final measurement (True).
     max_detections : int
         Detections per line (1): the protocol's walls carry one target at the height.
+    edge_level : bool
+        An edge also counts as measured when its matched filter along the predicted
+        edge (``SensingResult.edge_z``: the median profile of its samples) peaks at
+        ``sensing.edge_z`` (5) standard errors within ``support_px`` of the
+        prediction and no third of it is reversed (``sensing.edge_contra_z``, 3), and
+        its valid length then counts as supported in the outline's support (True):
+        under sensor noise (8 gray levels) a 60-px flank of an edge-on sliver has 3-5
+        sigma per sample, 55-75 % of its samples supported, while its integrated
+        evidence is 8-15 standard errors.  Edge-on only (``edge_on_deg``): square on
+        and oblique (four edges of similar length, 6-20 samples each) it put covers
+        on room clutter (rooms 96: FP 3.1 -> 5 %) and the per-sample count suffices.
     sensing : SensingParams
         The profiles (``radius_px`` 4, ``support_px`` 2, ``k_sigma`` 3).
     partial : PartialParams or None
@@ -150,6 +161,7 @@ class LineSensingParams:
     max_candidates: int = 3
     height_check: bool = True
     max_detections: int = 1
+    edge_level: bool = True
     sensing: SensingParams = field(default_factory=SensingParams)
     partial: "PartialParams | None" = field(default_factory=lambda: PartialParams())
 
@@ -271,7 +283,23 @@ def _score(grad, model, proj: _LineProjector, xyz, p: LineSensingParams,
     es[owner, medge] = res.support
     support = np.zeros(n)
     support[:len(res.outline_support)] = res.outline_support
-    n_meas = (es >= p.min_edge_support).sum(1)
+    meas = es >= p.min_edge_support
+    if p.edge_level and edge_on and res.edge_z is not None:
+        # edge-on, the edge-level decision: the matched filter along the predicted
+        # edge (SensingResult.edge_z) where the per-sample count falls short under
+        # noise (square on and oblique, its sensitivity let room clutter through)
+        sp = sensing or p.sensing
+        seen = (res.edge_z >= sp.edge_z) & (res.edge_z_thirds >= -sp.edge_contra_z) & \
+            (np.abs(np.nan_to_num(res.edge_z_offset, nan=np.inf)) <= sp.support_px)
+        ez = np.zeros((n, n_e), bool)
+        ez[owner, medge] = seen
+        meas |= ez
+        # ... and its valid length counts as supported in the outline's support
+        nv_e = res.n_valid.astype(float)
+        o_seen = np.bincount(owner, np.where(seen, nv_e, 0.0), n) / \
+            np.maximum(np.bincount(owner, nv_e, n), 1.0)
+        support = np.maximum(support, o_seen)
+    n_meas = meas.sum(1)
     return _Scored(xyz, uv, cost, support, es, n_meas, res, p1, p2, medge)
 
 

@@ -81,6 +81,19 @@ class SensingParams:
     min_sigma : float
         Floor of the noise sigma, gray levels per pixel (0.05), for noise-free
         synthetic frames.
+    edge_z : float
+        The edge-level decision (``SensingResult.edge_z``, the matched filter along
+        each predicted edge): an edge whose mean profile peaks at this many standard
+        errors of that mean is *seen* (5.0).  Its false-alarm rate on pure noise: a
+        profile of 9 taps holds about 3 independent values, so one edge of known
+        polarity exceeds 5 in about 3 x 2.9e-7 = 1e-6 (2e-6 with the sign free).
+    edge_contra_z : float
+        ... and no third of it (in order along the edge) contradicts it: the third's
+        median at the peak's tap is not below ``-edge_contra_z`` (3.0) of its standard
+        errors (the opposite polarity: a dark ball over the predicted flank).  A
+        third may be weak (tape, a fading sliver: the taped covers at 85 degrees show
+        thirds at 2-10 and -0.7-0 sigma per sample), not reversed; on noise a third
+        is below -3 in 0.13 % of cases.
     """
 
     blur_sigma: float = 1.0
@@ -90,10 +103,12 @@ class SensingParams:
     k_sigma: float = 3.0
     support_px: float = 2.0
     min_sigma: float = 0.05
+    edge_z: float = 5.0
+    edge_contra_z: float = 3.0
 
     def __post_init__(self):
         for name in ("step_px", "radius_px", "profile_step_px", "k_sigma", "support_px",
-                     "min_sigma"):
+                     "min_sigma", "edge_z", "edge_contra_z"):
             require_number(getattr(self, name), name)
         require_number(self.blur_sigma, "blur_sigma", allow_zero=True)
         if self.profile_step_px > self.radius_px:
@@ -227,6 +242,15 @@ class SensingResult:
         ``outline_valid`` (number of valid samples), ``owner_sign`` (+1, or -1 where
         ``choose_sign`` flipped the given polarity).
     ``sigma``: the frame's gradient noise (gray levels per pixel).
+    Per edge, the edge-level decision (a matched filter along the predicted edge,
+    :func:`edge_matched`): ``edge_z`` (M,) the peak of the edge's mean profile (its
+    valid samples' projected gradients averaged tap by tap, each sample with the sign
+    it was judged with) over the standard error of that mean, and ``edge_z_offset``
+    (M,) where the peak lies (pixels along the normal; NaN where no interior peak),
+    ``edge_z_thirds`` (M,) the smallest z-score of its thirds at that tap (0 with
+    fewer than 6 valid samples).
+    Where each sample alone is below ``k_sigma`` (sensor noise, a faint sliver) the
+    edge's integrated evidence still grows as sqrt(n).
     """
 
     sample_edge: np.ndarray
@@ -247,6 +271,9 @@ class SensingResult:
     outline_valid: np.ndarray
     owner_sign: np.ndarray
     sigma: float
+    edge_z: "np.ndarray | None" = None
+    edge_z_offset: "np.ndarray | None" = None
+    edge_z_thirds: "np.ndarray | None" = None
 
     @property
     def visible(self) -> np.ndarray:
@@ -444,6 +471,102 @@ def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
     return SensingResult(**out, sigma=grad.sigma)
 
 
+#: gradient-noise correlation along an edge: FrameGradient's Gaussian blur (sigma_b)
+#: and the Sobel's [1 2 1] / 4 across its derivative (variance 0.5 px^2) make the
+#: projected gradient's noise correlated over 2 sqrt(pi) sqrt(sigma_b^2 + 0.5) px
+#: (4.34 px at sigma_b = 1; measured on white noise 4.38), so samples ``step_px``
+#: apart count as ``min(1, step_px / that)`` independent ones (0.46 at 2 px).
+def _independent_per_sample(params) -> float:
+    corr = 2.0 * np.sqrt(np.pi) * np.sqrt(params.blur_sigma ** 2 + 0.5)
+    return float(min(1.0, params.step_px / corr))
+
+
+def _median_profiles(v, seg, m):
+    """Per group (m, T) the median, tap by tap, of the rows of ``v`` (S, T) in each
+    group ``seg`` (S,) (grouped, in order; invalid rows +inf), and the valid counts."""
+    t = v.shape[1]
+    nv = np.bincount(seg, np.isfinite(v[:, 0]), m).astype(int)
+    start = np.zeros(m + 1, int)
+    start[1:] = np.cumsum(np.bincount(seg, minlength=m))
+    ok_e = nv > 0
+    lo_i = np.where(ok_e, start[:-1] + np.maximum(nv - 1, 0) // 2, 0)
+    hi_i = np.where(ok_e, start[:-1] + nv // 2, 0)
+    prof = np.zeros((m, t))
+    for tap in range(t):                      # per tap: sorted within each group's block
+        cs = v[np.lexsort((v[:, tap], seg)), tap]
+        prof[:, tap] = np.where(ok_e, 0.5 * (cs[lo_i] + cs[hi_i]), 0.0)
+    return prof, nv.astype(float)
+
+
+def edge_matched(vals, nr, sign, seg, valid, m, k, sigma, params, either):
+    """The edge-level decision of :func:`sense_edges`: per edge (M,) the z-score and
+    offset of the peak of its median profile (a robust matched filter along the
+    edge), and the smallest z-score of its thirds at that tap.
+
+    ``vals`` (S, T, 2) the taps' gradients, ``nr`` (S, 2) the normals, ``sign`` (S,)
+    the polarity each sample was judged with (0: either), ``either`` (M,) edges whose
+    sign is free (the better of both is kept: twice the false alarms).  The profile is
+    the median, tap by tap, of the edge's valid samples (an edge along less than half
+    of the prediction -- a longer line crossing it -- does not count), its standard
+    error ``1.2533 sigma / sqrt(n f)``, ``f`` the independent fraction per sample
+    (:func:`_independent_per_sample`).  The thirds (samples in order along the edge):
+    a third of the opposite polarity (a dark ball over a flank) contradicts the edge;
+    0 where an edge has fewer than 6 valid samples.
+    """
+    s_total = len(seg)
+    t = 2 * k + 1
+    z = np.zeros(m)
+    off = np.full(m, np.nan)
+    if s_total == 0 or m == 0:
+        return z, off, np.zeros(m)
+    nr32 = nr.astype(np.float32)
+    proj = vals[..., 0] * nr32[:, 0:1] + vals[..., 1] * nr32[:, 1:2]
+    sg = np.where(sign == 0, 1.0, sign).astype(np.float64)
+    v = np.where(valid[:, None], proj * sg[:, None], np.inf)
+    prof, nv = _median_profiles(v, seg, m)
+    flip = np.asarray(either, bool) & (np.max(-prof, 1) > np.max(prof, 1))
+    prof = np.where(flip[:, None], -prof, prof)
+    j = np.argmax(prof, 1)
+    rows = np.arange(m)
+    inner = (j > 0) & (j < 2 * k)
+    jj = np.clip(j, 1, max(2 * k - 1, 1))
+    a, b, c = prof[rows, jj - 1], prof[rows, jj], prof[rows, np.minimum(jj + 1, t - 1)]
+    den = a - 2 * b + c
+    frac = np.where(inner & (den < 0), 0.5 * (a - c) / np.where(den < 0, den, -1.0), 0.0)
+    f = _independent_per_sample(params)
+    # the median of n normal samples: 1.2533 sigma / sqrt(n) (n the independent ones)
+    se = 1.2533 * float(sigma) / np.sqrt(np.maximum(nv * f, 1e-9))
+    z = np.where(inner & (nv > 0), prof[rows, j] / se, 0.0)
+    off = np.where(inner & (nv > 0), (j + np.clip(frac, -0.5, 0.5) - k) *
+                   params.profile_step_px, np.nan)
+    # thirds: each sample's rank along its edge
+    n_all = np.bincount(seg, minlength=m)
+    start = np.cumsum(n_all) - n_all
+    part = np.minimum(3 * (np.arange(s_total) - start[seg]) // np.maximum(n_all[seg], 1), 2)
+    pp, npv = _median_profiles(v, seg * 3 + part, 3 * m)
+    pp = pp.reshape(m, 3, t)[rows, :, j] * np.where(flip, -1.0, 1.0)[:, None]
+    se_p = 1.2533 * float(sigma) / np.sqrt(np.maximum(npv.reshape(m, 3) * f, 1e-9))
+    z_part = np.where((nv >= 6)[:, None] & (npv.reshape(m, 3) > 0), pp / se_p, 0.0).min(1)
+    return z, off, z_part
+
+
+def _with_edge_z(out, vals, pol, k, grad, params, choose_sign):
+    """``out`` (the fields of a SensingResult) with ``edge_z`` and ``edge_z_offset``
+    from the same taps, each sample with the sign it was judged with."""
+    seg, owner = out["sample_edge"], out["owner"]
+    m = len(out["support"])
+    sign = pol[seg].astype(float)
+    either = pol == 0
+    if choose_sign == "edge":
+        either = np.ones(m, bool)
+    elif choose_sign:
+        sign = sign * out["owner_sign"][owner[seg]]
+    z, off, zp = edge_matched(vals, out["normal"], sign, seg, out["valid"], m, k,
+                              grad.sigma, params, either)
+    out["edge_z"], out["edge_z_offset"], out["edge_z_thirds"] = z, off, zp
+    return out
+
+
 def _sense_reference(grad, p1, p2, owner, pol, k, choose_sign, params) -> dict:
     """sense_edges' numpy path (the oracle of its compiled one, and the path for
     inputs outside it): the fields of the SensingResult."""
@@ -530,7 +653,7 @@ def _sense_reference(grad, p1, p2, owner, pol, k, choose_sign, params) -> dict:
                support=support, edge_offset=edge_offset, n_samples=n_per,
                n_valid=n_valid.astype(np.int64), owner=owner, outline_support=outline,
                outline_valid=o_valid.astype(np.int64), owner_sign=owner_sign)
-    return out
+    return _with_edge_z(out, vals, pol, k, grad, params, choose_sign)
 
 
 def _sense_compiled(grad, p1, p2, owner, pol, k, choose_sign, params) -> dict:
@@ -553,11 +676,12 @@ def _sense_compiled(grad, p1, p2, owner, pol, k, choose_sign, params) -> dict:
         vals, nr.astype(np.float32), pol[seg].astype(np.float32), valid, k,
         float(params.profile_step_px), grad.sigma, float(params.k_sigma),
         float(params.support_px), both, seg, owner, m, nb, base, nr, mode)
-    return dict(sample_edge=seg, base=base, normal=nr, valid=valid, strength=strength,
-                found=found, offset=offset, supported=supported, points=points,
-                support=support, edge_offset=edge_offset, n_samples=n_per,
-                n_valid=n_valid.astype(np.int64), owner=owner, outline_support=outline,
-                outline_valid=o_valid.astype(np.int64), owner_sign=owner_sign)
+    out = dict(sample_edge=seg, base=base, normal=nr, valid=valid, strength=strength,
+               found=found, offset=offset, supported=supported, points=points,
+               support=support, edge_offset=edge_offset, n_samples=n_per,
+               n_valid=n_valid.astype(np.int64), owner=owner, outline_support=outline,
+               outline_valid=o_valid.astype(np.int64), owner_sign=owner_sign)
+    return _with_edge_z(out, vals, pol, k, grad, params, choose_sign)
 
 
 def silhouette_segments(points: np.ndarray, edges: np.ndarray, thickness: float,
