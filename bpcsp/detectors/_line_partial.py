@@ -88,8 +88,9 @@ class PartialParams:
         median of it where that is brighter (0.048, a Weber fraction:
         what the clutter of a wall reaches, independent of the sensor's noise; it is
         the old bar of 18 gradient sigmas on the protocol's renders, 9.4 of 196 gray
-        levels) and ``slit_z`` (4; one-sided 3e-5 per term under normal noise) standard deviations of the term's difference of
-        medians under the frame's noise (:func:`slit_noise`).  The old bar in units
+        levels) and ``slit_z`` (4; one-sided 3e-5 per term under normal noise)
+        standard deviations of the term's difference of medians under the frame's noise (:func:`slit_noise`), or ``min_slit_sigma``
+        gradient sigmas where that is lower (a blurred frame).  The old bar in units
         of the gradient sigma rose with the sensor's noise as if the medians did not
         average it: at an added noise of 8 gray levels the sigma doubles (0.52 ->
         0.95) while the slits' contrast (8-26 gray levels) and the clutter's (1-7)
@@ -430,7 +431,12 @@ def slit_scores(gray, model, proj, xyz, params: PartialParams, noise: float, *,
         def bar(*masks):
             se = np.sqrt(sum(_median_se(pix, np.nansum(np.where(mk[None], dz_px, 0.0), 1))
                              ** 2 for mk in masks))
-            return np.maximum(floor, params.slit_z * np.nan_to_num(se, nan=np.inf))
+            # ... or the old bar, 18 gradient sigmas, where that is lower: under blur
+            # a 1-2 px slit loses depth and the clutter with it, and the gradient
+            # sigma follows the blur (the Weber floor does not)
+            return np.minimum(params.min_slit_sigma * float(noise),
+                              np.maximum(floor, params.slit_z *
+                                         np.nan_to_num(se, nan=np.inf)))
     con, lat = [], []
     for f in feats:
         m = np.abs(z - f.centre[1]) < 0.35 * f.size[1]

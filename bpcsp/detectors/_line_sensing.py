@@ -162,6 +162,7 @@ class LineSensingParams:
     height_check: bool = True
     max_detections: int = 1
     edge_level: bool = True
+    edge_level_support: bool = False
     sensing: SensingParams = field(default_factory=SensingParams)
     partial: "PartialParams | None" = field(default_factory=lambda: PartialParams())
 
@@ -225,6 +226,8 @@ class _Scored:
     p1: np.ndarray
     p2: np.ndarray
     medge: np.ndarray
+    support_pass: "np.ndarray | None" = None   # (N,) with the edge-level decision
+
 
 
 def view_cosine(camera_in_base, xyz, yaw) -> float:
@@ -294,11 +297,15 @@ def _score(grad, model, proj: _LineProjector, xyz, p: LineSensingParams,
         ez = np.zeros((n, n_e), bool)
         ez[owner, medge] = seen
         meas |= ez
-        # ... and its valid length counts as supported in the outline's support
+        # ... and its valid length counts as supported in the outline support the
+        # verdict asks for (not in the detection's score, the per-sample support:
+        # the wall-first search weighs walls by it)
         nv_e = res.n_valid.astype(float)
         o_seen = np.bincount(owner, np.where(seen, nv_e, 0.0), n) / \
             np.maximum(np.bincount(owner, nv_e, n), 1.0)
-        support = np.maximum(support, o_seen)
+        n_meas = meas.sum(1)
+        return _Scored(xyz, uv, cost, support, es, n_meas, res, p1, p2, medge,
+                       np.maximum(support, o_seen) if p.edge_level_support else None)
     n_meas = meas.sum(1)
     return _Scored(xyz, uv, cost, support, es, n_meas, res, p1, p2, medge)
 
@@ -360,7 +367,8 @@ def _outline_and_front(model):
 def _passes(sc: _Scored, p: LineSensingParams, slack: float = 1.0,
             edges: int | None = None) -> np.ndarray:
     return (sc.n_measured >= (p.min_edges if edges is None else edges)) & \
-        (sc.support >= slack * p.min_support) & np.isfinite(sc.cost)
+        ((sc.support if sc.support_pass is None else sc.support_pass) >=
+         slack * p.min_support) & np.isfinite(sc.cost)
 
 
 def _linearize(model, proj: _LineProjector, sc: _Scored, dirs, p: LineSensingParams):
