@@ -42,9 +42,9 @@ def _wall_error(w, wall, cib):
 def test_blurred_85_degree_frames_keep_the_wall_and_its_baseboard():
     """85 degrees, a 1-px Gaussian blur (demosaicing, JPEG, defocus), 12 seeds over the
     protocol's distances and three scenarios: the wall within 2 cm / 1 deg with its
-    baseboard's top edge in >= 10 of 12 (measured 11; 10 without the top edge's
-    search beside the candidate line, top_search_px = 0; on the protocol's 80 85-degree
-    images blurred by 1.0 px: 66 -> 73 of 80 walls within 2 cm / 1 deg)."""
+    baseboard's top edge in >= 10 of 12 (on the protocol's 80 85-degree images blurred
+    by 1.0 px: 66 -> 69 of 80 walls within 2 cm / 1 deg with the top edge also
+    searched on the refined boundary, WallParams.top_refine)."""
     ok = 0
     for seed in range(12):
         scenario = ("easy", "decoy", "low-contrast")[seed % 3]
@@ -57,14 +57,19 @@ def test_blurred_85_degree_frames_keep_the_wall_and_its_baseboard():
     assert ok >= 10, ok
 
 
-def test_top_search_off_restores_the_single_line_vote():
-    """WallParams.top_search_px = 0 is accepted (no neighbour lines) and a negative one
-    is refused naming the field."""
-    WallParams(top_search_px=0.0)
+def test_top_refine_is_a_switch():
+    """WallParams.top_refine must be a bool (the field is named when it is not), and
+    off it leaves a clean frame's wall as it is (the search runs only where no top
+    edge stands on the candidate line)."""
     from bpcsp.errors import InputError
     with pytest.raises(InputError) as e:
-        WallParams(top_search_px=-1.0)
-    assert e.value.field == "top_search_px"
+        WallParams(top_refine=1.0)
+    assert e.value.field == "top_refine"
+    cam, cib, gray, wall, _ = frame("easy", 0, 1.75, 510)
+    a = detect_wall(gray, cam, cib)
+    b = detect_wall(gray, cam, cib, params=WallParams(top_refine=False))
+    assert a.accepted_because == b.accepted_because == "boundary + baseboard"
+    assert abs(a.distance - b.distance) < 1e-9
 
 
 def _straight_edge(contrast, noise, seed, length=60):

@@ -129,9 +129,9 @@ __all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_
 
 #: numeric fields that may be 0 (every other one must be positive)
 _ZERO_FIELDS = ("baseboard_depth", "blur_sigma", "min_gradient", "min_distance",
-                "min_confidence", "top_search_px")
+                "min_confidence")
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
-                "occlusion_evidence", "order_evidence", "order_colour")
+                "occlusion_evidence", "order_evidence", "order_colour", "top_refine")
 #: Camera.pinhole's nearest depth (points nearer or behind project to NaN); _View.project
 #: inlines that projection and tests/test_wall_fast.py compares the two
 _MIN_DEPTH = 1e-3
@@ -217,15 +217,17 @@ class WallParams:
         gives ~3.5, a thin seam or grout line ~0).
     min_top_fraction : float
         Fraction of the extent that must support the best top-edge height (0.5).
-    top_search_px : float
+    top_refine : bool
         Where no top edge stands parallel to the candidate bottom line, it is searched
-        parallel to the lines this many pixels either side of it at either end of its
-        extent (2.0; 0: none): a line is *supported* within ``search_px`` (3 px), so a
-        candidate can be tilted by that much against the boundary it stands for --
-        under a 1-px blur or sensor noise the best-supported of near-duplicate
-        candidates is often such a one -- and a top edge parallel to the true
-        boundary then crosses the hypothesised lines and is voted for by few samples
-        (the ridge tolerance is 1 px).
+        parallel to the line the boundary's sub-pixel ridge points support (a robust
+        fit within ``search_px``; True): a line is *supported* within ``search_px`` (3
+        px), so a candidate can be tilted by that much against the boundary it stands
+        for -- under a 1-px blur or sensor noise the best-supported of near-duplicate
+        candidates often is -- and a top edge parallel to the true boundary then
+        crosses the hypothesised lines and is voted for by few samples (the ridge
+        tolerance is 1 px).  One more line, the one the data support: searching the
+        lines 2 px either side at either end instead (8 more) found baseboards on
+        plank floors (walls 84: 15 -> 18 of 24 no-wall images with a wall).
     min_separation_px : float
         A hypothesised top edge closer than this to the bottom line in the image cannot
         be told from it and gets no vote (2.5 px).
@@ -318,7 +320,7 @@ class WallParams:
     min_bottom_fraction: float = 0.6
     min_step_ratio: float = 1.0
     min_top_fraction: float = 0.5
-    top_search_px: float = 2.0
+    top_refine: bool = True
     min_separation_px: float = 2.5
     floor_peak_ratio: float = 0.4
     floor_valley_ratio: float = 0.25
@@ -1221,46 +1223,47 @@ def _segment_medians(x: np.ndarray, sizes) -> list:
 
 def _sense_top(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
     """:func:`_sense_top_on` on the candidate's line; where that finds no top edge, on
-    the lines ``top_search_px`` either side of it at either end of its extent (the
-    bottom line's own uncertainty, see ``WallParams.top_search_px``), the best of
-    them (its dict carries that line's ``phi``, ``rho``)."""
+    the line the boundary's own ridge points support (:func:`_refined_bottom`; see
+    ``WallParams.top_refine``), when that one's vote is better (its dict then
+    carries that line's ``phi``, ``rho``)."""
     best = _sense_top_on(view, band, thr, phi, rho, s0, s1, p)
-    if best is None or best["ok"] or not p.top_search_px > 0:
+    if best is None or best["ok"] or not p.top_refine:
         return best
-    for phi_n, rho_n in _neighbour_lines(view, phi, rho, s0, s1, p.top_search_px):
-        t = _sense_top_on(view, band, thr, phi_n, rho_n, s0, s1, p)
+    line = _refined_bottom(view, band, thr, phi, rho, s0, s1, p)
+    if line is not None:
+        t = _sense_top_on(view, band, thr, line[0], line[1], s0, s1, p)
         if t is not None and t["frac"] > best["frac"]:
-            best = dict(t, phi=phi_n, rho=rho_n)
+            best = dict(t, phi=line[0], rho=line[1])
     return best
 
 
-def _neighbour_lines(view, phi, rho, s0, s1, px: float) -> list:
-    """(phi, rho) of the floor lines through the points ``px`` pixels (in the image,
-    across the line) either side of the line (phi, rho) at s0 and at s1, in the 8
-    combinations other than (0, 0)."""
-    s = np.array([s0, s1], float)
-    n = np.array([np.cos(phi), np.sin(phi)])
-    p0 = _line_points(view, phi, rho, s, 0.0)                          # (2, 3)
-    p1 = _line_points(view, phi, rho + 1e-3, s, 0.0)
-    uv = view.project(np.stack([p0, p1]))                             # (2, 2, 2)
-    px_per_m = np.linalg.norm(uv[1] - uv[0], axis=-1) / 1e-3            # (2,)
-    if not np.all(np.isfinite(px_per_m)) or np.any(px_per_m <= 0):
-        return []
-    out = []
-    for d0 in (-px, 0.0, px):
-        for d1 in (-px, 0.0, px):
-            if d0 == 0.0 and d1 == 0.0:
-                continue
-            # rho grows away from the camera's foot: the points moved by d / (px/m)
-            q = p0[:, :2] - (np.array([d0, d1]) / px_per_m)[:, None] * n[None]
-            u = q[1] - q[0]
-            u = u / max(float(np.linalg.norm(u)), 1e-12)
-            nn = np.array([u[1], -u[0]])
-            if nn @ n < 0:
-                nn = -nn
-            out.append((float(np.arctan2(nn[1], nn[0])),
-                        float((view.c2 - q[0]) @ nn)))
-    return out
+def _refined_bottom(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
+    """(phi, rho) of the floor line fitted to the candidate's sub-pixel ridge points
+    (the refinement's first round: :func:`_ridge_points` nearest the floor within
+    ``search_px``, twice that to the floor side, every 2 px; :func:`_fit_bottom`), for
+    the sign with more points; None with fewer than 10 or a fit that moves it by more
+    than ``search_px`` at either end of [s0, s1]."""
+    f = 0.5 * (view.camera.fx + view.camera.fy)
+    best = None
+    for sign in (1.0, -1.0):
+        px = _ridge_points(view, band, thr, phi, rho, 0.0, s0, s1, sign, p, p.search_px,
+                           floor_most=True, floor_half=2 * p.search_px, spacing=2.0,
+                           step=0.5)
+        if len(px) >= 10 and (best is None or len(px) > len(best)):
+            best = px
+    if best is None:
+        return None
+    phi2, rho2, _, _, _ = _fit_bottom(view, _undistort(view.camera, best), f,
+                                      p.loss_scale_px, phi, rho, s0, s1)
+    if not (np.isfinite(phi2) and np.isfinite(rho2) and rho2 > 0):
+        return None
+    ends = np.array([s0, s1], float)
+    uv0 = view.project(_line_points(view, phi, rho, ends, 0.0))
+    uv1 = view.project(_line_points(view, phi2, rho2, ends, 0.0))
+    if not np.all(np.isfinite(uv0)) or not np.all(np.isfinite(uv1)) or \
+            np.max(np.linalg.norm(uv1 - uv0, axis=1)) > p.search_px:
+        return None
+    return float(phi2), float(rho2)
 
 
 def _sense_top_on(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
