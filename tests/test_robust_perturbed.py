@@ -97,7 +97,7 @@ def test_matched_filter_sees_a_faint_edge_the_per_sample_test_misses():
         img, p1, p2 = _straight_edge(8.0, 8.0, seed)
         grad = FrameGradient.from_gray(img)
         # p1 -> p2 runs down: the normal (-dy, dx) points left, the right is brighter
-        res = sense_edges(grad, p1, p2, polarity=-1)
+        res = sense_edges(grad, p1, p2, polarity=-1, edge_level=True)
         low += res.support[0] < 0.6
         seen += res.edge_z[0] >= SensingParams().edge_z and abs(res.edge_z_offset[0]) <= 1.0
     assert low >= 9 and seen >= 9, (low, seen)
@@ -115,7 +115,7 @@ def test_matched_filter_false_alarms_on_pure_noise():
     p1 = rng.uniform(40, [600, 380], (m, 2))
     ang = rng.uniform(0, np.pi, m)
     p2 = p1 + 60 * np.stack([np.cos(ang), np.sin(ang)], 1)
-    res = sense_edges(grad, p1, p2, owner=np.arange(m), polarity=1)
+    res = sense_edges(grad, p1, p2, owner=np.arange(m), polarity=1, edge_level=True)
     ok = res.n_valid > 20
     z = res.edge_z[ok]
     assert np.mean(z >= 5) < 0.002, np.mean(z >= 5)

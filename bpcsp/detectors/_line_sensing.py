@@ -274,7 +274,7 @@ def _score(grad, model, proj: _LineProjector, xyz, p: LineSensingParams,
     centre = np.nanmean(uv, 1)[owner]
     res = sense_edges(grad, p1, p2, owner=owner, choose_sign=sign,
                       polarity=polarity_towards(p1, p2, centre, 1),
-                      params=sensing or p.sensing)
+                      params=sensing or p.sensing, edge_level=p.edge_level and edge_on)
     valid = res.valid
     off = np.where(res.found, np.abs(np.nan_to_num(res.offset)), p.clip_px)
     c = np.minimum(off, p.clip_px) ** 2

@@ -242,7 +242,8 @@ class SensingResult:
         ``outline_valid`` (number of valid samples), ``owner_sign`` (+1, or -1 where
         ``choose_sign`` flipped the given polarity).
     ``sigma``: the frame's gradient noise (gray levels per pixel).
-    Per edge, the edge-level decision (a matched filter along the predicted edge,
+    Per edge, with ``sense_edges(..., edge_level=True)`` (None otherwise), the
+    edge-level decision (a matched filter along the predicted edge,
     :func:`edge_matched`): ``edge_z`` (M,) the peak of the edge's mean profile (its
     valid samples' projected gradients averaged tap by tap, each sample with the sign
     it was judged with) over the standard error of that mean, and ``edge_z_offset``
@@ -401,7 +402,8 @@ def _remap(g: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
                 choose_sign: "bool | str" = False,
-                params: SensingParams | None = None) -> SensingResult:
+                params: SensingParams | None = None,
+                edge_level: bool = False) -> SensingResult:
     """Measure the frame's gradient across predicted edges.
 
     Parameters
@@ -430,6 +432,10 @@ def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
         ``owner_sign`` is then the sign most of the owner's samples took.
     params : SensingParams, optional
         Default: the gradient's own parameters.
+    edge_level : bool
+        Also the edge-level decision (``edge_z``, ``edge_z_offset``, ``edge_z_thirds``;
+        None otherwise): 3-6x the cost of the per-sample pass (a sort of each edge's
+        taps), so only where it is used.
 
     Returns
     -------
@@ -463,9 +469,9 @@ def sense_edges(grad: FrameGradient, p1, p2, *, owner=None, polarity=None,
     k = int(round(params.radius_px / params.profile_step_px))
     if m and not _REFERENCE and type(grad.sigma) is float and \
             type(params.k_sigma) in (float, int):
-        out = _sense_compiled(grad, p1, p2, owner, pol, k, choose_sign, params)
+        out = _sense_compiled(grad, p1, p2, owner, pol, k, choose_sign, params, edge_level)
     else:
-        out = _sense_reference(grad, p1, p2, owner, pol, k, choose_sign, params)
+        out = _sense_reference(grad, p1, p2, owner, pol, k, choose_sign, params, edge_level)
     for v in out.values():
         v.setflags(write=False)
     return SensingResult(**out, sigma=grad.sigma)
@@ -483,18 +489,24 @@ def _independent_per_sample(params) -> float:
 
 def _median_profiles(v, seg, m):
     """Per group (m, T) the median, tap by tap, of the rows of ``v`` (S, T) in each
-    group ``seg`` (S,) (grouped, in order; invalid rows +inf), and the valid counts."""
-    t = v.shape[1]
+    group ``seg`` (S,) (grouped, in order; invalid rows +inf), and the valid counts:
+    one sort of the groups padded to one (m, n_max, T) array."""
+    s_total, t = v.shape
+    cnt = np.bincount(seg, minlength=m)
     nv = np.bincount(seg, np.isfinite(v[:, 0]), m).astype(int)
-    start = np.zeros(m + 1, int)
-    start[1:] = np.cumsum(np.bincount(seg, minlength=m))
-    ok_e = nv > 0
-    lo_i = np.where(ok_e, start[:-1] + np.maximum(nv - 1, 0) // 2, 0)
-    hi_i = np.where(ok_e, start[:-1] + nv // 2, 0)
     prof = np.zeros((m, t))
-    for tap in range(t):                      # per tap: sorted within each group's block
-        cs = v[np.lexsort((v[:, tap], seg)), tap]
-        prof[:, tap] = np.where(ok_e, 0.5 * (cs[lo_i] + cs[hi_i]), 0.0)
+    if s_total == 0:
+        return prof, nv.astype(float)
+    start = np.cumsum(cnt) - cnt
+    rank = np.arange(s_total) - start[seg]
+    pad = np.full((m, max(int(cnt.max()), 1), t), np.inf, np.float32)
+    pad[seg, rank] = v
+    pad.sort(axis=1)
+    ok_e = nv > 0
+    rows = np.arange(m)
+    lo = pad[rows, np.maximum(nv - 1, 0) // 2]
+    hi = pad[rows, nv // 2 * ok_e]
+    prof = np.where(ok_e[:, None], 0.5 * (lo + hi), 0.0)
     return prof, nv.astype(float)
 
 
@@ -567,7 +579,8 @@ def _with_edge_z(out, vals, pol, k, grad, params, choose_sign):
     return out
 
 
-def _sense_reference(grad, p1, p2, owner, pol, k, choose_sign, params) -> dict:
+def _sense_reference(grad, p1, p2, owner, pol, k, choose_sign, params,
+                     edge_level=False) -> dict:
     """sense_edges' numpy path (the oracle of its compiled one, and the path for
     inputs outside it): the fields of the SensingResult."""
     m = len(p1)
@@ -653,10 +666,11 @@ def _sense_reference(grad, p1, p2, owner, pol, k, choose_sign, params) -> dict:
                support=support, edge_offset=edge_offset, n_samples=n_per,
                n_valid=n_valid.astype(np.int64), owner=owner, outline_support=outline,
                outline_valid=o_valid.astype(np.int64), owner_sign=owner_sign)
-    return _with_edge_z(out, vals, pol, k, grad, params, choose_sign)
+    return _with_edge_z(out, vals, pol, k, grad, params, choose_sign) if edge_level else out
 
 
-def _sense_compiled(grad, p1, p2, owner, pol, k, choose_sign, params) -> dict:
+def _sense_compiled(grad, p1, p2, owner, pol, k, choose_sign, params,
+                    edge_level=False) -> dict:
     """:func:`_sense_reference` in compiled passes before and after its one remap
     (:mod:`._sensing_kernels`; the same bits)."""
     from ._sensing_kernels import peaks_and_tally, sample_grid
@@ -681,7 +695,7 @@ def _sense_compiled(grad, p1, p2, owner, pol, k, choose_sign, params) -> dict:
                support=support, edge_offset=edge_offset, n_samples=n_per,
                n_valid=n_valid.astype(np.int64), owner=owner, outline_support=outline,
                outline_valid=o_valid.astype(np.int64), owner_sign=owner_sign)
-    return _with_edge_z(out, vals, pol, k, grad, params, choose_sign)
+    return _with_edge_z(out, vals, pol, k, grad, params, choose_sign) if edge_level else out
 
 
 def silhouette_segments(points: np.ndarray, edges: np.ndarray, thickness: float,
