@@ -131,7 +131,7 @@ __all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_
 _ZERO_FIELDS = ("baseboard_depth", "blur_sigma", "min_gradient", "min_distance",
                 "min_confidence")
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
-                "occlusion_evidence", "order_evidence", "order_colour")
+                "occlusion_evidence", "order_evidence", "order_colour", "top_refine")
 #: Camera.pinhole's nearest depth (points nearer or behind project to NaN); _View.project
 #: inlines that projection and tests/test_wall_fast.py compares the two
 _MIN_DEPTH = 1e-3
@@ -217,6 +217,17 @@ class WallParams:
         gives ~3.5, a thin seam or grout line ~0).
     min_top_fraction : float
         Fraction of the extent that must support the best top-edge height (0.5).
+    top_refine : bool
+        Where no top edge stands parallel to the candidate bottom line, it is searched
+        parallel to the line the boundary's sub-pixel ridge points support (a robust
+        fit within ``search_px``; True): a line is *supported* within ``search_px`` (3
+        px), so a candidate can be tilted by that much against the boundary it stands
+        for -- under a 1-px blur or sensor noise the best-supported of near-duplicate
+        candidates often is -- and a top edge parallel to the true boundary then
+        crosses the hypothesised lines and is voted for by few samples (the ridge
+        tolerance is 1 px).  One more line, the one the data support: searching the
+        lines 2 px either side at either end instead (8 more) found baseboards on
+        plank floors (walls 84: 15 -> 18 of 24 no-wall images with a wall).
     min_separation_px : float
         A hypothesised top edge closer than this to the bottom line in the image cannot
         be told from it and gets no vote (2.5 px).
@@ -309,6 +320,7 @@ class WallParams:
     min_bottom_fraction: float = 0.6
     min_step_ratio: float = 1.0
     min_top_fraction: float = 0.5
+    top_refine: bool = True
     min_separation_px: float = 2.5
     floor_peak_ratio: float = 0.4
     floor_valley_ratio: float = 0.25
@@ -1210,6 +1222,51 @@ def _segment_medians(x: np.ndarray, sizes) -> list:
 
 
 def _sense_top(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
+    """:func:`_sense_top_on` on the candidate's line; where that finds no top edge, on
+    the line the boundary's own ridge points support (:func:`_refined_bottom`; see
+    ``WallParams.top_refine``), when that one's vote is better (its dict then
+    carries that line's ``phi``, ``rho``)."""
+    best = _sense_top_on(view, band, thr, phi, rho, s0, s1, p)
+    if best is None or best["ok"] or not p.top_refine:
+        return best
+    line = _refined_bottom(view, band, thr, phi, rho, s0, s1, p)
+    if line is not None:
+        t = _sense_top_on(view, band, thr, line[0], line[1], s0, s1, p)
+        if t is not None and t["frac"] > best["frac"]:
+            best = dict(t, phi=line[0], rho=line[1])
+    return best
+
+
+def _refined_bottom(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
+    """(phi, rho) of the floor line fitted to the candidate's sub-pixel ridge points
+    (the refinement's first round: :func:`_ridge_points` nearest the floor within
+    ``search_px``, twice that to the floor side, every 2 px; :func:`_fit_bottom`), for
+    the sign with more points; None with fewer than 10 or a fit that moves it by more
+    than ``search_px`` at either end of [s0, s1]."""
+    f = 0.5 * (view.camera.fx + view.camera.fy)
+    best = None
+    for sign in (1.0, -1.0):
+        px = _ridge_points(view, band, thr, phi, rho, 0.0, s0, s1, sign, p, p.search_px,
+                           floor_most=True, floor_half=2 * p.search_px, spacing=2.0,
+                           step=0.5)
+        if len(px) >= 10 and (best is None or len(px) > len(best)):
+            best = px
+    if best is None:
+        return None
+    phi2, rho2, _, _, _ = _fit_bottom(view, _undistort(view.camera, best), f,
+                                      p.loss_scale_px, phi, rho, s0, s1)
+    if not (np.isfinite(phi2) and np.isfinite(rho2) and rho2 > 0):
+        return None
+    ends = np.array([s0, s1], float)
+    uv0 = view.project(_line_points(view, phi, rho, ends, 0.0))
+    uv1 = view.project(_line_points(view, phi2, rho2, ends, 0.0))
+    if not np.all(np.isfinite(uv0)) or not np.all(np.isfinite(uv1)) or \
+            np.max(np.linalg.norm(uv1 - uv0, axis=1)) > p.search_px:
+        return None
+    return float(phi2), float(rho2)
+
+
+def _sense_top_on(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
     """Vote over baseboard heights on the extent [s0, s1] of the floor line (phi, rho).
 
     Each of up to 24 samples along the extent votes for the heights h at which the
