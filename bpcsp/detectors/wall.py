@@ -123,6 +123,7 @@ from ..geometry import Camera, Pose
 from ..io import wall_record
 from . import _wall_evidence as _ev
 from . import _wall_order as _ord
+from . import _wall_crossing as _cross
 
 __all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_walls",
            "floor_past"]
@@ -131,7 +132,8 @@ __all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_
 _ZERO_FIELDS = ("baseboard_depth", "blur_sigma", "min_gradient", "min_distance",
                 "min_confidence")
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
-                "occlusion_evidence", "order_evidence", "order_colour")
+                "occlusion_evidence", "order_evidence", "order_colour",
+                "crossing_evidence")
 #: Camera.pinhole's nearest depth (points nearer or behind project to NaN); _View.project
 #: inlines that projection and tests/test_wall_fast.py compares the two
 _MIN_DEPTH = 1e-3
@@ -272,6 +274,12 @@ class WallParams:
         The order evidence's colour tests (default True): the surface just in front of a
         foot has the floor's chromaticity, not its wall's, and a strip of floor colour
         behind a nearer line shows it lies on the floor.  Off, only the geometry decides.
+    crossing_evidence : bool
+        With the order evidence: a candidate with straight segments of the floor's
+        crossing lines seen just behind it (floor past it, where a wall would hide it)
+        is rejected (:mod:`bpcsp.detectors._wall_crossing`; default True).
+    crossing : CrossingParams
+        Its parameters (:class:`bpcsp.detectors._wall_crossing.CrossingParams`).
     min_confidence : float
         :func:`detect_wall` reports no wall when its best hypothesis's confidence is
         below this (0.35; 0 turns it off): a wrong wall misleads the search, no wall
@@ -326,6 +334,8 @@ class WallParams:
     min_confidence: float = 0.35
     order: _ord.OrderParams = field(default_factory=_ord.OrderParams)
     order_colour: bool = True
+    crossing_evidence: bool = True
+    crossing: _cross.CrossingParams = field(default_factory=_cross.CrossingParams)
 
     def __post_init__(self):
         for f in fields(self):
@@ -333,6 +343,10 @@ class WallParams:
             if f.name == "order":
                 if not isinstance(v, _ord.OrderParams):
                     raise InputError(f"expected OrderParams, got {v!r}", field=f.name)
+                continue
+            if f.name == "crossing":
+                if not isinstance(v, _cross.CrossingParams):
+                    raise InputError(f"expected CrossingParams, got {v!r}", field=f.name)
                 continue
             if f.name in _BOOL_FIELDS:
                 if not isinstance(v, bool):
@@ -1855,6 +1869,8 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
             ev = _occlusion(view, fgrad, c, p)
             if ev["verdict"] is None and ordered:
                 ev["verdict"] = _family_verdict(view, band, thr, c, p)
+            if ev["verdict"] is None and ordered:
+                ev["verdict"] = _crossing_verdict(view, fgrad, thr, c, p)
             if ev["verdict"] is not None:
                 rejected.append(_rejected(view, c, ev["verdict"], p))
                 continue
@@ -1934,6 +1950,20 @@ def _family_verdict(view, band, thr, c, p: "WallParams"):
     return None
 
 
+def _crossing_verdict(view, fgrad, thr, c, p: "WallParams"):
+    """None, or why candidate c is floor: straight segments along the floor's crossing
+    lines seen just behind it (:mod:`bpcsp.detectors._wall_crossing`).  The
+    measurements go to ``c["crossing"]`` and ``c["terms"]``."""
+    if not p.crossing_evidence:
+        return None
+    b = c["bottom"]
+    m = _cross.crossing_behind(view, fgrad, c["phi"], c["rho"], b["s0"], b["s1"],
+                               p.min_gradient, p.crossing)
+    c["crossing"] = m
+    c["terms"].update({k: float(m[k]) for k in _cross.TERMS})
+    return _cross.verdict(m, p.crossing)
+
+
 def _drop_baseboard_tops(view, scored, rejected, p: "WallParams", tol_m: float = 0.03):
     """A candidate that lies where another one's verified baseboard top does (parallel
     within 1.5°, its floor line within ``tol_m`` of that top edge's, ``rho H / (H -
@@ -2004,6 +2034,11 @@ def _wall_verdict(view, band, thr, fgrad, c, p: "WallParams", chroma, floor_ref)
             return v
     if "family" in c:          # measured here or in the main loop: in the record either way
         c["terms"].update({k: float(c["family"][k]) for k in _ord.TERMS})
+    if "crossing" not in c:
+        v = _crossing_verdict(view, fgrad, thr, c, p)
+        if v is not None:
+            ev["verdict"] = v
+            return v
     if p.order_colour and "front" not in c:
         c["front"] = fr = _ord.surface_of_front(view, chroma, c, _line_points, floor_ref)
         c["terms"].update(front_to_floor=fr["front_to_floor"],
@@ -2079,7 +2114,8 @@ def _rejected(view, c, reason: str, p: "WallParams") -> dict:
     ev = c.get("occlusion") or {}
     return {"distance_m": float(dist), "yaw_deg": float(np.degrees(pose.euler[0])),
             "supported_px": float(b["n_sup"]), "reason": reason,
-            **{k: float(ev[k]) for k in _ev.TERMS if k in ev}}
+            **{k: float(ev[k]) for k in _ev.TERMS if k in ev},
+            **{k: float(c["crossing"][k]) for k in _cross.TERMS if "crossing" in c}}
 
 
 def _as_hypothesis(view, c, p: "WallParams") -> WallHypothesis:

@@ -1,0 +1,231 @@
+"""The floor's crossing lines behind a candidate: a wall hides them, a seam does not.
+
+A wall standing on a floor line hides every floor point behind it.  Lines drawn on the
+floor *across* the candidate (along its normal: a plank's end seam, a grout line, a
+tile row's edge) are straight segments there, and their images run toward the vanishing
+point of the candidate's normal.  On a wall's vertical plane the only straight lines
+are horizontal (along the candidate) or vertical; a segment running toward the
+normal's vanishing point would be an oblique line drawn on the wall.  So straight,
+supported segments seen 3-35 cm *behind* the line, along the images of the floor's
+crossing lines, are floor seen past the candidate: the candidate is a seam, a card's
+or a board's edge, not a wall's foot.
+
+This complements :func:`._wall_evidence.anisotropy`, which compares *gradient energy*
+along those directions with that along directions 45° away and abstains where the
+plane is seen more than 55° off square (paint, foreshortened along a wall seen
+obliquely, is not isotropic in the image).  Here what counts is not energy but a
+*segment*: ``min_run_m`` of floor (and ``min_run_px``) supported along one crossing
+line's image, the gradient across it above the detector's noise threshold and within
+``alignment_deg`` of its normal.  Foreshortened paint, sensor noise and a wood grain
+running along the candidate give no such runs; the plank ends of a floor running to the
+top of the frame, lined up across rows or staggered, do.  Samples where a vertical
+line's image lies within ``min_vertical_deg`` of the crossing line's (a casing, a
+plate's side) or the candidate's own direction within ``min_along_deg`` (its baseboard
+top, a trim) are not read, and neither are samples within ``min_sep_px`` of the
+candidate's own image (its blurred edge).
+
+:func:`crossing_behind` returns the measurement (``cross_behind``: separate crossing
+segments found, ``cross_cols``: the crossing lines that could be read) and
+:func:`verdict` the reason to reject (``min_segments``).  Parameters:
+:class:`CrossingParams`; :func:`bpcsp.detectors.wall._crossing_verdict` calls them
+(``WallParams.crossing_evidence``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from ..errors import require_number
+
+__all__ = ["CrossingParams", "crossing_behind", "verdict", "TERMS"]
+
+#: the measurements added to a hypothesis's terms and a rejection's record
+TERMS = ("cross_behind", "cross_cols")
+
+
+@dataclass(frozen=True)
+class CrossingParams:
+    """Parameters of the crossing-line evidence (metres, pixels, degrees).
+
+    Attributes
+    ----------
+    near_m, far_m : float
+        The floor behind the candidate that is read (0.03-0.35 m, as the occlusion
+        evidence's near band: beyond it a wall's plane reaches up to its trim).
+    step_px : float
+        Crossing lines are primed this far apart in the image (1.5 px: a thin seam's
+        blurred gradient is read by the nearest one within 0.75 px).
+    min_run_px, min_run_m : float
+        A crossing segment is supported over at least this many pixels (12) and this
+        length of floor (0.05 m) along one crossing line.
+    min_frac : float
+        ... in a run whose samples are supported over this fraction (0.8).
+    alignment_deg : float
+        A sample supports the crossing line when its gradient is within this angle of
+        the line's image normal (20°).
+    min_vertical_deg, min_along_deg : float
+        Samples where the crossing line's image is within these angles of a vertical
+        line's (20°) or of a line along the candidate's (35°) are not read.
+    min_sep_px : float
+        Samples nearer than this to the candidate's own image are not read (4 px).
+    merge_m : float
+        Crossing lines nearer than this along the candidate are one segment (0.02 m).
+    min_segments : int
+        Separate crossing segments behind the candidate that reject it (1: a wall's
+        plane has no straight line toward the vanishing point of its normal).
+    min_cols : int
+        Readable crossing lines below which the test abstains (16).
+    noise_k : float
+        A sample is supported when its gradient across the crossing line is at least
+        this many times the frame's sensor noise (``fg.sensor``, the median gradient
+        magnitude of Gaussian noise, about 1.18 sigma of one component), and at least
+        the detector's ``min_gradient`` (3.0): primed where the floor's lines are
+        predicted, a faint seam is read that a full-frame threshold set by the floor's
+        texture (the detector's 5x median magnitude) misses; noise gives no
+        ``min_run_px`` runs of it along one line.
+    end_margin_m : float
+        Crossing lines this near the ends of the candidate's seen run are not read
+        (0.1 m): a bounded wall's end face stands on a floor line along its normal,
+        and a corner's other wall on one as well.
+    """
+
+    near_m: float = 0.03
+    far_m: float = 0.35
+    step_px: float = 1.5
+    min_run_px: float = 12.0
+    min_run_m: float = 0.05
+    min_frac: float = 0.8
+    alignment_deg: float = 20.0
+    min_vertical_deg: float = 20.0
+    min_along_deg: float = 35.0
+    min_sep_px: float = 4.0
+    merge_m: float = 0.02
+    min_segments: int = 1
+    min_cols: int = 16
+    noise_k: float = 3.0
+    end_margin_m: float = 0.1
+
+    def __post_init__(self):
+        for f in fields(self):
+            require_number(getattr(self, f.name), f.name)
+
+
+def _unit(d: np.ndarray) -> np.ndarray:
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return d / np.hypot(d[..., 0], d[..., 1])[..., None]
+
+
+def _cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.abs(a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0])
+
+
+def crossing_behind(view, fg, phi: float, rho: float, s0: float, s1: float,
+                    min_gradient: float, cp: "CrossingParams | None" = None) -> dict:
+    """Straight segments along the floor's crossing lines seen 3-35 cm behind the
+    candidate floor line (phi, rho) over its seen run [s0, s1].
+
+    ``view`` is the detector's camera view (``c2``, ``project``), ``fg`` a gradient
+    sampler (``sample(xy) -> (..., 2)`` in gray levels per pixel,
+    :class:`._wall_evidence.FloorGradient`, with its ``sensor`` noise),
+    ``min_gradient`` the detector's lowest gradient threshold.
+
+    Returns ``cross_behind`` (separate supported crossing segments), ``cross_cols``
+    (crossing lines with enough readable samples; NaN-free counts) and
+    ``cross_s`` (their positions along the candidate, m)."""
+    cp = cp or CrossingParams()
+    out = dict(cross_behind=0, cross_cols=0, cross_s=[])
+    n = np.array([np.cos(phi), np.sin(phi)])          # toward the camera
+    u = np.array([-n[1], n[0]])
+    foot0 = view.c2 - rho * n
+    lo, hi = min(s0, s1), max(s0, s1)
+    if hi - lo < 2 * cp.merge_m:
+        return out
+    cam = view.camera
+
+    def proj(xy, z=0.0):
+        q = np.zeros(xy.shape[:-1] + (3,))
+        q[..., :2] = xy
+        q[..., 2] = z
+        return view.project(q)
+
+    # crossing lines every 2 mm along the run, thinned to step_px apart in the image
+    # (measured halfway into the band read)
+    lo, hi = lo + cp.end_margin_m, hi - cp.end_margin_m
+    if hi - lo < 2 * cp.merge_m:
+        return out
+    s = np.arange(lo, hi, 0.002)
+    mid = foot0 + s[:, None] * u - 0.5 * (cp.near_m + cp.far_m) * n
+    uvm = proj(mid)
+    keep = [0]
+    for i in range(1, len(s)):
+        a, b = uvm[keep[-1]], uvm[i]
+        if not (np.isfinite(a).all() and np.isfinite(b).all()) or \
+                float(np.hypot(*(b - a))) >= cp.step_px:
+            keep.append(i)
+    s = s[keep]
+    # samples along each crossing line about every pixel of its longest image
+    ends = proj(np.stack([foot0 + s[:, None] * u - cp.near_m * n,
+                          foot0 + s[:, None] * u - cp.far_m * n]))
+    seg = np.hypot(*(ends[1] - ends[0]).T)
+    seg = seg[np.isfinite(seg)]
+    if not seg.size:
+        return out
+    nt = int(np.clip(np.max(seg), 8, 120))
+    t = np.linspace(cp.near_m, cp.far_m, nt)
+    pts = foot0 + s[:, None, None] * u - t[None, :, None] * n         # (S, T, 2)
+    uv = proj(pts)
+    d_cross = _unit(proj(pts - 1e-3 * n) - uv)
+    d_vert = _unit(proj(pts, 1e-3) - uv)
+    d_along = _unit(proj(pts + 1e-3 * u) - uv)
+    line_uv = proj(foot0 + s[:, None] * u)                               # (S, 2)
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(uv).all(-1) & np.isfinite(d_cross).all(-1) & \
+            (uv[..., 0] >= 2) & (uv[..., 0] <= cam.width - 3) & \
+            (uv[..., 1] >= 2) & (uv[..., 1] <= cam.height - 3)
+        ok &= np.nan_to_num(_cross2(d_cross, d_vert)) >= np.sin(np.radians(cp.min_vertical_deg))
+        ok &= np.nan_to_num(_cross2(d_cross, d_along)) >= np.sin(np.radians(cp.min_along_deg))
+        ok &= np.hypot(*(uv - line_uv[:, None, :]).transpose(2, 0, 1)) >= cp.min_sep_px
+    if not ok.any():
+        return out
+    nrm = np.stack([-d_cross[..., 1], d_cross[..., 0]], -1)
+    g = np.zeros(uv.shape)
+    g[ok] = fg.sample(uv[ok])
+    mag = np.hypot(g[..., 0], g[..., 1])
+    a = np.abs(g[..., 0] * nrm[..., 0] + g[..., 1] * nrm[..., 1])
+    thr = max(float(min_gradient), cp.noise_k * float(fg.sensor))
+    sup = ok & (a >= thr) & (a >= np.cos(np.radians(cp.alignment_deg)) * mag)
+    # per crossing line: the longest run of supported samples (one-sample gaps
+    # bridged), its length in the image and on the floor
+    readable = ok.sum(1) >= 0.5 * nt
+    out["cross_cols"] = int(readable.sum())
+    if out["cross_cols"] < cp.min_cols:
+        return out
+    found = []
+    for j in np.flatnonzero(readable & sup.any(1)):
+        idx = np.flatnonzero(sup[j])
+        runs = np.split(idx, np.flatnonzero(np.diff(idx) > 2) + 1)
+        best = max(runs, key=lambda r: r[-1] - r[0])
+        i0, i1 = int(best[0]), int(best[-1])
+        if len(best) < cp.min_frac * (i1 - i0 + 1):
+            continue
+        run_px = float(np.hypot(*(uv[j, i1] - uv[j, i0])))
+        if run_px >= cp.min_run_px and t[i1] - t[i0] >= cp.min_run_m:
+            found.append(float(s[j]))
+    if not found:
+        return out
+    found = np.sort(found)
+    groups = np.split(found, np.flatnonzero(np.diff(found) > cp.merge_m) + 1)
+    out["cross_behind"] = len(groups)
+    out["cross_s"] = [float(np.mean(gr)) for gr in groups]
+    return out
+
+
+def verdict(m: dict, cp: "CrossingParams | None" = None):
+    """None, or why the candidate measured ``m`` (:func:`crossing_behind`) is no wall."""
+    cp = cp or CrossingParams()
+    if m["cross_cols"] >= cp.min_cols and m["cross_behind"] >= cp.min_segments:
+        return (f"the floor's crossing lines are seen behind it ({m['cross_behind']} "
+                f"straight segments along them 3–35 cm behind): floor, not a wall")
+    return None
