@@ -80,6 +80,10 @@ class OrderParams:
     max_oblique_deg : float
         Neither test is made on a candidate whose plane is seen more than this off
         square (55°, as the anisotropy test, :func:`oblique_deg`).
+    min_grid_behind : int
+        Without a seam in front of the candidate in view, it is one of a regular family
+        when seams lie at ``rho + k w`` for every k = 1 .. this (3; w the spacing to
+        the first seam behind, each within ``period_tol w``); below 3 this case is off.
     min_covered : float
         A nearer candidate is demoted when at least this fraction of a farther one's
         supported run lies where its plane would hide it (0.5).
@@ -97,6 +101,7 @@ class OrderParams:
     min_covered: float = 0.5
     min_visible_frac: float = 0.5
     max_oblique_deg: float = 55.0
+    min_grid_behind: int = 3
 
     def __post_init__(self):
         for f in fields(self):
@@ -201,6 +206,22 @@ def family_behind(phi: float, rho: float, camera_height: float, h_max: float, se
             # on the grid (rho + w, rho + 2w, ...) instead
             n_grid = len(set(k[grid].astype(int).tolist()))
             out["family_periodic"] = int((in_front and n_grid >= 1) or n_grid >= 2)
+    elif len(behind_all) >= 3 and op.min_grid_behind >= 3:
+        # no seam in front in view (a line near the image's bottom): the spacing w from
+        # the first seam behind, and seams at rho + 2w ... rho + min_grid_behind w too
+        # (four lines at one floor spacing; a wall's foot, its baseboard top and a trim
+        # fall on one only by chance: their floor images rho H / (H - h) crowd toward
+        # the horizon)
+        w = float(behind_all[0] - rho)
+        tol = max(op.period_tol * w, 1.5 * op.step_m)
+        if w >= 3 * op.step_m:
+            k = np.round((behind_all - rho) / w)
+            on = (np.abs(behind_all - (rho + k * w)) <= tol) & (k >= 1)
+            got = set(k[on].astype(int).tolist())
+            if all(j in got for j in range(1, int(op.min_grid_behind) + 1)):
+                out["family_periodic"] = 1
+                out["family_front_m"] = float("nan")
+                out["family_grid_m"] = w
     return out
 
 

@@ -1939,6 +1939,9 @@ def _family_verdict(view, band, thr, c, p: "WallParams"):
         p.min_run_px, p.min_run_m, p.max_range, op, p.min_distance,
         image_step=lambda rs: _image_offsets(view, c, rs))
     c["family"] = fam
+    if fam["family_periodic"] and "family_grid_m" in fam:
+        return (f"it is one of a regular family of parallel floor seams (three more "
+                f"behind it, {100 * fam['family_grid_m']:.0f} cm apart)")
     if fam["family_periodic"]:
         return (f"it is one of a regular family of parallel floor seams "
                 f"({100 * fam['family_front_m']:.0f} cm apart in front of it and behind)")
