@@ -1967,26 +1967,32 @@ def _crossing_verdict(view, fgrad, thr, c, p: "WallParams"):
     return _cross.verdict(m, p.crossing)
 
 
-def _drop_baseboard_tops(view, scored, rejected, p: "WallParams", tol_m: float = 0.03):
+def _drop_baseboard_tops(view, scored, rejected, p: "WallParams", tol_m: float = 0.03,
+                         check=None):
     """A candidate that lies where another one's verified baseboard top does (parallel
     within 1.5°, its floor line within ``tol_m`` of that top edge's, ``rho H / (H -
-    h)``) is that wall's baseboard top seen as a floor line: it goes to ``rejected``."""
+    h)``) is that wall's baseboard top seen as a floor line: it goes to ``rejected``.
+    With ``check`` (:func:`_wall_verdict` of a candidate), only a candidate that passes
+    it drops another: a grout line with the next one as its "baseboard top" must not
+    turn down the true foot behind it (it is rejected itself when it ranks first)."""
     H = float(view.C[2])
     drop = set()
-    for x in scored:
+    for i, x in enumerate(scored):
         t = x["top"]
-        if t is None or not np.isfinite(t["h"]) or t["h"] >= H:
+        if i in drop or t is None or not np.isfinite(t["h"]) or t["h"] >= H:
             continue
         r_top = x["rho"] * H / (H - t["h"])
-        for j, y in enumerate(scored):
-            if y is x or j in drop:
-                continue
-            if abs(_wrap(y["phi"] - x["phi"])) < np.radians(1.5) and \
-                    abs(y["rho"] - r_top) <= tol_m + 0.02 * r_top:
-                drop.add(j)
-                rejected.append(_rejected(
-                    view, y, f"it is the top edge of the baseboard of the wall {x['rho']:.2f} m "
-                    f"away ({100 * t['h']:.0f} cm up)", p))
+        tops = [j for j, y in enumerate(scored)
+                if y is not x and j not in drop
+                and abs(_wrap(y["phi"] - x["phi"])) < np.radians(1.5)
+                and abs(y["rho"] - r_top) <= tol_m + 0.02 * r_top]
+        if tops and check is not None and check(x) is not None:
+            continue
+        for j in tops:
+            drop.add(j)
+            rejected.append(_rejected(
+                view, scored[j], f"it is the top edge of the baseboard of the wall "
+                f"{x['rho']:.2f} m away ({100 * t['h']:.0f} cm up)", p))
     return [c for j, c in enumerate(scored) if j not in drop]
 
 
@@ -2063,12 +2069,13 @@ def _order_hypotheses(view, band, thr, fgrad, scored, rejected, p: "WallParams",
     ranks first must pass :func:`_wall_verdict`.  Demoted and failing candidates go to
     ``rejected`` with the reason."""
     op = p.order
-    scored = _drop_baseboard_tops(view, list(scored), rejected, p)
     chroma = _ord.Chroma(image if image is not None else band.gray)
     floor_ref = _floor_chroma(view, chroma, band)
 
     def check(c):
         return _wall_verdict(view, band, thr, fgrad, c, p, chroma, floor_ref)
+
+    scored = _drop_baseboard_tops(view, list(scored), rejected, p, check=check)
 
     for _ in range(2 * len(scored) + 1):
         if not scored:
