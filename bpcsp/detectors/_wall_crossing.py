@@ -226,6 +226,8 @@ def verdict(m: dict, cp: "CrossingParams | None" = None):
     """None, or why the candidate measured ``m`` (:func:`crossing_behind`) is no wall."""
     cp = cp or CrossingParams()
     if m["cross_cols"] >= cp.min_cols and m["cross_behind"] >= cp.min_segments:
-        return (f"the floor's crossing lines are seen behind it ({m['cross_behind']} "
-                f"straight segments along them 3–35 cm behind): floor, not a wall")
+        k = m["cross_behind"]
+        return (f"the floor's crossing lines are seen behind it ({k} straight "
+                f"segment{'s' if k != 1 else ''} along them {100 * cp.near_m:.0f}–"
+                f"{100 * cp.far_m:.0f} cm behind, where a wall would hide the floor)")
     return None

@@ -1,0 +1,143 @@
+"""The crossing-line evidence (bpcsp.detectors._wall_crossing): a wall hides the floor
+behind its foot, so straight segments along the floor's crossing lines seen just behind
+a candidate are floor, not a wall.  Seeded sweeps of the synthesizer's bare floors,
+cards and wall variants, and the geometry by construction."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from bpcsp.detectors import WallParams, detect_wall
+from bpcsp.detectors import _wall_crossing as cross
+from bpcsp.detectors.wall import _View
+from bpcsp.errors import InputError
+from bpcsp.evaluate._wall_measure import boundary_in_view, wall_errors
+from bpcsp.geometry import Pose
+from bpcsp.io import parse_camera_pose
+from bpcsp.synth import default_camera, make_scene, render_scene
+
+CAM = default_camera()
+OFF = replace(WallParams(), crossing_evidence=False)
+
+
+def _sweep(scenario, angles, distances, seeds):
+    return [render_scene(make_scene(scenario, a, d, 0, seed=s))
+            for a in angles for d in distances for s in seeds]
+
+
+def _rates(data, params):
+    """(walls within 2 cm / 1 degree of those with the foot in view, images without a
+    wall that got one, results)."""
+    ok = false = 0
+    results = []
+    for img, gt in data:
+        cam = parse_camera_pose(gt["camera_pose"])
+        r = detect_wall(img, CAM, cam, params=params)
+        results.append(r)
+        if "wall" not in gt:
+            false += bool(r)
+        elif boundary_in_view(gt) and r:
+            a, d = wall_errors(r.pose, Pose(gt["wall"]["xyz"], gt["wall"]["quat_xyzw"]), cam)
+            ok += bool(np.degrees(a) <= 1.0 and d <= 0.02)
+    return ok, false, results
+
+
+class _Grad:
+    """A gradient sampler over a synthetic gray image (bpcsp's int16 Sobel of it)."""
+
+    def __init__(self, img, sensor=0.5):
+        from bpcsp.detectors._wall_evidence import FloorGradient
+        self.fg = FloorGradient(img, 1.0)
+        self.sensor = sensor
+
+    def sample(self, xy):
+        return self.fg.sample(xy)
+
+
+def _floor_image(view, lines, shape):
+    """A gray frame (128) with dark 1-px floor lines (pairs of floor points) drawn."""
+    import cv2
+    img = np.full(shape, 128, np.uint8)
+    for a, b in lines:
+        uv = view.project(np.array([[*a, 0.0], [*b, 0.0]]))
+        if np.isfinite(uv).all():
+            cv2.line(img, tuple(np.round(uv[0]).astype(int)),
+                     tuple(np.round(uv[1]).astype(int)), 60, 1, cv2.LINE_AA)
+    return img
+
+
+@pytest.mark.parametrize("phi_deg, rho, s0, s1", [(180.0, 1.2, -0.6, 0.6),
+                                                 (205.0, 1.2, -0.6, 0.6),
+                                                 (90.0, 0.3, -2.0, -0.6)])
+def test_crossing_seams_behind_a_line_are_found_and_none_on_a_plain_side(phi_deg, rho, s0,
+                                                                         s1):
+    # by construction: a floor line in front of the camera (square on, turned 25°, and
+    # one receding 0.3 m to its side, seen along); floor lines across it (along its
+    # normal) drawn behind it only, 0.3 m apart
+    cam_pose = parse_camera_pose({"xyz": [0.0, 0.0, 0.5],
+                                  "quat_xyzw": [0.5609, -0.5609, 0.4305, -0.4305]})
+    view = _View(CAM, cam_pose)
+    phi = np.radians(phi_deg)
+    n = np.array([np.cos(phi), np.sin(phi)])
+    u = np.array([-n[1], n[0]])
+    foot0 = view.c2 - rho * n
+    across = [(foot0 + s * u - 0.02 * n, foot0 + s * u - 0.4 * n)
+              for s in np.arange(s0 + 0.15, s1 - 0.14, 0.3)]
+    shape = (CAM.height, CAM.width)
+    seams = _Grad(_floor_image(view, across, shape))
+    plain = _Grad(np.full(shape, 128, np.uint8))
+    m = cross.crossing_behind(view, seams, phi, rho, s0, s1, 1.0)
+    assert m["cross_cols"] >= 16
+    assert m["cross_behind"] >= 1, m
+    assert cross.verdict(m) is not None
+    m0 = cross.crossing_behind(view, plain, phi, rho, s0, s1, 1.0)
+    assert m0["cross_behind"] == 0 and cross.verdict(m0) is None
+    # lines along the candidate behind it (a baseboard's top, a trim) are not read
+    along = [(foot0 + s0 * u - d * n, foot0 + s1 * u - d * n) for d in (0.1, 0.2, 0.3)]
+    m1 = cross.crossing_behind(view, _Grad(_floor_image(view, along, shape)), phi, rho,
+                               s0, s1, 1.0)
+    assert m1["cross_behind"] == 0, m1
+
+
+def test_crossing_params_are_checked():
+    with pytest.raises(InputError):
+        cross.CrossingParams(min_run_px=0.0)
+    with pytest.raises(InputError):
+        WallParams(crossing_evidence="yes")
+    with pytest.raises(InputError):
+        WallParams(crossing=dict(min_segments=1))
+    assert WallParams(crossing=cross.CrossingParams(min_segments=2)).crossing.min_segments == 2
+
+
+@pytest.fixture(scope="module")
+def bare():
+    # wood floors to the top of the frame and white cards on tiles, seeds 10-11
+    return _sweep("nowall-floor", (0, 45, 85), (1.5, 2.0), (10, 11)) + \
+        _sweep("nowall-card", (0, 45, 85), (1.5, 2.0), (10, 11))
+
+
+def test_bare_floors_and_cards_get_fewer_walls_and_say_why(bare):
+    # 24 images without a wall: with the crossing evidence at most 9 get one (7 when
+    # written, 10 without it); every rejection names its reason
+    _, false_on, res = _rates(bare, WallParams())
+    _, false_off, _ = _rates(bare, OFF)
+    assert false_on <= 9 and false_on < false_off, (false_on, false_off)
+    reasons = [x["reason"] for r in res for x in r.to_dict()["rejected"]]
+    assert any("crossing lines" in s for s in reasons), reasons
+    rec = [x for r in res for x in r.to_dict()["rejected"] if "crossing lines" in x["reason"]]
+    assert all("cross_behind" in x and x["cross_behind"] >= 1 for x in rec), rec
+
+
+def test_walls_without_baseboard_or_in_the_walls_colour_keep_their_foot():
+    # the wall variants (no baseboard, one the wall's colour, dark floor, dark wall) at
+    # 0/45/85 degrees: as many walls within 2 cm / 1 degree with the evidence as
+    # without it, and at least 17 of 24 (21 when written)
+    data = []
+    for sc in ("wall-nobase", "wall-samecolour", "wall-darkfloor", "wall-darkwall"):
+        data += _sweep(sc, (0, 45, 85), (1.5, 2.0), (3,))
+    ok_on, _, _ = _rates(data, WallParams())
+    ok_off, _, _ = _rates(data, OFF)
+    assert ok_on >= ok_off and ok_on >= 17, (ok_on, ok_off)
