@@ -141,3 +141,52 @@ def test_walls_without_baseboard_or_in_the_walls_colour_keep_their_foot():
     ok_on, _, _ = _rates(data, WallParams())
     ok_off, _, _ = _rates(data, OFF)
     assert ok_on >= ok_off and ok_on >= 17, (ok_on, ok_off)
+
+
+# --- the floor's grid behind a line near the image's bottom (OrderParams.min_grid_behind)
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from bpcsp.detectors import _wall_order as order  # noqa: E402
+
+_H, _H_MAX = 0.49, 0.2
+
+
+def _fake_sense(lines_rho, half_width=0.012, visible=600.0):
+    lines = np.asarray(lines_rho, float)
+
+    def sense(cands):
+        return [dict(n_sup=visible * 0.9, frac=0.95, run_px=visible * 0.95,
+                     visible_px=visible, s0=-1.0, s1=1.0)
+                if lines.size and np.min(np.abs(lines - r)) <= half_width else None
+                for _phi, r, _ in cands]
+    return sense
+
+
+def _family(rho, lines, op=None):
+    return order.family_behind(np.pi, rho, _H, _H_MAX, _fake_sense(lines), 60.0, 0.25,
+                               6.0, op)
+
+
+@settings(max_examples=40, deadline=None)
+@given(w=st.floats(0.08, 0.3), rho=st.floats(0.3, 1.5))
+def test_a_seam_with_only_its_floors_grid_behind_it_is_one_of_a_family(w, rho):
+    # the floor in front out of view (no seam there): seams at rho + k w behind
+    lines = rho + w * np.arange(0, 10)
+    lines = lines[lines <= rho + 1.4]
+    fam = _family(rho, lines)
+    assert fam["family_periodic"] == 1, fam
+    assert abs(fam["family_grid_m"] - w) <= 0.02
+    off = _family(rho, lines, order.OrderParams(min_grid_behind=2))
+    assert "family_grid_m" not in off
+
+
+@settings(max_examples=60, deadline=None)
+@given(rho=st.floats(0.3, 2.0), h=st.floats(0.05, 0.18), h2=st.floats(0.2, 0.4))
+def test_a_wall_foot_with_its_baseboard_top_and_a_trim_behind_it_is_not(rho, h, h2):
+    # no floor seam in front in view; behind the foot its baseboard's top and one more
+    # line on the wall (a trim, a plate's edge): not a floor grid
+    lines = [rho, rho * _H / (_H - h), rho * _H / (_H - h2)]
+    fam = _family(rho, lines)
+    assert fam["family_periodic"] == 0, fam
