@@ -100,6 +100,20 @@ def test_crossing_seams_behind_a_line_are_found_and_none_on_a_plain_side(phi_deg
     m1 = cross.crossing_behind(view, _Grad(_floor_image(view, along, shape)), phi, rho,
                                s0, s1, 1.0)
     assert m1["cross_behind"] == 0, m1
+    # a soft one-sided step along a crossing line (a shadow's edge cast across a
+    # baseboard) is not a seam; with thin_line off it is read as one
+    import cv2
+    sm = m["cross_s"][0]               # where a seam was read: the step along it
+    quad = [foot0 + sm * u - 0.02 * n, foot0 + sm * u - 0.4 * n,
+            foot0 + s1 * u - 0.4 * n, foot0 + s1 * u - 0.02 * n]
+    uvq = view.project(np.array([[*q, 0.0] for q in quad]))
+    img = np.full(shape, 128, np.uint8)
+    cv2.fillPoly(img, [np.round(uvq).astype(np.int32)], 90, cv2.LINE_AA)
+    img = cv2.GaussianBlur(img, (0, 0), 1.5)
+    step = _Grad(img)
+    assert cross.crossing_behind(view, step, phi, rho, s0, s1, 1.0)["cross_behind"] == 0
+    loose = cross.CrossingParams(thin_line=False)
+    assert cross.crossing_behind(view, step, phi, rho, s0, s1, 1.0, loose)["cross_behind"] >= 1
 
 
 def test_crossing_params_are_checked():
@@ -109,6 +123,8 @@ def test_crossing_params_are_checked():
         WallParams(crossing_evidence="yes")
     with pytest.raises(InputError):
         WallParams(crossing=dict(min_segments=1))
+    with pytest.raises(InputError):
+        cross.CrossingParams(thin_line=1)
     assert WallParams(crossing=cross.CrossingParams(min_segments=2)).crossing.min_segments == 2
 
 
@@ -120,7 +136,7 @@ def bare():
 
 
 def test_bare_floors_and_cards_get_fewer_walls_and_say_why(bare):
-    # 24 images without a wall: with the crossing evidence at most 9 get one (7 when
+    # 24 images without a wall: with the crossing evidence at most 9 get one (9 when
     # written, 10 without it); every rejection names its reason
     _, false_on, res = _rates(bare, WallParams())
     _, false_off, _ = _rates(bare, OFF)
@@ -129,6 +145,15 @@ def test_bare_floors_and_cards_get_fewer_walls_and_say_why(bare):
     assert any("crossing lines" in s for s in reasons), reasons
     rec = [x for r in res for x in r.to_dict()["rejected"] if "crossing lines" in x["reason"]]
     assert all("cross_behind" in x and x["cross_behind"] >= 1 for x in rec), rec
+
+
+def test_a_room_with_a_table_keeps_its_true_walls():
+    # tables and chairs in front of the wall cast shadows across its baseboard (12
+    # images, seeds 0-2): as many true walls with the crossing evidence as without
+    data = _sweep("room-furniture", (0, 45), (1.5, 2.0), (0, 1, 2))
+    ok_on, _, _ = _rates(data, WallParams())
+    ok_off, _, _ = _rates(data, OFF)
+    assert ok_on >= ok_off, (ok_on, ok_off)
 
 
 def test_walls_without_baseboard_or_in_the_walls_colour_keep_their_foot():

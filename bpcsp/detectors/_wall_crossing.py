@@ -37,7 +37,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from ..errors import require_number
+from ..errors import InputError, require_number
 
 __all__ = ["CrossingParams", "crossing_behind", "verdict", "TERMS"]
 
@@ -89,6 +89,13 @@ class CrossingParams:
         Crossing lines this near the ends of the candidate's seen run are not read
         (0.1 m): a bounded wall's end face stands on a floor line along its normal,
         and a corner's other wall on one as well.
+    line_px : float
+        The gradient is read up to this far either side of each sample along the
+        crossing line's image normal (3 px).
+    thin_line : bool
+        A sample supports only when the gradient both rises and falls there (a thin
+        line: a seam, grout, a plank's end; True).  A shadow's edge cast across a
+        wall's baseboard is a one-sided step along the same image directions.
     """
 
     near_m: float = 0.03
@@ -106,9 +113,16 @@ class CrossingParams:
     min_cols: int = 16
     noise_k: float = 3.0
     end_margin_m: float = 0.1
+    line_px: float = 3.0
+    thin_line: bool = True
 
     def __post_init__(self):
         for f in fields(self):
+            if f.name == "thin_line":
+                if not isinstance(self.thin_line, bool):
+                    raise InputError(f"expected true or false, got {self.thin_line!r}",
+                                     field=f.name)
+                continue
             require_number(getattr(self, f.name), f.name)
 
 
@@ -190,12 +204,22 @@ def crossing_behind(view, fg, phi: float, rho: float, s0: float, s1: float,
     if not ok.any():
         return out
     nrm = np.stack([-d_cross[..., 1], d_cross[..., 0]], -1)
-    g = np.zeros(uv.shape)
-    g[ok] = fg.sample(uv[ok])
-    mag = np.hypot(g[..., 0], g[..., 1])
-    a = np.abs(g[..., 0] * nrm[..., 0] + g[..., 1] * nrm[..., 1])
     thr = max(float(min_gradient), cp.noise_k * float(fg.sensor))
-    sup = ok & (a >= thr) & (a >= np.cos(np.radians(cp.alignment_deg)) * mag)
+    cos_al = np.cos(np.radians(cp.alignment_deg))
+    # the gradient across the crossing line at offsets along its image normal: a
+    # seam, a grout line, a plank's end is a thin line -- a rise and a fall within
+    # line_px of each other, each aligned with the normal; a shadow's edge on the wall
+    # (a leg's, a table's, cast across a baseboard) is a one-sided soft step
+    offs = np.arange(-cp.line_px, cp.line_px + 0.5, 1.0)
+    q = uv[ok][:, None, :] + offs[None, :, None] * nrm[ok][:, None, :]
+    g = fg.sample(q).astype(float)                                 # (N, K, 2)
+    nn = nrm[ok][:, None, :]
+    a = g[..., 0] * nn[..., 0] + g[..., 1] * nn[..., 1]
+    aligned = np.abs(a) >= cos_al * np.hypot(g[..., 0], g[..., 1])
+    rise = ((a >= thr) & aligned).any(1)
+    fall = ((-a >= thr) & aligned).any(1)
+    sup = np.zeros(ok.shape, bool)
+    sup[ok] = rise & fall if cp.thin_line else rise | fall
     # per crossing line: the longest run of supported samples (one-sample gaps
     # bridged), its length in the image and on the floor
     readable = ok.sum(1) >= 0.5 * nt
