@@ -1972,9 +1972,10 @@ def _drop_baseboard_tops(view, scored, rejected, p: "WallParams", tol_m: float =
     """A candidate that lies where another one's verified baseboard top does (parallel
     within 1.5°, its floor line within ``tol_m`` of that top edge's, ``rho H / (H -
     h)``) is that wall's baseboard top seen as a floor line: it goes to ``rejected``.
-    With ``check`` (:func:`_wall_verdict` of a candidate), only a candidate that passes
-    it drops another: a grout line with the next one as its "baseboard top" must not
-    turn down the true foot behind it (it is rejected itself when it ranks first)."""
+    With ``check`` (:func:`_wall_verdict` of a candidate), a candidate that fails it
+    drops only lines that fail it too: a grout line with the next one as its
+    "baseboard top" must not turn down the true foot behind it (it is rejected itself
+    when it ranks first)."""
     H = float(view.C[2])
     drop = set()
     for i, x in enumerate(scored):
@@ -1987,7 +1988,9 @@ def _drop_baseboard_tops(view, scored, rejected, p: "WallParams", tol_m: float =
                 and abs(_wrap(y["phi"] - x["phi"])) < np.radians(1.5)
                 and abs(y["rho"] - r_top) <= tol_m + 0.02 * r_top]
         if tops and check is not None and check(x) is not None:
-            continue
+            # x is no wall itself: it turns down only the lines on it that are no wall
+            # either (a grout line with the true foot as its "top" keeps the foot)
+            tops = [j for j in tops if check(scored[j]) is not None]
         for j in tops:
             drop.add(j)
             rejected.append(_rejected(
