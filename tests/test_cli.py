@@ -209,3 +209,25 @@ def test_score_prints_the_rates_of_a_batch_output(tmp_path, capsys):
     assert "TP  50.0%" in text.splitlines()[0]
     code, _, err = _run(capsys, "score", str(tmp_path / "nope.jsonl"), str(out))
     assert code == 2 and "nope.jsonl" in err
+
+
+def test_draw_a_hierarchical_detection_from_another_primed_space(tmp_path, capsys):
+    """--draw with the wall-first search on a scene where the outlet comes from a space
+    other than the frame wall's line (an alternative or re-ranged wall): the cyan
+    back-projection is the detection's own, not an index into the frame wall's line
+    (this scene raised IndexError there)."""
+    from bpcsp.synth import write_dataset
+
+    man = write_dataset(tmp_path / "d", seed=5, scenarios=("wall-samecolour",), angles=(0,),
+                        distances=(1.75,), per_position=1, progress=False)
+    line = json.loads(Path(man).read_text().splitlines()[0])
+    p = line["camera_pose"]
+    pose = " ".join(f"{v:.12g}" for v in p["xyz"] + p["quat_xyzw"])
+    out_png = tmp_path / "annotated.png"
+    code, out, err = _run(capsys, "detect", str(Path(man).parent / line["image"]),
+                          "--camera", str(Path(man).parent / line["camera_info"]),
+                          "--camera-pose", pose, "--method", "priming+wall",
+                          "--draw", str(out_png))
+    assert code == 0, err
+    assert "1 detection" in out
+    assert cv2.imread(str(out_png)) is not None

@@ -39,7 +39,7 @@ def _poly(img, pts, color, s, thickness=1, closed=True):
                   thickness, cv2.LINE_AA)
 
 
-def draw_result(image, result, *, camera=None, primed=None, scale: int = 2,
+def draw_result(image, result, *, camera=None, scale: int = 2,
                 max_rejected: int = 6, walls=()) -> np.ndarray:
     """Image features (grey), each detection's back-projection (cyan), its fit (yellow),
     its outline (green) and axes; rejected candidates in red with the failed constraint;
@@ -68,8 +68,8 @@ def draw_result(image, result, *, camera=None, primed=None, scale: int = 2,
             cv2.putText(img, d.reason.split(":")[0][:28], _pt(c + [6, 0], scale),
                         cv2.FONT_HERSHEY_SIMPLEX, 0.4, RED, 1, cv2.LINE_AA)
     for k, d in enumerate(result.detections):
-        if primed is not None and d.backprojection >= 0:
-            _poly(img, primed.uv[d.backprojection], CYAN, scale, 1)
+        if d.backprojection_px is not None:
+            _poly(img, d.backprojection_px, CYAN, scale, 1)
         _poly(img, d.fitted_px, YELLOW, scale, 1)
         _poly(img, d.corners_px, GREEN, scale, 2)
         if camera is not None:

@@ -144,9 +144,6 @@ def run(args) -> int:
         det.prime()
         timing["prime"] = det.prime_ms
     result = det.detect(image)
-    # the line the target was sensed on (None: no wall, the unbound space was primed)
-    primed = det.primed if det.method != "priming+wall" else (
-        getattr(det, "line_detector", None) or det).primed
     rec = output_line(args.image, result, timing=timing)
     note = f" (no wall: {result.counts['no_wall']})" if result.counts.get("no_wall") else ""
     if args.json:
@@ -159,6 +156,6 @@ def run(args) -> int:
     if args.draw:
         from ._draw import draw_result
 
-        write_picture(args.draw, draw_result(image, result, camera=camera, primed=primed,
+        write_picture(args.draw, draw_result(image, result, camera=camera,
                                              walls=[result.wall] if result.wall else []))
     return 0

@@ -236,7 +236,8 @@ def make_detection(entity, pose_b, primed: BackProjections, i: int, fits: Fits, 
     return Detection(entity=entity, pose_base=pose_b, pose_cam=pose_c, score=score,
                      strength=float(fits.strength[i]), corners_px=corners,
                      fitted_px=fitted_px[i], support=np.asarray(support, int),
-                     backprojection=int(fits.owner[i]), edges_seen=edges_seen)
+                     backprojection=int(fits.owner[i]), edges_seen=edges_seen,
+                     backprojection_px=primed.uv[int(fits.owner[i])])
 
 
 def refine_with_mirror(cam, camera_in_base, model, th, imf, free):

@@ -55,6 +55,10 @@ class Detection:
     covariance : (6, 6) ndarray or None
         The pose's covariance in base_link, translation then roll, pitch, yaw
         (:func:`bpcsp.engine.detection_covariance`); None when not computed.
+    backprojection_px : (P, 2) ndarray or None
+        That back-projection's image points (the hierarchical search primes several
+        spaces -- the wall's line, alternatives, the unbound space -- so ``backprojection``
+        alone does not say which set it indexes); None when the fit had none.
     """
 
     entity: str
@@ -73,6 +77,7 @@ class Detection:
     edges_seen: int = 0
     outline_px: np.ndarray | None = None
     covariance: np.ndarray | None = None
+    backprojection_px: np.ndarray | None = None
 
     @property
     def n_features(self) -> int:
