@@ -262,3 +262,29 @@ def test_a_white_cover_edge_on_on_a_dark_wall_passes_only_with_the_dark_wall_rul
                                    without)[0] is None
         n += 1
     assert ok >= n - 1 and ok_without <= n // 2, (ok, ok_without, n)
+
+
+def test_a_small_data_jack_is_not_a_duplex_cover_its_openings_are_too_narrow():
+    # a data jack (two 0.58 in keystone openings) at the cover's place, seen at 45
+    # degrees from 2-2.25 m (plates 12-16 px wide, where a socket is judged on its
+    # darkness): its openings are dark like the sockets, but not 10 mm either side of
+    # their centre, where a duplex face (1.35 in wide) still is.  Seeded sweep against
+    # the renderer: measured 14 of 24 jacks rejected (1 of 24 on the darkness alone),
+    # 19 of 24 covers in the same rooms passed (20 of 24)
+    jacks = covers = n = 0
+    named = True
+    for seed in range(6):
+        for distance in (2.0, 2.25):
+            for scenario in ("room", "room-plates"):
+                img, gt = render_scene(_swapped("data_jack", 45, seed, scenario, distance))
+                cib = parse_camera_pose(gt["camera_pose"])
+                why = check_plates(img, _outlet_model(), CAM, cib, [_pose(gt["objects"][0])])[0]
+                jacks += why is not None
+                named &= why is None or why.startswith("inner_features: 0 of 2 seen")
+                img, gt = render_scene(make_scene(scenario, 45, distance, 0, seed=seed))
+                cib = parse_camera_pose(gt["camera_pose"])
+                covers += check_plates(img, _outlet_model(), CAM, cib,
+                                       [_pose(gt["objects"][0])])[0] is None
+                n += 1
+    assert named
+    assert jacks >= 12 and covers >= 17, (jacks, covers, n)

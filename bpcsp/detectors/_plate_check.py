@@ -96,6 +96,29 @@ class PlateCheckParams:
         (:func:`._line_partial.slit_scores`' contrast; 5).  Measured at 2.25 m: covers
         5.4-31, decora plates at most 2.5, blank ones at most 0.1 (a data jack's
         openings are dark too: 13-48).
+    small_wide_offset, small_wide_ratio : float
+        ... and as wide as the model's opening: the same contrast measured on the
+        lines ``small_wide_offset`` (0.3) of the feature's width either side of its
+        centre (a duplex face is 1.35 in wide: 10 mm) at least ``small_wide_ratio``
+        (0.5) of the centre's, on both sides.  A data jack's keystone openings (0.58
+        in, 15 mm wide: 7.5 mm either side of their centre) leave the face bright
+        there.  At this size the verifier's own "seen" (sides a pixel or two apart)
+        is not used: it called a socket seen where the face was brighter than the
+        plate.  Measured at the true poses of 324 room images (seeds 3, 22, 23, 44,
+        45), plates under 16 px, offset 0.4 and ratio 0.3: a socket seen on 36 of 50
+        covers (44 on the darkness alone) and 7 of 36 data jacks (27).  At the fits
+        (offsets 0.3/0.35/0.4, ratios 0.3/0.5 swept on rooms 96, held-out 48 + 48 and
+        the protocol's taped covers at 2 m, tests/test_plate_checks.py) 0.3 and 0.5
+        rejected the data jack fitted at 12 in on rooms 96 and lost no true cover;
+        with 0.35 a taped protocol cover at 45 degrees was lost, with min(L, R)
+        replaced by max the data jack passed.  None: the darkness alone (and the
+        verifier's own sides), as before.
+    small_hidden_sigma : float
+        ... where one side's line is brighter than the face by more than this many
+        noise sigmas (10), something lies in front of it (the protocol's tape over
+        a socket's side: -12 to -35 sigma on a taped cover at 45 degrees and 2.25 m,
+        whose other side was dark) and the other side alone decides; a data jack's
+        face beside its openings measured -4 to 12.
     lateral : bool
         Edge on, the slit must also be darker than the wall either side of the sliver
         (:func:`._line_partial.slit_scores`' full score; True).  False (only darker
@@ -130,6 +153,9 @@ class PlateCheckParams:
     lateral: bool = True
     dark_wall_sigma: float | None = 5.0
     small_contrast_sigma: float = 5.0
+    small_wide_offset: float | None = 0.3
+    small_wide_ratio: float = 0.5
+    small_hidden_sigma: float = 10.0
 
 
 def _width_px(model, camera, camera_in_base, pose) -> float:
@@ -181,12 +207,37 @@ def _best_inner(gray, grad, model, camera, camera_in_base, xyz, yaw, key, small,
     if small:
         # small: a socket supported on its boundary and darker than the face above,
         # below and between (a decora rocker and a blank face are not)
-        _, con, _ = slit_scores(gray, model, _LineProjector(camera, camera_in_base, yaw),
-                                xyz, PartialParams(), grad.sigma)
+        proj = _LineProjector(camera, camera_in_base, yaw)
+        _, con, _ = slit_scores(gray, model, proj, xyz, PartialParams(), grad.sigma)
+        ok = con / max(float(grad.sigma), 1e-6) >= q.small_contrast_sigma
+        wide = np.ones_like(ok)
+        feats = [f for f in model.inner_features if f.polarity < 0]
+        if q.small_wide_offset is not None and feats:
+            # as wide as the opening: dark on lines either side of its centre too (a
+            # data jack's narrow keystone openings are not)
+            along = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
+            sides = {}
+            for j, f in enumerate(feats):
+                off = round(q.small_wide_offset * float(f.size[0]), 6)
+                if off not in sides:
+                    sides[off] = [slit_scores(gray, model, proj, xyz + sgn * off * along[None],
+                                              PartialParams(), grad.sigma)[1]
+                                  for sgn in (-1.0, 1.0)]
+                dark_side = [c[:, j] >= q.small_wide_ratio * con[:, j] for c in sides[off]]
+                # a side much brighter than the face there is something in front of
+                # it (tape, a leg): it says nothing of the opening's width
+                hidden = [c[:, j] <= -q.small_hidden_sigma * float(grad.sigma)
+                          for c in sides[off]]
+                wide[:, j] = (con[:, j] > 0) & (dark_side[0] | dark_side[1]) & \
+                    (dark_side[0] | hidden[0]) & (dark_side[1] | hidden[1])
         dark = np.zeros_like(seen)
-        dark[:, [i for i, f in enumerate(model.inner_features) if f.polarity < 0]] = \
-            con / max(float(grad.sigma), 1e-6) >= q.small_contrast_sigma
-        seen = seen | (req & dark & (inn.support >= InnerParams().seen_support))
+        cols = [i for i, f in enumerate(model.inner_features) if f.polarity < 0]
+        dark[:, cols] = ok & wide
+        by_dark = req & dark & (inn.support >= InnerParams().seen_support)
+        # at this size the verifier's own sides are a pixel or two apart (it "saw" a
+        # socket where the face is brighter than the plate): the darkness, its width
+        # and the boundary support decide alone (without the width: as before)
+        seen = by_dark if q.small_wide_offset is not None else seen | by_dark
     k = int(np.argmax(seen.sum(1) * 10.0 + np.nan_to_num(inn.score, nan=0.0)))
     names = ", ".join(n for n, r in zip(inn.names, req[k]) if r)
     return int(req[k].sum()), int(seen[k].sum()), names
