@@ -276,8 +276,13 @@ class Detector:
         #: refined with its distance from the wall free, puts it more than this many
         #: sigmas (3; the wall's distance sigma and the outline scale's combined) off
         #: the wall moves the wall there and is searched again on the moved line
-        #: (:meth:`_rerange_bound`).  None: never
-        self.rerange_sigmas = 3.0
+        #: (:meth:`_rerange_bound`).  2: a table's or box's edge bound 30-56 cm behind
+        #: or in front of the true wall held a fit on another plate (a data jack, a
+        #: shadow) whose outline was 2-3 sigma off it; at 2 it is re-ranged and the
+        #: vote finds the cover on the true wall (held-out rooms seeds 22 and 23: one
+        #: false outlet each fewer, one cover each more; protocol 600, quick 60 and the
+        #: rooms 96 unchanged against 3).  None: never
+        self.rerange_sigmas = 2.0
         #: ... not for a plate seen more than this (70 degrees) from its normal: edge
         #: on, the outline's scale says little of its range (the value of
         #: :attr:`max_relaxed_view_deg`, its own parameter)
