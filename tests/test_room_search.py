@@ -229,3 +229,15 @@ def test_the_alternatives_searched_last_are_not_those_searched_first():
     det._search_on_wall = fake_search
     det._on_alternatives(None, wall, _result(), {})
     assert searched == [("h2 (wall hypothesis 2)", 2), ("h3 (wall hypothesis 3)", 3)]
+
+
+def test_a_cover_with_both_sockets_seen_is_kept_when_its_own_walls_line_misses_it():
+    # two rooms (seed 3) where the unbound search fits the cover, its own wall is found
+    # under it, and the line search on that wall does not find it again: with both
+    # sockets seen near the fit the candidate is kept (found within the protocol's
+    # radius in both, no false outlet); without the rule, neither is found
+    cases = [("room", 45, 1.75, 1), ("room-plates", 0, 1.75, 0)]
+    tp, _, fp = _sweep(cases)
+    assert tp == 2 and fp == 0, (tp, fp)
+    tp_off, _, _ = _sweep(cases, min_sockets_for_own_wall=None)
+    assert tp_off == 0, tp_off

@@ -177,6 +177,13 @@ class Detector:
         #: ... (1: one socket of two; :class:`PlateCheckParams` ``min_seen`` is 1 too,
         #: so any candidate check_plates passed where the sockets are measurable)
         self.unconfirmed_inner_seen = 1
+        #: a candidate of the unbound search whose own wall is found under it but the
+        #: line search there does not find it again is kept when all its key inner
+        #: features, at least this many (2: both sockets), are seen near its fit
+        #: (:meth:`_all_sockets_seen`).  Measured on 324 room images (seeds 3, 22,
+        #: 23, 44, 45): 17 such candidates, 9 within 6 cm of the cover (7 with both
+        #: sockets seen), 8 elsewhere (1 with both).  None: always rejected.
+        self.min_sockets_for_own_wall = 2
         #: with a wall in the frame the candidate is not on, its own wall is also
         #: sought at the frame wall's yaw (the candidate turned to it) when the
         #: candidate's yaw differs from it by more than 3 and less than 40 degrees
@@ -616,6 +623,17 @@ class Detector:
         w.details["from"] = "own wall at the frame wall's yaw"
         return w
 
+    def _all_sockets_seen(self, gray, d) -> bool:
+        """Whether candidate ``d`` shows all of the model's key inner features (at
+        least :attr:`min_sockets_for_own_wall` of them measurable: an outlet's two
+        sockets) near its fit (:func:`._plate_check.inner_features_seen`)."""
+        if self.min_sockets_for_own_wall is None or self.plate_check is None:
+            return False
+        s = inner_features_seen(gray, self.target.model, self.camera, self.camera_in_base,
+                                [d.pose_base], self.plate_check,
+                                grad=self._frame_grad(gray))[0]
+        return s is not None and s[0] >= self.min_sockets_for_own_wall and s[1] >= s[0]
+
     def _plate_seen(self, gray, d) -> bool:
         """Whether candidate ``d`` shows at least :attr:`unconfirmed_inner_seen` of the
         model's key inner features (its sockets; all when fewer are measurable) near its
@@ -969,6 +987,14 @@ class Detector:
                 _add_times(extra_times, par_got[0].times_ms)
             if own:
                 if own.details.get("from") != _FROM_LINES:
+                    if self._all_sockets_seen(gray, d):
+                        # its own wall found under it and every socket seen where the
+                        # fit puts them: the line search missing it again (its
+                        # top-down sensing, a leg across the outline) does not veto
+                        # the plate's own evidence
+                        d.reason = "kept: its own wall under it, every socket seen"
+                        kept.append(d)
+                        continue
                     d.valid, d.reason = False, ("on_wall: not found again on the line of "
                                                 "the wall under it")
                     rejected.append(d)
