@@ -208,21 +208,25 @@ def _best_inner(gray, grad, model, camera, camera_in_base, xyz, yaw, key, small,
         # small: a socket supported on its boundary and darker than the face above,
         # below and between (a decora rocker and a blank face are not)
         proj = _LineProjector(camera, camera_in_base, yaw)
-        _, con, _ = slit_scores(gray, model, proj, xyz, PartialParams(), grad.sigma)
+        feats = [f for f in model.inner_features if f.polarity < 0]
+        offs = sorted({round(q.small_wide_offset * float(f.size[0]), 6) for f in feats}) \
+            if q.small_wide_offset is not None else []
+        along = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
+        # the centre lines and those either side of every opening, in one batch
+        sets = [xyz] + [xyz + sgn * off * along[None] for off in offs for sgn in (-1.0, 1.0)]
+        _, con_all, _ = slit_scores(gray, model, proj, np.concatenate(sets),
+                                    PartialParams(), grad.sigma)
+        con_all = con_all.reshape(len(sets), len(xyz), -1)
+        con = con_all[0]
         ok = con / max(float(grad.sigma), 1e-6) >= q.small_contrast_sigma
         wide = np.ones_like(ok)
-        feats = [f for f in model.inner_features if f.polarity < 0]
-        if q.small_wide_offset is not None and feats:
+        if offs and feats:
             # as wide as the opening: dark on lines either side of its centre too (a
             # data jack's narrow keystone openings are not)
-            along = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
-            sides = {}
+            sides = {off: [con_all[1 + 2 * i], con_all[2 + 2 * i]]
+                     for i, off in enumerate(offs)}
             for j, f in enumerate(feats):
                 off = round(q.small_wide_offset * float(f.size[0]), 6)
-                if off not in sides:
-                    sides[off] = [slit_scores(gray, model, proj, xyz + sgn * off * along[None],
-                                              PartialParams(), grad.sigma)[1]
-                                  for sgn in (-1.0, 1.0)]
                 dark_side = [c[:, j] >= q.small_wide_ratio * con[:, j] for c in sides[off]]
                 # a side much brighter than the face there is something in front of
                 # it (tape, a leg): it says nothing of the opening's width
