@@ -35,6 +35,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
+import math
+
 import numpy as np
 
 from ..errors import InputError, require_number
@@ -135,6 +137,23 @@ def _cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.abs(a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0])
 
 
+def _thinned(uv: np.ndarray, step_px: float) -> list:
+    """Indices of the image points ``uv`` (N, 2) kept walking along them: the first,
+    then each at least ``step_px`` from the last kept (or where either is not finite).
+    A sequential rule, so a loop -- on Python floats (``math.hypot``): with numpy
+    calls per point it was half the wall detector's time on a long run."""
+    xs, ys = uv[:, 0].tolist(), uv[:, 1].tolist()
+    fin = np.isfinite(uv).all(1).tolist()
+    keep = [0]
+    ax, ay, af = xs[0], ys[0], fin[0]
+    for i in range(1, len(xs)):
+        bx, by, bf = xs[i], ys[i], fin[i]
+        if not (af and bf) or math.hypot(bx - ax, by - ay) >= step_px:
+            keep.append(i)
+            ax, ay, af = bx, by, bf
+    return keep
+
+
 def crossing_behind(view, fg, phi: float, rho: float, s0: float, s1: float,
                     min_gradient: float, cp: "CrossingParams | None" = None) -> dict:
     """Straight segments along the floor's crossing lines seen 3-35 cm behind the
@@ -171,14 +190,7 @@ def crossing_behind(view, fg, phi: float, rho: float, s0: float, s1: float,
         return out
     s = np.arange(lo, hi, 0.002)
     mid = foot0 + s[:, None] * u - 0.5 * (cp.near_m + cp.far_m) * n
-    uvm = proj(mid)
-    keep = [0]
-    for i in range(1, len(s)):
-        a, b = uvm[keep[-1]], uvm[i]
-        if not (np.isfinite(a).all() and np.isfinite(b).all()) or \
-                float(np.hypot(*(b - a))) >= cp.step_px:
-            keep.append(i)
-    s = s[keep]
+    s = s[_thinned(proj(mid), cp.step_px)]
     # samples along each crossing line about every pixel of its longest image
     ends = proj(np.stack([foot0 + s[:, None] * u - cp.near_m * n,
                           foot0 + s[:, None] * u - cp.far_m * n]))
