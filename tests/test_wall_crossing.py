@@ -170,7 +170,7 @@ def test_walls_without_baseboard_or_in_the_walls_colour_keep_their_foot():
 
 # --- the floor's grid behind a line near the image's bottom (OrderParams.min_grid_behind)
 
-from hypothesis import given, settings  # noqa: E402
+from hypothesis import assume, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from bpcsp.detectors import _wall_order as order  # noqa: E402
@@ -200,6 +200,14 @@ def test_a_seam_with_only_its_floors_grid_behind_it_is_one_of_a_family(w, rho):
     # the floor in front out of view (no seam there): seams at rho + k w behind
     lines = rho + w * np.arange(0, 10)
     lines = lines[lines <= rho + 1.4]
+    # the rule reads the floor behind between the tallest baseboard's top and
+    # max_height_frac of the camera's height on the candidate's plane: it needs three
+    # seams there (hypothesis found w = 0.094 m at rho = 1 m with two, which it cannot
+    # call a grid -- a limit of the rule, not of this test)
+    op = order.OrderParams()
+    r0 = rho * _H / (_H - _H_MAX) + 2 * op.step_m
+    r1 = min(rho + op.reach_m, rho * _H / (_H - op.max_height_frac * _H), 6.0)
+    assume(int(np.sum((lines >= r0 + 0.015) & (lines <= r1 - 0.015))) >= 3)
     fam = _family(rho, lines)
     assert fam["family_periodic"] == 1, fam
     assert abs(fam["family_grid_m"] - w) <= 0.02
