@@ -191,8 +191,7 @@ def main(argv=None) -> int:
             args.draw.mkdir(parents=True, exist_ok=True)
             cv2.imwrite(str(args.draw / f"{name}.png"), image)
             cv2.imwrite(str(args.draw / f"{name}_detected.png"),
-                        draw_result(image, out.result, camera=out.detector.camera,
-                                    primed=out.detector.primed))
+                        draw_result(image, out.result, camera=out.detector.camera))
     e = np.array(errors) * 100
     print(f"position error: median {np.median(e):.1f} cm, max {e.max():.1f} cm over "
           f"{len(e)} images; {time.perf_counter() - t_all:.1f} s")
