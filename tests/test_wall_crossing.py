@@ -10,38 +10,26 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from bpcsp.detectors import WallParams, detect_wall
+from bpcsp.detectors import WallParams
 from bpcsp.detectors import _wall_crossing as cross
 from bpcsp.detectors.wall import _View
 from bpcsp.errors import InputError
-from bpcsp.evaluate._wall_measure import boundary_in_view, wall_errors
-from bpcsp.geometry import Pose
 from bpcsp.io import parse_camera_pose
-from bpcsp.synth import default_camera, make_scene, render_scene
+from bpcsp.synth import default_camera
+
+from _walls import sweep, wall_rates
 
 CAM = default_camera()
 OFF = replace(WallParams(), crossing_evidence=False)
 
 
-def _sweep(scenario, angles, distances, seeds):
-    return [render_scene(make_scene(scenario, a, d, 0, seed=s))
-            for a in angles for d in distances for s in seeds]
+_sweep = sweep
 
 
 def _rates(data, params):
     """(walls within 2 cm / 1 degree of those with the foot in view, images without a
     wall that got one, results)."""
-    ok = false = 0
-    results = []
-    for img, gt in data:
-        cam = parse_camera_pose(gt["camera_pose"])
-        r = detect_wall(img, CAM, cam, params=params)
-        results.append(r)
-        if "wall" not in gt:
-            false += bool(r)
-        elif boundary_in_view(gt) and r:
-            a, d = wall_errors(r.pose, Pose(gt["wall"]["xyz"], gt["wall"]["quat_xyzw"]), cam)
-            ok += bool(np.degrees(a) <= 1.0 and d <= 0.02)
+    _, ok, _, false, results = wall_rates(data, params)
     return ok, false, results
 
 

@@ -20,10 +20,11 @@ from bpcsp.detectors import WallParams, detect_wall
 from bpcsp.detectors import _wall_order as order
 from bpcsp.detectors.wall import _View
 from bpcsp.errors import InputError
-from bpcsp.evaluate._wall_measure import boundary_in_view, wall_errors
 from bpcsp.geometry import Pose
 from bpcsp.io import parse_camera_pose
 from bpcsp.synth import default_camera, make_scene, render_scene
+
+from _walls import sweep, wall_rates
 
 CAM = default_camera()
 _TH = np.radians(12.0)
@@ -132,37 +133,7 @@ def test_order_params_are_checked():
 OFF = replace(WallParams(), order_evidence=False, min_confidence=0.0)
 
 
-def _sweep(scenario, angles, distances, seeds):
-    out = []
-    for angle in angles:
-        for dist in distances:
-            for seed in seeds:
-                img, gt = render_scene(make_scene(scenario, angle, dist, 0, seed=seed))
-                out.append((img, gt))
-    return out
-
-
-def _rates(data, params):
-    """(images with the foot in view, walls within 2 cm / 1 degree, wrong walls,
-    images without a wall that got one, results)."""
-    n = ok = wrong = false = 0
-    results = []
-    for img, gt in data:
-        cam = parse_camera_pose(gt["camera_pose"])
-        r = detect_wall(img, CAM, cam, params=params)
-        results.append(r)
-        if "wall" not in gt:
-            false += bool(r)
-            continue
-        if not boundary_in_view(gt):
-            continue
-        n += 1
-        if r:
-            a, d = wall_errors(r.pose, Pose(gt["wall"]["xyz"], gt["wall"]["quat_xyzw"]), cam)
-            good = np.degrees(a) <= 1.0 and d <= 0.02
-            ok += good
-            wrong += not good
-    return n, ok, wrong, false, results
+_sweep, _rates = sweep, wall_rates
 
 
 @pytest.fixture(scope="module")

@@ -1927,7 +1927,7 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
             if ev["verdict"] is None and ordered:
                 ev["verdict"] = _family_verdict(view, band, thr, c, p)
             if ev["verdict"] is None and ordered:
-                ev["verdict"] = _crossing_verdict(view, fgrad, thr, c, p)
+                ev["verdict"] = _crossing_verdict(view, fgrad, c, p)
             if ev["verdict"] is not None:
                 rejected.append(_rejected(view, c, ev["verdict"], p))
                 continue
@@ -2010,7 +2010,7 @@ def _family_verdict(view, band, thr, c, p: "WallParams"):
     return None
 
 
-def _crossing_verdict(view, fgrad, thr, c, p: "WallParams"):
+def _crossing_verdict(view, fgrad, c, p: "WallParams"):
     """None, or why candidate c is floor: straight segments along the floor's crossing
     lines seen just behind it (:mod:`bpcsp.detectors._wall_crossing`).  The
     measurements go to ``c["crossing"]`` and ``c["terms"]``."""
@@ -2104,7 +2104,7 @@ def _wall_verdict(view, band, thr, fgrad, c, p: "WallParams", chroma, floor_ref)
     if "family" in c:          # measured here or in the main loop: in the record either way
         c["terms"].update({k: float(c["family"][k]) for k in _ord.TERMS})
     if "crossing" not in c:
-        v = _crossing_verdict(view, fgrad, thr, c, p)
+        v = _crossing_verdict(view, fgrad, c, p)
         if v is not None:
             ev["verdict"] = v
             return v

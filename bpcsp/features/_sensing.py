@@ -675,12 +675,19 @@ def _sense_reference(grad, p1, p2, owner, pol, k, choose_sign, params,
     o_valid = np.bincount(owner, n_valid, nb)
     o_sup = np.bincount(owner, n_sup, nb)
     outline = o_sup / np.maximum(o_valid, 1)
-    out = dict(sample_edge=seg, base=base, normal=nr, valid=valid, strength=strength,
-               found=found, offset=offset, supported=supported, points=points,
-               support=support, edge_offset=edge_offset, n_samples=n_per,
-               n_valid=n_valid.astype(np.int64), owner=owner, outline_support=outline,
-               outline_valid=o_valid.astype(np.int64), owner_sign=owner_sign)
+    out = _result(seg, base, nr, valid, strength, found, offset, supported, points,
+                  support, edge_offset, n_per, n_valid, owner, outline, o_valid, owner_sign)
     return _with_edge_z(out, vals, pol, k, grad, params, choose_sign) if edge_level else out
+
+
+def _result(seg, base, nr, valid, strength, found, offset, supported, points, support,
+            edge_offset, n_per, n_valid, owner, outline, o_valid, owner_sign) -> dict:
+    """The result dict of :func:`sense_edges` (both of its passes build it)."""
+    return dict(sample_edge=seg, base=base, normal=nr, valid=valid, strength=strength,
+                found=found, offset=offset, supported=supported, points=points,
+                support=support, edge_offset=edge_offset, n_samples=n_per,
+                n_valid=n_valid.astype(np.int64), owner=owner, outline_support=outline,
+                outline_valid=o_valid.astype(np.int64), owner_sign=owner_sign)
 
 
 def _sense_compiled(grad, p1, p2, owner, pol, k, choose_sign, params,
@@ -704,11 +711,8 @@ def _sense_compiled(grad, p1, p2, owner, pol, k, choose_sign, params,
         vals, nr.astype(np.float32), pol[seg].astype(np.float32), valid, k,
         float(params.profile_step_px), grad.sigma, float(params.k_sigma),
         float(params.support_px), both, seg, owner, m, nb, base, nr, mode)
-    out = dict(sample_edge=seg, base=base, normal=nr, valid=valid, strength=strength,
-               found=found, offset=offset, supported=supported, points=points,
-               support=support, edge_offset=edge_offset, n_samples=n_per,
-               n_valid=n_valid.astype(np.int64), owner=owner, outline_support=outline,
-               outline_valid=o_valid.astype(np.int64), owner_sign=owner_sign)
+    out = _result(seg, base, nr, valid, strength, found, offset, supported, points,
+                  support, edge_offset, n_per, n_valid, owner, outline, o_valid, owner_sign)
     return _with_edge_z(out, vals, pol, k, grad, params, choose_sign) if edge_level else out
 
 
