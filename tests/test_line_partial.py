@@ -11,8 +11,7 @@ import pytest
 from bpcsp.detectors import Detector
 from bpcsp.detectors._line_partial import (PartialParams, opposite_pairs, relocate_edge_on,
                                            sense_line_partial, slit_scores)
-from bpcsp.detectors._line_sensing import (LineSensingParams, _LineProjector,
-                                           sense_line_top_down)
+from bpcsp.detectors._line_sensing import _LineProjector, sense_line_top_down
 from bpcsp.engine import prime
 from bpcsp.geometry import PoseArray
 
@@ -120,8 +119,6 @@ def test_detector_finds_the_taped_cover_by_default():
     assert res.detections, [d.reason for d in res.rejected]
     assert np.linalg.norm(res.detections[0].pose_base.xyz - target) < 0.02
     assert "top_down_partial" in res.counts or "top_down_line" in res.counts
-    det.line_sensing = LineSensingParams(partial=None)
-    assert det.line_sensing.partial is None
 
 
 def test_opposite_pairs_of_the_outlet():

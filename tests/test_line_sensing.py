@@ -4,6 +4,8 @@ success threshold, no detection on plain wall, and the Detector's use of it."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -94,7 +96,7 @@ def test_detector_senses_the_line_top_down_and_falls_back_bottom_up():
     res = det.detect(gray)
     assert "top_down_line" in res.counts and "features" not in res.times_ms, res.counts
     assert res.detections and np.linalg.norm(res.detections[0].pose_base.xyz - target) < 0.01
-    det.line_sensing = None
+    det.hierarchy = replace(det.hierarchy, line_sensing=None)
     bottom_up = det.detect(gray)
     assert "features" in bottom_up.times_ms
     assert np.linalg.norm(bottom_up.detections[0].pose_base.xyz

@@ -5,12 +5,14 @@ in rendered rooms (seed 3: the room set of docs/plate_checks.md)."""
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings, strategies as st
 
 import bpcsp.detectors.priming as priming
+from bpcsp.detectors._attempts import merge_attempt
 from bpcsp.detectors import Detector, detect_wall
 from bpcsp.detectors._plate_check import inner_features_seen
 from bpcsp.detectors.wall import WallResult
@@ -45,8 +47,7 @@ def _sweep(cases, **attrs):
     for scenario, angle, dist, rep in cases:
         img, gt = render_scene(make_scene(scenario, angle, dist, rep, seed=3))
         det = Detector("outlet", cam, parse_camera_pose(gt["camera_pose"]))
-        for k, v in attrs.items():
-            setattr(det, k, v)
+        det.hierarchy = replace(det.hierarchy, **attrs)
         res = det.detect(img)
         s = score_image([d.to_dict() for d in res.detections], gt)
         tp, strict, fp = tp + s.tp, strict + s.strict, fp + (s.n_fp > 0)
@@ -196,7 +197,7 @@ def test_an_attempt_the_vote_lost_stays_in_the_record():
     a, b, c, r1, r2 = _Det(0.9), _Det(0.5), _Det(0.4), _Det(0.1), _Det(0.2)
     win = _result([a], [r1], {"sense": 1.0})
     lose = _result([b, c], [r2], {"sense": 2.0, "verify": 0.5})
-    out = priming._merge_attempt(win, lose, "on_wall: lost")
+    out = merge_attempt(win, lose, "on_wall: lost")
     assert out is win and win.detections == [a]
     assert win.rejected == [r2, r1, b, c]
     assert not b.valid and b.reason == c.reason == "on_wall: lost" and a.valid
@@ -214,7 +215,7 @@ def test_the_alternatives_searched_last_are_not_those_searched_first():
             self.reason = f"h{k}"
 
     det = Detector("outlet", default_camera(), Pose.from_euler([0, 0, 0.5]))
-    det.max_alternatives, det.alternatives_last = 1, 5
+    det.hierarchy = replace(det.hierarchy, max_alternatives=1, alternatives_last=5)
     alts = tuple(_H(1.0 + 0.2 * k, k) for k in range(1, 4))
     wall = WallResult(Pose.from_euler([1.0, 0, 0], yaw=np.pi), confidence=0.5,
                       alternatives=alts)

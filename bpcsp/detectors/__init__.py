@@ -1,6 +1,7 @@
 """Detectors: the priming Detector (one target, one camera pose), the wall detector,
 and the bottom-up baseline (thesis 5.6)."""
 
+from ._hierarchy import HierarchyParams
 from ._line_sensing import LINE_STAGES
 from ._wall_order import OrderParams
 from .baseline import BaselineParams, detect_baseline
@@ -9,5 +10,6 @@ from .wall import (WallHypothesis, WallParams, WallResult, detect_wall, detect_w
                    floor_past)
 
 __all__ = ["Detector", "Target", "get_target", "METHODS", "BATCH_METHODS", "FALLBACKS",
-           "detect_wall", "detect_walls", "floor_past", "WallParams", "WallResult", "WallHypothesis", "detect_baseline",
-           "BaselineParams", "LINE_STAGES", "OrderParams"]
+           "HierarchyParams", "detect_wall", "detect_walls", "floor_past", "WallParams",
+           "WallResult", "WallHypothesis", "detect_baseline", "BaselineParams", "LINE_STAGES",
+           "OrderParams"]

@@ -28,6 +28,9 @@ from ..geometry import Camera, Pose
 
 __all__ = ["WallLineParams", "wall_yaw_from_lines"]
 
+#: ``WallResult.details["from"]`` of a wall taken from the frame's horizontal lines
+FROM_LINES = "horizontal wall lines"
+
 
 @dataclass(frozen=True)
 class WallLineParams:

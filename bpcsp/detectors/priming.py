@@ -12,12 +12,16 @@ from dataclasses import dataclass, is_dataclass, replace
 
 import numpy as np
 
+from ._attempts import add_times, merge_attempt, n_primed, recount
+from ._hierarchy import HierarchyParams
 from ._line_partial import relocate_edge_on, sense_line_partial
-from ._line_sensing import LineSensingParams, sense_line_top_down, view_cosine
-from ._plate_check import PlateCheckParams, check_plates, inner_features_seen
+from ._line_sensing import sense_line_top_down, view_cosine
+from ._own_wall_vote import OwnWallVote
+from ._plate_check import check_plates, inner_features_seen
+from ._plate_view import foot_in_view, view_angle
 from .baseline import BaselineParams, detect_baseline
 from ._wall_hypotheses import own_wall, plane_offsets
-from ._wall_lines import WallLineParams, wall_yaw_from_lines
+from ._wall_lines import FROM_LINES, wall_yaw_from_lines
 from .wall import WallParams, WallResult, detect_wall, floor_past
 from ..constraints import WallMounted, load_ontology, thesis_outlet_constraints
 from ..engine import (PRIOR_SIGMA, SenseResult, SenseParams, detection_covariance,
@@ -57,8 +61,6 @@ BATCH_METHODS = METHODS
 FALLBACKS = ("own-wall", "no-wall", "always", "never")
 
 
-#: ``WallResult.details["from"]`` of a wall taken from the frame's horizontal lines
-_FROM_LINES = "horizontal wall lines"
 #: the marker of a wall hypothesised square on to the camera (:meth:`Detector._square_on_wall`)
 _SQUARE_ON = "square on"
 
@@ -114,7 +116,8 @@ class Detector:
     def __init__(self, target, camera: Camera, camera_in_base: Pose, *,
                  method: str | None = None, scene=None, samples: PoseArray | None = None,
                  params=None, validator=None, ontology=None, fraction: float = 0.5,
-                 fallback: str = "own-wall", wall_params=None):
+                 fallback: str = "own-wall", wall_params=None,
+                 hierarchy: HierarchyParams | None = None):
         from ..constraints import SceneGraph
 
         self.ontology = ontology or load_ontology()
@@ -134,166 +137,9 @@ class Detector:
         self.method = method
         self.fallback = fallback
         self.wall_params = wall_params
-        #: wall hypotheses besides the best searched when the target is not on it (0: on
-        #: the quick protocol set the second hypothesis put a taped cover on the room's
-        #: far wall, one false positive, and found nothing the best missed)
-        self.max_alternatives = 0
-        #: when neither the best wall nor the unbound search's votes hold the target,
-        #: the wall detector's other hypotheses searched, at most this many (2), each
-        #: of confidence at least min_alternative_confidence (0.2)
-        #: (:meth:`_on_alternatives`).  0: never
-        self.alternatives_last = 2
-        self.min_alternative_confidence = 0.2
-        #: ... only when the best wall is not clearly best (its confidence below 0.8:
-        #: on 48 held-out room images a hypothesis 5 cm behind a true wall of
-        #: confidence 0.94 held a false outlet), and not one parallel to it (within 1
-        #: degree) and within 3 cm (the same wall; a true wall 6 cm from a best one of
-        #: confidence 0.73 held the outlet on 48 other held-out images)
-        self.max_best_confidence = 0.8
-        self.min_alternative_offset_m = 0.03
-        #: on a bound wall, when the bottom-up features give nothing, measure the image
-        #: where the line's back-projections predict edges (top-down primed sensing,
-        #: DESIGN.md 10) and sense again on what was measured
-        self.topdown_rescue = True
-        #: a detection on a bound wall needs its score times the wall's confidence at
-        #: least this (0.1): the hierarchy's joint evidence.  On 96 room images and the
-        #: 600 protocol images 0.1 rejected 5 false outlets (weak fits on weak walls, a
-        #: box's face or the floor in front of the wall) and 1 true one.
-        self.min_joint_evidence = 0.1
-        #: with fallback "own-wall", reject a candidate standing behind the wall found
-        #: when its own wall is not found
-        self.reject_behind_wall = True
-        #: with fallback "own-wall" and a wall found in the frame, keep a candidate that
-        #: is not on it, whose own wall is not found and that is not behind it (False:
-        #: in cluttered rooms such candidates are mostly furniture; on 96 room images,
-        #: measured before the top-down line sensor: FP 29% of images kept, 9% rejected)
-        self.keep_unconfirmed = False
-        #: ... except a candidate scoring at least this (0.8) with at least
-        #: :attr:`unconfirmed_inner_seen` of its key inner features (the sockets) seen
-        #: near its fit (all of them when fewer are measurable; :meth:`_plate_seen`);
-        #: the checks for a candidate with no wall in the frame (the floor past its
-        #: foot) still apply.  None: never
-        self.min_seen_unconfirmed_score = 0.8
-        #: ... (1: one socket of two; :class:`PlateCheckParams` ``min_seen`` is 1 too,
-        #: so any candidate check_plates passed where the sockets are measurable)
-        self.unconfirmed_inner_seen = 1
-        #: a candidate of the unbound search whose own wall is found under it but the
-        #: line search there does not find it again is kept when all its key inner
-        #: features, at least this many (2: both sockets), are seen near its fit
-        #: (:meth:`_all_sockets_seen`).  Measured on 324 room images (seeds 3, 22,
-        #: 23, 44, 45): 17 such candidates, 9 within 6 cm of the cover (7 with both
-        #: sockets seen), 8 elsewhere (1 with both).  None: always rejected.
-        self.min_sockets_for_own_wall = 2
-        #: with a wall in the frame the candidate is not on, its own wall is also
-        #: sought at the frame wall's yaw (the candidate turned to it) when the
-        #: candidate's yaw differs from it by more than 3 and less than 40 degrees
-        #: (:meth:`_parallel_wall`); both walls are searched and the plate's best score
-        #: votes between them.  None: never
-        self.parallel_yaw_deg = (3.0, 40.0)
-        #: ... where the candidate's own wall (at its own yaw) holds nothing, the frame
-        #: wall's yaw alone must give a score at least this (0.5: a weak fit 19 cm before
-        #: a true wall of confidence 0.95 on 48 held-out room images scored 0.21)
-        self.min_parallel_score = 0.5
-        #: ... and a wall found there within this (0.03 m) of the frame wall and parallel
-        #: to it (within 1 degree) is the frame wall again, not searched (the value of
-        #: :attr:`min_alternative_offset_m`, its own parameter)
-        self.min_parallel_offset_m = 0.03
-        #: a plate found on the first wall, seen obliquely (20-70 degrees from its
-        #: normal) on a wall of confidence below 0.5, is searched again on the wall
-        #: its normal mirrored about the line of sight primes (:meth:`_mirrored`).
-        #: None: never
-        self.mirror_below_confidence = 0.5
-        self.mirror_view_deg = (20.0, 70.0)
-        #: a candidate seen at more than this angle from its normal (70 degrees) primes
-        #: the wall detector with its tests on (``WallParams.near_relaxed`` False): edge
-        #: on, its plane is poorly determined (96 room images: relaxed votes at 85
-        #: degrees found no outlet and added two false ones; at 0 and 45 degrees they
-        #: found six outlets more)
-        self.max_relaxed_view_deg = 70.0
-        #: a detection with more outline edges than this (1) continuing past its
-        #: corners is a longer structure's -- a table leg and its shadow, a casing, a
-        #: box (features.edge_extensions, extensions half an edge long supported on 80%).
-        #: Measured on 96 room, 600 protocol and 84 wall-variant images: 10 of 24 false
-        #: detections and 4 of 633 true ones have two or more.  None: no check.
-        self.max_continuing_edges = 1
-        #: ... unless at least this many of the model's key inner features (1: one
-        #: socket of two; all of them when fewer are measurable) are seen near the fit
-        #: (:func:`._plate_check.inner_features_seen`): a chair's slat or rail in front
-        #: of a cover continues its edges (issue 16, item 5).  With
-        #: :class:`PlateCheckParams` ``min_seen`` 1 this exempts every fit check_plates
-        #: then passes where the sockets are measurable: the outline rule in effect
-        #: applies only where they are not (edge on, beyond ``edge_on_deg``; a model
-        #: without inner features; none measurable).  0 / None: the outline alone
-        #: decides.
-        self.occluder_inner_seen = 1
-        #: after every fit, the model's inner features measured near it (the sockets,
-        #: edge on their dark slits; :func:`._plate_check.check_plates`): a data-jack
-        #: or blank plate, a box face or a leg is not a cover.  None: no check.
-        self.plate_check = PlateCheckParams()
-        #: after every fit, the wall the plate implies checked against the frame
-        #: (:class:`bpcsp.constraints.WallMounted`: not behind the wall seen, not in
-        #: the air over floor texture).  None: no check.
-        self.wall_mounted = WallMounted()
-        #: on a bound wall, the main sensor: every back-projection of the line measured
-        #: top-down and the pose refined along the line from the measured offsets
-        #: (:func:`._line_sensing.sense_line_top_down`); None senses bottom-up first
-        #: (min_support 0.6, the params' default 0.65: in rooms a chair leg or a
-        #: table's shadow across a cover on the true wall left 3 of 4 edges measured
-        #: and 0.63-0.64 of the outline; 96 room images TP 52.1 -> 54.2, FP unchanged,
-        #: 600 protocol and 84 wall-variant images unchanged; 0.55 gained nothing more)
-        self.line_sensing = LineSensingParams(min_support=0.6)
-        #: each detection's pose covariance in its record (6x6, translation then roll,
-        #: pitch, yaw; :func:`bpcsp.engine.detection_covariance`)
-        self.report_covariance = True
-        #: with fallback "own-wall", a candidate whose wall's foot is out of view (a
-        #: camera raised to a switch) takes its wall's yaw from the frame's horizontal
-        #: wall lines (the ceiling line); None: never
-        self.wall_lines = WallLineParams()
-        #: when nothing passed and the foot is out of view, this many rejected fits
-        #: (best score first) each put a wall from lines through themselves to search on
-        #: (a faint switch at 45 degrees: its only fit a sliver on one side, rejected)
-        self.max_rejected_votes = 2
-        #: a candidate kept with no wall (no foot in view, none from wall lines it is
-        #: found on) and seen more than this (70 degrees) from its normal is rejected: edge on, the
-        #: outline's scale hardly constrains its range, and the held height does not
-        #: either when the camera is near the target's height (a raised camera's
-        #: switch: 1 m of range per 5 cm of height at 2 m).  What it was on the switch
-        #: family's raised views (48 held-out images, seed 31): three 85-degree fits
-        #: 1.1-1.7 m off in range and a sliver beside a plate seen square on.
-        self.max_unsupported_view_deg = 70.0
-        #: ... only where the held height fixes the range poorly: range / |camera height
-        #: - target height| above this (5; an outlet at 12 in seen from 0.5 m up at 2 m:
-        #: 10, a close-up whose foot leaves the frame, at 0.5 m: 2.5; a raised camera's
-        #: switch: 15-25)
-        self.min_unsupported_leverage = 5.0
-        #: ... and one whose score is below this (0.3; the plate's own evidence is all
-        #: there is: a true switch seen with the floor out of view scored 0.49 or more on
-        #: 96 raised views, a fit on a shadow 0.16)
-        self.min_unsupported_score = 0.3
-        #: a fit rejected as edge on with no wall in view puts a wall square on to the
-        #: camera through itself, searched like a wall from lines; its yaw uncertainty
-        #: (15 degrees: the yaw of a 2.75 in plate seen square on from 2 m, from its
-        #: outline alone) goes in the record.  None: never
-        self.square_on_yaw_sigma_deg = 15.0
-        #: a plate found on a guessed wall (from lines, square on) moves the wall to
-        #: where its outline's scale puts it, weighted against the guess: the scale's
-        #: sigma is this many pixels of the plate's image height (1.0)
-        self.scale_sigma_px = 1.0
-        #: a plate found on a wall from the frame (or its own-wall vote) whose outline,
-        #: refined with its distance from the wall free, puts it more than this many
-        #: sigmas (3; the wall's distance sigma and the outline scale's combined) off
-        #: the wall moves the wall there and is searched again on the moved line
-        #: (:meth:`_rerange_bound`).  2: a table's or box's edge bound 30-56 cm behind
-        #: or in front of the true wall held a fit on another plate (a data jack, a
-        #: shadow) whose outline was 2-3 sigma off it; at 2 it is re-ranged and the
-        #: vote finds the cover on the true wall (held-out rooms seeds 22 and 23: one
-        #: false outlet each fewer, one cover each more; protocol 600, quick 60 and the
-        #: rooms 96 unchanged against 3).  None: never
-        self.rerange_sigmas = 2.0
-        #: ... not for a plate seen more than this (70 degrees) from its normal: edge
-        #: on, the outline's scale says little of its range (the value of
-        #: :attr:`max_relaxed_view_deg`, its own parameter)
-        self.max_rerange_view_deg = 70.0
+        #: what the wall-first search tries and what a candidate must show to be kept
+        #: (:class:`HierarchyParams`)
+        self.hierarchy = hierarchy if hierarchy is not None else HierarchyParams()
         self.scene = scene or SceneGraph(self.ontology, camera, camera_in_base)
         self.fraction = fraction
         # the unbound pose space is built when first used: the hierarchical method needs
@@ -374,7 +220,7 @@ class Detector:
                            entity=self.target.entity)
             if self.pose_space.empty:
                 result.counts["empty_pose_space"] = self.pose_space.reason
-        if self.report_covariance:
+        if self.hierarchy.report_covariance:
             self._attach_covariances(result)
         return result
 
@@ -407,36 +253,37 @@ class Detector:
         at its corners, the model's inner features show near the fit and the plate is
         wall-mounted (not behind ``frame_wall``, a wall the frame shows, nor in the air
         over the floor).  Its time is added to ``result.times_ms["verify"]``."""
+        hp = self.hierarchy
         t0 = time.perf_counter()
         if wall is not None:
             # a wall without a confidence (a caller's own, bound by hand) is trusted
             conf = getattr(wall, "confidence", None)
-            _joint_evidence(result, self.min_joint_evidence,
+            _joint_evidence(result, hp.min_joint_evidence,
                             1.0 if conf is None else float(conf))
         grad = None                      # the frame's gradient, shared by the checks
-        if self.max_continuing_edges is not None:
-            cont = _edges_end_at_corners(gray, result, self.max_continuing_edges,
+        if hp.max_continuing_edges is not None:
+            cont = _edges_end_at_corners(gray, result, hp.max_continuing_edges,
                                          reject=False)
-            if cont and self.plate_check is not None and self.occluder_inner_seen:
+            if cont and hp.plate_check is not None and hp.occluder_inner_seen:
                 # a slat or rail in front of the plate continues its edges; its
                 # sockets seen where the fit puts them say it is the plate
                 grad = self._frame_grad(gray)
                 seen = inner_features_seen(gray, self.target.model, self.camera,
                                            self.camera_in_base,
-                                           [d.pose_base for d in cont], self.plate_check,
+                                           [d.pose_base for d in cont], hp.plate_check,
                                            grad=grad)
                 for d, s in zip(list(cont), seen):
-                    if _inner_seen(s, self.occluder_inner_seen):
+                    if _inner_seen(s, hp.occluder_inner_seen):
                         del cont[d]
             result.reject(cont)
-        if self.plate_check is not None and result.detections:
+        if hp.plate_check is not None and result.detections:
             grad = grad if grad is not None else self._frame_grad(gray)
             why = check_plates(gray, self.target.model, self.camera, self.camera_in_base,
-                               [d.pose_base for d in result.detections], self.plate_check,
+                               [d.pose_base for d in result.detections], hp.plate_check,
                                grad=grad, edges_seen=[d.edges_seen for d in result.detections])
             result.reject({d: r for d, r in zip(result.detections, why) if r})
-        if self.wall_mounted is not None and result.detections:
-            why = self.wall_mounted.check(gray, self.camera, self.camera_in_base,
+        if hp.wall_mounted is not None and result.detections:
+            why = hp.wall_mounted.check(gray, self.camera, self.camera_in_base,
                                           [d.pose_base for d in result.detections],
                                           wall=frame_wall.pose if frame_wall else None,
                                           grad=grad)
@@ -462,6 +309,7 @@ class Detector:
         bottom-up features and then the top-down rescue when that accepts nothing).
         Returns (result, the line's detector); adds the line's priming time to
         ``times["prime"]``."""
+        hp = self.hierarchy
         from ..constraints import SceneGraph
 
         scene = SceneGraph(self.ontology, self.camera, self.camera_in_base)
@@ -470,15 +318,15 @@ class Detector:
                            params=self.params, ontology=self.ontology, fraction=self.fraction)
         on_line.prime()
         found = None
-        if self.line_sensing is not None:
+        if hp.line_sensing is not None:
             t0 = time.perf_counter()
             found = sense_line_top_down(gray, on_line.primed, on_line.validator,
-                                        self.target.entity, self.line_sensing)
+                                        self.target.entity, hp.line_sensing)
             if found is not None:
                 # edge-on, a sliver that is not the predicted silhouette (tape over
                 # the near bevel): the position from the inner features' dark slits
                 relocate_edge_on(gray, on_line.primed, on_line.validator, found,
-                                 self.line_sensing)
+                                 hp.line_sensing)
                 self._verify(gray, found, w)
             else:                                # nothing supported: the scan's time
                 times["line_coarse"] = times.get("line_coarse", 0.0) + \
@@ -487,32 +335,32 @@ class Detector:
             # nothing measured top-down: the bottom-up features, then the rescue
             top = found
             found = self._verify(gray, on_line.detect(gray), w)
-            if not found.detections and self.topdown_rescue:
+            if not found.detections and hp.topdown_rescue:
                 bottom_up = found
                 found = self._verify(gray, _sense_top_down(gray, on_line, found), w)
                 if found is not bottom_up:        # keep what bottom-up rejected
                     found.rejected = bottom_up.rejected + found.rejected
-                    _recount(found)
+                    recount(found)
             if top is not None:
                 found.rejected = top.rejected + found.rejected
-                _add_times(found.times_ms, top.times_ms)
-        if not found.detections and self.line_sensing is not None:
+                add_times(found.times_ms, top.times_ms)
+        if not found.detections and hp.line_sensing is not None:
             # a partly hidden cover: two opposite edges and its inner features
             part = sense_line_partial(gray, on_line.primed, on_line.validator,
-                                      self.target.entity, self.line_sensing)
+                                      self.target.entity, hp.line_sensing)
             if part is not None:
                 self._verify(gray, part, w)
                 if part.detections:
                     part.rejected = found.rejected + part.rejected
-                    _add_times(part.times_ms, found.times_ms)
-                    _recount(part)
+                    add_times(part.times_ms, found.times_ms)
+                    recount(part)
                     found = part
                 else:                      # keep what it rejected, and its time
                     found.rejected = found.rejected + part.rejected
-                    _add_times(found.times_ms, part.times_ms)
-                    _recount(found)
+                    add_times(found.times_ms, part.times_ms)
+                    recount(found)
         times["prime"] = times.get("prime", 0.0) + on_line.prime_ms
-        self._primed_on_walls = getattr(self, "_primed_on_walls", 0) + _n_primed(on_line)
+        self._primed_on_walls = getattr(self, "_primed_on_walls", 0) + n_primed(on_line)
         log = getattr(self, "_walls_searched", None)
         if log is not None:
             log.append(_wall_entry(self.camera_in_base, w, held=len(found.detections)))
@@ -522,24 +370,25 @@ class Detector:
         """Why a plate whose own wall was not found cannot be on a wall, or None when
         nothing contradicts it: it stands behind the wall the frame shows, or the
         floor's texture continues above its wall's foot (in the air over the floor)."""
-        if wall and self.reject_behind_wall:
+        hp = self.hierarchy
+        if wall and hp.reject_behind_wall:
             # the wall frame's +X points into the room, toward the camera
-            behind = (self.wall_mounted or WallMounted()).behind_wall([d.pose_base],
+            behind = (hp.wall_mounted or WallMounted()).behind_wall([d.pose_base],
                                                                        wall.pose)[0]
             if behind is not None:
                 return behind
-        if wall and not self.keep_unconfirmed and not self._plate_seen(gray, d):
+        if wall and not hp.keep_unconfirmed and not self._plate_seen(gray, d):
             return "not on the wall found, and no wall found under it"
-        foot = _foot_in_view(self.camera, self.camera_in_base, d.pose_base)
+        foot = foot_in_view(self.camera, self.camera_in_base, d.pose_base)
         lever = self._height_leverage(d.pose_base)
-        if not wall and lever > self.min_unsupported_leverage and not foot:
-            seen = _view_angle(self.camera_in_base, d.pose_base)
-            if seen > self.max_unsupported_view_deg:
+        if not wall and lever > hp.min_unsupported_leverage and not foot:
+            seen = view_angle(self.camera_in_base, d.pose_base)
+            if seen > hp.max_unsupported_view_deg:
                 return (f"seen {seen:.0f} deg from its normal with no wall in view: its "
                         f"range rests on the held height, {lever:.0f} m of range per m of "
                         "height")
-            if d.score < self.min_unsupported_score:
-                return (f"score {d.score:.2f} < {self.min_unsupported_score} with no wall "
+            if d.score < hp.min_unsupported_score:
+                return (f"score {d.score:.2f} < {hp.min_unsupported_score} with no wall "
                         f"in view and the held height's leverage {lever:.0f}")
         if foot and floor_past(gray, self.camera, self.camera_in_base, d.pose_base,
                                params=self.wall_params):
@@ -554,14 +403,15 @@ class Detector:
         plate turned the other way: the plate's normal mirrored about the line of sight
         primes the wall detector (:func:`own_wall`), and the joint evidence on the two
         walls (the plate's score times the wall's confidence) votes.  Only on a wall of
-        confidence below :attr:`mirror_below_confidence` and a plate seen between
-        :attr:`mirror_view_deg` degrees from its normal."""
-        if self.mirror_below_confidence is None or not isinstance(w, WallResult) or \
-                not float(w.confidence) < self.mirror_below_confidence:
+        confidence below ``hierarchy.mirror_below_confidence`` and a plate seen between
+        ``hierarchy.mirror_view_deg`` degrees from its normal."""
+        hp = self.hierarchy
+        if hp.mirror_below_confidence is None or not isinstance(w, WallResult) or \
+                not float(w.confidence) < hp.mirror_below_confidence:
             return found, on_line, w
         d = max(found.detections, key=lambda d: d.score)
-        lo, hi = self.mirror_view_deg
-        if not lo < _view_angle(self.camera_in_base, d.pose_base) < hi:
+        lo, hi = hp.mirror_view_deg
+        if not lo < view_angle(self.camera_in_base, d.pose_base) < hi:
             return found, on_line, w
         c = np.asarray(self.camera_in_base.xyz[:2], float)
         at = np.asarray(d.pose_base.xyz, float)
@@ -585,11 +435,11 @@ class Detector:
         other = max((a.score for a in again.detections), default=float("nan")) * \
             float(own.confidence)
         if not other > first:
-            _merge_attempt(found, again, f"on_wall: on the mirrored wall, joint evidence "
+            merge_attempt(found, again, f"on_wall: on the mirrored wall, joint evidence "
                                          f"{other:.3f} <= {first:.3f} on the first",
                            loser_first=False)
             return found, on_line, w
-        _merge_attempt(again, found, f"on_wall: the plate mirrored about the line of "
+        merge_attempt(again, found, f"on_wall: the plate mirrored about the line of "
                                      f"sight, joint evidence {other:.3f} > {first:.3f}")
         again.counts["mirrored"] = True
         return again, line2, own
@@ -597,11 +447,12 @@ class Detector:
     def _parallel_wall(self, gray, d, wall, wp) -> WallResult | None:
         """The wall under candidate ``d`` at the frame wall's yaw (:func:`own_wall`
         primed with ``d`` turned to it), when ``d``'s own yaw differs from that by
-        more than :attr:`parallel_yaw_deg` [0] and less than [1] degrees and the wall
-        found is not the frame wall again (:attr:`min_parallel_offset_m`); else None."""
-        if self.parallel_yaw_deg is None:
+        more than ``hierarchy.parallel_yaw_deg`` [0] and less than [1] degrees and the wall
+        found is not the frame wall again (``hierarchy.min_parallel_offset_m``); else None."""
+        hp = self.hierarchy
+        if hp.parallel_yaw_deg is None:
             return None
-        lo, hi = self.parallel_yaw_deg
+        lo, hi = hp.parallel_yaw_deg
         yw = float(wall.pose.euler[0])
         yd = float(d.pose_base.euler[0])
         dy = (yw - yd + np.pi) % (2 * np.pi) - np.pi
@@ -615,7 +466,7 @@ class Detector:
         if not w:
             return None
         d_off, y_off = plane_offsets(self.camera_in_base, wall.pose, w.pose)
-        if abs(d_off) < self.min_parallel_offset_m and y_off < 1.0:
+        if abs(d_off) < hp.min_parallel_offset_m and y_off < 1.0:
             # the frame wall again: searched already, it held nothing (on the 600
             # protocol images a second search 4 mm off it put a fit 32 cm along the
             # wall from an edge-on cover)
@@ -625,28 +476,30 @@ class Detector:
 
     def _all_sockets_seen(self, gray, d) -> bool:
         """Whether candidate ``d`` shows all of the model's key inner features (at
-        least :attr:`min_sockets_for_own_wall` of them measurable: an outlet's two
+        least ``hierarchy.min_sockets_for_own_wall`` of them measurable: an outlet's two
         sockets) near its fit (:func:`._plate_check.inner_features_seen`)."""
-        if self.min_sockets_for_own_wall is None or self.plate_check is None:
+        hp = self.hierarchy
+        if hp.min_sockets_for_own_wall is None or hp.plate_check is None:
             return False
         s = inner_features_seen(gray, self.target.model, self.camera, self.camera_in_base,
-                                [d.pose_base], self.plate_check,
+                                [d.pose_base], hp.plate_check,
                                 grad=self._frame_grad(gray))[0]
-        return s is not None and s[0] >= self.min_sockets_for_own_wall and s[1] >= s[0]
+        return s is not None and s[0] >= hp.min_sockets_for_own_wall and s[1] >= s[0]
 
     def _plate_seen(self, gray, d) -> bool:
-        """Whether candidate ``d`` shows at least :attr:`unconfirmed_inner_seen` of the
+        """Whether candidate ``d`` shows at least ``hierarchy.unconfirmed_inner_seen`` of the
         model's key inner features (its sockets; all when fewer are measurable) near its
-        fit and scores at least :attr:`min_seen_unconfirmed_score`: what a
+        fit and scores at least ``hierarchy.min_seen_unconfirmed_score``: what a
         wall found in the frame but holding no target (a box's edge, a side wall)
         cannot veto (issue 16: a wall no object lies on is not made the default)."""
-        if self.min_seen_unconfirmed_score is None or self.plate_check is None or \
-                not d.score >= self.min_seen_unconfirmed_score:
+        hp = self.hierarchy
+        if hp.min_seen_unconfirmed_score is None or hp.plate_check is None or \
+                not d.score >= hp.min_seen_unconfirmed_score:
             return False
         s = inner_features_seen(gray, self.target.model, self.camera, self.camera_in_base,
-                                [d.pose_base], self.plate_check,
+                                [d.pose_base], hp.plate_check,
                                 grad=self._frame_grad(gray))[0]
-        return _inner_seen(s, self.unconfirmed_inner_seen)
+        return _inner_seen(s, hp.unconfirmed_inner_seen)
 
     def _height_leverage(self, plate: Pose) -> float:
         """Metres of range per metre of height error when the range comes from the held
@@ -673,7 +526,7 @@ class Detector:
         is out of view, through the candidate's own position; None if none."""
         imf = unbound.image_features
         got = wall_yaw_from_lines(imf.p1, imf.p2, self.camera, self.camera_in_base,
-                                  d.pose_base, self.wall_lines)
+                                  d.pose_base, self.hierarchy.wall_lines)
         if got is None:
             return None
         # the wall's distance is the candidate's own: as uncertain as its range
@@ -686,7 +539,7 @@ class Detector:
                           reason=f"the yaw of {got['n_segments']} horizontal wall line(s) "
                                  f"({got['support_px']:.0f} px), the foot out of view",
                           confidence=0.5,
-                          details={"from": _FROM_LINES, "turned_deg": turned})
+                          details={"from": FROM_LINES, "turned_deg": turned})
 
     def _square_on_wall(self, unbound: SenseResult, d, wall) -> WallResult | None:
         """A wall facing the camera through a fit rejected as edge on with no wall in
@@ -694,10 +547,11 @@ class Detector:
         its fit can turn onto one of its long sides (a sliver, ~80 degrees off): the
         hypothesis that the plate faces the camera is what the search on this wall's
         line then tests; its yaw is reported with the uncertainty of that guess
-        (:attr:`square_on_yaw_sigma_deg`)."""
-        if wall or self.square_on_yaw_sigma_deg is None or \
+        (``hierarchy.square_on_yaw_sigma_deg``)."""
+        hp = self.hierarchy
+        if wall or hp.square_on_yaw_sigma_deg is None or \
                 not str(d.reason or "").startswith("on_wall: seen ") or \
-                _foot_in_view(self.camera, self.camera_in_base, d.pose_base):
+                foot_in_view(self.camera, self.camera_in_base, d.pose_base):
             return None
         c = np.asarray(self.camera_in_base.xyz, float)
         at = np.asarray(d.pose_base.xyz, float)
@@ -705,7 +559,7 @@ class Detector:
         to_cam = np.array([np.cos(yaw), np.sin(yaw), 0.0])
         return WallResult(Pose.from_euler([at[0], at[1], 0.0], yaw=yaw), score=0.5,
                           distance_sigma=self._sigma_along(unbound, d, to_cam),
-                          yaw_sigma=np.radians(self.square_on_yaw_sigma_deg),
+                          yaw_sigma=np.radians(hp.square_on_yaw_sigma_deg),
                           reason="square on to the camera through a fit seen edge on, "
                                  "no wall in view", confidence=0.5,
                           details={"from": _SQUARE_ON})
@@ -713,12 +567,12 @@ class Detector:
     def _guessed(self, gray, unbound, found, on_line, own, times):
         """(found, on_line, own), re-ranged (:meth:`_reranged`) when ``own`` is a
         guessed wall (from lines or square on), else as given."""
-        if own.details.get("from") not in (_FROM_LINES, _SQUARE_ON):
+        if own.details.get("from") not in (FROM_LINES, _SQUARE_ON):
             return self._rerange_bound(gray, found, on_line, own, times)
         again = self._reranged(gray, unbound, found, own, times)
         if again is None:
             return found, on_line, own
-        _merge_attempt(again[0], found, "on_wall: the plate scored on its guessed wall "
+        merge_attempt(again[0], found, "on_wall: the plate scored on its guessed wall "
                                         "moved where its outline puts it")
         return again
 
@@ -729,16 +583,17 @@ class Detector:
         on its line, the plate's outline drawn a few pixels too small or too large.
         The plate's outline, refined with its distance from the wall free (the frame's
         edges around it, :meth:`_reranged`), says where its own wall is; when that
-        disagrees with ``w`` by more than :attr:`rerange_sigmas` of both estimates
+        disagrees with ``w`` by more than ``hierarchy.rerange_sigmas`` of both estimates
         combined, the wall is moved to the outline's and the target searched again on
         the moved line.  What is found there replaces the first search's result only
         when the plate scores higher there (the first search's detections then go to
         the rejected ones, and the other way round)."""
-        if self.rerange_sigmas is None or not found.detections or \
-                not isinstance(w, WallResult) or w.details.get("from") in (_FROM_LINES, _SQUARE_ON):
+        hp = self.hierarchy
+        if hp.rerange_sigmas is None or not found.detections or \
+                not isinstance(w, WallResult) or w.details.get("from") in (FROM_LINES, _SQUARE_ON):
             return found, on_line, w
         d = max(found.detections, key=lambda d: d.score)
-        if _view_angle(self.camera_in_base, d.pose_base) > self.max_rerange_view_deg:
+        if view_angle(self.camera_in_base, d.pose_base) > hp.max_rerange_view_deg:
             return found, on_line, w         # edge on, the outline's scale says little
         corners = np.asarray(d.corners_px, float)
         if not corners.size or not np.all(np.isfinite(corners)):
@@ -752,18 +607,18 @@ class Detector:
         if not len(imf):
             return found, on_line, w
         holder = SenseResult([], [], {}, {}, imf)
-        again = self._reranged(gray, holder, found, w, times, robust=self.rerange_sigmas)
+        again = self._reranged(gray, holder, found, w, times, robust=hp.rerange_sigmas)
         if again is None:
             return found, on_line, w
         best = max(a.score for a in again[0].detections)
         if not best > d.score:
             # the plate's evidence votes between the two walls: the moved one must
             # explain the plate better than the wall it was found on
-            _merge_attempt(found, again[0], f"on_wall: re-ranged by its outline, scored "
+            merge_attempt(found, again[0], f"on_wall: re-ranged by its outline, scored "
                                             f"{best:.2f} <= {d.score:.2f} on the wall it "
                                             "was found on", loser_first=False)
             return found, on_line, w
-        _merge_attempt(again[0], found, f"on_wall: scored {d.score:.2f} < {best:.2f} on "
+        merge_attempt(again[0], found, f"on_wall: scored {d.score:.2f} < {best:.2f} on "
                                         "the wall re-ranged by its outline")
         again[0].counts["reranged_m"] = again[2].details.get("reranged_m")
         return again
@@ -836,7 +691,7 @@ class Detector:
         height_px = float(np.ptp(corners[:, 1])) if corners.size else float("nan")
         cos_view = abs(float(view_cosine(self.camera_in_base, d.pose_base.xyz,
                                          own.pose.euler[0])))
-        s_scale = rng * self.scale_sigma_px / height_px * max(cos_view, 0.1)
+        s_scale = rng * self.hierarchy.scale_sigma_px / height_px * max(cos_view, 0.1)
         s_guess = float(own.distance_sigma)
         if robust is not None and np.isfinite(s_guess):
             s_guess = max(s_guess, 0.01)    # a fit's sigma, not below a centimetre
@@ -866,7 +721,7 @@ class Detector:
             moved = self._reprimed(gray, d, moved, s_scale, times) or moved
         again, on_line = self._search_on_wall(gray, moved, times)
         if not again.detections:
-            _merge_attempt(found, again, "", loser_first=False)   # nothing to reject
+            merge_attempt(found, again, "", loser_first=False)   # nothing to reject
             return None
         return again, on_line, moved
 
@@ -884,163 +739,13 @@ class Detector:
         ``max_votes`` candidates are kept or rejected by the same rule unvoted.  The
         failed searches' rejected candidates and times are kept in the result.
         """
-        kept, rejected = [], list(unbound.rejected)
-        extra_times: dict = {}
-        n_bp = 0
-        cands = sorted(unbound.detections, key=lambda d: -d.score)
-        voted = set()
-
-        def won(found, on_line, own, others):
-            for other in others:
-                other.valid, other.reason = False, ("on_wall: not on the wall "
-                                                    "another candidate found")
-                rejected.append(other)
-            found.wall, found.parent = own, "wall"
-            found.counts["wall_from_target"] = True
-            found.counts["fallback"] = "own wall"
-            found.counts["backprojections_on_wall"] = n_bp
-            found.counts["backprojections"] = int(unbound.counts.get("backprojections", 0))
-            found.rejected = list(found.rejected) + rejected
-            for src in (unbound.times_ms, extra_times):
-                _add_times(found.times_ms, src)
-            _recount(found)
-            self.line_detector = on_line
-            return found
-
-        def attempt(own):
-            """The target searched on wall ``own``'s line (a guessed wall re-ranged):
-            (found, its line detector, the wall) when found, else None with what the
-            search rejected and its time kept."""
-            nonlocal n_bp
-            found, on_line = self._search_on_wall(gray, own, times)
-            n_bp += _n_primed(on_line)
-            if not found.detections:
-                rejected.extend(found.rejected)
-                _add_times(extra_times, found.times_ms)
-                return None
-            found, line2, own = self._guessed(gray, unbound, found, on_line, own, times)
-            if line2 is not on_line:
-                n_bp += _n_primed(line2)
-            return found, line2, own
-
-        def lines_wall(d):
-            if wall or self.wall_lines is None or \
-                    _foot_in_view(self.camera, self.camera_in_base, d.pose_base):
-                return None
-            return self._wall_from_lines(unbound, d)
-
-        for i, d in enumerate(cands):
-            own = None
-            if i < max_votes:
-                voted.add(id(d))
-                t0 = time.perf_counter()
-                wp = self.wall_params or WallParams()
-                if _view_angle(self.camera_in_base, d.pose_base) > self.max_relaxed_view_deg:
-                    wp = replace(wp, near_relaxed=False)
-                own = own_wall(gray, self.camera, self.camera_in_base, d.pose_base,
-                               params=wp)
-                if own:
-                    own.details.setdefault("from", "own wall")
-                if not own:
-                    own = lines_wall(d) or own
-                times["wall"] = times.get("wall", 0.0) + (time.perf_counter() - t0) * 1e3
-            if i < max_votes and wall:
-                # furniture stands square to the walls: a box's or table's edge bound
-                # as the wall is parallel to the true one, and where the candidate's
-                # yaw (from its outline: 10-25 degrees off seen square on at 2 m)
-                # differs from it, the candidate's wall is sought at the frame
-                # wall's yaw first
-                t0 = time.perf_counter()
-                par = self._parallel_wall(gray, d, wall, wp)
-                times["wall"] = times.get("wall", 0.0) + (time.perf_counter() - t0) * 1e3
-                par_got = attempt(par) if par else None
-                if par_got is not None:
-                    par_got[0].counts["wall_yaw_from_frame"] = True
-            else:
-                par_got = None
-            # the two walls vote by the plate's score on them; alone, the frame wall's
-            # yaw needs min_parallel_score (a weak fit 19 cm before a true wall of
-            # confidence 0.95 on 48 held-out room images scored 0.21)
-            par_score = max(x.score for x in par_got[0].detections) if par_got else -1.0
-            if own:
-                got = attempt(own)
-                if got is not None:
-                    own_score = max(x.score for x in got[0].detections)
-                    if par_score > own_score:
-                        got = (_merge_attempt(par_got[0], got[0], (
-                            f"on_wall: scored {own_score:.2f} < {par_score:.2f} on its "
-                            "wall at the frame wall's yaw")),) + par_got[1:]
-                    elif par_got is not None:
-                        _merge_attempt(got[0], par_got[0], (
-                            f"on_wall: scored {par_score:.2f} <= {own_score:.2f} at the "
-                            "frame wall's yaw, on its own wall"))
-                    return won(*got, kept + cands[i + 1:])
-            if par_score >= self.min_parallel_score:
-                return won(*par_got, kept + cands[i + 1:])
-            if par_got is not None:
-                # not enough alone: what it found and rejected, and its time, kept
-                for x in par_got[0].detections:
-                    x.valid, x.reason = False, (
-                        f"on_wall: scored {x.score:.2f} < {self.min_parallel_score} at the "
-                        "frame wall's yaw, its own wall not holding it")
-                rejected.extend(list(par_got[0].rejected) + list(par_got[0].detections))
-                _add_times(extra_times, par_got[0].times_ms)
-            if own:
-                if own.details.get("from") != _FROM_LINES:
-                    if self._all_sockets_seen(gray, d):
-                        # its own wall found under it and every socket seen where the
-                        # fit puts them: the line search missing it again (its
-                        # top-down sensing, a leg across the outline) does not veto
-                        # the plate's own evidence
-                        d.reason = "kept: its own wall under it, every socket seen"
-                        kept.append(d)
-                        continue
-                    d.valid, d.reason = False, ("on_wall: not found again on the line of "
-                                                "the wall under it")
-                    rejected.append(d)
-                    continue
-                # a wall from lines is the candidate's own guess: not finding it again
-                # there says nothing a foot-less wall would not (and where the lines are
-                # another wall's, ~90 degrees off -- a corner -- the candidate stays)
-            why = self._no_wall_under(gray, d, wall)
-            if why is None:
-                kept.append(d)
-            else:
-                reason = own.reason if own is not None else "not voted: vote limit"
-                d.valid, d.reason = False, f"on_wall: {why} ({reason})"
-                rejected.append(d)
-        if not kept:
-            # nothing passed, the floor out of view: a rejected fit still says where a
-            # plate may be -- the best of them (a faint plate's sliver or a fit its
-            # shadow pulled off) puts the wall the frame's horizontal lines give through
-            # it -- or, rejected as edge on where no lines are, a wall square on to the
-            # camera -- and the search on that wall's line measures the plate top-down
-            n_votes = 0
-            for d in sorted(rejected, key=lambda d: -d.score) if not wall else ():
-                if n_votes >= self.max_rejected_votes:
-                    break
-                t0 = time.perf_counter()
-                own = (None if id(d) in voted else lines_wall(d)) or \
-                    self._square_on_wall(unbound, d, wall)
-                times["wall"] = times.get("wall", 0.0) + (time.perf_counter() - t0) * 1e3
-                if not own:
-                    continue
-                n_votes += 1
-                got = attempt(own)
-                if got is not None:
-                    got[0].counts["wall_from_rejected"] = True
-                    return won(*got, [])
-        unbound.detections, unbound.rejected = kept, rejected
-        _add_times(unbound.times_ms, extra_times)
-        _recount(unbound)
-        return unbound
+        return OwnWallVote(self, gray, unbound, wall, times).run(max_votes)
 
     def _detect_wall_first(self, gray, wall=None):
         """The hierarchical search for this target: the wall, then the target on the
         wall's line (bound in a copy of the scene), the unbound space by ``fallback``.
         ``times_ms`` includes the wall ("wall") and the line's priming ("prime")."""
-        from ..constraints import SceneGraph
-
+        hp = self.hierarchy
         times = {}
         self.line_detector = None                 # this image's, not the last one's
         self._walls_searched = []                 # every wall searched, in order
@@ -1055,7 +760,7 @@ class Detector:
         result = None
         # the wall hypotheses, best first: the target's own evidence votes -- the first
         # wall the target is found on is the one it lies on (issue 16)
-        walls = ([wall] + list(getattr(wall, "alternatives", ()))[:self.max_alternatives]
+        walls = ([wall] + list(getattr(wall, "alternatives", ()))[:hp.max_alternatives]
                  if wall else [])
         self._primed_on_walls = 0                 # every line searched, re-ranged or not
         for k, w in enumerate(walls):
@@ -1065,7 +770,7 @@ class Detector:
             if found.detections and k == 0:
                 found, on_line, w = self._mirrored(gray, found, on_line, w, times)
             if result is not None:               # the time of every attempt counts
-                _add_times(found.times_ms, result.times_ms)
+                add_times(found.times_ms, result.times_ms)
             found.counts["backprojections_on_wall"] = self._primed_on_walls
             found.wall, found.parent = w, "wall"
             found.counts["wall_hypothesis"] = k
@@ -1099,12 +804,12 @@ class Detector:
                     first.counts["backprojections_on_wall"] + \
                     (result.counts.get("backprojections_on_wall", 0) if own else 0)
                 result.rejected = first.rejected + result.rejected
-                _recount(result)
-                _add_times(result.times_ms, first.times_ms)   # both attempts' time counts
+                recount(result)
+                add_times(result.times_ms, first.times_ms)   # both attempts' time counts
         elif result is None:
             result = SenseResult([], [], {"no_wall": getattr(wall, "reason", "")}, {},
                                  OrientedEdges.empty(self.camera.width))
-        if not result.detections and wall and self.alternatives_last:
+        if not result.detections and wall and hp.alternatives_last:
             result = self._on_alternatives(gray, wall, result, times)
         if wall is not None and not wall and not result.counts.get("wall_from_target"):
             result.counts["no_wall"] = wall.reason
@@ -1117,31 +822,32 @@ class Detector:
                           for h in (wall.hypotheses if wall else [])],
                 "searched": list(self._walls_searched),
                 "chosen_by": str(result.counts.get("fallback") or "frame wall")})
-        _add_times(result.times_ms, times)
+        add_times(result.times_ms, times)
         return result
 
     def _on_alternatives(self, gray, wall, result: SenseResult, times) -> SenseResult:
         """Nothing on the best wall, nothing the unbound search's candidates voted for:
         the target searched on the wall detector's other hypotheses (best first, at
-        most :attr:`alternatives_last`, each at least :attr:`min_alternative_confidence`
-        and not the best wall again; past the first :attr:`max_alternatives`, which the
+        most ``hierarchy.alternatives_last``, each at least ``hierarchy.min_alternative_confidence``
+        and not the best wall again; past the first ``hierarchy.max_alternatives``, which the
         search on the best wall tried already).  The first that holds the target is the result
         (``counts["fallback"] = "wall alternative"``); else ``result`` with what they
         rejected and their time."""
+        hp = self.hierarchy
         tried = 0
-        if not float(getattr(wall, "confidence", 1.0)) < self.max_best_confidence:
+        if not float(getattr(wall, "confidence", 1.0)) < hp.max_best_confidence:
             return result                    # the best wall is clearly best
         # those the wall loop tried already (the first max_alternatives) are not
         # searched again; k stays the hypothesis' own number (1: the first alternative)
         alternatives = list(getattr(wall, "alternatives", ()))
-        for k, h in enumerate(alternatives[self.max_alternatives:],
-                              start=1 + self.max_alternatives):
-            if tried >= self.alternatives_last:
+        for k, h in enumerate(alternatives[hp.max_alternatives:],
+                              start=1 + hp.max_alternatives):
+            if tried >= hp.alternatives_last:
                 break
-            if not float(getattr(h, "confidence", 0.0)) >= self.min_alternative_confidence:
+            if not float(getattr(h, "confidence", 0.0)) >= hp.min_alternative_confidence:
                 continue
             d_off, y_off = plane_offsets(self.camera_in_base, wall.pose, h.pose)
-            if abs(d_off) < self.min_alternative_offset_m and y_off < 1.0:
+            if abs(d_off) < hp.min_alternative_offset_m and y_off < 1.0:
                 continue         # the best wall again, or its baseboard's top edge
             tried += 1
             # a hypothesis carries its candidate line's pose (1-2 cm, 0.5 degrees)
@@ -1152,21 +858,21 @@ class Detector:
                            details={"from": "alternative", "hypothesis": k})
             found, on_line = self._search_on_wall(gray, h, times)
             found.counts["backprojections_on_wall"] = \
-                result.counts.get("backprojections_on_wall", 0) + _n_primed(on_line)
+                result.counts.get("backprojections_on_wall", 0) + n_primed(on_line)
             if found.detections:
                 found.wall, found.parent = h, "wall"
                 found.counts["wall_hypothesis"] = k
                 found.counts["fallback"] = "wall alternative"
                 found.counts["backprojections"] = int(result.counts.get("backprojections", 0))
                 found.rejected = list(result.rejected) + list(found.rejected)
-                _add_times(found.times_ms, result.times_ms)
-                _recount(found)
+                add_times(found.times_ms, result.times_ms)
+                recount(found)
                 self.line_detector = on_line
                 return found
             result.rejected = list(result.rejected) + list(found.rejected)
             result.counts["backprojections_on_wall"] = found.counts["backprojections_on_wall"]
-            _add_times(result.times_ms, found.times_ms)
-        _recount(result)
+            add_times(result.times_ms, found.times_ms)
+        recount(result)
         return result
 
 
@@ -1204,42 +910,12 @@ def _inner_seen(s, n) -> bool:
     return bool(n) and s is not None and s[0] > 0 and s[1] >= min(s[0], n)
 
 
-def _n_primed(detector: "Detector") -> int:
-    """How many back-projections ``detector`` primed (0 before priming)."""
-    return len(detector.primed) if detector.primed is not None else 0
 
 
-def _merge_attempt(winner: SenseResult, loser: SenseResult, reason: str, *,
-                   loser_first: bool = True) -> SenseResult:
-    """``winner`` (in place, returned) with the record of the attempt it beat: the
-    loser's rejected candidates (before the winner's when ``loser_first``, the loser
-    being the earlier attempt), then the loser's detections, rejected with ``reason``;
-    the loser's stage times added (the time of every attempt counts); the counts
-    recounted."""
-    lost = list(loser.detections)
-    for a in lost:
-        a.valid, a.reason = False, reason
-    loser.detections = []
-    if loser_first:
-        winner.rejected = list(loser.rejected) + list(winner.rejected) + lost
-    else:
-        winner.rejected = list(winner.rejected) + list(loser.rejected) + lost
-    _add_times(winner.times_ms, loser.times_ms)
-    _recount(winner)
-    return winner
 
 
-def _add_times(dst: dict, src: dict) -> None:
-    """Add the stage times ``src`` (ms) into ``dst`` (in place): the time of every
-    attempt counts."""
-    for k, v in src.items():
-        dst[k] = dst.get(k, 0.0) + v
 
 
-def _recount(result: SenseResult) -> None:
-    """``counts["accepted"]`` / ``["rejected"]`` after checks moved detections."""
-    result.counts["accepted"] = len(result.detections)
-    result.counts["rejected"] = len(result.rejected)
 
 
 def _joint_evidence(result: SenseResult, minimum: float, conf: float) -> None:
@@ -1269,28 +945,8 @@ def _edges_end_at_corners(gray, result: SenseResult, max_continuing: int,
     return why
 
 
-def _view_angle(camera_in_base: Pose, plate: Pose) -> float:
-    """Degrees between an upright plate's normal and the direction from it to the
-    camera (either side)."""
-    c = abs(view_cosine(camera_in_base, plate.xyz, plate.rpy[2]))
-    return float(np.degrees(np.arccos(min(1.0, c))))
 
 
-def _foot_in_view(camera: Camera, camera_in_base: Pose, plate: Pose,
-                  margin: float = 2.0) -> bool:
-    """Whether the foot of the wall a plate implies (its plane at floor height, 0.3 m
-    either side of the plate) is in the image: in front of the camera and inside the
-    frame at the plate or at either side."""
-    R = plate.rotation.as_matrix()
-    along = R[:, 1] * np.array([1.0, 1.0, 0.0])
-    base = np.array(plate.xyz, float) * np.array([1.0, 1.0, 0.0])
-    pts = base[None, :] + np.array([-0.3, 0.0, 0.3])[:, None] * along[None, :]
-    uv = camera.project_points(camera_in_base.inverse().apply(pts))
-    with np.errstate(invalid="ignore"):
-        ok = np.isfinite(uv).all(1) & (uv[:, 0] >= margin) & \
-            (uv[:, 0] <= camera.width - 1 - margin) & (uv[:, 1] >= margin) & \
-            (uv[:, 1] <= camera.height - 1 - margin)
-    return bool(ok.any())
 
 
 def _sense_top_down(gray, on_line: "Detector", first, *, min_support: float = 0.8,
@@ -1339,5 +995,5 @@ def _sense_top_down(gray, on_line: "Detector", first, *, min_support: float = 0.
     out = sense(gray, primed, params=on_line.params, validator=on_line.validator,
                 entity=on_line.target.entity, image_features=imf)
     out.counts["top_down"] = int(sel.sum())
-    _add_times(out.times_ms, first.times_ms)     # the bottom-up attempt's time counts
+    add_times(out.times_ms, first.times_ms)     # the bottom-up attempt's time counts
     return out

@@ -128,7 +128,7 @@ class SenseParams:
         of TP with the wall first (79.0% against 80.2%) and 1.8 without it, and on 24
         room images it removed true covers (TP 21% against 29%) and no false positive.
         The Detector checks them instead, on a grid of poses around each fit
-        (``Detector.plate_check``, bpcsp/detectors/_plate_check.py).
+        (``HierarchyParams.plate_check``, bpcsp/detectors/_plate_check.py).
     edges : EdgeParams
         Image feature extraction.
     """
