@@ -28,7 +28,7 @@ Where a field says "None: never", None switches that step off.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, is_dataclass
 
 from ._line_sensing import LineSensingParams
 from ._plate_check import PlateCheckParams
@@ -209,10 +209,10 @@ class HierarchyParams:
     def __post_init__(self):
         for f in fields(self):
             v = getattr(self, f.name)
-            if v is None or isinstance(v, bool):
-                continue
+            if v is None or isinstance(v, bool) or is_dataclass(v):
+                continue                        # a switch, or a stage's own params
             if isinstance(v, tuple):
                 for i, x in enumerate(v):
                     require_number(x, f"{f.name}[{i}]", allow_zero=True)
-            elif isinstance(v, (int, float)):
+            else:
                 require_number(v, f.name, allow_zero=True)

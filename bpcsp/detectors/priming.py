@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import copy
 import time
-from dataclasses import dataclass, is_dataclass, replace
+from dataclasses import dataclass, fields, is_dataclass, replace
 
 import numpy as np
 
@@ -61,6 +61,8 @@ BATCH_METHODS = METHODS
 FALLBACKS = ("own-wall", "no-wall", "always", "never")
 
 
+#: the names a caller must set through :attr:`Detector.hierarchy`
+_HIERARCHY_FIELDS = frozenset(f.name for f in fields(HierarchyParams))
 #: the marker of a wall hypothesised square on to the camera (:meth:`Detector._square_on_wall`)
 _SQUARE_ON = "square on"
 
@@ -164,6 +166,14 @@ class Detector:
         self._samples = samples
         self.primed = None
         self.prime_ms = 0.0
+
+    def __setattr__(self, name, value):
+        # the rules moved into HierarchyParams: setting one on the detector would be
+        # silently ignored, so it is refused with the way to set it
+        if name in _HIERARCHY_FIELDS:
+            raise AttributeError(f"{name} is a HierarchyParams field: use detector.hierarchy"
+                                 f" = dataclasses.replace(detector.hierarchy, {name}=...)")
+        super().__setattr__(name, value)
 
     @property
     def pose_space(self):
@@ -315,7 +325,8 @@ class Detector:
         scene = SceneGraph(self.ontology, self.camera, self.camera_in_base)
         scene.bind("wall", w.pose)
         on_line = Detector(self.target, self.camera, self.camera_in_base, scene=scene,
-                           params=self.params, ontology=self.ontology, fraction=self.fraction)
+                           params=self.params, ontology=self.ontology, fraction=self.fraction,
+                           hierarchy=self.hierarchy)
         on_line.prime()
         found = None
         if hp.line_sensing is not None:
