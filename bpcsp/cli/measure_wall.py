@@ -16,6 +16,10 @@ def register(sub) -> None:
                    help="baseboard protrusion in metres (default 0.015)")
     m.add_argument("--no-baseboard", action="store_true",
                    help="ignore the baseboard's top edge (boundary-only evidence)")
+    m.add_argument("--search", action="store_true",
+                   help="also run the default target search twice per image, with the wall "
+                        "it detects and with the true wall given, and sort its misses into "
+                        "the wall's and the target sensing's")
     m.set_defaults(func=run)
 
 
@@ -29,4 +33,9 @@ def run(args) -> int:
     if args.no_baseboard:
         params = replace(params, use_top_edge=False)
     measure_wall(args.data, params=params, verbose=args.verbose)
+    if args.search:
+        from ..evaluate import search_with_true_wall
+
+        print()
+        search_with_true_wall(args.data, verbose=args.verbose)
     return 0
