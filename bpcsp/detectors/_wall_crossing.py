@@ -128,6 +128,31 @@ class CrossingParams:
             require_number(getattr(self, f.name), f.name)
 
 
+#: points nearer than this (m) in front of the camera are behind it (wall._MIN_DEPTH)
+_MIN_DEPTH = 1e-3
+#: the grid, its masks and the thin-line test through the compiled kernels of
+#: :mod:`._crossing_kernels` (pinhole cameras); False: the numpy reference (tests)
+USE_KERNELS = True
+
+
+class _Kernels:
+    """The compiled kernels bound to one pinhole (numba imported on first use)."""
+
+    def __init__(self, mod, view):
+        self.thin_lines, self.crossing_grid = mod.thin_lines, mod.crossing_grid
+        self.thin_support = mod.thin_support
+        self.pin = np.array(view._pinhole, float)
+        self.R = np.ascontiguousarray(view.R, dtype=float)
+
+
+def _kernels(view):
+    pin = getattr(view, "_pinhole", None)
+    if not USE_KERNELS or pin is None:
+        return None
+    from . import _crossing_kernels
+    return _Kernels(_crossing_kernels, view)
+
+
 def _unit(d: np.ndarray) -> np.ndarray:
     with np.errstate(invalid="ignore", divide="ignore"):
         return d / np.hypot(d[..., 0], d[..., 1])[..., None]
@@ -189,6 +214,18 @@ def crossing_behind(view, fg, phi: float, rho: float, s0: float, s1: float,
     if hi - lo < 2 * cp.merge_m:
         return out
     s = np.arange(lo, hi, 0.002)
+    kern = _kernels(view)
+    if kern is not None:
+        # the thinning walk and the lines' image lengths compiled (_crossing_kernels)
+        keep, longest = kern.thin_lines(view.C, kern.R, kern.pin, _MIN_DEPTH, foot0, u, n,
+                                        s, 0.5 * (cp.near_m + cp.far_m), cp.near_m,
+                                        cp.far_m, float(cp.step_px))
+        s = s[keep]
+        if not np.isfinite(longest):
+            return out
+        nt = int(np.clip(longest / 2.0, 8, 60))
+        t = np.linspace(cp.near_m, cp.far_m, nt)
+        return _measure(kern, view, fg, foot0, u, n, s, t, nt, min_gradient, cp, out)
     mid = foot0 + s[:, None] * u - 0.5 * (cp.near_m + cp.far_m) * n
     s = s[_thinned(proj(mid), cp.step_px)]
     # samples along each crossing line about every 2 px of its longest image (every
@@ -234,6 +271,32 @@ def crossing_behind(view, fg, phi: float, rho: float, s0: float, s1: float,
     fall = ((-a >= thr) & aligned).any(1)
     sup = np.zeros(ok.shape, bool)
     sup[ok] = rise & fall if cp.thin_line else rise | fall
+    return _segments(uv, ok, sup, s, t, nt, cp, out)
+
+
+def _measure(kern, view, fg, foot0, u, n, s, t, nt, min_gradient, cp, out) -> dict:
+    """The sample grid, its gradient reads and their thin-line test compiled
+    (:mod:`._crossing_kernels`, the numpy code of :func:`crossing_behind` their
+    reference), around the one ``fg.sample``."""
+    cam = view.camera
+    offs = np.arange(-cp.line_px, cp.line_px + 0.5, 1.0)
+    uv, ok, nrm, q = kern.crossing_grid(
+        view.C, kern.R, kern.pin, _MIN_DEPTH, float(cam.width), float(cam.height), foot0,
+        u, n, s, t, offs, float(np.sin(np.radians(cp.min_vertical_deg))),
+        float(np.sin(np.radians(cp.min_along_deg))), float(cp.min_sep_px))
+    if not len(nrm):
+        return out
+    thr = max(float(min_gradient), cp.noise_k * float(fg.sensor))
+    cos_al = float(np.cos(np.radians(cp.alignment_deg)))
+    g = fg.sample(q).reshape(len(nrm), len(offs), 2)
+    sup = np.zeros(ok.shape, bool)
+    sup[ok] = kern.thin_support(g, nrm, thr, cos_al, bool(cp.thin_line))
+    return _segments(uv, ok, sup, s, t, nt, cp, out)
+
+
+def _segments(uv, ok, sup, s, t, nt, cp, out) -> dict:
+    """The crossing lines' supported segments from the samples read ``ok`` and
+    supported ``sup`` (S, T) at image points ``uv``: ``out`` filled in."""
     # per crossing line: the longest run of supported samples (one-sample gaps
     # bridged), its length in the image and on the floor
     readable = ok.sum(1) >= 0.5 * nt
