@@ -146,10 +146,14 @@ def thin_support(g, nrm, thr, cos_al, thin_line):
             g0 = np.float64(g[i, k, 0])
             g1 = np.float64(g[i, k, 1])
             a = g0 * nx + g1 * ny
-            if abs(a) >= cos_al * math.hypot(g0, g1):
-                if a >= thr:
-                    rise = True
-                if -a >= thr:
-                    fall = True
+            # the alignment (a libm hypot) only where it can decide
+            if (a >= thr and not rise) or (-a >= thr and not fall):
+                if abs(a) >= cos_al * math.hypot(g0, g1):
+                    if a >= thr:
+                        rise = True
+                    if -a >= thr:
+                        fall = True
+            if rise and fall:
+                break
         out[i] = (rise and fall) if thin_line else (rise or fall)
     return out
