@@ -1259,16 +1259,16 @@ def _refined_bottom(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
     than ``search_px`` at either end of [s0, s1]."""
     f = 0.5 * (view.camera.fx + view.camera.fy)
     best = None
-    for sign in (1.0, -1.0):
-        px = _ridge_points(view, band, thr, phi, rho, 0.0, s0, s1, sign, p, p.search_px,
-                           floor_most=True, floor_half=2 * p.search_px, spacing=2.0,
-                           step=0.5)
+    # both signs from one grid and one remap (the same values as one call each)
+    for px in _ridge_points(view, band, thr, phi, rho, 0.0, s0, s1, (1.0, -1.0), p,
+                            p.search_px, floor_most=True, floor_half=2 * p.search_px,
+                            spacing=2.0, step=0.5):
         if len(px) >= 10 and (best is None or len(px) > len(best)):
             best = px
     if best is None:
         return None
     phi2, rho2, _, _, _ = _fit_bottom(view, _undistort(view.camera, best), f,
-                                      p.loss_scale_px, phi, rho, s0, s1)
+                                      p.loss_scale_px, phi, rho, s0, s1, sigmas=False)
     if not (np.isfinite(phi2) and np.isfinite(rho2) and rho2 > 0):
         return None
     ends = np.array([s0, s1], float)
@@ -1477,9 +1477,10 @@ def _ridge_points(view, band, thr, phi, rho, h, s0, s1, sign, p: "WallParams",
     reaches ``floor_half`` px to the floor side and the peak taken is the significant
     local maximum nearest the floor (the floor–baseboard boundary, not the brighter
     chamfer above it when both are in the window)."""
+    signs = sign if isinstance(sign, tuple) else None   # several: one list of each's
     s, _, uv, nrm = _line_grid(view, phi, rho, h, p.max_range, spacing, 64, s_range=(s0, s1))
     if s.size == 0:
-        return np.zeros((0, 2))
+        return [np.zeros((0, 2)) for _ in signs] if signs else np.zeros((0, 2))
     floor_half = half if floor_half is None else max(half, floor_half)
     reach = floor_half if floor_most else half
     if floor_most:
@@ -1495,6 +1496,16 @@ def _ridge_points(view, band, thr, phi, rho, h, s0, s1, sign, p: "WallParams",
     else:
         offs = np.arange(-reach, reach + 1e-9, step)
     a, g = band.across_grid(uv, nrm, offs)
+    if signs:
+        return [_ridge_select(a, g, uv, nrm, offs, sg, thr, p, half, floor_half, floor_most,
+                              side if floor_most else 1.0) for sg in signs]
+    return _ridge_select(a, g, uv, nrm, offs, sign, thr, p, half, floor_half, floor_most,
+                         side if floor_most else 1.0)
+
+
+def _ridge_select(a, g, uv, nrm, offs, sign, thr, p: "WallParams", half, floor_half,
+                  floor_most, side):
+    """:func:`_ridge_points`' peak selection of one sign on its grid's samples."""
     kern = _kernels()
     if kern is not None:
         # the peak selection below in one compiled pass (the same values)
@@ -1569,10 +1580,12 @@ def _floor_line_of(view, line) -> tuple[float, float] | None:
     return float(np.arctan2(n2[1], n2[0])), float(rho)
 
 
-def _fit_bottom(view, pts_n, f, c, phi0, rho0, s0, s1, iterations: int = 8):
+def _fit_bottom(view, pts_n, f, c, phi0, rho0, s0, s1, iterations: int = 8,
+                sigmas: bool = True):
     """Robust (soft-L1) total-least-squares line through undistorted normalised points
     (the residual is f times the point-to-line distance), mapped to the floor line
-    (phi, rho).  Returns (phi, rho, sigmas (2,), rms px of inliers, n inliers)."""
+    (phi, rho).  Returns (phi, rho, sigmas (2,), rms px of inliers, n inliers); without
+    ``sigmas`` only (phi, rho) are computed (the rest NaN, 0)."""
     kern = _kernels()
     w = np.ones(len(pts_n))
     line = None
@@ -1598,6 +1611,8 @@ def _fit_bottom(view, pts_n, f, c, phi0, rho0, s0, s1, iterations: int = 8):
     # the line's own sign convention: keep phi close to the candidate's
     if abs(np.angle(np.exp(1j * (phi - phi0)))) > np.pi / 2:
         phi = phi + np.pi if phi < 0 else phi - np.pi
+    if not sigmas:
+        return phi, rho, np.full(2, np.nan), float("nan"), 0
     bx = np.c_[pts_n, np.ones(len(pts_n))]
 
     def res(x):
