@@ -146,7 +146,10 @@ _STAGE_WHY = {
              "occlusion evidence on the candidate that would rank first (floor profiles "
              "and anisotropy, their geometry compiled: detectors/_evidence_kernels.py, "
              "on a floor gradient computed only in the rows read, the band's rows "
-             "reused)"),
+             "reused); the crossing-line evidence behind it (grid, masks and thin-line "
+             "test compiled: detectors/_crossing_kernels.py, around one remap per "
+             "gradient component) and the floor-seam family test (a primed line search "
+             "of ~100 lines)"),
 }
 
 #: Functions that start each stage inside sense() (for the per-stage hot spots).
