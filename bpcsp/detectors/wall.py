@@ -1476,8 +1476,9 @@ def _ridge_points(view, band, thr, phi, rho, h, s0, s1, sign, p: "WallParams",
     ±``half`` px; the peak is refined by a parabola.  With ``floor_most`` the window
     reaches ``floor_half`` px to the floor side and the peak taken is the significant
     local maximum nearest the floor (the floor–baseboard boundary, not the brighter
-    chamfer above it when both are in the window)."""
-    signs = sign if isinstance(sign, tuple) else None   # several: one list of each's
+    chamfer above it when both are in the window).  ``sign`` a tuple of signs: a list
+    of each one's points, from one grid and one remap."""
+    signs = sign if isinstance(sign, tuple) else None
     s, _, uv, nrm = _line_grid(view, phi, rho, h, p.max_range, spacing, 64, s_range=(s0, s1))
     if s.size == 0:
         return [np.zeros((0, 2)) for _ in signs] if signs else np.zeros((0, 2))
