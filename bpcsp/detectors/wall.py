@@ -121,6 +121,7 @@ from ..errors import InputError, require_number
 from ..features import extract_oriented_edges, order_statistics, sample_image, to_gray
 from ..geometry import Camera, Pose
 from ..io import wall_record
+from . import _foot_search as _foot
 from . import _wall_evidence as _ev
 from . import _wall_order as _ord
 
@@ -131,7 +132,7 @@ __all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_
 _ZERO_FIELDS = ("baseboard_depth", "blur_sigma", "min_gradient", "min_distance",
                 "min_confidence")
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
-                "occlusion_evidence", "order_evidence", "order_colour")
+                "occlusion_evidence", "order_evidence", "order_colour", "foot_search")
 #: Camera.pinhole's nearest depth (points nearer or behind project to NaN); _View.project
 #: inlines that projection and tests/test_wall_fast.py compares the two
 _MIN_DEPTH = 1e-3
@@ -326,6 +327,8 @@ class WallParams:
     min_confidence: float = 0.35
     order: _ord.OrderParams = field(default_factory=_ord.OrderParams)
     order_colour: bool = True
+    foot_search: bool = False
+    foot: _foot.FootParams = field(default_factory=_foot.FootParams)
 
     def __post_init__(self):
         for f in fields(self):
@@ -333,6 +336,10 @@ class WallParams:
             if f.name == "order":
                 if not isinstance(v, _ord.OrderParams):
                     raise InputError(f"expected OrderParams, got {v!r}", field=f.name)
+                continue
+            if f.name == "foot":
+                if not isinstance(v, _foot.FootParams):
+                    raise InputError(f"expected FootParams, got {v!r}", field=f.name)
                 continue
             if f.name in _BOOL_FIELDS:
                 if not isinstance(v, bool):
@@ -1745,6 +1752,35 @@ def _near_candidates(view: _View, near, p: "WallParams"):
     return [(float(a), float(r), 0.0) for r in rhos if r >= p.min_distance for a in phis]
 
 
+def _sweep_points(view: _View, phi: float, rhos, max_range: float) -> np.ndarray:
+    """Pixels (len(rhos), 61, 2) of the floor lines (phi, rho) at 61 points 0.2 m apart
+    along them (NaN where not in the image or beyond ``max_range``): where in the frame
+    each swept line is seen, and how far apart neighbouring ones are."""
+    rhos = np.asarray(rhos, float)
+    s = np.linspace(-max_range, max_range, 61)
+    pts = _line_points(view, phi, rhos[:, None], s[None, :], 0.0)
+    uv = view.project(pts)
+    cam = view.camera
+    with np.errstate(invalid="ignore"):
+        bad = ~((uv[..., 0] >= 0) & (uv[..., 0] <= cam.width - 1) & (uv[..., 1] >= 0)
+                & (uv[..., 1] <= cam.height - 1)
+                & (np.hypot(pts[..., 0] - view.c2[0], pts[..., 1] - view.c2[1]) <= max_range))
+    uv[bad] = np.nan
+    return uv
+
+
+def _foot_candidates(view, band, thr, cands, p: "WallParams", with_peaks: bool = False):
+    """The top-down foot search's new candidate lines (:mod:`._foot_search`), sensed
+    with the detector's primed line search (runs only, ``foot.gap_px`` bridged); with
+    ``with_peaks`` also every peak of the sweep (new or not)."""
+    pf = replace(p, gap_px=p.foot.gap_px)
+    new, peaks = _foot.foot_lines(
+        cands, lambda lines: _sense_bottoms(view, band, thr, lines, pf,
+                                            step=p.foot.step_px, step_ratio=False),
+        lambda phi, rs: _sweep_points(view, phi, rs, p.max_range), p.max_range, p.foot)
+    return (new, peaks) if with_peaks else new
+
+
 def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=None):
     """Sensed, scored, ranked wall candidates (dicts) and the state of the search, or a
     failure WallResult.  With ``near`` (a pose), the candidates are the floor lines of
@@ -1771,15 +1807,24 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
     thr = max(p.min_gradient, p.noise_factor * band.noise)
     cands = _near_candidates(view, near, p) if near is not None else \
         _candidates(*_candidate_edges(band, p), view, p)
+    feet = _foot_candidates(view, band, thr, cands, p) if cands and near is None \
+        and p.foot_search else []
     if not cands:
         return _fail("no floor–wall boundary below the horizon (no long edge on the floor)",
                      t0)
     bottoms = []
-    for (phi, rho, _support), b in zip(cands, _sense_bottoms(view, band, thr, cands, p)):
+    sensed = list(zip(cands, _sense_bottoms(view, band, thr, cands, p), [False] * len(cands)))
+    if feet:
+        # the foot search's lines: their pieces between the furniture in front of them
+        # are one run (foot.gap_px bridged)
+        pf = replace(p, gap_px=p.foot.sense_gap_px) if p.foot.sense_gap_px > 0 else p
+        sensed += zip(feet, _sense_bottoms(view, band, thr, feet, pf), [True] * len(feet))
+        cands = cands + feet
+    for (phi, rho, _support), b, foot in sensed:
         if b is None or b["run_px"] < p.min_run_px or b["frac"] < p.min_bottom_fraction \
                 or abs(b["s1"] - b["s0"]) < p.min_run_m or b["step_ratio"] < p.min_step_ratio:
             continue
-        bottoms.append(dict(phi=phi, rho=rho, bottom=b))
+        bottoms.append(dict(phi=phi, rho=rho, bottom=b, foot=foot))
     if not bottoms:
         return _fail("no floor–wall boundary below the horizon (no candidate line is "
                      "supported along its length)", t0, len(cands))
@@ -2045,6 +2090,8 @@ def _order_hypotheses(view, band, thr, fgrad, scored, rejected, p: "WallParams",
         for o in scored[1:] if _ord.oblique_deg(view, first) <= op.max_oblique_deg else ():
             if _same_wall(first, o, view, p) or _same_wall(o, first, view, p):
                 continue
+            if o.get("foot") and not p.foot.witness:
+                continue       # a swept line is a wall hypothesis, not a floor witness
             beyond, inside = _ord.hidden_split(view, first, o)
             where = None
             if beyond >= op.min_covered:
