@@ -99,6 +99,18 @@ def test_foot_params_are_checked_and_the_search_is_off_by_default():
     with pytest.raises(InputError):
         WallParams(foot_search="yes")
     WallParams(foot=foot.FootParams(max_new=2), foot_search=True)
+    # the protocol's wall: found with the search on as without it, and the record says
+    # what the sweep did (only then: the default record is unchanged)
+    img, gt = render_scene(make_scene("easy", 0.0, 1.75, 0, seed=0))
+    cam_pose = parse_camera_pose(gt["camera_pose"])
+    off = detect_wall(img, CAM, cam_pose)
+    on = detect_wall(img, CAM, cam_pose, params=replace(WallParams(), foot_search=True))
+    assert off and on and "foot_search" not in off.details
+    assert set(on.details["foot_search"]) == {"peaks", "added"}
+    truth = Pose(gt["wall"]["xyz"], gt["wall"]["quat_xyzw"])
+    for r in (off, on):
+        a, d = wall_errors(r.pose, truth, cam_pose)
+        assert np.degrees(a) <= 1.0 and d <= 0.02
 
 
 def _true_foot(gt, view):

@@ -1807,8 +1807,10 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
     thr = max(p.min_gradient, p.noise_factor * band.noise)
     cands = _near_candidates(view, near, p) if near is not None else \
         _candidates(*_candidate_edges(band, p), view, p)
-    feet = _foot_candidates(view, band, thr, cands, p) if cands and near is None \
-        and p.foot_search else []
+    feet, peaks = _foot_candidates(view, band, thr, cands, p, with_peaks=True) \
+        if cands and near is None and p.foot_search else ([], [])
+    band.foot = dict(peaks=len(peaks), added=len(feet)) if p.foot_search and near is None \
+        else None
     if not cands:
         return _fail("no floor–wall boundary below the horizon (no long edge on the floor)",
                      t0)
@@ -2291,5 +2293,6 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
                      merged=merged, height_sigma=h_sig, band_rows=(band.y0, band.y1),
                      band_rows_cached=band.rows_cached,
                      rejected=list(getattr(band, "rejected", ())),
-                     hypothesis=own))
+                     hypothesis=own,
+                     **({"foot_search": band.foot} if getattr(band, "foot", None) else {})))
 
