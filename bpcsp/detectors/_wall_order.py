@@ -37,7 +37,8 @@ import numpy as np
 
 from ..errors import require_number
 
-__all__ = ["OrderParams", "family_behind", "hidden_beyond", "hidden_split", "Chroma",
+__all__ = ["OrderParams", "family_behind", "hidden_beyond", "hidden_split", "seen_above",
+           "Chroma",
            "surface_of_front", "floor_between", "oblique_deg", "TERMS"]
 
 #: the measurements added to a hypothesis's terms
@@ -87,6 +88,14 @@ class OrderParams:
     min_covered : float
         A nearer candidate is demoted when at least this fraction of a farther one's
         supported run lies where its plane would hide it (0.5).
+    min_seen_above : float
+        A candidate is demoted when a farther floor line *sensed* in the frame (any
+        candidate line whose run passed the detector's run tests, verified or not),
+        beyond its tallest baseboard's top, has at least this fraction of its run seen
+        above the candidate's own run, where its wall would hide the floor
+        (:func:`seen_above`; 0.5; 0 turns the test off).
+    max_seen_turn_deg : float
+        ... compared only with lines within this angle of the candidate's (6°).
     """
 
     step_m: float = 0.01
@@ -102,6 +111,8 @@ class OrderParams:
     min_visible_frac: float = 0.5
     max_oblique_deg: float = 55.0
     min_grid_behind: int = 3
+    min_seen_above: float = 0.5
+    max_seen_turn_deg: float = 6.0
 
     def __post_init__(self):
         for f in fields(self):
@@ -280,6 +291,40 @@ def hidden_split(view, near: dict, far: dict, n: int = 24, margin_m: float = 0.1
     outside = (s_cross < lo - end_margin_m) | (s_cross > hi + end_margin_m)
     fin = np.isfinite(s_cross)
     return (float(np.mean(behind & outside & fin)), float(np.mean(behind & ~outside & fin)))
+
+
+def seen_above(view, near: dict, lines, camera_height: float, h_max: float,
+               min_frac: float, max_turn_deg: float = 6.0, margin_m: float = 0.03,
+               max_gap_m: float = 1.5):
+    """The farther floor line among ``lines`` seen most *above* candidate ``near``'s own
+    supported run, where a wall on ``near`` taller than the camera would hide it, as
+    ``(fraction, line)``; ``(0.0, None)`` when none reaches ``min_frac``.
+
+    ``lines`` are the detector's sensed candidate dicts (verified or not: a foot cut by
+    legs, a line with too little support to be verified, still shows that the floor
+    is seen there).  Compared are lines within ``max_turn_deg`` of ``near``'s
+    direction and farther than the floor image of ``near``'s tallest baseboard top,
+    ``rho H / (H - h_max)`` (+ ``margin_m``: that top is a line on ``near``'s plane),
+    up to ``max_gap_m`` behind ``near``; the fraction is
+    :func:`hidden_split`'s ``inside`` (sight lines crossing ``near``'s line within its
+    run).  A line there may still lie on ``near``'s plane higher up (a table's top seen
+    against the wall, a trim): the caller abstains on planes seen obliquely, where a
+    wall's own lines all run along its foot."""
+    H = float(camera_height)
+    if min_frac <= 0 or H <= h_max:
+        return 0.0, None
+    r_top = near["rho"] * H / (H - h_max) + margin_m
+    best = (0.0, None)
+    for o in lines:
+        if o is near or o["rho"] <= r_top:
+            continue
+        if abs(np.angle(np.exp(1j * (o["phi"] - near["phi"])))) > np.radians(max_turn_deg):
+            continue
+        _, inside = hidden_split(view, near, o, max_turn_deg=max_turn_deg,
+                                 max_gap_m=max_gap_m)
+        if inside >= min_frac and inside > best[0]:
+            best = (inside, o)
+    return best
 
 
 class Chroma:

@@ -131,7 +131,7 @@ __all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_
 
 #: numeric fields that may be 0 (every other one must be positive)
 _ZERO_FIELDS = ("baseboard_depth", "blur_sigma", "min_gradient", "min_distance",
-                "min_confidence")
+                "min_confidence", "min_bound_run_m")
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
                 "occlusion_evidence", "order_evidence", "order_colour", "top_refine",
                 "crossing_evidence", "foot_search")
@@ -292,6 +292,13 @@ class WallParams:
         is rejected (:mod:`bpcsp.detectors._wall_crossing`; default True).
     crossing : CrossingParams
         Its parameters (:class:`bpcsp.detectors._wall_crossing.CrossingParams`).
+    min_bound_run_m : float
+        :func:`detect_wall` reports no wall when its best hypothesis's foot is seen
+        over less floor than this (0.6 m; 0 turns it off): a box's, a table's or a
+        chair's front edge is 0.3-0.6 m long and stands on the floor as a wall's foot
+        does, so a foot seen only that long cannot be told from it (on four room sets
+        of 160 walls bound, 4 true and 29 wrong walls had shorter runs).  Not applied
+        to the primed ``near=`` search (a plate found on the wall votes for it).
     min_confidence : float
         :func:`detect_wall` reports no wall when its best hypothesis's confidence is
         below this (0.35; 0 turns it off): a wrong wall misleads the search, no wall
@@ -345,6 +352,7 @@ class WallParams:
     occlusion_evidence: bool = True
     order_evidence: bool = True
     min_confidence: float = 0.35
+    min_bound_run_m: float = 0.6
     order: _ord.OrderParams = field(default_factory=_ord.OrderParams)
     order_colour: bool = True
     crossing_evidence: bool = True
@@ -1902,6 +1910,7 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
         return _fail("no floor–wall boundary below the horizon (no candidate line is "
                      "supported along its length)", t0, len(cands))
     bottoms.sort(key=lambda x: -x["bottom"]["n_sup"])
+    seen_lines = list(bottoms)  # every line whose run passed: floor seen there (order tests)
     if near is not None and len(bottoms) > 1:
         # the grid's neighbours of the boundary are supported too (±search_px): of the
         # best-supported, keep the one a ±1 px search supports most -- the line on it
@@ -1985,7 +1994,8 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
     if ordered and scored:
         if fgrad is None:
             fgrad = _floor_gradient(gray, band, p)
-        scored = _order_hypotheses(view, band, thr, fgrad, scored, rejected, p, image)
+        scored = _order_hypotheses(view, band, thr, fgrad, scored, rejected, p, image,
+                                   sensed=seen_lines)
     del scored[p.max_hypotheses:]
     if not scored and rejected:
         return _fail("no floor–wall boundary candidate is a wall: " + rejected[0]["reason"],
@@ -2169,7 +2179,7 @@ def _wall_verdict(view, band, thr, fgrad, c, p: "WallParams", chroma, floor_ref)
 
 
 def _order_hypotheses(view, band, thr, fgrad, scored, rejected, p: "WallParams",
-                      image=None):
+                      image=None, sensed=()):
     """Objects stand in front of walls: demote a ranked candidate that would hide a
     farther one seen beyond its own ends (``_wall_order.hidden_split``; or, with the
     colour tests, right behind it over floor-coloured ground); whichever candidate
@@ -2213,6 +2223,14 @@ def _order_hypotheses(view, band, thr, fgrad, scored, rejected, p: "WallParams",
             # must pass check() to be returned)
             witness = (o, f, where)
             break
+        if witness is None and _ord.oblique_deg(view, first) <= op.max_oblique_deg:
+            # a farther floor line sensed above the candidate's own run (verified or
+            # not): a wall there would hide it (_wall_order.seen_above)
+            f, o = _ord.seen_above(view, first, sensed, float(view.C[2]),
+                                   min(p.max_baseboard_height, 0.5 * float(view.C[2])),
+                                   op.min_seen_above, op.max_seen_turn_deg)
+            if o is not None:
+                witness = (o, f, "above its own run")
         if witness is None:
             break
         o, f, where = witness
@@ -2312,6 +2330,14 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
         return out
     view, band, thr, cands, scored = out
     best = scored[0]
+    run_m = abs(best["bottom"]["s1"] - best["bottom"]["s0"])
+    if near is None and run_m < p.min_bound_run_m:
+        # a foot seen over less floor than a piece of furniture is wide: no wall rather
+        # than a box's front edge (the search falls back to the unbound space)
+        return _fail(f"no floor–wall boundary candidate is clearly a wall (the best, "
+                     f"{best['reason']}, is seen over {run_m:.2f} m of floor < "
+                     f"{p.min_bound_run_m:g} m: a piece of furniture's edge is as long)",
+                     t0, len(cands), rejected=list(getattr(band, "rejected", ())))
     if near is None and best["confidence"] < p.min_confidence:
         # no wall rather than a doubtful one: the search falls back to the unbound space
         d_best = _wall_pose(view, best["phi"], best["rho"], 0.0,
