@@ -59,9 +59,9 @@ def test_the_new_params_are_checked():
     WallParams(min_bound_run_m=0.0)
 
 
-#: the two rules off (min_seen_above above 1: never reached)
+#: the two rules off
 OFF = replace(WallParams(), min_bound_run_m=0.0,
-              order=replace(WallParams().order, min_seen_above=2.0))
+              order=replace(WallParams().order, min_seen_above=0.0))
 
 
 @pytest.fixture(scope="module")

@@ -96,6 +96,17 @@ class OrderParams:
         (:func:`seen_above`; 0.5; 0 turns the test off).
     max_seen_turn_deg : float
         ... compared only with lines within this angle of the candidate's (6°).
+    min_foot_below : float
+        A candidate with no baseboard top seen above it is rejected as a baseboard's
+        top when a step edge parallel to it is supported below it, where the foot of
+        a baseboard ``min_baseboard_height``..``max_baseboard_height`` tall would be,
+        over at least this fraction of its own run, and that foot, with the line as its
+        verified top edge, becomes a hypothesis of its own; only on planes seen
+        within ``max_oblique_deg`` of square (seen obliquely the face is a few
+        pixels).  **0: off (the default)**: at 0.2 it moved rooms4 (seed 3) from 38 /
+        30 to 40 / 25 true / wrong walls, but lost true walls on the held-out rooms
+        (seed 22: 20 / 9 to 18 / 10) -- a floor step 4-20 cm in front of the true
+        foot (a shadow's edge, a rug) reads as a baseboard's foot.
     """
 
     step_m: float = 0.01
@@ -113,10 +124,12 @@ class OrderParams:
     min_grid_behind: int = 3
     min_seen_above: float = 0.5
     max_seen_turn_deg: float = 6.0
+    min_foot_below: float = 0.0
 
     def __post_init__(self):
         for f in fields(self):
-            require_number(getattr(self, f.name), f.name)
+            require_number(getattr(self, f.name), f.name,
+                           allow_zero=f.name in ("min_seen_above", "min_foot_below"))
 
 
 def family_behind(phi: float, rho: float, camera_height: float, h_max: float, sense,

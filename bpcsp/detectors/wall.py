@@ -2067,6 +2067,68 @@ def _family_verdict(view, band, thr, c, p: "WallParams"):
     return None
 
 
+def _foot_below_verdict(view, band, thr, c, p: "WallParams"):
+    """None, or why candidate c (no baseboard top verified above it) is the top edge of
+    a baseboard: the floor lines where that baseboard's foot would be (``rho (H - h) /
+    H`` for h from ``min_baseboard_height`` to ``max_baseboard_height``, every
+    centimetre of floor, at least 2 ``search_px`` from c in the image) are sensed in
+    one batch, and a step edge supported there over ``order.min_foot_below`` of c's run
+    (run tests as any candidate's) is the foot.  Off on planes seen more than
+    ``order.max_oblique_deg`` off square.  ``c["below"]``: the fraction found."""
+    op = p.order
+    c["below"] = 0.0
+    H = float(view.C[2])
+    if not op.min_foot_below > 0 or c["top"] is not None or H <= p.max_baseboard_height or \
+            _ord.oblique_deg(view, c) > op.max_oblique_deg:
+        return None
+    lo = c["rho"] * (H - p.max_baseboard_height) / H
+    hi = c["rho"] * (H - p.min_baseboard_height) / H
+    rs = np.arange(lo, hi + 1e-9, 0.01)
+    if rs.size == 0:
+        return None
+    off = np.abs(_image_offsets(view, c, rs) - _image_offsets(view, c, [c["rho"]])[0])
+    rs = rs[np.isfinite(off) & (off >= 2 * p.search_px)]
+    if rs.size == 0:
+        return None
+    b = c["bottom"]
+    a0, a1 = sorted((b["s0"], b["s1"]))
+    best, key = 0.0, (0.0, 0.0)
+    for r, o in zip(rs, _sense_bottoms(view, band, thr, [(c["phi"], float(r), 0.0) for r in rs],
+                                       p)):
+        if o is None or o["run_px"] < p.min_run_px or o["frac"] < p.min_bottom_fraction \
+                or o["step_ratio"] < p.min_step_ratio:
+            continue
+        o0, o1 = sorted((o["s0"], o["s1"]))
+        f = max(0.0, min(a1, o1) - max(a0, o0)) / max(a1 - a0, 1e-9)
+        best = max(best, f)
+        if f >= op.min_foot_below and r > key[0]:
+            # the first step edge below the line: the nearest to it on the floor
+            key = (float(r), 0.0)
+            c["below_line"] = dict(phi=c["phi"], rho=float(r), bottom=o, foot=False)
+    c["below"] = float(best)
+    c["terms"]["foot_below"] = float(best)
+    if best >= op.min_foot_below:
+        return (f"a step edge parallel to it is seen below it where a baseboard's foot "
+                f"would be ({100 * best:.0f} % of its run): the top edge of a baseboard")
+    return None
+
+
+def _as_foot(view, band, thr, c, p: "WallParams") -> bool:
+    """Verify and score candidate c (a line found top-down, ``phi, rho, bottom``) as the
+    main search does a bottom-up one: its baseboard top must be verified above it (a
+    foot found below a boundary-only line has that line as its top).  In place; False
+    when it is no wall hypothesis."""
+    b = c["bottom"]
+    t = _sense_top(view, band, thr, c["phi"], c["rho"], b["s0"], b["s1"], p)
+    if t is None or not t["ok"]:
+        return False
+    c["top"] = t
+    c["texture_ratio"], c["textured_floor"] = float("nan"), False
+    _continuity(view, band, thr, c, p)
+    _score(c, p)
+    return True
+
+
 def _crossing_verdict(view, fgrad, c, p: "WallParams"):
     """None, or why candidate c is floor: straight segments along the floor's crossing
     lines seen just behind it (:mod:`bpcsp.detectors._wall_crossing`).  The
@@ -2165,6 +2227,11 @@ def _wall_verdict(view, band, thr, fgrad, c, p: "WallParams", chroma, floor_ref)
         if v is not None:
             ev["verdict"] = v
             return v
+    if "below" not in c:
+        v = _foot_below_verdict(view, band, thr, c, p)
+        if v is not None:
+            ev["verdict"] = v
+            return v
     if p.order_colour and "front" not in c:
         c["front"] = fr = _ord.surface_of_front(view, chroma, c, _line_points, floor_ref)
         c["terms"].update(front_to_floor=fr["front_to_floor"],
@@ -2202,6 +2269,13 @@ def _order_hypotheses(view, band, thr, fgrad, scored, rejected, p: "WallParams",
         if v is not None:
             rejected.append(_rejected(view, first, v, p))
             scored.pop(0)
+            foot = first.get("below_line") if first.get("below", 0.0) >= \
+                op.min_foot_below else None
+            if foot is not None and _as_foot(view, band, thr, foot, p):
+                # the baseboard's foot found below it is a hypothesis of its own: with
+                # its top edge (the line rejected) verified, it is scored and ranked
+                scored.append(foot)
+                scored.sort(key=lambda c: -c["evidence"])
             continue
         witness = None
         for o in scored[1:] if _ord.oblique_deg(view, first) <= op.max_oblique_deg else ():
