@@ -131,7 +131,7 @@ __all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_
 
 #: numeric fields that may be 0 (every other one must be positive)
 _ZERO_FIELDS = ("baseboard_depth", "blur_sigma", "min_gradient", "min_distance",
-                "min_confidence", "min_bound_run_m")
+                "min_confidence", "min_bound_run_m", "min_confidence_boundary_only")
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
                 "occlusion_evidence", "order_evidence", "order_colour", "top_refine",
                 "crossing_evidence", "foot_search")
@@ -299,6 +299,13 @@ class WallParams:
         does, so a foot seen only that long cannot be told from it (on four room sets
         of 160 walls bound, 4 true and 29 wrong walls had shorter runs).  Not applied
         to the primed ``near=`` search (a plate found on the wall votes for it).
+    min_confidence_boundary_only : float
+        ... and when its best hypothesis has no baseboard top verified above it and a
+        confidence below this (0.5; 0 turns it off), on a plane seen within
+        ``order.max_oblique_deg`` of square: seen from the front a boundary-only line
+        is as often a baseboard's top or a line on the wall behind furniture as a
+        foot (on five sets, boundary-only walls at 0/45° below 0.5: 3 true, 12 wrong).
+        Seen obliquely the protocol's own walls are boundary-only at 0.37-0.39.
     min_confidence : float
         :func:`detect_wall` reports no wall when its best hypothesis's confidence is
         below this (0.35; 0 turns it off): a wrong wall misleads the search, no wall
@@ -353,6 +360,7 @@ class WallParams:
     order_evidence: bool = True
     min_confidence: float = 0.35
     min_bound_run_m: float = 0.6
+    min_confidence_boundary_only: float = 0.5
     order: _ord.OrderParams = field(default_factory=_ord.OrderParams)
     order_colour: bool = True
     crossing_evidence: bool = True
@@ -2411,6 +2419,13 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
         return _fail(f"no floor–wall boundary candidate is clearly a wall (the best, "
                      f"{best['reason']}, is seen over {run_m:.2f} m of floor < "
                      f"{p.min_bound_run_m:g} m: a piece of furniture's edge is as long)",
+                     t0, len(cands), rejected=list(getattr(band, "rejected", ())))
+    if near is None and best["top"] is None and \
+            best["confidence"] < p.min_confidence_boundary_only and \
+            _ord.oblique_deg(view, best) <= p.order.max_oblique_deg:
+        return _fail(f"no floor–wall boundary candidate is clearly a wall (the best, "
+                     f"boundary only and seen from the front, has confidence "
+                     f"{best['confidence']:.2f} < {p.min_confidence_boundary_only:g})",
                      t0, len(cands), rejected=list(getattr(band, "rejected", ())))
     if near is None and best["confidence"] < p.min_confidence:
         # no wall rather than a doubtful one: the search falls back to the unbound space
