@@ -83,7 +83,10 @@ def test_own_wall_vote_in_rooms_finds_more_and_no_more_false_outlets():
              ("room-plates", 45, 1.5, 0), ("room-plates", 45, 1.75, 0)]
     tp_line, fp_line = _sweep("no-wall", cases)
     tp_own, fp_own = _sweep("own-wall", cases)
-    assert tp_own >= tp_line + 4, (tp_line, tp_own)
+    # 4 -> 8 when written; since the wall detector abstains on short and overlooked
+    # feet (docs/wall_evidence.md, rooms4) one of these rooms binds no wall and the
+    # search without the vote finds it too: 5 -> 8
+    assert tp_own >= 8 and tp_own >= tp_line + 3, (tp_line, tp_own)
     assert fp_own <= fp_line, (fp_line, fp_own)
 
 
