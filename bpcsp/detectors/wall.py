@@ -297,7 +297,7 @@ class WallParams:
         over less floor than this (0.6 m; 0 turns it off): a box's, a table's or a
         chair's front edge is 0.3-0.6 m long and stands on the floor as a wall's foot
         does, so a foot seen only that long cannot be told from it (on four room sets
-        of 160 walls bound, 4 true and 29 wrong walls had shorter runs).  Not applied
+        4 true and 29 wrong walls bound had shorter runs).  Not applied
         to the primed ``near=`` search (a plate found on the wall votes for it).
     min_confidence_boundary_only : float
         ... and when its best hypothesis has no baseboard top verified above it and a
