@@ -121,6 +121,7 @@ from ..errors import InputError, require_number
 from ..features import extract_oriented_edges, order_statistics, sample_image, to_gray
 from ..geometry import Camera, Pose
 from ..io import wall_record
+from . import _foot_search as _foot
 from . import _wall_evidence as _ev
 from . import _wall_order as _ord
 from . import _wall_crossing as _cross
@@ -130,10 +131,10 @@ __all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_
 
 #: numeric fields that may be 0 (every other one must be positive)
 _ZERO_FIELDS = ("baseboard_depth", "blur_sigma", "min_gradient", "min_distance",
-                "min_confidence")
+                "min_confidence", "min_bound_run_m", "min_confidence_boundary_only")
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
                 "occlusion_evidence", "order_evidence", "order_colour", "top_refine",
-                "crossing_evidence")
+                "crossing_evidence", "foot_search")
 #: Camera.pinhole's nearest depth (points nearer or behind project to NaN); _View.project
 #: inlines that projection and tests/test_wall_fast.py compares the two
 _MIN_DEPTH = 1e-3
@@ -291,6 +292,20 @@ class WallParams:
         is rejected (:mod:`bpcsp.detectors._wall_crossing`; default True).
     crossing : CrossingParams
         Its parameters (:class:`bpcsp.detectors._wall_crossing.CrossingParams`).
+    min_bound_run_m : float
+        :func:`detect_wall` reports no wall when its best hypothesis's foot is seen
+        over less floor than this (0.6 m; 0 turns it off): a box's, a table's or a
+        chair's front edge is 0.3-0.6 m long and stands on the floor as a wall's foot
+        does, so a foot seen only that long cannot be told from it (on four room sets
+        4 true and 29 wrong walls bound had shorter runs).  Not applied
+        to the primed ``near=`` search (a plate found on the wall votes for it).
+    min_confidence_boundary_only : float
+        ... and when its best hypothesis has no baseboard top verified above it and a
+        confidence below this (0.5; 0 turns it off), on a plane seen within
+        ``order.max_oblique_deg`` of square: seen from the front a boundary-only line
+        is as often a baseboard's top or a line on the wall behind furniture as a
+        foot (on five sets, boundary-only walls at 0/45° below 0.5: 3 true, 12 wrong).
+        Seen obliquely the protocol's own walls are boundary-only at 0.37-0.39.
     min_confidence : float
         :func:`detect_wall` reports no wall when its best hypothesis's confidence is
         below this (0.35; 0 turns it off): a wrong wall misleads the search, no wall
@@ -344,10 +359,14 @@ class WallParams:
     occlusion_evidence: bool = True
     order_evidence: bool = True
     min_confidence: float = 0.35
+    min_bound_run_m: float = 0.6
+    min_confidence_boundary_only: float = 0.5
     order: _ord.OrderParams = field(default_factory=_ord.OrderParams)
     order_colour: bool = True
     crossing_evidence: bool = True
     crossing: _cross.CrossingParams = field(default_factory=_cross.CrossingParams)
+    foot_search: bool = False
+    foot: _foot.FootParams = field(default_factory=_foot.FootParams)
 
     def __post_init__(self):
         for f in fields(self):
@@ -359,6 +378,10 @@ class WallParams:
             if f.name == "crossing":
                 if not isinstance(v, _cross.CrossingParams):
                     raise InputError(f"expected CrossingParams, got {v!r}", field=f.name)
+                continue
+            if f.name == "foot":
+                if not isinstance(v, _foot.FootParams):
+                    raise InputError(f"expected FootParams, got {v!r}", field=f.name)
                 continue
             if f.name in _BOOL_FIELDS:
                 if not isinstance(v, bool):
@@ -1832,6 +1855,35 @@ def _near_candidates(view: _View, near, p: "WallParams"):
     return [(float(a), float(r), 0.0) for r in rhos if r >= p.min_distance for a in phis]
 
 
+def _sweep_points(view: _View, phi: float, rhos, max_range: float) -> np.ndarray:
+    """Pixels (len(rhos), 61, 2) of the floor lines (phi, rho) at 61 points 0.2 m apart
+    along them (NaN where not in the image or beyond ``max_range``): where in the frame
+    each swept line is seen, and how far apart neighbouring ones are."""
+    rhos = np.asarray(rhos, float)
+    s = np.linspace(-max_range, max_range, 61)
+    pts = _line_points(view, phi, rhos[:, None], s[None, :], 0.0)
+    uv = view.project(pts)
+    cam = view.camera
+    with np.errstate(invalid="ignore"):
+        bad = ~((uv[..., 0] >= 0) & (uv[..., 0] <= cam.width - 1) & (uv[..., 1] >= 0)
+                & (uv[..., 1] <= cam.height - 1)
+                & (np.hypot(pts[..., 0] - view.c2[0], pts[..., 1] - view.c2[1]) <= max_range))
+    uv[bad] = np.nan
+    return uv
+
+
+def _foot_candidates(view, band, thr, cands, p: "WallParams", with_peaks: bool = False):
+    """The top-down foot search's new candidate lines (:mod:`._foot_search`), sensed
+    with the detector's primed line search (runs only, ``foot.gap_px`` bridged); with
+    ``with_peaks`` also every peak of the sweep (new or not)."""
+    pf = replace(p, gap_px=p.foot.gap_px)
+    new, peaks = _foot.foot_lines(
+        cands, lambda lines: _sense_bottoms(view, band, thr, lines, pf,
+                                            step=p.foot.step_px, step_ratio=False),
+        lambda phi, rs: _sweep_points(view, phi, rs, p.max_range), p.max_range, p.foot)
+    return (new, peaks) if with_peaks else new
+
+
 def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=None):
     """Sensed, scored, ranked wall candidates (dicts) and the state of the search, or a
     failure WallResult.  With ``near`` (a pose), the candidates are the floor lines of
@@ -1858,19 +1910,31 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
     thr = max(p.min_gradient, p.noise_factor * band.noise)
     cands = _near_candidates(view, near, p) if near is not None else \
         _candidates(*_candidate_edges(band, p), view, p)
+    feet, peaks = _foot_candidates(view, band, thr, cands, p, with_peaks=True) \
+        if cands and near is None and p.foot_search else ([], [])
+    band.foot = dict(peaks=len(peaks), added=len(feet)) if p.foot_search and near is None \
+        else None
     if not cands:
         return _fail("no floor–wall boundary below the horizon (no long edge on the floor)",
                      t0)
     bottoms = []
-    for (phi, rho, _support), b in zip(cands, _sense_bottoms(view, band, thr, cands, p)):
+    sensed = list(zip(cands, _sense_bottoms(view, band, thr, cands, p), [False] * len(cands)))
+    if feet:
+        # the foot search's lines: their pieces between the furniture in front of them
+        # are one run (foot.gap_px bridged)
+        pf = replace(p, gap_px=p.foot.sense_gap_px) if p.foot.sense_gap_px > 0 else p
+        sensed += zip(feet, _sense_bottoms(view, band, thr, feet, pf), [True] * len(feet))
+        cands = cands + feet
+    for (phi, rho, _support), b, foot in sensed:
         if b is None or b["run_px"] < p.min_run_px or b["frac"] < p.min_bottom_fraction \
                 or abs(b["s1"] - b["s0"]) < p.min_run_m or b["step_ratio"] < p.min_step_ratio:
             continue
-        bottoms.append(dict(phi=phi, rho=rho, bottom=b))
+        bottoms.append(dict(phi=phi, rho=rho, bottom=b, foot=foot))
     if not bottoms:
         return _fail("no floor–wall boundary below the horizon (no candidate line is "
                      "supported along its length)", t0, len(cands))
     bottoms.sort(key=lambda x: -x["bottom"]["n_sup"])
+    seen_lines = list(bottoms)  # every line whose run passed: floor seen there (order tests)
     if near is not None and len(bottoms) > 1:
         # the grid's neighbours of the boundary are supported too (±search_px): of the
         # best-supported, keep the one a ±1 px search supports most -- the line on it
@@ -1954,7 +2018,8 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
     if ordered and scored:
         if fgrad is None:
             fgrad = _floor_gradient(gray, band, p)
-        scored = _order_hypotheses(view, band, thr, fgrad, scored, rejected, p, image)
+        scored = _order_hypotheses(view, band, thr, fgrad, scored, rejected, p, image,
+                                   sensed=seen_lines)
     del scored[p.max_hypotheses:]
     if not scored and rejected:
         return _fail("no floor–wall boundary candidate is a wall: " + rejected[0]["reason"],
@@ -2024,6 +2089,68 @@ def _family_verdict(view, band, thr, c, p: "WallParams"):
                 f"({fam['family_behind']} lines, {100 * fam['family_spacing_m']:.0f} cm "
                 f"apart)")
     return None
+
+
+def _foot_below_verdict(view, band, thr, c, p: "WallParams"):
+    """None, or why candidate c (no baseboard top verified above it) is the top edge of
+    a baseboard: the floor lines where that baseboard's foot would be (``rho (H - h) /
+    H`` for h from ``min_baseboard_height`` to ``max_baseboard_height``, every
+    centimetre of floor, at least 2 ``search_px`` from c in the image) are sensed in
+    one batch, and a step edge supported there over ``order.min_foot_below`` of c's run
+    (run tests as any candidate's) is the foot.  Off on planes seen more than
+    ``order.max_oblique_deg`` off square.  ``c["below"]``: the fraction found."""
+    op = p.order
+    c["below"] = 0.0
+    H = float(view.C[2])
+    if not op.min_foot_below > 0 or c["top"] is not None or H <= p.max_baseboard_height or \
+            _ord.oblique_deg(view, c) > op.max_oblique_deg:
+        return None
+    lo = c["rho"] * (H - p.max_baseboard_height) / H
+    hi = c["rho"] * (H - p.min_baseboard_height) / H
+    rs = np.arange(lo, hi + 1e-9, 0.01)
+    if rs.size == 0:
+        return None
+    off = np.abs(_image_offsets(view, c, rs) - _image_offsets(view, c, [c["rho"]])[0])
+    rs = rs[np.isfinite(off) & (off >= 2 * p.search_px)]
+    if rs.size == 0:
+        return None
+    b = c["bottom"]
+    a0, a1 = sorted((b["s0"], b["s1"]))
+    best, key = 0.0, (0.0, 0.0)
+    for r, o in zip(rs, _sense_bottoms(view, band, thr, [(c["phi"], float(r), 0.0) for r in rs],
+                                       p)):
+        if o is None or o["run_px"] < p.min_run_px or o["frac"] < p.min_bottom_fraction \
+                or o["step_ratio"] < p.min_step_ratio:
+            continue
+        o0, o1 = sorted((o["s0"], o["s1"]))
+        f = max(0.0, min(a1, o1) - max(a0, o0)) / max(a1 - a0, 1e-9)
+        best = max(best, f)
+        if f >= op.min_foot_below and r > key[0]:
+            # the first step edge below the line: the nearest to it on the floor
+            key = (float(r), 0.0)
+            c["below_line"] = dict(phi=c["phi"], rho=float(r), bottom=o, foot=False)
+    c["below"] = float(best)
+    c["terms"]["foot_below"] = float(best)
+    if best >= op.min_foot_below:
+        return (f"a step edge parallel to it is seen below it where a baseboard's foot "
+                f"would be ({100 * best:.0f} % of its run): the top edge of a baseboard")
+    return None
+
+
+def _as_foot(view, band, thr, c, p: "WallParams") -> bool:
+    """Verify and score candidate c (a line found top-down, ``phi, rho, bottom``) as the
+    main search does a bottom-up one: its baseboard top must be verified above it (a
+    foot found below a boundary-only line has that line as its top).  In place; False
+    when it is no wall hypothesis."""
+    b = c["bottom"]
+    t = _sense_top(view, band, thr, c["phi"], c["rho"], b["s0"], b["s1"], p)
+    if t is None or not t["ok"]:
+        return False
+    c["top"] = t
+    c["texture_ratio"], c["textured_floor"] = float("nan"), False
+    _continuity(view, band, thr, c, p)
+    _score(c, p)
+    return True
 
 
 def _crossing_verdict(view, fgrad, c, p: "WallParams"):
@@ -2124,6 +2251,11 @@ def _wall_verdict(view, band, thr, fgrad, c, p: "WallParams", chroma, floor_ref)
         if v is not None:
             ev["verdict"] = v
             return v
+    if "below" not in c:
+        v = _foot_below_verdict(view, band, thr, c, p)
+        if v is not None:
+            ev["verdict"] = v
+            return v
     if p.order_colour and "front" not in c:
         c["front"] = fr = _ord.surface_of_front(view, chroma, c, _line_points, floor_ref)
         c["terms"].update(front_to_floor=fr["front_to_floor"],
@@ -2138,7 +2270,7 @@ def _wall_verdict(view, band, thr, fgrad, c, p: "WallParams", chroma, floor_ref)
 
 
 def _order_hypotheses(view, band, thr, fgrad, scored, rejected, p: "WallParams",
-                      image=None):
+                      image=None, sensed=()):
     """Objects stand in front of walls: demote a ranked candidate that would hide a
     farther one seen beyond its own ends (``_wall_order.hidden_split``; or, with the
     colour tests, right behind it over floor-coloured ground); whichever candidate
@@ -2161,11 +2293,20 @@ def _order_hypotheses(view, band, thr, fgrad, scored, rejected, p: "WallParams",
         if v is not None:
             rejected.append(_rejected(view, first, v, p))
             scored.pop(0)
+            foot = first.get("below_line") if first.get("below", 0.0) >= \
+                op.min_foot_below else None
+            if foot is not None and _as_foot(view, band, thr, foot, p):
+                # the baseboard's foot found below it is a hypothesis of its own: with
+                # its top edge (the line rejected) verified, it is scored and ranked
+                scored.append(foot)
+                scored.sort(key=lambda c: -c["evidence"])
             continue
         witness = None
         for o in scored[1:] if _ord.oblique_deg(view, first) <= op.max_oblique_deg else ():
             if _same_wall(first, o, view, p) or _same_wall(o, first, view, p):
                 continue
+            if o.get("foot") and not p.foot.witness:
+                continue       # a swept line is a wall hypothesis, not a floor witness
             beyond, inside = _ord.hidden_split(view, first, o)
             where = None
             if beyond >= op.min_covered:
@@ -2180,6 +2321,14 @@ def _order_hypotheses(view, band, thr, fgrad, scored, rejected, p: "WallParams",
             # must pass check() to be returned)
             witness = (o, f, where)
             break
+        if witness is None and _ord.oblique_deg(view, first) <= op.max_oblique_deg:
+            # a farther floor line sensed above the candidate's own run (verified or
+            # not): a wall there would hide it (_wall_order.seen_above)
+            f, o = _ord.seen_above(view, first, sensed, float(view.C[2]),
+                                   min(p.max_baseboard_height, 0.5 * float(view.C[2])),
+                                   op.min_seen_above, op.max_seen_turn_deg)
+            if o is not None:
+                witness = (o, f, "above its own run")
         if witness is None:
             break
         o, f, where = witness
@@ -2279,6 +2428,21 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
         return out
     view, band, thr, cands, scored = out
     best = scored[0]
+    run_m = abs(best["bottom"]["s1"] - best["bottom"]["s0"])
+    if near is None and run_m < p.min_bound_run_m:
+        # a foot seen over less floor than a piece of furniture is wide: no wall rather
+        # than a box's front edge (the search falls back to the unbound space)
+        return _fail(f"no floor–wall boundary candidate is clearly a wall (the best, "
+                     f"{best['reason']}, is seen over {run_m:.2f} m of floor < "
+                     f"{p.min_bound_run_m:g} m: a piece of furniture's edge is as long)",
+                     t0, len(cands), rejected=list(getattr(band, "rejected", ())))
+    if near is None and best["top"] is None and \
+            best["confidence"] < p.min_confidence_boundary_only and \
+            _ord.oblique_deg(view, best) <= p.order.max_oblique_deg:
+        return _fail(f"no floor–wall boundary candidate is clearly a wall (the best, "
+                     f"boundary only and seen from the front, has confidence "
+                     f"{best['confidence']:.2f} < {p.min_confidence_boundary_only:g})",
+                     t0, len(cands), rejected=list(getattr(band, "rejected", ())))
     if near is None and best["confidence"] < p.min_confidence:
         # no wall rather than a doubtful one: the search falls back to the unbound space
         d_best = _wall_pose(view, best["phi"], best["rho"], 0.0,
@@ -2366,5 +2530,6 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
                      merged=merged, height_sigma=h_sig, band_rows=(band.y0, band.y1),
                      band_rows_cached=band.rows_cached,
                      rejected=list(getattr(band, "rejected", ())),
-                     hypothesis=own))
+                     hypothesis=own,
+                     **({"foot_search": band.foot} if getattr(band, "foot", None) else {})))
 
