@@ -54,6 +54,8 @@ from ..features import FrameGradient, InnerParams, to_gray, verify_inner_feature
 from ..geometry import PoseArray
 from ._line_partial import PartialParams, slit_scores
 from ._line_sensing import _LineProjector, view_cosine
+from ._plate_ends import PlateEndsParams, plate_ends_reasons
+from ._socket_pitch import SocketPitchParams, pitch_reasons
 
 __all__ = ["PlateCheckParams", "check_plates", "inner_features_seen"]
 
@@ -136,6 +138,14 @@ class PlateCheckParams:
         TP 81.7 -> 86.7 % and 83.3 -> 89.6 % (the ``wall-darkwall`` covers at 85
         degrees), 192 room images 3 true covers more and 2 false ones more (7 -> 9
         images); applied only on a bound wall it kept the false ones and lost the true.
+    pitch : SocketPitchParams or None
+        Where the openings pass (or cannot be measured), their extent along the
+        plate's height (:mod:`._socket_pitch`): a data jack's openings are the model's
+        sockets scaled by 0.7 about the centre, and fail.  None: not measured.
+    ends : PlateEndsParams or None
+        Edge on, where the slit passes: the image above and below the fit must not
+        continue it (:mod:`._plate_ends`: a cord down the wall, a corner).  None: not
+        measured.
     exempt_partial : bool
         Pass a plate whose outline is partly unseen (``edges_seen`` below the model's
         edges) without measuring its inner features (False; see the module docstring).
@@ -156,6 +166,8 @@ class PlateCheckParams:
     small_wide_offset: float | None = 0.3
     small_wide_ratio: float = 0.5
     small_hidden_sigma: float = 10.0
+    pitch: SocketPitchParams | None = SocketPitchParams()
+    ends: PlateEndsParams | None = PlateEndsParams()
 
 
 def _width_px(model, camera, camera_in_base, pose) -> float:
@@ -284,7 +296,10 @@ def check_plates(gray, model, camera, camera_in_base, poses, params=None,
                 if n_req > 0 and n_seen >= min(q.min_seen, n_req):
                     break
             if n_req == 0 or n_seen >= min(q.min_seen, n_req):
-                out.append(None)
+                # the openings' extent along the plate's height: a data jack's are
+                # the cover's scaled by 0.7 (:mod:`._socket_pitch`)
+                out.append(pitch_reasons(gray, model, camera, camera_in_base, [pose],
+                                         q.pitch)[0] if q.pitch is not None else None)
             else:
                 out.append(f"inner_features: {n_seen} of {n_req} seen ({names}) within "
                            f"{q.window_m * 1e3:.0f} mm of the fit")
@@ -307,7 +322,9 @@ def check_plates(gray, model, camera, camera_in_base, poses, params=None,
             _, con, _ = slit_scores(gray, model, proj, xyz, pp, grad.sigma)
             best = float(np.max(con)) / max(float(grad.sigma), 1e-6)
         if best >= q.min_slit_sigma:
-            out.append(None)
+            # a cord down the wall is a dark slit too: the plate must end
+            out.append(plate_ends_reasons(gray, model, camera, camera_in_base, [pose],
+                                          q.ends)[0] if q.ends is not None else None)
         else:
             out.append(f"inner_features: edge on ({view:.0f} deg), no dark socket slit "
                        f"within {q.slit_window_m * 1e3:.0f} mm of the fit (best "

@@ -1,0 +1,159 @@
+"""How far apart the openings are: a duplex cover's pitch, not a data jack's (issue 16.4).
+
+A data-jack plate is a duplex cover's size (2.75 x 4.5 in against 3 x 4.75), lies at
+its height and has two dark openings one above the other: small and seen obliquely,
+its keystone openings pass for foreshortened sockets (docs/plate_checks.md).  What
+foreshortening does not change is the *vertical* geometry: a plate on a wall turns
+about the vertical, so along its vertical centre line the openings keep their true
+extent.  A duplex cover's receptacle faces (the model's inner features: 1.15 in
+between the flats, centres 1.56 in apart) are dark from 0.2 to 1.36 in either side of
+the centre; a data jack's 0.78 in openings, centres 1.1 in apart, from 0.16 to 0.94
+in: the same pattern scaled by 0.7.
+
+:func:`socket_pitch` samples the image along the fitted face's vertical centre line
+(averaged over ``columns`` offsets of a fraction of the socket's width), and matches
+it against the model's darker openings scaled about the plate's centre by ``s``
+(0.55-1.25) and shifted by up to ``max_shift_m`` (the fit is 3-12 mm off): the best
+Pearson correlation of the darkness with the openings' indicator, smoothed to the
+pixel.  It needs no other plate's model: the scale at which the model's own openings
+best explain the image says whether they are the model's.  ``pitch_reasons`` rejects
+a fit whose best scale is below ``max_reject_scale`` with a correlation of at least
+``min_correlation``, both openings dark (at least ``min_pair_ratio`` of each other's
+contrast: tape over one socket leaves the test undetermined).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..features import to_gray
+
+from ._plate_ends import _bilinear
+
+__all__ = ["SocketPitchParams", "socket_pitch", "pitch_reasons"]
+
+
+@dataclass(frozen=True)
+class SocketPitchParams:
+    """Parameters of :func:`socket_pitch` (see the module docstring)."""
+
+    max_view_deg: float = 75.0
+    scales: tuple = tuple(np.round(np.arange(0.55, 1.251, 0.05), 3))
+    max_shift_m: float = 0.012
+    shift_step_m: float = 0.001
+    step_m: float = 0.0005
+    columns: tuple = (-0.2, 0.0, 0.2)
+    window: float = 1.45
+    max_reject_scale: float = 0.825
+    min_correlation: float = 0.7
+    min_pair_ratio: float = 0.5
+    min_margin: float = 0.2
+    min_beyond: float = 0.5
+    model_scales: tuple = (0.9, 1.15)
+
+
+def _openings(model):
+    """The model's darker openings as (centre z, half height) in metres on the face,
+    and their width (m); None when it declares fewer than two."""
+    feats = [f for f in model.inner_features if f.polarity < 0 and f.kind != "segment"]
+    if len(feats) < 2:
+        return None
+    return ([(float(f.centre[1]), 0.5 * float(f.size[1])) for f in feats],
+            max(float(f.size[0]) for f in feats))
+
+
+def socket_pitch(gray, model, camera, camera_in_base, pose, params=None):
+    """(scale, shift_m, correlation, pair ratio) of the model's openings best
+    explaining the darkness on the face's vertical centre line at ``pose``; None
+    where undetermined (no openings declared, seen edge on, out of the image)."""
+    q = params or SocketPitchParams()
+    ops = _openings(model)
+    if ops is None:
+        return None
+    boxes, width = ops
+    R = pose.rotation.as_matrix()
+    x0 = np.asarray(pose.xyz, float)
+    cam = np.asarray(camera_in_base.xyz, float)
+    sight = x0 - cam
+    sight /= max(np.linalg.norm(sight), 1e-9)
+    view = float(np.degrees(np.arccos(min(1.0, abs(float(R[:, 0] @ sight))))))
+    if view > q.max_view_deg:
+        return None
+    reach = max(abs(c) + h for c, h in boxes) * q.window
+    z = np.arange(-reach, reach + 1e-9, q.step_m)
+    pts = (x0[None, None] + z[None, :, None] * R[:, 2][None, None]
+           + (np.asarray(q.columns)[:, None, None] * width) * R[:, 1][None, None])
+    uv = np.asarray(camera.project_points(camera_in_base.inverse().apply(
+        pts.reshape(-1, 3))), float)
+    g = np.asarray(to_gray(gray), np.float32)
+    h, w = g.shape
+    if not np.all(np.isfinite(uv)) or uv[:, 0].min() < 0 or uv[:, 0].max() > w - 1 or \
+            uv[:, 1].min() < 0 or uv[:, 1].max() > h - 1:
+        return None
+    prof = _bilinear(g, uv[:, 0], uv[:, 1]).reshape(len(q.columns), len(z)).mean(0)
+    dark = -(prof - prof.mean())
+    # the pixel's size along the line (m): the template is smoothed to it
+    vpx = float(np.median(np.abs(np.diff(uv.reshape(len(q.columns), len(z), 2)[1, :, 1]))))
+    px_m = q.step_m / max(vpx, 1e-9)
+    best = (-np.inf, 1.0, 0.0, 0.0)
+    r_model = -np.inf
+    shifts = np.arange(-q.max_shift_m, q.max_shift_m + 1e-9, q.shift_step_m)
+    k = max(int(round(0.5 * px_m / q.step_m)), 1)
+    kern = np.exp(-0.5 * (np.arange(-3 * k, 3 * k + 1) / k) ** 2)
+    kern /= kern.sum()
+    inner = np.abs(z) <= reach / q.window
+    for s in q.scales:
+        for d in shifts:
+            t = np.zeros_like(z)
+            for c, hh in boxes:
+                t[np.abs(z - d - s * c) <= s * hh] = 1.0
+            t = np.convolve(t, kern, mode="same")
+            a, b = t[inner] - t[inner].mean(), dark[inner]
+            den = np.sqrt((a @ a) * (b @ b))
+            r = float(a @ b) / den if den > 0 else 0.0
+            if q.model_scales[0] <= s <= q.model_scales[1]:
+                r_model = max(r_model, r)
+            if r > best[0]:
+                best = (r, float(s), float(d), 0.0)
+    r, s, d, _ = best
+    con, band = [], []
+    for c, hh in boxes:
+        m = np.abs(z - d - s * c) <= s * hh * 0.7
+        con.append(float(np.mean(dark[m])) if np.any(m) else 0.0)
+        # where the model's opening goes on beyond the scaled one (outward from the
+        # centre): a socket's is dark there, a smaller opening's face is not
+        lo, hi = s * (abs(c) + hh) + q.step_m * 2, abs(c) + hh
+        zz = np.sign(c) * (z - d)
+        mb = (zz >= lo) & (zz <= hi)
+        band.append(float(np.mean(dark[mb])) if hi > lo and np.any(mb) else np.nan)
+    out_m = inner & ~np.any([np.abs(z - d - s * c) <= s * hh * 1.2 for c, hh in boxes], 0)
+    base = float(np.mean(dark[out_m])) if np.any(out_m) else 0.0
+    top = max(max(con) - base, 1e-6)
+    # each opening darker than the model's opening beyond it, as a fraction of the
+    # openings' contrast (tape over the plate's top half: the band is tape too)
+    beyond = float(np.nanmin([(c - b) / top for c, b in zip(con, band)])) \
+        if not np.all(np.isnan(band)) else 0.0
+    con = [c - base for c in con]
+    ratio = min(con) / max(max(con), 1e-6) if max(con) > 0 else 0.0
+    return s, d, r, ratio, r_model, beyond
+
+
+def pitch_reasons(gray, model, camera, camera_in_base, poses, params=None) -> list:
+    """Per pose: None, or the reason its openings are not the model's
+    (``inner_features: openings 0.70 of the model's pitch ...``)."""
+    q = params or SocketPitchParams()
+    out = []
+    for pose in poses:
+        m = socket_pitch(gray, model, camera, camera_in_base, pose, q)
+        if m is None or m[0] > q.max_reject_scale or m[2] < q.min_correlation or \
+                m[3] < q.min_pair_ratio or m[2] - m[4] < q.min_margin or \
+                not m[5] >= q.min_beyond:
+            out.append(None)
+            continue
+        out.append(f"inner_features: openings {m[0]:.2f} of the model's extent along the "
+                   f"plate's height (correlation {m[2]:.2f}, at the model's {m[4]:.2f}): "
+                   f"narrower openings closer together, a data jack's, not "
+                   f"{model.name}'s")
+    return out
