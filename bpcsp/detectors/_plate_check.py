@@ -55,7 +55,7 @@ from ..geometry import PoseArray
 from ._line_partial import PartialParams, slit_scores
 from ._line_sensing import _LineProjector, view_cosine
 from ._plate_ends import PlateEndsParams, plate_ends_reasons
-from ._socket_pitch import SocketPitchParams, pitch_reasons
+from ._socket_pitch import SocketPitchParams, pitch_confirms, pitch_reasons
 
 __all__ = ["PlateCheckParams", "check_plates", "inner_features_seen"]
 
@@ -142,6 +142,10 @@ class PlateCheckParams:
         Where the openings pass (or cannot be measured), their extent along the
         plate's height (:mod:`._socket_pitch`): a data jack's openings are the model's
         sockets scaled by 0.7 about the centre, and fail.  None: not measured.
+    pitch_confirm : bool
+        A plate whose sockets the verifier does not see passes when both show, at
+        the model's own extent, in the face's centre-line profile
+        (:func:`._socket_pitch.pitch_confirms`: faint sockets of a green cover).
     ends : PlateEndsParams or None
         Edge on, where the slit passes: the image above and below the fit must not
         continue it (:mod:`._plate_ends`: a cord down the wall, a corner).  None: not
@@ -168,6 +172,7 @@ class PlateCheckParams:
     small_hidden_sigma: float = 10.0
     pitch: SocketPitchParams | None = SocketPitchParams()
     ends: PlateEndsParams | None = PlateEndsParams()
+    pitch_confirm: bool = True
 
 
 def _width_px(model, camera, camera_in_base, pose) -> float:
@@ -300,6 +305,11 @@ def check_plates(gray, model, camera, camera_in_base, poses, params=None,
                 # the cover's scaled by 0.7 (:mod:`._socket_pitch`)
                 out.append(pitch_reasons(gray, model, camera, camera_in_base, [pose],
                                          q.pitch)[0] if q.pitch is not None else None)
+            elif q.pitch is not None and q.pitch_confirm and pitch_confirms(
+                    gray, model, camera, camera_in_base, pose, q.pitch):
+                # faint sockets the per-feature sides miss: both, at the model's own
+                # extent, in the face's centre-line profile
+                out.append(None)
             else:
                 out.append(f"inner_features: {n_seen} of {n_req} seen ({names}) within "
                            f"{q.window_m * 1e3:.0f} mm of the fit")

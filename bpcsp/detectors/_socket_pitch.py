@@ -32,7 +32,7 @@ from ..features import to_gray
 
 from ._plate_ends import _bilinear
 
-__all__ = ["SocketPitchParams", "socket_pitch", "pitch_reasons"]
+__all__ = ["SocketPitchParams", "socket_pitch", "pitch_reasons", "pitch_confirms"]
 
 
 @dataclass(frozen=True)
@@ -52,6 +52,9 @@ class SocketPitchParams:
     min_margin: float = 0.2
     min_beyond: float = 0.5
     model_scales: tuple = (0.9, 1.15)
+    confirm_scales: tuple = (0.9, 1.15)
+    min_confirm_correlation: float = 0.7
+    min_confirm_contrast: float = 4.0
 
 
 def _openings(model):
@@ -137,7 +140,7 @@ def socket_pitch(gray, model, camera, camera_in_base, pose, params=None):
         if not np.all(np.isnan(band)) else 0.0
     con = [c - base for c in con]
     ratio = min(con) / max(max(con), 1e-6) if max(con) > 0 else 0.0
-    return s, d, r, ratio, r_model, beyond
+    return s, d, r, ratio, r_model, beyond, min(con)
 
 
 def pitch_reasons(gray, model, camera, camera_in_base, poses, params=None) -> list:
@@ -157,3 +160,23 @@ def pitch_reasons(gray, model, camera, camera_in_base, poses, params=None) -> li
                    f"narrower openings closer together, a data jack's, not "
                    f"{model.name}'s")
     return out
+
+
+def pitch_confirms(gray, model, camera, camera_in_base, pose, params=None) -> bool:
+    """Whether the model's own openings, at their own extent (best scale within
+    ``confirm_scales``), explain the darkness on the face's centre line with a
+    correlation of at least ``min_confirm_correlation``, both openings dark (pair
+    ratio at least ``min_pair_ratio``, each at least ``min_confirm_contrast`` gray
+    levels darker than the face).  Faint sockets (a green cover's at 2 m: 5-10 gray
+    levels) that the verifier's per-feature sides miss show in the joint profile; a
+    blank, decora or data-jack plate does not (measured at the true poses of 141
+    decoy plates on 228 room images: none; covers 35 of 136).  Below the model's
+    scale (0.9-0.95) the face must also be dark on to the model's extent (``beyond``
+    at least ``min_beyond``): decoys there had -0.19 to 0.27, a green cover at 2.25 m
+    0.78."""
+    q = params or SocketPitchParams()
+    m = socket_pitch(gray, model, camera, camera_in_base, pose, q)
+    # below the model's scale, the face must be dark on to the model's extent too
+    return m is not None and q.confirm_scales[0] <= m[0] <= q.confirm_scales[1] and \
+        m[2] >= q.min_confirm_correlation and m[3] >= q.min_pair_ratio and \
+        m[6] >= q.min_confirm_contrast and (m[0] >= 0.95 or m[5] >= q.min_beyond)
