@@ -180,7 +180,8 @@ def test_a_featureless_face_fails_with_the_count_in_the_reason():
     cib = parse_camera_pose(gt["camera_pose"])
     off = Pose(np.asarray(o["xyz"]) + [0, 0.008, 0.008], o["quat_xyzw"])
     assert check_plates(img, _outlet_model(), CAM, cib, [off])[0] is None
-    tight = PlateCheckParams(window_m=0.0)
+    # (the centre-line profile, which searches its own +-12 mm, off: it confirms both)
+    tight = PlateCheckParams(window_m=0.0, pitch_confirm=False)
     assert check_plates(img, _outlet_model(), CAM, cib, [off], tight)[0] is not None
 
 
@@ -280,7 +281,8 @@ def test_a_small_data_jack_is_not_a_duplex_cover_its_openings_are_too_narrow():
                 cib = parse_camera_pose(gt["camera_pose"])
                 why = check_plates(img, _outlet_model(), CAM, cib, [_pose(gt["objects"][0])])[0]
                 jacks += why is not None
-                named &= why is None or why.startswith("inner_features: 0 of 2 seen")
+                named &= why is None or why.startswith("inner_features: 0 of 2 seen") \
+                    or (why.startswith("inner_features: openings") and "data jack" in why)
                 img, gt = render_scene(make_scene(scenario, 45, distance, 0, seed=seed))
                 cib = parse_camera_pose(gt["camera_pose"])
                 covers += check_plates(img, _outlet_model(), CAM, cib,
