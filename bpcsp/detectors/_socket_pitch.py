@@ -16,10 +16,27 @@ it against the model's darker openings scaled about the plate's centre by ``s``
 (0.55-1.25) and shifted by up to ``max_shift_m`` (the fit is 3-12 mm off): the best
 Pearson correlation of the darkness with the openings' indicator, smoothed to the
 pixel.  It needs no other plate's model: the scale at which the model's own openings
-best explain the image says whether they are the model's.  ``pitch_reasons`` rejects
-a fit whose best scale is below ``max_reject_scale`` with a correlation of at least
-``min_correlation``, both openings dark (at least ``min_pair_ratio`` of each other's
-contrast: tape over one socket leaves the test undetermined).
+best explain the image says whether they are the model's.
+
+``pitch_reasons`` rejects a fit whose best scale is at most ``max_reject_scale``
+(0.825) with a correlation of at least ``min_correlation`` (0.7), at least
+``min_margin`` (0.2) above the best at the model's own scale (``model_scales``), both
+openings dark (``min_pair_ratio`` 0.5 of each other's contrast: tape over one socket
+leaves it undetermined) and the face *bright* where the model's opening would go on
+beyond the scaled one (``min_beyond`` 0.5 of the openings' contrast: tape over the
+plate's top half is bright there too, a cover whose sockets are dark on is not).
+Measured at the renderer's true poses on the 96 rooms (seed 3): 31 of 40 data jacks
+rejected, 0 of 64 covers (seen edge on, 85 degrees, not applied: 29 of 72 jacks and
+0 of 116 covers on 228 room images, but no fit changed); at the fits of six room sets (372 images) the
+four data jacks reported as outlets rejected and no true positive.  The protocol's
+``challenge`` cover (white, its slots, not a dark receptacle face, show) correlates
+0.47-0.57 at scale 0.55: below the bar, but the bar is what separates them -- a
+renderer (or a room) whose covers show slots only is where this test is weakest.
+
+:func:`pitch_confirms` is the converse: a fit the verifier rejects (no socket's sides
+seen) passes when the model's openings at their own extent explain the profile
+(correlation 0.7, both dark by 4 gray levels): faint sockets of a green cover at 1.5-
+2.25 m.  No decoy plate at its true pose passes it (141 on 228 room images).
 """
 
 from __future__ import annotations
@@ -29,7 +46,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..features import to_gray
-
 from ._plate_ends import _bilinear
 
 __all__ = ["SocketPitchParams", "socket_pitch", "pitch_reasons", "pitch_confirms"]
