@@ -130,7 +130,7 @@ __all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_
 
 #: numeric fields that may be 0 (every other one must be positive)
 _ZERO_FIELDS = ("baseboard_depth", "blur_sigma", "min_gradient", "min_distance",
-                "min_confidence")
+                "min_confidence", "min_top_prominence")
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
                 "occlusion_evidence", "order_evidence", "order_colour", "top_refine",
                 "crossing_evidence")
@@ -166,6 +166,13 @@ class WallParams:
         (median at least twice the sensor noise), is floor continuing past a seam, a
         card's edge or a shadow, not a wall (0.8): rejected without a baseboard top,
         down-weighted with one.
+    texture_max_oblique_deg : float
+        The texture test above abstains on a candidate whose plane is seen more than
+        this far off square (55°, as the occlusion evidence's anisotropy test): a wall
+        looked along has its paint foreshortened into a strong gradient (ratio 2.3 on
+        a bare wall at 85° over a mottled floor), and the floor "in front" of a wall
+        0.16 m beside the camera is mostly behind it.  Such a wall is accepted or
+        rejected by the occlusion, order and crossing evidence, which read any angle.
     max_hypotheses : int
         Wall hypotheses scored and returned, best first (4).
     min_run_boundary_only_m : float
@@ -230,6 +237,16 @@ class WallParams:
         tolerance is 1 px).  One more line, the one the data support: searching the
         lines 2 px either side at either end instead (8 more) found baseboards on
         plank floors (walls 84: 15 -> 18 of 24 no-wall images with a wall).
+    min_top_prominence : float
+        A baseboard's face is flat: a top edge found by the vote must stand above the
+        gradient across the face just below it (2-5 px toward the foot) by this many
+        times the support threshold, as a median along the extent (0.5; 0 turns the
+        test off).  On a wall without a baseboard seen nearly edge-on (85°) the wall's
+        own shading ramps up toward the foot, the vote finds a "top" in the ramp
+        (the gradient below it as strong as at it: prominence about 0) and the plane
+        was put ``baseboard_depth`` behind the foot, 17 cm along the wall at the
+        outlet; real tops on the synthesized sets gave 1.0 or more.  Faces narrower
+        than 5 px in the image are not tested (:func:`_face_prominence`).
     min_separation_px : float
         A hypothesised top edge closer than this to the bottom line in the image cannot
         be told from it and gets no vote (2.5 px).
@@ -307,6 +324,7 @@ class WallParams:
     require_top_edge: bool = False
     candidate_scale: float = 0.5
     max_texture_ratio: float = 0.8
+    texture_max_oblique_deg: float = 55.0
     max_hypotheses: int = 4
     min_run_boundary_only_m: float = 1.0
     max_range: float = 6.0
@@ -329,6 +347,7 @@ class WallParams:
     min_step_ratio: float = 1.0
     min_top_fraction: float = 0.5
     top_refine: bool = True
+    min_top_prominence: float = 0.5
     min_separation_px: float = 2.5
     floor_peak_ratio: float = 0.4
     floor_valley_ratio: float = 0.25
@@ -1240,15 +1259,57 @@ def _sense_top(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
     the line the boundary's own ridge points support (:func:`_refined_bottom`; see
     ``WallParams.top_refine``), when that one's vote is better (its dict then
     carries that line's ``phi``, ``rho``)."""
-    best = _sense_top_on(view, band, thr, phi, rho, s0, s1, p)
+    best = _flat_face(view, band, thr, phi, rho, s0, s1,
+                      _sense_top_on(view, band, thr, phi, rho, s0, s1, p), p)
     if best is None or best["ok"] or not p.top_refine:
         return best
     line = _refined_bottom(view, band, thr, phi, rho, s0, s1, p)
     if line is not None:
-        t = _sense_top_on(view, band, thr, line[0], line[1], s0, s1, p)
-        if t is not None and t["frac"] > best["frac"]:
+        t = _flat_face(view, band, thr, line[0], line[1], s0, s1,
+                       _sense_top_on(view, band, thr, line[0], line[1], s0, s1, p), p)
+        if t is not None and (t["frac"] > best["frac"] or (t["ok"] and not best["ok"])):
             best = dict(t, phi=line[0], rho=line[1])
     return best
+
+
+def _flat_face(view, band, thr, phi, rho, s0, s1, t, p: "WallParams"):
+    """``t`` (a top-edge vote) with ``ok`` cleared when the face below it is not flat
+    (``WallParams.min_top_prominence``); adds ``prominence`` (NaN: not measured)."""
+    if t is None or not t["ok"] or p.min_top_prominence <= 0:
+        return t
+    prom = _face_prominence(view, band, phi, rho, t["h"], t["sign"], s0, s1) / thr
+    t = dict(t, prominence=float(prom))
+    if np.isfinite(prom) and prom < p.min_top_prominence:
+        t["ok"] = False
+    return t
+
+
+def _face_prominence(view, band, phi, rho, h, sign, s0, s1, n: int = 40) -> float:
+    """Median along [s0, s1] of the top edge's peak (the signed gradient across the
+    line at height ``h``, the largest within ±1 px) less the mean signed gradient
+    2-5 px below it on the face (toward the foot, gray levels per pixel).
+
+    A baseboard's face is flat, so a true top stands above it by nearly its whole
+    contrast; a ridge found in a smooth shading ramp (a bare wall seen edge-on) has as
+    much gradient just below it as at it.  Samples whose face is narrower than 5 px
+    (the 2-5 px would reach the foot's edge) are skipped; NaN when fewer than 8
+    remain."""
+    s = np.linspace(s0, s1, n)
+    uvt, nt = _image_of(view, phi, rho, s, h)
+    uvb, _ = _image_of(view, phi, rho, s, 0.0)
+    down = np.sum((uvb - uvt) * nt, 1)             # px from the top to the foot, signed
+    ok = np.isfinite(uvt).all(1) & np.isfinite(nt).all(1) & np.isfinite(down) & \
+        (np.abs(down) >= 5.0)
+    if ok.sum() < 8:
+        return float("nan")
+    uvt, nt, dn = uvt[ok], nt[ok], np.sign(down[ok])
+    offs = np.array([-1.0, -0.5, 0.0, 0.5, 1.0, 2.0, 3.0, 4.0, 5.0])
+    pts = uvt[:, None, :] + (offs[None, :] * dn[:, None])[..., None] * nt[:, None, :]
+    a, _ = band.aligned(pts, np.broadcast_to(nt[:, None, :], pts.shape))
+    a = sign * a
+    peak = a[:, :5].max(1)
+    face = a[:, 5:].mean(1)
+    return float(np.median(peak - face))
 
 
 def _refined_bottom(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
@@ -1902,7 +1963,9 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
             continue
         c["top"] = t
         # the floor's texture above the line decides only where no top edge was seen
-        c["texture_ratio"], c["textured_floor"] = (float("nan"), False) if t is not None \
+        # (and abstains on a plane seen far off square: p.texture_max_oblique_deg)
+        c["texture_ratio"], c["textured_floor"] = (float("nan"), False) \
+            if t is not None or _ord.oblique_deg(view, c) > p.texture_max_oblique_deg \
             else _texture_ratio(view, band, c["phi"], c["rho"], b["s0"], b["s1"],
                                 float("nan"), p)
         floor_above = c["textured_floor"] and c["texture_ratio"] >= p.max_texture_ratio
