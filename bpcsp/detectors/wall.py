@@ -132,6 +132,7 @@ __all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_
 _ZERO_FIELDS = ("baseboard_depth", "blur_sigma", "min_gradient", "min_distance",
                 "min_confidence", "min_top_prominence")
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
+                "keep_apart_duplicates",
                 "occlusion_evidence", "order_evidence", "order_colour", "top_refine",
                 "crossing_evidence")
 #: Camera.pinhole's nearest depth (points nearer or behind project to NaN); _View.project
@@ -247,6 +248,14 @@ class WallParams:
         was put ``baseboard_depth`` behind the foot, 17 cm along the wall at the
         outlet; real tops on the synthesized sets gave 1.0 or more.  Faces narrower
         than 5 px in the image are not tested (:func:`_face_prominence`).
+    keep_apart_duplicates : bool
+        Two supported candidates within 1.5° and 3 cm on the floor are one line sensed
+        twice and only the better supported is kept -- unless their images lie more
+        than ``2 search_px`` apart at an end of the extent (True): a wall looked along
+        (85°, 0.15 m away) has its baseboard's foot and top 2-3 cm apart on the floor,
+        3 px apart in the image at the far end and 11 px at the near one, and the
+        top, lit, was kept as the foot (the plane 2.3 cm behind, the outlet 23 cm
+        along the wall).
     min_separation_px : float
         A hypothesised top edge closer than this to the bottom line in the image cannot
         be told from it and gets no vote (2.5 px).
@@ -348,6 +357,7 @@ class WallParams:
     min_top_fraction: float = 0.5
     top_refine: bool = True
     min_top_prominence: float = 0.5
+    keep_apart_duplicates: bool = True
     min_separation_px: float = 2.5
     floor_peak_ratio: float = 0.4
     floor_valley_ratio: float = 0.25
@@ -1924,11 +1934,14 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
                                 replace(p, search_px=1.0))
         bottoms = [top[int(np.argmax([b["n_sup"] if b else 0.0 for b in narrow]))]]
     # one line sensed from several candidates (two contours of one edge, edges split
-    # by a ball): keep the best supported
+    # by a ball): keep the best supported -- unless their images lie apart (a wall
+    # looked along: its baseboard's foot and top are 2-3 cm apart on the floor but
+    # distinct edges in the image, and the better-supported may be the top)
     kept = []
     for c in bottoms:
         if not any(abs(np.angle(np.exp(1j * (c["phi"] - o["phi"])))) < np.radians(1.5)
-                   and abs(c["rho"] - o["rho"]) < 0.03 for o in kept):
+                   and abs(c["rho"] - o["rho"]) < 0.03
+                   and not _two_edges(view, band, thr, o, c, p) for o in kept):
             kept.append(c)
     bottoms = kept
 
@@ -2027,6 +2040,42 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
     band.rows_cached = rows_cached
     band.rejected = rejected
     return view, band, thr, cands, scored
+
+
+def _two_edges(view, band, thr, a, b, p: "WallParams") -> bool:
+    """Whether candidates a and b (parallel within 1.5°, within 3 cm on the floor) are
+    two edges, not one sensed twice (``WallParams.keep_apart_duplicates``): where their
+    images lie more than ``2 search_px`` apart (at least a sixth of a's extent), each
+    is supported on its own line by a ±1 px search at ``min_bottom_fraction`` of the
+    samples there.  A line fitted to one edge but tilted against it (supported within
+    ``search_px`` where it crosses the edge, 10 px off it at the other end) is not."""
+    if not p.keep_apart_duplicates:
+        return False
+    ab = a["bottom"]
+    ss = np.linspace(*sorted((ab["s0"], ab["s1"])), 48)
+    ua, na = _image_of(view, a["phi"], a["rho"], ss, 0.0)
+    # (the lines are parallel within 1.5°: the same s is the point beside)
+    ub = view.project(_line_points(view, b["phi"], b["rho"], ss, 0.0))
+    sep = np.abs(np.sum((ub - ua) * na, 1))
+    apart = np.isfinite(sep) & (sep > 2 * p.search_px)
+    if apart.sum() < 8:
+        return False
+    cos_al = float(np.cos(np.radians(p.alignment_deg)))
+    offs = np.array([-1.0, -0.5, 0.0, 0.5, 1.0])
+    for c in (a, b):
+        uv, nrm = _image_of(view, c["phi"], c["rho"], ss[apart], 0.0)
+        ok = np.isfinite(uv).all(1) & np.isfinite(nrm).all(1)
+        if ok.sum() < 8:
+            return False
+        pts = uv[ok][:, None, :] + offs[None, :, None] * nrm[ok][:, None, :]
+        g = band.sample(pts)
+        v = c["bottom"]["sign"] * (g[..., 0] * nrm[ok][:, None, 0] + g[..., 1] * nrm[ok][:, None, 1])
+        k = np.argmax(v, 1)
+        r = np.arange(len(k))
+        sup = (v[r, k] >= thr) & (v[r, k] >= cos_al * np.hypot(g[r, k, 0], g[r, k, 1]))
+        if sup.mean() < p.min_bottom_fraction:
+            return False
+    return True
 
 
 def _image_offsets(view, c, rs):
