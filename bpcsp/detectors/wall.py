@@ -2044,12 +2044,15 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
 
 def _two_edges(view, band, thr, a, b, p: "WallParams") -> bool:
     """Whether candidates a and b (parallel within 1.5°, within 3 cm on the floor) are
-    two edges, not one sensed twice (``WallParams.keep_apart_duplicates``): where their
-    images lie more than ``2 search_px`` apart (at least a sixth of a's extent), each
+    two edges, not one sensed twice (``WallParams.keep_apart_duplicates``): of one
+    polarity (a band of intermediate intensity between them: a face between the floor
+    and a lit cap), where their images lie more than ``2 search_px`` apart (at least
+    a sixth of a's extent), each
     is supported on its own line by a ±1 px search at ``min_bottom_fraction`` of the
     samples there.  A line fitted to one edge but tilted against it (supported within
     ``search_px`` where it crosses the edge, 10 px off it at the other end) is not."""
-    if not p.keep_apart_duplicates:
+    if not p.keep_apart_duplicates or a["bottom"]["sign"] != b["bottom"]["sign"]:
+        # (opposite polarities bound a stripe -- a lit cap, a seam --: one feature)
         return False
     ab = a["bottom"]
     ss = np.linspace(*sorted((ab["s0"], ab["s1"])), 48)
