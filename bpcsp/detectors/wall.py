@@ -250,12 +250,14 @@ class WallParams:
         than 5 px in the image are not tested (:func:`_face_prominence`).
     keep_apart_duplicates : bool
         Two supported candidates within 1.5° and 3 cm on the floor are one line sensed
-        twice and only the better supported is kept -- unless their images lie more
-        than ``2 search_px`` apart at an end of the extent (True): a wall looked along
-        (85°, 0.15 m away) has its baseboard's foot and top 2-3 cm apart on the floor,
-        3 px apart in the image at the far end and 11 px at the near one, and the
-        top, lit, was kept as the foot (the plane 2.3 cm behind, the outlet 23 cm
-        along the wall).
+        twice and only the better supported is kept -- unless they are two edges of
+        one polarity, each supported on its own line where their images lie more than
+        ``2 search_px`` apart (:func:`_two_edges`; True): then the nearer is kept, as
+        nothing of a wall lies nearer than its foot.  A wall looked along (85°, 0.15 m
+        away) has its baseboard's foot and the lines on its face and top 2-3 cm apart
+        on the floor, 3 px apart in the image at the far end and 11 px at the near
+        one, and the better-supported top was kept as the foot (the plane 2.3 cm
+        behind, the outlet 23 cm along the wall).
     min_separation_px : float
         A hypothesised top edge closer than this to the bottom line in the image cannot
         be told from it and gets no vote (2.5 px).
@@ -1934,15 +1936,21 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
                                 replace(p, search_px=1.0))
         bottoms = [top[int(np.argmax([b["n_sup"] if b else 0.0 for b in narrow]))]]
     # one line sensed from several candidates (two contours of one edge, edges split
-    # by a ball): keep the best supported -- unless their images lie apart (a wall
-    # looked along: its baseboard's foot and top are 2-3 cm apart on the floor but
-    # distinct edges in the image, and the better-supported may be the top)
+    # by a ball): keep the best supported -- unless they are two edges (a wall looked
+    # along: its baseboard's foot and the lines on its face are 2-3 cm apart on the
+    # floor but distinct in the image, and the better-supported may be the top): then
+    # keep the nearer
     kept = []
     for c in bottoms:
-        if not any(abs(np.angle(np.exp(1j * (c["phi"] - o["phi"])))) < np.radians(1.5)
-                   and abs(c["rho"] - o["rho"]) < 0.03
-                   and not _two_edges(view, band, thr, o, c, p) for o in kept):
+        dup = next((i for i, o in enumerate(kept)
+                    if abs(np.angle(np.exp(1j * (c["phi"] - o["phi"])))) < np.radians(1.5)
+                    and abs(c["rho"] - o["rho"]) < 0.03), None)
+        if dup is None:
             kept.append(c)
+        elif c["rho"] < kept[dup]["rho"] and _two_edges(view, band, thr, kept[dup], c, p):
+            # two edges of one polarity: nothing of a wall lies nearer than its foot,
+            # the nearer is the foot (the farther a line on its baseboard)
+            kept[dup] = c
     bottoms = kept
 
     scored = []
