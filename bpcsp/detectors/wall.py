@@ -2055,7 +2055,8 @@ def _two_edges(view, band, thr, a, b, p: "WallParams") -> bool:
     two edges, not one sensed twice (``WallParams.keep_apart_duplicates``): of one
     polarity (a band of intermediate intensity between them: a face between the floor
     and a lit cap), where their images lie more than ``2 search_px`` apart (at least
-    a sixth of a's extent), each
+    a sixth of a's extent), farther apart at the near end than 1.5 times at the far one
+    (as parallel floor lines are in perspective), and each
     is supported on its own line by a ±1 px search at ``min_bottom_fraction`` of the
     samples there.  A line fitted to one edge but tilted against it (supported within
     ``search_px`` where it crosses the edge, 10 px off it at the other end) is not."""
@@ -2070,6 +2071,14 @@ def _two_edges(view, band, thr, a, b, p: "WallParams") -> bool:
     sep = np.abs(np.sum((ub - ua) * na, 1))
     apart = np.isfinite(sep) & (sep > 2 * p.search_px)
     if apart.sum() < 8:
+        return False
+    # parallel floor lines lie farther apart in the image toward the camera: two lines
+    # closer together at their near end than at their far one are not parallel (one
+    # edge, sensed by two tilted lines)
+    pts = _line_points(view, a["phi"], a["rho"], ss[[0, -1]], 0.0)
+    near = int(np.argmin(np.hypot(pts[:, 0] - view.c2[0], pts[:, 1] - view.c2[1])))
+    s_near, s_far = (sep[0], sep[-1]) if near == 0 else (sep[-1], sep[0])
+    if not (np.isfinite(s_near) and np.isfinite(s_far)) or s_near < 1.5 * s_far:
         return False
     cos_al = float(np.cos(np.radians(p.alignment_deg)))
     offs = np.array([-1.0, -0.5, 0.0, 0.5, 1.0])
