@@ -132,7 +132,7 @@ __all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_
 _ZERO_FIELDS = ("baseboard_depth", "blur_sigma", "min_gradient", "min_distance",
                 "min_confidence", "min_top_prominence")
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
-                "keep_apart_duplicates",
+                "keep_apart_duplicates", "edge_on_tops",
                 "occlusion_evidence", "order_evidence", "order_colour", "top_refine",
                 "crossing_evidence")
 #: Camera.pinhole's nearest depth (points nearer or behind project to NaN); _View.project
@@ -248,6 +248,11 @@ class WallParams:
         was put ``baseboard_depth`` behind the foot, 17 cm along the wall at the
         outlet; real tops on the synthesized sets gave 1.0 or more.  Faces narrower
         than 5 px in the image are not tested (:func:`_face_prominence`).
+    edge_on_tops : bool
+        With the order evidence, on a plane seen edge-on (``texture_max_oblique_deg``),
+        a boundary-only candidate of the opposite polarity lying where a nearer
+        boundary-only candidate's baseboard top would be is that top, unverified
+        (:func:`_drop_unverified_tops`; True).
     keep_apart_duplicates : bool
         Two supported candidates within 1.5° and 3 cm on the floor are one line sensed
         twice and only the better supported is kept -- unless they are two edges of
@@ -359,6 +364,7 @@ class WallParams:
     min_top_fraction: float = 0.5
     top_refine: bool = True
     min_top_prominence: float = 0.5
+    edge_on_tops: bool = True
     keep_apart_duplicates: bool = True
     min_separation_px: float = 2.5
     floor_peak_ratio: float = 0.4
@@ -2185,7 +2191,40 @@ def _drop_baseboard_tops(view, scored, rejected, p: "WallParams", tol_m: float =
             rejected.append(_rejected(
                 view, scored[j], f"it is the top edge of the baseboard of the wall "
                 f"{x['rho']:.2f} m away ({100 * t['h']:.0f} cm up)", p))
+    if p.edge_on_tops:
+        _drop_unverified_tops(view, scored, rejected, drop, p, check)
     return [c for j, c in enumerate(scored) if j not in drop]
+
+
+def _drop_unverified_tops(view, scored, rejected, drop, p: "WallParams", check=None):
+    """Seen edge-on (more than ``texture_max_oblique_deg`` off square, where the texture
+    test abstains), two boundary-only candidates parallel within 1.5° with opposite
+    polarities, the farther where the nearer's baseboard top would lie (``rho H /
+    (H - h)`` for h in the baseboard range), are the foot and the top of one baseboard
+    whose top the vote missed (blur): the farther goes to ``rejected`` (indices into
+    ``drop``), when the nearer passes the wall verdict ``check``."""
+    H = float(view.C[2])
+    if H <= p.max_baseboard_height:
+        return
+    for i, x in enumerate(scored):
+        if i in drop or x["top"] is not None or \
+                _ord.oblique_deg(view, x) <= p.texture_max_oblique_deg:
+            continue
+        lo = x["rho"] * H / (H - p.min_baseboard_height)
+        hi = x["rho"] * H / (H - p.max_baseboard_height)
+        tops = [j for j, y in enumerate(scored)
+                if y is not x and j not in drop and y["top"] is None
+                and y["bottom"]["sign"] != x["bottom"]["sign"]
+                and abs(_wrap(y["phi"] - x["phi"])) < np.radians(1.5)
+                and lo <= y["rho"] <= hi]
+        if tops and check is not None and check(x) is not None:
+            continue
+        for j in tops:
+            drop.add(j)
+            h = H * (1.0 - x["rho"] / scored[j]["rho"])
+            rejected.append(_rejected(
+                view, scored[j], f"seen edge-on, it is the (unverified) top edge of the "
+                f"baseboard of the wall {x['rho']:.2f} m away ({100 * h:.0f} cm up)", p))
 
 
 def _floor_chroma(view, chroma, band):
