@@ -131,8 +131,10 @@ __all__ = ["WallParams", "WallResult", "WallHypothesis", "detect_wall", "detect_
 
 #: numeric fields that may be 0 (every other one must be positive)
 _ZERO_FIELDS = ("baseboard_depth", "blur_sigma", "min_gradient", "min_distance",
-                "min_confidence", "min_bound_run_m", "min_confidence_boundary_only")
+                "min_confidence", "min_bound_run_m", "min_confidence_boundary_only",
+                "min_top_prominence")
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
+                "keep_apart_duplicates", "edge_on_tops",
                 "occlusion_evidence", "order_evidence", "order_colour", "top_refine",
                 "crossing_evidence", "foot_search")
 #: Camera.pinhole's nearest depth (points nearer or behind project to NaN); _View.project
@@ -167,6 +169,13 @@ class WallParams:
         (median at least twice the sensor noise), is floor continuing past a seam, a
         card's edge or a shadow, not a wall (0.8): rejected without a baseboard top,
         down-weighted with one.
+    texture_max_oblique_deg : float
+        The texture test above abstains on a candidate whose plane is seen more than
+        this far off square (55°, as the occlusion evidence's anisotropy test): a wall
+        looked along has its paint foreshortened into a strong gradient (ratio 2.3 on
+        a bare wall at 85° over a mottled floor), and the floor "in front" of a wall
+        0.16 m beside the camera is mostly behind it.  Such a wall is accepted or
+        rejected by the occlusion, order and crossing evidence, which read any angle.
     max_hypotheses : int
         Wall hypotheses scored and returned, best first (4).
     min_run_boundary_only_m : float
@@ -231,6 +240,31 @@ class WallParams:
         tolerance is 1 px).  One more line, the one the data support: searching the
         lines 2 px either side at either end instead (8 more) found baseboards on
         plank floors (walls 84: 15 -> 18 of 24 no-wall images with a wall).
+    min_top_prominence : float
+        A baseboard's face is flat: a top edge found by the vote must stand above the
+        gradient across the face just below it (2-5 px toward the foot) by this many
+        times the support threshold, as a median along the extent (0.5; 0 turns the
+        test off).  On a wall without a baseboard seen nearly edge-on (85°) the wall's
+        own shading ramps up toward the foot, the vote finds a "top" in the ramp
+        (the gradient below it as strong as at it: prominence about 0) and the plane
+        was put ``baseboard_depth`` behind the foot, 17 cm along the wall at the
+        outlet; real tops on the synthesized sets gave 1.0 or more.  Faces narrower
+        than 5 px in the image are not tested (:func:`_face_prominence`).
+    edge_on_tops : bool
+        With the order evidence, on a plane seen edge-on (``texture_max_oblique_deg``),
+        a boundary-only candidate of the opposite polarity lying where a nearer
+        boundary-only candidate's baseboard top would be is that top, unverified
+        (:func:`_drop_unverified_tops`; True).
+    keep_apart_duplicates : bool
+        Two supported candidates within 1.5° and 3 cm on the floor are one line sensed
+        twice and only the better supported is kept -- unless they are two edges of
+        one polarity, each supported on its own line where their images lie more than
+        ``2 search_px`` apart (:func:`_two_edges`; True): then the nearer is kept, as
+        nothing of a wall lies nearer than its foot.  A wall looked along (85°, 0.15 m
+        away) has its baseboard's foot and the lines on its face and top 2-3 cm apart
+        on the floor, 3 px apart in the image at the far end and 11 px at the near
+        one, and the better-supported top was kept as the foot (the plane 2.3 cm
+        behind, the outlet 23 cm along the wall).
     min_separation_px : float
         A hypothesised top edge closer than this to the bottom line in the image cannot
         be told from it and gets no vote (2.5 px).
@@ -322,6 +356,7 @@ class WallParams:
     require_top_edge: bool = False
     candidate_scale: float = 0.5
     max_texture_ratio: float = 0.8
+    texture_max_oblique_deg: float = 55.0
     max_hypotheses: int = 4
     min_run_boundary_only_m: float = 1.0
     max_range: float = 6.0
@@ -344,6 +379,9 @@ class WallParams:
     min_step_ratio: float = 1.0
     min_top_fraction: float = 0.5
     top_refine: bool = True
+    min_top_prominence: float = 0.5
+    edge_on_tops: bool = True
+    keep_apart_duplicates: bool = True
     min_separation_px: float = 2.5
     floor_peak_ratio: float = 0.4
     floor_valley_ratio: float = 0.25
@@ -1263,15 +1301,57 @@ def _sense_top(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
     the line the boundary's own ridge points support (:func:`_refined_bottom`; see
     ``WallParams.top_refine``), when that one's vote is better (its dict then
     carries that line's ``phi``, ``rho``)."""
-    best = _sense_top_on(view, band, thr, phi, rho, s0, s1, p)
+    best = _flat_face(view, band, thr, phi, rho, s0, s1,
+                      _sense_top_on(view, band, thr, phi, rho, s0, s1, p), p)
     if best is None or best["ok"] or not p.top_refine:
         return best
     line = _refined_bottom(view, band, thr, phi, rho, s0, s1, p)
     if line is not None:
-        t = _sense_top_on(view, band, thr, line[0], line[1], s0, s1, p)
-        if t is not None and t["frac"] > best["frac"]:
+        t = _flat_face(view, band, thr, line[0], line[1], s0, s1,
+                       _sense_top_on(view, band, thr, line[0], line[1], s0, s1, p), p)
+        if t is not None and (t["frac"] > best["frac"] or (t["ok"] and not best["ok"])):
             best = dict(t, phi=line[0], rho=line[1])
     return best
+
+
+def _flat_face(view, band, thr, phi, rho, s0, s1, t, p: "WallParams"):
+    """``t`` (a top-edge vote) with ``ok`` cleared when the face below it is not flat
+    (``WallParams.min_top_prominence``); adds ``prominence`` (NaN: not measured)."""
+    if t is None or not t["ok"] or p.min_top_prominence <= 0:
+        return t
+    prom = _face_prominence(view, band, phi, rho, t["h"], t["sign"], s0, s1) / thr
+    t = dict(t, prominence=float(prom))
+    if np.isfinite(prom) and prom < p.min_top_prominence:
+        t["ok"] = False
+    return t
+
+
+def _face_prominence(view, band, phi, rho, h, sign, s0, s1, n: int = 40) -> float:
+    """Median along [s0, s1] of the top edge's peak (the signed gradient across the
+    line at height ``h``, the largest within ±1 px) less the mean signed gradient
+    2-5 px below it on the face (toward the foot, gray levels per pixel).
+
+    A baseboard's face is flat, so a true top stands above it by nearly its whole
+    contrast; a ridge found in a smooth shading ramp (a bare wall seen edge-on) has as
+    much gradient just below it as at it.  Samples whose face is narrower than 5 px
+    (the 2-5 px would reach the foot's edge) are skipped; NaN when fewer than 8
+    remain."""
+    s = np.linspace(s0, s1, n)
+    uvt, nt = _image_of(view, phi, rho, s, h)
+    uvb, _ = _image_of(view, phi, rho, s, 0.0)
+    down = np.sum((uvb - uvt) * nt, 1)             # px from the top to the foot, signed
+    ok = np.isfinite(uvt).all(1) & np.isfinite(nt).all(1) & np.isfinite(down) & \
+        (np.abs(down) >= 5.0)
+    if ok.sum() < 8:
+        return float("nan")
+    uvt, nt, dn = uvt[ok], nt[ok], np.sign(down[ok])
+    offs = np.array([-1.0, -0.5, 0.0, 0.5, 1.0, 2.0, 3.0, 4.0, 5.0])
+    pts = uvt[:, None, :] + (offs[None, :] * dn[:, None])[..., None] * nt[:, None, :]
+    a, _ = band.aligned(pts, np.broadcast_to(nt[:, None, :], pts.shape))
+    a = sign * a
+    peak = a[:, :5].max(1)
+    face = a[:, 5:].mean(1)
+    return float(np.median(peak - face))
 
 
 def _refined_bottom(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
@@ -1943,12 +2023,21 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
                                 replace(p, search_px=1.0))
         bottoms = [top[int(np.argmax([b["n_sup"] if b else 0.0 for b in narrow]))]]
     # one line sensed from several candidates (two contours of one edge, edges split
-    # by a ball): keep the best supported
+    # by a ball): keep the best supported -- unless they are two edges (a wall looked
+    # along: its baseboard's foot and the lines on its face are 2-3 cm apart on the
+    # floor but distinct in the image, and the better-supported may be the top): then
+    # keep the nearer
     kept = []
     for c in bottoms:
-        if not any(abs(np.angle(np.exp(1j * (c["phi"] - o["phi"])))) < np.radians(1.5)
-                   and abs(c["rho"] - o["rho"]) < 0.03 for o in kept):
+        dup = next((i for i, o in enumerate(kept)
+                    if abs(np.angle(np.exp(1j * (c["phi"] - o["phi"])))) < np.radians(1.5)
+                    and abs(c["rho"] - o["rho"]) < 0.03), None)
+        if dup is None:
             kept.append(c)
+        elif c["rho"] < kept[dup]["rho"] and _two_edges(view, band, thr, kept[dup], c, p):
+            # two edges of one polarity: nothing of a wall lies nearer than its foot,
+            # the nearer is the foot (the farther a line on its baseboard)
+            kept[dup] = c
     bottoms = kept
 
     scored = []
@@ -1982,7 +2071,9 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
             continue
         c["top"] = t
         # the floor's texture above the line decides only where no top edge was seen
-        c["texture_ratio"], c["textured_floor"] = (float("nan"), False) if t is not None \
+        # (and abstains on a plane seen far off square: p.texture_max_oblique_deg)
+        c["texture_ratio"], c["textured_floor"] = (float("nan"), False) \
+            if t is not None or _ord.oblique_deg(view, c) > p.texture_max_oblique_deg \
             else _texture_ratio(view, band, c["phi"], c["rho"], b["s0"], b["s1"],
                                 float("nan"), p)
         floor_above = c["textured_floor"] and c["texture_ratio"] >= p.max_texture_ratio
@@ -2045,6 +2136,54 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
     band.rows_cached = rows_cached
     band.rejected = rejected
     return view, band, thr, cands, scored
+
+
+def _two_edges(view, band, thr, a, b, p: "WallParams") -> bool:
+    """Whether candidates a and b (parallel within 1.5°, within 3 cm on the floor) are
+    two edges, not one sensed twice (``WallParams.keep_apart_duplicates``): of one
+    polarity (a band of intermediate intensity between them: a face between the floor
+    and a lit cap), where their images lie more than ``2 search_px`` apart (at least
+    a sixth of a's extent), farther apart at the near end than 1.5 times at the far one
+    (as parallel floor lines are in perspective), and each
+    is supported on its own line by a ±1 px search at ``min_bottom_fraction`` of the
+    samples there.  A line fitted to one edge but tilted against it (supported within
+    ``search_px`` where it crosses the edge, 10 px off it at the other end) is not."""
+    if not p.keep_apart_duplicates or a["bottom"]["sign"] != b["bottom"]["sign"]:
+        # (opposite polarities bound a stripe -- a lit cap, a seam --: one feature)
+        return False
+    ab = a["bottom"]
+    ss = np.linspace(*sorted((ab["s0"], ab["s1"])), 48)
+    ua, na = _image_of(view, a["phi"], a["rho"], ss, 0.0)
+    # (the lines are parallel within 1.5°: the same s is the point beside)
+    ub = view.project(_line_points(view, b["phi"], b["rho"], ss, 0.0))
+    sep = np.abs(np.sum((ub - ua) * na, 1))
+    apart = np.isfinite(sep) & (sep > 2 * p.search_px)
+    if apart.sum() < 8:
+        return False
+    # parallel floor lines lie farther apart in the image toward the camera: two lines
+    # closer together at their near end than at their far one are not parallel (one
+    # edge, sensed by two tilted lines)
+    pts = _line_points(view, a["phi"], a["rho"], ss[[0, -1]], 0.0)
+    near = int(np.argmin(np.hypot(pts[:, 0] - view.c2[0], pts[:, 1] - view.c2[1])))
+    s_near, s_far = (sep[0], sep[-1]) if near == 0 else (sep[-1], sep[0])
+    if not (np.isfinite(s_near) and np.isfinite(s_far)) or s_near < 1.5 * s_far:
+        return False
+    cos_al = float(np.cos(np.radians(p.alignment_deg)))
+    offs = np.array([-1.0, -0.5, 0.0, 0.5, 1.0])
+    for c in (a, b):
+        uv, nrm = _image_of(view, c["phi"], c["rho"], ss[apart], 0.0)
+        ok = np.isfinite(uv).all(1) & np.isfinite(nrm).all(1)
+        if ok.sum() < 8:
+            return False
+        pts = uv[ok][:, None, :] + offs[None, :, None] * nrm[ok][:, None, :]
+        g = band.sample(pts)
+        v = c["bottom"]["sign"] * (g[..., 0] * nrm[ok][:, None, 0] + g[..., 1] * nrm[ok][:, None, 1])
+        k = np.argmax(v, 1)
+        r = np.arange(len(k))
+        sup = (v[r, k] >= thr) & (v[r, k] >= cos_al * np.hypot(g[r, k, 0], g[r, k, 1]))
+        if sup.mean() < p.min_bottom_fraction:
+            return False
+    return True
 
 
 def _image_offsets(view, c, rs):
@@ -2196,7 +2335,40 @@ def _drop_baseboard_tops(view, scored, rejected, p: "WallParams", tol_m: float =
             rejected.append(_rejected(
                 view, scored[j], f"it is the top edge of the baseboard of the wall "
                 f"{x['rho']:.2f} m away ({100 * t['h']:.0f} cm up)", p))
+    if p.edge_on_tops:
+        _drop_unverified_tops(view, scored, rejected, drop, p, check)
     return [c for j, c in enumerate(scored) if j not in drop]
+
+
+def _drop_unverified_tops(view, scored, rejected, drop, p: "WallParams", check=None):
+    """Seen edge-on (more than ``texture_max_oblique_deg`` off square, where the texture
+    test abstains), two boundary-only candidates parallel within 1.5° with opposite
+    polarities, the farther where the nearer's baseboard top would lie (``rho H /
+    (H - h)`` for h in the baseboard range), are the foot and the top of one baseboard
+    whose top the vote missed (blur): the farther goes to ``rejected`` (indices into
+    ``drop``), when the nearer passes the wall verdict ``check``."""
+    H = float(view.C[2])
+    if H <= p.max_baseboard_height:
+        return
+    for i, x in enumerate(scored):
+        if i in drop or x["top"] is not None or \
+                _ord.oblique_deg(view, x) <= p.texture_max_oblique_deg:
+            continue
+        lo = x["rho"] * H / (H - p.min_baseboard_height)
+        hi = x["rho"] * H / (H - p.max_baseboard_height)
+        tops = [j for j, y in enumerate(scored)
+                if y is not x and j not in drop and y["top"] is None
+                and y["bottom"]["sign"] != x["bottom"]["sign"]
+                and abs(_wrap(y["phi"] - x["phi"])) < np.radians(1.5)
+                and lo <= y["rho"] <= hi]
+        if tops and check is not None and check(x) is not None:
+            continue
+        for j in tops:
+            drop.add(j)
+            h = H * (1.0 - x["rho"] / scored[j]["rho"])
+            rejected.append(_rejected(
+                view, scored[j], f"seen edge-on, it is the (unverified) top edge of the "
+                f"baseboard of the wall {x['rho']:.2f} m away ({100 * h:.0f} cm up)", p))
 
 
 def _floor_chroma(view, chroma, band):
