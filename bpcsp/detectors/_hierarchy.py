@@ -8,7 +8,7 @@ does, its default and what that default was measured on.  The fields, by stage:
 
 - wall hypotheses searched after the best one: ``max_alternatives``,
   ``alternatives_last``, ``min_alternative_confidence``, ``max_best_confidence``,
-  ``min_alternative_offset_m``;
+  ``min_alternative_offset_m``, ``min_unbound_hypothesis_score``;
 - sensing on a bound wall's line: ``topdown_rescue``, ``line_sensing``;
 - the checks after every fit: ``min_joint_evidence``, ``max_continuing_edges``,
   ``occluder_inner_seen``, ``plate_check``, ``wall_mounted``, ``report_covariance``;
@@ -60,6 +60,15 @@ class HierarchyParams:
     #: confidence 0.73 held the outlet on 48 other held-out images)
     max_best_confidence: float | None = 0.8
     min_alternative_offset_m: float | None = 0.03
+    #: where the wall detector bound no wall because none of its hypotheses was
+    #: confident enough (``WallParams.min_confidence``,
+    #: ``min_confidence_boundary_only``), they are all searched last the same way, the
+    #: best first; a target found on one needs at least this score (0.6).  Measured on
+    #: the merged tree: fits on such hypotheses scored 0.35-0.48 where they were false
+    #: (a line on the wall above its foot, 23-35 cm behind it; held-out rooms seed 48)
+    #: and 0.64-1.0 where they were the cover (rooms 96, held-out rooms seeds 51 and
+    #: 52, switch 48).  None: no bar
+    min_unbound_hypothesis_score: float | None = 0.6
     #: on a bound wall, when the bottom-up features give nothing, measure the image
     #: where the line's back-projections predict edges (top-down primed sensing,
     #: DESIGN.md 10) and sense again on what was measured

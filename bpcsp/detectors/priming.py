@@ -820,7 +820,10 @@ class Detector:
         elif result is None:
             result = SenseResult([], [], {"no_wall": getattr(wall, "reason", "")}, {},
                                  OrientedEdges.empty(self.camera.width))
-        if not result.detections and wall and hp.alternatives_last:
+        if not result.detections and hp.alternatives_last and \
+                (wall or getattr(wall, "alternatives", ())):
+            # the frame's other hypotheses; where none was clearly a wall (none bound),
+            # all of them, the best included
             result = self._on_alternatives(gray, wall, result, times)
         if wall is not None and not wall and not result.counts.get("wall_from_target"):
             result.counts["no_wall"] = wall.reason
@@ -830,7 +833,7 @@ class Detector:
             # with every target's own: on a copy, never the wall a search shares
             result.wall = _with_details(result.wall, considered={
                 "frame": [_wall_entry(self.camera_in_base, h)
-                          for h in (wall.hypotheses if wall else [])],
+                          for h in (wall.hypotheses if wall is not None else [])],
                 "searched": list(self._walls_searched),
                 "chosen_by": str(result.counts.get("fallback") or "frame wall")})
         add_times(result.times_ms, times)
@@ -843,23 +846,30 @@ class Detector:
         and not the best wall again; past the first ``hierarchy.max_alternatives``, which the
         search on the best wall tried already).  The first that holds the target is the result
         (``counts["fallback"] = "wall alternative"``); else ``result`` with what they
-        rejected and their time."""
+        rejected and their time.
+
+        Where the wall detector bound no wall because none was clearly a wall (a falsy
+        ``wall`` that carries its hypotheses), they are all searched the same way, the
+        best first (hypothesis 0): walls as hypotheses the target votes for (issue 16),
+        not a best one taken as fact."""
         hp = self.hierarchy
         tried = 0
-        if not float(getattr(wall, "confidence", 1.0)) < hp.max_best_confidence:
+        bound = bool(wall)
+        if bound and not float(getattr(wall, "confidence", 1.0)) < hp.max_best_confidence:
             return result                    # the best wall is clearly best
         # those the wall loop tried already (the first max_alternatives) are not
         # searched again; k stays the hypothesis' own number (1: the first alternative)
         alternatives = list(getattr(wall, "alternatives", ()))
-        for k, h in enumerate(alternatives[hp.max_alternatives:],
-                              start=1 + hp.max_alternatives):
+        first = hp.max_alternatives if bound else 0
+        for k, h in enumerate(alternatives[first:], start=first + int(bound)):
             if tried >= hp.alternatives_last:
                 break
             if not float(getattr(h, "confidence", 0.0)) >= hp.min_alternative_confidence:
                 continue
-            d_off, y_off = plane_offsets(self.camera_in_base, wall.pose, h.pose)
-            if abs(d_off) < hp.min_alternative_offset_m and y_off < 1.0:
-                continue         # the best wall again, or its baseboard's top edge
+            if bound:
+                d_off, y_off = plane_offsets(self.camera_in_base, wall.pose, h.pose)
+                if abs(d_off) < hp.min_alternative_offset_m and y_off < 1.0:
+                    continue     # the best wall again, or its baseboard's top edge
             tried += 1
             # a hypothesis carries its candidate line's pose (1-2 cm, 0.5 degrees)
             h = WallResult(pose=h.pose, score=float(getattr(h, "quality", 0.0)),
@@ -870,6 +880,13 @@ class Detector:
             found, on_line = self._search_on_wall(gray, h, times)
             found.counts["backprojections_on_wall"] = \
                 result.counts.get("backprojections_on_wall", 0) + n_primed(on_line)
+            if not bound and hp.min_unbound_hypothesis_score is not None:
+                # a wall no one bound holds a target only on the target's own strong
+                # evidence
+                bar = hp.min_unbound_hypothesis_score
+                found.reject({d: f"on_wall: score {d.score:.2f} < {bar} on a wall "
+                                 "hypothesis none of which was clearly a wall"
+                              for d in found.detections if not d.score >= bar})
             if found.detections:
                 found.wall, found.parent = h, "wall"
                 found.counts["wall_hypothesis"] = k

@@ -926,8 +926,10 @@ def _band_rows(view: _View, p: "WallParams"):
 
 
 # --- the detector ----------------------------------------------------------------------
-def _fail(reason: str, t0: float, n_candidates: int = 0, **details) -> WallResult:
+def _fail(reason: str, t0: float, n_candidates: int = 0, alternatives=(),
+          **details) -> WallResult:
     return WallResult(None, reason=reason, n_candidates=n_candidates,
+                      alternatives=tuple(alternatives),
                       timing_ms=(time.perf_counter() - t0) * 1e3, details=details)
 
 
@@ -2601,6 +2603,14 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     view, band, thr, cands, scored = out
     best = scored[0]
     run_m = abs(best["bottom"]["s1"] - best["bottom"]["s0"])
+    # where no candidate is confident enough none is bound, but all stay hypotheses
+    # (best first, the best included) that the target's own evidence may still vote
+    # for; not where the best foot is seen over less floor than furniture is wide
+    # (what was seen may be furniture: on held-out rooms its hypotheses held a false
+    # outlet and no cover)
+    def unbound():
+        return [_as_hypothesis(view, c, p) for c in scored]
+
     if near is None and run_m < p.min_bound_run_m:
         # a foot seen over less floor than a piece of furniture is wide: no wall rather
         # than a box's front edge (the search falls back to the unbound space)
@@ -2614,7 +2624,8 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
         return _fail(f"no floor–wall boundary candidate is clearly a wall (the best, "
                      f"boundary only and seen from the front, has confidence "
                      f"{best['confidence']:.2f} < {p.min_confidence_boundary_only:g})",
-                     t0, len(cands), rejected=list(getattr(band, "rejected", ())))
+                     t0, len(cands), rejected=list(getattr(band, "rejected", ())),
+                     alternatives=unbound())
     if near is None and best["confidence"] < p.min_confidence:
         # no wall rather than a doubtful one: the search falls back to the unbound space
         d_best = _wall_pose(view, best["phi"], best["rho"], 0.0,
@@ -2622,7 +2633,8 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
         return _fail(f"no floor–wall boundary candidate is clearly a wall (the best, "
                      f"{best['reason']} at {d_best:.2f} m, has confidence "
                      f"{best['confidence']:.2f} < {p.min_confidence:g})", t0, len(cands),
-                     rejected=list(getattr(band, "rejected", ())))
+                     rejected=list(getattr(band, "rejected", ())),
+                     alternatives=unbound())
 
     # refinement: sub-pixel ridge points, robust line fits
     phi, rho = best["phi"], best["rho"]
