@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from hypothesis import given, settings, strategies as st
 
 from bpcsp.detectors import get_target
 from bpcsp.features import to_gray
@@ -134,3 +135,31 @@ def test_the_plate_check_names_the_new_reasons():
     cib = parse_camera_pose(gt["camera_pose"])
     why = check_plates(img, MODEL, CAM, cib, [_pose(gt["objects"][0])])[0]
     assert why is not None and why.startswith("inner_features:"), why
+
+
+def test_a_plate_whose_openings_are_unresolved_is_undetermined_not_an_error():
+    # a plate lying on the floor (a power strip's pose) seen from the robot's camera:
+    # its centre line runs along the line of sight, the openings span under a pixel,
+    # the smoothing kernel is longer than the profile (an IndexError before)
+    cam = default_camera()
+    cib = Pose([0.148, 0.0, 0.499], [0.5614621, -0.5614621, 0.4298376, -0.4298376])
+    model = get_target("outlet").model
+    gray = np.full((cam.height, cam.width), 128, np.uint8)
+    flat = Pose([1.694, -0.548, 0.036], [0.5333581, 0.4642511, 0.5333581, -0.4642511])
+    assert socket_pitch(gray, model, cam, cib, flat) is None
+    assert pitch_reasons(gray, model, cam, cib, [flat]) == [None]
+
+
+@given(st.integers(8, 300), st.integers(1, 12), st.integers(1, 5), st.integers(0, 2**31 - 1))
+@settings(max_examples=60, deadline=None)
+def test_the_templates_are_smoothed_as_np_convolve_does(n, half, rows, seed):
+    from bpcsp.detectors._socket_pitch import _convolve_rows
+
+    rng = np.random.default_rng(seed)
+    kern = np.exp(-0.5 * (np.arange(-half, half + 1) / max(half / 3, 0.5)) ** 2)
+    kern /= kern.sum()
+    if len(kern) >= n:
+        return
+    t = (rng.random((rows, n)) > 0.7).astype(float)
+    want = np.stack([np.convolve(r, kern, mode="same") for r in t])
+    np.testing.assert_allclose(_convolve_rows(t, kern), want, atol=1e-12)

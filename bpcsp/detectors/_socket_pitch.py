@@ -106,7 +106,7 @@ def socket_pitch(gray, model, camera, camera_in_base, pose, params=None):
            + (np.asarray(q.columns)[:, None, None] * width) * R[:, 1][None, None])
     uv = np.asarray(camera.project_points(camera_in_base.inverse().apply(
         pts.reshape(-1, 3))), float)
-    g = np.asarray(to_gray(gray), np.float32)
+    g = to_gray(gray)          # sampled as it is: the same values as a float copy
     h, w = g.shape
     if not np.all(np.isfinite(uv)) or uv[:, 0].min() < 0 or uv[:, 0].max() > w - 1 or \
             uv[:, 1].min() < 0 or uv[:, 1].max() > h - 1:
@@ -116,27 +116,34 @@ def socket_pitch(gray, model, camera, camera_in_base, pose, params=None):
     # the pixel's size along the line (m): the template is smoothed to it
     vpx = float(np.median(np.abs(np.diff(uv.reshape(len(q.columns), len(z), 2)[1, :, 1]))))
     px_m = q.step_m / max(vpx, 1e-9)
-    best = (-np.inf, 1.0, 0.0, 0.0)
-    r_model = -np.inf
     shifts = np.arange(-q.max_shift_m, q.max_shift_m + 1e-9, q.shift_step_m)
     k = max(int(round(0.5 * px_m / q.step_m)), 1)
     kern = np.exp(-0.5 * (np.arange(-3 * k, 3 * k + 1) / k) ** 2)
     kern /= kern.sum()
+    if len(kern) >= len(z):
+        return None          # the openings span a pixel or two: not measurable
     inner = np.abs(z) <= reach / q.window
-    for s in q.scales:
-        for d in shifts:
-            t = np.zeros_like(z)
-            for c, hh in boxes:
-                t[np.abs(z - d - s * c) <= s * hh] = 1.0
-            t = np.convolve(t, kern, mode="same")
-            a, b = t[inner] - t[inner].mean(), dark[inner]
-            den = np.sqrt((a @ a) * (b @ b))
-            r = float(a @ b) / den if den > 0 else 0.0
-            if q.model_scales[0] <= s <= q.model_scales[1]:
-                r_model = max(r_model, r)
-            if r > best[0]:
-                best = (r, float(s), float(d), 0.0)
-    r, s, d, _ = best
+    # every (scale, shift) template at once: the openings' indicator on z, smoothed to
+    # the pixel (np.convolve "same", zero beyond the ends), Pearson-correlated with the
+    # darkness inside the window; the first best in scale-major order wins, as a loop
+    sc = np.asarray(q.scales, float)
+    cs = np.array([c for c, _ in boxes])
+    hs = np.array([hh for _, hh in boxes])
+    t = (np.abs(z[None, None, None, :] - shifts[None, :, None, None]
+                - sc[:, None, None, None] * cs[None, None, :, None])
+         <= (sc[:, None, None] * hs[None, None, :])[..., None]).any(2)
+    t = t.reshape(-1, len(z)).astype(float)
+    t = _convolve_rows(t, kern)
+    a = t[:, inner] - t[:, inner].mean(1, keepdims=True)
+    b = dark[inner]
+    den = np.sqrt(np.einsum("ij,ij->i", a, a) * (b @ b))
+    num = a @ b
+    rs = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
+    i = int(np.argmax(rs))
+    s, d, r = float(sc[i // len(shifts)]), float(shifts[i % len(shifts)]), float(rs[i])
+    in_model = (sc >= q.model_scales[0]) & (sc <= q.model_scales[1])
+    r_model = float(rs.reshape(len(sc), len(shifts))[in_model].max()) if in_model.any() \
+        else -np.inf
     con, band = [], []
     for c, hh in boxes:
         m = np.abs(z - d - s * c) <= s * hh * 0.7
@@ -157,6 +164,17 @@ def socket_pitch(gray, model, camera, camera_in_base, pose, params=None):
     con = [c - base for c in con]
     ratio = min(con) / max(max(con), 1e-6) if max(con) > 0 else 0.0
     return s, d, r, ratio, r_model, beyond, min(con)
+
+
+def _convolve_rows(t, kern):
+    """Each row of ``t`` convolved with the odd, symmetric ``kern`` as
+    ``np.convolve(row, kern, mode="same")`` does (zeros beyond the ends), in one
+    OpenCV call (a correlation: the kernel is symmetric)."""
+    import cv2
+
+    return cv2.filter2D(np.ascontiguousarray(t, np.float64), cv2.CV_64F,
+                        np.asarray(kern, np.float64)[None, :], anchor=(len(kern) // 2, 0),
+                        borderType=cv2.BORDER_CONSTANT)
 
 
 def pitch_reasons(gray, model, camera, camera_in_base, poses, params=None) -> list:
