@@ -9,6 +9,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from _plates import swapped
 from _scenes import textured_floor_image
 from bpcsp.constraints import WallMounted
 from bpcsp.detectors import Detector, get_target
@@ -16,25 +17,12 @@ from bpcsp.detectors._plate_check import PlateCheckParams, check_plates
 from bpcsp.geometry import Pose
 from bpcsp.io import parse_camera_pose
 from bpcsp.synth import default_camera, make_scene, render_scene
-from bpcsp.synth._room import COVERS, _plate_model, _wall_plate
-from bpcsp.synth._scene import OUTLET_HEIGHT
 
 CAM = default_camera()
 
 
 def _outlet_model():
     return get_target("outlet").model
-
-
-def _swapped(kind, angle, seed, scenario="room", distance=1.75):
-    """A room scene whose outlet cover is replaced by another plate (a data jack, a
-    blank plate, a decora switch) at the cover's place: 12 in, on the wall."""
-    sc = make_scene(scenario, angle, distance, 0, seed=seed)
-    cover = sc.objects[0]
-    _, prim = _wall_plate("decoy_here", _plate_model(kind), 0.0, OUTLET_HEIGHT,
-                          COVERS["white"], group="outlet")
-    prims = [prim if p is cover["prim"] else p for p in sc.primitives]
-    return dataclasses.replace(sc, primitives=prims, objects=[dict(cover, prim=prim)])
 
 
 def _pose(rec):
@@ -47,7 +35,7 @@ def test_a_plate_in_place_of_the_cover_is_never_reported_and_the_check_is_named(
     # reported there, and what was fitted to the plate is rejected by a named check
     named = tried = 0
     for seed, angle in ((0, 0), (0, 45), (1, 0), (1, 45)):
-        img, gt = render_scene(_swapped(kind, angle, seed))
+        img, gt = render_scene(swapped(kind, angle, seed))
         cib = parse_camera_pose(gt["camera_pose"])
         res = Detector("outlet", CAM, cib).detect(img)
         here = np.asarray(gt["objects"][0]["xyz"], float)
@@ -169,7 +157,7 @@ def test_a_model_without_inner_features_is_not_checked():
 def test_a_featureless_face_fails_with_the_count_in_the_reason():
     # a plain rectangle where a cover should be (a box's face): the sockets are
     # measurable and not there
-    img, gt = render_scene(_swapped("blank_plate", 0, 0))
+    img, gt = render_scene(swapped("blank_plate", 0, 0))
     o = gt["objects"][0]
     cib = parse_camera_pose(gt["camera_pose"])
     why = check_plates(img, _outlet_model(), CAM, cib, [_pose(o)])[0]
@@ -277,7 +265,7 @@ def test_a_small_data_jack_is_not_a_duplex_cover_its_openings_are_too_narrow():
     for seed in range(6):
         for distance in (2.0, 2.25):
             for scenario in ("room", "room-plates"):
-                img, gt = render_scene(_swapped("data_jack", 45, seed, scenario, distance))
+                img, gt = render_scene(swapped("data_jack", 45, seed, scenario, distance))
                 cib = parse_camera_pose(gt["camera_pose"])
                 why = check_plates(img, _outlet_model(), CAM, cib, [_pose(gt["objects"][0])])[0]
                 jacks += why is not None

@@ -4,11 +4,10 @@ truth and a drawn cord."""
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 from hypothesis import given, settings, strategies as st
 
+from _plates import swapped
 from bpcsp.detectors import get_target
 from bpcsp.features import to_gray
 from bpcsp.detectors._plate_check import check_plates
@@ -17,8 +16,8 @@ from bpcsp.detectors._socket_pitch import pitch_reasons, socket_pitch
 from bpcsp.geometry import Pose
 from bpcsp.io import parse_camera_pose
 from bpcsp.synth import default_camera, make_scene, render_scene
-from bpcsp.synth._room import COVERS, _plate_model, _wall_plate
 from bpcsp.synth._scene import OUTLET_HEIGHT
+
 
 CAM = default_camera()
 MODEL = get_target("outlet").model
@@ -26,16 +25,6 @@ MODEL = get_target("outlet").model
 
 def _pose(rec):
     return Pose(rec["xyz"], rec["quat_xyzw"])
-
-
-def _swapped(kind, angle, seed, scenario, distance):
-    """The room with its cover replaced by another plate at the cover's place."""
-    sc = make_scene(scenario, angle, distance, 0, seed=seed)
-    cover = sc.objects[0]
-    _, prim = _wall_plate("decoy_here", _plate_model(kind), 0.0, OUTLET_HEIGHT,
-                          COVERS["white"], group="outlet")
-    prims = [prim if p is cover["prim"] else p for p in sc.primitives]
-    return dataclasses.replace(sc, primitives=prims, objects=[dict(cover, prim=prim)])
 
 
 def test_data_jacks_fail_the_pitch_and_covers_pass_seeded_sweep():
@@ -48,7 +37,7 @@ def test_data_jacks_fail_the_pitch_and_covers_pass_seeded_sweep():
     for seed in range(4):
         for angle, distance in ((0, 1.5), (45, 2.25), (0, 2.0), (45, 1.75)):
             scen = ("room", "room-plates")[seed % 2]
-            img, gt = render_scene(_swapped("data_jack", angle, seed, scen, distance))
+            img, gt = render_scene(swapped("data_jack", angle, seed, scen, distance))
             cib = parse_camera_pose(gt["camera_pose"])
             why = pitch_reasons(img, MODEL, CAM, cib, [_pose(gt["objects"][0])])[0]
             jacks += why is not None
@@ -131,7 +120,7 @@ def test_true_covers_edge_on_end_seeded_sweep():
 
 def test_the_plate_check_names_the_new_reasons():
     # the plate check runs both: a data jack square on fails with the pitch named
-    img, gt = render_scene(_swapped("data_jack", 0, 0, "room", 1.5))
+    img, gt = render_scene(swapped("data_jack", 0, 0, "room", 1.5))
     cib = parse_camera_pose(gt["camera_pose"])
     why = check_plates(img, MODEL, CAM, cib, [_pose(gt["objects"][0])])[0]
     assert why is not None and why.startswith("inner_features:"), why

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..features import to_gray
+from ._plate_view import normal_view_angle
 
 __all__ = ["PlateEndsParams", "plate_ends", "plate_ends_reasons"]
 
@@ -97,15 +98,11 @@ def plate_ends(gray, model, camera, camera_in_base, pose, params=None):
     for one pose; None where undetermined (not edge on enough,
     a band out of the image, behind the camera)."""
     q = params or PlateEndsParams()
-    g = np.asarray(to_gray(gray), np.float32)
+    if normal_view_angle(camera_in_base, pose) < q.min_view_deg:
+        return None
+    g = to_gray(gray)          # sampled as it is: the same values as a float copy
     R = pose.rotation.as_matrix()
     x0 = np.asarray(pose.xyz, float)
-    cam = np.asarray(camera_in_base.xyz, float)
-    sight = x0 - cam
-    sight /= max(np.linalg.norm(sight), 1e-9)
-    view = float(np.degrees(np.arccos(min(1.0, abs(float(R[:, 0] @ sight))))))
-    if view < q.min_view_deg:
-        return None
     pts = np.asarray(model.points, float)
     half_h = float(np.max(np.abs(pts[:, 2])))
     inv = camera_in_base.inverse()

@@ -1,5 +1,6 @@
-"""Where an upright plate is seen from: the angle between its normal and the line of
-sight, and whether the foot of the wall it implies is in the image."""
+"""Where a plate is seen from: the angle between its normal and the line of sight
+(an upright plate's, or any pose's own +X), and whether the foot of the wall it implies
+is in the image."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import numpy as np
 from ._line_sensing import view_cosine
 from ..geometry import Camera, Pose
 
-__all__ = ["view_angle", "foot_in_view"]
+__all__ = ["view_angle", "normal_view_angle", "foot_in_view"]
 
 
 def view_angle(camera_in_base: Pose, plate: Pose) -> float:
@@ -16,6 +17,15 @@ def view_angle(camera_in_base: Pose, plate: Pose) -> float:
     camera (either side)."""
     c = abs(view_cosine(camera_in_base, plate.xyz, plate.rpy[2]))
     return float(np.degrees(np.arccos(min(1.0, c))))
+
+
+def normal_view_angle(camera_in_base: Pose, plate: Pose) -> float:
+    """Degrees between ``plate``'s own normal (its +X, whatever its orientation: a
+    plate lying on the floor too) and the line of sight to it (either side)."""
+    R = plate.rotation.as_matrix()
+    sight = np.asarray(plate.xyz, float) - np.asarray(camera_in_base.xyz, float)
+    sight /= max(np.linalg.norm(sight), 1e-9)
+    return float(np.degrees(np.arccos(min(1.0, abs(float(R[:, 0] @ sight))))))
 
 
 def foot_in_view(camera: Camera, camera_in_base: Pose, plate: Pose,

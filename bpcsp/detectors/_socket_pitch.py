@@ -47,6 +47,7 @@ import numpy as np
 
 from ..features import to_gray
 from ._plate_ends import _bilinear
+from ._plate_view import normal_view_angle
 
 __all__ = ["SocketPitchParams", "socket_pitch", "pitch_reasons", "pitch_confirms"]
 
@@ -92,14 +93,10 @@ def socket_pitch(gray, model, camera, camera_in_base, pose, params=None):
     if ops is None:
         return None
     boxes, width = ops
+    if normal_view_angle(camera_in_base, pose) > q.max_view_deg:
+        return None
     R = pose.rotation.as_matrix()
     x0 = np.asarray(pose.xyz, float)
-    cam = np.asarray(camera_in_base.xyz, float)
-    sight = x0 - cam
-    sight /= max(np.linalg.norm(sight), 1e-9)
-    view = float(np.degrees(np.arccos(min(1.0, abs(float(R[:, 0] @ sight))))))
-    if view > q.max_view_deg:
-        return None
     reach = max(abs(c) + h for c, h in boxes) * q.window
     z = np.arange(-reach, reach + 1e-9, q.step_m)
     pts = (x0[None, None] + z[None, :, None] * R[:, 2][None, None]

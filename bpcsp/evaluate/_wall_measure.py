@@ -8,9 +8,7 @@ and per scenario, and how many images *without* a wall in view got one anyway.
 
 from __future__ import annotations
 
-import argparse
 import sys
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +16,7 @@ import numpy as np
 from ..errors import InputError
 from ..geometry import Pose
 
-__all__ = ["wall_errors", "measure", "main", "boundary_in_view"]
+__all__ = ["wall_errors", "measure", "boundary_in_view", "dataset_frames"]
 
 
 def wall_errors(estimate: Pose, truth: Pose, camera_in_base: Pose) -> tuple[float, float]:
@@ -64,6 +62,35 @@ def boundary_in_view(gt: dict) -> bool:
     return bool(gt.get("floor_line_visible", gt.get("baseboard_visible", True)))
 
 
+def dataset_frames(manifest_path):
+    """The frames of a data set written by :func:`bpcsp.synth.write_dataset`: yields
+    (root folder, manifest line, ground truth, its file name, Camera, camera pose).
+
+    Strict: every line a JSON object naming its image and ground truth (errors name the
+    file and line); the ground truth read as the scorer reads it; each camera_info read
+    once.  ``manifest_path`` is ``manifest.jsonl`` or its folder."""
+    from ..io import read_camera_info, read_manifest
+    from ._scoring import read_ground_truth
+
+    path = Path(manifest_path)
+    if path.is_dir():
+        path = path / "manifest.jsonl"
+    if not path.is_file():
+        raise InputError("no such manifest", source=str(path))
+    root = path.parent
+    cams: dict = {}
+    for m in read_manifest(path, strict=True, require=("image", "ground_truth")):
+        gt_source = str(root / m["ground_truth"])
+        gt = read_ground_truth(root / m["ground_truth"])
+        ci = m.get("camera_info", gt.get("camera_info"))
+        if not isinstance(ci, str):
+            raise InputError(f"expected a camera_info file name, got {ci!r:.40}",
+                             source=gt_source, field="camera_info")
+        if ci not in cams:
+            cams[ci] = read_camera_info(root / ci)
+        yield root, m, gt, gt_source, cams[ci], _pose_field(gt, "camera_pose", gt_source)
+
+
 def measure(manifest_path, *, params=None, yaw_tol_deg: float = 1.0,
             dist_tol_m: float = 0.02, out=None, verbose: bool = False) -> dict:
     """Run :func:`~bpcsp.detectors.detect_wall` over a synthesized data set and print the accuracy.
@@ -87,32 +114,12 @@ def measure(manifest_path, *, params=None, yaw_tol_deg: float = 1.0,
         without a wall in view, ``n_false`` of them with a wall reported), ``n_wrong``
         (walls found that are not the true one within the tolerance) and ``rows``.
     """
-    from ..io import read_camera_info, read_image, read_manifest
+    from ..io import read_image
     from ..detectors.wall import detect_wall
-    from ._scoring import read_ground_truth
 
     out = out or sys.stdout
-    path = Path(manifest_path)
-    if path.is_dir():
-        path = path / "manifest.jsonl"
-    if not path.is_file():
-        raise InputError("no such manifest", source=str(path))
-    root = path.parent
-    cams: dict = {}
     rows, empty = [], []
-    # strict: every line a JSON object naming its image and ground truth (errors name the
-    # file and line); the ground truth read as the scorer reads it
-    for m in read_manifest(path, strict=True, require=("image", "ground_truth")):
-        gt_source = str(root / m["ground_truth"])
-        gt = read_ground_truth(root / m["ground_truth"])
-        ci = m.get("camera_info", gt.get("camera_info"))
-        if not isinstance(ci, str):
-            raise InputError(f"expected a camera_info file name, got {ci!r:.40}",
-                             source=gt_source, field="camera_info")
-        if ci not in cams:
-            cams[ci] = read_camera_info(root / ci)
-        cam = cams[ci]
-        cam_pose = _pose_field(gt, "camera_pose", gt_source)
+    for root, m, gt, gt_source, cam, cam_pose in dataset_frames(manifest_path):
         has_wall = boundary_in_view(gt)
         if not has_wall and "wall" in gt:
             continue          # a wall, but its foot out of view: neither kind

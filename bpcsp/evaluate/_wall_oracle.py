@@ -14,11 +14,8 @@ different work.
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import numpy as np
-
-from ..errors import InputError
 
 __all__ = ["search_with_true_wall"]
 
@@ -58,34 +55,18 @@ def search_with_true_wall(manifest_path, *, out=None, verbose: bool = False) -> 
         (a false positive only with the true wall) and ``rows``.
     """
     from ..detectors import Detector
-    from ..io import read_camera_info, read_image, read_manifest
-    from ._scoring import read_ground_truth, score_image
-    from ._wall_measure import _pose_field, boundary_in_view
+    from ..io import read_image
+    from ._scoring import score_image
+    from ._wall_measure import boundary_in_view, dataset_frames
 
     out = out or sys.stdout
-    path = Path(manifest_path)
-    if path.is_dir():
-        path = path / "manifest.jsonl"
-    if not path.is_file():
-        raise InputError("no such manifest", source=str(path))
-    root = path.parent
-    cams: dict = {}
     rows = []
-    for m in read_manifest(path, strict=True, require=("image", "ground_truth")):
-        gt_source = str(root / m["ground_truth"])
-        gt = read_ground_truth(root / m["ground_truth"])
+    for root, m, gt, gt_source, camera, cam_pose in dataset_frames(manifest_path):
         target = m.get("target", gt.get("target"))
         if not isinstance(target, str) or not gt.get("objects"):
             continue                                # a scene without a target
-        ci = m.get("camera_info", gt.get("camera_info"))
-        if not isinstance(ci, str):
-            raise InputError(f"expected a camera_info file name, got {ci!r:.40}",
-                             source=gt_source, field="camera_info")
-        if ci not in cams:
-            cams[ci] = read_camera_info(root / ci)
-        cam_pose = _pose_field(gt, "camera_pose", gt_source)
         gray = read_image(root / m["image"], gray=True)
-        det = Detector(target, cams[ci], cam_pose)
+        det = Detector(target, camera, cam_pose)
         scores = []
         in_view = "wall" in gt and bool(gt.get("wall_in_view", boundary_in_view(gt)))
         for wall in (None, _true_wall(gt, cam_pose, gt_source) if in_view else None):
