@@ -110,7 +110,6 @@ in view) whose wall plane is within 2 cm and 1°.
 from __future__ import annotations
 
 import math
-import sys
 import time
 from dataclasses import dataclass, field, fields, replace
 
@@ -1399,7 +1398,6 @@ def _sense_top_on(view, band, thr, phi, rho, s0, s1, p: "WallParams"):
     n_s = int(np.clip(abs(s1 - s0) / 0.01, 16, 24))
     s = np.linspace(s0, s1, n_s)
     h_hi = p.max_baseboard_height
-    cam = view.camera
     if band.kern is not None and view._pinhole is not None:
         return _sense_top_compiled(view, band, thr, phi, rho, s, p)
     # the line at height h is the floor line's points moved up: in the camera frame
@@ -2527,6 +2525,30 @@ def _rejected(view, c, reason: str, p: "WallParams") -> dict:
             **{k: float(c["crossing"][k]) for k in _cross.TERMS if "crossing" in c}}
 
 
+def _abstention(view, best, p: "WallParams"):
+    """(why no wall is bound, whether the hypotheses are kept) for the best candidate
+    ``best``, or (None, False) when it is bound.  No wall: its foot seen over less floor
+    than a piece of furniture is wide (``min_bound_run_m``: a box's front edge; its
+    hypotheses are not kept -- what was seen may be furniture, and on held-out rooms
+    they held a false outlet and no cover); boundary only, seen from the front, below
+    ``min_confidence_boundary_only``; any best below ``min_confidence``."""
+    run_m = abs(best["bottom"]["s1"] - best["bottom"]["s0"])
+    head = "no floor–wall boundary candidate is clearly a wall (the best, "
+    if run_m < p.min_bound_run_m:
+        return (head + f"{best['reason']}, is seen over {run_m:.2f} m of floor < "
+                f"{p.min_bound_run_m:g} m: a piece of furniture's edge is as long)", False)
+    if best["top"] is None and best["confidence"] < p.min_confidence_boundary_only and \
+            _ord.oblique_deg(view, best) <= p.order.max_oblique_deg:
+        return (head + f"boundary only and seen from the front, has confidence "
+                f"{best['confidence']:.2f} < {p.min_confidence_boundary_only:g})", True)
+    if best["confidence"] < p.min_confidence:
+        d_best = _wall_pose(view, best["phi"], best["rho"], 0.0,
+                            *sorted((best["bottom"]["s0"], best["bottom"]["s1"])))[1]
+        return (head + f"{best['reason']} at {d_best:.2f} m, has confidence "
+                f"{best['confidence']:.2f} < {p.min_confidence:g})", True)
+    return None, False
+
+
 def _as_hypothesis(view, c, p: "WallParams") -> WallHypothesis:
     b = c["bottom"]
     depth = p.baseboard_depth if c["top"] is not None else 0.0
@@ -2602,39 +2624,14 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
         return out
     view, band, thr, cands, scored = out
     best = scored[0]
-    run_m = abs(best["bottom"]["s1"] - best["bottom"]["s0"])
-    # where no candidate is confident enough none is bound, but all stay hypotheses
-    # (best first, the best included) that the target's own evidence may still vote
-    # for; not where the best foot is seen over less floor than furniture is wide
-    # (what was seen may be furniture: on held-out rooms its hypotheses held a false
-    # outlet and no cover)
-    def unbound():
-        return [_as_hypothesis(view, c, p) for c in scored]
-
-    if near is None and run_m < p.min_bound_run_m:
-        # a foot seen over less floor than a piece of furniture is wide: no wall rather
-        # than a box's front edge (the search falls back to the unbound space)
-        return _fail(f"no floor–wall boundary candidate is clearly a wall (the best, "
-                     f"{best['reason']}, is seen over {run_m:.2f} m of floor < "
-                     f"{p.min_bound_run_m:g} m: a piece of furniture's edge is as long)",
-                     t0, len(cands), rejected=list(getattr(band, "rejected", ())))
-    if near is None and best["top"] is None and \
-            best["confidence"] < p.min_confidence_boundary_only and \
-            _ord.oblique_deg(view, best) <= p.order.max_oblique_deg:
-        return _fail(f"no floor–wall boundary candidate is clearly a wall (the best, "
-                     f"boundary only and seen from the front, has confidence "
-                     f"{best['confidence']:.2f} < {p.min_confidence_boundary_only:g})",
-                     t0, len(cands), rejected=list(getattr(band, "rejected", ())),
-                     alternatives=unbound())
-    if near is None and best["confidence"] < p.min_confidence:
-        # no wall rather than a doubtful one: the search falls back to the unbound space
-        d_best = _wall_pose(view, best["phi"], best["rho"], 0.0,
-                            *sorted((best["bottom"]["s0"], best["bottom"]["s1"])))[1]
-        return _fail(f"no floor–wall boundary candidate is clearly a wall (the best, "
-                     f"{best['reason']} at {d_best:.2f} m, has confidence "
-                     f"{best['confidence']:.2f} < {p.min_confidence:g})", t0, len(cands),
-                     rejected=list(getattr(band, "rejected", ())),
-                     alternatives=unbound())
+    why, keep = _abstention(view, best, p) if near is None else (None, False)
+    if why is not None:
+        # no wall rather than a doubtful one: the search falls back to the unbound
+        # space, and where the doubt is the ranking's, all hypotheses (best first, the
+        # best included) stay for the target's own evidence to vote on
+        return _fail(why, t0, len(cands), rejected=list(getattr(band, "rejected", ())),
+                     alternatives=[_as_hypothesis(view, c, p) for c in scored]
+                     if keep else ())
 
     # refinement: sub-pixel ridge points, robust line fits
     phi, rho = best["phi"], best["rho"]
