@@ -5,7 +5,6 @@ renderer's ground truth: the errors it claims are the errors it makes."""
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from bpcsp.detectors import Detector
 from bpcsp.io import parse_camera_pose

@@ -23,7 +23,7 @@ from bpcsp.engine._pose_step import fit_poses, poses_upright, validate
 from bpcsp.engine._refine_step import final_verdicts, make_detection, nms
 from bpcsp.features import OrientedEdges
 from bpcsp.features._matching import match_wave1
-from bpcsp.geometry import Pose, PoseArray
+from bpcsp.geometry import Pose
 from bpcsp.model import ObjectModel
 
 
@@ -168,7 +168,7 @@ def test_yaw_alternatives_are_at_least_10_degrees_apart():
 
 
 def test_final_verdicts_reject_an_outline_leaving_the_image(primed):
-    cam, cib = primed.camera, primed.camera_in_base
+    cam = primed.camera
     k = 5
     fits = Fits(np.array([k]), np.ones(1), np.zeros(1), np.zeros(1),
                 best=np.array([[0, 1, 2, 3]]), strength=np.ones(1))

@@ -8,7 +8,7 @@ residual whose magnitude exceeds the tolerance means the constraint is broken.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 

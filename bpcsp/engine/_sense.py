@@ -29,7 +29,7 @@ from ._params import SenseParams
 from ._pose_step import fit_poses, validate
 from ._prime import BackProjections
 from ._refine_step import final_verdicts, nms, refine_groups, rejected_fits
-from ._results import Detection, SenseResult
+from ._results import SenseResult
 from ._validator import NoValidator
 
 __all__ = ["sense", "primed_roi", "primed_orientations"]

@@ -8,7 +8,6 @@ pool or a Dask cluster and returns the lines in manifest order.
 
 from __future__ import annotations
 
-import json
 import time
 from collections import OrderedDict
 from pathlib import Path
