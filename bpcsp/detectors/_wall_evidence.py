@@ -151,8 +151,10 @@ class FloorGradient:
             # beyond the 8-bit blur's 3 sigma and the Sobel's one row
             self._margin = int(np.ceil(4 * sigma)) + 4
             self._smooth = np.empty((self.h, self.w), np.float32)
-            self._gx = np.empty((self.h, self.w), np.int16)
-            self._gy = np.empty((self.h, self.w), np.int16)
+            # gx and gy interleaved (one remap samples both: the same values as one
+            # remap each, in about 0.6 of the time); _gx, _gy are views of it
+            self._gxy = np.empty((self.h, self.w, 2), np.int16)
+            self._gx, self._gy = self._gxy[..., 0], self._gxy[..., 1]
             self._done = np.zeros(-(-self.h // self.STRIP), bool)
             self.sensor = float(sensor)
             sm = getattr(band, "smoothed", None)
@@ -174,6 +176,8 @@ class FloorGradient:
         else:
             self._gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3)
             self._gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3)
+        self._gxy = cv2.merge([self._gx, self._gy])
+        self._gx, self._gy = self._gxy[..., 0], self._gxy[..., 1]
         if sensor is None:
             # sensor noise: the 10th percentile of a Rayleigh magnitude is 0.46 sigma,
             # its median 1.18 sigma (as the wall band's sensor estimate)
@@ -259,11 +263,11 @@ class FloorGradient:
         out = np.empty((q.shape[1], 2), np.float32)
         step = 30000                                   # remap's map width limit
         for i in range(0, q.shape[1], step):
-            for k, img in enumerate((self._gx, self._gy)):
-                out[i:i + step, k] = cv2.remap(img, q[:, i:i + step], None,
-                                               cv2.INTER_LINEAR,
-                                               borderMode=cv2.BORDER_CONSTANT,
-                                               borderValue=0).ravel()
+            # both components in one remap of the interleaved image (per channel the
+            # same interpolation as a remap of each)
+            out[i:i + step] = cv2.remap(self._gxy, q[:, i:i + step], None,
+                                        cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                                        borderValue=0).reshape(-1, 2)
         out *= 0.125                                   # Sobel's 8x to gray levels / px
         return out.reshape(shape + (2,))
 
@@ -314,17 +318,23 @@ def _profile(view, img: "np.ndarray | FloorGradient", foot0, u, r, s, d, max_ran
     cnt = ok.sum(1)                                              # (A, S)
     with np.errstate(invalid="ignore", divide="ignore"):
         prof = np.where(cnt >= max(2, len(d) // 3), (v * ok).sum(1) / cnt, np.nan)
-    out = []
-    for row in prof:
-        good = np.isfinite(row)
-        if good.sum() < 32:
-            out.append(None)
-            continue
-        # high-pass over the valid stretch (the lighting's slow change removed)
-        filled = np.interp(np.arange(len(s)), np.flatnonzero(good), row[good])
-        smooth = cv2.GaussianBlur(filled.reshape(1, -1).astype(np.float32), (37, 1), 6.0,
-                                  borderType=cv2.BORDER_REFLECT).ravel()
-        out.append(np.where(good, filled - smooth, np.nan))
+    out = [None] * len(prof)
+    goods = np.isfinite(prof)
+    rows = np.flatnonzero(goods.sum(1) >= 32)
+    if not rows.size:
+        return out, cnt
+    # high-pass over the valid stretch (the lighting's slow change removed): each row
+    # filled, then all rows smoothed along s in one GaussianBlur (a 37 x 1 kernel
+    # touches no other row: the same values as one call per row)
+    x = np.arange(len(s))
+    filled = np.empty((len(rows), len(s)))
+    for i, j in enumerate(rows):
+        good = goods[j]
+        filled[i] = np.interp(x, np.flatnonzero(good), prof[j][good])
+    smooth = cv2.GaussianBlur(filled.astype(np.float32), (37, 1), 6.0,
+                              borderType=cv2.BORDER_REFLECT)
+    for i, j in enumerate(rows):
+        out[j] = np.where(goods[j], filled[i] - smooth[i], np.nan)
     return out, cnt
 
 
@@ -394,7 +404,11 @@ def continuation(view, img: "np.ndarray | FloorGradient", sensor: float, phi: fl
     for a, prof, cnt in zip(turns, profs, cnts):
         if prof is None:
             continue
-        e = float(np.sqrt(np.nanmean(prof ** 2)))
+        # np.nanmean's value (the NaNs as zeros in the same pairwise sum, over the
+        # count) without its overhead: 11-15 us a direction instead of 30-45
+        p2 = prof ** 2
+        nan = np.isnan(p2)
+        e = float(np.sqrt(np.where(nan, 0.0, p2).sum() / (p2.size - np.count_nonzero(nan))))
         if best is None or e > best[0]:
             best = (e, a, prof, cnt)
     if best is None:
