@@ -202,8 +202,9 @@ class FloorGradient:
             c0, c1 = max(r0, b0), min(r1, b1)
             if c1 > c0:                          # copied from the band
                 self._smooth[c0:c1] = g[c0 - off:c1 - off]
-                self._gx[c0:c1] = gx[c0 - off:c1 - off]
-                self._gy[c0:c1] = gy[c0 - off:c1 - off]
+                # (one interleaving pass into the rows of _gxy: 3-4x a copy per view)
+                cv2.merge([gx[c0 - off:c1 - off], gy[c0 - off:c1 - off]],
+                          dst=self._gxy[c0:c1])
                 for a, b in ((r0, c0), (c1, r1)):   # the rest above and below it
                     if b > a:
                         self._compute(a, b)
@@ -221,8 +222,7 @@ class FloorGradient:
         g = cv2.GaussianBlur(self._gray[a:b], (0, 0), self._sigma)
         gx, gy = cv2.spatialGradient(g)
         self._smooth[r0:r1] = g[r0 - a:r1 - a]
-        self._gx[r0:r1] = gx[r0 - a:r1 - a]
-        self._gy[r0:r1] = gy[r0 - a:r1 - a]
+        cv2.merge([gx[r0 - a:r1 - a], gy[r0 - a:r1 - a]], dst=self._gxy[r0:r1])
 
     def _ensure_at(self, y: np.ndarray) -> None:
         """The rows bilinear samples at image rows ``y`` read (NaN and points outside
