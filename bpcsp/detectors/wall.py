@@ -120,6 +120,7 @@ from ..errors import InputError, require_number
 from ..features import extract_oriented_edges, order_statistics, sample_image, to_gray
 from ..geometry import Camera, Pose
 from ..io import wall_record
+from . import _colour_boundary as _colour
 from . import _foot_search as _foot
 from . import _wall_evidence as _ev
 from . import _wall_order as _ord
@@ -135,7 +136,7 @@ _ZERO_FIELDS = ("baseboard_depth", "blur_sigma", "min_gradient", "min_distance",
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
                 "keep_apart_duplicates", "edge_on_tops",
                 "occlusion_evidence", "order_evidence", "order_colour", "top_refine",
-                "crossing_evidence", "foot_search")
+                "crossing_evidence", "foot_search", "colour_retry")
 #: Camera.pinhole's nearest depth (points nearer or behind project to NaN); _View.project
 #: inlines that projection and tests/test_wall_fast.py compares the two
 _MIN_DEPTH = 1e-3
@@ -346,6 +347,20 @@ class WallParams:
         of 9 walls found below 0.35 were wrong; the protocol's boundary-only walls at
         85° and 2.25 m score 0.37-0.39.  Not applied to the primed ``near=`` search;
         :func:`detect_walls` still lists every hypothesis.
+    colour_retry : bool
+        When the gray frame binds no wall (and without ``near``), rerun the search on
+        the frame's two chroma channels ``Y ± colour_gain * c``
+        (:mod:`bpcsp.detectors._colour_boundary`: a foot between surfaces of one gray
+        level and different colour) and bind the most confident wall they give (on).
+    colour_gain : float
+        Gray levels added per gray level of chroma along the band's principal chroma
+        axis (1.0).
+    colour_min_eta, colour_min_layered : float
+        No retry unless the band's chroma splits in two colours (between-class share of
+        the variance >= 0.8; one normal cluster gives 0.64, the bare floors of the
+        synthesized sets 0.55-0.73) one above the other (top quarter minus bottom
+        quarter of the band's rows in one class >= 0.25; a card on the floor 0.11 at
+        most): a surface standing behind the floor.
     """
 
     baseboard_depth: float = 0.015
@@ -404,6 +419,10 @@ class WallParams:
     crossing: _cross.CrossingParams = field(default_factory=_cross.CrossingParams)
     foot_search: bool = False
     foot: _foot.FootParams = field(default_factory=_foot.FootParams)
+    colour_retry: bool = True
+    colour_gain: float = 1.0
+    colour_min_eta: float = 0.8
+    colour_min_layered: float = 0.25
 
     def __post_init__(self):
         for f in fields(self):
@@ -1964,7 +1983,8 @@ def _foot_candidates(view, band, thr, cands, p: "WallParams", with_peaks: bool =
     return (new, peaks) if with_peaks else new
 
 
-def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=None):
+def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=None,
+                gray=None):
     """Sensed, scored, ranked wall candidates (dicts) and the state of the search, or a
     failure WallResult.  With ``near`` (a pose), the candidates are the floor lines of
     planes around it instead of the band's long edges."""
@@ -1975,7 +1995,8 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
     if not isinstance(camera_in_base, Pose):
         raise InputError(f"expected a Pose, got {type(camera_in_base).__name__}",
                          field="camera_in_base")
-    gray = to_gray(image)
+    # (gray: the intensity channel sensed, by default the frame's gray level)
+    gray = to_gray(image) if gray is None else gray
     if gray.shape != (camera.height, camera.width):
         raise InputError(f"image is {gray.shape[1]}x{gray.shape[0]} but the camera is "
                          f"{camera.width}x{camera.height}", field="image")
@@ -2549,6 +2570,41 @@ def _abstention(view, best, p: "WallParams"):
     return None, False
 
 
+def _bound_or_fail(out, p: "WallParams", t0: float, near):
+    """None when the search's output ``out`` binds its best hypothesis, else the failure
+    WallResult: no wall rather than a doubtful one (the search falls back to the
+    unbound space, and where the doubt is the ranking's, all hypotheses -- best first,
+    the best included -- stay for the target's own evidence to vote on)."""
+    if isinstance(out, WallResult):
+        return out
+    view, band, _, cands, scored = out
+    why, keep = _abstention(view, scored[0], p) if near is None else (None, False)
+    if why is None:
+        return None
+    return _fail(why, t0, len(cands), rejected=list(getattr(band, "rejected", ())),
+                 alternatives=[_as_hypothesis(view, c, p) for c in scored] if keep else ())
+
+
+def _colour_hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float) -> list:
+    """The search's outputs on the frame's two chroma channels
+    (:func:`._colour_boundary.chroma_channels`; none for a gray frame or a band of one
+    colour): a foot whose luminance step vanishes is seen there."""
+    view = _View(camera, camera_in_base)
+    if view.C[2] <= 0:
+        return []
+    rows, _ = _band_rows_cached(view, camera_in_base, p)
+    if rows is None:
+        return []
+    outs = []
+    for ch in _colour.chroma_channels(image, rows[0], rows[1], p.colour_gain,
+                                      p.colour_min_eta, p.colour_min_layered):
+        o = _hypotheses(image, camera, camera_in_base, p, t0, gray=ch)
+        if not isinstance(o, WallResult):
+            o[1].channel = "colour"
+            outs.append(o)
+    return outs
+
+
 def _as_hypothesis(view, c, p: "WallParams") -> WallHypothesis:
     b = c["bottom"]
     depth = p.baseboard_depth if c["top"] is not None else 0.0
@@ -2620,18 +2676,18 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     t0 = time.perf_counter()
     p = params or _default_params()
     out = _hypotheses(image, camera, camera_in_base, p, t0, near=near)
-    if isinstance(out, WallResult):
-        return out
+    fail = _bound_or_fail(out, p, t0, near)
+    if fail is not None and near is None and p.colour_retry:
+        # no wall in the gray frame: the boundary may be seen in colour only
+        # (bpcsp.detectors._colour_boundary); the best bound wall of its channels
+        for alt in _colour_hypotheses(image, camera, camera_in_base, p, t0):
+            if _bound_or_fail(alt, p, t0, near) is None and (
+                    fail is not None or alt[4][0]["confidence"] > out[4][0]["confidence"]):
+                out, fail = alt, None
+    if fail is not None:
+        return fail
     view, band, thr, cands, scored = out
     best = scored[0]
-    why, keep = _abstention(view, best, p) if near is None else (None, False)
-    if why is not None:
-        # no wall rather than a doubtful one: the search falls back to the unbound
-        # space, and where the doubt is the ranking's, all hypotheses (best first, the
-        # best included) stay for the target's own evidence to vote on
-        return _fail(why, t0, len(cands), rejected=list(getattr(band, "rejected", ())),
-                     alternatives=[_as_hypothesis(view, c, p) for c in scored]
-                     if keep else ())
 
     # refinement: sub-pixel ridge points, robust line fits
     phi, rho = best["phi"], best["rho"]
