@@ -2327,6 +2327,18 @@ def _crossing_verdict(view, fgrad, c, p: "WallParams"):
     return _cross.verdict(m, p.crossing)
 
 
+def _top_of(view, x, y, tol_m: float = 0.03) -> bool:
+    """Whether candidate ``y`` lies where candidate ``x``'s verified baseboard top does
+    (parallel within 1.5°, its floor line within ``tol_m`` + 2 % of ``rho H / (H -
+    h)``): the rule of :func:`_drop_baseboard_tops`."""
+    t, H = x["top"], float(view.C[2])
+    if t is None or not np.isfinite(t["h"]) or t["h"] >= H:
+        return False
+    r_top = x["rho"] * H / (H - t["h"])
+    return abs(_wrap(y["phi"] - x["phi"])) < np.radians(1.5) and \
+        abs(y["rho"] - r_top) <= tol_m + 0.02 * r_top
+
+
 def _drop_baseboard_tops(view, scored, rejected, p: "WallParams", tol_m: float = 0.03,
                          check=None):
     """A candidate that lies where another one's verified baseboard top does (parallel
@@ -2677,13 +2689,23 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     p = params or _default_params()
     out = _hypotheses(image, camera, camera_in_base, p, t0, near=near)
     fail = _bound_or_fail(out, p, t0, near)
-    if fail is not None and near is None and p.colour_retry:
-        # no wall in the gray frame: the boundary may be seen in colour only
-        # (bpcsp.detectors._colour_boundary); the best bound wall of its channels
+    if near is None and p.colour_retry and (fail is not None or out[4][0]["top"] is None):
+        # no wall, or one without a baseboard top, in the gray frame: the foot may be
+        # seen in colour only (bpcsp.detectors._colour_boundary; a baseboard's top
+        # seen in gray is then taken for the foot).  Without a wall, the most
+        # confident wall bound on the chroma channels; with a boundary-only one, a
+        # wall of the chroma channels whose verified baseboard top is that line
+        gray_best = None if fail is not None else out[4][0]
         for alt in _colour_hypotheses(image, camera, camera_in_base, p, t0):
-            if _bound_or_fail(alt, p, t0, near) is None and (
-                    fail is not None or alt[4][0]["confidence"] > out[4][0]["confidence"]):
-                out, fail = alt, None
+            if _bound_or_fail(alt, p, t0, near) is not None:
+                continue
+            a = alt[4][0]
+            if gray_best is None:
+                if fail is not None or a["confidence"] > out[4][0]["confidence"]:
+                    out, fail = alt, None
+            elif _top_of(out[0], a, gray_best) and (out[4][0] is gray_best or
+                                                   a["confidence"] > out[4][0]["confidence"]):
+                out = alt
     if fail is not None:
         return fail
     view, band, thr, cands, scored = out
