@@ -354,7 +354,7 @@ class WallParams:
         level and different colour) and bind the most confident wall they give (on).
     colour_gain : float
         Gray levels added per gray level of chroma along the band's principal chroma
-        axis (1.0).
+        axis (2.0; 1 and 3 bound 3 and 1 fewer true walls on the held-out walls of seed 21).
     colour_min_eta, colour_min_layered : float
         No retry unless the band's chroma splits in two colours (between-class share of
         the variance >= 0.8; one normal cluster gives 0.64, the bare floors of the
@@ -420,7 +420,7 @@ class WallParams:
     foot_search: bool = False
     foot: _foot.FootParams = field(default_factory=_foot.FootParams)
     colour_retry: bool = True
-    colour_gain: float = 1.0
+    colour_gain: float = 2.0
     colour_min_eta: float = 0.8
     colour_min_layered: float = 0.25
 
