@@ -123,6 +123,7 @@ from ..io import wall_record
 from . import _colour_boundary as _colour
 from . import _foot_search as _foot
 from . import _wall_evidence as _ev
+from . import _wall_surface as _surf
 from . import _wall_order as _ord
 from . import _wall_crossing as _cross
 
@@ -136,7 +137,7 @@ _ZERO_FIELDS = ("baseboard_depth", "blur_sigma", "min_gradient", "min_distance",
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
                 "keep_apart_duplicates", "edge_on_tops",
                 "occlusion_evidence", "order_evidence", "order_colour", "top_refine",
-                "crossing_evidence", "foot_search", "colour_retry")
+                "crossing_evidence", "foot_search", "colour_retry", "surface_evidence")
 #: Camera.pinhole's nearest depth (points nearer or behind project to NaN); _View.project
 #: inlines that projection and tests/test_wall_fast.py compares the two
 _MIN_DEPTH = 1e-3
@@ -361,6 +362,10 @@ class WallParams:
         synthesized sets 0.55-0.73) one above the other (top quarter minus bottom
         quarter of the band's rows in one class >= 0.25; a card on the floor 0.11 at
         most): a surface standing behind the floor.
+    surface_evidence : bool
+        A candidate is not a wall when its plane 5-55 cm up is seen with the colour of
+        the floor in front of it (:mod:`bpcsp.detectors._wall_surface`: a seam's or a
+        card's edge, floor on both sides; abstains over a gray floor); on.
     """
 
     baseboard_depth: float = 0.015
@@ -423,6 +428,7 @@ class WallParams:
     colour_gain: float = 2.0
     colour_min_eta: float = 0.8
     colour_min_layered: float = 0.25
+    surface_evidence: bool = True
 
     def __post_init__(self):
         for f in fields(self):
@@ -2063,7 +2069,7 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
 
     scored = []
     rejected = []           # (bottom-up candidates the occlusion evidence turned down)
-    fgrad = None
+    fgrad = chroma = None
     ordered = p.order_evidence and near is None
     n_ambiguous = 0
     for c in bottoms[:p.max_verify]:
@@ -2120,6 +2126,10 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
                 ev["verdict"] = _family_verdict(view, band, thr, c, p)
             if ev["verdict"] is None and ordered:
                 ev["verdict"] = _crossing_verdict(view, fgrad, c, p)
+            if ev["verdict"] is None and p.surface_evidence:
+                if chroma is None:
+                    chroma = _ord.Chroma(image)
+                ev["verdict"] = _surface_verdict(view, chroma, c)
             if ev["verdict"] is not None:
                 rejected.append(_rejected(view, c, ev["verdict"], p))
                 continue
@@ -2404,6 +2414,19 @@ def _drop_unverified_tops(view, scored, rejected, drop, p: "WallParams", check=N
                 f"baseboard of the wall {x['rho']:.2f} m away ({100 * h:.0f} cm up)", p))
 
 
+def _surface_verdict(view, chroma, c) -> "str | None":
+    """The reason candidate c is not a wall when the surface where its plane would be
+    seen has the floor's colour (:func:`._wall_surface.surface_above`: floor on both
+    sides), else None; the measurements go to ``c["terms"]``."""
+    c["surface"] = sf = _surf.surface_above(view, chroma, c, _line_points)
+    c.setdefault("terms", {}).update({k: sf[k] for k in _surf.TERMS})
+    if sf["floor_like"]:
+        return (f"the surface where its wall would stand has the floor's colour (rg "
+                f"distance {sf['above_to_front']:.3f} to the floor in front of it, the "
+                f"floor {sf['floor_sat']:.3f} from gray): floor on both sides")
+    return None
+
+
 def _floor_chroma(view, chroma, band):
     """rg chromaticity of the floor nearest the camera: the band's bottom tenth of the
     frame (None for a gray frame)."""
@@ -2458,6 +2481,11 @@ def _wall_verdict(view, band, thr, fgrad, c, p: "WallParams", chroma, floor_ref)
             return v
     if "below" not in c:
         v = _foot_below_verdict(view, band, thr, c, p)
+        if v is not None:
+            ev["verdict"] = v
+            return v
+    if p.surface_evidence and "surface" not in c:
+        v = _surface_verdict(view, chroma, c)
         if v is not None:
             ev["verdict"] = v
             return v

@@ -1,0 +1,77 @@
+"""Floor on both sides: the surface a wall candidate would stand up as (issue 13.2).
+
+A wall is a vertical plane standing on its foot: above the foot line the image shows
+the plane -- paint, a baseboard -- and not the floor.  A plank seam, a card's edge, a
+grout line seen along the view direction has floor on both sides: the pixels where the
+candidate's plane would be seen (5-55 cm up it, read as a vertical plane) show the
+floor behind the line, of the floor's own colour.  The luminance cannot tell (planks
+differ in tone, a card is lighter than the floor), the chromaticity can: on the
+synthesized bare floors (wood of rg 0.03-0.08 from neutral) the plane's pixels and
+the strip just in front of the line differed by at most 0.001 in rg, on every true
+wall of the wall variants by 0.009 or more.
+
+:func:`surface_above` measures it for one candidate; it abstains (``floor_like`` None)
+on a gray floor (rg within ``min_floor_sat`` of neutral: a white wall over a gray tile
+floor has the floor's chromaticity too), and when fewer than 8 of either set of
+pixels are in the frame.  A wall of the floor's own hue (wood panelling over a wood
+floor) is lost by it: ``WallParams.surface_evidence`` turns it off.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["SurfaceParams", "surface_above", "TERMS"]
+
+#: the measurements that go to a hypothesis's ``terms``
+TERMS = ("floor_sat", "above_to_front")
+
+
+class SurfaceParams:
+    """Parameters of the floor-on-both-sides test (rg chromaticity units).
+
+    Attributes
+    ----------
+    heights_m : tuple
+        Heights up the candidate's plane sampled as "the surface above" (5-55 cm: a
+        baseboard's face and the wall above it).
+    front_m : tuple
+        Distances in front of the line sampled as the floor (3-30 cm).
+    min_floor_sat : float
+        The test abstains when the floor's rg is within this of neutral (0.02).
+    max_same : float
+        ... and rejects when the surface above is within ``max(max_same, same_frac *
+        floor_sat)`` of the floor in front (0.004, 0.1).
+    """
+
+    heights_m = (0.05, 0.1, 0.15, 0.2, 0.25, 0.35, 0.45, 0.55)
+    front_m = (0.03, 0.1, 0.2, 0.3)
+    min_floor_sat = 0.02
+    max_same = 0.004
+    same_frac = 0.1
+
+
+def surface_above(view, chroma, c: dict, line_points, sp: SurfaceParams | None = None) -> dict:
+    """``floor_sat`` (the floor in front's rg distance from neutral), ``above_to_front``
+    (the rg distance of the candidate's plane 5-55 cm up from that floor) and
+    ``floor_like`` (True: floor on both sides, not a wall; None abstains) for the
+    candidate dict ``c`` (``phi``, ``rho``, ``bottom`` with ``s0``, ``s1``)."""
+    sp = sp or SurfaceParams()
+    out = dict(floor_sat=float("nan"), above_to_front=float("nan"), floor_like=None)
+    if not getattr(chroma, "ok", False):
+        return out
+    b = c["bottom"]
+    s = np.linspace(b["s0"], b["s1"], 24)
+    front = line_points(view, c["phi"], c["rho"] - np.asarray(sp.front_m)[:, None],
+                        s[None, :], 0.0)
+    up = line_points(view, c["phi"], c["rho"], s[None, :], np.asarray(sp.heights_m)[:, None])
+    cf = chroma.median(view.project(front))
+    cu = chroma.median(view.project(up))
+    if cf is None or cu is None:
+        return out
+    sat = float(np.hypot(*(cf - 1.0 / 3.0)))
+    d = float(np.hypot(*(cu - cf)))
+    out.update(floor_sat=sat, above_to_front=d)
+    if sat >= sp.min_floor_sat:
+        out["floor_like"] = bool(d < max(sp.max_same, sp.same_frac * sat))
+    return out
