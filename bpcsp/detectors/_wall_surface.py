@@ -41,13 +41,13 @@ class SurfaceParams:
         The test abstains when the floor's rg is within this of neutral (0.02).
     max_same : float
         ... and rejects when the surface above is within ``max(max_same, same_frac *
-        floor_sat)`` of the floor in front (0.004, 0.1).
+        floor_sat)`` of the floor in front (0.003, 0.1; a true wall over a barely coloured floor, rg 0.025 from gray, measured 0.004).
     """
 
     heights_m = (0.05, 0.1, 0.15, 0.2, 0.25, 0.35, 0.45, 0.55)
     front_m = (0.03, 0.1, 0.2, 0.3)
     min_floor_sat = 0.02
-    max_same = 0.004
+    max_same = 0.003
     same_frac = 0.1
 
 
