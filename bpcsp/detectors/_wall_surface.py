@@ -51,11 +51,18 @@ class SurfaceParams:
     same_frac = 0.1
 
 
-def surface_above(view, chroma, c: dict, line_points, sp: SurfaceParams | None = None) -> dict:
+def surface_above(view, chroma, c: dict, line_points, floor_ref=None,
+                  sp: SurfaceParams | None = None) -> dict:
     """``floor_sat`` (the floor in front's rg distance from neutral), ``above_to_front``
     (the rg distance of the candidate's plane 5-55 cm up from that floor) and
     ``floor_like`` (True: floor on both sides, not a wall; None abstains) for the
-    candidate dict ``c`` (``phi``, ``rho``, ``bottom`` with ``s0``, ``s1``)."""
+    candidate dict ``c`` (``phi``, ``rho``, ``bottom`` with ``s0``, ``s1``).
+
+    With ``floor_ref`` (the rg of the floor nearest the camera) the strip in front must
+    be that floor too (within the same tolerance): in front of a baseboard's top
+    taken for a foot is the baseboard's face, and a face and a wall of one colour are
+    a line *on* a wall (``_wall_order.surface_of_front``'s case), not floor on both
+    sides."""
     sp = sp or SurfaceParams()
     out = dict(floor_sat=float("nan"), above_to_front=float("nan"), floor_like=None)
     if not getattr(chroma, "ok", False):
@@ -73,5 +80,7 @@ def surface_above(view, chroma, c: dict, line_points, sp: SurfaceParams | None =
     d = float(np.hypot(*(cu - cf)))
     out.update(floor_sat=sat, above_to_front=d)
     if sat >= sp.min_floor_sat:
-        out["floor_like"] = bool(d < max(sp.max_same, sp.same_frac * sat))
+        tol = max(sp.max_same, sp.same_frac * sat)
+        out["floor_like"] = bool(d < tol and (
+            floor_ref is None or float(np.hypot(*(cf - floor_ref))) < 2 * tol))
     return out

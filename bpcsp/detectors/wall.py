@@ -2129,7 +2129,7 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
             if ev["verdict"] is None and p.surface_evidence:
                 if chroma is None:
                     chroma = _ord.Chroma(image)
-                ev["verdict"] = _surface_verdict(view, chroma, c)
+                ev["verdict"] = _surface_verdict(view, chroma, c, band)
             if ev["verdict"] is not None:
                 rejected.append(_rejected(view, c, ev["verdict"], p))
                 continue
@@ -2414,11 +2414,13 @@ def _drop_unverified_tops(view, scored, rejected, drop, p: "WallParams", check=N
                 f"baseboard of the wall {x['rho']:.2f} m away ({100 * h:.0f} cm up)", p))
 
 
-def _surface_verdict(view, chroma, c) -> "str | None":
+def _surface_verdict(view, chroma, c, band) -> "str | None":
     """The reason candidate c is not a wall when the surface where its plane would be
     seen has the floor's colour (:func:`._wall_surface.surface_above`: floor on both
     sides), else None; the measurements go to ``c["terms"]``."""
-    c["surface"] = sf = _surf.surface_above(view, chroma, c, _line_points)
+    if not hasattr(band, "floor_rg"):
+        band.floor_rg = _floor_chroma(view, chroma, band)
+    c["surface"] = sf = _surf.surface_above(view, chroma, c, _line_points, band.floor_rg)
     c.setdefault("terms", {}).update({k: sf[k] for k in _surf.TERMS})
     if sf["floor_like"]:
         return (f"the surface where its wall would stand has the floor's colour (rg "
@@ -2485,7 +2487,7 @@ def _wall_verdict(view, band, thr, fgrad, c, p: "WallParams", chroma, floor_ref)
             ev["verdict"] = v
             return v
     if p.surface_evidence and "surface" not in c:
-        v = _surface_verdict(view, chroma, c)
+        v = _surface_verdict(view, chroma, c, band)
         if v is not None:
             ev["verdict"] = v
             return v
