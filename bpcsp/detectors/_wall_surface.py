@@ -35,6 +35,10 @@ class SurfaceParams:
     heights_m : tuple
         Heights up the candidate's plane sampled as "the surface above" (5-55 cm: a
         baseboard's face and the wall above it).
+    low_heights_m : tuple
+        ... and, alone, just above the foot (3-8 cm: where a seam's plane still shows
+        the floor when a wall stands a few ten cm behind it); either band of the floor's
+        colour is floor on both sides.
     front_m : tuple
         Distances in front of the line sampled as the floor (3-30 cm).
     min_floor_sat : float
@@ -45,6 +49,7 @@ class SurfaceParams:
     """
 
     heights_m = (0.05, 0.1, 0.15, 0.2, 0.25, 0.35, 0.45, 0.55)
+    low_heights_m = (0.03, 0.05, 0.08)
     front_m = (0.03, 0.1, 0.2, 0.3)
     min_floor_sat = 0.02
     max_same = 0.003
@@ -78,6 +83,12 @@ def surface_above(view, chroma, c: dict, line_points, floor_ref=None,
         return out
     sat = float(np.hypot(*(cf - 1.0 / 3.0)))
     d = float(np.hypot(*(cu - cf)))
+    if sp.low_heights_m:
+        low = line_points(view, c["phi"], c["rho"], s[None, :],
+                          np.asarray(sp.low_heights_m)[:, None])
+        cl = chroma.median(view.project(low))
+        if cl is not None:
+            d = min(d, float(np.hypot(*(cl - cf))))
     out.update(floor_sat=sat, above_to_front=d)
     if sat >= sp.min_floor_sat:
         tol = max(sp.max_same, sp.same_frac * sat)
