@@ -38,7 +38,8 @@ class SurfaceParams:
     low_heights_m : tuple
         ... and, alone, just above the foot (3-8 cm: where a seam's plane still shows
         the floor when a wall stands a few ten cm behind it); either band of the floor's
-        colour is floor on both sides.
+        colour is floor on both sides.  Only its samples, and those of the floor in
+        front, at least ``min_low_px`` (3) from the foot in the image count.
     front_m : tuple
         Distances in front of the line sampled as the floor (3-30 cm).
     min_floor_sat : float
@@ -50,6 +51,7 @@ class SurfaceParams:
 
     heights_m = (0.05, 0.1, 0.15, 0.2, 0.25, 0.35, 0.45, 0.55)
     low_heights_m = (0.03, 0.05, 0.08)
+    min_low_px = 3.0
     front_m = (0.03, 0.1, 0.2, 0.3)
     min_floor_sat = 0.02
     max_same = 0.003
@@ -77,16 +79,25 @@ def surface_above(view, chroma, c: dict, line_points, floor_ref=None,
     front = line_points(view, c["phi"], c["rho"] - np.asarray(sp.front_m)[:, None],
                         s[None, :], 0.0)
     up = line_points(view, c["phi"], c["rho"], s[None, :], np.asarray(sp.heights_m)[:, None])
-    cf = chroma.median(view.project(front))
+    foot = view.project(line_points(view, c["phi"], c["rho"], s, 0.0))
+    front = view.project(front)
+    with np.errstate(invalid="ignore"):
+        # resolved samples only: within a pixel or two of the foot the blur mixes the
+        # two sides (the first cm of a plane seen edge-on, the floor just in front
+        # of a far line)
+        front = front[np.hypot(*(front - foot[None]).transpose(2, 0, 1)) >= sp.min_low_px]
+    cf = chroma.median(front)
     cu = chroma.median(view.project(up))
     if cf is None or cu is None:
         return out
     sat = float(np.hypot(*(cf - 1.0 / 3.0)))
     d = float(np.hypot(*(cu - cf)))
     if sp.low_heights_m:
-        low = line_points(view, c["phi"], c["rho"], s[None, :],
-                          np.asarray(sp.low_heights_m)[:, None])
-        cl = chroma.median(view.project(low))
+        low = view.project(line_points(view, c["phi"], c["rho"], s[None, :],
+                                       np.asarray(sp.low_heights_m)[:, None]))
+        with np.errstate(invalid="ignore"):
+            far = np.hypot(*(low - foot[None]).transpose(2, 0, 1)) >= sp.min_low_px
+        cl = chroma.median(low[far])
         if cl is not None:
             d = min(d, float(np.hypot(*(cl - cf))))
     out.update(floor_sat=sat, above_to_front=d)
