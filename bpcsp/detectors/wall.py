@@ -2585,7 +2585,8 @@ def _rejected(view, c, reason: str, p: "WallParams") -> dict:
     return {"distance_m": float(dist), "yaw_deg": float(np.degrees(pose.euler[0])),
             "supported_px": float(b["n_sup"]), "reason": reason,
             **{k: float(ev[k]) for k in _ev.TERMS if k in ev},
-            **{k: float(c["crossing"][k]) for k in _cross.TERMS if "crossing" in c}}
+            **{k: float(c["crossing"][k]) for k in _cross.TERMS if "crossing" in c},
+            **{k: float(c["surface"][k]) for k in _surf.TERMS if "surface" in c}}
 
 
 def _abstention(view, best, p: "WallParams"):
