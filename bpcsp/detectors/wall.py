@@ -120,8 +120,10 @@ from ..errors import InputError, require_number
 from ..features import extract_oriented_edges, order_statistics, sample_image, to_gray
 from ..geometry import Camera, Pose
 from ..io import wall_record
+from . import _colour_boundary as _colour
 from . import _foot_search as _foot
 from . import _wall_evidence as _ev
+from . import _wall_surface as _surf
 from . import _wall_order as _ord
 from . import _wall_crossing as _cross
 
@@ -135,7 +137,7 @@ _ZERO_FIELDS = ("baseboard_depth", "blur_sigma", "min_gradient", "min_distance",
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
                 "keep_apart_duplicates", "edge_on_tops",
                 "occlusion_evidence", "order_evidence", "order_colour", "top_refine",
-                "crossing_evidence", "foot_search")
+                "crossing_evidence", "foot_search", "colour_retry", "surface_evidence")
 #: Camera.pinhole's nearest depth (points nearer or behind project to NaN); _View.project
 #: inlines that projection and tests/test_wall_fast.py compares the two
 _MIN_DEPTH = 1e-3
@@ -346,6 +348,24 @@ class WallParams:
         of 9 walls found below 0.35 were wrong; the protocol's boundary-only walls at
         85° and 2.25 m score 0.37-0.39.  Not applied to the primed ``near=`` search;
         :func:`detect_walls` still lists every hypothesis.
+    colour_retry : bool
+        When the gray frame binds no wall (and without ``near``), rerun the search on
+        the frame's two chroma channels ``Y ± colour_gain * c``
+        (:mod:`bpcsp.detectors._colour_boundary`: a foot between surfaces of one gray
+        level and different colour) and bind the most confident wall they give (on).
+    colour_gain : float
+        Gray levels added per gray level of chroma along the band's principal chroma
+        axis (2.0; 1 and 3 bound 3 and 1 fewer true walls on the held-out walls of seed 21).
+    colour_min_eta, colour_min_layered : float
+        No retry unless the band's chroma splits in two colours (between-class share of
+        the variance >= 0.8; one normal cluster gives 0.64, the bare floors of the
+        synthesized sets 0.55-0.73) one above the other (top quarter minus bottom
+        quarter of the band's rows in one class >= 0.25; a card on the floor 0.11 at
+        most): a surface standing behind the floor.
+    surface_evidence : bool
+        A candidate is not a wall when its plane 5-55 cm up is seen with the colour of
+        the floor in front of it (:mod:`bpcsp.detectors._wall_surface`: a seam's or a
+        card's edge, floor on both sides; abstains over a gray floor); on.
     """
 
     baseboard_depth: float = 0.015
@@ -404,6 +424,11 @@ class WallParams:
     crossing: _cross.CrossingParams = field(default_factory=_cross.CrossingParams)
     foot_search: bool = False
     foot: _foot.FootParams = field(default_factory=_foot.FootParams)
+    colour_retry: bool = True
+    colour_gain: float = 2.0
+    colour_min_eta: float = 0.8
+    colour_min_layered: float = 0.25
+    surface_evidence: bool = True
 
     def __post_init__(self):
         for f in fields(self):
@@ -1964,7 +1989,8 @@ def _foot_candidates(view, band, thr, cands, p: "WallParams", with_peaks: bool =
     return (new, peaks) if with_peaks else new
 
 
-def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=None):
+def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=None,
+                gray=None):
     """Sensed, scored, ranked wall candidates (dicts) and the state of the search, or a
     failure WallResult.  With ``near`` (a pose), the candidates are the floor lines of
     planes around it instead of the band's long edges."""
@@ -1975,7 +2001,8 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
     if not isinstance(camera_in_base, Pose):
         raise InputError(f"expected a Pose, got {type(camera_in_base).__name__}",
                          field="camera_in_base")
-    gray = to_gray(image)
+    # (gray: the intensity channel sensed, by default the frame's gray level)
+    gray = to_gray(image) if gray is None else gray
     if gray.shape != (camera.height, camera.width):
         raise InputError(f"image is {gray.shape[1]}x{gray.shape[0]} but the camera is "
                          f"{camera.width}x{camera.height}", field="image")
@@ -2042,7 +2069,7 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
 
     scored = []
     rejected = []           # (bottom-up candidates the occlusion evidence turned down)
-    fgrad = None
+    fgrad = chroma = None
     ordered = p.order_evidence and near is None
     n_ambiguous = 0
     for c in bottoms[:p.max_verify]:
@@ -2099,6 +2126,10 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
                 ev["verdict"] = _family_verdict(view, band, thr, c, p)
             if ev["verdict"] is None and ordered:
                 ev["verdict"] = _crossing_verdict(view, fgrad, c, p)
+            if ev["verdict"] is None and p.surface_evidence:
+                if chroma is None:
+                    chroma = _ord.Chroma(image)
+                ev["verdict"] = _surface_verdict(view, chroma, c, band)
             if ev["verdict"] is not None:
                 rejected.append(_rejected(view, c, ev["verdict"], p))
                 continue
@@ -2306,6 +2337,18 @@ def _crossing_verdict(view, fgrad, c, p: "WallParams"):
     return _cross.verdict(m, p.crossing)
 
 
+def _top_of(view, x, y, tol_m: float = 0.03) -> bool:
+    """Whether candidate ``y`` lies where candidate ``x``'s verified baseboard top does
+    (parallel within 1.5°, its floor line within ``tol_m`` + 2 % of ``rho H / (H -
+    h)``): the rule of :func:`_drop_baseboard_tops`."""
+    t, H = x["top"], float(view.C[2])
+    if t is None or not np.isfinite(t["h"]) or t["h"] >= H:
+        return False
+    r_top = x["rho"] * H / (H - t["h"])
+    return abs(_wrap(y["phi"] - x["phi"])) < np.radians(1.5) and \
+        abs(y["rho"] - r_top) <= tol_m + 0.02 * r_top
+
+
 def _drop_baseboard_tops(view, scored, rejected, p: "WallParams", tol_m: float = 0.03,
                          check=None):
     """A candidate that lies where another one's verified baseboard top does (parallel
@@ -2371,6 +2414,21 @@ def _drop_unverified_tops(view, scored, rejected, drop, p: "WallParams", check=N
                 f"baseboard of the wall {x['rho']:.2f} m away ({100 * h:.0f} cm up)", p))
 
 
+def _surface_verdict(view, chroma, c, band) -> "str | None":
+    """The reason candidate c is not a wall when the surface where its plane would be
+    seen has the floor's colour (:func:`._wall_surface.surface_above`: floor on both
+    sides), else None; the measurements go to ``c["terms"]``."""
+    if not hasattr(band, "floor_rg"):
+        band.floor_rg = _floor_chroma(view, chroma, band)
+    c["surface"] = sf = _surf.surface_above(view, chroma, c, _line_points, band.floor_rg)
+    c.setdefault("terms", {}).update({k: sf[k] for k in _surf.TERMS})
+    if sf["floor_like"]:
+        return (f"the surface where its wall would stand has the floor's colour (rg "
+                f"distance {sf['above_to_front']:.3f} to the floor in front of it, the "
+                f"floor {sf['floor_sat']:.3f} from gray): floor on both sides")
+    return None
+
+
 def _floor_chroma(view, chroma, band):
     """rg chromaticity of the floor nearest the camera: the band's bottom tenth of the
     frame (None for a gray frame)."""
@@ -2425,6 +2483,11 @@ def _wall_verdict(view, band, thr, fgrad, c, p: "WallParams", chroma, floor_ref)
             return v
     if "below" not in c:
         v = _foot_below_verdict(view, band, thr, c, p)
+        if v is not None:
+            ev["verdict"] = v
+            return v
+    if p.surface_evidence and "surface" not in c:
+        v = _surface_verdict(view, chroma, c, band)
         if v is not None:
             ev["verdict"] = v
             return v
@@ -2522,7 +2585,8 @@ def _rejected(view, c, reason: str, p: "WallParams") -> dict:
     return {"distance_m": float(dist), "yaw_deg": float(np.degrees(pose.euler[0])),
             "supported_px": float(b["n_sup"]), "reason": reason,
             **{k: float(ev[k]) for k in _ev.TERMS if k in ev},
-            **{k: float(c["crossing"][k]) for k in _cross.TERMS if "crossing" in c}}
+            **{k: float(c["crossing"][k]) for k in _cross.TERMS if "crossing" in c},
+            **{k: float(c["surface"][k]) for k in _surf.TERMS if "surface" in c}}
 
 
 def _abstention(view, best, p: "WallParams"):
@@ -2547,6 +2611,41 @@ def _abstention(view, best, p: "WallParams"):
         return (head + f"{best['reason']} at {d_best:.2f} m, has confidence "
                 f"{best['confidence']:.2f} < {p.min_confidence:g})", True)
     return None, False
+
+
+def _bound_or_fail(out, p: "WallParams", t0: float, near):
+    """None when the search's output ``out`` binds its best hypothesis, else the failure
+    WallResult: no wall rather than a doubtful one (the search falls back to the
+    unbound space, and where the doubt is the ranking's, all hypotheses -- best first,
+    the best included -- stay for the target's own evidence to vote on)."""
+    if isinstance(out, WallResult):
+        return out
+    view, band, _, cands, scored = out
+    why, keep = _abstention(view, scored[0], p) if near is None else (None, False)
+    if why is None:
+        return None
+    return _fail(why, t0, len(cands), rejected=list(getattr(band, "rejected", ())),
+                 alternatives=[_as_hypothesis(view, c, p) for c in scored] if keep else ())
+
+
+def _colour_hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float) -> list:
+    """The search's outputs on the frame's two chroma channels
+    (:func:`._colour_boundary.chroma_channels`; none for a gray frame or a band of one
+    colour): a foot whose luminance step vanishes is seen there."""
+    view = _View(camera, camera_in_base)
+    if view.C[2] <= 0:
+        return []
+    rows, _ = _band_rows_cached(view, camera_in_base, p)
+    if rows is None:
+        return []
+    outs = []
+    for ch in _colour.chroma_channels(image, rows[0], rows[1], p.colour_gain,
+                                      p.colour_min_eta, p.colour_min_layered):
+        o = _hypotheses(image, camera, camera_in_base, p, t0, gray=ch)
+        if not isinstance(o, WallResult):
+            o[1].channel = "colour"
+            outs.append(o)
+    return outs
 
 
 def _as_hypothesis(view, c, p: "WallParams") -> WallHypothesis:
@@ -2620,18 +2719,28 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     t0 = time.perf_counter()
     p = params or _default_params()
     out = _hypotheses(image, camera, camera_in_base, p, t0, near=near)
-    if isinstance(out, WallResult):
-        return out
+    fail = _bound_or_fail(out, p, t0, near)
+    if near is None and p.colour_retry and (fail is not None or out[4][0]["top"] is None):
+        # no wall, or one without a baseboard top, in the gray frame: the foot may be
+        # seen in colour only (bpcsp.detectors._colour_boundary; a baseboard's top
+        # seen in gray is then taken for the foot).  Without a wall, the most
+        # confident wall bound on the chroma channels; with a boundary-only one, a
+        # wall of the chroma channels whose verified baseboard top is that line
+        gray_best = None if fail is not None else out[4][0]
+        for alt in _colour_hypotheses(image, camera, camera_in_base, p, t0):
+            if _bound_or_fail(alt, p, t0, near) is not None:
+                continue
+            a = alt[4][0]
+            if gray_best is None:
+                if fail is not None or a["confidence"] > out[4][0]["confidence"]:
+                    out, fail = alt, None
+            elif _top_of(out[0], a, gray_best) and (out[4][0] is gray_best or
+                                                   a["confidence"] > out[4][0]["confidence"]):
+                out = alt
+    if fail is not None:
+        return fail
     view, band, thr, cands, scored = out
     best = scored[0]
-    why, keep = _abstention(view, best, p) if near is None else (None, False)
-    if why is not None:
-        # no wall rather than a doubtful one: the search falls back to the unbound
-        # space, and where the doubt is the ranking's, all hypotheses (best first, the
-        # best included) stay for the target's own evidence to vote on
-        return _fail(why, t0, len(cands), rejected=list(getattr(band, "rejected", ())),
-                     alternatives=[_as_hypothesis(view, c, p) for c in scored]
-                     if keep else ())
 
     # refinement: sub-pixel ridge points, robust line fits
     phi, rho = best["phi"], best["rho"]
