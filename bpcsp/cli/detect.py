@@ -128,8 +128,9 @@ def run(args) -> int:
     if args.draw:
         check_picture_out(args.draw, args.image, args.camera, args.urdf, *(args.ontology or []))
     camera, pose = camera_from_args(args)
-    # gray decodes only what detection uses (a JPEG's luma); --draw keeps the colours
-    image = read_image(args.image, size=(camera.width, camera.height), gray=not args.draw)
+    # in colour: the wall detector reads the floor's and the wall's chroma (a foot the gray
+    # level does not show, floor on both sides of a seam); a gray file stays gray
+    image = read_image(args.image, size=(camera.width, camera.height), gray=False)
     from ..detectors import Detector       # after the inputs are checked (a slow import)
     from ..search import snapped_pose
 

@@ -222,7 +222,7 @@ class Detector:
                                      self.camera_in_base, validator=self.validator,
                                      params=self.params, entity=self.target.entity)
         elif self.method == "priming+wall":
-            result = self._detect_wall_first(gray, wall)
+            result = self._detect_wall_first(gray, wall, image=image)
         else:
             if self.primed is None:
                 self.prime()
@@ -752,7 +752,7 @@ class Detector:
         """
         return OwnWallVote(self, gray, unbound, wall, times).run(max_votes)
 
-    def _detect_wall_first(self, gray, wall=None):
+    def _detect_wall_first(self, gray, wall=None, image=None):
         """The hierarchical search for this target: the wall, then the target on the
         wall's line (bound in a copy of the scene), the unbound space by ``fallback``.
         ``times_ms`` includes the wall ("wall") and the line's priming ("prime")."""
@@ -762,7 +762,8 @@ class Detector:
         self._walls_searched = []                 # every wall searched, in order
         if wall is None:
             t0 = time.perf_counter()
-            wall = detect_wall(gray, self.camera, self.camera_in_base, params=self.wall_params)
+            wall = detect_wall(gray if image is None else image, self.camera,
+                               self.camera_in_base, params=self.wall_params)
             times["wall"] = (time.perf_counter() - t0) * 1e3
         if wall and isinstance(getattr(wall, "details", None), dict) and \
                 "from" not in wall.details:

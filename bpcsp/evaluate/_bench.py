@@ -41,7 +41,7 @@ import numpy as np
 from ..synth.protocol import THESIS_ANGLES_DEG, THESIS_DISTANCES_M, THESIS_SCENARIOS
 
 __all__ = ["run_bench", "bench_markdown", "run_scaling", "scaling_markdown", "run_peers",
-           "peers_markdown", "add_bench_parser", "bench_main", "protocol_frames",
+           "peers_markdown", "protocol_frames",
            "controlled_features", "floor_ms", "machine_info", "BENCH_STAGES", "BENCH_TARGETS",
            "FLOOR_DEFINITION", "default_bench_dir"]
 
@@ -66,7 +66,7 @@ BENCH_TARGETS: tuple[dict, ...] = (
      "prime on the line, sense, refine, write)", "max_ratio": 10.0},
     {"id": "end-to-end-priming", "what": "detect --batch per image, unbound priming (read, "
      "prime, sense, refine, write)", "max_ratio": 15.0},
-    {"id": "wall", "what": "detect_wall per frame (the wall detector, gray frame in)",
+    {"id": "wall", "what": "detect_wall per frame (the wall detector, the decoded frame in, as detect passes it)",
      "max_ratio": 3.0},
     {"id": "end-to-end-process", "what": "detect --batch per frame as a user runs it, the "
      "default method (a whole process, less its start-up; every line a new camera pose)",
@@ -549,7 +549,6 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
     """
     from ..detectors import LINE_STAGES, detect_wall
     from ..engine import prime, sense
-    from ..features import to_gray
     from ..search import BatchDetector
 
     sizes = [int(s) for s in sizes]
@@ -573,7 +572,6 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
                 primed[k, s] = prime(f.detector.target.model, f.camera, f.camera_in_base, smp)
         per = {(k, s): {"sense": [], "prime": [], "stages": [], "counts": []}
                for k in range(len(fr)) for s in sizes}
-        grays = [to_gray(f.image) for f in fr]
         wall_ms: list[list] = [[] for _ in fr]
         wall_found = [False] * len(fr)
         for rep in range(warmup + repeats):
@@ -599,7 +597,7 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
                 # the wall detector on the same frame, next to its own floor measurement
                 fl = floor_ms(f.image, edges)
                 t0 = time.perf_counter()
-                w = detect_wall(grays[k], f.camera, f.camera_in_base)
+                w = detect_wall(f.image, f.camera, f.camera_in_base)
                 t1 = time.perf_counter()
                 if rep >= warmup:
                     floors.append(fl)
@@ -683,7 +681,7 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
                     runner = BatchDetector(m)
                     st = run_all(lambda k, runner=runner: runner.process(fr[k].line, base))
                     hot[key] = {"stats": st, "calls": n_fr}
-            st = run_all(lambda k: detect_wall(grays[k], fr[k].camera, fr[k].camera_in_base))
+            st = run_all(lambda k: detect_wall(fr[k].image, fr[k].camera, fr[k].camera_in_base))
             hot["wall"] = {"stats": st, "calls": n_fr}
     floor_med = _median(floors)
     result: dict[str, Any] = {
@@ -741,7 +739,7 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
         })
     result["sizes"] = size_rows
     wall_med = _median([_median(v) for v in wall_ms if v])
-    result["wall"] = {"what": "detect_wall(gray, camera, camera_in_base) per frame",
+    result["wall"] = {"what": "detect_wall(frame, camera, camera_in_base) per frame",
                       "median_ms": wall_med, "ratio": _ratio(wall_med, floor_med),
                       "found": int(sum(wall_found)), "frames": len(fr)}
     for e2e_method, e2e_rows in e2e.items():

@@ -133,9 +133,10 @@ class BatchDetector:
             cam_in_base = parse_camera_pose(line["camera_pose"])
             camera = self._camera(base_dir / line["camera_info"])
             t0 = time.perf_counter()
-            # the header is checked against the camera's size before decoding
+            # the header is checked against the camera's size before decoding; in colour, as
+            # detect reads it (the wall detector reads chroma)
             image = read_image(base_dir / line["image"], size=(camera.width, camera.height),
-                               gray=True)
+                               gray=False)
             timing = {"read": (time.perf_counter() - t0) * 1e3}
             det = self.detector_for(base_dir / line["camera_info"], cam_in_base,
                                     line.get("target", "outlet"))

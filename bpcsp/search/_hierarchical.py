@@ -135,7 +135,7 @@ def search(image, camera: Camera, camera_in_base: Pose, targets=("wall", "outlet
     times, wall = {}, None
     if "wall" in targets:
         t0 = time.perf_counter()
-        wall = detect_wall(gray, camera, camera_in_base, params=wall_params)
+        wall = detect_wall(image, camera, camera_in_base, params=wall_params)
         times["wall"] = (time.perf_counter() - t0) * 1e3
         if wall:
             scene.bind("wall", wall.pose)
