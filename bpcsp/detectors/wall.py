@@ -121,6 +121,7 @@ from ..features import extract_oriented_edges, order_statistics, sample_image, t
 from ..geometry import Camera, Pose
 from ..io import wall_record
 from . import _foot_search as _foot
+from . import _farther_foot as _far
 from . import _wall_evidence as _ev
 from . import _wall_order as _ord
 from . import _wall_crossing as _cross
@@ -135,7 +136,7 @@ _ZERO_FIELDS = ("baseboard_depth", "blur_sigma", "min_gradient", "min_distance",
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
                 "keep_apart_duplicates", "edge_on_tops",
                 "occlusion_evidence", "order_evidence", "order_colour", "top_refine",
-                "crossing_evidence", "foot_search")
+                "crossing_evidence", "foot_search", "farther_evidence")
 #: Camera.pinhole's nearest depth (points nearer or behind project to NaN); _View.project
 #: inlines that projection and tests/test_wall_fast.py compares the two
 _MIN_DEPTH = 1e-3
@@ -404,6 +405,8 @@ class WallParams:
     crossing: _cross.CrossingParams = field(default_factory=_cross.CrossingParams)
     foot_search: bool = False
     foot: _foot.FootParams = field(default_factory=_foot.FootParams)
+    farther_evidence: bool = True
+    farther: _far.FartherParams = field(default_factory=_far.FartherParams)
 
     def __post_init__(self):
         for f in fields(self):
@@ -415,6 +418,10 @@ class WallParams:
             if f.name == "crossing":
                 if not isinstance(v, _cross.CrossingParams):
                     raise InputError(f"expected CrossingParams, got {v!r}", field=f.name)
+                continue
+            if f.name == "farther":
+                if not isinstance(v, _far.FartherParams):
+                    raise InputError(f"expected FartherParams, got {v!r}", field=f.name)
                 continue
             if f.name == "foot":
                 if not isinstance(v, _foot.FootParams):
@@ -2549,6 +2556,37 @@ def _abstention(view, best, p: "WallParams"):
     return None, False
 
 
+def _farther_verdict(view, band, thr, best, p: "WallParams", image):
+    """Why ``best`` is not bound (a farther floor boundary seen above it over floor:
+    :mod:`._farther_foot`), or None.  Tested on planes seen near square only."""
+    fp = p.farther
+    if _ord.oblique_deg(view, best) > fp.max_oblique_deg:
+        return None
+    b = best["bottom"]
+    sm = 0.5 * (b["s0"] + b["s1"])
+
+    def image_pos(phi, rs):
+        uv = view.project(_line_points(view, phi, np.asarray(rs, float), sm, 0.0))
+        _, nrm = _image_of(view, phi, best["rho"], np.array([sm]), 0.0)
+        return uv @ nrm[0]
+
+    lines = _far.farther_lines(best, float(view.C[2]), p.max_baseboard_height, image_pos, fp)
+    if not lines:
+        return None
+    pf = replace(p, gap_px=fp.gap_px)
+    sensed = _sense_bottoms(view, band, thr, lines, pf, step=3.0, step_ratio=False)
+    chroma = _ord.Chroma(image if image is not None else band.gray)
+    o, inside = _far.farther_witness(view, best, lines, sensed, chroma, _line_points,
+                                     _ord.hidden_split, _ord.floor_between, fp)
+    if o is None:
+        return None
+    d = _wall_pose(view, best["phi"], best["rho"], 0.0, *sorted((b["s0"], b["s1"])))[1]
+    return (f"no floor–wall boundary candidate is clearly a wall (the best, at {d:.2f} m, "
+            f"has a farther floor boundary {o['rho'] - best['rho']:.2f} m behind it seen "
+            f"over floor where its wall would hide it ({100 * inside:.0f} % of its run): an "
+            f"object or a shadow in front of the wall)")
+
+
 def _as_hypothesis(view, c, p: "WallParams") -> WallHypothesis:
     b = c["bottom"]
     depth = p.baseboard_depth if c["top"] is not None else 0.0
@@ -2625,6 +2663,8 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     view, band, thr, cands, scored = out
     best = scored[0]
     why, keep = _abstention(view, best, p) if near is None else (None, False)
+    if why is None and near is None and p.farther_evidence:
+        why, keep = _farther_verdict(view, band, thr, best, p, image), True
     if why is not None:
         # no wall rather than a doubtful one: the search falls back to the unbound
         # space, and where the doubt is the ranking's, all hypotheses (best first, the
