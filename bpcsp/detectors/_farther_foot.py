@@ -70,7 +70,9 @@ class FartherParams:
         ... and over at least this fraction of its visible length (0.3: a floor
         boundary runs across the frame between the legs in front of it).
     max_oblique_deg : float
-        Tested only on planes seen within this of square (55).
+        Tested only on planes seen within this of square (75; seen along the wall,
+        lines on it crowd within 10-20 cm of its foot and the strip between reads as
+        floor where the baseboard has the floor's colour).
     """
 
     reach_m: float = 1.5
@@ -81,7 +83,7 @@ class FartherParams:
     min_support: float = 0.5
     min_inside: float = 0.5
     min_visible: float = 0.3
-    max_oblique_deg: float = 55.0
+    max_oblique_deg: float = 75.0
 
     def __post_init__(self):
         for f in fields(self):

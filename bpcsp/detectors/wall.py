@@ -122,6 +122,7 @@ from ..geometry import Camera, Pose
 from ..io import wall_record
 from . import _foot_search as _foot
 from . import _farther_foot as _far
+from . import _edge_foot as _edge
 from . import _wall_evidence as _ev
 from . import _wall_order as _ord
 from . import _wall_crossing as _cross
@@ -136,7 +137,8 @@ _ZERO_FIELDS = ("baseboard_depth", "blur_sigma", "min_gradient", "min_distance",
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
                 "keep_apart_duplicates", "edge_on_tops",
                 "occlusion_evidence", "order_evidence", "order_colour", "top_refine",
-                "crossing_evidence", "foot_search", "farther_evidence")
+                "crossing_evidence", "foot_search", "farther_evidence",
+                "edge_foot")
 #: Camera.pinhole's nearest depth (points nearer or behind project to NaN); _View.project
 #: inlines that projection and tests/test_wall_fast.py compares the two
 _MIN_DEPTH = 1e-3
@@ -407,6 +409,8 @@ class WallParams:
     foot: _foot.FootParams = field(default_factory=_foot.FootParams)
     farther_evidence: bool = True
     farther: _far.FartherParams = field(default_factory=_far.FartherParams)
+    edge_foot: bool = True
+    edge: _edge.EdgeFootParams = field(default_factory=_edge.EdgeFootParams)
 
     def __post_init__(self):
         for f in fields(self):
@@ -418,6 +422,10 @@ class WallParams:
             if f.name == "crossing":
                 if not isinstance(v, _cross.CrossingParams):
                     raise InputError(f"expected CrossingParams, got {v!r}", field=f.name)
+                continue
+            if f.name == "edge":
+                if not isinstance(v, _edge.EdgeFootParams):
+                    raise InputError(f"expected EdgeFootParams, got {v!r}", field=f.name)
                 continue
             if f.name == "farther":
                 if not isinstance(v, _far.FartherParams):
@@ -2587,6 +2595,34 @@ def _farther_verdict(view, band, thr, best, p: "WallParams", image):
             f"object or a shadow in front of the wall)")
 
 
+def _edge_foot(view, band, thr, best, p: "WallParams"):
+    """Seen edge-on, the foot below ``best`` when ``best`` is its baseboard's top
+    (:mod:`._edge_foot`): the foot as a verified candidate (its top ``best``), False
+    when a line is there but does not verify as a foot, None when there is none."""
+    ep = p.edge
+    if _ord.oblique_deg(view, best) <= ep.min_oblique_deg:
+        return None
+
+    def image_pos(rs):
+        return _image_offsets(view, best, rs)
+
+    lines = _edge.foot_lines(best, float(view.C[2]), image_pos, ep)
+    if not lines:
+        return None
+    sensed = [o if o is not None and o["run_px"] >= p.min_run_px and
+              o["frac"] >= p.min_bottom_fraction and o["step_ratio"] >= p.min_step_ratio
+              else None for o in _sense_bottoms(view, band, thr, lines, p)]
+    foot = _edge.foot_below(best, lines, sensed, ep)
+    if foot is None:
+        return None
+    if not _as_foot(view, band, thr, foot, p):
+        return False
+    foot["confidence"] = best["confidence"]
+    foot["reason"] = "boundary + baseboard"
+    foot["terms"]["edge_foot_below_m"] = float(best["rho"] - foot["rho"])
+    return foot
+
+
 def _as_hypothesis(view, c, p: "WallParams") -> WallHypothesis:
     b = c["bottom"]
     depth = p.baseboard_depth if c["top"] is not None else 0.0
@@ -2665,6 +2701,14 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     why, keep = _abstention(view, best, p) if near is None else (None, False)
     if why is None and near is None and p.farther_evidence:
         why, keep = _farther_verdict(view, band, thr, best, p, image), True
+    if why is None and near is None and p.edge_foot:
+        foot = _edge_foot(view, band, thr, best, p)
+        if foot is False:
+            why, keep = ("no floor–wall boundary candidate is clearly a wall (the best, seen "
+                         "edge-on, has a parallel line where its baseboard's foot would be, "
+                         "not verified as a foot)"), True
+        elif foot is not None:
+            best = foot
     if why is not None:
         # no wall rather than a doubtful one: the search falls back to the unbound
         # space, and where the doubt is the ranking's, all hypotheses (best first, the
