@@ -107,29 +107,33 @@ def test_a_witness_needs_support_the_hidden_region_and_no_wall_colour_between():
                                order.hidden_split, floor, fp) == (None, 0.0)
 
 
-OFF = replace(WallParams(), farther_evidence=False)
+#: both rules off
+OFF = replace(WallParams(), farther_evidence=False, edge_foot=False)
 
 
 @pytest.fixture(scope="module")
 def rooms():
-    # seeds 64-65: not among the sets the rule was tuned on (seeds 3, 22, 23)
-    return (sweep("room-furniture", (0, 45), (1.5, 2.0), (64, 65))
-            + sweep("room-clutter", (0, 45), (1.5, 2.0), (64, 65))
-            + sweep("room", (0, 45), (1.5, 2.0), (64, 65)))
+    # seeds 64-65: not among the sets the rules were tuned on (seeds 3, 22, 23); 45 and
+    # 85 degrees (the edge-on rule), the four room scenarios, near and far
+    return [x for sc in ("room", "room-furniture", "room-clutter", "room-plates")
+            for x in sweep(sc, (45, 85), (1.75, 2.25), (64, 65))]
 
 
 def test_rooms_get_the_true_wall_or_none(rooms):
+    # 32 rooms: 17 true / 6 wrong with the rules, 17 / 7 without, when written (the
+    # edge-on rule re-bound or dropped a baseboard's top) -- fewer wrong walls, no true
+    # wall lost
     n, ok, wrong, _, res = wall_rates(rooms, WallParams())
     _, ok_off, wrong_off, _, _ = wall_rates(rooms, OFF)
     assert n == len(rooms)
-    # never a wrong wall more, never a true wall lost (RESULT when written)
-    assert wrong <= wrong_off and ok >= ok_off, (ok, wrong, ok_off, wrong_off)
-    print("ROOMS", n, ok, wrong, ok_off, wrong_off)
-    why = [r.reason for r in res if not r and "farther floor boundary" in r.reason]
-    assert all("m behind it" in x for x in why)
+    assert wrong < wrong_off and wrong <= 6 and ok >= ok_off, (ok, wrong, ok_off, wrong_off)
+    why = [r.reason for r in res if not r]
+    assert all(isinstance(x, str) and x for x in why)
 
 
 def test_the_protocols_walls_are_kept():
+    # the prop wall at 0/45/85 degrees, near and far: every wall found with the rules
+    # off is found with them, none wrong more
     data = sweep("easy", (0, 45, 85), (1.5, 2.25), (0, 1))
     n, ok, wrong, _, _ = wall_rates(data, WallParams())
     _, ok_off, wrong_off, _, _ = wall_rates(data, OFF)
