@@ -2617,6 +2617,14 @@ def _edge_foot(view, band, thr, best, p: "WallParams"):
         return None
     if not _as_foot(view, band, thr, foot, p):
         return False
+    # the foot must hold the refinement's ridge points (its first round's search): a
+    # faint one that does not would fail the refinement -- then keep the line bound
+    fb = foot["bottom"]
+    f0, f1 = sorted((fb["s0"], fb["s1"]))
+    if len(_ridge_points(view, band, thr, foot["phi"], foot["rho"], 0.0, f0, f1, fb["sign"],
+                         p, p.search_px, floor_most=True, floor_half=2 * p.search_px,
+                         spacing=2.0, step=0.5)) < 10:
+        return None
     foot["confidence"] = best["confidence"]
     foot["reason"] = "boundary + baseboard"
     foot["terms"]["edge_foot_below_m"] = float(best["rho"] - foot["rho"])
