@@ -13,7 +13,7 @@ from hypothesis import assume, given, settings, strategies as st
 
 import bpcsp.detectors.priming as priming
 from bpcsp.detectors._attempts import merge_attempt
-from bpcsp.detectors import Detector, detect_wall
+from bpcsp.detectors import Detector, WallParams, detect_wall
 from bpcsp.detectors._plate_check import inner_features_seen
 from bpcsp.detectors.wall import WallResult
 from bpcsp.evaluate import score_image
@@ -77,7 +77,16 @@ def test_the_record_names_the_walls_considered_and_what_held_the_outlet():
     # searched with how many outlets it held
     cam = default_camera()
     img, gt = render_scene(make_scene("room-furniture", 0, 2.0, 1, seed=3))
-    det = Detector("outlet", cam, parse_camera_pose(gt["camera_pose"]))
+    # the box's edge, 36 cm in front of the wall, has the true foot seen behind it and
+    # is no longer bound by default (detectors/_farther_foot.py): the frame's record is
+    # that of a wall not bound; with that rule off it is the frame wall searched first
+    default = Detector("outlet", cam, parse_camera_pose(gt["camera_pose"])).detect(img)
+    rec0 = json.loads(json.dumps(output_line("x.png", default)))
+    walls0 = [d for d in rec0["detections"] if d["entity"] == "wall"]
+    assert not any(w["from"] == "frame" for d in walls0
+                   for w in d.get("considered", {}).get("searched", ()))
+    det = Detector("outlet", cam, parse_camera_pose(gt["camera_pose"]),
+                   wall_params=replace(WallParams(), farther_evidence=False))
     res = det.detect(img)
     rec = json.loads(json.dumps(output_line("x.png", res)))
     wall = rec["detections"][0]

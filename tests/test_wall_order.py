@@ -130,7 +130,10 @@ def test_order_params_are_checked():
     WallParams(min_confidence=0.0)
 
 
-OFF = replace(WallParams(), order_evidence=False, min_confidence=0.0)
+#: the order evidence and the confidence floor off (and the later abstentions on the
+#: bound line, detectors/_farther_foot.py and _edge_foot.py, rooms5)
+OFF = replace(WallParams(), order_evidence=False, min_confidence=0.0,
+              farther_evidence=False, edge_foot=False)
 
 
 _sweep, _rates = sweep, wall_rates
