@@ -122,6 +122,8 @@ from ..geometry import Camera, Pose
 from ..io import wall_record
 from . import _colour_boundary as _colour
 from . import _foot_search as _foot
+from . import _farther_foot as _far
+from . import _edge_foot as _edge
 from . import _wall_evidence as _ev
 from . import _wall_surface as _surf
 from . import _wall_order as _ord
@@ -137,7 +139,8 @@ _ZERO_FIELDS = ("baseboard_depth", "blur_sigma", "min_gradient", "min_distance",
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
                 "keep_apart_duplicates", "edge_on_tops",
                 "occlusion_evidence", "order_evidence", "order_colour", "top_refine",
-                "crossing_evidence", "foot_search", "colour_retry", "surface_evidence")
+                "crossing_evidence", "foot_search", "colour_retry", "surface_evidence",
+                "farther_evidence", "edge_foot")
 #: Camera.pinhole's nearest depth (points nearer or behind project to NaN); _View.project
 #: inlines that projection and tests/test_wall_fast.py compares the two
 _MIN_DEPTH = 1e-3
@@ -429,6 +432,10 @@ class WallParams:
     colour_min_eta: float = 0.8
     colour_min_layered: float = 0.25
     surface_evidence: bool = True
+    farther_evidence: bool = True
+    farther: _far.FartherParams = field(default_factory=_far.FartherParams)
+    edge_foot: bool = True
+    edge: _edge.EdgeFootParams = field(default_factory=_edge.EdgeFootParams)
 
     def __post_init__(self):
         for f in fields(self):
@@ -440,6 +447,14 @@ class WallParams:
             if f.name == "crossing":
                 if not isinstance(v, _cross.CrossingParams):
                     raise InputError(f"expected CrossingParams, got {v!r}", field=f.name)
+                continue
+            if f.name == "edge":
+                if not isinstance(v, _edge.EdgeFootParams):
+                    raise InputError(f"expected EdgeFootParams, got {v!r}", field=f.name)
+                continue
+            if f.name == "farther":
+                if not isinstance(v, _far.FartherParams):
+                    raise InputError(f"expected FartherParams, got {v!r}", field=f.name)
                 continue
             if f.name == "foot":
                 if not isinstance(v, _foot.FootParams):
@@ -2613,15 +2628,94 @@ def _abstention(view, best, p: "WallParams"):
     return None, False
 
 
-def _bound_or_fail(out, p: "WallParams", t0: float, near):
+def _farther_verdict(view, band, thr, best, p: "WallParams", image):
+    """Why ``best`` is not bound (a farther floor boundary seen above it over floor:
+    :mod:`._farther_foot`), or None.  Tested on planes seen near square only."""
+    fp = p.farther
+    if _ord.oblique_deg(view, best) > fp.max_oblique_deg:
+        return None
+    b = best["bottom"]
+    sm = 0.5 * (b["s0"] + b["s1"])
+
+    def image_pos(phi, rs):
+        uv = view.project(_line_points(view, phi, np.asarray(rs, float), sm, 0.0))
+        _, nrm = _image_of(view, phi, best["rho"], np.array([sm]), 0.0)
+        return uv @ nrm[0]
+
+    lines = _far.farther_lines(best, float(view.C[2]), p.max_baseboard_height, image_pos, fp)
+    if not lines:
+        return None
+    pf = replace(p, gap_px=fp.gap_px)
+    sensed = _sense_bottoms(view, band, thr, lines, pf, step=3.0, step_ratio=False)
+    chroma = _ord.Chroma(image if image is not None else band.gray)
+    o, inside = _far.farther_witness(view, best, lines, sensed, chroma, _line_points,
+                                     _ord.hidden_split, _ord.floor_between, fp)
+    if o is None:
+        return None
+    d = _wall_pose(view, best["phi"], best["rho"], 0.0, *sorted((b["s0"], b["s1"])))[1]
+    return (f"no floor–wall boundary candidate is clearly a wall (the best, at {d:.2f} m, "
+            f"has a farther floor boundary {o['rho'] - best['rho']:.2f} m behind it seen "
+            f"over floor where its wall would hide it ({100 * inside:.0f} % of its run): an "
+            f"object or a shadow in front of the wall)")
+
+
+def _edge_foot(view, band, thr, best, p: "WallParams"):
+    """Seen edge-on, the foot below ``best`` when ``best`` is its baseboard's top
+    (:mod:`._edge_foot`): the foot as a verified candidate (its top ``best``), False
+    when a line is there but does not verify as a foot, None when there is none."""
+    ep = p.edge
+    if _ord.oblique_deg(view, best) <= ep.min_oblique_deg:
+        return None
+
+    def image_pos(rs):
+        return _image_offsets(view, best, rs)
+
+    lines = _edge.foot_lines(best, float(view.C[2]), image_pos, ep)
+    if not lines:
+        return None
+    sensed = [o if o is not None and o["run_px"] >= p.min_run_px and
+              o["frac"] >= p.min_bottom_fraction and o["step_ratio"] >= p.min_step_ratio
+              else None for o in _sense_bottoms(view, band, thr, lines, p)]
+    foot = _edge.foot_below(best, lines, sensed, ep)
+    if foot is None:
+        return None
+    if not _as_foot(view, band, thr, foot, p):
+        return False
+    # the foot must hold the refinement's ridge points (its first round's search): a
+    # faint one that does not would fail the refinement -- then keep the line bound
+    fb = foot["bottom"]
+    f0, f1 = sorted((fb["s0"], fb["s1"]))
+    if len(_ridge_points(view, band, thr, foot["phi"], foot["rho"], 0.0, f0, f1, fb["sign"],
+                         p, p.search_px, floor_most=True, floor_half=2 * p.search_px,
+                         spacing=2.0, step=0.5)) < 10:
+        return None
+    foot["confidence"] = best["confidence"]
+    foot["reason"] = "boundary + baseboard"
+    foot["terms"]["edge_foot_below_m"] = float(best["rho"] - foot["rho"])
+    return foot
+
+
+def _bound_or_fail(out, p: "WallParams", t0: float, near, image=None):
     """None when the search's output ``out`` binds its best hypothesis, else the failure
     WallResult: no wall rather than a doubtful one (the search falls back to the
     unbound space, and where the doubt is the ranking's, all hypotheses -- best first,
     the best included -- stay for the target's own evidence to vote on)."""
     if isinstance(out, WallResult):
         return out
-    view, band, _, cands, scored = out
-    why, keep = _abstention(view, scored[0], p) if near is None else (None, False)
+    view, band, thr, cands, scored = out
+    best = scored[0]
+    why, keep = _abstention(view, best, p) if near is None else (None, False)
+    band.edge_foot = None
+    if why is None and near is None and p.farther_evidence:
+        why, keep = _farther_verdict(view, band, thr, best, p, image), True
+    if why is None and near is None and p.edge_foot:
+        foot = _edge_foot(view, band, thr, best, p)
+        if foot is False:
+            why, keep = ("no floor–wall boundary candidate is clearly a wall (the best, seen "
+                         "edge-on, has a parallel line where its baseboard's foot would be, "
+                         "not verified as a foot)"), True
+        elif foot is not None:
+            band.edge_foot = foot
     if why is None:
         return None
     return _fail(why, t0, len(cands), rejected=list(getattr(band, "rejected", ())),
@@ -2719,7 +2813,7 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     t0 = time.perf_counter()
     p = params or _default_params()
     out = _hypotheses(image, camera, camera_in_base, p, t0, near=near)
-    fail = _bound_or_fail(out, p, t0, near)
+    fail = _bound_or_fail(out, p, t0, near, image)
     if near is None and p.colour_retry and (fail is not None or out[4][0]["top"] is None):
         # no wall, or one without a baseboard top, in the gray frame: the foot may be
         # seen in colour only (bpcsp.detectors._colour_boundary; a baseboard's top
@@ -2728,7 +2822,7 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
         # wall of the chroma channels whose verified baseboard top is that line
         gray_best = None if fail is not None else out[4][0]
         for alt in _colour_hypotheses(image, camera, camera_in_base, p, t0):
-            if _bound_or_fail(alt, p, t0, near) is not None:
+            if _bound_or_fail(alt, p, t0, near, image) is not None:
                 continue
             a = alt[4][0]
             if gray_best is None:
@@ -2741,6 +2835,9 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
         return fail
     view, band, thr, cands, scored = out
     best = scored[0]
+    foot = getattr(band, "edge_foot", None)
+    if foot is not None:
+        best = foot          # seen edge-on: the foot below its baseboard's top (_edge_foot)
 
     # refinement: sub-pixel ridge points, robust line fits
     phi, rho = best["phi"], best["rho"]
