@@ -45,7 +45,7 @@ the bound wall's plane no pose of the line puts the model's sockets on a card's 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -54,6 +54,12 @@ from ..geometry import PoseArray
 
 __all__ = ["PartialParams", "sense_line_partial", "sense_partial", "relocate_edge_on",
            "slit_scores", "opposite_pairs"]
+
+
+def _faint_params():
+    from ._line_faint import FaintParams
+
+    return FaintParams()
 
 
 @dataclass(frozen=True)
@@ -103,6 +109,10 @@ class PartialParams:
         predicts: tape over the near bevel leaves the front face's crease as its near
         flank, and the fit sits 4-6 cm along the wall (:func:`relocate_edge_on`) --
         is moved to the dark slits' pose within this distance along the line.
+    faint : FaintParams or None
+        Square on or oblique, when no pair of edges is measured per sample: a faint
+        cover's outline by the matched filter and every socket seen
+        (:func:`._line_faint.sense_faint`); None: not tried.
     """
 
     min_edge_support: float = 0.6
@@ -121,6 +131,7 @@ class PartialParams:
     slit_margin_m: float = 0.012
     relocate_rms_px: float = 1.15
     relocate_window_m: float = 0.10
+    faint: "object | None" = field(default_factory=lambda: _faint_params())
 
 
 def opposite_pairs(model) -> list[tuple[int, int]]:
@@ -305,6 +316,15 @@ def sense_line_partial(gray, primed, validator, entity, params=None):
     dets, rej, counts = sense_partial(
         grad, model, cam, cib, proj, line, coarse, s_c, z_nom, validator, entity,
         lambda x: ls._score(grad, model, proj, x, p, edge_on=False), params=p.partial)
+    if not dets and p.partial.faint is not None:
+        # no pair of edges per sample: a faint cover's outline by the matched filter,
+        # and every socket seen (_line_faint)
+        from ._line_faint import sense_faint
+
+        fd, fr, fc = sense_faint(grad, model, cam, cib, proj, line, s_c, z_nom, validator,
+                                 entity, p, params=p.partial.faint)
+        dets, rej = fd, rej + fr
+        counts.update(fc)
     if not dets and not rej:
         return None
     counts.update({"backprojections": len(primed), "accepted": len(dets),

@@ -1,0 +1,169 @@
+"""A faint cover on a bound wall's line: a small step edge along the whole predicted
+outline, and both of its sockets (issue 16, items 4-5; docs/plate_checks.md, "Plates5").
+
+A white cover in a table's shadow differs from its wall by 2-4 gray levels: under the
+frame's noise (sigma 0.5-0.8 gradient levels) few of its outline's samples pass the
+per-sample test (:func:`bpcsp.features.sense_edges`, 3 sigma), so neither the line's
+top-down sensor (3 of 4 edges each supported on 60 % of its samples) nor the partial
+sensor (a pair of them) measures it -- yet along each predicted edge the matched filter
+(``edge_z``, the median profile of the edge's samples: docs/topdown_sensing.md) peaks at
+5-8 standard errors, with no reversed third, and its two sockets are plainly there.
+The line's sensors use that filter only edge on: square on, over *all* the line's
+poses, it let room clutter through (four edges of similar length).  Here it is used
+only where the model predicts the whole plate *and* its inner features confirm it:
+
+1. **coarse**: the line's coarse poses with the edge-level decision on; candidates
+   where at least ``min_edges`` of the model's edges are measured (per sample or by the
+   matched filter, within ``support_px``, no third reversed), ranked by the sum of
+   their edges' ``edge_z`` (each clipped at ``z_clip``), at most ``max_candidates``,
+   one plate width apart.
+2. **inner features**: around each candidate (``window_px`` of image motion either way,
+   every ``step_px``) :func:`bpcsp.features.verify_inner_features`; the pose where
+   *every* key feature (the sockets: a darker opening each) is seen, the best score
+   first.  A blank plate shows none, a decora one no dark pair, a box corner or a leg
+   nothing at the sockets' places; a data jack's openings are rejected afterwards by
+   the plate check's pitch test (:mod:`._socket_pitch`, in ``Detector._verify``).
+3. **verdict** at that pose: the edges re-measured with the fine profiles (still
+   ``min_edges`` measured), the pose space's check (the validator).
+
+Only when every other sensor of the line accepted nothing (it is called by
+:func:`._line_partial.sense_line_partial`); never edge on (the slits' business).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..engine import Detection
+from ..geometry import PoseArray
+
+__all__ = ["FaintParams", "sense_faint"]
+
+
+@dataclass(frozen=True)
+class FaintParams:
+    """Parameters of :func:`sense_faint` (see the module docstring).
+
+    Attributes
+    ----------
+    min_edges : int
+        Edges measured (per sample or by the matched filter), of the model's 4 (3).
+    z_clip : float
+        A candidate's rank: the sum of its edges' ``edge_z``, each clipped here (20: one
+        strong line crossing the plate does not outrank four faint edges).
+    max_candidates : int
+        Candidates examined, the best ranked first (3).
+    window_px, step_px : float
+        The inner-feature scan around a candidate: this image motion either way
+        (4 px: the coarse poses are 4 px apart), poses this far apart (0.5 px).
+    min_inner_score : float
+        The inner features' boundary support at the chosen pose (0.45, the partial
+        sensor's).
+    """
+
+    min_edges: int = 3
+    z_clip: float = 20.0
+    max_candidates: int = 3
+    window_px: float = 4.0
+    step_px: float = 0.5
+    min_inner_score: float = 0.45
+
+
+def _all_keys_seen(inner, key) -> np.ndarray:
+    """(N,) whether every measurable key feature is seen, and at least two are
+    measurable (an outlet's two sockets)."""
+    req = inner.required[:, key]
+    seen = inner.seen[:, key] & req
+    n_req = req.sum(1)
+    return (n_req >= 2) & (seen.sum(1) == n_req) & np.isfinite(inner.score)
+
+
+def sense_faint(grad, model, camera, camera_in_base, proj, line, s_coarse, z_nom,
+                validator, entity, lp, *, params: FaintParams | None = None):
+    """Detections of a faint cover on the bound ``line`` (see the module docstring).
+    ``lp`` is the line's :class:`~._line_sensing.LineSensingParams` (its profiles),
+    ``proj`` projects model points at positions of the line, ``s_coarse`` the coarse
+    poses' positions along it.  Returns (detections, rejected, counts)."""
+    from ..features import verify_inner_features
+    from . import _line_sensing as ls
+    from ._plate_check import _key_features
+
+    q = params or FaintParams()
+    counts: dict = {}
+    if not getattr(model, "inner_features", ()):
+        return [], [], counts
+    darker, key = _key_features(model)
+    if not darker or key.sum() < 2:
+        return [], [], counts
+    xyz = line.origin[None] + np.asarray(s_coarse, float)[:, None] * line.direction[None]
+    xyz[:, 2] = z_nom
+    lpe = replace(lp, edge_level=True, min_edges=q.min_edges)
+    coarse_sensing = replace(lp.sensing, step_px=lp.coarse_step_px,
+                             radius_px=lp.coarse_radius_px, support_px=lp.coarse_support_px)
+    # edge_on=True only switches the edge-level decision on (the outline predicted is
+    # the model's visible one either way)
+    coarse = ls._score(grad, model, proj, xyz, lpe, coarse_sensing, edge_on=True,
+                       sign="owner")
+    if coarse.res is None or coarse.res.edge_z is None:
+        return [], [], counts
+    n_e = len(model.edges)
+    ez = np.zeros((len(xyz), n_e))
+    ez[coarse.res.owner, coarse.medge] = np.minimum(np.nan_to_num(coarse.res.edge_z), q.z_clip)
+    ok = (coarse.n_measured >= q.min_edges) & np.isfinite(coarse.cost)
+    counts["top_down_faint_supported"] = int(ok.sum())
+    if not ok.any():
+        return [], [], counts
+    rank = ez.sum(1)
+    half_width = float(np.max(np.abs(model.points[:, 1])))
+    c0 = proj(model.points, xyz[:1])[0].mean(0)
+    c1 = proj(model.points, xyz[:1] + 0.01 * line.direction[None])[0].mean(0)
+    px_per_m = max(float(np.linalg.norm(c1 - c0)) / 0.01, 1.0)
+    step, win = q.step_px / px_per_m, q.window_px / px_per_m
+    detections, rejected, taken = [], [], []
+    cam, cib = camera, camera_in_base
+    for k in np.flatnonzero(ok)[np.argsort(-rank[ok])]:
+        if len(taken) >= q.max_candidates or detections:
+            break
+        if any(abs(s_coarse[k] - t) < 2 * half_width for t in taken):
+            continue
+        taken.append(s_coarse[k])
+        s = np.arange(s_coarse[k] - win, s_coarse[k] + win + 0.5 * step, step)
+        xs = line.origin[None] + s[:, None] * line.direction[None]
+        xs[:, 2] = z_nom
+        poses = PoseArray.from_euler(xs, np.full(len(s), line.yaw))
+        inner = verify_inner_features(grad, model, cam, cib, poses)
+        good = _all_keys_seen(inner, key) & (inner.score >= q.min_inner_score)
+        reason = ""
+        if not good.any():
+            j = int(np.nanargmax(np.where(np.isfinite(inner.score), inner.score, -1)))
+            reason = (f"faint outline: {int(coarse.n_measured[k])} of {n_e} edges by the "
+                      f"matched filter, but not every socket seen near it "
+                      f"({inner.reason[j]})")
+        else:
+            j = int(np.argmax(np.where(good, inner.score, -np.inf)))
+        x_best = xs[j]
+        final = ls._score(grad, model, proj, x_best[None], lpe, edge_on=True, sign="owner")
+        if not reason and int(final.n_measured[0]) < q.min_edges:
+            reason = (f"faint outline: {int(final.n_measured[0])} of {n_e} edges measured "
+                      f"at the sockets' pose (< {q.min_edges})")
+        pose_b = PoseArray.from_euler(x_best[None], np.full(1, line.yaw))
+        if not reason:
+            chk = validator.check(pose_b, cib)
+            if not chk.ok[0]:
+                reason = chk.reason(0)
+        rms = float(np.sqrt(final.cost[0])) if np.isfinite(final.cost[0]) else float("nan")
+        pb = pose_b[0]
+        det = Detection(entity=entity, pose_base=pb, pose_cam=cib.inverse().compose(pb),
+                        score=float(max(final.support[0], np.nan_to_num(inner.score[j]))),
+                        strength=float(coarse.support[k]),
+                        corners_px=final.uv[0], fitted_px=coarse.uv[k],
+                        support=np.arange(int(final.n_measured[0])), backprojection=-1,
+                        refine_rms_px=rms, valid=not reason, reason=reason,
+                        pose_checked=pb, edges_seen=int(final.n_measured[0]))
+        (rejected if reason else detections).append(det)
+        if not reason:
+            counts["top_down_faint"] = (f"{int(final.n_measured[0])} of {n_e} edges by the "
+                                        f"matched filter + {inner.reason[j]}")
+    return detections, rejected, counts
