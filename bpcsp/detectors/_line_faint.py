@@ -23,8 +23,13 @@ only where the model predicts the whole plate *and* its inner features confirm i
    first.  A blank plate shows none, a decora one no dark pair, a box corner or a leg
    nothing at the sockets' places; a data jack's openings are rejected afterwards by
    the plate check's pitch test (:mod:`._socket_pitch`, in ``Detector._verify``).
-3. **verdict** at that pose: the edges re-measured with the fine profiles (still
-   ``min_edges`` measured), the pose space's check (the validator).
+   Where not every socket is seen -- a chair's slat over half the plate hides half of
+   each -- at the best-scoring pose both openings at the model's extent in the face's
+   vertical profile, on its centre line or on the side left in view
+   (:func:`._socket_pitch.pitch_confirms_visible`).
+3. **verdict** at that pose: the edges re-measured with the fine profiles and the
+   coarse scan's tolerance (``coarse_support_px``, 3 px: the plate's band), still
+   ``min_edges`` measured; the pose space's check (the validator).
 
 Only when every other sensor of the line accepted nothing (it is called by
 :func:`._line_partial.sense_line_partial`); never edge on (the slits' business).
@@ -32,12 +37,13 @@ Only when every other sensor of the line accepted nothing (it is called by
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..engine import Detection
 from ..geometry import PoseArray
+from ._socket_pitch import SocketPitchParams, pitch_confirms_visible
 
 __all__ = ["FaintParams", "sense_faint"]
 
@@ -61,6 +67,14 @@ class FaintParams:
     min_inner_score : float
         The inner features' boundary support at the chosen pose (0.45, the partial
         sensor's).
+    pitch : SocketPitchParams or None
+        Where not every socket is seen: both openings at the model's extent in the
+        face's vertical profile, on its centre line or on one side of it
+        (:func:`._socket_pitch.pitch_confirms_visible`: an occluder over half the
+        plate), at the best-scoring pose and every ``pitch_step_px`` (2 px) of the
+        window; None: the verifier alone.  Its scales up to 1.25 of the model's (the
+        plate check's stop at 1.15): seen at 45 degrees a half-hidden cover's openings
+        measured 1.1-1.25 at its true pose (a data jack's are 0.7).
     """
 
     min_edges: int = 3
@@ -69,6 +83,9 @@ class FaintParams:
     window_px: float = 4.0
     step_px: float = 0.5
     min_inner_score: float = 0.45
+    pitch: "SocketPitchParams | None" = field(
+        default_factory=lambda: SocketPitchParams(confirm_scales=(0.9, 1.25)))
+    pitch_step_px: float = 2.0
 
 
 def _all_keys_seen(inner, key) -> np.ndarray:
@@ -80,10 +97,10 @@ def _all_keys_seen(inner, key) -> np.ndarray:
     return (n_req >= 2) & (seen.sum(1) == n_req) & np.isfinite(inner.score)
 
 
-def sense_faint(grad, model, camera, camera_in_base, proj, line, s_coarse, z_nom,
+def sense_faint(grad, gray, model, camera, camera_in_base, proj, line, s_coarse, z_nom,
                 validator, entity, lp, *, params: FaintParams | None = None):
     """Detections of a faint cover on the bound ``line`` (see the module docstring).
-    ``lp`` is the line's :class:`~._line_sensing.LineSensingParams` (its profiles),
+    ``gray`` is the frame (the openings' profile), ``lp`` the line's :class:`~._line_sensing.LineSensingParams` (its profiles),
     ``proj`` projects model points at positions of the line, ``s_coarse`` the coarse
     poses' positions along it.  Returns (detections, rejected, counts)."""
     from ..features import verify_inner_features
@@ -102,6 +119,9 @@ def sense_faint(grad, model, camera, camera_in_base, proj, line, s_coarse, z_nom
     lpe = replace(lp, edge_level=True, min_edges=q.min_edges)
     coarse_sensing = replace(lp.sensing, step_px=lp.coarse_step_px,
                              radius_px=lp.coarse_radius_px, support_px=lp.coarse_support_px)
+    # the verdict's profiles: the fine spacing, the coarse scan's tolerance (a plate's
+    # band -- bevel, rim, cast shadow -- lies 2-3 px outside its outline)
+    final_sensing = replace(lp.sensing, support_px=lp.coarse_support_px)
     # edge_on=True only switches the edge-level decision on (the outline predicted is
     # the model's visible one either way)
     coarse = ls._score(grad, model, proj, xyz, lpe, coarse_sensing, edge_on=True,
@@ -136,15 +156,32 @@ def sense_faint(grad, model, camera, camera_in_base, proj, line, s_coarse, z_nom
         inner = verify_inner_features(grad, model, cam, cib, poses)
         good = _all_keys_seen(inner, key) & (inner.score >= q.min_inner_score)
         reason = ""
-        if not good.any():
-            j = int(np.nanargmax(np.where(np.isfinite(inner.score), inner.score, -1)))
-            reason = (f"faint outline: {int(coarse.n_measured[k])} of {n_e} edges by the "
-                      f"matched filter, but not every socket seen near it "
-                      f"({inner.reason[j]})")
-        else:
+        how = ""
+        if good.any():
             j = int(np.argmax(np.where(good, inner.score, -np.inf)))
+            how = inner.reason[j]
+        else:
+            j = int(np.nanargmax(np.where(np.isfinite(inner.score), inner.score, -1)))
+            # an occluder over half the plate hides half of each socket: the other
+            # side's profile shows both openings at the model's extent (every
+            # pitch_step_px of the window, the best-scoring pose first)
+            hit = None
+            if q.pitch is not None:
+                every = max(int(round(q.pitch_step_px / q.step_px)), 1)
+                order = [j] + [i for i in range(0, len(s), every) if i != j]
+                hit = next((i for i in order if pitch_confirms_visible(
+                    gray, model, cam, cib, PoseArray.from_euler(xs[i:i + 1], [line.yaw])[0],
+                    q.pitch)), None)
+            if hit is not None:
+                j = hit
+                how = "both openings at the model's extent on the face's visible side"
+            else:
+                reason = (f"faint outline: {int(coarse.n_measured[k])} of {n_e} edges by "
+                          f"the matched filter, but not every socket seen near it "
+                          f"({inner.reason[j]}) nor both openings in the face's profile")
         x_best = xs[j]
-        final = ls._score(grad, model, proj, x_best[None], lpe, edge_on=True, sign="owner")
+        final = ls._score(grad, model, proj, x_best[None], lpe, final_sensing, edge_on=True,
+                          sign="owner")
         if not reason and int(final.n_measured[0]) < q.min_edges:
             reason = (f"faint outline: {int(final.n_measured[0])} of {n_e} edges measured "
                       f"at the sockets' pose (< {q.min_edges})")
@@ -165,5 +202,5 @@ def sense_faint(grad, model, camera, camera_in_base, proj, line, s_coarse, z_nom
         (rejected if reason else detections).append(det)
         if not reason:
             counts["top_down_faint"] = (f"{int(final.n_measured[0])} of {n_e} edges by the "
-                                        f"matched filter + {inner.reason[j]}")
+                                        f"matched filter + {how}")
     return detections, rejected, counts

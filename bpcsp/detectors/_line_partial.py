@@ -321,7 +321,7 @@ def sense_line_partial(gray, primed, validator, entity, params=None):
         # and every socket seen (_line_faint)
         from ._line_faint import sense_faint
 
-        fd, fr, fc = sense_faint(grad, model, cam, cib, proj, line, s_c, z_nom, validator,
+        fd, fr, fc = sense_faint(grad, gray, model, cam, cib, proj, line, s_c, z_nom, validator,
                                  entity, p, params=p.partial.faint)
         dets, rej = fd, rej + fr
         counts.update(fc)

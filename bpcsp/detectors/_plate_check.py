@@ -55,7 +55,8 @@ from ..geometry import PoseArray
 from ._line_partial import PartialParams, slit_scores
 from ._line_sensing import _LineProjector, view_cosine
 from ._plate_ends import PlateEndsParams, plate_ends_reasons
-from ._socket_pitch import SocketPitchParams, pitch_confirms, pitch_reasons
+from ._socket_pitch import (SocketPitchParams, pitch_confirms, pitch_confirms_visible,
+                            pitch_reasons)
 
 __all__ = ["PlateCheckParams", "check_plates", "inner_features_seen"]
 
@@ -305,10 +306,11 @@ def check_plates(gray, model, camera, camera_in_base, poses, params=None,
                 # the cover's scaled by 0.7 (:mod:`._socket_pitch`)
                 out.append(pitch_reasons(gray, model, camera, camera_in_base, [pose],
                                          q.pitch)[0] if q.pitch is not None else None)
-            elif q.pitch is not None and q.pitch_confirm and pitch_confirms(
+            elif q.pitch is not None and q.pitch_confirm and pitch_confirms_visible(
                     gray, model, camera, camera_in_base, pose, q.pitch):
                 # faint sockets the per-feature sides miss: both, at the model's own
-                # extent, in the face's centre-line profile
+                # extent, in the face's centre-line profile -- or on the side of it an
+                # occluder (a chair's slat over half the plate) leaves in view
                 out.append(None)
             else:
                 out.append(f"inner_features: {n_seen} of {n_req} seen ({names}) within "

@@ -211,3 +211,45 @@ def pitch_confirms(gray, model, camera, camera_in_base, pose, params=None) -> bo
     return m is not None and q.confirm_scales[0] <= m[0] <= q.confirm_scales[1] and \
         m[2] >= q.min_confirm_correlation and m[3] >= q.min_pair_ratio and \
         m[6] >= q.min_confirm_contrast and (m[0] >= 0.95 or m[5] >= q.min_beyond)
+
+
+#: The face's columns (fractions of the openings' width from the centre line) where a
+#: plate half hidden by an occluder -- a chair's slat or leg in front of one side --
+#: still shows both openings: its left and its right side.
+SIDE_COLUMNS = ((-0.3, -0.25, -0.2), (0.2, 0.25, 0.3))
+
+#: A side's profile counts where its middle column lies at least this far (pixels)
+#: from the centre line in the image, and its openings are at least this much darker
+#: than the face (gray levels): a plate 9 px wide seen 71 degrees from its normal had
+#: its sides half a pixel apart, and "confirmed" a fit on clutter at 4.7 gray levels;
+#: half-hidden covers at 0-45 degrees measure 12-20.
+SIDE_MIN_PX = 2.0
+SIDE_MIN_CONTRAST = 8.0
+
+
+def pitch_confirms_visible(gray, model, camera, camera_in_base, pose, params=None) -> bool:
+    """:func:`pitch_confirms` on the face's centre line, or on one side of it
+    (``SIDE_COLUMNS``): an occluder across the plate (a chair's slat over half of it)
+    hides the openings on its side, and the other side's vertical profile still shows
+    both at the model's own extent.  The same bar on each side (correlation, both
+    openings dark, the extent), with the openings ``SIDE_MIN_CONTRAST`` darker, where
+    the side lies ``SIDE_MIN_PX`` from the centre line in the image; a blank, decora
+    or data-jack plate fails it on every side."""
+    from dataclasses import replace
+
+    q = params or SocketPitchParams()
+    if pitch_confirms(gray, model, camera, camera_in_base, pose, q):
+        return True
+    ops = _openings(model)
+    if ops is None:
+        return False
+    width = ops[1]
+    R = pose.rotation.as_matrix()
+    x0 = np.asarray(pose.xyz, float)
+    pts = np.stack([x0, x0 + 0.25 * width * R[:, 1]])
+    uv = np.asarray(camera.project_points(camera_in_base.inverse().apply(pts)), float)
+    if not np.all(np.isfinite(uv)) or np.linalg.norm(uv[1] - uv[0]) < SIDE_MIN_PX:
+        return False
+    side = replace(q, min_confirm_contrast=max(q.min_confirm_contrast, SIDE_MIN_CONTRAST))
+    return any(pitch_confirms(gray, model, camera, camera_in_base, pose,
+                              replace(side, columns=c)) for c in SIDE_COLUMNS)
