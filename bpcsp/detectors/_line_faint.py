@@ -29,7 +29,9 @@ only where the model predicts the whole plate *and* its inner features confirm i
    (:func:`._socket_pitch.pitch_confirms_visible`).
 3. **verdict** at that pose: the edges re-measured with the fine profiles and the
    coarse scan's tolerance (``coarse_support_px``, 3 px: the plate's band), still
-   ``min_edges`` measured; the pose space's check (the validator).
+   ``min_edges`` measured; the height from the measured edges with z free (one
+   Gauss-Newton step, as the line's sensor: a wall bound too far puts the line's
+   height on a cover's upper half), the pose space's check (the validator).
 
 Only when every other sensor of the line accepted nothing (it is called by
 :func:`._line_partial.sense_line_partial`); never edge on (the slits' business).
@@ -72,9 +74,10 @@ class FaintParams:
         face's vertical profile, on its centre line or on one side of it
         (:func:`._socket_pitch.pitch_confirms_visible`: an occluder over half the
         plate), at the best-scoring pose and every ``pitch_step_px`` (2 px) of the
-        window; None: the verifier alone.  Its scales up to 1.25 of the model's (the
-        plate check's stop at 1.15): seen at 45 degrees a half-hidden cover's openings
-        measured 1.1-1.25 at its true pose (a data jack's are 0.7).
+        window; None: the verifier alone.  The plate check's scales (0.9-1.15): up to 1.25,
+        a cover seen at 45 degrees on a wall bound 25 cm too far was fitted on its
+        upper half (its openings at scale 1.25, correlation 0.78) and held the
+        search on that wall (held-out seed 77).
     """
 
     min_edges: int = 3
@@ -83,8 +86,7 @@ class FaintParams:
     window_px: float = 4.0
     step_px: float = 0.5
     min_inner_score: float = 0.45
-    pitch: "SocketPitchParams | None" = field(
-        default_factory=lambda: SocketPitchParams(confirm_scales=(0.9, 1.25)))
+    pitch: "SocketPitchParams | None" = field(default_factory=SocketPitchParams)
     pitch_step_px: float = 2.0
 
 
@@ -185,6 +187,17 @@ def sense_faint(grad, gray, model, camera, camera_in_base, proj, line, s_coarse,
         if not reason and int(final.n_measured[0]) < q.min_edges:
             reason = (f"faint outline: {int(final.n_measured[0])} of {n_e} edges measured "
                       f"at the sockets' pose (< {q.min_edges})")
+        if not reason and validator.height_tol:
+            # the height check of the line's sensor: one step free in (s, z) from the
+            # measured edges (a wall bound too far puts the line's height on the
+            # cover's upper half: its edges pull the plate down)
+            lin = ls._linearize(model, proj, final, np.array([line.direction, [0.0, 0, 1]]),
+                                lpe)
+            step = ls._solve(*lin) if lin is not None else None
+            if step is not None and abs(float(step[1])) > float(validator.height_tol):
+                reason = (f"height: {z_nom + float(step[1]):.3f} m from the measured edges "
+                          f"(z free), outside {z_nom:.3f} +- "
+                          f"{float(validator.height_tol):.3f} m")
         pose_b = PoseArray.from_euler(x_best[None], np.full(1, line.yaw))
         if not reason:
             chk = validator.check(pose_b, cib)
