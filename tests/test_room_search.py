@@ -13,7 +13,7 @@ from hypothesis import assume, given, settings, strategies as st
 
 import bpcsp.detectors.priming as priming
 from bpcsp.detectors._attempts import merge_attempt
-from bpcsp.detectors import Detector, detect_wall
+from bpcsp.detectors import Detector, HierarchyParams, detect_wall
 from bpcsp.detectors._plate_check import inner_features_seen
 from bpcsp.detectors.wall import WallResult
 from bpcsp.evaluate import score_image
@@ -241,9 +241,13 @@ def test_a_cover_with_both_sockets_seen_is_kept_when_its_own_walls_line_misses_i
     # two rooms (seed 3) where the unbound search fits the cover, its own wall is found
     # under it, and the line search on that wall does not find it again: with both
     # sockets seen near the fit the candidate is kept (found within the protocol's
-    # radius in both, no false outlet); without the rule, neither is found
+    # radius in both, no false outlet); without the rule, neither is found (nor
+    # without the line's faint sensor, _line_faint, which finds one of them again on
+    # that wall's line: off here, to see the rule's own part)
     cases = [("room", 45, 1.75, 1), ("room-plates", 0, 1.75, 0)]
     tp, _, fp = _sweep(cases)
     assert tp == 2 and fp == 0, (tp, fp)
-    tp_off, _, _ = _sweep(cases, min_sockets_for_own_wall=None)
+    ls = HierarchyParams().line_sensing
+    no_faint = replace(ls, partial=replace(ls.partial, faint=None))
+    tp_off, _, _ = _sweep(cases, min_sockets_for_own_wall=None, line_sensing=no_faint)
     assert tp_off == 0, tp_off
