@@ -55,8 +55,7 @@ from ..geometry import PoseArray
 from ._line_partial import PartialParams, slit_scores
 from ._line_sensing import _LineProjector, view_cosine
 from ._plate_ends import PlateEndsParams, plate_ends_reasons
-from ._socket_pitch import (SocketPitchParams, pitch_confirms, pitch_confirms_visible,
-                            pitch_reasons)
+from ._socket_pitch import SocketPitchParams, pitch_confirms_visible, pitch_reasons
 
 __all__ = ["PlateCheckParams", "check_plates", "inner_features_seen"]
 

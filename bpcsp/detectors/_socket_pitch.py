@@ -49,7 +49,8 @@ from ..features import to_gray
 from ._plate_ends import _bilinear
 from ._plate_view import normal_view_angle
 
-__all__ = ["SocketPitchParams", "socket_pitch", "pitch_reasons", "pitch_confirms"]
+__all__ = ["SocketPitchParams", "socket_pitch", "pitch_reasons", "pitch_confirms",
+           "pitch_confirms_visible"]
 
 
 @dataclass(frozen=True)
