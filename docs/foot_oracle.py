@@ -21,7 +21,7 @@ the true foot drops out when it is not the wall returned:
 
     PYTHONPATH=. python docs/foot_oracle.py /work/ref/rooms4 [--max-verify N] [-v]
 
-It replaces ``bpcsp.detectors.wall._candidates`` and wraps three private helpers to
+It replaces ``bpcsp.detectors._wall_boundary._candidates`` and wraps three private helpers to
 watch the given line: it reads the detector, it is not part of it.
 """
 

@@ -10,7 +10,7 @@ import numpy as np
 from bpcsp.detectors import _wall_crossing as cross
 from bpcsp.detectors import detect_wall
 from bpcsp.detectors._wall_evidence import FloorGradient
-from bpcsp.detectors.wall import _View
+from bpcsp.detectors._wall_view import _View
 from bpcsp.io import parse_camera_pose
 from bpcsp.synth import default_camera
 

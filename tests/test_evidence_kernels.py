@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 
 import bpcsp.detectors._wall_evidence as ev
 from bpcsp.detectors._evidence_kernels import anisotropy_dirs, profile_map
-from bpcsp.detectors.wall import _View
+from bpcsp.detectors._wall_view import _View
 from bpcsp.geometry import Pose
 from bpcsp.synth import default_camera
 
@@ -118,7 +118,7 @@ def test_the_compiled_anisotropy_geometry_is_the_numpy_one(seed):
 
 @pytest.mark.parametrize("rows", [(150, 400), (0, 300), (200, 480), (0, 480), (230, 245)])
 def test_the_floor_gradient_from_the_wall_band_is_the_whole_frames(rows):
-    from bpcsp.detectors.wall import _Band
+    from bpcsp.detectors._wall_view import _Band
 
     gray = _frame(11)
     whole = ev.FloorGradient(gray, 1.0)

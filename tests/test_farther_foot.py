@@ -18,7 +18,7 @@ from scipy.spatial.transform import Rotation
 from bpcsp.detectors import WallParams
 from bpcsp.detectors import _farther_foot as far
 from bpcsp.detectors import _wall_order as order
-from bpcsp.detectors.wall import _View, _image_of, _line_points
+from bpcsp.detectors._wall_view import _View, _image_of, _line_points
 from bpcsp.errors import InputError
 from bpcsp.geometry import Pose
 from bpcsp.synth import default_camera

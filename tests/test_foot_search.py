@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from bpcsp.detectors import WallParams, detect_wall
 from bpcsp.detectors import _foot_search as foot
-from bpcsp.detectors import wall as W
+from bpcsp.detectors import _wall_boundary, _wall_view
 from bpcsp.errors import InputError
 from bpcsp.evaluate._wall_measure import boundary_in_view, wall_errors
 from bpcsp.features import to_gray
@@ -114,7 +114,7 @@ def test_foot_params_are_checked_and_the_search_is_off_by_default():
 
 
 def _true_foot(gt, view):
-    phi, rho, _ = W._plane_floor_line(view, Pose(gt["wall"]["xyz"], gt["wall"]["quat_xyzw"]))
+    phi, rho, _ = _wall_view._plane_floor_line(view, Pose(gt["wall"]["xyz"], gt["wall"]["quat_xyzw"]))
     return phi, rho - (0.015 if gt.get("baseboard_visible", True) else 0.0)
 
 
@@ -143,12 +143,12 @@ def test_the_sweep_senses_the_true_foot_in_rendered_rooms(rooms):
     n_peak = n_cand = n_union = 0
     for img, gt in rooms:
         cam_pose = parse_camera_pose(gt["camera_pose"])
-        view = W._View(CAM, cam_pose)
-        rows, _ = W._band_rows_cached(view, cam_pose, p)
-        band = W._Band(to_gray(img), rows[0], rows[1], p.blur_sigma)
+        view = _wall_view._View(CAM, cam_pose)
+        rows, _ = _wall_view._band_rows_cached(view, cam_pose, p)
+        band = _wall_view._Band(to_gray(img), rows[0], rows[1], p.blur_sigma)
         thr = max(p.min_gradient, p.noise_factor * band.noise)
-        cands = W._candidates(*W._candidate_edges(band, p), view, p)
-        new, peaks = W._foot_candidates(view, band, thr, cands, p, with_peaks=True)
+        cands = _wall_boundary._candidates(*_wall_boundary._candidate_edges(band, p), view, p)
+        new, peaks = _wall_boundary._foot_candidates(view, band, thr, cands, p, with_peaks=True)
         truth = _true_foot(gt, view)
         n_peak += any(_is(pk, truth) for pk in peaks)
         n_cand += any(_is(c, truth) for c in cands)

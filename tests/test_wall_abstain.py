@@ -16,7 +16,7 @@ from scipy.spatial.transform import Rotation
 
 from bpcsp.detectors import WallParams
 from bpcsp.detectors import _wall_order as order
-from bpcsp.detectors.wall import _View
+from bpcsp.detectors._wall_view import _View
 from bpcsp.errors import InputError
 from bpcsp.geometry import Pose
 from bpcsp.synth import default_camera

@@ -12,7 +12,7 @@ import pytest
 
 from bpcsp.detectors import WallParams
 from bpcsp.detectors import _wall_crossing as cross
-from bpcsp.detectors.wall import _View
+from bpcsp.detectors._wall_view import _View
 from bpcsp.errors import InputError
 from bpcsp.io import parse_camera_pose
 from bpcsp.synth import default_camera

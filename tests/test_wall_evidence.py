@@ -17,7 +17,7 @@ from scipy.spatial.transform import Rotation
 
 from bpcsp.detectors import WallParams, detect_wall
 from bpcsp.detectors import _wall_evidence as ev
-from bpcsp.detectors.wall import _View
+from bpcsp.detectors._wall_view import _View
 from bpcsp.errors import InputError
 from bpcsp.evaluate._wall_measure import wall_errors
 from bpcsp.geometry import Pose

@@ -24,6 +24,7 @@ from bpcsp.features import sample_image
 from bpcsp.geometry import Camera, Pose
 from bpcsp.synth import default_camera, make_scene, render_scene
 from bpcsp.detectors import wall as W
+from bpcsp.detectors import _wall_boundary, _wall_view
 
 
 def _view(camera=None, z=0.5, pitch_deg=20.0, yaw_deg=10.0):
@@ -35,7 +36,7 @@ def _view(camera=None, z=0.5, pitch_deg=20.0, yaw_deg=10.0):
     rz = np.array([[np.cos(y), -np.sin(y), 0], [np.sin(y), np.cos(y), 0], [0, 0, 1]])
     from scipy.spatial.transform import Rotation
     q = Rotation.from_matrix(rz @ ry @ base_from_opt).as_quat()
-    return W._View(camera, Pose([0.1, -0.2, z], q))
+    return _wall_view._View(camera, Pose([0.1, -0.2, z], q))
 
 
 @pytest.mark.parametrize("skew", [0.0, 0.7])
@@ -47,7 +48,7 @@ def test_view_projection_is_the_cameras(skew):
     pts = rng.uniform([-1, -3, -0.5], [6, 3, 1.5], (500, 3))
     pts[:10] = view.C + np.array([-0.5, 0.0, 0.0]) * np.arange(10)[:, None] * 0.1  # behind
     q = view.to_cam(pts)
-    assert (q[:, 2] <= W._MIN_DEPTH).any() and (q[:, 2] > W._MIN_DEPTH).any()
+    assert (q[:, 2] <= _wall_view._MIN_DEPTH).any() and (q[:, 2] > _wall_view._MIN_DEPTH).any()
     np.testing.assert_array_equal(view.project(pts), cam.project_points(q))
     np.testing.assert_array_equal(view.project(pts.reshape(25, 20, 3)),
                                   cam.project_points(q.reshape(25, 20, 3)))
@@ -65,7 +66,7 @@ def test_view_projection_with_distortion_is_opencvs():
 @given(arrays(np.float32, st.integers(2, 3000),
               elements=st.floats(0, 500, width=32, allow_nan=False)))
 def test_percentiles_are_numpys(a):
-    got = W._percentiles(a, (10, 50))
+    got = _wall_view._percentiles(a, (10, 50))
     ref = np.percentile(a, [10, 50])
     assert got == [float(ref[0]), float(ref[1])]
 
@@ -79,7 +80,7 @@ def test_segment_medians_are_numpys(sizes, seed, dtype):
     if seed % 2:
         x = np.round(x)                      # ties
     ref = [np.median(s) for s in np.split(x, np.cumsum(sizes)[:-1])]
-    got = W._segment_medians(x, sizes)
+    got = _wall_boundary._segment_medians(x, sizes)
     assert [float(v) for v in got] == [float(v) for v in ref]
 
 
@@ -116,7 +117,7 @@ def _candidates_reference(p1, p2, L, view, p):
         fw = np.concatenate([L[mem], L[mem]])
         fc = (fw[:, None] * fq).sum(0) / fw.sum()
         fcov = np.einsum("n,ni,nj->ij", fw, fq - fc, fq - fc)
-        n2 = W._minor_axis(fcov)
+        n2 = _wall_view._minor_axis(fcov)
         rho = float(n2 @ (view.c2 - fc))
         if rho < 0:
             n2, rho = -n2, -rho
@@ -157,7 +158,7 @@ def test_candidate_grouping_is_the_per_seed_loops(seed):
     p2 = np.round(np.array(p2) * 2) / 2 + 0.5
     L = np.hypot(*(p2 - p1).T)
     ref = _candidates_reference(p1, p2, L, view, p)
-    got = W._candidates(p1, p2, L, view, p)
+    got = _wall_boundary._candidates(p1, p2, L, view, p)
     assert len(ref) > 0
     assert len(got) == len(ref)
     np.testing.assert_allclose(np.array(got), np.array(ref), rtol=0, atol=1e-12)
@@ -186,7 +187,7 @@ def test_candidate_grouping_at_the_exact_collinear_limit():
     p1, p2 = np.array(p1), np.array(p2)
     L = np.hypot(*(p2 - p1).T)
     ref = _candidates_reference(p1, p2, L, view, p.__class__(max_candidates=100))
-    got = W._candidates(p1, p2, L, view, p.__class__(max_candidates=100))
+    got = _wall_boundary._candidates(p1, p2, L, view, p.__class__(max_candidates=100))
     assert len(got) == len(ref)
     np.testing.assert_allclose(np.array(got), np.array(ref), rtol=0, atol=1e-12)
 
@@ -201,7 +202,7 @@ def frame():
 def test_band_image_and_sampling_are_the_merge_and_sample_image(frame):
     image, pose = frame
     gray = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
-    band = W._Band(gray, 200, 480, 1.0)
+    band = _wall_view._Band(gray, 200, 480, 1.0)
     g = cv2.GaussianBlur(gray[200:480], (0, 0), 1.0)
     gx, gy = cv2.spatialGradient(g)
     # the reference: the one 3-channel image the band was (gradient x16, intensity x64)
@@ -225,7 +226,7 @@ def test_band_image_and_sampling_are_the_merge_and_sample_image(frame):
 @pytest.mark.parametrize("yaw", np.linspace(-np.pi, np.pi, 41))
 def test_wall_pose_quaternion_is_from_eulers(yaw):
     view = _view()
-    pose, _ = W._wall_pose(view, float(yaw), 1.3, 0.015, -0.5, 0.5)
+    pose, _ = _wall_view._wall_pose(view, float(yaw), 1.3, 0.015, -0.5, 0.5)
     ref = Pose.from_euler(pose.xyz, yaw=float(math.atan2(math.sin(yaw), math.cos(yaw))))
     np.testing.assert_array_equal(pose.quat_xyzw, ref.quat_xyzw)
 
@@ -233,7 +234,7 @@ def test_wall_pose_quaternion_is_from_eulers(yaw):
 def test_pose_cache_hits_only_within_the_tolerance_and_changes_nothing(frame):
     image, pose = frame
     cam = default_camera()
-    W._ROWS_CACHE.clear()
+    _wall_view._ROWS_CACHE.clear()
     cold = W.detect_wall(image, cam, pose)
     warm = W.detect_wall(image, cam, pose)
     assert not cold.details["band_rows_cached"] and warm.details["band_rows_cached"]

@@ -1,6 +1,6 @@
 """The wall detector's compiled kernels (bpcsp.detectors._wall_kernels) against the
 numpy / OpenCV code they replace, which stays in bpcsp.detectors.wall as the reference
-(``wall.USE_KERNELS = False`` selects it).
+(``_wall_view.USE_KERNELS = False`` selects it).
 
 Kernels that only reorder work (the band image, the gradient samples, the peak / run /
 vote loops) must give the reference's values exactly; kernels that recompute geometry
@@ -23,28 +23,29 @@ from hypothesis import strategies as st
 from bpcsp.geometry import Pose
 from bpcsp.synth import default_camera, make_scene, render_scene
 from bpcsp.detectors import wall as W
+from bpcsp.detectors import _wall_boundary, _wall_top, _wall_view
 from bpcsp.detectors import _wall_kernels as K
 
 
 @pytest.fixture
 def reference():
     """Run the body with the numpy reference path, restore the kernels after."""
-    W.USE_KERNELS = False
+    _wall_view.USE_KERNELS = False
     try:
         yield
     finally:
-        W.USE_KERNELS = True
+        _wall_view.USE_KERNELS = True
 
 
 def _both(fn):
     """fn() with the kernels, then with the numpy reference."""
-    W.USE_KERNELS = True
+    _wall_view.USE_KERNELS = True
     try:
         got = fn()
-        W.USE_KERNELS = False
+        _wall_view.USE_KERNELS = False
         ref = fn()
     finally:
-        W.USE_KERNELS = True
+        _wall_view.USE_KERNELS = True
     return got, ref
 
 
@@ -67,9 +68,9 @@ def scenes():
 def _state(gray, pose, p=None):
     """The band, threshold and view of a frame (as detect_wall builds them)."""
     p = p or W.WallParams()
-    view = W._View(default_camera(), pose)
-    rows = W._band_rows(view, p)
-    band = W._Band(gray, rows[0], rows[1], p.blur_sigma)
+    view = _wall_view._View(default_camera(), pose)
+    rows = _wall_view._band_rows(view, p)
+    band = _wall_view._Band(gray, rows[0], rows[1], p.blur_sigma)
     return view, band, max(p.min_gradient, p.noise_factor * band.noise), p
 
 
@@ -90,9 +91,9 @@ def test_band_image_is_spatial_gradient_shifted(h, w, seed):
 
 def test_band_with_kernels_is_the_reference_band(scenes):
     for gray, pose in scenes[:4]:
-        view = W._View(default_camera(), pose)
-        y0, y1 = W._band_rows(view, W.WallParams())
-        got, ref = _both(lambda: W._Band(gray, y0, y1, 1.0))
+        view = _wall_view._View(default_camera(), pose)
+        y0, y1 = _wall_view._band_rows(view, W.WallParams())
+        got, ref = _both(lambda: _wall_view._Band(gray, y0, y1, 1.0))
         np.testing.assert_array_equal(got.img, ref.img)
         np.testing.assert_array_equal(got.inten, ref.inten)
         assert (got.noise, got.sensor) == (ref.noise, ref.sensor)
@@ -105,7 +106,7 @@ def test_gradient_samples_are_cv2_remaps(seed, y0):
     aligned_grid) and the numpy path all give cv2.remap's values, borders included."""
     rng = np.random.default_rng(seed)
     img = rng.integers(-16000, 16000, (50, 80, 2)).astype(np.int16)
-    band = W._Band(np.zeros((200, 80), np.uint8), y0, y0 + 50, 0.0)
+    band = _wall_view._Band(np.zeros((200, 80), np.uint8), y0, y0 + 50, 0.0)
     band.img = img
     xy = np.c_[rng.uniform(-4, 84, 705), rng.uniform(y0 - 4, y0 + 54, 705)]
     xy[:5] = [[-10, y0], [np.nan, y0 + 3], [0, y0], [79, y0 + 49], [1e7, y0]]
@@ -134,7 +135,7 @@ def _group_runs_both(sup, ids, n_lines, gap):
     a[sup, 0] = 1.0
     _, _, sups, first, last, count = K.bottoms_core(a, np.zeros((len(sup), 1, 2), np.float32),
                                                     ids, n_lines, 0.5, 0.0, gap)
-    return (first[0], last[0], count[0]), W._group_runs(sup, ids, n_lines, gap)
+    return (first[0], last[0], count[0]), _wall_boundary._group_runs(sup, ids, n_lines, gap)
 
 
 @settings(max_examples=200, deadline=None)
@@ -154,10 +155,10 @@ def test_line_search_kernels_are_the_numpy_loops(scenes):
     on the detector's own sample grids: the numpy code's values exactly."""
     for gray, pose in scenes:
         view, band, thr, p = _state(gray, pose)
-        cands = W._candidates(*W._candidate_edges(band, p), view, p)
+        cands = _wall_boundary._candidates(*_wall_boundary._candidate_edges(band, p), view, p)
         if not cands:
             continue
-        got, ref = _both(lambda: W._sense_bottoms(view, band, thr, cands, p))
+        got, ref = _both(lambda: _wall_boundary._sense_bottoms(view, band, thr, cands, p))
         assert [b is None for b in got] == [b is None for b in ref]
         for b, r in zip(got, ref):
             if b is not None:
@@ -168,12 +169,12 @@ def test_line_search_kernels_are_the_numpy_loops(scenes):
             if b is None or b["run_px"] < p.min_run_px:
                 continue
             for floor_most in (True, False):
-                got, ref_px = _both(lambda: W._ridge_points(
+                got, ref_px = _both(lambda: _wall_boundary._ridge_points(
                     view, band, thr, phi, rho, 0.0, b["s0"], b["s1"], b["sign"], p, 3.0,
                     floor_most=floor_most, floor_half=6.0))
                 assert got.shape == ref_px.shape
                 np.testing.assert_allclose(got, ref_px, rtol=0, atol=1e-7)
-            got, ref_t = _both(lambda: W._sense_top(view, band, thr, phi, rho, b["s0"],
+            got, ref_t = _both(lambda: _wall_top._sense_top(view, band, thr, phi, rho, b["s0"],
                                                     b["s1"], p))
             assert (got is None) == (ref_t is None)
             if got is not None:
@@ -212,11 +213,11 @@ def test_top_votes_are_the_numpy_votes(nh, ns, seed):
 @given(st.floats(-np.pi, np.pi), st.floats(0.3, 4.0), st.floats(0.0, 0.15),
        st.sampled_from([0.25, 1.0, 2.0, 3.0]), st.booleans())
 def test_line_grid_is_line_samples_and_image_of(phi, rho, h, step, ranged):
-    view = W._View(default_camera(), _pose())
+    view = _wall_view._View(default_camera(), _pose())
     phis, rhos = np.array([phi, phi + 0.3, phi - 0.2]), np.array([rho, rho * 1.2, rho + 0.5])
     s_range = (np.array([-0.7, -1.0, 0.2]), np.array([0.9, 0.1, 1.5])) if ranged else None
     (s, ids, uv, nrm), (s0, ids0, uv0, nrm0) = _both(
-        lambda: W._line_grid(view, phis, rhos, h, 4.0, step, 64 if ranged else 240, s_range))
+        lambda: _wall_view._line_grid(view, phis, rhos, h, 4.0, step, 64 if ranged else 240, s_range))
     np.testing.assert_array_equal(ids, ids0)
     np.testing.assert_allclose(s, s0, rtol=0, atol=1e-9)
     np.testing.assert_allclose(uv, uv0, rtol=0, atol=1e-7)
@@ -239,8 +240,8 @@ def test_irls_fit_is_the_numpy_fit(n, seed, ang):
     t = rng.uniform(-0.5, 0.5, n)
     pts = np.c_[t * math.cos(ang), 0.2 + t * math.sin(ang)] + rng.normal(0, 1e-3, (n, 2))
     pts[rng.random(n) < 0.1] += rng.normal(0, 0.02, (1, 2))          # outliers
-    view = W._View(default_camera(), _pose())
-    got, ref = _both(lambda: W._fit_bottom(view, pts, 550.0, 1.0, 0.3, 1.0, -0.5, 0.5))
+    view = _wall_view._View(default_camera(), _pose())
+    got, ref = _both(lambda: _wall_boundary._fit_bottom(view, pts, 550.0, 1.0, 0.3, 1.0, -0.5, 0.5))
     assert got[4] == ref[4]
     np.testing.assert_allclose([got[0], got[1], got[3]], [ref[0], ref[1], ref[3]],
                                rtol=1e-9, atol=1e-12)
@@ -250,8 +251,8 @@ def test_irls_fit_is_the_numpy_fit(n, seed, ang):
 def test_candidates_are_the_numpy_grouping(scenes):
     for gray, pose in scenes:
         view, band, _, p = _state(gray, pose)
-        edges = W._candidate_edges(band, p)
-        got, ref = _both(lambda: W._candidates(*edges, view, p))
+        edges = _wall_boundary._candidate_edges(band, p)
+        got, ref = _both(lambda: _wall_boundary._candidates(*edges, view, p))
         assert len(got) == len(ref)
         np.testing.assert_allclose(np.array(got).reshape(-1, 3), np.array(ref).reshape(-1, 3),
                                    rtol=1e-9, atol=1e-12)
@@ -283,19 +284,19 @@ def test_family_line_search_is_the_full_line_search(scenes):
     n_runs = 0
     for gray, pose in scenes:
         view, band, thr, p = _state(gray, pose)
-        cands = W._candidates(*W._candidate_edges(band, p), view, p)
+        cands = _wall_boundary._candidates(*_wall_boundary._candidate_edges(band, p), view, p)
         if not cands:
             continue
         # the family test's grid: parallel lines 1 cm apart around the best candidate
         phi, rho, _ = cands[0]
         lines = [(phi, float(r), 0.0) for r in np.arange(max(0.1, rho - 0.6), rho + 1.5, 0.01)]
         for kernels in (True, False):
-            W.USE_KERNELS = kernels
+            _wall_view.USE_KERNELS = kernels
             try:
-                full = W._sense_bottoms(view, band, thr, lines, p, step=6.0)
-                fam = W._sense_bottoms(view, band, thr, lines, p, step=6.0, step_ratio=False)
+                full = _wall_boundary._sense_bottoms(view, band, thr, lines, p, step=6.0)
+                fam = _wall_boundary._sense_bottoms(view, band, thr, lines, p, step=6.0, step_ratio=False)
             finally:
-                W.USE_KERNELS = True
+                _wall_view.USE_KERNELS = True
             assert [b is None for b in full] == [b is None for b in fam]
             for b, r in zip(fam, full):
                 if b is None:

@@ -18,7 +18,7 @@ from scipy.spatial.transform import Rotation
 
 from bpcsp.detectors import WallParams, detect_wall
 from bpcsp.detectors import _wall_order as order
-from bpcsp.detectors.wall import _View
+from bpcsp.detectors._wall_view import _View
 from bpcsp.errors import InputError
 from bpcsp.geometry import Pose
 from bpcsp.io import parse_camera_pose
@@ -197,7 +197,8 @@ def test_a_walls_own_baseboard_line_fitted_a_few_degrees_off_is_the_same_wall(h0
     at heights h0 and h1 is seen as a floor line) is that wall's own and must not halve
     its confidence as a competitor; the same line 1 m farther, or turned 15°, is not.
     Built in the floor plane through those two points: the truth is by construction."""
-    from bpcsp.detectors.wall import _line_points, _same_wall
+    from bpcsp.detectors._wall_view import _line_points
+    from bpcsp.detectors._wall_verdicts import _same_wall
     view = _View(CAM, POSE)
     p = WallParams()
     phi, s0, s1 = np.pi, -0.5 * run, 0.5 * run

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from bpcsp.detectors import WallParams, detect_wall
-from bpcsp.detectors import wall as W
+from bpcsp.detectors import _wall_top, _wall_view
 from bpcsp.evaluate._wall_measure import wall_errors
 from bpcsp.geometry import Pose
 from bpcsp.io import parse_camera_pose
@@ -72,16 +72,16 @@ def test_real_tops_edge_on_are_kept():
 
 
 def test_face_prominence_step_vs_ramp():
-    """:func:`wall._face_prominence` on a drawn image: a step (a flat face below the top)
+    """:func:`_wall_top._face_prominence` on a drawn image: a step (a flat face below the top)
     stands out by about its contrast, a linear ramp by about nothing."""
     from bpcsp.synth import default_camera
     cam = default_camera()
     pose = Pose([0.0, 0.0, 0.5], [0.5, -0.5, 0.5, -0.5])      # level, looking along +X
-    view = W._View(cam, pose)
+    view = _wall_view._View(cam, pose)
     phi, rho, h = np.pi, 2.0, 0.1                            # a wall 2 m ahead
     s = np.linspace(-0.5, 0.5, 9)
-    v_top = float(np.median(W._image_of(view, phi, rho, s, h)[0][:, 1]))
-    v_bot = float(np.median(W._image_of(view, phi, rho, s, 0.0)[0][:, 1]))
+    v_top = float(np.median(_wall_view._image_of(view, phi, rho, s, h)[0][:, 1]))
+    v_bot = float(np.median(_wall_view._image_of(view, phi, rho, s, 0.0)[0][:, 1]))
     assert v_bot - v_top > 8                                   # a face wide enough
     rows = np.arange(cam.height, dtype=float)[:, None] * np.ones((1, cam.width))
     step = np.where(rows < v_top, 200.0, 120.0)
@@ -89,8 +89,8 @@ def test_face_prominence_step_vs_ramp():
     ramp = np.where(rows < v_top - 30, ramp[int(v_top) - 30], ramp)
     out = {}
     for name, img in (("step", step), ("ramp", ramp)):
-        band = W._Band(img.astype(np.uint8), 0, cam.height, 1.0)
-        out[name] = W._face_prominence(view, band, phi, rho, h, 1.0, -0.5, 0.5)
+        band = _wall_view._Band(img.astype(np.uint8), 0, cam.height, 1.0)
+        out[name] = _wall_top._face_prominence(view, band, phi, rho, h, 1.0, -0.5, 0.5)
         if not np.isfinite(out[name]):
-            out[name] = W._face_prominence(view, band, phi, rho, h, -1.0, -0.5, 0.5)
+            out[name] = _wall_top._face_prominence(view, band, phi, rho, h, -1.0, -0.5, 0.5)
     assert abs(out["step"]) > 10 and abs(out["ramp"]) < 0.5 * abs(out["step"]), out

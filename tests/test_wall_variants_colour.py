@@ -16,7 +16,7 @@ import pytest
 from bpcsp.detectors import WallParams
 from bpcsp.detectors import _colour_boundary as CB
 from bpcsp.detectors import _wall_surface as S
-from bpcsp.detectors import wall as W
+from bpcsp.detectors import _wall_view
 
 from _walls import sweep, wall_rates
 
@@ -116,7 +116,7 @@ def _square_on_view():
     cam = default_camera()
     # level camera 0.5 m up looking along +X (optical Z forward, X right, Y down)
     pose = Pose([0.0, 0.0, 0.5], [0.5, -0.5, 0.5, -0.5])
-    return W._View(cam, pose)
+    return _wall_view._View(cam, pose)
 
 
 def _candidate(view, rho):
@@ -130,18 +130,18 @@ def test_surface_floor_on_both_sides_by_construction():
     colour than the floor near the camera (a baseboard's face): not floor-like."""
     view = _square_on_view()
     c = _candidate(view, 2.0)
-    foot_row = float(view.project(W._line_points(view, np.pi, 2.0, np.array([0.0]), 0.0))[0, 1])
+    foot_row = float(view.project(_wall_view._line_points(view, np.pi, 2.0, np.array([0.0]), 0.0))[0, 1])
     floor = np.array([0.37, 0.33])
     wall = np.array([0.33, 0.335])
-    seam = S.surface_above(view, _Chroma(foot_row, floor, floor), c, W._line_points, floor)
+    seam = S.surface_above(view, _Chroma(foot_row, floor, floor), c, _wall_view._line_points, floor)
     assert seam["floor_like"] is True, seam
-    foot = S.surface_above(view, _Chroma(foot_row, wall, floor), c, W._line_points, floor)
+    foot = S.surface_above(view, _Chroma(foot_row, wall, floor), c, _wall_view._line_points, floor)
     assert foot["floor_like"] is False, foot
     gray = np.array([1 / 3, 1 / 3 + 0.005])
-    plain = S.surface_above(view, _Chroma(foot_row, gray, gray), c, W._line_points, gray)
+    plain = S.surface_above(view, _Chroma(foot_row, gray, gray), c, _wall_view._line_points, gray)
     assert plain["floor_like"] is None, plain
     face = np.array([0.30, 0.345])          # a coloured baseboard face and wall
-    on_wall = S.surface_above(view, _Chroma(foot_row, face, face), c, W._line_points, floor)
+    on_wall = S.surface_above(view, _Chroma(foot_row, face, face), c, _wall_view._line_points, floor)
     assert on_wall["floor_like"] is False, on_wall
 
 

@@ -6,8 +6,7 @@ from ._line_sensing import LINE_STAGES
 from ._wall_order import OrderParams
 from .baseline import BaselineParams, detect_baseline
 from .priming import BATCH_METHODS, FALLBACKS, METHODS, Detector, Target, get_target
-from .wall import (WallHypothesis, WallParams, WallResult, detect_wall, detect_walls,
-                   floor_past)
+from .wall import WallHypothesis, WallParams, WallResult, detect_wall, detect_walls, floor_past
 
 __all__ = ["Detector", "Target", "get_target", "METHODS", "BATCH_METHODS", "FALLBACKS",
            "HierarchyParams", "detect_wall", "detect_walls", "floor_past", "WallParams",

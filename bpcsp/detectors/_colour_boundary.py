@@ -5,7 +5,7 @@ beige floor under a gray wall, a white-painted baseboard on a light oak floor, c
 give the same gray level on both sides of the foot (0.5–2 gray levels on the
 synthesized ``wall-nobase`` / ``wall-samecolour`` / ``wall-darkwall`` frames whose
 wall was not found) while the blue and red channels differ by 10–25 levels there.
-The detector senses one intensity channel (:class:`bpcsp.detectors.wall._Band`); this
+The detector senses one intensity channel (:class:`bpcsp.detectors._wall_view._Band`); this
 module gives it the channels in which such a boundary has contrast, built from the
 frame itself (no colour is assumed for the floor or the wall):
 

@@ -14,7 +14,7 @@ where its baseboard's foot would be (``rho (H - h) / H`` for h in ``heights_m``,
 least ``min_px`` from it in the image: the candidate's own line is not its foot), the
 candidate is that baseboard's top and the strongest such line is the wall's foot.  The
 caller (:func:`bpcsp.detectors.wall.detect_wall`) verifies it as a hypothesis with the
-candidate as its top (``wall._as_foot``); when it does not verify, no wall is bound
+candidate as its top (``_wall_verdicts._as_foot``); when it does not verify, no wall is bound
 and the hypotheses stay for the target's vote.  Only planes seen more than
 ``min_oblique_deg`` off square (nearer square, the order tests and
 ``OrderParams.min_foot_below`` decide).

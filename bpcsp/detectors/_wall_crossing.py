@@ -27,7 +27,7 @@ candidate's own image (its blurred edge).
 :func:`crossing_behind` returns the measurement (``cross_behind``: separate crossing
 segments found, ``cross_cols``: the crossing lines that could be read) and
 :func:`verdict` the reason to reject (``min_segments``).  Parameters:
-:class:`CrossingParams`; :func:`bpcsp.detectors.wall._crossing_verdict` calls them
+:class:`CrossingParams`; :func:`bpcsp.detectors._wall_verdicts._crossing_verdict` calls them
 (``WallParams.crossing_evidence``).
 """
 
@@ -128,7 +128,7 @@ class CrossingParams:
             require_number(getattr(self, f.name), f.name)
 
 
-#: points nearer than this (m) in front of the camera are behind it (wall._MIN_DEPTH)
+#: points nearer than this (m) in front of the camera are behind it (_wall_view._MIN_DEPTH)
 _MIN_DEPTH = 1e-3
 #: the grid, its masks and the thin-line test through the compiled kernels of
 #: :mod:`._crossing_kernels` (pinhole cameras); False: the numpy reference (tests)

@@ -29,7 +29,7 @@ Receding texture behind it (:func:`anisotropy`)
     (``max_aniso_near``).
 Extent
     A card's or a board's edge ends inside the floor; a wall's foot runs to the frame's
-    border, a corner (:func:`.wall._corner_ends`) or fades toward its vanishing point.
+    border, a corner (:func:`._wall_verdicts._corner_ends`) or fades toward its vanishing point.
     An extent with neither end explained is rejected (``min_ends_explained``).
 
 The profiles and the anisotropy need floor texture: over a plain floor, or where the
@@ -282,7 +282,7 @@ def _inside(view, uv: np.ndarray, margin: float = 2.0) -> np.ndarray:
 
 #: profile samples nearer than this (px) to the candidate line's image are skipped
 _MIN_SEP_PX = 4.0
-#: points nearer than this (m) in front of the camera are behind it (wall._MIN_DEPTH)
+#: points nearer than this (m) in front of the camera are behind it (_wall_view._MIN_DEPTH)
 _MIN_DEPTH = 1e-3
 #: the profiles' map through the compiled kernel (bpcsp.detectors._evidence_kernels);
 #: False: the numpy reference (tests)
@@ -536,7 +536,7 @@ def assess(view, fg: FloorGradient, smooth: "np.ndarray | FloorGradient", phi: f
     (its rows computed as they are read, :class:`FloorGradient`).
     ``visible`` is the (s_min, s_max) of the line's visible stretch in the image,
     ``corners`` how many ends of the extent stand at a vertical edge on its plane
-    (:func:`.wall._corner_ends`); an end is *explained* at a corner or within
+    (:func:`._wall_verdicts._corner_ends`); an end is *explained* at a corner or within
     ``gap_px`` of the visible stretch's end (the frame's border, ``max_range``).
 
     Returns the measurements (``corr_near, corr_far, snr, turn_deg, aniso_front,

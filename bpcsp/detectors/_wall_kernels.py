@@ -4,7 +4,7 @@ The wall detector (:mod:`bpcsp.detectors.wall`) spent its time in many small num
 calls, not in arithmetic: every line search built (N, K, 2) sample grids, remapped them,
 took dot products, argmaxes and masks, one call at a time.  These kernels do each of
 those loops in one compiled pass.  The numpy code stays beside each call in wall.py as
-the reference (``wall.USE_KERNELS = False``); tests/test_wall_kernels.py compares them.
+the reference (``_wall_view.USE_KERNELS = False``); tests/test_wall_kernels.py compares them.
 
 Exact (the reference's values to the bit; they only reorder work):
 
