@@ -75,7 +75,7 @@ BENCH_TARGETS: tuple[dict, ...] = (
 
 #: The parts of a ``detect --batch`` line in the end-to-end figure.
 E2E_COMPONENTS = ("total", "read", "setup", "wall", "prime", "sense", "verify", "write")
-_E2E_LABELS = {"read": "read (decode to gray)", "setup": "setup (Detector, scene, record)",
+_E2E_LABELS = {"read": "read (decode)", "setup": "setup (Detector, scene, record)",
                "prime": "prime (pose space, samples, back-projection)",
                "verify": "verify (joint evidence, outline ends, plate check)"}
 

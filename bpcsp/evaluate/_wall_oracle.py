@@ -65,12 +65,12 @@ def search_with_true_wall(manifest_path, *, out=None, verbose: bool = False) -> 
         target = m.get("target", gt.get("target"))
         if not isinstance(target, str) or not gt.get("objects"):
             continue                                # a scene without a target
-        gray = read_image(root / m["image"], gray=True)
+        image = read_image(root / m["image"])      # in colour, as detect reads it
         det = Detector(target, camera, cam_pose)
         scores = []
         in_view = "wall" in gt and bool(gt.get("wall_in_view", boundary_in_view(gt)))
         for wall in (None, _true_wall(gt, cam_pose, gt_source) if in_view else None):
-            res = det.detect(gray, wall=wall)
+            res = det.detect(image, wall=wall)
             s = score_image([d.to_dict() for d in res.detections], gt, entity=target)
             scores.append((int(s.tp > 0), int(s.strict > 0), int(s.n_fp > 0)))
         row = dict(image=m["image"], scenario=str(m.get("scenario")),
