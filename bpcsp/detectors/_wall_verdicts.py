@@ -298,7 +298,7 @@ def _crossing_verdict(view, fgrad, c, p: "WallParams"):
 def _top_of(view, x, y, tol_m: float = 0.03) -> bool:
     """Whether candidate ``y`` lies where candidate ``x``'s verified baseboard top does
     (parallel within 1.5°, its floor line within ``tol_m`` + 2 % of ``rho H / (H -
-    h)``): the rule of :func:`_drop_baseboard_tops`."""
+    h)``): the rule :func:`_drop_baseboard_tops` applies."""
     t, H = x["top"], float(view.C[2])
     if t is None or not np.isfinite(t["h"]) or t["h"] >= H:
         return False
@@ -322,11 +322,8 @@ def _drop_baseboard_tops(view, scored, rejected, p: "WallParams", tol_m: float =
         t = x["top"]
         if i in drop or t is None or not np.isfinite(t["h"]) or t["h"] >= H:
             continue
-        r_top = x["rho"] * H / (H - t["h"])
         tops = [j for j, y in enumerate(scored)
-                if y is not x and j not in drop
-                and abs(_wrap(y["phi"] - x["phi"])) < np.radians(1.5)
-                and abs(y["rho"] - r_top) <= tol_m + 0.02 * r_top]
+                if y is not x and j not in drop and _top_of(view, x, y, tol_m)]
         if tops and check is not None and check(x) is not None:
             # x is no wall itself: it turns down only the lines on it that are no wall
             # either (a grout line with the true foot as its "top" keeps the foot)

@@ -939,14 +939,6 @@ def _inner_seen(s, n) -> bool:
     return bool(n) and s is not None and s[0] > 0 and s[1] >= min(s[0], n)
 
 
-
-
-
-
-
-
-
-
 def _joint_evidence(result: SenseResult, minimum: float, conf: float) -> None:
     """Reject (in place) detections on a wall of confidence ``conf`` whose score times
     it is below ``minimum``, with the product in the reason."""
