@@ -58,13 +58,16 @@ def test_layered_colours_split_and_give_contrast():
     assert st["eta"] > 0.9 and abs(st["layered"]) > 0.9, st
     chans = CB.chroma_channels(img, 0, 240, gain=2.0)
     assert len(chans) == 2
-    gray = chans[0].astype(float)   # rows outside the band are the gray frame: none here
     steps = [abs(ch[90:98].mean() - ch[102:110].mean()) for ch in chans]
     import cv2
     g = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY).astype(float)
     assert abs(g[90:98].mean() - g[102:110].mean()) < 1.5
     assert max(steps) > 8.0, steps
-    assert gray.shape == (240, 320)
+    assert all(ch.shape == (240, 320) and ch.dtype == np.uint8 for ch in chans)
+    # a 16-bit or float copy of the frame splits the same way (scaled as to_gray scales)
+    for other in (img.astype(np.uint16) * 257, (img / 255.0).astype(np.float32)):
+        st2 = CB.chroma_split(other, 0, 240)
+        assert st2 is not None and abs(st2["eta"] - st["eta"]) < 0.02, (st, st2)
 
 
 def test_card_on_a_floor_is_not_layered():

@@ -29,7 +29,8 @@ def run(args) -> int:
     if args.draw:
         check_picture_out(args.draw, args.image, args.camera, args.urdf, *(args.ontology or []))
     camera, pose = camera_from_args(args)
-    image = read_image(args.image, size=(camera.width, camera.height), gray=True)
+    # in colour, as detect reads it: the wall detector reads chroma
+    image = read_image(args.image, size=(camera.width, camera.height))
     targets = [t.strip() for t in args.targets.split(",") if t.strip()]
     if not targets:
         from ..errors import InputError

@@ -24,9 +24,11 @@ frame itself (no colour is assumed for the floor or the wall):
   kept in both.
 
 The detector runs its whole search (candidates, evidence, order, refinement) on these
-channels only when the gray frame binds no wall (:func:`bpcsp.detectors.wall.detect_wall`
-with ``WallParams.colour_retry``), so frames whose wall is seen in gray are unchanged
-and pay nothing.
+channels only when the gray frame binds no wall or a boundary-only one (whose line may
+be a baseboard's top seen in gray; :func:`bpcsp.detectors.wall.detect_wall` with
+``WallParams.colour_retry``), so frames whose wall is seen in gray with its baseboard
+top are unchanged and pay nothing; a boundary-only wall pays the retry (about twice
+the gray search).
 """
 
 from __future__ import annotations
@@ -45,9 +47,21 @@ def _planes(sub: np.ndarray):
     return y, f[..., 2] - y, f[..., 0] - y
 
 
+def _bgr8(image) -> np.ndarray:
+    """An 8-bit view of a colour frame, scaled as :func:`bpcsp.features.to_gray` scales
+    its gray (16-bit by 1/257, float as 0..1): the retry then reads a 16-bit or float
+    frame as it reads the 8-bit one."""
+    img = np.asarray(image)
+    if img.dtype == np.uint16:
+        return (img.astype(np.float32) / 257.0 + 0.5).astype(np.uint8)
+    if np.issubdtype(img.dtype, np.floating):
+        return (np.clip(np.nan_to_num(img, nan=0.0), 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+    return img
+
+
 def chroma_split(image: np.ndarray, y0: int, y1: int):
-    """How the band rows y0:y1 of an 8-bit BGR frame split in colour, or None for a
-    gray / non-8-bit frame or a band under 16 samples.
+    """How the band rows y0:y1 of a BGR frame (8-bit; 16-bit and float scaled to it)
+    split in colour, or None for a gray frame or a band under 16 samples.
 
     Every 4th pixel's chroma (R − Y, B − Y) is projected on its principal axis and split
     in two by Otsu's threshold; returns a dict with ``axis`` (2,), ``centre`` (2,) (the
@@ -57,7 +71,7 @@ def chroma_split(image: np.ndarray, y0: int, y1: int):
     [-1, 1]: a surface standing behind the floor fills the top of the band and the
     floor its bottom, whatever the view; a card or a rug lying on the floor is inside
     the floor's class at both)."""
-    img = np.asarray(image)
+    img = _bgr8(image)
     if img.ndim != 3 or img.shape[2] < 3 or img.dtype != np.uint8 or y1 - y0 < 16:
         return None
     _, cr, cb = _planes(img[y0:y1:4, ::4])
@@ -94,6 +108,7 @@ def chroma_channels(image: np.ndarray, y0: int, y1: int, gain: float = 1.0,
     colour lying on it, the channels would add the floor's own chroma noise and the
     card's edge, not a wall."""
     import cv2
+    image = _bgr8(image)
     st = chroma_split(image, y0, y1)
     if st is None or st["eta"] < min_eta or abs(st["layered"]) < min_layered:
         return []

@@ -29,7 +29,7 @@ of it), so the order tests, which compare candidates, have no witness against it
 
 A witness does not promote the farther line (it may be a line on the floor too): the
 detector binds **no** wall and keeps its hypotheses for the target's vote
-(:func:`bpcsp.detectors.wall._abstention`), which is what the issue's bar asks (a
+(:func:`bpcsp.detectors.wall._bound_or_fail`), which is what the issue's bar asks (a
 wrong wall bound in at most 1 % of images; none bound is allowed).  Only planes seen
 within ``max_oblique_deg`` of square are tested (seen along the wall every line on it
 runs along the foot).

@@ -44,6 +44,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..engine import Detection
+from ..errors import InputError, require_number
 from ..geometry import PoseArray
 from ._socket_pitch import SocketPitchParams, pitch_confirms_visible
 
@@ -88,6 +89,19 @@ class FaintParams:
     min_inner_score: float = 0.45
     pitch: "SocketPitchParams | None" = field(default_factory=SocketPitchParams)
     pitch_step_px: float = 2.0
+
+    def __post_init__(self):
+        for name in ("z_clip", "window_px", "step_px", "pitch_step_px"):
+            require_number(getattr(self, name), name)
+        require_number(self.min_inner_score, "min_inner_score", allow_zero=True)
+        for name, lo in (("min_edges", 1), ("max_candidates", 1)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+                raise InputError(f"expected an integer of at least {lo}, got {v!r}",
+                                 field=name)
+        if self.pitch is not None and not isinstance(self.pitch, SocketPitchParams):
+            raise InputError(f"expected SocketPitchParams or None, got {self.pitch!r:.40}",
+                             field="pitch")
 
 
 def _all_keys_seen(inner, key) -> np.ndarray:
@@ -193,9 +207,9 @@ def sense_faint(grad, gray, model, camera, camera_in_base, proj, line, s_coarse,
             # cover's upper half: its edges pull the plate down)
             lin = ls._linearize(model, proj, final, np.array([line.direction, [0.0, 0, 1]]),
                                 lpe)
-            step = ls._solve(*lin) if lin is not None else None
-            if step is not None and abs(float(step[1])) > float(validator.height_tol):
-                reason = (f"height: {z_nom + float(step[1]):.3f} m from the measured edges "
+            dsz = ls._solve(*lin) if lin is not None else None
+            if dsz is not None and abs(float(dsz[1])) > float(validator.height_tol):
+                reason = (f"height: {z_nom + float(dsz[1]):.3f} m from the measured edges "
                           f"(z free), outside {z_nom:.3f} +- "
                           f"{float(validator.height_tol):.3f} m")
         pose_b = PoseArray.from_euler(x_best[None], np.full(1, line.yaw))

@@ -46,11 +46,15 @@ the bound wall's plane no pose of the line puts the model's sockets on a card's 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..engine import Detection
 from ..geometry import PoseArray
+
+if TYPE_CHECKING:                      # _line_faint imports this module's sensors
+    from ._line_faint import FaintParams
 
 __all__ = ["PartialParams", "sense_line_partial", "sense_partial", "relocate_edge_on",
            "slit_scores", "opposite_pairs"]
@@ -131,7 +135,14 @@ class PartialParams:
     slit_margin_m: float = 0.012
     relocate_rms_px: float = 1.15
     relocate_window_m: float = 0.10
-    faint: "object | None" = field(default_factory=lambda: _faint_params())
+    faint: "FaintParams | None" = field(default_factory=lambda: _faint_params())
+
+    def __post_init__(self):
+        from ._line_faint import FaintParams
+        if self.faint is not None and not isinstance(self.faint, FaintParams):
+            from ..errors import InputError
+            raise InputError(f"expected FaintParams or None, got {self.faint!r:.40}",
+                             field="faint")
 
 
 def opposite_pairs(model) -> list[tuple[int, int]]:

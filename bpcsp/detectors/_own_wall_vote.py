@@ -101,7 +101,8 @@ class OwnWallVote:
         wp = self.det.wall_params or WallParams()
         if view_angle(self.det.camera_in_base, d.pose_base) > self.hp.max_relaxed_view_deg:
             wp = replace(wp, near_relaxed=False)
-        own = own_wall(self.gray, self.det.camera, self.det.camera_in_base, d.pose_base,
+        own = own_wall(self.det._wall_frame(self.gray), self.det.camera,
+                       self.det.camera_in_base, d.pose_base,
                        params=wp)
         if own:
             own.details.setdefault("from", "own wall")

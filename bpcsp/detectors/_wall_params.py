@@ -229,10 +229,12 @@ class WallParams:
         85° and 2.25 m score 0.37-0.39.  Not applied to the primed ``near=`` search;
         :func:`detect_walls` still lists every hypothesis.
     colour_retry : bool
-        When the gray frame binds no wall (and without ``near``), rerun the search on
-        the frame's two chroma channels ``Y ± colour_gain * c``
-        (:mod:`bpcsp.detectors._colour_boundary`: a foot between surfaces of one gray
-        level and different colour) and bind the most confident wall they give (on).
+        When the gray frame binds no wall, or a boundary-only one (and without
+        ``near``), rerun the search on the frame's two chroma channels ``Y ±
+        colour_gain * c`` (:mod:`bpcsp.detectors._colour_boundary`: a foot between
+        surfaces of one gray level and different colour): without a wall, bind the
+        most confident wall they give; with a boundary-only one, replace it by a wall
+        of the channels whose verified baseboard top is that line (on).
     colour_gain : float
         Gray levels added per gray level of chroma along the band's principal chroma
         axis (2.0; 1 and 3 bound 3 and 1 fewer true walls on the held-out walls of seed 21).

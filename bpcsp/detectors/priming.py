@@ -222,7 +222,11 @@ class Detector:
                                      self.camera_in_base, validator=self.validator,
                                      params=self.params, entity=self.target.entity)
         elif self.method == "priming+wall":
-            result = self._detect_wall_first(gray, wall, image=image)
+            self._frame_image = image      # the decoded frame: the wall detector reads colour
+            try:
+                result = self._detect_wall_first(gray, wall, image=image)
+            finally:
+                self._frame_image = None   # no frame kept past its detect()
         else:
             if self.primed is None:
                 self.prime()
@@ -233,6 +237,12 @@ class Detector:
         if self.hierarchy.report_covariance:
             self._attach_covariances(result)
         return result
+
+    def _wall_frame(self, gray):
+        """The frame the wall detector reads: the decoded one (its colour is evidence,
+        bpcsp.detectors._colour_boundary, _wall_surface), ``gray`` outside detect()."""
+        image = getattr(self, "_frame_image", None)
+        return gray if image is None else image
 
     def _attach_covariances(self, result: SenseResult) -> None:
         """Each detection's pose covariance from the image edges it was fitted to
@@ -434,7 +444,7 @@ class Detector:
         plate = Pose.from_euler(at, yaw=float(np.arctan2(m[1], m[0])))
         t0 = time.perf_counter()
         wp = self.wall_params or WallParams()
-        own = own_wall(gray, self.camera, self.camera_in_base, plate, params=wp)
+        own = own_wall(self._wall_frame(gray), self.camera, self.camera_in_base, plate, params=wp)
         times["wall"] = times.get("wall", 0.0) + (time.perf_counter() - t0) * 1e3
         if not own:
             return found, on_line, w
@@ -473,7 +483,7 @@ class Detector:
         if not lo < abs(np.degrees(dy)) < hi:
             return None
         plate = Pose.from_euler(np.asarray(d.pose_base.xyz, float), yaw=yw)
-        w = own_wall(gray, self.camera, self.camera_in_base, plate, params=wp)
+        w = own_wall(self._wall_frame(gray), self.camera, self.camera_in_base, plate, params=wp)
         if not w:
             return None
         d_off, y_off = plane_offsets(self.camera_in_base, wall.pose, w.pose)
@@ -645,7 +655,7 @@ class Detector:
             float(moved.details.get("reranged_m", 0.0))
         plate = Pose(xyz, d.pose_base.quat_xyzw)
         t0 = time.perf_counter()
-        w = own_wall(gray, self.camera, self.camera_in_base, plate,
+        w = own_wall(self._wall_frame(gray), self.camera, self.camera_in_base, plate,
                      params=self.wall_params or WallParams())
         times["wall"] = times.get("wall", 0.0) + (time.perf_counter() - t0) * 1e3
         if not w:

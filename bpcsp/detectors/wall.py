@@ -457,6 +457,31 @@ def _default_params() -> "WallParams":
     return _DEFAULT_PARAMS[0]
 
 
+def _colour_retry(out, fail, image, camera, camera_in_base, p: "WallParams", t0: float,
+                  near):
+    """The search's outputs after the colour retry: where the gray frame binds no wall, or
+    one without a baseboard top, the foot may be seen in colour only
+    (:mod:`bpcsp.detectors._colour_boundary`; a baseboard's top seen in gray is then
+    taken for the foot).  Without a wall, the most confident wall bound on the chroma
+    channels; with a boundary-only one, a wall of the chroma channels whose verified
+    baseboard top is that line.  ``(out, fail)`` unchanged when the retry does not run
+    (a primed search, ``colour_retry`` off, a wall with its top)."""
+    if not (near is None and p.colour_retry and (fail is not None or out[4][0]["top"] is None)):
+        return out, fail
+    gray_best = None if fail is not None else out[4][0]
+    for alt in _colour_hypotheses(image, camera, camera_in_base, p, t0):
+        if _bound_or_fail(alt, p, t0, near, image) is not None:
+            continue
+        a = alt[4][0]
+        if gray_best is None:
+            if fail is not None or a["confidence"] > out[4][0]["confidence"]:
+                out, fail = alt, None
+        elif _top_of(out[0], a, gray_best) and (out[4][0] is gray_best or
+                                               a["confidence"] > out[4][0]["confidence"]):
+            out = alt
+    return out, fail
+
+
 def detect_walls(image, camera: Camera, camera_in_base: Pose, *,
                  params: "WallParams | None" = None) -> list:
     """All wall hypotheses in ``image``, best first (empty when there is none).
@@ -468,6 +493,8 @@ def detect_walls(image, camera: Camera, camera_in_base: Pose, *,
     t0 = time.perf_counter()
     p = params or _default_params()
     out = _hypotheses(image, camera, camera_in_base, p, t0)
+    fail = _bound_or_fail(out, p, t0, None, image)
+    out, fail = _colour_retry(out, fail, image, camera, camera_in_base, p, t0, None)
     if isinstance(out, WallResult):
         return []
     view, _, _, _, scored = out
@@ -509,23 +536,7 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     p = params or _default_params()
     out = _hypotheses(image, camera, camera_in_base, p, t0, near=near)
     fail = _bound_or_fail(out, p, t0, near, image)
-    if near is None and p.colour_retry and (fail is not None or out[4][0]["top"] is None):
-        # no wall, or one without a baseboard top, in the gray frame: the foot may be
-        # seen in colour only (bpcsp.detectors._colour_boundary; a baseboard's top
-        # seen in gray is then taken for the foot).  Without a wall, the most
-        # confident wall bound on the chroma channels; with a boundary-only one, a
-        # wall of the chroma channels whose verified baseboard top is that line
-        gray_best = None if fail is not None else out[4][0]
-        for alt in _colour_hypotheses(image, camera, camera_in_base, p, t0):
-            if _bound_or_fail(alt, p, t0, near, image) is not None:
-                continue
-            a = alt[4][0]
-            if gray_best is None:
-                if fail is not None or a["confidence"] > out[4][0]["confidence"]:
-                    out, fail = alt, None
-            elif _top_of(out[0], a, gray_best) and (out[4][0] is gray_best or
-                                                   a["confidence"] > out[4][0]["confidence"]):
-                out = alt
+    out, fail = _colour_retry(out, fail, image, camera, camera_in_base, p, t0, near)
     if fail is not None:
         return fail
     view, band, thr, cands, scored = out

@@ -88,7 +88,8 @@ def read_image(path, size: tuple[int, int] | None = None, *, gray: bool = False
                ) -> np.ndarray:
     """Read an image file as it is stored (8/16-bit, gray or colour).
 
-    ``gray``: the caller wants 8-bit gray only (every detector step works on gray), so a
+    ``gray``: the caller wants 8-bit gray only (the unbound searches and the baseline
+    read gray alone; the wall-first search reads the colour frame), so a
     JPEG is decoded to its luma alone (no chroma upsampling nor colour conversion: 1.8
     instead of 3.2 ms for a 640x480 frame) and a plain 8-bit RGB PNG is returned as
     :func:`bpcsp.features.to_gray` of its colours (the same bits; libpng's own gray

@@ -65,6 +65,10 @@ def snapped_pose(camera_in_base: Pose) -> Pose:
     return Pose(np.asarray(k_xyz, float) * POSE_REUSE_M, q / np.linalg.norm(q))
 
 
+#: methods that read the gray frame only (the unbound searches and the baseline)
+_GRAY_METHODS = ("priming", "priming-thesis", "baseline")
+
+
 class BatchDetector:
     """Runs manifest lines; primes once per distinct (camera_info, camera pose, target).
 
@@ -133,10 +137,11 @@ class BatchDetector:
             cam_in_base = parse_camera_pose(line["camera_pose"])
             camera = self._camera(base_dir / line["camera_info"])
             t0 = time.perf_counter()
-            # the header is checked against the camera's size before decoding; in colour, as
-            # detect reads it (the wall detector reads chroma)
+            # the header is checked against the camera's size before decoding; in colour
+            # for the wall-first search (the wall detector reads chroma), gray (a JPEG's
+            # luma only) for the methods that read gray alone
             image = read_image(base_dir / line["image"], size=(camera.width, camera.height),
-                               gray=False)
+                               gray=self.method in _GRAY_METHODS)
             timing = {"read": (time.perf_counter() - t0) * 1e3}
             det = self.detector_for(base_dir / line["camera_info"], cam_in_base,
                                     line.get("target", "outlet"))

@@ -520,7 +520,7 @@ class Tracker:
                 wall_track.confidence = 0.7 * wall_track.confidence + 0.3
         elif self.use_walls or self.objects:
             fr.counts["wall_detector"] = True
-            wall = detect_wall(to_gray(image), camera, cam, params=self.wall_params)
+            wall = detect_wall(image, camera, cam, params=self.wall_params)
             if wall:
                 wall_track, fr.wall_sig = self._fuse_wall(wall, cam, fr.stamp, fr.index)
                 fr.wall_track = wall_track
