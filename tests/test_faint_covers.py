@@ -82,3 +82,16 @@ def test_a_plate_in_place_of_the_cover_is_never_reported_on_the_true_wall(kind):
     for seed, angle in ((0, 0), (0, 45), (1, 0), (2, 45)):
         img, gt = render_scene(swapped(kind, angle, seed, scenario="room-furniture"))
         assert not _found(img, gt), (kind, seed, angle)
+
+
+@pytest.mark.parametrize("kw", [dict(step_px=0), dict(window_px=-1.0), dict(min_edges=0),
+                                dict(min_edges=2.5), dict(max_candidates=True),
+                                dict(pitch="x"), dict(z_clip=float("nan"))])
+def test_faint_params_are_checked(kw):
+    from bpcsp.detectors._line_faint import FaintParams
+    from bpcsp.errors import InputError
+    with pytest.raises(InputError) as e:
+        FaintParams(**kw)
+    assert e.value.field == next(iter(kw))
+    with pytest.raises(InputError):
+        PartialParams(faint="x")

@@ -142,3 +142,13 @@ def test_the_protocols_walls_are_kept():
     _, ok_off, wrong_off, _, _ = wall_rates(data, OFF)
     assert n == len(data) and ok == ok_off and wrong <= wrong_off, \
         (n, ok, wrong, ok_off, wrong_off)
+
+
+@pytest.mark.parametrize("kw", [dict(turns_deg=("a",)), dict(turns_deg=()),
+                                dict(turns_deg=[0.0]), dict(min_support=1.5),
+                                dict(min_visible=0.0), dict(reach_m=-1.0)])
+def test_farther_params_are_checked(kw):
+    from bpcsp.errors import InputError
+    with pytest.raises(InputError) as e:
+        far.FartherParams(**kw)
+    assert e.value.field == next(iter(kw))

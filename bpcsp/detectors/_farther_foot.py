@@ -93,9 +93,18 @@ class FartherParams:
                     raise InputError(f"expected a non-empty tuple of degrees, got "
                                      f"{self.turns_deg!r:.40}", field="turns_deg")
                 for t in self.turns_deg:
+                    if isinstance(t, bool) or not isinstance(t, (int, float)):
+                        from ..errors import InputError
+                        raise InputError(f"expected degrees, got {t!r:.40}",
+                                         field="turns_deg")
                     require_number(abs(t), "turns_deg", allow_zero=True)
                 continue
             require_number(getattr(self, f.name), f.name)
+            if f.name in ("min_support", "min_inside", "min_visible") and \
+                    getattr(self, f.name) > 1.0:
+                from ..errors import InputError
+                raise InputError(f"expected a fraction in (0, 1], got "
+                                 f"{getattr(self, f.name)!r}", field=f.name)
 
 
 def farther_lines(near: dict, camera_height: float, h_max: float, image_pos,

@@ -248,6 +248,19 @@ class WallParams:
         A candidate is not a wall when its plane 5-55 cm up is seen with the colour of
         the floor in front of it (:mod:`bpcsp.detectors._wall_surface`: a seam's or a
         card's edge, floor on both sides; abstains over a gray floor); on.
+    farther_evidence : bool
+        No wall is bound where a farther floor boundary is seen behind the best
+        hypothesis, supported as much as it and where its wall would hide it
+        (:mod:`bpcsp.detectors._farther_foot`: the foot is the farthest floor boundary;
+        the hypotheses stay for the target's vote); on.
+    farther : FartherParams
+        That test's parameters.
+    edge_foot : bool
+        Seen edge-on, a bound line with a supported line below it where its baseboard's
+        foot would be is that baseboard's top: the foot below is bound instead, or no
+        wall (:mod:`bpcsp.detectors._edge_foot`); on.
+    edge : EdgeFootParams
+        That test's parameters.
     """
 
     baseboard_depth: float = 0.015
