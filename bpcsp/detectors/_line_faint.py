@@ -43,9 +43,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..engine import Detection
 from ..errors import InputError, require_number
 from ..geometry import PoseArray
+from ._line_partial import line_detection
 from ._socket_pitch import SocketPitchParams, pitch_confirms_visible
 
 __all__ = ["FaintParams", "sense_faint"]
@@ -213,21 +213,11 @@ def sense_faint(grad, gray, model, camera, camera_in_base, proj, line, s_coarse,
                           f"(z free), outside {z_nom:.3f} +- "
                           f"{float(validator.height_tol):.3f} m")
         pose_b = PoseArray.from_euler(x_best[None], np.full(1, line.yaw))
-        if not reason:
-            chk = validator.check(pose_b, cib)
-            if not chk.ok[0]:
-                reason = chk.reason(0)
-        rms = float(np.sqrt(final.cost[0])) if np.isfinite(final.cost[0]) else float("nan")
-        pb = pose_b[0]
-        det = Detection(entity=entity, pose_base=pb, pose_cam=cib.inverse().compose(pb),
-                        score=float(max(final.support[0], np.nan_to_num(inner.score[j]))),
-                        strength=float(coarse.support[k]),
-                        corners_px=final.uv[0], fitted_px=coarse.uv[k],
-                        support=np.arange(int(final.n_measured[0])), backprojection=-1,
-                        refine_rms_px=rms, valid=not reason, reason=reason,
-                        pose_checked=pb, edges_seen=int(final.n_measured[0]))
-        (rejected if reason else detections).append(det)
-        if not reason:
+        det = line_detection(entity, pose_b, cib, final, validator, reason,
+                             score=float(max(final.support[0], np.nan_to_num(inner.score[j]))),
+                             strength=float(coarse.support[k]), fitted_px=coarse.uv[k])
+        (rejected if det.reason else detections).append(det)
+        if not det.reason:
             counts["top_down_faint"] = (f"{int(final.n_measured[0])} of {n_e} edges by the "
                                         f"matched filter + {how}")
     return detections, rejected, counts

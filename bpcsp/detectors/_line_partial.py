@@ -57,7 +57,7 @@ if TYPE_CHECKING:                      # _line_faint imports this module's senso
     from ._line_faint import FaintParams
 
 __all__ = ["PartialParams", "sense_line_partial", "sense_partial", "relocate_edge_on",
-           "slit_scores", "opposite_pairs"]
+           "slit_scores", "opposite_pairs", "line_detection"]
 
 
 def _faint_params():
@@ -143,6 +143,27 @@ class PartialParams:
             from ..errors import InputError
             raise InputError(f"expected FaintParams or None, got {self.faint!r:.40}",
                              field="faint")
+
+
+def line_detection(entity, pose_b, cib, final, validator, reason: str, *, score: float,
+                   strength: float, fitted_px, rms: float | None = None) -> Detection:
+    """The detection of a top-down sensor of the line at one pose ``pose_b`` (a
+    1-pose :class:`~bpcsp.geometry.PoseArray` in base_link) from its final measurement
+    ``final`` (:func:`._line_sensing._score` there): valid unless ``reason`` or the
+    validator names one; ``rms`` the outline residual (default: from ``final.cost``)."""
+    if not reason:
+        chk = validator.check(pose_b, cib)
+        if not chk.ok[0]:
+            reason = chk.reason(0)
+    if rms is None:
+        rms = float(np.sqrt(final.cost[0])) if np.isfinite(final.cost[0]) else float("nan")
+    pb = pose_b[0]
+    n = int(final.n_measured[0])
+    return Detection(entity=entity, pose_base=pb, pose_cam=cib.inverse().compose(pb),
+                     score=score, strength=strength, corners_px=final.uv[0],
+                     fitted_px=fitted_px, support=np.arange(n), backprojection=-1,
+                     refine_rms_px=rms, valid=not reason, reason=reason, pose_checked=pb,
+                     edges_seen=n)
 
 
 def opposite_pairs(model) -> list[tuple[int, int]]:
@@ -255,20 +276,11 @@ def sense_partial(grad, model, camera, camera_in_base, proj, line, coarse, s_coa
         elif not (_inner_ok(check_inner, q)[0] and check_inner.score[0] >= q.min_inner_score):
             reason = (f"top-down pair: {check_inner.reason[0]}, score "
                       f"{check_inner.score[0]:.2f} (< {q.min_inner_score})")
-        if not reason:
-            chk = validator.check(pose_b, cib)
-            if not chk.ok[0]:
-                reason = chk.reason(0)
-        rms = float(np.sqrt(final.cost[0])) if np.isfinite(final.cost[0]) else float("nan")
-        pb = pose_b[0]
-        det = Detection(entity=entity, pose_base=pb, pose_cam=cib.inverse().compose(pb),
-                        score=float(max(final.support[0], check_inner.score[0])),
-                        strength=float(np.max(coarse.support[a:b])),
-                        corners_px=final.uv[0], fitted_px=coarse.uv[a],
-                        support=np.arange(int(final.n_measured[0])), backprojection=-1,
-                        refine_rms_px=rms, valid=not reason, reason=reason,
-                        pose_checked=pb, edges_seen=int(final.n_measured[0]))
-        (rejected if reason else detections).append(det)
+        det = line_detection(entity, pose_b, cib, final, validator, reason,
+                             score=float(max(final.support[0], check_inner.score[0])),
+                             strength=float(np.max(coarse.support[a:b])),
+                             fitted_px=coarse.uv[a])
+        (rejected if det.reason else detections).append(det)
         if detections:
             counts["top_down_partial"] = (f"pair of opposite edges + {check_inner.reason[0]}"
                                           f" (score {check_inner.score[0]:.2f})")
@@ -549,21 +561,13 @@ def _sense_slits(gray, primed, validator, entity, p, line, z_nom, t0):
     x_best[2] = z_nom
     pose_b = PoseArray.from_euler(x_best[None], np.full(1, line.yaw))
     final = ls._score(grad, model, proj, x_best[None], p, edge_on=True)
-    reason = ""
-    chk = validator.check(pose_b, cib)
-    if not chk.ok[0]:
-        reason = chk.reason(0)
-    pb = pose_b[0]
     f = int(np.argmax(np.minimum(con[k], lat[k])))
-    det = Detection(entity=entity, pose_base=pb, pose_cam=cib.inverse().compose(pb),
-                    score=float(min(1.0, score[k] / (2 * q.min_slit_sigma))),
-                    strength=float(score[k]), corners_px=final.uv[0], fitted_px=final.uv[0],
-                    support=np.arange(int(final.n_measured[0])), backprojection=-1,
-                    refine_rms_px=float("nan"), valid=not reason, reason=reason,
-                    pose_checked=pb, edges_seen=int(final.n_measured[0]))
+    det = line_detection(entity, pose_b, cib, final, validator, "",
+                         score=float(min(1.0, score[k] / (2 * q.min_slit_sigma))),
+                         strength=float(score[k]), fitted_px=final.uv[0], rms=float("nan"))
     name = [x for x in model.inner_features if x.polarity < 0][f].name
     counts["top_down_partial"] = f"edge-on: {name} a dark slit, {score[k]:.1f} sigma"
-    dets, rej = ([], [det]) if reason else ([det], [])
+    dets, rej = ([], [det]) if det.reason else ([det], [])
     counts.update({"accepted": len(dets), "rejected": len(rej)})
     return SenseResult(dets, rej, counts, {"top_down_partial": (time.perf_counter() - t0) * 1e3},
                        OrientedEdges.empty(cam.width))

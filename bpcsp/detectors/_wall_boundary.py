@@ -144,6 +144,14 @@ def _group_runs(sup: np.ndarray, ids: np.ndarray, n_lines: int, gap: int):
     return first, last, count
 
 
+def _run_holds(b, p: "WallParams") -> bool:
+    """Whether a sensed bottom run (:func:`_sense_bottoms`' dict, or None) is a foot's:
+    long enough in the image (``min_run_px``), supported along its line
+    (``min_bottom_fraction``) and a step edge (``min_step_ratio``)."""
+    return not (b is None or b["run_px"] < p.min_run_px or b["frac"] < p.min_bottom_fraction
+                or b["step_ratio"] < p.min_step_ratio)
+
+
 def _sense_bottoms(view, band, thr, cands, p: "WallParams", step: float = 3.0,
                    step_ratio: bool = True):
     """Primed line search of every candidate floor line over its whole visible length,

@@ -330,27 +330,15 @@ class WallParams:
     edge: _edge.EdgeFootParams = field(default_factory=_edge.EdgeFootParams)
 
     def __post_init__(self):
+        nested = {"order": _ord.OrderParams, "crossing": _cross.CrossingParams,
+                  "edge": _edge.EdgeFootParams, "farther": _far.FartherParams,
+                  "foot": _foot.FootParams}
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.name == "order":
-                if not isinstance(v, _ord.OrderParams):
-                    raise InputError(f"expected OrderParams, got {v!r}", field=f.name)
-                continue
-            if f.name == "crossing":
-                if not isinstance(v, _cross.CrossingParams):
-                    raise InputError(f"expected CrossingParams, got {v!r}", field=f.name)
-                continue
-            if f.name == "edge":
-                if not isinstance(v, _edge.EdgeFootParams):
-                    raise InputError(f"expected EdgeFootParams, got {v!r}", field=f.name)
-                continue
-            if f.name == "farther":
-                if not isinstance(v, _far.FartherParams):
-                    raise InputError(f"expected FartherParams, got {v!r}", field=f.name)
-                continue
-            if f.name == "foot":
-                if not isinstance(v, _foot.FootParams):
-                    raise InputError(f"expected FootParams, got {v!r}", field=f.name)
+            if f.name in nested:
+                if not isinstance(v, nested[f.name]):
+                    raise InputError(f"expected {nested[f.name].__name__}, got {v!r}",
+                                     field=f.name)
                 continue
             if f.name in _BOOL_FIELDS:
                 if not isinstance(v, bool):

@@ -18,7 +18,7 @@ from . import _wall_order as _ord
 from . import _wall_surface as _surf
 from ._wall_params import WallParams
 from ._wall_view import _image_of, _image_offsets, _line_points, _line_samples, _wall_pose, _wrap
-from ._wall_boundary import _ridge_points, _sense_bottoms
+from ._wall_boundary import _ridge_points, _run_holds, _sense_bottoms
 from ._wall_top import _sense_top
 
 #: Lines turned up to this much from a wall (and within its baseboard band at both ends
@@ -247,8 +247,7 @@ def _foot_below_verdict(view, band, thr, c, p: "WallParams"):
     best, key = 0.0, (0.0, 0.0)
     for r, o in zip(rs, _sense_bottoms(view, band, thr, [(c["phi"], float(r), 0.0) for r in rs],
                                        p)):
-        if o is None or o["run_px"] < p.min_run_px or o["frac"] < p.min_bottom_fraction \
-                or o["step_ratio"] < p.min_step_ratio:
+        if not _run_holds(o, p):
             continue
         o0, o1 = sorted((o["s0"], o["s1"]))
         f = max(0.0, min(a1, o1) - max(a0, o0)) / max(a1 - a0, 1e-9)
@@ -373,9 +372,8 @@ def _surface_verdict(view, chroma, c, band) -> "str | None":
     """The reason candidate c is not a wall when the surface where its plane would be
     seen has the floor's colour (:func:`._wall_surface.surface_above`: floor on both
     sides), else None; the measurements go to ``c["terms"]``."""
-    if not hasattr(band, "floor_rg"):
-        band.floor_rg = _floor_chroma(view, chroma, band)
-    c["surface"] = sf = _surf.surface_above(view, chroma, c, _line_points, band.floor_rg)
+    c["surface"] = sf = _surf.surface_above(view, chroma, c, _line_points,
+                                            _band_floor_chroma(view, chroma, band))
     c.setdefault("terms", {}).update({k: sf[k] for k in _surf.TERMS})
     if sf["floor_like"]:
         return (f"the surface where its wall would stand has the floor's colour (rg "
@@ -395,6 +393,14 @@ def _floor_chroma(view, chroma, band):
     uv = np.stack([xs.ravel(), ys.ravel()], -1).astype(float)
     _, ok = view.floor_points(uv, view.C[2] * 20 + 10.0)
     return chroma.median(uv[ok])
+
+
+def _band_floor_chroma(view, chroma, band):
+    """:func:`_floor_chroma` of this band, measured once (the surface and the order
+    tests both read it)."""
+    if not hasattr(band, "floor_rg"):
+        band.floor_rg = _floor_chroma(view, chroma, band)
+    return band.floor_rg
 
 
 def _floor_gradient(gray, band, p: "WallParams") -> "_ev.FloorGradient":
@@ -468,7 +474,7 @@ def _order_hypotheses(view, band, thr, fgrad, scored, rejected, p: "WallParams",
     ``rejected`` with the reason."""
     op = p.order
     chroma = _ord.Chroma(image if image is not None else band.gray)
-    floor_ref = _floor_chroma(view, chroma, band)
+    floor_ref = _band_floor_chroma(view, chroma, band)
 
     def check(c):
         return _wall_verdict(view, band, thr, fgrad, c, p, chroma, floor_ref)
@@ -589,9 +595,8 @@ def _edge_foot(view, band, thr, best, p: "WallParams"):
     lines = _edge.foot_lines(best, float(view.C[2]), image_pos, ep)
     if not lines:
         return None
-    sensed = [o if o is not None and o["run_px"] >= p.min_run_px and
-              o["frac"] >= p.min_bottom_fraction and o["step_ratio"] >= p.min_step_ratio
-              else None for o in _sense_bottoms(view, band, thr, lines, p)]
+    sensed = [o if _run_holds(o, p) else None
+              for o in _sense_bottoms(view, band, thr, lines, p)]
     foot = _edge.foot_below(best, lines, sensed, ep)
     if foot is None:
         return None

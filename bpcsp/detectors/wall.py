@@ -125,7 +125,8 @@ from ._wall_result import WallHypothesis, WallResult
 from ._wall_view import (_Band, _View, _band_rows, _band_rows_cached, _image_of, _line_points,
                          _plane_floor_line, _undistort, _wall_pose)
 from ._wall_boundary import (_candidate_edges, _candidates, _fit_bottom, _fit_height,
-                             _foot_candidates, _near_candidates, _ridge_points, _sense_bottoms)
+                             _foot_candidates, _near_candidates, _ridge_points, _run_holds,
+                             _sense_bottoms)
 from ._wall_top import _sense_top, _texture_ratio
 from ._wall_verdicts import (_continuity, _crossing_verdict, _edge_foot, _family_verdict,
                              _farther_verdict, _floor_gradient, _foot_hidden, _occlusion,
@@ -230,8 +231,7 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
         sensed += zip(feet, _sense_bottoms(view, band, thr, feet, pf), [True] * len(feet))
         cands = cands + feet
     for (phi, rho, _support), b, foot in sensed:
-        if b is None or b["run_px"] < p.min_run_px or b["frac"] < p.min_bottom_fraction \
-                or abs(b["s1"] - b["s0"]) < p.min_run_m or b["step_ratio"] < p.min_step_ratio:
+        if not _run_holds(b, p) or abs(b["s1"] - b["s0"]) < p.min_run_m:
             continue
         bottoms.append(dict(phi=phi, rho=rho, bottom=b, foot=foot))
     if not bottoms:
@@ -432,7 +432,6 @@ def _colour_hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float
                                       p.colour_min_eta, p.colour_min_layered):
         o = _hypotheses(image, camera, camera_in_base, p, t0, gray=ch)
         if not isinstance(o, WallResult):
-            o[1].channel = "colour"
             outs.append(o)
     return outs
 
