@@ -246,23 +246,7 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
         narrow = _sense_bottoms(view, band, thr, [(c["phi"], c["rho"], 0.0) for c in top],
                                 replace(p, search_px=1.0))
         bottoms = [top[int(np.argmax([b["n_sup"] if b else 0.0 for b in narrow]))]]
-    # one line sensed from several candidates (two contours of one edge, edges split
-    # by a ball): keep the best supported -- unless they are two edges (a wall looked
-    # along: its baseboard's foot and the lines on its face are 2-3 cm apart on the
-    # floor but distinct in the image, and the better-supported may be the top): then
-    # keep the nearer
-    kept = []
-    for c in bottoms:
-        dup = next((i for i, o in enumerate(kept)
-                    if abs(np.angle(np.exp(1j * (c["phi"] - o["phi"])))) < np.radians(1.5)
-                    and abs(c["rho"] - o["rho"]) < 0.03), None)
-        if dup is None:
-            kept.append(c)
-        elif c["rho"] < kept[dup]["rho"] and _two_edges(view, band, thr, kept[dup], c, p):
-            # two edges of one polarity: nothing of a wall lies nearer than its foot,
-            # the nearer is the foot (the farther a line on its baseboard)
-            kept[dup] = c
-    bottoms = kept
+    bottoms = _one_per_line(view, band, thr, bottoms, p)
 
     scored = []
     rejected = []           # (bottom-up candidates the occlusion evidence turned down)
@@ -344,26 +328,53 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
         return _fail("no floor–wall boundary candidate is a wall: " + rejected[0]["reason"],
                      t0, len(cands), rejected=rejected)
     if not scored:
-        if p.require_top_edge:
-            reason = "no baseboard top edge above any floor–wall boundary candidate"
-        elif n_ambiguous:
-            reason = ("no floor–wall boundary candidate is unambiguous (without a top edge "
-                      "above it, a line near the image's bottom may be a baseboard's top "
-                      "whose foot is out of view)")
-        else:
-            reason = ("no floor–wall boundary candidate has a wall above it (floor "
-                      "texture on both sides)")
-        return _fail(reason, t0, len(cands))
-    # confidence: quality times the separation from the strongest other wall
+        return _fail(_none_scored(p, n_ambiguous), t0, len(cands))
+    _confidences(view, scored, p)
+    band.rows_cached = rows_cached
+    band.rejected = rejected
+    return view, band, thr, cands, scored
+
+
+def _one_per_line(view, band, thr, bottoms, p: "WallParams") -> list:
+    """One candidate per line sensed from several (two contours of one edge, edges split
+    by a ball): the best supported -- unless they are two edges (a wall looked along:
+    its baseboard's foot and the lines on its face are 2-3 cm apart on the floor but
+    distinct in the image, and the better-supported may be the top), then the nearer."""
+    kept = []
+    for c in bottoms:
+        dup = next((i for i, o in enumerate(kept)
+                    if abs(np.angle(np.exp(1j * (c["phi"] - o["phi"])))) < np.radians(1.5)
+                    and abs(c["rho"] - o["rho"]) < 0.03), None)
+        if dup is None:
+            kept.append(c)
+        elif c["rho"] < kept[dup]["rho"] and _two_edges(view, band, thr, kept[dup], c, p):
+            # two edges of one polarity: nothing of a wall lies nearer than its foot,
+            # the nearer is the foot (the farther a line on its baseboard)
+            kept[dup] = c
+    return kept
+
+
+def _none_scored(p: "WallParams", n_ambiguous: int) -> str:
+    """Why no candidate was scored (none rejected by the evidence)."""
+    if p.require_top_edge:
+        return "no baseboard top edge above any floor–wall boundary candidate"
+    if n_ambiguous:
+        return ("no floor–wall boundary candidate is unambiguous (without a top edge "
+                "above it, a line near the image's bottom may be a baseboard's top "
+                "whose foot is out of view)")
+    return ("no floor–wall boundary candidate has a wall above it (floor "
+            "texture on both sides)")
+
+
+def _confidences(view, scored, p: "WallParams") -> None:
+    """Each scored candidate's ``confidence`` (its quality times its separation from the
+    strongest other wall) and ``reason``, in place."""
     for i, c in enumerate(scored):
         others = [o["evidence"] for j, o in enumerate(scored) if j != i
                   and not _same_wall(c, o, view, p) and not _same_wall(o, c, view, p)]
         e2 = max(others) if others else 0.0
         c["confidence"] = float(c["quality"] * (1.0 - 0.5 * min(1.0, e2 / c["evidence"])))
         c["reason"] = "boundary + baseboard" if c["top"] is not None else "boundary only"
-    band.rows_cached = rows_cached
-    band.rejected = rejected
-    return view, band, thr, cands, scored
 
 
 def _abstention(view, best, p: "WallParams"):
