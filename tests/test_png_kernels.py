@@ -70,3 +70,40 @@ def test_synth_frame(tmp_path):
     assert got is not None
     np.testing.assert_array_equal(got, _oracle(data))
     np.testing.assert_array_equal(got, cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY))
+
+
+def _oracle_bgr(data: bytes) -> np.ndarray | None:
+    old = _png.USE_KERNEL
+    try:
+        _png.USE_KERNEL = False
+        return _png.decode_png(data)
+    finally:
+        _png.USE_KERNEL = old
+
+
+@pytest.mark.parametrize("filters", [(0,), (1,), (2,), (1, 2), (2, 0, 1), (0, 2, 2, 1)])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_bgr_kernel_equals_numpy_unfilter(filters, seed):
+    """The colour frame from the compiled pass: numpy's unfilter and channel flip, and
+    the colours encoded, bit for bit, C-contiguous."""
+    rng = np.random.default_rng(seed)
+    h, w = int(rng.integers(1, 40)), int(rng.integers(1, 90))
+    rgb = rng.integers(0, 256, (h, w, 3)).astype(np.uint8)
+    data = _encode(rgb, filters)
+    got = _png.decode_png(data)
+    assert got is not None and got.dtype == np.uint8 and got.shape == (h, w, 3)
+    assert got.flags.c_contiguous
+    np.testing.assert_array_equal(got, _oracle_bgr(data))
+    np.testing.assert_array_equal(got, rgb[:, :, ::-1])
+    np.testing.assert_array_equal(got, cv2.imdecode(np.frombuffer(data, np.uint8),
+                                                    cv2.IMREAD_UNCHANGED))
+
+
+@pytest.mark.parametrize("bad", [3, 4])
+def test_bgr_kernel_refuses_average_and_paeth(bad):
+    from bpcsp.io._png_kernels import unfilter_bgr
+
+    rgb = np.random.default_rng(4).integers(0, 256, (6, 5, 3)).astype(np.uint8)
+    raw = np.concatenate([np.ones((6, 1), np.uint8), rgb.reshape(6, -1)], 1)
+    raw[2, 0] = bad
+    assert unfilter_bgr(raw, 6, 5) is None

@@ -38,8 +38,9 @@ __all__ = ["decode_png", "PNG_SIGNATURE", "FAST_INFLATE"]
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 #: Whether libdeflate's inflate is used (else zlib's).
 FAST_INFLATE = _libdeflate is not None
-#: RGB read to gray: the row filters and the gray in one compiled pass
-#: (:mod:`._png_kernels`, the same pixels); False: numpy's unfilter, then cv2.cvtColor
+#: RGB read to gray (or to BGR): the row filters and the gray (the channel order) in one
+#: compiled pass (:mod:`._png_kernels`, the same pixels); False: numpy's unfilter, then
+#: cv2.cvtColor (the reversed-channel copy)
 USE_KERNEL = True
 #: Ancillary chunks that cannot change what OpenCV decodes.
 _HARMLESS = frozenset((b"tEXt", b"zTXt", b"iTXt", b"tIME", b"pHYs"))
@@ -135,6 +136,10 @@ def decode_png(data: bytes, *, gray: bool = False) -> np.ndarray | None:
         # the row filters and the gray in one compiled pass (cv2's gray, bit for bit)
         from ._png_kernels import unfilter_gray
         return unfilter_gray(rows, h, w)
+    if ch == 3 and not gray and USE_KERNEL:
+        # the row filters and the channel order in one compiled pass (the same pixels)
+        from ._png_kernels import unfilter_bgr
+        return unfilter_bgr(rows, h, w)
     out = _unfilter(rows, h, w, ch)
     if out is None:
         return None

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["unfilter_gray"]
+__all__ = ["unfilter_gray", "unfilter_bgr"]
 
 
 @njit(cache=True, nogil=True, boundscheck=False)
@@ -52,4 +52,36 @@ def unfilter_gray(raw, h, w):
                     b = (b + prev[x, 2]) & 255
                 prev[x, 0], prev[x, 1], prev[x, 2] = r, g, b
                 out[y, x] = np.uint8((r * 9798 + g * 19235 + b * 3735 + 16384) >> 15)
+    return out
+
+
+@njit(cache=True, nogil=True, boundscheck=False)
+def unfilter_bgr(raw, h, w):
+    """BGR (h, w, 3) uint8 of the inflated RGB rows ``raw`` (as :func:`unfilter_gray`
+    takes them); None when a row uses another filter.  The colour frame without numpy's
+    running sum along a strided axis and the reversed-channel copy (0.5 + 1.1 ms on a
+    640 x 480 frame): one pass, each pixel written once in OpenCV's channel order."""
+    for y in range(h):
+        if raw[y, 0] > 2:
+            return None
+    out = np.empty((h, w, 3), np.uint8)
+    for y in range(h):
+        kind = raw[y, 0]
+        row = raw[y, 1:]
+        if kind == 1:                           # Sub: running sums mod 256 (uint8 wraps)
+            r = g = b = np.uint8(0)
+            for x in range(w):
+                r = np.uint8(r + row[3 * x])
+                g = np.uint8(g + row[3 * x + 1])
+                b = np.uint8(b + row[3 * x + 2])
+                out[y, x, 0], out[y, x, 1], out[y, x, 2] = b, g, r
+        elif kind == 2 and y > 0:               # Up: plus the pixel above
+            for x in range(w):
+                out[y, x, 0] = np.uint8(row[3 * x + 2] + out[y - 1, x, 0])
+                out[y, x, 1] = np.uint8(row[3 * x + 1] + out[y - 1, x, 1])
+                out[y, x, 2] = np.uint8(row[3 * x] + out[y - 1, x, 2])
+        else:                                   # None (or Up on the first row: zeros above)
+            for x in range(w):
+                out[y, x, 0], out[y, x, 1], out[y, x, 2] = \
+                    row[3 * x + 2], row[3 * x + 1], row[3 * x]
     return out
