@@ -46,6 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..features import to_gray
+from ._pitch_templates import centred_templates
 from ._plate_ends import _bilinear
 from ._plate_view import normal_view_angle
 
@@ -127,14 +128,10 @@ def socket_pitch(gray, model, camera, camera_in_base, pose, params=None):
     sc = np.asarray(q.scales, float)
     cs = np.array([c for c, _ in boxes])
     hs = np.array([hh for _, hh in boxes])
-    t = (np.abs(z[None, None, None, :] - shifts[None, :, None, None]
-                - sc[:, None, None, None] * cs[None, None, :, None])
-         <= (sc[:, None, None] * hs[None, None, :])[..., None]).any(2)
-    t = t.reshape(-1, len(z)).astype(float)
-    t = _convolve_rows(t, kern)
-    a = t[:, inner] - t[:, inner].mean(1, keepdims=True)
+    # (the frame-independent templates, built once per inputs: ._pitch_templates)
+    a, aa = centred_templates(z, shifts, sc, cs, hs, kern, inner)
     b = dark[inner]
-    den = np.sqrt(np.einsum("ij,ij->i", a, a) * (b @ b))
+    den = np.sqrt(aa * (b @ b))
     num = a @ b
     rs = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
     i = int(np.argmax(rs))
