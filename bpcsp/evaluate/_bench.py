@@ -113,9 +113,10 @@ _STAGE_WHY = {
               "(engine/_kernels.py), then the edges of every back-projection; on a bound "
               "wall the line's pose space first (the closed-form interval, the sampler's "
               "walk along the line compiled: constraints/_walk_kernel.py)"),
-    "read": ("PNG decode of a 640x480 frame straight to gray: libdeflate's inflate (about "
-             "three quarters of it), then the row filters and the gray in one compiled pass "
-             "(bpcsp.io._png_kernels, cv2's gray bit for bit)"),
+    "read": ("PNG decode of a 640x480 frame: libdeflate's inflate (about three quarters "
+             "of it), then the row filters and the BGR order (the default method: the wall "
+             "detector reads colour) or the gray (the gray-only methods) in one compiled "
+             "pass (bpcsp.io._png_kernels, cv2's pixels bit for bit)"),
     "setup": ("a new camera pose builds a Detector (target, ontology, SceneGraph; the "
               "model's file resolved once per process, its version checked by one stat); "
               "per line the manifest line's checks, the camera pose, the scene with the "
@@ -126,7 +127,9 @@ _STAGE_WHY = {
                "check (the whole frame's FrameGradient once per frame for its noise: the "
                "float blur, then both Sobels interleaved in one compiled pass, "
                "features/_gradient_kernels.py; the inner features on up to 81 poses "
-               "around each fit, the slits edge on) and the wall-mounted check (its own "
+               "around each fit, the slits edge on; the socket-pitch correlation, its "
+               "templates built once per model and pixel scale: "
+               "detectors/_pitch_templates.py) and the wall-mounted check (its own "
                "blur and Sobel over the foot's box)"),
     "line_gradient": ("FrameGradient of the line's roi: the float blur, both Sobels in one "
                       "compiled pass, the noise median"),
