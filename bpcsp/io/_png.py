@@ -5,7 +5,8 @@ inflate: a noisy frame barely compresses (430 kB for 920 kB of pixels).  libdefl
 inflate (the ``deflate`` package) does the same in 2 ms, into a buffer of exactly the
 size the header gives (a stream that inflates to more is refused, not allocated); the
 PNG row filters are then undone with one numpy call per filter kind (an RGB frame read
-to gray: the filters and the gray in one compiled pass, :mod:`._png_kernels`).  The
+to gray or in colour: the filters and the gray, or the BGR order, in one compiled pass,
+:mod:`._png_kernels`).  The
 result is the same array, bit for bit, as ``cv2.imdecode(..., IMREAD_UNCHANGED)`` (BGR channel order) -- PNG is lossless,
 there is nothing to round -- and :func:`decode_png` returns ``None`` for everything
 outside the plain case (other bit depths, palettes, alpha, interlacing, the Average and

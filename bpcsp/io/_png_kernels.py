@@ -1,4 +1,6 @@
-"""Compiled kernel (numba) of :func:`bpcsp.io._png.decode_png`'s row filters and gray.
+"""Compiled kernels (numba) of :func:`bpcsp.io._png.decode_png`'s row filters and gray
+(:func:`unfilter_gray`) or BGR order (:func:`unfilter_bgr`, the colour frame the default
+method reads: numpy's strided running sum and reversed-channel copy took 1.6 ms of it).
 
 After the inflate, a plain RGB frame read to gray took numpy's running sum along every
 row (the Sub filter, 0.45 ms on 640 x 480: a cumsum along a strided middle axis), then
