@@ -28,7 +28,7 @@ import numpy as np
 
 from ..errors import InputError, require_number
 
-__all__ = ["EdgeFootParams", "foot_lines", "foot_below"]
+__all__ = ["EdgeFootParams", "foot_rhos", "foot_lines", "foot_below"]
 
 
 @dataclass(frozen=True)
@@ -73,20 +73,37 @@ class EdgeFootParams:
             require_number(v, f.name)
 
 
+def foot_rhos(rho: float, camera_height: float, heights_m, image_pos, min_px: float, *,
+              step_m: float | None = None, floor_step_m: float | None = None) -> np.ndarray:
+    """The distances ``rho (H - h) / H`` of the floor lines where the foot of a baseboard
+    whose top is the floor line at ``rho`` would lie, for h in ``heights_m`` (lowest,
+    highest) every ``step_m`` of height -- or, with ``floor_step_m``, every that much of
+    floor from the highest's foot to the lowest's -- at least ``min_px`` from the line
+    in the image (``image_pos(rhos)``: image positions, px along the line's image
+    normal).  Empty when the camera is not above the highest baseboard.  The priming
+    of the edge-on foot test here and of ``_wall_verdicts._foot_below_verdict``."""
+    H = float(camera_height)
+    lo, hi = heights_m
+    if H <= hi:
+        return np.zeros(0)
+    if floor_step_m is not None:
+        rs = np.arange(rho * (H - hi) / H, rho * (H - lo) / H + 1e-9, floor_step_m)
+    else:
+        rs = rho * (H - np.arange(lo, hi + 1e-9, step_m)) / H
+    if rs.size == 0:
+        return rs
+    u = np.asarray(image_pos(np.append(rs, rho)), float)
+    off = np.abs(u[:-1] - u[-1])
+    return rs[np.isfinite(off) & (off >= min_px)]
+
+
 def foot_lines(near: dict, camera_height: float, image_pos, ep: EdgeFootParams) -> list:
     """The primed floor lines ``(phi, rho, 0.0)`` where the foot of a baseboard whose top
-    is candidate ``near`` would lie, at least ``ep.min_px`` from it in the image
-    (``image_pos(rhos)``: image positions, px along the line's image normal)."""
-    H = float(camera_height)
-    lo, hi = ep.heights_m
-    if H <= hi:
-        return []
-    hs = np.arange(lo, hi + 1e-9, ep.step_m)
-    rs = near["rho"] * (H - hs) / H
-    u = np.asarray(image_pos(np.append(rs, near["rho"])), float)
-    off = np.abs(u[:-1] - u[-1])
-    keep = np.isfinite(off) & (off >= ep.min_px)
-    return [(float(near["phi"]), float(r), 0.0) for r in rs[keep]]
+    is candidate ``near`` would lie (:func:`foot_rhos` every ``ep.step_m`` of height,
+    at least ``ep.min_px`` from it in the image)."""
+    rs = foot_rhos(near["rho"], camera_height, ep.heights_m, image_pos, ep.min_px,
+                   step_m=ep.step_m)
+    return [(float(near["phi"]), float(r), 0.0) for r in rs]
 
 
 def foot_below(near: dict, lines, sensed, ep: EdgeFootParams):

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field, fields
 
 from ..errors import InputError, require_number
 from . import _edge_foot as _edge
+from . import _faint_foot as _faint
 from . import _farther_foot as _far
 from . import _foot_search as _foot
 from . import _wall_crossing as _cross
@@ -261,6 +262,11 @@ class WallParams:
         wall (:mod:`bpcsp.detectors._edge_foot`); on.
     edge : EdgeFootParams
         That test's parameters.
+    faint : FaintFootParams
+        A boundary-only best seen near square whose baseboard's foot, below it, is a
+        step too faint for the line search (seen averaged along the run, with a face
+        free of the floor's texture between them) is that baseboard's top: the foot is
+        bound instead (:mod:`bpcsp.detectors._faint_foot`); on (``faint.enabled``).
     """
 
     baseboard_depth: float = 0.015
@@ -328,11 +334,12 @@ class WallParams:
     farther: _far.FartherParams = field(default_factory=_far.FartherParams)
     edge_foot: bool = True
     edge: _edge.EdgeFootParams = field(default_factory=_edge.EdgeFootParams)
+    faint: _faint.FaintFootParams = field(default_factory=_faint.FaintFootParams)
 
     def __post_init__(self):
         nested = {"order": _ord.OrderParams, "crossing": _cross.CrossingParams,
                   "edge": _edge.EdgeFootParams, "farther": _far.FartherParams,
-                  "foot": _foot.FootParams}
+                  "foot": _foot.FootParams, "faint": _faint.FaintFootParams}
         for f in fields(self):
             v = getattr(self, f.name)
             if f.name in nested:

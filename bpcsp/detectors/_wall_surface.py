@@ -19,7 +19,11 @@ floor) is lost by it: ``WallParams.surface_evidence`` turns it off.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, fields
+
 import numpy as np
+
+from ..errors import InputError, require_number
 
 __all__ = ["SurfaceParams", "surface_above", "TERMS"]
 
@@ -27,6 +31,7 @@ __all__ = ["SurfaceParams", "surface_above", "TERMS"]
 TERMS = ("floor_sat", "above_to_front")
 
 
+@dataclass(frozen=True)
 class SurfaceParams:
     """Parameters of the floor-on-both-sides test (rg chromaticity units).
 
@@ -49,13 +54,33 @@ class SurfaceParams:
         floor_sat)`` of the floor in front (0.003, 0.1; a true wall over a barely coloured floor, rg 0.025 from gray, measured 0.004).
     """
 
-    heights_m = (0.05, 0.1, 0.15, 0.2, 0.25, 0.35, 0.45, 0.55)
-    low_heights_m = (0.03, 0.05, 0.08)
-    min_low_px = 3.0
-    front_m = (0.03, 0.1, 0.2, 0.3)
-    min_floor_sat = 0.02
-    max_same = 0.003
-    same_frac = 0.1
+    heights_m: tuple = (0.05, 0.1, 0.15, 0.2, 0.25, 0.35, 0.45, 0.55)
+    low_heights_m: tuple = (0.03, 0.05, 0.08)
+    min_low_px: float = 3.0
+    front_m: tuple = (0.03, 0.1, 0.2, 0.3)
+    min_floor_sat: float = 0.02
+    max_same: float = 0.003
+    same_frac: float = 0.1
+
+    def __post_init__(self):
+        # every value a number (the tuples: positive heights / distances; low_heights_m
+        # may be empty, which turns the low band off), an InputError naming the field
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name.endswith("_m"):
+                if not isinstance(v, tuple) or (not v and f.name != "low_heights_m"):
+                    raise InputError(f"expected a tuple of distances in metres, got "
+                                     f"{v!r:.40}", field=f.name)
+                for x in v:
+                    require_number(x, f.name)
+                continue
+            require_number(v, f.name, allow_zero=f.name == "min_low_px")
+        if self.same_frac > 1:
+            raise InputError(f"expected a fraction <= 1, got {self.same_frac!r:.40}",
+                             field="same_frac")
+
+
+_DEFAULT = SurfaceParams()
 
 
 def surface_above(view, chroma, c: dict, line_points, floor_ref=None,
@@ -70,7 +95,7 @@ def surface_above(view, chroma, c: dict, line_points, floor_ref=None,
     taken for a foot is the baseboard's face, and a face and a wall of one colour are
     a line *on* a wall (``_wall_order.surface_of_front``'s case), not floor on both
     sides."""
-    sp = sp or SurfaceParams()
+    sp = sp or _DEFAULT
     out = dict(floor_sat=float("nan"), above_to_front=float("nan"), floor_like=None)
     if not getattr(chroma, "ok", False):
         return out

@@ -233,13 +233,9 @@ def _foot_below_verdict(view, band, thr, c, p: "WallParams"):
     if not op.min_foot_below > 0 or c["top"] is not None or H <= p.max_baseboard_height or \
             _ord.oblique_deg(view, c) > op.max_oblique_deg:
         return None
-    lo = c["rho"] * (H - p.max_baseboard_height) / H
-    hi = c["rho"] * (H - p.min_baseboard_height) / H
-    rs = np.arange(lo, hi + 1e-9, 0.01)
-    if rs.size == 0:
-        return None
-    off = np.abs(_image_offsets(view, c, rs) - _image_offsets(view, c, [c["rho"]])[0])
-    rs = rs[np.isfinite(off) & (off >= 2 * p.search_px)]
+    rs = _edge.foot_rhos(c["rho"], H, (p.min_baseboard_height, p.max_baseboard_height),
+                         lambda r: _image_offsets(view, c, r), 2 * p.search_px,
+                         floor_step_m=0.01)
     if rs.size == 0:
         return None
     b = c["bottom"]

@@ -118,6 +118,7 @@ from ..errors import InputError
 from ..features import to_gray
 from ..geometry import Camera, Pose
 from . import _colour_boundary as _colour
+from . import _faint_foot as _faint
 from . import _wall_evidence as _ev
 from . import _wall_order as _ord
 from ._wall_params import WallParams
@@ -422,6 +423,9 @@ def _bound_or_fail(out, p: "WallParams", t0: float, near, image=None):
                          "not verified as a foot)"), True
         elif foot is not None:
             band.edge_foot = foot
+    if why is None and near is None and band.edge_foot is None:
+        # a faint foot below a boundary-only best: the best is its baseboard's top
+        band.edge_foot = _faint.faint_foot_candidate(view, band, thr, best, p)
     if why is None:
         return None
     return _fail(why, t0, len(cands), rejected=list(getattr(band, "rejected", ())),
@@ -554,6 +558,7 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     foot = getattr(band, "edge_foot", None)
     if foot is not None:
         best = foot          # seen edge-on: the foot below its baseboard's top (_edge_foot)
+        thr = best.get("thr", thr)     # (a faint foot: its own threshold, _faint_foot)
 
     # refinement: sub-pixel ridge points, robust line fits
     phi, rho = best["phi"], best["rho"]
