@@ -17,15 +17,18 @@ FP = FaintFootParams()
 
 
 def _scene(step_at_px=30.0, step=4.0, face_tex=0.3, floor_tex=2.0, ramp=0.0, seed=0,
-           extra_step_at=None):
-    """(h_grid, px, inten) of a baseboard face (rows 0..step_at_px, texture face_tex)
-    over a floor (texture floor_tex) with a step of ``step`` gray levels between them
-    and a shading ramp of ``ramp`` levels per pixel across the rows."""
+           extra_step_at=None, cap=30.0):
+    """(h_grid, px, inten) of a wall (rows above 0), a baseboard's lit cap (``cap``
+    gray levels brighter, within 1.5 px of 0), its face (rows 0..step_at_px, texture
+    face_tex) over a floor (texture floor_tex) with a step of ``step`` gray levels
+    between them and a shading ramp of ``ramp`` levels per pixel across the rows."""
     rng = np.random.default_rng(seed)
-    px = np.arange(0.0, 80.0, 0.5)
+    px = np.arange(-10.0, 80.0, 0.5)
     h = px / 80.0 * 0.23
     J = 160
     base = 150.0 + ramp * px[:, None] + np.where(px[:, None] > step_at_px, step, 0.0)
+    base = base + np.where(np.abs(px[:, None]) <= 1.5, cap, 0.0) - \
+        np.where(px[:, None] < -1.5, 20.0, 0.0)
     if extra_step_at is not None:
         base = base + np.where(px[:, None] > extra_step_at, step, 0.0)
     tex = np.where(px[:, None] > step_at_px, floor_tex, face_tex)
@@ -47,6 +50,7 @@ def test_faint_step_under_a_plain_face_is_the_foot():
     (dict(step=0.5), "no step seen along the run"),               # too faint on average
     (dict(step=0.0, ramp=0.4), "no step seen along the run"),     # the floor's shading only
     (dict(extra_step_at=15.0), "another step on the face"),       # a band of floor, two edges
+    (dict(cap=0.0), "no baseboard cap on the line"),              # a bare wall's foot: a step
 ])
 def test_no_foot(kw, why):
     h, px, inten = _scene(**kw)

@@ -14,6 +14,8 @@ averages the smoothed intensity along floor lines parallel to a boundary-only ca
 in ``n_segments`` pieces of the run, and takes the strongest step across them.  It is
 the foot when
 
+0. ``c`` has a baseboard's cap: its lit top face, a bright line brighter than both the
+   wall above and the face below by ``min_cap`` (a bare wall's foot is a step);
 1. the step is seen in (nearly) every piece, with one sign (``min_agree``), and the
    mean step is ``min_step`` gray levels and ``min_z`` times its standard error;
 2. the face between the step and ``c`` is a vertical plane, not floor: the intensity's
@@ -69,6 +71,14 @@ class FaintFootParams:
     min_prominence : float
         The step less the step 2 ``step_px`` either side of it (the floor's shading
         ramp), as a fraction of the step (0.5).
+    cap_px : float
+        The rows of the wall above ``c`` and of the face below it that the cap is
+        compared with reach this far (10 px).
+    min_cap : float
+        ``c``'s bright cap above both, gray levels (7; 0: not required).  On the
+        tuning sets (walls seeds 5, 21, 49) the tops whose faint foot was the true one
+        had 8-19 (one 0.6, lost), the true bare-wall feet with a floor step below
+        them -14 to 3, one 6.5 (a chroma channel's).
     """
 
     enabled: bool = True
@@ -82,6 +92,8 @@ class FaintFootParams:
     step_px: float = 2.5
     min_px: float = 6.0
     min_prominence: float = 0.5
+    cap_px: float = 10.0
+    min_cap: float = 7.0
 
     def __post_init__(self):
         for f in fields(self):
@@ -90,7 +102,7 @@ class FaintFootParams:
                 if not isinstance(v, bool):
                     raise InputError(f"expected true or false, got {v!r:.40}", field=f.name)
                 continue
-            require_number(v, f.name)
+            require_number(v, f.name, allow_zero=f.name == "min_cap")
         if int(self.n_segments) != self.n_segments or self.n_segments < 3:
             raise InputError(f"expected an integer >= 3, got {self.n_segments!r:.40}",
                              field="n_segments")
@@ -127,6 +139,14 @@ def faint_foot(h_grid: np.ndarray, px: np.ndarray, inten: np.ndarray,
         return out
     seg, rough = _profile(inten, int(fp.n_segments))
     m = seg.mean(1)
+    # c's cap: a baseboard's top face, lit from above, is a bright line between the
+    # wall above and the face below (a bare wall's foot is a step: wall | floor)
+    at = np.abs(px) <= fp.step_px
+    above = (px <= -fp.min_px) & (px >= -fp.cap_px)
+    below = (px >= fp.min_px) & (px <= fp.cap_px)
+    cap = float(min(m[at].max() - m[above].mean(), m[at].max() - m[below].mean())) \
+        if at.any() and above.any() and below.any() else float("nan")
+    out["cap"] = cap
     # the step at each row: mean over step_px beyond it minus mean over step_px before
     D = np.full(K, np.nan)
     Dseg = np.full((K, seg.shape[1]), np.nan)
@@ -153,6 +173,9 @@ def faint_foot(h_grid: np.ndarray, px: np.ndarray, inten: np.ndarray,
             if np.isfinite(D[j])]
     prom = abs(step) - max(side + [0.0])
     out.update(step=step, z=abs(step) / se, agree=agree, k=k, prominence=float(prom))
+    if not cap >= fp.min_cap:
+        out["why"] = "no baseboard cap on the line"
+        return out
     if abs(step) < fp.min_step or out["z"] < fp.min_z or agree < fp.min_agree or \
             prom < fp.min_prominence * abs(step):
         out["why"] = "no step seen along the run"
@@ -188,15 +211,17 @@ def sample_foot_lines(view, band, c, p, fp: FaintFootParams):
     h_max = min(p.max_baseboard_height + 0.03, 0.9 * H)
     if not h_max > p.min_baseboard_height:
         return None
-    hc = np.linspace(0.0, h_max, 64)
+    # (from a little above c: rows of the wall above it, for its cap)
+    hc = np.concatenate([np.linspace(-0.25 * h_max, 0.0, 16, endpoint=False),
+                         np.linspace(0.0, h_max, 64)])
     rc = c["rho"] * (H - hc) / H
     off = _image_offsets(view, c, rc)
     if not np.isfinite(off).all():
         return None
-    pxc = np.abs(off - off[0])
+    pxc = (off - off[16]) * np.sign(off[-1] - off[16])
     if not np.all(np.diff(pxc) > 0):
         return None
-    px = np.arange(0.0, pxc[-1], 0.5)
+    px = np.arange(max(-fp.cap_px, pxc[0]), pxc[-1], 0.5)
     h_grid = np.interp(px, pxc, hc)
     rs = c["rho"] * (H - h_grid) / H
     b = c["bottom"]

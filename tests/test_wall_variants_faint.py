@@ -1,0 +1,54 @@
+"""The faint foot below a baseboard's top on rendered wall variants (issue 13 item 2,
+walls6; :mod:`bpcsp.detectors._faint_foot`).
+
+A baseboard painted like the wall, or a white one on a light floor, shows its top as
+the wall's strongest line and its foot as a step of a few gray levels: without the
+faint-foot test the wall is bound on the top, 30-60 cm behind its foot.  Seeded
+rendered sweeps (seeds 311, 312; not the tuning sets 5, 21, 49) with success bars, and
+the bare walls (no baseboard: no foot below) not made worse."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import pytest
+
+from bpcsp.detectors import WallParams
+
+from _walls import sweep, wall_rates
+
+DISTANCES = (1.5, 1.75, 2.0, 2.25)
+SEEDS = (311, 312)
+ON = WallParams()
+OFF = replace(ON, faint=replace(ON.faint, enabled=False))
+
+
+@pytest.fixture(scope="module")
+def baseboards():
+    return sweep("wall-samecolour", (0.0, 45.0), DISTANCES, SEEDS) + \
+        sweep("wall-darkwall", (0.0, 45.0), DISTANCES, SEEDS)
+
+
+@pytest.fixture(scope="module")
+def bare():
+    return sweep("wall-nobase", (0.0, 45.0), DISTANCES, SEEDS) + \
+        sweep("nowall-floor", (0.0, 45.0), DISTANCES, SEEDS[:1])
+
+
+def test_faint_foot_binds_the_foot(baseboards):
+    """Samecolour and darkwall at 0° / 45°: at least 29 of 32 walls within 2 cm / 1°,
+    at most 1 wrong, and no fewer right than without the test."""
+    n, ok, wrong, _, _ = wall_rates(baseboards, ON)
+    n0, ok0, wrong0, _, _ = wall_rates(baseboards, OFF)
+    assert n == 32
+    assert ok >= 29 and wrong <= 1, (ok, wrong, ok0, wrong0)
+    assert ok >= ok0, (ok, ok0)
+
+
+def test_bare_walls_not_worse(bare):
+    """Walls without a baseboard (nothing below the foot but floor) and bare floors:
+    the test moves no true wall and gives no floor a wall."""
+    n, ok, wrong, false, _ = wall_rates(bare, ON)
+    n0, ok0, wrong0, false0, _ = wall_rates(bare, OFF)
+    assert ok >= ok0 and wrong <= wrong0 and false <= false0, (ok, ok0, wrong, wrong0,
+                                                              false, false0)
