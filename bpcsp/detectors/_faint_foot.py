@@ -51,7 +51,7 @@ class FaintFootParams:
     enabled : bool
         Run the test (True).
     max_oblique_deg : float
-        Only planes seen within this of square (60; edge-on, :mod:`._edge_foot`).
+        Only planes seen within this of square (70; edge-on, :mod:`._edge_foot`).
     n_segments : int
         Pieces of the run the step must be seen in (8).
     min_agree : float
@@ -59,7 +59,7 @@ class FaintFootParams:
     min_step : float
         The mean step, gray levels (1.5).
     min_z : float
-        The mean step over its standard error across the pieces (6).
+        The mean step over its standard error across the pieces (4).
     max_face_texture : float
         The face's variation along the lines over the floor's below the step (0.75).
     face_step_ratio : float
@@ -82,12 +82,12 @@ class FaintFootParams:
     """
 
     enabled: bool = True
-    max_oblique_deg: float = 60.0
+    max_oblique_deg: float = 70.0
     n_segments: int = 8
     min_agree: float = 0.85
     min_step: float = 1.5
-    min_z: float = 6.0
-    max_face_texture: float = 0.75
+    min_z: float = 4.0
+    max_face_texture: float = 1.0
     face_step_ratio: float = 0.6
     step_px: float = 2.5
     min_px: float = 6.0
@@ -266,7 +266,7 @@ def faint_foot_candidate(view, band, thr, best, p):
         return None
     H = float(view.C[2])
     rho_f = best["rho"] * (H - m["h"]) / H
-    thr_f = max(0.5 * p.min_gradient, 0.25 * abs(m["step"]))
+    thr_f = max(0.5 * p.min_gradient, 0.15 * abs(m["step"]))
     o = _sense_bottoms(view, band, thr_f, [(best["phi"], rho_f, 0.0)], p)[0]
     if o is None or not _run_holds(o, p) or o["n_sup"] < 0.5 * best["bottom"]["n_sup"]:
         m["why"] = "the foot is not supported along the run"
