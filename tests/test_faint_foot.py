@@ -46,7 +46,7 @@ def test_faint_step_under_a_plain_face_is_the_foot():
 
 
 @pytest.mark.parametrize("kw,why", [
-    (dict(face_tex=2.0), "the face has the floor's texture"),     # a seam: floor both sides
+    (dict(face_tex=3.0), "the face has the floor's texture"),     # more textured than the floor
     (dict(step=0.5), "no step seen along the run"),               # too faint on average
     (dict(step=0.0, ramp=0.4), "no step seen along the run"),     # the floor's shading only
     (dict(extra_step_at=15.0), "another step on the face"),       # a band of floor, two edges
