@@ -72,8 +72,9 @@ class FaintFootParams:
         The step less the step 2 ``step_px`` either side of it (the floor's shading
         ramp), as a fraction of the step (0.5).
     cap_px : float
-        The rows of the wall above ``c`` and of the face below it that the cap is
-        compared with reach this far (10 px).
+        The cap's peak is looked for up to half this above ``c`` (the line sensed may
+        be its lower flank), and the rows of the wall above it and of the face below it
+        that it is compared with reach this far from it (10 px).
     min_cap : float
         ``c``'s bright cap above both, gray levels (7; 0: not required).  On the
         tuning sets (walls seeds 5, 21, 49) the tops whose faint foot was the true one
@@ -141,11 +142,15 @@ def faint_foot(h_grid: np.ndarray, px: np.ndarray, inten: np.ndarray,
     m = seg.mean(1)
     # c's cap: a baseboard's top face, lit from above, is a bright line between the
     # wall above and the face below (a bare wall's foot is a step: wall | floor)
-    at = np.abs(px) <= fp.step_px
-    above = (px <= -fp.min_px) & (px >= -fp.cap_px)
-    below = (px >= fp.min_px) & (px <= fp.cap_px)
-    cap = float(min(m[at].max() - m[above].mean(), m[at].max() - m[below].mean())) \
-        if at.any() and above.any() and below.any() else float("nan")
+    # (the line sensed may be the cap's lower flank: its peak up to cap_px / 2 above)
+    at = np.flatnonzero((px >= -0.5 * fp.cap_px) & (px <= fp.step_px))
+    cap = float("nan")
+    if at.size:
+        kp = int(at[np.argmax(m[at])])
+        above = (px <= px[kp] - fp.min_px) & (px >= px[kp] - fp.cap_px)
+        below = (px >= px[kp] + fp.min_px) & (px <= px[kp] + fp.cap_px)
+        if above.any() and below.any():
+            cap = float(min(m[kp] - m[above].mean(), m[kp] - m[below].mean()))
     out["cap"] = cap
     # the step at each row: mean over step_px beyond it minus mean over step_px before
     D = np.full(K, np.nan)
@@ -221,7 +226,7 @@ def sample_foot_lines(view, band, c, p, fp: FaintFootParams):
     pxc = (off - off[16]) * np.sign(off[-1] - off[16])
     if not np.all(np.diff(pxc) > 0):
         return None
-    px = np.arange(max(-fp.cap_px, pxc[0]), pxc[-1], 0.5)
+    px = np.arange(max(-1.5 * fp.cap_px, pxc[0]), pxc[-1], 0.5)
     h_grid = np.interp(px, pxc, hc)
     rs = c["rho"] * (H - h_grid) / H
     b = c["bottom"]
