@@ -10,7 +10,7 @@ and a wall bound on it stands ``rho h / (H - h)`` (30-60 cm) behind the true one
 Seen along its whole run, though, such a step is far above the noise: this module
 averages the smoothed intensity along floor lines parallel to a boundary-only candidate
 ``c`` where its baseboard's foot would be (``rho (H - h) / H`` for h from
-``min_baseboard_height`` to ``max_baseboard_height``, every half pixel in the image),
+``min_baseboard_height`` to ``max_baseboard_height``, every pixel in the image),
 in ``n_segments`` pieces of the run, and takes the strongest step across them.  It is
 the foot when
 
@@ -75,6 +75,9 @@ class FaintFootParams:
         The cap's peak is looked for up to half this above ``c`` (the line sensed may
         be its lower flank), and the rows of the wall above it and of the face below it
         that it is compared with reach this far from it (10 px).
+    row_px, sample_px : float
+        The primed lines' spacing in the image (0.5 px) and their samples' along them
+        (6 px, at most 160 per line).
     min_cap : float
         ``c``'s bright cap above both, gray levels (7; 0: not required).  On the
         tuning sets (walls seeds 5, 21, 49) the tops whose faint foot was the true one
@@ -94,6 +97,8 @@ class FaintFootParams:
     min_px: float = 6.0
     min_prominence: float = 0.5
     cap_px: float = 10.0
+    row_px: float = 0.5
+    sample_px: float = 6.0
     min_cap: float = 7.0
 
     def __post_init__(self):
@@ -152,16 +157,16 @@ def faint_foot(h_grid: np.ndarray, px: np.ndarray, inten: np.ndarray,
         if above.any() and below.any():
             cap = float(min(m[kp] - m[above].mean(), m[kp] - m[below].mean()))
     out["cap"] = cap
-    # the step at each row: mean over step_px beyond it minus mean over step_px before
+    # the step at each row: mean over the w rows (step_px) beyond it minus the mean
+    # over the w rows before it (the rows are evenly spaced), from cumulative sums
+    w = max(2, int(np.ceil(fp.step_px / max(float(px[1] - px[0]), 1e-9) - 1e-9)))
     D = np.full(K, np.nan)
     Dseg = np.full((K, seg.shape[1]), np.nan)
-    for k in range(K):
-        a = (px >= px[k] - fp.step_px) & (px < px[k])
-        b = (px > px[k]) & (px <= px[k] + fp.step_px)
-        if a.sum() < 2 or b.sum() < 2:
-            continue
-        Dseg[k] = seg[b].mean(0) - seg[a].mean(0)
-        D[k] = m[b].mean() - m[a].mean()
+    if K > 2 * w:
+        cs = np.vstack([np.zeros((1, seg.shape[1])), np.cumsum(seg, 0)])
+        k = np.arange(w, K - w)
+        Dseg[k] = ((cs[k + w + 1] - cs[k + 1]) - (cs[k] - cs[k - w])) / w
+        D[k] = Dseg[k].mean(1)
     ok = np.isfinite(D) & (h_grid >= h_lo) & (h_grid <= h_hi) & (px >= fp.min_px)
     if not ok.any():
         out["why"] = "no foot line in view"
@@ -208,8 +213,9 @@ def faint_foot(h_grid: np.ndarray, px: np.ndarray, inten: np.ndarray,
 def sample_foot_lines(view, band, c, p, fp: FaintFootParams):
     """(h_grid, px, inten) of :func:`faint_foot` for candidate ``c`` (a dict with
     ``phi, rho, bottom``): the floor lines where the foot of a baseboard whose top is
-    ``c`` would lie, every half pixel in the image from ``c`` to the highest baseboard
-    (+3 cm), sampled every 4 px along c's run in one remap; None when out of view."""
+    ``c`` would lie, every ``row_px`` in the image from ``c`` to the highest baseboard
+    (+3 cm), sampled every ``sample_px`` along c's run in one remap; None when out of
+    view."""
     from ._wall_view import _image_offsets, _line_points
 
     H = float(view.C[2])
@@ -226,7 +232,7 @@ def sample_foot_lines(view, band, c, p, fp: FaintFootParams):
     pxc = (off - off[16]) * np.sign(off[-1] - off[16])
     if not np.all(np.diff(pxc) > 0):
         return None
-    px = np.arange(max(-1.5 * fp.cap_px, pxc[0]), pxc[-1], 0.5)
+    px = np.arange(max(-1.5 * fp.cap_px, pxc[0]), pxc[-1], fp.row_px)
     h_grid = np.interp(px, pxc, hc)
     rs = c["rho"] * (H - h_grid) / H
     b = c["bottom"]
@@ -234,7 +240,7 @@ def sample_foot_lines(view, band, c, p, fp: FaintFootParams):
     ends = view.project(_line_points(view, c["phi"], c["rho"], np.array([s0, s1]), 0.0))
     if not np.isfinite(ends).all():
         return None
-    n = int(np.clip(np.hypot(*(ends[1] - ends[0])) / 4.0, 0, 400))
+    n = int(np.clip(np.hypot(*(ends[1] - ends[0])) / fp.sample_px, 0, 160))
     if n < 4 * fp.n_segments:
         return None
     s = np.linspace(s0, s1, n)
