@@ -222,14 +222,15 @@ def sample_foot_lines(view, band, c, p, fp: FaintFootParams):
     h_max = min(p.max_baseboard_height + 0.03, 0.9 * H)
     if not h_max > p.min_baseboard_height:
         return None
-    # (from a little above c: rows of the wall above it, for its cap)
-    hc = np.concatenate([np.linspace(-0.25 * h_max, 0.0, 16, endpoint=False),
+    # (from above c: rows of the wall above it, for its cap -- the cap's peak up to
+    # cap_px / 2 above c and the wall cap_px above that: 1.5 cap_px)
+    hc = np.concatenate([np.linspace(-h_max, 0.0, 32, endpoint=False),
                          np.linspace(0.0, h_max, 64)])
     rc = c["rho"] * (H - hc) / H
     off = _image_offsets(view, c, rc)
     if not np.isfinite(off).all():
         return None
-    pxc = (off - off[16]) * np.sign(off[-1] - off[16])
+    pxc = (off - off[32]) * np.sign(off[-1] - off[32])
     if not np.all(np.diff(pxc) > 0):
         return None
     px = np.arange(max(-1.5 * fp.cap_px, pxc[0]), pxc[-1], fp.row_px)
