@@ -113,9 +113,17 @@ def chroma_channels(image: np.ndarray, y0: int, y1: int, gain: float = 1.0,
     if st is None or st["eta"] < min_eta or abs(st["layered"]) < min_layered:
         return []
     axis, centre = st["axis"], st["centre"]
+    gray = cv2.cvtColor(np.ascontiguousarray(image[..., :3]), cv2.COLOR_BGR2GRAY)
+    from . import _colour_kernels as _ck
+    if _ck.USE_KERNEL:
+        # the channels below in one compiled pass (the same values)
+        out = [gray.copy(), gray.copy()]
+        _ck.chroma_pair(image[y0:y1], gray[y0:y1], float(centre[0]), float(centre[1]),
+                        float(axis[0]), float(axis[1]), float(gain), out[0][y0:y1],
+                        out[1][y0:y1])
+        return out
     y, cr, cb = _planes(image[y0:y1])
     c = gain * ((cr - centre[0]) * axis[0] + (cb - centre[1]) * axis[1])
-    gray = cv2.cvtColor(np.ascontiguousarray(image[..., :3]), cv2.COLOR_BGR2GRAY)
     out = []
     for sign in (1.0, -1.0):
         ch = gray.copy()

@@ -480,9 +480,11 @@ def _colour_retry(out, fail, image, camera, camera_in_base, p: "WallParams", t0:
         return out, fail
     gray_best = None if fail is not None else out[4][0]
     for alt in _colour_hypotheses(image, camera, camera_in_base, p, t0):
+        a = alt[4][0]
+        if gray_best is not None and not _top_of(out[0], a, gray_best):
+            continue        # (taken only on the gray line: its own tests need not run)
         if _bound_or_fail(alt, p, t0, near, image) is not None:
             continue
-        a = alt[4][0]
         if gray_best is None:
             if fail is not None or a["confidence"] > out[4][0]["confidence"]:
                 out, fail = alt, None
