@@ -374,6 +374,19 @@ def _project(x, y, z, C, R, pin, min_depth):
     return _project_cam(q0, q1, q2, pin, min_depth)
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _within(dx, dy, mr, lo2, hi2):
+    """``np.hypot(dx, dy) <= mr`` (the same answer), the libm hypot only where the
+    plain squared distance is within 1e-9 of ``mr`` (hypot is accurate to an ulp,
+    the square to a few: farther from the limit they cannot disagree)."""
+    d2 = dx * dx + dy * dy
+    if d2 <= lo2:
+        return True
+    if d2 >= hi2:
+        return False
+    return np.hypot(dx, dy) <= mr
+
+
 @njit(cache=True, nogil=True)
 def line_grid(C, R, pin, min_depth, width, height, cphi, sphi, rho, h, lo, hi, n_coarse,
               max_range, step_px, ds):
@@ -386,6 +399,8 @@ def line_grid(C, R, pin, min_depth, width, height, cphi, sphi, rho, h, lo, hi, n
     arc length; the normal is the left normal of the image direction of +s."""
     nl = cphi.shape[0]
     cx, cy = C[0], C[1]
+    mr = max_range + 1e-9
+    mr_lo2, mr_hi2 = (mr * (1.0 - 1e-9)) ** 2, (mr * (1.0 + 1e-9)) ** 2
     ss = np.empty((nl, n_coarse))
     arcs = np.zeros((nl, n_coarse))
     r0s = np.zeros(nl, np.int64)
@@ -406,7 +421,7 @@ def line_grid(C, R, pin, min_depth, width, height, cphi, sphi, rho, h, lo, hi, n
             u, v = _project(x, y, h, C, R, pin, min_depth)
             us[i], vs[i] = u, v
             ok[i] = np.isfinite(u) and u >= 1 and u <= width - 2 and v >= 1 and \
-                v <= height - 2 and np.hypot(x - cx, y - cy) <= max_range + 1e-9
+                v <= height - 2 and _within(x - cx, y - cy, mr, mr_lo2, mr_hi2)
         # the longest run of visible points (the first of equal ones)
         best_len, best0, cur0 = 0, 0, -1
         for i in range(n_coarse + 1):

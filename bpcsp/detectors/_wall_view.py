@@ -104,8 +104,15 @@ def _kernels():
     bpcsp), or None when the numpy reference is wanted."""
     if not USE_KERNELS:
         return None
-    from . import _wall_kernels
-    return _wall_kernels
+    if not _KERNELS:
+        # (imported once: an import statement costs ~1 us a call, and this runs
+        # ~100 times a frame)
+        from . import _wall_kernels
+        _KERNELS.append(_wall_kernels)
+    return _KERNELS[0]
+
+
+_KERNELS: list = []
 
 
 #: columns of a compiled remap map (cv2.remap's maps stay below SHRT_MAX columns)
