@@ -567,14 +567,15 @@ def runs_from(r, nrm, kk, scale, ids, n_lines, thr, cos_al, gap):
     g_cnt = np.zeros(2, np.int64)
     prev = np.full(2, -1, np.int64)
     a = np.empty(kk)
-    m = np.empty(kk)
+    ga = np.empty(kk, np.float32)
+    gb = np.empty(kk, np.float32)
     for i in range(n):
         nx, ny = nrm[i, 0], nrm[i, 1]
         for k in range(kk):
             g0 = f32(flat[i * kk + k, 0]) * scale
             g1 = f32(flat[i * kk + k, 1]) * scale
+            ga[k], gb[k] = g0, g1
             a[k] = np.float64(g0) * nx + np.float64(g1) * ny
-            m[k] = np.float64(_mag(g0, g1))
         for si in range(2):
             sign = 1.0 if si == 0 else -1.0
             best = sign * a[0]
@@ -584,7 +585,9 @@ def runs_from(r, nrm, kk, scale, ids, n_lines, thr, cos_al, gap):
                 if v > best:
                     best = v
                     kb = k
-            sup = (best >= thr) and (best >= cos_al * m[kb])
+            # (the magnitude, a square root, only at the peak and only where the
+            # threshold leaves the alignment to decide: the same test)
+            sup = (best >= thr) and (best >= cos_al * np.float64(_mag(ga[kb], gb[kb])))
             if not sup:
                 continue
             if g_cnt[si] > 0 and i - prev[si] <= gap + 1 and ids[i] == ids[prev[si]]:
@@ -709,9 +712,48 @@ def top_grid(C, R, pin, min_depth, width, height, cphi, sphi, rho, s, h_hi, heig
 
 @njit(cache=True, nogil=True)
 def top_votes_from(r, nrm, nh, scale, eligible, lo, hi, thr, cos_al):
-    """:func:`aligned_from` then :func:`top_votes` (the vote fractions (2, H))."""
-    a, m = aligned_from(r, nrm, nh, scale)
-    return top_votes(a, m, eligible, lo, hi, thr, cos_al)
+    """:func:`aligned_from` then :func:`top_votes` (the vote fractions (2, H)), the
+    magnitude (a square root) taken only where the threshold and eligibility leave the
+    alignment to decide, and that strength test made once for both signs (the same
+    values)."""
+    ns = nrm.shape[0]
+    flat = r.reshape(-1, 2)
+    a = np.empty((nh, ns))
+    strong = np.zeros((nh, ns), np.bool_)
+    for j in range(nh):
+        for s in range(ns):
+            g0 = f32(flat[j * ns + s, 0]) * scale
+            g1 = f32(flat[j * ns + s, 1]) * scale
+            x = np.float64(g0) * nrm[s, 0] + np.float64(g1) * nrm[s, 1]
+            a[j, s] = x
+            ax = abs(x)
+            strong[j, s] = ax >= thr and eligible[j, s] and \
+                ax >= cos_al * np.float64(_mag(g0, g1))
+    frac = np.zeros((2, nh))
+    ridge = np.zeros((nh, ns), np.bool_)
+    cnt = np.zeros((nh + 1, ns), np.int64)
+    for si in range(2):
+        sign = 1.0 if si == 0 else -1.0
+        for j in range(nh):
+            for s in range(ns):
+                v = sign * a[j, s]
+                rr = strong[j, s] and v > 0
+                if rr and j > 0 and not v >= sign * a[j - 1, s]:
+                    rr = False
+                if rr and j < nh - 1 and not v >= sign * a[j + 1, s]:
+                    rr = False
+                ridge[j, s] = rr
+        for s in range(ns):
+            cnt[0, s] = 0
+            for j in range(nh):
+                cnt[j + 1, s] = cnt[j, s] + (1 if ridge[j, s] else 0)
+        for j in range(nh):
+            c = 0
+            for s in range(ns):
+                if eligible[j, s] and cnt[hi[j, s] + 1, s] - cnt[lo[j, s], s] > 0:
+                    c += 1
+            frac[si, j] = c / ns
+    return frac
 
 
 # --- the refinement's robust line fit ----------------------------------------------------
