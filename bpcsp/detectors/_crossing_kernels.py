@@ -29,6 +29,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ._evidence_kernels import _at_least
 from ._wall_kernels import _project
 
 
@@ -87,6 +88,8 @@ def crossing_grid(C, R, pin, min_depth, width, height, foot0, u, n, s, t, offs,
     m = 0
     cn0, cn1 = 1e-3 * n[0], 1e-3 * n[1]
     cu0, cu1 = 1e-3 * u[0], 1e-3 * u[1]
+    sep_lo2 = (min_sep_px * (1.0 - 1e-9)) ** 2
+    sep_hi2 = (min_sep_px * (1.0 + 1e-9)) ** 2
     for i in range(ns):
         bx = foot0[0] + s[i] * u[0]
         by = foot0[1] + s[i] * u[1]
@@ -97,12 +100,14 @@ def crossing_grid(C, R, pin, min_depth, width, height, foot0, u, n, s, t, offs,
             x, y = _project(px, py, 0.0, C, R, pin, min_depth)
             uv[i, j, 0] = x
             uv[i, j, 1] = y
-            cx, cy = _project(px - cn0, py - cn1, 0.0, C, R, pin, min_depth)
-            dcx, dcy = _unit2(cx - x, cy - y)
-            if not (np.isfinite(x) and np.isfinite(y) and np.isfinite(dcx)
-                    and np.isfinite(dcy)):
+            # (the cheap tests first: a sample outside the image needs no direction)
+            if not (np.isfinite(x) and np.isfinite(y)):
                 continue
             if not (x >= 2 and x <= width - 3 and y >= 2 and y <= height - 3):
+                continue
+            cx, cy = _project(px - cn0, py - cn1, 0.0, C, R, pin, min_depth)
+            dcx, dcy = _unit2(cx - x, cy - y)
+            if not (np.isfinite(dcx) and np.isfinite(dcy)):
                 continue
             vx, vy = _project(px, py, 1e-3, C, R, pin, min_depth)
             dvx, dvy = _unit2(vx - x, vy - y)
@@ -112,7 +117,7 @@ def crossing_grid(C, R, pin, min_depth, width, height, foot0, u, n, s, t, offs,
             dax, day = _unit2(ax - x, ay - y)
             if not (abs(dcx * day - dcy * dax) >= sin_along):
                 continue
-            if not (math.hypot(x - lu, y - lv) >= min_sep_px):
+            if not _at_least(x - lu, y - lv, min_sep_px, sep_lo2, sep_hi2):
                 continue
             ok[i, j] = True
             nrm[m, 0] = -dcy

@@ -26,6 +26,19 @@ from numba import njit
 __all__ = ["profile_map"]
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _at_least(dx, dy, lim, lo2, hi2):
+    """``math.hypot(dx, dy) >= lim`` (the same answer; False for NaN), libm's hypot
+    only where the plain squared length is within 1e-9 of ``lim`` (``lo2``, ``hi2``:
+    the squares of lim (1 -+ 1e-9)): hypot is accurate to an ulp, the square to a few."""
+    d2 = dx * dx + dy * dy
+    if d2 >= hi2:
+        return True
+    if d2 <= lo2:
+        return False
+    return math.hypot(dx, dy) >= lim
+
+
 @njit(cache=True, nogil=True)
 def profile_map(foot0, u, r, s, d, C, R, fx, skew, cx, fy, cy, width, height,
                 max_range, min_sep, min_depth):
@@ -40,6 +53,7 @@ def profile_map(foot0, u, r, s, d, C, R, fx, skew, cx, fy, cy, width, height,
     ok = np.zeros((na, nd, ns), np.bool_)
     c0, c1, c2 = C[0], C[1], C[2]
     rr = max_range * max_range
+    sep_lo2, sep_hi2 = (min_sep * (1.0 - 1e-9)) ** 2, (min_sep * (1.0 + 1e-9)) ** 2
     wmax = width - 1 - 2.0
     hmax = height - 1 - 2.0
     # the line's own image per step (NaN behind the camera)
@@ -82,8 +96,9 @@ def profile_map(foot0, u, r, s, d, C, R, fx, skew, cx, fy, cy, width, height,
                     if uu >= 2.0 and uu <= wmax and vv >= 2.0 and vv <= hmax and \
                             dx * dx + dy * dy <= rr:
                         eu, ev = uu - lu[k], vv - lv[k]
-                        # NaN (the line behind the camera) compares False, as numpy's
-                        good = math.hypot(eu, ev) >= min_sep
+                        # NaN (the line behind the camera) compares False, as numpy's;
+                        # libm's hypot only near the limit (_at_least: the same answer)
+                        good = _at_least(eu, ev, min_sep, sep_lo2, sep_hi2)
                 if good:
                     ok[a, j, k] = True
                     q[row, k, 0] = np.float32(uu)
