@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["chroma_channels", "chroma_split"]
+__all__ = ["chroma_channels", "chroma_planes", "chroma_split"]
 
 
 def _planes(sub: np.ndarray):
@@ -57,6 +57,15 @@ def _bgr8(image) -> np.ndarray:
     if np.issubdtype(img.dtype, np.floating):
         return (np.clip(np.nan_to_num(img, nan=0.0), 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
     return img
+
+
+def chroma_planes(image):
+    """(Y, R − Y, B − Y) float32 of a BGR frame (8-bit; 16-bit and float scaled as
+    :func:`bpcsp.features.to_gray` scales them), or None for a gray frame."""
+    img = _bgr8(image)
+    if img.ndim != 3 or img.shape[2] < 3 or img.dtype != np.uint8:
+        return None
+    return _planes(img)
 
 
 def chroma_split(image: np.ndarray, y0: int, y1: int):

@@ -114,11 +114,15 @@ def _all_keys_seen(inner, key) -> np.ndarray:
 
 
 def sense_faint(grad, gray, model, camera, camera_in_base, proj, line, s_coarse, z_nom,
-                validator, entity, lp, *, params: FaintParams | None = None):
+                validator, entity, lp, *, params: FaintParams | None = None,
+                outline_grad=None):
     """Detections of a faint cover on the bound ``line`` (see the module docstring).
     ``gray`` is the frame (the openings' profile), ``lp`` the line's :class:`~._line_sensing.LineSensingParams` (its profiles),
     ``proj`` projects model points at positions of the line, ``s_coarse`` the coarse
-    poses' positions along it.  Returns (detections, rejected, counts)."""
+    poses' positions along it.  ``outline_grad``: the gradient the outline's edges are
+    measured on (``grad``'s, the gray frame's, by default; a chroma channel's,
+    :mod:`._line_chroma`); the sockets are measured on ``grad`` and ``gray`` always.
+    Returns (detections, rejected, counts)."""
     from ..features import verify_inner_features
     from . import _line_sensing as ls
     from ._plate_check import _key_features
@@ -140,7 +144,8 @@ def sense_faint(grad, gray, model, camera, camera_in_base, proj, line, s_coarse,
     final_sensing = replace(lp.sensing, support_px=lp.coarse_support_px)
     # edge_on=True only switches the edge-level decision on (the outline predicted is
     # the model's visible one either way)
-    coarse = ls._score(grad, model, proj, xyz, lpe, coarse_sensing, edge_on=True,
+    og = grad if outline_grad is None else outline_grad
+    coarse = ls._score(og, model, proj, xyz, lpe, coarse_sensing, edge_on=True,
                        sign="owner")
     if coarse.res is None or coarse.res.edge_z is None:
         return [], [], counts
@@ -196,7 +201,7 @@ def sense_faint(grad, gray, model, camera, camera_in_base, proj, line, s_coarse,
                           f"the matched filter, but not every socket seen near it "
                           f"({inner.reason[j]}) nor both openings in the face's profile")
         x_best = xs[j]
-        final = ls._score(grad, model, proj, x_best[None], lpe, final_sensing, edge_on=True,
+        final = ls._score(og, model, proj, x_best[None], lpe, final_sensing, edge_on=True,
                           sign="owner")
         if not reason and int(final.n_measured[0]) < q.min_edges:
             reason = (f"faint outline: {int(final.n_measured[0])} of {n_e} edges measured "

@@ -117,6 +117,10 @@ class PartialParams:
         Square on or oblique, when no pair of edges is measured per sample: a faint
         cover's outline by the matched filter and every socket seen
         (:func:`._line_faint.sense_faint`); None: not tried.
+    chroma : bool
+        Where that accepts nothing in a colour frame: the faint sensor again with the
+        outline measured on the chroma distance from the line region's median
+        (:mod:`._line_chroma`: an ivory cover on a gray wall), the sockets in gray.
     """
 
     min_edge_support: float = 0.6
@@ -136,6 +140,7 @@ class PartialParams:
     relocate_rms_px: float = 1.15
     relocate_window_m: float = 0.10
     faint: "FaintParams | None" = field(default_factory=lambda: _faint_params())
+    chroma: bool = True
 
     def __post_init__(self):
         from ._line_faint import FaintParams
@@ -289,13 +294,15 @@ def sense_partial(grad, model, camera, camera_in_base, proj, line, coarse, s_coa
 
 
 
-def sense_line_partial(gray, primed, validator, entity, params=None):
+def sense_line_partial(gray, primed, validator, entity, params=None, *, frame=None):
     """:func:`sense_partial` on the bound line of ``primed`` (the back-projections of
     a bound wall's line, as :func:`._line_sensing.sense_line_top_down` takes them):
     the line's coarse scan, then the pairs and the inner features.  ``params``: a
     :class:`~._line_sensing.LineSensingParams` (its ``partial``).  Returns a
     :class:`~bpcsp.engine.SenseResult`, or None when nothing was tried (no line, seen
-    edge-on, no inner features, no pair of edges measured anywhere)."""
+    edge-on, no inner features, no pair of edges measured anywhere).  ``frame``: the
+    decoded frame; in colour, where nothing in gray is accepted, the faint sensor
+    measures the outline on the chroma distance too (:mod:`._line_chroma`)."""
     import time
     from dataclasses import replace
 
@@ -348,6 +355,23 @@ def sense_line_partial(gray, primed, validator, entity, params=None):
                                  entity, p, params=p.partial.faint)
         dets, rej = fd, rej + fr
         counts.update(fc)
+        if not dets and frame is not None and p.partial.chroma:
+            # a cover of another colour than its wall: the outline in chroma, the
+            # sockets in gray (_line_chroma)
+            from ._line_chroma import chroma_distance
+
+            ch = chroma_distance(frame, (lo[0], lo[1], hi[0], hi[1]))
+            if ch is not None:
+                cgrad = FrameGradient.from_gray(ch, roi=(lo[0], lo[1], hi[0], hi[1]),
+                                                params=p.sensing)
+                fd, fr, fc = sense_faint(grad, gray, model, cam, cib, proj, line, s_c, z_nom,
+                                         validator, entity, p, params=p.partial.faint,
+                                         outline_grad=cgrad)
+                for d in fr:
+                    d.reason = "chroma " + d.reason
+                dets, rej = fd, rej + fr
+                counts.update({"top_down_faint_chroma" if k == "top_down_faint" else
+                               k + "_chroma": v for k, v in fc.items()})
     if not dets and not rej:
         return None
     counts.update({"backprojections": len(primed), "accepted": len(dets),
