@@ -46,7 +46,8 @@ import numpy as np
 from ..errors import InputError, require_number
 from ..geometry import PoseArray
 from ._line_partial import line_detection
-from ._socket_pitch import SocketPitchParams, pitch_confirms_visible
+from ._socket_pitch import (SocketPitchParams, confirming_columns, margins_dark,
+                            pitch_confirms_visible)
 
 __all__ = ["FaintParams", "sense_faint"]
 
@@ -67,6 +68,12 @@ class FaintParams:
     window_px, step_px : float
         The inner-feature scan around a candidate: this image motion either way
         (4 px: the coarse poses are 4 px apart), poses this far apart (0.5 px).
+    window_width : float
+        Where no socket shows in that window, the scan again over this share of the
+        plate's width either way (0.5; 0: not): a chair leg over half the cover puts
+        its own edge in place of the hidden side, and the outline's best pose sits up
+        to half a plate width off (an ivory cover half hidden at 2.25 m: 4.4 cm).
+        0.35 found nothing more on rooms 96 with the true wall, 0.75 nothing more than 0.5.
     min_inner_score : float
         The inner features' boundary support at the chosen pose (0.45, the partial
         sensor's).
@@ -85,6 +92,7 @@ class FaintParams:
     z_clip: float = 20.0
     max_candidates: int = 3
     window_px: float = 4.0
+    window_width: float = 0.5
     step_px: float = 0.5
     min_inner_score: float = 0.45
     pitch: "SocketPitchParams | None" = field(default_factory=SocketPitchParams)
@@ -93,6 +101,7 @@ class FaintParams:
     def __post_init__(self):
         for name in ("z_clip", "window_px", "step_px", "pitch_step_px"):
             require_number(getattr(self, name), name)
+        require_number(self.window_width, "window_width", allow_zero=True)
         require_number(self.min_inner_score, "min_inner_score", allow_zero=True)
         for name, lo in (("min_edges", 1), ("max_candidates", 1)):
             v = getattr(self, name)
@@ -113,6 +122,52 @@ def _all_keys_seen(inner, key) -> np.ndarray:
     return (n_req >= 2) & (seen.sum(1) == n_req) & np.isfinite(inner.score)
 
 
+def _bounded_openings(gray, model, cam, cib, pose, q) -> bool:
+    """Both openings at the model's extent on the face's centre line or visible side
+    (:func:`._socket_pitch.confirming_columns`) with the face's margins beyond them
+    not dark (:func:`._socket_pitch.margins_dark`)."""
+    return any(not margins_dark(gray, model, cam, cib, pose, qc)
+               for qc in confirming_columns(gray, model, cam, cib, pose, q))
+
+
+def _sockets_near(grad, gray, model, cam, cib, line, s0, win, step, z_nom, key, q, wide=False):
+    """Poses of the line within ``win`` (m) of ``s0`` every ``step``, and the one where
+    every socket is seen (the best score first) or, failing that, both openings show
+    at the model's extent on the face's centre line or visible side: (xs, j, how,
+    inner) with ``how`` '' where none does (``j`` then the best-scoring pose)."""
+    from ..features import verify_inner_features
+
+    s = np.arange(s0 - win, s0 + win + 0.5 * step, step)
+    xs = line.origin[None] + s[:, None] * line.direction[None]
+    xs[:, 2] = z_nom
+    poses = PoseArray.from_euler(xs, np.full(len(s), line.yaw))
+    inner = verify_inner_features(grad, model, cam, cib, poses)
+    good = _all_keys_seen(inner, key) & (inner.score >= q.min_inner_score)
+    if good.any():
+        j = int(np.argmax(np.where(good, inner.score, -np.inf)))
+        return xs, j, inner.reason[j], inner
+    j = int(np.nanargmax(np.where(np.isfinite(inner.score), inner.score, -1)))
+    # an occluder over half the plate hides half of each socket: the other side's
+    # profile shows both openings at the model's extent (every pitch_step_px of the
+    # window, the best-scoring pose first)
+    if q.pitch is not None:
+        every = max(int(round(q.pitch_step_px / q.step_px)), 1)
+        order = [j] + [i for i in range(0, len(s), every) if i != j]
+        if not wide:
+            hit = next((i for i in order if pitch_confirms_visible(
+                gray, model, cam, cib, PoseArray.from_euler(xs[i:i + 1], [line.yaw])[0],
+                q.pitch)), None)
+        else:
+            # the wider scan: the openings bounded by the face above and below too
+            hit = next((i for i in order if _bounded_openings(
+                gray, model, cam, cib, PoseArray.from_euler(xs[i:i + 1], [line.yaw])[0],
+                q.pitch)), None)
+        if hit is not None:
+            return xs, hit, "both openings at the model's extent on the face's visible side", \
+                inner
+    return xs, j, "", inner
+
+
 def sense_faint(grad, gray, model, camera, camera_in_base, proj, line, s_coarse, z_nom,
                 validator, entity, lp, *, params: FaintParams | None = None,
                 outline_grad=None):
@@ -123,7 +178,6 @@ def sense_faint(grad, gray, model, camera, camera_in_base, proj, line, s_coarse,
     measured on (``grad``'s, the gray frame's, by default; a chroma channel's,
     :mod:`._line_chroma`); the sockets are measured on ``grad`` and ``gray`` always.
     Returns (detections, rejected, counts)."""
-    from ..features import verify_inner_features
     from . import _line_sensing as ls
     from ._plate_check import _key_features
 
@@ -161,7 +215,12 @@ def sense_faint(grad, gray, model, camera, camera_in_base, proj, line, s_coarse,
     c0 = proj(model.points, xyz[:1])[0].mean(0)
     c1 = proj(model.points, xyz[:1] + 0.01 * line.direction[None])[0].mean(0)
     px_per_m = max(float(np.linalg.norm(c1 - c0)) / 0.01, 1.0)
-    step, win = q.step_px / px_per_m, q.window_px / px_per_m
+    step = q.step_px / px_per_m
+    # the sockets near the outline's pose; where none show, within a share of the
+    # plate's width (an occluder's edge in place of the hidden side pulls the outline)
+    wins = [q.window_px / px_per_m]
+    if q.window_width * 2 * half_width > wins[0]:
+        wins.append(q.window_width * 2 * half_width)
     detections, rejected, taken = [], [], []
     cam, cib = camera, camera_in_base
     for k in np.flatnonzero(ok)[np.argsort(-rank[ok])]:
@@ -170,36 +229,16 @@ def sense_faint(grad, gray, model, camera, camera_in_base, proj, line, s_coarse,
         if any(abs(s_coarse[k] - t) < 2 * half_width for t in taken):
             continue
         taken.append(s_coarse[k])
-        s = np.arange(s_coarse[k] - win, s_coarse[k] + win + 0.5 * step, step)
-        xs = line.origin[None] + s[:, None] * line.direction[None]
-        xs[:, 2] = z_nom
-        poses = PoseArray.from_euler(xs, np.full(len(s), line.yaw))
-        inner = verify_inner_features(grad, model, cam, cib, poses)
-        good = _all_keys_seen(inner, key) & (inner.score >= q.min_inner_score)
+        for wi, w in enumerate(wins):
+            xs, j, how, inner = _sockets_near(grad, gray, model, cam, cib, line, s_coarse[k],
+                                              w, step, z_nom, key, q, wide=wi > 0)
+            if how:
+                break
         reason = ""
-        how = ""
-        if good.any():
-            j = int(np.argmax(np.where(good, inner.score, -np.inf)))
-            how = inner.reason[j]
-        else:
-            j = int(np.nanargmax(np.where(np.isfinite(inner.score), inner.score, -1)))
-            # an occluder over half the plate hides half of each socket: the other
-            # side's profile shows both openings at the model's extent (every
-            # pitch_step_px of the window, the best-scoring pose first)
-            hit = None
-            if q.pitch is not None:
-                every = max(int(round(q.pitch_step_px / q.step_px)), 1)
-                order = [j] + [i for i in range(0, len(s), every) if i != j]
-                hit = next((i for i in order if pitch_confirms_visible(
-                    gray, model, cam, cib, PoseArray.from_euler(xs[i:i + 1], [line.yaw])[0],
-                    q.pitch)), None)
-            if hit is not None:
-                j = hit
-                how = "both openings at the model's extent on the face's visible side"
-            else:
-                reason = (f"faint outline: {int(coarse.n_measured[k])} of {n_e} edges by "
-                          f"the matched filter, but not every socket seen near it "
-                          f"({inner.reason[j]}) nor both openings in the face's profile")
+        if not how:
+            reason = (f"faint outline: {int(coarse.n_measured[k])} of {n_e} edges by "
+                      f"the matched filter, but not every socket seen near it "
+                      f"({inner.reason[j]}) nor both openings in the face's profile")
         x_best = xs[j]
         final = ls._score(og, model, proj, x_best[None], lpe, final_sensing, edge_on=True,
                           sign="owner")

@@ -50,7 +50,7 @@ from ._plate_ends import _bilinear
 from ._plate_view import normal_view_angle
 
 __all__ = ["SocketPitchParams", "socket_pitch", "pitch_reasons", "pitch_confirms",
-           "pitch_confirms_visible"]
+           "pitch_confirms_visible", "confirming_columns", "margins_dark"]
 
 
 @dataclass(frozen=True)
@@ -236,21 +236,87 @@ def pitch_confirms_visible(gray, model, camera, camera_in_base, pose, params=Non
     openings dark, the extent), with the openings ``SIDE_MIN_CONTRAST`` darker, where
     the side lies ``SIDE_MIN_PX`` from the centre line in the image; a blank, decora
     or data-jack plate fails it on every side."""
+    return next(confirming_columns(gray, model, camera, camera_in_base, pose, params),
+                None) is not None
+
+
+def confirming_columns(gray, model, camera, camera_in_base, pose, params=None):
+    """The parameters (:class:`SocketPitchParams`, their ``columns`` the centre line's
+    or a side's) under which :func:`pitch_confirms_visible` confirms, lazily, the
+    centre line first."""
     from dataclasses import replace
 
     q = params or SocketPitchParams()
     if pitch_confirms(gray, model, camera, camera_in_base, pose, q):
-        return True
+        yield q
     ops = _openings(model)
     if ops is None:
-        return False
+        return
     width = ops[1]
     R = pose.rotation.as_matrix()
     x0 = np.asarray(pose.xyz, float)
     pts = np.stack([x0, x0 + 0.25 * width * R[:, 1]])
     uv = np.asarray(camera.project_points(camera_in_base.inverse().apply(pts)), float)
     if not np.all(np.isfinite(uv)) or np.linalg.norm(uv[1] - uv[0]) < SIDE_MIN_PX:
-        return False
+        return
     side = replace(q, min_confirm_contrast=max(q.min_confirm_contrast, SIDE_MIN_CONTRAST))
-    return any(pitch_confirms(gray, model, camera, camera_in_base, pose,
-                              replace(side, columns=c)) for c in SIDE_COLUMNS)
+    for c in SIDE_COLUMNS:
+        qc = replace(side, columns=c)
+        if pitch_confirms(gray, model, camera, camera_in_base, pose, qc):
+            yield qc
+
+
+#: The face's margins beyond the openings' outer ends: from this far past them (m) to
+#: this far inside the plate's top and bottom edges (clear of the bevel's shading).
+MARGIN_GAP_M = 0.003
+MARGIN_EDGE_M = 0.004
+#: A margin darker than the face between the openings by more than this share of the
+#: openings' own contrast is not the face's.
+MAX_MARGIN_DARK = 0.5
+
+
+def margins_dark(gray, model, camera, camera_in_base, pose, params) -> bool:
+    """Whether, on the columns of ``params`` (one of :func:`confirming_columns`), the
+    face's margins beyond the openings -- between their outer ends and the plate's top
+    and bottom edges, a cover's plain face -- are darker than its face between the
+    openings by more than ``MAX_MARGIN_DARK`` of the openings' contrast (at the
+    pattern's own shift and scale).  A cover's openings are bounded by its face above
+    and below; dark bands that pass for them -- a baseboard's top over floor planks
+    seen between a table's legs -- go on past them.  False where undetermined."""
+    ops = _openings(model)
+    m = socket_pitch(gray, model, camera, camera_in_base, pose, params)
+    if ops is None or m is None:
+        return False
+    boxes, _ = ops
+    s, d = m[0], m[1]
+    top_h = float(np.max(np.abs(model.points[:, 2])))
+    R = pose.rotation.as_matrix()
+    x0 = np.asarray(pose.xyz, float)
+    z = np.arange(-top_h + MARGIN_EDGE_M, top_h - MARGIN_EDGE_M + 1e-9, params.step_m)
+    pts = (x0[None, None] + (z + d)[None, :, None] * R[:, 2][None, None]
+           + (np.asarray(params.columns)[:, None, None] * ops[1]) * R[:, 1][None, None])
+    uv = np.asarray(camera.project_points(camera_in_base.inverse().apply(
+        pts.reshape(-1, 3))), float)
+    g = to_gray(gray)
+    h, w = g.shape
+    if not np.all(np.isfinite(uv)) or uv[:, 0].min() < 0 or uv[:, 0].max() > w - 1 or \
+            uv[:, 1].min() < 0 or uv[:, 1].max() > h - 1:
+        return False
+    prof = _bilinear(g, uv[:, 0], uv[:, 1]).reshape(len(params.columns), len(z)).mean(0)
+    cs = np.array([c for c, _ in boxes]) * s
+    hs = np.array([hh for _, hh in boxes]) * s
+    inner_end = float(np.min(np.abs(cs) - hs))
+    between = np.abs(z) <= inner_end - MARGIN_GAP_M
+    outer = float(np.max(np.abs(cs) + hs)) + MARGIN_GAP_M
+    opening = np.any([np.abs(z - c) <= 0.7 * hh for c, hh in zip(cs, hs)], 0)
+    if not between.any() or not opening.any():
+        return False
+    face = float(np.mean(prof[between]))
+    contrast = face - float(np.mean(prof[opening]))
+    if contrast <= 0:
+        return False
+    for sg in (1.0, -1.0):
+        mb = sg * z >= outer
+        if mb.any() and face - float(np.mean(prof[mb])) > MAX_MARGIN_DARK * contrast:
+            return True
+    return False
