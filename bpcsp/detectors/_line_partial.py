@@ -121,6 +121,14 @@ class PartialParams:
         Where that accepts nothing in a colour frame: the faint sensor again with the
         outline measured on the chroma distance from the line region's median
         (:mod:`._line_chroma`: an ivory cover on a gray wall), the sockets in gray.
+    chroma_pitch : bool
+        Whether the chroma pass accepts, as the gray one does, both openings in the
+        face's profile where the verifier does not see every socket (a cover half
+        hidden by a chair).  False (default): the verifier's every socket.  True: +1
+        true positive each on held-out seeds 51 and 89 and +1 with the true wall on
+        rooms 96 and seeds 22, 23, but on seed 77 a true cover on a wall bound 39 cm
+        too near was held there (its openings' profile passed at the wrong depth):
+        one false outlet and one miss.
     """
 
     min_edge_support: float = 0.6
@@ -141,6 +149,7 @@ class PartialParams:
     relocate_window_m: float = 0.10
     faint: "FaintParams | None" = field(default_factory=lambda: _faint_params())
     chroma: bool = True
+    chroma_pitch: bool = False
 
     def __post_init__(self):
         from ._line_faint import FaintParams
@@ -364,8 +373,12 @@ def sense_line_partial(gray, primed, validator, entity, params=None, *, frame=No
             if ch is not None:
                 cgrad = FrameGradient.from_gray(ch, roi=(lo[0], lo[1], hi[0], hi[1]),
                                                 params=p.sensing)
+                # every socket seen by the verifier (the openings' profile alone
+                # held a true cover on a wall bound 39 cm too near: chroma_pitch)
+                fq = p.partial.faint if p.partial.chroma_pitch else \
+                    replace(p.partial.faint, pitch=None)
                 fd, fr, fc = sense_faint(grad, gray, model, cam, cib, proj, line, s_c, z_nom,
-                                         validator, entity, p, params=p.partial.faint,
+                                         validator, entity, p, params=fq,
                                          outline_grad=cgrad)
                 for d in fr:
                     d.reason = "chroma " + d.reason
