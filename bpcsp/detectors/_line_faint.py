@@ -122,37 +122,6 @@ def _all_keys_seen(inner, key) -> np.ndarray:
     return (n_req >= 2) & (seen.sum(1) == n_req) & np.isfinite(inner.score)
 
 
-def outline_scale(final, model) -> list:
-    """Per pair of opposite model edges both located by the matched filter at the one
-    pose ``final`` measures (:func:`._line_sensing._score` with the edge-level
-    decision): the measured separation of the two edges over the predicted one (the
-    peaks' offsets along each edge's outward normal, ``edge_z_offset``)."""
-    from ._line_partial import opposite_pairs
-
-    res = final.res
-    if res is None or res.edge_z_offset is None:
-        return []
-    p1, p2 = np.asarray(final.p1, float), np.asarray(final.p2, float)
-    centre = np.nanmean(final.uv[0], 0)
-    d = p2 - p1
-    nrm = np.stack([-d[:, 1], d[:, 0]], 1) / np.maximum(np.linalg.norm(d, axis=1), 1e-9)[:, None]
-    mid = 0.5 * (p1 + p2)
-    out_sign = np.sign(np.einsum("ij,ij->i", mid - centre, nrm))
-    off = np.asarray(res.edge_z_offset, float) * out_sign
-    seg = {int(e): i for i, e in enumerate(final.medge)}
-    out = []
-    for a, b in opposite_pairs(model):
-        if a not in seg or b not in seg:
-            continue
-        ia, ib = seg[a], seg[b]
-        if not (np.isfinite(off[ia]) and np.isfinite(off[ib])):
-            continue
-        sep = abs(float((mid[ia] - mid[ib]) @ nrm[ia]))
-        if sep > 0:
-            out.append((sep + off[ia] + off[ib]) / sep)
-    return out
-
-
 def _bounded_openings(gray, model, cam, cib, pose, q) -> bool:
     """Both openings at the model's extent on the face's centre line or visible side
     (:func:`._socket_pitch.confirming_columns`) with the face's margins beyond them
