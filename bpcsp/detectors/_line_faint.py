@@ -179,13 +179,13 @@ def sense_faint(grad, gray, model, camera, camera_in_base, proj, line, s_coarse,
     :mod:`._line_chroma`); the sockets are measured on ``grad`` and ``gray`` always.
     Returns (detections, rejected, counts)."""
     from . import _line_sensing as ls
-    from ._plate_check import _key_features
+    from ._plate_check import key_features
 
     q = params or FaintParams()
     counts: dict = {}
     if not getattr(model, "inner_features", ()):
         return [], [], counts
-    darker, key = _key_features(model)
+    darker, key = key_features(model)
     if not darker or key.sum() < 2:
         return [], [], counts
     xyz = line.origin[None] + np.asarray(s_coarse, float)[:, None] * line.direction[None]
@@ -199,7 +199,7 @@ def sense_faint(grad, gray, model, camera, camera_in_base, proj, line, s_coarse,
     # edge_on=True only switches the edge-level decision on (the outline predicted is
     # the model's visible one either way)
     og = grad if outline_grad is None else outline_grad
-    coarse = ls._score(og, model, proj, xyz, lpe, coarse_sensing, edge_on=True,
+    coarse = ls.score_poses(og, model, proj, xyz, lpe, coarse_sensing, edge_on=True,
                        sign="owner")
     if coarse.res is None or coarse.res.edge_z is None:
         return [], [], counts
@@ -240,7 +240,7 @@ def sense_faint(grad, gray, model, camera, camera_in_base, proj, line, s_coarse,
                       f"the matched filter, but not every socket seen near it "
                       f"({inner.reason[j]}) nor both openings in the face's profile")
         x_best = xs[j]
-        final = ls._score(og, model, proj, x_best[None], lpe, final_sensing, edge_on=True,
+        final = ls.score_poses(og, model, proj, x_best[None], lpe, final_sensing, edge_on=True,
                           sign="owner")
         if not reason and int(final.n_measured[0]) < q.min_edges:
             reason = (f"faint outline: {int(final.n_measured[0])} of {n_e} edges measured "
@@ -249,9 +249,9 @@ def sense_faint(grad, gray, model, camera, camera_in_base, proj, line, s_coarse,
             # the height check of the line's sensor: one step free in (s, z) from the
             # measured edges (a wall bound too far puts the line's height on the
             # cover's upper half: its edges pull the plate down)
-            lin = ls._linearize(model, proj, final, np.array([line.direction, [0.0, 0, 1]]),
+            lin = ls.linearize(model, proj, final, np.array([line.direction, [0.0, 0, 1]]),
                                 lpe)
-            dsz = ls._solve(*lin) if lin is not None else None
+            dsz = ls.solve_step(*lin) if lin is not None else None
             if dsz is not None and abs(float(dsz[1])) > float(validator.height_tol):
                 reason = (f"height: {z_nom + float(dsz[1]):.3f} m from the measured edges "
                           f"(z free), outside {z_nom:.3f} +- "

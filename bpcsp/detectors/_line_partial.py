@@ -163,7 +163,7 @@ def line_detection(entity, pose_b, cib, final, validator, reason: str, *, score:
                    strength: float, fitted_px, rms: float | None = None) -> Detection:
     """The detection of a top-down sensor of the line at one pose ``pose_b`` (a
     1-pose :class:`~bpcsp.geometry.PoseArray` in base_link) from its final measurement
-    ``final`` (:func:`._line_sensing._score` there): valid unless ``reason`` or the
+    ``final`` (:func:`._line_sensing.score_poses` there): valid unless ``reason`` or the
     validator names one; ``rms`` the outline residual (default: from ``final.cost``)."""
     if not reason:
         chk = validator.check(pose_b, cib)
@@ -332,7 +332,7 @@ def sense_line_partial(gray, primed, validator, entity, params=None, *, frame=No
     xyz0 = np.asarray(primed.poses_base.xyz, float)
     s_c = np.sort((xyz0 - line.origin) @ line.direction)
     z_nom = float(xyz0[0, 2])
-    if ls._edge_on(cib, xyz0, line.yaw, p):
+    if ls.edge_on(cib, xyz0, line.yaw, p):
         return _sense_slits(gray, primed, validator, entity, p, line, z_nom, t0)
     # the coarse scan's spacing: at most coarse_px of image motion between poses
     uv0 = primed.uv[np.argsort((xyz0 - line.origin) @ line.direction)]
@@ -348,13 +348,13 @@ def sense_line_partial(gray, primed, validator, entity, params=None, *, frame=No
     lo = np.nanmin(uv_all, 0) - margin
     hi = np.nanmax(uv_all, 0) + margin
     grad = FrameGradient.from_gray(gray, roi=(lo[0], lo[1], hi[0], hi[1]), params=p.sensing)
-    proj = ls._LineProjector(cam, cib, line.yaw)
+    proj = ls.LineProjector(cam, cib, line.yaw)
     coarse_sensing = replace(p.sensing, step_px=p.coarse_step_px,
                              radius_px=p.coarse_radius_px, support_px=p.coarse_support_px)
-    coarse = ls._score(grad, model, proj, xyz, p, coarse_sensing, edge_on=False, sign="owner")
+    coarse = ls.score_poses(grad, model, proj, xyz, p, coarse_sensing, edge_on=False, sign="owner")
     dets, rej, counts = sense_partial(
         grad, model, cam, cib, proj, line, coarse, s_c, z_nom, validator, entity,
-        lambda x: ls._score(grad, model, proj, x, p, edge_on=False), params=p.partial)
+        lambda x: ls.score_poses(grad, model, proj, x, p, edge_on=False), params=p.partial)
     if not dets and p.partial.faint is not None:
         # no pair of edges per sample: a faint cover's outline by the matched filter,
         # and every socket seen (_line_faint)
@@ -579,7 +579,7 @@ def _sense_slits(gray, primed, validator, entity, p, line, z_nom, t0):
     lo = np.nanmin(uv_all, 0) - margin
     hi = np.nanmax(uv_all, 0) + margin
     grad = FrameGradient.from_gray(gray, roi=(lo[0], lo[1], hi[0], hi[1]), params=p.sensing)
-    proj = ls._LineProjector(cam, cib, line.yaw)
+    proj = ls.LineProjector(cam, cib, line.yaw)
     score, con, lat = slit_scores(gray, model, proj, xyz, q, grad.sigma,
                                   noise_model=True)
     k = int(np.argmax(score))
@@ -597,7 +597,7 @@ def _sense_slits(gray, primed, validator, entity, p, line, z_nom, t0):
     x_best = line.origin + s_best * line.direction
     x_best[2] = z_nom
     pose_b = PoseArray.from_euler(x_best[None], np.full(1, line.yaw))
-    final = ls._score(grad, model, proj, x_best[None], p, edge_on=True)
+    final = ls.score_poses(grad, model, proj, x_best[None], p, edge_on=True)
     f = int(np.argmax(np.minimum(con[k], lat[k])))
     det = line_detection(entity, pose_b, cib, final, validator, "",
                          score=float(min(1.0, score[k] / (2 * q.min_slit_sigma))),
@@ -631,10 +631,10 @@ def relocate_edge_on(gray, primed, validator, result, params=None):
     if not any(f.polarity < 0 for f in model.inner_features):
         return 0
     xyz0 = np.asarray(primed.poses_base.xyz, float)
-    if not ls._edge_on(cib, xyz0, line.yaw, p):
+    if not ls.edge_on(cib, xyz0, line.yaw, p):
         return 0
     z_nom = float(xyz0[0, 2])
-    proj = ls._LineProjector(cam, cib, line.yaw)
+    proj = ls.LineProjector(cam, cib, line.yaw)
     moved = 0
     grad = None
     for i, d in enumerate(result.detections):

@@ -57,7 +57,8 @@ from ..features import (FrameGradient, OrientedEdges, SensingParams, polarity_to
 from ..geometry import PoseArray
 from ._line_partial import PartialParams
 
-__all__ = ["LineSensingParams", "sense_line_top_down", "LINE_STAGES"]
+__all__ = ["LineSensingParams", "sense_line_top_down", "LINE_STAGES", "LineProjector",
+           "score_poses", "linearize", "solve_step", "edge_on"]
 
 
 @dataclass(frozen=True)
@@ -647,3 +648,13 @@ def _line_times(total: float, grad: float, coarse: float, refine: float) -> dict
           "line_refine": refine * 1e3}
     ms["line_other"] = max(0.0, total * 1e3 - sum(ms.values()))
     return ms
+
+
+# The line's measurement as the line's other sensors use it (_line_partial's pair and
+# slit sensors, _line_faint, _plate_check): public names of the functions above (the
+# functions keep their names: bpcsp bench attributes its profile by them).
+LineProjector = _LineProjector
+score_poses = _score
+linearize = _linearize
+solve_step = _solve
+edge_on = _edge_on

@@ -53,11 +53,11 @@ import numpy as np
 from ..features import FrameGradient, InnerParams, to_gray, verify_inner_features
 from ..geometry import PoseArray
 from ._line_partial import PartialParams, slit_scores
-from ._line_sensing import _LineProjector, view_cosine
+from ._line_sensing import LineProjector, view_cosine
 from ._plate_ends import PlateEndsParams, plate_ends_reasons
 from ._socket_pitch import SocketPitchParams, pitch_confirms_visible, pitch_reasons
 
-__all__ = ["PlateCheckParams", "check_plates", "inner_features_seen"]
+__all__ = ["PlateCheckParams", "check_plates", "inner_features_seen", "key_features"]
 
 
 @dataclass(frozen=True)
@@ -186,7 +186,7 @@ def _width_px(model, camera, camera_in_base, pose) -> float:
     return float(e.min())
 
 
-def _key_features(model):
+def key_features(model):
     """(darker, key): whether the model declares darker inner features (openings), and
     per feature whether it is a key one (a darker opening; every feature if none is)."""
     darker = any(f.polarity < 0 for f in model.inner_features)
@@ -224,7 +224,7 @@ def _best_inner(gray, grad, model, camera, camera_in_base, xyz, yaw, key, small,
     if small:
         # small: a socket supported on its boundary and darker than the face above,
         # below and between (a decora rocker and a blank face are not)
-        proj = _LineProjector(camera, camera_in_base, yaw)
+        proj = LineProjector(camera, camera_in_base, yaw)
         feats = [f for f in model.inner_features if f.polarity < 0]
         offs = sorted({round(q.small_wide_offset * float(f.size[0]), 6) for f in feats}) \
             if q.small_wide_offset is not None else []
@@ -282,7 +282,7 @@ def check_plates(gray, model, camera, camera_in_base, poses, params=None,
     if grad is None:
         grad = FrameGradient.from_gray(gray)
     out = []
-    darker, key = _key_features(model)
+    darker, key = key_features(model)
     # edge on, only a darker opening with an area shows as a slit (a socket); a
     # switch's toggle slot is declared by its sides, and its lever, standing out of
     # the plate, hides it edge on (48 switch images: 0.4 sigma at a true switch)
@@ -320,7 +320,7 @@ def check_plates(gray, model, camera, camera_in_base, poses, params=None,
             continue
         s = np.arange(-q.slit_window_m, q.slit_window_m + 1e-9, q.slit_step_m)
         xyz = x0[None] + s[:, None] * along[None]
-        proj = _LineProjector(camera, camera_in_base, yaw)
+        proj = LineProjector(camera, camera_in_base, yaw)
         pp = PartialParams()
         if q.lateral:
             best = max(float(np.max(slit_scores(gray, model, proj, xyz, pp, grad.sigma,
@@ -362,7 +362,7 @@ def inner_features_seen(gray, model, camera, camera_in_base, poses, params=None,
     gray = to_gray(gray)
     if grad is None:
         grad = FrameGradient.from_gray(gray)
-    darker, key = _key_features(model)
+    darker, key = key_features(model)
     out = []
     for pose in poses:
         _, yaw, _, view, small, grid = _plate_frame(model, camera, camera_in_base, pose,
