@@ -271,15 +271,18 @@ def confirming_columns(gray, model, camera, camera_in_base, pose, params=None):
 MARGIN_GAP_M = 0.003
 MARGIN_EDGE_M = 0.004
 #: A margin darker than the face between the openings by more than this share of the
-#: openings' own contrast is not the face's.
-MAX_MARGIN_DARK = 0.5
+#: openings' own contrast is not the face's: at the true poses of 18 rendered covers
+#: whose profile confirms (seeds 0-5, room, room-plates, room-furniture at 0 and 45
+#: degrees) -0.19 to 0.9 (lit from above, the lower margin is a little darker); the
+#: baseboard and floor planks fitted between a table's legs (held-out seed 22) 4.5-5.6.
+MAX_MARGIN_DARK = 1.5
 
 
 def margins_dark(gray, model, camera, camera_in_base, pose, params) -> bool:
     """Whether, on the columns of ``params`` (one of :func:`confirming_columns`), the
     face's margins beyond the openings -- between their outer ends and the plate's top
     and bottom edges, a cover's plain face -- are darker than its face between the
-    openings by more than ``MAX_MARGIN_DARK`` of the openings' contrast (at the
+    openings by more than ``MAX_MARGIN_DARK`` (1.5) of the openings' contrast (at the
     pattern's own shift and scale).  A cover's openings are bounded by its face above
     and below; dark bands that pass for them -- a baseboard's top over floor planks
     seen between a table's legs -- go on past them.  False where undetermined."""
@@ -315,8 +318,14 @@ def margins_dark(gray, model, camera, camera_in_base, pose, params) -> bool:
     contrast = face - float(np.mean(prof[opening]))
     if contrast <= 0:
         return False
+    return max_margin_dark(z, prof, outer, face, contrast) > MAX_MARGIN_DARK
+
+
+def max_margin_dark(z, prof, outer, face, contrast) -> float:
+    """The darker margin's darkness below the face, over the openings' contrast."""
+    out = -np.inf
     for sg in (1.0, -1.0):
         mb = sg * z >= outer
-        if mb.any() and face - float(np.mean(prof[mb])) > MAX_MARGIN_DARK * contrast:
-            return True
-    return False
+        if mb.any():
+            out = max(out, (face - float(np.mean(prof[mb]))) / contrast)
+    return out
