@@ -117,6 +117,18 @@ class PartialParams:
         Square on or oblique, when no pair of edges is measured per sample: a faint
         cover's outline by the matched filter and every socket seen
         (:func:`._line_faint.sense_faint`); None: not tried.
+    chroma : bool
+        Where that accepts nothing in a colour frame: the faint sensor again with the
+        outline measured on the chroma distance from the line region's median
+        (:mod:`._line_chroma`: an ivory cover on a gray wall), the sockets in gray.
+    chroma_pitch : bool
+        Whether the chroma pass accepts, as the gray one does, both openings in the
+        face's profile where the verifier does not see every socket (a cover half
+        hidden by a chair).  False (default): the verifier's every socket.  True: +1
+        true positive each on held-out seeds 51 and 89 and +1 with the true wall on
+        rooms 96 and seeds 22, 23, but on seed 77 a true cover on a wall bound 39 cm
+        too near was held there (its openings' profile passed at the wrong depth):
+        one false outlet and one miss.
     """
 
     min_edge_support: float = 0.6
@@ -136,6 +148,8 @@ class PartialParams:
     relocate_rms_px: float = 1.15
     relocate_window_m: float = 0.10
     faint: "FaintParams | None" = field(default_factory=lambda: _faint_params())
+    chroma: bool = True
+    chroma_pitch: bool = False
 
     def __post_init__(self):
         from ._line_faint import FaintParams
@@ -149,7 +163,7 @@ def line_detection(entity, pose_b, cib, final, validator, reason: str, *, score:
                    strength: float, fitted_px, rms: float | None = None) -> Detection:
     """The detection of a top-down sensor of the line at one pose ``pose_b`` (a
     1-pose :class:`~bpcsp.geometry.PoseArray` in base_link) from its final measurement
-    ``final`` (:func:`._line_sensing._score` there): valid unless ``reason`` or the
+    ``final`` (:func:`._line_sensing.score_poses` there): valid unless ``reason`` or the
     validator names one; ``rms`` the outline residual (default: from ``final.cost``)."""
     if not reason:
         chk = validator.check(pose_b, cib)
@@ -289,13 +303,15 @@ def sense_partial(grad, model, camera, camera_in_base, proj, line, coarse, s_coa
 
 
 
-def sense_line_partial(gray, primed, validator, entity, params=None):
+def sense_line_partial(gray, primed, validator, entity, params=None, *, frame=None):
     """:func:`sense_partial` on the bound line of ``primed`` (the back-projections of
     a bound wall's line, as :func:`._line_sensing.sense_line_top_down` takes them):
     the line's coarse scan, then the pairs and the inner features.  ``params``: a
     :class:`~._line_sensing.LineSensingParams` (its ``partial``).  Returns a
     :class:`~bpcsp.engine.SenseResult`, or None when nothing was tried (no line, seen
-    edge-on, no inner features, no pair of edges measured anywhere)."""
+    edge-on, no inner features, no pair of edges measured anywhere).  ``frame``: the
+    decoded frame; in colour, where nothing in gray is accepted, the faint sensor
+    measures the outline on the chroma distance too (:mod:`._line_chroma`)."""
     import time
     from dataclasses import replace
 
@@ -316,7 +332,7 @@ def sense_line_partial(gray, primed, validator, entity, params=None):
     xyz0 = np.asarray(primed.poses_base.xyz, float)
     s_c = np.sort((xyz0 - line.origin) @ line.direction)
     z_nom = float(xyz0[0, 2])
-    if ls._edge_on(cib, xyz0, line.yaw, p):
+    if ls.edge_on(cib, xyz0, line.yaw, p):
         return _sense_slits(gray, primed, validator, entity, p, line, z_nom, t0)
     # the coarse scan's spacing: at most coarse_px of image motion between poses
     uv0 = primed.uv[np.argsort((xyz0 - line.origin) @ line.direction)]
@@ -332,13 +348,13 @@ def sense_line_partial(gray, primed, validator, entity, params=None):
     lo = np.nanmin(uv_all, 0) - margin
     hi = np.nanmax(uv_all, 0) + margin
     grad = FrameGradient.from_gray(gray, roi=(lo[0], lo[1], hi[0], hi[1]), params=p.sensing)
-    proj = ls._LineProjector(cam, cib, line.yaw)
+    proj = ls.LineProjector(cam, cib, line.yaw)
     coarse_sensing = replace(p.sensing, step_px=p.coarse_step_px,
                              radius_px=p.coarse_radius_px, support_px=p.coarse_support_px)
-    coarse = ls._score(grad, model, proj, xyz, p, coarse_sensing, edge_on=False, sign="owner")
+    coarse = ls.score_poses(grad, model, proj, xyz, p, coarse_sensing, edge_on=False, sign="owner")
     dets, rej, counts = sense_partial(
         grad, model, cam, cib, proj, line, coarse, s_c, z_nom, validator, entity,
-        lambda x: ls._score(grad, model, proj, x, p, edge_on=False), params=p.partial)
+        lambda x: ls.score_poses(grad, model, proj, x, p, edge_on=False), params=p.partial)
     if not dets and p.partial.faint is not None:
         # no pair of edges per sample: a faint cover's outline by the matched filter,
         # and every socket seen (_line_faint)
@@ -348,6 +364,27 @@ def sense_line_partial(gray, primed, validator, entity, params=None):
                                  entity, p, params=p.partial.faint)
         dets, rej = fd, rej + fr
         counts.update(fc)
+        if not dets and frame is not None and p.partial.chroma:
+            # a cover of another colour than its wall: the outline in chroma, the
+            # sockets in gray (_line_chroma)
+            from ._line_chroma import chroma_distance
+
+            ch = chroma_distance(frame, (lo[0], lo[1], hi[0], hi[1]))
+            if ch is not None:
+                cgrad = FrameGradient.from_gray(ch, roi=(lo[0], lo[1], hi[0], hi[1]),
+                                                params=p.sensing)
+                # every socket seen by the verifier (the openings' profile alone
+                # held a true cover on a wall bound 39 cm too near: chroma_pitch)
+                fq = p.partial.faint if p.partial.chroma_pitch else \
+                    replace(p.partial.faint, pitch=None)
+                fd, fr, fc = sense_faint(grad, gray, model, cam, cib, proj, line, s_c, z_nom,
+                                         validator, entity, p, params=fq,
+                                         outline_grad=cgrad)
+                for d in fr:
+                    d.reason = "chroma " + d.reason
+                dets, rej = fd, rej + fr
+                counts.update({"top_down_faint_chroma" if k == "top_down_faint" else
+                               k + "_chroma": v for k, v in fc.items()})
     if not dets and not rej:
         return None
     counts.update({"backprojections": len(primed), "accepted": len(dets),
@@ -542,7 +579,7 @@ def _sense_slits(gray, primed, validator, entity, p, line, z_nom, t0):
     lo = np.nanmin(uv_all, 0) - margin
     hi = np.nanmax(uv_all, 0) + margin
     grad = FrameGradient.from_gray(gray, roi=(lo[0], lo[1], hi[0], hi[1]), params=p.sensing)
-    proj = ls._LineProjector(cam, cib, line.yaw)
+    proj = ls.LineProjector(cam, cib, line.yaw)
     score, con, lat = slit_scores(gray, model, proj, xyz, q, grad.sigma,
                                   noise_model=True)
     k = int(np.argmax(score))
@@ -560,7 +597,7 @@ def _sense_slits(gray, primed, validator, entity, p, line, z_nom, t0):
     x_best = line.origin + s_best * line.direction
     x_best[2] = z_nom
     pose_b = PoseArray.from_euler(x_best[None], np.full(1, line.yaw))
-    final = ls._score(grad, model, proj, x_best[None], p, edge_on=True)
+    final = ls.score_poses(grad, model, proj, x_best[None], p, edge_on=True)
     f = int(np.argmax(np.minimum(con[k], lat[k])))
     det = line_detection(entity, pose_b, cib, final, validator, "",
                          score=float(min(1.0, score[k] / (2 * q.min_slit_sigma))),
@@ -594,10 +631,10 @@ def relocate_edge_on(gray, primed, validator, result, params=None):
     if not any(f.polarity < 0 for f in model.inner_features):
         return 0
     xyz0 = np.asarray(primed.poses_base.xyz, float)
-    if not ls._edge_on(cib, xyz0, line.yaw, p):
+    if not ls.edge_on(cib, xyz0, line.yaw, p):
         return 0
     z_nom = float(xyz0[0, 2])
-    proj = ls._LineProjector(cam, cib, line.yaw)
+    proj = ls.LineProjector(cam, cib, line.yaw)
     moved = 0
     grad = None
     for i, d in enumerate(result.detections):
