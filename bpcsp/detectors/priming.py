@@ -368,7 +368,8 @@ class Detector:
         if not found.detections and hp.line_sensing is not None:
             # a partly hidden cover: two opposite edges and its inner features
             part = sense_line_partial(gray, on_line.primed, on_line.validator,
-                                      self.target.entity, hp.line_sensing)
+                                      self.target.entity, hp.line_sensing,
+                                      frame=self._wall_frame(gray))
             if part is not None:
                 self._verify(gray, part, w)
                 if part.detections:
