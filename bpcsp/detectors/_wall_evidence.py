@@ -98,10 +98,20 @@ class EvidenceParams:
         The floor's receding lines are searched up to this angle from the candidate's
         normal (6°): a floor laid square to a wall within a few degrees, a seam's own
         floor square to it.
+    soft_corr, soft_aniso : (float, float)
+        The bands (below, above) around ``min_continue_corr`` ((0, 0.07): a wall's
+        true foot gave up to 0.63, so none below it) and ``max_aniso_near`` ((0.15,
+        0.15)) in which the verdict is soft: inside a band the candidate is not
+        rejected but its confidence ``soft`` falls linearly from 1 at the band's low end
+        to 0 at its high end, and the caller multiplies its evidence and quality by it
+        (the two combined as a product).  A hard cut there decided between walls on a
+        pose change of 0.05 mm (anisotropy 1.49 against 1.51).  (0, 0): the hard cut.
     """
 
     min_continue_corr: float = 0.65
     max_aniso_near: float = 1.5
+    soft_corr: tuple = (0.0, 0.07)
+    soft_aniso: tuple = (0.15, 0.15)
     min_ends_explained: int = 0
     min_px_per_m: float = 100.0
     max_turn_deg: float = 6.0
@@ -112,7 +122,10 @@ class EvidenceParams:
             v = getattr(self, f.name)
             for x in (v if isinstance(v, tuple) else (v,)):
                 require_number(x, f.name, allow_zero=True)
-            if isinstance(v, tuple) and (len(v) != 2 or v[0] >= v[1]):
+            if isinstance(v, tuple) and f.name.startswith("soft_"):
+                if len(v) != 2:
+                    raise InputError(f"expected (below, above), got {v!r}", field=f.name)
+            elif isinstance(v, tuple) and (len(v) != 2 or v[0] >= v[1]):
                 raise InputError(f"expected (low, high) with low < high, got {v!r}",
                                  field=f.name)
 
@@ -526,6 +539,15 @@ def floor_anisotropy(view, fg: FloorGradient, phi: float, rho: float, s0: float,
     return out
 
 
+def _soft(x: float, threshold: float, band: tuple) -> float:
+    """1 up to ``threshold - band[0]``, 0 from ``threshold + band[1]``, linear between (a
+    hard step at ``threshold`` when the band is (0, 0))."""
+    lo, hi = threshold - band[0], threshold + band[1]
+    if hi <= lo:
+        return 0.0 if x >= threshold else 1.0
+    return float(np.clip((hi - x) / (hi - lo), 0.0, 1.0))
+
+
 def assess(view, fg: FloorGradient, smooth: "np.ndarray | FloorGradient", phi: float, rho: float,
            s0: float, s1: float, visible, corners: int, gap_px: float,
            max_range: float, ep: "EvidenceParams | None" = None) -> dict:
@@ -579,10 +601,16 @@ def assess(view, fg: FloorGradient, smooth: "np.ndarray | FloorGradient", phi: f
     verdict = None
     corr = max(np.nan_to_num(out["corr_near"], nan=-1.0),
                np.nan_to_num(out["corr_far"], nan=-1.0))
-    if corr >= ep.min_continue_corr:
+    aniso = float(np.nan_to_num(out["aniso_near"], nan=0.0))
+    s_corr = _soft(corr, ep.min_continue_corr, ep.soft_corr)
+    s_aniso = _soft(aniso, ep.max_aniso_near, ep.soft_aniso)
+    # in the bands around the thresholds the candidate is in doubt: kept, its evidence
+    # and quality discounted by the caller (``soft``), not rejected
+    out["soft"] = s_corr * s_aniso
+    if s_corr <= 0.0:
         verdict = (f"the floor's lines continue behind it (profile correlation "
                    f"{corr:.2f} across the line)")
-    elif np.nan_to_num(out["aniso_near"], nan=0.0) >= ep.max_aniso_near:
+    elif s_aniso <= 0.0:
         verdict = (f"receding floor texture just behind it (anisotropy "
                    f"{out['aniso_near']:.2f})")
     elif out["ends_explained"] < ep.min_ends_explained:

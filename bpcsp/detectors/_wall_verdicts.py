@@ -13,6 +13,7 @@ import numpy as np
 from . import _edge_foot as _edge
 from . import _farther_foot as _far
 from . import _wall_crossing as _cross
+from . import _wall_doubt as _doubt
 from . import _wall_evidence as _ev
 from . import _wall_order as _ord
 from . import _wall_surface as _surf
@@ -429,6 +430,7 @@ def _wall_verdict(view, band, thr, fgrad, c, p: "WallParams", chroma, floor_ref)
     if ev["verdict"] is not None:
         return ev["verdict"]
     c["terms"].update({k: ev[k] for k in _ev.TERMS})
+    _doubt.discount(c, ev)          # (once: the main loop may have applied it)
     if "family" not in c:
         v = _family_verdict(view, band, thr, c, p)
         if v is not None:

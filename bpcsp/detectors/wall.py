@@ -120,6 +120,7 @@ from ..geometry import Camera, Pose
 from . import _colour_boundary as _colour
 from . import _wall_evidence as _ev
 from . import _wall_order as _ord
+from . import _wall_doubt as _doubt
 from ._wall_params import WallParams
 from ._wall_result import WallHypothesis, WallResult
 from ._wall_view import (_Band, _View, _band_rows, _band_rows_cached, _image_of, _line_points,
@@ -314,6 +315,7 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
             if ev["verdict"] is not None:
                 rejected.append(_rejected(view, c, ev["verdict"], p))
                 continue
+            _doubt.discount(c, ev)      # in doubt near a threshold: less evidence
         if "occlusion" in c:
             c["terms"].update({k: c["occlusion"][k] for k in _ev.TERMS})
         scored.append(c)
