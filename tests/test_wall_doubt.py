@@ -60,10 +60,13 @@ def test_the_bands_are_checked():
 
 def test_the_room_that_flipped_does_not(monkeypatch):
     # rooms4's room-clutter_a45_d1.50_r00 (seed 3): with the hard cut the bound wall
-    # moves 3 cm on a 0.05 mm higher camera; with the soft verdict it does not
+    # moves 3 cm on a 0.05 mm higher camera; with the soft verdict it does not (two
+    # lines 3 cm apart, both wrong, within 4 % of each other's evidence: none is bound
+    # at any of the poses)
     img, gt = render_scene(make_scene("room-clutter", 45, 1.5, 0, seed=3))
     cam = parse_camera_pose(gt["camera_pose"])
-    assert not _flipped(_walls_at(img, cam), cam)
+    soft = _walls_at(img, cam)
+    assert not _flipped(soft, cam) and len({bool(r) for r in soft}) == 1
     hard = ev.EvidenceParams(soft_corr=(0.0, 0.0), soft_aniso=(0.0, 0.0))
     monkeypatch.setattr(ev, "EvidenceParams", lambda: hard)
     assert _flipped(_walls_at(img, cam), cam)

@@ -8,11 +8,20 @@ around its thresholds, falling linearly to 0 across them, see
 :class:`._wall_evidence.EvidenceParams`); :func:`discount` multiplies a kept
 candidate's evidence and quality by it, so a candidate near the threshold ranks and
 scores as one in doubt instead of either passing untouched or vanishing.
+
+Discounting alone moves the flip, it does not remove it: where two hypotheses' evidence
+is within the discount of each other (there, 1.28 m against 1.25 m, 2 % apart) the
+ranking still turns on the threshold.  :func:`ranking_in_doubt` names that case: a
+hypothesis ranked below the best only by its discount (its full evidence above the
+best's), not a near-duplicate of it -- then no wall is bound and the hypotheses go to the
+search, whose target votes (``EvidenceParams.doubt_binds_none``).
 """
 
 from __future__ import annotations
 
-__all__ = ["discount"]
+import numpy as np
+
+__all__ = ["discount", "ranking_in_doubt"]
 
 
 def discount(c: dict, ev: dict) -> None:
@@ -22,8 +31,29 @@ def discount(c: dict, ev: dict) -> None:
     if c.get("occlusion_soft") is not None:
         return
     c["occlusion_soft"] = s
+    c["evidence_full"] = float(c["evidence"])
     if "terms" in c:
         c["terms"]["occlusion_soft"] = s
     if s < 1.0:
         c["evidence"] = float(c["evidence"] * s)
         c["quality"] = float(c["quality"] * s)
+
+
+def ranking_in_doubt(scored: list, dup_m: float = 0.01, dup_deg: float = 0.5):
+    """Why the ranking of ``scored`` (best first) is in doubt, or None: a hypothesis
+    ranked below the best only because its occlusion verdict was discounted (its full
+    evidence above the best's), more than ``dup_m`` / ``dup_deg`` from the best."""
+    best = scored[0]
+    for c in scored[1:]:
+        if c.get("occlusion_soft", 1.0) >= 1.0 or \
+                not c.get("evidence_full", 0.0) > best["evidence"]:
+            continue
+        turn = abs(np.degrees(np.angle(np.exp(1j * (c["phi"] - best["phi"])))))
+        if abs(c["rho"] - best["rho"]) <= dup_m and turn <= dup_deg:
+            continue
+        return ("no floor–wall boundary candidate is clearly a wall (a line "
+                f"{c['rho'] - best['rho']:+.2f} m from the best, turned {turn:.1f}°, has "
+                f"more evidence ({c['evidence_full'] / best['evidence']:.2f} of the best's) "
+                f"but its occlusion verdict is in doubt (confidence "
+                f"{c['occlusion_soft']:.2f}): the two in doubt, none bound)")
+    return None

@@ -106,12 +106,17 @@ class EvidenceParams:
         to 0 at its high end, and the caller multiplies its evidence and quality by it
         (the two combined as a product).  A hard cut there decided between walls on a
         pose change of 0.05 mm (anisotropy 1.49 against 1.51).  (0, 0): the hard cut.
+    doubt_binds_none : bool
+        A hypothesis ranked below the best wall only by its discount (its evidence
+        before it above the best's) leaves the ranking in doubt: no wall is bound, the
+        hypotheses are kept for the target's vote (:mod:`._wall_doubt`).
     """
 
     min_continue_corr: float = 0.65
     max_aniso_near: float = 1.5
     soft_corr: tuple = (0.0, 0.07)
     soft_aniso: tuple = (0.15, 0.15)
+    doubt_binds_none: bool = True
     min_ends_explained: int = 0
     min_px_per_m: float = 100.0
     max_turn_deg: float = 6.0
@@ -120,6 +125,8 @@ class EvidenceParams:
     def __post_init__(self):
         for f in fields(self):
             v = getattr(self, f.name)
+            if isinstance(v, bool):
+                continue
             for x in (v if isinstance(v, tuple) else (v,)):
                 require_number(x, f.name, allow_zero=True)
             if isinstance(v, tuple) and f.name.startswith("soft_"):
