@@ -5,9 +5,11 @@ A hard threshold that decides between walls makes the bound wall chaotic: on
 anisotropy from 1.51 (rejected) into 1.49 (bound) and the bound wall moved 3 cm.
 :func:`._wall_evidence.assess` now returns ``soft`` in [0, 1] (1 clear of the bands
 around its thresholds, falling linearly to 0 across them, see
-:class:`._wall_evidence.EvidenceParams`); :func:`discount` multiplies a kept
-candidate's evidence and quality by it, so a candidate near the threshold ranks and
-scores as one in doubt instead of either passing untouched or vanishing.
+:class:`._wall_evidence.EvidenceParams`) and ``soft_quality`` (the same past the
+thresholds only); :func:`discount` multiplies a kept candidate's evidence by the first
+and its quality by the second, so a candidate near the threshold ranks as one in doubt
+instead of either passing untouched or vanishing, and one below the threshold binds as
+confidently as before.
 
 Discounting alone moves the flip, it does not remove it: where two hypotheses' evidence
 is within the discount of each other (there, 1.28 m against 1.25 m, 2 % apart) the
@@ -25,8 +27,9 @@ __all__ = ["discount", "ranking_in_doubt"]
 
 
 def discount(c: dict, ev: dict) -> None:
-    """Multiply candidate ``c``'s ``evidence`` and ``quality`` by its occlusion verdict's
-    ``soft`` confidence (once; recorded as ``terms["occlusion_soft"]``), in place."""
+    """Multiply candidate ``c``'s ``evidence`` by its occlusion verdict's ``soft``
+    confidence and its ``quality`` by ``soft_quality`` (the fall past the threshold
+    only; once; recorded as ``terms["occlusion_soft"]``), in place."""
     s = float(ev.get("soft", 1.0))
     if c.get("occlusion_soft") is not None:
         return
@@ -36,7 +39,7 @@ def discount(c: dict, ev: dict) -> None:
         c["terms"]["occlusion_soft"] = s
     if s < 1.0:
         c["evidence"] = float(c["evidence"] * s)
-        c["quality"] = float(c["quality"] * s)
+        c["quality"] = float(c["quality"] * float(ev.get("soft_quality", s)))
 
 
 def ranking_in_doubt(scored: list, dup_m: float = 0.01, dup_deg: float = 0.5):

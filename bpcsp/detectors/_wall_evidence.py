@@ -103,8 +103,10 @@ class EvidenceParams:
         true foot gave up to 0.63, so none below it) and ``max_aniso_near`` ((0.15,
         0.15)) in which the verdict is soft: inside a band the candidate is not
         rejected but its confidence ``soft`` falls linearly from 1 at the band's low end
-        to 0 at its high end, and the caller multiplies its evidence and quality by it
-        (the two combined as a product).  A hard cut there decided between walls on a
+        to 0 at its high end, and the caller multiplies its evidence (its rank) by it
+        (the two combined as a product) and its quality (its confidence) by
+        ``soft_quality``, the same fall over the band's part above the threshold only
+        (a true wall's anisotropy of 1.45 kept its confidence 0.69 and stays bound).  A hard cut there decided between walls on a
         pose change of 0.05 mm (anisotropy 1.49 against 1.51).  (0, 0): the hard cut.
     doubt_binds_none : bool
         A hypothesis ranked below the best wall only by its discount (its evidence
@@ -614,6 +616,10 @@ def assess(view, fg: FloorGradient, smooth: "np.ndarray | FloorGradient", phi: f
     # in the bands around the thresholds the candidate is in doubt: kept, its evidence
     # and quality discounted by the caller (``soft``), not rejected
     out["soft"] = s_corr * s_aniso
+    # the quality (the confidence) is discounted only past the threshold: below it a
+    # candidate in the band ranks as one in doubt but binds as confidently as before
+    out["soft_quality"] = _soft(corr, ep.min_continue_corr, (0.0, ep.soft_corr[1])) * \
+        _soft(aniso, ep.max_aniso_near, (0.0, ep.soft_aniso[1]))
     if s_corr <= 0.0:
         verdict = (f"the floor's lines continue behind it (profile correlation "
                    f"{corr:.2f} across the line)")
