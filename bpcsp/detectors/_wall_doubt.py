@@ -35,6 +35,7 @@ def discount(c: dict, ev: dict) -> None:
         return
     c["occlusion_soft"] = s
     c["evidence_full"] = float(c["evidence"])
+    c["occlusion_quality"] = float(ev.get("soft_quality", s))
     if "terms" in c:
         c["terms"]["occlusion_soft"] = s
     if s < 1.0:
@@ -43,10 +44,17 @@ def discount(c: dict, ev: dict) -> None:
 
 
 def ranking_in_doubt(scored: list, dup_m: float = 0.01, dup_deg: float = 0.5):
-    """Why the ranking of ``scored`` (best first) is in doubt, or None: a hypothesis
-    ranked below the best only because its occlusion verdict was discounted (its full
-    evidence above the best's), more than ``dup_m`` / ``dup_deg`` from the best."""
+    """Why the ranking of ``scored`` (best first) is in doubt, or None: the best's own
+    occlusion verdict past its threshold (the hard cut rejected it: a hypothesis, not a
+    wall to bind), or a hypothesis ranked below the best only because its occlusion
+    verdict was discounted (its full evidence above the best's), more than ``dup_m`` /
+    ``dup_deg`` from the best."""
     best = scored[0]
+    if best.get("occlusion_quality", 1.0) < 1.0:
+        # past a threshold the hard cut rejected it: kept as a hypothesis, never bound
+        return ("no floor–wall boundary candidate is clearly a wall (the best's occlusion "
+                f"verdict is past its threshold, confidence {best['occlusion_soft']:.2f}: "
+                "in doubt, none bound)")
     for c in scored[1:]:
         if c.get("occlusion_soft", 1.0) >= 1.0 or \
                 not c.get("evidence_full", 0.0) > best["evidence"]:
