@@ -121,6 +121,7 @@ from . import _colour_boundary as _colour
 from . import _faint_foot as _faint
 from . import _wall_evidence as _ev
 from . import _wall_order as _ord
+from . import _wall_doubt as _doubt
 from ._wall_params import WallParams
 from ._wall_result import WallHypothesis, WallResult
 from ._wall_view import (_Band, _View, _band_rows, _band_rows_cached, _image_of, _line_points,
@@ -315,6 +316,7 @@ def _hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float, near=
             if ev["verdict"] is not None:
                 rejected.append(_rejected(view, c, ev["verdict"], p))
                 continue
+            _doubt.discount(c, ev)      # in doubt near a threshold: less evidence
         if "occlusion" in c:
             c["terms"].update({k: c["occlusion"][k] for k in _ev.TERMS})
         scored.append(c)
@@ -413,6 +415,8 @@ def _bound_or_fail(out, p: "WallParams", t0: float, near, image=None):
     best = scored[0]
     why, keep = _abstention(view, best, p) if near is None else (None, False)
     band.edge_foot = None
+    if why is None and near is None and _ev.EvidenceParams().doubt_binds_none:
+        why, keep = _doubt.ranking_in_doubt(scored), True
     if why is None and near is None and p.farther_evidence:
         why, keep = _farther_verdict(view, band, thr, best, p, image), True
     if why is None and near is None and p.edge_foot:
