@@ -413,7 +413,7 @@ def _occlusion(view, fgrad, c, p: "WallParams") -> dict:
     vis_s, _ = _line_samples(view, c["phi"], c["rho"], 0.0, p.max_range, 3.0)
     visible = (float(vis_s.min()), float(vis_s.max())) if vis_s.size else (b["s0"], b["s1"])
     c["occlusion"] = _ev.assess(view, fgrad, fgrad, c["phi"], c["rho"], b["s0"], b["s1"],
-                                visible, c["corners"], p.gap_px, p.max_range)
+                                visible, c["corners"], p.gap_px, p.max_range, p.evidence)
     return c["occlusion"]
 
 
@@ -478,6 +478,7 @@ def _order_hypotheses(view, band, thr, fgrad, scored, rejected, p: "WallParams",
         return _wall_verdict(view, band, thr, fgrad, c, p, chroma, floor_ref)
 
     scored = _drop_baseboard_tops(view, list(scored), rejected, p, check=check)
+    scored.sort(key=lambda c: -c["evidence"])   # check() may have discounted some
 
     for _ in range(2 * len(scored) + 1):
         if not scored:
@@ -494,6 +495,11 @@ def _order_hypotheses(view, band, thr, fgrad, scored, rejected, p: "WallParams",
                 # its top edge (the line rejected) verified, it is scored and ranked
                 scored.append(foot)
                 scored.sort(key=lambda c: -c["evidence"])
+            continue
+        if len(scored) > 1 and first["evidence"] < scored[1]["evidence"]:
+            # its soft occlusion verdict discounted it below the next: ranked again
+            # (each candidate is discounted once, so this re-sorts at most len(scored) times)
+            scored.sort(key=lambda c: -c["evidence"])
             continue
         witness = None
         for o in scored[1:] if _ord.oblique_deg(view, first) <= op.max_oblique_deg else ():
