@@ -33,11 +33,15 @@ import numpy as np
 __all__ = ["chroma_distance"]
 
 
-def chroma_distance(frame, roi) -> "np.ndarray | None":
+def chroma_distance(frame, roi, pad: int = 0) -> "np.ndarray | None":
     """The chroma distance (float32, gray levels scaled to 0..1 as a float gray frame;
-    zero outside ``roi``) of a BGR ``frame`` (8-bit; 16-bit and float scaled as
-    :func:`bpcsp.features.to_gray` scales them) over ``roi`` (x0, y0, x1, y1) from the
-    region's median chroma, or None for a gray frame or a region under 16 pixels."""
+    zero outside ``roi`` grown by ``pad`` pixels) of a BGR ``frame`` (8-bit; 16-bit and
+    float scaled as :func:`bpcsp.features.to_gray` scales them) over ``roi`` (x0, y0, x1,
+    y1) from the region's median chroma, or None for a gray frame, a frame whose colour
+    cannot be read, or a region under 16 pixels.  ``pad``: the margin the gradient of it
+    reads (:meth:`bpcsp.features.FrameGradient.from_gray` pads its roi for the blur and
+    takes the noise over the padded region: zeros there would pull the noise down and put
+    a step on the roi's border)."""
     from ._colour_boundary import chroma_planes
 
     img = np.asarray(frame)
@@ -48,9 +52,15 @@ def chroma_distance(frame, roi) -> "np.ndarray | None":
     x1, y1 = min(w, int(np.ceil(roi[2]))), min(h, int(np.ceil(roi[3])))
     if (x1 - x0) * (y1 - y0) < 16 or x1 <= x0 or y1 <= y0:
         return None
-    _, cr, cb = chroma_planes(img[y0:y1, x0:x1])
-    r0 = float(np.median(cr[::2, ::2]))
-    b0 = float(np.median(cb[::2, ::2]))
+    pad = max(0, int(pad))
+    X0, Y0, X1, Y1 = max(0, x0 - pad), max(0, y0 - pad), min(w, x1 + pad), min(h, y1 + pad)
+    planes = chroma_planes(img[Y0:Y1, X0:X1])
+    if planes is None:
+        return None
+    _, cr, cb = planes
+    inner = (slice(y0 - Y0, y1 - Y0, 2), slice(x0 - X0, x1 - X0, 2))
+    r0 = float(np.median(cr[inner]))
+    b0 = float(np.median(cb[inner]))
     out = np.zeros((h, w), np.float32)
-    out[y0:y1, x0:x1] = np.minimum(np.hypot(cr - r0, cb - b0), 255.0) / 255.0
+    out[Y0:Y1, X0:X1] = np.minimum(np.hypot(cr - r0, cb - b0), 255.0) / 255.0
     return out

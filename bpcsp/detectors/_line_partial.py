@@ -369,7 +369,8 @@ def sense_line_partial(gray, primed, validator, entity, params=None, *, frame=No
             # sockets in gray (_line_chroma)
             from ._line_chroma import chroma_distance
 
-            ch = chroma_distance(frame, (lo[0], lo[1], hi[0], hi[1]))
+            pad = int(np.ceil(3 * p.sensing.blur_sigma + p.sensing.radius_px + 2))
+            ch = chroma_distance(frame, (lo[0], lo[1], hi[0], hi[1]), pad=pad)
             if ch is not None:
                 cgrad = FrameGradient.from_gray(ch, roi=(lo[0], lo[1], hi[0], hi[1]),
                                                 params=p.sensing)
@@ -383,8 +384,7 @@ def sense_line_partial(gray, primed, validator, entity, params=None, *, frame=No
                 for d in fr:
                     d.reason = "chroma " + d.reason
                 dets, rej = fd, rej + fr
-                counts.update({"top_down_faint_chroma" if k == "top_down_faint" else
-                               k + "_chroma": v for k, v in fc.items()})
+                counts.update({k + "_chroma": v for k, v in fc.items()})
     if not dets and not rej:
         return None
     counts.update({"backprojections": len(primed), "accepted": len(dets),
