@@ -142,7 +142,7 @@ def test_a_plate_whose_openings_are_unresolved_is_undetermined_not_an_error():
 @given(st.integers(8, 300), st.integers(1, 12), st.integers(1, 5), st.integers(0, 2**31 - 1))
 @settings(max_examples=60, deadline=None)
 def test_the_templates_are_smoothed_as_np_convolve_does(n, half, rows, seed):
-    from bpcsp.detectors._socket_pitch import _convolve_rows
+    from bpcsp.detectors._pitch_templates import convolve_rows
 
     rng = np.random.default_rng(seed)
     kern = np.exp(-0.5 * (np.arange(-half, half + 1) / max(half / 3, 0.5)) ** 2)
@@ -151,4 +151,4 @@ def test_the_templates_are_smoothed_as_np_convolve_does(n, half, rows, seed):
         return
     t = (rng.random((rows, n)) > 0.7).astype(float)
     want = np.stack([np.convolve(r, kern, mode="same") for r in t])
-    np.testing.assert_allclose(_convolve_rows(t, kern), want, atol=1e-12)
+    np.testing.assert_allclose(convolve_rows(t, kern), want, atol=1e-12)

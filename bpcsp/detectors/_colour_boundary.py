@@ -131,8 +131,11 @@ def chroma_channels(image: np.ndarray, y0: int, y1: int, gain: float = 1.0,
                         float(axis[0]), float(axis[1]), float(gain), out[0][y0:y1],
                         out[1][y0:y1])
         return out
-    y, cr, cb = _planes(image[y0:y1])
-    c = gain * ((cr - centre[0]) * axis[0] + (cb - centre[1]) * axis[1])
+    # float64 throughout, explicitly (NumPy 2's promotion; 1.x would keep float32
+    # with a float64 scalar, and the kernel computes in float64)
+    y, cr, cb = (x.astype(np.float64) for x in _planes(image[y0:y1]))
+    c = gain * ((cr - float(centre[0])) * float(axis[0])
+                + (cb - float(centre[1])) * float(axis[1]))
     out = []
     for sign in (1.0, -1.0):
         ch = gray.copy()

@@ -28,7 +28,8 @@ the foot when
 The caller (:func:`bpcsp.detectors.wall._bound_or_fail`) verifies the foot as a
 hypothesis with ``c`` as its baseboard top (:func:`._wall_verdicts._as_foot`, at the
 threshold this test measured) and binds it instead of ``c``.  One remap per frame
-(only for a boundary-only best seen within ``max_oblique_deg`` of square): about 0.3 ms.
+(only for a boundary-only best seen within ``max_oblique_deg`` of square): about 2.8 ms
+a call (docs/wall_evidence.md).
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ import numpy as np
 
 from ..errors import InputError, require_number
 
-__all__ = ["FaintFootParams", "faint_foot"]
+__all__ = ["FaintFootParams", "faint_foot", "faint_foot_candidate"]
 
 
 @dataclass(frozen=True)
@@ -61,7 +62,7 @@ class FaintFootParams:
     min_z : float
         The mean step over its standard error across the pieces (4).
     max_face_texture : float
-        The face's variation along the lines over the floor's below the step (0.75).
+        The face's variation along the lines over the floor's below the step (1.0).
     face_step_ratio : float
         A step on the face as strong as this fraction of the foot's is floor (0.6).
     step_px : float
@@ -120,7 +121,7 @@ class FaintFootParams:
 
 def _profile(inten: np.ndarray, n_seg: int):
     """Per-piece mean profiles (K, n_seg) of intensities (K rows, J samples), the
-    along-line variation per row (K,) and the columns kept."""
+    along-line variation per row (K,)."""
     J = inten.shape[1]
     edges = np.linspace(0, J, n_seg + 1).astype(int)
     seg = np.stack([inten[:, a:b].mean(1) for a, b in zip(edges[:-1], edges[1:])], 1)
@@ -132,11 +133,14 @@ def faint_foot(h_grid: np.ndarray, px: np.ndarray, inten: np.ndarray,
                fp: FaintFootParams, h_lo: float, h_hi: float) -> dict:
     """The faint-foot measurement on sampled intensities.
 
-    ``h_grid`` (K,): the baseboard heights of the primed foot lines, 0 (the candidate
-    itself) first, increasing; ``px`` (K,): their image offsets from the candidate
-    (pixels, increasing); ``inten`` (K, J): the smoothed intensity along each, at the
+    ``h_grid`` (K,): the baseboard heights of the primed foot lines, increasing (the
+    first few negative: rows above the candidate, for its cap; 0 the candidate itself);
+    ``px`` (K,): their image offsets from the candidate (pixels, increasing); ``inten`` (K, J): the smoothed intensity along each, at the
     same J points along the run.  Returns a dict with ``h`` (NaN when no foot),
-    ``step``, ``z``, ``agree``, ``face_texture`` and ``why`` (the failed test or "")."""
+    ``step``, ``z``, ``agree``, ``face_texture``, ``cap`` (the candidate's bright cap
+    over the wall above and the face below, gray levels), ``k`` (the foot's row in
+    ``h_grid``), ``prominence`` (the step less its shading ramp) and ``why`` (the failed
+    test or "")."""
     out = dict(h=float("nan"), step=0.0, z=0.0, agree=0.0, face_texture=float("nan"),
                why="")
     K, J = inten.shape
@@ -183,7 +187,7 @@ def faint_foot(h_grid: np.ndarray, px: np.ndarray, inten: np.ndarray,
             if np.isfinite(D[j])]
     prom = abs(step) - max(side + [0.0])
     out.update(step=step, z=abs(step) / se, agree=agree, k=k, prominence=float(prom))
-    if not cap >= fp.min_cap:
+    if fp.min_cap > 0 and not cap >= fp.min_cap:
         out["why"] = "no baseboard cap on the line"
         return out
     if abs(step) < fp.min_step or out["z"] < fp.min_z or agree < fp.min_agree or \

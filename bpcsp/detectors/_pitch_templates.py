@@ -12,22 +12,34 @@ same arrays as built in place, read-only.
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
-__all__ = ["centred_templates"]
+__all__ = ["centred_templates", "convolve_rows"]
 
 _CACHE: dict = {}
 _CACHE_SIZE = 64
+_LOCK = threading.Lock()        # the cache is shared by a process's threads
+
+
+def convolve_rows(t, kern):
+    """Each row of ``t`` convolved with the odd, symmetric ``kern`` as
+    ``np.convolve(row, kern, mode="same")`` does (zeros beyond the ends), in one
+    OpenCV call (a correlation: the kernel is symmetric)."""
+    import cv2
+
+    return cv2.filter2D(np.ascontiguousarray(t, np.float64), cv2.CV_64F,
+                        np.asarray(kern, np.float64)[None, :], anchor=(len(kern) // 2, 0),
+                        borderType=cv2.BORDER_CONSTANT)
 
 
 def _build(z, shifts, sc, cs, hs, kern, inner):
-    from ._socket_pitch import _convolve_rows
-
     t = (np.abs(z[None, None, None, :] - shifts[None, :, None, None]
                 - sc[:, None, None, None] * cs[None, None, :, None])
          <= (sc[:, None, None] * hs[None, None, :])[..., None]).any(2)
     t = t.reshape(-1, len(z)).astype(float)
-    t = _convolve_rows(t, kern)
+    t = convolve_rows(t, kern)
     a = t[:, inner] - t[:, inner].mean(1, keepdims=True)
     aa = np.einsum("ij,ij->i", a, a)
     a.setflags(write=False)
@@ -42,10 +54,12 @@ def centred_templates(z, shifts, sc, cs, hs, kern, inner):
     squares -- from the cache when the same inputs built them before."""
     arrays = [np.ascontiguousarray(x) for x in (z, shifts, sc, cs, hs, kern, inner)]
     key = tuple((x.dtype.str, x.shape, x.tobytes()) for x in arrays)
-    hit = _CACHE.get(key)
+    with _LOCK:
+        hit = _CACHE.get(key)
     if hit is None:
         hit = _build(*arrays)
-        if len(_CACHE) >= _CACHE_SIZE:
-            _CACHE.pop(next(iter(_CACHE)))
-        _CACHE[key] = hit
+        with _LOCK:
+            while len(_CACHE) >= _CACHE_SIZE:
+                _CACHE.pop(next(iter(_CACHE)))
+            _CACHE[key] = hit
     return hit

@@ -161,17 +161,6 @@ def socket_pitch(gray, model, camera, camera_in_base, pose, params=None):
     return s, d, r, ratio, r_model, beyond, min(con)
 
 
-def _convolve_rows(t, kern):
-    """Each row of ``t`` convolved with the odd, symmetric ``kern`` as
-    ``np.convolve(row, kern, mode="same")`` does (zeros beyond the ends), in one
-    OpenCV call (a correlation: the kernel is symmetric)."""
-    import cv2
-
-    return cv2.filter2D(np.ascontiguousarray(t, np.float64), cv2.CV_64F,
-                        np.asarray(kern, np.float64)[None, :], anchor=(len(kern) // 2, 0),
-                        borderType=cv2.BORDER_CONSTANT)
-
-
 def pitch_reasons(gray, model, camera, camera_in_base, poses, params=None) -> list:
     """Per pose: None, or the reason its openings are not the model's
     (``inner_features: openings 0.70 of the model's pitch ...``)."""
@@ -282,7 +271,11 @@ def margins_dark(gray, model, camera, camera_in_base, pose, params) -> bool:
     openings by more than ``MAX_MARGIN_DARK`` (1.5) of the openings' contrast (at the
     pattern's own shift and scale).  A cover's openings are bounded by its face above
     and below; dark bands that pass for them -- a baseboard's top over floor planks
-    seen between a table's legs -- go on past them.  False where undetermined."""
+    seen between a table's legs -- go on past them.  The margins are placed in the
+    pattern's frame (the openings' measured shift ``d`` moves them with the pattern), to
+    ``MARGIN_EDGE_M`` inside the plate's edges as the pattern places them; the threshold
+    was measured so.  False where undetermined (off the frame, no contrast, no margin):
+    the caller's wider scan then accepts (it fails open)."""
     ops = _openings(model)
     m = socket_pitch(gray, model, camera, camera_in_base, pose, params)
     if ops is None or m is None:

@@ -127,7 +127,9 @@ class EvidenceParams:
     def __post_init__(self):
         for f in fields(self):
             v = getattr(self, f.name)
-            if isinstance(v, bool):
+            if f.name == "doubt_binds_none":
+                if not isinstance(v, bool):
+                    raise InputError(f"expected true or false, got {v!r:.40}", field=f.name)
                 continue
             for x in (v if isinstance(v, tuple) else (v,)):
                 require_number(x, f.name, allow_zero=True)

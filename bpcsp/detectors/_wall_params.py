@@ -7,6 +7,7 @@ from dataclasses import dataclass, field, fields
 
 from ..errors import InputError, require_number
 from . import _edge_foot as _edge
+from . import _wall_evidence as _ev
 from . import _faint_foot as _faint
 from . import _farther_foot as _far
 from . import _foot_search as _foot
@@ -267,6 +268,10 @@ class WallParams:
         step too faint for the line search (seen averaged along the run, with a face
         free of the floor's texture between them) is that baseboard's top: the foot is
         bound instead (:mod:`bpcsp.detectors._faint_foot`); on (``faint.enabled``).
+    evidence : EvidenceParams
+        The occlusion evidence's thresholds, their soft bands and whether a ranking in
+        doubt binds no wall (:class:`bpcsp.detectors._wall_evidence.EvidenceParams`,
+        :mod:`bpcsp.detectors._wall_doubt`).
     """
 
     baseboard_depth: float = 0.015
@@ -335,11 +340,13 @@ class WallParams:
     edge_foot: bool = True
     edge: _edge.EdgeFootParams = field(default_factory=_edge.EdgeFootParams)
     faint: _faint.FaintFootParams = field(default_factory=_faint.FaintFootParams)
+    evidence: _ev.EvidenceParams = field(default_factory=_ev.EvidenceParams)
 
     def __post_init__(self):
         nested = {"order": _ord.OrderParams, "crossing": _cross.CrossingParams,
                   "edge": _edge.EdgeFootParams, "farther": _far.FartherParams,
-                  "foot": _foot.FootParams, "faint": _faint.FaintFootParams}
+                  "foot": _foot.FootParams, "faint": _faint.FaintFootParams,
+                  "evidence": _ev.EvidenceParams}
         for f in fields(self):
             v = getattr(self, f.name)
             if f.name in nested:

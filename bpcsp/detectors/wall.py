@@ -415,7 +415,7 @@ def _bound_or_fail(out, p: "WallParams", t0: float, near, image=None):
     best = scored[0]
     why, keep = _abstention(view, best, p) if near is None else (None, False)
     band.edge_foot = None
-    if why is None and near is None and _ev.EvidenceParams().doubt_binds_none:
+    if why is None and near is None and p.evidence.doubt_binds_none:
         why, keep = _doubt.ranking_in_doubt(scored), True
     if why is None and near is None and p.farther_evidence:
         why, keep = _farther_verdict(view, band, thr, best, p, image), True
