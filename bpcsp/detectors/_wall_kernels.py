@@ -267,9 +267,10 @@ def ridge_core(a, g, offs, sign, thr, cos_al, floor_most, side, half, floor_half
 
 
 @njit(cache=True, nogil=True)
-def top_votes(a, m, eligible, lo, hi, thr, cos_al):
-    """``_sense_top``'s vote: per sign (+1, -1) the fraction (H,) of samples with a
-    ridge of the gradient within their tolerance band of each height."""
+def _ridge_votes(a, strong, eligible, lo, hi):
+    """Per sign (+1, -1) the fraction (H,) of samples with a ridge of the aligned
+    gradient ``a`` (H, S) -- a ``strong`` sample of that sign no weaker than its
+    neighbours in height -- within their tolerance band [lo, hi] of each height."""
     nh, ns = a.shape[0], a.shape[1]
     frac = np.zeros((2, nh))
     ridge = np.zeros((nh, ns), np.bool_)
@@ -278,16 +279,13 @@ def top_votes(a, m, eligible, lo, hi, thr, cos_al):
         sign = 1.0 if si == 0 else -1.0
         for j in range(nh):
             for s in range(ns):
-                x = a[j, s]
-                ax = abs(x)
-                v = sign * x
-                r = ax >= thr and ax >= cos_al * np.float64(m[j, s]) and \
-                    eligible[j, s] and v > 0
-                if r and j > 0 and not v >= sign * a[j - 1, s]:
-                    r = False
-                if r and j < nh - 1 and not v >= sign * a[j + 1, s]:
-                    r = False
-                ridge[j, s] = r
+                v = sign * a[j, s]
+                rr = strong[j, s] and v > 0
+                if rr and j > 0 and not v >= sign * a[j - 1, s]:
+                    rr = False
+                if rr and j < nh - 1 and not v >= sign * a[j + 1, s]:
+                    rr = False
+                ridge[j, s] = rr
         for s in range(ns):
             cnt[0, s] = 0
             for j in range(nh):
@@ -299,6 +297,20 @@ def top_votes(a, m, eligible, lo, hi, thr, cos_al):
                     c += 1
             frac[si, j] = c / ns
     return frac
+
+
+@njit(cache=True, nogil=True)
+def top_votes(a, m, eligible, lo, hi, thr, cos_al):
+    """``_sense_top``'s vote: per sign (+1, -1) the fraction (H,) of samples with a
+    ridge of the gradient within their tolerance band of each height."""
+    nh, ns = a.shape[0], a.shape[1]
+    strong = np.zeros((nh, ns), np.bool_)
+    for j in range(nh):
+        for s in range(ns):
+            ax = abs(a[j, s])
+            strong[j, s] = ax >= thr and ax >= cos_al * np.float64(m[j, s]) and \
+                eligible[j, s]
+    return _ridge_votes(a, strong, eligible, lo, hi)
 
 
 @njit(cache=True, nogil=True)
@@ -729,31 +741,7 @@ def top_votes_from(r, nrm, nh, scale, eligible, lo, hi, thr, cos_al):
             ax = abs(x)
             strong[j, s] = ax >= thr and eligible[j, s] and \
                 ax >= cos_al * np.float64(_mag(g0, g1))
-    frac = np.zeros((2, nh))
-    ridge = np.zeros((nh, ns), np.bool_)
-    cnt = np.zeros((nh + 1, ns), np.int64)
-    for si in range(2):
-        sign = 1.0 if si == 0 else -1.0
-        for j in range(nh):
-            for s in range(ns):
-                v = sign * a[j, s]
-                rr = strong[j, s] and v > 0
-                if rr and j > 0 and not v >= sign * a[j - 1, s]:
-                    rr = False
-                if rr and j < nh - 1 and not v >= sign * a[j + 1, s]:
-                    rr = False
-                ridge[j, s] = rr
-        for s in range(ns):
-            cnt[0, s] = 0
-            for j in range(nh):
-                cnt[j + 1, s] = cnt[j, s] + (1 if ridge[j, s] else 0)
-        for j in range(nh):
-            c = 0
-            for s in range(ns):
-                if eligible[j, s] and cnt[hi[j, s] + 1, s] - cnt[lo[j, s], s] > 0:
-                    c += 1
-            frac[si, j] = c / ns
-    return frac
+    return _ridge_votes(a, strong, eligible, lo, hi)
 
 
 # --- the refinement's robust line fit ----------------------------------------------------
