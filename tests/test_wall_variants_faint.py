@@ -53,3 +53,26 @@ def test_bare_walls_not_worse(bare):
     n0, ok0, wrong0, false0, _ = wall_rates(bare, OFF)
     assert ok >= ok0 and wrong <= wrong0 and false <= false0, (ok, ok0, wrong, wrong0,
                                                               false, false0)
+
+
+def test_detect_walls_lists_the_bound_foot_first(baseboards):
+    """detect_walls' first hypothesis is the wall detect_wall binds -- the faint foot,
+    not the baseboard top it was found below (before, it listed the top first: 28 cm
+    behind on a samecolour wall; the tops are 30-60 cm behind their feet, the
+    hypothesis' unrefined line up to ~5 cm from the refined wall)."""
+    from bpcsp.detectors import detect_wall, detect_walls
+    from bpcsp.io import parse_camera_pose
+
+    from _walls import CAM
+
+    checked = 0
+    for img, gt in baseboards[:16]:
+        cam = parse_camera_pose(gt["camera_pose"])
+        r = detect_wall(img, CAM, cam)
+        hyps = detect_walls(img, CAM, cam)
+        if not r:
+            continue
+        checked += 1
+        assert hyps and abs(hyps[0].distance - r.distance) < 0.10, \
+            (gt.get("scenario"), hyps[0].distance, r.distance)
+    assert checked >= 12

@@ -517,7 +517,10 @@ def detect_walls(image, camera: Camera, camera_in_base: Pose, *,
     out, fail = _colour_retry(out, fail, image, camera, camera_in_base, p, t0, None)
     if isinstance(out, WallResult):
         return []
-    view, _, _, _, scored = out
+    view, band, _, _, scored = out
+    foot = getattr(band, "edge_foot", None)
+    if foot is not None:       # the foot below the best's baseboard top, as detect_wall binds
+        scored = [foot] + [c for c in scored[1:] if c is not foot]
     return [_as_hypothesis(view, c, p) for c in scored]
 
 
