@@ -40,3 +40,28 @@ def test_a_bad_rule_names_its_field(name, value):
     with pytest.raises(InputError) as e:
         HierarchyParams(**{name: value})
     assert name in str(e.value) or name in str(getattr(e.value, "field", ""))
+
+
+def test_a_confident_wall_is_not_moved_by_its_plates_outline():
+    """Ground truth from the renderer: a white cover on a dark wall (walls seed 5,
+    square on at 1.5 m) bound with a verified baseboard (confidence 0.99).  The cover's
+    outline (rim, bevel, shadow) put it 8 cm behind the wall; with no foot found there
+    the wall stays (``rerange_keep_confidence``) and the cover is within 2 cm, where
+    moving the wall put it 8 cm off."""
+    import numpy as np
+
+    from bpcsp.io import parse_camera_pose
+    from bpcsp.synth import make_scene, render_scene
+
+    img, gt = render_scene(make_scene("wall-darkwall", 0.0, 1.5, 0, seed=5))
+    cam = parse_camera_pose(gt["camera_pose"])
+    truth = np.asarray(gt["objects"][0]["xyz"], float)
+
+    def error(hp):
+        det = Detector("outlet", default_camera(), cam, hierarchy=hp)
+        found = [d for d in det.detect(img).detections if d.entity == "outlet"]
+        assert found
+        return float(np.linalg.norm(np.asarray(found[0].pose_base.xyz) - truth))
+
+    assert error(HierarchyParams()) < 0.02
+    assert error(HierarchyParams(rerange_keep_confidence=None)) > 0.05

@@ -21,7 +21,7 @@ does, its default and what that default was measured on.  The fields, by stage:
   ``max_unsupported_view_deg``, ``min_unsupported_leverage``,
   ``min_unsupported_score``, ``square_on_yaw_sigma_deg``;
 - re-ranging a wall by the plate's outline: ``scale_sigma_px``, ``rerange_sigmas``,
-  ``max_rerange_view_deg``.
+  ``rerange_keep_confidence``, ``max_rerange_view_deg``.
 
 Where a field says "None: never", None switches that step off.
 """
@@ -209,6 +209,12 @@ class HierarchyParams:
     #: false outlet each fewer, one cover each more; protocol 600, quick 60 and the
     #: rooms 96 unchanged against 3).  None: never
     rerange_sigmas: float | None = 2.0
+    #: ... but a wall from the frame at least this confident (0.9) is not moved when
+    #: the wall detector, primed where the outline puts the plate, finds no wall
+    #: there: on walls 84 a white cover on a dark wall bound with confidence 0.99
+    #: was moved 8 cm by its outline and the cover put 8 cm off (the table's and
+    #: box's fronts above were bound with 0.35-0.65).  None: always moved
+    rerange_keep_confidence: float | None = 0.9
     #: ... not for a plate seen more than this (70 degrees) from its normal: edge
     #: on, the outline's scale says little of its range (the value of
     #: :attr:`max_relaxed_view_deg`, its own parameter)

@@ -740,7 +740,14 @@ class Detector:
                                      **{"from": f"{own.details.get('from') or 'wall'}, "
                                                 "re-ranged by its outline"}))
         if robust is not None:
-            moved = self._reprimed(gray, d, moved, s_scale, times) or moved
+            reprimed = self._reprimed(gray, d, moved, s_scale, times)
+            keep = self.hierarchy.rerange_keep_confidence
+            if reprimed is None and keep is not None and own.confidence >= keep:
+                # a wall the frame shows with this confidence, and no foot where the
+                # outline puts the plate: the outline's scale (its rim, bevel and
+                # shadow) is the weaker evidence -- the wall stays
+                return None
+            moved = reprimed or moved
         again, on_line = self._search_on_wall(gray, moved, times)
         if not again.detections:
             merge_attempt(found, again, "", loser_first=False)   # nothing to reject
