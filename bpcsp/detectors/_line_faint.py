@@ -153,15 +153,11 @@ def _sockets_near(grad, gray, model, cam, cib, line, s0, win, step, z_nom, key, 
     if q.pitch is not None:
         every = max(int(round(q.pitch_step_px / q.step_px)), 1)
         order = [j] + [i for i in range(0, len(s), every) if i != j]
-        if not wide:
-            hit = next((i for i in order if pitch_confirms_visible(
-                gray, model, cam, cib, PoseArray.from_euler(xs[i:i + 1], [line.yaw])[0],
-                q.pitch)), None)
-        else:
-            # the wider scan: the openings bounded by the face above and below too
-            hit = next((i for i in order if _bounded_openings(
-                gray, model, cam, cib, PoseArray.from_euler(xs[i:i + 1], [line.yaw])[0],
-                q.pitch)), None)
+        # the wider scan: the openings bounded by the face above and below too
+        confirms = _bounded_openings if wide else pitch_confirms_visible
+        hit = next((i for i in order if confirms(
+            gray, model, cam, cib, PoseArray.from_euler(xs[i:i + 1], [line.yaw])[0],
+            q.pitch)), None)
         if hit is not None:
             return xs, hit, "both openings at the model's extent on the face's visible side", \
                 inner

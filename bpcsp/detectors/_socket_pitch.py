@@ -86,6 +86,25 @@ def _openings(model):
             max(float(f.size[0]) for f in feats))
 
 
+def _face_profile(gray, camera, camera_in_base, pose, z, columns, width):
+    """(profile (Z,), image points (C * Z, 2)) of the frame on the plate's face at
+    ``pose``: the heights ``z`` (m, along its up axis) on each of ``columns`` (fractions
+    of ``width`` across it), sampled bilinearly and averaged over the columns; None
+    where a point falls off the frame."""
+    R = pose.rotation.as_matrix()
+    x0 = np.asarray(pose.xyz, float)
+    pts = (x0[None, None] + np.asarray(z)[None, :, None] * R[:, 2][None, None]
+           + (np.asarray(columns)[:, None, None] * width) * R[:, 1][None, None])
+    uv = np.asarray(camera.project_points(camera_in_base.inverse().apply(
+        pts.reshape(-1, 3))), float)
+    g = to_gray(gray)          # sampled as it is: the same values as a float copy
+    h, w = g.shape
+    if not np.all(np.isfinite(uv)) or uv[:, 0].min() < 0 or uv[:, 0].max() > w - 1 or \
+            uv[:, 1].min() < 0 or uv[:, 1].max() > h - 1:
+        return None
+    return _bilinear(g, uv[:, 0], uv[:, 1]).reshape(len(columns), len(z)).mean(0), uv
+
+
 def socket_pitch(gray, model, camera, camera_in_base, pose, params=None):
     """(scale, shift_m, correlation, pair ratio) of the model's openings best
     explaining the darkness on the face's vertical centre line at ``pose``; None
@@ -97,20 +116,12 @@ def socket_pitch(gray, model, camera, camera_in_base, pose, params=None):
     boxes, width = ops
     if normal_view_angle(camera_in_base, pose) > q.max_view_deg:
         return None
-    R = pose.rotation.as_matrix()
-    x0 = np.asarray(pose.xyz, float)
     reach = max(abs(c) + h for c, h in boxes) * q.window
     z = np.arange(-reach, reach + 1e-9, q.step_m)
-    pts = (x0[None, None] + z[None, :, None] * R[:, 2][None, None]
-           + (np.asarray(q.columns)[:, None, None] * width) * R[:, 1][None, None])
-    uv = np.asarray(camera.project_points(camera_in_base.inverse().apply(
-        pts.reshape(-1, 3))), float)
-    g = to_gray(gray)          # sampled as it is: the same values as a float copy
-    h, w = g.shape
-    if not np.all(np.isfinite(uv)) or uv[:, 0].min() < 0 or uv[:, 0].max() > w - 1 or \
-            uv[:, 1].min() < 0 or uv[:, 1].max() > h - 1:
+    sampled = _face_profile(gray, camera, camera_in_base, pose, z, q.columns, width)
+    if sampled is None:
         return None
-    prof = _bilinear(g, uv[:, 0], uv[:, 1]).reshape(len(q.columns), len(z)).mean(0)
+    prof, uv = sampled
     dark = -(prof - prof.mean())
     # the pixel's size along the line (m): the template is smoothed to it
     vpx = float(np.median(np.abs(np.diff(uv.reshape(len(q.columns), len(z), 2)[1, :, 1]))))
@@ -283,19 +294,12 @@ def margins_dark(gray, model, camera, camera_in_base, pose, params) -> bool:
     boxes, _ = ops
     s, d = m[0], m[1]
     top_h = float(np.max(np.abs(model.points[:, 2])))
-    R = pose.rotation.as_matrix()
-    x0 = np.asarray(pose.xyz, float)
     z = np.arange(-top_h + MARGIN_EDGE_M, top_h - MARGIN_EDGE_M + 1e-9, params.step_m)
-    pts = (x0[None, None] + (z + d)[None, :, None] * R[:, 2][None, None]
-           + (np.asarray(params.columns)[:, None, None] * ops[1]) * R[:, 1][None, None])
-    uv = np.asarray(camera.project_points(camera_in_base.inverse().apply(
-        pts.reshape(-1, 3))), float)
-    g = to_gray(gray)
-    h, w = g.shape
-    if not np.all(np.isfinite(uv)) or uv[:, 0].min() < 0 or uv[:, 0].max() > w - 1 or \
-            uv[:, 1].min() < 0 or uv[:, 1].max() > h - 1:
+    sampled = _face_profile(gray, camera, camera_in_base, pose, z + d, params.columns,
+                            ops[1])
+    if sampled is None:
         return False
-    prof = _bilinear(g, uv[:, 0], uv[:, 1]).reshape(len(params.columns), len(z)).mean(0)
+    prof = sampled[0]
     cs = np.array([c for c, _ in boxes]) * s
     hs = np.array([hh for _, hh in boxes]) * s
     inner_end = float(np.min(np.abs(cs) - hs))
