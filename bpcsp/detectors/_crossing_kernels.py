@@ -29,8 +29,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._evidence_kernels import _at_least
-from ._wall_kernels import _project
+from ._wall_kernels import _at_least, _project
 
 
 @njit(cache=True, nogil=True)

@@ -23,20 +23,9 @@ import math
 import numpy as np
 from numba import njit
 
+from ._wall_kernels import _at_least
+
 __all__ = ["profile_map"]
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _at_least(dx, dy, lim, lo2, hi2):
-    """``math.hypot(dx, dy) >= lim`` (the same answer; False for NaN), libm's hypot
-    only where the plain squared length is within 1e-9 of ``lim`` (``lo2``, ``hi2``:
-    the squares of lim (1 -+ 1e-9)): hypot is accurate to an ulp, the square to a few."""
-    d2 = dx * dx + dy * dy
-    if d2 >= hi2:
-        return True
-    if d2 <= lo2:
-        return False
-    return math.hypot(dx, dy) >= lim
 
 
 @njit(cache=True, nogil=True)

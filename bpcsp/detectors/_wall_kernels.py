@@ -39,6 +39,8 @@ loads them from ``__pycache__`` (or compiles them once when no cache is there).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -384,6 +386,19 @@ def _project(x, y, z, C, R, pin, min_depth):
     q1 = dx * R[0, 1] + dy * R[1, 1] + dz * R[2, 1]
     q2 = dx * R[0, 2] + dy * R[1, 2] + dz * R[2, 2]
     return _project_cam(q0, q1, q2, pin, min_depth)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _at_least(dx, dy, lim, lo2, hi2):
+    """``math.hypot(dx, dy) >= lim`` (the same answer; False for NaN), libm's hypot
+    only where the plain squared length is within 1e-9 of ``lim`` (``lo2``, ``hi2``:
+    the squares of lim (1 -+ 1e-9)): hypot is accurate to an ulp, the square to a few."""
+    d2 = dx * dx + dy * dy
+    if d2 >= hi2:
+        return True
+    if d2 <= lo2:
+        return False
+    return math.hypot(dx, dy) >= lim
 
 
 @njit(cache=True, nogil=True, inline="always")
