@@ -43,6 +43,38 @@ def _candidate_edges(band: _Band, p: "WallParams"):
     return p1, p2, np.hypot(*(p2 - p1).T)
 
 
+def _clip_to_range(view: _View, p1, p2, L, f12, ok12, p: "WallParams", n: int = 33):
+    """Edges with one end on the floor within ``max_range`` and the other beyond it (or
+    above the horizon) cut to their part within range, instead of dropped.
+
+    A wall's foot seen along the wall (85°) runs from the frame's bottom to the corner
+    near the horizon: its one long edge ends 6-7 m away, and dropping it for its far
+    end left only the floor's seams as candidates.  The cut end is the farthest of
+    ``n`` points along the image segment whose floor point is in range; the length is
+    the cut segment's (so ``min_edge_px`` applies to what remains)."""
+    part = ok12[0] ^ ok12[1]
+    if not part.any():
+        return p1, p2, L, f12, ok12
+    idx = np.flatnonzero(part)
+    near_end = np.where(ok12[0][idx, None], p1[idx], p2[idx])        # (k, 2) in range
+    far_end = np.where(ok12[0][idx, None], p2[idx], p1[idx])
+    t = np.linspace(0.0, 1.0, n)
+    pts = near_end[None] + t[:, None, None] * (far_end - near_end)[None]   # (n, k, 2)
+    _, okp = view.floor_points(pts, p.max_range)
+    # the last in-range sample before the first out-of-range one
+    last = np.argmin(okp, axis=0) - 1
+    last = np.where(okp.all(0), n - 1, last)
+    cut = pts[np.maximum(last, 0), np.arange(len(idx))]
+    p1, p2, L = p1.copy(), p2.copy(), L.copy()
+    first_ok = ok12[0][idx]
+    p2[idx[first_ok]] = cut[first_ok]
+    p1[idx[~first_ok]] = cut[~first_ok]
+    L[idx] = np.hypot(*(p2[idx] - p1[idx]).T)
+    f12, ok12 = view.floor_points(np.stack([p1, p2]), p.max_range)
+    ok12 = ok12 & (L >= p.min_edge_px)[None]
+    return p1, p2, L, f12, ok12
+
+
 def _candidates(p1, p2, L, view: _View, p: "WallParams"):
     """Candidate floor lines (phi, rho, image support px) from collinear edge groups.
 
@@ -56,6 +88,8 @@ def _candidates(p1, p2, L, view: _View, p: "WallParams"):
     if len(p1) == 0:
         return []
     f12, ok12 = view.floor_points(np.stack([p1, p2]), p.max_range)
+    if p.clip_far_edges:
+        p1, p2, L, f12, ok12 = _clip_to_range(view, p1, p2, L, f12, ok12, p)
     ok = ok12[0] & ok12[1]
     p1, p2, L, f1, f2 = p1[ok], p2[ok], L[ok], f12[0][ok], f12[1][ok]
     n = len(p1)

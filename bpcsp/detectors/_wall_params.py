@@ -22,7 +22,7 @@ _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxe
                 "keep_apart_duplicates", "edge_on_tops",
                 "occlusion_evidence", "order_evidence", "order_colour", "top_refine",
                 "crossing_evidence", "foot_search", "colour_retry", "surface_evidence",
-                "farther_evidence", "edge_foot")
+                "farther_evidence", "edge_foot", "clip_far_edges")
 
 
 @dataclass(frozen=True)
@@ -257,6 +257,10 @@ class WallParams:
         the hypotheses stay for the target's vote); on.
     farther : FartherParams
         That test's parameters.
+    clip_far_edges : bool
+        A long edge of the band with one end beyond ``max_range`` (a wall's foot seen
+        along the wall, running to the corner near the horizon) is cut to its part
+        within range and kept as a candidate's support, not dropped; on.
     edge_foot : bool
         Seen edge-on, a bound line with a supported line below it where its baseboard's
         foot would be is that baseboard's top: the foot below is bound instead, or no
@@ -338,6 +342,7 @@ class WallParams:
     farther_evidence: bool = True
     farther: _far.FartherParams = field(default_factory=_far.FartherParams)
     edge_foot: bool = True
+    clip_far_edges: bool = True
     edge: _edge.EdgeFootParams = field(default_factory=_edge.EdgeFootParams)
     faint: _faint.FaintFootParams = field(default_factory=_faint.FaintFootParams)
     evidence: _ev.EvidenceParams = field(default_factory=_ev.EvidenceParams)
