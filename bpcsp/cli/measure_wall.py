@@ -20,6 +20,9 @@ def register(sub) -> None:
                    help="also run the default target search twice per image, with the wall "
                         "it detects and with the true wall given, and sort its misses into "
                         "the wall's and the target sensing's")
+    m.add_argument("--records", metavar="OUT.jsonl", default=None,
+                   help="also score the wall each record's search bound (the wall detection "
+                        "written by bpcsp detect --batch) instead of the wall detector's best")
     m.set_defaults(func=run)
 
 
@@ -33,6 +36,11 @@ def run(args) -> int:
     if args.no_baseboard:
         params = replace(params, use_top_edge=False)
     measure_wall(args.data, params=params, verbose=args.verbose)
+    if args.records:
+        from ..evaluate import measure_bound_wall
+
+        print()
+        measure_bound_wall(args.data, args.records)
     if args.search:
         from ..evaluate import search_with_true_wall
 

@@ -45,11 +45,12 @@ from ._bench import (BENCH_STAGES, BENCH_TARGETS, FLOOR_DEFINITION,  # noqa: E40
                      protocol_frames, run_bench, run_peers, run_scaling, scaling_markdown)
 from ._wall_measure import measure as measure_wall  # noqa: E402
 from ._wall_oracle import search_with_true_wall  # noqa: E402
+from ._wall_bound import measure_bound as measure_bound_wall  # noqa: E402
 from ._linemod import Line2D, Line2DParams, LinemodUnavailable, linemod_available  # noqa: E402
 
 __all__ += [
     "run_bench", "bench_markdown", "write_bench_json", "measure_wall",
-    "search_with_true_wall", "run_scaling",
+    "search_with_true_wall", "measure_bound_wall", "run_scaling",
     "scaling_markdown", "run_peers",
     "peers_markdown", "machine_info", "protocol_frames", "controlled_features",
     "floor_ms", "BENCH_STAGES", "BENCH_TARGETS", "FLOOR_DEFINITION",
