@@ -88,10 +88,30 @@ def _candidates(p1, p2, L, view: _View, p: "WallParams"):
     if len(p1) == 0:
         return []
     f12, ok12 = view.floor_points(np.stack([p1, p2]), p.max_range)
-    if p.clip_far_edges:
-        p1, p2, L, f12, ok12 = _clip_to_range(view, p1, p2, L, f12, ok12, p)
     ok = ok12[0] & ok12[1]
-    p1, p2, L, f1, f2 = p1[ok], p2[ok], L[ok], f12[0][ok], f12[1][ok]
+    out = _grouped(p1[ok], p2[ok], L[ok], f12[0][ok], f12[1][ok], view, p, p.max_candidates)
+    if not (p.clip_far_edges and p.max_clipped_candidates > 0) or \
+            not (ok12[0] ^ ok12[1]).any():
+        return out
+    # the edges with one end out of range, cut to their part in range: their lines are
+    # added after the candidates of the edges wholly in range (which they do not
+    # displace), at most max_clipped_candidates, near-duplicates of those left out
+    q1, q2, Lq, g12, okq = _clip_to_range(view, p1, p2, L, f12, ok12, p)
+    okq = okq[0] & okq[1]
+    if not (okq & ~ok).any():
+        return out
+    more = _grouped(q1[okq], q2[okq], Lq[okq], g12[0][okq], g12[1][okq], view, p,
+                    p.max_candidates + p.max_clipped_candidates)
+    tol_dup = math.radians(1.0)
+    extra = [c for c in more
+             if not any(abs(_wrap(c[0] - o[0])) < tol_dup and abs(c[1] - o[1]) < 0.02
+                        for o in out)]
+    return out + extra[:p.max_clipped_candidates]
+
+
+def _grouped(p1, p2, L, f1, f2, view: _View, p: "WallParams", max_candidates: int):
+    """:func:`_candidates`' grouping of the edges (p1, p2, L) whose floor points f1, f2
+    are in range: at most ``max_candidates`` lines, best supported first."""
     n = len(p1)
     if n == 0:
         return []
@@ -115,7 +135,7 @@ def _candidates(p1, p2, L, view: _View, p: "WallParams"):
         rows = kern.group_candidates(member, np.argsort(-L), L, np.ascontiguousarray(f1),
                                      np.ascontiguousarray(f2), float(view.c2[0]),
                                      float(view.c2[1]), float(p.min_distance),
-                                     int(p.max_candidates), math.radians(0.5))
+                                     int(max_candidates), math.radians(0.5))
         return [(float(a), float(r), float(sup)) for a, r, sup in rows]
     group = np.full(n, -1)
     seeds = []
@@ -150,7 +170,7 @@ def _candidates(p1, p2, L, view: _View, p: "WallParams"):
         if any(abs(_wrap(c[0] - o[0])) < tol_dup and abs(c[1] - o[1]) < 0.005 for o in out):
             continue
         out.append(c)
-        if len(out) == p.max_candidates:
+        if len(out) == max_candidates:
             break
     return out
 

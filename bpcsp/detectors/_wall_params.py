@@ -17,7 +17,7 @@ from . import _wall_order as _ord
 #: numeric fields that may be 0 (every other one must be positive)
 _ZERO_FIELDS = ("baseboard_depth", "blur_sigma", "min_gradient", "min_distance",
                 "min_confidence", "min_bound_run_m", "min_confidence_boundary_only",
-                "min_top_prominence")
+                "min_top_prominence", "max_clipped_candidates")
 _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxed",
                 "keep_apart_duplicates", "edge_on_tops",
                 "occlusion_evidence", "order_evidence", "order_colour", "top_refine",
@@ -260,7 +260,9 @@ class WallParams:
     clip_far_edges : bool
         A long edge of the band with one end beyond ``max_range`` (a wall's foot seen
         along the wall, running to the corner near the horizon) is cut to its part
-        within range and kept as a candidate's support, not dropped; on.
+        within range, not dropped; on.  The lines of the edges so cut are candidates
+        after the ``max_candidates`` of the edges wholly in range (not displacing any),
+        at most ``max_clipped_candidates`` (3) of them.
     edge_foot : bool
         Seen edge-on, a bound line with a supported line below it where its baseboard's
         foot would be is that baseboard's top: the foot below is bound instead, or no
@@ -294,6 +296,7 @@ class WallParams:
     collinear_px: float = 2.0
     collinear_deg: float = 3.0
     max_candidates: int = 12
+    max_clipped_candidates: int = 3
     max_verify: int = 6
     blur_sigma: float = 1.0
     min_gradient: float = 1.0
