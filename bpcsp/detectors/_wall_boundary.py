@@ -95,7 +95,9 @@ def _candidates(p1, p2, L, view: _View, p: "WallParams"):
         return out
     # the edges with one end out of range, cut to their part in range: their lines are
     # added after the candidates of the edges wholly in range (which they do not
-    # displace), at most max_clipped_candidates, near-duplicates of those left out
+    # displace), at most max_clipped_candidates, near-duplicates of those left out, and
+    # only the long ones (min_clipped_px of support in range: the foot seen along a
+    # wall is the frame's longest edge)
     q1, q2, Lq, g12, okq = _clip_to_range(view, p1, p2, L, f12, ok12, p)
     okq = okq[0] & okq[1]
     if not (okq & ~ok).any():
@@ -103,9 +105,9 @@ def _candidates(p1, p2, L, view: _View, p: "WallParams"):
     more = _grouped(q1[okq], q2[okq], Lq[okq], g12[0][okq], g12[1][okq], view, p,
                     p.max_candidates + p.max_clipped_candidates)
     tol_dup = math.radians(1.0)
-    extra = [c for c in more
-             if not any(abs(_wrap(c[0] - o[0])) < tol_dup and abs(c[1] - o[1]) < 0.02
-                        for o in out)]
+    extra = [c for c in more if c[2] >= p.min_clipped_px and
+             not any(abs(_wrap(c[0] - o[0])) < tol_dup and abs(c[1] - o[1]) < 0.02
+                     for o in out)]
     return out + extra[:p.max_clipped_candidates]
 
 

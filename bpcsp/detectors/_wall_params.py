@@ -262,7 +262,10 @@ class WallParams:
         along the wall, running to the corner near the horizon) is cut to its part
         within range, not dropped; on.  The lines of the edges so cut are candidates
         after the ``max_candidates`` of the edges wholly in range (not displacing any),
-        at most ``max_clipped_candidates`` (3) of them.
+        at most ``max_clipped_candidates`` (3) of them, each supported over at least
+        ``min_clipped_px`` in range (200 px: the edge-on feet and the 45° feet these
+        recovered on held-out walls had 339-683 px; the cut lines that displaced or
+        outranked true walls on wide 120, rooms 96 and protocol 600 63-117 px).
     edge_foot : bool
         Seen edge-on, a bound line with a supported line below it where its baseboard's
         foot would be is that baseboard's top: the foot below is bound instead, or no
@@ -297,6 +300,7 @@ class WallParams:
     collinear_deg: float = 3.0
     max_candidates: int = 12
     max_clipped_candidates: int = 3
+    min_clipped_px: float = 200.0
     max_verify: int = 6
     blur_sigma: float = 1.0
     min_gradient: float = 1.0
