@@ -87,8 +87,10 @@ def test_own_wall_vote_in_rooms_finds_more_and_no_more_false_outlets():
     # feet (docs/wall_evidence.md, rooms4) one of these rooms binds no wall and the
     # search without the vote finds it too: 5 -> 8; since a bound wall with a farther
     # floor boundary behind it is not bound (detectors/_farther_foot.py, rooms5) a second
-    # one (room-furniture 0 deg 2.0 m: a table's edge 36 cm in front) does: 6 -> 8
-    assert tp_own >= 8 and tp_own >= tp_line + 2, (tp_line, tp_own)
+    # one (room-furniture 0 deg 2.0 m: a table's edge 36 cm in front) does: 6 -> 8; since
+    # a wall's foot whose edge runs out of range is a candidate (walls7,
+    # WallParams.clip_far_edges) a third one is found without the vote: 7 -> 8
+    assert tp_own >= 8 and tp_own >= tp_line + 1, (tp_line, tp_own)
     assert fp_own <= fp_line, (fp_line, fp_own)
 
 
