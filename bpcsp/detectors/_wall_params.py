@@ -9,6 +9,7 @@ from ..errors import InputError, require_number
 from . import _edge_foot as _edge
 from . import _wall_evidence as _ev
 from . import _faint_foot as _faint
+from . import _baseboard_face as _face
 from . import _farther_foot as _far
 from . import _foot_search as _foot
 from . import _wall_crossing as _cross
@@ -268,6 +269,12 @@ class WallParams:
         step too faint for the line search (seen averaged along the run, with a face
         free of the floor's texture between them) is that baseboard's top: the foot is
         bound instead (:mod:`bpcsp.detectors._faint_foot`); on (``faint.enabled``).
+    face : FaceParams
+        A boundary-only best seen near square with a baseboard's face below it (a
+        parallel step where its foot would be, the face between smoother than the
+        floor, no cap needed) is that baseboard's top: its foot is bound instead when it
+        verifies, else no wall (:mod:`bpcsp.detectors._baseboard_face`); on
+        (``face.enabled``).
     evidence : EvidenceParams
         The occlusion evidence's thresholds, their soft bands and whether a ranking in
         doubt binds no wall (:class:`bpcsp.detectors._wall_evidence.EvidenceParams`,
@@ -340,12 +347,14 @@ class WallParams:
     edge_foot: bool = True
     edge: _edge.EdgeFootParams = field(default_factory=_edge.EdgeFootParams)
     faint: _faint.FaintFootParams = field(default_factory=_faint.FaintFootParams)
+    face: _face.FaceParams = field(default_factory=_face.FaceParams)
     evidence: _ev.EvidenceParams = field(default_factory=_ev.EvidenceParams)
 
     def __post_init__(self):
         nested = {"order": _ord.OrderParams, "crossing": _cross.CrossingParams,
                   "edge": _edge.EdgeFootParams, "farther": _far.FartherParams,
                   "foot": _foot.FootParams, "faint": _faint.FaintFootParams,
+                  "face": _face.FaceParams,
                   "evidence": _ev.EvidenceParams}
         for f in fields(self):
             v = getattr(self, f.name)

@@ -119,6 +119,7 @@ from ..features import to_gray
 from ..geometry import Camera, Pose
 from . import _colour_boundary as _colour
 from . import _faint_foot as _faint
+from . import _baseboard_face as _face
 from . import _wall_evidence as _ev
 from . import _wall_order as _ord
 from . import _wall_doubt as _doubt
@@ -430,6 +431,10 @@ def _bound_or_fail(out, p: "WallParams", t0: float, near, image=None):
     if why is None and near is None and band.edge_foot is None:
         # a faint foot below a boundary-only best: the best is its baseboard's top
         band.edge_foot = _faint.faint_foot_candidate(view, band, thr, best, p)
+    if why is None and near is None and band.edge_foot is None:
+        # no cap, but a baseboard's face below a boundary-only best: its top (rooms7)
+        band.edge_foot, why = _face.face_below(view, band, thr, best, p)
+        keep = True
     if why is None:
         return None
     return _fail(why, t0, len(cands), rejected=list(getattr(band, "rejected", ())),
@@ -451,6 +456,7 @@ def _colour_hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float
                                       p.colour_min_eta, p.colour_min_layered):
         o = _hypotheses(image, camera, camera_in_base, p, t0, gray=ch)
         if not isinstance(o, WallResult):
+            o[1].chroma = True      # (gray-level tests, _baseboard_face, abstain here)
             outs.append(o)
     return outs
 
