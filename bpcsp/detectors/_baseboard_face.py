@@ -50,8 +50,9 @@ class FaceParams:
         The step at the face's bottom, gray levels (3; the true walls' feet of the wall
         sets show 0.6-1.6 of noise there, a floor step in front of a dark wall up to 12).
     max_face_texture : float
-        The face's variation along the lines over the floor's below the step (0.8: a
-        painted face is smoother than a floor; floor on both sides gives 0.85-1.4).
+        The face's texture contrast (variation along the lines over the mean level)
+        over the floor's below the step (0.8: a painted face is smoother than a floor,
+        a floor in shadow as textured for its light; :func:`face_contrast`).
     min_agree : float
         Fraction of the run's pieces with the step's sign (0.6: furniture in front cuts
         the run into pieces).
@@ -83,7 +84,25 @@ class FaceParams:
 def _faint_params(fp, q: FaceParams):
     """The faint-foot test's parameters with this test's thresholds and no cap."""
     return replace(fp, min_cap=0.0, min_step=q.min_step, min_z=1e-6, min_agree=q.min_agree,
-                   min_prominence=q.min_prominence, max_face_texture=q.max_face_texture)
+                   min_prominence=q.min_prominence, max_face_texture=1.0)
+
+
+def face_contrast(px: np.ndarray, inten: np.ndarray, k: int, fp) -> float:
+    """The face's texture contrast over the floor's: the along-line variation of the
+    rows between the candidate's own edge and the step at row ``k`` (the face), each
+    over its mean intensity, against the same of as many pixels' rows below the step
+    (the floor; the rows of :func:`._faint_foot.faint_foot`).  A texture's variation
+    scales with its light: a floor in a shadow's band is as textured for its light as
+    the floor in front, a painted face is not.  NaN when either has too few rows."""
+    face = (px >= fp.min_px) & (px <= px[k] - fp.step_px)
+    floor = (px >= px[k] + fp.step_px) & \
+        (px <= px[k] + fp.step_px + max(px[k] - fp.min_px, 4.0))
+    if face.sum() < 2 or floor.sum() < 2:
+        return float("nan")
+    rough = np.abs(np.diff(inten, axis=1)).mean(1)
+    level = np.maximum(inten.mean(1), 1.0)
+    c = rough / level
+    return float(c[face].mean() / max(c[floor].mean(), 1e-9))
 
 
 def face_below(view, band, thr, best, p):
@@ -110,12 +129,15 @@ def face_below(view, band, thr, best, p):
     best["baseboard_face"] = m
     if not np.isfinite(m["h"]):
         return None, None
+    m["face_contrast"] = face_contrast(smp[1], smp[2], int(m["k"]), fp)
+    if not m["face_contrast"] <= q.max_face_texture:
+        return None, None
     H = float(view.C[2])
     rho_f = best["rho"] * (H - m["h"]) / H
     why = (f"no floor–wall boundary candidate is clearly a wall (the best, boundary only, "
            f"has a baseboard's face below it: a step of {abs(m['step']):.1f} gray levels "
-           f"{m['h'] * 100:.0f} cm down, the face {m['face_texture']:.2f} of the floor's "
-           f"texture: a baseboard's top")
+           f"{m['h'] * 100:.0f} cm down, the face {m['face_contrast']:.2f} of the floor's "
+           f"texture contrast: a baseboard's top")
     thr_f = max(0.5 * p.min_gradient, 0.15 * abs(m["step"]))
     o = _sense_bottoms(view, band, thr_f, [(best["phi"], rho_f, 0.0)], p)[0]
     if o is None or not _run_holds(o, p) or o["n_sup"] < 0.5 * best["bottom"]["n_sup"]:
@@ -128,5 +150,5 @@ def face_below(view, band, thr, best, p):
     foot["reason"] = "boundary + baseboard"
     foot["terms"]["face_step"] = float(m["step"])
     foot["terms"]["face_h"] = float(m["h"])
-    foot["terms"]["face_texture"] = float(m["face_texture"])
+    foot["terms"]["face_contrast"] = float(m["face_contrast"])
     return foot, None
