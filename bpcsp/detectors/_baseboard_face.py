@@ -16,11 +16,12 @@ a plank seam, a rug) is floor on both sides: the same texture (ratio near 1).
 
 :func:`face_below` measures this on the same primed lines as the faint-foot test
 (:func:`._faint_foot.sample_foot_lines`, :func:`._faint_foot.faint_foot` without the
-cap), with its own thresholds (:class:`FaceParams`).  When the face is there, the foot
-at its bottom is verified as a hypothesis with the line as its baseboard's top (the
-faint-foot test's verification): verified, it is bound instead; not verified, no wall
+cap), with its own thresholds (:class:`FaceParams`).  When the face is there, no wall
 is bound (the hypotheses stay for the target's vote: a wall 10-50 cm wrong is worse
-than none).  Only for a boundary-only best seen within ``max_oblique_deg`` of square;
+than none).  With ``FaceParams.rebind`` the foot at the face's bottom is verified as a
+hypothesis with the line as its baseboard's top (the faint-foot test's verification)
+and bound instead when it verifies; off, because the step below was as often a
+shadow's or a rug's edge in front of the wall as the baseboard's foot.  Only for a boundary-only best seen within ``max_oblique_deg`` of square;
 one remap of ~100 x 160 samples (the faint-foot test's), about 2-3 ms, only where the
 faint-foot test did not bind a foot.
 """
@@ -58,6 +59,11 @@ class FaceParams:
         the run into pieces).
     min_prominence : float
         The step less its shading ramp, as a fraction of the step (0.5).
+    rebind : bool
+        Bind the foot at the face's bottom when it verifies (False: no wall).  On 13
+        held-out and tuning room sets the verified foot was the true one in 4 images
+        and a shadow's or a rug's edge 17-50 cm in front in 5 (two of them true walls
+        before), so the face only says the line is not the foot.
     """
 
     enabled: bool = True
@@ -66,11 +72,12 @@ class FaceParams:
     max_face_texture: float = 0.8
     min_agree: float = 0.6
     min_prominence: float = 0.5
+    rebind: bool = False
 
     def __post_init__(self):
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.name == "enabled":
+            if f.name in ("enabled", "rebind"):
                 if not isinstance(v, bool):
                     raise InputError(f"expected true or false, got {v!r:.40}", field=f.name)
                 continue
@@ -109,9 +116,10 @@ def face_below(view, band, thr, best, p):
     """(foot, why) for boundary-only candidate ``best``: (None, None) when no baseboard
     face is seen below it (or the test does not apply); (foot, None) with the verified
     foot at the face's bottom (a candidate dict, as :func:`._faint_foot.faint_foot_candidate`
-    returns) to bind instead; (None, why) when the face is seen but its foot does not
-    verify: no wall.  ``best["baseboard_face"]`` keeps the measurement.  Not made on a
-    chroma channel's band (``band.chroma``: its steps are not gray levels)."""
+    returns) to bind instead (only with ``rebind``); (None, why) when the face is seen
+    (and, with ``rebind``, its foot does not verify): no wall.
+    ``best["baseboard_face"]`` keeps the measurement.  Not made on a chroma channel's
+    band (``band.chroma``: its steps are not gray levels)."""
     from . import _faint_foot as _faint
     from . import _wall_order as _ord
     from ._wall_boundary import _run_holds, _sense_bottoms
@@ -138,6 +146,8 @@ def face_below(view, band, thr, best, p):
            f"has a baseboard's face below it: a step of {abs(m['step']):.1f} gray levels "
            f"{m['h'] * 100:.0f} cm down, the face {m['face_contrast']:.2f} of the floor's "
            f"texture contrast: a baseboard's top")
+    if not q.rebind:
+        return None, why + ")"
     thr_f = max(0.5 * p.min_gradient, 0.15 * abs(m["step"]))
     o = _sense_bottoms(view, band, thr_f, [(best["phi"], rho_f, 0.0)], p)[0]
     if o is None or not _run_holds(o, p) or o["n_sup"] < 0.5 * best["bottom"]["n_sup"]:
