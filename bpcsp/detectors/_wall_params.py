@@ -272,9 +272,9 @@ class WallParams:
     face : FaceParams
         A boundary-only best seen near square with a baseboard's face below it (a
         parallel step where its foot would be, the face between smoother than the
-        floor, no cap needed) is that baseboard's top: its foot is bound instead when it
-        verifies, else no wall (:mod:`bpcsp.detectors._baseboard_face`); on
-        (``face.enabled``).
+        floor, no cap needed) is that baseboard's top: no wall, the hypotheses kept
+        (``face.rebind``: the foot bound instead when it verifies; off)
+        (:mod:`bpcsp.detectors._baseboard_face`); on (``face.enabled``).
     evidence : EvidenceParams
         The occlusion evidence's thresholds, their soft bands and whether a ranking in
         doubt binds no wall (:class:`bpcsp.detectors._wall_evidence.EvidenceParams`,
