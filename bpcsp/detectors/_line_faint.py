@@ -81,8 +81,12 @@ class FaintParams:
         Where not every socket is seen: both openings at the model's extent in the
         face's vertical profile, on its centre line or on one side of it
         (:func:`._socket_pitch.pitch_confirms_visible`: an occluder over half the
-        plate), at the best-scoring pose and every ``pitch_step_px`` (2 px) of the
-        window; None: the verifier alone.  The plate check's scales (0.9-1.15): up to 1.25,
+        plate), at every ``pitch_step_px`` (0.5 px, every pose of the window) of the
+        window, the pose nearest the outline's taken whose outline is still measured
+        there; None: the verifier alone.  (2 px, with the scan's step measured at the
+        line's first pose -- metres away -- hit poses 6 mm from a half-hidden cover by
+        chance; measured at the candidate, a 2 px grid left one hit at 9 mm whose
+        outline showed 2 edges.)  The plate check's scales (0.9-1.15): up to 1.25,
         a cover seen at 45 degrees on a wall bound 25 cm too far was fitted on its
         upper half (its openings at scale 1.25, correlation 0.78) and held the
         search on that wall (held-out seed 77).
@@ -96,7 +100,7 @@ class FaintParams:
     step_px: float = 0.5
     min_inner_score: float = 0.45
     pitch: "SocketPitchParams | None" = field(default_factory=SocketPitchParams)
-    pitch_step_px: float = 2.0
+    pitch_step_px: float = 0.5
 
     def __post_init__(self):
         for name in ("z_clip", "window_px", "step_px", "pitch_step_px"):
@@ -125,8 +129,11 @@ def _all_keys_seen(inner, key) -> np.ndarray:
 def _bounded_openings(gray, model, cam, cib, pose, q) -> bool:
     """Both openings at the model's extent on the face's centre line or visible side
     (:func:`._socket_pitch.confirming_columns`) with the face's margins beyond them
-    not dark (:func:`._socket_pitch.margins_dark`)."""
-    return any(not margins_dark(gray, model, cam, cib, pose, qc)
+    measured and not dark (:func:`._socket_pitch.margins_dark` False).  Undetermined
+    margins (None: no margin left inside the plate, openings no darker than the face)
+    do not bound anything: the wider scan, which lets the outline's pose move half a
+    plate width, then refuses (it used to accept)."""
+    return any(margins_dark(gray, model, cam, cib, pose, qc) is False
                for qc in confirming_columns(gray, model, cam, cib, pose, q))
 
 
@@ -145,7 +152,7 @@ def _sockets_near(grad, gray, model, cam, cib, line, s0, win, step, z_nom, key, 
     good = _all_keys_seen(inner, key) & (inner.score >= q.min_inner_score)
     if good.any():
         j = int(np.argmax(np.where(good, inner.score, -np.inf)))
-        return xs, j, inner.reason[j], inner
+        return xs, [j], inner.reason[j], inner
     j = int(np.nanargmax(np.where(np.isfinite(inner.score), inner.score, -1)))
     # an occluder over half the plate hides half of each socket: the other side's
     # profile shows both openings at the model's extent (every pitch_step_px of the
@@ -155,13 +162,18 @@ def _sockets_near(grad, gray, model, cam, cib, line, s0, win, step, z_nom, key, 
         order = [j] + [i for i in range(0, len(s), every) if i != j]
         # the wider scan: the openings bounded by the face above and below too
         confirms = _bounded_openings if wide else pitch_confirms_visible
-        hit = next((i for i in order if confirms(
+        hits = [i for i in sorted(order) if confirms(
             gray, model, cam, cib, PoseArray.from_euler(xs[i:i + 1], [line.yaw])[0],
-            q.pitch)), None)
-        if hit is not None:
-            return xs, hit, "both openings at the model's extent on the face's visible side", \
+            q.pitch)]
+        # of the poses that confirm, the one nearest the outline's own pose: the first
+        # of the scan lies at the end of the range over which a half-hidden cover's
+        # visible side shows both openings (2.4 cm off, a white cover half hidden at
+        # 45 degrees and 2.25 m, once the scan's step was right)
+        hits = sorted(hits, key=lambda i: abs(s[i] - s0))
+        if hits:
+            return xs, hits, "both openings at the model's extent on the face's visible side", \
                 inner
-    return xs, j, "", inner
+    return xs, [j], "", inner
 
 
 def sense_faint(grad, gray, model, camera, camera_in_base, proj, line, s_coarse, z_nom,
@@ -208,15 +220,22 @@ def sense_faint(grad, gray, model, camera, camera_in_base, proj, line, s_coarse,
         return [], [], counts
     rank = ez.sum(1)
     half_width = float(np.max(np.abs(model.points[:, 1])))
-    c0 = proj(model.points, xyz[:1])[0].mean(0)
-    c1 = proj(model.points, xyz[:1] + 0.01 * line.direction[None])[0].mean(0)
-    px_per_m = max(float(np.linalg.norm(c1 - c0)) / 0.01, 1.0)
-    step = q.step_px / px_per_m
-    # the sockets near the outline's pose; where none show, within a share of the
-    # plate's width (an occluder's edge in place of the hidden side pulls the outline)
-    wins = [q.window_px / px_per_m]
-    if q.window_width * 2 * half_width > wins[0]:
-        wins.append(q.window_width * 2 * half_width)
+
+    def scan(k):
+        """(step, windows) of the sockets' scan around candidate ``k``, in metres along
+        the line: ``step_px`` and ``window_px`` of image motion *at the candidate* (the
+        line's first coarse pose may lie metres farther: measured there, a cover at
+        1.9 m was scanned every 12 mm instead of 2), and where none show, a share of
+        the plate's width (an occluder's edge in place of the hidden side pulls the
+        outline)."""
+        c0 = proj(model.points, xyz[k:k + 1])[0].mean(0)
+        c1 = proj(model.points, xyz[k:k + 1] + 0.01 * line.direction[None])[0].mean(0)
+        px_per_m = max(float(np.linalg.norm(c1 - c0)) / 0.01, 1.0)
+        wins = [q.window_px / px_per_m]
+        if q.window_width * 2 * half_width > wins[0]:
+            wins.append(q.window_width * 2 * half_width)
+        return q.step_px / px_per_m, wins
+
     detections, rejected, taken = [], [], []
     cam, cib = camera, camera_in_base
     for k in np.flatnonzero(ok)[np.argsort(-rank[ok])]:
@@ -225,16 +244,26 @@ def sense_faint(grad, gray, model, camera, camera_in_base, proj, line, s_coarse,
         if any(abs(s_coarse[k] - t) < 2 * half_width for t in taken):
             continue
         taken.append(s_coarse[k])
+        step, wins = scan(k)
         for wi, w in enumerate(wins):
-            xs, j, how, inner = _sockets_near(grad, gray, model, cam, cib, line, s_coarse[k],
-                                              w, step, z_nom, key, q, wide=wi > 0)
+            xs, js, how, inner = _sockets_near(grad, gray, model, cam, cib, line,
+                                               s_coarse[k], w, step, z_nom, key, q,
+                                               wide=wi > 0)
             if how:
                 break
         reason = ""
+        j = js[0]
         if not how:
             reason = (f"faint outline: {int(coarse.n_measured[k])} of {n_e} edges by "
                       f"the matched filter, but not every socket seen near it "
                       f"({inner.reason[j]}) nor both openings in the face's profile")
+        # the poses whose openings confirm, nearest the outline's first: the first
+        # whose outline is still measured there
+        finals = ls.score_poses(og, model, proj, xs[js], lpe, final_sensing, edge_on=True,
+                                sign="owner")
+        i_ok = np.flatnonzero(np.asarray(finals.n_measured) >= q.min_edges)
+        i_best = int(i_ok[0]) if len(i_ok) else 0
+        j = js[i_best]
         x_best = xs[j]
         final = ls.score_poses(og, model, proj, x_best[None], lpe, final_sensing, edge_on=True,
                           sign="owner")

@@ -41,7 +41,7 @@ seen) passes when the model's openings at their own extent explain the profile
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -223,6 +223,13 @@ SIDE_COLUMNS = ((-0.3, -0.25, -0.2), (0.2, 0.25, 0.3))
 #: half-hidden covers at 0-45 degrees measure 12-20.
 SIDE_MIN_PX = 2.0
 SIDE_MIN_CONTRAST = 8.0
+#: Where the sides' middle columns (0.25 of the openings' width) lie closer than
+#: ``SIDE_MIN_PX`` to the centre line, they are moved out to that distance, up to
+#: this fraction of the width (0.3, the columns then 0.25-0.35: inside the straight
+#: part of a duplex face, whose rounded ends shorten it farther out).  A white cover
+#: at 45 degrees and 1.75 m behind a chair's slat had its sides 1.95 px from the
+#: centre line, and its visible side showed both openings at the model's extent.
+SIDE_MAX_FRACTION = 0.3
 
 
 def pitch_confirms_visible(gray, model, camera, camera_in_base, pose, params=None) -> bool:
@@ -241,8 +248,6 @@ def confirming_columns(gray, model, camera, camera_in_base, pose, params=None):
     """The parameters (:class:`SocketPitchParams`, their ``columns`` the centre line's
     or a side's) under which :func:`pitch_confirms_visible` confirms, lazily, the
     centre line first."""
-    from dataclasses import replace
-
     q = params or SocketPitchParams()
     if pitch_confirms(gray, model, camera, camera_in_base, pose, q):
         yield q
@@ -252,13 +257,21 @@ def confirming_columns(gray, model, camera, camera_in_base, pose, params=None):
     width = ops[1]
     R = pose.rotation.as_matrix()
     x0 = np.asarray(pose.xyz, float)
-    pts = np.stack([x0, x0 + 0.25 * width * R[:, 1]])
+    mid = float(np.mean(SIDE_COLUMNS[1]))
+    pts = np.stack([x0, x0 + mid * width * R[:, 1]])
     uv = np.asarray(camera.project_points(camera_in_base.inverse().apply(pts)), float)
-    if not np.all(np.isfinite(uv)) or np.linalg.norm(uv[1] - uv[0]) < SIDE_MIN_PX:
+    if not np.all(np.isfinite(uv)):
+        return
+    px = float(np.linalg.norm(uv[1] - uv[0]))
+    # the sides' middle columns where they lie SIDE_MIN_PX from the centre line (the
+    # pixels per fraction of the width are the same on both sides to first order)
+    out = max(mid, SIDE_MIN_PX * mid / max(px, 1e-9)) - mid
+    if mid + out > SIDE_MAX_FRACTION + 1e-9:
         return
     side = replace(q, min_confirm_contrast=max(q.min_confirm_contrast, SIDE_MIN_CONTRAST))
     for c in SIDE_COLUMNS:
-        qc = replace(side, columns=c)
+        sg = float(np.sign(np.mean(c)))
+        qc = replace(side, columns=tuple(round(v + sg * out, 4) for v in c))
         if pitch_confirms(gray, model, camera, camera_in_base, pose, qc):
             yield qc
 
@@ -275,30 +288,38 @@ MARGIN_EDGE_M = 0.004
 MAX_MARGIN_DARK = 1.5
 
 
-def margins_dark(gray, model, camera, camera_in_base, pose, params) -> bool:
+def margins_dark(gray, model, camera, camera_in_base, pose, params):
     """Whether, on the columns of ``params`` (one of :func:`confirming_columns`), the
     face's margins beyond the openings -- between their outer ends and the plate's top
     and bottom edges, a cover's plain face -- are darker than its face between the
-    openings by more than ``MAX_MARGIN_DARK`` (1.5) of the openings' contrast (at the
-    pattern's own shift and scale).  A cover's openings are bounded by its face above
-    and below; dark bands that pass for them -- a baseboard's top over floor planks
-    seen between a table's legs -- go on past them.  The margins are placed in the
-    pattern's frame (the openings' measured shift ``d`` moves them with the pattern), to
-    ``MARGIN_EDGE_M`` inside the plate's edges as the pattern places them; the threshold
-    was measured so.  False where undetermined (off the frame, no contrast, no margin):
-    the caller's wider scan then accepts (it fails open)."""
+    openings by more than ``MAX_MARGIN_DARK`` (1.5) of the openings' contrast.  A
+    cover's openings are bounded by its face above and below; dark bands that pass for
+    them -- a baseboard's top over floor planks seen between a table's legs -- go on
+    past them.
+
+    One frame, the pattern's: the openings are fixed on the plate, so the profile's
+    measured shift ``d`` (the fit is a few millimetres off in height) moves the
+    plate's edges with them -- the face between the openings, the openings and the
+    margins up to ``MARGIN_EDGE_M`` inside the plate's top and bottom edges are all
+    placed at the pose shifted by ``d`` (a fit 8 mm too high still reads its cover's
+    margins, not the wall above its top edge: ``tests/test_plate_sides.py``).
+    Returns True (dark), False (the face's) or None where it is undetermined (off the
+    frame, openings no darker than the face between them, no margin left between an
+    opening's end and the plate's edge); the caller decides what undetermined means (:func:`._line_faint._bounded_openings` refuses it)."""
     ops = _openings(model)
     m = socket_pitch(gray, model, camera, camera_in_base, pose, params)
     if ops is None or m is None:
-        return False
+        return None
     boxes, _ = ops
     s, d = m[0], m[1]
     top_h = float(np.max(np.abs(model.points[:, 2])))
+    # the plate's face in the pattern's frame (shifted by d), to MARGIN_EDGE_M inside
+    # its edges
     z = np.arange(-top_h + MARGIN_EDGE_M, top_h - MARGIN_EDGE_M + 1e-9, params.step_m)
     sampled = _face_profile(gray, camera, camera_in_base, pose, z + d, params.columns,
                             ops[1])
     if sampled is None:
-        return False
+        return None
     prof = sampled[0]
     cs = np.array([c for c, _ in boxes]) * s
     hs = np.array([hh for _, hh in boxes]) * s
@@ -307,12 +328,15 @@ def margins_dark(gray, model, camera, camera_in_base, pose, params) -> bool:
     outer = float(np.max(np.abs(cs) + hs)) + MARGIN_GAP_M
     opening = np.any([np.abs(z - c) <= 0.7 * hh for c, hh in zip(cs, hs)], 0)
     if not between.any() or not opening.any():
-        return False
+        return None
     face = float(np.mean(prof[between]))
     contrast = face - float(np.mean(prof[opening]))
     if contrast <= 0:
-        return False
-    return max_margin_dark(z, prof, outer, face, contrast) > MAX_MARGIN_DARK
+        return None
+    dark = max_margin_dark(z, prof, outer, face, contrast)
+    if not np.isfinite(dark):
+        return None               # no margin inside the plate beyond either opening
+    return bool(dark > MAX_MARGIN_DARK)
 
 
 def max_margin_dark(z, prof, outer, face, contrast) -> float:
