@@ -94,3 +94,27 @@ def test_margins_move_with_the_openings_a_fit_off_in_height_reads_its_cover(dz):
         assert all(margins_dark(dark, MODEL, CAM, cib, off, q)
                    for q in confirming_columns(dark, MODEL, CAM, cib, off)), seed
     assert n >= 2, n
+
+
+#: every room and room-furniture scene of seeds 300-305 at 0 and 45 degrees (distance
+#: 1.5 + 0.25 (seed % 4) m, repeat seed % 2; not tuned on) whose cover a chair hides
+#: to a visible 0.4-0.6: (seed, scenario, angle)
+SWEEP = [(301, "room-furniture", 0), (302, "room-furniture", 0), (302, "room", 0),
+         (303, "room-furniture", 0), (303, "room-furniture", 45), (303, "room", 45),
+         (304, "room-furniture", 0), (305, "room-furniture", 45)]
+
+
+def test_half_hidden_covers_over_seeded_rooms_are_found_on_the_true_wall():
+    # the true wall given: measured 5 of 8 within 5 cm (4 within 2 cm), as on main --
+    # the fixes above reach other images; this pins the rate against regressions
+    found = 0
+    for seed, scen, angle in SWEEP:
+        img, gt = render_scene(make_scene(scen, angle, 1.5 + 0.25 * (seed % 4), seed % 2,
+                                          seed=seed))
+        o = gt["objects"][0]
+        assert o.get("occluded_by") and 0.4 <= o["visible_fraction"] <= 0.6, (seed, scen)
+        cib = parse_camera_pose(gt["camera_pose"])
+        res = Detector("outlet", CAM, cib).detect(img, wall=_true_wall(gt, cib, "t"))
+        found += any(np.linalg.norm(np.asarray(d.pose_base.xyz) - np.asarray(o["xyz"]))
+                     < 0.05 for d in res.detections)
+    assert found >= 5, found
