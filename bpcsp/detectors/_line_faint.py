@@ -139,9 +139,10 @@ def _bounded_openings(gray, model, cam, cib, pose, q) -> bool:
 
 def _sockets_near(grad, gray, model, cam, cib, line, s0, win, step, z_nom, key, q, wide=False):
     """Poses of the line within ``win`` (m) of ``s0`` every ``step``, and the one where
-    every socket is seen (the best score first) or, failing that, both openings show
-    at the model's extent on the face's centre line or visible side: (xs, j, how,
-    inner) with ``how`` '' where none does (``j`` then the best-scoring pose)."""
+    every socket is seen (the best score) or, failing that, those where both openings
+    show at the model's extent on the face's centre line or visible side, nearest
+    ``s0`` first: (xs, js, how, inner), ``js`` a list of indices into ``xs``, with
+    ``how`` '' where none does (``js`` then the best-scoring pose alone)."""
     from ..features import verify_inner_features
 
     s = np.arange(s0 - win, s0 + win + 0.5 * step, step)
@@ -156,7 +157,7 @@ def _sockets_near(grad, gray, model, cam, cib, line, s0, win, step, z_nom, key, 
     j = int(np.nanargmax(np.where(np.isfinite(inner.score), inner.score, -1)))
     # an occluder over half the plate hides half of each socket: the other side's
     # profile shows both openings at the model's extent (every pitch_step_px of the
-    # window, the best-scoring pose first)
+    # window)
     if q.pitch is not None:
         every = max(int(round(q.pitch_step_px / q.step_px)), 1)
         order = [j] + [i for i in range(0, len(s), every) if i != j]
