@@ -296,16 +296,24 @@ def test_whole_process_figure(frames_dir):
 
     base, lines = protocol_frames(1, data_dir=frames_dir)
     floors = []
-    proc = run_process_bench(base, lines, repeats=1, copies=2, methods=(None,),
+    proc = run_process_bench(base, lines, repeats=1, copies=3, methods=(None,),
                              floor_fn=lambda: floors.append(1.0))
-    assert proc["startup_ms"] > 0 and len(floors) == 3
+    assert proc["startup_ms"] > 0 and len(floors) == 4      # empty, moving x 2, tripod
     kinds = {(r["method"], r["kind"]) for r in proc["rows"]}
     assert kinds == {("default", "moving"), ("default", "tripod")}
     for r in proc["rows"]:
-        assert r["lines"] == 2 and r["total_ms"] > 0
-        assert r["per_frame_ms"] == pytest.approx((r["total_ms"] - proc["startup_ms"]) / 2)
+        assert r["lines"] == 3 and r["total_ms"] > 0
+        assert r["per_frame_ms"] == pytest.approx((r["total_ms"] - proc["startup_ms"]) / 3)
+    # the run splits into start-up + first-frame extra + lines x steady, both lengths
+    mv = next(r for r in proc["rows"] if r["kind"] == "moving")
+    assert mv["short_lines"] == 1 and mv["steady_ms"] is not None
+    assert mv["steady_ms"] == pytest.approx((mv["total_ms"] - mv["short_total_ms"]) / 2)
+    for n, total in ((1, mv["short_total_ms"]), (3, mv["total_ms"])):
+        assert proc["startup_ms"] + mv["first_frame_extra_ms"] + n * mv["steady_ms"] == \
+            pytest.approx(total)
     md = "\n".join(process_markdown(proc, 2.0))
     assert "whole process" in md and "| default | moving" in md
+    assert "steady per frame" in md and "First-frame extra" in md
     # the moving copies differ in pose beyond the Detector cache's tolerance
     m = process_manifests(base, lines, 2)
     rows = [json.loads(x) for x in m["moving"][0].read_text().splitlines()]

@@ -852,7 +852,14 @@ def _targets(result: dict) -> list:
                     if r["method"] == "default" and r["kind"] == "moving"]
             if rows:
                 measured = rows[0]["ratio"]
-                parts = {"per frame": {"median_ms": rows[0]["per_frame_ms"]}}
+                r0 = rows[0]
+                if r0.get("steady_ms") is not None:
+                    # per frame = steady + the first frame's one-time extra over the lines
+                    parts = {"steady per frame": {"median_ms": r0["steady_ms"]},
+                             "first-frame extra / lines": {
+                                 "median_ms": r0["first_frame_extra_ms"] / r0["lines"]}}
+                else:
+                    parts = {"per frame": {"median_ms": r0["per_frame_ms"]}}
         elif t["id"] == "wall" and "wall" in result:
             measured = result["wall"]["ratio"]
             parts = {"wall": result["wall"]}

@@ -22,6 +22,19 @@ Two manifests of the same frames, each listed ``copies`` times:
 * ``tripod``: the copies keep their pose, so a frame's Detector is reused from the
   second copy on (:data:`bpcsp.search.DETECTOR_CACHE_SIZE`), as for a batch from one
   tripod or a robot standing still.
+
+The mean per frame hides a one-time cost that the empty manifest does not pay: the first
+frame of a process loads every compiled kernel it calls from numba's cache (~36
+signatures on the default method; numba's own first-use set-up, its typing registries,
+then ~10 ms a kernel to unserialize: ~0.6 s on a quiet machine, which is ~12 ms a frame
+over 48 lines).  So the ``moving`` manifest is also run ``short_copies`` times the
+frames long, and each method's row splits the run into
+
+    steady per frame  = (run of the long manifest - run of the short one) / (their
+                         difference in lines)      -- the slope, no one-time costs;
+    first-frame extra = run of the short manifest - start-up - steady x its lines,
+
+beside the start-up: run = start-up + first-frame extra + lines x steady.
 """
 
 from __future__ import annotations
@@ -39,16 +52,21 @@ import numpy as np
 __all__ = ["run_process_bench", "process_markdown", "process_manifests"]
 
 
-def process_manifests(base: Path, lines: list, copies: int) -> dict:
-    """Write the ``moving`` and ``tripod`` manifests (``copies`` x the bench frames) and an
-    empty one into ``base``; returns kind -> (path, number of lines)."""
+def process_manifests(base: Path, lines: list, copies: int, short_copies: int = 0) -> dict:
+    """Write the ``moving`` and ``tripod`` manifests (``copies`` x the bench frames), with
+    ``short_copies`` a ``moving-short`` one (the first ``short_copies`` copies of
+    ``moving``), and an empty one into ``base``; returns kind -> (path, number of
+    lines)."""
     out = {}
-    for kind in ("moving", "tripod"):
+    kinds = [("moving", copies), ("tripod", copies)]
+    if short_copies:
+        kinds.append(("moving-short", short_copies))
+    for kind, n_copies in kinds:
         rows = []
-        for k in range(copies):
+        for k in range(n_copies):
             for line in lines:
                 row = json.loads(json.dumps(line))
-                if kind == "moving" and k:
+                if kind.startswith("moving") and k:
                     pose = row["camera_pose"]
                     pose["xyz"] = [float(pose["xyz"][0]) + 1e-3 * k] + list(pose["xyz"][1:])
                 rows.append(row)
@@ -87,16 +105,24 @@ def _run(manifest: Path, out: Path, method: str | None, env: dict) -> float:
 
 
 def run_process_bench(base: Path, lines: list, *, repeats: int = 5, copies: int = 4,
-                      methods=(None, "priming"), floor_fn=None) -> dict:
+                      short_copies: int = 1, methods=(None, "priming"),
+                      floor_fn=None) -> dict:
     """Whole-process ``detect --batch`` per frame (see the module notes).
 
     ``floor_fn()`` is called between the runs (a floor measurement of the same frames,
     appended by the caller to its floor list); returns a dict with ``startup_ms`` and
-    per (method, kind) ``total_ms`` (median run), ``per_frame_ms``, ``lines``.
+    per (method, kind) ``total_ms`` (fastest run), ``per_frame_ms`` (the mean over the
+    lines, start-up subtracted), ``lines``; the ``moving`` rows also ``steady_ms`` (the
+    slope between ``short_copies`` and ``copies`` copies) and ``first_frame_extra_ms``
+    (None without a short manifest: ``short_copies`` 0 or not below ``copies``).
     """
-    manifests = process_manifests(Path(base), lines, copies)
+    short = int(short_copies) if 0 < int(short_copies) < int(copies) else 0
+    manifests = process_manifests(Path(base), lines, copies, short)
     env = _env()
-    runs = [("empty", None)] + [("moving", m) for m in methods] + [("tripod", None)]
+    runs = [("empty", None)]
+    for m in methods:
+        runs += [("moving", m)] + ([("moving-short", m)] if short else [])
+    runs += [("tripod", None)]
     times: dict = {r: [] for r in runs}
     with tempfile.TemporaryDirectory(prefix="bpcsp-bench-") as tmp:
         out = Path(tmp) / "out.jsonl"
@@ -108,19 +134,33 @@ def run_process_bench(base: Path, lines: list, *, repeats: int = 5, copies: int 
     startup = float(np.min(times["empty", None]))
     rows = []
     for kind, method in runs[1:]:
+        if kind == "moving-short":
+            continue
         n = manifests[kind][1]
         total = float(np.min(times[kind, method]))
-        rows.append({"method": "default" if method is None else method, "kind": kind,
-                     "lines": n, "frames": len(lines), "copies": copies,
-                     "total_ms": total, "runs_ms": times[kind, method],
-                     "per_frame_ms": (total - startup) / n if n else None})
+        row = {"method": "default" if method is None else method, "kind": kind,
+               "lines": n, "frames": len(lines), "copies": copies,
+               "total_ms": total, "runs_ms": times[kind, method],
+               "per_frame_ms": (total - startup) / n if n else None}
+        if kind == "moving":
+            row["steady_ms"] = row["first_frame_extra_ms"] = None
+            if short:
+                n_s = manifests["moving-short"][1]
+                t_s = float(np.min(times["moving-short", method]))
+                steady = (total - t_s) / (n - n_s)
+                row.update({"short_lines": n_s, "short_total_ms": t_s,
+                            "short_runs_ms": times["moving-short", method],
+                            "steady_ms": steady,
+                            "first_frame_extra_ms": t_s - startup - steady * n_s})
+        rows.append(row)
     for path, _n in manifests.values():
         path.unlink(missing_ok=True)
     return {"what": "python -m bpcsp.cli detect --batch MANIFEST --out OUT --no-timing "
                     "[--method M] in a subprocess; per frame = (fastest run - fastest run "
-                    "on an empty manifest) / lines, the mean over the frames",
+                    "on an empty manifest) / lines, the mean over the frames; steady = the "
+                    "slope between two manifest lengths",
             "repeats": repeats, "startup_ms": startup, "startup_runs_ms": times["empty", None],
-            "rows": rows}
+            "short_copies": short, "rows": rows}
 
 
 def process_markdown(proc: dict, floor_ms: float | None) -> list:
@@ -128,15 +168,29 @@ def process_markdown(proc: dict, floor_ms: float | None) -> list:
     def r(ms):
         return "–" if ms is None or not floor_ms else f"{ms / floor_ms:.1f}"
 
+    def ms(v):
+        return "–" if v is None else f"{v:.1f} ms"
+
     out = ["", "## detect --batch as a user runs it (whole process), per frame, x floor", "",
            f"`{proc['what']}`; {proc['repeats']} runs each.  Start-up (interpreter, "
            f"imports, files; the empty manifest): {proc['startup_ms']:.0f} ms.", "",
-           "| method | manifest | lines | run (fastest) | per frame (mean) | x floor |",
-           "|---|---|---:|---:|---:|---:|"]
+           "| method | manifest | lines | run (fastest) | per frame (mean) | x floor |"
+           " first-frame extra | steady per frame | x floor |",
+           "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
     for row in proc["rows"]:
         what = ("every line a new camera pose" if row["kind"] == "moving" else
                 "poses repeat (Detector cache)")
+        steady = row.get("steady_ms")
+        extra = row.get("first_frame_extra_ms")
         out.append(f"| {row['method']} | {row['kind']}: {row['frames']} frames x "
                    f"{row['copies']}, {what} | {row['lines']} | {row['total_ms']:.0f} ms | "
-                   f"{row['per_frame_ms']:.1f} ms | **{r(row['per_frame_ms'])}** |")
+                   f"{row['per_frame_ms']:.1f} ms | **{r(row['per_frame_ms'])}** | "
+                   f"{'–' if extra is None else f'{extra:.0f} ms'} | {ms(steady)} | "
+                   f"{'–' if steady is None else f'**{r(steady)}**'} |")
+    if any(row.get("steady_ms") is not None for row in proc["rows"]):
+        out += ["", f"First-frame extra and steady: the `moving` manifest also run "
+                    f"{proc.get('short_copies')} x the frames long; steady = (long run - "
+                    "short run) / (difference in lines), first-frame extra = short run - "
+                    "start-up - steady x its lines (the first frame loads the compiled "
+                    "kernels it calls from numba's cache; the empty manifest calls none)."]
     return out
