@@ -314,6 +314,10 @@ def test_whole_process_figure(frames_dir):
     md = "\n".join(process_markdown(proc, 2.0))
     assert "whole process" in md and "| default | moving" in md
     assert "steady per frame" in md and "First-frame extra" in md
+    # CPU time beside the wall clock: a child process's user + system time
+    assert proc["startup_cpu_ms"] > 0 and mv["cpu_ms"] > 0
+    assert mv["cpu_steady_ms"] == pytest.approx((mv["cpu_ms"] - mv["short_cpu_ms"]) / 2)
+    assert "CPU time" in md
     # the moving copies differ in pose beyond the Detector cache's tolerance
     m = process_manifests(base, lines, 2)
     rows = [json.loads(x) for x in m["moving"][0].read_text().splitlines()]

@@ -89,15 +89,32 @@ def _env() -> dict:
     return env
 
 
+def _children_cpu_ms() -> float:
+    """User + system CPU time of the waited-for children so far, ms (0 where the
+    platform has no ``resource``)."""
+    try:
+        import resource
+    except ImportError:  # pragma: no cover - not POSIX
+        return 0.0
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return (ru.ru_utime + ru.ru_stime) * 1e3
+
+
+#: CPU time of the last :func:`_run`'s process (user + system), ms
+_LAST_CPU = [0.0]
+
+
 def _run(manifest: Path, out: Path, method: str | None, env: dict) -> float:
     cmd = [sys.executable, "-m", "bpcsp.cli", "detect", "--batch", str(manifest), "--out",
            str(out), "--no-timing", "--force"]
     if method is not None:
         cmd += ["--method", method]
+    c0 = _children_cpu_ms()
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                           text=True, check=False)
     dt = time.perf_counter() - t0
+    _LAST_CPU[0] = _children_cpu_ms() - c0
     if proc.returncode != 0:
         raise RuntimeError(f"detect --batch failed ({proc.returncode}): "
                            f"{(proc.stderr or proc.stdout).strip().splitlines()[-1:]}")
@@ -124,6 +141,7 @@ def run_process_bench(base: Path, lines: list, *, repeats: int = 5, copies: int 
         runs += [("moving", m)] + ([("moving-short", m)] if short else [])
     runs += [("tripod", None)]
     times: dict = {r: [] for r in runs}
+    cpu: dict = {r: [] for r in runs}       # the same runs' CPU time (user + system)
     with tempfile.TemporaryDirectory(prefix="bpcsp-bench-") as tmp:
         out = Path(tmp) / "out.jsonl"
         for _rep in range(repeats):
@@ -131,7 +149,9 @@ def run_process_bench(base: Path, lines: list, *, repeats: int = 5, copies: int 
                 if floor_fn is not None:
                     floor_fn()
                 times[kind, method].append(_run(manifests[kind][0], out, method, env))
+                cpu[kind, method].append(_LAST_CPU[0])
     startup = float(np.min(times["empty", None]))
+    startup_cpu = float(np.min(cpu["empty", None]))
     rows = []
     for kind, method in runs[1:]:
         if kind == "moving-short":
@@ -142,16 +162,24 @@ def run_process_bench(base: Path, lines: list, *, repeats: int = 5, copies: int 
                "lines": n, "frames": len(lines), "copies": copies,
                "total_ms": total, "runs_ms": times[kind, method],
                "per_frame_ms": (total - startup) / n if n else None}
+        total_cpu = float(np.min(cpu[kind, method]))
+        row.update({"cpu_ms": total_cpu, "cpu_runs_ms": cpu[kind, method],
+                    "cpu_per_frame_ms": (total_cpu - startup_cpu) / n if n else None})
         if kind == "moving":
             row["steady_ms"] = row["first_frame_extra_ms"] = None
+            row["cpu_steady_ms"] = row["cpu_first_frame_extra_ms"] = None
             if short:
                 n_s = manifests["moving-short"][1]
                 t_s = float(np.min(times["moving-short", method]))
                 steady = (total - t_s) / (n - n_s)
+                c_s = float(np.min(cpu["moving-short", method]))
+                c_steady = (total_cpu - c_s) / (n - n_s)
                 row.update({"short_lines": n_s, "short_total_ms": t_s,
                             "short_runs_ms": times["moving-short", method],
                             "steady_ms": steady,
-                            "first_frame_extra_ms": t_s - startup - steady * n_s})
+                            "first_frame_extra_ms": t_s - startup - steady * n_s,
+                            "short_cpu_ms": c_s, "cpu_steady_ms": c_steady,
+                            "cpu_first_frame_extra_ms": c_s - startup_cpu - c_steady * n_s})
         rows.append(row)
     for path, _n in manifests.values():
         path.unlink(missing_ok=True)
@@ -160,6 +188,7 @@ def run_process_bench(base: Path, lines: list, *, repeats: int = 5, copies: int 
                     "on an empty manifest) / lines, the mean over the frames; steady = the "
                     "slope between two manifest lengths",
             "repeats": repeats, "startup_ms": startup, "startup_runs_ms": times["empty", None],
+            "startup_cpu_ms": startup_cpu,
             "short_copies": short, "rows": rows}
 
 
@@ -187,6 +216,23 @@ def process_markdown(proc: dict, floor_ms: float | None) -> list:
                    f"{row['per_frame_ms']:.1f} ms | **{r(row['per_frame_ms'])}** | "
                    f"{'–' if extra is None else f'{extra:.0f} ms'} | {ms(steady)} | "
                    f"{'–' if steady is None else f'**{r(steady)}**'} |")
+    if proc.get("startup_cpu_ms") is not None:
+        # CPU time (user + system of the process, the fastest run): what other processes
+        # on a shared machine do to the wall clock it mostly leaves out
+        out += ["", f"The same runs in CPU time (user + system of the process; start-up "
+                    f"{proc['startup_cpu_ms']:.0f} ms), less sensitive to other processes' "
+                    "load than the wall clock:", "",
+                "| method | manifest | CPU per frame (mean) | x floor | first-frame extra "
+                "| steady per frame | x floor |", "|---|---|---:|---:|---:|---:|---:|"]
+        for row in proc["rows"]:
+            if row.get("cpu_per_frame_ms") is None:
+                continue
+            steady = row.get("cpu_steady_ms")
+            extra = row.get("cpu_first_frame_extra_ms")
+            out.append(f"| {row['method']} | {row['kind']} | {ms(row['cpu_per_frame_ms'])} | "
+                       f"{r(row['cpu_per_frame_ms'])} | "
+                       f"{'–' if extra is None else f'{extra:.0f} ms'} | {ms(steady)} | "
+                       f"{r(steady)} |")
     if any(row.get("steady_ms") is not None for row in proc["rows"]):
         out += ["", f"First-frame extra and steady: the `moving` manifest also run "
                     f"{proc.get('short_copies')} x the frames long; steady = (long run - "
