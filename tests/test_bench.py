@@ -76,6 +76,15 @@ def test_protocol_frames_rejects_bad_counts(bad, tmp_path):
         protocol_frames(bad, data_dir=tmp_path)
 
 
+def test_floor_times_give_wall_and_cpu_milliseconds():
+    from bpcsp.evaluate._bench import floor_times
+
+    img = np.random.default_rng(0).integers(0, 255, (480, 640), dtype=np.uint8)
+    wall, cpu = floor_times(img)
+    # one busy thread: its CPU time is positive and not (much) above its wall time
+    assert wall > 0 and 0 < cpu <= wall * 1.5 + 1.0
+
+
 def test_floor_is_positive_milliseconds():
     img = np.zeros((480, 640, 3), np.uint8)
     cv2.rectangle(img, (100, 100), (200, 220), (255, 255, 255), -1)
@@ -286,6 +295,11 @@ def test_default_method_reports_the_line_sensing_stages(bench):
     md = bench_markdown(res)
     assert "Line sensing stages inside sense" in md
     assert "coarse scan" in md
+    # the same frames in CPU time, over the floor's CPU time of the same loop
+    cpu = e["cpu"]
+    assert cpu["median_ms"] > 0 and cpu["floor_ms"] > 0
+    assert cpu["ratio"] == pytest.approx(cpu["median_ms"] / cpu["floor_ms"])
+    assert "In CPU time" in md
 
 
 def test_whole_process_figure(frames_dir):

@@ -303,14 +303,22 @@ def _edge_params():
 
 def floor_ms(image, edges=None) -> float:
     """One measurement of the floor on ``image`` (milliseconds); see FLOOR_DEFINITION."""
+    return floor_times(image, edges)[0]
+
+
+def floor_times(image, edges=None) -> tuple[float, float]:
+    """One measurement of the floor on ``image``: (wall ms, CPU ms of this process --
+    ``time.process_time``, which another process's load on a shared machine leaves
+    mostly out)."""
     e = edges or _edge_params()
+    c0 = time.process_time()
     t0 = time.perf_counter()
     gray = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.ndim == 3 else image
     if e.blur_sigma > 0:
         gray = cv2.GaussianBlur(gray, (0, 0), e.blur_sigma)
     canny = cv2.Canny(gray, e.canny_low, e.canny_high, L2gradient=True)
     cv2.findContours(canny, cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
-    return (time.perf_counter() - t0) * 1e3
+    return (time.perf_counter() - t0) * 1e3, (time.process_time() - c0) * 1e3
 
 
 def _median(values) -> float | None:
@@ -607,23 +615,30 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
                     wall_ms[k].append((t1 - t0) * 1e3)
                     wall_found[k] = bool(w)
         e2e = {}
+        e2e_cpu: dict = {}          # per method, per frame: CPU ms of process + write
+        floors_cpu: list[float] = []
         for e2e_method in (("default", "priming") if end_to_end else ()):
+            cpu_rows: list[list] = [[] for _ in fr]
             e2e_rows: list[list] = [[] for _ in fr]
             out_path = base / ".bench-detections.jsonl"
             for rep in range(warmup + repeats):
                 runner = BatchDetector(None if e2e_method == "default" else e2e_method)
                 with open(out_path, "w") as fh:
                     for k, f in enumerate(fr):
-                        fl = floor_ms(f.image, edges)
+                        fl, fl_cpu = floor_times(f.image, edges)
+                        c0 = time.process_time()
                         t0 = time.perf_counter()
                         rec = runner.process(f.line, base)
                         t1 = time.perf_counter()
                         fh.write(json.dumps(rec) + "\n")
                         fh.flush()
                         t2 = time.perf_counter()
+                        c2 = time.process_time()
                         if rep < warmup:
                             continue
                         floors.append(fl)
+                        floors_cpu.append(fl_cpu)
+                        cpu_rows[k].append((c2 - c0) * 1e3)
                         n_bp = rec.get("backprojections", 0)
                         tm = dict(rec.get("timing_ms", {}))
                         tm.pop("total", None)
@@ -643,6 +658,7 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
             with contextlib.suppress(OSError):
                 out_path.unlink()
             e2e[e2e_method] = e2e_rows
+            e2e_cpu[e2e_method] = cpu_rows
         proc = None
         if process:
             from ._bench_process import run_process_bench
@@ -778,6 +794,12 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
                      "Detector and primes"),
             "components": comp, "stages": st, "errors": errors,
         }
+        # the same frames in CPU time, over the floor's CPU time in the same loop: what
+        # other processes' load does to the wall clock this mostly leaves out
+        cpu_med = _median([_median(v) for v in e2e_cpu.get(e2e_method, []) if v])
+        cpu_floor = _median(floors_cpu)
+        result["end_to_end" if e2e_method == "default" else "end_to_end_priming"]["cpu"] = {
+            "median_ms": cpu_med, "floor_ms": cpu_floor, "ratio": _ratio(cpu_med, cpu_floor)}
     if proc is not None:
         for row in proc["rows"]:
             row["ratio"] = _ratio(row["per_frame_ms"], floor_med)
@@ -956,6 +978,14 @@ def bench_markdown(result: dict) -> str:
                                      f"({_fmt(c[k]['median_ms'], '.1f')} ms)"
                                      for k in keys) + " |")
         out.append("")
+        cpu = e.get("cpu") or {}
+        if cpu.get("median_ms") is not None:
+            out.append(f"In CPU time (`time.process_time` of the same calls, over the "
+                       f"floor's CPU time in the same loop, {_fmt(cpu.get('floor_ms'), '.2f')} "
+                       f"ms): the median frame {_fmt(cpu['median_ms'], '.1f')} ms = "
+                       f"**{_fmt(cpu.get('ratio'), '.1f')}x** (the wall clock's ratio moves "
+                       "with other processes' load, this one much less).")
+            out.append("")
         n_fr = len(result.get("frames", []))
         line = [v for v in e["stages"].values() if v.get("line") and v.get("frames")]
         bottom = [v for v in e["stages"].values() if not v.get("line") and v.get("frames")]
