@@ -25,9 +25,9 @@ Two manifests of the same frames, each listed ``copies`` times:
 
 The mean per frame hides a one-time cost that the empty manifest does not pay: the first
 frame of a process loads every compiled kernel it calls from numba's cache (~36
-signatures on the default method; numba's own first-use set-up, its typing registries,
-then ~10 ms a kernel to unserialize: ~0.6 s on a quiet machine, which is ~12 ms a frame
-over 48 lines).  So the ``moving`` manifest is also run ``short_copies`` times the
+signatures on the default method: numba's own first-use set-up, its typing registries,
+~0.19 s CPU, then ~4.5 ms CPU a kernel to unserialize; with the kernel modules imported
+on first use ~0.45-0.55 s, which is ~10-12 ms a frame over 48 lines).  So the ``moving`` manifest is also run ``short_copies`` times the
 frames long, and each method's row splits the run into
 
     steady per frame  = (run of the long manifest - run of the short one) / (their
@@ -222,8 +222,8 @@ def process_markdown(proc: dict, floor_ms: float | None) -> list:
         out += ["", f"The same runs in CPU time (user + system of the process; start-up "
                     f"{proc['startup_cpu_ms']:.0f} ms), less sensitive to other processes' "
                     "load than the wall clock:", "",
-                "| method | manifest | CPU per frame (mean) | x floor | first-frame extra "
-                "| steady per frame | x floor |", "|---|---|---:|---:|---:|---:|---:|"]
+                "| method | manifest | CPU per frame (mean) | x floor (wall) | first-frame "
+                "extra | steady per frame | x floor (wall) |", "|---|---|---:|---:|---:|---:|---:|"]
         for row in proc["rows"]:
             if row.get("cpu_per_frame_ms") is None:
                 continue
