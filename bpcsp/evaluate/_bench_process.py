@@ -27,8 +27,9 @@ The mean per frame hides a one-time cost that the empty manifest does not pay: t
 frame of a process loads every compiled kernel it calls from numba's cache (~36
 signatures on the default method: numba's own first-use set-up, its typing registries,
 ~0.19 s CPU, then ~4.5 ms CPU a kernel to unserialize; with the kernel modules imported
-on first use ~0.45-0.55 s, which is ~10-12 ms a frame over 48 lines).  So the ``moving`` manifest is also run ``short_copies`` times the
-frames long, and each method's row splits the run into
+on first use ~0.45-0.55 s, which is ~10-12 ms a frame over 48 lines).  So the
+``moving`` manifest is also run ``short_copies`` times the frames long, and each
+method's row splits the run into
 
     steady per frame  = (run of the long manifest - run of the short one) / (their
                          difference in lines)      -- the slope, no one-time costs;
@@ -223,7 +224,8 @@ def process_markdown(proc: dict, floor_ms: float | None) -> list:
                     f"{proc['startup_cpu_ms']:.0f} ms), less sensitive to other processes' "
                     "load than the wall clock:", "",
                 "| method | manifest | CPU per frame (mean) | x floor (wall) | first-frame "
-                "extra | steady per frame | x floor (wall) |", "|---|---|---:|---:|---:|---:|---:|"]
+                "extra | steady per frame | x floor (wall) |",
+                "|---|---|---:|---:|---:|---:|---:|"]
         for row in proc["rows"]:
             if row.get("cpu_per_frame_ms") is None:
                 continue
