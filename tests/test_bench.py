@@ -76,6 +76,15 @@ def test_protocol_frames_rejects_bad_counts(bad, tmp_path):
         protocol_frames(bad, data_dir=tmp_path)
 
 
+def test_floor_times_give_wall_and_cpu_milliseconds():
+    from bpcsp.evaluate._bench import floor_times
+
+    img = np.random.default_rng(0).integers(0, 255, (480, 640), dtype=np.uint8)
+    wall, cpu = floor_times(img)
+    # one busy thread: its CPU time is positive and not (much) above its wall time
+    assert wall > 0 and 0 < cpu <= wall * 1.5 + 1.0
+
+
 def test_floor_is_positive_milliseconds():
     img = np.zeros((480, 640, 3), np.uint8)
     cv2.rectangle(img, (100, 100), (200, 220), (255, 255, 255), -1)
@@ -286,6 +295,11 @@ def test_default_method_reports_the_line_sensing_stages(bench):
     md = bench_markdown(res)
     assert "Line sensing stages inside sense" in md
     assert "coarse scan" in md
+    # the same frames in CPU time, over the floor's CPU time of the same loop
+    cpu = e["cpu"]
+    assert cpu["median_ms"] > 0 and cpu["floor_ms"] > 0
+    assert cpu["ratio"] == pytest.approx(cpu["median_ms"] / cpu["floor_ms"])
+    assert "In CPU time" in md
 
 
 def test_whole_process_figure(frames_dir):
@@ -296,16 +310,28 @@ def test_whole_process_figure(frames_dir):
 
     base, lines = protocol_frames(1, data_dir=frames_dir)
     floors = []
-    proc = run_process_bench(base, lines, repeats=1, copies=2, methods=(None,),
+    proc = run_process_bench(base, lines, repeats=1, copies=3, methods=(None,),
                              floor_fn=lambda: floors.append(1.0))
-    assert proc["startup_ms"] > 0 and len(floors) == 3
+    assert proc["startup_ms"] > 0 and len(floors) == 4      # empty, moving x 2, tripod
     kinds = {(r["method"], r["kind"]) for r in proc["rows"]}
     assert kinds == {("default", "moving"), ("default", "tripod")}
     for r in proc["rows"]:
-        assert r["lines"] == 2 and r["total_ms"] > 0
-        assert r["per_frame_ms"] == pytest.approx((r["total_ms"] - proc["startup_ms"]) / 2)
+        assert r["lines"] == 3 and r["total_ms"] > 0
+        assert r["per_frame_ms"] == pytest.approx((r["total_ms"] - proc["startup_ms"]) / 3)
+    # the run splits into start-up + first-frame extra + lines x steady, both lengths
+    mv = next(r for r in proc["rows"] if r["kind"] == "moving")
+    assert mv["short_lines"] == 1 and mv["steady_ms"] is not None
+    assert mv["steady_ms"] == pytest.approx((mv["total_ms"] - mv["short_total_ms"]) / 2)
+    for n, total in ((1, mv["short_total_ms"]), (3, mv["total_ms"])):
+        assert proc["startup_ms"] + mv["first_frame_extra_ms"] + n * mv["steady_ms"] == \
+            pytest.approx(total)
     md = "\n".join(process_markdown(proc, 2.0))
     assert "whole process" in md and "| default | moving" in md
+    assert "steady per frame" in md and "First-frame extra" in md
+    # CPU time beside the wall clock: a child process's user + system time
+    assert proc["startup_cpu_ms"] > 0 and mv["cpu_ms"] > 0
+    assert mv["cpu_steady_ms"] == pytest.approx((mv["cpu_ms"] - mv["short_cpu_ms"]) / 2)
+    assert "CPU time" in md
     # the moving copies differ in pose beyond the Detector cache's tolerance
     m = process_manifests(base, lines, 2)
     rows = [json.loads(x) for x in m["moving"][0].read_text().splitlines()]
