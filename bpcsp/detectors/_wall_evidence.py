@@ -216,7 +216,8 @@ class FloorGradient:
         if self._gray is None:
             return
         st = self.STRIP
-        i0, i1 = max(0, int(y0)) // st, min(self.h, int(y1) + st - 1) // st
+        # (the last strip may be partial: a frame height not a multiple of STRIP)
+        i0, i1 = max(0, int(y0)) // st, -(-min(self.h, int(y1)) // st)
         todo = np.flatnonzero(~self._done[i0:i1])
         if not todo.size:
             return
