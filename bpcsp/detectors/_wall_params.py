@@ -272,6 +272,11 @@ class WallParams:
         The occlusion evidence's thresholds, their soft bands and whether a ranking in
         doubt binds no wall (:class:`bpcsp.detectors._wall_evidence.EvidenceParams`,
         :mod:`bpcsp.detectors._wall_doubt`).
+    search_scale : float
+        1 (default): the hypotheses are searched on the frame; 0.5: on the frame halved
+        (``cv2.resize`` INTER_AREA, the camera's intrinsics halved, every pixel-unit
+        parameter halved: :mod:`bpcsp.detectors._wall_pyramid`), and only the bound
+        hypothesis is refined on the full frame.  Not applied to ``near=``.
     """
 
     baseboard_depth: float = 0.015
@@ -341,6 +346,7 @@ class WallParams:
     edge: _edge.EdgeFootParams = field(default_factory=_edge.EdgeFootParams)
     faint: _faint.FaintFootParams = field(default_factory=_faint.FaintFootParams)
     evidence: _ev.EvidenceParams = field(default_factory=_ev.EvidenceParams)
+    search_scale: float = 1.0
 
     def __post_init__(self):
         nested = {"order": _ord.OrderParams, "crossing": _cross.CrossingParams,
@@ -362,6 +368,9 @@ class WallParams:
         if self.min_baseboard_height >= self.max_baseboard_height:
             raise InputError("min_baseboard_height must be below max_baseboard_height",
                              field="min_baseboard_height")
+        if self.search_scale not in (0.5, 1.0):
+            raise InputError(f"expected 0.5 or 1, got {self.search_scale!r}",
+                             field="search_scale")
         if self.candidate_scale > 1:
             raise InputError(f"expected a factor in (0, 1], got {self.candidate_scale!r}",
                              field="candidate_scale")

@@ -122,6 +122,7 @@ from . import _faint_foot as _faint
 from . import _wall_evidence as _ev
 from . import _wall_order as _ord
 from . import _wall_doubt as _doubt
+from . import _wall_pyramid as _pyr
 from ._wall_params import WallParams
 from ._wall_result import WallHypothesis, WallResult
 from ._wall_view import (_Band, _View, _band_rows, _band_rows_cached, _image_of, _line_points,
@@ -447,10 +448,11 @@ def _colour_hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float
     if rows is None:
         return []
     outs = []
-    for ch in _colour.chroma_channels(image, rows[0], rows[1], p.colour_gain,
-                                      p.colour_min_eta, p.colour_min_layered):
+    for k, ch in enumerate(_colour.chroma_channels(image, rows[0], rows[1], p.colour_gain,
+                                                   p.colour_min_eta, p.colour_min_layered)):
         o = _hypotheses(image, camera, camera_in_base, p, t0, gray=ch)
         if not isinstance(o, WallResult):
+            o[1].channel = (k, rows)     # (which: the refinement on the full frame reads it)
             outs.append(o)
     return outs
 
@@ -512,6 +514,7 @@ def detect_walls(image, camera: Camera, camera_in_base: Pose, *,
     """
     t0 = time.perf_counter()
     p = params or _default_params()
+    image, camera, p = _pyr.search_frame(image, camera, p)
     out = _hypotheses(image, camera, camera_in_base, p, t0)
     fail = _bound_or_fail(out, p, t0, None, image)
     out, fail = _colour_retry(out, fail, image, camera, camera_in_base, p, t0, None)
@@ -557,11 +560,14 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     """
     t0 = time.perf_counter()
     p = params or _default_params()
-    out = _hypotheses(image, camera, camera_in_base, p, t0, near=near)
-    fail = _bound_or_fail(out, p, t0, near, image)
-    out, fail = _colour_retry(out, fail, image, camera, camera_in_base, p, t0, near)
+    im_s, cam_s, p_s = _pyr.search_frame(image, camera, p, near)    # (the frame halved?)
+    out = _hypotheses(im_s, cam_s, camera_in_base, p_s, t0, near=near)
+    fail = _bound_or_fail(out, p_s, t0, near, im_s)
+    out, fail = _colour_retry(out, fail, im_s, cam_s, camera_in_base, p_s, t0, near)
     if fail is not None:
         return fail
+    if cam_s is not camera:
+        out = _pyr.lift(out, image, im_s, camera, camera_in_base, p)
     view, band, thr, cands, scored = out
     best = scored[0]
     foot = getattr(band, "edge_foot", None)
