@@ -12,6 +12,8 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import os
+
 import cv2
 import numpy as np
 
@@ -151,3 +153,19 @@ def lift(out, image, half, camera: Camera, camera_in_base, p: WallParams):
         foot = dict(foot, thr=foot["thr"] * thr / max(thr_s, 1e-9))
     band.edge_foot = foot
     return view, band, thr, cands, scored
+
+
+def default_params() -> WallParams:
+    """``WallParams()``, with ``search_scale`` from the environment variable
+    ``BPCSP_WALL_SEARCH_SCALE`` when it is set (0.5 or 1; an experiment's switch for
+    whole runs such as ``detect --batch``, whose workers inherit it)."""
+    v = os.environ.get("BPCSP_WALL_SEARCH_SCALE")
+    if not v:
+        return WallParams()
+    from ..errors import InputError
+    try:
+        s = float(v)
+    except ValueError:
+        raise InputError(f"expected 0.5 or 1, got {v!r}",
+                         field="BPCSP_WALL_SEARCH_SCALE") from None
+    return WallParams(search_scale=s)

@@ -473,7 +473,9 @@ _DEFAULT_PARAMS: list = []
 def _default_params() -> "WallParams":
     """One ``WallParams()`` per process (frozen; its checks cost ~0.2 ms per frame)."""
     if not _DEFAULT_PARAMS:
-        _DEFAULT_PARAMS.append(WallParams())
+        # (BPCSP_WALL_SEARCH_SCALE=0.5: the coarse-to-fine search, _wall_pyramid, for
+        # experiments with detect --batch; unset, the default)
+        _DEFAULT_PARAMS.append(_pyr.default_params())
     return _DEFAULT_PARAMS[0]
 
 
