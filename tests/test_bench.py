@@ -106,6 +106,11 @@ def test_bench_has_every_stage_with_positive_ratios(bench):
         assert e["components"][k]["ratio"] is not None and e["components"][k]["ratio"] >= 0
     assert e["components"]["total"]["ratio"] > 0
     assert not e["errors"]
+    # the wall detector, and beside it on the frame halved (search_scale 0.5)
+    for key in ("wall", "wall_half"):
+        w = res[key]
+        assert w["median_ms"] > 0 and w["frames"] == 1, key
+        assert w["ratio"] == pytest.approx(w["median_ms"] / res["floor"]["median_ms"])
 
 
 def test_bench_header_names_machine_and_libraries(bench):

@@ -89,6 +89,27 @@ def search_frame(image, camera: Camera, p: WallParams, near=None):
     return half_image(np.asarray(image)), hit[2], hit[3]
 
 
+#: the half frame's wall is taken only when every hypothesis it ranked is seen within this
+#: of square (degrees): looked along, a wall's foot and baseboard lines are a few pixels
+#: apart at full resolution and merge when halved (on the wide lens at 85°, the end
+#: wall 4.5-5 m away outranked the main wall's merged lines, or the full frame's ridge
+#: search missed the halved line's foot)
+MAX_OBLIQUE_DEG = 70.0
+#: the safety nets above and the full frame's search where the half binds no wall (a
+#: blurred or faint foot lost in the halving); False: the half frame's answer stands
+#: (faster, less accurate: docs/performance.md, eighth round)
+FALLBACK = True
+
+
+def search_frames(image, camera: Camera, p: WallParams, near=None):
+    """The frames :func:`detect_wall` searches in turn until one binds a wall it takes:
+    the half frame (:func:`search_frame`), then the frame itself; or only the frame."""
+    first = search_frame(image, camera, p, near)
+    yield first
+    if first[1] is not camera and FALLBACK:
+        yield image, camera, p
+
+
 def _strip_rows(view, best, p: WallParams, rows):
     """Image rows (y0, y1) the refinement of ``best`` reads: its foot's and (with one)
     its top's image over the run, plus the ridge search's reach, the blur's and a
@@ -135,9 +156,16 @@ def lift(out, image, half, camera: Camera, camera_in_base, p: WallParams):
     scored)``, for the full frame's refinement: the full camera's view, the full
     frame's band on the rows the best hypothesis (or the foot bound below it) is seen
     in, and that band's support threshold.  The hypotheses are metric and pass
-    unchanged; a faint foot's own threshold keeps its ratio to the frame's."""
+    unchanged; a faint foot's own threshold keeps its ratio to the frame's.  None when
+    the half frame's answer is not taken (a hypothesis seen more than
+    ``MAX_OBLIQUE_DEG`` off square, or its foot without 10 ridge points on the full
+    frame): the caller searches the frame itself.""" 
     from ._wall_view import _Band, _View, _band_rows_cached
+    from . import _wall_order as _ord
+    from ._wall_boundary import _ridge_points
     view_s, band_s, thr_s, cands, scored = out
+    if FALLBACK and any(_ord.oblique_deg(view_s, c) > MAX_OBLIQUE_DEG for c in scored):
+        return None
     view = _View(camera, camera_in_base)
     rows, _ = _band_rows_cached(view, camera_in_base, p)
     foot = getattr(band_s, "edge_foot", None)
@@ -152,6 +180,14 @@ def lift(out, image, half, camera: Camera, camera_in_base, p: WallParams):
     if foot is not None and "thr" in foot:
         foot = dict(foot, thr=foot["thr"] * thr / max(thr_s, 1e-9))
     band.edge_foot = foot
+    # the refinement's first round must find the foot on the full frame
+    b = best["bottom"]
+    s0, s1 = sorted((b["s0"], b["s1"]))
+    pts = _ridge_points(view, band, foot.get("thr", thr) if foot is not None else thr,
+                        best["phi"], best["rho"], 0.0, s0, s1, b["sign"], p, p.search_px,
+                        floor_most=True, floor_half=2 * p.search_px, spacing=2.0, step=0.5)
+    if FALLBACK and len(pts) < 10:
+        return None
     return view, band, thr, cands, scored
 
 

@@ -562,14 +562,19 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     """
     t0 = time.perf_counter()
     p = params or _default_params()
-    im_s, cam_s, p_s = _pyr.search_frame(image, camera, p, near)    # (the frame halved?)
-    out = _hypotheses(im_s, cam_s, camera_in_base, p_s, t0, near=near)
-    fail = _bound_or_fail(out, p_s, t0, near, im_s)
-    out, fail = _colour_retry(out, fail, im_s, cam_s, camera_in_base, p_s, t0, near)
+    # (the frame halved first with search_scale 0.5, the frame itself where it binds none)
+    for im_s, cam_s, p_s in _pyr.search_frames(image, camera, p, near):
+        out = _hypotheses(im_s, cam_s, camera_in_base, p_s, t0, near=near)
+        fail = _bound_or_fail(out, p_s, t0, near, im_s)
+        out, fail = _colour_retry(out, fail, im_s, cam_s, camera_in_base, p_s, t0, near)
+        if fail is None and cam_s is not camera:
+            out = _pyr.lift(out, image, im_s, camera, camera_in_base, p)
+            if out is None:
+                continue        # (the half frame's wall not taken: the frame itself)
+        if fail is None:
+            break
     if fail is not None:
         return fail
-    if cam_s is not camera:
-        out = _pyr.lift(out, image, im_s, camera, camera_in_base, p)
     view, band, thr, cands, scored = out
     best = scored[0]
     foot = getattr(band, "edge_foot", None)

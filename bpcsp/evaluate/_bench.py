@@ -550,7 +550,7 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
     4. With ``process``: the whole-process runs, a floor measurement between runs.
     5. Ratios = median ms / median floor ms of the same run.
     """
-    from ..detectors import LINE_STAGES, detect_wall
+    from ..detectors import LINE_STAGES, WallParams, detect_wall
     from ..engine import prime, sense
     from ..search import BatchDetector
 
@@ -577,6 +577,9 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
                for k in range(len(fr)) for s in sizes}
         wall_ms: list[list] = [[] for _ in fr]
         wall_found = [False] * len(fr)
+        wall_half_ms: list[list] = [[] for _ in fr]
+        wall_half_found = [False] * len(fr)
+        half_params = WallParams(search_scale=0.5)
         for rep in range(warmup + repeats):
             order = sizes[rep % len(sizes):] + sizes[:rep % len(sizes)]
             for k, f in enumerate(fr):
@@ -606,6 +609,14 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
                     floors.append(fl)
                     wall_ms[k].append((t1 - t0) * 1e3)
                     wall_found[k] = bool(w)
+                # ... and searched on the frame halved (WallParams.search_scale 0.5,
+                # detectors/_wall_pyramid.py), beside it: the same run's ratio
+                t0 = time.perf_counter()
+                w = detect_wall(f.image, f.camera, f.camera_in_base, params=half_params)
+                t1 = time.perf_counter()
+                if rep >= warmup:
+                    wall_half_ms[k].append((t1 - t0) * 1e3)
+                    wall_half_found[k] = bool(w)
         e2e = {}
         for e2e_method in (("default", "priming") if end_to_end else ()):
             e2e_rows: list[list] = [[] for _ in fr]
@@ -745,6 +756,11 @@ def run_bench(frames: int = 12, json_out=None, sizes: Sequence[int] = (110, 500,
     result["wall"] = {"what": "detect_wall(frame, camera, camera_in_base) per frame",
                       "median_ms": wall_med, "ratio": _ratio(wall_med, floor_med),
                       "found": int(sum(wall_found)), "frames": len(fr)}
+    half_med = _median([_median(v) for v in wall_half_ms if v])
+    result["wall_half"] = {"what": "detect_wall(..., params=WallParams(search_scale=0.5)) "
+                                   "per frame (the hypotheses on the frame halved)",
+                           "median_ms": half_med, "ratio": _ratio(half_med, floor_med),
+                           "found": int(sum(wall_half_found)), "frames": len(fr)}
     for e2e_method, e2e_rows in e2e.items():
         comp = {}
         for key in E2E_COMPONENTS:
@@ -979,6 +995,12 @@ def bench_markdown(result: dict) -> str:
         out.append(f"`{w['what']}`: {_fmt(w['ratio'], '.1f')}x "
                    f"({_fmt(w['median_ms'], '.1f')} ms), a wall found on {w['found']} of "
                    f"{w['frames']} frames")
+        h = result.get("wall_half")
+        if h:
+            out.append("")
+            out.append(f"`{h['what']}`: {_fmt(h['ratio'], '.1f')}x "
+                       f"({_fmt(h['median_ms'], '.1f')} ms), a wall found on {h['found']} of "
+                       f"{h['frames']} frames")
     if result.get("targets"):
         out.append("")
         out.append("## Targets (single process, one core)")
