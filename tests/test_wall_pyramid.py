@@ -66,3 +66,23 @@ def test_search_scale_is_checked():
     with pytest.raises(InputError):
         WallParams(search_scale=0.3)
     assert replace(WallParams(), search_scale=0.5).search_scale == 0.5
+
+
+def test_half_frame_search_finds_the_rendered_walls():
+    # searched on the frame halved and refined on the full frame (no fallback to the
+    # full search): the walls of a seeded sweep at 0 and 45 degrees within 2 cm / 1 deg
+    from _walls import sweep, wall_rates
+    data = sweep("easy", (0.0, 45.0), (1.5, 2.25), (0, 1))
+    old = _pyr.FALLBACK
+    try:
+        _pyr.FALLBACK = False
+        n, ok, wrong, false, results = wall_rates(data, WallParams(search_scale=0.5))
+    finally:
+        _pyr.FALLBACK = old
+    assert n == 8 and ok >= 7 and wrong <= 1 and false == 0
+    # refined on full-frame rows: the band is the strip around the foot, not the
+    # half frame's rows (<= 240)
+    for r in results:
+        if r:
+            y0, y1 = r.details["band_rows"]
+            assert y1 > 240 and y1 - y0 < 200, (y0, y1)
