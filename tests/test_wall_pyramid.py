@@ -80,9 +80,13 @@ def test_half_frame_search_finds_the_rendered_walls():
     finally:
         _pyr.FALLBACK = old
     assert n == 8 and ok >= 7 and wrong <= 1 and false == 0
-    # refined on full-frame rows: the band is the strip around the foot, not the
-    # half frame's rows (<= 240)
-    for r in results:
+    # refined on full-frame rows: the band is a strip around the foot inside the full
+    # frame's band, not the half frame's rows (<= 240)
+    from _walls import CAM
+    from bpcsp.detectors import detect_wall
+    from bpcsp.io import parse_camera_pose
+    for r, (img, gt) in zip(results, data):
         if r:
             y0, y1 = r.details["band_rows"]
-            assert y1 > 240 and y1 - y0 < 200, (y0, y1)
+            f0, f1 = detect_wall(img, CAM, parse_camera_pose(gt["camera_pose"])).details["band_rows"]
+            assert y1 > 240 and f0 <= y0 and y1 <= f1 and y1 - y0 < f1 - f0, (y0, y1, f0, f1)
