@@ -123,6 +123,7 @@ from . import _baseboard_face as _face
 from . import _wall_evidence as _ev
 from . import _wall_order as _ord
 from . import _wall_doubt as _doubt
+from . import _wall_pyramid as _pyr
 from ._wall_params import WallParams
 from ._wall_result import WallHypothesis, WallResult
 from ._wall_view import (_Band, _View, _band_rows, _band_rows_cached, _image_of, _line_points,
@@ -452,11 +453,12 @@ def _colour_hypotheses(image, camera, camera_in_base, p: "WallParams", t0: float
     if rows is None:
         return []
     outs = []
-    for ch in _colour.chroma_channels(image, rows[0], rows[1], p.colour_gain,
-                                      p.colour_min_eta, p.colour_min_layered):
+    for k, ch in enumerate(_colour.chroma_channels(image, rows[0], rows[1], p.colour_gain,
+                                                   p.colour_min_eta, p.colour_min_layered)):
         o = _hypotheses(image, camera, camera_in_base, p, t0, gray=ch)
         if not isinstance(o, WallResult):
             o[1].chroma = True      # (gray-level tests, _baseboard_face, abstain here)
+            o[1].channel = (k, rows)     # (which: the refinement on the full frame reads it)
             outs.append(o)
     return outs
 
@@ -477,7 +479,9 @@ _DEFAULT_PARAMS: list = []
 def _default_params() -> "WallParams":
     """One ``WallParams()`` per process (frozen; its checks cost ~0.2 ms per frame)."""
     if not _DEFAULT_PARAMS:
-        _DEFAULT_PARAMS.append(WallParams())
+        # (BPCSP_WALL_SEARCH_SCALE=0.5: the coarse-to-fine search, _wall_pyramid, for
+        # experiments with detect --batch; unset, the default)
+        _DEFAULT_PARAMS.append(_pyr.default_params())
     return _DEFAULT_PARAMS[0]
 
 
@@ -518,6 +522,7 @@ def detect_walls(image, camera: Camera, camera_in_base: Pose, *,
     """
     t0 = time.perf_counter()
     p = params or _default_params()
+    image, camera, p = _pyr.search_frame(image, camera, p)
     out = _hypotheses(image, camera, camera_in_base, p, t0)
     fail = _bound_or_fail(out, p, t0, None, image)
     out, fail = _colour_retry(out, fail, image, camera, camera_in_base, p, t0, None)
@@ -563,9 +568,17 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     """
     t0 = time.perf_counter()
     p = params or _default_params()
-    out = _hypotheses(image, camera, camera_in_base, p, t0, near=near)
-    fail = _bound_or_fail(out, p, t0, near, image)
-    out, fail = _colour_retry(out, fail, image, camera, camera_in_base, p, t0, near)
+    # (the frame halved first with search_scale 0.5, the frame itself where it binds none)
+    for im_s, cam_s, p_s in _pyr.search_frames(image, camera, p, near):
+        out = _hypotheses(im_s, cam_s, camera_in_base, p_s, t0, near=near)
+        fail = _bound_or_fail(out, p_s, t0, near, im_s)
+        out, fail = _colour_retry(out, fail, im_s, cam_s, camera_in_base, p_s, t0, near)
+        if fail is None and cam_s is not camera:
+            out = _pyr.lift(out, image, im_s, camera, camera_in_base, p)
+            if out is None:
+                continue        # (the half frame's wall not taken: the frame itself)
+        if fail is None:
+            break
     if fail is not None:
         return fail
     view, band, thr, cands, scored = out
