@@ -80,7 +80,12 @@ def test_floor_times_give_wall_and_cpu_milliseconds():
     from bpcsp.evaluate._bench import floor_times
 
     img = np.random.default_rng(0).integers(0, 255, (480, 640), dtype=np.uint8)
-    wall, cpu = floor_times(img)
+    old = cv2.getNumThreads()
+    cv2.setNumThreads(1)    # as bench runs it: OpenCV's own threads would add CPU time
+    try:
+        wall, cpu = floor_times(img)
+    finally:
+        cv2.setNumThreads(old)
     # one busy thread: its CPU time is positive and not (much) above its wall time
     assert wall > 0 and 0 < cpu <= wall * 1.5 + 1.0
 

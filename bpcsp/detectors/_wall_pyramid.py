@@ -24,7 +24,7 @@ from ._wall_params import WallParams
 #: intensity step over a gradient, i.e. px)
 PX_FIELDS = ("min_edge_px", "collinear_px", "search_px", "gap_px", "min_run_px",
              "min_separation_px", "refine_search_px", "loss_scale_px", "merge_px",
-             "blur_sigma", "min_step_ratio")
+             "blur_sigma", "min_step_ratio", "min_clipped_px")
 #: the nested parameters' pixel fields (``evidence.min_px_per_m`` is px per metre)
 NESTED_PX_FIELDS = {
     "order": ("min_px",),
