@@ -83,11 +83,14 @@ def test_floor_times_give_wall_and_cpu_milliseconds():
     old = cv2.getNumThreads()
     cv2.setNumThreads(1)    # as bench runs it: OpenCV's own threads would add CPU time
     try:
-        wall, cpu = floor_times(img)
+        runs = [floor_times(img) for _ in range(5)]
     finally:
         cv2.setNumThreads(old)
-    # one busy thread: its CPU time is positive and not (much) above its wall time
-    assert wall > 0 and 0 < cpu <= wall * 1.5 + 1.0
+    # one busy thread: its CPU time is positive and not (much) above its wall time (the
+    # process's CPU clock also counts any other thread of the test process: the quietest
+    # of five calls)
+    assert all(w > 0 and c > 0 for w, c in runs)
+    assert min(c - 1.5 * w for w, c in runs) <= 1.0, runs
 
 
 def test_floor_is_positive_milliseconds():

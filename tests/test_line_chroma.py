@@ -104,7 +104,7 @@ def test_a_cover_bounds_its_openings_and_a_floor_below_them_does_not():
         if not cols:
             continue
         n += 1
-        assert not any(margins_dark(img, model, CAM, cib, pose, q) for q in cols), seed
+        assert all(margins_dark(img, model, CAM, cib, pose, q) is False for q in cols), seed
         # the image rows from 0.4 in below the cover's centre to its bottom edge + 2 cm
         R = pose.rotation.as_matrix()
         pts = np.stack([np.asarray(o["xyz"]) - 0.036 * R[:, 2],
@@ -113,8 +113,8 @@ def test_a_cover_bounds_its_openings_and_a_floor_below_them_does_not():
         y0, y1 = int(np.ceil(uv[0][1])), int(np.ceil(uv[1][1]))
         dark = img.copy()
         dark[y0:y1] = (dark[y0:y1] * 0.55).astype(np.uint8)
-        assert all(margins_dark(dark, model, CAM, cib, pose, q)
-                   for q in confirming_columns(dark, model, CAM, cib, pose)), seed
+        # the same openings' columns with the margins below them darkened
+        assert all(margins_dark(dark, model, CAM, cib, pose, q) is True for q in cols), seed
     assert n >= 2, n
 
 

@@ -91,8 +91,8 @@ def test_margins_move_with_the_openings_a_fit_off_in_height_reads_its_cover(dz):
         y0, y1 = int(np.ceil(uv[0][1])), int(np.ceil(uv[1][1]))
         dark = img.copy()
         dark[y0:y1] = (dark[y0:y1] * 0.55).astype(np.uint8)
-        assert all(margins_dark(dark, MODEL, CAM, cib, off, q)
-                   for q in confirming_columns(dark, MODEL, CAM, cib, off)), seed
+        # the same openings' columns with the margins below them darkened
+        assert all(margins_dark(dark, MODEL, CAM, cib, off, q) is True for q in cols), seed
     assert n >= 2, n
 
 

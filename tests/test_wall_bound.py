@@ -75,3 +75,25 @@ def test_the_command_scores_the_records(data, tmp_path, capsys):
     assert main(["measure-wall", str(data.parent), "--records",
                  str(_write(tmp_path, recs))]) == 0
     assert "bound walls within 2 cm" in capsys.readouterr().out
+
+
+def test_an_error_record_counts_as_no_wall(data, tmp_path):
+    """A line detect --batch could not read ({"image", "error"}) is a wall not found,
+    not the end of the measurement (review)."""
+    recs, images = _records(data)
+    walls = [i for i in images if i.startswith("wall-")]
+    recs = [{"image": r["image"], "error": "cannot read file"} if r["image"] == walls[0]
+            else r for r in recs]
+    r = measure_bound_wall(data, _write(tmp_path, recs), out=io.StringIO())
+    assert r["n"] == 2 and r["n_ok"] == 1
+
+
+def test_a_bad_search_scale_in_the_environment_exits_2(monkeypatch, tmp_path, capsys):
+    from bpcsp.detectors import wall as _wall
+
+    monkeypatch.setenv("BPCSP_WALL_SEARCH_SCALE", "0.3")
+    monkeypatch.setattr(_wall, "_DEFAULT_PARAMS", [])
+    man = tmp_path / "m.jsonl"
+    man.write_text("")
+    assert main(["detect", "--batch", str(man), "--out", str(tmp_path / "o.jsonl")]) == 2
+    assert "BPCSP_WALL_SEARCH_SCALE" in capsys.readouterr().err

@@ -118,8 +118,10 @@ def print_summary(rec: dict, rejected=(), *, method: str, note: str = "") -> Non
 
 
 def run(args) -> int:
+    from ..detectors import default_wall_params
     from ..io import output_line, read_image
 
+    default_wall_params()   # a bad BPCSP_WALL_SEARCH_SCALE: exit 2 before any image
     if args.batch:
         return _run_batch(args)
     if not args.image:

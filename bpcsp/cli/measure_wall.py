@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
+
+from ..errors import InputError
 
 __all__ = ["register", "run"]
 
@@ -22,7 +25,7 @@ def register(sub) -> None:
                         "the wall's and the target sensing's")
     m.add_argument("--records", metavar="OUT.jsonl", default=None,
                    help="also score the wall each record's search bound (the wall detection "
-                        "written by bpcsp detect --batch) instead of the wall detector's best")
+                        "written by bpcsp detect --batch) besides the wall detector's best")
     m.set_defaults(func=run)
 
 
@@ -30,6 +33,9 @@ def run(args) -> int:
     from ..detectors import WallParams
     from ..evaluate import measure_wall
 
+    if args.records and not Path(args.records).is_file():
+        raise InputError("no such file (the records of bpcsp detect --batch)",
+                         source=args.records)
     params = WallParams()
     if args.baseboard_depth is not None:
         params = replace(params, baseboard_depth=args.baseboard_depth)

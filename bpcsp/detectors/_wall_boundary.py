@@ -102,12 +102,17 @@ def _candidates(p1, p2, L, view: _View, p: "WallParams"):
     okq = okq[0] & okq[1]
     if not (okq & ~ok).any():
         return out
-    more = _grouped(q1[okq], q2[okq], Lq[okq], g12[0][okq], g12[1][okq], view, p,
-                    p.max_candidates + p.max_clipped_candidates)
+    # every group (no cap: a cut edge's line may rank below in-range lines past the
+    # max_candidates); a line the wholly in-range edges give by themselves, ranked past
+    # max_candidates or not, is not a cut edge's line
+    every = len(p1)
+    more = _grouped(q1[okq], q2[okq], Lq[okq], g12[0][okq], g12[1][okq], view, p, every)
+    own = out if len(out) < p.max_candidates else \
+        _grouped(p1[ok], p2[ok], L[ok], f12[0][ok], f12[1][ok], view, p, every)
     tol_dup = math.radians(1.0)
     extra = [c for c in more if c[2] >= p.min_clipped_px and
              not any(abs(_wrap(c[0] - o[0])) < tol_dup and abs(c[1] - o[1]) < 0.02
-                     for o in out)]
+                     for o in own)]
     return out + extra[:p.max_clipped_candidates]
 
 

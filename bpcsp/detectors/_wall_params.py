@@ -4,6 +4,7 @@ of :mod:`bpcsp.detectors.wall` named, its unit and what its default was measured
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
+from numbers import Integral
 
 from ..errors import InputError, require_number
 from . import _edge_foot as _edge
@@ -24,6 +25,9 @@ _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxe
                 "occlusion_evidence", "order_evidence", "order_colour", "top_refine",
                 "crossing_evidence", "foot_search", "colour_retry", "surface_evidence",
                 "farther_evidence", "edge_foot", "clip_far_edges")
+#: counts (whole numbers: they cap lists and slices)
+_INT_FIELDS = ("max_hypotheses", "max_candidates", "max_clipped_candidates", "max_verify",
+               "refine_iterations")
 
 
 @dataclass(frozen=True)
@@ -385,6 +389,8 @@ class WallParams:
                 if not isinstance(v, bool):
                     raise InputError(f"expected true or false, got {v!r}", field=f.name)
                 continue
+            if f.name in _INT_FIELDS and (isinstance(v, bool) or not isinstance(v, Integral)):
+                raise InputError(f"expected a whole number, got {v!r}", field=f.name)
             require_number(v, f.name, allow_zero=f.name in _ZERO_FIELDS)
         if self.min_baseboard_height >= self.max_baseboard_height:
             raise InputError("min_baseboard_height must be below max_baseboard_height",

@@ -200,8 +200,7 @@ def default_params() -> WallParams:
         return WallParams()
     from ..errors import InputError
     try:
-        s = float(v)
-    except ValueError:
+        return WallParams(search_scale=float(v))
+    except (ValueError, InputError):
         raise InputError(f"expected 0.5 or 1, got {v!r}",
                          field="BPCSP_WALL_SEARCH_SCALE") from None
-    return WallParams(search_scale=s)

@@ -518,7 +518,9 @@ def detect_walls(image, camera: Camera, camera_in_base: Pose, *,
 
     The first is the wall :func:`detect_wall` refines and returns; the others have the
     pose of their candidate line (see :class:`WallHypothesis`).  Same arguments as
-    :func:`detect_wall`.
+    :func:`detect_wall`.  With ``params.search_scale`` 0.5 (opt-in) these are the half
+    frame's hypotheses, unrefined and without :func:`detect_wall`'s fall-back to the
+    full frame, so at 85° the two may differ.
     """
     t0 = time.perf_counter()
     p = params or _default_params()

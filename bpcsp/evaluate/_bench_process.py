@@ -101,11 +101,8 @@ def _children_cpu_ms() -> float:
     return (ru.ru_utime + ru.ru_stime) * 1e3
 
 
-#: CPU time of the last :func:`_run`'s process (user + system), ms
-_LAST_CPU = [0.0]
-
-
-def _run(manifest: Path, out: Path, method: str | None, env: dict) -> float:
+def _run(manifest: Path, out: Path, method: str | None, env: dict) -> tuple:
+    """(wall ms, CPU ms: user + system) of one whole ``detect --batch`` process."""
     cmd = [sys.executable, "-m", "bpcsp.cli", "detect", "--batch", str(manifest), "--out",
            str(out), "--no-timing", "--force"]
     if method is not None:
@@ -115,11 +112,11 @@ def _run(manifest: Path, out: Path, method: str | None, env: dict) -> float:
     proc = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                           text=True, check=False)
     dt = time.perf_counter() - t0
-    _LAST_CPU[0] = _children_cpu_ms() - c0
+    cpu_ms = _children_cpu_ms() - c0
     if proc.returncode != 0:
         raise RuntimeError(f"detect --batch failed ({proc.returncode}): "
                            f"{(proc.stderr or proc.stdout).strip().splitlines()[-1:]}")
-    return dt * 1e3
+    return dt * 1e3, cpu_ms
 
 
 def run_process_bench(base: Path, lines: list, *, repeats: int = 5, copies: int = 4,
@@ -149,8 +146,9 @@ def run_process_bench(base: Path, lines: list, *, repeats: int = 5, copies: int 
             for kind, method in runs:
                 if floor_fn is not None:
                     floor_fn()
-                times[kind, method].append(_run(manifests[kind][0], out, method, env))
-                cpu[kind, method].append(_LAST_CPU[0])
+                wall_ms, cpu_ms = _run(manifests[kind][0], out, method, env)
+                times[kind, method].append(wall_ms)
+                cpu[kind, method].append(cpu_ms)
     startup = float(np.min(times["empty", None]))
     startup_cpu = float(np.min(cpu["empty", None]))
     rows = []
@@ -169,7 +167,7 @@ def run_process_bench(base: Path, lines: list, *, repeats: int = 5, copies: int 
         if kind == "moving":
             row["steady_ms"] = row["first_frame_extra_ms"] = None
             row["cpu_steady_ms"] = row["cpu_first_frame_extra_ms"] = None
-            if short:
+            if short and n > manifests["moving-short"][1]:
                 n_s = manifests["moving-short"][1]
                 t_s = float(np.min(times["moving-short", method]))
                 steady = (total - t_s) / (n - n_s)

@@ -29,6 +29,8 @@ __all__ = ["measure_bound", "bound_wall"]
 def bound_wall(record: dict, source: str = "records") -> "tuple[Pose, str] | None":
     """(pose, accepted_because) of the ``wall`` detection in one record, or None."""
     dets = record.get("detections")
+    if dets is None and "error" in record:
+        return None     # an image detect --batch could not read: no wall found
     if not isinstance(dets, list):
         raise InputError("expected a list of detections", source=source, field="detections")
     for d in dets:
