@@ -9,6 +9,8 @@ part in range.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -96,23 +98,26 @@ def test_edge_on_foot_reaching_past_range_is_a_candidate():
     assert off is None or off[0] > 1.0 or off[1] > 0.02, off
 
 
-def test_cut_edge_lines_are_added_without_in_range_ones_past_the_cap():
-    """More in-range lines than ``max_candidates`` and one edge cut to range: the
-    extras are the cut edge's line only (review: the lines ranked 13-15 of the wholly
-    in-range edges passed as "cut" extras and crowded the cut line out)."""
+def test_cut_edges_add_candidates_without_displacing_the_in_range_ones():
+    """More in-range lines than ``max_candidates`` and one edge cut to range: the first
+    ``max_candidates`` lines are the in-range edges' own, then at most
+    ``max_clipped_candidates`` more (the next best supported lines of all edges)."""
     view, p = _view(), WallParams()
     rows = np.arange(300.0, 466.0, 11.0)                 # 16 level edges, all in range
     p1 = np.stack([np.full_like(rows, 100.0), rows], -1)
     p2 = np.stack([np.full_like(rows, 540.0), rows], -1)
     far = np.array([[[320.0, 400.0], [600.0, 250.0]]])   # its far end ~25 m off
+    L0 = np.hypot(*(p2 - p1).T)
+    alone = _wall_boundary._candidates(p1, p2, L0, view, p)
     p1 = np.concatenate([p1, far[:, 0]])
     p2 = np.concatenate([p2, far[:, 1]])
     L = np.hypot(*(p2 - p1).T)
     assert len(rows) > p.max_candidates
     got = _wall_boundary._candidates(p1, p2, L, view, p)
-    level = [c for c in got if min(abs(c[0]) % np.pi, np.pi - abs(c[0]) % np.pi) < 0.02]
-    assert len(level) == p.max_candidates
-    assert len(got) == p.max_candidates + 1              # the cut edge's line, once
+    assert got[:p.max_candidates] == alone
+    assert p.max_candidates < len(got) <= p.max_candidates + p.max_clipped_candidates
+    off = replace(p, clip_far_edges=False)
+    assert _wall_boundary._candidates(p1, p2, L, view, off) == alone
     for bad in (2.5, True, np.float64(3.0)):
         with pytest.raises(InputError):
             WallParams(max_clipped_candidates=bad)

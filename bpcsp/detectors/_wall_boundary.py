@@ -93,26 +93,24 @@ def _candidates(p1, p2, L, view: _View, p: "WallParams"):
     if not (p.clip_far_edges and p.max_clipped_candidates > 0) or \
             not (ok12[0] ^ ok12[1]).any():
         return out
-    # the edges with one end out of range, cut to their part in range: their lines are
-    # added after the candidates of the edges wholly in range (which they do not
-    # displace), at most max_clipped_candidates, near-duplicates of those left out, and
-    # only the long ones (min_clipped_px of support in range: the foot seen along a
-    # wall is the frame's longest edge)
+    # the edges with one end out of range, cut to their part in range: with them the
+    # frame (a wall seen along it) gets up to max_clipped_candidates more lines, after
+    # the max_candidates of the edges wholly in range (which they do not displace): the
+    # next best supported lines of all the edges, cut ones included (the lines past the
+    # cap of the wholly in-range edges among them: measured, they found as many true
+    # walls), near-duplicates of the first left out, and only the long ones
+    # (min_clipped_px of support in range: the foot seen along a wall is the frame's
+    # longest edge)
     q1, q2, Lq, g12, okq = _clip_to_range(view, p1, p2, L, f12, ok12, p)
     okq = okq[0] & okq[1]
     if not (okq & ~ok).any():
         return out
-    # every group (no cap: a cut edge's line may rank below in-range lines past the
-    # max_candidates); a line the wholly in-range edges give by themselves, ranked past
-    # max_candidates or not, is not a cut edge's line
-    every = len(p1)
-    more = _grouped(q1[okq], q2[okq], Lq[okq], g12[0][okq], g12[1][okq], view, p, every)
-    own = out if len(out) < p.max_candidates else \
-        _grouped(p1[ok], p2[ok], L[ok], f12[0][ok], f12[1][ok], view, p, every)
+    more = _grouped(q1[okq], q2[okq], Lq[okq], g12[0][okq], g12[1][okq], view, p,
+                    p.max_candidates + p.max_clipped_candidates)
     tol_dup = math.radians(1.0)
     extra = [c for c in more if c[2] >= p.min_clipped_px and
              not any(abs(_wrap(c[0] - o[0])) < tol_dup and abs(c[1] - o[1]) < 0.02
-                     for o in own)]
+                     for o in out)]
     return out + extra[:p.max_clipped_candidates]
 
 

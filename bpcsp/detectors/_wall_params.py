@@ -265,9 +265,12 @@ class WallParams:
     clip_far_edges : bool
         A long edge of the band with one end beyond ``max_range`` (a wall's foot seen
         along the wall, running to the corner near the horizon) is cut to its part
-        within range, not dropped; on.  The lines of the edges so cut are candidates
-        after the ``max_candidates`` of the edges wholly in range (not displacing any),
-        at most ``max_clipped_candidates`` (3) of them, each supported over at least
+        within range, not dropped; on.  A frame with such edges gets up to
+        ``max_clipped_candidates`` (3) more candidates after the ``max_candidates`` of
+        the edges wholly in range (not displacing any): the next best supported lines
+        of all the edges, cut ones included -- in-range lines past the cap may be among
+        them (measured: they found true walls too, held walls seed 98 darkwall 85°) --
+        each supported over at least
         ``min_clipped_px`` in range (200 px: the edge-on feet and the 45° feet these
         recovered on held-out walls had 339-683 px; the cut lines that displaced or
         outranked true walls on wide 120, rooms 96 and protocol 600 63-117 px).
