@@ -15,7 +15,7 @@ foot, what lies between the line and any parallel step in front of it (a shadow'
 a plank seam, a rug) is floor on both sides: the same texture (ratio near 1).
 
 :func:`face_below` measures this on the faint-foot test's primed lines
-(:func:`sample_face_lines`: :func:`._faint_foot.sample_foot_lines`'s, cut where they
+(:func:`._faint_foot.sample_foot_lines` with ``cut_rows``: cut where they
 leave the image) with :func:`._faint_foot.faint_foot` without the cap, with its own thresholds (:class:`FaceParams`).  When the face is there, no wall
 is bound (the hypotheses stay for the target's vote: a wall 10-50 cm wrong is worse
 than none).  With ``FaceParams.rebind`` the foot at the face's bottom is verified as a
@@ -112,55 +112,6 @@ def face_contrast(px: np.ndarray, inten: np.ndarray, k: int, fp) -> float:
     return float(c[face].mean() / max(c[floor].mean(), 1e-9))
 
 
-def sample_face_lines(view, band, c, p, fp):
-    """As :func:`._faint_foot.sample_foot_lines` (the floor lines from above ``c`` down
-    to where the tallest baseboard's foot would be, every ``row_px``, sampled every
-    ``sample_px`` along c's run in one remap), but where the lower lines leave the image
-    (a tall baseboard near the camera: its foot would lie below the image's bottom) the
-    rows are cut at the last one seen over at least ``4 n_segments`` columns, instead
-    of every column with a row out of view being dropped.  None when even the rows down
-    to ``min_baseboard_height`` + 2 cm are not seen so."""
-    from ._wall_view import _image_offsets, _line_points
-
-    H = float(view.C[2])
-    h_max = min(p.max_baseboard_height + 0.03, 0.9 * H)
-    if not h_max > p.min_baseboard_height:
-        return None
-    hc = np.concatenate([np.linspace(-h_max, 0.0, 32, endpoint=False),
-                         np.linspace(0.0, h_max, 64)])
-    off = _image_offsets(view, c, c["rho"] * (H - hc) / H)
-    if not np.isfinite(off).all():
-        return None
-    pxc = (off - off[32]) * np.sign(off[-1] - off[32])
-    if not np.all(np.diff(pxc) > 0):
-        return None
-    px = np.arange(max(-1.5 * fp.cap_px, pxc[0]), pxc[-1], fp.row_px)
-    h_grid = np.interp(px, pxc, hc)
-    rs = c["rho"] * (H - h_grid) / H
-    b = c["bottom"]
-    s0, s1 = sorted((b["s0"], b["s1"]))
-    ends = view.project(_line_points(view, c["phi"], c["rho"], np.array([s0, s1]), 0.0))
-    if not np.isfinite(ends).all():
-        return None
-    n = int(np.clip(np.hypot(*(ends[1] - ends[0])) / fp.sample_px, 0, 160))
-    need = 4 * int(fp.n_segments)
-    if n < need:
-        return None
-    s = np.linspace(s0, s1, n)
-    uv = view.project(_line_points(view, c["phi"], rs[:, None], s[None, :], 0.0))
-    cam = view.camera
-    inside = np.isfinite(uv).all(2) & (uv[..., 0] >= 1) & (uv[..., 0] <= cam.width - 2) & \
-        (uv[..., 1] >= band.y0 + 1) & (uv[..., 1] <= band.y1 - 2)
-    seen = np.logical_and.accumulate(inside, axis=0)       # rows 0..k all in view
-    ok = np.flatnonzero(seen.sum(1) >= need)
-    if not ok.size or h_grid[ok[-1]] < p.min_baseboard_height + 0.02:
-        return None
-    k = int(ok[-1]) + 1
-    cols = seen[k - 1]
-    uv = np.where(np.isfinite(uv), uv, 0.0)[:k, cols]
-    return h_grid[:k], px[:k], np.asarray(band.intensity(uv), float)
-
-
 def face_below(view, band, thr, best, p):
     """(foot, why) for boundary-only candidate ``best``: (None, None) when no baseboard
     face is seen below it (or the test does not apply); (foot, None) with the verified
@@ -179,7 +130,7 @@ def face_below(view, band, thr, best, p):
             _ord.oblique_deg(view, best) > q.max_oblique_deg:
         return None, None
     fp = _faint_params(p.faint, q)
-    smp = sample_face_lines(view, band, best, p, fp)
+    smp = _faint.sample_foot_lines(view, band, best, p, fp, cut_rows=True)
     if smp is None:
         return None, None
     m = _faint.faint_foot(*smp, fp, p.min_baseboard_height, p.max_baseboard_height)

@@ -214,12 +214,16 @@ def faint_foot(h_grid: np.ndarray, px: np.ndarray, inten: np.ndarray,
     return out
 
 
-def sample_foot_lines(view, band, c, p, fp: FaintFootParams):
+def sample_foot_lines(view, band, c, p, fp: FaintFootParams, *, cut_rows: bool = False):
     """(h_grid, px, inten) of :func:`faint_foot` for candidate ``c`` (a dict with
     ``phi, rho, bottom``): the floor lines where the foot of a baseboard whose top is
     ``c`` would lie, every ``row_px`` in the image from ``c`` to the highest baseboard
     (+3 cm), sampled every ``sample_px`` along c's run in one remap; None when out of
-    view."""
+    view.  Every column with a row out of view is dropped; with ``cut_rows`` (the
+    baseboard-face test: a tall baseboard near the camera, its foot below the image's
+    bottom) the rows are cut instead at the last one seen over at least
+    ``4 n_segments`` columns, None when even the rows down to ``min_baseboard_height``
+    + 2 cm are not seen so."""
     from ._wall_view import _image_offsets, _line_points
 
     H = float(view.C[2])
@@ -253,11 +257,21 @@ def sample_foot_lines(view, band, c, p, fp: FaintFootParams):
     cam = view.camera
     inside = np.isfinite(uv).all(2) & (uv[..., 0] >= 1) & (uv[..., 0] <= cam.width - 2) & \
         (uv[..., 1] >= band.y0 + 1) & (uv[..., 1] <= band.y1 - 2)
-    cols = inside.all(0)
-    if cols.sum() < 4 * fp.n_segments:
-        return None
-    uv = np.where(np.isfinite(uv), uv, 0.0)[:, cols]
-    return h_grid, px, np.asarray(band.intensity(uv), float)
+    need = 4 * fp.n_segments
+    if cut_rows:
+        seen = np.logical_and.accumulate(inside, axis=0)       # rows 0..k all in view
+        ok = np.flatnonzero(seen.sum(1) >= need)
+        if not ok.size or h_grid[ok[-1]] < p.min_baseboard_height + 0.02:
+            return None
+        k = int(ok[-1]) + 1
+        cols = seen[k - 1]
+    else:
+        k = len(h_grid)
+        cols = inside.all(0)
+        if cols.sum() < need:
+            return None
+    uv = np.where(np.isfinite(uv), uv, 0.0)[:k, cols]
+    return h_grid[:k], px[:k], np.asarray(band.intensity(uv), float)
 
 
 def faint_foot_candidate(view, band, thr, best, p):
