@@ -89,7 +89,10 @@ class FaceParams:
 
 
 def _faint_params(fp, q: FaceParams):
-    """The faint-foot test's parameters with this test's thresholds and no cap."""
+    """The faint-foot test's parameters with this test's thresholds and no cap.  Its raw
+    texture gate stays at 1.0 (the face no rougher than the floor in gray levels) before
+    the light-normalised contrast of :func:`face_contrast` (``max_face_texture``) is
+    checked: a bright face over a darker floor must pass both."""
     return replace(fp, min_cap=0.0, min_step=q.min_step, min_z=1e-6, min_agree=q.min_agree,
                    min_prominence=q.min_prominence, max_face_texture=1.0)
 

@@ -167,14 +167,15 @@ def lift(out, image, half, camera: Camera, camera_in_base, p: WallParams):
     if FALLBACK and any(_ord.oblique_deg(view_s, c) > MAX_OBLIQUE_DEG for c in scored):
         return None
     view = _View(camera, camera_in_base)
-    rows, _ = _band_rows_cached(view, camera_in_base, p)
+    rows, cached = _band_rows_cached(view, camera_in_base, p)
     foot = getattr(band_s, "edge_foot", None)
     best = foot if foot is not None else scored[0]
     y0, y1 = _strip_rows(view, best, p, rows)
     band = _Band(_strip_gray(image, half, getattr(band_s, "channel", None), y0, y1, p),
                  y0, y1, p.blur_sigma)
     thr = max(p.min_gradient, p.noise_factor * band.noise)
-    for a in ("rows_cached", "rejected", "foot"):
+    band.rows_cached = cached          # (the full frame's band rows, as queried here)
+    for a in ("rejected", "foot"):
         if hasattr(band_s, a):
             setattr(band, a, getattr(band_s, a))
     if foot is not None and "thr" in foot:
