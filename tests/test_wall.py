@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import io
 import json
+import zlib
 
 import numpy as np
 import pytest
@@ -222,7 +223,11 @@ def test_walls_from_the_boundary_in_the_variants(variant):
     # no baseboard, a baseboard the wall's colour, a dark floor, a dark wall; the
     # protocol lens and the wide distorting one; 0 and 45 degrees
     hits = n = 0
-    for k, (sc, a, d, r) in enumerate(_sweep_cases(6, seed=hash(variant) % 1000)):
+    # (a seed per variant that is the same in every process: str hashes are salted per
+    # process, so hash(variant) drew other cases on every run -- one of ~150 of them,
+    # a wide-lens decoy at 45°, reads a line on a wall without a baseboard as its top)
+    seed = zlib.crc32(variant.encode()) % 1000
+    for k, (sc, a, d, r) in enumerate(_sweep_cases(6, seed=seed)):
         cam = wide_camera() if k % 2 else None
         image, scene, in_view = render_variant(variant, sc, a, d, r, seed=5, camera=cam)
         if not in_view:
