@@ -37,6 +37,7 @@ runs along the foot).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -127,11 +128,13 @@ def farther_lines(near: dict, camera_height: float, h_max: float, image_pos,
         phi = float(near["phi"] + np.radians(t))
         pos = np.asarray(image_pos(phi, grid), float)
         last = None
-        for r, u in zip(grid, pos):
-            if not np.isfinite(u):
+        # (over Python floats: the same doubles and arithmetic as over the arrays'
+        # numpy scalars, without a ufunc call per grid line -- 9 x ~150 a frame)
+        for r, u in zip(grid.tolist(), pos.tolist()):
+            if not math.isfinite(u):
                 continue
             if last is None or abs(u - last) >= fp.step_px:
-                out.append((phi, float(r), 0.0))
+                out.append((phi, r, 0.0))
                 last = u
     return out
 

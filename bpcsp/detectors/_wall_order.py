@@ -180,7 +180,8 @@ def family_behind(phi: float, rho: float, camera_height: float, h_max: float, se
         d = np.abs(np.diff(image_step(rs)))
         keep = [0]
         acc = 0.0
-        for i, di in enumerate(np.nan_to_num(d, nan=np.inf), start=1):
+        # (over Python floats: the same doubles and sums as over numpy scalars)
+        for i, di in enumerate(np.nan_to_num(d, nan=np.inf).tolist(), start=1):
             acc += di
             if acc >= op.min_px:
                 keep.append(i)
@@ -372,8 +373,10 @@ class Chroma:
         uv = uv[good]
         if len(uv) < 8:
             return None
+        # one interleaved float32 map (x, y), not two strided planes the binding copies:
+        # remap converts either to the same fixed-point coordinates
         m = uv.astype(np.float32).reshape(-1, 1, 2)
-        v = cv2.remap(self.img, m[..., 0], m[..., 1], cv2.INTER_LINEAR).reshape(-1, 3)
+        v = cv2.remap(self.img, m, None, cv2.INTER_LINEAR).reshape(-1, 3)
         v = v.astype(np.float64)
         s = v.sum(1) + self.eps
         # BGR order (OpenCV): R = 2, G = 1
