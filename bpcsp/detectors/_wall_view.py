@@ -89,7 +89,9 @@ def _line_points(view: _View, phi, rho, s, h=0.0) -> np.ndarray:
     c, sn = np.cos(phi), np.sin(phi)
     x = view.c2[0] - rho * c - s * sn
     y = view.c2[1] - rho * sn + s * c
-    out = np.empty(np.broadcast_shapes(np.shape(x), np.shape(y), np.shape(h)) + (3,))
+    # (np.broadcast's shape is np.broadcast_shapes' without its Python-level
+    # temporaries: this runs ~50 times a frame)
+    out = np.empty(np.broadcast(x, y, h).shape + (3,))
     out[..., 0], out[..., 1], out[..., 2] = x, y, h
     return out
 
@@ -451,7 +453,7 @@ def _image_of(view: _View, phi, rho, s, h):
     """Pixels (N, 2) of the line points and unit image normals (N, 2) (left of the
     direction of increasing s); points behind the camera give NaN."""
     ds = 1e-3
-    both = _line_points(view, phi, rho, np.stack([s, s + ds]), h)
+    both = _line_points(view, phi, rho, np.array([s, s + ds]), h)     # (np.stack's array)
     uv2 = view.project(both)
     uv, d = uv2[0], uv2[1] - uv2[0]
     d = d / np.maximum(np.hypot(d[..., 0], d[..., 1]), 1e-12)[..., None]
