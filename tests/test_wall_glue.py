@@ -96,3 +96,28 @@ def test_chroma_median_equals_two_plane_remap(dtype):
         s = v.sum(1) + ch.eps
         want = np.median(np.stack([v[:, 2] / s, v[:, 1] / s], 1), 0)
         np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize("lens", ["default", "wide"])
+def test_camera_rays_equal_the_stacked_form(lens):
+    from bpcsp.synth import lens_camera
+
+    cam = lens_camera(lens)
+    rng = np.random.default_rng(3)
+    px = rng.uniform(-10.0, 650.0, (40, 7, 2))
+    flat = px.reshape(-1, 1, 2)
+    if cam.has_distortion:
+        crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-10)
+        xy = (cv2.undistortPointsIter(flat, cam.K, cam.dist, None, None, crit)
+              if hasattr(cv2, "undistortPointsIter")
+              else cv2.undistortPoints(flat, cam.K, cam.dist, None, None, None, crit))
+        xy = xy.reshape(-1, 2)
+    else:
+        y = (flat[:, 0, 1] - cam.K[1, 2]) / cam.K[1, 1]
+        x = (flat[:, 0, 0] - cam.K[0, 2] - cam.K[0, 1] * y) / cam.K[0, 0]
+        xy = np.stack([x, y], -1)
+    d = np.concatenate([xy, np.ones((len(xy), 1))], 1)
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    got = cam.rays(px)
+    np.testing.assert_array_equal(got, d.reshape(40, 7, 3))
+    np.testing.assert_allclose(np.linalg.norm(got, axis=-1), 1.0, atol=1e-12)

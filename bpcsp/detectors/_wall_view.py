@@ -457,7 +457,9 @@ def _image_of(view: _View, phi, rho, s, h):
     uv2 = view.project(both)
     uv, d = uv2[0], uv2[1] - uv2[0]
     d = d / np.maximum(np.hypot(d[..., 0], d[..., 1]), 1e-12)[..., None]
-    return uv, np.stack([-d[..., 1], d[..., 0]], -1)
+    nrm = np.empty(d.shape, d.dtype)            # (np.stack's values, written in place)
+    nrm[..., 0], nrm[..., 1] = -d[..., 1], d[..., 0]
+    return uv, nrm
 
 
 def _line_normalized(view, phi, rho, h, s0, s1) -> np.ndarray:

@@ -206,11 +206,16 @@ class Camera:
             else:  # OpenCV 5: undistortPoints takes the criteria
                 xy = cv2.undistortPoints(flat, self.K, self.dist, None, None, None, criteria)
             xy = xy.reshape(-1, 2)
+            d = np.empty((len(xy), 3))
+            d[:, :2] = xy
         else:
             y = (flat[:, 0, 1] - self.K[1, 2]) / self.K[1, 1]
             x = (flat[:, 0, 0] - self.K[0, 2] - self.K[0, 1] * y) / self.K[0, 0]
-            xy = np.stack([x, y], -1)
-        d = np.concatenate([xy, np.ones((len(xy), 1))], 1)
+            # (x, y, 1) written in place: the values of stacking and concatenating them,
+            # without the two temporaries (the wall detector casts rays ~10 times a frame)
+            d = np.empty((len(x), 3))
+            d[:, 0], d[:, 1] = x, y
+        d[:, 2] = 1.0
         d /= np.linalg.norm(d, axis=1, keepdims=True)
         return d.reshape(*shape, 3)
 
