@@ -255,9 +255,17 @@ class FloorGradient:
         if self._gray is None:
             return
         y = np.asarray(y)
-        y = y[(y > -1) & (y < self.h)]
-        if y.size:
-            self.ensure_rows(int(np.floor(y.min())), int(np.floor(y.max())) + 2)
+        if not y.size:
+            return
+        lo, hi = y.min(), y.max()
+        if not (lo > -1 and hi < self.h):
+            # NaN or rows outside the frame among them: only the others count (the
+            # mask and its copy only then: the maps hold 10-60 thousand points)
+            y = y[(y > -1) & (y < self.h)]
+            if not y.size:
+                return
+            lo, hi = y.min(), y.max()
+        self.ensure_rows(int(np.floor(lo)), int(np.floor(hi)) + 2)
 
     @property
     def smooth(self) -> np.ndarray:
