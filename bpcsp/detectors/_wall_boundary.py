@@ -337,7 +337,7 @@ _OUTSIDE = -1e30      # gradient value of search offsets outside the allowed win
 
 def _ridge_points(view, band, thr, phi, rho, h, s0, s1, sign, p: "WallParams",
                   half: float, floor_most: bool = False, floor_half: float | None = None,
-                  spacing: float = 1.0, step: float = 0.25):
+                  spacing: float = 1.0, step: float = 0.25, with_normals: bool = False):
     """Sub-pixel ridge points (pixels) along the line (phi, rho, h) over [s0, s1].
 
     At samples ``spacing`` px apart the signed gradient across the line is searched
@@ -346,11 +346,13 @@ def _ridge_points(view, band, thr, phi, rho, h, s0, s1, sign, p: "WallParams",
     reaches ``floor_half`` px to the floor side and the peak taken is the significant
     local maximum nearest the floor (the floor–baseboard boundary, not the brighter
     chamfer above it when both are in the window).  ``sign`` a tuple of signs: a list
-    of each one's points, from one grid and one remap."""
+    of each one's points, from one grid and one remap.  ``with_normals`` (one sign):
+    (points, their line's image normals)."""
     signs = sign if isinstance(sign, tuple) else None
     s, _, uv, nrm = _line_grid(view, phi, rho, h, p.max_range, spacing, 64, s_range=(s0, s1))
     if s.size == 0:
-        return [np.zeros((0, 2)) for _ in signs] if signs else np.zeros((0, 2))
+        return [np.zeros((0, 2)) for _ in signs] if signs else \
+            (np.zeros((0, 2)), np.zeros((0, 2))) if with_normals else np.zeros((0, 2))
     floor_half = half if floor_half is None else max(half, floor_half)
     reach = floor_half if floor_most else half
     if floor_most:
@@ -370,12 +372,13 @@ def _ridge_points(view, band, thr, phi, rho, h, s0, s1, sign, p: "WallParams",
         return [_ridge_select(a, g, uv, nrm, offs, sg, thr, p, half, floor_half, floor_most,
                               side if floor_most else 1.0) for sg in signs]
     return _ridge_select(a, g, uv, nrm, offs, sign, thr, p, half, floor_half, floor_most,
-                         side if floor_most else 1.0)
+                         side if floor_most else 1.0, with_normals)
 
 
 def _ridge_select(a, g, uv, nrm, offs, sign, thr, p: "WallParams", half, floor_half,
-                  floor_most, side):
-    """:func:`_ridge_points`' peak selection of one sign on its grid's samples."""
+                  floor_most, side, with_normals: bool = False):
+    """:func:`_ridge_points`' peak selection of one sign on its grid's samples (and the
+    selected samples' normals, ``with_normals``)."""
     kern = _kernels()
     if kern is not None:
         # the peak selection below in one compiled pass (the same values)
@@ -384,7 +387,8 @@ def _ridge_select(a, g, uv, nrm, offs, sign, thr, p: "WallParams", half, floor_h
                                   side if floor_most else 1.0, float(half), float(floor_half),
                                   float(p.floor_valley_ratio), float(p.floor_peak_ratio),
                                   _OUTSIDE)
-        return (uv + off[:, None] * nrm)[ok]
+        return ((uv + off[:, None] * nrm)[ok], nrm[ok]) if with_normals else \
+            (uv + off[:, None] * nrm)[ok]
     v = sign * a
     rows = np.arange(len(v))
     if floor_most:
@@ -420,7 +424,8 @@ def _ridge_select(a, g, uv, nrm, offs, sign, thr, p: "WallParams", half, floor_h
     off = offs[kk] + np.clip(frac, -0.5, 0.5) * (offs[1] - offs[0])
     cos_al = np.cos(np.radians(p.alignment_deg))
     ok &= (vb >= thr) & (vb >= cos_al * _magnitude_at(g, rows, kk))
-    return (uv + off[:, None] * nrm)[ok]
+    return ((uv + off[:, None] * nrm)[ok], nrm[ok]) if with_normals else \
+        (uv + off[:, None] * nrm)[ok]
 
 
 def _fit_bottom(view, pts_n, f, c, phi0, rho0, s0, s1, iterations: int = 8,

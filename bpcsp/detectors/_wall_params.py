@@ -13,6 +13,7 @@ from . import _faint_foot as _faint
 from . import _baseboard_face as _face
 from . import _farther_foot as _far
 from . import _foot_search as _foot
+from . import _foot_gamma as _gamma
 from . import _wall_crossing as _cross
 from . import _wall_order as _ord
 
@@ -300,6 +301,11 @@ class WallParams:
         (``cv2.resize`` INTER_AREA, the camera's intrinsics halved, every pixel-unit
         parameter halved: :mod:`bpcsp.detectors._wall_pyramid`), and only the bound
         hypothesis is refined on the full frame.  Not applied to ``near=``.
+    foot_gamma : FootGammaParams
+        The refinement's last round takes the foot's ridge points in linear light (the
+        camera's tone curve undone, ``gamma`` 2.2) on walls seen at least
+        ``min_oblique_deg`` (60) off square, where a millimetre of plane error moves a
+        plate centimetres along the wall (:mod:`bpcsp.detectors._foot_gamma`).
     """
 
     baseboard_depth: float = 0.015
@@ -374,12 +380,13 @@ class WallParams:
     face: _face.FaceParams = field(default_factory=_face.FaceParams)
     evidence: _ev.EvidenceParams = field(default_factory=_ev.EvidenceParams)
     search_scale: float = 1.0
+    foot_gamma: _gamma.FootGammaParams = field(default_factory=_gamma.FootGammaParams)
 
     def __post_init__(self):
         nested = {"order": _ord.OrderParams, "crossing": _cross.CrossingParams,
                   "edge": _edge.EdgeFootParams, "farther": _far.FartherParams,
                   "foot": _foot.FootParams, "faint": _faint.FaintFootParams,
-                  "face": _face.FaceParams,
+                  "face": _face.FaceParams, "foot_gamma": _gamma.FootGammaParams,
                   "evidence": _ev.EvidenceParams}
         for f in fields(self):
             v = getattr(self, f.name)

@@ -119,6 +119,7 @@ from ..features import to_gray
 from ..geometry import Camera, Pose
 from . import _colour_boundary as _colour
 from . import _faint_foot as _faint
+from . import _foot_gamma as _fg
 from . import _baseboard_face as _face
 from . import _wall_evidence as _ev
 from . import _wall_order as _ord
@@ -601,12 +602,18 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     rms, n_in = float("nan"), 0
     bot_px = top_px = np.zeros((0, 2))
     n_rounds = max(1, p.refine_iterations)
+    # seen along the wall, the last round's points in linear light (_foot_gamma)
+    linear = _fg.applies(p.foot_gamma, _ord.oblique_deg(view, best), band)
     for it in range(n_rounds):
         last = it == n_rounds - 1
         # earlier rounds only move the line: sparser samples, coarser steps
         bot_px = _ridge_points(view, band, thr, phi, rho, 0.0, s0, s1, b["sign"], p, half,
                                floor_most=True, floor_half=floor_half,
-                               spacing=1.0 if last else 2.0, step=0.25 if last else 0.5)
+                               spacing=1.0 if last else 2.0, step=0.25 if last else 0.5,
+                               with_normals=last and linear)
+        if last and linear:
+            bot_px = _fg.relocate(band, bot_px[0], bot_px[1], float(b["sign"]),
+                                  p.foot_gamma, p.blur_sigma)
         if len(bot_px) < 10:
             break
         phi2, rho2, sig, rms, n_in = _fit_bottom(view, _undistort(camera, bot_px), f,
