@@ -18,7 +18,8 @@ wall, just outside strict (seeds 131, 98: dark floors in front, dark walls behin
 samples support the foot is decided in gray levels, as before) to the gradient peak of
 the *linearised* frame, ``255 (I / 255)^gamma``, blurred as the band is, within
 ``window_px`` of it; where that peak is not interior to the window the point stays.  It
-acts only on walls seen more obliquely than ``min_oblique_deg`` (where the error is
+acts only on walls the camera looks at more obliquely than ``min_oblique_deg`` (its
+optical axis against the wall's normal, :func:`view_oblique_deg`: where the error is
 magnified; records elsewhere stay as they were) and on the gray band (a chroma channel
 has no tone curve to undo).
 """
@@ -31,7 +32,7 @@ import numpy as np
 
 from ..errors import InputError, require_number
 
-__all__ = ["FootGammaParams", "applies", "relocate"]
+__all__ = ["FootGammaParams", "applies", "relocate", "view_oblique_deg"]
 
 
 @dataclass(frozen=True)
@@ -44,8 +45,8 @@ class FootGammaParams:
         The camera's encoding exponent undone before the peak is taken (2.2, sRGB's
         average slope; the synthesizer encodes with 2.2).  0 turns the relocation off.
     min_oblique_deg : float
-        Only walls seen at least this far off square (60 degrees; at 85 the along-wall
-        leverage is 10-20x, at 45 it is 1x).
+        Only walls the camera's viewing direction meets at least this far off square
+        (60 degrees; at 85 the along-wall leverage ``tan`` is 11x, at 45 it is 1x).
     window_px : float
         How far (px, along the line's normal) the linear peak is looked for around the
         gray one (1.5; the expected shift is 0.1-0.5 px).
@@ -66,9 +67,22 @@ class FootGammaParams:
                              field="min_oblique_deg")
 
 
+def view_oblique_deg(view, phi: float) -> float:
+    """The angle (degrees) between the floor line ``phi``'s normal and the camera's
+    horizontal viewing direction (its optical axis on the floor): 0 facing the wall,
+    90 looking along it.  What a plate near the image's middle is seen at; a plane error
+    ``e`` moves it ``e tan(angle)`` along the wall."""
+    axis = np.asarray(view.R[:2, 2], float)
+    norm = float(np.hypot(*axis))
+    if norm < 1e-9:
+        return 0.0          # (looking straight down: no along-wall leverage)
+    c = abs(float(axis @ np.array([np.cos(phi), np.sin(phi)]))) / norm
+    return float(np.degrees(np.arccos(np.clip(c, 0.0, 1.0))))
+
+
 def applies(q: FootGammaParams, oblique_deg: float, band) -> bool:
-    """Whether :func:`relocate` runs on a wall seen ``oblique_deg`` off square whose
-    band is ``band`` (the gray frame's, 8-bit)."""
+    """Whether :func:`relocate` runs on a wall seen ``oblique_deg`` off square
+    (:func:`view_oblique_deg`) whose band is ``band`` (the gray frame's, 8-bit)."""
     return bool(q.gamma) and oblique_deg >= q.min_oblique_deg and \
         not getattr(band, "chroma", False) and band.gray.dtype == np.uint8
 

@@ -603,7 +603,7 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
     bot_px = top_px = np.zeros((0, 2))
     n_rounds = max(1, p.refine_iterations)
     # seen along the wall, the last round's points in linear light (_foot_gamma)
-    linear = _fg.applies(p.foot_gamma, _ord.oblique_deg(view, best), band)
+    linear = _fg.applies(p.foot_gamma, _fg.view_oblique_deg(view, phi), band)
     for it in range(n_rounds):
         last = it == n_rounds - 1
         # earlier rounds only move the line: sparser samples, coarser steps
