@@ -22,6 +22,13 @@ acts only on walls the camera looks at more obliquely than ``min_oblique_deg`` (
 optical axis against the wall's normal, :func:`view_oblique_deg`: where the error is
 magnified; records elsewhere stay as they were) and on the gray band (a chroma channel
 has no tone curve to undo).
+
+Measured against main 58dce74 (default method, strict = 2 cm / 2 degrees): held walls
+seed 131 strict 91.7 -> 94.8 %, seed 98 92.7 -> 93.8 % (only 85-degree records
+changed); the plane below the outlet at 85 degrees went from +0.5..+1.2 mm (dark floors)
+and -0.6..-1.6 mm (dark walls) to within +-0.5 mm.  Over a light floor under a light
+wall the planes sit 0.5-1 mm behind the truth before and after (a bias this does not
+explain; left as it is).
 """
 
 from __future__ import annotations
