@@ -17,6 +17,10 @@ does, its default and what that default was measured on.  The fields, by stage:
   ``unconfirmed_inner_seen``, ``min_sockets_for_own_wall``, ``parallel_yaw_deg``,
   ``min_parallel_score``, ``min_parallel_offset_m``, ``max_relaxed_view_deg``,
   ``mirror_below_confidence``, ``mirror_view_deg``;
+- what an outlet no wall holds must still show (:mod:`._unbound_rules`):
+  ``min_unbound_score``, ``front_of_better_m``, ``behind_weaker_m``, ``min_turn_deg``,
+  ``max_corner_deg``;
+- the wall reported: ``drop_contradicted_wall``, ``report_unheld_wall``;
 - the floor out of view (a raised camera): ``wall_lines``, ``max_rejected_votes``,
   ``max_unsupported_view_deg``, ``min_unsupported_leverage``,
   ``min_unsupported_score``, ``square_on_yaw_sigma_deg``;
@@ -122,6 +126,29 @@ class HierarchyParams:
     #: None: never
     mirror_below_confidence: float | None = 0.5
     mirror_view_deg: tuple[float, float] | None = (20.0, 70.0)
+    #: an outlet of the search's final result that no wall holds (the unbound
+    #: space's, kept by the own-wall vote with no wall under it) needs at least this
+    #: score (:mod:`._unbound_rules`).  None: no bar
+    min_unbound_score: float | None = 0.3
+    #: ... and, of two turned at least min_turn_deg (30 degrees) to each other, the
+    #: weaker is rejected where one stands more than front_of_better_m (0.25 m) in
+    #: front of the other's wall and either the other is more than behind_weaker_m
+    #: (0.1 m) behind its plane (its wall would hide that plate) or their walls
+    #: would meet at a corner more than max_corner_deg (20 degrees) off square (a
+    #: chair leg's sliver 0.33 m in front of a cover, turned 140 degrees to it).
+    #: None: never
+    front_of_better_m: float | None = 0.25
+    behind_weaker_m: float | None = 0.1
+    min_turn_deg: float | None = 30.0
+    max_corner_deg: float | None = 20.0
+    #: the frame's wall is not reported (the result's ``wall`` None,
+    #: ``counts["unheld_wall"]`` says why) when the target was found off it, in the
+    #: unbound space: the plate's own evidence is against a wall that held nothing
+    #: (issue 16 item 2: a wall no object lies on is not made the default)
+    drop_contradicted_wall: bool = True
+    #: ... and, False, neither when nothing was found at all (True: a wall the wall
+    #: stage bound and no target contradicts is reported)
+    report_unheld_wall: bool = True
     #: a candidate seen at more than this angle from its normal (70 degrees) primes
     #: the wall detector with its tests on (``WallParams.near_relaxed`` False): edge
     #: on, its plane is poorly determined (96 room images: relaxed votes at 85

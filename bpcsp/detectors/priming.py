@@ -22,6 +22,7 @@ from ._plate_view import foot_in_view, view_angle
 from .baseline import BaselineParams, detect_baseline
 from ._wall_hypotheses import own_wall, plane_offsets
 from ._wall_lines import FROM_LINES, wall_yaw_from_lines
+from ._unbound_rules import unbound_verdicts
 from .wall import WallParams, WallResult, detect_wall, floor_past
 from ..constraints import WallMounted, load_ontology, thesis_outlet_constraints
 from ..engine import (PRIOR_SIGMA, SenseResult, SenseParams, detection_covariance,
@@ -844,6 +845,10 @@ class Detector:
             # the frame's other hypotheses; where none was clearly a wall (none bound),
             # all of them, the best included
             result = self._on_alternatives(gray, wall, result, times)
+        if result.detections and getattr(result, "parent", None) != "wall":
+            # an outlet no wall holds: its outline's score, and no better plate it
+            # would hide (issue 16 item 3)
+            result.reject(unbound_verdicts(result.detections, hp))
         if wall is not None and not wall and not result.counts.get("wall_from_target"):
             result.counts["no_wall"] = wall.reason
         if result.wall and isinstance(getattr(result.wall, "details", None), dict):
@@ -855,6 +860,15 @@ class Detector:
                           for h in (wall.hypotheses if wall is not None else [])],
                 "searched": list(self._walls_searched),
                 "chosen_by": str(result.counts.get("fallback") or "frame wall")})
+        if result.wall and getattr(result, "parent", None) != "wall":
+            # the wall holds no target: reported only where no plate found off it
+            # contradicts it (and, report_unheld_wall False, not at all)
+            if result.detections and hp.drop_contradicted_wall:
+                result.counts["unheld_wall"] = "the target was found off it"
+                result.wall = None
+            elif not result.detections and not hp.report_unheld_wall:
+                result.counts["unheld_wall"] = "no target found on it"
+                result.wall = None
         add_times(result.times_ms, times)
         return result
 
