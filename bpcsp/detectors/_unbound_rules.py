@@ -9,16 +9,21 @@ the unbound space (no wall the target was found on):
 
 - **a minimum score** (:attr:`HierarchyParams.min_unbound_score`): an outlet that no wall
   holds rests on its outline alone; below the bar it is rejected
-  (``on_wall: score 0.25 < 0.3 with no wall holding it``);
-- **no plate whose wall would hide a better one** (:attr:`HierarchyParams.front_of_better_m`,
-  ``behind_weaker_m``, ``min_turn_deg``): a plate standing more than
-  ``front_of_better_m`` in front of a better plate's wall, turned by ``min_turn_deg`` or
-  more to it, with the better plate more than ``behind_weaker_m`` behind its own plane,
-  is on a wall that -- continued to its corner with the better plate's wall, which it
-  must meet -- stands between the camera and the better plate.  Both cannot be
-  wall-mounted; the weaker is rejected (``on_wall: 0.41 m in front of a better plate's
-  wall (score 0.56), turned 92 deg: its own wall would hide that plate``).  Two plates on
-  the two walls of a corner do not trigger it: each is in front of the other's plane.
+  (``on_wall: score 0.25 < 0.3 with no wall holding it``); so also an outlet the
+  own-wall vote placed on the wall its own plane primed (``counts["wall_from_target"]``:
+  the wall is found where the candidate put it, not independent evidence), whose wall
+  is then not reported either;
+- **no two plates whose walls cannot both stand** (:attr:`HierarchyParams.front_of_better_m`,
+  ``behind_weaker_m``, ``min_turn_deg``, ``max_corner_deg``): of two unbound plates
+  turned at least ``min_turn_deg`` to each other, where one stands more than
+  ``front_of_better_m`` in front of the other's wall, the weaker is rejected when the
+  other is more than ``behind_weaker_m`` behind the front one's plane (the front one's
+  wall, continued to its corner with the other's -- which it must meet -- would stand
+  between the camera and the other plate) or when their walls would meet at a corner
+  more than ``max_corner_deg`` off square (rooms are square: a chair leg's sliver 0.33 m
+  in front of a cover, turned 140 degrees to it, would put a 40-degree corner there).
+  Two plates on the two walls of a square corner are kept: each is in front of the
+  other's plane.  (Near) parallel plates are not this rule's: a box's face, an alcove.
 
 Pure geometry on the poses (base_link, the plate frame's +X its wall's normal into the
 room); no image is read.
@@ -66,18 +71,19 @@ def _contradicts(d, b, hp) -> str | None:
     return None                        # the two walls of a square corner
 
 
-def unbound_verdicts(detections, hp) -> dict:
+def unbound_verdicts(detections, hp, *, pairs: bool = True) -> dict:
     """{detection: reason} for the unbound detections ``hp`` (the detector's
     :class:`~._hierarchy.HierarchyParams`) rejects; see the module notes.  The minimum
     score first, then, best first, every plate that cannot be on a wall with a better
-    one kept so far on its own."""
+    one kept so far on its own (``pairs`` False: the score only -- plates on one wall,
+    the one their own plane primed)."""
     out = {}
     if hp.min_unbound_score is not None:
         bar = float(hp.min_unbound_score)
         for d in detections:
             if not d.score >= bar:
                 out[d] = f"on_wall: score {d.score:.2f} < {bar} with no wall holding it"
-    if hp.front_of_better_m is None:
+    if hp.front_of_better_m is None or not pairs:
         return out
     kept = []
     for d in sorted((d for d in detections if d not in out), key=lambda d: -d.score):

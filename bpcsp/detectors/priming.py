@@ -845,10 +845,14 @@ class Detector:
             # the frame's other hypotheses; where none was clearly a wall (none bound),
             # all of them, the best included
             result = self._on_alternatives(gray, wall, result, times)
-        if result.detections and getattr(result, "parent", None) != "wall":
-            # an outlet no wall holds: its outline's score, and no better plate it
-            # would hide (issue 16 item 3)
-            result.reject(unbound_verdicts(result.detections, hp))
+        own = bool(result.counts.get("wall_from_target"))
+        if result.detections and (own or getattr(result, "parent", None) != "wall"):
+            # an outlet no wall holds -- or only the wall its own plane primed: its
+            # outline's score; unbound, no better plate it contradicts (issue 16 item 3)
+            result.reject(unbound_verdicts(result.detections, hp, pairs=not own))
+            if own and not result.detections:
+                result.counts["unheld_wall"] = "the target that primed it rejected"
+                result.wall = None
         if wall is not None and not wall and not result.counts.get("wall_from_target"):
             result.counts["no_wall"] = wall.reason
         if result.wall and isinstance(getattr(result.wall, "details", None), dict):
