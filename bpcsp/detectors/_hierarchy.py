@@ -18,7 +18,7 @@ does, its default and what that default was measured on.  The fields, by stage:
   ``min_parallel_score``, ``min_parallel_offset_m``, ``max_relaxed_view_deg``,
   ``mirror_below_confidence``, ``mirror_view_deg``;
 - what an outlet no wall holds must still show (:mod:`._unbound_rules`):
-  ``min_unbound_score``, ``front_of_better_m``, ``behind_weaker_m``, ``min_turn_deg``,
+  ``min_unbound_score``, ``min_confident_own_wall``, ``front_of_better_m``, ``behind_weaker_m``, ``min_turn_deg``,
   ``max_corner_deg``;
 - the wall reported: ``drop_contradicted_wall``, ``report_unheld_wall``;
 - the floor out of view (a raised camera): ``wall_lines``, ``max_rejected_votes``,
@@ -130,6 +130,13 @@ class HierarchyParams:
     #: space's, kept by the own-wall vote with no wall under it) needs at least this
     #: score (:mod:`._unbound_rules`).  None: no bar
     min_unbound_score: float | None = 0.3
+    #: ... so also one the own-wall vote placed on the wall its own plane primed,
+    #: unless that wall's confidence is at least this (0.8: its foot found with the
+    #: baseboard, evidence the candidate did not put there; held-out rooms seed 137:
+    #: a cover of score 0.20 on its own wall of confidence 1.0, false fits of
+    #: 0.23-0.25 on own walls of 0.46-0.5, an unrefined boundary and horizontal
+    #: lines).  None: own walls never
+    min_confident_own_wall: float | None = 0.8
     #: ... and, of two turned at least min_turn_deg (30 degrees) to each other, the
     #: weaker is rejected where one stands more than front_of_better_m (0.25 m) in
     #: front of the other's wall and either the other is more than behind_weaker_m

@@ -11,8 +11,9 @@ the unbound space (no wall the target was found on):
   holds rests on its outline alone; below the bar it is rejected
   (``on_wall: score 0.25 < 0.3 with no wall holding it``); so also an outlet the
   own-wall vote placed on the wall its own plane primed (``counts["wall_from_target"]``:
-  the wall is found where the candidate put it, not independent evidence), whose wall
-  is then not reported either;
+  the wall is found where the candidate put it, not independent evidence) unless that
+  wall is confident (``min_confident_own_wall``: its foot found with the baseboard);
+  its wall is then not reported either;
 - **no two plates whose walls cannot both stand** (:attr:`HierarchyParams.front_of_better_m`,
   ``behind_weaker_m``, ``min_turn_deg``, ``max_corner_deg``): of two unbound plates
   turned at least ``min_turn_deg`` to each other, where one stands more than

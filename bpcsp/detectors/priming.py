@@ -846,7 +846,9 @@ class Detector:
             # all of them, the best included
             result = self._on_alternatives(gray, wall, result, times)
         own = bool(result.counts.get("wall_from_target"))
-        if result.detections and (own or getattr(result, "parent", None) != "wall"):
+        weak_own = own and hp.min_confident_own_wall is not None and \
+            not float(getattr(result.wall, "confidence", 0.0)) >= hp.min_confident_own_wall
+        if result.detections and (weak_own or getattr(result, "parent", None) != "wall"):
             # an outlet no wall holds -- or only the wall its own plane primed: its
             # outline's score; unbound, no better plate it contradicts (issue 16 item 3)
             result.reject(unbound_verdicts(result.detections, hp, pairs=not own))
