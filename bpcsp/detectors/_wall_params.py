@@ -15,6 +15,7 @@ from . import _farther_foot as _far
 from . import _foot_search as _foot
 from . import _wall_crossing as _cross
 from . import _wall_order as _ord
+from . import _floor_only as _fo
 
 #: numeric fields that may be 0 (every other one must be positive)
 _ZERO_FIELDS = ("baseboard_depth", "blur_sigma", "min_gradient", "min_distance",
@@ -24,7 +25,7 @@ _BOOL_FIELDS = ("require_top_edge", "use_top_edge", "fit_top_edge", "near_relaxe
                 "keep_apart_duplicates", "edge_on_tops",
                 "occlusion_evidence", "order_evidence", "order_colour", "top_refine",
                 "crossing_evidence", "foot_search", "colour_retry", "surface_evidence",
-                "farther_evidence", "edge_foot", "clip_far_edges")
+                "farther_evidence", "edge_foot", "clip_far_edges", "floor_only_evidence")
 #: counts (whole numbers: they cap lists and slices)
 _INT_FIELDS = ("max_hypotheses", "max_candidates", "max_clipped_candidates", "max_verify",
                "refine_iterations")
@@ -295,6 +296,13 @@ class WallParams:
         The occlusion evidence's thresholds, their soft bands and whether a ranking in
         doubt binds no wall (:class:`bpcsp.detectors._wall_evidence.EvidenceParams`,
         :mod:`bpcsp.detectors._wall_doubt`).
+    floor_only_evidence : bool
+        The line that would be the wall must show a wall above it: its plane in view
+        and a surface there that is not the floor's colour and brightness (a receding
+        seam, a grout line, a card's far edge have floor on both sides;
+        :mod:`bpcsp.detectors._floor_only`); on.
+    floor_only : FloorOnlyParams
+        That test's parameters.
     search_scale : float
         1 (default): the hypotheses are searched on the frame; 0.5: on the frame halved
         (``cv2.resize`` INTER_AREA, the camera's intrinsics halved, every pixel-unit
@@ -373,6 +381,8 @@ class WallParams:
     faint: _faint.FaintFootParams = field(default_factory=_faint.FaintFootParams)
     face: _face.FaceParams = field(default_factory=_face.FaceParams)
     evidence: _ev.EvidenceParams = field(default_factory=_ev.EvidenceParams)
+    floor_only_evidence: bool = True
+    floor_only: _fo.FloorOnlyParams = field(default_factory=_fo.FloorOnlyParams)
     search_scale: float = 1.0
 
     def __post_init__(self):
@@ -380,7 +390,7 @@ class WallParams:
                   "edge": _edge.EdgeFootParams, "farther": _far.FartherParams,
                   "foot": _foot.FootParams, "faint": _faint.FaintFootParams,
                   "face": _face.FaceParams,
-                  "evidence": _ev.EvidenceParams}
+                  "evidence": _ev.EvidenceParams, "floor_only": _fo.FloorOnlyParams}
         for f in fields(self):
             v = getattr(self, f.name)
             if f.name in nested:

@@ -15,6 +15,7 @@ from . import _farther_foot as _far
 from . import _wall_crossing as _cross
 from . import _wall_doubt as _doubt
 from . import _wall_evidence as _ev
+from . import _floor_only as _fo
 from . import _wall_order as _ord
 from . import _wall_surface as _surf
 from ._wall_params import WallParams
@@ -460,7 +461,23 @@ def _wall_verdict(view, band, thr, fgrad, c, p: "WallParams", chroma, floor_ref)
                              f"wall above, {fr['front_to_floor']:.3f} to the floor): a "
                              f"line on a wall")
             return ev["verdict"]
+    if p.floor_only_evidence and "floor_only" not in c:
+        v = _floor_only_verdict(view, fgrad, c, p, chroma)
+        if v is not None:
+            ev["verdict"] = v
+            return v
     return None
+
+
+def _floor_only_verdict(view, fgrad, c, p: "WallParams", chroma):
+    """:mod:`._floor_only`: the plane above candidate c in view, and not the floor's
+    surface; its numbers go to the rejection's record when it fails (records of the
+    candidates it keeps are unchanged)."""
+    b = c["bottom"]
+    c["floor_only"] = m = _fo.measure(view, fgrad, chroma, c["phi"], c["rho"], b["s0"],
+                                      b["s1"], p.floor_only)
+    m["verdict"] = _fo.verdict(m, p.floor_only)
+    return m["verdict"]
 
 
 def _order_hypotheses(view, band, thr, fgrad, scored, rejected, p: "WallParams",
@@ -551,7 +568,9 @@ def _rejected(view, c, reason: str, p: "WallParams") -> dict:
             "supported_px": float(b["n_sup"]), "reason": reason,
             **{k: float(ev[k]) for k in _ev.TERMS if k in ev},
             **{k: float(c["crossing"][k]) for k in _cross.TERMS if "crossing" in c},
-            **{k: float(c["surface"][k]) for k in _surf.TERMS if "surface" in c}}
+            **{k: float(c["surface"][k]) for k in _surf.TERMS if "surface" in c},
+            **{k: float(c["floor_only"][k]) for k in _fo.TERMS
+               if c.get("floor_only", {}).get("verdict") is not None}}
 
 
 def _farther_verdict(view, band, thr, best, p: "WallParams", image):

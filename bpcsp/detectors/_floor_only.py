@@ -1,0 +1,173 @@
+"""Floor on both sides of a line: what a floor seam or a card's edge lacks that a
+wall's foot has (issue 13 item 2, "no wall reported on scenes without one").
+
+A wall is a vertical plane standing on the floor; above its foot the camera sees that
+plane, lit and coloured as a wall.  A receding grout line or plank seam (seen at 85°,
+running nearly along the view direction) and a floor card's far edge have floor on
+*both* sides: what the camera sees just above the line is the floor beyond it, with
+the floor's colour and brightness.  Two tests, made on the candidate's seen run:
+
+1. **The plane above is in view** (``min_plane_seen``).  The points ``plane_h`` up
+   the candidate's plane over its run must be inside the frame over at least this
+   fraction of the run; a line at the top of the frame (a seam near ``max_range``)
+   shows nothing of a plane above it, so nothing tells it from the floor's next seam.
+2. **The surface above is not the floor's** (``max_dchroma``, ``max_dlum``).  The
+   median rg chromaticity and smoothed intensity ``near_m``-``far_m`` up the plane are
+   compared with those of the floor ``near_m``-``far_m`` in front of the line and of
+   the floor at the bottom of the frame (the robot's own floor).  A wall's paint
+   differs from the floor in colour, and a vertical surface under ceiling light in
+   brightness; when the strip above matches one floor reference within both
+   tolerances the line has floor on both sides.  The chromaticity decides only where
+   the floor reference is coloured (``min_floor_sat`` from gray): over a gray floor a
+   gray wall differs in brightness only, and the test then needs ``max_dlum_gray``.
+
+:func:`measure` returns the numbers (``TERMS``), :func:`verdict` the reason to reject
+(None to keep); :func:`bpcsp.detectors._wall_verdicts._wall_verdict` calls both
+(``WallParams.floor_only``, ``WallParams.floor_only_evidence``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import cv2
+import numpy as np
+
+from ..errors import InputError, require_number
+
+__all__ = ["FloorOnlyParams", "measure", "verdict", "TERMS"]
+
+#: the measurements added to a hypothesis's terms and a rejection's record
+TERMS = ("plane_seen", "above_dlum", "above_dchroma", "above_dlum_bottom",
+         "above_dchroma_bottom")
+
+
+@dataclass(frozen=True)
+class FloorOnlyParams:
+    """Parameters of the floor-on-both-sides evidence (metres, fractions, rg units).
+
+    Attributes
+    ----------
+    near_m, far_m : float
+        The strips compared: 0.03-0.25 m up the candidate's plane and in front of it
+        on the floor.
+    plane_h : float
+        Height on the plane whose image must be in view (0.10 m: above most
+        baseboards' tops, below the 0.2 m a boundary-only wall is judged on).
+    min_plane_seen : float
+        Fraction of the run where that height is in view below which the candidate is
+        rejected (0.25; on held walls seed 97 every true wall had at least 0.96).
+    max_dchroma : float
+        rg distance up to which the strip above has the floor's colour (0.003; true
+        walls on held walls seed 97 differed by at least 0.005, the floor on both
+        sides of a seam or a card's edge by at most 0.002).
+    max_dlum : float
+        Relative intensity difference up to which it has the floor's brightness
+        (0.12; the floor beyond a receding seam or a card differed by 0.005-0.10).
+    min_floor_sat : float
+        rg distance from gray of the floor reference for the colour to decide (0.01).
+    max_dlum_gray : float
+        Over a gray floor, the intensity difference that alone shows the same surface
+        (0.03).
+    """
+    near_m: float = 0.03
+    far_m: float = 0.25
+    plane_h: float = 0.10
+    min_plane_seen: float = 0.25
+    max_dchroma: float = 0.003
+    max_dlum: float = 0.12
+    min_floor_sat: float = 0.01
+    max_dlum_gray: float = 0.03
+
+    def __post_init__(self):
+        for f in fields(self):
+            require_number(getattr(self, f.name), f"FloorOnlyParams.{f.name}",
+                           allow_zero=True)
+        if self.far_m <= self.near_m:
+            raise InputError(f"FloorOnlyParams: far_m ({self.far_m}) must exceed "
+                             f"near_m ({self.near_m})")
+        if self.min_plane_seen > 1:
+            raise InputError("FloorOnlyParams.min_plane_seen is a fraction in [0, 1], "
+                             f"got {self.min_plane_seen}")
+
+
+def _inside(view, uv, margin=1.0):
+    cam = view.camera
+    with np.errstate(invalid="ignore"):
+        return np.isfinite(uv).all(-1) & (uv[..., 0] >= margin) & \
+            (uv[..., 0] <= cam.width - 1 - margin) & (uv[..., 1] >= margin) & \
+            (uv[..., 1] <= cam.height - 1 - margin)
+
+
+def _strip(fg, chroma, uv):
+    """(median smoothed intensity, median rg or None) of the pixels uv (N, 2)."""
+    q = np.ascontiguousarray(uv, np.float32).reshape(1, -1, 2)
+    sm = fg.smooth_at(q)
+    lum = cv2.remap(sm, q[..., 0], q[..., 1], cv2.INTER_LINEAR).ravel()
+    return float(np.median(lum)), chroma.median(uv)
+
+
+def _diff(a, b):
+    (la, ca), (lb, cb) = a, b
+    dl = abs(la - lb) / max(la, lb, 1e-6)
+    dc = float(np.hypot(*(ca - cb))) if ca is not None and cb is not None else float("nan")
+    sat = float(np.hypot(*(cb - 1.0 / 3.0))) if cb is not None else 0.0
+    return dl, dc, sat
+
+
+def measure(view, fg, chroma, phi: float, rho: float, s0: float, s1: float,
+            fp: "FloorOnlyParams | None" = None, n_s: int = 48, n_t: int = 12) -> dict:
+    """The numbers of both tests for candidate (phi, rho) over its run [s0, s1]:
+    ``plane_seen`` and, where both strips are in view, ``above_dlum, above_dchroma``
+    (against the floor in front) and ``above_dlum_bottom, above_dchroma_bottom``
+    (against the frame's bottom rows), with the references' saturations ``_sat``."""
+    from ._wall_view import _line_points      # (here: _wall_view imports WallParams)
+
+    fp = fp or FloorOnlyParams()
+    nan = float("nan")
+    out = dict(plane_seen=nan, above_dlum=nan, above_dchroma=nan, above_dlum_bottom=nan,
+               above_dchroma_bottom=nan, _sat=0.0, _sat_bottom=0.0)
+    s = np.linspace(min(s0, s1), max(s0, s1), n_s)
+    top = view.project(_line_points(view, phi, rho, s, fp.plane_h))
+    out["plane_seen"] = float(_inside(view, top).mean())
+    t = np.linspace(fp.near_m, fp.far_m, n_t)
+    strips = {}
+    for name, pts in (("front", _line_points(view, phi, rho - t[None, :], s[:, None], 0.0)),
+                      ("above", _line_points(view, phi, rho, s[:, None], t[None, :]))):
+        uv = view.project(pts).reshape(-1, 2)
+        uv = uv[_inside(view, uv, 2.0)]
+        if len(uv) >= 16:
+            strips[name] = _strip(fg, chroma, uv)
+    if "above" not in strips:
+        return out
+    cam = view.camera
+    yy, xx = np.mgrid[cam.height - 40:cam.height - 4:4, 4:cam.width - 4:8]
+    strips["bottom"] = _strip(fg, chroma, np.stack([xx.ravel(), yy.ravel()], 1).astype(float))
+    if "front" in strips:
+        out["above_dlum"], out["above_dchroma"], out["_sat"] = _diff(strips["above"],
+                                                                      strips["front"])
+    out["above_dlum_bottom"], out["above_dchroma_bottom"], out["_sat_bottom"] = _diff(
+        strips["above"], strips["bottom"])
+    return out
+
+
+def verdict(m: dict, fp: "FloorOnlyParams | None" = None):
+    """None when the measurement ``m`` of :func:`measure` is a wall's, else the reason."""
+    fp = fp or FloorOnlyParams()
+    if m["plane_seen"] < fp.min_plane_seen:
+        return (f"its plane above is out of view ({100 * m['plane_seen']:.0f} % of its "
+                f"run shows {100 * fp.plane_h:.0f} cm up it): a floor line, nothing "
+                f"shows a wall")
+    for key, ref in (("", "in front of it"), ("_bottom", "at the frame's bottom")):
+        dl, dc = m[f"above_dlum{key}"], m[f"above_dchroma{key}"]
+        if not np.isfinite(dl):
+            continue
+        if m[f"_sat{key}"] >= fp.min_floor_sat and np.isfinite(dc):
+            same = dc <= fp.max_dchroma and dl <= fp.max_dlum
+        else:
+            same = dl <= fp.max_dlum_gray
+        if same:
+            return (f"the surface above it is the floor's ({ref}: rg distance "
+                    f"{dc:.3f}, brightness {100 * dl:.0f} % apart): floor on both sides, "
+                    f"a seam or a card's edge")
+    return None

@@ -1,0 +1,85 @@
+"""Floor on both sides (bpcsp.detectors._floor_only): bare floors and floor cards seen
+at 85 degrees, where a receding grout line or plank seam, a seam at the top of the
+frame or a card's far edge was bound as a wall, get no wall; walls keep theirs.
+Rendered sweeps against the renderer's ground truth, with thresholds."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import pytest
+
+from bpcsp.detectors import WallParams
+from bpcsp.detectors._floor_only import FloorOnlyParams, verdict
+from bpcsp.errors import InputError
+from bpcsp.synth import make_scene, render_scene
+
+from _walls import wall_rates
+
+OFF = replace(WallParams(), floor_only_evidence=False)
+
+
+def _render(cases):
+    return [render_scene(make_scene(sc, a, d, r, seed=s)) for sc, a, d, r, s in cases]
+
+
+def test_the_bare_floors_and_cards_bound_as_walls_on_held_sets_get_none():
+    # the images of held-out wall sets (seeds 21, 46, 61, 98) that got a wall at
+    # main 58dce74: a receding grout line (21), a card's far edge with a plank seam
+    # as its top (21), a plank seam at the frame's top (46, 61), receding seams and
+    # grout beside a card (61, 98)
+    cases = [("nowall-floor", 85, 1.5, 1, 21), ("nowall-card", 85, 1.5, 0, 21),
+             ("nowall-card", 85, 1.5, 0, 46), ("nowall-floor", 85, 2.25, 0, 61),
+             ("nowall-card", 85, 2.25, 0, 61), ("nowall-card", 85, 2.25, 0, 98)]
+    data = _render(cases)
+    _, _, _, false, res = wall_rates(data, WallParams())
+    assert false == 0, [r.reason for r in res]
+    _, _, _, false_off, _ = wall_rates(data, OFF)
+    assert false_off >= 5, false_off          # 6 when written: the test can fail
+    reasons = [x["reason"] for r in res for x in r.to_dict()["rejected"]]
+    assert any("floor on both sides" in s for s in reasons), reasons
+    assert any("plane above is out of view" in s for s in reasons), reasons
+
+
+def test_a_seeded_sweep_of_floors_at_85_degrees_gets_no_wall():
+    # 32 floors and cards at 85 degrees (seeds 300-307, 1.5 and 2.25 m): at most one
+    # wall (0 when written)
+    cases = [(sc, 85, d, 0, s) for sc in ("nowall-floor", "nowall-card")
+             for d in (1.5, 2.25) for s in range(300, 308)]
+    _, _, _, false, _ = wall_rates(_render(cases), WallParams())
+    assert false <= 1, false
+
+
+def test_walls_at_85_degrees_keep_their_wall():
+    # the wall variants at 85 degrees, where a wall's plane is seen edge-on like a
+    # receding seam: the evidence loses none of the walls found without it
+    cases = [(sc, 85, d, 0, s) for sc in ("wall-nobase", "wall-samecolour",
+                                         "wall-darkfloor", "wall-darkwall")
+             for d in (1.5, 2.25) for s in (300, 301)]
+    data = _render(cases)
+    n, ok, _, _, _ = wall_rates(data, WallParams())
+    _, ok_off, _, _, _ = wall_rates(data, OFF)
+    assert ok >= ok_off and ok >= 0.75 * n, (ok, ok_off, n)
+
+
+def test_the_verdict_reads_its_thresholds():
+    m = dict(plane_seen=1.0, above_dlum=0.05, above_dchroma=0.001, _sat=0.02,
+             above_dlum_bottom=0.5, above_dchroma_bottom=0.05, _sat_bottom=0.02)
+    assert "floor on both sides" in verdict(m)
+    assert verdict(m, FloorOnlyParams(max_dlum=0.04)) is None
+    assert verdict(dict(m, above_dchroma=0.004)) is None
+    # over a gray floor the colour does not decide: brightness within 3 % only
+    assert verdict(dict(m, _sat=0.0)) is None
+    assert verdict(dict(m, _sat=0.0, above_dlum=0.02)) is not None
+    assert "out of view" in verdict(dict(m, plane_seen=0.1))
+
+
+def test_bad_parameters_are_refused():
+    with pytest.raises(InputError):
+        FloorOnlyParams(near_m=0.3, far_m=0.2)
+    with pytest.raises(InputError):
+        FloorOnlyParams(min_plane_seen=1.5)
+    with pytest.raises(InputError):
+        FloorOnlyParams(max_dlum=-1)
+    with pytest.raises(InputError):
+        WallParams(floor_only="yes")
