@@ -39,7 +39,7 @@ __all__ = ["FloorOnlyParams", "measure", "verdict", "TERMS"]
 
 #: the measurements added to a hypothesis's terms and a rejection's record
 TERMS = ("plane_seen", "above_dlum", "above_dchroma", "above_dlum_bottom",
-         "above_dchroma_bottom")
+         "above_dchroma_bottom", "sides")
 
 
 @dataclass(frozen=True)
@@ -69,6 +69,25 @@ class FloorOnlyParams:
     max_dlum_gray : float
         Over a gray floor, the intensity difference that alone shows the same surface
         (0.03).
+    min_oblique_deg : float
+        The surface test is made only where the candidate's plane is seen more than
+        this far off square (55°, ``WallParams.texture_max_oblique_deg``): nearer
+        square the floor's texture behind the line is read by the occlusion, family
+        and crossing tests, and a wall painted the floor's colour was seen there
+        (held walls seed 98, samecolour 0°: rg 0.0008, brightness 5 % apart).
+    side_near_m, side_far_m : float
+        A card's side: the floor line along the candidate's normal through an end of
+        its seen run, read from this far to this far in front of it (0.02-0.15 m).
+    side_search_px, side_alignment_deg, side_noise_k : float
+        ... supported where the gradient across its image, within ±3 px, is at least
+        3 × the frame's sensor noise (and the detector's threshold) and within 20° of
+        its image normal.
+    min_side_frac : float
+        Both ends inside the frame, at no vertical edge, with a side supported over at
+        least this fraction (0.6) reject the candidate: a flat bounded thing on the
+        floor (a card, a board, a mat) whose edge turns toward the camera at both
+        ends; a wall's foot runs on to the frame's border, a corner (a vertical edge)
+        or its vanishing point.
     """
     near_m: float = 0.03
     far_m: float = 0.25
@@ -78,6 +97,13 @@ class FloorOnlyParams:
     max_dlum: float = 0.12
     min_floor_sat: float = 0.01
     max_dlum_gray: float = 0.03
+    min_oblique_deg: float = 55.0
+    side_near_m: float = 0.02
+    side_far_m: float = 0.15
+    side_search_px: float = 3.0
+    side_alignment_deg: float = 20.0
+    side_noise_k: float = 3.0
+    min_side_frac: float = 0.6
 
     def __post_init__(self):
         for f in fields(self):
@@ -86,9 +112,13 @@ class FloorOnlyParams:
         if self.far_m <= self.near_m:
             raise InputError(f"FloorOnlyParams: far_m ({self.far_m}) must exceed "
                              f"near_m ({self.near_m})")
-        if self.min_plane_seen > 1:
-            raise InputError("FloorOnlyParams.min_plane_seen is a fraction in [0, 1], "
-                             f"got {self.min_plane_seen}")
+        if self.side_far_m <= self.side_near_m:
+            raise InputError(f"FloorOnlyParams: side_far_m ({self.side_far_m}) must "
+                             f"exceed side_near_m ({self.side_near_m})")
+        for name in ("min_plane_seen", "min_side_frac"):
+            if getattr(self, name) > 1:
+                raise InputError(f"FloorOnlyParams.{name} is a fraction in [0, 1], "
+                                 f"got {getattr(self, name)}")
 
 
 def _inside(view, uv, margin=1.0):
@@ -115,8 +145,33 @@ def _diff(a, b):
     return dl, dc, sat
 
 
+def _side(view, fg, phi, rho, s_end, thr, fp) -> float:
+    """Supported fraction of the floor line along the normal through the run's end
+    s_end, ``side_near_m``-``side_far_m`` in front of the candidate (NaN when the end
+    or the side is out of view)."""
+    from ._wall_view import _line_points
+
+    t = np.linspace(fp.side_near_m, fp.side_far_m, 16)
+    uv = view.project(_line_points(view, phi, rho - t, s_end, 0.0))
+    end = view.project(_line_points(view, phi, rho, s_end, 0.0))
+    if not _inside(view, end, 6.0) or not _inside(view, uv, 4.0).all():
+        return float("nan")
+    d = np.gradient(uv, axis=0)
+    d /= np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)[:, None]
+    nrm = np.stack([-d[:, 1], d[:, 0]], 1)
+    offs = np.arange(-fp.side_search_px, fp.side_search_px + 0.5, 1.0)
+    q = uv[:, None, :] + offs[None, :, None] * nrm[:, None, :]
+    g = fg.sample(q).astype(float)                                   # (T, K, 2)
+    a = np.abs(g[..., 0] * nrm[:, None, 0] + g[..., 1] * nrm[:, None, 1])
+    aligned = a >= np.cos(np.radians(fp.side_alignment_deg)) * np.hypot(g[..., 0], g[..., 1])
+    sup = ((a >= thr) & aligned).any(1)
+    return float(sup.mean())
+
+
 def measure(view, fg, chroma, phi: float, rho: float, s0: float, s1: float,
-            fp: "FloorOnlyParams | None" = None, n_s: int = 48, n_t: int = 12) -> dict:
+            fp: "FloorOnlyParams | None" = None, oblique_deg: float = 90.0,
+            corners: int = 0, min_gradient: float = 0.0, n_s: int = 48,
+            n_t: int = 12) -> dict:
     """The numbers of both tests for candidate (phi, rho) over its run [s0, s1]:
     ``plane_seen`` and, where both strips are in view, ``above_dlum, above_dchroma``
     (against the floor in front) and ``above_dlum_bottom, above_dchroma_bottom``
@@ -126,7 +181,12 @@ def measure(view, fg, chroma, phi: float, rho: float, s0: float, s1: float,
     fp = fp or FloorOnlyParams()
     nan = float("nan")
     out = dict(plane_seen=nan, above_dlum=nan, above_dchroma=nan, above_dlum_bottom=nan,
-               above_dchroma_bottom=nan, _sat=0.0, _sat_bottom=0.0)
+               above_dchroma_bottom=nan, sides=nan, _sat=0.0, _sat_bottom=0.0,
+               _oblique=float(oblique_deg))
+    if not corners:
+        thr = max(float(min_gradient), fp.side_noise_k * float(fg.sensor))
+        fr = [_side(view, fg, phi, rho, e, thr, fp) for e in (s0, s1)]
+        out["sides"] = float(min(fr)) if all(np.isfinite(fr)) else nan
     s = np.linspace(min(s0, s1), max(s0, s1), n_s)
     top = view.project(_line_points(view, phi, rho, s, fp.plane_h))
     out["plane_seen"] = float(_inside(view, top).mean())
@@ -158,6 +218,12 @@ def verdict(m: dict, fp: "FloorOnlyParams | None" = None):
         return (f"its plane above is out of view ({100 * m['plane_seen']:.0f} % of its "
                 f"run shows {100 * fp.plane_h:.0f} cm up it): a floor line, nothing "
                 f"shows a wall")
+    if m["sides"] >= fp.min_side_frac:
+        return (f"its seen run ends inside the frame at both ends, at no vertical edge, "
+                f"in floor edges turning toward the camera (supported over "
+                f"{100 * m['sides']:.0f} %): a card's or a board's edge")
+    if m["_oblique"] <= fp.min_oblique_deg:
+        return None
     for key, ref in (("", "in front of it"), ("_bottom", "at the frame's bottom")):
         dl, dc = m[f"above_dlum{key}"], m[f"above_dchroma{key}"]
         if not np.isfinite(dl):

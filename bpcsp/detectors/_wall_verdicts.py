@@ -475,7 +475,8 @@ def _floor_only_verdict(view, fgrad, c, p: "WallParams", chroma):
     candidates it keeps are unchanged)."""
     b = c["bottom"]
     c["floor_only"] = m = _fo.measure(view, fgrad, chroma, c["phi"], c["rho"], b["s0"],
-                                      b["s1"], p.floor_only)
+                                      b["s1"], p.floor_only, _ord.oblique_deg(view, c),
+                                      c.get("corners", 0), p.min_gradient)
     m["verdict"] = _fo.verdict(m, p.floor_only)
     return m["verdict"]
 
