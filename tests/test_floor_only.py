@@ -37,7 +37,7 @@ def test_the_bare_floors_and_cards_bound_as_walls_on_held_sets_get_none():
     _, _, _, false_off, _ = wall_rates(data, OFF)
     assert false_off >= 5, false_off          # 6 when written: the test can fail
     reasons = [x["reason"] for r in res for x in r.to_dict()["rejected"]]
-    assert any("floor on both sides" in s for s in reasons), reasons
+    assert any("the surface above it is the floor's" in s for s in reasons), reasons
     assert any("plane above is out of view" in s for s in reasons), reasons
 
 
@@ -64,8 +64,14 @@ def test_walls_at_85_degrees_keep_their_wall():
 
 def test_the_verdict_reads_its_thresholds():
     m = dict(plane_seen=1.0, above_dlum=0.05, above_dchroma=0.001, _sat=0.02,
-             above_dlum_bottom=0.5, above_dchroma_bottom=0.05, _sat_bottom=0.02)
+             above_dlum_bottom=0.5, above_dchroma_bottom=0.05, _sat_bottom=0.02,
+             sides=float("nan"), _oblique=80.0)
     assert "floor on both sides" in verdict(m)
+    # seen near square the other tests read the floor behind: the colour abstains
+    assert verdict(dict(m, _oblique=30.0)) is None
+    # a card: both ends turn into floor edges toward the camera
+    assert "a card's or a board's edge" in verdict(dict(m, _oblique=30.0, sides=0.8))
+    assert verdict(dict(m, _oblique=30.0, sides=0.4)) is None
     assert verdict(m, FloorOnlyParams(max_dlum=0.04)) is None
     assert verdict(dict(m, above_dchroma=0.004)) is None
     # over a gray floor the colour does not decide: brightness within 3 % only
@@ -81,5 +87,7 @@ def test_bad_parameters_are_refused():
         FloorOnlyParams(min_plane_seen=1.5)
     with pytest.raises(InputError):
         FloorOnlyParams(max_dlum=-1)
+    with pytest.raises(InputError):
+        FloorOnlyParams(side_near_m=0.2, side_far_m=0.1)
     with pytest.raises(InputError):
         WallParams(floor_only="yes")

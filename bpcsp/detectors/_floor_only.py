@@ -71,10 +71,12 @@ class FloorOnlyParams:
         (0.03).
     min_oblique_deg : float
         The surface test is made only where the candidate's plane is seen more than
-        this far off square (55°, ``WallParams.texture_max_oblique_deg``): nearer
-        square the floor's texture behind the line is read by the occlusion, family
-        and crossing tests, and a wall painted the floor's colour was seen there
-        (held walls seed 98, samecolour 0°: rg 0.0008, brightness 5 % apart).
+        this far off square (60°; the middle of its seen run): nearer square the
+        floor's texture behind the line is read by the occlusion, family and crossing
+        tests, and walls painted the floor's colour were seen there (held walls seed
+        98, samecolour: at 0° rg 0.0008 and brightness 5 % from the floor, at 45°
+        -- 57° off square -- rg 0.000 and 7 %; the receding grout line it rejects on
+        the same seed is 62° off square: the margin is thin).
     side_near_m, side_far_m : float
         A card's side: the floor line along the candidate's normal through an end of
         its seen run, read from this far to this far in front of it (0.02-0.15 m).
@@ -97,7 +99,7 @@ class FloorOnlyParams:
     max_dlum: float = 0.12
     min_floor_sat: float = 0.01
     max_dlum_gray: float = 0.03
-    min_oblique_deg: float = 55.0
+    min_oblique_deg: float = 60.0
     side_near_m: float = 0.02
     side_far_m: float = 0.15
     side_search_px: float = 3.0
