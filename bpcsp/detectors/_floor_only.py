@@ -20,6 +20,9 @@ the floor's colour and brightness.  Two tests, made on the candidate's seen run:
    tolerances the line has floor on both sides.  The chromaticity decides only where
    the floor reference is coloured (``min_floor_sat`` from gray): over a gray floor a
    gray wall differs in brightness only, and the test then needs ``max_dlum_gray``.
+   Made only beyond ``min_oblique_deg`` off square -- off by default (90), see there.
+3. **A card's sides** (``min_side_frac``): both ends of the seen run inside the frame,
+   at no vertical edge, turning into floor edges toward the camera.
 
 :func:`measure` returns the numbers (``TERMS``), :func:`verdict` the reason to reject
 (None to keep); :func:`bpcsp.detectors._wall_verdicts._wall_verdict` calls both
@@ -71,7 +74,11 @@ class FloorOnlyParams:
         (0.03).
     min_oblique_deg : float
         The surface test is made only where the candidate's plane is seen more than
-        this far off square (60°; the middle of its seen run): nearer square the
+        this far off square (the middle of its seen run).  **90: off by default**:
+        at 60° it removed every bare floor's wall on held walls 21, 46, 61, 98 but
+        lost a samecolour wall at 45° on seed 21 (62° off square, rg 0.001 and 2-8 %
+        from the floor) and two room walls at 85° on rooms 96 (the frame's bottom rows
+        are the wall itself there; a wood-toned wall 0.003 from the floor). nearer square the
         floor's texture behind the line is read by the occlusion, family and crossing
         tests, and walls painted the floor's colour were seen there (held walls seed
         98, samecolour: at 0° rg 0.0008 and brightness 5 % from the floor, at 45°
@@ -99,7 +106,7 @@ class FloorOnlyParams:
     max_dlum: float = 0.12
     min_floor_sat: float = 0.01
     max_dlum_gray: float = 0.03
-    min_oblique_deg: float = 60.0
+    min_oblique_deg: float = 90.0
     side_near_m: float = 0.02
     side_far_m: float = 0.15
     side_search_px: float = 3.0
