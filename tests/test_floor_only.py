@@ -17,7 +17,7 @@ from bpcsp.synth import make_scene, render_scene
 from _walls import wall_rates
 
 OFF = replace(WallParams(), floor_only_evidence=False)
-BAR = 32
+BAR = 1          # 1 when written (2 without the test)
 
 
 def _render(cases):
@@ -57,7 +57,6 @@ def test_a_seeded_sweep_of_floors_at_85_degrees_gets_no_wall():
     data = _render(cases)
     _, _, _, false, _ = wall_rates(data, WallParams())
     _, _, _, false_off, _ = wall_rates(data, OFF)
-    print("sweep false walls", false, "off", false_off)
     assert false <= BAR and false <= false_off, (false, false_off)
 
 
