@@ -35,6 +35,7 @@ NESTED_PX_FIELDS = {
     "faint": ("step_px", "min_px", "cap_px", "row_px", "sample_px"),
     "evidence": ("min_px_per_m",),
     "floor_only": ("side_search_px",),
+    "foot_gamma": ("window_px",),
 }
 
 
