@@ -10,7 +10,8 @@ import pytest
 
 from bpcsp.detectors import Detector
 from bpcsp.detectors._line_partial import (PartialParams, opposite_pairs, relocate_edge_on,
-                                           sense_line_partial, slit_scores)
+                                           sense_line_partial, slit_scores,
+                                           slit_scores_each)
 from bpcsp.detectors._line_sensing import _LineProjector, sense_line_top_down
 from bpcsp.engine import prime
 from bpcsp.geometry import PoseArray
@@ -142,3 +143,12 @@ def test_slit_scores_peak_at_the_true_cover():
     k = int(np.argmax(score))
     assert abs(ds[k]) <= 0.03 and score[k] >= 18, (ds[k], score[k])
     assert np.max(score[np.abs(ds) > 0.10]) < 10
+    # the frame sampled once for several variants: each the same bytes as its own call
+    # (the plate check asks with and without the bands)
+    for kw in ({}, {"dark_wall_sigma": 3.0}, {"noise_model": True}):
+        each = slit_scores_each(gray, det.target.model, proj, xyz, PartialParams(), sigma,
+                                bands=(True, False), **kw)
+        for b, got in zip((True, False), each):
+            want = slit_scores(gray, det.target.model, proj, xyz, PartialParams(), sigma,
+                               bands=b, **kw)
+            assert all(g.tobytes() == w.tobytes() for g, w in zip(got, want)), (kw, b)

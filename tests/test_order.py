@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bpcsp.features._order import median, order_statistics
+from bpcsp.features._order import median, median_rows, order_statistics
 
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64, np.int64, np.int16])
@@ -36,3 +36,28 @@ def test_order_statistics_are_the_sorted_values():
         s = np.sort(a)
         assert order_statistics(a, list(idx)) == [s[i] for i in idx]
         assert order_statistics(a, [n - 1, 0]) == [s[-1], s[0]]
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_median_rows_is_numpys_bit_for_bit(dtype):
+    """Per row np.median(a, axis=1): the same bytes and dtype, with ties, signed zeros
+    (rounded negatives), NaN rows, odd and even widths, strided views."""
+    rng = np.random.default_rng(5)
+    for trial in range(600):
+        r, c = int(rng.integers(1, 40)), int(rng.integers(1, 60))
+        a = rng.normal(0, 1, (r, c)) * rng.choice([1.0, 1e-3, 1e5])
+        if trial % 3 == 0:
+            a = np.round(a, 1)                 # ties, and -0.0 beside 0.0
+        if trial % 11 == 0:
+            a = a[:, ::2]                      # a strided view
+        a = a.astype(dtype)
+        if trial % 13 == 0:
+            a[0, 0] = np.nan
+        got, want = median_rows(a), np.median(a, axis=1)
+        assert got.dtype == want.dtype and got.shape == want.shape
+        assert got.tobytes() == want.tobytes(), (trial, a.shape)
+
+
+def test_median_rows_falls_back_to_numpy():
+    a = np.arange(12, dtype=np.int64).reshape(3, 4)
+    assert np.array_equal(median_rows(a), np.median(a, axis=1))

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..features import FrameGradient, to_gray
+from ..features import FrameGradient, median, to_gray
 
 __all__ = ["WallMounted"]
 
@@ -164,7 +164,8 @@ class WallMounted:
         if not (va and vf):
             return None
         v = self._magnitude(gray, np.concatenate([ua, uf]))
-        a, f = float(np.median(v[:len(ua)])), float(np.median(v[len(ua):]))
+        # (np.median's values by one single-kth partition: features._order)
+        a, f = float(median(v[:len(ua)])), float(median(v[len(ua):]))
         if f < max(self.min_texture * noise(), self.min_gradient):
             return None
         return a / f

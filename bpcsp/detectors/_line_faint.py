@@ -266,8 +266,10 @@ def sense_faint(grad, gray, model, camera, camera_in_base, proj, line, s_coarse,
         i_best = int(i_ok[0]) if len(i_ok) else 0
         j = js[i_best]
         x_best = xs[j]
-        final = ls.score_poses(og, model, proj, x_best[None], lpe, final_sensing, edge_on=True,
-                          sign="owner")
+        # the chosen pose alone; with one pose to choose from, that is finals itself
+        # (the same pose, the same call: scored once)
+        final = finals if len(js) == 1 else ls.score_poses(
+            og, model, proj, x_best[None], lpe, final_sensing, edge_on=True, sign="owner")
         if not reason and int(final.n_measured[0]) < q.min_edges:
             reason = (f"faint outline: {int(final.n_measured[0])} of {n_e} edges measured "
                       f"at the sockets' pose (< {q.min_edges})")

@@ -51,13 +51,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..engine import Detection
+from ..features._order import median_rows
 from ..geometry import PoseArray
 
 if TYPE_CHECKING:                      # _line_faint imports this module's sensors
     from ._line_faint import FaintParams
 
 __all__ = ["PartialParams", "sense_line_partial", "sense_partial", "relocate_edge_on",
-           "slit_scores", "opposite_pairs", "line_detection"]
+           "slit_scores", "slit_scores_each", "opposite_pairs", "line_detection"]
 
 
 def _faint_params():
@@ -471,13 +472,23 @@ def slit_scores(gray, model, proj, xyz, params: PartialParams, noise: float, *,
 
     Returns (score (N,), contrast (N, F), lateral (N, F)).
     """
+    return slit_scores_each(gray, model, proj, xyz, params, noise, bands=(bands,),
+                            dark_wall_sigma=dark_wall_sigma, noise_model=noise_model)[0]
+
+
+def slit_scores_each(gray, model, proj, xyz, params: PartialParams, noise: float, *,
+                     bands=(True, False), dark_wall_sigma: float | None = None,
+                     noise_model: bool = False) -> list:
+    """:func:`slit_scores` once per value in ``bands``, the frame sampled once (the
+    blurred rows and the three remaps are the same for each): a list of its
+    (score, contrast, lateral), the same values as a call per value."""
     import cv2
 
     feats = [f for f in model.inner_features if f.polarity < 0]
     n = len(np.atleast_2d(xyz))
     if not feats:
         z = np.zeros((n, 0))
-        return np.full(n, -np.inf), z, z
+        return [(np.full(n, -np.inf), z, z) for _ in bands]
     hh = float(np.max(np.abs(model.points[:, 2])))
     z = np.linspace(-hh - params.slit_margin_m, hh + params.slit_margin_m, 121)
     pts = np.stack([np.zeros_like(z), np.zeros_like(z), z], 1)
@@ -495,7 +506,7 @@ def slit_scores(gray, model, proj, xyz, params: PartialParams, noise: float, *,
     near = np.zeros(len(z), bool)
     for f in feats:
         near |= np.abs(z - f.centre[1]) < 0.5 * f.size[1] + 0.003
-    ref = np.median(inside[:, ~near], 1)
+    ref = median_rows(inside[:, ~near])
     if noise_model:
         # image length (px) per z sample, per pose: the medians' independent samples
         dz_px = np.linalg.norm(np.diff(uv, axis=1), axis=2)
@@ -517,35 +528,39 @@ def slit_scores(gray, model, proj, xyz, params: PartialParams, noise: float, *,
             return np.minimum(params.min_slit_sigma * float(noise),
                               np.maximum(floor, params.slit_z *
                                          np.nan_to_num(se, nan=np.inf)))
-    con, lat = [], []
-    for f in feats:
-        m = np.abs(z - f.centre[1]) < 0.35 * f.size[1]
-        dark = np.median(inside[:, m], 1)
-        # the face just above and just below the feature, outside every other one:
-        # a slit ends where the feature does (a leg's shadow, a cable run on)
-        top, bot = f.centre[1] + 0.5 * f.size[1], f.centre[1] - 0.5 * f.size[1]
-        c = ref - dark
-        if noise_model:
-            c = c / bar(~near, m)
-        for band in ((z > top + 0.002) & (z < top + 0.008),
-                     (z < bot - 0.002) & (z > bot - 0.008)) if bands else ():
-            band &= ~np.any([np.abs(z - g.centre[1]) < 0.5 * g.size[1]
-                             for g in feats if g is not f], axis=0)
-            if band.any():
-                cb = np.median(inside[:, band], 1) - dark
-                c = np.minimum(c, cb / bar(band, m) if noise_model else cb)
-        con.append(c)
-        cl = np.minimum(np.median(left[:, m], 1), np.median(right[:, m], 1)) - dark
-        lat.append(cl / bar(m, m) if noise_model else cl)
-    con, lat = np.stack(con, 1), np.stack(lat, 1)
-    if dark_wall_sigma is not None:
-        wall_side = np.minimum(np.median(left[:, ~near], 1), np.median(right[:, ~near], 1))
-        dark_wall = wall_side < ref - dark_wall_sigma * float(noise)
-        lat = np.where(dark_wall[:, None], np.inf, lat)
-    score = np.max(np.minimum(con, lat), 1) * params.min_slit_sigma if noise_model else \
-        np.max(np.minimum(con, lat), 1) / max(float(noise), 1e-6)
-    ok = np.all(np.isfinite(uv.reshape(n, -1)), 1)
-    return np.where(ok, score, -np.inf), con, lat
+
+    def scored(bands):
+        con, lat = [], []
+        for f in feats:
+            m = np.abs(z - f.centre[1]) < 0.35 * f.size[1]
+            dark = median_rows(inside[:, m])
+            # the face just above and just below the feature, outside every other one:
+            # a slit ends where the feature does (a leg's shadow, a cable run on)
+            top, bot = f.centre[1] + 0.5 * f.size[1], f.centre[1] - 0.5 * f.size[1]
+            c = ref - dark
+            if noise_model:
+                c = c / bar(~near, m)
+            for band in ((z > top + 0.002) & (z < top + 0.008),
+                         (z < bot - 0.002) & (z > bot - 0.008)) if bands else ():
+                band &= ~np.any([np.abs(z - g.centre[1]) < 0.5 * g.size[1]
+                                 for g in feats if g is not f], axis=0)
+                if band.any():
+                    cb = median_rows(inside[:, band]) - dark
+                    c = np.minimum(c, cb / bar(band, m) if noise_model else cb)
+            con.append(c)
+            cl = np.minimum(median_rows(left[:, m]), median_rows(right[:, m])) - dark
+            lat.append(cl / bar(m, m) if noise_model else cl)
+        con, lat = np.stack(con, 1), np.stack(lat, 1)
+        if dark_wall_sigma is not None:
+            wall_side = np.minimum(median_rows(left[:, ~near]), median_rows(right[:, ~near]))
+            dark_wall = wall_side < ref - dark_wall_sigma * float(noise)
+            lat = np.where(dark_wall[:, None], np.inf, lat)
+        score = np.max(np.minimum(con, lat), 1) * params.min_slit_sigma if noise_model else \
+            np.max(np.minimum(con, lat), 1) / max(float(noise), 1e-6)
+        ok = np.all(np.isfinite(uv.reshape(n, -1)), 1)
+        return np.where(ok, score, -np.inf), con, lat
+
+    return [scored(b) for b in bands]
 
 
 def _sense_slits(gray, primed, validator, entity, p, line, z_nom, t0):

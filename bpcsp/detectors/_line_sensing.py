@@ -52,7 +52,7 @@ import numpy as np
 
 from ..engine import Detection, SenseResult
 from ..errors import InputError
-from ..features import (FrameGradient, OrientedEdges, SensingParams, polarity_towards,
+from ..features import (FrameGradient, OrientedEdges, SensingParams, median, polarity_towards,
                         segments_from_projection, sense_edges, silhouette_segments)
 from ..geometry import PoseArray
 from ._line_partial import PartialParams
@@ -236,7 +236,8 @@ def view_cosine(camera_in_base, xyz, yaw) -> float:
     direction from it to the camera; ``xyz`` (N, 3) gives the median over the rows."""
     normal = np.array([np.cos(yaw), np.sin(yaw), 0.0])
     ray = np.asarray(camera_in_base.xyz, float)[None] - np.atleast_2d(xyz)
-    return float(np.median(ray @ normal / np.linalg.norm(ray, axis=1)))
+    # (np.median's value by one single-kth partition: features._order)
+    return float(median(ray @ normal / np.linalg.norm(ray, axis=1)))
 
 
 def _edge_on(camera_in_base, xyz, yaw, p: LineSensingParams) -> bool:

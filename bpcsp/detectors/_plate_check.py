@@ -52,7 +52,7 @@ import numpy as np
 
 from ..features import FrameGradient, InnerParams, to_gray, verify_inner_features
 from ..geometry import PoseArray
-from ._line_partial import PartialParams, slit_scores
+from ._line_partial import PartialParams, slit_scores, slit_scores_each
 from ._line_sensing import LineProjector, view_cosine
 from ._plate_ends import PlateEndsParams, plate_ends_reasons
 from ._socket_pitch import SocketPitchParams, pitch_confirms_visible, pitch_reasons
@@ -323,10 +323,10 @@ def check_plates(gray, model, camera, camera_in_base, poses, params=None,
         proj = LineProjector(camera, camera_in_base, yaw)
         pp = PartialParams()
         if q.lateral:
-            best = max(float(np.max(slit_scores(gray, model, proj, xyz, pp, grad.sigma,
-                                                bands=b,
-                                                dark_wall_sigma=q.dark_wall_sigma)[0]))
-                       for b in (True, False))
+            # with and without the bands, the frame sampled once
+            best = max(float(np.max(r[0])) for r in slit_scores_each(
+                gray, model, proj, xyz, pp, grad.sigma, bands=(True, False),
+                dark_wall_sigma=q.dark_wall_sigma))
         else:
             # darker than the face above, below and between, whatever the wall beside
             # is (a dark wall is darker than a white cover's sockets)

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..features import to_gray
+from ..features._order import median, median_rows
 from ._plate_view import normal_view_angle
 
 __all__ = ["PlateEndsParams", "plate_ends", "plate_ends_reasons"]
@@ -135,10 +136,10 @@ def plate_ends(gray, model, camera, camera_in_base, pose, params=None):
     noise = []
     for b in bands:
         s = _bilinear(g, b[:, 0:1] + du[None], np.repeat(b[:, 1:2], len(du), 1))
-        prof.append(np.median(s, 0))
+        prof.append(median_rows(s.T))        # np.median(s, 0)'s values
         # the noise: differences between successive rows (a vertical structure is
         # the same in every row)
-        noise.append(np.median(np.abs(np.diff(s[:, ::4], axis=0))) * 1.4826 / np.sqrt(2))
+        noise.append(median(np.abs(np.diff(s[:, ::4], axis=0))) * 1.4826 / np.sqrt(2))
     sig = max(float(np.median(noise)), 0.5) * 1.2533 / np.sqrt(q.rows)
     inner = prof[0][m:len(du) - m]
     struct = float(np.ptp(inner))
@@ -146,10 +147,15 @@ def plate_ends(gray, model, camera, camera_in_base, pose, params=None):
     def residual(other):
         # the best of sub-pixel shifts (a hanging cord waves) and a brightness offset
         # (the light falls off with height)
+        # every shift at once: row j is inner - other[j:j + len(inner)], its median
+        # per row (median_rows: np.median's values), the least of the rows' maxima in
+        # the order of the shifts (a NaN row skipped, as the scalar min did)
+        d = inner[None] - np.lib.stride_tricks.sliding_window_view(
+            other, len(inner))[:2 * m + 1]
+        worst = np.max(np.abs(d - median_rows(d)[:, None]), 1)
         best = np.inf
-        for j in range(2 * m + 1):
-            d = inner - other[j:j + len(inner)]
-            best = min(best, float(np.max(np.abs(d - np.median(d)))))
+        for v in worst.tolist():
+            best = min(best, v)
         return best
 
     d_above, d_below = residual(prof[1]), residual(prof[2])

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["median", "order_statistics"]
+__all__ = ["median", "median_rows", "order_statistics"]
 
 
 def median(a):
@@ -29,6 +29,30 @@ def median(a):
         return np.mean(part[k:k + 1])
     # the (k-1)-th order statistic: the largest of the values partitioned below k
     return np.mean(np.array([part[:k].max(), part[k]], dtype=a.dtype))
+
+
+def median_rows(a):
+    """``np.median(a, axis=1)`` of a 2-D float32 / float64 array, the same values bit
+    for bit: per row one single-kth partition at ``n//2`` and, for an even ``n``, the
+    largest value below it, averaged as ``np.mean`` does (their sum over 2, in the
+    array's dtype).  Rows are short where it is used (a slit's few dozen samples), and
+    there ``np.median``'s cost is its calls, not the partition.  NaN anywhere, an empty
+    axis, another dtype, or a zero median (which of -0.0 and 0.0 np.median keeps
+    depends on its partition) go to ``np.median`` itself."""
+    a = np.asarray(a)
+    if a.ndim != 2 or a.shape[1] == 0 or a.dtype not in (np.float32, np.float64) \
+            or np.isnan(a).any():
+        return np.median(a, axis=1)
+    n = a.shape[1]
+    k = n // 2
+    part = np.partition(a, k, axis=1)
+    if n % 2:
+        out = part[:, k].copy()
+    else:
+        out = (part[:, :k].max(1) + part[:, k]) / a.dtype.type(2)
+    if not out.all():
+        return np.median(a, axis=1)
+    return out
 
 
 def order_statistics(a, idx) -> list:
