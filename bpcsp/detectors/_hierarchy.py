@@ -144,6 +144,13 @@ class HierarchyParams:
     #: without inner features; none measurable).  0 / None: the outline alone
     #: decides.
     occluder_inner_seen: int | None = 1
+    #: ... and on a bound wall, where they are not seen near the fit, looked for
+    #: along the wall within this share of the plate's width either way (0.5; the
+    #: fit moved to where they show, then checked as any fit,
+    #: :func:`._plate_check.sockets_along_wall`): the longer structure's edge stands
+    #: in for the plate's own and pulls the fit (a cover at a chair's cast-shadow
+    #: boundary fitted 3.8 cm off).  None / 0: not looked for.
+    occluder_reach: float | None = 0.5
     #: after every fit, the model's inner features measured near it (the sockets,
     #: edge on their dark slits; :func:`._plate_check.check_plates`): a data-jack
     #: or blank plate, a box face or a leg is not a cover.  None: no check.

@@ -57,7 +57,8 @@ from ._line_sensing import LineProjector, view_cosine
 from ._plate_ends import PlateEndsParams, plate_ends_reasons
 from ._socket_pitch import SocketPitchParams, pitch_confirms_visible, pitch_reasons
 
-__all__ = ["PlateCheckParams", "check_plates", "inner_features_seen", "key_features"]
+__all__ = ["PlateCheckParams", "check_plates", "inner_features_seen", "key_features",
+           "sockets_along_wall"]
 
 
 @dataclass(frozen=True)
@@ -374,3 +375,46 @@ def inner_features_seen(gray, model, camera, camera_in_base, poses, params=None,
                                        yaw, key, small, q)
         out.append((n_req, n_seen))
     return out
+
+
+def sockets_along_wall(gray, model, camera, camera_in_base, pose, reach_m: float,
+                       params=None, grad: FrameGradient | None = None):
+    """Where along its wall a fit's sockets show: the best pose within ``reach_m``
+    along the wall either way (every ``step_m``; in height within ``window_m``) by
+    key inner features seen, then the verifier's score, then the nearest.
+
+    A fit whose edges continue past its corners has a longer structure's edge in its
+    outline: a leg's, a box's or a cast shadow's that lies across the plate (in front
+    of it, or on the wall beside it).  That edge explains the outline edge it stands
+    in for and pulls the fit up to half a plate width along the wall (rooms: 3.8 cm, a
+    white cover at a chair's shadow boundary); the plate's own sockets place it.
+    Returns (xyz (3,), required, seen) of that pose, or None seen edge on (beyond
+    ``edge_on_deg``), for a model without darker inner features, or where nothing is
+    measurable."""
+    q = params or PlateCheckParams()
+    if not model.inner_features:
+        return None
+    darker, key = key_features(model)
+    if not darker:
+        return None
+    gray = to_gray(gray)
+    if grad is None:
+        grad = FrameGradient.from_gray(gray)
+    x0, yaw, along, view, small, _ = _plate_frame(model, camera, camera_in_base, pose, q,
+                                                  darker)
+    if view > q.edge_on_deg:
+        return None
+    s = np.arange(-reach_m, reach_m + 1e-9, q.step_m)
+    dz = np.arange(-q.window_m, q.window_m + 1e-9, q.step_m)
+    ss, zz = (a.ravel() for a in np.meshgrid(s, dz))
+    xyz = x0[None] + ss[:, None] * along[None] + zz[:, None] * np.array([0.0, 0, 1])
+    inn = verify_inner_features(grad, model, camera, camera_in_base,
+                                PoseArray.from_euler(xyz, np.full(len(xyz), yaw)))
+    req = inn.required & key[None]
+    seen = (inn.seen & key[None]).sum(1)
+    n_req = req.sum(1)
+    if not n_req.max(initial=0):
+        return None
+    # most seen, then the best score, then the nearest (lexicographic)
+    k = int(np.lexsort((np.hypot(ss, zz), -np.nan_to_num(inn.score, nan=0.0), -seen))[0])
+    return xyz[k], int(n_req[k]), int(seen[k])

@@ -17,7 +17,7 @@ from ._hierarchy import HierarchyParams
 from ._line_partial import relocate_edge_on, sense_line_partial
 from ._line_sensing import sense_line_top_down, view_cosine
 from ._own_wall_vote import OwnWallVote
-from ._plate_check import check_plates, inner_features_seen
+from ._plate_check import check_plates, inner_features_seen, sockets_along_wall
 from ._plate_view import foot_in_view, view_angle
 from .baseline import BaselineParams, detect_baseline
 from ._wall_hypotheses import own_wall, plane_offsets
@@ -295,6 +295,9 @@ class Detector:
                 for d, s in zip(list(cont), seen):
                     if _inner_seen(s, hp.occluder_inner_seen):
                         del cont[d]
+                    elif wall is not None and hp.occluder_reach and \
+                            self._move_to_sockets(gray, d, grad):
+                        del cont[d]
             result.reject(cont)
         if hp.plate_check is not None and result.detections:
             grad = grad if grad is not None else self._frame_grad(gray)
@@ -311,6 +314,24 @@ class Detector:
         result.times_ms["verify"] = result.times_ms.get("verify", 0.0) + \
             (time.perf_counter() - t0) * 1e3
         return result
+
+    def _move_to_sockets(self, gray, d, grad) -> bool:
+        """Move detection ``d`` (on a bound wall, in place) to where its sockets show
+        along the wall within ``hierarchy.occluder_reach`` of the plate's width
+        (:func:`._plate_check.sockets_along_wall`, at least ``occluder_inner_seen``
+        seen); False (not moved) where they show nowhere there."""
+        hp = self.hierarchy
+        model = self.target.model
+        reach = float(hp.occluder_reach) * 2 * float(np.max(np.abs(model.points[:, 1])))
+        hit = sockets_along_wall(gray, model, self.camera, self.camera_in_base,
+                                 d.pose_base, reach, hp.plate_check, grad=grad)
+        if hit is None or not _inner_seen(hit[1:], hp.occluder_inner_seen):
+            return False
+        pb = PoseArray.from_euler(hit[0][None], [float(d.pose_base.rpy[2])])[0]
+        d.pose_base, d.pose_cam = pb, self.camera_in_base.inverse().compose(pb)
+        d.pose_checked = pb
+        d.corners_px = np.asarray(self.camera.project(model.points, d.pose_cam), float)
+        return True
 
     def _frame_grad(self, gray) -> FrameGradient:
         """The whole frame's gradient (its noise estimate is the frame's), once per
