@@ -90,3 +90,26 @@ def test_edge_on_and_featureless_models_are_not_searched():
     cib = parse_camera_pose(gt["camera_pose"])
     o = gt["objects"][0]
     assert sockets_along_wall(img, MODEL, CAM, cib, _pose(o), REACH) is None
+
+
+def test_a_cover_at_a_cast_shadows_edge_is_found_on_its_true_wall_only_with_the_reach():
+    # rooms 96 (seed 3), white cover at 45 degrees and 2 m whose lower left lies in a
+    # box's cast shadow: the shadow's edge continues two of the fit's edges and pulls it
+    # 3.8 cm along the wall; with the renderer's wall given, the fit moved to its
+    # sockets is the cover (within 1 cm), without the reach nothing is reported
+    from dataclasses import replace
+
+    from bpcsp.detectors import Detector, HierarchyParams
+    from bpcsp.evaluate import score_image
+    from bpcsp.evaluate._wall_oracle import _true_wall
+
+    img, gt = render_scene(make_scene("room", 45, 2.0, 0, seed=3))
+    cib = parse_camera_pose(gt["camera_pose"])
+    wall = _true_wall(gt, cib, "test")
+    got = {}
+    for reach in (0.5, None):
+        hp = replace(HierarchyParams(), occluder_reach=reach)
+        res = Detector("outlet", CAM, cib, hierarchy=hp).detect(img, wall=wall)
+        got[reach] = score_image([d.to_dict() for d in res.detections], gt)
+    assert got[0.5].tp and got[0.5].trans_err < 0.01 and got[0.5].n_fp == 0, got[0.5]
+    assert not got[None].tp, got[None]
