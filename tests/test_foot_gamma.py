@@ -122,4 +122,10 @@ def test_edge_on_walls_over_dark_floors_and_under_dark_walls(scenario, seed):
 def test_the_params_are_a_wall_params_field():
     p = WallParams()
     assert isinstance(p.foot_gamma, FootGammaParams) and p.foot_gamma.gamma == 2.2
-    assert dataclasses.replace(p, foot_gamma=FootGammaParams(min_oblique_deg=70.0))
+    q = dataclasses.replace(p, foot_gamma=FootGammaParams(min_oblique_deg=70.0))
+    assert q.foot_gamma.min_oblique_deg == 70.0 and q.foot_gamma.gamma == 2.2
+    assert FootGammaParams(gamma=0.0).gamma == 0.0          # 0: off
+    assert FootGammaParams(min_oblique_deg=0.0).min_oblique_deg == 0.0   # every wall
+    for bad in ({"gamma": 0.5}, {"min_oblique_deg": 95.0}, {"window_px": -1.0}):
+        with pytest.raises(InputError):
+            FootGammaParams(**bad)

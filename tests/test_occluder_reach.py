@@ -85,7 +85,7 @@ def test_no_socket_of_a_blank_or_decora_plate_is_found_along_the_wall(kind):
         assert hit is None or hit[2] == 0, (kind, seed, angle, hit)
 
 
-def test_edge_on_and_featureless_models_are_not_searched():
+def test_edge_on_views_are_not_searched():
     img, gt = render_scene(make_scene("room", 85, 1.75, 0, seed=0))
     cib = parse_camera_pose(gt["camera_pose"])
     o = gt["objects"][0]

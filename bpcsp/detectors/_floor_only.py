@@ -40,7 +40,7 @@ from ..errors import InputError, require_number
 
 __all__ = ["FloorOnlyParams", "measure", "verdict", "TERMS"]
 
-#: the measurements added to a hypothesis's terms and a rejection's record
+#: the measurements a rejection's record carries
 TERMS = ("plane_seen", "above_dlum", "above_dchroma", "above_dlum_bottom",
          "above_dchroma_bottom", "sides")
 
@@ -96,7 +96,8 @@ class FloorOnlyParams:
         least this fraction (0.6) reject the candidate: a flat bounded thing on the
         floor (a card, a board, a mat) whose edge turns toward the camera at both
         ends; a wall's foot runs on to the frame's border, a corner (a vertical edge)
-        or its vanishing point.
+        or its vanishing point.  Above 1: the test off (the fraction never reaches
+        it).
     """
     near_m: float = 0.03
     far_m: float = 0.25
@@ -124,7 +125,7 @@ class FloorOnlyParams:
         if self.side_far_m <= self.side_near_m:
             raise InputError(f"FloorOnlyParams: side_far_m ({self.side_far_m}) must "
                              f"exceed side_near_m ({self.side_near_m})")
-        for name in ("min_plane_seen", "min_side_frac"):
+        for name in ("min_plane_seen",):
             if getattr(self, name) > 1:
                 raise InputError(f"FloorOnlyParams.{name} is a fraction in [0, 1], "
                                  f"got {getattr(self, name)}")

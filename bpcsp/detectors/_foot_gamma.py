@@ -65,7 +65,8 @@ class FootGammaParams:
 
     def __post_init__(self):
         for f in fields(self):
-            require_number(getattr(self, f.name), f.name, allow_zero=f.name == "gamma")
+            require_number(getattr(self, f.name), f.name,
+                           allow_zero=f.name in ("gamma", "min_oblique_deg"))
         if self.gamma and not 1.0 <= self.gamma <= 4.0:
             raise InputError(f"expected an exponent in [1, 4] (or 0: off), got "
                              f"{self.gamma!r:.40}", field="gamma")
@@ -120,6 +121,8 @@ def relocate(band, pts: np.ndarray, nrm: np.ndarray, sign: float, q: FootGammaPa
         return pts
     lin = _linear_band(band, y0, y1, float(q.gamma), sigma)
     offs = np.arange(-q.window_px, q.window_px + 1e-9, step)
+    if len(offs) < 3:
+        return pts                     # a window under one step: no interior peak
     grid = pts[:, None, :] + offs[None, :, None] * nrm[:, None, :]
     a, _ = lin.aligned(grid, np.broadcast_to(nrm[:, None, :], grid.shape))
     v = sign * a

@@ -11,7 +11,7 @@ does, its default and what that default was measured on.  The fields, by stage:
   ``min_alternative_offset_m``, ``min_unbound_hypothesis_score``;
 - sensing on a bound wall's line: ``topdown_rescue``, ``line_sensing``;
 - the checks after every fit: ``min_joint_evidence``, ``max_continuing_edges``,
-  ``occluder_inner_seen``, ``plate_check``, ``wall_mounted``, ``report_covariance``;
+  ``occluder_inner_seen``, ``occluder_reach``, ``plate_check``, ``wall_mounted``, ``report_covariance``;
 - the unbound candidates' own-wall vote (fallback ``own-wall``):
   ``reject_behind_wall``, ``keep_unconfirmed``, ``min_seen_unconfirmed_score``,
   ``unconfirmed_inner_seen``, ``min_sockets_for_own_wall``, ``parallel_yaw_deg``,
@@ -140,10 +140,11 @@ class HierarchyParams:
     #: ... and, of two turned at least min_turn_deg (30 degrees) to each other, the
     #: weaker is rejected where one stands more than front_of_better_m (0.25 m) in
     #: front of the other's wall and either the other is more than behind_weaker_m
-    #: (0.1 m) behind its plane (its wall would hide that plate) or their walls
-    #: would meet at a corner more than max_corner_deg (20 degrees) off square (a
+    #: (0.1 m) behind its plane (its wall would hide that plate) or, the weaker
+    #: being the one in front, their walls would meet at a corner more than
+    #: max_corner_deg (20 degrees) off square (a
     #: chair leg's sliver 0.33 m in front of a cover, turned 140 degrees to it).
-    #: None: never
+    #: None in any of the four: never
     front_of_better_m: float | None = 0.25
     behind_weaker_m: float | None = 0.1
     min_turn_deg: float | None = 30.0

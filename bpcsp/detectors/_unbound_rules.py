@@ -20,8 +20,8 @@ the unbound space (no wall the target was found on):
   ``front_of_better_m`` in front of the other's wall, the weaker is rejected when the
   other is more than ``behind_weaker_m`` behind the front one's plane (the front one's
   wall, continued to its corner with the other's -- which it must meet -- would stand
-  between the camera and the other plate) or when their walls would meet at a corner
-  more than ``max_corner_deg`` off square (rooms are square: a chair leg's sliver 0.33 m
+  between the camera and the other plate) or, where the weaker is the one in front,
+  when their walls would meet at a corner more than ``max_corner_deg`` off square (rooms are square: a chair leg's sliver 0.33 m
   in front of a cover, turned 140 degrees to it, would put a 40-degree corner there).
   Two plates on the two walls of a square corner are kept: each is in front of the
   other's plane.  (Near) parallel plates are not this rule's: a box's face, an alcove.
@@ -83,9 +83,13 @@ def unbound_verdicts(detections, hp, *, pairs: bool = True) -> dict:
         bar = float(hp.min_unbound_score)
         for d in detections:
             if not d.score >= bar:
-                out[d] = f"on_wall: score {d.score:.2f} < {bar} with no wall holding it"
-    if hp.front_of_better_m is None or not pairs:
-        return out
+                out[d] = (f"on_wall: score {d.score:.2f} < {bar} with no wall holding it"
+                          if pairs else
+                          f"on_wall: score {d.score:.2f} < {bar} on the wall its own "
+                          "plane primed")
+    if not pairs or any(getattr(hp, f) is None for f in (
+            "front_of_better_m", "behind_weaker_m", "min_turn_deg", "max_corner_deg")):
+        return out                     # None in any of the pair rule's fields: off
     kept = []
     for d in sorted((d for d in detections if d not in out), key=lambda d: -d.score):
         for b in kept:

@@ -299,6 +299,8 @@ class Detector:
                     elif wall is not None and hp.occluder_reach and \
                             self._move_to_sockets(gray, d, grad):
                         del cont[d]
+                        result.counts["occluder_moved"] = \
+                            result.counts.get("occluder_moved", 0) + 1
             result.reject(cont)
         if hp.plate_check is not None and result.detections:
             grad = grad if grad is not None else self._frame_grad(gray)
@@ -328,10 +330,16 @@ class Detector:
                                  d.pose_base, reach, hp.plate_check, grad=grad)
         if hit is None or not _inner_seen(hit[1:], hp.occluder_inner_seen):
             return False
-        pb = PoseArray.from_euler(hit[0][None], [float(d.pose_base.rpy[2])])[0]
+        xyz = np.array(hit[0], float)
+        xyz[2] = float(d.pose_base.xyz[2])          # the wall's held height stays
+        pose = PoseArray.from_euler(xyz[None], [float(d.pose_base.rpy[2])])
+        if not self.validator.check(pose, self.camera_in_base).ok[0]:
+            return False
+        pb = pose[0]
         d.pose_base, d.pose_cam = pb, self.camera_in_base.inverse().compose(pb)
         d.pose_checked = pb
         d.corners_px = np.asarray(self.camera.project(model.points, d.pose_cam), float)
+        d.outline_px = None                         # the old fit's outline, not this one's
         return True
 
     def _frame_grad(self, gray) -> FrameGradient:
