@@ -200,6 +200,8 @@ def measure(view, fg, chroma, phi: float, rho: float, s0: float, s1: float,
     s = np.linspace(min(s0, s1), max(s0, s1), n_s)
     top = view.project(_line_points(view, phi, rho, s, fp.plane_h))
     out["plane_seen"] = float(_inside(view, top).mean())
+    if not out["_oblique"] > fp.min_oblique_deg:
+        return out                     # the surface test does not apply: not sampled
     t = np.linspace(fp.near_m, fp.far_m, n_t)
     strips = {}
     for name, pts in (("front", _line_points(view, phi, rho - t[None, :], s[:, None], 0.0)),
