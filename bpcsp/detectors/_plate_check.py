@@ -194,16 +194,21 @@ def key_features(model):
     return darker, np.array([f.polarity < 0 or not darker for f in model.inner_features])
 
 
+def _pose_on_wall(camera_in_base, pose):
+    """(x0, yaw, along the wall, degrees from its normal) of a plate pose."""
+    x0 = np.asarray(pose.xyz, float)
+    yaw = float(pose.rpy[2])
+    along = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
+    cosv = abs(view_cosine(camera_in_base, x0, yaw))
+    return x0, yaw, along, float(np.degrees(np.arccos(min(1.0, cosv))))
+
+
 def _plate_frame(model, camera, camera_in_base, pose, q, darker):
     """What both checks measure a pose with: (x0, yaw, along the wall, degrees from its
     normal, small, the grid of positions around it (M, 3)).  ``small`` (too few pixels
     wide for the verifier alone, see :func:`_best_inner`) only where it is not edge
     on (False there)."""
-    x0 = np.asarray(pose.xyz, float)
-    yaw = float(pose.rpy[2])
-    along = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
-    cosv = abs(view_cosine(camera_in_base, x0, yaw))
-    view = float(np.degrees(np.arccos(min(1.0, cosv))))
+    x0, yaw, along, view = _pose_on_wall(camera_in_base, pose)
     small = darker and view <= q.edge_on_deg and \
         _width_px(model, camera, camera_in_base, pose) < q.small_plate_px
     g = np.arange(-q.window_m, q.window_m + 1e-9, q.step_m)
@@ -400,8 +405,7 @@ def sockets_along_wall(gray, model, camera, camera_in_base, pose, reach_m: float
     gray = to_gray(gray)
     if grad is None:
         grad = FrameGradient.from_gray(gray)
-    x0, yaw, along, view, small, _ = _plate_frame(model, camera, camera_in_base, pose, q,
-                                                  darker)
+    x0, yaw, along, view = _pose_on_wall(camera_in_base, pose)
     if view > q.edge_on_deg:
         return None
     s = np.arange(-reach_m, reach_m + 1e-9, q.step_m)
