@@ -10,7 +10,9 @@ from dataclasses import replace
 import pytest
 
 from bpcsp.detectors import WallParams
-from bpcsp.detectors._floor_only import FloorOnlyParams, verdict
+import numpy as np
+
+from bpcsp.detectors._floor_only import FloorOnlyParams, ridge_profile, verdict
 from bpcsp.errors import InputError
 from bpcsp.synth import make_scene, render_scene
 
@@ -34,9 +36,11 @@ def test_the_bare_floors_and_cards_bound_as_walls_on_held_sets_get_none():
              ("nowall-card", 85, 2.25, 0, 61), ("nowall-card", 85, 2.25, 0, 98)]
     data = _render(cases)
     _, _, _, false, res = wall_rates(data, WallParams())
-    # 3 left when written (the receding seams and grout lines: the surface test that
-    # turns them down is off by default -- it lost walls painted the floor's colour)
-    assert false <= 3, [r.reason for r in res]
+    # 1 left when written (a plank seam continuing a card's edge, seed 61; the light
+    # grout lines of seeds 21 and 98 are light seams between like surfaces, test 4)
+    assert false <= 1, [r.reason for r in res]
+    assert sum("light seam between like surfaces" in r.reason for r in res) >= 2, \
+        [r.reason for r in res]
     _, _, _, false_off, _ = wall_rates(data, OFF)
     assert false_off >= 5 and false < false_off, (false, false_off)   # 6 when written
     reasons = [x["reason"] for r in res for x in r.to_dict()["rejected"]]
@@ -105,3 +109,50 @@ def test_bad_parameters_are_refused():
         FloorOnlyParams(side_near_m=0.2, side_far_m=0.1)
     with pytest.raises(InputError):
         WallParams(floor_only="yes")
+
+
+def _profiles(kind, rng, n=40, level=150.0, noise=1.5):
+    """(sample, uv): n profiles across a vertical image line at x = 50.3 over a frame
+    whose intensity across the line is a light line, a step or a dark line."""
+    x = np.arange(100, dtype=float)
+    c = 50.3
+    line = np.exp(-0.5 * ((x - c) / 0.9) ** 2)
+    if kind == "light":
+        row = level * (1 + 0.08 * line)
+    elif kind == "dark":
+        row = level * (1 - 0.10 * line) + np.where(x > c, 0.02 * level, 0.0)
+    elif kind == "step":
+        row = level + 0.15 * level * 0.5 * (1 + np.tanh((x - c) / 1.2))
+    else:
+        row = np.full_like(x, level)
+    img = np.tile(row, (120, 1)) + rng.normal(0, noise, (120, 100))
+    img = img.astype(np.float32)
+
+    def sample(q):
+        import cv2
+        return cv2.remap(img, q[..., 0], q[..., 1], cv2.INTER_LINEAR,
+                         borderMode=cv2.BORDER_CONSTANT, borderValue=float("nan"))
+
+    # the candidate off the line by up to 2 px (a line known to a few pixels)
+    off = rng.uniform(-2, 2)
+    uv = np.stack([np.full(n, c + off), np.linspace(10, 110, n)], 1)
+    return sample, uv
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_a_light_line_between_like_sides_is_told_from_a_step_and_a_dark_line(seed):
+    rng = np.random.default_rng(seed)
+    fp = FloorOnlyParams()
+    light, diff = ridge_profile(*_profiles("light", rng))
+    assert light >= fp.min_light_ridge and diff <= fp.max_ridge_step, (light, diff)
+    for kind in ("step", "dark", "flat"):
+        light, diff = ridge_profile(*_profiles(kind, rng))
+        assert not (light >= fp.min_light_ridge and diff <= fp.max_ridge_step), \
+            (kind, light, diff)
+        if kind == "step":
+            assert light < 0.01 and diff > 0.1, (light, diff)
+        if kind == "dark":
+            assert light < 0.01, light          # (its brighter side at most)
+    # too few profiles: no verdict
+    sample, uv = _profiles("light", rng)
+    assert all(np.isnan(ridge_profile(sample, uv[:5])))

@@ -5,7 +5,8 @@ A wall is a vertical plane standing on the floor; above its foot the camera sees
 plane, lit and coloured as a wall.  A receding grout line or plank seam (seen at 85°,
 running nearly along the view direction) and a floor card's far edge have floor on
 *both* sides: what the camera sees just above the line is the floor beyond it, with
-the floor's colour and brightness.  Two tests, made on the candidate's seen run:
+the floor's colour and brightness.  Tests 1-3 are made on each candidate's seen run,
+test 4 on the bound foot:
 
 1. **The plane above is in view** (``min_plane_seen``).  The points ``plane_h`` up
    the candidate's plane over its run must be inside the frame over at least this
@@ -23,6 +24,23 @@ the floor's colour and brightness.  Two tests, made on the candidate's seen run:
    Made only beyond ``min_oblique_deg`` off square -- off by default (90), see there.
 3. **A card's sides** (``min_side_frac``): both ends of the seen run inside the frame,
    at no vertical edge, turning into floor edges toward the camera.
+4. **A light line between like surfaces** (``min_light_ridge``, ``max_ridge_step``).  A
+   wall's foot is a *concave* corner: the floor and the wall each shade it (ambient
+   occlusion, the contact shadow), so across the foot the image is a step from one
+   surface's brightness to the other's, or a dark line -- never a line brighter than
+   both sides.  A grout line between two tiles, a plank's bevel or a card's lip is a
+   thin line, often lighter than the floor, with the *same* floor on both sides; so is
+   a baseboard's top lip where the baseboard is painted like the wall (a convex edge
+   catching the light).  Made on the *bound* foot after its refinement (sub-pixel
+   ridge points place it within a pixel), when no baseboard top was found above it
+   (:func:`light_seam`, called by :func:`bpcsp.detectors.wall.detect_wall`): across its
+   image the smoothed intensity is sampled ``ridge_near_px``-``ridge_far_px`` out on
+   each side of the line, found within ``ridge_centre_px``; when the line is brighter
+   than the brighter side by ``min_light_ridge`` of the level (median over the run) and
+   the two sides differ by at most ``max_ridge_step``, the frame gets no wall.  The
+   sides' step, not a colour, is what keeps a wall painted like the floor (its foot is
+   a step or a dark line).  A candidate is not turned down by it: where a baseboard's
+   lip ranks first, rejecting it early loses the foot the faint search finds below it.
 
 :func:`measure` returns the numbers (``TERMS``), :func:`verdict` the reason to reject
 (None to keep); :func:`bpcsp.detectors._wall_verdicts._wall_verdict` calls both
@@ -98,6 +116,21 @@ class FloorOnlyParams:
         ends; a wall's foot runs on to the frame's border, a corner (a vertical edge)
         or its vanishing point.  Above 1: the test off (the fraction never reaches
         it).
+    min_light_ridge : float
+        The line brighter than the brighter of its two sides by at least this fraction
+        of their mean (0.02, median over the run) ...
+    max_ridge_step : float
+        ... while the sides differ by at most this fraction (0.04) leaves the frame
+        without a wall: its bound foot is a light seam between like surfaces (test 4).
+        On the walls bound on held walls seeds 21, 46, 49, 61, 97, 98, 131 (615 images)
+        the true feet were a step or a dark contact line; the receding grout line (seed
+        21) and grout beside a card (seed 98) bound as walls at 85° were 0.04 and 0.03
+        brighter than their sides, which were 0.02 apart, and a samecolour baseboard's
+        lip bound as a foot 33 cm off (seed 98, 45°) 0.16.  Above 1: the test off.
+    ridge_centre_px, ridge_near_px, ridge_far_px : float
+        The line is looked for within ``ridge_centre_px`` (3.0) of the foot's image;
+        its sides are read ``ridge_near_px``-``ridge_far_px`` (4-8 px) out from it,
+        past a thin line's blur.
     """
     near_m: float = 0.03
     far_m: float = 0.25
@@ -114,11 +147,20 @@ class FloorOnlyParams:
     side_alignment_deg: float = 20.0
     side_noise_k: float = 3.0
     min_side_frac: float = 0.6
+    min_light_ridge: float = 0.02
+    max_ridge_step: float = 0.04
+    ridge_centre_px: float = 3.0
+    ridge_near_px: float = 4.0
+    ridge_far_px: float = 8.0
 
     def __post_init__(self):
         for f in fields(self):
             require_number(getattr(self, f.name), f"FloorOnlyParams.{f.name}",
                            allow_zero=True)
+        if not self.ridge_centre_px < self.ridge_near_px < self.ridge_far_px:
+            raise InputError(f"FloorOnlyParams: ridge_centre_px < ridge_near_px < "
+                             f"ridge_far_px is required, got {self.ridge_centre_px}, "
+                             f"{self.ridge_near_px}, {self.ridge_far_px}")
         if self.far_m <= self.near_m:
             raise InputError(f"FloorOnlyParams: far_m ({self.far_m}) must exceed "
                              f"near_m ({self.near_m})")
@@ -176,6 +218,93 @@ def _side(view, fg, phi, rho, s_end, thr, fp) -> float:
     aligned = a >= np.cos(np.radians(fp.side_alignment_deg)) * np.hypot(g[..., 0], g[..., 1])
     sup = ((a >= thr) & aligned).any(1)
     return float(sup.mean())
+
+
+def ridge_profile(sample, uv: np.ndarray, fp: "FloorOnlyParams | None" = None) -> tuple:
+    """(light_ridge, ridge_step) across the image line through the points ``uv`` (N, 2,
+    in order along it; ``sample(q)`` gives the smoothed intensity at pixels q (N, K, 2)).
+
+    Each profile runs along the line's image normal; the line is its brightest sample
+    within ``ridge_centre_px``, its sides the medians ``ridge_near_px``-``ridge_far_px``
+    from there.  Returned: the medians over the line of (line less the brighter side)
+    and of the sides' difference, both over the sides' mean (NaN when fewer than 8
+    profiles are usable).  A step's brightest sample lies at the window's bright end,
+    level with its bright side (about 0); a dark line's is below both sides."""
+    fp = fp or FloorOnlyParams()
+    nan = (float("nan"), float("nan"))
+    uv = np.asarray(uv, float)
+    if len(uv) < 8:
+        return nan
+    d = np.gradient(uv, axis=0)
+    d /= np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)[:, None]
+    nrm = np.stack([-d[:, 1], d[:, 0]], 1)
+    step = 0.5
+    reach = float(fp.ridge_centre_px + fp.ridge_far_px)
+    t = np.arange(-reach, reach + 0.25 * step, step)
+    q = uv[:, None, :] + t[None, :, None] * nrm[:, None, :]
+    ok = np.isfinite(q).all((1, 2))
+    if ok.sum() < 8:
+        return nan
+    v = np.asarray(sample(np.ascontiguousarray(q[ok], np.float32)), float)
+    ok = np.isfinite(v).all(1)
+    if ok.sum() < 8:
+        return nan
+    v = v[ok]
+    centre = np.flatnonzero(np.abs(t) <= fp.ridge_centre_px + 1e-9)
+    k = centre[np.argmax(v[:, centre], axis=1)]                        # the line's sample
+    near, far = int(round(fp.ridge_near_px / step)), int(round(fp.ridge_far_px / step))
+    o = np.arange(near, far + 1)
+    rows = np.arange(len(v))[:, None]
+    lo = np.median(v[rows, k[:, None] - o[None, :]], axis=1)
+    hi = np.median(v[rows, k[:, None] + o[None, :]], axis=1)
+    level = np.maximum(0.5 * (lo + hi), 1e-6)
+    line = v[np.arange(len(v)), k]
+    light = np.median((line - np.maximum(lo, hi)) / level)
+    diff = np.median(np.abs(lo - hi) / level)
+    return float(light), float(diff)
+
+
+def light_seam(view, band, phi: float, rho: float, s0: float, s1: float,
+               fp: "FloorOnlyParams | None" = None, n_s: int = 48):
+    """Test 4 on a bound foot (phi, rho) over its run [s0, s1]: ``(light_ridge,
+    ridge_step, reason)``, the reason None unless the foot is a light line between
+    like surfaces.  ``band`` is the wall band (its smoothed rows are sampled; profiles
+    reaching outside them are not used)."""
+    from ._wall_view import _line_points
+
+    fp = fp or FloorOnlyParams()
+    if fp.max_ridge_step > 1:
+        return float("nan"), float("nan"), None
+    img = band.smoothed[0] if band.smoothed is not None else band.gray
+    s = np.linspace(min(s0, s1), max(s0, s1), n_s)
+    uv = view.project(_line_points(view, phi, rho, s, 0.0))
+    reach = fp.ridge_centre_px + fp.ridge_far_px + 2.0
+    with np.errstate(invalid="ignore"):
+        ys = uv[np.isfinite(uv).all(1), 1]
+    if len(ys) == 0:
+        return float("nan"), float("nan"), None
+    # only the rows the profiles read, as float (the band's blur may be 8-bit)
+    r0 = int(np.clip(np.floor(ys.min() - reach) - band.y0, 0, img.shape[0]))
+    r1 = int(np.clip(np.ceil(ys.max() + reach) - band.y0 + 1, r0, img.shape[0]))
+    src = np.ascontiguousarray(img[r0:r1], np.float32)
+    h, w = src.shape[:2]
+    y_off = np.float32(band.y0 + r0)
+
+    def sample(q):
+        x = q[..., 0]
+        y = q[..., 1] - y_off
+        v = cv2.remap(src, x, y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                      borderValue=float("nan")) if h >= 2 else np.full(x.shape, np.nan)
+        inside = (x >= 1) & (x <= w - 2) & (y >= 1) & (y <= h - 2)
+        return np.where(inside, v, np.nan)
+
+    light, diff = ridge_profile(sample, uv, fp)
+    if light >= fp.min_light_ridge and diff <= fp.max_ridge_step:
+        return light, diff, (
+            f"its foot is a line {100 * light:.0f} % brighter than both its sides, which "
+            f"differ by {100 * diff:.0f} %: a light seam between like surfaces (a grout "
+            f"line, a card's or a baseboard's lip), not a wall's concave foot")
+    return light, diff, None
 
 
 def measure(view, fg, chroma, phi: float, rho: float, s0: float, s1: float,

@@ -33,6 +33,7 @@ explain; left as it is).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -95,10 +96,18 @@ def applies(q: FootGammaParams, oblique_deg: float, band) -> bool:
         not getattr(band, "chroma", False) and band.gray.dtype == np.uint8
 
 
+@functools.lru_cache(maxsize=8)
+def _lut(gamma: float) -> np.ndarray:
+    """The 8-bit code -> linear light table (0-255 scale) of ``gamma`` (read-only)."""
+    lut = (255.0 * (np.arange(256) / 255.0) ** gamma).astype(np.float32)
+    lut.setflags(write=False)
+    return lut
+
+
 def _linear_band(band, y0: int, y1: int, gamma: float, sigma: float):
     """A float band of the linearised rows [y0, y1) of ``band``'s gray frame."""
     from ._wall_view import _Band
-    lut = (255.0 * (np.arange(256) / 255.0) ** gamma).astype(np.float32)
+    lut = _lut(float(gamma))
     rows = band.gray[y0 - band.y0:y1 - band.y0]
     full = np.zeros((y1, rows.shape[1]), np.float32)
     full[y0:y1] = lut[rows]

@@ -34,7 +34,8 @@ NESTED_PX_FIELDS = {
     "edge": ("min_px",),
     "faint": ("step_px", "min_px", "cap_px", "row_px", "sample_px"),
     "evidence": ("min_px_per_m",),
-    "floor_only": ("side_search_px",),
+    "floor_only": ("side_search_px", "ridge_centre_px", "ridge_near_px",
+                   "ridge_far_px"),
     "foot_gamma": ("window_px",),
 }
 

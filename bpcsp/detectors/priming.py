@@ -883,7 +883,7 @@ class Detector:
             result.reject(unbound_verdicts(result.detections, hp, pairs=not own))
             if own and not result.detections:
                 result.counts["unheld_wall"] = "the target that primed it rejected"
-                result.wall = None
+                result.wall, result.parent = None, None
         if wall is not None and not wall and not result.counts.get("wall_from_target"):
             result.counts["no_wall"] = wall.reason
         if result.wall and isinstance(getattr(result.wall, "details", None), dict):

@@ -119,6 +119,7 @@ from ..features import to_gray
 from ..geometry import Camera, Pose
 from . import _colour_boundary as _colour
 from . import _faint_foot as _faint
+from . import _floor_only as _fo
 from . import _foot_gamma as _fg
 from . import _baseboard_face as _face
 from . import _wall_evidence as _ev
@@ -624,6 +625,12 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
         half = floor_half = p.refine_search_px
     if len(bot_px) < 10:
         return _fail("too few ridge points on the floor–wall boundary", t0, len(cands))
+    if t is None and p.floor_only_evidence:
+        # a boundary-only foot, refined: a light line between like surfaces is a seam,
+        # a card's or a baseboard's lip, not a wall's concave foot (_floor_only test 4)
+        _, _, seam = _fo.light_seam(view, band, phi, rho, s0, s1, p.floor_only)
+        if seam is not None:
+            return _fail(f"the best floor line is no wall's foot: {seam}", t0, len(cands))
     h_sig = float("nan")
     if t is not None:
         # the top edge's height on the refined plane (the plane from the bottom alone)
