@@ -130,6 +130,44 @@ def test_gradient_samples_are_cv2_remaps(seed, y0):
     np.testing.assert_array_equal(m, m0)
 
 
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2 ** 31), st.integers(1, 70), st.integers(2, 90))
+def test_table_sampler_is_cv2_remap_at_ties_and_borders(seed, h, w):
+    """The table-driven scalar sampler (``_remap1``: cv2's weight table, the fixed-point
+    coordinate rounded half to even by the double trick) against cv2.remap itself on
+    random int16 bands, at points where x * 32 is exactly half-way between two table
+    entries (the rounding's ties, both parities, negative too), on and just outside
+    every border, and far outside; the sums saturating at the int16 range included."""
+    rng = np.random.default_rng(seed)
+    img = rng.integers(-32768, 32768, (h, w, 2)).astype(np.int16)
+    if seed % 3 == 0:
+        img[...] = rng.choice(np.array([-32768, 32767], np.int16), img.shape)
+    n = 600
+    ties = (rng.integers(-3 * 64, (w + 3) * 64, (n, 1)) + 0.5) / 32.0   # x * 32 = k + 1/2
+    tiesy = (rng.integers(-3 * 64, (h + 3) * 64, (n, 1)) + 0.5) / 32.0
+    free = np.c_[rng.uniform(-2, w + 1, n), rng.uniform(-2, h + 1, n)]
+    edge = np.c_[rng.choice([-1.0, -0.5, -1 / 64, 0.0, w - 1.0, w - 1 + 1 / 64, w - 0.5, w],
+                            n) + rng.uniform(-1e-3, 1e-3, n) * (seed % 2),
+                 rng.uniform(-1, h, n)]
+    far = np.array([[1e6, 0.0], [-1e6, 1.0], [1e5, 1e5], [3.3e4, 2.0], [-3.3e4, 2.0],
+                    [np.inf, 0.0], [0.0, -np.inf], [np.nan, 1.0]])
+    q = np.concatenate([np.c_[ties, tiesy], free, edge, edge[:, ::-1], far]).astype(np.float32)
+    ref = cv2.remap(img, q.reshape(1, -1, 2), None, cv2.INTER_LINEAR,
+                    borderMode=cv2.BORDER_CONSTANT, borderValue=0).reshape(-1, 2)
+    got = K.remap_grad(img, 0, np.float32(1.0), q.astype(float))
+    np.testing.assert_array_equal(got, ref.astype(np.float32))
+
+
+def test_bilinear_table_is_the_products():
+    """The table holds the four weight products per 1/32 fraction (rows sum to ~1)."""
+    t = np.arange(32, dtype=np.float32) / np.float32(32)
+    tab = K._TAB.reshape(32, 32, 4)
+    assert tab.dtype == np.float32
+    np.testing.assert_array_equal(tab[5, 7], [(1 - t[5]) * (1 - t[7]), (1 - t[5]) * t[7],
+                                              t[5] * (1 - t[7]), t[5] * t[7]])
+    np.testing.assert_allclose(tab.sum(-1), 1.0, atol=1e-6)
+
+
 def _group_runs_both(sup, ids, n_lines, gap):
     a = np.zeros((len(sup), 1))
     a[sup, 0] = 1.0

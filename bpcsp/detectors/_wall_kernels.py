@@ -56,32 +56,38 @@ def _px(img, yy, xx, c):
     return f32(0.0)
 
 
-@njit(cache=True, nogil=True, inline="always")
-def _round_even(t):
-    """cvRound of a float32 (round half to even) as an int, without a libm call."""
-    r = np.floor(t)
-    d = t - r                      # exact: t and its floor are 1 apart at most
-    i = int(r)
-    if d > f32(0.5) or (d == f32(0.5) and (i & 1) == 1):
-        i += 1
-    return i
+def _bilinear_table():
+    """cv2.remap's INTER_LINEAR weight table (INTER_BITS 5): row (fy * 32 + fx) holds
+    the float32 weights of the four neighbours at fraction (fx, fy) / 32, the products
+    OpenCV's initInterTab2D forms ((1 - ty)(1 - tx), (1 - ty) tx, ty (1 - tx), ty tx)."""
+    t = np.arange(32, dtype=np.float32) * inv32
+    ty, tx = np.meshgrid(t, t, indexing="ij")
+    tab = np.stack([(one - ty) * (one - tx), (one - ty) * tx, ty * (one - tx), ty * tx], -1)
+    return np.ascontiguousarray(tab.reshape(1024, 4), dtype=np.float32)
+
+
+#: (1024, 4) float32: cv2's bilinear weights, frozen into the kernels as a constant
+_TAB = _bilinear_table()
+#: 1.5 * 2^52: (t + _MAGIC) - _MAGIC is the double t rounded half to even (|t| < 2^51,
+#: IEEE arithmetic in the default rounding mode; no branch, no libm call)
+_MAGIC = 6755399441055744.0
 
 
 @njit(cache=True, nogil=True)
 def _remap1(img, x, y):
     """cv2.remap's INTER_LINEAR value (as float32 of the int16 result) of both
-    channels at band pixel (x, y) (float32), 0 outside."""
-    if not (np.isfinite(x) and np.isfinite(y)) or abs(x) > 1e6 or abs(y) > 1e6:
+    channels at band pixel (x, y) (float32), 0 outside, bit for bit: the fixed-point
+    coordinate x * 32 rounded half to even as cvRound does (exact in double for
+    |x| <= 1e6), the weights looked up in cv2's own table (:data:`_TAB`), the four
+    neighbours summed in cv2's order, the sum rounded half to even and saturated
+    (saturate_cast<short>)."""
+    if not (abs(x) <= 1e6 and abs(y) <= 1e6):        # (also NaN and infinities)
         return f32(0.0), f32(0.0)
-    sx = _round_even(x * f32(32.0))
-    sy = _round_even(y * f32(32.0))
+    sx = int((np.float64(x) * 32.0 + _MAGIC) - _MAGIC)
+    sy = int((np.float64(y) * 32.0 + _MAGIC) - _MAGIC)
     x0, y0 = sx >> 5, sy >> 5
-    tx = inv32 * f32(sx & 31)
-    ty = inv32 * f32(sy & 31)
-    w0 = (one - ty) * (one - tx)
-    w1 = (one - ty) * tx
-    w2 = ty * (one - tx)
-    w3 = ty * tx
+    j = ((sy & 31) << 5) | (sx & 31)
+    w0, w1, w2, w3 = _TAB[j, 0], _TAB[j, 1], _TAB[j, 2], _TAB[j, 3]
     h, w = img.shape[0], img.shape[1]
     if 0 <= x0 < w - 1 and 0 <= y0 < h - 1:
         t0 = f32(img[y0, x0, 0]) * w0 + f32(img[y0, x0 + 1, 0]) * w1 + \
