@@ -15,8 +15,11 @@ Exact (the reference's values to the bit; they only reorder work):
 * :func:`grid_map` / :func:`points_map` + cv2.remap + :func:`across_from` /
   :func:`aligned_from` -- the line searches' gradient samples: the float32 map of the
   grid ``uv + offset * normal`` and the signed gradient across it, around one
-  cv2.remap (2x faster per sample than the scalar :func:`_remap1`, which reproduces
-  cv2.remap's 1/32 px table bit for bit and serves :func:`remap_grad` / :func:`across`).
+  cv2.remap (~1.4x faster per sample than the scalar :func:`_remap1`, which
+  reproduces cv2.remap bit for bit from cv2's own 32 x 32 weight table, :data:`_TAB`,
+  and serves :func:`remap_grad` / :func:`across`; a kernel sampling the band itself
+  inside the line search's pass was measured slower than map + cv2.remap + reduction,
+  docs/performance.md).
 * :func:`bottoms_core` -- the primed line search's per-sample peak, support test and
   longest supported run per line, both gradient signs (``_sense_bottoms``).
 * :func:`ridge_core` -- the ridge-point peak selection and parabola (``_ridge_points``).
