@@ -51,7 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..features import FrameGradient, InnerParams, to_gray, verify_inner_features
-from ..geometry import PoseArray
+from ..geometry import Pose, PoseArray
 from ._line_partial import PartialParams, slit_scores, slit_scores_each
 from ._line_sensing import LineProjector, view_cosine
 from ._plate_ends import PlateEndsParams, plate_ends_reasons
@@ -345,14 +345,16 @@ def check_plates(gray, model, camera, camera_in_base, poses, params=None,
         pp = PartialParams()
         if q.lateral:
             # with and without the bands, the frame sampled once
-            best = max(float(np.max(r[0])) for r in slit_scores_each(
+            sc = np.max([r[0] for r in slit_scores_each(
                 gray, model, proj, xyz, pp, grad.sigma, bands=(True, False),
-                dark_wall_sigma=q.dark_wall_sigma))
+                dark_wall_sigma=q.dark_wall_sigma)], 0)
         else:
             # darker than the face above, below and between, whatever the wall beside
             # is (a dark wall is darker than a white cover's sockets)
             _, con, _ = slit_scores(gray, model, proj, xyz, pp, grad.sigma)
-            best = float(np.max(con)) / max(float(grad.sigma), 1e-6)
+            sc = np.max(con, 1) / max(float(grad.sigma), 1e-6)
+        at = int(np.argmax(sc))                 # where along the wall the slit is
+        best = float(sc[at])
         if best >= q.min_slit_sigma:
             # a cord down the wall is a dark slit too: the plate must end
             why = plate_ends_reasons(gray, model, camera, camera_in_base, [pose],
@@ -360,8 +362,12 @@ def check_plates(gray, model, camera, camera_in_base, poses, params=None,
             if why is None and q.pitch_edge_on is not None:
                 # a data jack's openings are dark slits too: their extent along the
                 # plate's height is the cover's scaled by 0.7
-                why = pitch_reasons(gray, model, camera, camera_in_base, [pose],
-                                    q.pitch_edge_on)[0]
+                # at the fit and where the slit is (the fit 2-4 cm along the wall
+                # from a jack's openings samples the wall beside them)
+                at_slit = Pose(xyz[at], pose.quat_xyzw)
+                why = next((r for r in pitch_reasons(
+                    gray, model, camera, camera_in_base, [pose, at_slit],
+                    q.pitch_edge_on) if r), None)
             out.append(why)
         else:
             out.append(f"inner_features: edge on ({view:.0f} deg), no dark socket slit "
