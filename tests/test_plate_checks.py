@@ -278,3 +278,38 @@ def test_a_small_data_jack_is_not_a_duplex_cover_its_openings_are_too_narrow():
                 n += 1
     assert named
     assert jacks >= 12 and covers >= 17, (jacks, covers, n)
+
+
+def test_edge_on_a_data_jack_fails_by_its_openings_extent_and_covers_pass():
+    # seen edge on (85 degrees) a data jack's openings are dark slits like a cover's
+    # sockets; their extent along the plate's height (0.7 of the cover's) is what
+    # tells them apart.  At the renderer's true poses of seeded rooms: no cover is
+    # rejected by it, and it rejects jacks the slit and the ends passed
+    model = _outlet_model()
+    off = PlateCheckParams(pitch_edge_on=None)
+    covers, jacks, jacks_off = [], [], []
+    for scen in ("room-plates", "room-clutter"):
+        for seed in range(4):
+            for dist in (1.5, 1.75, 2.0):
+                img, gt = render_scene(make_scene(scen, 85.0, dist, seed % 2, seed=seed))
+                cib = parse_camera_pose(gt["camera_pose"])
+                items = [("outlet", o) for o in gt["objects"] if o["entity"] == "outlet"
+                         and not gt["room"]["occluders"] and _inside(o["corners_px"])]
+                items += [("data_jack", d) for d in gt.get("decoys", [])
+                          if d.get("model") == "data_jack" and _inside(d["corners_px"])]
+                poses = [_pose(r) for _, r in items]
+                for (name, _), why, why_off in zip(
+                        items, check_plates(img, model, CAM, cib, poses),
+                        check_plates(img, model, CAM, cib, poses, off)):
+                    if name == "outlet":
+                        covers.append((why, why_off))
+                    else:
+                        jacks.append(why)
+                        jacks_off.append(why_off)
+    # the test adds no rejection of a cover
+    assert len(covers) >= 10, len(covers)
+    assert all(w is None or w_off is not None for w, w_off in covers), covers
+    # and rejects jacks that passed without it, by name
+    new = [w for w, w_off in zip(jacks, jacks_off) if w is not None and w_off is None]
+    assert len(jacks) >= 8 and len(new) >= 2, (len(jacks), jacks)
+    assert all("a data jack's" in w for w in new), new
