@@ -8,7 +8,8 @@ does, its default and what that default was measured on.  The fields, by stage:
 
 - wall hypotheses searched after the best one: ``max_alternatives``,
   ``alternatives_last``, ``min_alternative_confidence``, ``max_best_confidence``,
-  ``min_alternative_offset_m``, ``min_unbound_hypothesis_score``;
+  ``min_alternative_offset_m``, ``min_unbound_hypothesis_score``,
+  ``max_alternative_along_m``;
 - sensing on a bound wall's line: ``topdown_rescue``, ``line_sensing``;
 - the checks after every fit: ``min_joint_evidence``, ``max_continuing_edges``,
   ``occluder_inner_seen``, ``occluder_reach``, ``plate_check``, ``wall_mounted``, ``report_covariance``;
@@ -73,6 +74,15 @@ class HierarchyParams:
     #: and 0.64-1.0 where they were the cover (rooms 96, held-out rooms seeds 51 and
     #: 52, switch 48).  None: no bar
     min_unbound_hypothesis_score: float | None = 0.6
+    #: a target found on one of those hypotheses (either kind) seen so edge on that
+    #: the hypothesis' distance sigma (2 cm) times tan(view angle) -- how far along
+    #: the wall that error moves it -- exceeds this (0.1 m; beyond 79 degrees) is
+    #: rejected: at 85 degrees a hypothesis 3-4 cm off the true wall put the true
+    #: cover 0.35-0.73 m along it.  Measured on the held-out rooms seeds 23, 52,
+    #: 137, 211 (64 of their 192 images at 85 degrees): 5 targets from hypotheses
+    #: at 85 degrees, 3 false (0.23-0.73 m off), 2 true but 6 and 10 cm off; none on
+    #: rooms 96, protocol 600, walls 84, held walls 144.  None: no bar
+    max_alternative_along_m: float | None = 0.1
     #: on a bound wall, when the bottom-up features give nothing, measure the image
     #: where the line's back-projections predict edges (top-down primed sensing,
     #: DESIGN.md 10) and sense again on what was measured

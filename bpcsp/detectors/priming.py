@@ -7,6 +7,7 @@ batch runner (:mod:`bpcsp.search`) keeps one per distinct camera pose and target
 from __future__ import annotations
 
 import copy
+import math
 import time
 from dataclasses import dataclass, fields, is_dataclass, replace
 
@@ -955,6 +956,21 @@ class Detector:
                 found.reject({d: f"on_wall: score {d.score:.2f} < {bar} on a wall "
                                  "hypothesis none of which was clearly a wall"
                               for d in found.detections if not d.score >= bar})
+            if hp.max_alternative_along_m is not None:
+                # seen edge on, the hypothesis' distance error moves the plate along
+                # the wall by that error times tan(view): at 85 degrees 11 times
+                far = {}
+                for d in found.detections:
+                    view = view_angle(self.camera_in_base, d.pose_base)
+                    along = h.distance_sigma * math.tan(math.radians(min(view, 89.9)))
+                    if along > hp.max_alternative_along_m:
+                        far[d] = (f"on_wall: seen {view:.0f} deg from the normal of a "
+                                  f"wall hypothesis, its distance sigma "
+                                  f"{h.distance_sigma * 100:.0f} cm puts the plate "
+                                  f"{along * 100:.0f} cm along the wall > "
+                                  f"{hp.max_alternative_along_m * 100:.0f}")
+                if far:
+                    found.reject(far)
             if found.detections:
                 found.wall, found.parent = h, "wall"
                 found.counts["wall_hypothesis"] = k
