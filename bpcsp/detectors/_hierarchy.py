@@ -76,13 +76,15 @@ class HierarchyParams:
     min_unbound_hypothesis_score: float | None = 0.6
     #: a target found on one of those hypotheses (either kind) seen so edge on that
     #: the hypothesis' distance sigma (2 cm) times tan(view angle) -- how far along
-    #: the wall that error moves it -- exceeds this (0.1 m; beyond 79 degrees) is
-    #: rejected: at 85 degrees a hypothesis 3-4 cm off the true wall put the true
-    #: cover 0.35-0.73 m along it.  Measured on the held-out rooms seeds 23, 52,
-    #: 137, 211 (64 of their 192 images at 85 degrees): 5 targets from hypotheses
-    #: at 85 degrees, 3 false (0.23-0.73 m off), 2 true but 6 and 10 cm off; none on
-    #: rooms 96, protocol 600, walls 84, held walls 144.  None: no bar
-    max_alternative_along_m: float | None = 0.1
+    #: the wall that error moves it -- exceeds this is rejected: at 85 degrees a
+    #: hypothesis 3-4 cm off the true wall put the true cover 0.35-0.73 m along it.
+    #: Off (None) by default: measured at 0.1 m on the held-out rooms seeds 23, 52,
+    #: 137, 211 it removed 2 false outlets (seeds 23, 137) and lost 2 true ones 6
+    #: and 10 cm off (seeds 52, 137; the cover on a wrong hypothesis), and on a
+    #: fresh set (seed 4241) changed nothing; a hypothesis turned 23-85 degrees to
+    #: the true wall sees its false plate near square on and is not this rule's.
+    #: None: no bar
+    max_alternative_along_m: float | None = None
     #: on a bound wall, when the bottom-up features give nothing, measure the image
     #: where the line's back-projections predict edges (top-down primed sensing,
     #: DESIGN.md 10) and sense again on what was measured
