@@ -38,7 +38,7 @@ def test_the_detectors_candidates_measure_the_same_compiled(monkeypatch):
     # cards and wall variants: the compiled measurement is the reference's
     data = []
     for scenario in ("room", "nowall-floor", "nowall-card", "wall-nobase", "easy"):
-        data += sweep(scenario, (0.0, 45.0), (1.0, 2.0), (11, 12))
+        data += sweep(scenario, (0.0, 45.0), (1.0, 2.0), (12,))
     calls = []
 
     def check(*a, **k):

@@ -113,14 +113,15 @@ OFF = replace(WallParams(), farther_evidence=False, edge_foot=False)
 
 @pytest.fixture(scope="module")
 def rooms():
-    # seeds 64-65: not among the sets the rules were tuned on (seeds 3, 22, 23); 45 and
-    # 85 degrees (the edge-on rule), the four room scenarios, near and far
+    # seed 64: not among the sets the rules were tuned on (seeds 3, 22, 23); 45 and
+    # 85 degrees (the edge-on rule), the four room scenarios, near and far (seed 65
+    # too until the CI budget: 32 rooms)
     return [x for sc in ("room", "room-furniture", "room-clutter", "room-plates")
-            for x in sweep(sc, (45, 85), (1.75, 2.25), (64, 65))]
+            for x in sweep(sc, (45, 85), (1.75, 2.25), (64,))]
 
 
 def test_rooms_get_the_true_wall_or_none(rooms):
-    # 32 rooms: 17 true / 6 wrong with the rules, 17 / 7 without, when written (the
+    # 16 rooms (32 with seed 65 when written: 17 true / 6 wrong with the rules, 17 / 7 without; the
     # edge-on rule re-bound or dropped a baseboard's top) on the gray frame; read in
     # colour (walls5's colour retry and floor-on-both-sides test) 16 / 8 with and
     # without: the colour evidence now rejects what the rules caught here, and the

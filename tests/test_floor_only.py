@@ -54,10 +54,10 @@ def test_the_bare_floors_and_cards_bound_as_walls_on_held_sets_get_none():
 
 
 def test_a_seeded_sweep_of_floors_at_85_degrees_gets_no_wall():
-    # 32 floors and cards at 85 degrees (seeds 300-307, 1.5 and 2.25 m): at most BAR
+    # 16 floors and cards at 85 degrees (seeds 300-303, 1.5 and 2.25 m): at most BAR
     # walls, and no more than without the test
     cases = [(sc, 85, d, 0, s) for sc in ("nowall-floor", "nowall-card")
-             for d in (1.5, 2.25) for s in range(300, 308)]
+             for d in (1.5, 2.25) for s in range(300, 304)]
     data = _render(cases)
     _, _, _, false, _ = wall_rates(data, WallParams())
     _, _, _, false_off, _ = wall_rates(data, OFF)
@@ -69,7 +69,7 @@ def test_walls_at_85_degrees_keep_their_wall():
     # receding seam: the evidence loses none of the walls found without it
     cases = [(sc, 85, d, 0, s) for sc in ("wall-nobase", "wall-samecolour",
                                          "wall-darkfloor", "wall-darkwall")
-             for d in (1.5, 2.25) for s in (300, 301)]
+             for d in (1.5, 2.25) for s in (300,)]        # (300, 301) until the CI budget
     data = _render(cases)
     n, ok, _, _, _ = wall_rates(data, WallParams())
     _, ok_off, _, _, _ = wall_rates(data, OFF)

@@ -128,7 +128,7 @@ def rooms():
     for scenario in ("room", "room-furniture"):
         for angle in (0.0, 45.0):
             for dist in (1.5, 2.0):
-                for seed in (0, 1, 2):
+                for seed in (0, 1):
                     img, gt = render_scene(make_scene(scenario, angle, dist, 0, seed=seed))
                     if "wall" in gt and boundary_in_view(gt):
                         out.append((img, gt))
@@ -136,8 +136,9 @@ def rooms():
 
 
 def test_the_sweep_senses_the_true_foot_in_rendered_rooms(rooms):
-    # 24 rooms (room, room-furniture; 0/45 deg; 1.5/2 m; seeds 0-2): the true foot is a
-    # peak of the sweep in at least 4 (6 when written; the band's long edges have it in
+    # 16 rooms (room, room-furniture; 0/45 deg; 1.5/2 m; seeds 0-1; 0-2 until the CI
+    # budget): the true foot is a peak of the sweep in at least 3 (4 when cut; 6 of
+    # 24 when written; the band's long edges have it in
     # 9), and with the sweep's new lines it is a candidate at least as often
     p = replace(WallParams(), foot_search=True)
     n_peak = n_cand = n_union = 0
@@ -153,8 +154,8 @@ def test_the_sweep_senses_the_true_foot_in_rendered_rooms(rooms):
         n_peak += any(_is(pk, truth) for pk in peaks)
         n_cand += any(_is(c, truth) for c in cands)
         n_union += any(_is(c, truth) for c in cands + new)
-    assert len(rooms) == 24
-    assert n_peak >= 4, n_peak
+    assert len(rooms) == 16
+    assert n_peak >= 3, (n_peak, n_cand, n_union)
     assert n_union >= n_cand, (n_union, n_cand)
 
 

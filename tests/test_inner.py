@@ -172,7 +172,7 @@ def plate_models(tmp_path_factory):
 
 def test_true_covers_pass_blank_and_decora_plates_fail(plate_models):
     """Seeded sweep: easy / decoy / occlusion / low-contrast at 0 and 45 degrees over
-    the four protocol distances, 6 images per cell (48). A blank plate and a decora
+    three of the protocol distances, 3 images per cell (24; 48 until the CI budget). A blank plate and a decora
     plate (at 12 in beside the cover) are rendered in each; the cover's true pose
     passes in >= 95 %, the blank's and the decora's poses fail in >= 95 %, and so do
     poses on the bare wall beside the cover and over the baseboard and floor."""
@@ -180,7 +180,7 @@ def test_true_covers_pass_blank_and_decora_plates_fail(plate_models):
     rows = []
     for scenario in ("easy", "decoy", "occlusion", "low-contrast"):
         for angle in (0, 45):
-            for i in range(6):
+            for i in range(3):
                 dist = (1.5, 1.75, 2.0, 2.25)[i % 4]
                 extra = [dict(model=blank, height="12 in", offset=-0.35, decoy=True),
                          dict(model=decora, height="12 in", offset=0.35, decoy=True)]

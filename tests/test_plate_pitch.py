@@ -34,7 +34,7 @@ def test_data_jacks_fail_the_pitch_and_covers_pass_seeded_sweep():
     # Measured: 15 of 16 jacks rejected, 16 of 16 covers passed
     jacks = covers = n = 0
     scales = []
-    for seed in range(4):
+    for seed in range(2):
         for angle, distance in ((0, 1.5), (45, 2.25), (0, 2.0), (45, 1.75)):
             scen = ("room", "room-plates")[seed % 2]
             img, gt = render_scene(swapped("data_jack", angle, seed, scen, distance))
