@@ -50,7 +50,7 @@ def test_the_detectors_candidates_measure_the_same_compiled(monkeypatch):
     for img, gt in data:
         detect_wall(img, CAM, parse_camera_pose(gt["camera_pose"]))
     monkeypatch.undo()
-    assert len(calls) >= 20
+    assert len(calls) >= 20          # (seed 12 alone: passes; seed 11 reads no seam)
     assert sum(ref["cross_behind"] > 0 for _, ref in calls) >= 1   # seams were read
     for got, ref in calls:
         assert got == ref

@@ -19,7 +19,7 @@ from bpcsp.synth import make_scene, render_scene
 from _walls import wall_rates
 
 OFF = replace(WallParams(), floor_only_evidence=False)
-BAR = 1          # 1 when written (2 without the test)
+BAR = 1          # 1 of 32 when written (2 without it); at most 1 of the 16 kept since
 
 
 def _render(cases):
@@ -109,6 +109,25 @@ def test_bad_parameters_are_refused():
         FloorOnlyParams(side_near_m=0.2, side_far_m=0.1)
     with pytest.raises(InputError):
         WallParams(floor_only="yes")
+    with pytest.raises(InputError):
+        FloorOnlyParams(ridge_centre_px=4.0, ridge_near_px=3.0)
+    with pytest.raises(InputError):
+        FloorOnlyParams(ridge_near_px=5.0, ridge_far_px=4.0)
+
+
+@pytest.mark.parametrize("kw", [dict(ridge_centre_px=3.1, ridge_far_px=8.3),
+                                dict(ridge_centre_px=0.2, ridge_near_px=0.3,
+                                     ridge_far_px=0.4),
+                                dict(ridge_centre_px=2.9, ridge_near_px=3.26,
+                                     ridge_far_px=9.76)])
+def test_the_ridge_profile_takes_any_valid_window(kw):
+    # the window's ends in whole steps: no index past the profile (a step's brightest
+    # sample lies at the centre window's edge, its far side read from there)
+    fp = FloorOnlyParams(**kw)
+    rng = np.random.default_rng(1)
+    for kind in ("light", "step", "dark"):
+        light, diff = ridge_profile(*_profiles(kind, rng), fp)
+        assert np.isfinite(light) and np.isfinite(diff), (kind, light, diff)
 
 
 def _profiles(kind, rng, n=40, level=150.0, noise=1.5):

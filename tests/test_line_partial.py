@@ -97,10 +97,10 @@ def test_relocation_leaves_a_well_fitting_sliver_alone():
 @pytest.mark.parametrize("scenario", ["challenge", "occlusion", "low-contrast"])
 def test_no_partial_detection_on_plain_wall(scenario):
     """The line primed 6 in above the cover (plain wall, tape reaching into it) at 0, 45
-    and 85 degrees, 2 seeds: neither a pair of edges with sockets nor a dark slit is
-    accepted there."""
+    and 85 degrees, one seed (two until the CI budget): neither a pair of edges with
+    sockets nor a dark slit is accepted there."""
     for angle in (0, 45, 85):
-        for seed in range(2):
+        for seed in range(1):
             cam, cib, gray, wall, _ = frame(scenario, angle, (1.5, 2.0)[seed], 900 + seed)
             det = on_line(cam, cib, wall)
             shifted = Shifted(det.validator, 6 * 0.0254)

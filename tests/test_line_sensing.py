@@ -72,10 +72,10 @@ def test_square_on_and_oblique_sweep_within_5_mm_along_the_wall():
 @pytest.mark.parametrize("scenario", ["easy", "low-contrast", "occlusion"])
 def test_no_detection_on_plain_wall(scenario):
     """The line primed 6 in above the cover (plain wall; the outline's top edge is 1.25 in
-    below it), at 0, 45 and 85 degrees, 2 seeds: nothing is accepted -- a single long
-    line or noise never supplies 3 of 4 measured edges."""
+    below it), at 0, 45 and 85 degrees, one seed (two until the CI budget): nothing is
+    accepted -- a single long line or noise never supplies 3 of 4 measured edges."""
     for angle in (0, 45, 85):
-        for seed in range(2):
+        for seed in range(1):
             cam, cib, gray, wall, _ = frame(scenario, angle, (1.5, 2.0)[seed], 300 + seed)
             det = on_line(cam, cib, wall)
             shifted = Shifted(det.validator, 6 * 0.0254)

@@ -29,9 +29,10 @@ def _pose(rec):
 
 def test_data_jacks_fail_the_pitch_and_covers_pass_seeded_sweep():
     # a data jack at the cover's place against the cover itself, the same rooms, at 0
-    # and 45 degrees and 1.5-2.25 m, seeds 0-3: the openings' extent along the plate's
-    # height is the model's scaled by about 0.7 for the jack and about 1 for the cover.
-    # Measured: 15 of 16 jacks rejected, 16 of 16 covers passed
+    # and 45 degrees and 1.5-2.25 m, seeds 0-1 (0-3 until the CI budget): the openings'
+    # extent along the plate's height is the model's scaled by about 0.7 for the jack
+    # and about 1 for the cover.  Measured on seeds 0-3: 15 of 16 jacks rejected, 16 of
+    # 16 covers passed; the bars are fractions of the images (seeds 0-1 pass them)
     jacks = covers = n = 0
     scales = []
     for seed in range(2):

@@ -56,7 +56,7 @@ import numpy as np
 
 from ..errors import InputError, require_number
 
-__all__ = ["FloorOnlyParams", "measure", "verdict", "TERMS"]
+__all__ = ["FloorOnlyParams", "measure", "verdict", "light_seam", "ridge_profile", "TERMS"]
 
 #: the measurements a rejection's record carries
 TERMS = ("plane_seen", "above_dlum", "above_dchroma", "above_dlum_bottom",
@@ -239,8 +239,11 @@ def ridge_profile(sample, uv: np.ndarray, fp: "FloorOnlyParams | None" = None) -
     d /= np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)[:, None]
     nrm = np.stack([-d[:, 1], d[:, 0]], 1)
     step = 0.5
-    reach = float(fp.ridge_centre_px + fp.ridge_far_px)
-    t = np.arange(-reach, reach + 0.25 * step, step)
+    # whole steps: the centre window's +-nc and the sides' nf beyond it stay inside t
+    nc = int(np.floor(fp.ridge_centre_px / step + 1e-9))
+    near = max(1, int(round(fp.ridge_near_px / step)))
+    nf = max(near, int(round(fp.ridge_far_px / step)))
+    t = step * np.arange(-(nc + nf), nc + nf + 1)
     q = uv[:, None, :] + t[None, :, None] * nrm[:, None, :]
     ok = np.isfinite(q).all((1, 2))
     if ok.sum() < 8:
@@ -250,10 +253,9 @@ def ridge_profile(sample, uv: np.ndarray, fp: "FloorOnlyParams | None" = None) -
     if ok.sum() < 8:
         return nan
     v = v[ok]
-    centre = np.flatnonzero(np.abs(t) <= fp.ridge_centre_px + 1e-9)
+    centre = np.arange(nf, nf + 2 * nc + 1)                         # |t| <= nc steps
     k = centre[np.argmax(v[:, centre], axis=1)]                        # the line's sample
-    near, far = int(round(fp.ridge_near_px / step)), int(round(fp.ridge_far_px / step))
-    o = np.arange(near, far + 1)
+    o = np.arange(near, nf + 1)
     rows = np.arange(len(v))[:, None]
     lo = np.median(v[rows, k[:, None] - o[None, :]], axis=1)
     hi = np.median(v[rows, k[:, None] + o[None, :]], axis=1)
@@ -268,35 +270,25 @@ def light_seam(view, band, phi: float, rho: float, s0: float, s1: float,
                fp: "FloorOnlyParams | None" = None, n_s: int = 48):
     """Test 4 on a bound foot (phi, rho) over its run [s0, s1]: ``(light_ridge,
     ridge_step, reason)``, the reason None unless the foot is a light line between
-    like surfaces.  ``band`` is the wall band (its smoothed rows are sampled; profiles
-    reaching outside them are not used)."""
+    like surfaces.  ``band`` is the wall band (its smoothed intensity is sampled;
+    profiles reaching outside its rows are not used).  Made on a chroma channel's band
+    too (the colour retry's): a thin line unlike both its sides, which are alike, is a
+    seam or a lip there as well -- the samecolour lip of held walls 49 was bound on the
+    chroma band, and turned down there."""
     from ._wall_view import _line_points
 
     fp = fp or FloorOnlyParams()
     if fp.max_ridge_step > 1:
         return float("nan"), float("nan"), None
-    img = band.smoothed[0] if band.smoothed is not None else band.gray
     s = np.linspace(min(s0, s1), max(s0, s1), n_s)
     uv = view.project(_line_points(view, phi, rho, s, 0.0))
-    reach = fp.ridge_centre_px + fp.ridge_far_px + 2.0
-    with np.errstate(invalid="ignore"):
-        ys = uv[np.isfinite(uv).all(1), 1]
-    if len(ys) == 0:
-        return float("nan"), float("nan"), None
-    # only the rows the profiles read, as float (the band's blur may be 8-bit)
-    r0 = int(np.clip(np.floor(ys.min() - reach) - band.y0, 0, img.shape[0]))
-    r1 = int(np.clip(np.ceil(ys.max() + reach) - band.y0 + 1, r0, img.shape[0]))
-    src = np.ascontiguousarray(img[r0:r1], np.float32)
-    h, w = src.shape[:2]
-    y_off = np.float32(band.y0 + r0)
+    w = band.gray.shape[1]
 
     def sample(q):
-        x = q[..., 0]
-        y = q[..., 1] - y_off
-        v = cv2.remap(src, x, y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
-                      borderValue=float("nan")) if h >= 2 else np.full(x.shape, np.nan)
-        inside = (x >= 1) & (x <= w - 2) & (y >= 1) & (y <= h - 2)
-        return np.where(inside, v, np.nan)
+        # the band's smoothed intensity; profiles reaching outside its rows: not used
+        x, y = q[..., 0], q[..., 1]
+        inside = (x >= 1) & (x <= w - 2) & (y >= band.y0 + 1) & (y <= band.y1 - 2)
+        return np.where(inside, band.intensity(q), np.nan)
 
     light, diff = ridge_profile(sample, uv, fp)
     if light >= fp.min_light_ridge and diff <= fp.max_ridge_step:

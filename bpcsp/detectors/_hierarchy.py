@@ -74,7 +74,9 @@ class HierarchyParams:
     #: and 0.64-1.0 where they were the cover (rooms 96, held-out rooms seeds 51 and
     #: 52, switch 48).  None: no bar
     min_unbound_hypothesis_score: float | None = 0.6
-    #: a target found on one of those hypotheses (either kind) seen so edge on that
+    #: a target found on one of those hypotheses (either kind; in the search of
+    #: the hypotheses left after ``max_alternatives``,
+    #: ``Detector._on_alternatives``) seen so edge on that
     #: the hypothesis' distance sigma (2 cm) times tan(view angle) -- how far along
     #: the wall that error moves it -- exceeds this is rejected: at 85 degrees a
     #: hypothesis 3-4 cm off the true wall put the true cover 0.35-0.73 m along it.

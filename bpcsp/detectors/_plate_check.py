@@ -40,6 +40,12 @@ the wall and in height around it (``window_m``) and the best is taken.
   acceptance counts false positives at every angle and true ones at 0 and 45
   degrees, hence 5.
 
+  A slit that passes is then checked by the plate's ends (:mod:`._plate_ends`: a
+  plate ends above and below, a cord does not) and by its openings' height along the
+  plate (``pitch_edge_on``: a data jack's are 0.7 of a cover's; a turn about the
+  vertical does not change it), measured at the fit and where the slit was found,
+  with a stricter bar than face on (docs/plate_checks.md).
+
 What fails is named in the detection's reason (``inner_features: 0 of 2 seen within
 12 mm of the fit``).  A model without inner features is not checked.
 """

@@ -530,7 +530,7 @@ def aligned_grid(img, y0, scale, uv, nrm):
 
 
 # --- cv2.remap between two compiled passes ---------------------------------------------
-# (cv2.remap interpolates ~2x faster than the scalar :func:`_remap1`; these kernels
+# (cv2.remap interpolates ~1.4x faster than the scalar :func:`_remap1`; these kernels
 # build its float32 map and reduce its int16 samples without numpy's temporaries)
 @njit(cache=True, nogil=True)
 def grid_map(uv, nrm, offs, y0, cols):

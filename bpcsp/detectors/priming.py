@@ -968,7 +968,7 @@ class Detector:
                                   f"wall hypothesis, its distance sigma "
                                   f"{h.distance_sigma * 100:.0f} cm puts the plate "
                                   f"{along * 100:.0f} cm along the wall > "
-                                  f"{hp.max_alternative_along_m * 100:.0f}")
+                                  f"{hp.max_alternative_along_m * 100:.0f} cm")
                 if far:
                     found.reject(far)
             if found.detections:

@@ -627,10 +627,12 @@ def detect_wall(image, camera: Camera, camera_in_base: Pose, *,
         return _fail("too few ridge points on the floor–wall boundary", t0, len(cands))
     if t is None and p.floor_only_evidence:
         # a boundary-only foot, refined: a light line between like surfaces is a seam,
-        # a card's or a baseboard's lip, not a wall's concave foot (_floor_only test 4)
+        # a card's or a baseboard's lip, not a wall's concave foot (_floor_only test 4;
+        # on a plate-primed search too: a foot found near a plate must be a foot)
         _, _, seam = _fo.light_seam(view, band, phi, rho, s0, s1, p.floor_only)
         if seam is not None:
-            return _fail(f"the best floor line is no wall's foot: {seam}", t0, len(cands))
+            return _fail(f"the best floor line is no wall's foot: {seam}", t0, len(cands),
+                         rejected=list(getattr(band, "rejected", ())))
     h_sig = float("nan")
     if t is not None:
         # the top edge's height on the refined plane (the plane from the bottom alone)
