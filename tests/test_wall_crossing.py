@@ -21,6 +21,8 @@ from _walls import sweep, wall_rates
 
 CAM = default_camera()
 OFF = replace(WallParams(), crossing_evidence=False)
+# the light-seam test (_floor_only test 4) off: the crossing evidence's own share
+NOSEAM = replace(WallParams(), floor_only=replace(WallParams().floor_only, max_ridge_step=2.0))
 
 
 _sweep = sweep
@@ -124,13 +126,21 @@ def bare():
 
 
 def test_bare_floors_and_cards_get_fewer_walls_and_say_why(bare):
-    # 24 images without a wall: with the crossing evidence at most 9 get one (9 when
-    # written, 10 without it); every rejection names its reason
-    _, false_on, res = _rates(bare, WallParams())
-    _, false_off, _ = _rates(bare, OFF)
+    # 24 images without a wall: with the crossing evidence (the light-seam test off) at
+    # most 9 get one (9 when written, 10 without it; 0 when the seam test was added);
+    # every rejection names its reason.  The light seam alone (crossing off) turns down
+    # some of the walls the frames get with both off (its grout lines and plank bevels)
+    _, false_on, res = _rates(bare, NOSEAM)
+    both_off = replace(NOSEAM, crossing_evidence=False)
+    _, false_off, res_off = _rates(bare, both_off)
     assert false_on <= 9 and false_on < false_off, (false_on, false_off)
     reasons = [x["reason"] for r in res for x in r.to_dict()["rejected"]]
     assert any("crossing lines" in s for s in reasons), reasons
+    walled = [x for x, r in zip(bare, res_off) if r]
+    _, false_seam, res_seam = _rates(walled, OFF)
+    assert false_seam < len(walled), (false_seam, len(walled))
+    assert any("light seam" in r.reason for r in res_seam if not r), \
+        [r.reason for r in res_seam]
     rec = [x for r in res for x in r.to_dict()["rejected"] if "crossing lines" in x["reason"]]
     assert all("cross_behind" in x and x["cross_behind"] >= 1 for x in rec), rec
 

@@ -37,13 +37,15 @@ def bare():
 
 def test_faint_foot_binds_the_foot(baseboards):
     """Samecolour and darkwall at 0° / 45°: at least 27 of 32 walls within 2 cm / 1°,
-    at most 5 wrong, and more right than without the test (when written: 28 right and 4
-    wrong with it, 27 and 5 without)."""
+    at most 5 wrong, and more right than without the test, none more wrong (when
+    written: 28 right and 4 wrong with it, 27 and 5 without; since the light-seam test,
+    which turns down baseboards' lips bound as feet: 29 and 1 with it, 28 and 1
+    without)."""
     n, ok, wrong, _, _ = wall_rates(baseboards, ON)
     n0, ok0, wrong0, _, _ = wall_rates(baseboards, OFF)
     assert n == 32
     assert ok >= 27 and wrong <= 5, (ok, wrong, ok0, wrong0)
-    assert ok > ok0 and wrong < wrong0, (ok, ok0, wrong, wrong0)
+    assert ok > ok0 and wrong <= wrong0, (ok, ok0, wrong, wrong0)
 
 
 def test_bare_walls_not_worse(bare):
