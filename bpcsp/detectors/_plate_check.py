@@ -367,13 +367,14 @@ def check_plates(gray, model, camera, camera_in_base, poses, params=None,
                                      q.ends)[0] if q.ends is not None else None
             if why is None and q.pitch_edge_on is not None:
                 # a data jack's openings are dark slits too: their extent along the
-                # plate's height is the cover's scaled by 0.7
-                # at the fit and where the slit is (the fit 2-4 cm along the wall
-                # from a jack's openings samples the wall beside them)
-                at_slit = Pose(xyz[at], pose.quat_xyzw)
+                # plate's height is the cover's scaled by 0.7, measured at the fit and
+                # where the slit is (the fit 2-4 cm along the wall from a jack's
+                # openings samples the wall beside them) -- once where they coincide
+                at_pose = [pose] if np.allclose(xyz[at], pose.xyz) else \
+                    [pose, Pose(xyz[at], pose.quat_xyzw)]
                 why = next((r for r in pitch_reasons(
-                    gray, model, camera, camera_in_base, [pose, at_slit],
-                    q.pitch_edge_on) if r), None)
+                    gray, model, camera, camera_in_base, at_pose, q.pitch_edge_on)
+                    if r), None)
             out.append(why)
         else:
             out.append(f"inner_features: edge on ({view:.0f} deg), no dark socket slit "
