@@ -12,6 +12,7 @@ JPEG round trip (cv2).
 
 from __future__ import annotations
 
+import itertools
 import warnings
 
 import cv2
@@ -19,11 +20,17 @@ import numpy as np
 
 from ..geometry import Pose
 from ..model import ObjectModel
+from . import _render_kernels as _rk
 from ._scene import ALBEDO, LIGHT_COLOUR, Polyhedron, Scene, Sphere
 
 __all__ = ["render_scene", "ground_truth", "render_linear"]
 
 EPS = 1e-7
+#: cast rays with the compiled kernels (:mod:`._render_kernels`); False: the numpy
+#: path below, their reference (the same renders bit for bit)
+USE_KERNELS = True
+_TILE_PX = 16          # image tiles of the compiled primary rays' primitive lists
+_LIGHT_GRID = 64       # cells per side of the compiled shadow rays' caster grid
 SHADOW_OFFSET = 1e-4          # metres along the normal, against self-shadowing acne
 
 # room faces: 0 floor, 1 ceiling, 2 back (x = x0), 3 front (x = x1), 4 y0 side, 5 y1 side
@@ -51,6 +58,15 @@ def _ndot(n, XT):
 def _poly_hit(prim: Polyhedron, OT, DT, seg=False):
     """Entry distance (inf on a miss) and entered face for rays O + t D, O (3,) or
     (3, M), D (3, M); with ``seg`` only hits with t < 1 count."""
+    if USE_KERNELS:
+        DT = np.ascontiguousarray(DT, dtype=float)
+        if OT.ndim == 1:
+            num0 = np.array([prim.offsets[k] - _ndot(prim.normals[k], OT)
+                             for k in range(len(prim.offsets))])
+            return _rk.poly_hits(prim.normals, prim.offsets, num0, np.zeros((3, 0)), DT,
+                                 EPS, seg)
+        return _rk.poly_hits(prim.normals, prim.offsets, prim.offsets,
+                             np.ascontiguousarray(OT, dtype=float), DT, EPS, seg)
     m = DT.shape[1]
     t_in = np.full(m, -np.inf)
     t_out = np.full(m, np.inf)
@@ -362,10 +378,11 @@ class _RoomGeometry(_Geometry):
             tk, _ = _hit(self.prims[k], P, L[:, None] - P, seg=True)
             occ[sub[np.isfinite(tk)]] = True
 
-    def _pixel_box(self, camera, cam_w_inv, lo, hi, margin=2.0):
+    @staticmethod
+    def _pixel_box(camera, cam_w_inv, lo, hi, margin=2.0):
         """Pixel rectangle (u0, u1, v0, v1) holding the image of the box [lo, hi] (W),
         None when part of it is behind the camera. Edges are sampled (distortion)."""
-        c = self._corners(lo, hi)
+        c = _RoomGeometry._corners(lo, hi)
         edges = [(i, j) for i in range(8) for j in range(i + 1, 8)
                  if bin(i ^ j).count("1") == 1]
         s = np.linspace(0.0, 1.0, 9)[:, None]
@@ -416,6 +433,136 @@ class _RoomGeometry(_Geometry):
                 _closer_hits(prim, k, O, DT, sub, t, pid, face)
 
 
+def _bounds(prim):
+    """Axis-aligned bounds of a primitive: a polyhedron's ``lo``/``hi`` (its local
+    box) widened to its vertices (a tape strip's planes reach past its box)."""
+    lo, hi = np.array(prim.lo, float), np.array(prim.hi, float)
+    if isinstance(prim, Sphere):
+        return lo, hi
+    n, d = prim.normals, prim.offsets
+    tri = _TRIPLES.get(len(d))
+    if tri is None:
+        tri = _TRIPLES[len(d)] = np.array(list(itertools.combinations(range(len(d)), 3)))
+    a = n[tri]
+    ok = np.abs(np.linalg.det(a)) > 1e-12
+    if np.any(ok):
+        v = np.linalg.solve(a[ok], d[tri[ok]][..., None])[..., 0]
+        v = v[np.all(v @ n.T <= d + 1e-9, axis=1)]
+        if len(v):
+            lo, hi = np.minimum(lo, v.min(0) - 1e-6), np.maximum(hi, v.max(0) + 1e-6)
+    return lo, hi
+
+
+_TRIPLES: dict = {}
+
+
+class _Packed:
+    """The primitives as flat arrays for :mod:`._render_kernels`, in the scene's
+    order of the numpy path (groups, then single primitives)."""
+
+    def __init__(self, geo: "_Geometry"):
+        prims = geo.prims
+        n = len(prims)
+        self.order = np.array([k for _, _, members, _, _ in geo.groups for k in members],
+                              np.int64)
+        self.is_sphere = np.array([isinstance(p, Sphere) for p in prims], bool)
+        self.pstart = np.zeros(n, np.int64)
+        self.pend = np.zeros(n, np.int64)
+        normals, offsets, q = [], [], 0
+        self.lo = np.zeros((n, 3))
+        self.hi = np.zeros((n, 3))
+        self.cen = np.zeros((n, 3))
+        self.r2 = np.zeros(n)
+        for k, p in enumerate(prims):
+            self.lo[k], self.hi[k] = _bounds(p)
+            if isinstance(p, Sphere):
+                self.cen[k] = p.center
+                self.r2[k] = p.radius ** 2
+            else:
+                normals.append(p.normals)
+                offsets.append(p.offsets)
+                self.pstart[k], self.pend[k] = q, q + len(p.offsets)
+                q += len(p.offsets)
+        self.normals = np.ascontiguousarray(np.concatenate(normals)) if normals else \
+            np.zeros((0, 3))
+        self.offsets = np.concatenate(offsets) if offsets else np.zeros(0)
+        self.casters = np.array([k for k in self.order if prims[k].shadow], np.int64)
+        self.origin = None
+        self.tiles = None
+
+    def at_origin(self, prims, O):
+        """Plane offsets less n . O and the spheres' oc, oc . oc - r^2 from the rays'
+        common origin, as the numpy path computes them (per plane, numpy's dot)."""
+        if self.origin is not None and np.array_equal(self.origin[0], O):
+            return self.origin[1:]
+        num0 = np.empty(len(self.offsets))
+        oc = np.zeros((len(prims), 3))
+        c0 = np.zeros(len(prims))
+        for k, p in enumerate(prims):
+            if isinstance(p, Sphere):
+                ock = O - p.center
+                oc[k] = ock
+                c0[k] = float(ock @ ock) - p.radius ** 2
+            else:
+                for j in range(len(p.offsets)):
+                    num0[self.pstart[k] + j] = p.offsets[j] - _ndot(p.normals[j], O)
+        self.origin = (np.array(O, float), num0, oc, c0)
+        return num0, oc, c0
+
+
+def _packed(geo):
+    if getattr(geo, "packed", None) is None:
+        geo.packed = _Packed(geo)
+    return geo.packed
+
+
+def _compiled_closest(scene, geo, O, DT, t, pid, face, pix):
+    """:meth:`_Geometry.closest` (and the room geometry's image-space variant) by
+    :func:`._render_kernels.closest_hits`."""
+    pk = _packed(geo)
+    cam = scene.camera
+    m = DT.shape[1]
+    if pix is not None:
+        ntx = -(-cam.width // _TILE_PX)
+        nty = -(-cam.height // _TILE_PX)
+        if pk.tiles is None:
+            inv = scene.camera_in_wall.inverse()
+            boxes = np.full((len(pk.order), 4), np.nan)
+            for j, k in enumerate(pk.order):
+                b = _RoomGeometry._pixel_box(cam, inv, pk.lo[k], pk.hi[k])
+                if b is not None:
+                    boxes[j] = b
+            pk.tiles = _rk.tile_lists(boxes, pk.order, ntx, nty, float(_TILE_PX))
+        if isinstance(pix, str):
+            i = np.arange(m)
+            pu, pv = (i % cam.width).astype(float), (i // cam.width).astype(float)
+        else:
+            pu, pv = np.ascontiguousarray(pix[:, 0]), np.ascontiguousarray(pix[:, 1])
+        tstart, titems = pk.tiles
+    else:
+        ntx = nty = 1
+        pu = pv = np.zeros(m)
+        tstart, titems = np.array([0, len(pk.order)], np.int64), pk.order
+    num0, oc, c0 = pk.at_origin(geo.prims, O)
+    _rk.closest_hits(np.asarray(O, float), np.ascontiguousarray(DT), pu, pv, t, pid, face,
+                     tstart, titems, ntx, nty, float(_TILE_PX), pk.is_sphere, pk.pstart,
+                     pk.pend, pk.normals, pk.offsets, num0, pk.lo, pk.hi, oc, c0, EPS)
+
+
+def _compiled_occluded(geo, PT, L):
+    """:meth:`_Geometry.occluded` by :func:`._render_kernels.occluded_points`."""
+    pk = _packed(geo)
+    PT = np.ascontiguousarray(PT)
+    L = np.asarray(L, float)
+    if PT.shape[1] == 0 or pk.casters.size == 0:
+        return np.zeros(PT.shape[1], bool)
+    cell, cstart, citems, every = _rk.light_grid(PT, L, pk.casters, pk.lo, pk.hi,
+                                                  _LIGHT_GRID)
+    return _rk.occluded_points(PT, L, cell, cstart, citems, every, pk.casters,
+                               pk.is_sphere, pk.pstart, pk.pend, pk.normals, pk.offsets,
+                               pk.lo, pk.hi, pk.cen, pk.r2, EPS)
+
+
 def _geometry(scene):
     return _Geometry(scene.primitives) if scene.style is None else \
         _RoomGeometry(scene.primitives)
@@ -447,6 +594,10 @@ class _ValueNoise:
         self.grid = rng.random((n, n))
 
     def __call__(self, x, y):
+        if USE_KERNELS:
+            x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
+            return _rk.value_noise(self.grid, np.ascontiguousarray(x).ravel(),
+                                   np.ascontiguousarray(y).ravel()).reshape(x.shape)
         xi = np.floor(x)
         yi = np.floor(y)
         fx, fy = x - xi, y - yi
@@ -788,7 +939,9 @@ def _radiance(scene: Scene, geo: _Geometry, tex: _Textures, O, DT, pix=None):
     m = DT.shape[1]
     t, face = _room_exit(scene.room, O, DT)
     pid = np.full(m, -1)
-    if pix is not None and isinstance(geo, _RoomGeometry):
+    if USE_KERNELS:
+        _compiled_closest(scene, geo, O, DT, t, pid, face, pix)
+    elif pix is not None and isinstance(geo, _RoomGeometry):
         geo.closest(O, DT, t, pid, face, pix=pix, camera=scene.camera,
                     cam_w=scene.camera_in_wall)
     else:
@@ -809,7 +962,8 @@ def _radiance(scene: Scene, geo: _Geometry, tex: _Textures, O, DT, pix=None):
         dist = np.sqrt(d2)
         ndl = (nT[0] * VT[0] + nT[1] * VT[1] + nT[2] * VT[2]) / dist
         idx = np.flatnonzero(ndl > 0)
-        occ = geo.occluded(PsT[:, idx], L, dist[idx])
+        occ = _compiled_occluded(geo, PsT[:, idx], L) if USE_KERNELS else \
+            geo.occluded(PsT[:, idx], L, dist[idx])
         occ |= _recess_shadow(scene, pid, s["opening"], PsT.T, L, idx)
         lit = np.zeros(m, bool)
         lit[idx[~occ]] = True
