@@ -107,6 +107,17 @@ class OrderParams:
         30 to 40 / 25 true / wrong walls, but lost true walls on the held-out rooms
         (seed 22: 20 / 9 to 18 / 10) -- a floor step 4-20 cm in front of the true
         foot (a shadow's edge, a rug) reads as a baseboard's foot.
+    grid_line_frac : float
+        Where the floor's pattern *predicts* a seam behind the candidate (``rho + w``
+        and ``rho + 2 w``, w the spacing to the nearest seam in front of it), a primed
+        line counts as that seam when its run is supported over this fraction (0.35)
+        instead of ``min_line_frac`` -- once the other place holds a seam at the full
+        ``min_line_frac`` (so three seams at one spacing, rho - w, rho + w and rho +
+        2 w, one of them weak, besides the candidate).  A plank seam far behind, seen
+        at a grazing angle, is broken by its own blur and the grain (on held walls seed
+        61 a seam 0.37 m behind a card's edge at 85° was supported over 0.38-0.47 of its
+        run); at a predicted place, paint or a wall's trim holds such a line only by
+        chance.  At or above ``min_line_frac``: off.
     """
 
     step_m: float = 0.01
@@ -125,6 +136,7 @@ class OrderParams:
     min_seen_above: float = 0.5
     max_seen_turn_deg: float = 6.0
     min_foot_below: float = 0.0
+    grid_line_frac: float = 0.35
 
     def __post_init__(self):
         for f in fields(self):
@@ -195,6 +207,11 @@ def family_behind(phi: float, rho: float, camera_height: float, h_max: float, se
                      and b["n_sup"] >= op.min_seam_frac * b["visible_px"] for b in got])
     if not seam.any():
         return out
+    # (the pattern's predicted places behind: a weaker support counts there)
+    weak = np.array([b is not None and b["run_px"] >= min_run_px
+                     and b["frac"] >= min(op.grid_line_frac, op.min_line_frac)
+                     and abs(b["s1"] - b["s0"]) >= min_run_m
+                     and b["n_sup"] >= op.min_seam_frac * b["visible_px"] for b in got])
     # one seam is sensed by the neighbouring primed lines too (±search_px): runs of
     # supported grid lines (a one-step gap bridged) are one line, at their best one
     idx = np.flatnonzero(seam)
@@ -230,6 +247,9 @@ def family_behind(phi: float, rho: float, camera_height: float, h_max: float, se
             # near the camera's foot there is no room for rho - 2w: two seams behind
             # on the grid (rho + w, rho + 2w, ...) instead
             n_grid = len(set(k[grid].astype(int).tolist()))
+            if n_grid == 1 and op.grid_line_frac < op.min_line_frac:
+                n_grid += _weak_places(rs, weak & ~seam, rho, w, tol,
+                                       set(k[grid].astype(int).tolist()))
             out["family_periodic"] = int((in_front and n_grid >= 1) or n_grid >= 2)
     elif len(behind_all) >= 3 and op.min_grid_behind >= 3:
         # no seam in front in view (a line near the image's bottom): the spacing w from
@@ -248,6 +268,19 @@ def family_behind(phi: float, rho: float, camera_height: float, h_max: float, se
                 out["family_front_m"] = float("nan")
                 out["family_grid_m"] = w
     return out
+
+
+def _weak_places(rs, weak, rho: float, w: float, tol: float, have: set) -> int:
+    """How many of the pattern's places behind (``rho + k w``, k = 1, 2) not in ``have``
+    hold a weakly supported primed line (``weak``, over the grid ``rs``)."""
+    if not weak.any():
+        return 0
+    r = rs[weak]
+    n = 0
+    for kk in (1, 2):
+        if kk not in have and np.any(np.abs(r - (rho + kk * w)) <= tol):
+            n += 1
+    return n
 
 
 def hidden_beyond(view, near: dict, far: dict, n: int = 24, margin_m: float = 0.1,
