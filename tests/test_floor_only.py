@@ -36,9 +36,10 @@ def test_the_bare_floors_and_cards_bound_as_walls_on_held_sets_get_none():
              ("nowall-card", 85, 2.25, 0, 61), ("nowall-card", 85, 2.25, 0, 98)]
     data = _render(cases)
     _, _, _, false, res = wall_rates(data, WallParams())
-    # 1 left when written (a plank seam continuing a card's edge, seed 61; the light
-    # grout lines of seeds 21 and 98 are light seams between like surfaces, test 4)
-    assert false <= 1, [r.reason for r in res]
+    # none left (the light grout lines of seeds 21 and 98 are light seams between like
+    # surfaces, test 4; the plank seam continuing a card's edge, seed 61, the last one
+    # left until floor10, is one of the floor's seam pattern: tests/test_floor_grid.py)
+    assert false == 0, [r.reason for r in res]
     assert sum("light seam between like surfaces" in r.reason for r in res) >= 2, \
         [r.reason for r in res]
     _, _, _, false_off, _ = wall_rates(data, OFF)
