@@ -54,6 +54,7 @@ def test_a_faint_or_half_hidden_cover_is_found_on_the_true_wall(scenario, angle,
     assert not _found(img, gt, NO_FAINT), "found without the faint pass: not its case"
 
 
+@pytest.mark.slow
 def test_no_decoy_plate_shows_both_openings_on_any_side():
     # at their true poses over rendered rooms (seeds not tuned on): no decoy plate
     # (data jack, blank, decora, 2-gang) shows the cover's two openings at the model's

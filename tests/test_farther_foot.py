@@ -120,6 +120,7 @@ def rooms():
             for x in sweep(sc, (45, 85), (1.75, 2.25), (64,))]
 
 
+@pytest.mark.slow
 def test_rooms_get_the_true_wall_or_none(rooms):
     # 16 rooms (32 with seed 65 when written: 17 true / 6 wrong with the rules, 17 / 7 without; the
     # edge-on rule re-bound or dropped a baseboard's top) on the gray frame; read in

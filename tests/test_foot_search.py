@@ -135,6 +135,7 @@ def rooms():
     return out
 
 
+@pytest.mark.slow
 def test_the_sweep_senses_the_true_foot_in_rendered_rooms(rooms):
     # 16 rooms (room, room-furniture; 0/45 deg; 1.5/2 m; seeds 0-1; 0-2 until the CI
     # budget): the true foot is a peak of the sweep in at least 3 (4 when cut; 6 of
@@ -159,6 +160,7 @@ def test_the_sweep_senses_the_true_foot_in_rendered_rooms(rooms):
     assert n_union >= n_cand, (n_union, n_cand)
 
 
+@pytest.mark.slow
 def test_with_the_foot_search_rooms_get_no_more_wrong_walls(rooms):
     # the end-to-end bar for an opt-in search: with it on, at most one wrong wall more
     # and at most one true wall fewer than without (24 rooms; written: see the docs)

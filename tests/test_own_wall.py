@@ -72,6 +72,7 @@ def _sweep(fallback, cases):
     return tp, fp
 
 
+@pytest.mark.slow
 def test_own_wall_vote_in_rooms_finds_more_and_no_more_false_outlets():
     # rooms where the wall detector binds a table's or a box's edge: the outlet is not
     # on that line, the unbound search finds it, and it is kept on the wall found under

@@ -5,6 +5,7 @@ truth and a drawn cord."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings, strategies as st
 
 from _plates import swapped
@@ -27,6 +28,7 @@ def _pose(rec):
     return Pose(rec["xyz"], rec["quat_xyzw"])
 
 
+@pytest.mark.slow
 def test_data_jacks_fail_the_pitch_and_covers_pass_seeded_sweep():
     # a data jack at the cover's place against the cover itself, the same rooms, at 0
     # and 45 degrees and 1.5-2.25 m, seeds 0-1 (0-3 until the CI budget): the openings'

@@ -104,6 +104,7 @@ SWEEP = [(301, "room-furniture", 0), (302, "room-furniture", 0), (302, "room", 0
          (304, "room-furniture", 0), (305, "room-furniture", 45)]
 
 
+@pytest.mark.slow
 def test_half_hidden_covers_over_seeded_rooms_are_found_on_the_true_wall():
     # the true wall given: measured 5 of 8 within 5 cm (4 within 2 cm), as on main --
     # the fixes above reach other images; this pins the rate against regressions

@@ -54,6 +54,7 @@ def _sweep(cases, **attrs):
     return tp, strict, fp
 
 
+@pytest.mark.slow
 def test_the_plates_evidence_finds_outlets_off_a_wrong_wall():
     # seeded sweep against ground truth: with the plate's votes the search finds the
     # cover in at least 9 of these 10 rooms and within 2 cm / 2 degrees in at least 3

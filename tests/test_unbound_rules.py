@@ -113,6 +113,7 @@ def _sweep(hp):
     return tp, fp
 
 
+@pytest.mark.slow
 def test_rooms_lose_their_unbound_false_outlets_and_keep_their_covers():
     # seeded sweep against the ground truth: without the rules at least 2 of the 6
     # rendered images have a false outlet (3 of the stored set's PNGs); with them none,

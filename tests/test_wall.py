@@ -204,6 +204,7 @@ def _ok(res, truth, cam_pose, dist_tol=0.02, yaw_tol_deg=1.0):
     return bool(np.degrees(yaw_err) <= yaw_tol_deg and dist_err <= dist_tol)
 
 
+@pytest.mark.slow
 def test_seeded_protocol_sweep_finds_the_wall_in_19_of_20():
     cases = _sweep_cases(20, seed=7, angles=(0, 45, 85))
     hits = 0

@@ -72,6 +72,7 @@ def rooms():
             + sweep("room", (0, 45), (1.5, 2.0), (60, 61)))
 
 
+@pytest.mark.slow
 def test_rooms_get_the_true_wall_or_none(rooms):
     # 24 rooms at 0/45 degrees: a wrong wall in at most 3 (2 when written, 5 with both
     # rules off), fewer than with the rules off, and at most two true walls lost (9

@@ -145,6 +145,7 @@ def test_bare_floors_and_cards_get_fewer_walls_and_say_why(bare):
     assert all("cross_behind" in x and x["cross_behind"] >= 1 for x in rec), rec
 
 
+@pytest.mark.slow
 def test_a_room_with_a_table_keeps_its_true_walls():
     # tables and chairs in front of the wall cast shadows across its baseboard (12
     # images, seeds 0-2): as many true walls with the crossing evidence as without

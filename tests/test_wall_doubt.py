@@ -76,6 +76,7 @@ def test_the_room_that_flipped_does_not():
     assert _flipped(_walls_at(img, cam, params=WallParams(evidence=hard)), cam)
 
 
+@pytest.mark.slow
 def test_a_tiny_pose_change_does_not_flip_the_bound_wall():
     # 32 rendered rooms at 0/45 degrees, seeds 62-65: the bound wall stays within 1 cm
     # and 0.5 degrees under camera heights +-0.05 mm (none flips when written; the

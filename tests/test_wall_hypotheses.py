@@ -45,6 +45,7 @@ def _room_cases():
     return out
 
 
+@pytest.mark.slow
 def test_own_wall_finds_the_plates_wall_in_rendered_rooms():
     # primed with the true plate's plane 3 cm short (an unbound plate's range error),
     # the wall found is the true one (2 cm, 1 degree) in at least half of the room

@@ -144,6 +144,7 @@ def furniture():
     return _sweep("room-furniture", (0, 45), (1.5, 2.0), (0, 1, 2))
 
 
+@pytest.mark.slow
 def test_a_room_with_a_table_gets_the_true_wall_or_none_more_often(furniture):
     # tables, chairs and boxes in front of the wall (12 images, seeds 0-2): with the
     # order evidence and the confidence floor at most 5 wrong walls (4 when written)
