@@ -24,8 +24,7 @@ settings.load_profile("bpcsp")
 # every mechanism's own rendered ground-truth test and CI inside its budget.
 def pytest_addoption(parser):
     parser.addoption("--runslow", action="store_true", default=False,
-                     help="also run the sweeps marked slow (the full suite, ~30 min on "
-                          "2 cores)")
+                     help="also run the sweeps marked slow (the full suite)")
 
 
 def pytest_configure(config):
@@ -39,5 +38,5 @@ def pytest_collection_modifyitems(config, items):
 
     skip = pytest.mark.skip(reason="slow rendered sweep: run with --runslow")
     for item in items:
-        if "slow" in item.keywords:
+        if item.get_closest_marker("slow") is not None:
             item.add_marker(skip)

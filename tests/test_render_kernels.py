@@ -19,10 +19,13 @@ def numpy_path():
 
 
 def _render(flag, scenario, angle, distance, seed, camera=None):
+    """Linear radiance, the primitive image and the ground truth (the scene built with
+    the same path: its visibility checks cast rays too)."""
     R.USE_KERNELS = flag
     kw = {} if camera is None else dict(camera=camera)
-    img, gt = R.render_scene(make_scene(scenario, angle, distance, 0, seed=seed, **kw))
-    return img, json.dumps(gt, sort_keys=True, default=str)
+    scene = make_scene(scenario, angle, distance, 0, seed=seed, **kw)
+    rad, pid = R.render_linear(scene)
+    return rad, pid, json.dumps(R.ground_truth(scene, pid), sort_keys=True, default=str)
 
 
 # a room (furniture: many casters, chairs' thin legs, tiles), a taped cover (the tape's
@@ -34,10 +37,11 @@ def _render(flag, scenario, angle, distance, seed, camera=None):
 ])
 def test_compiled_render_equals_numpy(numpy_path, scenario, angle, distance, seed, lens):
     cam = lens_camera(lens) if lens else None
-    img_k, gt_k = _render(True, scenario, angle, distance, seed, cam)
-    img_n, gt_n = _render(False, scenario, angle, distance, seed, cam)
-    assert img_k.shape == img_n.shape
-    assert np.array_equal(img_k, img_n), int(np.any(img_k != img_n, axis=2).sum())
+    rad_k, pid_k, gt_k = _render(True, scenario, angle, distance, seed, cam)
+    rad_n, pid_n, gt_n = _render(False, scenario, angle, distance, seed, cam)
+    assert rad_k.shape == rad_n.shape
+    assert np.array_equal(rad_k, rad_n), int(np.any(rad_k != rad_n, axis=2).sum())
+    assert np.array_equal(pid_k, pid_n)
     assert gt_k == gt_n
 
 
@@ -79,6 +83,52 @@ def test_poly_hits_equal_numpy_and_bounds_hold_every_vertex(numpy_path):
         assert hit.any()
         X = O[:, None] + t[hit] * DT[:, hit]
         assert np.all((X >= lo[:, None]) & (X <= hi[:, None]))
+
+
+def test_rays_parallel_to_a_boxs_faces_hit_as_numpy_does(numpy_path):
+    """Axis-aligned boxes and rays with exact zero components: den = 0 on four faces
+    (numpy's num / 0 is +-inf or NaN and changes nothing; the kernel must not divide)."""
+    from bpcsp.synth._scene import _box
+
+    box = _box("cube", [-0.5, -0.5, -0.5], [0.5, 0.5, 0.5], [0.5, 0.5, 0.5])
+    O = np.array([-3.0, 0.0, 0.0])
+    DT = np.array([[1.0, 1.0, 1.0, 0.0, 1.0], [0.0, 0.2, 0.0, 1.0, 0.0],
+                   [0.0, 0.0, 0.6, 0.0, 0.0]])
+    OT = np.array([[-3.0, -3.0, -3.0, 0.0, -3.0], [0.0, 0.0, 0.0, -3.0, 0.7],
+                   [0.0, 0.0, 0.0, 0.0, 0.0]])
+    for seg in (False, True):
+        for origin in (O, OT):
+            R.USE_KERNELS = False
+            t0, f0 = R._poly_hit(box, origin, DT, seg)
+            R.USE_KERNELS = True
+            t1, f1 = R._poly_hit(box, origin, DT, seg)
+            assert np.array_equal(t0, t1)
+            assert np.array_equal(f0[np.isfinite(t0)], f1[np.isfinite(t0)])
+    assert R._poly_hit(box, O, DT)[0][0] == 2.5
+
+
+def test_shadows_equal_numpy_for_points_above_and_casters_reaching_above_the_light(
+        numpy_path):
+    """The shadow grid's edge cases against the numpy path: lights among and between the
+    casters' heights (points above the light, casters reaching above it), 0-5 casters."""
+    from bpcsp.synth._scene import _box
+
+    rng = np.random.default_rng(11)
+    for n in (0, 1, 2, 5):
+        prims = []
+        for j in range(n):
+            lo = rng.uniform(-1, 1, 3)
+            prims.append(_box(f"b{j}", lo, lo + rng.uniform(0.1, 0.6, 3), [0.5] * 3))
+        geo = R._Geometry(prims) if n <= 3 else R._RoomGeometry(prims)
+        PT = rng.uniform(-1.5, 1.5, (3, 3000))
+        for L in (np.array([0.1, 0.2, 0.3]), np.array([0.0, 0.0, 2.5]),
+                  np.array([0.3, -0.2, -1.2])):
+            dist = np.linalg.norm(PT - L[:, None], axis=0)
+            ref = geo.occluded(PT, L, dist) if n else np.zeros(PT.shape[1], bool)
+            got = R._compiled_occluded(geo, PT, L)
+            assert np.array_equal(ref, got)
+            if n == 5:
+                assert ref.any() and not ref.all()
 
 
 def test_tile_lists_hold_every_primitive_of_a_tile_in_order():

@@ -488,7 +488,7 @@ class _Packed:
         self.offsets = np.concatenate(offsets) if offsets else np.zeros(0)
         self.casters = np.array([k for k in self.order if prims[k].shadow], np.int64)
         self.origin = None
-        self.tiles = None
+        self.tiles = self.tiles_key = None
 
     def at_origin(self, prims, O):
         """Plane offsets less n . O and the spheres' oc, oc . oc - r^2 from the rays'
@@ -525,7 +525,11 @@ def _compiled_closest(scene, geo, O, DT, t, pid, face, pix):
     if pix is not None:
         ntx = -(-cam.width // _TILE_PX)
         nty = -(-cam.height // _TILE_PX)
-        if pk.tiles is None:
+        cw = scene.camera_in_wall
+        key = (cam.width, cam.height, cam.K.tobytes(), cam.dist.tobytes(),
+               cw.xyz.tobytes(), cw.quat_xyzw.tobytes())
+        if pk.tiles is None or pk.tiles_key != key:
+            pk.tiles_key = key
             inv = scene.camera_in_wall.inverse()
             boxes = np.full((len(pk.order), 4), np.nan)
             for j, k in enumerate(pk.order):
@@ -594,7 +598,7 @@ class _ValueNoise:
         self.grid = rng.random((n, n))
 
     def __call__(self, x, y):
-        if USE_KERNELS:
+        if USE_KERNELS and np.ndim(x) and np.result_type(x, y) == np.float64:
             x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
             return _rk.value_noise(self.grid, np.ascontiguousarray(x).ravel(),
                                    np.ascontiguousarray(y).ravel()).reshape(x.shape)

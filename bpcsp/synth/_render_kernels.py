@@ -8,20 +8,26 @@ on the survivors: thousands of numpy calls per frame, ~2 s of a room's 2.5 s ren
 These kernels loop per ray instead:
 
 * :func:`closest_hits` -- each primary ray against the primitives listed for its
-  image tile (a primitive is listed in every tile its image rectangle touches; the
-  prop wall's few primitives are listed everywhere), an axis-aligned box test first,
-  then the exact hit; the closest hit wins, ties to the first in the scene's order;
+  16-px image tile (a primitive is listed in every tile its image rectangle -- the
+  room geometry's ``_pixel_box``: box edges sampled under the lens's distortion, 2 px
+  margin -- touches, everywhere when part of it is behind the camera), an
+  axis-aligned box test first, then the exact hit; the closest hit wins, ties to the
+  first in the scene's order;
 * :func:`occluded_points` -- each shadow segment (a point to a light) against the
   shadow casters listed for the cell of a grid over the points' central projections
   from the light (casters reaching above the light, and points above it, are tested
   against every caster), stopping at the first hit.
 
-Equal to the numpy path bit for bit: the exact tests are the same floating-point
-operations in the same order (``_ndot``'s rule of skipped zero and unit components, the
-origin's plane offsets precomputed by the same numpy dot), and every cull is a
-superset of the rays that can hit (boxes widened by 1 µm). The numpy path is their
-reference (``_render.USE_KERNELS = False``; tests/test_render_kernels.py compares the
-renders).
+Equal to the numpy path bit for bit wherever the numpy path's own culls are right:
+the exact tests are the same floating-point operations in the same order (``_ndot``'s
+rule of skipped zero and unit components, the origin's plane offsets precomputed by the
+same numpy dot), and every cull is a superset of the rays that can hit (the boxes are
+the polyhedra's vertices' bounds, widened by 1 µm). The numpy path culls by the
+primitives' declared boxes and bounding spheres, which a tape strip's planes reach past
+by 3 mm: there the kernels find hits it could miss (none in the 120 scenes compared).
+The numpy path is their reference (``_render.USE_KERNELS = False``;
+tests/test_render_kernels.py compares linear radiance, primitive images and ground
+truth).
 """
 
 from __future__ import annotations
@@ -93,14 +99,16 @@ def _poly(ps, pe, normals, offsets, num0, per_point, o0, o1, o2, d0, d1, d2, eps
             num = offsets[q] - _ndot3(n0, n1, n2, o0, o1, o2)
         else:
             num = num0[q]
+        if den == 0.0:        # parallel to the face: numpy's +-inf / NaN change nothing
+            if num < 0.0:
+                miss = True
+            continue
         tk = num / den
         if den < 0.0 and tk > t_in:
             t_in = tk
             f = q - ps
         if den > 0.0 and tk < t_out:
             t_out = tk
-        if den == 0.0 and num < 0.0:
-            miss = True
     if t_in <= t_out and not miss and t_in > eps and (not seg or t_in < 1.0):
         return t_in, f
     return np.inf, f
