@@ -94,6 +94,7 @@ def tops():
     return [render_scene(make_scene(sc, a, d, r, seed=s)) for sc, a, d, r, s in TOPS]
 
 
+@pytest.mark.slow
 def test_a_baseboards_top_is_not_bound(tops):
     # with the test off all four bind the top (wrong); on, at most two (two when
     # written: rendered in memory, not read from the data sets' PNG files, the seed-3

@@ -240,7 +240,7 @@ def _assert_no_process_left(kids, timeout=15.0):
     assert not left, [Path(f"/proc/{k}/cmdline").read_bytes()[:120] for k in left]
 
 
-@pytest.mark.parametrize("jobs", [1, 2])
+@pytest.mark.parametrize("jobs", [pytest.param(1, marks=pytest.mark.slow), 2])
 def test_sigkill_at_random_points_then_resume_six_times(scene, tmp_path, jobs):
     """Six runs in a row, each SIGKILLed at a random point (after a random number of new
     records, plus a random delay), each resuming the last: the final file equals the
@@ -275,8 +275,10 @@ def test_sigkill_at_random_points_then_resume_six_times(scene, tmp_path, jobs):
     assert kills >= 5, f"only {kills} of 6 runs were killed before finishing ({total} lines)"
 
 
-@pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130),
-                                       (signal.SIGHUP, 129)])   # SIGHUP: the terminal closed
+@pytest.mark.parametrize("sig, code", [pytest.param(signal.SIGTERM, 143, marks=pytest.mark.slow),
+                                       (signal.SIGINT, 130),
+                                       pytest.param(signal.SIGHUP, 129,   # the terminal closed
+                                                    marks=pytest.mark.slow)])
 def test_sigterm_and_sigint_stop_the_workers_and_leave_a_resumable_file(scene, tmp_path, sig,
                                                                         code):
     d, _, _ = scene

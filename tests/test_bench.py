@@ -315,6 +315,7 @@ def test_default_method_reports_the_line_sensing_stages(bench):
     assert "In CPU time" in md
 
 
+@pytest.mark.slow
 def test_whole_process_figure(frames_dir):
     """detect --batch in a subprocess: start-up from an empty manifest, per frame the
     rest over the lines; a moving manifest builds a Detector per line."""

@@ -77,6 +77,7 @@ def test_no_decoy_plate_shows_both_openings_on_any_side():
 
 
 @pytest.mark.parametrize("kind", ["data_jack", "blank_plate", "decora_switch"])
+@pytest.mark.slow
 def test_a_plate_in_place_of_the_cover_is_never_reported_on_the_true_wall(kind):
     # with the true wall bound every sensor of the line runs on it, the faint one
     # last: a decoy plate at the cover's place is not reported

@@ -136,6 +136,7 @@ def test_rooms_get_the_true_wall_or_none(rooms):
     assert all(isinstance(x, str) and x for x in why)
 
 
+@pytest.mark.slow
 def test_the_protocols_walls_are_kept():
     # the prop wall at 0/45/85 degrees, near and far: every wall found with the rules
     # off is found with them, none wrong more

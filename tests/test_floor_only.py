@@ -54,6 +54,7 @@ def test_the_bare_floors_and_cards_bound_as_walls_on_held_sets_get_none():
     assert any("the surface above it is the floor's" in s for s in reasons), reasons
 
 
+@pytest.mark.slow
 def test_a_seeded_sweep_of_floors_at_85_degrees_gets_no_wall():
     # 16 floors and cards at 85 degrees (seeds 300-303, 1.5 and 2.25 m): at most BAR
     # walls, and no more than without the test

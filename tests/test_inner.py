@@ -170,6 +170,7 @@ def plate_models(tmp_path_factory):
     return str(d / "blank_plate.yaml"), str(d / "decora_plate.yaml")
 
 
+@pytest.mark.slow
 def test_true_covers_pass_blank_and_decora_plates_fail(plate_models):
     """Seeded sweep: easy / decoy / occlusion / low-contrast at 0 and 45 degrees over
     three of the protocol distances, 3 images per cell (24; 48 until the CI budget). A blank plate and a decora

@@ -49,6 +49,7 @@ def test_edge_on_85_degrees_along_wall_error_on_the_true_wall(scenario):
     assert sum(e <= bound for e in found) >= 6, errs
 
 
+@pytest.mark.slow
 def test_square_on_and_oblique_sweep_within_5_mm_along_the_wall():
     """0 and 45 degrees, easy and decoy, 3 seeds each, the detected wall (the default
     path end to end): every frame found top-down (no bottom-up fallback) and >= 90 %

@@ -254,6 +254,7 @@ def test_a_white_cover_edge_on_on_a_dark_wall_passes_only_with_the_dark_wall_rul
     assert ok >= n - 1 and ok_without <= n // 2, (ok, ok_without, n)
 
 
+@pytest.mark.slow
 def test_a_small_data_jack_is_not_a_duplex_cover_its_openings_are_too_narrow():
     # a data jack (two 0.58 in keystone openings) at the cover's place, seen at 45
     # degrees from 2-2.25 m (plates 12-16 px wide, where a socket is judged on its

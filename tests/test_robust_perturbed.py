@@ -39,6 +39,7 @@ def _wall_error(w, wall, cib):
     return abs(d_det - d_true), np.degrees(dyaw)
 
 
+@pytest.mark.slow
 def test_blurred_85_degree_frames_keep_the_wall_and_its_baseboard():
     """85 degrees, a 1-px Gaussian blur (demosaicing, JPEG, defocus), 12 seeds over the
     protocol's distances and three scenarios: the wall within 2 cm / 1 deg with its

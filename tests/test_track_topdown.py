@@ -100,6 +100,7 @@ def challenge_departure():
     return render_sequence("challenge", "departure", 14)
 
 
+@pytest.mark.slow
 def test_taped_cover_followed_to_a_grazing_view(challenge_departure):
     """The taped cover of `challenge`, mapped square on and followed to 86 deg: once
     mapped, detected in >= 85% of the frames in view, the map within 5 mm; frames

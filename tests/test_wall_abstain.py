@@ -86,6 +86,7 @@ def test_rooms_get_the_true_wall_or_none(rooms):
     assert all(isinstance(x, str) and x for x in reasons)
 
 
+@pytest.mark.slow
 def test_the_protocols_walls_are_kept():
     # the prop wall at every angle, near and far (its foot seen shortest at 85): every
     # wall the detector finds with both rules off is still found (11 of 12 when

@@ -155,6 +155,7 @@ def test_a_room_with_a_table_keeps_its_true_walls():
     assert ok_on >= ok_off, (ok_on, ok_off)
 
 
+@pytest.mark.slow
 def test_walls_without_baseboard_or_in_the_walls_colour_keep_their_foot():
     # the wall variants (no baseboard, one the wall's colour, dark floor, dark wall) at
     # 0/45/85 degrees: as many walls within 2 cm / 1 degree with the evidence as

@@ -132,6 +132,7 @@ def floors():
     return out
 
 
+@pytest.mark.slow
 def test_bare_floors_and_cards_get_fewer_walls(floors):
     # a seeded sweep of wall-less floors and cards (18 images, seeds 0-2): with the
     # occlusion evidence at most 45 % get a wall (6 of 18 when written; without it 10
@@ -149,6 +150,7 @@ def test_bare_floors_and_cards_get_fewer_walls(floors):
     assert rejected and all(isinstance(x["reason"], str) and x["reason"] for x in rejected)
 
 
+@pytest.mark.slow
 def test_walls_without_baseboard_are_kept():
     # no baseboard: the boundary alone, the occlusion evidence must not reject it;
     # within 2 cm / 1 degree in at least 75 % of a seeded sweep (7 of 8 when written),

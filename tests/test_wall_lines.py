@@ -5,6 +5,7 @@ renderer's ground truth."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings, strategies as st
 
 from bpcsp.detectors import Detector
@@ -95,6 +96,7 @@ def _switch_high_sweep(angle, seed, repeats):
     return rng_err, yaw_err, false, n
 
 
+@pytest.mark.slow
 def test_raised_switch_square_on_and_oblique_is_found_without_false_ones():
     # the floor out of view: at 45 degrees fits turned onto one side of the plate (a
     # sliver, 80-125 degrees off) and at 0 degrees a sliver beside a square-on plate

@@ -176,6 +176,7 @@ def test_the_protocols_walls_seen_along_at_85_degrees_are_kept():
     assert ok >= 5 and ok >= ok_off, (ok, ok_off)
 
 
+@pytest.mark.slow
 def test_bare_wood_floors_and_cards_on_tiles_get_no_more_walls_and_seams_are_named():
     # 18 wall-less floors (wood planks; a card on tiles): at most 45 % get a wall (8 of
     # 18 when written, 7 without the order evidence: the rejected seam is replaced by
