@@ -213,27 +213,14 @@ def family_behind(phi: float, rho: float, camera_height: float, h_max: float, se
         if len(rs) < 3:
             return out
     got = sense([(float(phi), float(r), 0.0) for r in rs])
-    sensed = got
-    seam = np.array([b is not None and b["run_px"] >= min_run_px
-                     and b["frac"] >= op.min_line_frac and abs(b["s1"] - b["s0"]) >= min_run_m
-                     and b["n_sup"] >= op.min_seam_frac * b["visible_px"] for b in got])
+    seam = _seams(got, min_run_px, op.min_line_frac, min_run_m, op)
     if not seam.any():
         return out
     # (the pattern's predicted places behind: a weaker support counts there)
-    weak = np.array([b is not None and b["run_px"] >= min_run_px
-                     and b["frac"] >= min(op.grid_line_frac, op.min_line_frac)
-                     and abs(b["s1"] - b["s0"]) >= min_run_m
-                     and b["n_sup"] >= op.min_seam_frac * b["visible_px"] for b in got])
+    weak = _seams(got, min_run_px, min(op.grid_line_frac, op.min_line_frac), min_run_m, op)
     # (... and at its predicted places in front, a seam cut short: half the run)
-    short = np.array([b is not None and b["run_px"] >= min_run_px
-                      and b["frac"] >= op.min_line_frac
-                      and abs(b["s1"] - b["s0"]) >= op.grid_run_frac * min_run_m
-                      and b["n_sup"] >= op.min_seam_frac * b["visible_px"] for b in got])
-    # one seam is sensed by the neighbouring primed lines too (±search_px): runs of
-    # supported grid lines (a one-step gap bridged) are one line, at their best one
-    idx = np.flatnonzero(seam)
-    groups = np.split(idx, np.flatnonzero(np.diff(idx) > 2) + 1)
-    best = [g[int(np.argmax([got[i]["n_sup"] for i in g]))] for g in groups]
+    short = _seams(got, min_run_px, op.min_line_frac, op.grid_run_frac * min_run_m, op)
+    best = _best_of_runs(seam, got)
     peaks = np.array([float(rs[i]) for i in best])
     # a floor seam runs across the whole floor: long (furniture's rails and a wall's
     # trim seen above a wall's foot are pieces)
@@ -279,8 +266,8 @@ def family_behind(phi: float, rho: float, camera_height: float, h_max: float, se
         if w >= 3 * op.step_m:
             k = np.round((behind_all - rho) / w)
             on = (np.abs(behind_all - (rho + k * w)) <= tol) & (k >= 1)
-            got = set(k[on].astype(int).tolist())
-            if all(j in got for j in range(1, int(op.min_grid_behind) + 1)):
+            places = set(k[on].astype(int).tolist())
+            if all(j in places for j in range(1, int(op.min_grid_behind) + 1)):
                 out["family_periodic"] = 1
                 out["family_front_m"] = float("nan")
                 out["family_grid_m"] = w
@@ -289,9 +276,7 @@ def family_behind(phi: float, rho: float, camera_height: float, h_max: float, se
         # no full seam in front: seams cut short there (something lying on the floor in
         # front hides the rest of them) at rho - w and rho - 2w, with a full one at
         # rho + w or rho + 2w behind, make the same pattern as full ones
-        idx = np.flatnonzero(short)
-        sp = np.array([float(rs[g[int(np.argmax([sensed[i]["n_sup"] for i in g]))]])
-                       for g in np.split(idx, np.flatnonzero(np.diff(idx) > 2) + 1)])
+        sp = np.array([float(rs[i]) for i in _best_of_runs(short, got)])
         sfront = np.sort(sp[(sp < rho) & (np.abs(sp - rho) > max(3 * op.step_m, 0.02))])
         if len(sfront):
             w = float(rho - sfront[-1])
@@ -303,6 +288,25 @@ def family_behind(phi: float, rho: float, camera_height: float, h_max: float, se
                     out["family_periodic"] = 1
                     out["family_front_m"] = w
     return out
+
+
+def _seams(got, min_run_px, min_frac, min_run_m, op) -> np.ndarray:
+    """Which primed lines ``got`` (the sensor's dicts, None unseen) are seams: a run of
+    ``min_run_px`` supported over ``min_frac`` of it, ``min_run_m`` of floor long, with
+    ``min_seam_frac`` of its visible pixels supporting it."""
+    return np.array([b is not None and b["run_px"] >= min_run_px and b["frac"] >= min_frac
+                     and abs(b["s1"] - b["s0"]) >= min_run_m
+                     and b["n_sup"] >= op.min_seam_frac * b["visible_px"] for b in got])
+
+
+def _best_of_runs(mask, got) -> list:
+    """One seam is sensed by the neighbouring primed lines too (±search_px): runs of
+    lines in ``mask`` (a one-step gap bridged) are one line, at their best-supported."""
+    idx = np.flatnonzero(mask)
+    if not idx.size:
+        return []
+    groups = np.split(idx, np.flatnonzero(np.diff(idx) > 2) + 1)
+    return [int(g[int(np.argmax([got[i]["n_sup"] for i in g]))]) for g in groups]
 
 
 def _weak_places(rs, weak, rho: float, w: float, tol: float, have: set) -> int:

@@ -55,16 +55,21 @@ def _ndot(n, XT):
     return np.zeros(XT.shape[1]) if out is None else out
 
 
+def _origin_offsets(prim: Polyhedron, O):
+    """Each plane's offset less n . O from a common origin ``O (3,)``, as the numpy hit
+    test computes it (per plane, numpy's dot: the kernels must add in its order)."""
+    return np.array([prim.offsets[k] - _ndot(prim.normals[k], O)
+                     for k in range(len(prim.offsets))])
+
+
 def _poly_hit(prim: Polyhedron, OT, DT, seg=False):
     """Entry distance (inf on a miss) and entered face for rays O + t D, O (3,) or
     (3, M), D (3, M); with ``seg`` only hits with t < 1 count."""
     if USE_KERNELS:
         DT = np.ascontiguousarray(DT, dtype=float)
         if OT.ndim == 1:
-            num0 = np.array([prim.offsets[k] - _ndot(prim.normals[k], OT)
-                             for k in range(len(prim.offsets))])
-            return _rk.poly_hits(prim.normals, prim.offsets, num0, np.zeros((3, 0)), DT,
-                                 EPS, seg)
+            return _rk.poly_hits(prim.normals, prim.offsets, _origin_offsets(prim, OT),
+                                 np.zeros((3, 0)), DT, EPS, seg)
         return _rk.poly_hits(prim.normals, prim.offsets, prim.offsets,
                              np.ascontiguousarray(OT, dtype=float), DT, EPS, seg)
     m = DT.shape[1]
@@ -504,8 +509,7 @@ class _Packed:
                 oc[k] = ock
                 c0[k] = float(ock @ ock) - p.radius ** 2
             else:
-                for j in range(len(p.offsets)):
-                    num0[self.pstart[k] + j] = p.offsets[j] - _ndot(p.normals[j], O)
+                num0[self.pstart[k]:self.pend[k]] = _origin_offsets(p, O)
         self.origin = (np.array(O, float), num0, oc, c0)
         return num0, oc, c0
 
